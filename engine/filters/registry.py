@@ -1,0 +1,67 @@
+"""The filter registry: each artistic filter declares itself once with :func:`register`.
+
+A filter is an array-in/array-out function ``fn(rgb, **params) -> rgb``: float32 H×W×3 sRGB in
+[0, 1] in, the same shape and dtype out, its input never modified. Parameters declared with
+``length=True`` arrive in pixels of the actual image (see :mod:`mixmedia.engine.params`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from ..errors import MixmediaError
+from ..params import Param, resolve, scale_lengths
+
+
+@dataclass(frozen=True)
+class FilterSpec:
+    name: str
+    label: str
+    help: str
+    params: tuple[Param, ...]
+    function: Callable[..., np.ndarray]
+
+    def defaults(self) -> dict[str, Any]:
+        return {p.name: p.default for p in self.params}
+
+
+FILTERS: dict[str, FilterSpec] = {}
+
+
+def register(name: str, label: str, help: str, params: Sequence[Param] = ()):
+    """Decorator: declare ``function`` as the filter ``name`` with its parameters."""
+
+    def decorate(function):
+        if name in FILTERS:
+            raise RuntimeError(f"filter {name!r} registered twice")
+        FILTERS[name] = FilterSpec(name, label, help, tuple(params), function)
+        return function
+
+    return decorate
+
+
+def get(name: str) -> FilterSpec:
+    try:
+        return FILTERS[name]
+    except KeyError:
+        raise MixmediaError(f"unknown filter {name!r} (valid: {', '.join(sorted(FILTERS))})") from None
+
+
+def apply(name: str, rgb: np.ndarray, values: Mapping[str, Any] | None = None, *, pixel_lengths: bool = False) -> np.ndarray:
+    """Run filter ``name`` on ``rgb`` with ``values`` (defaults for the rest).
+
+    Lengths are scaled to the image size unless ``pixel_lengths`` pins them in pixels.
+    """
+    spec = get(name)
+    checked = resolve(spec.params, values or {}, f"filter {name!r}")
+    if not pixel_lengths:
+        checked = scale_lengths(spec.params, checked, rgb.shape)
+    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.float32:
+        raise MixmediaError(f"filter {name!r}: expected a float32 H×W×3 image, got {rgb.dtype} {rgb.shape}")
+    out = spec.function(rgb, **checked)
+    if out.shape != rgb.shape:
+        raise RuntimeError(f"filter {name!r} returned shape {out.shape} for input {rgb.shape}")
+    return np.clip(out, 0.0, 1.0, out=np.ascontiguousarray(out, dtype=np.float32))

@@ -1,0 +1,142 @@
+"""Parameter declarations: the one place a parameter's type, default, range and help are written.
+
+Filters (``engine.filters``) and node types (``nodes``) declare their parameters with
+:class:`Param`; the JSON schema, preset validation, the CLI help and the Blender UI are all
+derived from these declarations.
+
+A parameter marked ``length=True`` is a distance in pixels *as measured on a one-megapixel
+image*; :func:`scale_lengths` converts it to pixels of the actual image, so a preset looks the
+same on a 0.3 MP preview and on a 24 MP final. A caller may pin lengths to plain pixels instead.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+from .errors import MixmediaError
+
+#: Lengths are declared in pixels of an image of this many pixels.
+REFERENCE_PIXELS = 1_000_000
+
+_TYPES = {"float": float, "int": int, "bool": bool, "choice": str, "string": str}
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter: ``kind`` is one of float, int, bool, choice, string."""
+
+    name: str
+    kind: str
+    default: Any
+    help: str
+    min: float | None = None
+    max: float | None = None
+    choices: tuple[str, ...] = field(default_factory=tuple)
+    length: bool = False
+    label: str = ""
+
+    def __post_init__(self):
+        if self.kind not in _TYPES:
+            raise TypeError(f"parameter {self.name!r}: unknown kind {self.kind!r}")
+        if self.kind == "choice" and self.default not in self.choices:
+            raise TypeError(f"parameter {self.name!r}: default {self.default!r} not in its choices")
+        self.check(self.default, "declaration")
+
+    @property
+    def title(self) -> str:
+        return self.label or self.name.replace("_", " ").capitalize()
+
+    def check(self, value: Any, where: str) -> Any:
+        """Return ``value`` converted to this parameter's type, or raise a MixmediaError naming ``where``."""
+        name = f"{where}: parameter {self.name!r}"
+        if self.kind == "bool":
+            if not isinstance(value, bool):
+                raise MixmediaError(f"{name} must be true or false, got {value!r}")
+            return value
+        if self.kind in ("float", "int"):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise MixmediaError(f"{name} must be a number, got {value!r}")
+            if self.kind == "int":
+                if float(value) != int(value):
+                    raise MixmediaError(f"{name} must be a whole number, got {value!r}")
+                value = int(value)
+            else:
+                value = float(value)
+                if not math.isfinite(value):
+                    raise MixmediaError(f"{name} must be finite, got {value!r}")
+            if (self.min is not None and value < self.min) or (self.max is not None and value > self.max):
+                raise MixmediaError(f"{name} = {value!r} is out of range [{self.min}, {self.max}]")
+            return value
+        if not isinstance(value, str):
+            raise MixmediaError(f"{name} must be a string, got {value!r}")
+        if self.kind == "choice" and value not in self.choices:
+            raise MixmediaError(f"{name} = {value!r} is not one of {', '.join(self.choices)}")
+        return value
+
+    def parse(self, text: str, where: str) -> Any:
+        """Parse a command-line ``key=value`` string, then check it."""
+        if self.kind == "bool":
+            lowered = text.strip().lower()
+            if lowered not in ("1", "0", "true", "false", "yes", "no", "on", "off"):
+                raise MixmediaError(f"{where}: parameter {self.name!r} must be true or false, got {text!r}")
+            return lowered in ("1", "true", "yes", "on")
+        if self.kind in ("float", "int"):
+            try:
+                number = float(text)
+            except ValueError:
+                raise MixmediaError(f"{where}: parameter {self.name!r} must be a number, got {text!r}") from None
+            return self.check(int(number) if self.kind == "int" and number.is_integer() else number, where)
+        return self.check(text, where)
+
+    def describe(self) -> str:
+        """A one-line summary for help texts: type, default, range and help."""
+        if self.kind == "choice":
+            domain = "{" + "|".join(self.choices) + "}"
+        elif self.kind in ("float", "int"):
+            domain = f"{self.kind} in [{self.min}, {self.max}]"
+        else:
+            domain = self.kind
+        unit = " (px at 1 MP, scaled with the image)" if self.length else ""
+        return f"{self.name}={self.default!r}  {domain}{unit}  {self.help}"
+
+    def json_schema(self) -> dict:
+        schema: dict[str, Any] = {"description": self.help, "default": self.default}
+        if self.kind == "choice":
+            schema["enum"] = list(self.choices)
+        elif self.kind in ("float", "int"):
+            schema["type"] = "number" if self.kind == "float" else "integer"
+            if self.min is not None:
+                schema["minimum"] = self.min
+            if self.max is not None:
+                schema["maximum"] = self.max
+        else:
+            schema["type"] = {"bool": "boolean", "string": "string"}[self.kind]
+        return schema
+
+
+def resolve(params: Sequence[Param], values: Mapping[str, Any], where: str) -> dict[str, Any]:
+    """Defaults filled in, every value checked; unknown names are an error listing the valid ones."""
+    known = {p.name: p for p in params}
+    unknown = sorted(set(values) - set(known))
+    if unknown:
+        valid = ", ".join(known) or "none"
+        raise MixmediaError(f"{where}: unknown parameter {unknown[0]!r} (valid: {valid})")
+    return {p.name: p.check(values[p.name], where) if p.name in values else p.default for p in params}
+
+
+def length_scale(shape: Sequence[int]) -> float:
+    """Factor from 1-MP reference pixels to pixels of an image of ``shape`` (H, W, ...)."""
+    return math.sqrt(shape[0] * shape[1] / REFERENCE_PIXELS)
+
+
+def scale_lengths(params: Sequence[Param], values: Mapping[str, Any], shape: Sequence[int]) -> dict[str, Any]:
+    """Convert every ``length`` parameter from 1-MP reference pixels to pixels of ``shape``."""
+    factor = length_scale(shape)
+    out = dict(values)
+    for p in params:
+        if p.length:
+            scaled = out[p.name] * factor
+            out[p.name] = max(1, round(scaled)) if p.kind == "int" else max(scaled, p.min or 0.0)
+    return out
