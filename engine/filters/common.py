@@ -34,3 +34,26 @@ def value_noise(shape: tuple[int, int], cell: float, rng: np.random.Generator) -
     grid = rng.random((gh, gw), dtype=np.float32)
     big = cv2.resize(grid, (int(gw * cell), int(gh * cell)), interpolation=cv2.INTER_CUBIC)
     return np.clip(big[:h, :w], 0.0, 1.0)
+
+
+def edge_preserving(rgb: np.ndarray, sigma_space: float, sigma_color: float) -> np.ndarray:
+    """Flatten regions, keep their edges: the domain-transform recursive filter, O(1) in ``sigma_space``.
+
+    ``sigma_color`` is in the units of the image (0.1 merges colours closer than about a tenth of the range).
+    """
+    return cv2.ximgproc.dtFilter(rgb, rgb, float(max(sigma_space, 0.5)), float(sigma_color), mode=cv2.ximgproc.DTF_RF, numIters=3)
+
+
+def dog_ink(grey: np.ndarray, sigma: float, *, threshold: float = 0.01, sharpness: float = 60.0) -> np.ndarray:
+    """Dark-line coverage in [0, 1] from an extended difference of Gaussians (Winnemöller's XDoG).
+
+    1 where ``grey`` is darker than its surroundings at scale ``sigma`` by more than ``threshold``,
+    with a tanh ramp of steepness ``sharpness`` instead of a hard cut.
+    """
+    band = gaussian(grey, sigma) - gaussian(grey, 1.6 * sigma)
+    return np.clip(np.tanh(sharpness * (-band - threshold)), 0.0, 1.0)
+
+
+def planes(rgb: np.ndarray) -> list[np.ndarray]:
+    """The three colour planes as contiguous H×W float32 arrays (numpy and OpenCV are fastest on these)."""
+    return [np.ascontiguousarray(rgb[..., c]) for c in range(3)]
