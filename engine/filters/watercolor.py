@@ -1,0 +1,74 @@
+"""Watercolour: soft flat washes whose pigment pools at their edges and settles into the paper grain.
+
+After Bousseau et al. 2006 ("Interactive watercolor rendering with temporal coherence and
+abstraction"), written from the paper: the photo is abstracted into washes (an edge-preserving
+smoothing and a median), lightened towards the paper because a wash is transparent, then its
+pigment density ``d`` is varied by three textures and applied with the paper's darkening model
+``C' = C − (C − C²)(d − 1)``: paper grain (granulation), low-frequency turbulence (uneven flow)
+and edge darkening (pigment carried to the border of a wet region as it dries).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from ..params import Param
+from .common import edge_preserving, gaussian, luma, value_noise
+from .registry import register
+
+
+@register(
+    "watercolor",
+    label="Watercolour",
+    help="Transparent flat washes with darkened edges, pigment granulation and paper grain.",
+    params=[
+        Param("wash", "float", 24.0, "size of the flat washes (smoothing extent)", min=1.0, max=400.0, length=True),
+        Param("merge", "float", 0.25, "colour difference merged into one wash", min=0.01, max=1.0),
+        Param("granulation", "float", 1.0, "pigment settling into the paper grain", min=0.0, max=2.0),
+        Param("grain", "float", 2.0, "size of the paper grain", min=0.5, max=32.0, length=True),
+        Param("turbulence", "float", 0.35, "uneven pigment flow inside a wash", min=0.0, max=2.0),
+        Param("edge_darkening", "float", 2.0, "pigment pooled along the edges of washes", min=0.0, max=4.0),
+        Param("transparency", "float", 0.2, "how much the white paper lightens the washes", min=0.0, max=0.8),
+        Param("seed", "int", 0, "random seed of the paper and flow textures", min=0, max=2**31 - 1),
+    ],
+)
+def watercolor(rgb, *, wash, merge, granulation, grain, turbulence, edge_darkening, transparency, seed):
+    washes = abstract(rgb, wash, merge)
+    washes += transparency * (1.0 - washes)
+    rng = np.random.default_rng(seed)
+    density = 1.0 + granulation * paper(rgb.shape[:2], grain, rng)
+    density += turbulence * flow(rgb.shape[:2], wash, rng)
+    density += edge_darkening * wash_edges(washes, grain)
+    return washes - (washes - washes * washes) * (density - 1.0)[..., None]
+
+
+def abstract(rgb: np.ndarray, wash: float, merge: float) -> np.ndarray:
+    """Flat washes: domain-transform smoothing, then a median to round off what is left of fine detail."""
+    flat = edge_preserving(rgb, wash, merge)
+    return cv2.medianBlur(flat, 5) if min(rgb.shape[:2]) >= 5 else flat
+
+
+def paper(shape, grain: float, rng) -> np.ndarray:
+    """Zero-mean paper relief: two octaves of fine value noise plus a touch of white noise."""
+    fine = value_noise(shape, grain, rng) + 0.5 * value_noise(shape, 2.5 * grain, rng)
+    speckle = gaussian(rng.random(shape, dtype=np.float32), 0.5)
+    return (fine + 0.5 * speckle) / 2.0 - 0.5
+
+
+def flow(shape, wash: float, rng) -> np.ndarray:
+    """Zero-mean turbulence: low-frequency value noise at the scale of a few washes."""
+    return value_noise(shape, 4 * wash, rng) + 0.5 * value_noise(shape, 1.5 * wash, rng) - 0.75
+
+
+def wash_edges(washes: np.ndarray, grain: float) -> np.ndarray:
+    """Edge darkening in [0, 1]: the gradient of the washes, normalised by its high percentile, on the dark side."""
+    grey = luma(washes)
+    smooth = gaussian(grey, grain)
+    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3)
+    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3)
+    magnitude = cv2.magnitude(gx, gy)
+    scale = float(np.percentile(magnitude[::4, ::4], 99)) + 1e-4
+    # pigment pools on the darker side of a border: where the pixel is darker than its neighbourhood
+    darker = np.clip((gaussian(grey, 2 * grain) - grey) * 40.0 + 0.5, 0.0, 1.0)
+    return np.clip(magnitude / scale, 0.0, 1.0) * darker
