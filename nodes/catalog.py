@@ -1,0 +1,129 @@
+"""The built-in node types: one declaration each, a thin call into the engine.
+
+One filter node type per registered filter (``filter.<name>``) is generated from the filter
+registry, so a filter added to ``engine/filters`` is a node with no code here.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+
+import numpy as np
+
+from .. import engine
+from ..engine import filters
+from ..engine.errors import MixmediaError
+from ..engine.params import Param, scale_lengths
+from .registry import NodeType, Socket, declare, register
+from .sockets import DETAIL, IMAGE, LEVELS, MASK, LevelMap
+
+FILTER_PREFIX = "filter."
+
+
+def image_key(rgb: np.ndarray) -> str:
+    """Cache fingerprint of an in-memory image: its shape and a hash of its pixels."""
+    return f"{rgb.shape}:{hashlib.blake2b(np.ascontiguousarray(rgb).data, digest_size=16).hexdigest()}"
+
+
+def _input_fingerprint(params, context) -> str:
+    path = params["path"]
+    if not path:
+        return context.image_key
+    try:
+        stat = os.stat(path)
+    except OSError:
+        return f"{path}:missing"
+    return f"{os.path.abspath(path)}:{stat.st_size}:{stat.st_mtime_ns}"
+
+
+@declare("image_input", "Image", "Input", "The photo: a file, or the image the run is given (path left empty).",
+         outputs=[Socket("image", IMAGE)],
+         params=[Param("path", "string", "", "image file to read; empty = the image given to the render")],
+         fingerprint=_input_fingerprint)
+def image_input(inputs, params, context):
+    if params["path"]:
+        return {"image": engine.read(params["path"]).rgb}
+    if context.image is None:
+        raise MixmediaError("Image node: no path is set and the render was given no image")
+    return {"image": context.image}
+
+
+@declare("detail_map", "Detail Map", "Segment", "How much local detail each pixel has: Σ |Laplacian pyramid levels|.",
+         inputs=[Socket("image", IMAGE)], outputs=[Socket("detail", DETAIL)],
+         params=[Param("levels", "int", 4, "Laplacian pyramid levels summed", min=1, max=10)])
+def detail_map(inputs, params, context):
+    return {"detail": engine.detail_map(inputs["image"], params["levels"])}
+
+
+@declare("cluster", "Cluster", "Segment", "Split the detail map into levels with a 1-D Gaussian mixture, low detail first.",
+         inputs=[Socket("detail", DETAIL)], outputs=[Socket("levels", LEVELS)],
+         params=[Param("count", "int", 3, "number of detail levels", min=1, max=8),
+                 Param("seed", "int", 0, "seed of the subsample the mixture is fitted on", min=0, max=2**31 - 1)])
+def cluster(inputs, params, context):
+    labels = engine.cluster(inputs["detail"], params["count"], seed=params["seed"])
+    return {"levels": LevelMap(labels, params["count"])}
+
+
+CLOSE_PARAMS = (
+    Param("radius", "int", 12, "disk radius of the closing (the paper: 5 px on a 0.17 MP image)", min=0, max=200, length=True),
+    Param("pixel_lengths", "bool", False, "take the radius in pixels of this image instead of scaling it with the image size"),
+)
+
+
+@declare("close", "Close", "Segment", "Morphological closing of each level, recursively, so regions are paintable shapes.",
+         inputs=[Socket("levels", LEVELS)], outputs=[Socket("levels", LEVELS)], params=CLOSE_PARAMS)
+def close(inputs, params, context):
+    levels = inputs["levels"]
+    if not params["pixel_lengths"]:
+        params = scale_lengths(CLOSE_PARAMS, params, levels.labels.shape)
+    return {"levels": LevelMap(engine.close_levels(levels.labels, levels.count, params["radius"]), levels.count, levels.face_level)}
+
+
+@declare("level_mask", "Level Mask", "Segment", "The region of one level (or of it and every level above), as a mask.",
+         inputs=[Socket("levels", LEVELS)], outputs=[Socket("mask", MASK)],
+         params=[Param("level", "int", 1, "level number, 0 = lowest detail", min=0, max=15),
+                 Param("mode", "choice", "at_or_above", "this level only, or this level and all above it", choices=("at_or_above", "equal"))])
+def level_mask(inputs, params, context):
+    labels = inputs["levels"].labels
+    mask = labels >= params["level"] if params["mode"] == "at_or_above" else labels == params["level"]
+    return {"mask": mask}
+
+
+@declare("poisson_fuse", "Poisson Fuse", "Fuse", "Fuse the source into the base over the mask in the gradient domain (one stage).",
+         inputs=[Socket("base", IMAGE), Socket("source", IMAGE), Socket("mask", MASK)], outputs=[Socket("image", IMAGE)])
+def poisson_fuse(inputs, params, context):
+    return {"image": engine.fuse(inputs["base"], inputs["source"], inputs["mask"])}
+
+
+@declare("color_mix", "Color Mix", "Color", "Keep the filtered luminance; take colour from the filter (1) or the photo (0), in lαβ.",
+         inputs=[Socket("filtered", IMAGE), Socket("original", IMAGE)], outputs=[Socket("image", IMAGE)],
+         params=[Param("alpha", "float", 0.5, "colour from the filters (1) or from the photo (0)", min=0.0, max=1.0)])
+def color_mix(inputs, params, context):
+    return {"image": engine.color_mix(inputs["filtered"], inputs["original"], params["alpha"])}
+
+
+@declare("output", "Output", "Output", "The result of the graph; in Blender, the image it is written to.",
+         inputs=[Socket("image", IMAGE)],
+         params=[Param("name", "string", "Mixed Media", "name of the Blender image the result is written to")],
+         tags=["output"])
+def output(inputs, params, context):
+    return {}
+
+
+def _filter_node(spec: filters.FilterSpec) -> NodeType:
+    params = spec.params
+    if any(p.length for p in params):
+        params += (Param("pixel_lengths", "bool", False, "take lengths in pixels of this image instead of scaling them with the image size"),)
+
+    def run(inputs, values, context):
+        values = dict(values)
+        pinned = values.pop("pixel_lengths", False)
+        return {"image": filters.apply(spec.name, inputs["image"], values, pixel_lengths=pinned)}
+
+    return NodeType(FILTER_PREFIX + spec.name, spec.label, "Filter", spec.help, run,
+                    (Socket("image", IMAGE),), (Socket("image", IMAGE),), params, tags=frozenset({"filter"}))
+
+
+for _spec in filters.FILTERS.values():
+    register(_filter_node(_spec))

@@ -1,0 +1,247 @@
+"""The ``mixmedia`` command line: render, presets, nodes, filters, filter, demo.
+
+Every help text about nodes, filters and parameters is generated from their declarations.
+A user error prints one line, ``mixmedia: error: …``, and exits with status 2; no output file is
+left behind (outputs are written atomically, and only once the whole render has succeeded).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .. import engine
+from ..engine import filters
+from ..engine.errors import MixmediaError
+from ..engine.imageio import Picture, same_file
+from . import presets
+from .executor import Executor
+from .graph import Graph
+from .preview import to_picture
+from .registry import CATEGORIES, NODE_TYPES
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not hasattr(args, "command"):
+        parser.print_help()
+        return 2
+    try:
+        return args.command(args) or 0
+    except MixmediaError as error:
+        print(f"mixmedia: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("mixmedia: interrupted; nothing was written", file=sys.stderr)
+        return 130
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="mixmedia", description="Mixed-media painting: one artistic filter per detail level, fused in the gradient domain.")
+    commands = parser.add_subparsers(metavar="COMMAND")
+
+    render = commands.add_parser("render", help="render a photo with a preset", description="Render a photo as a mixed-media painting.")
+    render.add_argument("input", help="photo (PNG, JPEG or TIFF; 8 or 16 bit; grey, RGB or RGBA)")
+    render.add_argument("-o", "--output", required=True, help="output image (.png, .jpg, .tif); never the input")
+    add_graph_options(render)
+    render.add_argument("--stages", metavar="DIR", help="also write every stage as a picture into DIR")
+    render.add_argument("--max-size", type=int, metavar="PX", help="work on a copy whose long side is at most PX pixels")
+    render.add_argument("--bits", type=int, choices=(8, 16), help="output bit depth (default: the input's)")
+    render.set_defaults(command=cmd_render)
+
+    demo = commands.add_parser("demo", help="render the default preset on a photo that ships with scikit-learn")
+    demo.add_argument("-o", "--output-dir", required=True, metavar="DIR", help="folder for the photo, the rendering and its stages")
+    demo.set_defaults(command=cmd_demo)
+
+    commands.add_parser("presets", help="list the bundled presets").set_defaults(command=cmd_presets)
+    commands.add_parser("nodes", help="list the node types and their parameters").set_defaults(command=cmd_nodes)
+    commands.add_parser("filters", help="list the filters and their parameters").set_defaults(command=cmd_filters)
+
+    one = commands.add_parser("filter", help="apply one filter to a whole image",
+                              description="Apply one filter to a whole image. Filters: " + ", ".join(sorted(filters.FILTERS)))
+    one.add_argument("name", help="filter name (see `mixmedia filters`)")
+    one.add_argument("input")
+    one.add_argument("-o", "--output", required=True)
+    one.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a filter parameter; repeatable")
+    one.add_argument("--pixel-lengths", action="store_true", help="take lengths in pixels instead of scaling them with the image size")
+    one.set_defaults(command=cmd_filter)
+    return parser
+
+
+def add_graph_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--preset", metavar="NAME|FILE.json", help=f"bundled preset name or preset file (default: {presets.DEFAULT_PRESET})")
+    parser.add_argument("--levels", type=int, metavar="N", help="number of detail levels of a standard graph (default 3)")
+    parser.add_argument("--filters", metavar="A,B,…", help="one filter per level, low detail first ('none' leaves the photo)")
+
+
+def graph_from_args(args) -> Graph:
+    """The preset, or the standard graph that --levels/--filters describe."""
+    if args.levels is None and args.filters is None:
+        return presets.load_preset(args.preset or presets.DEFAULT_PRESET)
+    if args.preset:
+        raise MixmediaError("--levels and --filters build a standard graph; they cannot be combined with --preset")
+    names = [n.strip() for n in args.filters.split(",")] if args.filters else None
+    if args.levels is not None and not 1 <= args.levels <= 8:
+        raise MixmediaError(f"--levels must be between 1 and 8, got {args.levels}")
+    if names is not None and args.levels is not None and len(names) != args.levels:
+        raise MixmediaError(f"--filters names {len(names)} filters but --levels is {args.levels}")
+    return presets.standard_graph(names or presets.default_filters(args.levels))
+
+
+def cmd_render(args) -> int:
+    graph = graph_from_args(args)
+    if same_file(args.input, args.output):
+        raise MixmediaError(f"{args.output}: refusing to overwrite the input image")
+    check_output_path(args.output)
+    picture = engine.read(args.input)
+    result, rgb = render(graph, picture, args.max_size)
+    engine.write(args.output, Picture(result.output, resize_alpha(picture.alpha, rgb.shape), picture.grey, picture.bits), args.bits)
+    if args.stages:
+        write_stages(graph, result, Path(args.stages))
+    print(args.output)
+    return 0
+
+
+def render(graph: Graph, picture: Picture, max_size: int | None = None):
+    rgb = downscale(picture.rgb, max_size) if max_size else picture.rgb
+    with ProgressBar(graph) as bar:
+        result = Executor().run(graph, rgb, bar.update)
+    return result, rgb
+
+
+def check_output_path(path: str) -> None:
+    target = Path(path)
+    if target.suffix.lower() not in engine.imageio.EXTENSIONS:
+        raise MixmediaError(f"{path}: unknown output format {target.suffix!r} (use .png, .jpg or .tif)")
+    if not target.parent.is_dir():
+        raise MixmediaError(f"{path}: the folder {target.parent} does not exist")
+
+
+def downscale(rgb: np.ndarray, max_size: int) -> np.ndarray:
+    if max_size < engine.imageio.MIN_SIDE:
+        raise MixmediaError(f"--max-size must be at least {engine.imageio.MIN_SIDE}, got {max_size}")
+    h, w = rgb.shape[:2]
+    scale = max_size / max(h, w)
+    if scale >= 1:
+        return rgb
+    size = (max(1, round(w * scale)), max(1, round(h * scale)))
+    return engine.imageio.check_image(cv2.resize(rgb, size, interpolation=cv2.INTER_AREA), "downscaled image")
+
+
+def resize_alpha(alpha, shape):
+    if alpha is None or alpha.shape == shape[:2]:
+        return alpha
+    return cv2.resize(alpha, (shape[1], shape[0]), interpolation=cv2.INTER_AREA)
+
+
+def write_stages(graph: Graph, result, folder: Path) -> list[Path]:
+    """Every node's every output as ``NN-node-output.png`` in ``folder``, in evaluation order."""
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for index, node_id in enumerate(graph.order()):
+        node_type = NODE_TYPES[graph.nodes[node_id].type]
+        for socket in node_type.outputs:
+            path = folder / f"{index:02d}-{node_id}-{socket.name}.png"
+            engine.write(path, Picture(to_picture(socket.type, result.results[node_id][socket.name])))
+            written.append(path)
+    return written
+
+
+class ProgressBar:
+    """The executor's progress callback as a terminal bar (tqdm; silent when stderr is no terminal)."""
+
+    def __init__(self, graph: Graph):
+        from tqdm import tqdm
+
+        self._bar = tqdm(total=len(graph.nodes), unit="node", file=sys.stderr, disable=None, leave=False)
+        self._labels = {n.id: NODE_TYPES[n.type].label for n in graph.nodes.values()}
+
+    def update(self, done: int, total: int, node_id: str) -> None:
+        self._bar.n = done
+        self._bar.set_description(self._labels.get(node_id, "done"))
+        self._bar.refresh()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._bar.close()
+
+
+def cmd_demo(args) -> int:
+    from sklearn.datasets import load_sample_image
+
+    folder = Path(args.output_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    photo = Picture((load_sample_image("china.jpg") / 255.0).astype(np.float32))
+    graph = presets.load_preset(presets.DEFAULT_PRESET)
+    result, _ = render(graph, photo)
+    photo_path = engine.write(folder / "photo.png", photo)
+    render_path = engine.write(folder / "render.png", Picture(result.output))
+    stages = write_stages(graph, result, folder / "stages")
+    print(f"photo:     {photo_path}\nrendering: {render_path}\nstages:    {stages[0].parent}/ ({len(stages)} pictures)")
+    return 0
+
+
+def cmd_presets(args) -> int:
+    for name in presets.preset_names():
+        graph = presets.load_preset(name)
+        print(f"{name:16s} {graph.description}")
+    return 0
+
+
+def cmd_nodes(args) -> int:
+    for category in CATEGORIES:
+        for node_type in (t for t in NODE_TYPES.values() if t.category == category):
+            print(f"{node_type.id}  [{category}] {node_type.label}: {node_type.help}")
+            for socket in node_type.inputs:
+                optional = "" if socket.required else ", optional"
+                print(f"    in  {socket.name} ({socket.type.name}{optional})")
+            for socket in node_type.outputs:
+                print(f"    out {socket.name} ({socket.type.name})")
+            for param in node_type.params:
+                print(f"    {param.describe()}")
+    return 0
+
+
+def cmd_filters(args) -> int:
+    for spec in sorted(filters.FILTERS.values(), key=lambda s: s.name):
+        print(f"{spec.name}  {spec.label}: {spec.help}")
+        for param in spec.params:
+            print(f"    {param.describe()}")
+    return 0
+
+
+def cmd_filter(args) -> int:
+    spec = filters.get(args.name)
+    values = parse_settings(args.set, spec.params, f"filter {spec.name!r}")
+    if same_file(args.input, args.output):
+        raise MixmediaError(f"{args.output}: refusing to overwrite the input image")
+    check_output_path(args.output)
+    picture = engine.read(args.input)
+    out = filters.apply(spec.name, picture.rgb, values, pixel_lengths=args.pixel_lengths)
+    engine.write(args.output, Picture(out, picture.alpha, picture.grey, picture.bits))
+    print(args.output)
+    return 0
+
+
+def parse_settings(settings: list[str], params, where: str) -> dict:
+    known = {p.name: p for p in params}
+    values = {}
+    for setting in settings:
+        key, sep, text = setting.partition("=")
+        if not sep:
+            raise MixmediaError(f"{where}: --set expects KEY=VALUE, got {setting!r}")
+        if key not in known:
+            raise MixmediaError(f"{where}: unknown parameter {key!r} (valid: {', '.join(known) or 'none'})")
+        values[key] = known[key].parse(text, where)
+    return values
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,84 @@
+"""Runs a graph in topological order, caching each node's outputs by its signature.
+
+A node's signature hashes its type, its parameter values, any outside fingerprint it declares
+(a file's size and mtime, the bound image's pixels) and — recursively — the signatures of the
+nodes feeding it, with the output name. Nothing large is hashed twice: a change upstream changes
+every signature below it, so after a parameter change only what lies downstream re-runs.
+The cache holds the outputs of the last run (kept by reference; nodes never modify inputs).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from ..engine.errors import MixmediaError
+from .catalog import image_key
+from .graph import Graph
+from .registry import NODE_TYPES, RunContext
+
+#: progress(done, total, node_id): called before each node runs and once at the end (node_id "").
+Progress = Callable[[int, int, str], None]
+
+
+@dataclass
+class RunResult:
+    output: np.ndarray  # the Output node's image
+    results: dict[str, dict[str, Any]]  # node id -> {output name: value}
+    ran: list[str]  # node ids evaluated in this run (the rest came from the cache)
+    seconds: dict[str, float] = field(default_factory=dict)
+
+
+class Executor:
+    def __init__(self) -> None:
+        self._cache: dict[str, dict[str, Any]] = {}
+        self.evaluations: Counter[str] = Counter()  # node id -> times its run function was called
+
+    def run(self, graph: Graph, image: np.ndarray | None = None, progress: Progress | None = None) -> RunResult:
+        """Evaluate ``graph`` with ``image`` bound to its Image nodes that have no path."""
+        graph.validate()
+        context = RunContext(image, image_key(image) if image is not None else "")
+        order = graph.order()
+        signatures: dict[str, str] = {}
+        results: dict[str, dict[str, Any]] = {}
+        cache: dict[str, dict[str, Any]] = {}
+        ran, seconds = [], {}
+        for done, node_id in enumerate(order):
+            if progress:
+                progress(done, len(order), node_id)
+            node = graph.nodes[node_id]
+            node_type = NODE_TYPES[node.type]
+            params = graph.resolved_params(node_id)
+            signature = _signature(node.type, params, node_type.fingerprint(params, context) if node_type.fingerprint else "",
+                                   {name: (signatures[src], out) for name, (src, out) in node.inputs.items()})
+            signatures[node_id] = signature
+            outputs = self._cache.get(signature)
+            if outputs is None:
+                inputs = {name: results[src][out] for name, (src, out) in node.inputs.items()}
+                start = time.perf_counter()
+                try:
+                    outputs = node_type.run(inputs, params, context)
+                except MixmediaError as error:
+                    raise MixmediaError(f"node {node_id!r} ({node_type.label}): {error}") from None
+                seconds[node_id] = time.perf_counter() - start
+                self.evaluations[node_id] += 1
+                ran.append(node_id)
+            cache[signature] = outputs
+            results[node_id] = outputs
+        self._cache = cache
+        if progress:
+            progress(len(order), len(order), "")
+        out = graph.output_node()
+        source, name = out.inputs["image"]
+        return RunResult(results[source][name], results, ran, seconds)
+
+
+def _signature(node_type: str, params: dict, fingerprint: str, inputs: dict) -> str:
+    text = json.dumps([node_type, params, fingerprint, sorted(inputs.items())], sort_keys=True, default=str)
+    return hashlib.sha1(text.encode()).hexdigest()

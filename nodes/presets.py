@@ -1,0 +1,73 @@
+"""The standard mixed-media graph and the presets bundled in ``nodes/presets/``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+from ..engine import filters
+from ..engine.errors import MixmediaError
+from . import graph as graphs
+from .catalog import FILTER_PREFIX
+from .graph import Graph
+
+PRESET_DIR = Path(__file__).with_name("presets")
+#: The paper's default look, low → high detail: oil paint, watercolour, coloured pencil.
+DEFAULT_FILTERS = ("oil", "watercolor", "pencil")
+NO_FILTER = "none"
+DEFAULT_PRESET = "default"
+
+
+def default_filters(levels: int) -> list[str]:
+    """DEFAULT_FILTERS spread over ``levels`` levels, low detail first."""
+    if levels == 1:
+        return [DEFAULT_FILTERS[0]]
+    last = len(DEFAULT_FILTERS) - 1
+    return [DEFAULT_FILTERS[round(i * last / (levels - 1))] for i in range(levels)]
+
+
+def standard_graph(filter_names: Sequence[str] = DEFAULT_FILTERS, *, alpha: float = 0.5, name: str = "", description: str = "") -> Graph:
+    """Photo → detail map → cluster → close; one filter per level; staged Poisson fusion; colour mix.
+
+    ``filter_names[k]`` paints level k (0 = lowest detail); ``"none"`` leaves the photo there.
+    """
+    if not filter_names:
+        raise MixmediaError("a graph needs at least one level")
+    for filter_name in filter_names:
+        if filter_name != NO_FILTER:
+            filters.get(filter_name)
+    n = len(filter_names)
+    g = Graph(name=name or "-".join(filter_names), description=description or f"{n} detail levels, low to high: {', '.join(filter_names)}")
+    g.add("photo", "image_input", location=(0, 0))
+    g.add("detail", "detail_map", location=(200, 200), image="photo.image")
+    g.add("cluster", "cluster", {"count": n}, location=(400, 200), detail="detail.detail")
+    g.add("close", "close", location=(600, 200), levels="cluster.levels")
+    painted = []
+    for k, filter_name in enumerate(filter_names):
+        if filter_name == NO_FILTER:
+            painted.append("photo.image")
+        else:
+            g.add(f"paint{k}", FILTER_PREFIX + filter_name, location=(400, -200 * k - 100), image="photo.image")
+            painted.append(f"paint{k}.image")
+    result = painted[0]
+    for k in range(1, n):
+        g.add(f"mask{k}", "level_mask", {"level": k}, location=(800, 200 - 200 * k), levels="close.levels")
+        g.add(f"fuse{k}", "poisson_fuse", location=(1000, -200 * k), base=result, source=painted[k], mask=f"mask{k}.mask")
+        result = f"fuse{k}.image"
+    g.add("color", "color_mix", {"alpha": alpha}, location=(1200, 0), filtered=result, original="photo.image")
+    g.add("output", "output", location=(1400, 0), image="color.image")
+    return g
+
+
+def preset_names() -> list[str]:
+    return sorted(p.stem for p in PRESET_DIR.glob("*.json"))
+
+
+def load_preset(name_or_path: str) -> Graph:
+    """A bundled preset by name, or a preset file by path."""
+    if name_or_path.endswith(".json") or "/" in name_or_path or Path(name_or_path).is_file():
+        return graphs.load(name_or_path)
+    path = PRESET_DIR / f"{name_or_path}.json"
+    if not path.is_file():
+        raise MixmediaError(f"unknown preset {name_or_path!r} (bundled: {', '.join(preset_names())}; or give a .json file)")
+    return graphs.load(path)

@@ -1,0 +1,93 @@
+"""Node types, each declared once: sockets, parameters with type, default, range and help, and a run function.
+
+The JSON preset schema, preset validation, ``mixmedia nodes`` and the Blender node classes are
+all generated from these declarations (:data:`NODE_TYPES`); a node type registered here appears
+everywhere with no further code.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping, Sequence
+
+from ..engine.errors import MixmediaError
+from ..engine.params import Param
+from .sockets import SocketType
+
+
+@dataclass(frozen=True)
+class Socket:
+    name: str
+    type: SocketType
+    help: str = ""
+    required: bool = True
+
+
+@dataclass
+class RunContext:
+    """What a run gives every node besides its inputs: the image bound to the graph's input."""
+
+    image: Any = None  # float32 H×W×3 or None
+    image_key: str = ""  # fingerprint of ``image`` for the cache
+
+
+@dataclass(frozen=True)
+class NodeType:
+    """``run(inputs, params, context) -> {output name: value}``; it must never modify its inputs.
+
+    ``fingerprint(params, context) -> str`` is for nodes whose output depends on something outside
+    the graph (a file, the bound image); it enters the cache key.
+    """
+
+    id: str
+    label: str
+    category: str
+    help: str
+    run: Callable[[Mapping[str, Any], Mapping[str, Any], RunContext], dict[str, Any]]
+    inputs: tuple[Socket, ...] = ()
+    outputs: tuple[Socket, ...] = ()
+    params: tuple[Param, ...] = ()
+    fingerprint: Callable[[Mapping[str, Any], RunContext], str] | None = None
+    tags: frozenset[str] = field(default_factory=frozenset)
+
+    def input(self, name: str) -> Socket | None:
+        return next((s for s in self.inputs if s.name == name), None)
+
+    def output(self, name: str) -> Socket | None:
+        return next((s for s in self.outputs if s.name == name), None)
+
+
+NODE_TYPES: dict[str, NodeType] = {}
+CATEGORIES = ("Input", "Segment", "Portrait", "Filter", "Fuse", "Color", "Output")
+
+
+def register(node_type: NodeType) -> NodeType:
+    if node_type.id in NODE_TYPES:
+        raise RuntimeError(f"node type {node_type.id!r} registered twice")
+    if node_type.category not in CATEGORIES:
+        raise RuntimeError(f"node type {node_type.id!r}: unknown category {node_type.category!r}")
+    NODE_TYPES[node_type.id] = node_type
+    return node_type
+
+
+def unregister(node_type_id: str) -> None:
+    NODE_TYPES.pop(node_type_id, None)
+
+
+def get(node_type_id: str, where: str = "") -> NodeType:
+    try:
+        return NODE_TYPES[node_type_id]
+    except KeyError:
+        prefix = f"{where}: " if where else ""
+        raise MixmediaError(f"{prefix}unknown node type {node_type_id!r} (see `mixmedia nodes`)") from None
+
+
+def declare(id: str, label: str, category: str, help: str, *, inputs: Sequence[Socket] = (), outputs: Sequence[Socket] = (),
+            params: Sequence[Param] = (), fingerprint=None, tags: Sequence[str] = ()):
+    """Decorator form of :func:`register` for a run function."""
+
+    def decorate(run):
+        register(NodeType(id, label, category, help, run, tuple(inputs), tuple(outputs), tuple(params), fingerprint, frozenset(tags)))
+        return run
+
+    return decorate
