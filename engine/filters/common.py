@@ -57,3 +57,42 @@ def dog_ink(grey: np.ndarray, sigma: float, *, threshold: float = 0.01, sharpnes
 def planes(rgb: np.ndarray) -> list[np.ndarray]:
     """The three colour planes as contiguous H×W float32 arrays (numpy and OpenCV are fastest on these)."""
     return [np.ascontiguousarray(rgb[..., c]) for c in range(3)]
+
+
+def line_blurs(plane: np.ndarray, length: int) -> list[np.ndarray]:
+    """Means along lines of ``length`` px at 0°, 45°, 90° and 135° anticlockwise on screen (0° runs along x)."""
+    length = max(1, int(length))
+    diagonal = np.eye(length, dtype=np.float32) / length  # runs down-right: 135° on screen
+    return [
+        cv2.blur(plane, (length, 1), borderType=cv2.BORDER_REFLECT),
+        cv2.filter2D(plane, -1, diagonal[::-1].copy(), borderType=cv2.BORDER_REFLECT),
+        cv2.blur(plane, (1, length), borderType=cv2.BORDER_REFLECT),
+        cv2.filter2D(plane, -1, diagonal, borderType=cv2.BORDER_REFLECT),
+    ]
+
+
+def edge_tangent(grey: np.ndarray, sigma: float) -> np.ndarray:
+    """Angle in [0, π) of the edges' direction (anticlockwise on screen), from the structure tensor smoothed by ``sigma``.
+
+    Where the image has no edges to follow, the direction falls back to the 45° diagonal.
+    """
+    gx = cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3)
+    gy = cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3)
+    jxx, jyy, jxy = gaussian(gx * gx, sigma), gaussian(gy * gy, sigma), gaussian(gx * gy, sigma)
+    bias = 0.1 * float(np.median(jxx + jyy)) + 1e-6  # a weak 45° edge field everywhere
+    jxx, jyy, jxy = jxx + bias, jyy + bias, jxy + bias
+    gradient = 0.5 * np.arctan2(2 * jxy, jxx - jyy)  # in image coordinates, y down
+    return (np.pi / 2 - gradient) % np.pi  # the tangent, anticlockwise with y up
+
+
+def streaks(tangent: np.ndarray, length: float, cell: float, rng: np.random.Generator) -> np.ndarray:
+    """Zero-mean bristle streaks in about [−0.5, 0.5]: fine noise smeared ``length`` px along ``tangent``.
+
+    The direction is quantised to 0°, 45°, 90°, 135°; each pixel takes the streaks of its own direction.
+    """
+    noise = value_noise(tangent.shape, max(1.0, cell), rng) - 0.5
+    orientation = np.round(tangent / (np.pi / 4)).astype(np.int32) % 4
+    out = np.zeros_like(noise)
+    for k, smeared in enumerate(line_blurs(noise, max(3, int(round(length)) | 1))):
+        out = np.where(orientation == k, smeared, out)
+    return out * 2.5

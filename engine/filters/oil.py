@@ -5,7 +5,7 @@ luminance bins over the window; the output is ``Σ w_k mean_k / Σ w_k`` with ``
 Because ``mean_k = S_k / count_k`` this is ``Σ c_k^(e−1) S_k / Σ c_k^e``, one pass over the bins,
 each bin a few O(1) box filters. The window is a box applied twice (a tent of radius ``radius``),
 which rounds the strokes that a square window would leave.
-A bristle relief (streaks of noise smeared along the image's edges) gives the strokes some body.
+A bristle relief (streaks of noise smeared along the painted image's edges) gives the strokes some body.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from ..params import Param
-from .common import box, gaussian, luma, planes, value_noise
+from .common import box, edge_tangent, luma, planes, streaks
 from .registry import register
 
 
@@ -33,7 +33,9 @@ from .registry import register
 def oil_paint(rgb: np.ndarray, *, radius: float, exponent: int, levels: int, relief: float, seed: int) -> np.ndarray:
     painted = dominant_colour(rgb, radius, exponent, levels)
     if relief > 0:
-        painted *= 1.0 + relief * bristles(luma(painted), radius, seed)[..., None]
+        tangent = edge_tangent(luma(painted), max(1.0, 2 * radius))
+        texture = streaks(tangent, 2 * radius, radius / 4, np.random.default_rng(seed))
+        painted *= 1.0 + relief * texture[..., None]
     return painted
 
 
@@ -57,39 +59,3 @@ def dominant_colour(rgb: np.ndarray, radius: float, exponent: int, levels: int) 
         denominator += weight * count
     np.maximum(denominator, np.finfo(np.float32).tiny, out=denominator)
     return np.dstack([n / denominator for n in numerator])
-
-
-def bristles(grey: np.ndarray, radius: float, seed: int) -> np.ndarray:
-    """A zero-mean relief in about [−0.5, 0.5]: fine noise smeared along the local edge direction.
-
-    The edge direction is quantised to 4 orientations; each orientation's streaks are a line blur of
-    the noise, and every pixel picks the one whose direction matches its edges (the structure tensor).
-    """
-    rng = np.random.default_rng(seed)
-    noise = value_noise(grey.shape, max(1.0, radius / 4), rng) - 0.5
-    length = max(3, int(round(2 * radius)) | 1)
-    gx = cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3)
-    gy = cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3)
-    sigma = max(1.0, 2 * radius)
-    jxx, jyy, jxy = gaussian(gx * gx, sigma), gaussian(gy * gy, sigma), gaussian(gx * gy, sigma)
-    # where the photo has no edges to follow, strokes fall back to one diagonal, as a painter's would
-    bias = 0.5 * float(np.median(jxx + jyy)) + 1e-6
-    jxx, jyy, jxy = jxx + bias, jyy + bias, jxy - bias
-    # angle of the edge tangent (perpendicular to the dominant gradient), in [0, pi)
-    tangent = (0.5 * np.arctan2(2 * jxy, jxx - jyy) + np.pi / 2) % np.pi
-    orientation = np.round(tangent / (np.pi / 4)).astype(np.int32) % 4
-    relief = np.zeros_like(grey)
-    for k, streaks in enumerate(line_blurs(noise, length)):
-        relief = np.where(orientation == k, streaks, relief)
-    return relief * 2.5
-
-
-def line_blurs(plane: np.ndarray, length: int) -> list[np.ndarray]:
-    """Mean along lines of ``length`` px at 0°, 45°, 90° and 135° (0° runs along x)."""
-    eye = np.eye(length, dtype=np.float32) / length
-    return [
-        cv2.blur(plane, (length, 1), borderType=cv2.BORDER_REFLECT),
-        cv2.filter2D(plane, -1, eye[::-1].copy(), borderType=cv2.BORDER_REFLECT),
-        cv2.blur(plane, (1, length), borderType=cv2.BORDER_REFLECT),
-        cv2.filter2D(plane, -1, eye, borderType=cv2.BORDER_REFLECT),
-    ]
