@@ -96,3 +96,20 @@ def streaks(tangent: np.ndarray, length: float, cell: float, rng: np.random.Gene
     for k, smeared in enumerate(line_blurs(noise, max(3, int(round(length)) | 1))):
         out = np.where(orientation == k, smeared, out)
     return out * 2.5
+
+
+def relative_darkening(grey: np.ndarray, small: float, large: float) -> np.ndarray:
+    """How much darker a blur of ``grey`` at sigma ``small`` is than one at ``large``: max(0, 1 − ratio)."""
+    ratio = (gaussian(grey, small) + 1e-3) / (gaussian(grey, large) + 1e-3)
+    return np.maximum(1.0 - ratio, 0.0)
+
+
+def black_ramp(darkening: np.ndarray, black: float) -> np.ndarray:
+    """``darkening`` mapped to ink in [0, 1], full ink for the top fraction ``black`` of the darkened pixels.
+
+    The ramp is set from the data, as GEGL's photocopy and cartoon do (a quantile on a subsample).
+    """
+    sample = darkening[::2, ::2]
+    sample = sample[sample > 0]
+    ramp = float(np.quantile(sample, 1.0 - black)) + 1e-4 if sample.size else 1.0
+    return np.clip(darkening / ramp, 0.0, 1.0)

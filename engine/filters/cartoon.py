@@ -1,0 +1,47 @@
+"""Cartoon: flat bands of colour with dark outlines, as in a comic or an animation cel.
+
+Winnemöller et al.'s real-time video abstraction, written from the paper, with GEGL ``cartoon``'s
+outlines: the colours are flattened by an edge-preserving smoothing, the luminance is soft-
+quantised into ``bands`` (a tanh step, so band borders stay smooth, chroma kept), and the
+outlines darken where a small blur of the luminance is darker than a large one, on a ramp set so
+that the fraction ``black`` of those pixels is full black.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..params import Param
+from .common import black_ramp, edge_preserving, luma, relative_darkening
+from .registry import register
+
+
+@register(
+    "cartoon",
+    label="Cartoon",
+    help="Flat colour bands with bold dark outlines, like a comic.",
+    params=[
+        Param("smoothing", "float", 20.0, "extent of the colour flattening", min=1.0, max=400.0, length=True),
+        Param("bands", "int", 5, "number of luminance bands", min=2, max=32),
+        Param("mask_radius", "float", 7.0, "scale of the outlines", min=1.0, max=100.0, length=True),
+        Param("black", "float", 0.2, "fraction of the outline pixels that are full black", min=0.01, max=1.0),
+    ],
+)
+def cartoon(rgb: np.ndarray, *, smoothing: float, bands: int, mask_radius: float, black: float) -> np.ndarray:
+    flat = edge_preserving(rgb, smoothing, 0.3)
+    banded = quantise_luminance(flat, bands)
+    return banded * (1.0 - outlines(luma(rgb), mask_radius, black))[..., None]
+
+
+def quantise_luminance(rgb: np.ndarray, bands: int) -> np.ndarray:
+    """Luminance soft-snapped to ``bands`` levels (colours scaled to match, so chroma is kept)."""
+    grey = luma(rgb)
+    step = 1.0 / bands
+    nearest = (np.floor(grey / step) + 0.5) * step
+    snapped = nearest + 0.5 * step * np.tanh(24.0 * (grey - nearest) / step)
+    return rgb * (snapped / np.maximum(grey, 1e-3))[..., None]
+
+
+def outlines(grey: np.ndarray, mask_radius: float, black: float) -> np.ndarray:
+    """Outline darkness in [0, 1]: where a blur of ``grey`` is darker than a wider blur."""
+    return black_ramp(relative_darkening(grey, 0.15 * mask_radius, 0.5 * mask_radius), black) ** 2

@@ -1,0 +1,108 @@
+"""Impressionist: the photo repainted with many overlapping oriented brush strokes of its own colours.
+
+After GIMPressionist (brush ~20 px, density, relief 12 %), written from its description, with the
+strokes following the image's edges. No loop over strokes: every stroke is a line of
+``brush_length`` thickened to ``brush_width``, with a random, unique priority. Per orientation bin
+(8 over 180°) the priorities of that bin's strokes are dilated along the bin's direction; the
+maximum over bins, dilated once more by the brush width, is the top stroke at every pixel (dilation
+commutes with the maximum). Each stroke carries the colour under its centre; a bristle relief along
+its direction and a darker rim where strokes overlap give them body.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from ..params import Param
+from .common import edge_tangent, gaussian, luma, planes, streaks
+from .registry import register
+
+ORIENTATIONS = 8
+
+
+@register(
+    "impressionist",
+    label="Impressionist",
+    help="Overlapping oriented brush strokes of the photo's colours following its forms, with a paint relief.",
+    params=[
+        Param("brush_length", "float", 30.0, "length of a stroke", min=2.0, max=400.0, length=True),
+        Param("brush_width", "float", 8.0, "width of a stroke", min=1.0, max=200.0, length=True),
+        Param("density", "float", 2.0, "how many strokes cover each point on average", min=0.5, max=8.0),
+        Param("relief", "float", 0.12, "strength of the paint relief", min=0.0, max=1.0),
+        Param("seed", "int", 0, "random seed of the stroke layout and order", min=0, max=2**31 - 1),
+    ],
+)
+def impressionist(rgb, *, brush_length, brush_width, density, relief, seed):
+    rng = np.random.default_rng(seed)
+    shape = rgb.shape[:2]
+    ys, xs = stroke_centres(shape, np.sqrt(brush_length * brush_width / density), rng)
+    tangent = edge_tangent(luma(gaussian(rgb, brush_width / 2)), brush_length / 2)
+    angles = (tangent[ys, xs] + rng.normal(0.0, 0.12, ys.size)) % np.pi
+    bins = np.round(angles / (np.pi / ORIENTATIONS)).astype(np.int64) % ORIENTATIONS
+    top = top_stroke(shape, ys, xs, bins, brush_length, brush_width, rng)
+    colour = [np.concatenate(([p.mean()], p[ys, xs])) for p in planes(gaussian(rgb, brush_width / 3))]
+    painted = np.dstack([c.astype(np.float32)[top] for c in colour])
+    if relief > 0:
+        stroke_angle = np.concatenate(([np.pi / 4], bins * (np.pi / ORIENTATIONS))).astype(np.float32)[top]
+        body = streaks(stroke_angle, brush_length / 2, brush_width / 4, rng) - 0.5 * rims(top, brush_width)
+        painted *= 1.0 + relief * body[..., None]
+    return painted
+
+
+def stroke_centres(shape, spacing: float, rng):
+    """One random point in every ``spacing``² square: row and column arrays."""
+    h, w = shape
+    rows, cols = int(np.ceil(h / spacing)), int(np.ceil(w / spacing))
+    ys = (np.arange(rows)[:, None] + rng.random((rows, cols))) * spacing
+    xs = (np.arange(cols)[None, :] + rng.random((rows, cols))) * spacing
+    return np.minimum(ys.astype(np.int64), h - 1).ravel(), np.minimum(xs.astype(np.int64), w - 1).ravel()
+
+
+def top_stroke(shape, ys, xs, bins, length: float, width: float, rng) -> np.ndarray:
+    """Int H×W: 1 + the index of the stroke on top at every pixel (0 where none reaches)."""
+    order = rng.permutation(ys.size).astype(np.float32) + 1  # unique priorities, exact in float32 below 2**24
+    top = np.zeros(shape, np.float32)
+    for b in range(ORIENTATIONS):
+        theta = b * np.pi / ORIENTATIONS
+        step = np.array([-np.sin(theta), np.cos(theta)])  # (dy, dx) of one pixel along the stroke
+        chosen = bins == b
+        start_y = np.clip(np.round(ys[chosen] - step[0] * length / 2), 0, shape[0] - 1).astype(np.int64)
+        start_x = np.clip(np.round(xs[chosen] - step[1] * length / 2), 0, shape[1] - 1).astype(np.int64)
+        seeds = np.zeros(shape, np.float32)
+        seeds[start_y, start_x] = order[chosen]
+        np.maximum(top, dilate_along(seeds, step, int(round(length))), out=top)
+    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (max(1, int(round(width))),) * 2)
+    top = cv2.dilate(top, disk)
+    top = np.where(top == 0, cv2.dilate(top, disk, iterations=3), top)  # close rare gaps
+    by_priority = np.zeros(ys.size + 1, np.int64)
+    by_priority[order.astype(np.int64)] = np.arange(1, ys.size + 1)
+    return by_priority[top.astype(np.int64)]
+
+
+def dilate_along(plane: np.ndarray, step, length: int) -> np.ndarray:
+    """Max over shifts 0..length−1 of ``plane`` along ``step`` (a unit (dy, dx)), in O(log length) shifted maxima."""
+    out = plane.copy()
+    covered = 1
+    while covered < length:
+        s = min(covered, length - covered)
+        shift_max(out, int(round(s * step[0])), int(round(s * step[1])))
+        covered += s
+    return out
+
+
+def shift_max(plane: np.ndarray, dy: int, dx: int) -> None:
+    """In place: plane = max(plane, plane shifted by (dy, dx)), zero coming in from outside."""
+    h, w = plane.shape
+    if abs(dy) >= h or abs(dx) >= w:
+        return
+    source = plane[max(0, -dy) : h - max(0, dy), max(0, -dx) : w - max(0, dx)].copy()
+    target = plane[max(0, dy) : h - max(0, -dy), max(0, dx) : w - max(0, -dx)]
+    np.maximum(target, source, out=target)
+
+
+def rims(top: np.ndarray, width: float) -> np.ndarray:
+    """1 along the borders where one stroke overlaps another, softened over a fraction of the brush width."""
+    labels = top.astype(np.float32)
+    border = (cv2.dilate(labels, np.ones((3, 3), np.uint8)) != labels).astype(np.float32)
+    return gaussian(border, max(0.5, width / 8))
