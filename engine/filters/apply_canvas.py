@@ -1,0 +1,66 @@
+"""Apply canvas (after GEGL ``texturize-canvas``: light from the top right, depth 4).
+
+A plain-weave canvas is synthesised, not tiled from a table: warp threads (vertical) and weft
+threads (horizontal), each a rounded ridge ``thread`` px wide, cross over and under in a
+checkerboard; each thread gets a slightly different thickness. The height field is embossed by a
+light direction and added to the photo, so the texture is periodic with a period of two threads.
+Every term is separable in x and y, so the field costs a few outer products.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..params import Param
+from .registry import register
+
+#: Unit light directions (x right, y down) of the four choices.
+LIGHTS = {"top-right": (1.0, -1.0), "top-left": (-1.0, -1.0), "bottom-left": (-1.0, 1.0), "bottom-right": (1.0, 1.0)}
+
+#: Relative spread of the thread thicknesses.
+THREAD_VARIATION = 0.25
+
+
+def _threads(n: int, thread: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Along one axis of n px: the thread cross-section profile, its over/under sign, the crossing wave."""
+    t = np.arange(n, dtype=np.float64) / thread
+    index = np.floor(t).astype(np.int64)
+    thickness = 1.0 + THREAD_VARIATION * rng.standard_normal(index[-1] + 1)
+    profile = np.sin(np.pi * (t - index)) * thickness[index]
+    sign = np.where(index % 2 == 0, 1.0, -1.0)
+    wave = np.cos(np.pi * (t - 0.5))
+    return profile, sign, wave
+
+
+def canvas_height(shape: tuple[int, int], thread: float, seed: int) -> np.ndarray:
+    """Height field of a plain weave in about [0, 1]: warp over weft where column + row is even."""
+    h, w = shape
+    rng = np.random.default_rng(seed)
+    warp_profile, warp_sign, weft_wave = _threads(w, thread, rng)
+    weft_profile, weft_sign, warp_wave = _threads(h, thread, rng)
+    # A warp thread rises where it crosses over (its sign times the wave along y is +1) and dips under.
+    warp = warp_profile[None, :] * (0.5 + 0.5 * warp_sign[None, :] * warp_wave[:, None])
+    weft = weft_profile[:, None] * (0.5 - 0.5 * weft_sign[:, None] * weft_wave[None, :])
+    return np.maximum(warp, weft).astype(np.float32)
+
+
+@register(
+    "apply_canvas",
+    label="Apply canvas",
+    help="The photo printed on woven canvas: an embossed thread texture over the whole image.",
+    params=[
+        Param("thread", "float", 7.0, "width of one canvas thread", min=1.0, max=100.0, length=True),
+        Param("depth", "float", 4.0, "strength of the relief", min=0.0, max=50.0),
+        Param("light", "choice", "top-right", "where the light comes from", choices=tuple(LIGHTS)),
+        Param("seed", "int", 0, "random seed for the thread thicknesses", min=0, max=2**31 - 1),
+    ],
+)
+def apply_canvas(rgb: np.ndarray, *, thread: float, depth: float, light: str, seed: int) -> np.ndarray:
+    height = canvas_height(rgb.shape[:2], thread, seed)
+    gy, gx = np.gradient(height)
+    lx, ly = LIGHTS[light]
+    # Lambert term of the normal (-gx, -gy, 1); slopes scale with 1/thread, so multiplying by the
+    # thread width keeps the relief the same at every image size.
+    shade = -(gx * lx + gy * ly) * np.float32(thread / (np.pi * np.sqrt(2.0)))
+    relief = np.float32(depth * 0.03) * (shade + 0.5 * (height - 0.5))
+    return rgb + relief[..., None]
