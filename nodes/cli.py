@@ -99,7 +99,10 @@ def cmd_render(args) -> int:
         raise MixmediaError(f"{args.output}: refusing to overwrite the input image")
     check_output_path(args.output)
     picture = engine.read(args.input)
-    result, rgb = render(graph, picture, args.max_size)
+    try:
+        result, rgb = render(graph, picture, args.max_size)
+    except MixmediaError as error:
+        raise MixmediaError(f"{args.input}: {error}") from None
     engine.write(args.output, Picture(result.output, resize_alpha(picture.alpha, rgb.shape), picture.grey, picture.bits), args.bits)
     if args.stages:
         write_stages(graph, result, Path(args.stages))

@@ -1,0 +1,98 @@
+"""Per-stage and whole-render times of the default preset at 1 MP and 12 MP, and peak memory.
+
+    python bench/pipeline.py [--sizes 1,12] [--repeat 3]
+
+Each size runs in its own process so its peak RSS is its own. The reference row is one
+cv2.GaussianBlur (sigma 5) of the same image, measured in the same process: ratios against it
+are steadier than seconds on a shared machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import statistics
+import subprocess
+import sys
+import time
+
+
+
+def photo(megapixels: float):
+    import cv2
+    import numpy as np
+    from sklearn.datasets import load_sample_image
+
+    image = (load_sample_image("china.jpg") / 255.0).astype(np.float32)
+    h, w = image.shape[:2]
+    scale = (megapixels * 1e6 / (h * w)) ** 0.5
+    return cv2.resize(image, (round(w * scale), round(h * scale)), interpolation=cv2.INTER_CUBIC)
+
+
+def measure(megapixels: float, repeat: int) -> dict:
+    import cv2
+
+    from mixmedia import nodes
+
+    image = photo(megapixels)
+    graph = nodes.load_preset("default")
+    stage_times: dict[str, list[float]] = {}
+    totals, references = [], []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        cv2.GaussianBlur(image, (0, 0), 5)
+        references.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        result = nodes.Executor().run(graph, image)
+        totals.append(time.perf_counter() - start)
+        for node_id, seconds in result.seconds.items():
+            stage_times.setdefault(node_id, []).append(seconds)
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return {"mp": image.shape[0] * image.shape[1] / 1e6, "stages": {k: statistics.median(v) for k, v in stage_times.items()},
+            "total": statistics.median(totals), "reference": statistics.median(references), "peak_mb": peak_mb}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", default="1,12", help="megapixels, comma-separated")
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--child", type=float, help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child:
+        print(json.dumps(measure(args.child, args.repeat)))
+        return
+    runs = {}
+    for size in (float(s) for s in args.sizes.split(",")):
+        done = subprocess.run([sys.executable, __file__, "--child", str(size), "--repeat", str(args.repeat)], capture_output=True, text=True, check=True)
+        runs[size] = json.loads(done.stdout.strip().splitlines()[-1])
+    report(runs)
+
+
+def report(runs: dict) -> None:
+    sizes = list(runs)
+    print("| stage | " + " | ".join(f"{runs[s]['mp']:.1f} MP s" for s in sizes) + " | " + " | ".join(f"×ref @{s:g}MP" for s in sizes) + " |")
+    print("|---" * (1 + 2 * len(sizes)) + "|")
+    stages = list(runs[sizes[0]]["stages"])
+    rows = [(k, [runs[s]["stages"].get(k, 0.0) for s in sizes]) for k in stages]
+    segment = [sum(runs[s]["stages"].get(k, 0.0) for k in ("detail", "cluster", "close")) for s in sizes]
+    rows += [("segment (detail+cluster+close)", segment), ("whole render", [runs[s]["total"] for s in sizes]),
+             ("reference: GaussianBlur σ5", [runs[s]["reference"] for s in sizes])]
+    for name, values in rows:
+        ratios = [v / runs[s]["reference"] for v, s in zip(values, sizes)]
+        print(f"| {name} | " + " | ".join(f"{v:.3f}" for v in values) + " | " + " | ".join(f"{r:.1f}" for r in ratios) + " |")
+    print()
+    for s in sizes:
+        print(f"peak memory at {runs[s]['mp']:.1f} MP: {runs[s]['peak_mb']:.0f} MB")
+    if 1.0 in runs:
+        one = runs[1.0]
+        seg = sum(one["stages"].get(k, 0.0) for k in ("detail", "cluster", "close"))
+        print(f"floor segment ≤ 0.3 s @1MP: {seg:.3f} s {'ok' if seg <= 0.3 else 'OVER'}; "
+              f"floor whole ≤ 10 s @1MP: {one['total']:.2f} s {'ok' if one['total'] <= 10 else 'OVER'}")
+    if 12.0 in runs:
+        peak = runs[12.0]["peak_mb"]
+        print(f"floor peak ≤ 2048 MB @12MP: {peak:.0f} MB {'ok' if peak <= 2048 else 'OVER'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,105 @@
+"""The command line as a user types it: outputs, stages, and one-line errors that leave nothing behind."""
+
+import json
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+from skimage import data
+
+from mixmedia.nodes import cli, standard_graph
+
+
+@pytest.fixture()
+def photo(tmp_path):
+    path = tmp_path / "photo.png"
+    cv2.imwrite(str(path), data.coffee()[::5, ::5, ::-1])
+    return path
+
+
+def run(*args):
+    return cli.main([str(a) for a in args])
+
+
+def test_render_with_the_default_preset_and_stages(tmp_path, photo, capsys):
+    out = tmp_path / "out.png"
+    assert run("render", photo, "-o", out, "--stages", tmp_path / "stages") == 0
+    rendered, original = cv2.imread(str(out)), cv2.imread(str(photo))
+    assert rendered.shape == original.shape and np.abs(rendered.astype(int) - original).mean() > 3
+    stages = sorted(p.name for p in (tmp_path / "stages").iterdir())
+    for expected in ("detail-detail", "cluster-levels", "close-levels", "paint0-image", "paint1-image", "paint2-image", "fuse1-image", "fuse2-image"):
+        assert any(expected in name for name in stages), expected
+    levels = cv2.imread(str(next((tmp_path / "stages").glob("*-close-levels.png"))))
+    assert len(np.unique(levels.reshape(-1, 3), axis=0)) == 3
+
+
+def test_levels_filters_and_max_size(tmp_path, photo):
+    out = tmp_path / "small.png"
+    assert run("render", photo, "-o", out, "--filters", "none,pencil", "--max-size", 60) == 0
+    assert max(cv2.imread(str(out)).shape[:2]) == 60
+    assert run("render", photo, "-o", tmp_path / "five.png", "--levels", "4") == 0
+
+
+def test_a_preset_file_and_16_bit_output(tmp_path, photo):
+    preset = tmp_path / "mine.json"
+    preset.write_text(standard_graph(["none", "watercolor"]).to_json())
+    out = tmp_path / "out.tif"
+    assert run("render", photo, "-o", out, "--preset", preset, "--bits", "16") == 0
+    assert cv2.imread(str(out), cv2.IMREAD_UNCHANGED).dtype == np.uint16
+
+
+def test_listings_come_from_the_declarations(capsys):
+    assert run("presets") == 0 and "default" in capsys.readouterr().out
+    assert run("nodes") == 0
+    listing = capsys.readouterr().out
+    assert "detail_map" in listing and "alpha=0.5  float in [0.0, 1.0]" in listing and "filter.oil" in listing
+    assert run("filters") == 0 and "watercolor" in capsys.readouterr().out
+
+
+ERRORS = [
+    (["render", "{missing}", "-o", "{out}"], "no such file"),
+    (["render", "{photo}", "-o", "{photo}"], "refusing to overwrite the input"),
+    (["render", "{photo}", "-o", "{out}", "--preset", "nosuch"], "unknown preset 'nosuch'"),
+    (["render", "{photo}", "-o", "{out}", "--filters", "oil,chalk"], "unknown filter 'chalk'"),
+    (["render", "{photo}", "-o", "{out}", "--levels", "3", "--filters", "oil"], "--filters names 1 filters but --levels is 3"),
+    (["render", "{flat}", "-o", "{out}"], "uniform detail"),
+    (["render", "{photo}", "-o", "{tmp}/nofolder/out.png"], "does not exist"),
+    (["render", "{photo}", "-o", "{out}", "--preset", "{badjson}"], "JSON syntax error"),
+    (["filter", "chalk", "{photo}", "-o", "{out}"], "unknown filter 'chalk' (valid: "),
+    (["filter", "oil", "{photo}", "-o", "{out}", "--set", "radius=huge"], "must be a number"),
+    (["filter", "oil", "{photo}", "-o", "{out}", "--set", "brush=3"], "unknown parameter 'brush' (valid: "),
+]
+
+
+@pytest.mark.parametrize("argv,expected", ERRORS, ids=[e[1] for e in ERRORS])
+def test_errors_are_one_line_exit_2_and_write_nothing(tmp_path, photo, capsys, argv, expected):
+    cv2.imwrite(str(tmp_path / "flat.png"), np.full((40, 40, 3), 128, np.uint8))
+    (tmp_path / "bad.json").write_text("{ nodes: ")
+    before = sorted(p.name for p in tmp_path.iterdir())
+    values = {"missing": tmp_path / "nope.jpg", "out": tmp_path / "out.png", "photo": photo, "flat": tmp_path / "flat.png",
+              "tmp": tmp_path, "badjson": tmp_path / "bad.json"}
+    photo_bytes = photo.read_bytes()
+    assert cli.main([a.format(**values) for a in argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("mixmedia: error: ") and expected in err and "\n" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+    assert photo.read_bytes() == photo_bytes
+
+
+def test_the_console_script_prints_no_traceback(tmp_path):
+    empty = tmp_path / "empty.jpg"
+    empty.write_bytes(b"")
+    done = subprocess.run([sys.executable, "-m", "mixmedia.nodes.cli", "render", str(empty), "-o", str(tmp_path / "o.png")],
+                          capture_output=True, text=True)
+    assert done.returncode == 2 and "Traceback" not in done.stderr and "empty (0 bytes)" in done.stderr
+    assert not (tmp_path / "o.png").exists()
+
+
+def test_demo_renders_a_bundled_photo(tmp_path, capsys):
+    assert run("demo", "-o", tmp_path) == 0
+    printed = capsys.readouterr().out
+    assert "render.png" in printed
+    render, photo = cv2.imread(str(tmp_path / "render.png")), cv2.imread(str(tmp_path / "photo.png"))
+    assert render.shape == photo.shape == (427, 640, 3) and np.abs(render.astype(int) - photo).mean() > 3

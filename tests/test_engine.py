@@ -1,0 +1,120 @@
+"""The engine's stages against their definitions (DESIGN.md, stages 1, 2, 3, 7)."""
+
+import cv2
+import numpy as np
+import pytest
+from skimage import data
+
+from mixmedia import engine
+from mixmedia.engine.cluster import thresholds
+from mixmedia.engine.color import lab_to_rgb, rgb_to_lab
+from mixmedia.engine.errors import MixmediaError
+from mixmedia.engine.filters.common import luma
+
+
+@pytest.fixture(scope="module")
+def coffee():
+    return (data.coffee()[::2, ::2] / 255.0).astype(np.float32)
+
+
+def test_detail_map_one_level_is_the_absolute_high_pass(coffee):
+    grey = luma(coffee)
+    expected = np.abs(grey - cv2.GaussianBlur(grey, (5, 5), 0, borderType=cv2.BORDER_REFLECT))
+    np.testing.assert_allclose(engine.detail_map(coffee, levels=1), expected, atol=1e-6)
+
+
+def test_detail_map_is_zero_on_a_flat_image_and_high_on_texture():
+    flat = np.full((64, 64, 3), 0.4, np.float32)
+    assert engine.detail_map(flat).max() < 1e-6
+    rng = np.random.default_rng(1)
+    half = flat.copy()
+    half[:, 32:] = rng.random((64, 32, 1), dtype=np.float32)
+    detail = engine.detail_map(half)
+    assert detail.dtype == np.float32 and detail.shape == (64, 64)
+    assert detail[:, 44:].mean() > 10 * detail[:, :20].mean()
+
+
+def test_more_levels_add_coarser_detail(coffee):
+    assert engine.detail_map(coffee, 4).sum() > engine.detail_map(coffee, 1).sum()
+
+
+def test_thresholds_are_the_exact_argmax_of_the_mixture():
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        n = rng.integers(2, 6)
+        means, variances = rng.normal(0, 1, n), rng.uniform(0.01, 2, n)
+        weights = rng.dirichlet(np.ones(n))
+        breaks, owners = thresholds(means, variances, weights)
+        x = rng.uniform(-6, 6, 20000)
+        log_density = np.log(weights) - 0.5 * np.log(2 * np.pi * variances) - 0.5 * (x[:, None] - means) ** 2 / variances
+        np.testing.assert_array_equal(owners[np.searchsorted(breaks, x, side="right")], np.argmax(log_density, axis=1))
+
+
+def test_cluster_orders_levels_from_low_to_high_detail(coffee):
+    detail = engine.detail_map(coffee)
+    labels = engine.cluster(detail, 3)
+    assert labels.dtype == np.uint8 and labels.shape == detail.shape
+    means = [detail[labels == k].mean() for k in range(3)]
+    assert means == sorted(means) and len(np.unique(labels)) == 3
+
+
+def test_cluster_assigns_like_the_mixture_posterior(coffee):
+    from sklearn.mixture import GaussianMixture
+
+    detail = engine.detail_map(coffee)
+    labels = engine.cluster(detail, 3, seed=3)
+    # Refit as cluster() does and check its assignment is the posterior argmax, ranked by mean.
+    rng = np.random.default_rng(3)
+    values = detail.ravel()
+    sample = rng.choice(values, engine.cluster.__globals__["SAMPLE_SIZE"], replace=False) if values.size > 20000 else values
+    gmm = GaussianMixture(3, covariance_type="full", random_state=3, reg_covar=1e-9).fit(sample.reshape(-1, 1).astype(np.float64))
+    rank = np.argsort(np.argsort(gmm.means_.ravel()))
+    expected = rank[gmm.predict(values.reshape(-1, 1).astype(np.float64))].reshape(detail.shape)
+    assert (labels == expected).mean() > 0.9999
+
+
+def test_cluster_refuses_a_constant_image_and_too_many_levels():
+    with pytest.raises(MixmediaError, match="uniform detail"):
+        engine.cluster(np.zeros((32, 32), np.float32), 3)
+    two_values = np.zeros((32, 32), np.float32)
+    two_values[:, 16:] = 1.0
+    with pytest.raises(MixmediaError, match="2 distinct detail values"):
+        engine.cluster(two_values, 4)
+
+
+def test_close_cascade_fills_small_holes_and_composites_in_order():
+    labels = np.zeros((40, 40), np.uint8)
+    labels[5:35, 5:35] = 1
+    labels[20, 20] = 0  # a pinhole in level 1
+    labels[10:30, 10:30] = 2
+    labels[15, 15] = 1  # a pinhole in level 2
+    closed = engine.close_levels(labels, 3, radius=2)
+    assert closed[20, 20] == 2 and closed[15, 15] == 2
+    assert (closed[:4] == 0).all()
+    np.testing.assert_array_equal(engine.close_levels(labels, 3, radius=0), labels)
+
+
+def test_lab_round_trip_and_color_mix_endpoints(coffee):
+    assert np.abs(lab_to_rgb(rgb_to_lab(coffee)) - coffee).max() < 2 / 255
+    grey = np.repeat(luma(coffee)[..., None], 3, axis=2)
+    np.testing.assert_allclose(engine.color_mix(coffee, grey, 1.0), coffee, atol=2 / 255)
+    mixed = engine.color_mix(grey, coffee, 0.0)
+    lab_mixed, lab_grey, lab_photo = rgb_to_lab(mixed), rgb_to_lab(grey), rgb_to_lab(coffee)
+    # Compare where the mix stays inside the sRGB gamut and away from the log floor (clipping is expected elsewhere).
+    visible = (coffee.min(axis=2) > 0.05) & (mixed.min(axis=2) > 1 / 255) & (mixed.max(axis=2) < 254 / 255)
+    np.testing.assert_allclose(lab_mixed[visible][:, 0], lab_grey[visible][:, 0], atol=0.02)
+    np.testing.assert_allclose(lab_mixed[visible][:, 1:], lab_photo[visible][:, 1:], atol=0.02)
+    with pytest.raises(MixmediaError, match="alpha"):
+        engine.color_mix(coffee, coffee, 1.5)
+
+
+def test_fuse_keeps_the_outside_and_follows_the_source_gradients():
+    rng = np.random.default_rng(0)
+    base = rng.random((30, 40, 3), dtype=np.float32)
+    src = rng.random((30, 40, 3), dtype=np.float32)
+    mask = np.zeros((30, 40), bool)
+    mask[5:20, 10:40] = True  # touches the right border
+    fused = engine.fuse(base, src, mask)
+    np.testing.assert_array_equal(fused[~mask], base[~mask])
+    whole = engine.fuse(base, src, np.ones((30, 40), bool))
+    np.testing.assert_allclose(whole - src, np.broadcast_to((base - src).mean(axis=(0, 1)), src.shape), atol=1e-5)

@@ -1,0 +1,134 @@
+"""Graph documents, preset validation, and the executor's cache and progress."""
+
+import json
+
+import numpy as np
+import pytest
+from skimage import data
+
+from mixmedia import nodes
+from mixmedia.engine.errors import MixmediaError
+from mixmedia.nodes.presets import PRESET_DIR
+
+
+@pytest.fixture(scope="module")
+def photo():
+    return (data.astronaut()[::4, ::4] / 255.0).astype(np.float32)
+
+
+def preset_dict(**changes):
+    return json.loads(nodes.standard_graph(["none", "none", "none"]).to_json())
+
+
+def test_bundled_presets_load_and_the_default_is_the_standard_graph():
+    assert "default" in nodes.preset_names()
+    for name in nodes.preset_names():
+        nodes.load_preset(name).validate()
+    default = nodes.load_preset("default")
+    assert default.to_dict()["nodes"] == nodes.standard_graph(nodes.DEFAULT_FILTERS).to_dict()["nodes"]
+
+
+def test_json_round_trip_is_lossless():
+    graph = nodes.standard_graph(["oil", "none", "pencil"], alpha=0.25)
+    graph.nodes["close"].params["radius"] = 7
+    again = nodes.loads(graph.to_json())
+    assert again.to_json() == graph.to_json()
+
+
+def broken(edit):
+    data = preset_dict()
+    edit(data)
+    return json.dumps(data)
+
+
+def node(data, node_id):
+    return next(n for n in data["nodes"] if n["id"] == node_id)
+
+
+BAD_PRESETS = {
+    "syntax": ('{"format": "mixmedia.graph", "version": 1, "nodes": [', "JSON syntax error at line 1"),
+    "version": (broken(lambda d: d.update(version=99)), "unknown format version 99"),
+    "unknown type": (broken(lambda d: node(d, "detail").update(type="blur_everything")), "unknown node type 'blur_everything'"),
+    "missing link": (broken(lambda d: node(d, "fuse1")["inputs"].pop("mask")), "node 'fuse1': required input 'mask' is not linked"),
+    "missing node": (broken(lambda d: node(d, "fuse1")["inputs"].update(mask="nowhere.mask")), "linked to a missing node 'nowhere'"),
+    "wrong socket": (broken(lambda d: node(d, "fuse1")["inputs"].update(mask="detail.detail")), "takes mask, but detail.detail gives detail"),
+    "cycle": (broken(lambda d: node(d, "detail")["inputs"].update(image="color.image")), "cycle"),
+    "wrong type": (broken(lambda d: node(d, "cluster")["params"].update(count="three")), "parameter 'count' must be a number"),
+    "out of range": (broken(lambda d: node(d, "color")["params"].update(alpha=3.0)), "alpha' = 3.0 is out of range [0.0, 1.0]"),
+    "unknown param": (broken(lambda d: node(d, "close")["params"].update(radios=3)), "unknown parameter 'radios'"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_PRESETS))
+def test_bad_presets_fail_on_load_with_a_line_naming_the_problem(tmp_path, case):
+    text, expected = BAD_PRESETS[case]
+    path = tmp_path / "bad.json"
+    path.write_text(text)
+    with pytest.raises(MixmediaError) as error:
+        nodes.load(path)
+    message = str(error.value)
+    assert str(path) in message and expected in message and "\n" not in message
+
+
+def test_validation_lists_every_problem_at_once():
+    data = preset_dict()
+    node(data, "cluster")["params"]["count"] = 99
+    node(data, "fuse2")["inputs"].pop("base")
+    with pytest.raises(MixmediaError) as error:
+        nodes.from_dict(data)
+    assert "count' = 99" in str(error.value) and "'fuse2': required input 'base'" in str(error.value)
+
+
+def test_a_parameter_change_reruns_only_what_lies_downstream(photo):
+    graph = nodes.standard_graph(["watercolor", "none", "pencil"])
+    executor = nodes.Executor()
+    first = executor.run(graph, photo)
+    assert set(first.ran) == set(graph.nodes)
+    assert executor.run(graph, photo).ran == []
+    graph.nodes["color"].params["alpha"] = 0.9
+    assert set(executor.run(graph, photo).ran) == {"color", "output"}
+    graph.nodes["close"].params["radius"] = 3
+    again = executor.run(graph, photo)
+    assert set(again.ran) == {"close", "mask1", "mask2", "fuse1", "fuse2", "color", "output"}
+    assert executor.evaluations["paint0"] == 1 and executor.evaluations["detail"] == 1 and executor.evaluations["color"] == 3
+    executor.run(graph, photo[::-1].copy())  # a new image re-runs everything
+    assert executor.evaluations["paint0"] == 2
+
+
+def test_results_match_the_engine_called_directly(photo):
+    from mixmedia import engine
+    from mixmedia.engine.params import length_scale
+
+    graph = nodes.standard_graph(["none", "pencil"], alpha=1.0)
+    result = nodes.run(graph, photo)
+    detail = engine.detail_map(photo)
+    np.testing.assert_array_equal(result.results["detail"]["detail"], detail)
+    radius = max(1, round(12 * length_scale(photo.shape)))  # the Close node's default: 12 px at 1 MP
+    labels = engine.close_levels(engine.cluster(detail, 2), 2, radius=radius)
+    np.testing.assert_array_equal(result.results["close"]["levels"].labels, labels)
+    fused = engine.fuse(photo, engine.filters.apply("pencil", photo), labels >= 1)
+    np.testing.assert_allclose(result.output, engine.color_mix(fused, photo, 1.0), atol=1e-6)
+
+
+def test_progress_is_reported_for_every_node(photo):
+    calls = []
+    graph = nodes.standard_graph(["none", "none"])
+    nodes.run(graph, photo, progress=lambda done, total, node_id: calls.append((done, total, node_id)))
+    assert [c[0] for c in calls] == list(range(len(graph.nodes) + 1))
+    assert {c[2] for c in calls[:-1]} == set(graph.nodes) and calls[-1] == (len(graph.nodes), len(graph.nodes), "")
+
+
+def test_errors_inside_a_node_name_the_node():
+    flat = np.full((32, 32, 3), 0.5, np.float32)
+    with pytest.raises(MixmediaError, match="node 'cluster' \\(Cluster\\): cluster: the image has uniform detail"):
+        nodes.run(nodes.standard_graph(["none", "none"]), flat)
+
+
+def test_preset_files_never_execute_code(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    data = preset_dict()
+    node(data, "photo")["params"]["path"] = "__import__('os').system('touch pwned')"
+    graph = nodes.from_dict(data)  # a string parameter is only ever a string
+    with pytest.raises(MixmediaError, match="no such file"):
+        nodes.run(graph, None)
+    assert not (tmp_path / "pwned").exists()

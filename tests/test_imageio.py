@@ -1,0 +1,98 @@
+"""Image files: formats, bit depths, channels, and every way a file can be bad."""
+
+import cv2
+import numpy as np
+import pytest
+from skimage import data
+
+from mixmedia import engine
+from mixmedia.engine.errors import MixmediaError
+from mixmedia.engine.imageio import Picture
+
+
+@pytest.fixture(scope="module")
+def chelsea():
+    return data.chelsea()[::4, ::4].copy()  # uint8 RGB
+
+
+@pytest.mark.parametrize("suffix", [".png", ".tif"])
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16])
+def test_lossless_formats_round_trip_at_their_bit_depth(tmp_path, chelsea, suffix, dtype):
+    pixels = chelsea.astype(dtype) * (257 if dtype == np.uint16 else 1)
+    path = tmp_path / f"in{suffix}"
+    cv2.imwrite(str(path), pixels[..., ::-1])
+    picture = engine.read(path)
+    assert picture.bits == (16 if dtype == np.uint16 else 8) and not picture.grey and picture.alpha is None
+    assert picture.rgb.dtype == np.float32 and 0 <= picture.rgb.min() and picture.rgb.max() <= 1
+    out = tmp_path / f"out{suffix}"
+    engine.write(out, picture)
+    back = cv2.imread(str(out), cv2.IMREAD_UNCHANGED)[..., ::-1]
+    assert back.dtype == dtype
+    np.testing.assert_array_equal(back, pixels)
+
+
+def test_grey_and_rgba_keep_their_channels_and_alpha_untouched(tmp_path, chelsea):
+    grey = cv2.cvtColor(chelsea, cv2.COLOR_RGB2GRAY)
+    cv2.imwrite(str(tmp_path / "grey.png"), grey)
+    picture = engine.read(tmp_path / "grey.png")
+    assert picture.grey and picture.rgb.shape == grey.shape + (3,)
+    engine.write(tmp_path / "grey_out.png", picture)
+    np.testing.assert_array_equal(cv2.imread(str(tmp_path / "grey_out.png"), cv2.IMREAD_UNCHANGED), grey)
+
+    alpha = np.random.default_rng(0).integers(0, 65536, grey.shape, dtype=np.uint16)
+    rgba = np.dstack([chelsea.astype(np.uint16) * 257, alpha])
+    cv2.imwrite(str(tmp_path / "rgba.png"), rgba[..., [2, 1, 0, 3]])
+    picture = engine.read(tmp_path / "rgba.png")
+    np.testing.assert_array_equal(picture.alpha, alpha)
+    picture.rgb = 1.0 - picture.rgb  # a "filter"
+    engine.write(tmp_path / "rgba_out.png", picture)
+    np.testing.assert_array_equal(cv2.imread(str(tmp_path / "rgba_out.png"), cv2.IMREAD_UNCHANGED)[..., 3], alpha)
+
+
+def test_jpeg_reads_and_writes(tmp_path, chelsea):
+    cv2.imwrite(str(tmp_path / "in.jpg"), chelsea[..., ::-1])
+    picture = engine.read(tmp_path / "in.jpg")
+    assert np.abs(picture.rgb * 255 - chelsea).mean() < 3
+    engine.write(tmp_path / "out.jpg", picture, bits=16)  # JPEG is 8-bit whatever is asked
+    assert cv2.imread(str(tmp_path / "out.jpg")).dtype == np.uint8
+
+
+def bad_files(folder, chelsea):
+    ok, jpeg = cv2.imencode(".jpg", chelsea)
+    ok, png = cv2.imencode(".png", chelsea)
+    files = {
+        "missing.png": None,
+        "empty.png": b"",
+        "truncated.jpg": jpeg.tobytes()[: len(jpeg) // 2],
+        "truncated.png": png.tobytes()[: len(png) // 2],
+        "text.png": b"this is not an image\n",
+        "one.png": cv2.imencode(".png", chelsea[:1, :1])[1].tobytes(),
+        "two.png": cv2.imencode(".png", chelsea[:2, :2])[1].tobytes(),
+    }
+    for name, content in files.items():
+        if content is not None:
+            (folder / name).write_bytes(content)
+    return list(files)
+
+
+EXPECTED = {"missing.png": "no such file", "empty.png": "empty", "truncated.jpg": "truncated", "truncated.png": "truncated",
+            "text.png": "not a readable image", "one.png": "1×1 pixels", "two.png": "2×2 pixels"}
+
+
+@pytest.mark.parametrize("name", list(EXPECTED))
+def test_bad_files_give_an_error_naming_the_file(tmp_path, chelsea, name):
+    bad_files(tmp_path, chelsea)
+    with pytest.raises(MixmediaError) as error:
+        engine.read(tmp_path / name)
+    message = str(error.value)
+    assert name in message and EXPECTED[name] in message and "\n" not in message
+
+
+def test_write_is_atomic_and_leaves_nothing_on_failure(tmp_path, chelsea):
+    target = tmp_path / "out.png"
+    target.write_bytes(b"previous")
+    with pytest.raises(MixmediaError, match="unknown output format"):
+        engine.write(tmp_path / "out.bmpx", Picture(np.zeros((8, 8, 3), np.float32)))
+    engine.write(target, Picture((chelsea / 255).astype(np.float32)))
+    assert cv2.imread(str(target)).shape == chelsea.shape
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.png"]
