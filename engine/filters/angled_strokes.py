@@ -1,0 +1,62 @@
+"""Angled strokes (after Photoshop's Angled Strokes: balance 50, length 15, sharpness 3).
+
+The photo is repainted with diagonal strokes: light areas smeared along +45° (rising to the
+right), dark areas along −45°, as Photoshop does. A smear is a mean along a diagonal line of
+``length`` px; streaks of noise smeared the same way give each stroke its bristle texture, and an
+unsharp mask sets how crisp the strokes are.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from ..params import Param
+from .common import gaussian, luma
+from .registry import register
+
+#: Width of the luma band over which strokes turn from one direction to the other.
+BLEND_BAND = 0.15
+
+#: Contrast of the bristle streaks, relative to the image.
+STREAK_CONTRAST = 0.06
+
+#: Stroke length divided by the width of one bristle streak.
+STROKES_PER_WIDTH = 15.0
+
+
+def diagonal_mean(image: np.ndarray, length: float, rising: bool) -> np.ndarray:
+    """Mean along a diagonal line of ``length`` px through each pixel (rising: +45°, y down)."""
+    n = max(1, int(round(length / np.sqrt(2.0))))
+    kernel = np.eye(n, dtype=np.float32)
+    if rising:
+        kernel = kernel[::-1].copy()
+    return cv2.filter2D(image, -1, kernel / np.float32(n), borderType=cv2.BORDER_REFLECT)
+
+
+@register(
+    "angled_strokes",
+    label="Angled strokes",
+    help="Repainted in diagonal strokes: light areas one way, dark areas the other.",
+    params=[
+        Param("length", "float", 15.0, "stroke length", min=1.0, max=400.0, length=True),
+        Param("balance", "float", 50.0, "0: all strokes fall (−45°), 100: all rise (+45°)", min=0.0, max=100.0),
+        Param("sharpness", "float", 3.0, "crispness of the strokes", min=0.0, max=10.0),
+        Param("seed", "int", 0, "random seed for the bristle streaks", min=0, max=2**31 - 1),
+    ],
+)
+def angled_strokes(rgb: np.ndarray, *, length: float, balance: float, sharpness: float, seed: int) -> np.ndarray:
+    h, w = rgb.shape[:2]
+    # Bristles a few px wide: white noise blurred across, then smeared along each stroke.
+    width = max(0.5, length / STROKES_PER_WIDTH)
+    noise = gaussian(np.random.default_rng(seed).random((h, w), dtype=np.float32), width) - np.float32(0.5)
+    noise /= np.float32(max(noise.std(), 1e-6) * np.sqrt(12.0))
+    # Light areas take the rising strokes; ``balance`` moves the luma at which the direction flips.
+    rising = np.clip((luma(rgb) - np.float32(1.0 - balance / 100.0)) / BLEND_BAND + 0.5, 0.0, 1.0)[..., None]
+    paint = rising * diagonal_mean(rgb, length, True) + (1.0 - rising) * diagonal_mean(rgb, length, False)
+    streaks = rising[..., 0] * diagonal_mean(noise, length, True) + (1.0 - rising[..., 0]) * diagonal_mean(noise, length, False)
+    # A mean of n uniform values has spread 1/sqrt(12 n): normalise so the streak contrast is fixed.
+    streaks *= np.float32(STREAK_CONTRAST * np.sqrt(12.0 * max(1.0, length / np.sqrt(2.0))))
+    paint = paint * (1.0 + streaks[..., None])
+    blurred = gaussian(paint, max(1.0, length / 10.0))
+    return paint + np.float32(sharpness / 5.0) * (paint - blurred)
