@@ -1,0 +1,232 @@
+"""The artistic filters: the contract every registered filter keeps, then one property of each medium."""
+
+from functools import lru_cache
+
+import cv2
+import numpy as np
+import pytest
+from skimage import data
+
+from mixmedia.engine.filters import FILTERS, apply, get
+from mixmedia.engine.filters.common import luma
+from mixmedia.engine.params import scale_lengths
+
+NAMES = sorted(FILTERS)
+
+
+def photo(name: str, size: int) -> np.ndarray:
+    """A real photo from skimage data, area-resized to ``size`` px wide, float32 in [0, 1]."""
+    image = getattr(data, name)()
+    height = round(image.shape[0] * size / image.shape[1])
+    return (cv2.resize(image, (size, height), interpolation=cv2.INTER_AREA) / 255.0).astype(np.float32)
+
+
+ASTRONAUT = photo("astronaut", 96)
+COFFEE = photo("coffee", 128)
+
+
+@lru_cache(maxsize=None)
+def default_output(name: str) -> np.ndarray:
+    return apply(name, ASTRONAUT)
+
+
+def has_seed(name: str) -> bool:
+    return any(p.name == "seed" for p in get(name).params)
+
+
+def length_params(name: str) -> list[str]:
+    return [p.name for p in get(name).params if p.length]
+
+
+# --- the contract, for every registered filter ---------------------------------------------------
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_same_seed_same_pixels_and_another_seed_changes_them(name):
+    np.testing.assert_array_equal(apply(name, ASTRONAUT), default_output(name))
+    if has_seed(name):
+        larger = photo("astronaut", 256)  # big enough that every texture spans several pixels
+        assert np.abs(apply(name, larger, {"seed": 1}) - apply(name, larger)).max() > 0.01
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_shape_dtype_and_range_are_kept_and_the_input_is_untouched(name):
+    before = COFFEE.copy()
+    out = apply(name, COFFEE)
+    np.testing.assert_array_equal(COFFEE, before)
+    assert out.shape == COFFEE.shape and out.dtype == np.float32
+    assert np.isfinite(out).all() and out.min() >= 0.0 and out.max() <= 1.0
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_output_differs_from_the_photo_and_from_every_other_filter(name):
+    out = default_output(name)
+    assert np.abs(out - ASTRONAUT).mean() > 0.01
+    for other in NAMES:
+        if other != name:
+            assert np.abs(out - default_output(other)).mean() > 0.005, f"{name} looks the same as {other}"
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("image", ["tiny", "grey"])
+def test_works_on_8x8_and_on_a_grey_image(name, image):
+    rgb = ASTRONAUT[40:48, 40:48].copy() if image == "tiny" else np.repeat(luma(ASTRONAUT)[..., None], 3, axis=2)
+    out = apply(name, rgb)
+    assert out.shape == rgb.shape and np.isfinite(out).all()
+    assert 0.0 <= out.min() and out.max() <= 1.0
+
+
+@pytest.mark.parametrize("name", [n for n in NAMES if length_params(n)])
+def test_lengths_are_scaled_to_the_image_unless_pinned_in_pixels(name):
+    spec = get(name)
+    scaled = scale_lengths(spec.params, spec.defaults(), ASTRONAUT.shape)
+    pinned = apply(name, ASTRONAUT, scaled, pixel_lengths=True)
+    np.testing.assert_array_equal(pinned, default_output(name))
+    unscaled = apply(name, ASTRONAUT, pixel_lengths=True)  # the 1-MP defaults taken as plain pixels
+    assert np.abs(unscaled - default_output(name)).mean() > 0.002
+
+
+# --- one property of each medium -----------------------------------------------------------------
+
+
+def as_crop_of_1mp(name: str, rgb: np.ndarray, values: dict | None = None) -> np.ndarray:
+    """The filter with its lengths in plain pixels: how a crop of a 1-MP photo looks (small test images
+    would otherwise scale brushes down to a pixel or two)."""
+    return apply(name, rgb, values, pixel_lengths=True)
+
+
+def local_std(grey: np.ndarray, k: int = 5) -> np.ndarray:
+    mean = cv2.blur(grey, (k, k))
+    return np.sqrt(np.maximum(cv2.blur(grey * grey, (k, k)) - mean * mean, 0.0))
+
+
+def edges(rgb: np.ndarray) -> np.ndarray:
+    return cv2.Canny((luma(rgb) * 255).astype(np.uint8), 60, 140) > 0
+
+
+def near_strong_edges(rgb: np.ndarray, reach: int) -> np.ndarray:
+    """Pixels within ``reach`` px of the photo's strongest 10 % of (slightly smoothed) gradients."""
+    grey = cv2.GaussianBlur(luma(rgb), (0, 0), 1.5)
+    magnitude = np.hypot(cv2.Sobel(grey, cv2.CV_32F, 1, 0), cv2.Sobel(grey, cv2.CV_32F, 0, 1))
+    strong = (magnitude > np.quantile(magnitude, 0.9)).astype(np.uint8)
+    return cv2.dilate(strong, np.ones((2 * reach + 1,) * 2, np.uint8)) > 0
+
+
+def colour_ids(rgb: np.ndarray) -> np.ndarray:
+    """One integer per exact colour."""
+    q = np.round(rgb * 65535).astype(np.int64)
+    return (q[..., 0] * 65536 + q[..., 1]) * 65536 + q[..., 2]
+
+
+def test_crystallize_is_flat_compact_cells():
+    cell = 8
+    out = apply("crystallize", COFFEE, {"cell": cell}, pixel_lengths=True)
+    ids = colour_ids(out)
+    expected_cells = np.ceil(COFFEE.shape[0] / cell) * np.ceil(COFFEE.shape[1] / cell)
+    assert len(np.unique(ids)) <= expected_cells
+    ys, xs = np.indices(ids.shape)
+    for value in np.unique(ids)[::7]:
+        inside = ids == value
+        assert inside.sum() <= 4 * cell * cell
+        assert np.ptp(ys[inside]) <= 3 * cell and np.ptp(xs[inside]) <= 3 * cell
+
+
+def test_photocopy_is_near_binary_grey_toner():
+    out = as_crop_of_1mp("photocopy", COFFEE)
+    assert np.array_equal(out[..., 0], out[..., 1]) and np.array_equal(out[..., 1], out[..., 2])
+    grey = out[..., 0]
+    assert ((grey < 0.1) | (grey > 0.9)).mean() > 0.85
+    assert (grey < 0.1).mean() > 0.03 and (grey > 0.9).mean() > 0.3
+
+
+def test_cartoon_has_dark_outlines_on_edges_and_is_flat_elsewhere():
+    out = as_crop_of_1mp("cartoon", COFFEE)
+    on_edge, away = near_strong_edges(COFFEE, 2), ~near_strong_edges(COFFEE, 6)
+    darkening = luma(COFFEE) - luma(out)
+    assert darkening[on_edge].mean() > darkening[away].mean() + 0.05
+    assert np.median(local_std(luma(out))[away]) < 0.5 * np.median(local_std(luma(COFFEE))[away])
+
+
+def test_oil_has_fewer_distinct_colours_locally_than_the_photo():
+    def distinct_per_window(rgb, k=8):
+        q = (rgb * 31).astype(np.int64)
+        ids = (q[..., 0] * 32 + q[..., 1]) * 32 + q[..., 2]
+        h, w = ids.shape
+        windows = ids[: h // k * k, : w // k * k].reshape(h // k, k, w // k, k).swapaxes(1, 2).reshape(-1, k * k)
+        return np.median([len(np.unique(row)) for row in windows])
+
+    assert distinct_per_window(as_crop_of_1mp("oil", COFFEE, {"relief": 0.0})) < 0.6 * distinct_per_window(COFFEE)
+
+
+@pytest.mark.parametrize("angle", [45.0, 0.0, -30.0])
+def test_pencil_hatches_are_periodic_lines_at_the_declared_angle(angle):
+    period = 8.0
+    out = apply("pencil", COFFEE, {"period": period, "angle": angle, "layers": 1, "outline": 0.0}, pixel_lengths=True)
+    grey = luma(out) - cv2.GaussianBlur(luma(out), (0, 0), 2 * period)
+    spectrum = np.abs(np.fft.fft2(grey * np.hanning(grey.shape[0])[:, None] * np.hanning(grey.shape[1])[None, :]))
+    fy, fx = np.meshgrid(np.fft.fftfreq(grey.shape[0]), np.fft.fftfreq(grey.shape[1]), indexing="ij")
+    spectrum[np.hypot(fx, fy) < 0.5 / period] = 0  # ignore the image's own low frequencies
+    peak = np.unravel_index(np.argmax(spectrum), spectrum.shape)
+    frequency = np.array([fx[peak], fy[peak]])
+    assert abs(np.hypot(*frequency) - 1 / period) < 0.2 / period
+    theta = np.deg2rad(angle)
+    normal = np.array([np.sin(theta), np.cos(theta)])  # across the strokes, in (x, y down)
+    cosine = abs(frequency @ normal) / np.hypot(*frequency)
+    assert cosine > np.cos(np.deg2rad(6))
+
+
+def test_pencil_puts_more_layers_on_darker_tones_over_white_paper():
+    out = as_crop_of_1mp("pencil", COFFEE, {"outline": 0.0})
+    tone = luma(COFFEE)
+    ink = 1.0 - luma(out)
+    dark, light = tone < np.quantile(tone, 0.2), tone > np.quantile(tone, 0.8)
+    assert ink[dark].mean() > ink[light].mean() + 0.25
+    assert np.quantile(luma(out), 0.9) > 0.9  # bare, white-ish paper shows
+
+
+def test_watercolor_darkens_the_edges_of_washes():
+    plain = as_crop_of_1mp("watercolor", COFFEE, {"edge_darkening": 0.0})
+    darkening = luma(plain) - luma(as_crop_of_1mp("watercolor", COFFEE))
+    on_edge = edges(COFFEE)
+    flat = local_std(luma(COFFEE), 9) < np.quantile(local_std(luma(COFFEE), 9), 0.4)
+    assert darkening[on_edge].mean() > 3 * max(darkening[flat].mean(), 1e-3)
+
+
+def test_watercolor_granulation_adds_paper_grain_to_the_washes():
+    smooth = as_crop_of_1mp("watercolor", COFFEE, {"granulation": 0.0, "turbulence": 0.0, "edge_darkening": 0.0})
+    grainy = as_crop_of_1mp("watercolor", COFFEE, {"turbulence": 0.0, "edge_darkening": 0.0})
+    assert np.median(local_std(luma(grainy), 3)) > 2 * np.median(local_std(luma(smooth), 3))
+
+
+def test_paint_daubs_flattens_detail_but_keeps_edges_sharp():
+    out = as_crop_of_1mp("paint_daubs", COFFEE)
+    blurred = cv2.GaussianBlur(COFFEE, (0, 0), 2.0)
+    assert np.median(local_std(luma(out))) < 0.6 * np.median(local_std(luma(COFFEE)))
+
+    def strong_gradient(rgb):
+        grey = luma(rgb)
+        return np.quantile(np.hypot(cv2.Sobel(grey, cv2.CV_32F, 1, 0), cv2.Sobel(grey, cv2.CV_32F, 0, 1)), 0.99)
+
+    assert strong_gradient(out) > 1.5 * strong_gradient(blurred)
+
+
+def test_impressionist_strokes_are_elongated_flat_dabs():
+    out = apply("impressionist", COFFEE, {"brush_length": 24, "brush_width": 5, "relief": 0.0}, pixel_lengths=True)
+    ids = colour_ids(out)
+    ratios = []
+    for value in np.unique(ids):
+        count, labels = cv2.connectedComponents((ids == value).astype(np.uint8))
+        for part in range(1, count):
+            ys, xs = np.nonzero(labels == part)
+            if ys.size >= 40:
+                eigen = np.linalg.eigvalsh(np.cov(np.stack([xs, ys])))
+                ratios.append(np.sqrt(eigen[1] / max(eigen[0], 1e-6)))
+    assert len(ratios) > 30
+    assert np.median(ratios) > 2.0
+
+
+def test_ink_outlines_draws_black_lines_on_the_edges():
+    out = luma(as_crop_of_1mp("ink_outlines", COFFEE))
+    on_edge = cv2.dilate(edges(COFFEE).astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    bright_flat = (luma(COFFEE) > 0.5) & (local_std(luma(COFFEE), 9) < 0.03)
+    assert (out[on_edge] < 0.2).mean() > 3 * max((out[bright_flat] < 0.2).mean(), 0.01)
