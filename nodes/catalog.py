@@ -13,6 +13,7 @@ import numpy as np
 
 from .. import engine
 from ..engine import filters
+from ..engine.color import mix_prepared, prepare_mix
 from ..engine.errors import MixmediaError
 from ..engine.params import Param, scale_lengths
 from .registry import NodeType, Socket, declare, register
@@ -96,11 +97,16 @@ def poisson_fuse(inputs, params, context):
     return {"image": engine.fuse(inputs["base"], inputs["source"], inputs["mask"])}
 
 
+def _prepare_color_mix(inputs, params, context):
+    return prepare_mix(inputs["filtered"], inputs["original"])
+
+
 @declare("color_mix", "Color Mix", "Color", "Keep the filtered luminance; take colour from the filter (1) or the photo (0), in lαβ.",
          inputs=[Socket("filtered", IMAGE), Socket("original", IMAGE)], outputs=[Socket("image", IMAGE)],
-         params=[Param("alpha", "float", 0.5, "colour from the filters (1) or from the photo (0)", min=0.0, max=1.0)])
+         params=[Param("alpha", "float", 0.5, "colour from the filters (1) or from the photo (0)", min=0.0, max=1.0, live=True)],
+         prepare=_prepare_color_mix)
 def color_mix(inputs, params, context):
-    return {"image": engine.color_mix(inputs["filtered"], inputs["original"], params["alpha"])}
+    return {"image": mix_prepared(context.state, params["alpha"])}
 
 
 @declare("output", "Output", "Output", "The result of the graph; in Blender, the image it is written to.",

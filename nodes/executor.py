@@ -5,6 +5,7 @@ A node's signature hashes its type, its parameter values, any outside fingerprin
 nodes feeding it, with the output name. Nothing large is hashed twice: a change upstream changes
 every signature below it, so after a parameter change only what lies downstream re-runs.
 The cache holds the outputs of the last run (kept by reference; nodes never modify inputs).
+A node with a ``prepare`` step also keeps its prepared state, keyed without its live parameters.
 """
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ import numpy as np
 
 from ..engine.errors import MixmediaError
 from .catalog import image_key
-from .graph import Graph
-from .registry import NODE_TYPES, RunContext
+from .graph import Graph, Node
+from .registry import NODE_TYPES, NodeType, RunContext
 
 #: progress(done, total, node_id): called before each node runs and once at the end (node_id "").
 Progress = Callable[[int, int, str], None]
@@ -37,8 +38,10 @@ class RunResult:
 
 class Executor:
     def __init__(self) -> None:
-        self._cache: dict[str, dict[str, Any]] = {}
+        self._cache: dict[str, dict[str, Any]] = {}  # outputs of the last run, by node signature
+        self._states: dict[str, Any] = {}  # prepared states of the last run, by their own signature
         self.evaluations: Counter[str] = Counter()  # node id -> times its run function was called
+        self.preparations: Counter[str] = Counter()  # node id -> times its prepare function was called
 
     def run(self, graph: Graph, image: np.ndarray | None = None, progress: Progress | None = None) -> RunResult:
         """Evaluate ``graph`` with ``image`` bound to its Image nodes that have no path."""
@@ -48,6 +51,7 @@ class Executor:
         signatures: dict[str, str] = {}
         results: dict[str, dict[str, Any]] = {}
         cache: dict[str, dict[str, Any]] = {}
+        states: dict[str, Any] = {}
         ran, seconds = [], {}
         for done, node_id in enumerate(order):
             if progress:
@@ -55,28 +59,50 @@ class Executor:
             node = graph.nodes[node_id]
             node_type = NODE_TYPES[node.type]
             params = graph.resolved_params(node_id)
-            signature = _signature(node.type, params, node_type.fingerprint(params, context) if node_type.fingerprint else "",
-                                   {name: (signatures[src], out) for name, (src, out) in node.inputs.items()})
-            signatures[node_id] = signature
+            upstream = {name: (signatures[src], out) for name, (src, out) in node.inputs.items()}
+            fingerprint = node_type.fingerprint(params, context) if node_type.fingerprint else ""
+            signatures[node_id] = signature = _signature(node.type, params, fingerprint, upstream)
+            state_key = _state_signature(node_type, params, upstream, states, self._states)
             outputs = self._cache.get(signature)
             if outputs is None:
-                inputs = {name: results[src][out] for name, (src, out) in node.inputs.items()}
                 start = time.perf_counter()
-                try:
-                    outputs = node_type.run(inputs, params, context)
-                except MixmediaError as error:
-                    raise MixmediaError(f"node {node_id!r} ({node_type.label}): {error}") from None
+                inputs = {name: results[src][out] for name, (src, out) in node.inputs.items()}
+                outputs = self._evaluate(node, node_type, inputs, params, context, states, state_key)
                 seconds[node_id] = time.perf_counter() - start
-                self.evaluations[node_id] += 1
                 ran.append(node_id)
-            cache[signature] = outputs
-            results[node_id] = outputs
-        self._cache = cache
+            cache[signature] = results[node_id] = outputs
+        self._cache, self._states = cache, states
         if progress:
             progress(len(order), len(order), "")
-        out = graph.output_node()
-        source, name = out.inputs["image"]
+        source, name = graph.output_node().inputs["image"]
         return RunResult(results[source][name], results, ran, seconds)
+
+    def _evaluate(self, node: Node, node_type: NodeType, inputs, params, context: RunContext, states: dict, state_key: str):
+        try:
+            if node_type.prepare:
+                if state_key not in states:
+                    fixed = {p.name: params[p.name] for p in node_type.params if not p.live}
+                    states[state_key] = node_type.prepare(inputs, fixed, context)
+                    self.preparations[node.id] += 1
+                context.state = states[state_key]
+            outputs = node_type.run(inputs, params, context)
+        except MixmediaError as error:
+            raise MixmediaError(f"node {node.id!r} ({node_type.label}): {error}") from None
+        finally:
+            context.state = None
+        self.evaluations[node.id] += 1
+        return outputs
+
+
+def _state_signature(node_type: NodeType, params: dict, upstream: dict, states: dict, previous: dict) -> str:
+    """The key of a node's prepared state (its params less the live ones); carries a kept state over."""
+    if not node_type.prepare:
+        return ""
+    fixed = {p.name: params[p.name] for p in node_type.params if not p.live}
+    key = _signature(node_type.id, fixed, "prepare", upstream)
+    if key in previous:
+        states[key] = previous[key]
+    return key
 
 
 def _signature(node_type: str, params: dict, fingerprint: str, inputs: dict) -> str:

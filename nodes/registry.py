@@ -29,6 +29,7 @@ class RunContext:
 
     image: Any = None  # float32 H×W×3 or None
     image_key: str = ""  # fingerprint of ``image`` for the cache
+    state: Any = None  # what the node's ``prepare`` returned, while its ``run`` runs
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,11 @@ class NodeType:
 
     ``fingerprint(params, context) -> str`` is for nodes whose output depends on something outside
     the graph (a file, the bound image); it enters the cache key.
+
+    ``prepare(inputs, params, context) -> state`` is the expensive part of a node whose parameters
+    marked ``live`` are cheap (a Poisson solve under a blend slider, the lαβ conversion under the
+    colour slider): the executor caches the state under a key that leaves the live parameters out,
+    and ``run`` finds it in ``context.state``. Moving a live slider then costs ``run`` alone.
     """
 
     id: str
@@ -49,6 +55,7 @@ class NodeType:
     params: tuple[Param, ...] = ()
     fingerprint: Callable[[Mapping[str, Any], RunContext], str] | None = None
     tags: frozenset[str] = field(default_factory=frozenset)
+    prepare: Callable[[Mapping[str, Any], Mapping[str, Any], RunContext], Any] | None = None
 
     def input(self, name: str) -> Socket | None:
         return next((s for s in self.inputs if s.name == name), None)
@@ -83,11 +90,12 @@ def get(node_type_id: str, where: str = "") -> NodeType:
 
 
 def declare(id: str, label: str, category: str, help: str, *, inputs: Sequence[Socket] = (), outputs: Sequence[Socket] = (),
-            params: Sequence[Param] = (), fingerprint=None, tags: Sequence[str] = ()):
+            params: Sequence[Param] = (), fingerprint=None, tags: Sequence[str] = (), prepare=None):
     """Decorator form of :func:`register` for a run function."""
 
     def decorate(run):
-        register(NodeType(id, label, category, help, run, tuple(inputs), tuple(outputs), tuple(params), fingerprint, frozenset(tags)))
+        register(NodeType(id, label, category, help, run, tuple(inputs), tuple(outputs), tuple(params), fingerprint,
+                          frozenset(tags), prepare))
         return run
 
     return decorate

@@ -132,3 +132,17 @@ def test_preset_files_never_execute_code(tmp_path, monkeypatch):
     with pytest.raises(MixmediaError, match="no such file"):
         nodes.run(graph, None)
     assert not (tmp_path / "pwned").exists()
+
+
+def test_a_live_slider_reuses_the_prepared_state(photo):
+    graph = nodes.standard_graph(["none", "pencil"])
+    executor = nodes.Executor()
+    first = executor.run(graph, photo).output
+    for alpha in (0.1, 0.9, 0.5):
+        graph.nodes["color"].params["alpha"] = alpha
+        out = executor.run(graph, photo).output
+    assert executor.preparations["color"] == 1 and executor.evaluations["color"] == 4
+    np.testing.assert_array_equal(out, first)  # back at 0.5: the same pixels
+    graph.nodes["close"].params["radius"] = 2  # changes the fused input: prepare again
+    executor.run(graph, photo)
+    assert executor.preparations["color"] == 2
