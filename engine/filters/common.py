@@ -59,16 +59,20 @@ def planes(rgb: np.ndarray) -> list[np.ndarray]:
     return [np.ascontiguousarray(rgb[..., c]) for c in range(3)]
 
 
-def line_blurs(plane: np.ndarray, length: int) -> list[np.ndarray]:
-    """Means along lines of ``length`` px at 0°, 45°, 90° and 135° anticlockwise on screen (0° runs along x)."""
+def line_blur(plane: np.ndarray, length: int, direction: int) -> np.ndarray:
+    """Mean along a line of ``length`` px at ``direction`` × 45° anticlockwise on screen (0 runs along x)."""
     length = max(1, int(length))
+    if direction % 2 == 0:
+        size = (length, 1) if direction % 4 == 0 else (1, length)
+        return cv2.blur(plane, size, borderType=cv2.BORDER_REFLECT)
     diagonal = np.eye(length, dtype=np.float32) / length  # runs down-right: 135° on screen
-    return [
-        cv2.blur(plane, (length, 1), borderType=cv2.BORDER_REFLECT),
-        cv2.filter2D(plane, -1, diagonal[::-1].copy(), borderType=cv2.BORDER_REFLECT),
-        cv2.blur(plane, (1, length), borderType=cv2.BORDER_REFLECT),
-        cv2.filter2D(plane, -1, diagonal, borderType=cv2.BORDER_REFLECT),
-    ]
+    kernel = diagonal if direction % 4 == 3 else diagonal[::-1].copy()
+    return cv2.filter2D(plane, -1, kernel, borderType=cv2.BORDER_REFLECT)
+
+
+def line_blurs(plane: np.ndarray, length: int) -> list[np.ndarray]:
+    """Means along lines of ``length`` px at 0°, 45°, 90° and 135° anticlockwise on screen."""
+    return [line_blur(plane, length, d) for d in range(4)]
 
 
 def edge_tangent(grey: np.ndarray, sigma: float) -> np.ndarray:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param
-from .common import dog_ink, luma, line_blurs, value_noise
+from .common import dog_ink, line_blur, luma, planes, value_noise
 from .registry import register
 
 #: The colour of the ink.
@@ -33,7 +33,7 @@ INK = np.array([0.06, 0.05, 0.08], dtype=np.float32)
 )
 def ink_outlines(rgb, *, stroke_length, line_width, dark, light, seed):
     length = max(1, int(round(stroke_length)))
-    smeared = np.dstack([line_blurs(np.ascontiguousarray(rgb[..., c]), length)[3] for c in range(3)])
+    smeared = np.dstack([line_blur(plane, length, 3) for plane in planes(rgb)])
     grey = luma(smeared)[..., None]
     base = smeared * (1.0 - dark * (1.0 - grey) ** 2) + light * grey**2 * (1.0 - smeared)
     ink = np.maximum(dog_ink(luma(rgb), line_width, sharpness=80.0), pen_strokes(luma(smeared), length, seed))
@@ -43,6 +43,6 @@ def ink_outlines(rgb, *, stroke_length, line_width, dark, light, seed):
 def pen_strokes(grey: np.ndarray, length: int, seed: int) -> np.ndarray:
     """Ink in [0, 1]: fine noise smeared along the diagonal, kept where it is above the local brightness."""
     noise = value_noise(grey.shape, 1.0, np.random.default_rng(seed))
-    streaks = line_blurs(noise, 2 * length + 1)[3]
+    streaks = line_blur(noise, 2 * length + 1, 3)
     streaks = (streaks - streaks.mean()) / (streaks.std() + 1e-6)  # unit-variance streak field
     return np.clip((0.55 - grey) * 4.0 + streaks * 0.6 - 0.8, 0.0, 1.0)

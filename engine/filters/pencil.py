@@ -81,13 +81,11 @@ def hatch(shape, angle: float, period: float, strength: np.ndarray, rng) -> np.n
     line = np.floor(u)
     distance = np.abs(u - line - 0.5) * period  # px from the stroke's centre line
     stroke = np.clip(period * (0.1 + 0.25 * strength) - distance + 0.5, 0.0, 1.0)
-    pressure, dash, offset = (rng.random((3, DASH_TABLE), dtype=np.float32))
-    index = line.astype(np.int32)
-    per_line = [np.take(table, index, mode="wrap") for table in (pressure, dash, offset)]
+    lowest = int(line.min())
+    index = (line - lowest).astype(np.intp)
+    tables = rng.random((3, int(index.max()) + 1), dtype=np.float32)  # pressure, dash length, offset per line
+    per_line = [table[index] for table in tables]
     along = (x * cos - y * sin) / (np.float32(period) * (6 + 10 * per_line[1])) + per_line[2]
     taper = np.clip(np.minimum(along - np.floor(along), np.ceil(along) - along) * 8.0, 0.0, 1.0)
     return stroke * taper * (0.55 + 0.45 * per_line[0])
 
-
-#: How many stroke lines have their own random pressure and dash pattern before it repeats.
-DASH_TABLE = 257
