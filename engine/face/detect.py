@@ -1,0 +1,150 @@
+"""Face detection: a vote of three boosted cascades at skin locations, face points clustered by MDL.
+
+The paper votes Real, Gentle and Modest AdaBoost; OpenCV ships three frontal cascades trained with
+three boosting variants (Discrete AdaBoost; Gentle with stumps; Gentle with trees), which are the
+offline counterpart. Each cascade scans a pyramid (``scale_step`` apart, no window smaller than
+``min_face_area`` of the image) and reports every window it accepts, ungrouped: these *face points*
+are kept only where the median skin mask says a face may be, pooled, and clustered with a 2-D
+Gaussian mixture whose component count minimises the description length (Rissanen). A cluster is
+a face when at least ``min_votes`` cascades each put ``min_hits`` points in it.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from functools import lru_cache
+
+import cv2
+import numpy as np
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.mixture import GaussianMixture
+from threadpoolctl import threadpool_limits
+
+from ..errors import MixmediaError
+
+CASCADES = ("haarcascade_frontalface_default", "haarcascade_frontalface_alt", "haarcascade_frontalface_alt2")
+#: The cascades' training window, the smallest face they can see.
+WINDOW = 24
+#: Most face points given to the mixture fit; more only cost time.
+MAX_POINTS = 1500
+MAX_COMPONENTS = 8
+
+
+@dataclass(frozen=True)
+class FaceWindow:
+    """A face: its square window in pixels and how many cascades voted for it."""
+
+    x: int
+    y: int
+    w: int
+    h: int
+    votes: int
+
+    @property
+    def centre(self) -> tuple[float, float]:
+        return self.x + self.w / 2, self.y + self.h / 2
+
+    def contains(self, point: tuple[float, float]) -> bool:
+        px, py = point
+        return self.x <= px < self.x + self.w and self.y <= py < self.y + self.h
+
+
+@lru_cache(maxsize=1)
+def _cascades() -> tuple[cv2.CascadeClassifier, ...]:
+    loaded = []
+    for name in CASCADES:
+        path = f"{cv2.data.haarcascades}{name}.xml"
+        cascade = cv2.CascadeClassifier(path)
+        if cascade.empty():
+            raise MixmediaError(f"face detection: OpenCV's cascade {path} could not be loaded")
+        loaded.append(cascade)
+    return tuple(loaded)
+
+
+def smallest_face(shape: tuple[int, ...], min_face_area: float) -> int:
+    """Side in pixels of the smallest face searched for: ``min_face_area`` of the image, at least 24."""
+    return max(WINDOW, int(math.sqrt(min_face_area * shape[0] * shape[1])))
+
+
+def face_points(grey: np.ndarray, locations: np.ndarray | None, min_side: int, scale_step: float):
+    """Every window each cascade accepts whose centre lies on ``locations`` (None: anywhere).
+
+    Returns (windows N×4 as x, y, w, h; cascade index per window).
+    """
+    windows, voters = [], []
+    for index, cascade in enumerate(_cascades()):
+        found = cascade.detectMultiScale(grey, scaleFactor=scale_step, minNeighbors=0, minSize=(min_side, min_side))
+        found = np.asarray(found, dtype=np.int64).reshape(-1, 4)
+        if locations is not None and len(found):
+            cx = np.clip(found[:, 0] + found[:, 2] // 2, 0, grey.shape[1] - 1)
+            cy = np.clip(found[:, 1] + found[:, 3] // 2, 0, grey.shape[0] - 1)
+            found = found[locations[cy, cx]]
+        windows.append(found)
+        voters.append(np.full(len(found), index))
+    return np.concatenate(windows), np.concatenate(voters)
+
+
+def description_length(mixture: GaussianMixture, points: np.ndarray) -> float:
+    """Rissanen's MDL of a 2-D full-covariance mixture: −log L + ½ (6n − 1) log(2M)."""
+    n, m = mixture.n_components, len(points)
+    return -mixture.score(points) * m + 0.5 * (6 * n - 1) * math.log(2 * m)
+
+
+def cluster_points(points: np.ndarray, max_components: int) -> np.ndarray:
+    """Component label of every point, from the mixture with the smallest description length.
+
+    Component counts are tried upwards and the search stops at the first that does not shorten
+    the description: MDL over the count is unimodal in practice. The fits are tiny, so BLAS runs
+    on one thread (on a busy machine its thread pool makes each fit 20× slower).
+    """
+    best, best_mdl = None, math.inf
+    with warnings.catch_warnings(), threadpool_limits(1):
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        for n in range(1, max_components + 1):
+            mixture = GaussianMixture(n, covariance_type="full", reg_covar=1.0, random_state=0).fit(points)
+            mdl = description_length(mixture, points)
+            if mdl >= best_mdl:
+                break
+            best, best_mdl = mixture, mdl
+    return best.predict(points)
+
+
+def _subsample(count: int) -> np.ndarray:
+    if count <= MAX_POINTS:
+        return np.arange(count)
+    return np.random.default_rng(0).choice(count, MAX_POINTS, replace=False)
+
+
+def vote_faces(windows: np.ndarray, voters: np.ndarray, min_hits: int, min_votes: int) -> list[FaceWindow]:
+    """Cluster the face points; one window per supported cluster, heaviest first, no two on one face."""
+    keep = _subsample(len(windows))
+    windows, voters = windows[keep], voters[keep]
+    centres = windows[:, :2] + windows[:, 2:] / 2.0
+    distinct = len(np.unique(centres, axis=0))
+    labels = cluster_points(centres, min(MAX_COMPONENTS, max(1, distinct // max(1, min_hits))))
+    faces = []
+    for label in np.argsort(-np.bincount(labels)):
+        members = labels == label
+        if not members.any():
+            continue
+        votes = int(sum(np.count_nonzero(voters[members] == c) >= min_hits for c in range(len(CASCADES))))
+        cx, cy = centres[members].mean(axis=0)
+        side = float(np.median(windows[members, 2]))
+        face = FaceWindow(round(cx - side / 2), round(cy - side / 2), round(side), round(side), votes)
+        if votes >= min_votes and not any(f.contains(face.centre) or face.contains(f.centre) for f in faces):
+            faces.append(face)
+    return faces
+
+
+def find_faces(grey: np.ndarray, locations: np.ndarray | None, *, min_face_area: float, scale_step: float,
+               min_hits: int, min_votes: int) -> list[FaceWindow]:
+    """Faces in a uint8 grey image, searched only at ``locations`` (bool H×W, or None for everywhere)."""
+    min_side = smallest_face(grey.shape, min_face_area)
+    if min(grey.shape) < min_side:
+        return []
+    windows, voters = face_points(grey, locations, min_side, scale_step)
+    if len(windows) < max(min_hits, 2):
+        return []
+    return vote_faces(windows, voters, min_hits, min_votes)
