@@ -70,6 +70,13 @@ def build_parser() -> argparse.ArgumentParser:
     one.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a filter parameter; repeatable")
     one.add_argument("--pixel-lengths", action="store_true", help="take lengths in pixels instead of scaling them with the image size")
     one.set_defaults(command=cmd_filter)
+
+    sheet = commands.add_parser("gallery", help="a labelled contact sheet of every filter, or (--combos) a design gallery of renders")
+    sheet.add_argument("input")
+    sheet.add_argument("-o", "--output", required=True, help="the sheet (.png, .jpg)")
+    sheet.add_argument("--combos", action="store_true", help="a grid of mixed-media renders, one per filter combination over the levels")
+    sheet.add_argument("--size", type=int, default=320, metavar="PX", help="long side of each cell (default 320)")
+    sheet.set_defaults(command=cmd_gallery)
     return parser
 
 
@@ -176,6 +183,27 @@ class ProgressBar:
         self._bar.close()
 
 
+class StepBar:
+    """A terminal bar for a progress(done, total, label) callback."""
+
+    def __init__(self):
+        from tqdm import tqdm
+
+        self._bar = tqdm(file=sys.stderr, disable=None, leave=False)
+
+    def update(self, done: int, total: int, label: str) -> None:
+        self._bar.total = total
+        self._bar.n = done
+        self._bar.set_description(label)
+        self._bar.refresh()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._bar.close()
+
+
 def cmd_demo(args) -> int:
     from sklearn.datasets import load_sample_image
 
@@ -229,6 +257,21 @@ def cmd_filter(args) -> int:
     picture = engine.read(args.input)
     out = filters.apply(spec.name, picture.rgb, values, pixel_lengths=args.pixel_lengths)
     engine.write(args.output, Picture(out, picture.alpha, picture.grey, picture.bits))
+    print(args.output)
+    return 0
+
+
+def cmd_gallery(args) -> int:
+    from . import gallery
+
+    if same_file(args.input, args.output):
+        raise MixmediaError(f"{args.output}: refusing to overwrite the input image")
+    check_output_path(args.output)
+    picture = engine.read(args.input)
+    make = gallery.combo_sheet if args.combos else gallery.filter_sheet
+    with StepBar() as bar:
+        sheet = make(picture.rgb, long_side=args.size, progress=bar.update)
+    engine.write(args.output, Picture(sheet))
     print(args.output)
     return 0
 

@@ -1,0 +1,100 @@
+"""Contact sheets: every filter on one photo, and a design gallery of mixed-media renderings.
+
+The design gallery — the interface the paper names as future work — is a grid of real renders
+of the pipeline at preview size, one per combination of filters over the detail levels, each
+labelled with its filters, so a user can pick a look by eye.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+import cv2
+import numpy as np
+
+from ..engine import filters
+from .executor import Executor
+from .presets import NO_FILTER, standard_graph
+from .registry import NODE_TYPES
+
+#: A varied set of three-level looks, low → high detail.
+COMBOS = (
+    ("oil", "watercolor", "pencil"),
+    ("watercolor", "oil", "ink_outlines"),
+    ("impressionist", "watercolor", "pencil"),
+    ("paint_daubs", "crystallize", "ink_outlines"),
+    ("soft_glow", "watercolor", "accented_edges"),
+    ("cubism", "oil", "pencil"),
+    ("pointillize", "impressionist", NO_FILTER),
+    ("watercolor", "cartoon", "ink_outlines"),
+    ("apply_canvas", "oil", "angled_strokes"),
+    ("crystallize", "watercolor", "pencil"),
+    ("oil", "value_propagate", "ink_outlines"),
+    ("stylization", "watercolor", "pencil_sketch"),
+    ("soft_glow", "pointillize", "pencil"),
+    ("paint_daubs", "impressionist", "cartoon"),
+    ("newsprint", "photocopy", NO_FILTER),
+    ("watercolor", "angled_strokes", "pencil"),
+)
+LABEL_HEIGHT = 22
+
+
+def preview_size(rgb: np.ndarray, long_side: int) -> np.ndarray:
+    h, w = rgb.shape[:2]
+    scale = min(1.0, long_side / max(h, w))
+    return cv2.resize(rgb, (max(8, round(w * scale)), max(8, round(h * scale))), interpolation=cv2.INTER_AREA)
+
+
+def labelled(rgb: np.ndarray, text: str) -> np.ndarray:
+    """The picture with ``text`` written in a white strip under it."""
+    strip = np.ones((LABEL_HEIGHT, rgb.shape[1], 3), np.float32)
+    scale = min(0.45, 0.45 * rgb.shape[1] / max(1, 9 * len(text)))
+    cv2.putText(strip, text, (4, LABEL_HEIGHT - 7), cv2.FONT_HERSHEY_SIMPLEX, scale, (0.1, 0.1, 0.1), 1, cv2.LINE_AA)
+    return np.vstack([rgb, strip])
+
+
+def grid(cells: Sequence[np.ndarray], columns: int, gap: int = 6) -> np.ndarray:
+    h, w = cells[0].shape[:2]
+    rows = -(-len(cells) // columns)
+    sheet = np.ones((rows * (h + gap) + gap, columns * (w + gap) + gap, 3), np.float32)
+    for i, cell in enumerate(cells):
+        y, x = gap + (i // columns) * (h + gap), gap + (i % columns) * (w + gap)
+        sheet[y:y + h, x:x + w] = cell
+    return sheet
+
+
+def filter_sheet(rgb: np.ndarray, long_side: int = 320, columns: int = 5, progress: Callable[[int, int, str], None] | None = None) -> np.ndarray:
+    """The photo and every registered filter applied to it, labelled."""
+    small = preview_size(rgb, long_side)
+    names = sorted(filters.FILTERS)
+    cells = [labelled(small, "photo")]
+    for i, name in enumerate(names):
+        if progress:
+            progress(i, len(names), name)
+        cells.append(labelled(filters.apply(name, small), name))
+    return grid(cells, columns)
+
+
+def combo_sheet(rgb: np.ndarray, combos: Sequence[Sequence[str]] = COMBOS, long_side: int = 320, columns: int = 4,
+                progress: Callable[[int, int, str], None] | None = None) -> np.ndarray:
+    """A design gallery: one real preview render of the pipeline per filter combination."""
+    small = preview_size(rgb, long_side)
+    usable = [c for c in combos if all(n == NO_FILTER or n in filters.FILTERS for n in c)]
+    executor = Executor()  # shared: the detail map and segmentation are computed once
+    cells = []
+    for i, combo in enumerate(usable):
+        if progress:
+            progress(i, len(usable), " + ".join(combo))
+        cells.append(labelled(executor.run(preview_graph(combo), small).output, " / ".join(combo)))
+    return grid(cells, columns)
+
+
+def preview_graph(combo: Sequence[str]):
+    """The standard graph for ``combo``, its fusion in the fast preview mode where the node has one."""
+    graph = standard_graph(combo)
+    fuse_params = {p.name: p for p in NODE_TYPES["poisson_fuse"].params}
+    if "method" in fuse_params and "fast" in fuse_params["method"].choices:
+        for node in graph.nodes.values():
+            if node.type == "poisson_fuse":
+                node.params["method"] = "fast"
+    return graph
