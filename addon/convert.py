@@ -1,0 +1,110 @@
+"""The one converter between a Blender "Mixed Media" tree and a mixmedia :class:`~mixmedia.nodes.Graph`.
+
+A node's graph id is its Blender name (made a valid id: other characters become ``_``); a
+parameter goes into the graph only if it was set on the node (``is_property_set``), so a preset
+read into a tree and written back is the same document. Frames are ignored and reroutes followed.
+"""
+
+from __future__ import annotations
+
+import re
+
+import bpy
+import numpy as np
+
+from mixmedia.engine.errors import MixmediaError
+from mixmedia.nodes import NODE_TYPES, Graph
+
+from .tree import PARAM_PREFIX, node_idname
+
+_NOT_ID = re.compile(r"[^A-Za-z0-9_\-]")
+_LAYOUT_NODES = {"NodeFrame", "NodeReroute"}
+
+
+def graph_ids(tree) -> dict[str, str]:
+    """Blender node name → graph id, for every mixmedia node of ``tree``."""
+    ids: dict[str, str] = {}
+    for node in tree.nodes:
+        if node.bl_idname in _LAYOUT_NODES:
+            continue
+        base = _NOT_ID.sub("_", node.name)
+        base = base if re.match(r"[A-Za-z_]", base) else "n" + base
+        candidate, k = base, 1
+        while candidate in ids.values():
+            candidate, k = f"{base}_{k}", k + 1
+        ids[node.name] = candidate
+    return ids
+
+
+def tree_to_graph(tree) -> tuple[Graph, dict[str, str]]:
+    """The graph of ``tree`` and its Blender node name → graph id map; the graph is not validated here."""
+    ids = graph_ids(tree)
+    graph = Graph(name=tree.name, description=tree.mm_description)
+    for node in tree.nodes:
+        if node.name not in ids:
+            continue
+        node_type = getattr(node, "mm_type", "")
+        if node_type not in NODE_TYPES:
+            raise MixmediaError(f"node {node.name!r}: not a Mixed Media node ({node.bl_idname}); is its add-on or node type missing?")
+        entry = graph.add(ids[node.name], node_type, node_params(node), location=(float(node.location.x), float(node.location.y)))
+        for socket in node.inputs:
+            source = upstream(socket)
+            if source is not None:
+                entry.inputs[socket.identifier] = (ids[source.node.name], source.identifier)
+    return graph, ids
+
+
+def upstream(socket):
+    """The output socket feeding ``socket`` through any reroutes, or None (muted links feed nothing)."""
+    while socket.is_linked:
+        link = socket.links[0]
+        if link.is_muted:
+            return None
+        if link.from_node.bl_idname != "NodeReroute":
+            return link.from_socket
+        socket = link.from_node.inputs[0]
+    return None
+
+
+def node_params(node) -> dict:
+    values = {}
+    for param in NODE_TYPES[node.mm_type].params:
+        prop = PARAM_PREFIX + param.name
+        if node.is_property_set(prop):
+            value = getattr(node, prop)
+            # Blender keeps floats in 32 bits: write the shortest decimal that is that float, so 0.3 stays 0.3.
+            values[param.name] = float(str(np.float32(value))) if param.kind == "float" else value
+    return values
+
+
+def graph_to_tree(graph: Graph, tree) -> None:
+    """Replace the nodes of ``tree`` by those of ``graph`` (node names = graph ids)."""
+    tree.nodes.clear()
+    tree.mm_description = graph.description
+    created = {}
+    for index, node in enumerate(graph.nodes.values()):
+        if node.type not in NODE_TYPES:
+            raise MixmediaError(f"node {node.id!r}: unknown node type {node.type!r}")
+        bnode = tree.nodes.new(node_idname(node.type))
+        bnode.name = node.id
+        bnode.location = node.location if node.location is not None else (200.0 * index, 0.0)
+        for name, value in node.params.items():
+            setattr(bnode, PARAM_PREFIX + name, value)
+        created[node.id] = bnode
+    for node in graph.nodes.values():
+        for name, (source, output) in node.inputs.items():
+            tree.links.new(socket(created[source].outputs, output, source), socket(created[node.id].inputs, name, node.id))
+
+
+def socket(sockets, identifier: str, node_id: str):
+    """A socket by its identifier (the node type's socket name; the displayed name is capitalised)."""
+    for candidate in sockets:
+        if candidate.identifier == identifier:
+            return candidate
+    raise MixmediaError(f"node {node_id!r}: no socket named {identifier!r}")
+
+
+def new_tree(graph: Graph, name: str = ""):
+    tree = bpy.data.node_groups.new(name or graph.name or "Mixed Media", "MixmediaNodeTree")
+    graph_to_tree(graph, tree)
+    return tree

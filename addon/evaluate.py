@@ -1,0 +1,170 @@
+"""Evaluating a tree: one persistent Executor per tree, results into ``bpy.data.images``.
+
+Everything volatile — executors (with their caches), last errors, node timings — lives in Python
+dicts keyed by the tree's pointer, never in the .blend. Automatic re-evaluation is coalesced: a
+change only marks the tree, and a timer evaluates once the edits stop (timers never fire headless,
+so :func:`flush_pending` is also a plain call).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import bpy
+
+from mixmedia.engine.errors import MixmediaError
+from mixmedia.nodes import Executor, RunResult
+from mixmedia.nodes.preview import to_picture
+from mixmedia.nodes.registry import NODE_TYPES
+
+from . import bridge, painted
+
+PREVIEW_IMAGE = "MM Preview"
+#: Seconds of quiet after an edit before an automatic evaluation.
+UPDATE_DELAY = 0.3
+
+
+@dataclass
+class TreeState:
+    executor: Executor = field(default_factory=Executor)
+    error: str = ""
+    seconds: dict[str, float] = field(default_factory=dict)  # Blender node name -> seconds of its last run
+
+
+STATES: dict[int, TreeState] = {}
+_pending: set[str] = set()
+
+
+def state(tree) -> TreeState:
+    return STATES.setdefault(tree.as_pointer(), TreeState())
+
+
+def node_seconds(node) -> float | None:
+    tree_state = STATES.get(node.id_data.as_pointer())
+    return tree_state.seconds.get(node.name) if tree_state else None
+
+
+def evaluate(tree, context=None) -> RunResult:
+    """Run ``tree`` and write its result into the Output node's image; raise MixmediaError, touching nothing, on bad input."""
+    tree_state = state(tree)
+    try:
+        result, ids = _run(tree, tree_state.executor, context)
+    except MixmediaError as error:
+        tree_state.error = str(error)
+        raise
+    names = {graph_id: name for name, graph_id in ids.items()}
+    tree_state.error = ""
+    tree_state.seconds = {names[graph_id]: s for graph_id, s in result.seconds.items()}
+    return result
+
+
+def _run(tree, executor: Executor, context):
+    from .convert import tree_to_graph
+
+    graph, ids = tree_to_graph(tree)
+    graph.validate()
+    absolute_paths(graph)
+    photo = bound_photo(tree, ids)
+    bind_painted_images(tree)
+    with Progress(context) as progress:
+        result = executor.run(graph, photo, progress.update)
+    bridge.write_image(graph.resolved_params(graph.output_node().id)["name"], result.output)
+    write_preview(tree, ids, result)
+    return result, ids
+
+
+def absolute_paths(graph) -> None:
+    """Blender's file-relative paths (``//photo.jpg``) as real paths, for the engine."""
+    for node in graph.nodes.values():
+        for name, value in node.params.items():
+            if name.endswith("path") and isinstance(value, str) and value.startswith("//"):
+                node.params[name] = bpy.path.abspath(value)
+
+
+def bound_photo(tree, ids):
+    """The pixels of the Blender image chosen on the Image nodes (one photo per run), or None."""
+    photo, source = None, None
+    for node in tree.nodes:
+        if getattr(node, "mm_type", "") != "image_input":
+            continue
+        image = node.blender_image
+        if image is None:
+            if not node.mm_path:
+                raise MixmediaError(f"node {ids[node.name]!r} (Image): choose an image or set a file path")
+            continue
+        if source is not None and image != source:
+            raise MixmediaError(f"node {ids[node.name]!r} (Image): a tree takes one photo, but it shows {image.name!r} and another "
+                                f"Image node {source.name!r}")
+        if photo is None:
+            photo, source = bridge.read_image(image, f"node {ids[node.name]!r} (Image)"), image
+    return photo
+
+
+def bind_painted_images(tree) -> None:
+    painted.HOST_IMAGES.clear()
+    for node in tree.nodes:
+        name = getattr(node, "mm_image", "") if getattr(node, "mm_type", "") == painted.TYPE_ID else ""
+        if name and name in bpy.data.images:
+            painted.HOST_IMAGES[name] = bridge.read_image(bpy.data.images[name], f"node {node.name!r} (Painted Levels)")
+
+
+def write_preview(tree, ids, result: RunResult) -> None:
+    viewed = next((n for n in tree.nodes if getattr(n, "mm_view", False)), None)
+    if viewed is None:
+        return
+    outputs = NODE_TYPES[viewed.mm_type].outputs
+    if outputs:
+        picture = to_picture(outputs[0].type, result.results[ids[viewed.name]][outputs[0].name])
+    else:  # the Output node shows the result itself
+        picture = result.output
+    bridge.write_image(PREVIEW_IMAGE, picture)
+
+
+class Progress:
+    """The executor's progress callback as Blender's progress indicator (no-ops headless)."""
+
+    def __init__(self, context):
+        self.window_manager = (context or bpy.context).window_manager
+
+    def __enter__(self):
+        self.window_manager.progress_begin(0, 1)
+        return self
+
+    def update(self, done: int, total: int, node_id: str) -> None:
+        self.window_manager.progress_update(done / max(total, 1))
+
+    def __exit__(self, *exc):
+        self.window_manager.progress_end()
+
+
+def request_update(tree) -> None:
+    """Mark ``tree`` for an automatic evaluation once the edits stop; never evaluates here."""
+    if not getattr(tree, "auto_update", False):
+        return
+    _pending.add(tree.name)
+    if not bpy.app.timers.is_registered(_on_timer):
+        bpy.app.timers.register(_on_timer, first_interval=UPDATE_DELAY)
+
+
+def _on_timer():
+    flush_pending()
+    return None
+
+
+def flush_pending() -> list[str]:
+    """Evaluate every tree marked for update; an error is kept for the panel, never raised. Returns the names evaluated."""
+    names = sorted(_pending)
+    _pending.clear()
+    for name in names:
+        tree = bpy.data.node_groups.get(name)
+        if tree is None:
+            continue
+        try:
+            evaluate(tree)
+        except MixmediaError:
+            pass  # kept in the tree's state and shown in the panel
+    return names
+
+
+def pending() -> frozenset[str]:
+    return frozenset(_pending)

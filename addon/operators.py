@@ -1,0 +1,176 @@
+"""Operators: evaluate, build the standard tree, bake levels, export/import a preset, render a file.
+
+Each operator's work is a plain function raising MixmediaError; the operator reports that
+message as an error and returns ``{'CANCELLED'}``, so bad input never crashes Blender.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import bpy
+from bpy_extras.io_utils import ExportHelper, ImportHelper
+
+from mixmedia import nodes
+from mixmedia.engine.errors import MixmediaError
+from mixmedia.engine.imageio import write_bytes_atomically
+from mixmedia.nodes.preview import to_picture
+from mixmedia.nodes.sockets import LEVELS
+
+from . import bridge, evaluate, painted
+from .convert import graph_ids, graph_to_tree, new_tree, tree_to_graph
+from .tree import PARAM_PREFIX, TREE_ID, node_idname
+
+
+def find_tree(context, name: str = ""):
+    """The tree called ``name``, else the one in the node editor, else the file's only Mixed Media tree."""
+    if name:
+        tree = bpy.data.node_groups.get(name)
+        if tree is None or tree.bl_idname != TREE_ID:
+            raise MixmediaError(f"no Mixed Media node tree named {name!r}")
+        return tree
+    edited = getattr(context.space_data, "edit_tree", None)
+    if edited is not None and edited.bl_idname == TREE_ID:
+        return edited
+    trees = [t for t in bpy.data.node_groups if t.bl_idname == TREE_ID]
+    if len(trees) != 1:
+        names = ", ".join(t.name for t in trees) or "none"
+        raise MixmediaError(f"name the Mixed Media tree to use (the file has: {names})")
+    return trees[0]
+
+
+class ReportingOperator:
+    """``execute`` runs ``self.run(context)``; a MixmediaError becomes an error report and CANCELLED."""
+
+    tree: bpy.props.StringProperty(name="Tree", description="Node tree to use; empty = the one in the node editor")
+
+    def execute(self, context):
+        try:
+            message = self.run(context)
+        except MixmediaError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        if message:
+            self.report({"INFO"}, message)
+        return {"FINISHED"}
+
+
+class MIXMEDIA_OT_evaluate_tree(ReportingOperator, bpy.types.Operator):
+    """Evaluate the Mixed Media tree; only what changed since the last run is computed again"""
+
+    bl_idname = "mixmedia.evaluate_tree"
+    bl_label = "Evaluate"
+
+    def run(self, context):
+        tree = find_tree(context, self.tree)
+        result = evaluate.evaluate(tree, context)
+        return f"{tree.name}: {len(result.ran)} of {len(result.results)} nodes ran"
+
+
+class MIXMEDIA_OT_build(ReportingOperator, bpy.types.Operator):
+    """Replace the tree's nodes by the standard graph: one filter per detail level, fused in stages"""
+
+    bl_idname = "mixmedia.build"
+    bl_label = "Build"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def run(self, context):
+        tree = find_tree(context, self.tree)
+        names = [getattr(tree, f"filter_{k}") for k in range(tree.levels)]
+        graph_to_tree(nodes.standard_graph(names), tree)
+        return f"{tree.name}: built {tree.levels} levels: {', '.join(names)}"
+
+
+class MIXMEDIA_OT_bake_levels(ReportingOperator, bpy.types.Operator):
+    """Evaluate, then write the node's level map into an image with one colour per level, to paint on.
+Adds a Painted Levels node that reads the painted image back"""
+
+    bl_idname = "mixmedia.bake_levels"
+    bl_label = "Bake Levels"
+    bl_options = {"REGISTER", "UNDO"}
+
+    node: bpy.props.StringProperty(name="Node", description="Node whose level map is baked; empty = the active node")
+
+    def run(self, context):
+        tree = find_tree(context, self.tree)
+        node = tree.nodes.get(self.node) if self.node else tree.nodes.active
+        outputs = [s for s in nodes.NODE_TYPES[node.mm_type].outputs if s.type == LEVELS] if node and hasattr(node, "mm_type") else []
+        if not outputs:
+            raise MixmediaError(f"node {self.node or getattr(node, 'name', '')!r}: choose a node with a level-map output")
+        result = evaluate.evaluate(tree, context)
+        levels = result.results[graph_ids(tree)[node.name]][outputs[0].name]
+        image = bridge.write_image(f"{node.name} Levels", to_picture(LEVELS, levels), float_buffer=False)
+        painted_node = painted_levels_node(tree, image.name, levels.count)
+        painted_node.location = (node.location.x, node.location.y - 250)
+        return f"baked {levels.count} levels into image {image.name!r}; paint it, then use node {painted_node.name!r}"
+
+
+def painted_levels_node(tree, image_name: str, count: int):
+    """The tree's Painted Levels node reading ``image_name``, created if there is none."""
+    for node in tree.nodes:
+        if getattr(node, "mm_type", "") == painted.TYPE_ID and node.mm_image == image_name:
+            return node
+    node = tree.nodes.new(node_idname(painted.TYPE_ID))
+    setattr(node, PARAM_PREFIX + "image", image_name)
+    setattr(node, PARAM_PREFIX + "count", count)
+    return node
+
+
+class MIXMEDIA_OT_export_preset(ReportingOperator, bpy.types.Operator, ExportHelper):
+    """Save the tree as a mixmedia JSON preset (usable with `mixmedia render --preset`)"""
+
+    bl_idname = "mixmedia.export_preset"
+    bl_label = "Export Preset"
+    filename_ext = ".json"
+    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
+
+    def run(self, context):
+        graph, _ = tree_to_graph(find_tree(context, self.tree))
+        graph.validate()
+        write_bytes_atomically(Path(self.filepath), graph.to_json().encode())
+        return f"saved {self.filepath}"
+
+
+class MIXMEDIA_OT_import_preset(ReportingOperator, bpy.types.Operator, ImportHelper):
+    """Load a mixmedia JSON preset as a new Mixed Media tree"""
+
+    bl_idname = "mixmedia.import_preset"
+    bl_label = "Import Preset"
+    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
+
+    def run(self, context):
+        graph = nodes.load(self.filepath)
+        tree = new_tree(graph, graph.name or Path(self.filepath).stem)
+        if getattr(context.space_data, "type", "") == "NODE_EDITOR":
+            context.space_data.node_tree = tree
+        return f"loaded {self.filepath} as tree {tree.name!r}"
+
+
+class MIXMEDIA_OT_render(ReportingOperator, bpy.types.Operator):
+    """Render an image file with the tree and write the result to a file (as `mixmedia render` does)"""
+
+    bl_idname = "mixmedia.render"
+    bl_label = "Render File"
+
+    input: bpy.props.StringProperty(name="Input", subtype="FILE_PATH", description="Photo to render")
+    output: bpy.props.StringProperty(name="Output", subtype="FILE_PATH", description="Image file to write (never the input)")
+
+    def run(self, context):
+        from .render import render_tree
+
+        path = render_tree(find_tree(context, self.tree), bpy.path.abspath(self.input), bpy.path.abspath(self.output))
+        return f"wrote {path}"
+
+
+CLASSES = (MIXMEDIA_OT_evaluate_tree, MIXMEDIA_OT_build, MIXMEDIA_OT_bake_levels, MIXMEDIA_OT_export_preset,
+           MIXMEDIA_OT_import_preset, MIXMEDIA_OT_render)
+
+
+def register() -> None:
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+
+
+def unregister() -> None:
+    for cls in reversed(CLASSES):
+        bpy.utils.unregister_class(cls)

@@ -1,0 +1,81 @@
+"""The node editor's sidebar ("Mixed Media" tab): evaluate, the paper's simple interface, the active node."""
+
+from __future__ import annotations
+
+import bpy
+
+from mixmedia.nodes import NODE_TYPES
+from mixmedia.nodes.sockets import LEVELS
+
+from . import evaluate
+from .tree import TREE_ID
+
+
+class MixmediaPanel:
+    bl_space_type = "NODE_EDITOR"
+    bl_region_type = "UI"
+    bl_category = "Mixed Media"
+
+    @classmethod
+    def poll(cls, context):
+        return getattr(context.space_data, "tree_type", "") == TREE_ID and context.space_data.edit_tree is not None
+
+
+class MIXMEDIA_PT_tree(MixmediaPanel, bpy.types.Panel):
+    bl_label = "Mixed Media"
+
+    def draw(self, context):
+        tree = context.space_data.edit_tree
+        layout = self.layout
+        row = layout.row(align=True)
+        row.operator("mixmedia.evaluate_tree", icon="PLAY")
+        row.prop(tree, "auto_update", text="", icon="FILE_REFRESH")
+        error = evaluate.state(tree).error
+        if error:
+            layout.label(text=error, icon="ERROR")
+        row = layout.row(align=True)
+        row.operator("mixmedia.import_preset", icon="IMPORT")
+        row.operator("mixmedia.export_preset", icon="EXPORT")
+
+
+class MIXMEDIA_PT_simple(MixmediaPanel, bpy.types.Panel):
+    """Brooks' simple interface: the number of levels, then one filter per level"""
+
+    bl_label = "Levels and Filters"
+
+    def draw(self, context):
+        tree = context.space_data.edit_tree
+        layout = self.layout
+        layout.prop(tree, "levels")
+        column = layout.column(align=True)
+        for k in range(tree.levels):
+            column.prop(tree, f"filter_{k}", text="Low" if k == 0 else "High" if k == tree.levels - 1 else f"Level {k + 1}")
+        layout.operator("mixmedia.build", icon="NODETREE")
+
+
+class MIXMEDIA_PT_node(MixmediaPanel, bpy.types.Panel):
+    bl_label = "Node"
+
+    @classmethod
+    def poll(cls, context):
+        return super().poll(context) and hasattr(context.space_data.edit_tree.nodes.active, "mm_type")
+
+    def draw(self, context):
+        node = context.space_data.edit_tree.nodes.active
+        self.layout.label(text=node.name, icon="NODE")
+        node.draw_buttons_ext(context, self.layout)
+        if any(s.type == LEVELS for s in NODE_TYPES[node.mm_type].outputs):
+            self.layout.operator("mixmedia.bake_levels", icon="BRUSH_DATA").node = node.name
+
+
+CLASSES = (MIXMEDIA_PT_tree, MIXMEDIA_PT_simple, MIXMEDIA_PT_node)
+
+
+def register() -> None:
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+
+
+def unregister() -> None:
+    for cls in reversed(CLASSES):
+        bpy.utils.unregister_class(cls)

@@ -1,0 +1,209 @@
+"""The "Mixed Media" node tree, its typed sockets and one node class per mixmedia node type.
+
+Everything here is generated at register time from :data:`mixmedia.nodes.NODE_TYPES` and
+:data:`mixmedia.nodes.SOCKET_TYPES`: a node type registered in the node layer becomes a Blender
+node, with its sockets, parameters (as ``bpy.props``, described by their help line) and a place in
+the Add menu, without add-on code.
+"""
+
+from __future__ import annotations
+
+import re
+import zlib
+
+import bpy
+import nodeitems_utils
+
+from mixmedia.engine.params import Param
+from mixmedia.nodes import CATEGORIES, NODE_TYPES, SOCKET_TYPES, NodeType
+from mixmedia.nodes.sockets import SocketType
+
+from . import evaluate
+
+TREE_ID = "MixmediaNodeTree"
+IMAGE_INPUT = "image_input"
+#: A parameter ``p`` is the node property ``mm_p`` (Node has attributes called name, location, …).
+PARAM_PREFIX = "mm_"
+_INT_LIMIT = 2**31 - 1
+
+
+def socket_idname(socket_type: SocketType) -> str:
+    return f"MixmediaSocket_{socket_type.name}"
+
+
+def node_idname(node_type_id: str) -> str:
+    return "MixmediaNode_" + re.sub(r"\W", "_", node_type_id)
+
+
+def enum_items(names, descriptions=None):
+    """Enum items numbered by a hash of their name: stored values survive added or reordered choices."""
+    descriptions = descriptions or {}
+    return [(n, n.replace("_", " ").capitalize(), descriptions.get(n, ""), zlib.crc32(n.encode()) & 0x7FFFFFFF) for n in names]
+
+
+class MixmediaTree(bpy.types.NodeTree):
+    """Mixed-media painting: detail levels, one artistic filter each, fused in the gradient domain"""
+
+    bl_idname = TREE_ID
+    bl_label = "Mixed Media"
+    bl_icon = "BRUSHES_ALL"
+
+    def update(self):
+        """Blender calls this many times per edit: only mark links and ask for a (coalesced) re-run."""
+        for link in self.links:
+            link.is_valid = link.from_socket.bl_idname == link.to_socket.bl_idname
+        if self.auto_update:
+            evaluate.request_update(self)
+
+
+def _tree_changed(self, context):
+    evaluate.request_update(self.id_data)
+
+
+def tree_properties() -> dict:
+    """The tree's own settings: auto update, the preset's description and the paper's simple interface."""
+    from mixmedia.engine import filters
+
+    names = ["none"] + sorted(filters.FILTERS)
+    props = {
+        "auto_update": bpy.props.BoolProperty(name="Auto Update", default=False, update=_tree_changed,
+                                               description="Evaluate the tree again after every change"),
+        "mm_description": bpy.props.StringProperty(name="Description", description="The preset's description"),
+        "levels": bpy.props.IntProperty(name="Levels", default=3, min=2, max=8, description="Number of detail levels, low to high"),
+    }
+    descriptions = {spec.name: spec.help for spec in filters.FILTERS.values()}
+    for k in range(8):
+        props[f"filter_{k}"] = bpy.props.EnumProperty(name=f"Level {k + 1}", items=enum_items(names, descriptions),
+                                                     description=f"Filter painting detail level {k + 1} (1 = lowest detail)")
+    return props
+
+
+def make_socket_class(socket_type: SocketType) -> type:
+    def draw(self, context, layout, node, text):
+        layout.label(text=text)
+
+    def draw_color(self, context, node):
+        return socket_type.color
+
+    return type(f"MIXMEDIA_SOCKET_{socket_type.name}", (bpy.types.NodeSocket,), {
+        "bl_idname": socket_idname(socket_type), "bl_label": socket_type.name.capitalize(), "__doc__": socket_type.help,
+        "draw": draw, "draw_color": draw_color})
+
+
+def param_property(param: Param):
+    """The bpy property of one parameter: its kind, default, range and help."""
+    common = {"name": param.title, "description": param.help, "update": _tree_changed}
+    if param.kind == "float":
+        limits = {k: v for k, v in (("min", param.min), ("max", param.max)) if v is not None}
+        return bpy.props.FloatProperty(default=param.default, **limits, **common)
+    if param.kind == "int":
+        limits = {k: max(-_INT_LIMIT, min(_INT_LIMIT, int(v))) for k, v in (("min", param.min), ("max", param.max)) if v is not None}
+        return bpy.props.IntProperty(default=param.default, **limits, **common)
+    if param.kind == "bool":
+        return bpy.props.BoolProperty(default=param.default, **common)
+    if param.kind == "choice":
+        return bpy.props.EnumProperty(items=enum_items(param.choices), default=param.default, **common)
+    subtype = "FILE_PATH" if param.name.endswith("path") else "NONE"
+    return bpy.props.StringProperty(default=param.default, subtype=subtype, **common)
+
+
+def _view_changed(self, context):
+    """One node is viewed at a time."""
+    if self.mm_view:
+        for node in self.id_data.nodes:
+            if node != self and getattr(node, "mm_view", False):
+                node.mm_view = False
+    _tree_changed(self, context)
+
+
+class MixmediaNode:
+    """Behaviour shared by every generated node class; ``mm_type`` is the node type id."""
+
+    mm_type = ""
+
+    @classmethod
+    def poll(cls, tree):
+        return tree.bl_idname == TREE_ID
+
+    @property
+    def node_type(self) -> NodeType:
+        return NODE_TYPES[self.mm_type]
+
+    def init(self, context):
+        for socket in self.node_type.inputs:
+            self.inputs.new(socket_idname(socket.type), socket.name.capitalize() + ("" if socket.required else " (optional)"),
+                            identifier=socket.name)
+        for socket in self.node_type.outputs:
+            self.outputs.new(socket_idname(socket.type), socket.name.capitalize(), identifier=socket.name)
+
+    def draw_buttons(self, context, layout):
+        row = layout.row(align=True)
+        row.prop(self, "mm_view", text="View", icon="HIDE_OFF" if self.mm_view else "HIDE_ON", toggle=True)
+        seconds = evaluate.node_seconds(self)
+        if seconds is not None:
+            row.label(text=f"{seconds:.2f} s")
+        if self.mm_type == IMAGE_INPUT:
+            layout.template_ID(self, "blender_image", open="image.open")
+        for param in self.node_type.params:
+            if param.kind == "string" and param.name == "image":
+                layout.prop_search(self, PARAM_PREFIX + param.name, bpy.data, "images", text=param.title)
+            else:
+                layout.prop(self, PARAM_PREFIX + param.name, text=param.title)
+
+    def draw_buttons_ext(self, context, layout):
+        layout.label(text=self.node_type.help)
+        self.draw_buttons(context, layout)
+
+
+def make_node_class(node_type: NodeType) -> type:
+    annotations = {PARAM_PREFIX + p.name: param_property(p) for p in node_type.params}
+    annotations["mm_view"] = bpy.props.BoolProperty(name="View", update=_view_changed,
+                                                    description="Show this node's result in the image \"MM Preview\"")
+    if node_type.id == IMAGE_INPUT:
+        annotations["blender_image"] = bpy.props.PointerProperty(type=bpy.types.Image, name="Image", update=_tree_changed,
+                                                                 description="The photo; leave empty to read the path, or the image a render is given")
+    return type(node_idname(node_type.id), (MixmediaNode, bpy.types.Node), {
+        "bl_idname": node_idname(node_type.id), "bl_label": node_type.label, "__doc__": node_type.help,
+        "mm_type": node_type.id, "__annotations__": annotations})
+
+
+class MixmediaCategory(nodeitems_utils.NodeCategory):
+    @classmethod
+    def poll(cls, context):
+        return getattr(context.space_data, "tree_type", "") == TREE_ID
+
+
+def node_categories() -> list[MixmediaCategory]:
+    categories = []
+    for name in CATEGORIES:
+        items = [nodeitems_utils.NodeItem(node_idname(t.id)) for t in NODE_TYPES.values() if t.category == name]
+        if items:
+            categories.append(MixmediaCategory("MIXMEDIA_" + name.upper(), name, items=items))
+    return categories
+
+
+_registered: list[type] = []
+CATEGORY_KEY = "MIXMEDIA_NODES"
+
+
+def register() -> None:
+    MixmediaTree.__annotations__ = tree_properties()
+    classes = [MixmediaTree] + [make_socket_class(t) for t in SOCKET_TYPES.values()] + [make_node_class(t) for t in NODE_TYPES.values()]
+    for cls in classes:
+        bpy.utils.register_class(cls)
+        _registered.append(cls)
+    nodeitems_utils.register_node_categories(CATEGORY_KEY, node_categories())
+
+
+def unregister() -> None:
+    try:
+        nodeitems_utils.unregister_node_categories(CATEGORY_KEY)
+    except KeyError:  # register failed half-way
+        pass
+    while _registered:
+        bpy.utils.unregister_class(_registered.pop())
+
+
+def node_class(node_type_id: str):
+    """The registered Blender class of a node type (registered classes are not in ``bpy.types``)."""
+    return bpy.types.Node.bl_rna_get_subclass_py(node_idname(node_type_id))
