@@ -1,0 +1,38 @@
+"""Stylization (OpenCV's ``cv2.stylization``: sigma_s 60, sigma_r 0.45), rebuilt from its parts.
+
+``cv2.stylization`` smooths with the domain-transform normalised-convolution filter (Gastal and
+Oliveira 2011) and multiplies the result by ``1 − Σ_c |∇ result_c|`` (3×3 Sobel per channel), which
+darkens its edges into ink lines. OpenCV's photo-module filter takes about 0.7 s/MP here; the same
+filter from ``cv2.ximgproc.dtFilter`` is an order of magnitude faster, so it is used instead.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from ..params import Param
+from .common import planes
+from .registry import register
+
+
+def edge_darkening(rgb: np.ndarray) -> np.ndarray:
+    """``1 − Σ_c |Sobel(rgb_c)|``: 1 on flat areas, falling to 0 and below across strong edges."""
+    total = np.zeros(rgb.shape[:2], np.float32)
+    for p in planes(rgb):
+        total += cv2.magnitude(cv2.Sobel(p, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(p, cv2.CV_32F, 0, 1, ksize=3))
+    return 1.0 - total
+
+
+@register(
+    "stylization",
+    label="Stylization",
+    help="Flat, smoothed colour regions with dark edges, like a watercolour cartoon (OpenCV stylization).",
+    params=[
+        Param("sigma_s", "float", 60.0, "spatial extent of the smoothing", min=1.0, max=1000.0, length=True),
+        Param("sigma_r", "float", 0.45, "how different colours may be and still be smoothed together", min=0.01, max=1.0),
+    ],
+)
+def stylization(rgb: np.ndarray, *, sigma_s: float, sigma_r: float) -> np.ndarray:
+    smooth = cv2.ximgproc.dtFilter(rgb, rgb, float(sigma_s), float(sigma_r), mode=cv2.ximgproc.DTF_NC, numIters=3)
+    return smooth * edge_darkening(smooth)[..., None]
