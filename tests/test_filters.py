@@ -43,7 +43,8 @@ def length_params(name: str) -> list[str]:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_same_seed_same_pixels_and_another_seed_changes_them(name):
-    np.testing.assert_array_equal(apply(name, ASTRONAUT), default_output(name))
+    # to within float rounding: OpenCV's threaded reductions may differ in the last bit between runs
+    np.testing.assert_allclose(apply(name, ASTRONAUT), default_output(name), atol=1e-6)
     if has_seed(name):
         larger = photo("astronaut", 256)  # big enough that every texture spans several pixels
         assert np.abs(apply(name, larger, {"seed": 1}) - apply(name, larger)).max() > 0.01
@@ -81,7 +82,7 @@ def test_lengths_are_scaled_to_the_image_unless_pinned_in_pixels(name):
     spec = get(name)
     scaled = scale_lengths(spec.params, spec.defaults(), ASTRONAUT.shape)
     pinned = apply(name, ASTRONAUT, scaled, pixel_lengths=True)
-    np.testing.assert_array_equal(pinned, default_output(name))
+    np.testing.assert_allclose(pinned, default_output(name), atol=1e-5)
     unscaled = apply(name, ASTRONAUT, pixel_lengths=True)  # the 1-MP defaults taken as plain pixels
     assert np.abs(unscaled - default_output(name)).mean() > 0.002
 
