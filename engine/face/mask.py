@@ -150,6 +150,7 @@ def _grabcut(rgb8: np.ndarray, guess: np.ndarray, sure: np.ndarray, allowed: np.
     if iterations == 0 or foreground.all() or not foreground.any():
         return guess & allowed
     bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
+    cv2.setRNGSeed(0)  # GrabCut seeds its colour models with k-means on OpenCV's global RNG
     cv2.grabCut(np.ascontiguousarray(rgb8), labels, None, bgd, fgd, iterations, cv2.GC_INIT_WITH_MASK)
     return (labels == cv2.GC_FGD) | (labels == cv2.GC_PR_FGD)
 
@@ -220,7 +221,8 @@ def face_mask(rgb: np.ndarray, **params) -> np.ndarray | None:
 
 
 def _fallback_mask(planes: _Planes, p) -> np.ndarray:
-    """Median skin of the whole image, refined by GrabCut on a reduced copy."""
+    """Median skin of the whole image, refined by GrabCut on a reduced copy; what fails the skin
+    rule is hard background, so the refinement can only trim the median mask."""
     shape = planes.rgb8.shape[:2]
     if planes.prior is None:
         return np.zeros(shape, bool)
@@ -230,7 +232,7 @@ def _fallback_mask(planes: _Planes, p) -> np.ndarray:
     factor = min(1.0, float(np.sqrt(FALLBACK_PIXELS / guess.size)))
     small = (max(1, round(shape[1] * factor)), max(1, round(shape[0] * factor)))
     rgb8 = cv2.resize(planes.rgb8, small, interpolation=cv2.INTER_AREA)
-    guess_small = cv2.resize(guess.astype(np.uint8), small, interpolation=cv2.INTER_NEAREST).astype(bool)
-    everywhere = np.ones(guess_small.shape, bool)
-    refined = _grabcut(rgb8, guess_small, np.zeros_like(guess_small), everywhere, p["grabcut_iterations"])
+    guess_small, allowed = (cv2.resize(m.astype(np.uint8), small, interpolation=cv2.INTER_NEAREST).astype(bool)
+                            for m in (guess, guess | planes.prior))
+    refined = _grabcut(rgb8, guess_small, np.zeros_like(guess_small), allowed, p["grabcut_iterations"])
     return cv2.resize(refined.astype(np.uint8), (shape[1], shape[0]), interpolation=cv2.INTER_NEAREST).astype(bool)
