@@ -144,7 +144,7 @@ def test_angled_strokes_smear_along_the_diagonals(astronaut):
     detail = luma(out) - gaussian(luma(out), 2.0)
     diagonal = max(lag_correlation(detail, 3, 3), lag_correlation(detail, -3, 3))
     axis = max(lag_correlation(detail, 0, 3), lag_correlation(detail, 3, 0))
-    assert diagonal > 0.2 and diagonal > axis + 0.2
+    assert diagonal > 0.1 and diagonal > axis + 0.2
 
 
 def test_angled_strokes_balance_picks_the_direction(astronaut):

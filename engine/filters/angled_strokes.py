@@ -49,14 +49,13 @@ def angled_strokes(rgb: np.ndarray, *, length: float, balance: float, sharpness:
     h, w = rgb.shape[:2]
     # Bristles a few px wide: white noise blurred across, then smeared along each stroke.
     width = max(0.5, length / STROKES_PER_WIDTH)
-    noise = gaussian(np.random.default_rng(seed).random((h, w), dtype=np.float32), width) - np.float32(0.5)
-    noise /= np.float32(max(noise.std(), 1e-6) * np.sqrt(12.0))
+    noise = gaussian(np.random.default_rng(seed).random((h, w), dtype=np.float32), width)
     # Light areas take the rising strokes; ``balance`` moves the luma at which the direction flips.
     rising = np.clip((luma(rgb) - np.float32(1.0 - balance / 100.0)) / BLEND_BAND + 0.5, 0.0, 1.0)[..., None]
     paint = rising * diagonal_mean(rgb, length, True) + (1.0 - rising) * diagonal_mean(rgb, length, False)
     streaks = rising[..., 0] * diagonal_mean(noise, length, True) + (1.0 - rising[..., 0]) * diagonal_mean(noise, length, False)
-    # A mean of n uniform values has spread 1/sqrt(12 n): normalise so the streak contrast is fixed.
-    streaks *= np.float32(STREAK_CONTRAST * np.sqrt(12.0 * max(1.0, length / np.sqrt(2.0))))
+    # Normalised to a fixed contrast, whatever the stroke length and image size.
+    streaks = (streaks - streaks.mean()) * np.float32(STREAK_CONTRAST / max(float(streaks.std()), 1e-6))
     paint = paint * (1.0 + streaks[..., None])
     blurred = gaussian(paint, max(1.0, length / 10.0))
     return paint + np.float32(sharpness / 5.0) * (paint - blurred)

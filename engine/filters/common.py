@@ -117,3 +117,25 @@ def black_ramp(darkening: np.ndarray, black: float) -> np.ndarray:
     sample = sample[sample > 0]
     ramp = float(np.quantile(sample, 1.0 - black)) + 1e-4 if sample.size else 1.0
     return np.clip(darkening / ramp, 0.0, 1.0)
+
+
+def wide_gaussian(image: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian blur in O(1) per pixel for any sigma: above 4 px the image is shrunk so sigma is
+    4 px there, blurred, and enlarged back bilinearly (the result is smooth, so nothing is lost).
+    """
+    if sigma <= 4.0:
+        return gaussian(image, sigma)
+    return at_scale(lambda small: gaussian(small, 4.0), image, sigma / 4.0)
+
+
+def at_scale(function, image: np.ndarray, factor: float) -> np.ndarray:
+    """``function(image)`` computed on a copy shrunk by ``factor`` (> 1) and enlarged back.
+
+    For effects defined per pixel (a 3×3 Sobel, OpenCV's sketch lines) this keeps their width a
+    fixed fraction of the picture on large images; at ``factor`` ≤ 1 the full image is used.
+    """
+    if factor <= 1.0:
+        return function(image)
+    h, w = image.shape[:2]
+    small = cv2.resize(image, (max(1, round(w / factor)), max(1, round(h / factor))), interpolation=cv2.INTER_AREA)
+    return cv2.resize(function(small), (w, h), interpolation=cv2.INTER_LINEAR)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param
-from .common import gaussian, luma
+from .common import luma, wide_gaussian
 from .registry import register
 
 #: Steepness of the highlight sigmoid at sharpness 1 (GIMP's soft-glow gain).
@@ -30,5 +30,5 @@ SIGMOID_GAIN = 10.0
 def soft_glow(rgb: np.ndarray, *, radius: float, brightness: float, sharpness: float) -> np.ndarray:
     gain = np.float32(SIGMOID_GAIN * sharpness)
     highlights = np.float32(brightness) / (1.0 + np.exp(-gain * (luma(rgb) - np.float32(0.5))))
-    dark = 1.0 - gaussian(np.clip(highlights, 0.0, 1.0), radius)
+    dark = 1.0 - wide_gaussian(np.clip(highlights, 0.0, 1.0), radius)
     return 1.0 - (1.0 - rgb) * dark[..., None]

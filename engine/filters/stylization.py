@@ -4,6 +4,8 @@
 Oliveira 2011) and multiplies the result by ``1 − Σ_c |∇ result_c|`` (3×3 Sobel per channel), which
 darkens its edges into ink lines. OpenCV's photo-module filter takes about 0.7 s/MP here; the same
 filter from ``cv2.ximgproc.dtFilter`` is an order of magnitude faster, so it is used instead.
+The 3×3 Sobel makes lines about 2 px wide at any size; ``edge_width`` (1 px at 1 MP) computes the
+darkening on a copy shrunk to that scale, so big images get proportionally wide lines.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import cv2
 import numpy as np
 
 from ..params import Param
-from .common import planes
+from .common import at_scale, planes
 from .registry import register
 
 
@@ -31,8 +33,9 @@ def edge_darkening(rgb: np.ndarray) -> np.ndarray:
     params=[
         Param("sigma_s", "float", 60.0, "spatial extent of the smoothing", min=1.0, max=1000.0, length=True),
         Param("sigma_r", "float", 0.45, "how different colours may be and still be smoothed together", min=0.01, max=1.0),
+        Param("edge_width", "float", 1.0, "scale of the dark edge lines (1 = OpenCV's)", min=0.1, max=50.0, length=True),
     ],
 )
-def stylization(rgb: np.ndarray, *, sigma_s: float, sigma_r: float) -> np.ndarray:
+def stylization(rgb: np.ndarray, *, sigma_s: float, sigma_r: float, edge_width: float) -> np.ndarray:
     smooth = cv2.ximgproc.dtFilter(rgb, rgb, float(sigma_s), float(sigma_r), mode=cv2.ximgproc.DTF_NC, numIters=3)
-    return smooth * edge_darkening(smooth)[..., None]
+    return smooth * at_scale(edge_darkening, smooth, edge_width)[..., None]

@@ -7,7 +7,8 @@ the same Σ rgb² are common in 8-bit photos) go to the pixel itself; at radius 
 pixel's own row, the row above, the row below, and within a row to its own column, left, right.
 
 The window search is separable (rows, then columns) and each 1-D pass is O(log radius): the best
-of every run of 2^k pixels is built by doubling, and two overlapping runs cover the window.
+of every run of 2^k pixels is built by doubling, and two overlapping runs cover the window. Only
+the key and the flat index of the winning pixel travel; the colours are gathered once at the end.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param
+from .common import planes
 from .registry import register
 
 
@@ -29,7 +31,7 @@ def _better(best: list[np.ndarray], other: list[np.ndarray]) -> list[np.ndarray]
 
 
 def _row_best(stack: list[np.ndarray], radius: int) -> list[np.ndarray]:
-    """Best of each pixel's 1-D window [x − r, x + r] along axis 1 (key first, then colour planes)."""
+    """Best of each pixel's 1-D window [x − r, x + r] along axis 1 (key first, then what it carries)."""
     width = stack[0].shape[1]
     padded = [np.pad(a, ((0, 0), (radius, radius)), mode="edge") for a in stack]
     run, span = padded, 1
@@ -54,13 +56,15 @@ def _row_best(stack: list[np.ndarray], radius: int) -> list[np.ndarray]:
     ],
 )
 def value_propagate(rgb: np.ndarray, *, mode: str, radius: int, rate: float) -> np.ndarray:
-    planes = [np.ascontiguousarray(rgb[..., c]) for c in range(3)]
-    key = planes[0] ** 2 + planes[1] ** 2 + planes[2] ** 2
+    h, w = rgb.shape[:2]
+    r, g, b = planes(rgb)
+    key = r * r + g * g + b * b
     if mode == "black":
         key = -key
-    rows = _row_best([key, *planes], radius)
-    columns = _row_best([a.T for a in rows], radius)
-    out = np.dstack([a.T for a in columns[1:]])
+    index = np.arange(h * w, dtype=np.int32).reshape(h, w)
+    rows = _row_best([key, index], radius)
+    winner = _row_best([a.T for a in rows], radius)[1].T
+    out = rgb.reshape(-1, 3)[winner]
     if rate < 1.0:
         out = rgb + np.float32(rate) * (out - rgb)
     return out
