@@ -30,6 +30,8 @@ WINDOW = 24
 #: Most face points given to the mixture fit; more only cost time.
 MAX_POINTS = 1500
 MAX_COMPONENTS = 8
+#: The scan runs where the smallest face searched for is this many pixels across.
+SCAN_SIDE = 48
 
 
 @dataclass(frozen=True)
@@ -102,7 +104,7 @@ def cluster_points(points: np.ndarray, max_components: int) -> np.ndarray:
     best, best_mdl = None, math.inf
     with warnings.catch_warnings(), threadpool_limits(1):
         warnings.simplefilter("ignore", ConvergenceWarning)
-        for n in range(1, max_components + 1):
+        for n in range(1, min(max_components, len(points)) + 1):
             mixture = GaussianMixture(n, covariance_type="full", reg_covar=1.0, random_state=0).fit(points)
             mdl = description_length(mixture, points)
             if mdl >= best_mdl:
@@ -140,11 +142,28 @@ def vote_faces(windows: np.ndarray, voters: np.ndarray, min_hits: int, min_votes
 
 def find_faces(grey: np.ndarray, locations: np.ndarray | None, *, min_face_area: float, scale_step: float,
                min_hits: int, min_votes: int) -> list[FaceWindow]:
-    """Faces in a uint8 grey image, searched only at ``locations`` (bool H×W, or None for everywhere)."""
+    """Faces in a uint8 grey image, searched only at ``locations`` (bool H×W, or None for everywhere).
+
+    The scan runs on a copy reduced so the smallest face searched for is ``SCAN_SIDE`` px across:
+    the cascades need no more, and at 1 MP this makes the scan four times cheaper.
+    """
     min_side = smallest_face(grey.shape, min_face_area)
     if min(grey.shape) < min_side:
         return []
-    windows, voters = face_points(grey, locations, min_side, scale_step)
+    factor = min(1.0, SCAN_SIDE / min_side)
+    if factor < 1.0:
+        size = (max(1, round(grey.shape[1] * factor)), max(1, round(grey.shape[0] * factor)))
+        grey = cv2.resize(grey, size, interpolation=cv2.INTER_AREA)
+        if locations is not None:
+            locations = cv2.resize(locations.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST).astype(bool)
+    windows, voters = face_points(grey, locations, max(WINDOW, round(min_side * factor)), scale_step)
     if len(windows) < max(min_hits, 2):
         return []
-    return vote_faces(windows, voters, min_hits, min_votes)
+    return [_rescaled(face, 1.0 / factor) for face in vote_faces(windows, voters, min_hits, min_votes)]
+
+
+def _rescaled(face: FaceWindow, factor: float) -> FaceWindow:
+    if factor == 1.0:
+        return face
+    x, y, w, h = (round(v * factor) for v in (face.x, face.y, face.w, face.h))
+    return FaceWindow(x, y, w, h, face.votes)

@@ -1,0 +1,76 @@
+"""Face benchmark: face_mask at 1 MP against one OpenCV cascade scan of the same image, and the
+detector's rates on all 200 lfw_subset crops.
+
+    python bench/face.py [--runs 3]
+
+Prints a table of medians (and the floor, the fastest run) with the ratio to the reference.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import warnings
+
+import cv2
+import numpy as np
+from skimage import data
+
+from mixmedia.engine.face import detect_faces, face_mask
+from mixmedia.engine.face.detect import CASCADES, smallest_face
+
+FLOOR_LIMIT = 1.5  # seconds for face_mask at 1 MP
+
+
+def timings(fn, runs: int) -> list[float]:
+    out = []
+    for _ in range(runs):
+        start = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - start)
+    return out
+
+
+def lfw_rates() -> tuple[float, float]:
+    """False-negative and false-positive rates on lfw_subset (faces 0–99, non-faces 100–199)."""
+    found = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # grey crops: the colour model is skipped
+        for crop in data.lfw_subset():
+            big = cv2.resize(crop.astype(np.float32), (75, 75), interpolation=cv2.INTER_CUBIC)
+            image = np.clip(cv2.copyMakeBorder(big, 12, 12, 12, 12, cv2.BORDER_REPLICATE), 0, 1)
+            found.append(len(detect_faces(image)) > 0)
+    found = np.array(found)
+    return 1 - found[:100].mean(), found[100:].mean()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=3)
+    args = parser.parse_args()
+
+    image = cv2.resize(data.astronaut().astype(np.float32) / 255, (1000, 1000), interpolation=cv2.INTER_CUBIC)
+    grey = cv2.cvtColor((image * 255).astype(np.uint8), cv2.COLOR_RGB2GRAY)
+    cascade = cv2.CascadeClassifier(f"{cv2.data.haarcascades}{CASCADES[0]}.xml")
+    side = smallest_face(grey.shape, 0.01)
+    face_mask(image)  # load the cascades once, outside the timing
+
+    reference = timings(lambda: cascade.detectMultiScale(grey, 1.1, 3, minSize=(side, side)), args.runs)
+    ours = timings(lambda: face_mask(image), args.runs)
+    ref_median = float(np.median(reference))
+
+    print(f"1000×1000 astronaut, {args.runs} runs")
+    print(f"{'what':<44}{'median s':>10}{'floor s':>10}{'× ref':>8}")
+    for name, t in [("reference: 1 cascade detectMultiScale", reference), ("face_mask (3 cascades, MDL, GrabCut)", ours)]:
+        print(f"{name:<44}{np.median(t):>10.3f}{min(t):>10.3f}{np.median(t) / ref_median:>8.1f}")
+    verdict = "ok" if min(ours) <= FLOOR_LIMIT else "TOO SLOW"
+    print(f"floor {min(ours):.3f} s, limit {FLOOR_LIMIT} s: {verdict}")
+
+    start = time.perf_counter()
+    fn, fp = lfw_rates()
+    print(f"lfw_subset 200 crops (75 px + 12 px pad): false negatives {fn:.1%}, false positives {fp:.1%} "
+          f"({time.perf_counter() - start:.1f} s)")
+
+
+if __name__ == "__main__":
+    main()
