@@ -45,23 +45,34 @@ def node_seconds(node) -> float | None:
 
 
 def evaluate(tree, context=None) -> RunResult:
-    """Run ``tree`` and write its result into the Output node's image; raise MixmediaError, touching nothing, on bad input."""
+    """Run ``tree`` and write its result into the Output node's image; raise MixmediaError, touching nothing, on bad input.
+
+    Error messages name nodes as Blender shows them.
+    """
+    from .convert import tree_to_graph
+
     tree_state = state(tree)
-    try:
-        result, ids = _run(tree, tree_state.executor, context)
-    except MixmediaError as error:
-        tree_state.error = str(error)
-        raise
+    graph, ids = tree_to_graph(tree)
     names = {graph_id: name for name, graph_id in ids.items()}
+    try:
+        result = _run(tree, graph, ids, tree_state.executor, context)
+    except MixmediaError as error:
+        tree_state.error = blender_names(str(error), names)
+        raise MixmediaError(tree_state.error) from None
     tree_state.error = ""
     tree_state.seconds = {names[graph_id]: s for graph_id, s in result.seconds.items()}
     return result
 
 
-def _run(tree, executor: Executor, context):
-    from .convert import tree_to_graph
+def blender_names(message: str, names: dict[str, str]) -> str:
+    """``message`` with quoted graph ids replaced by the Blender node names they stand for."""
+    for graph_id, name in names.items():
+        if graph_id != name:
+            message = message.replace(repr(graph_id), repr(name))
+    return message
 
-    graph, ids = tree_to_graph(tree)
+
+def _run(tree, graph, ids, executor: Executor, context) -> RunResult:
     graph.validate()
     absolute_paths(graph)
     photo = bound_photo(tree, ids)
@@ -70,7 +81,7 @@ def _run(tree, executor: Executor, context):
         result = executor.run(graph, photo, progress.update)
     bridge.write_image(graph.resolved_params(graph.output_node().id)["name"], result.output)
     write_preview(tree, ids, result)
-    return result, ids
+    return result
 
 
 def absolute_paths(graph) -> None:

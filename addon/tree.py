@@ -50,6 +50,10 @@ class MixmediaTree(bpy.types.NodeTree):
 
     def update(self):
         """Blender calls this many times per edit: only mark links and ask for a (coalesced) re-run."""
+        if not _ready:  # registering the tree class updates the file's trees before their sockets are defined
+            return
+        if not self.use_fake_user:  # nothing else uses a Mixed Media tree: without a fake user it is not saved
+            self.use_fake_user = True
         for link in self.links:
             link.is_valid = link.from_socket.bl_idname == link.to_socket.bl_idname
         if self.auto_update:
@@ -183,19 +187,24 @@ def node_categories() -> list[MixmediaCategory]:
 
 
 _registered: list[type] = []
+_ready = False
 CATEGORY_KEY = "MIXMEDIA_NODES"
 
 
 def register() -> None:
+    global _ready
     MixmediaTree.__annotations__ = tree_properties()
-    classes = [MixmediaTree] + [make_socket_class(t) for t in SOCKET_TYPES.values()] + [make_node_class(t) for t in NODE_TYPES.values()]
+    classes = [make_socket_class(t) for t in SOCKET_TYPES.values()] + [make_node_class(t) for t in NODE_TYPES.values()] + [MixmediaTree]
     for cls in classes:
         bpy.utils.register_class(cls)
         _registered.append(cls)
     nodeitems_utils.register_node_categories(CATEGORY_KEY, node_categories())
+    _ready = True
 
 
 def unregister() -> None:
+    global _ready
+    _ready = False
     try:
         nodeitems_utils.unregister_node_categories(CATEGORY_KEY)
     except KeyError:  # register failed half-way

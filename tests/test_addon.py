@@ -1,0 +1,359 @@
+"""The Blender add-on in real Blender (the bpy module): node classes, evaluation, presets, errors, files."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from types import SimpleNamespace
+
+import cv2
+import numpy as np
+import pytest
+
+from mixmedia import engine, nodes
+from mixmedia.engine.errors import MixmediaError
+from mixmedia.engine.imageio import Picture
+from mixmedia.engine.params import Param
+from mixmedia.nodes.preview import to_picture
+from mixmedia.nodes.sockets import IMAGE, LEVELS, SOCKET_TYPES
+
+FILTERS = ["oil", "watercolor", "pencil"]
+
+
+@pytest.fixture(scope="module")
+def bpy(tmp_path_factory):
+    """bpy with the add-on registered, Blender's user folders in a temporary directory."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("BLENDER_USER_RESOURCES", str(tmp_path_factory.mktemp("blender-user")))
+        module = pytest.importorskip("bpy")
+        from mixmedia import addon
+
+        addon.register()
+        yield module
+        addon.unregister()
+
+
+@pytest.fixture
+def blank(bpy):
+    """An empty file for each test."""
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    return bpy
+
+
+@pytest.fixture(scope="module")
+def photo_path(tmp_path_factory):
+    from skimage import data
+
+    rgb = cv2.resize(data.coffee(), (96, 64), interpolation=cv2.INTER_AREA).astype(np.float32) / 255
+    return engine.write(tmp_path_factory.mktemp("photo") / "coffee.png", Picture(rgb))
+
+
+def photo_tree(bpy, photo_path, filters=FILTERS, name="painting"):
+    """The standard tree with its Image node showing ``photo_path`` as a Blender image."""
+    from mixmedia.addon.convert import new_tree
+
+    tree = new_tree(nodes.standard_graph(filters), name)
+    tree.nodes["photo"].blender_image = bpy.data.images.load(str(photo_path))
+    return tree
+
+
+def output_pixels(bpy, name="Mixed Media"):
+    from mixmedia.addon.bridge import read_image
+
+    return read_image(bpy.data.images[name], "test")
+
+
+def headless(tree, photo_path):
+    """What the engine gives without Blender for the exported graph."""
+    from mixmedia.addon.convert import tree_to_graph
+
+    graph = nodes.loads(tree_to_graph(tree)[0].to_json())
+    return nodes.Executor().run(graph, engine.read(photo_path).rgb).output
+
+
+def test_register_and_unregister_twice(bpy):
+    from mixmedia import addon
+    from mixmedia.addon.tree import node_class
+
+    for _ in range(2):
+        addon.unregister()
+        assert bpy.types.NodeTree.bl_rna_get_subclass_py("MixmediaNodeTree") is None
+        addon.register()
+    assert bpy.types.NodeTree.bl_rna_get_subclass_py("MixmediaNodeTree").bl_icon
+    assert all(node_class(t) is not None for t in nodes.NODE_TYPES)
+    assert hasattr(bpy.ops.mixmedia, "evaluate_tree") and hasattr(bpy.ops.mixmedia, "render")
+
+
+def test_node_classes_follow_the_declarations(blank):
+    from mixmedia.addon.tree import PARAM_PREFIX, node_class, socket_idname
+
+    tree = blank.data.node_groups.new("t", "MixmediaNodeTree")
+    for node_type in nodes.NODE_TYPES.values():
+        properties = node_class(node_type.id).bl_rna.properties
+        for param in node_type.params:
+            prop = properties[PARAM_PREFIX + param.name]
+            assert prop.description == param.help
+            if param.kind in ("float", "int") and param.min is not None:
+                assert prop.hard_min == pytest.approx(param.min)
+            if param.kind == "choice":
+                assert [item.identifier for item in prop.enum_items] == list(param.choices)
+        node = tree.nodes.new(node_class(node_type.id).bl_idname)
+        assert [(s.identifier, s.bl_idname) for s in node.inputs] == [(s.name, socket_idname(s.type)) for s in node_type.inputs]
+        assert [s.identifier for s in node.outputs] == [s.name for s in node_type.outputs]
+        for socket, declared in zip(node.outputs, node_type.outputs):
+            assert tuple(socket.draw_color(blank.context, node)) == pytest.approx(declared.type.color)
+    assert {n.bl_idname for n in tree.nodes} == {node_class(t).bl_idname for t in nodes.NODE_TYPES}
+
+
+def test_a_node_type_registered_in_the_node_layer_appears_in_blender(blank, photo_path):
+    import nodeitems_utils
+
+    from mixmedia import addon
+    from mixmedia.addon import evaluate
+    from mixmedia.addon.tree import PARAM_PREFIX, node_class, node_idname
+
+    invert = nodes.NodeType(id="test_invert", label="Invert", category="Color", help="1 − image, blended by amount",
+                            run=lambda i, p, c: {"image": (1 - p["amount"]) * i["image"] + p["amount"] * (1 - i["image"])},
+                            inputs=(nodes.Socket("image", IMAGE),), outputs=(nodes.Socket("image", IMAGE),),
+                            params=(Param("amount", "float", 1.0, "how much to invert", min=0.0, max=1.0),))
+    nodes.register(invert)
+    addon.unregister()
+    addon.register()
+    try:
+        cls = node_class("test_invert")
+        assert cls.bl_label == "Invert" and cls.bl_rna.properties[PARAM_PREFIX + "amount"].description == "how much to invert"
+        menu = [item.nodetype for cat in nodeitems_utils.node_categories_iter(None) if cat.name == "Color" for item in cat.items(None)]
+        assert node_idname("test_invert") in menu
+        tree = photo_tree(blank, photo_path, ["none", "none"])
+        node = tree.nodes.new(cls.bl_idname)
+        node.mm_amount = 0.75
+        tree.links.new(tree.nodes["color"].outputs["Image"], node.inputs["Image"])
+        tree.links.new(node.outputs["Image"], tree.nodes["output"].inputs["Image"])
+        result = evaluate.evaluate(tree)
+        colour = result.results["color"]["image"]
+        assert np.allclose(result.output, 0.25 * colour + 0.75 * (1 - colour), atol=1e-6)
+    finally:
+        nodes.unregister("test_invert")
+        addon.unregister()
+        addon.register()
+    assert node_class("test_invert") is None
+
+
+def test_a_link_between_wrong_socket_types_is_invalid(blank):
+    tree = blank.data.node_groups.new("t", "MixmediaNodeTree")
+    mask, fuse, photo = (tree.nodes.new(f"MixmediaNode_{n}") for n in ("level_mask", "poisson_fuse", "image_input"))
+    wrong = tree.links.new(mask.outputs["Mask"], fuse.inputs["Base"])
+    right = tree.links.new(photo.outputs["Image"], fuse.inputs["Source"])
+    tree.update()
+    assert not wrong.is_valid and right.is_valid
+    assert tree.use_fake_user  # so that the file keeps it
+
+
+def test_evaluate_matches_the_engine_and_survives_save_and_reopen(blank, photo_path, tmp_path):
+    tree = photo_tree(blank, photo_path)
+    assert blank.ops.mixmedia.evaluate_tree(tree="painting") == {"FINISHED"}
+    image = blank.data.images["Mixed Media"]
+    assert image.is_float and tuple(image.size) == (96, 64)
+    first = output_pixels(blank)
+    expected = headless(tree, photo_path)
+    assert np.abs(first - expected).max() < 1e-4
+    assert np.abs(first - engine.read(photo_path).rgb).mean() > 0.01  # the filters did something
+
+    blend = tmp_path / "painting.blend"
+    blank.ops.wm.save_as_mainfile(filepath=str(blend))
+    blank.ops.wm.read_factory_settings(use_empty=True)
+    blank.ops.wm.open_mainfile(filepath=str(blend))
+    assert "Mixed Media" not in blank.data.images  # a result nobody shows is not saved: the file stays small
+    assert blank.ops.mixmedia.evaluate_tree(tree="painting") == {"FINISHED"}
+    assert np.array_equal(output_pixels(blank), first)
+
+
+def test_a_parameter_change_reruns_only_what_lies_downstream(blank, photo_path):
+    from mixmedia.addon import evaluate
+
+    tree = photo_tree(blank, photo_path)
+    evaluate.evaluate(tree)
+    before = output_pixels(blank)
+    executor = evaluate.state(tree).executor
+    tree.nodes["color"].mm_alpha = 0.9
+    result = evaluate.evaluate(tree)
+    assert sorted(result.ran) == ["color", "output"]
+    assert executor.evaluations["detail"] == 1 and executor.evaluations["color"] == 2
+    assert np.abs(output_pixels(blank) - before).max() > 0.01
+
+
+def test_auto_update_coalesces_changes_and_never_evaluates_inside_update(blank, photo_path):
+    from mixmedia.addon import evaluate
+
+    tree = photo_tree(blank, photo_path, ["none", "oil"])
+    tree.nodes["color"].mm_alpha = 0.2
+    assert evaluate.pending() == frozenset()  # auto update is off
+    tree.auto_update = True
+    tree.nodes["color"].mm_alpha = 0.3
+    tree.nodes["paint1"].location.x += 10
+    tree.update()
+    assert evaluate.pending() == {"painting"} and "Mixed Media" not in blank.data.images
+    assert evaluate.flush_pending() == ["painting"]
+    assert evaluate.state(tree).executor.evaluations["color"] == 1 and "Mixed Media" in blank.data.images
+
+
+def test_the_view_toggle_shows_one_node_in_the_preview_image(blank, photo_path):
+    from mixmedia.addon import evaluate
+
+    tree = photo_tree(blank, photo_path)
+    tree.nodes["detail"].mm_view = True
+    tree.nodes["close"].mm_view = True
+    assert not tree.nodes["detail"].mm_view
+    result = evaluate.evaluate(tree)
+    shown = output_pixels(blank, evaluate.PREVIEW_IMAGE)
+    assert np.abs(shown - to_picture(LEVELS, result.results["close"]["levels"])).max() < 1e-4
+
+
+def test_the_simple_interface_builds_the_standard_tree(blank):
+    from mixmedia.addon.convert import tree_to_graph
+
+    tree = blank.data.node_groups.new("simple", "MixmediaNodeTree")
+    tree.levels = 4
+    for k, name in enumerate(["oil", "none", "watercolor", "pencil"]):
+        setattr(tree, f"filter_{k}", name)
+    assert blank.ops.mixmedia.build(tree="simple") == {"FINISHED"}
+    built = tree_to_graph(tree)[0].to_dict()
+    expected = nodes.standard_graph(["oil", "none", "watercolor", "pencil"]).to_dict()
+    assert built["nodes"] == expected["nodes"] and built["description"] == expected["description"]
+
+
+def test_baked_levels_painted_over_are_read_back_as_levels(blank, photo_path):
+    from mixmedia.addon import evaluate
+    from mixmedia.addon.bridge import read_image, write_image
+    from mixmedia.addon.convert import graph_ids
+
+    tree = photo_tree(blank, photo_path)
+    assert blank.ops.mixmedia.bake_levels(tree="painting", node="close") == {"FINISHED"}
+    baked = blank.data.images["close Levels"]
+    assert not baked.is_float
+    levels = evaluate.evaluate(tree).results["close"]["levels"]
+    (painted_node,) = [n for n in tree.nodes if n.mm_type == "painted_levels"]
+    assert painted_node.mm_image == "close Levels" and painted_node.mm_count == 3
+    painting = read_image(baked, "test")
+    painting[10:30, 20:60] = nodes.preview.level_palette(3)[2]  # the user paints a high-detail patch
+    write_image(baked.name, painting)
+    for k in (1, 2):
+        tree.links.new(painted_node.outputs["Levels"], tree.nodes[f"mask{k}"].inputs["Levels"])
+    result = evaluate.evaluate(tree)
+    read_back = result.results[graph_ids(tree)[painted_node.name]]["levels"].labels
+    expected = levels.labels.copy()
+    expected[10:30, 20:60] = 2
+    assert np.array_equal(read_back, expected)
+    assert np.array_equal(result.results["mask2"]["mask"], expected >= 2)
+
+
+def test_bad_input_cancels_with_an_error_naming_the_node_and_touches_no_other_image(blank, photo_path):
+    from mixmedia.addon.operators import MIXMEDIA_OT_evaluate_tree
+
+    tiny = blank.data.images.new("tiny", 1, 1)
+    cases = {}
+    tree = photo_tree(blank, photo_path, ["none", "none"], "unlinked")
+    tree.links.remove(tree.nodes["detail"].inputs["Image"].links[0])
+    cases["unlinked"] = "'detail'"
+    tree = photo_tree(blank, photo_path, ["none", "none"], "no image")
+    tree.nodes["photo"].blender_image = None
+    cases["no image"] = "'photo'"
+    tree = photo_tree(blank, photo_path, ["none", "none"], "tiny image")
+    tree.nodes["photo"].blender_image = tiny
+    cases["tiny image"] = "'photo'"
+    tree = photo_tree(blank, photo_path, ["none", "none"], "cycle")
+    tree.links.new(tree.nodes["color"].outputs["Image"], tree.nodes["fuse1"].inputs["Base"])
+    cases["cycle"] = "fuse1 → color → fuse1"
+    blank.data.images.new("Mixed Media", 96, 64, float_buffer=True)
+    before = {image.name: bytes(np.array(image.pixels[:], np.float32)) for image in blank.data.images}
+    for name, culprit in cases.items():
+        fake = SimpleNamespace(tree=name, reports=[], run=lambda context: MIXMEDIA_OT_evaluate_tree.run(fake, context))
+        fake.report = lambda kind, message: fake.reports.append((kind, message))
+        assert MIXMEDIA_OT_evaluate_tree.execute(fake, blank.context) == {"CANCELLED"}
+        ((kind, message),) = fake.reports
+        assert kind == {"ERROR"} and culprit in message and "\n" not in message, (name, message)
+        with pytest.raises(RuntimeError, match=culprit):  # through Blender's own operator call
+            blank.ops.mixmedia.evaluate_tree(tree=name)
+    after = {image.name: bytes(np.array(image.pixels[:], np.float32)) for image in blank.data.images}
+    assert after == before
+
+
+def test_presets_round_trip_through_a_tree(blank, tmp_path):
+    preset = nodes.presets.PRESET_DIR / "default.json"
+    assert blank.ops.mixmedia.import_preset(filepath=str(preset)) == {"FINISHED"}
+    tree = blank.data.node_groups["default"]
+    assert tree.nodes["cluster"].mm_count == 3 and tuple(tree.nodes["output"].location) == (1400.0, 0.0)
+    exported = tmp_path / "again.json"
+    assert blank.ops.mixmedia.export_preset(tree="default", filepath=str(exported)) == {"FINISHED"}
+    assert json.loads(exported.read_text()) == json.loads(preset.read_text())
+
+
+def test_a_float_parameter_keeps_its_decimal_value_through_a_tree(blank):
+    from mixmedia.addon.convert import new_tree, tree_to_graph
+
+    graph = nodes.standard_graph(["none", "none"], alpha=0.3)
+    assert tree_to_graph(new_tree(graph, graph.name))[0].to_dict() == graph.to_dict()
+
+
+def test_a_file_opened_without_the_addon_loses_nothing(blank, photo_path, tmp_path):
+    from mixmedia import addon
+    from mixmedia.addon.convert import tree_to_graph
+
+    tree = photo_tree(blank, photo_path)
+    tree.nodes["close"].mm_radius = 7
+    tree.nodes["mask2"].mm_mode = "equal"
+    original = tree_to_graph(tree)[0].to_dict()
+    first, second = tmp_path / "with.blend", tmp_path / "without.blend"
+    blank.ops.wm.save_as_mainfile(filepath=str(first))
+    addon.unregister()
+    try:
+        blank.ops.wm.open_mainfile(filepath=str(first))
+        undefined = blank.data.node_groups["painting"]
+        assert undefined.bl_rna.identifier != "MixmediaNodeTree" and len(undefined.nodes) == len(original["nodes"])
+        blank.ops.wm.save_as_mainfile(filepath=str(second))  # saved while the add-on is off
+    finally:
+        addon.register()
+    blank.ops.wm.open_mainfile(filepath=str(second))
+    restored = blank.data.node_groups["painting"]
+    assert restored.bl_idname == "MixmediaNodeTree"
+    assert tree_to_graph(restored)[0].to_dict() == original
+    assert restored.nodes["photo"].blender_image.filepath
+
+
+def test_render_from_a_blend_file_gives_the_pixels_of_mixmedia_render(blank, photo_path, tmp_path):
+    from mixmedia.addon.convert import tree_to_graph
+
+    tree = photo_tree(blank, photo_path)
+    tree.nodes["color"].mm_alpha = 0.7
+    preset = tmp_path / "painting.json"
+    preset.write_text(tree_to_graph(tree)[0].to_json())
+    blend = tmp_path / "painting.blend"
+    blank.ops.wm.save_as_mainfile(filepath=str(blend))
+    env = {**os.environ, "BLENDER_USER_RESOURCES": str(tmp_path / "user")}
+    script = subprocess.run([sys.executable, "-m", "mixmedia.addon.render", str(blend), "-i", str(photo_path), "-o", str(tmp_path / "blend.png")],
+                            env=env, capture_output=True, text=True, timeout=120)
+    assert script.returncode == 0, script.stderr
+    from mixmedia.nodes import cli
+
+    assert cli.main(["render", str(photo_path), "-o", str(tmp_path / "cli.png"), "--preset", str(preset)]) == 0
+    assert blank.ops.mixmedia.render(input=str(photo_path), output=str(tmp_path / "operator.png")) == {"FINISHED"}
+    reference = cv2.imread(str(tmp_path / "cli.png"))
+    assert np.array_equal(cv2.imread(str(tmp_path / "blend.png")), reference)
+    assert np.array_equal(cv2.imread(str(tmp_path / "operator.png")), reference)
+    with pytest.raises(RuntimeError, match="overwrite the input"):
+        blank.ops.mixmedia.render(input=str(photo_path), output=str(photo_path))
+    assert engine.read(photo_path).rgb.shape == (64, 96, 3)
+
+
+def test_a_painted_levels_node_without_an_image_names_itself(blank, photo_path):
+    from mixmedia.addon import evaluate
+
+    tree = photo_tree(blank, photo_path, ["none", "none"])
+    node = tree.nodes.new("MixmediaNode_painted_levels")
+    node.name = "my paint"
+    node.mm_image = "nowhere"
+    tree.links.new(node.outputs["Levels"], tree.nodes["mask1"].inputs["Levels"])
+    with pytest.raises(MixmediaError, match="'my paint'.*'nowhere'"):
+        evaluate.evaluate(tree)
