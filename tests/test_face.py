@@ -188,6 +188,7 @@ def test_mdl_counts_separate_clusters():
 @pytest.mark.parametrize("bad, message", [
     (np.zeros((10, 10, 4), np.float32), "shape"),
     (np.zeros((10, 10, 3), np.uint8), "float"),
+    (np.zeros((0, 10, 3), np.float32), "empty"),
 ])
 def test_bad_input_is_a_user_error(bad, message):
     with pytest.raises(MixmediaError, match=message):

@@ -6,7 +6,8 @@ offline counterpart. Each cascade scans a pyramid (``scale_step`` apart, no wind
 ``min_face_area`` of the image) and reports every window it accepts, ungrouped: these *face points*
 are kept only where the median skin mask says a face may be, pooled, and clustered with a 2-D
 Gaussian mixture whose component count minimises the description length (Rissanen). A cluster is
-a face when at least ``min_votes`` cascades each put ``min_hits`` points in it.
+a face when at least ``min_votes`` cascades each put ``min_hits`` points in it. (OpenCV steps its
+window 1–2 px in each scaled image, a finer scan than the paper's 3 px.)
 """
 
 from __future__ import annotations

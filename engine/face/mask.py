@@ -16,10 +16,11 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
+from ..detail import detail_map
 from ..errors import MixmediaError
 from ..params import Param, resolve, scale_lengths
 from .detect import FaceWindow, find_faces
-from .skin import SkinModel, log_opponent, median_skin, skin_mask
+from .skin import SkinModel, log_opponent, median_skin, skin_rule
 
 FACE_PARAMS = (
     Param("min_votes", "int", 2, "cascades (of 3) that must agree before a face is declared", min=1, max=3),
@@ -74,10 +75,12 @@ def _as_rgb(rgb: np.ndarray) -> tuple[np.ndarray, bool]:
         rgb = np.repeat(rgb[..., None], 3, axis=2)
     if rgb.ndim != 3 or rgb.shape[2] != 3:
         raise MixmediaError(f"face mask: expected an H×W×3 or H×W image, got shape {rgb.shape}")
+    if min(rgb.shape[:2]) == 0:
+        raise MixmediaError(f"face mask: the image is empty (shape {rgb.shape})")
     if not np.issubdtype(rgb.dtype, np.floating):
         raise MixmediaError(f"face mask: expected float values in [0, 1], got {rgb.dtype}")
     rgb = np.clip(np.nan_to_num(rgb.astype(np.float32)), 0.0, 1.0)
-    spread = np.ptp(rgb, axis=2).max() if rgb.size else 0.0
+    spread = np.ptp(rgb, axis=2).max()
     return rgb, bool(spread <= GREY_TOLERANCE)
 
 
@@ -177,8 +180,8 @@ def _planes(rgb: np.ndarray, grey: bool, p) -> _Planes:
     if grey:
         return _Planes(rgb8, None, None, None)
     _, rg, by = log_opponent(rgb)
-    prior = skin_mask(rgb, hue_min=p["skin_hue_min"], hue_max=p["skin_hue_max"], sat_min=p["skin_sat_min"],
-                      sat_max=p["skin_sat_max"], texture_max=p["skin_texture"])
+    prior = skin_rule(rg, by, detail_map(rgb, levels=4), hue_min=p["skin_hue_min"], hue_max=p["skin_hue_max"],
+                      sat_min=p["skin_sat_min"], sat_max=p["skin_sat_max"], texture_max=p["skin_texture"])
     return _Planes(rgb8, rg, by, prior)
 
 

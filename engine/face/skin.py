@@ -44,8 +44,14 @@ def skin_mask(
     Texture is the Laplacian-pyramid detail map (4 levels), in luma units.
     """
     _, rg, by = log_opponent(rgb)
+    return skin_rule(rg, by, detail_map(rgb, levels=4), hue_min=hue_min, hue_max=hue_max,
+                     sat_min=sat_min, sat_max=sat_max, texture_max=texture_max)
+
+
+def skin_rule(rg: np.ndarray, by: np.ndarray, texture: np.ndarray, *, hue_min: float, hue_max: float,
+              sat_min: float, sat_max: float, texture_max: float) -> np.ndarray:
+    """:func:`skin_mask` on planes already computed."""
     hue, sat = hue_saturation(rg, by)
-    texture = detail_map(rgb, levels=4)
     return (hue >= hue_min) & (hue <= hue_max) & (sat >= sat_min) & (sat <= sat_max) & (texture <= texture_max)
 
 
