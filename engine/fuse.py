@@ -1,20 +1,39 @@
-"""Stage 5, gradient-domain fusion (Pérez et al. 2003), one stage at a time.
+"""Stage 5, gradient-domain fusion (Pérez et al. 2003), one stage at a time — and all at once.
 
 Inside the mask Ω the result f has the gradients of ``src`` and meets ``base`` on Ω's boundary;
 outside Ω it is ``base``. Written as the correction ``d = f − src``: Δd = 0 in Ω with
-d = base − src on the pixels next to Ω, Neumann at the image border. A piece of Ω that touches
-no outside pixel (Ω is the whole image, or a piece bounded only by the frame) has no boundary
-value: its correction is the constant that keeps the mean of ``base`` there.
+d = base − src on the pixels next to Ω, Neumann at the image border (see :mod:`.poisson`). A
+piece of Ω that touches no outside pixel (Ω is the whole image, or a piece bounded only by the
+frame) has no boundary value: its correction is the constant that keeps the mean of ``base`` there.
+
+:func:`fuse_all` is a different model, a single solve for all regions, labelled as such.
 """
 
 from __future__ import annotations
 
+from typing import Sequence
+
 import cv2
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
+import scipy.fft
 
+from . import poisson
 from .errors import MixmediaError
+from .params import Param
+
+#: How a stage is solved: "exact" (multigrid CG, within 0.5/255 of the direct solve), "fast"
+#: (a preview, RMS error about 1/255, pixels outside the mask untouched), "direct" (SuperLU, the
+#: reference: seconds to minutes per megapixel).
+FUSE_METHOD = Param(
+    "method",
+    "choice",
+    "exact",
+    "Poisson solver: exact (multigrid), fast (approximate preview) or direct (sparse LU reference, slow)",
+    choices=("exact", "fast", "direct"),
+)
+
+#: Iterations of the multigrid CG that the fast preview runs after the pyramid guess.
+_FAST_ITERATIONS = 2
 
 
 def _check(base: np.ndarray, src: np.ndarray, mask: np.ndarray) -> None:
@@ -39,60 +58,122 @@ def _free_pieces(mask: np.ndarray) -> np.ndarray:
     return mask & ~anchored[pieces]
 
 
-def fuse(base: np.ndarray, src: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Fuse ``src`` into ``base`` over ``mask`` with an exact (direct sparse) Poisson solve.
+def _shift_free_pieces(out: np.ndarray, base: np.ndarray, src: np.ndarray, free: np.ndarray) -> None:
+    """Set each free piece to ``src`` plus the constant that gives it ``base``'s mean there."""
+    count, pieces = cv2.connectedComponents(free.astype(np.uint8), connectivity=4)
+    sizes = np.maximum(np.bincount(pieces.ravel(), None, count), 1)
+    for c in range(base.shape[2]):
+        diff = (base[..., c] - src[..., c]).astype(np.float64)
+        offsets = np.bincount(pieces.ravel(), diff.ravel(), count) / sizes
+        out[..., c][free] = (src[..., c] + offsets[pieces])[free]
+
+
+def _solver(method: str):
+    if method == "exact":
+        return poisson.membrane_multigrid
+    if method == "fast":
+        return lambda outside, omega: poisson.membrane_multigrid(outside, omega, 0.0, max_iterations=_FAST_ITERATIONS)
+    if method == "direct":
+        return poisson.membrane_direct
+    raise MixmediaError(f"fuse: method must be one of {', '.join(FUSE_METHOD.choices)}, got {method!r}")
+
+
+def fuse(base: np.ndarray, src: np.ndarray, mask: np.ndarray, method: str = "exact") -> np.ndarray:
+    """Fuse ``src`` into ``base`` over ``mask``: ``src``'s gradients inside, ``base`` outside and on the seam.
 
     Parameters
     ----------
     base, src : float32 H×W×C
-    mask : bool H×W, the region Ω that takes ``src``'s gradients
+    mask : bool H×W, the region Ω that takes ``src``'s gradients (any shape: many pieces, holes,
+        1-px slivers, touching the frame, empty or the whole image)
+    method : "exact" (default; max error below 0.5/255 against "direct"), "fast" (preview, RMS
+        error ≤ 1/255) or "direct" (SuperLU; the reference)
 
     Returns
     -------
-    float32 H×W×C, equal to ``base`` outside ``mask``.
+    float32 H×W×C, bit-for-bit equal to ``base`` outside ``mask``.
     """
     _check(base, src, mask)
+    solve = _solver(method)
     out = base.astype(np.float32, copy=True)
     free = _free_pieces(mask)
     if free.any():
-        count, pieces = cv2.connectedComponents(free.astype(np.uint8), connectivity=4)
-        for c in range(base.shape[2]):
-            diff = (base[..., c] - src[..., c]).astype(np.float64)
-            offsets = np.bincount(pieces.ravel(), diff.ravel(), count) / np.maximum(np.bincount(pieces.ravel(), None, count), 1)
-            out[..., c][free] = (src[..., c] + offsets[pieces])[free]
-    solve = mask & ~free
-    if solve.any():
-        out[solve] = src[solve] + _membrane(base - src, solve)
+        _shift_free_pieces(out, base, src, free)
+    omega = mask & ~free
+    if not omega.any():
+        return out
+    rows, cols = _bounding_box(omega)
+    crop = omega[rows, cols]
+    for c in range(base.shape[2]):
+        b, s = base[rows, cols, c].astype(np.float32), src[rows, cols, c].astype(np.float32)
+        d = solve(np.ascontiguousarray(b - s), crop)
+        out[rows, cols, c][crop] = (s + d)[crop]
     return out
 
 
-def _membrane(boundary: np.ndarray, omega: np.ndarray) -> np.ndarray:
-    """Solve Δd = 0 on ``omega`` (every piece touches the outside) with d = ``boundary`` outside it.
+def _bounding_box(omega: np.ndarray) -> tuple[slice, slice]:
+    """Ω's bounding box grown by the 1-px ring of boundary values (clipped to the frame).
 
-    Returns d at the pixels of ``omega`` (row-major order), N×C float32.
+    Cutting there changes nothing: every edge of the box that is not the frame holds only
+    pixels outside Ω, so the Neumann treatment of the box edge never reaches an unknown.
     """
+    ys = np.flatnonzero(omega.any(axis=1))
+    xs = np.flatnonzero(omega.any(axis=0))
     h, w = omega.shape
-    index = -np.ones((h, w), np.int64)
-    ys, xs = np.nonzero(omega)
-    n = ys.size
-    index[ys, xs] = np.arange(n)
-    degree = np.zeros(n)
-    rhs = np.zeros((n, boundary.shape[2]))
-    rows, cols = [], []
-    for dy, dx in ((-1, 0), (1, 0), (0, -1), (0, 1)):
-        qy, qx = ys + dy, xs + dx
-        inside = (qy >= 0) & (qy < h) & (qx >= 0) & (qx < w)
-        degree += inside
-        p, qy, qx = np.nonzero(inside)[0], qy[inside], qx[inside]
-        q = index[qy, qx]
-        linked = q >= 0
-        rows.append(p[linked])
-        cols.append(q[linked])
-        rhs[p[~linked]] += boundary[qy[~linked], qx[~linked]]
-    rows, cols = np.concatenate(rows), np.concatenate(cols)
-    laplacian = sp.csc_matrix(
-        (np.concatenate([degree, -np.ones(rows.size)]), (np.concatenate([np.arange(n), rows]), np.concatenate([np.arange(n), cols]))),
-        shape=(n, n),
-    )
-    factor = spla.splu(laplacian, permc_spec="MMD_AT_PLUS_A")
-    return factor.solve(rhs).astype(np.float32)
+    return slice(max(ys[0] - 1, 0), min(ys[-1] + 2, h)), slice(max(xs[0] - 1, 0), min(xs[-1] + 2, w))
+
+
+def fuse_all(filtered_list: Sequence[np.ndarray], levels: np.ndarray) -> np.ndarray:
+    """All regions in one solve — a different model from the staged :func:`fuse`.
+
+    The guidance field is composite: across a pixel edge inside region k it is the gradient of
+    ``filtered_list[k]``; across an edge between two regions it is the mean of both images'
+    gradients there. One Neumann Poisson solve over the whole image (a DCT) integrates it, and
+    the result gets the mean of the hard composite. Unlike the staged fusion, every pixel may
+    move, including those of the base region: colours drift by a smooth, low-frequency amount.
+
+    Parameters
+    ----------
+    filtered_list : n float32 H×W×C images, one per level
+    levels : uint8 H×W, the level (index into ``filtered_list``) that owns each pixel
+
+    Returns
+    -------
+    float32 H×W×C
+    """
+    if not filtered_list or levels.ndim != 2 or levels.dtype != np.uint8:
+        raise MixmediaError("fuse all: needs at least one filtered image and a uint8 H×W level map")
+    shape = filtered_list[0].shape
+    if any(f.shape != shape for f in filtered_list) or shape[:2] != levels.shape or len(shape) != 3:
+        raise MixmediaError(f"fuse all: filtered images and level map {levels.shape} must share one H×W×C size")
+    if int(levels.max()) >= len(filtered_list):
+        raise MixmediaError(f"fuse all: level {int(levels.max())} has no filtered image (only {len(filtered_list)})")
+    gx = np.zeros((shape[0], shape[1] - 1, shape[2]), np.float32)
+    gy = np.zeros((shape[0] - 1, shape[1], shape[2]), np.float32)
+    hard = np.zeros(shape, np.float32)
+    for k, image in enumerate(filtered_list):
+        own = levels == k
+        hard[own] = image[own]
+        share_x = (0.5 * (own[:, 1:].astype(np.float32) + own[:, :-1]))[..., None]
+        share_y = (0.5 * (own[1:].astype(np.float32) + own[:-1]))[..., None]
+        gx += share_x * np.diff(image, axis=1)
+        gy += share_y * np.diff(image, axis=0)
+    return _integrate_neumann(gx, gy, hard.mean(axis=(0, 1)))
+
+
+def _integrate_neumann(gx: np.ndarray, gy: np.ndarray, mean: np.ndarray) -> np.ndarray:
+    """The least-squares f with ∇f ≈ (gx, gy) and the given per-channel mean (DCT-II solve)."""
+    h, w = gy.shape[0] + 1, gx.shape[1] + 1
+    div = np.zeros((h, w, gx.shape[2]), np.float32)
+    div[:, :-1] += gx
+    div[:, 1:] -= gx
+    div[:-1] += gy
+    div[1:] -= gy
+    # Δf = div g, with the flux across the frame zero; the DCT-II diagonalises that Laplacian.
+    spectrum = scipy.fft.dctn(div, type=2, axes=(0, 1), norm="ortho", workers=2)
+    eig = (2 * np.cos(np.pi * np.arange(h) / h) - 2)[:, None] + (2 * np.cos(np.pi * np.arange(w) / w) - 2)[None, :]
+    eig[0, 0] = 1.0
+    spectrum /= eig[..., None].astype(np.float32)
+    spectrum[0, 0] = 0.0
+    f = scipy.fft.idctn(spectrum, type=2, axes=(0, 1), norm="ortho", workers=2)
+    return (f + mean.astype(np.float32)).astype(np.float32)
