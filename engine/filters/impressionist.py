@@ -1,11 +1,11 @@
 """Impressionist: the photo repainted with many overlapping oriented brush strokes of its own colours.
 
 After GIMPressionist (brush ~20 px, density, relief 12 %), written from its description, with the
-strokes following the image's edges. No loop over strokes: every stroke is a line of
-``brush_length`` thickened to ``brush_width``, with a random, unique priority. Per orientation bin
-(8 over 180°) the priorities of that bin's strokes are dilated along the bin's direction; the
-maximum over bins, dilated once more by the brush width, is the top stroke at every pixel (dilation
-commutes with the maximum). Each stroke carries the colour under its centre; a bristle relief along
+strokes following the image's edges. No loop over strokes: every stroke is a flat brush
+mark, a ``brush_length`` × ``brush_width`` rectangle with a random, unique priority. Per
+orientation bin (8 over 180°) the priorities of that bin's strokes are dilated along the bin's
+direction, then across it (each in O(log n) shifted maxima); the maximum over bins is the top
+stroke at every pixel. Each stroke carries the colour under its centre; a bristle relief along
 its direction and a darker rim where strokes overlap give them body.
 """
 
@@ -66,15 +66,16 @@ def top_stroke(shape, ys, xs, bins, length: float, width: float, rng) -> np.ndar
     for b in range(ORIENTATIONS):
         theta = b * np.pi / ORIENTATIONS
         step = np.array([-np.sin(theta), np.cos(theta)])  # (dy, dx) of one pixel along the stroke
+        across = np.array([step[1], -step[0]])
+        corner = step * length / 2 + across * width / 2  # strokes are drawn from this corner
         chosen = bins == b
-        start_y = np.clip(np.round(ys[chosen] - step[0] * length / 2), 0, shape[0] - 1).astype(np.int64)
-        start_x = np.clip(np.round(xs[chosen] - step[1] * length / 2), 0, shape[1] - 1).astype(np.int64)
+        start_y = np.clip(np.round(ys[chosen] - corner[0]), 0, shape[0] - 1).astype(np.int64)
+        start_x = np.clip(np.round(xs[chosen] - corner[1]), 0, shape[1] - 1).astype(np.int64)
         seeds = np.zeros(shape, np.float32)
         seeds[start_y, start_x] = order[chosen]
-        np.maximum(top, dilate_along(seeds, step, int(round(length))), out=top)
-    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (max(1, int(round(width))),) * 2)
-    top = cv2.dilate(top, disk)
-    top = np.where(top == 0, cv2.dilate(top, disk, iterations=3), top)  # close rare gaps
+        stroke = dilate_along(dilate_along(seeds, step, int(round(length))), across, max(1, int(round(width))))
+        np.maximum(top, stroke, out=top)
+    top = np.where(top == 0, cv2.dilate(top, np.ones((3, 3), np.uint8), iterations=3), top)  # close rare gaps
     by_priority = np.zeros(ys.size + 1, np.int64)
     by_priority[order.astype(np.int64)] = np.arange(1, ys.size + 1)
     return by_priority[top.astype(np.int64)]

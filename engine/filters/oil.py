@@ -44,8 +44,25 @@ def tent(plane: np.ndarray, radius: int) -> np.ndarray:
 
 
 def dominant_colour(rgb: np.ndarray, radius: float, exponent: int, levels: int) -> np.ndarray:
-    """The weighted mean over luminance bins of each bin's mean colour, weights = bin count ^ exponent."""
+    """The weighted mean over luminance bins of each bin's mean colour, weights = bin count ^ exponent.
+
+    Worked in strips of rows (with a halo as wide as the window) so that a bin's planes stay in cache.
+    """
     half = max(1, int(round(radius / 2)))
+    halo, rows = 2 * half, STRIP_ROWS
+    out = np.empty_like(rgb)
+    for top in range(0, rgb.shape[0], rows):
+        start, stop = max(0, top - halo), min(rgb.shape[0], top + rows + halo)
+        strip = dominant_colour_strip(rgb[start:stop], half, exponent, levels)
+        out[top : top + rows] = strip[top - start : top - start + rows]
+    return out
+
+
+#: Rows per strip in :func:`dominant_colour`.
+STRIP_ROWS = 256
+
+
+def dominant_colour_strip(rgb: np.ndarray, half: int, exponent: int, levels: int) -> np.ndarray:
     bins = np.minimum((luma(rgb) * levels).astype(np.int32), levels - 1)
     colour = planes(rgb)
     numerator = [np.zeros_like(colour[0]) for _ in range(3)]
