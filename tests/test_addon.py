@@ -170,6 +170,17 @@ def test_evaluate_matches_the_engine_and_survives_save_and_reopen(blank, photo_p
     assert np.array_equal(output_pixels(blank), first)
 
 
+def test_the_image_node_reads_a_file_path_as_well_as_a_blender_image(blank, photo_path):
+    from mixmedia.addon import evaluate
+
+    tree = photo_tree(blank, photo_path)
+    from_image = evaluate.evaluate(tree).output
+    tree.nodes["photo"].blender_image = None
+    tree.nodes["photo"].mm_path = str(photo_path)
+    result = evaluate.evaluate(tree)
+    assert "photo" in result.ran and np.abs(result.output - from_image).max() < 1e-4
+
+
 def test_a_parameter_change_reruns_only_what_lies_downstream(blank, photo_path):
     from mixmedia.addon import evaluate
 
@@ -357,3 +368,55 @@ def test_a_painted_levels_node_without_an_image_names_itself(blank, photo_path):
     tree.links.new(node.outputs["Levels"], tree.nodes["mask1"].inputs["Levels"])
     with pytest.raises(MixmediaError, match="'my paint'.*'nowhere'"):
         evaluate.evaluate(tree)
+
+
+class CheckingLayout:
+    """Stands in for a UI layout: every property and operator a draw function names must exist."""
+
+    def __init__(self, bpy):
+        self.bpy, self.drawn = bpy, []
+
+    def _check(self, data, name):
+        assert name in data.bl_rna.properties, f"{data!r} has no property {name!r}"
+        self.drawn.append(name)
+
+    def prop(self, data, name, **kw):
+        self._check(data, name)
+
+    def prop_search(self, data, name, search_data, search_name, **kw):
+        self._check(data, name)
+        assert hasattr(search_data, search_name)
+
+    def template_ID(self, data, name, **kw):
+        self._check(data, name)
+
+    def operator(self, idname, **kw):
+        category, name = idname.split(".")
+        assert hasattr(getattr(self.bpy.ops, category), name), idname
+        self.drawn.append(idname)
+        return SimpleNamespace()
+
+    def row(self, **kw):
+        return self
+
+    column = box = row
+
+    def label(self, **kw):
+        pass
+
+
+def test_panels_and_nodes_draw_only_what_exists(blank, photo_path):
+    from mixmedia.addon import evaluate, panels
+
+    tree = photo_tree(blank, photo_path)
+    evaluate.evaluate(tree)
+    tree.nodes.active = tree.nodes["cluster"]
+    context = SimpleNamespace(space_data=SimpleNamespace(edit_tree=tree, tree_type="MixmediaNodeTree"))
+    layout = CheckingLayout(blank)
+    for panel in panels.CLASSES:
+        assert panel.poll(context)
+        panel.draw(SimpleNamespace(layout=layout), context)
+    assert {"mixmedia.evaluate_tree", "mixmedia.build", "mixmedia.bake_levels", "filter_2", "mm_count"} <= set(layout.drawn)
+    for node in tree.nodes:
+        node.draw_buttons_ext(context, layout)
+    assert "blender_image" in layout.drawn
