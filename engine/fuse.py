@@ -33,7 +33,7 @@ FUSE_METHOD = Param(
 )
 
 #: Iterations of the multigrid CG that the fast preview runs after the pyramid guess.
-_FAST_ITERATIONS = 2
+_FAST_ITERATIONS = 3
 
 
 def _check(base: np.ndarray, src: np.ndarray, mask: np.ndarray) -> None:
@@ -104,10 +104,13 @@ def fuse(base: np.ndarray, src: np.ndarray, mask: np.ndarray, method: str = "exa
         return out
     rows, cols = _bounding_box(omega)
     crop = omega[rows, cols]
-    for c in range(base.shape[2]):
-        b, s = base[rows, cols, c].astype(np.float32), src[rows, cols, c].astype(np.float32)
-        d = solve(np.ascontiguousarray(b - s), crop)
-        out[rows, cols, c][crop] = (s + d)[crop]
+    s = src[rows, cols].astype(np.float32)
+    outside = base[rows, cols].astype(np.float32) - s
+    if method == "direct":
+        d = solve(outside, crop)
+    else:
+        d = cv2.merge([solve(np.ascontiguousarray(outside[..., c]), crop) for c in range(base.shape[2])])
+    out[rows, cols][crop] = (s + d.reshape(s.shape))[crop]
     return out
 
 
