@@ -12,7 +12,7 @@ import os
 import numpy as np
 
 from .. import engine
-from ..engine import filters
+from ..engine import face, filters
 from ..engine.color import mix_prepared, prepare_mix
 from ..engine.errors import MixmediaError
 from ..engine.params import Param, scale_lengths
@@ -57,13 +57,21 @@ def detail_map(inputs, params, context):
     return {"detail": engine.detail_map(inputs["image"], params["levels"])}
 
 
-@declare("cluster", "Cluster", "Segment", "Split the detail map into levels with a 1-D Gaussian mixture, low detail first.",
-         inputs=[Socket("detail", DETAIL)], outputs=[Socket("levels", LEVELS)],
+@declare("cluster", "Cluster", "Segment",
+         "Split the detail map into levels with a 1-D Gaussian mixture, low detail first; faces, if linked, become the top levels.",
+         inputs=[Socket("detail", DETAIL), Socket("faces", LEVELS, "face levels from a Face Mask node: never split by detail", required=False)],
+         outputs=[Socket("levels", LEVELS)],
          params=[Param("count", "int", 3, "number of detail levels", min=1, max=8),
                  Param("seed", "int", 0, "seed of the subsample the mixture is fitted on", min=0, max=2**31 - 1)])
 def cluster(inputs, params, context):
-    labels = engine.cluster(inputs["detail"], params["count"], seed=params["seed"])
-    return {"levels": LevelMap(labels, params["count"])}
+    n = params["count"]
+    faces: LevelMap | None = inputs.get("faces")
+    if faces is None or not faces.labels.any():
+        return {"levels": LevelMap(engine.cluster(inputs["detail"], n, seed=params["seed"]), n)}
+    on_face = faces.labels > 0
+    labels = engine.cluster(inputs["detail"], n, mask=~on_face, seed=params["seed"])
+    labels[on_face] = n - 1 + faces.labels[on_face]
+    return {"levels": LevelMap(labels, n + faces.count - 1, face_level=n)}
 
 
 CLOSE_PARAMS = (
@@ -78,7 +86,36 @@ def close(inputs, params, context):
     levels = inputs["levels"]
     if not params["pixel_lengths"]:
         params = scale_lengths(CLOSE_PARAMS, params, levels.labels.shape)
-    return {"levels": LevelMap(engine.close_levels(levels.labels, levels.count, params["radius"]), levels.count, levels.face_level)}
+    if levels.face_level is None:
+        return {"levels": LevelMap(engine.close_levels(levels.labels, levels.count, params["radius"]), levels.count)}
+    # Only the detail levels are closed; face levels stay exactly as detected.
+    closed = engine.close_levels(levels.labels, levels.face_level, params["radius"])
+    on_face = levels.labels >= levels.face_level
+    closed[on_face] = levels.labels[on_face]
+    return {"levels": LevelMap(closed, levels.count, levels.face_level)}
+
+
+FACE_NODE_PARAMS = face.FACE_PARAMS + (
+    Param("separate", "bool", False, "each face as its own level (off: all faces form one level)"),
+)
+
+
+@declare("face_mask", "Face Mask", "Portrait",
+         "The facial area (skin from forehead to chin, cheek to cheek) of every face found; none found: no face level.",
+         inputs=[Socket("image", IMAGE)],
+         outputs=[Socket("mask", MASK, "union of the faces"), Socket("faces", LEVELS, "0 = no face, 1 … = the face levels")],
+         params=FACE_NODE_PARAMS)
+def face_mask(inputs, params, context):
+    params = dict(params)
+    separate = params.pop("separate")
+    masks = face.face_masks(inputs["image"], **params)
+    if not masks and params["fallback"]:
+        fallback = face.face_mask(inputs["image"], **params)
+        masks = [fallback] if fallback is not None and fallback.any() else []
+    labels = np.zeros(inputs["image"].shape[:2], np.uint8)
+    for k, mask in enumerate(masks):
+        labels[mask] = k + 1 if separate else 1
+    return {"mask": labels > 0, "faces": LevelMap(labels, 1 + (len(masks) if separate else min(1, len(masks))))}
 
 
 @declare("level_mask", "Level Mask", "Segment", "The region of one level (or of it and every level above), as a mask.",

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 
 import cv2
@@ -25,7 +26,12 @@ from .preview import to_picture
 from .registry import CATEGORIES, NODE_TYPES
 
 
+def show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"mixmedia: warning: {message}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
+    warnings.showwarning = show_warning
     parser = build_parser()
     args = parser.parse_args(argv)
     if not hasattr(args, "command"):
@@ -70,6 +76,14 @@ def build_parser() -> argparse.ArgumentParser:
     one.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a filter parameter; repeatable")
     one.add_argument("--pixel-lengths", action="store_true", help="take lengths in pixels instead of scaling them with the image size")
     one.set_defaults(command=cmd_filter)
+
+    face = commands.add_parser("face", help="write the facial-area mask of a portrait",
+                               description="Write the facial-area mask (white on black). Exit status 1, and no file, when no face is found.")
+    face.add_argument("input")
+    face.add_argument("-o", "--output", required=True, help="the mask (.png)")
+    face.add_argument("--overlay", metavar="FILE", help="also write the mask over the photo")
+    face.add_argument("--fallback", action="store_true", help="with no face found, use the median skin mask of the whole image")
+    face.set_defaults(command=cmd_face)
 
     sheet = commands.add_parser("gallery", help="a labelled contact sheet of every filter, or (--combos) a design gallery of renders")
     sheet.add_argument("input")
@@ -259,6 +273,32 @@ def cmd_filter(args) -> int:
     engine.write(args.output, Picture(out, picture.alpha, picture.grey, picture.bits))
     print(args.output)
     return 0
+
+
+def cmd_face(args) -> int:
+    for path in filter(None, (args.output, args.overlay)):
+        if same_file(args.input, path):
+            raise MixmediaError(f"{path}: refusing to overwrite the input image")
+        check_output_path(path)
+    picture = engine.read(args.input)
+    mask = engine.face_mask(picture.rgb, fallback=args.fallback)
+    if mask is None:
+        print(f"mixmedia: no face found in {args.input}; nothing written", file=sys.stderr)
+        return 1
+    engine.write(args.output, Picture(np.repeat(mask[..., None], 3, axis=2).astype(np.float32)))
+    if args.overlay:
+        engine.write(args.overlay, Picture(overlay(picture.rgb, mask)))
+    print(args.output)
+    return 0
+
+
+def overlay(rgb: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """The photo, dimmed outside ``mask``, with the mask's outline in magenta."""
+    out = np.where(mask[..., None], rgb, rgb * 0.35)
+    edge = mask ^ cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    edge = cv2.dilate(edge.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    out[edge] = (1.0, 0.0, 1.0)
+    return out.astype(np.float32)
 
 
 def cmd_gallery(args) -> int:

@@ -26,21 +26,29 @@ def default_filters(levels: int) -> list[str]:
     return [DEFAULT_FILTERS[round(i * last / (levels - 1))] for i in range(levels)]
 
 
-def standard_graph(filter_names: Sequence[str] = DEFAULT_FILTERS, *, alpha: float = 0.5, name: str = "", description: str = "") -> Graph:
+def standard_graph(filter_names: Sequence[str] = DEFAULT_FILTERS, *, face_filter: str | None = None, alpha: float = 0.5,
+                   name: str = "", description: str = "") -> Graph:
     """Photo → detail map → cluster → close; one filter per level; staged Poisson fusion; colour mix.
 
     ``filter_names[k]`` paints level k (0 = lowest detail); ``"none"`` leaves the photo there.
+    With ``face_filter`` the facial area is found first, kept out of the detail levels, painted
+    with that filter and fused last.
     """
     if not filter_names:
         raise MixmediaError("a graph needs at least one level")
-    for filter_name in filter_names:
+    for filter_name in (*filter_names, *([face_filter] if face_filter else [])):
         if filter_name != NO_FILTER:
             filters.get(filter_name)
     n = len(filter_names)
-    g = Graph(name=name or "-".join(filter_names), description=description or f"{n} detail levels, low to high: {', '.join(filter_names)}")
+    looks = ", ".join(filter_names) + (f"; face: {face_filter}" if face_filter else "")
+    g = Graph(name=name or "-".join(filter_names), description=description or f"{n} detail levels, low to high: {looks}")
     g.add("photo", "image_input", location=(0, 0))
     g.add("detail", "detail_map", location=(200, 200), image="photo.image")
     g.add("cluster", "cluster", {"count": n}, location=(400, 200), detail="detail.detail")
+    if face_filter:
+        g.add("face", "face_mask", location=(200, 400), image="photo.image")
+        g.nodes["cluster"].inputs["faces"] = ("face", "faces")
+        filter_names = (*filter_names, face_filter)
     g.add("close", "close", location=(600, 200), levels="cluster.levels")
     painted = []
     for k, filter_name in enumerate(filter_names):
@@ -50,7 +58,7 @@ def standard_graph(filter_names: Sequence[str] = DEFAULT_FILTERS, *, alpha: floa
             g.add(f"paint{k}", FILTER_PREFIX + filter_name, location=(400, -200 * k - 100), image="photo.image")
             painted.append(f"paint{k}.image")
     result = painted[0]
-    for k in range(1, n):
+    for k in range(1, len(filter_names)):
         g.add(f"mask{k}", "level_mask", {"level": k}, location=(800, 200 - 200 * k), levels="close.levels")
         g.add(f"fuse{k}", "poisson_fuse", location=(1000, -200 * k), base=result, source=painted[k], mask=f"mask{k}.mask")
         result = f"fuse{k}.image"

@@ -1,0 +1,79 @@
+"""Portraits in the graph: the face as its own level, never split, and the `face` command."""
+
+import cv2
+import numpy as np
+import pytest
+from skimage import data
+
+from mixmedia import engine, nodes
+from mixmedia.nodes import cli
+
+
+@pytest.fixture(scope="module")
+def astronaut():
+    return (data.astronaut() / 255.0).astype(np.float32)
+
+
+@pytest.fixture(scope="module")
+def portrait_run(astronaut):
+    graph = nodes.load_preset("portrait")
+    return graph, nodes.run(graph, astronaut)
+
+
+def test_the_portrait_preset_paints_the_face_as_one_whole_level(astronaut, portrait_run):
+    graph, result = portrait_run
+    face = result.results["face"]["mask"]
+    assert 0.02 < face.mean() < 0.15
+    for stage in ("cluster", "close"):
+        levels = result.results[stage]["levels"]
+        assert levels.face_level == 2 and levels.count == 3
+        np.testing.assert_array_equal(levels.labels == 2, face)  # the face is one level, exactly the mask
+    detail = result.results["detail"]["detail"]
+    expected = engine.cluster(detail, 2, mask=~face)
+    np.testing.assert_array_equal(result.results["cluster"]["levels"].labels[~face], expected[~face])
+    painted = graph.nodes["paint2"].type
+    assert painted == "filter.watercolor"
+    np.testing.assert_array_equal(result.output.shape, astronaut.shape)
+
+
+def test_detail_levels_are_fitted_on_the_remainder_only(portrait_run):
+    graph, result = portrait_run
+    face = result.results["face"]["mask"]
+    detail = result.results["detail"]["detail"].copy()
+    detail[face] = 1e6  # whatever the face holds cannot move the thresholds
+    labels = engine.cluster(detail, 2, mask=~face)
+    np.testing.assert_array_equal(labels[~face], result.results["cluster"]["levels"].labels[~face])
+
+
+def test_a_photo_without_a_face_passes_with_no_face_level():
+    coffee = (data.coffee()[::2, ::2] / 255.0).astype(np.float32)
+    result = nodes.run(nodes.load_preset("portrait"), coffee)
+    levels = result.results["close"]["levels"]
+    assert not result.results["face"]["mask"].any() and levels.face_level is None and levels.count == 2
+    np.testing.assert_array_equal(result.results["fuse2"]["image"], result.results["fuse1"]["image"])
+
+
+def test_each_face_can_be_its_own_level(astronaut):
+    pair = np.ascontiguousarray(np.hstack([astronaut, astronaut[:, ::-1]]))
+    graph = nodes.load_preset("portrait")
+    graph.nodes["face"].params["separate"] = True
+    result = nodes.run(graph, pair)
+    faces = result.results["face"]["faces"]
+    assert faces.count == 3 and set(np.unique(faces.labels)) == {0, 1, 2}
+    in_left = {k: (faces.labels[:, :512] == k).any() for k in (1, 2)}
+    in_right = {k: (faces.labels[:, 512:] == k).any() for k in (1, 2)}
+    assert all(in_left[k] != in_right[k] for k in (1, 2)) and in_left[1] != in_left[2]  # one face per half
+    assert result.results["close"]["levels"].count == 4
+
+
+def test_the_face_command_writes_mask_and_overlay(tmp_path, capsys):
+    photo = tmp_path / "astronaut.png"
+    cv2.imwrite(str(photo), data.astronaut()[..., ::-1])
+    assert cli.main(["face", str(photo), "-o", str(tmp_path / "mask.png"), "--overlay", str(tmp_path / "over.png")]) == 0
+    mask = cv2.imread(str(tmp_path / "mask.png"), cv2.IMREAD_GRAYSCALE)
+    assert set(np.unique(mask)) == {0, 255} and 0.02 < (mask > 0).mean() < 0.15
+    assert cv2.imread(str(tmp_path / "over.png")).shape == (512, 512, 3)
+    cat = tmp_path / "chelsea.png"
+    cv2.imwrite(str(cat), data.chelsea()[..., ::-1])
+    assert cli.main(["face", str(cat), "-o", str(tmp_path / "none.png")]) == 1
+    assert "no face found" in capsys.readouterr().err and not (tmp_path / "none.png").exists()
