@@ -26,12 +26,34 @@ STROKES_PER_WIDTH = 15.0
 
 
 def diagonal_mean(image: np.ndarray, length: float, rising: bool) -> np.ndarray:
-    """Mean along a diagonal line of ``length`` px through each pixel (rising: +45°, y down)."""
+    """Mean along a diagonal line of ``length`` px centred on each pixel (rising: +45°, y down).
+
+    O(log length) adds: runs of 2^k taps are built by doubling (each run array shrinks to where it
+    is defined; ``top`` is its first row in padded coordinates) and the binary digits of the tap
+    count pick which runs make up the line.
+    """
     n = max(1, int(round(length / np.sqrt(2.0))))
-    kernel = np.eye(n, dtype=np.float32)
-    if rising:
-        kernel = kernel[::-1].copy()
-    return cv2.filter2D(image, -1, kernel / np.float32(n), borderType=cv2.BORDER_REFLECT)
+    h, w = image.shape[:2]
+    dy = -1 if rising else 1
+    run = cv2.copyMakeBorder(image, n, n, n, n, cv2.BORDER_REFLECT)
+    span, taken, top, total = 1, 0, 0, None
+    first = -(n // 2)  # tap offset of the line's first pixel from the centre
+    while True:
+        if n & span:
+            r, c = n + (first + taken) * dy - top, n + first + taken
+            piece = run[r : r + h, c : c + w]
+            total = piece.copy() if total is None else total + piece
+            taken += span
+        if 2 * span > n:
+            break
+        rows = run.shape[0] - span
+        if dy > 0:
+            run = run[:rows, :-span] + run[span:, span:]
+        else:
+            run = run[span:, :-span] + run[:rows, span:]
+            top += span
+        span *= 2
+    return total / np.float32(n)
 
 
 @register(

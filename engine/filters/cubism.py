@@ -50,14 +50,16 @@ def dilate_line(plane: np.ndarray, length: int, theta: float) -> np.ndarray:
 
 def top_tiles(shape: tuple[int, int], ys: np.ndarray, xs: np.ndarray, angles: np.ndarray, side: int, rng) -> np.ndarray:
     """Int H×W: index of the tile on top at each pixel, −1 where no tile reaches."""
-    priority = rng.permutation(ys.size).astype(np.float32) + 1  # unique, exact in float32 below 2**24
+    # Unique priorities; uint16 dilates about twice as fast as float32 (exact below 2**24).
+    dtype = np.uint16 if ys.size < 2**16 - 1 else np.float32
+    priority = (rng.permutation(ys.size) + 1).astype(dtype)
     bins = np.minimum((angles / (np.pi / 2) * ANGLE_BINS).astype(np.int64), ANGLE_BINS - 1)
-    top = np.zeros(shape, np.float32)
+    top = np.zeros(shape, dtype)
     for b in range(ANGLE_BINS):
         chosen = bins == b
         if not chosen.any():
             continue
-        seeds = np.zeros(shape, np.float32)
+        seeds = np.zeros(shape, dtype)
         seeds[ys[chosen], xs[chosen]] = priority[chosen]
         theta = (b + 0.5) * (np.pi / 2) / ANGLE_BINS
         swept = dilate_line(dilate_line(seeds, side, theta), side, theta + np.pi / 2)
