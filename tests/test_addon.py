@@ -291,13 +291,15 @@ def test_bad_input_cancels_with_an_error_naming_the_node_and_touches_no_other_im
     assert after == before
 
 
-def test_presets_round_trip_through_a_tree(blank, tmp_path):
-    preset = nodes.presets.PRESET_DIR / "default.json"
+@pytest.mark.parametrize("name", nodes.preset_names())
+def test_presets_round_trip_through_a_tree(blank, tmp_path, name):
+    preset = nodes.presets.PRESET_DIR / f"{name}.json"
     assert blank.ops.mixmedia.import_preset(filepath=str(preset)) == {"FINISHED"}
-    tree = blank.data.node_groups["default"]
-    assert tree.nodes["cluster"].mm_count == 3 and tuple(tree.nodes["output"].location) == (1400.0, 0.0)
+    tree = blank.data.node_groups[name]
+    graph = nodes.load(preset)
+    assert [tuple(n.location) for n in tree.nodes] == [n.location for n in graph.nodes.values()]
     exported = tmp_path / "again.json"
-    assert blank.ops.mixmedia.export_preset(tree="default", filepath=str(exported)) == {"FINISHED"}
+    assert blank.ops.mixmedia.export_preset(tree=name, filepath=str(exported)) == {"FINISHED"}
     assert json.loads(exported.read_text()) == json.loads(preset.read_text())
 
 
