@@ -27,7 +27,7 @@ def photo(megapixels: float):
     image = (load_sample_image("china.jpg") / 255.0).astype(np.float32)
     h, w = image.shape[:2]
     scale = (megapixels * 1e6 / (h * w)) ** 0.5
-    return cv2.resize(image, (round(w * scale), round(h * scale)), interpolation=cv2.INTER_CUBIC)
+    return np.clip(cv2.resize(image, (round(w * scale), round(h * scale)), interpolation=cv2.INTER_CUBIC), 0, 1)
 
 
 def measure(megapixels: float, repeat: int) -> dict:

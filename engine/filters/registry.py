@@ -61,6 +61,8 @@ def apply(name: str, rgb: np.ndarray, values: Mapping[str, Any] | None = None, *
         checked = scale_lengths(spec.params, checked, rgb.shape)
     if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.float32:
         raise MixmediaError(f"filter {name!r}: expected a float32 H×W×3 image, got {rgb.dtype} {rgb.shape}")
+    if rgb.size and (rgb.min() < 0.0 or rgb.max() > 1.0):
+        rgb = np.clip(rgb, 0.0, 1.0)  # e.g. the overshoot of a bicubic resize; filters assume [0, 1]
     out = spec.function(rgb, **checked)
     if out.shape != rgb.shape:
         raise RuntimeError(f"filter {name!r} returned shape {out.shape} for input {rgb.shape}")
