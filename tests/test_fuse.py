@@ -1,0 +1,160 @@
+"""Stage fusion: the fast solvers against the direct sparse solve, degenerate masks, blend, fuse_all."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from skimage import data
+
+from mixmedia.engine.blend import blend, seam_distance
+from mixmedia.engine.errors import MixmediaError
+from mixmedia.engine.fuse import fuse, fuse_all
+
+LEVEL = 1 / 255
+
+
+def _bench():
+    spec = importlib.util.spec_from_file_location("bench_fuse", Path(__file__).parents[1] / "bench" / "fuse.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _photo_pair(h: int, w: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """A crop of the astronaut as base and a blurred, hue-shifted pencil sketch of it as source."""
+    photo = data.astronaut()
+    rng = np.random.default_rng(seed)
+    y, x = rng.integers(0, photo.shape[0] - h), rng.integers(0, photo.shape[1] - w)
+    crop = np.ascontiguousarray(photo[y : y + h, x : x + w])
+    _, sketch = cv2.pencilSketch(crop, sigma_s=20, sigma_r=0.08, shade_factor=0.05)
+    return crop.astype(np.float32) / 255, sketch[..., ::-1].astype(np.float32) / 255
+
+
+def _blob_mask(h: int, w: int, seed: int, coverage: float, slivers: int) -> np.ndarray:
+    """Thresholded smooth noise (pieces and holes of all sizes) plus a few 1-px lines either way."""
+    rng = np.random.default_rng(seed)
+    noise = cv2.GaussianBlur(rng.random((h, w)).astype(np.float32), (0, 0), rng.uniform(1, 4))
+    mask = noise > np.quantile(noise, 1 - coverage)
+    for _ in range(slivers):
+        if rng.random() < 0.5:
+            mask[rng.integers(h), rng.integers(w // 2) :] = rng.random() < 0.5
+        else:
+            mask[rng.integers(h // 2) :, rng.integers(w)] = rng.random() < 0.5
+    return mask
+
+
+def _check_exact(base: np.ndarray, src: np.ndarray, mask: np.ndarray) -> None:
+    reference = fuse(base, src, mask, method="direct")
+    result = fuse(base, src, mask)
+    assert np.abs(result - reference).max() <= 0.5 * LEVEL
+    assert np.array_equal(result[~mask], base[~mask])
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    h=st.integers(30, 80),
+    w=st.integers(30, 80),
+    seed=st.integers(0, 2**16),
+    coverage=st.floats(0.05, 0.95),
+    slivers=st.integers(0, 4),
+)
+def test_exact_matches_direct_on_random_masks(h, w, seed, coverage, slivers):
+    base, src = _photo_pair(h, w, seed)
+    _check_exact(base, src, _blob_mask(h, w, seed, coverage, slivers))
+
+
+def _degenerate(name: str, h: int = 48, w: int = 64) -> np.ndarray:
+    mask = np.zeros((h, w), bool)
+    if name == "full":
+        mask[:] = True
+    elif name == "row sliver":
+        mask[h // 2, 3:-3] = True
+    elif name == "column sliver on the frame":
+        mask[:, 0] = True
+    elif name == "checkerboard":
+        mask[(np.indices((h, w)).sum(0) % 2) == 0] = True
+    elif name == "frame ring":
+        mask[:] = True
+        mask[4:-4, 4:-4] = False
+    elif name == "free piece and hole":
+        mask[:] = True
+        mask[10:30, 20:22] = False  # a wall: the whole mask is one piece around it, anchored
+        mask[:, 40] = False  # the right part is cut off and touches the wall only
+    return mask
+
+
+@pytest.mark.parametrize(
+    "name", ["empty", "full", "row sliver", "column sliver on the frame", "checkerboard", "frame ring", "free piece and hole"]
+)
+def test_exact_matches_direct_on_degenerate_masks(name):
+    base, src = _photo_pair(48, 64, seed=len(name))
+    mask = _degenerate(name)
+    _check_exact(base, src, mask)
+    if name == "empty":
+        assert np.array_equal(fuse(base, src, mask), base)
+
+
+def test_whole_image_keeps_source_gradients_and_base_mean():
+    base, src = _photo_pair(40, 50, seed=3)
+    out = fuse(base, src, np.ones((40, 50), bool))
+    assert np.allclose(out - src, (base - src).mean(axis=(0, 1)), atol=1e-5)
+
+
+@pytest.fixture(scope="module")
+def realistic():
+    base, src, mask = _bench().realistic_stage(0.08)
+    return base, src, mask, fuse(base, src, mask, method="direct")
+
+
+def test_exact_and_fast_on_a_realistic_stage(realistic):
+    base, src, mask, reference = realistic
+    exact = fuse(base, src, mask)
+    fast = fuse(base, src, mask, method="fast")
+    assert np.abs(exact - reference).max() <= 0.5 * LEVEL
+    assert np.sqrt(np.mean((fast - reference)[mask] ** 2)) <= LEVEL
+    assert np.array_equal(fast[~mask], base[~mask])
+    # The seam has gone: across the mask's edges the fused image steps about as much as the source
+    # does there (the seams follow detail), far less than the hard paste.
+    hard = np.where(mask[..., None], src, base)
+    seam = mask[:, 1:] != mask[:, :-1]
+    jump = lambda image: np.abs(np.diff(image, axis=1))[seam].mean()  # noqa: E731
+    assert jump(exact) < min(0.6 * jump(hard), 1.25 * jump(src))
+
+
+def test_blend_endpoints_and_ramp(realistic):
+    base, src, mask, fused = realistic
+    hard = blend(base, src, fused, mask, 0.0)
+    assert np.array_equal(hard[mask], src[mask]) and np.array_equal(hard[~mask], base[~mask])
+    assert np.array_equal(blend(base, src, fused, mask, math.inf), fused)
+    deepest = float(seam_distance(mask).max())
+    assert np.allclose(blend(base, src, fused, mask, 2 * deepest)[mask], fused[mask], atol=0.5 * np.abs(fused - src).max())
+    gaps = [np.abs(blend(base, src, fused, mask, w) - fused).mean() for w in (2.0, 8.0, 32.0)]
+    assert gaps[0] > gaps[1] > gaps[2]
+    per_pixel = blend(base, src, fused, mask, np.full(mask.shape, 8.0, np.float32))
+    assert np.array_equal(per_pixel, blend(base, src, fused, mask, 8.0))
+
+
+def test_fuse_all_one_region_is_identity_and_offset_regions_join():
+    base, _ = _photo_pair(60, 80, seed=5)
+    levels = (_blob_mask(60, 80, 5, 0.4, 0)).astype(np.uint8)
+    assert np.abs(fuse_all([base], np.zeros_like(levels)) - base).max() < 1e-5
+    out = fuse_all([base, base + 0.3], levels)
+    # Gradients agree everywhere, so the single solve removes the offset: base plus a constant.
+    assert np.abs(out - base - (out - base).mean()).max() < 1e-4
+    with pytest.raises(MixmediaError, match="level 2"):
+        fuse_all([base, base], levels * 2)
+
+
+def test_bad_inputs_name_the_culprit():
+    base, src = _photo_pair(30, 30, seed=0)
+    with pytest.raises(MixmediaError, match="method"):
+        fuse(base, src, np.ones((30, 30), bool), method="magic")
+    with pytest.raises(MixmediaError, match="mask"):
+        fuse(base, src, np.ones((30, 30), np.uint8))
