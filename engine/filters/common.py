@@ -82,7 +82,7 @@ def edge_tangent(grey: np.ndarray, sigma: float) -> np.ndarray:
     """
     gx = cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3)
-    jxx, jyy, jxy = gaussian(gx * gx, sigma), gaussian(gy * gy, sigma), gaussian(gx * gy, sigma)
+    jxx, jyy, jxy = wide_gaussian(gx * gx, sigma), wide_gaussian(gy * gy, sigma), wide_gaussian(gx * gy, sigma)
     bias = 0.1 * float(np.median(jxx + jyy)) + 1e-6  # a weak 45° edge field everywhere
     jxx, jyy, jxy = jxx + bias, jyy + bias, jxy + bias
     gradient = 0.5 * np.arctan2(2 * jxy, jxx - jyy)  # in image coordinates, y down
@@ -139,3 +139,17 @@ def at_scale(function, image: np.ndarray, factor: float) -> np.ndarray:
     h, w = image.shape[:2]
     small = cv2.resize(image, (max(1, round(w / factor)), max(1, round(h / factor))), interpolation=cv2.INTER_AREA)
     return cv2.resize(function(small), (w, h), interpolation=cv2.INTER_LINEAR)
+
+
+def wide_gaussian(plane: np.ndarray, sigma: float) -> np.ndarray:
+    """An approximate Gaussian blur whose cost does not grow with ``sigma``, for smooth fields.
+
+    A Gaussian's cost is O(sigma) per pixel; beyond sigma 4 the plane is blurred at a resolution
+    reduced by sigma/4 and interpolated back, which a field this smooth does not notice.
+    """
+    factor = sigma / 4.0
+    h, w = plane.shape[:2]
+    if factor <= 1.0 or min(h, w) / factor < 4:
+        return gaussian(plane, sigma)
+    small = cv2.resize(plane, (max(1, round(w / factor)), max(1, round(h / factor))), interpolation=cv2.INTER_AREA)
+    return cv2.resize(gaussian(small, 4.0), (w, h), interpolation=cv2.INTER_LINEAR)
