@@ -52,9 +52,10 @@ def evaluate(tree, context=None) -> RunResult:
     from .convert import tree_to_graph
 
     tree_state = state(tree)
-    graph, ids = tree_to_graph(tree)
-    names = {graph_id: name for name, graph_id in ids.items()}
+    names: dict[str, str] = {}
     try:
+        graph, ids = tree_to_graph(tree)
+        names = {graph_id: name for name, graph_id in ids.items()}
         result = _run(tree, graph, ids, tree_state.executor, context)
     except MixmediaError as error:
         tree_state.error = blender_names(str(error), names)
@@ -75,7 +76,7 @@ def blender_names(message: str, names: dict[str, str]) -> str:
 def _run(tree, graph, ids, executor: Executor, context) -> RunResult:
     graph.validate()
     absolute_paths(graph)
-    photo = bound_photo(tree, ids)
+    photo = bound_photo(tree, graph, ids)
     bind_painted_images(tree)
     with Progress(context) as progress:
         result = executor.run(graph, photo, progress.update)
@@ -92,8 +93,11 @@ def absolute_paths(graph) -> None:
                 node.params[name] = bpy.path.abspath(value)
 
 
-def bound_photo(tree, ids):
-    """The pixels of the Blender image chosen on the Image nodes (one photo per run), or None."""
+def bound_photo(tree, graph, ids):
+    """The pixels of the Blender image chosen on the Image nodes (one photo per run), or None.
+
+    A node showing a Blender image reads it rather than its path: the path leaves ``graph``.
+    """
     photo, source = None, None
     for node in tree.nodes:
         if getattr(node, "mm_type", "") != "image_input":
@@ -103,6 +107,7 @@ def bound_photo(tree, ids):
             if not node.mm_path:
                 raise MixmediaError(f"node {ids[node.name]!r} (Image): choose an image or set a file path")
             continue
+        graph.nodes[ids[node.name]].params.pop("path", None)
         if source is not None and image != source:
             raise MixmediaError(f"node {ids[node.name]!r} (Image): a tree takes one photo, but it shows {image.name!r} and another "
                                 f"Image node {source.name!r}")

@@ -175,6 +175,8 @@ def test_the_image_node_reads_a_file_path_as_well_as_a_blender_image(blank, phot
 
     tree = photo_tree(blank, photo_path)
     from_image = evaluate.evaluate(tree).output
+    tree.nodes["photo"].mm_path = "/nowhere/else.png"
+    assert np.array_equal(evaluate.evaluate(tree).output, from_image)  # the Blender image comes first
     tree.nodes["photo"].blender_image = None
     tree.nodes["photo"].mm_path = str(photo_path)
     result = evaluate.evaluate(tree)
