@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 from sklearn.mixture import GaussianMixture
+from threadpoolctl import threadpool_limits
 
 from .errors import MixmediaError
 
 #: Pixels the mixture is fitted on; the thresholds then assign every pixel exactly.
-SAMPLE_SIZE = 20_000
+SAMPLE_SIZE = 10_000
 
 
 def cluster(detail: np.ndarray, n: int = 3, *, mask: np.ndarray | None = None, seed: int = 0) -> np.ndarray:
@@ -33,12 +34,14 @@ def cluster(detail: np.ndarray, n: int = 3, *, mask: np.ndarray | None = None, s
     if n == 1 or values.size == 0:
         return labels
     rng = np.random.default_rng(seed)
-    sample = values if values.size <= SAMPLE_SIZE else rng.choice(values, SAMPLE_SIZE, replace=False)
+    sample = values if values.size <= SAMPLE_SIZE else values[rng.integers(0, values.size, SAMPLE_SIZE)]
     distinct = np.unique(sample).size
     if distinct < n:
         what = "uniform detail (a constant image?)" if distinct == 1 else f"only {distinct} distinct detail values"
         raise MixmediaError(f"cluster: the image has {what}; it cannot be split into {n} detail levels")
-    gmm = GaussianMixture(n, covariance_type="full", random_state=seed, reg_covar=1e-9).fit(sample.reshape(-1, 1).astype(np.float64))
+    # One BLAS thread: on 1-D data, thread start-up costs more than the arithmetic (20× on a busy machine).
+    with threadpool_limits(1):
+        gmm = GaussianMixture(n, covariance_type="full", random_state=seed, reg_covar=1e-9).fit(sample.reshape(-1, 1).astype(np.float64))
     means = gmm.means_.ravel()
     variances = gmm.covariances_.ravel()
     weights = gmm.weights_

@@ -66,7 +66,8 @@ def test_cluster_assigns_like_the_mixture_posterior(coffee):
     # Refit as cluster() does and check its assignment is the posterior argmax, ranked by mean.
     rng = np.random.default_rng(3)
     values = detail.ravel()
-    sample = rng.choice(values, engine.cluster.__globals__["SAMPLE_SIZE"], replace=False) if values.size > 20000 else values
+    size = engine.cluster.__globals__["SAMPLE_SIZE"]
+    sample = values[rng.integers(0, values.size, size)] if values.size > size else values
     gmm = GaussianMixture(3, covariance_type="full", random_state=3, reg_covar=1e-9).fit(sample.reshape(-1, 1).astype(np.float64))
     rank = np.argsort(np.argsort(gmm.means_.ravel()))
     expected = rank[gmm.predict(values.reshape(-1, 1).astype(np.float64))].reshape(detail.shape)
