@@ -424,3 +424,28 @@ def test_panels_and_nodes_draw_only_what_exists(blank, photo_path):
     for node in tree.nodes:
         node.draw_buttons_ext(context, layout)
     assert "blender_image" in layout.drawn
+
+
+def test_a_saved_choice_survives_new_and_reordered_choices(blank, tmp_path):
+    from mixmedia import addon
+    from mixmedia.addon.tree import node_idname
+
+    def declare(choices):
+        nodes.unregister("test_choice")
+        nodes.register(nodes.NodeType(id="test_choice", label="Choice", category="Color", help="a choice", run=lambda i, p, c: {},
+                                      params=(Param("look", "choice", "dry", "the look", choices=choices),)))
+        addon.unregister()
+        addon.register()
+
+    declare(("dry", "wet"))
+    try:
+        tree = blank.data.node_groups.new("t", "MixmediaNodeTree")
+        tree.nodes.new(node_idname("test_choice")).mm_look = "wet"
+        blank.ops.wm.save_as_mainfile(filepath=str(tmp_path / "choice.blend"))
+        declare(("glossy", "dry", "wet"))  # by position, "wet" (1) would now read back as "dry"
+        blank.ops.wm.open_mainfile(filepath=str(tmp_path / "choice.blend"))
+        assert blank.data.node_groups["t"].nodes[0].mm_look == "wet"
+    finally:
+        nodes.unregister("test_choice")
+        addon.unregister()
+        addon.register()
