@@ -106,11 +106,8 @@ def fuse(base: np.ndarray, src: np.ndarray, mask: np.ndarray, method: str = "exa
     crop = omega[rows, cols]
     s = src[rows, cols].astype(np.float32)
     outside = base[rows, cols].astype(np.float32) - s
-    if method == "direct":
-        d = solve(outside, crop)
-    else:
-        d = cv2.merge([solve(np.ascontiguousarray(outside[..., c]), crop) for c in range(base.shape[2])])
-    out[rows, cols][crop] = (s + d.reshape(s.shape))[crop]
+    d = solve(outside, crop).reshape(s.shape)
+    out[rows, cols][crop] = (s + d)[crop]
     return out
 
 

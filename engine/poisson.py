@@ -1,18 +1,20 @@
 """Membrane solvers: Δd = 0 on a masked domain Ω with d given outside it, Neumann at the image border.
 
-Every function here takes the boundary values ``outside`` (H×W float32 — H×W×C for the direct
-solver — of which only the pixels of Ω's outer ring are read) and Ω (bool H×W, every 4-connected piece of which touches a pixel outside
-Ω), and returns d on the full grid (H×W float32, zero outside Ω). Three solvers share one
+Every solver takes the boundary values ``outside`` (H×W float32; H×W×C for the direct one), of
+which only the pixels of Ω's outer ring are read, and Ω (bool H×W, every 4-connected piece of
+which touches a pixel outside Ω), and returns d on the full grid (zero outside Ω). They share one
 discretisation, the 5-point Laplacian whose neighbours across the image border are left out:
 
 * :func:`membrane_direct` — SuperLU on the masked system, the reference (seconds per megapixel);
-* :func:`membrane_multigrid` — conjugate gradients preconditioned with a masked geometric
-  multigrid V-cycle, started from the pyramid guess; exact to a stated tolerance;
-* :func:`membrane_pyramid` — a normalised convolution pyramid (after Farbman et al. 2011), a
-  few passes over the image, approximate (an 8-bit level or two off in the middle of big pieces).
+* :func:`membrane_multigrid` — conjugate gradients preconditioned with a multigrid V-cycle
+  (masked Jacobi at full resolution, Galerkin-aggregated 5-point stencils below), started from the
+  pyramid guess; exact to a stated tolerance, or a fixed few iterations for a preview;
+* :func:`membrane_pyramid` — a normalised convolution pyramid (after Farbman et al. 2011; Shepard
+  weights, not their optimised kernels), a few passes over the image: only a first guess, several
+  8-bit levels off in the middle of big pieces.
 
-All of them work with OpenCV primitives on the full grid: at 40 % coverage that wastes some
-arithmetic but beats gathering the unknowns into a sparse vector by a wide margin.
+The full-resolution work is done with OpenCV primitives on the full grid: at 40 % coverage that
+wastes some arithmetic but beats gathering the unknowns into a sparse vector by a wide margin.
 """
 
 from __future__ import annotations
@@ -50,9 +52,9 @@ def boundary_sum(outside: np.ndarray, omega: np.ndarray) -> np.ndarray:
     return _masked(cv2.filter2D(ring, -1, _CROSS, borderType=_REFLECT), mask8)
 
 
-def apply_laplacian(x: np.ndarray, mask8: np.ndarray) -> np.ndarray:
-    """A·x for the masked operator A = −Δ on Ω (x is zero outside Ω); the result is zero outside Ω."""
-    return _masked(cv2.filter2D(x, -1, -_LAPLACE, borderType=_REFLECT), mask8)
+def apply_laplacian(x: np.ndarray, inside: np.ndarray) -> np.ndarray:
+    """A·x for the masked operator A = −Δ on Ω (x is zero outside Ω; ``inside`` is Ω as float32 0/1)."""
+    return cv2.multiply(cv2.filter2D(x, -1, -_LAPLACE, borderType=_REFLECT), inside)
 
 
 # --------------------------------------------------------------------------------------- direct
@@ -150,7 +152,7 @@ class _Stencil:
         self.diagonal, self.east, self.south = diagonal, east, south
         self.shape = diagonal.shape
         self.active = diagonal > 0
-        self.mask8 = self.active.view(np.uint8)
+        self.inside = self.active.astype(np.float32)
         self.step = np.divide(np.float32(_OMEGA), diagonal, out=np.zeros_like(diagonal), where=self.active)
 
     @classmethod
@@ -204,7 +206,7 @@ class _Hierarchy:
 
     def __init__(self, omega: np.ndarray):
         self.omega = omega
-        self.mask8 = omega.view(np.uint8)
+        self.inside = omega.astype(np.float32)
         self.levels = [_Stencil.finest(omega).coarser()]
         while min(self.levels[-1].shape) > _COARSEST:
             self.levels.append(self.levels[-1].coarser())
@@ -227,10 +229,10 @@ def _sum_blocks(x: np.ndarray) -> np.ndarray:
     return cv2.resize(x, (x.shape[1] // 2, x.shape[0] // 2), interpolation=cv2.INTER_AREA) * np.float32(4)
 
 
-def _spread_blocks(x: np.ndarray, shape: tuple[int, int], mask8: np.ndarray) -> np.ndarray:
+def _spread_blocks(x: np.ndarray, shape: tuple[int, int], inside: np.ndarray) -> np.ndarray:
     """The prolongation P: each coarse value copied to its 2×2 block, kept only on the variables."""
     up = cv2.resize(x, (x.shape[1] * 2, x.shape[0] * 2), interpolation=cv2.INTER_NEAREST)
-    return _masked(np.ascontiguousarray(up[: shape[0], : shape[1]]), mask8)
+    return cv2.multiply(np.ascontiguousarray(up[: shape[0], : shape[1]]), inside)
 
 
 #: Piecewise-constant prolongation undershoots smooth errors; over-correcting by this factor is
@@ -244,7 +246,7 @@ def _vcycle_coarse(hierarchy: _Hierarchy, level: int, rhs: np.ndarray, sweeps: i
     grid = hierarchy.levels[level]
     e = _smooth_stencil(grid, grid.step * rhs, rhs, sweeps - 1)
     coarse = _vcycle_coarse(hierarchy, level + 1, _sum_blocks(rhs - grid.apply(e)), sweeps)
-    e += _COARSE_GAIN * _spread_blocks(coarse, grid.shape, grid.mask8)
+    e += _COARSE_GAIN * _spread_blocks(coarse, grid.shape, grid.inside)
     return _smooth_stencil(grid, e, rhs, sweeps)
 
 
@@ -254,20 +256,20 @@ def _smooth_stencil(grid: _Stencil, e: np.ndarray, rhs: np.ndarray, sweeps: int)
     return e
 
 
-def _smooth(e: np.ndarray, rhs_step: np.ndarray, mask8: np.ndarray, sweeps: int) -> np.ndarray:
+def _smooth(e: np.ndarray, rhs_step: np.ndarray, inside: np.ndarray, sweeps: int) -> np.ndarray:
     for _ in range(sweeps):
-        e = _masked(cv2.add(cv2.filter2D(e, -1, _JACOBI, borderType=_REFLECT), rhs_step), mask8)
+        e = cv2.multiply(cv2.add(cv2.filter2D(e, -1, _JACOBI, borderType=_REFLECT), rhs_step), inside)
     return e
 
 
 def _vcycle(hierarchy: _Hierarchy, rhs: np.ndarray, sweeps: int) -> np.ndarray:
     """An approximate solution of A·e = rhs at full resolution: a symmetric V(sweeps, sweeps) cycle from e = 0."""
     rhs_step = rhs * np.float32(_OMEGA / 4)
-    e = _smooth(rhs_step, rhs_step, hierarchy.mask8, sweeps - 1)
-    residual = rhs - apply_laplacian(e, hierarchy.mask8)
+    e = _smooth(rhs_step, rhs_step, hierarchy.inside, sweeps - 1)
+    residual = rhs - apply_laplacian(e, hierarchy.inside)
     coarse = _vcycle_coarse(hierarchy, 0, _sum_blocks(residual), sweeps)
-    e += _COARSE_GAIN * _spread_blocks(coarse, rhs.shape, hierarchy.mask8)
-    return _smooth(e, rhs_step, hierarchy.mask8, sweeps)
+    e += _COARSE_GAIN * _spread_blocks(coarse, rhs.shape, hierarchy.inside)
+    return _smooth(e, rhs_step, hierarchy.inside, sweeps)
 
 
 def membrane_multigrid(
@@ -281,26 +283,34 @@ def membrane_multigrid(
 
     Stops when the preconditioned residual — one V-cycle's estimate of the remaining error — is
     below ``tolerance`` everywhere (values on the 0..1 scale), or after ``max_iterations``
-    (``tolerance=0`` runs exactly that many: the fast preview). The conjugate-gradient form is the
-    flexible one (Polak–Ribière β), as the V-cycle's transfer operators are not exact transposes.
+    (``tolerance=0`` runs exactly that many: the fast preview). ``outside`` may be H×W×C: the
+    channels share the multigrid hierarchy and are solved one after the other.
     """
-    mask8 = omega.view(np.uint8)
     hierarchy = _Hierarchy(omega)
-    d = membrane_pyramid(outside, omega)
-    r = boundary_sum(outside, omega) - apply_laplacian(d, mask8)
+    if outside.ndim == 3:
+        planes = [np.ascontiguousarray(outside[..., c]) for c in range(outside.shape[2])]
+        return cv2.merge([_pcg(hierarchy, plane, tolerance, sweeps, max_iterations) for plane in planes])
+    return _pcg(hierarchy, outside, tolerance, sweeps, max_iterations)
+
+
+def _pcg(hierarchy: _Hierarchy, outside: np.ndarray, tolerance: float, sweeps: int, max_iterations: int) -> np.ndarray:
+    """Conjugate gradients in the flexible (Polak–Ribière) form, robust to round-off in the preconditioner."""
+    inside = hierarchy.inside
+    d = membrane_pyramid(outside, hierarchy.omega)
+    r = boundary_sum(outside, hierarchy.omega) - apply_laplacian(d, inside)
     z = _vcycle(hierarchy, r, sweeps)
     p = z
     rz = float(np.dot(r.ravel(), z.ravel()))
     for _ in range(max_iterations):
         if not cv2.norm(z, cv2.NORM_INF) > tolerance:
             break
-        q = apply_laplacian(p, mask8)
+        q = apply_laplacian(p, inside)
         alpha = np.float32(rz / float(np.dot(p.ravel(), q.ravel())))
         d += alpha * p
         r -= alpha * q
         z = _vcycle(hierarchy, r, sweeps)
         rz_old, rz = rz, float(np.dot(r.ravel(), z.ravel()))
-        # Polak–Ribière: β = z_new·(r_new − r_old) / (z_old·r_old), and r_new − r_old = −α·q.
+        # β = z_new·(r_new − r_old) / (z_old·r_old), and r_new − r_old = −α·q.
         beta = -float(alpha) * float(np.dot(z.ravel(), q.ravel())) / rz_old
         p = z + np.float32(beta) * p
     return d
