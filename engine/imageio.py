@@ -17,7 +17,17 @@ import numpy as np
 
 from .errors import MixmediaError
 
-cv2.setLogLevel(0)  # OpenCV's own decoder chatter would duplicate our error messages
+
+def _silence_opencv() -> None:
+    """OpenCV's own decoder chatter would duplicate our error messages (the call moved in OpenCV 5)."""
+    logging = getattr(cv2.utils, "logging", None)
+    if logging is not None:
+        logging.setLogLevel(logging.LOG_LEVEL_SILENT)
+    else:
+        cv2.setLogLevel(0)
+
+
+_silence_opencv()
 
 #: Smallest side mixmedia works on: below this the pyramids and filters have nothing to work with.
 MIN_SIDE = 8

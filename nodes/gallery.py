@@ -47,10 +47,10 @@ def preview_size(rgb: np.ndarray, long_side: int) -> np.ndarray:
 
 def labelled(rgb: np.ndarray, text: str) -> np.ndarray:
     """The picture with ``text`` written in a white strip under it."""
-    strip = np.ones((LABEL_HEIGHT, rgb.shape[1], 3), np.float32)
+    strip = np.full((LABEL_HEIGHT, rgb.shape[1], 3), 255, np.uint8)
     scale = min(0.45, 0.45 * rgb.shape[1] / max(1, 9 * len(text)))
-    cv2.putText(strip, text, (4, LABEL_HEIGHT - 7), cv2.FONT_HERSHEY_SIMPLEX, scale, (0.1, 0.1, 0.1), 1, cv2.LINE_AA)
-    return np.vstack([rgb, strip])
+    cv2.putText(strip, text, (4, LABEL_HEIGHT - 7), cv2.FONT_HERSHEY_SIMPLEX, scale, (25, 25, 25), 1, cv2.LINE_AA)
+    return np.vstack([rgb, strip.astype(np.float32) / 255.0])
 
 
 def grid(cells: Sequence[np.ndarray], columns: int, gap: int = 6) -> np.ndarray:
