@@ -32,8 +32,9 @@ FUSE_METHOD = Param(
     choices=("exact", "fast", "direct"),
 )
 
-#: Iterations of the multigrid CG that the fast preview runs after the pyramid guess.
-_FAST_ITERATIONS = 3
+#: The fast preview stops the multigrid CG this far from the solution (estimated max error on the
+#: 0..1 scale): about 1/255 at the worst pixel, a few hundredths of a level RMS.
+_FAST_TOLERANCE = 4e-3
 
 
 def _check(base: np.ndarray, src: np.ndarray, mask: np.ndarray) -> None:
@@ -72,7 +73,7 @@ def _solver(method: str):
     if method == "exact":
         return poisson.membrane_multigrid
     if method == "fast":
-        return lambda outside, omega: poisson.membrane_multigrid(outside, omega, 0.0, max_iterations=_FAST_ITERATIONS)
+        return lambda outside, omega: poisson.membrane_multigrid(outside, omega, _FAST_TOLERANCE)
     if method == "direct":
         return poisson.membrane_direct
     raise MixmediaError(f"fuse: method must be one of {', '.join(FUSE_METHOD.choices)}, got {method!r}")
