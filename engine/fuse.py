@@ -108,7 +108,8 @@ def fuse(base: np.ndarray, src: np.ndarray, mask: np.ndarray, method: str = "exa
     s = src[rows, cols].astype(np.float32)
     outside = base[rows, cols].astype(np.float32) - s
     d = solve(outside, crop).reshape(s.shape)
-    out[rows, cols][crop] = (s + d)[crop]
+    del outside
+    out[rows, cols][crop] = s[crop] + d[crop]
     return out
 
 
