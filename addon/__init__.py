@@ -11,8 +11,6 @@ _PARTS = ("tree", "operators", "panels")
 def _modules():
     import importlib
 
-    from . import painted  # noqa: F401  (declares the Painted Levels node type before the node classes are made)
-
     return [importlib.import_module(f".{name}", __name__) for name in _PARTS]
 
 

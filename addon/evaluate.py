@@ -17,7 +17,7 @@ from mixmedia.nodes import Executor, RunResult
 from mixmedia.nodes.preview import to_picture
 from mixmedia.nodes.registry import NODE_TYPES
 
-from . import bridge, painted
+from . import bridge
 
 PREVIEW_IMAGE = "MM Preview"
 #: Seconds of quiet after an edit before an automatic evaluation.
@@ -77,9 +77,8 @@ def _run(tree, graph, ids, executor: Executor, context) -> RunResult:
     graph.validate()
     absolute_paths(graph)
     photo = bound_photo(tree, graph, ids)
-    bind_painted_images(tree)
     with Progress(context) as progress:
-        result = executor.run(graph, photo, progress.update)
+        result = executor.run(graph, photo, progress.update, painted_images(tree))
     bridge.write_image(graph.resolved_params(graph.output_node().id)["name"], result.output)
     write_preview(tree, ids, result)
     return result
@@ -116,12 +115,17 @@ def bound_photo(tree, graph, ids):
     return photo
 
 
-def bind_painted_images(tree) -> None:
-    painted.HOST_IMAGES.clear()
+PAINTED_LEVELS = "painted_levels"
+
+
+def painted_images(tree) -> dict:
+    """The pixels of the Blender images that the tree's Painted Levels nodes name, by name."""
+    images = {}
     for node in tree.nodes:
-        name = getattr(node, "mm_image", "") if getattr(node, "mm_type", "") == painted.TYPE_ID else ""
+        name = getattr(node, "mm_image", "") if getattr(node, "mm_type", "") == PAINTED_LEVELS else ""
         if name and name in bpy.data.images:
-            painted.HOST_IMAGES[name] = bridge.read_image(bpy.data.images[name], f"node {node.name!r} (Painted Levels)")
+            images[name] = bridge.read_image(bpy.data.images[name], f"node {node.name!r} (Painted Levels)")
+    return images
 
 
 def write_preview(tree, ids, result: RunResult) -> None:

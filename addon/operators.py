@@ -17,7 +17,7 @@ from mixmedia.engine.imageio import write_bytes_atomically
 from mixmedia.nodes.preview import to_picture
 from mixmedia.nodes.sockets import LEVELS
 
-from . import bridge, evaluate, painted
+from . import bridge, evaluate
 from .convert import graph_ids, graph_to_tree, new_tree, tree_to_graph
 from .tree import PARAM_PREFIX, TREE_ID, node_idname
 
@@ -108,9 +108,9 @@ Adds a Painted Levels node that reads the painted image back"""
 def painted_levels_node(tree, image_name: str, count: int):
     """The tree's Painted Levels node reading ``image_name``, created if there is none."""
     for node in tree.nodes:
-        if getattr(node, "mm_type", "") == painted.TYPE_ID and node.mm_image == image_name:
+        if getattr(node, "mm_type", "") == evaluate.PAINTED_LEVELS and node.mm_image == image_name:
             return node
-    node = tree.nodes.new(node_idname(painted.TYPE_ID))
+    node = tree.nodes.new(node_idname(evaluate.PAINTED_LEVELS))
     setattr(node, PARAM_PREFIX + "image", image_name)
     setattr(node, PARAM_PREFIX + "count", count)
     return node

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tempfile
 from pathlib import Path
 
 from mixmedia.engine.errors import MixmediaError
@@ -20,18 +19,12 @@ from mixmedia.nodes import cli
 def render_tree(tree, input_path: str, output_path: str) -> Path:
     """Render ``input_path`` with ``tree`` into ``output_path``; raises MixmediaError on bad input."""
     from .convert import tree_to_graph
-    from .evaluate import absolute_paths, bind_painted_images
+    from .evaluate import absolute_paths, painted_images
 
     graph, _ = tree_to_graph(tree)
     graph.validate()
     absolute_paths(graph)
-    bind_painted_images(tree)
-    with tempfile.TemporaryDirectory(prefix="mixmedia-") as folder:
-        preset = Path(folder) / "tree.json"
-        preset.write_text(graph.to_json(), encoding="utf-8")
-        args = cli.build_parser().parse_args(["render", str(input_path), "-o", str(output_path), "--preset", str(preset)])
-        args.command(args)
-    return Path(output_path)
+    return cli.render_file(graph, input_path, output_path, images=painted_images(tree))
 
 
 def main(argv: list[str] | None = None) -> int:

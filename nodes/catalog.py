@@ -15,7 +15,9 @@ from .. import engine
 from ..engine import face, filters
 from ..engine.color import mix_prepared, prepare_mix
 from ..engine.errors import MixmediaError
+from ..engine.imageio import check_image
 from ..engine.params import Param, scale_lengths
+from .preview import level_palette
 from .registry import NodeType, Socket, declare, register
 from .sockets import DETAIL, IMAGE, LEVELS, MASK, LevelMap
 
@@ -48,6 +50,41 @@ def image_input(inputs, params, context):
     if context.image is None:
         raise MixmediaError("Image node: no path is set and the render was given no image")
     return {"image": context.image}
+
+
+def labels_from_colors(rgb: np.ndarray, count: int) -> np.ndarray:
+    """uint8 H×W: for each pixel, the level whose palette colour is nearest (squared RGB distance)."""
+    palette = level_palette(count)
+    distances = ((rgb[:, :, None, :] - palette[None, None]) ** 2).sum(axis=3)
+    return distances.argmin(axis=2).astype(np.uint8)
+
+
+def _painted_fingerprint(params, context) -> str:
+    name = params["image"]
+    if name:
+        return image_key(context.images[name]) if name in context.images else f"{name}:unbound"
+    return _input_fingerprint(params, context)
+
+
+@declare("painted_levels", "Painted Levels", "Input",
+         "A level map painted by hand (over a baked one): each pixel takes the level of the nearest palette colour.",
+         outputs=[Socket("levels", LEVELS)],
+         params=[Param("image", "string", "", "name of the painted image bound to the run (in Blender: an image in the file)"),
+                 Param("path", "string", "", "painted image file, used when no image name is given"),
+                 Param("count", "int", 3, "number of levels painted, i.e. palette colours", min=1, max=8)],
+         fingerprint=_painted_fingerprint)
+def painted_levels(inputs, params, context):
+    name, path = params["image"], params["path"]
+    if name:
+        if name not in context.images:
+            raise MixmediaError(f"no painted image named {name!r} is bound to this run (set a path to read a file instead)")
+        rgb = context.images[name]
+    elif path:
+        rgb = engine.read(path).rgb
+    else:
+        raise MixmediaError("choose the painted image, or set the path of a painted image file")
+    rgb = check_image(rgb, "painted image")
+    return {"levels": LevelMap(labels_from_colors(rgb, params["count"]), params["count"])}
 
 
 @declare("detail_map", "Detail Map", "Segment", "How much local detail each pixel has: Σ |Laplacian pyramid levels|.",

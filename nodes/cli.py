@@ -115,26 +115,31 @@ def graph_from_args(args) -> Graph:
 
 
 def cmd_render(args) -> int:
-    graph = graph_from_args(args)
-    if same_file(args.input, args.output):
-        raise MixmediaError(f"{args.output}: refusing to overwrite the input image")
-    check_output_path(args.output)
-    picture = engine.read(args.input)
-    try:
-        result, rgb = render(graph, picture, args.max_size)
-    except MixmediaError as error:
-        raise MixmediaError(f"{args.input}: {error}") from None
-    engine.write(args.output, Picture(result.output, resize_alpha(picture.alpha, rgb.shape), picture.grey, picture.bits), args.bits)
-    if args.stages:
-        write_stages(graph, result, Path(args.stages))
+    render_file(graph_from_args(args), args.input, args.output, stages=args.stages, max_size=args.max_size, bits=args.bits)
     print(args.output)
     return 0
 
 
-def render(graph: Graph, picture: Picture, max_size: int | None = None):
+def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=None, bits=None, images=None) -> Path:
+    """Render one file into another: never over the input, atomically, and only once all of it has succeeded."""
+    if same_file(input_path, output_path):
+        raise MixmediaError(f"{output_path}: refusing to overwrite the input image")
+    check_output_path(output_path)
+    picture = engine.read(input_path)
+    try:
+        result, rgb = render(graph, picture, max_size, images)
+    except MixmediaError as error:
+        raise MixmediaError(f"{input_path}: {error}") from None
+    engine.write(output_path, Picture(result.output, resize_alpha(picture.alpha, rgb.shape), picture.grey, picture.bits), bits)
+    if stages:
+        write_stages(graph, result, Path(stages))
+    return Path(output_path)
+
+
+def render(graph: Graph, picture: Picture, max_size: int | None = None, images: dict | None = None):
     rgb = downscale(picture.rgb, max_size) if max_size else picture.rgb
     with ProgressBar(graph) as bar:
-        result = Executor().run(graph, rgb, bar.update)
+        result = Executor().run(graph, rgb, bar.update, images)
     return result, rgb
 
 

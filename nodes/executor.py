@@ -43,10 +43,14 @@ class Executor:
         self.evaluations: Counter[str] = Counter()  # node id -> times its run function was called
         self.preparations: Counter[str] = Counter()  # node id -> times its prepare function was called
 
-    def run(self, graph: Graph, image: np.ndarray | None = None, progress: Progress | None = None) -> RunResult:
-        """Evaluate ``graph`` with ``image`` bound to its Image nodes that have no path."""
+    def run(self, graph: Graph, image: np.ndarray | None = None, progress: Progress | None = None,
+            images: dict[str, np.ndarray] | None = None) -> RunResult:
+        """Evaluate ``graph`` with ``image`` bound to its Image nodes that have no path.
+
+        ``images`` binds named images (e.g. painted level maps) for the nodes that ask for one by name.
+        """
         graph.validate()
-        context = RunContext(image, image_key(image) if image is not None else "")
+        context = RunContext(image, image_key(image) if image is not None else "", dict(images or {}))
         order = graph.order()
         signatures: dict[str, str] = {}
         results: dict[str, dict[str, Any]] = {}

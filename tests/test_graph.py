@@ -146,3 +146,26 @@ def test_a_live_slider_reuses_the_prepared_state(photo):
     graph.nodes["close"].params["radius"] = 2  # changes the fused input: prepare again
     executor.run(graph, photo)
     assert executor.preparations["color"] == 2
+
+
+def test_painted_levels_read_a_baked_level_map_back_from_a_bound_image(photo):
+    from mixmedia.nodes.preview import to_picture
+    from mixmedia.nodes.sockets import LEVELS
+
+    result = nodes.run(nodes.standard_graph(["none", "none", "none"]), photo)
+    baked = result.results["close"]["levels"]
+    painted = to_picture(LEVELS, baked).copy()
+    painted[:10, :10] = (0.9, 0.8, 0.3)  # a stroke in (nearly) the colour of level 2
+    graph = nodes.Graph(name="painted")
+    graph.add("levels", "painted_levels", {"image": "my painting", "count": 3})
+    graph.add("mask", "level_mask", {"level": 2, "mode": "equal"}, levels="levels.levels")
+    graph.add("photo", "image_input")
+    graph.add("fuse", "poisson_fuse", base="photo.image", source="photo.image", mask="mask.mask")
+    graph.add("output", "output", image="fuse.image")
+    executor = nodes.Executor()
+    read = executor.run(graph, photo, images={"my painting": painted}).results["levels"]["levels"].labels
+    expected = baked.labels.copy()
+    expected[:10, :10] = 2
+    np.testing.assert_array_equal(read, expected)
+    with pytest.raises(MixmediaError, match="no painted image named 'my painting' is bound"):
+        nodes.Executor().run(graph, photo)
