@@ -1,5 +1,7 @@
 """Image files: formats, bit depths, channels, and every way a file can be bad."""
 
+import os
+
 import cv2
 import numpy as np
 import pytest
@@ -96,3 +98,6 @@ def test_write_is_atomic_and_leaves_nothing_on_failure(tmp_path, chelsea):
     engine.write(target, Picture((chelsea / 255).astype(np.float32)))
     assert cv2.imread(str(target)).shape == chelsea.shape
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.png"]
+    umask = os.umask(0)
+    os.umask(umask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~umask  # an ordinary file, not the temporary file's 0600
