@@ -165,12 +165,4 @@ class MIXMEDIA_OT_render(ReportingOperator, bpy.types.Operator):
 CLASSES = (MIXMEDIA_OT_evaluate_tree, MIXMEDIA_OT_build, MIXMEDIA_OT_bake_levels, MIXMEDIA_OT_export_preset,
            MIXMEDIA_OT_import_preset, MIXMEDIA_OT_render)
 
-
-def register() -> None:
-    for cls in CLASSES:
-        bpy.utils.register_class(cls)
-
-
-def unregister() -> None:
-    for cls in reversed(CLASSES):
-        bpy.utils.unregister_class(cls)
+register, unregister = bpy.utils.register_classes_factory(CLASSES)

@@ -70,12 +70,4 @@ class MIXMEDIA_PT_node(MixmediaPanel, bpy.types.Panel):
 
 CLASSES = (MIXMEDIA_PT_tree, MIXMEDIA_PT_simple, MIXMEDIA_PT_node)
 
-
-def register() -> None:
-    for cls in CLASSES:
-        bpy.utils.register_class(cls)
-
-
-def unregister() -> None:
-    for cls in reversed(CLASSES):
-        bpy.utils.unregister_class(cls)
+register, unregister = bpy.utils.register_classes_factory(CLASSES)
