@@ -44,10 +44,10 @@ def node_seconds(node) -> float | None:
     return tree_state.seconds.get(node.name) if tree_state else None
 
 
-def evaluate(tree, context=None) -> RunResult:
+def evaluate(tree, context=None, preview: bool = False) -> RunResult:
     """Run ``tree`` and write its result into the Output node's image; raise MixmediaError, touching nothing, on bad input.
 
-    Error messages name nodes as Blender shows them.
+    Error messages name nodes as Blender shows them. ``preview`` (auto update) fuses in the fast mode.
     """
     from .convert import tree_to_graph
 
@@ -56,7 +56,7 @@ def evaluate(tree, context=None) -> RunResult:
     try:
         graph, ids = tree_to_graph(tree)
         names = {graph_id: name for name, graph_id in ids.items()}
-        result = _run(tree, graph, ids, tree_state.executor, context)
+        result = _run(tree, graph, ids, tree_state.executor, context, preview)
     except MixmediaError as error:
         tree_state.error = blender_names(str(error), names)
         raise MixmediaError(tree_state.error) from None
@@ -73,12 +73,12 @@ def blender_names(message: str, names: dict[str, str]) -> str:
     return message
 
 
-def _run(tree, graph, ids, executor: Executor, context) -> RunResult:
+def _run(tree, graph, ids, executor: Executor, context, preview: bool) -> RunResult:
     graph.validate()
     absolute_paths(graph)
     photo = bound_photo(tree, graph, ids)
     with Progress(context) as progress:
-        result = executor.run(graph, photo, progress.update, painted_images(tree))
+        result = executor.run(graph, photo, progress.update, painted_images(tree), preview)
     bridge.write_image(graph.resolved_params(graph.output_node().id)["name"], result.output)
     write_preview(tree, ids, result)
     return result
@@ -180,7 +180,7 @@ def flush_pending() -> list[str]:
         if tree is None:
             continue
         try:
-            evaluate(tree)
+            evaluate(tree, preview=True)
         except MixmediaError:
             pass  # kept in the tree's state and shown in the panel
     return names

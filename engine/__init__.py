@@ -10,16 +10,11 @@ from .cluster import cluster
 from .color import color_mix
 from .detail import detail_map
 from .errors import MixmediaError
-from .fuse import fuse
+from .face import face_mask
+from .blend import blend
+from .fuse import fuse, fuse_all
 from .imageio import Picture, read, write
 from .morphology import close_levels
 
 
-def face_mask(rgb, **params):
-    """The facial-area mask (bool H×W), or None when no face is found; see :mod:`mixmedia.engine.face`."""
-    from .face import face_mask as compute
-
-    return compute(rgb, **params)
-
-
-__all__ = ["MixmediaError", "Picture", "close_levels", "cluster", "color_mix", "detail_map", "face_mask", "filters", "fuse", "read", "write"]
+__all__ = ["MixmediaError", "Picture", "blend", "close_levels", "cluster", "color_mix", "detail_map", "face_mask", "filters", "fuse", "fuse_all", "read", "write"]

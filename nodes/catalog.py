@@ -8,13 +8,16 @@ from __future__ import annotations
 
 import hashlib
 import os
+from dataclasses import replace
 
 import numpy as np
 
 from .. import engine
 from ..engine import face, filters
+from ..engine.blend import BLEND_WIDTH
 from ..engine.color import mix_prepared, prepare_mix
 from ..engine.errors import MixmediaError
+from ..engine.fuse import FUSE_METHOD, fuse_all
 from ..engine.imageio import check_image
 from ..engine.params import Param, scale_lengths
 from .preview import level_palette
@@ -165,10 +168,50 @@ def level_mask(inputs, params, context):
     return {"mask": mask}
 
 
-@declare("poisson_fuse", "Poisson Fuse", "Fuse", "Fuse the source into the base over the mask in the gradient domain (one stage).",
-         inputs=[Socket("base", IMAGE), Socket("source", IMAGE), Socket("mask", MASK)], outputs=[Socket("image", IMAGE)])
+FUSE_PARAMS = (
+    FUSE_METHOD,
+    replace(BLEND_WIDTH, live=True),
+    Param("pixel_lengths", "bool", False, "take the blend width in pixels of this image instead of scaling it with the image size"),
+)
+
+
+def _preview_fingerprint(params, context) -> str:
+    return "preview" if context.preview else ""
+
+
+def _solve_stage(inputs, params, context):
+    method = "fast" if context.preview and params["method"] == "exact" else params["method"]
+    return engine.fuse(inputs["base"], inputs["source"], inputs["mask"], method)
+
+
+@declare("poisson_fuse", "Poisson Fuse", "Fuse",
+         "Fuse the source into the base over the mask in the gradient domain (one stage); the blend width eases it to a hard edge.",
+         inputs=[Socket("base", IMAGE), Socket("source", IMAGE), Socket("mask", MASK)], outputs=[Socket("image", IMAGE)],
+         params=FUSE_PARAMS, fingerprint=_preview_fingerprint, prepare=_solve_stage)
 def poisson_fuse(inputs, params, context):
-    return {"image": engine.fuse(inputs["base"], inputs["source"], inputs["mask"])}
+    fused = context.state
+    if params["blend_width"] >= BLEND_WIDTH.max:
+        return {"image": fused}
+    if not params["pixel_lengths"]:
+        params = scale_lengths(FUSE_PARAMS, params, fused.shape)
+    return {"image": engine.blend(inputs["base"], inputs["source"], fused, inputs["mask"], params["blend_width"])}
+
+
+LAYERS = 8
+
+
+@declare("single_solve_fuse", "Single-Solve Fuse", "Fuse",
+         "A different model: every level fused at once by one Neumann solve of a composite gradient field; it also moves pixels "
+         "outside the regions.",
+         inputs=[Socket("levels", LEVELS)] + [Socket(f"layer{k}", IMAGE, f"painting of level {k}", required=k == 0) for k in range(LAYERS)],
+         outputs=[Socket("image", IMAGE)])
+def single_solve_fuse(inputs, params, context):
+    levels = inputs["levels"]
+    layers = [inputs.get(f"layer{k}") for k in range(levels.count)]
+    missing = [k for k, layer in enumerate(layers) if layer is None]
+    if missing:
+        raise MixmediaError(f"the level map has {levels.count} levels but input layer{missing[0]} is not linked")
+    return {"image": fuse_all(layers, levels.labels)}
 
 
 def _prepare_color_mix(inputs, params, context):

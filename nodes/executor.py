@@ -44,13 +44,14 @@ class Executor:
         self.preparations: Counter[str] = Counter()  # node id -> times its prepare function was called
 
     def run(self, graph: Graph, image: np.ndarray | None = None, progress: Progress | None = None,
-            images: dict[str, np.ndarray] | None = None) -> RunResult:
+            images: dict[str, np.ndarray] | None = None, preview: bool = False) -> RunResult:
         """Evaluate ``graph`` with ``image`` bound to its Image nodes that have no path.
 
-        ``images`` binds named images (e.g. painted level maps) for the nodes that ask for one by name.
+        ``images`` binds named images (e.g. painted level maps) for the nodes that ask for one by name;
+        ``preview`` lets nodes trade exactness for speed (interactive work; a final render leaves it off).
         """
         graph.validate()
-        context = RunContext(image, image_key(image) if image is not None else "", dict(images or {}))
+        context = RunContext(image, image_key(image) if image is not None else "", dict(images or {}), preview=preview)
         order = graph.order()
         signatures: dict[str, str] = {}
         results: dict[str, dict[str, Any]] = {}
@@ -66,7 +67,7 @@ class Executor:
             upstream = {name: (signatures[src], out) for name, (src, out) in node.inputs.items()}
             fingerprint = node_type.fingerprint(params, context) if node_type.fingerprint else ""
             signatures[node_id] = signature = _signature(node.type, params, fingerprint, upstream)
-            state_key = _state_signature(node_type, params, upstream, states, self._states)
+            state_key = _state_signature(node_type, params, fingerprint, upstream, states, self._states)
             outputs = self._cache.get(signature)
             if outputs is None:
                 start = time.perf_counter()
@@ -98,12 +99,12 @@ class Executor:
         return outputs
 
 
-def _state_signature(node_type: NodeType, params: dict, upstream: dict, states: dict, previous: dict) -> str:
+def _state_signature(node_type: NodeType, params: dict, fingerprint: str, upstream: dict, states: dict, previous: dict) -> str:
     """The key of a node's prepared state (its params less the live ones); carries a kept state over."""
     if not node_type.prepare:
         return ""
     fixed = {p.name: params[p.name] for p in node_type.params if not p.live}
-    key = _signature(node_type.id, fixed, "prepare", upstream)
+    key = _signature(node_type.id, fixed, "prepare:" + fingerprint, upstream)
     if key in previous:
         states[key] = previous[key]
     return key

@@ -15,7 +15,6 @@ import numpy as np
 from ..engine import filters
 from .executor import Executor
 from .presets import NO_FILTER, standard_graph
-from .registry import NODE_TYPES
 
 #: A varied set of three-level looks, low → high detail.
 COMBOS = (
@@ -85,16 +84,5 @@ def combo_sheet(rgb: np.ndarray, combos: Sequence[Sequence[str]] = COMBOS, long_
     for i, combo in enumerate(usable):
         if progress:
             progress(i, len(usable), " + ".join(combo))
-        cells.append(labelled(executor.run(preview_graph(combo), small).output, " / ".join(combo)))
+        cells.append(labelled(executor.run(standard_graph(combo), small, preview=True).output, " / ".join(combo)))
     return grid(cells, columns)
-
-
-def preview_graph(combo: Sequence[str]):
-    """The standard graph for ``combo``, its fusion in the fast preview mode where the node has one."""
-    graph = standard_graph(combo)
-    fuse_params = {p.name: p for p in NODE_TYPES["poisson_fuse"].params}
-    if "method" in fuse_params and "fast" in fuse_params["method"].choices:
-        for node in graph.nodes.values():
-            if node.type == "poisson_fuse":
-                node.params["method"] = "fast"
-    return graph

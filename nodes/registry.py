@@ -30,6 +30,7 @@ class RunContext:
     image: Any = None  # float32 H×W×3 or None
     image_key: str = ""  # fingerprint of ``image`` for the cache
     images: dict = field(default_factory=dict)  # named images a host binds to the run (Blender: bpy.data.images)
+    preview: bool = False  # an interactive preview: nodes may trade exactness for speed (the fuse's fast mode)
     state: Any = None  # what the node's ``prepare`` returned, while its ``run`` runs
 
 

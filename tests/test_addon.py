@@ -209,7 +209,10 @@ def test_auto_update_coalesces_changes_and_never_evaluates_inside_update(blank, 
     tree.update()
     assert evaluate.pending() == {"painting"} and "Mixed Media" not in blank.data.images
     assert evaluate.flush_pending() == ["painting"]
-    assert evaluate.state(tree).executor.evaluations["color"] == 1 and "Mixed Media" in blank.data.images
+    executor = evaluate.state(tree).executor
+    assert executor.evaluations["color"] == 1 and "Mixed Media" in blank.data.images
+    evaluate.evaluate(tree)  # the final evaluation solves again, exactly: auto update fused in the fast preview mode
+    assert executor.preparations["fuse1"] == 2 and executor.evaluations["detail"] == 1
 
 
 def test_the_view_toggle_shows_one_node_in_the_preview_image(blank, photo_path):

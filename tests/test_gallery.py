@@ -4,7 +4,7 @@ import numpy as np
 from skimage import data
 
 from mixmedia.engine import filters
-from mixmedia.nodes import Executor, gallery
+from mixmedia.nodes import Executor, gallery, standard_graph
 
 
 def photo():
@@ -29,6 +29,6 @@ def test_each_gallery_cell_is_a_real_render_of_its_combination():
     combos = [("oil", "watercolor", "pencil"), ("none", "none", "ink_outlines")]
     sheet = gallery.combo_sheet(rgb, combos, long_side=48, columns=2)
     second = sheet[6:6 + 48, 6 + 54:6 + 54 + 48]
-    expected = Executor().run(gallery.preview_graph(combos[1]), gallery.preview_size(rgb, 48)).output
+    expected = Executor().run(standard_graph(combos[1]), gallery.preview_size(rgb, 48), preview=True).output
     np.testing.assert_allclose(second, expected, atol=1e-5)
     assert np.abs(sheet[6:54, 6:54] - second).mean() > 0.01

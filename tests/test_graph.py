@@ -169,3 +169,50 @@ def test_painted_levels_read_a_baked_level_map_back_from_a_bound_image(photo):
     np.testing.assert_array_equal(read, expected)
     with pytest.raises(MixmediaError, match="no painted image named 'my painting' is bound"):
         nodes.Executor().run(graph, photo)
+
+
+def test_the_blend_slider_reuses_the_solve_and_reaches_both_ends(photo):
+    from mixmedia import engine
+
+    graph = nodes.standard_graph(["none", "pencil"], alpha=1.0)
+    executor = nodes.Executor()
+    full = executor.run(graph, photo).results
+    graph.nodes["fuse1"].params["blend_width"] = 0.0
+    hard = executor.run(graph, photo).results
+    graph.nodes["fuse1"].params["blend_width"] = 40.0
+    executor.run(graph, photo)
+    assert executor.preparations["fuse1"] == 1 and executor.evaluations["fuse1"] == 3
+    mask = full["mask1"]["mask"]
+    pencil = full["paint1"]["image"]
+    expected_hard = np.where(mask[..., None], pencil, photo)
+    np.testing.assert_array_equal(hard["fuse1"]["image"], expected_hard)
+    np.testing.assert_allclose(full["fuse1"]["image"], engine.fuse(photo, pencil, mask), atol=1e-6)
+
+
+def test_a_preview_run_fuses_in_the_fast_mode_and_is_cached_apart(photo):
+    from mixmedia import engine
+
+    graph = nodes.standard_graph(["none", "pencil"])
+    executor = nodes.Executor()
+    preview = executor.run(graph, photo, preview=True).results
+    final = executor.run(graph, photo).results
+    assert executor.preparations["fuse1"] == 2
+    stage = (photo, final["paint1"]["image"], final["mask1"]["mask"])
+    np.testing.assert_allclose(preview["fuse1"]["image"], engine.fuse(*stage, method="fast"), atol=1e-6)
+    np.testing.assert_allclose(final["fuse1"]["image"], engine.fuse(*stage, method="exact"), atol=1e-6)
+
+
+def test_the_single_solve_node_fuses_every_level_at_once(photo):
+    from mixmedia import engine
+
+    graph = nodes.standard_graph(["none", "pencil", "watercolor"])
+    for node_id in ("mask1", "mask2", "fuse1", "fuse2"):
+        del graph.nodes[node_id]
+    graph.add("single", "single_solve_fuse", levels="close.levels", layer0="photo.image", layer1="paint1.image", layer2="paint2.image")
+    graph.nodes["color"].inputs["filtered"] = ("single", "image")
+    result = nodes.run(graph, photo).results
+    layers = [photo, result["paint1"]["image"], result["paint2"]["image"]]
+    np.testing.assert_allclose(result["single"]["image"], engine.fuse_all(layers, result["close"]["levels"].labels), atol=1e-6)
+    del graph.nodes["single"].inputs["layer2"]
+    with pytest.raises(MixmediaError, match="has 3 levels but input layer2 is not linked"):
+        nodes.run(graph, photo)
