@@ -153,3 +153,29 @@ def wide_gaussian(plane: np.ndarray, sigma: float) -> np.ndarray:
         return gaussian(plane, sigma)
     small = cv2.resize(plane, (max(1, round(w / factor)), max(1, round(h / factor))), interpolation=cv2.INTER_AREA)
     return cv2.resize(gaussian(small, 4.0), (w, h), interpolation=cv2.INTER_LINEAR)
+
+
+#: Pixels per strip in :func:`row_strips`: a strip's few float32 temporaries then stay in cache.
+STRIP_PIXELS = 1 << 16
+
+
+def row_strips(height: int, width: int) -> list[slice]:
+    """Slices of consecutive rows that cover ``height`` rows, each about :data:`STRIP_PIXELS` pixels.
+
+    Pointwise work with many temporaries is several times faster strip by strip on large images,
+    because each temporary is then reused from cache instead of from memory.
+    """
+    rows = max(1, STRIP_PIXELS // max(1, width))
+    return [slice(top, min(height, top + rows)) for top in range(0, height, rows)]
+
+
+def smooth_at_scale(function, image: np.ndarray, sigma: float) -> np.ndarray:
+    """``function(small, small_sigma)`` on ``image`` shrunk so a blur of ``sigma`` px is 4 px there, enlarged back.
+
+    For fields as smooth as a Gaussian of ``sigma`` (local colour, tone): the cost no longer grows
+    with the image. Up to ``sigma`` 4 the full image is used and ``small_sigma`` is ``sigma``.
+    """
+    factor = max(1.0, sigma / 4.0)
+    if min(image.shape[:2]) / factor < 4:
+        factor = 1.0
+    return at_scale(lambda small: function(small, sigma / factor), image, factor)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param
-from .common import dog_ink, gaussian, luma, value_noise
+from .common import dog_ink, gaussian, luma, row_strips, smooth_at_scale, value_noise
 from .registry import register
 
 #: Slightly warm drawing paper.
@@ -42,50 +42,73 @@ def pencil(rgb, *, period, angle, layers, outline, outline_width, saturation, se
     colour = pencil_colours(rgb, period, saturation)
     darkness = tone(rgb, period)
     tooth = 0.65 + 0.35 * value_noise(shape, 1.0, rng)
-    bare = np.ones(shape, np.float32)  # fraction of paper no stroke covers
-    for i in range(layers):
-        strength = np.clip((darkness - (i + 0.5) / (layers + 1)) * (layers + 1), 0.0, 1.0)
-        bare *= 1.0 - tooth * strength * hatch(shape, angle + LAYER_TURNS[i], period, strength, rng)
+    hatches = [Hatch(shape, angle + LAYER_TURNS[i], period, rng) for i in range(layers)]
     lines = outline * dog_ink(luma(rgb), outline_width)
-    cover = 1.0 - bare * (1.0 - lines)
-    return PAPER + cover[..., None] * (colour - PAPER)
+    out = np.empty_like(rgb)
+    for rows in row_strips(*shape):
+        bare = np.ones_like(tooth[rows])  # fraction of paper no stroke covers
+        for i, layer in enumerate(hatches):
+            strength = np.clip((darkness[rows] - (i + 0.5) / (layers + 1)) * (layers + 1), 0.0, 1.0)
+            bare *= 1.0 - tooth[rows] * strength * layer.coverage(rows, strength)
+        cover = 1.0 - bare * (1.0 - lines[rows])
+        out[rows] = PAPER + cover[..., None] * (colour[rows] - PAPER)
+    return out
 
 
 def pencil_colours(rgb: np.ndarray, period: float, saturation: float) -> np.ndarray:
-    """The local colour of the photo, as the pencil that draws it: a little darker and more saturated."""
-    local = gaussian(rgb, period / 2)
-    grey = luma(local)[..., None]
-    return np.clip(grey + saturation * (local - grey), 0.0, 1.0) * 0.9
+    """The local colour of the photo, as the pencil that draws it: a little darker and more saturated.
+
+    A field this smooth is worked out at a reduced resolution on large images and enlarged.
+    """
+
+    def saturated(image, sigma):
+        local = gaussian(image, sigma)
+        grey = luma(local)[..., None]
+        return np.clip(grey + saturation * (local - grey), 0.0, 1.0) * 0.9
+
+    return smooth_at_scale(saturated, rgb, period / 2)
 
 
 def tone(rgb: np.ndarray, period: float) -> np.ndarray:
     """Darkness in [0, 1] at the scale of a stroke, stretched to the photo's own range (2nd–98th percentile)."""
-    dark = 1.0 - luma(gaussian(rgb, period / 3))
+    dark = 1.0 - smooth_at_scale(gaussian, luma(rgb), period / 3)
     low, high = np.percentile(dark[::4, ::4], (2, 98))
     return np.clip((dark - low) / max(high - low, 1e-3), 0.0, 1.0)
 
 
-def hatch(shape, angle: float, period: float, strength: np.ndarray, rng) -> np.ndarray:
-    """Coverage in [0, 1] of one layer of parallel strokes at ``angle`` (degrees, anticlockwise on screen).
+class Hatch:
+    """One layer of parallel strokes at ``angle`` (degrees, anticlockwise on screen), drawn strip by strip.
 
-    ``strength`` widens the strokes from a fine line to most of the period. The across-stroke
-    coordinate u and the along-stroke coordinate v are linear in x and y (one broadcast sum each).
-    Smooth noise added to u makes the strokes waver; every stroke line gets its own pressure and is
-    broken into dashes of its own length and offset, which taper off at both ends.
+    The across-stroke coordinate u and the along-stroke coordinate v are linear in x and y. Smooth
+    noise added to u makes the strokes waver; every stroke line gets its own pressure and is
+    broken into dashes of its own length and offset, which taper off at both ends. The noise and
+    the per-line tables are drawn here, once for the whole image.
     """
-    h, w = shape
-    theta = np.deg2rad(angle)
-    sin, cos = np.float32(np.sin(theta)), np.float32(np.cos(theta))
-    y, x = np.arange(h, dtype=np.float32)[:, None], np.arange(w, dtype=np.float32)[None, :]
-    u = (x * sin + y * cos) / np.float32(period) + 0.15 * value_noise(shape, 6 * period, rng)
-    line = np.floor(u)
-    distance = np.abs(u - line - 0.5) * period  # px from the stroke's centre line
-    stroke = np.clip(period * (0.1 + 0.25 * strength) - distance + 0.5, 0.0, 1.0)
-    lowest = int(line.min())
-    index = (line - lowest).astype(np.intp)
-    tables = rng.random((3, int(index.max()) + 1), dtype=np.float32)  # pressure, dash length, offset per line
-    per_line = [table[index] for table in tables]
-    along = (x * cos - y * sin) / (np.float32(period) * (6 + 10 * per_line[1])) + per_line[2]
-    taper = np.clip(np.minimum(along - np.floor(along), np.ceil(along) - along) * 8.0, 0.0, 1.0)
-    return stroke * taper * (0.55 + 0.45 * per_line[0])
 
+    def __init__(self, shape, angle: float, period: float, rng):
+        theta = np.deg2rad(angle)
+        self.sin, self.cos = np.float32(np.sin(theta)), np.float32(np.cos(theta))
+        self.period = np.float32(period)
+        self.x = np.arange(shape[1], dtype=np.float32)[None, :]
+        self.u = 0.15 * value_noise(shape, 6 * period, rng)
+        for rows in row_strips(*shape):
+            self.u[rows] += (self.x * self.sin + self.y(rows) * self.cos) / self.period
+        self.lowest = int(np.floor(self.u.min()))
+        lines = int(np.floor(self.u.max())) - self.lowest + 1
+        self.tables = rng.random((3, lines), dtype=np.float32)  # pressure, dash length, offset per line
+
+    @staticmethod
+    def y(rows: slice) -> np.ndarray:
+        return np.arange(rows.start, rows.stop, dtype=np.float32)[:, None]
+
+    def coverage(self, rows: slice, strength: np.ndarray) -> np.ndarray:
+        """Coverage in [0, 1] of the strokes on ``rows``; ``strength`` widens them from a fine line to most of the period."""
+        u, period = self.u[rows], self.period
+        line = np.floor(u)
+        distance = np.abs(u - line - 0.5) * period  # px from the stroke's centre line
+        stroke = np.clip(period * (0.1 + 0.25 * strength) - distance + 0.5, 0.0, 1.0)
+        index = (line - self.lowest).astype(np.intp)
+        pressure, dash, offset = (table[index] for table in self.tables)
+        along = (self.x * self.cos - self.y(rows) * self.sin) / (period * (6 + 10 * dash)) + offset
+        taper = np.clip(np.minimum(along - np.floor(along), np.ceil(along) - along) * 8.0, 0.0, 1.0)
+        return stroke * taper * (0.55 + 0.45 * pressure)
