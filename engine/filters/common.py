@@ -93,13 +93,16 @@ def streaks(tangent: np.ndarray, length: float, cell: float, rng: np.random.Gene
     """Zero-mean bristle streaks in about [−0.5, 0.5]: fine noise smeared ``length`` px along ``tangent``.
 
     The direction is quantised to 0°, 45°, 90°, 135°; each pixel takes the streaks of its own direction.
+    The noise has no detail finer than its cells, so it is smeared on a copy shrunk until a cell
+    is 2 px, and each direction's smear is enlarged back (the cost no longer grows with ``length``).
     """
     noise = value_noise(tangent.shape, max(1.0, cell), rng) - 0.5
+    factor = max(1.0, cell / 2.0)
     orientation = np.round(tangent / (np.pi / 4)).astype(np.int32) % 4
-    out = np.zeros_like(noise)
-    for k, smeared in enumerate(line_blurs(noise, max(3, int(round(length)) | 1))):
-        out = np.where(orientation == k, smeared, out)
-    return out * 2.5
+    out = np.empty_like(noise)
+    for k, smeared in enumerate(line_blurs(shrink(noise, factor), max(3, int(round(length / factor)) | 1))):
+        cv2.copyTo(enlarge(smeared, noise.shape), (orientation == k).view(np.uint8), out)
+    return out * np.float32(2.5)
 
 
 def relative_darkening(grey: np.ndarray, small: float, large: float) -> np.ndarray:
@@ -136,9 +139,23 @@ def at_scale(function, image: np.ndarray, factor: float) -> np.ndarray:
     """
     if factor <= 1.0:
         return function(image)
+    return enlarge(function(shrink(image, factor)), image.shape)
+
+
+def shrink(image: np.ndarray, factor: float) -> np.ndarray:
+    """``image`` shrunk by ``factor`` (area average); at ``factor`` ≤ 1 the image itself."""
+    if factor <= 1.0:
+        return image
     h, w = image.shape[:2]
-    small = cv2.resize(image, (max(1, round(w / factor)), max(1, round(h / factor))), interpolation=cv2.INTER_AREA)
-    return cv2.resize(function(small), (w, h), interpolation=cv2.INTER_LINEAR)
+    return cv2.resize(image, (max(1, round(w / factor)), max(1, round(h / factor))), interpolation=cv2.INTER_AREA)
+
+
+def enlarge(image: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """``image`` resized bilinearly to ``shape``'s height and width (the image itself if it has them)."""
+    h, w = shape[:2]
+    if image.shape[:2] == (h, w):
+        return image
+    return cv2.resize(image, (w, h), interpolation=cv2.INTER_LINEAR)
 
 
 def wide_gaussian(plane: np.ndarray, sigma: float) -> np.ndarray:

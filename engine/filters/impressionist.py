@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 
 from ..params import Param
-from .common import edge_tangent, gaussian, luma, planes, streaks
+from .common import edge_tangent, gaussian, luma, shrink, streaks
 from .registry import register
 
 ORIENTATIONS = 8
@@ -37,12 +37,11 @@ def impressionist(rgb, *, brush_length, brush_width, density, relief, seed):
     rng = np.random.default_rng(seed)
     shape = rgb.shape[:2]
     ys, xs = stroke_centres(shape, np.sqrt(brush_length * brush_width / density), rng)
-    tangent = edge_tangent(luma(gaussian(rgb, brush_width / 2)), brush_length / 2)
-    angles = (tangent[ys, xs] + rng.normal(0.0, 0.12, ys.size)) % np.pi
+    tangent = directions_at(luma(rgb), ys, xs, brush_length, brush_width)
+    angles = (tangent + rng.normal(0.0, 0.12, ys.size)) % np.pi
     bins = np.round(angles / (np.pi / ORIENTATIONS)).astype(np.int64) % ORIENTATIONS
     top = top_stroke(shape, ys, xs, bins, brush_length, brush_width, rng)
-    colour = [np.concatenate(([p.mean()], p[ys, xs])) for p in planes(gaussian(rgb, brush_width / 3))]
-    painted = np.dstack([c.astype(np.float32)[top] for c in colour])
+    painted = colours_at(rgb, ys, xs, brush_width / 3)[top]
     if relief > 0:
         stroke_angle = np.concatenate(([np.pi / 4], bins * (np.pi / ORIENTATIONS))).astype(np.float32)[top]
         body = streaks(stroke_angle, brush_length / 2, brush_width / 4, rng) - 0.5 * rims(top, brush_width)
@@ -59,10 +58,41 @@ def stroke_centres(shape, spacing: float, rng):
     return np.minimum(ys.astype(np.int64), h - 1).ravel(), np.minimum(xs.astype(np.int64), w - 1).ravel()
 
 
+def directions_at(grey: np.ndarray, ys, xs, length: float, width: float) -> np.ndarray:
+    """The edges' direction at the stroke centres, in the photo blurred by half a brush width.
+
+    That blur leaves no detail finer than it, so a large image is worked out on a copy shrunk
+    until the blur is 4 px.
+    """
+    factor = shrink_factor(grey.shape, width / 2)
+    small = gaussian(shrink(grey, factor), width / 2 / factor)
+    return at_points(edge_tangent(small, length / 2 / factor), ys, xs, grey.shape)
+
+
+def colours_at(rgb: np.ndarray, ys, xs, sigma: float) -> np.ndarray:
+    """(1 + n)×3 float32: the photo's mean colour, then its colour blurred by ``sigma`` at each stroke centre."""
+    factor = shrink_factor(rgb.shape, sigma)
+    small = gaussian(shrink(rgb, factor), sigma / factor)
+    mean = small.reshape(-1, 3).mean(axis=0)
+    return np.concatenate((mean[None, :], at_points(small, ys, xs, rgb.shape)))
+
+
+def shrink_factor(shape, sigma: float) -> float:
+    """How much an image can be shrunk before a blur of ``sigma`` px: until the blur is 4 px, but not below 16 px."""
+    return max(1.0, min(sigma / 4.0, min(shape[:2]) / 16.0))
+
+
+def at_points(small: np.ndarray, ys, xs, shape) -> np.ndarray:
+    """The pixels of ``small`` (an image of ``shape`` shrunk) nearest to the points ``ys, xs`` of the full image."""
+    rows = np.minimum(ys * small.shape[0] // shape[0], small.shape[0] - 1)
+    cols = np.minimum(xs * small.shape[1] // shape[1], small.shape[1] - 1)
+    return small[rows, cols]
+
+
 def top_stroke(shape, ys, xs, bins, length: float, width: float, rng) -> np.ndarray:
     """Int H×W: 1 + the index of the stroke on top at every pixel (0 where none reaches)."""
-    order = rng.permutation(ys.size).astype(np.float32) + 1  # unique priorities, exact in float32 below 2**24
-    top = np.zeros(shape, np.float32)
+    order = rng.permutation(ys.size).astype(priority_type(ys.size)) + 1  # unique priorities
+    top = np.zeros(shape, order.dtype)
     for b in range(ORIENTATIONS):
         theta = b * np.pi / ORIENTATIONS
         step = np.array([-np.sin(theta), np.cos(theta)])  # (dy, dx) of one pixel along the stroke
@@ -71,7 +101,7 @@ def top_stroke(shape, ys, xs, bins, length: float, width: float, rng) -> np.ndar
         chosen = bins == b
         start_y = np.clip(np.round(ys[chosen] - corner[0]), 0, shape[0] - 1).astype(np.int64)
         start_x = np.clip(np.round(xs[chosen] - corner[1]), 0, shape[1] - 1).astype(np.int64)
-        seeds = np.zeros(shape, np.float32)
+        seeds = np.zeros(shape, order.dtype)
         seeds[start_y, start_x] = order[chosen]
         stroke = dilate_along(dilate_along(seeds, step, int(round(length))), across, max(1, int(round(width))))
         np.maximum(top, stroke, out=top)
@@ -79,6 +109,11 @@ def top_stroke(shape, ys, xs, bins, length: float, width: float, rng) -> np.ndar
     by_priority = np.zeros(ys.size + 1, np.int64)
     by_priority[order.astype(np.int64)] = np.arange(1, ys.size + 1)
     return by_priority[top.astype(np.int64)]
+
+
+def priority_type(strokes: int):
+    """uint16 when the priorities fit (its maxima are several times faster than float32's), else float32 (exact below 2**24)."""
+    return np.uint16 if strokes < 2**16 else np.float32
 
 
 def dilate_along(plane: np.ndarray, step, length: int) -> np.ndarray:
