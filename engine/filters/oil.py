@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from ..params import Param
-from .common import box, edge_tangent, luma, planes, streaks
+from .common import edge_tangent, luma, planes, shrink, streaks
 from .registry import register
 
 
@@ -33,14 +33,27 @@ from .registry import register
 def oil_paint(rgb: np.ndarray, *, radius: float, exponent: int, levels: int, relief: float, seed: int) -> np.ndarray:
     painted = dominant_colour(rgb, radius, exponent, levels)
     if relief > 0:
-        tangent = edge_tangent(luma(painted), max(1.0, 2 * radius))
-        texture = streaks(tangent, 2 * radius, radius / 4, np.random.default_rng(seed))
+        texture = streaks(bristle_directions(painted, radius), 2 * radius, radius / 4, np.random.default_rng(seed))
         painted *= 1.0 + relief * texture[..., None]
     return painted
 
 
+def bristle_directions(painted: np.ndarray, radius: float) -> np.ndarray:
+    """The direction of the painted edges, from a structure tensor as wide as the brush.
+
+    A field that smooth is worked out on a copy shrunk until the radius is 8 px, and enlarged back.
+    """
+    grey = luma(painted)
+    factor = max(1.0, min(radius / 8.0, min(grey.shape) / 16.0))
+    tangent = edge_tangent(shrink(grey, factor), max(1.0, 2 * radius / factor))
+    return cv2.resize(tangent, grey.shape[::-1], interpolation=cv2.INTER_NEAREST)
+
+
 def tent(plane: np.ndarray, radius: int) -> np.ndarray:
-    return box(box(plane, radius), radius)
+    """Mean over a tent of half-width 2·``radius``: a box applied twice (float32 out, also for a 0/1 uint8 mask)."""
+    size = (2 * radius + 1, 2 * radius + 1)
+    once = cv2.boxFilter(plane, cv2.CV_32F, size, borderType=cv2.BORDER_REFLECT)
+    return cv2.boxFilter(once, -1, size, borderType=cv2.BORDER_REFLECT)
 
 
 def dominant_colour(rgb: np.ndarray, radius: float, exponent: int, levels: int) -> np.ndarray:
@@ -63,16 +76,18 @@ STRIP_ROWS = 256
 
 
 def dominant_colour_strip(rgb: np.ndarray, half: int, exponent: int, levels: int) -> np.ndarray:
-    bins = np.minimum((luma(rgb) * levels).astype(np.int32), levels - 1)
+    bins = np.minimum((luma(rgb) * levels).astype(np.int32), levels - 1).astype(np.uint8)
     colour = planes(rgb)
     numerator = [np.zeros_like(colour[0]) for _ in range(3)]
     denominator = np.zeros_like(colour[0])
+    picked = np.empty_like(colour[0])
     for k in np.flatnonzero(np.bincount(bins.ravel(), minlength=levels)):
-        mask = (bins == k).astype(np.float32)
-        count = tent(mask, half)
+        mask = bins == k
+        count = tent(mask.view(np.uint8), half)
         weight = cv2.pow(count, exponent - 1)  # c^(e-1): multiplies the bin's colour sums
         for c in range(3):
-            numerator[c] += weight * tent(mask * colour[c], half)
-        denominator += weight * count
+            np.multiply(colour[c], mask, out=picked)
+            cv2.accumulateProduct(weight, tent(picked, half), numerator[c])
+        cv2.accumulateProduct(weight, count, denominator)
     np.maximum(denominator, np.finfo(np.float32).tiny, out=denominator)
     return np.dstack([n / denominator for n in numerator])
