@@ -8,12 +8,22 @@ import numpy as np
 from .errors import MixmediaError
 
 
-def disk(radius: int) -> np.ndarray:
-    """A disk structuring element of the given radius (uint8, (2r+1)²)."""
-    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+def close_disk(mask: np.ndarray, radius: float) -> np.ndarray:
+    """Morphological closing of a binary mask with a disk of ``radius`` px.
+
+    Dilation and erosion are thresholds of Euclidean distance transforms (OpenCV's 5×5-mask
+    approximation), so the cost per pixel does not grow with the radius — the closing radius
+    scales with the image, and at 12 MP a structuring-element closing was ten times slower.
+    Pixels beyond the frame count as neither inside nor outside.
+    """
+    region = mask.astype(np.uint8)
+    if radius <= 0:
+        return region.astype(bool)
+    grown = cv2.distanceTransform(1 - region, cv2.DIST_L2, 5) <= radius
+    return cv2.distanceTransform(grown.astype(np.uint8), cv2.DIST_L2, 5) > radius
 
 
-def close_levels(labels: np.ndarray, n: int, radius: int = 5) -> np.ndarray:
+def close_levels(labels: np.ndarray, n: int, radius: float = 5) -> np.ndarray:
     """The recursive closing cascade.
 
     For k = 1 … n−1, the binary image of (S_k ∪ … ∪ S_{n−1}) is closed with a disk of ``radius``
@@ -25,11 +35,6 @@ def close_levels(labels: np.ndarray, n: int, radius: int = 5) -> np.ndarray:
     if radius < 0:
         raise MixmediaError(f"close: radius must be ≥ 0, got {radius}")
     out = np.zeros_like(labels)
-    element = disk(radius)
     for k in range(1, n):
-        region = (labels >= k).astype(np.uint8)
-        if radius:
-            # Pad so the closing treats the frame as neither foreground nor background.
-            region = cv2.morphologyEx(region, cv2.MORPH_CLOSE, element, borderType=cv2.BORDER_REPLICATE)
-        out[region.astype(bool)] = k
+        out[close_disk(labels >= k, radius)] = k
     return out
