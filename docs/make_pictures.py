@@ -33,7 +33,22 @@ def stage_cells(graph, result, long_side: int) -> list[np.ndarray]:
     return cells
 
 
+def portrait() -> None:
+    from skimage import data
+
+    from mixmedia.nodes.cli import overlay
+    from mixmedia.nodes.sockets import LEVELS
+
+    photo = (data.astronaut() / 255.0).astype(np.float32)
+    graph = nodes.load_preset("portrait")
+    result = nodes.Executor().run(graph, photo)
+    cells = [photo, overlay(photo, result.results["face"]["mask"]), to_picture(LEVELS, result.results["close"]["levels"]), result.output]
+    labels = ["photo", "face mask", "levels (face in pink)", "portrait preset"]
+    save("portrait.jpg", gallery.grid([gallery.labelled(c, t) for c, t in zip(cells, labels)], 4))
+
+
 def main() -> None:
+    portrait()
     photo = (load_sample_image("china.jpg") / 255.0).astype(np.float32)
     graph = nodes.load_preset("default")
     result = nodes.Executor().run(graph, photo)

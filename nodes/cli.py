@@ -122,9 +122,7 @@ def cmd_render(args) -> int:
 
 def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=None, bits=None, images=None) -> Path:
     """Render one file into another: never over the input, atomically, and only once all of it has succeeded."""
-    if same_file(input_path, output_path):
-        raise MixmediaError(f"{output_path}: refusing to overwrite the input image")
-    check_output_path(output_path)
+    check_output(input_path, output_path)
     picture = engine.read(input_path)
     try:
         result, rgb = render(graph, picture, max_size, images)
@@ -143,12 +141,15 @@ def render(graph: Graph, picture: Picture, max_size: int | None = None, images: 
     return result, rgb
 
 
-def check_output_path(path: str) -> None:
-    target = Path(path)
+def check_output(input_path, output_path) -> None:
+    """Refuse to write over the input; the output's format and folder must be valid before any work starts."""
+    if same_file(input_path, output_path):
+        raise MixmediaError(f"{output_path}: refusing to overwrite the input image")
+    target = Path(output_path)
     if target.suffix.lower() not in engine.imageio.EXTENSIONS:
-        raise MixmediaError(f"{path}: unknown output format {target.suffix!r} (use .png, .jpg or .tif)")
+        raise MixmediaError(f"{output_path}: unknown output format {target.suffix!r} (use .png, .jpg or .tif)")
     if not target.parent.is_dir():
-        raise MixmediaError(f"{path}: the folder {target.parent} does not exist")
+        raise MixmediaError(f"{output_path}: the folder {target.parent} does not exist")
 
 
 def downscale(rgb: np.ndarray, max_size: int) -> np.ndarray:
@@ -270,9 +271,7 @@ def cmd_filters(args) -> int:
 def cmd_filter(args) -> int:
     spec = filters.get(args.name)
     values = parse_settings(args.set, spec.params, f"filter {spec.name!r}")
-    if same_file(args.input, args.output):
-        raise MixmediaError(f"{args.output}: refusing to overwrite the input image")
-    check_output_path(args.output)
+    check_output(args.input, args.output)
     picture = engine.read(args.input)
     out = filters.apply(spec.name, picture.rgb, values, pixel_lengths=args.pixel_lengths)
     engine.write(args.output, Picture(out, picture.alpha, picture.grey, picture.bits))
@@ -282,9 +281,7 @@ def cmd_filter(args) -> int:
 
 def cmd_face(args) -> int:
     for path in filter(None, (args.output, args.overlay)):
-        if same_file(args.input, path):
-            raise MixmediaError(f"{path}: refusing to overwrite the input image")
-        check_output_path(path)
+        check_output(args.input, path)
     picture = engine.read(args.input)
     mask = engine.face_mask(picture.rgb, fallback=args.fallback)
     if mask is None:
@@ -309,9 +306,7 @@ def overlay(rgb: np.ndarray, mask: np.ndarray) -> np.ndarray:
 def cmd_gallery(args) -> int:
     from . import gallery
 
-    if same_file(args.input, args.output):
-        raise MixmediaError(f"{args.output}: refusing to overwrite the input image")
-    check_output_path(args.output)
+    check_output(args.input, args.output)
     picture = engine.read(args.input)
     make = gallery.combo_sheet if args.combos else gallery.filter_sheet
     with StepBar() as bar:
