@@ -22,7 +22,7 @@ from sklearn.datasets import load_sample_image
 from mixmedia.engine import poisson
 from mixmedia.engine.blend import blend
 from mixmedia.engine.detail import detail_map
-from mixmedia.engine.fuse import _free_pieces, fuse
+from mixmedia.engine.fuse import fuse
 
 #: Sizes up to this many megapixels get the SuperLU reference.
 DIRECT_LIMIT_MP = 4.5
@@ -46,10 +46,7 @@ def _pyamg(base: np.ndarray, src: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """Ruge–Stüben AMG as a CG preconditioner (setup included), on the same masked system."""
     import pyamg
 
-    out = base.copy()
-    free = _free_pieces(mask)
-    omega = mask & ~free
-    out[free] = fuse(base, src, free)[free]
+    out, omega = base.copy(), mask
     solver = pyamg.ruge_stuben_solver(poisson.laplacian_matrix(omega).tocsr())
     rhs = poisson.boundary_sum(base - src, omega)[omega].astype(np.float64)
     for c in range(3):

@@ -2,9 +2,10 @@
 
 Inside the mask Ω the result f has the gradients of ``src`` and meets ``base`` on Ω's boundary;
 outside Ω it is ``base``. Written as the correction ``d = f − src``: Δd = 0 in Ω with
-d = base − src on the pixels next to Ω, Neumann at the image border (see :mod:`.poisson`). A
-piece of Ω that touches no outside pixel (Ω is the whole image, or a piece bounded only by the
-frame) has no boundary value: its correction is the constant that keeps the mean of ``base`` there.
+d = base − src on the pixels next to Ω, Neumann at the image border (see :mod:`.poisson`). Every
+4-connected piece of Ω touches a pixel outside it — unless Ω is the whole image (a piece closed
+under adjacency is the whole grid): then there is no boundary value, and the correction is the
+constant that keeps the mean of ``base``.
 
 :func:`fuse_all` is a different model, a single solve for all regions, labelled as such.
 """
@@ -44,31 +45,6 @@ def _check(base: np.ndarray, src: np.ndarray, mask: np.ndarray) -> None:
         raise MixmediaError(f"fuse: mask must be bool {base.shape[:2]}, got {mask.dtype} {mask.shape}")
 
 
-def _free_pieces(mask: np.ndarray) -> np.ndarray:
-    """The pixels of Ω's pieces (4-connected) that have no neighbour outside Ω."""
-    count, pieces = cv2.connectedComponents(mask.astype(np.uint8), connectivity=4)
-    outside = ~mask
-    touching = np.zeros(mask.shape, bool)
-    touching[1:] |= outside[:-1]
-    touching[:-1] |= outside[1:]
-    touching[:, 1:] |= outside[:, :-1]
-    touching[:, :-1] |= outside[:, 1:]
-    anchored = np.zeros(count, bool)
-    anchored[np.unique(pieces[touching & mask])] = True
-    anchored[0] = True
-    return mask & ~anchored[pieces]
-
-
-def _shift_free_pieces(out: np.ndarray, base: np.ndarray, src: np.ndarray, free: np.ndarray) -> None:
-    """Set each free piece to ``src`` plus the constant that gives it ``base``'s mean there."""
-    count, pieces = cv2.connectedComponents(free.astype(np.uint8), connectivity=4)
-    sizes = np.maximum(np.bincount(pieces.ravel(), None, count), 1)
-    for c in range(base.shape[2]):
-        diff = (base[..., c] - src[..., c]).astype(np.float64)
-        offsets = np.bincount(pieces.ravel(), diff.ravel(), count) / sizes
-        out[..., c][free] = (src[..., c] + offsets[pieces])[free]
-
-
 def _solver(method: str):
     if method == "exact":
         return poisson.membrane_multigrid
@@ -96,20 +72,16 @@ def fuse(base: np.ndarray, src: np.ndarray, mask: np.ndarray, method: str = "exa
     """
     _check(base, src, mask)
     solve = _solver(method)
+    if mask.all():
+        return src.astype(np.float32) + (base - src).mean(axis=(0, 1), dtype=np.float64).astype(np.float32)
     out = base.astype(np.float32, copy=True)
-    free = _free_pieces(mask)
-    if free.any():
-        _shift_free_pieces(out, base, src, free)
-    omega = mask & ~free
-    if not omega.any():
+    if not mask.any():
         return out
-    rows, cols = _bounding_box(omega)
-    crop = omega[rows, cols]
+    rows, cols = _bounding_box(mask)
+    crop = mask[rows, cols]
     s = src[rows, cols].astype(np.float32)
-    outside = base[rows, cols].astype(np.float32) - s
-    d = solve(outside, crop).reshape(s.shape)
-    del outside
-    out[rows, cols][crop] = s[crop] + d[crop]
+    d = solve(base[rows, cols].astype(np.float32) - s, crop)
+    np.add(s, d.reshape(s.shape), out=out[rows, cols], where=crop[..., None])
     return out
 
 
