@@ -13,7 +13,7 @@ import cv2
 import numpy as np
 
 from ..params import Param
-from .common import gaussian, luma, planes
+from .common import gaussian, luma, planes, row_strips, smooth_at_scale
 from .registry import register
 
 
@@ -29,7 +29,8 @@ from .registry import register
 def paint_daubs(rgb: np.ndarray, *, size: float, sharpness: float) -> np.ndarray:
     blobs = median(rgb, int(round(size)) | 1)
     daubs = kuwahara(blobs, max(1, int(round(size / 2))))
-    return daubs + sharpness * (daubs - gaussian(daubs, max(0.7, size / 4)))
+    blurred = smooth_at_scale(gaussian, daubs, max(0.7, size / 4))
+    return cv2.addWeighted(daubs, 1.0 + sharpness, blurred, -sharpness, 0.0)
 
 
 def median(rgb: np.ndarray, k: int) -> np.ndarray:
@@ -40,21 +41,41 @@ def median(rgb: np.ndarray, k: int) -> np.ndarray:
 
 
 def kuwahara(rgb: np.ndarray, radius: int) -> np.ndarray:
-    """Classic Kuwahara: the mean colour of the least varied (in luminance) of the four quadrants."""
-    k = radius + 1
-    colour, grey = planes(rgb), luma(rgb)
-    square = grey * grey
-    best_var = None
-    out = [np.empty_like(c) for c in colour]
-    for anchor in ((0, 0), (radius, 0), (0, radius), (radius, radius)):
-        mean = quadrant_mean(grey, k, anchor)
-        var = quadrant_mean(square, k, anchor) - mean * mean
-        take = np.ones_like(var, bool) if best_var is None else var < best_var
-        best_var = var if best_var is None else np.where(take, var, best_var)
-        for c, plane in enumerate(colour):
-            np.copyto(out[c], quadrant_mean(plane, k, anchor), where=take)
-    return np.dstack(out)
+    """Classic Kuwahara: the mean colour of the least varied (in luminance) of the four quadrants.
+
+    A quadrant is the (r+1)² box with the pixel at one of its corners, so one box filter of the
+    image padded by r gives all four quadrants' means, as windows shifted by 0 or r. The choice is
+    made strip by strip, so that its temporaries stay in cache.
+    """
+    h, w = rgb.shape[:2]
+    padded = cv2.copyMakeBorder(rgb, radius, radius, radius, radius, cv2.BORDER_REFLECT)
+    grey = luma(padded)
+    means = [corner_mean(p, radius + 1) for p in (grey, grey * grey, *planes(padded))]
+    out = np.empty_like(rgb)
+    for rows in row_strips(h, w):
+        out[rows] = least_varied(means, rows, w, radius)
+    return out
 
 
-def quadrant_mean(plane: np.ndarray, k: int, anchor: tuple[int, int]) -> np.ndarray:
-    return cv2.boxFilter(plane, -1, (k, k), anchor=anchor, borderType=cv2.BORDER_REFLECT)
+def corner_mean(plane: np.ndarray, k: int) -> np.ndarray:
+    """Mean over the k×k box whose top-left corner is each pixel."""
+    return cv2.boxFilter(plane, -1, (k, k), anchor=(0, 0), borderType=cv2.BORDER_REFLECT)
+
+
+def least_varied(means: list[np.ndarray], rows: slice, width: int, radius: int) -> np.ndarray:
+    """On ``rows``, the colour of the quadrant whose luminance varies least (the first one on ties), rows×width×3.
+
+    ``means`` are the corner means of luma, luma² and the colour planes of the padded image.
+    """
+    best_var, best = None, None
+    for dy, dx in ((radius, radius), (radius, 0), (0, radius), (0, 0)):
+        mean, square, *colour = (m[rows.start + dy : rows.stop + dy, dx : dx + width] for m in means)
+        var = square - mean * mean
+        if best_var is None:
+            best_var, best = var, [c.copy() for c in colour]
+            continue
+        take = var < best_var
+        np.copyto(best_var, var, where=take)
+        for chosen, plane in zip(best, colour):
+            np.copyto(chosen, plane, where=take)
+    return np.stack(best, axis=-1)
