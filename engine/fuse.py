@@ -22,7 +22,7 @@ from . import poisson
 from .errors import MixmediaError
 from .params import Param
 
-#: How a stage is solved: "exact" (multigrid CG, within 0.5/255 of the direct solve), "fast"
+#: How a stage is solved: "exact" (multigrid, within 0.5/255 of the direct solve), "fast"
 #: (a preview, RMS error about 1/255, pixels outside the mask untouched), "direct" (SuperLU, the
 #: reference: seconds to minutes per megapixel).
 FUSE_METHOD = Param(
@@ -33,9 +33,9 @@ FUSE_METHOD = Param(
     choices=("exact", "fast", "direct"),
 )
 
-#: The fast preview stops the multigrid CG this far from the solution (estimated max error on the
-#: 0..1 scale): about 1/255 at the worst pixel, a few hundredths of a level RMS.
-_FAST_TOLERANCE = 4e-3
+#: The fast preview runs this many multigrid cycles: RMS error about 0.7/255 (max a few levels, at
+#: narrow necks of the mask), against five for the exact mode.
+_FAST_CYCLES = 2
 
 
 def _check(base: np.ndarray, src: np.ndarray, mask: np.ndarray) -> None:
@@ -49,7 +49,7 @@ def _solver(method: str):
     if method == "exact":
         return poisson.membrane_multigrid
     if method == "fast":
-        return lambda outside, omega: poisson.membrane_multigrid(outside, omega, _FAST_TOLERANCE)
+        return lambda outside, omega: poisson.membrane_multigrid(outside, omega, 0.0, _FAST_CYCLES)
     if method == "direct":
         return poisson.membrane_direct
     raise MixmediaError(f"fuse: method must be one of {', '.join(FUSE_METHOD.choices)}, got {method!r}")

@@ -18,7 +18,10 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from . import poisson_kernels as kernels
+try:
+    from . import poisson_kernels as kernels
+except ImportError:  # no numba (e.g. an extension built without its wheel): the multigrid falls back to SuperLU
+    kernels = None
 
 _CROSS = np.array([[0, 1, 0], [1, 0, 1], [0, 1, 0]], np.float32)
 
@@ -109,42 +112,46 @@ class _Level:
 class _Hierarchy:
     """Galerkin-aggregated levels from the full-resolution problem down to a direct solve.
 
-    :meth:`set_boundary` puts a membrane problem's right-hand side on the finest level; the cycle
-    then reads ``levels[0].rhs`` and writes ``levels[0].values``.
+    :meth:`set_boundary` puts a membrane problem's right-hand side on the finest level; each
+    :meth:`cycle` then improves the solution in ``levels[0].values``.
     """
 
     def __init__(self, omega: np.ndarray):
         self.omega = np.ascontiguousarray(omega)
-        h, w = omega.shape
-        self.levels = [_Level(h, w, kernels.CHANNELS)]
-        self.set_boundary(np.zeros((h, w, kernels.CHANNELS), np.float32))
+        finest = _Level(*omega.shape, kernels.CHANNELS)
+        kernels.fine_stencil(self.omega, finest.inv, finest.east, finest.south)
+        self.levels = [finest]
         while max(self.levels[-1].size) > _COARSEST:
             self.levels.append(self.levels[-1].coarser())
         self.active, matrix = self.levels[-1].matrix()
         self.factor = spla.splu(matrix) if self.active.size else None
 
     def set_boundary(self, outside: np.ndarray) -> None:
-        finest = self.levels[0]
-        finest.rhs[:] = 0
-        kernels.fine_problem(outside, self.omega, finest.inv, finest.east, finest.south, finest.rhs)
+        """A new right-hand side from the boundary values (h×w×3); the solution restarts from zero."""
+        kernels.boundary_sum(outside, self.omega, self.levels[0].rhs)
+        self.levels[0].values[:] = 0
 
-    def cycle(self, k: int = 0) -> None:
-        """levels[k].values ≈ A⁻¹·levels[k].rhs, from zero: one Gauss–Seidel sweep either side of
-        each coarse-grid correction, the coarse grid visited once from the finest level and twice
-        from every other (a W-cycle below the top, which aggregation multigrid needs to converge
-        independently of the number of levels). Symmetric, for use inside CG."""
+    def cycle(self, k: int = 0) -> float:
+        """One multigrid cycle on level k: levels[k].values improved towards A⁻¹·levels[k].rhs (from
+        zero below the top). A Gauss–Seidel sweep either side of each coarse-grid correction; the
+        coarse grid visited once from the finest level and twice from every other (a W-cycle below
+        the top, which aggregation multigrid needs to converge independently of the number of
+        levels). Returns the largest coarse correction, which bounds the error left (measured: the
+        error after a cycle is a third to a half of it)."""
         level = self.levels[k]
         if k == len(self.levels) - 1:
-            return self._solve_coarsest(level)
+            self._solve_coarsest(level)
+            return 0.0
         stencil = (level.inv, level.east, level.south, level.values, level.rhs)
         coarse = self.levels[k + 1]
-        kernels.smooth_and_restrict(*stencil, coarse.rhs, True)
+        kernels.smooth_and_restrict(*stencil, coarse.rhs, k > 0)
         visits = 1 if k == 0 else 2
         for visit in range(visits):
             self.cycle(k + 1)
-            kernels.correct_and_smooth(*stencil, coarse.values, _COARSE_GAIN)
+            largest = kernels.correct_and_smooth(*stencil, coarse.values, _COARSE_GAIN)
             if visit < visits - 1:
                 kernels.smooth_and_restrict(*stencil, coarse.rhs, False)
+        return float(largest)
 
     def _solve_coarsest(self, level: _Level) -> None:
         level.values[:] = 0
@@ -155,57 +162,34 @@ class _Hierarchy:
 
 #: Grids at most this big (on their longer side) are solved directly.
 _COARSEST = 32
-#: Piecewise-constant prolongation undershoots smooth errors (the Galerkin coarse operator is twice
-#: the rediscretised one); over-correcting by this factor is the classic remedy for aggregation
-#: multigrid and keeps the cycle symmetric.
+#: Piecewise-constant prolongation undershoots smooth errors (the Galerkin coarse operator is stiffer
+#: than the rediscretised one); over-correcting by this factor is the classic remedy for aggregation
+#: multigrid. Measured on clustering masks: 1.4 converges fastest (error ×0.3 per cycle; 1.2 and
+#: 1.6 give ×0.5).
 _COARSE_GAIN = np.float32(1.4)
 
 
-def membrane_multigrid(
-    outside: np.ndarray,
-    omega: np.ndarray,
-    tolerance: float = 5e-4,
-    max_iterations: int = 60,
-) -> np.ndarray:
-    """The membrane by multigrid-preconditioned conjugate gradients.
+def membrane_multigrid(outside: np.ndarray, omega: np.ndarray, tolerance: float = 2e-3, max_cycles: int = 40) -> np.ndarray:
+    """The membrane by multigrid cycles from zero, until a cycle's largest coarse correction is
+    below ``tolerance`` (on the 0..1 scale; the error left is below a half of it), or ``max_cycles``.
 
-    Stops when the preconditioned residual — one cycle's estimate of the remaining error — is
-    below ``tolerance`` everywhere (values on the 0..1 scale), or after ``max_iterations``.
     ``outside`` may be H×W or H×W×C: the channels share the hierarchy and, three at a time, every pass.
     """
+    if kernels is None:
+        return membrane_direct(outside, omega)
     planes = outside if outside.ndim == 3 else outside[..., None]
     h, w, channels = planes.shape
     hierarchy = _Hierarchy(omega)
     d = np.empty((h, w, channels), np.float32)
     group = kernels.CHANNELS
     for first in range(0, channels, group):
-        chunk = np.zeros((h, w, group), np.float32)
-        chunk[..., : min(group, channels - first)] = planes[..., first : first + group]
-        hierarchy.set_boundary(chunk)
-        solution = _pcg(hierarchy, tolerance, max_iterations)
-        d[..., first : first + group] = solution[1 : h + 1, 1 : w + 1, : min(group, channels - first)]
+        count = min(group, channels - first)
+        chunk = planes[..., first : first + count]
+        if count < group:
+            chunk = np.concatenate([chunk, np.zeros((h, w, group - count), np.float32)], axis=2)
+        hierarchy.set_boundary(np.ascontiguousarray(chunk, dtype=np.float32))
+        for _ in range(max_cycles):
+            if not hierarchy.cycle() > tolerance:
+                break
+        d[..., first : first + count] = hierarchy.levels[0].values[1 : h + 1, 1 : w + 1, :count]
     return d if outside.ndim == 3 else d[..., 0]
-
-
-def _pcg(hierarchy: _Hierarchy, tolerance: float, max_iterations: int) -> np.ndarray:
-    """Conjugate gradients in the flexible (Polak–Ribière) form from zero, one α and β per channel."""
-    finest = hierarchy.levels[0]
-    r, z = finest.rhs, finest.values  # the cycle reads r and writes z in place
-    d = np.zeros_like(r)
-    q = np.zeros_like(r)
-    hierarchy.cycle()
-    p = z.copy()
-    rz, _, largest = kernels.dots_and_max(r, z, z)
-    for _ in range(max_iterations):
-        if not largest > tolerance:
-            break
-        pq = kernels.apply_dot(finest.inv, finest.east, finest.south, p, q)
-        alpha = np.divide(rz, pq, out=np.zeros_like(rz), where=pq > 0)
-        kernels.step(d, r, p, q, alpha)
-        hierarchy.cycle()
-        rz_old = rz
-        rz, zq, largest = kernels.dots_and_max(r, z, q)
-        # β = z_new·(r_new − r_old) / (z_old·r_old), and r_new − r_old = −α·q.
-        beta = np.divide(-alpha * zq, rz_old, out=np.zeros_like(rz), where=rz_old > 0)
-        kernels.new_direction(p, z, beta)
-    return d

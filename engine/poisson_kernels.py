@@ -37,32 +37,32 @@ def padded_shape(h: int, w: int) -> tuple[int, int]:
 
 
 @_compiled
-def fine_problem(outside, omega, inv, east, south, rhs):
-    """The full-resolution stencil of the masked −Δ (Neumann at the frame) and its right-hand side.
-
-    ``outside`` (h×w×3) holds the boundary values, ``omega`` (bool h×w) the unknowns; the padded
-    outputs must be zero on entry. The diagonal counts the in-frame neighbours; the right-hand side
-    is the sum of ``outside`` over the neighbours that are not in Ω.
-    """
+def fine_stencil(omega, inv, east, south):
+    """The full-resolution stencil of the masked −Δ (Neumann at the frame) into zeroed padded arrays:
+    the diagonal counts a pixel's in-frame neighbours, the couplings link pixels of Ω."""
     h, w = omega.shape
+    for y in range(h):
+        for x in range(w):
+            if omega[y, x]:
+                inv[y + 1, x + 1] = 1.0 / ((y > 0) + (y < h - 1) + (x > 0) + (x < w - 1))
+                east[y + 1, x + 1] = x + 1 < w and omega[y, x + 1]
+                south[y + 1, x + 1] = y + 1 < h and omega[y + 1, x]
+
+
+@_compiled
+def boundary_sum(outside, omega, rhs):
+    """rhs (padded, overwritten) = for each pixel of Ω the sum of ``outside`` (h×w×3) over its
+    in-frame neighbours that are not in Ω: the boundary values' share of the right-hand side."""
+    h, w = omega.shape
+    rhs[:] = 0
     for y in range(h):
         for x in range(w):
             if not omega[y, x]:
                 continue
-            degree = 0
-            for dy, dx in ((-1, 0), (1, 0), (0, -1), (0, 1)):
-                qy, qx = y + dy, x + dx
-                if qy < 0 or qy >= h or qx < 0 or qx >= w:
-                    continue
-                degree += 1
-                if not omega[qy, qx]:
+            for qy, qx in ((y - 1, x), (y + 1, x), (y, x - 1), (y, x + 1)):
+                if 0 <= qy < h and 0 <= qx < w and not omega[qy, qx]:
                     for c in range(CHANNELS):
                         rhs[y + 1, x + 1, c] += outside[qy, qx, c]
-            inv[y + 1, x + 1] = 1.0 / degree
-            if x + 1 < w and omega[y, x + 1]:
-                east[y + 1, x + 1] = 1.0
-            if y + 1 < h and omega[y + 1, x]:
-                south[y + 1, x + 1] = 1.0
 
 
 @_compiled
@@ -136,7 +136,9 @@ def smooth_and_restrict(inv, east, south, values, rhs, coarse_rhs, from_zero):
 @_compiled
 def correct_and_smooth(inv, east, south, values, rhs, coarse_values, gain):
     """values += gain · P·coarse_values (each coarse value on its 2×2 block, variables only), then a
-    backward sweep (black, then red one row behind): the mirror image of :func:`smooth_and_restrict`."""
+    backward sweep (black, then red one row behind): the mirror image of :func:`smooth_and_restrict`.
+    Returns the largest correction added (an estimate of the error the cycle removed)."""
+    largest = np.float32(0)
     last = inv.shape[0] - 2
     for y in range(1, last + 3):
         if y <= last:
@@ -144,58 +146,11 @@ def correct_and_smooth(inv, east, south, values, rhs, coarse_values, gain):
             for x in range(1, inv.shape[1] - 1):
                 active = gain if inv[y, x] > 0 else 0.0
                 for c in range(CHANNELS):
-                    values[y, x, c] += active * coarse_values[cy, (x + 1) // 2, c]
+                    correction = active * coarse_values[cy, (x + 1) // 2, c]
+                    values[y, x, c] += correction
+                    largest = max(largest, abs(correction))
         if 1 < y <= last + 1:
             _relax_row(inv, east, south, values, rhs, y - 1, 1 + (y - 1) % 2, False)
         if y > 2:
             _relax_row(inv, east, south, values, rhs, y - 2, 2 - (y - 2) % 2, False)
-
-
-@_compiled
-def apply_dot(inv, east, south, values, out):
-    """out = A·values; returns values·out per channel."""
-    dots = np.zeros(CHANNELS)
-    for y in range(1, inv.shape[0] - 1):
-        for x in range(1, inv.shape[1] - 1):
-            active = 1.0 if inv[y, x] > 0 else 0.0
-            diagonal = active / (inv[y, x] + 1.0 - active)
-            e, w, s, n = east[y, x], east[y, x - 1], south[y, x], south[y - 1, x]
-            for c in range(CHANNELS):
-                coupled = e * values[y, x + 1, c] + w * values[y, x - 1, c] + s * values[y + 1, x, c] + n * values[y - 1, x, c]
-                out[y, x, c] = diagonal * values[y, x, c] - active * coupled
-                dots[c] += values[y, x, c] * out[y, x, c]
-    return dots
-
-
-@_compiled
-def step(solution, residual, direction, image, alpha):
-    """solution += α·direction, residual −= α·image (α per channel)."""
-    for y in range(solution.shape[0]):
-        for x in range(solution.shape[1]):
-            for c in range(CHANNELS):
-                solution[y, x, c] += alpha[c] * direction[y, x, c]
-                residual[y, x, c] -= alpha[c] * image[y, x, c]
-
-
-@_compiled
-def dots_and_max(residual, preconditioned, image):
-    """(residual·preconditioned, preconditioned·image) per channel and max |preconditioned|."""
-    rz, zq = np.zeros(CHANNELS), np.zeros(CHANNELS)
-    largest = np.zeros(CHANNELS, np.float32)
-    for y in range(residual.shape[0]):
-        for x in range(residual.shape[1]):
-            for c in range(CHANNELS):
-                z = preconditioned[y, x, c]
-                rz[c] += residual[y, x, c] * z
-                zq[c] += z * image[y, x, c]
-                largest[c] = max(largest[c], abs(z))
-    return rz, zq, largest.max()
-
-
-@_compiled
-def new_direction(direction, preconditioned, beta):
-    """direction = preconditioned + β·direction (β per channel)."""
-    for y in range(direction.shape[0]):
-        for x in range(direction.shape[1]):
-            for c in range(CHANNELS):
-                direction[y, x, c] = preconditioned[y, x, c] + beta[c] * direction[y, x, c]
+    return largest

@@ -13,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from skimage import data
 
+from mixmedia.engine import poisson
 from mixmedia.engine.blend import blend, seam_distance
 from mixmedia.engine.errors import MixmediaError
 from mixmedia.engine.fuse import fuse, fuse_all
@@ -99,6 +100,18 @@ def test_exact_matches_direct_on_degenerate_masks(name):
     _check_exact(base, src, mask)
     if name == "empty":
         assert np.array_equal(fuse(base, src, mask), base)
+
+
+@pytest.mark.parametrize("channels", [1, 4])
+def test_multigrid_solves_any_number_of_channels(channels):
+    """Channels go through the solver three at a time: one and four exercise the padding of a group."""
+    base, src = _photo_pair(50, 70, seed=channels)
+    omega = _blob_mask(50, 70, channels, 0.5, 2)
+    outside = np.dstack([base - src] * 2)[..., :channels]
+    planes = outside[..., 0] if channels == 1 else outside
+    exact = poisson.membrane_multigrid(planes, omega)
+    assert exact.shape == planes.shape
+    assert np.abs(exact - poisson.membrane_direct(planes, omega)).max() <= 0.5 * LEVEL
 
 
 def test_whole_image_keeps_source_gradients_and_base_mean():
