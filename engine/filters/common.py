@@ -122,15 +122,6 @@ def black_ramp(darkening: np.ndarray, black: float) -> np.ndarray:
     return np.clip(darkening / ramp, 0.0, 1.0)
 
 
-def wide_gaussian(image: np.ndarray, sigma: float) -> np.ndarray:
-    """Gaussian blur in O(1) per pixel for any sigma: above 4 px the image is shrunk so sigma is
-    4 px there, blurred, and enlarged back bilinearly (the result is smooth, so nothing is lost).
-    """
-    if sigma <= 4.0:
-        return gaussian(image, sigma)
-    return at_scale(lambda small: gaussian(small, 4.0), image, sigma / 4.0)
-
-
 def at_scale(function, image: np.ndarray, factor: float) -> np.ndarray:
     """``function(image)`` computed on a copy shrunk by ``factor`` (> 1) and enlarged back.
 
