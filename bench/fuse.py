@@ -6,13 +6,18 @@ For each size: one realistic stage (a stylised photo as base, its pencil sketch 
 a thresholded blurred detail map of the photo at 40 % coverage: many pieces, many holes), each
 method timed (median of --runs), its max and RMS error against the reference (SuperLU where it
 is feasible, else the exact mode run to a tight tolerance) and the pixels it changed outside the
-mask. Also times blend() at 1 MP. Prints a markdown table.
+mask. Also times blend() at 1 MP and the solver's first call in a fresh process (numba compiling
+into an empty cache, then loading from it). Prints a markdown table.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 
 import cv2
@@ -116,6 +121,26 @@ def bench_blend(runs: int) -> str:
     return f"blend() at {mask.size / 1e6:.1f} MP, width 60 px: median {seconds * 1e3:.1f} ms"
 
 
+_FIRST_CALL = """
+import time, numpy as np
+start = time.perf_counter()
+from mixmedia.engine import poisson
+omega = np.zeros((40, 40), bool); omega[5:30, 5:30] = True
+poisson.membrane_multigrid(np.ones((40, 40, 3), np.float32), omega)
+print(time.perf_counter() - start)
+"""
+
+
+def bench_first_call() -> str:
+    """Import plus first solve in a new process: compiling into an empty numba cache, then from it."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        run = lambda: float(subprocess.run([sys.executable, "-c", _FIRST_CALL], env=env, check=True,  # noqa: E731
+                                           capture_output=True, text=True).stdout)
+        cold, warm = run(), run()
+    return f"first call in a new process (import + tiny solve): compiling {cold:.1f} s, from the cache {warm:.2f} s"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=float, nargs="+", default=[1.0, 4.0], help="megapixels (12 is slow)")
@@ -128,6 +153,7 @@ def main() -> None:
             print(row, flush=True)
     print()
     print(bench_blend(args.runs))
+    print(bench_first_call())
 
 
 if __name__ == "__main__":

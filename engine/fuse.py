@@ -33,9 +33,9 @@ FUSE_METHOD = Param(
     choices=("exact", "fast", "direct"),
 )
 
-#: The fast preview runs this many multigrid cycles: RMS error about 0.7/255 (max a few levels, at
+#: The fast preview runs this many multigrid cycles: RMS error about 0.2–0.4/255 (max a few levels, at
 #: narrow necks of the mask), against five for the exact mode.
-_FAST_CYCLES = 2
+_FAST_CYCLES = 3
 
 
 def _check(base: np.ndarray, src: np.ndarray, mask: np.ndarray) -> None:
