@@ -65,13 +65,23 @@ def dependency_wheels() -> list[Path]:
     return [cached_wheel(r, cache) for r in DEPENDENCIES]
 
 
+#: What a wheel of mixmedia is built from (copied first: an in-tree build/ folder could hold stale modules).
+WHEEL_SOURCES = ("pyproject.toml", "README.md", "engine", "nodes", "addon")
+
+
 def mixmedia_wheel(folder: Path) -> Path:
     if not (PROJECT_DIR / "pyproject.toml").is_file():
         raise SystemExit(f"build: {PROJECT_DIR} is not the mixmedia source tree (no pyproject.toml)")
-    with tempfile.TemporaryDirectory(prefix="mixmedia-wheel-") as out:
-        subprocess.run([sys.executable, "-m", "pip", "wheel", str(PROJECT_DIR), "--no-deps",
-                        "--wheel-dir", out, "--quiet"], check=True)
-        (built,) = Path(out).glob("mixmedia-*.whl")
+    with tempfile.TemporaryDirectory(prefix="mixmedia-wheel-") as work:
+        source, out = Path(work) / "source", Path(work) / "out"
+        source.mkdir()
+        for name in WHEEL_SOURCES:
+            if (PROJECT_DIR / name).is_dir():
+                shutil.copytree(PROJECT_DIR / name, source / name, ignore=shutil.ignore_patterns("__pycache__"))
+            else:
+                shutil.copy2(PROJECT_DIR / name, source / name)
+        subprocess.run([sys.executable, "-m", "pip", "wheel", str(source), "--no-deps", "--wheel-dir", str(out), "--quiet"], check=True)
+        (built,) = out.glob("mixmedia-*.whl")
         return Path(shutil.copy2(built, folder / built.name))
 
 

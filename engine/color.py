@@ -1,7 +1,7 @@
 """Stage 7, the colour control in Ruderman's lαβ space (Brooks, Sec. 3.4; Reinhard et al. 2001).
 
-The work splits in two so a colour slider is interactive: :func:`prepare_mix` converts both
-images to lαβ once; :func:`mix_prepared` is then a handful of OpenCV passes per α.
+The work splits in two so a colour slider is interactive: :func:`rgb_to_lab` converts each image
+once; :func:`mix_lab` is then a handful of OpenCV passes per α.
 """
 
 from __future__ import annotations
@@ -49,21 +49,13 @@ def lab_to_rgb(lab: np.ndarray) -> np.ndarray:
     return linear_to_srgb(cv2.transform(lms, _LMS_TO_RGB))
 
 
-def prepare_mix(filtered: np.ndarray, original: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """lαβ of the filtered image, and the filtered luminance with the original's chroma."""
-    if filtered.shape != original.shape:
-        raise MixmediaError(f"colour mix: filtered {filtered.shape} and original {original.shape} differ in size")
-    lab_filtered = rgb_to_lab(filtered)
-    photo_colours = rgb_to_lab(original)
-    photo_colours[..., 0] = lab_filtered[..., 0]
-    return lab_filtered, photo_colours
-
-
-def mix_prepared(prepared: tuple[np.ndarray, np.ndarray], alpha: float) -> np.ndarray:
+def mix_lab(lab_filtered: np.ndarray, lab_original: np.ndarray, alpha: float) -> np.ndarray:
+    """The colour mix of two images already in lαβ (see :func:`color_mix`), back in sRGB."""
     if not 0.0 <= alpha <= 1.0:
         raise MixmediaError(f"colour mix: alpha must be in [0, 1], got {alpha}")
-    lab_filtered, photo_colours = prepared
-    return lab_to_rgb(cv2.addWeighted(lab_filtered, alpha, photo_colours, 1.0 - alpha, 0.0))
+    mixed = cv2.addWeighted(lab_filtered, alpha, lab_original, 1.0 - alpha, 0.0)
+    mixed[..., 0] = lab_filtered[..., 0]
+    return lab_to_rgb(mixed)
 
 
 def color_mix(filtered: np.ndarray, original: np.ndarray, alpha: float = 0.5) -> np.ndarray:
@@ -73,4 +65,6 @@ def color_mix(filtered: np.ndarray, original: np.ndarray, alpha: float = 0.5) ->
     α, β from the filter (``alpha = 1``) or from the original photo (``alpha = 0``), which also
     removes colour bleeding across fused regions.
     """
-    return mix_prepared(prepare_mix(filtered, original), alpha)
+    if filtered.shape != original.shape:
+        raise MixmediaError(f"colour mix: filtered {filtered.shape} and original {original.shape} differ in size")
+    return mix_lab(rgb_to_lab(filtered), rgb_to_lab(original), alpha)

@@ -36,8 +36,6 @@ class Param:
     choices: tuple[str, ...] = field(default_factory=tuple)
     length: bool = False
     label: str = ""
-    #: Cheap to change: a node's prepared state (see nodes.registry.NodeType.prepare) does not depend on it.
-    live: bool = False
 
     def __post_init__(self):
         if self.kind not in _TYPES:

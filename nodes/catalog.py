@@ -6,16 +6,15 @@ registry, so a filter added to ``engine/filters`` is a node with no code here.
 
 from __future__ import annotations
 
-import hashlib
 import os
-from dataclasses import replace
+import zlib
 
 import numpy as np
 
 from .. import engine
 from ..engine import face, filters
 from ..engine.blend import BLEND_WIDTH
-from ..engine.color import mix_prepared, prepare_mix
+from ..engine.color import mix_lab, rgb_to_lab
 from ..engine.errors import MixmediaError
 from ..engine.fuse import FUSE_METHOD, fuse_all
 from ..engine.imageio import check_image
@@ -28,8 +27,13 @@ FILTER_PREFIX = "filter."
 
 
 def image_key(rgb: np.ndarray) -> str:
-    """Cache fingerprint of an in-memory image: its shape and a hash of its pixels."""
-    return f"{rgb.shape}:{hashlib.blake2b(np.ascontiguousarray(rgb).data, digest_size=16).hexdigest()}"
+    """Cache fingerprint of an in-memory image: its shape, type and a CRC-32 of its pixels.
+
+    A checksum, not a cryptographic hash: it only has to notice that a photo or a painting changed,
+    and at 3 ms per megapixel it stays out of the way of an interactive slider.
+    """
+    pixels = np.ascontiguousarray(rgb)
+    return f"{pixels.shape}:{pixels.dtype}:{zlib.crc32(pixels.data):08x}"
 
 
 def _input_fingerprint(params, context) -> str:
@@ -170,7 +174,7 @@ def level_mask(inputs, params, context):
 
 FUSE_PARAMS = (
     FUSE_METHOD,
-    replace(BLEND_WIDTH, live=True),
+    BLEND_WIDTH,
     Param("pixel_lengths", "bool", False, "take the blend width in pixels of this image instead of scaling it with the image size"),
 )
 
@@ -179,17 +183,14 @@ def _preview_fingerprint(params, context) -> str:
     return "preview" if context.preview else ""
 
 
-def _solve_stage(inputs, params, context):
-    method = "fast" if context.preview and params["method"] == "exact" else params["method"]
-    return engine.fuse(inputs["base"], inputs["source"], inputs["mask"], method)
-
-
 @declare("poisson_fuse", "Poisson Fuse", "Fuse",
          "Fuse the source into the base over the mask in the gradient domain (one stage); the blend width eases it to a hard edge.",
          inputs=[Socket("base", IMAGE), Socket("source", IMAGE), Socket("mask", MASK)], outputs=[Socket("image", IMAGE)],
-         params=FUSE_PARAMS, fingerprint=_preview_fingerprint, prepare=_solve_stage)
+         params=FUSE_PARAMS, fingerprint=_preview_fingerprint)
 def poisson_fuse(inputs, params, context):
-    fused = context.state
+    method = "fast" if context.preview and params["method"] == "exact" else params["method"]
+    fused = context.memo("solve", lambda: engine.fuse(inputs["base"], inputs["source"], inputs["mask"], method),
+                         inputs=("base", "source", "mask"), params={"method": method})
     if params["blend_width"] >= BLEND_WIDTH.max:
         return {"image": fused}
     if not params["pixel_lengths"]:
@@ -214,16 +215,16 @@ def single_solve_fuse(inputs, params, context):
     return {"image": fuse_all(layers, levels.labels)}
 
 
-def _prepare_color_mix(inputs, params, context):
-    return prepare_mix(inputs["filtered"], inputs["original"])
-
-
 @declare("color_mix", "Color Mix", "Color", "Keep the filtered luminance; take colour from the filter (1) or the photo (0), in lαβ.",
          inputs=[Socket("filtered", IMAGE), Socket("original", IMAGE)], outputs=[Socket("image", IMAGE)],
-         params=[Param("alpha", "float", 0.5, "colour from the filters (1) or from the photo (0)", min=0.0, max=1.0, live=True)],
-         prepare=_prepare_color_mix)
+         params=[Param("alpha", "float", 0.5, "colour from the filters (1) or from the photo (0)", min=0.0, max=1.0)])
 def color_mix(inputs, params, context):
-    return {"image": mix_prepared(context.state, params["alpha"])}
+    filtered, original = inputs["filtered"], inputs["original"]
+    if filtered.shape != original.shape:
+        raise MixmediaError(f"filtered {filtered.shape} and original {original.shape} differ in size")
+    lab_filtered = context.memo("lab", lambda: rgb_to_lab(filtered), inputs=("filtered",))
+    lab_original = context.memo("lab", lambda: rgb_to_lab(original), inputs=("original",))
+    return {"image": mix_lab(lab_filtered, lab_original, params["alpha"])}
 
 
 @declare("output", "Output", "Output", "The result of the graph; in Blender, the image it is written to.",

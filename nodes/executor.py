@@ -4,8 +4,8 @@ A node's signature hashes its type, its parameter values, any outside fingerprin
 (a file's size and mtime, the bound image's pixels) and — recursively — the signatures of the
 nodes feeding it, with the output name. Nothing large is hashed twice: a change upstream changes
 every signature below it, so after a parameter change only what lies downstream re-runs.
-The cache holds the outputs of the last run (kept by reference; nodes never modify inputs).
-A node with a ``prepare`` step also keeps its prepared state, keyed without its live parameters.
+The cache holds the outputs of the last run (kept by reference; nodes never modify inputs), and
+the memos nodes made of their expensive parts (see :meth:`Executor.memo`).
 """
 
 from __future__ import annotations
@@ -15,14 +15,14 @@ import json
 import time
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
 from ..engine.errors import MixmediaError
 from .catalog import image_key
-from .graph import Graph, Node
-from .registry import NODE_TYPES, NodeType, RunContext
+from .graph import Graph
+from .registry import NODE_TYPES, RunContext
 
 #: progress(done, total, node_id): called before each node runs and once at the end (node_id "").
 Progress = Callable[[int, int, str], None]
@@ -39,9 +39,10 @@ class RunResult:
 class Executor:
     def __init__(self) -> None:
         self._cache: dict[str, dict[str, Any]] = {}  # outputs of the last run, by node signature
-        self._states: dict[str, Any] = {}  # prepared states of the last run, by their own signature
+        self._memos: dict[str, Any] = {}  # memos of the last run, by their key
+        self._memo_keys: dict[str, list[str]] = {}  # node signature -> the memo keys its run made
         self.evaluations: Counter[str] = Counter()  # node id -> times its run function was called
-        self.preparations: Counter[str] = Counter()  # node id -> times its prepare function was called
+        self.preparations: Counter[str] = Counter()  # node id -> times one of its memos was computed
 
     def run(self, graph: Graph, image: np.ndarray | None = None, progress: Progress | None = None,
             images: dict[str, np.ndarray] | None = None, preview: bool = False) -> RunResult:
@@ -56,7 +57,8 @@ class Executor:
         signatures: dict[str, str] = {}
         results: dict[str, dict[str, Any]] = {}
         cache: dict[str, dict[str, Any]] = {}
-        states: dict[str, Any] = {}
+        memos: dict[str, Any] = {}
+        memo_keys: dict[str, list[str]] = {}
         ran, seconds = [], {}
         for done, node_id in enumerate(order):
             if progress:
@@ -67,47 +69,43 @@ class Executor:
             upstream = {name: (signatures[src], out) for name, (src, out) in node.inputs.items()}
             fingerprint = node_type.fingerprint(params, context) if node_type.fingerprint else ""
             signatures[node_id] = signature = _signature(node.type, params, fingerprint, upstream)
-            state_key = _state_signature(node_type, params, fingerprint, upstream, states, self._states)
             outputs = self._cache.get(signature)
             if outputs is None:
+                keys = memo_keys[signature] = []
+                context.memo = self._memoiser(node_id, node.type, upstream, memos, keys)
                 start = time.perf_counter()
                 inputs = {name: results[src][out] for name, (src, out) in node.inputs.items()}
-                outputs = self._evaluate(node, node_type, inputs, params, context, states, state_key)
+                try:
+                    outputs = node_type.run(inputs, params, context)
+                except MixmediaError as error:
+                    raise MixmediaError(f"node {node_id!r} ({node_type.label}): {error}") from None
                 seconds[node_id] = time.perf_counter() - start
+                self.evaluations[node_id] += 1
                 ran.append(node_id)
+            else:  # keep what the cached run memoised, for the next slider move
+                memo_keys[signature] = self._memo_keys.get(signature, [])
+                memos.update((key, self._memos[key]) for key in memo_keys[signature] if key in self._memos)
             cache[signature] = results[node_id] = outputs
-        self._cache, self._states = cache, states
+        self._cache, self._memos, self._memo_keys = cache, memos, memo_keys
         if progress:
             progress(len(order), len(order), "")
         source, name = graph.output_node().inputs["image"]
         return RunResult(results[source][name], results, ran, seconds)
 
-    def _evaluate(self, node: Node, node_type: NodeType, inputs, params, context: RunContext, states: dict, state_key: str):
-        try:
-            if node_type.prepare:
-                if state_key not in states:
-                    fixed = {p.name: params[p.name] for p in node_type.params if not p.live}
-                    states[state_key] = node_type.prepare(inputs, fixed, context)
-                    self.preparations[node.id] += 1
-                context.state = states[state_key]
-            outputs = node_type.run(inputs, params, context)
-        except MixmediaError as error:
-            raise MixmediaError(f"node {node.id!r} ({node_type.label}): {error}") from None
-        finally:
-            context.state = None
-        self.evaluations[node.id] += 1
-        return outputs
+    def _memoiser(self, node_id: str, node_type: str, upstream: dict, memos: dict, keys: list):
+        def memo(label: str, compute: Callable[[], Any], inputs: Sequence[str] = (), params: Mapping | None = None) -> Any:
+            """``compute()``, or its value from an earlier run with the same named inputs and params."""
+            key = _signature(node_type, dict(params or {}), label, {name: upstream[name] for name in inputs})
+            keys.append(key)
+            if key not in memos:
+                if key in self._memos:
+                    memos[key] = self._memos[key]
+                else:
+                    memos[key] = compute()
+                    self.preparations[node_id] += 1
+            return memos[key]
 
-
-def _state_signature(node_type: NodeType, params: dict, fingerprint: str, upstream: dict, states: dict, previous: dict) -> str:
-    """The key of a node's prepared state (its params less the live ones); carries a kept state over."""
-    if not node_type.prepare:
-        return ""
-    fixed = {p.name: params[p.name] for p in node_type.params if not p.live}
-    key = _signature(node_type.id, fixed, "prepare:" + fingerprint, upstream)
-    if key in previous:
-        states[key] = previous[key]
-    return key
+        return memo
 
 
 def _signature(node_type: str, params: dict, fingerprint: str, inputs: dict) -> str:

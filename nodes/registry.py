@@ -31,7 +31,7 @@ class RunContext:
     image_key: str = ""  # fingerprint of ``image`` for the cache
     images: dict = field(default_factory=dict)  # named images a host binds to the run (Blender: bpy.data.images)
     preview: bool = False  # an interactive preview: nodes may trade exactness for speed (the fuse's fast mode)
-    state: Any = None  # what the node's ``prepare`` returned, while its ``run`` runs
+    memo: Callable[..., Any] = None  # set by the executor for each node: see Executor.memo
 
 
 @dataclass(frozen=True)
@@ -41,10 +41,10 @@ class NodeType:
     ``fingerprint(params, context) -> str`` is for nodes whose output depends on something outside
     the graph (a file, the bound image); it enters the cache key.
 
-    ``prepare(inputs, params, context) -> state`` is the expensive part of a node whose parameters
-    marked ``live`` are cheap (a Poisson solve under a blend slider, the lαβ conversion under the
-    colour slider): the executor caches the state under a key that leaves the live parameters out,
-    and ``run`` finds it in ``context.state``. Moving a live slider then costs ``run`` alone.
+    A node whose expensive part depends on only some of its inputs and parameters (a Poisson solve
+    under a blend slider, the lαβ conversions under the colour slider) wraps that part in
+    ``context.memo(label, compute, inputs=…, params=…)``: kept across runs, keyed by exactly what it
+    names, so moving the slider costs only the cheap remainder.
     """
 
     id: str
@@ -57,7 +57,6 @@ class NodeType:
     params: tuple[Param, ...] = ()
     fingerprint: Callable[[Mapping[str, Any], RunContext], str] | None = None
     tags: frozenset[str] = field(default_factory=frozenset)
-    prepare: Callable[[Mapping[str, Any], Mapping[str, Any], RunContext], Any] | None = None
 
     def input(self, name: str) -> Socket | None:
         return next((s for s in self.inputs if s.name == name), None)
@@ -92,12 +91,11 @@ def get(node_type_id: str, where: str = "") -> NodeType:
 
 
 def declare(id: str, label: str, category: str, help: str, *, inputs: Sequence[Socket] = (), outputs: Sequence[Socket] = (),
-            params: Sequence[Param] = (), fingerprint=None, tags: Sequence[str] = (), prepare=None):
+            params: Sequence[Param] = (), fingerprint=None, tags: Sequence[str] = ()):
     """Decorator form of :func:`register` for a run function."""
 
     def decorate(run):
-        register(NodeType(id, label, category, help, run, tuple(inputs), tuple(outputs), tuple(params), fingerprint,
-                          frozenset(tags), prepare))
+        register(NodeType(id, label, category, help, run, tuple(inputs), tuple(outputs), tuple(params), fingerprint, frozenset(tags)))
         return run
 
     return decorate

@@ -134,18 +134,23 @@ def test_preset_files_never_execute_code(tmp_path, monkeypatch):
     assert not (tmp_path / "pwned").exists()
 
 
-def test_a_live_slider_reuses_the_prepared_state(photo):
+def test_the_colour_slider_reuses_both_lab_conversions(photo):
     graph = nodes.standard_graph(["none", "pencil"])
     executor = nodes.Executor()
     first = executor.run(graph, photo).output
     for alpha in (0.1, 0.9, 0.5):
         graph.nodes["color"].params["alpha"] = alpha
         out = executor.run(graph, photo).output
-    assert executor.preparations["color"] == 1 and executor.evaluations["color"] == 4
+    assert executor.preparations["color"] == 2 and executor.evaluations["color"] == 4
     np.testing.assert_array_equal(out, first)  # back at 0.5: the same pixels
-    graph.nodes["close"].params["radius"] = 2  # changes the fused input: prepare again
+    graph.nodes["close"].params["radius"] = 2  # changes the fused input only: one conversion again
     executor.run(graph, photo)
-    assert executor.preparations["color"] == 2
+    assert executor.preparations["color"] == 3
+    graph.nodes["close"].params["radius"] = 3
+    executor.run(graph, photo)  # the colour node served from the cache keeps its memos
+    graph.nodes["color"].params["alpha"] = 0.2
+    executor.run(graph, photo)
+    assert executor.preparations["color"] == 4
 
 
 def test_painted_levels_read_a_baked_level_map_back_from_a_bound_image(photo):
