@@ -44,7 +44,7 @@ def measure(megapixels: float, repeat: int) -> dict:
         cv2.GaussianBlur(image, (0, 0), 5)
         references.append(time.perf_counter() - start)
         start = time.perf_counter()
-        result = nodes.Executor().run(graph, image)
+        result = nodes.Executor().run(graph, image, retain=False)  # as `mixmedia render` runs it
         totals.append(time.perf_counter() - start)
         for node_id, seconds in result.seconds.items():
             stage_times.setdefault(node_id, []).append(seconds)

@@ -125,7 +125,7 @@ def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=
     check_output(input_path, output_path)
     picture = engine.read(input_path)
     try:
-        result, rgb = render(graph, picture, max_size, images)
+        result, rgb = render(graph, picture, max_size, images, retain=bool(stages))
     except MixmediaError as error:
         raise MixmediaError(f"{input_path}: {error}") from None
     engine.write(output_path, Picture(result.output, resize_alpha(picture.alpha, rgb.shape), picture.grey, picture.bits), bits)
@@ -134,10 +134,11 @@ def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=
     return Path(output_path)
 
 
-def render(graph: Graph, picture: Picture, max_size: int | None = None, images: dict | None = None):
+def render(graph: Graph, picture: Picture, max_size: int | None = None, images: dict | None = None, retain: bool = True):
+    """Run ``graph`` on the picture with a progress bar; ``retain=False`` keeps only the output (less memory)."""
     rgb = downscale(picture.rgb, max_size) if max_size else picture.rgb
     with ProgressBar(graph) as bar:
-        result = Executor().run(graph, rgb, bar.update, images)
+        result = Executor().run(graph, rgb, bar.update, images, retain=retain)
     return result, rgb
 
 

@@ -45,11 +45,14 @@ class Executor:
         self.preparations: Counter[str] = Counter()  # node id -> times one of its memos was computed
 
     def run(self, graph: Graph, image: np.ndarray | None = None, progress: Progress | None = None,
-            images: dict[str, np.ndarray] | None = None, preview: bool = False) -> RunResult:
+            images: dict[str, np.ndarray] | None = None, preview: bool = False, retain: bool = True) -> RunResult:
         """Evaluate ``graph`` with ``image`` bound to its Image nodes that have no path.
 
         ``images`` binds named images (e.g. painted level maps) for the nodes that ask for one by name;
         ``preview`` lets nodes trade exactness for speed (interactive work; a final render leaves it off).
+        ``retain=False`` is for one-shot renders: each result is let go once the last node that reads it
+        has run, and nothing is cached, so a large image needs far less memory; ``results`` then holds
+        only the Output node's source.
         """
         graph.validate()
         context = RunContext(image, image_key(image) if image is not None else "", dict(images or {}), preview=preview)
@@ -60,6 +63,9 @@ class Executor:
         memos: dict[str, Any] = {}
         memo_keys: dict[str, list[str]] = {}
         ran, seconds = [], {}
+        readers = Counter(src for node in graph.nodes.values() for src, _ in node.inputs.values())
+        source, name = graph.output_node().inputs["image"]
+        readers[source] += 1  # the output itself is always kept
         for done, node_id in enumerate(order):
             if progress:
                 progress(done, len(order), node_id)
@@ -72,7 +78,7 @@ class Executor:
             outputs = self._cache.get(signature)
             if outputs is None:
                 keys = memo_keys[signature] = []
-                context.memo = self._memoiser(node_id, node.type, upstream, memos, keys)
+                context.memo = self._memoiser(node_id, node.type, upstream, memos if retain else {}, keys)
                 start = time.perf_counter()
                 inputs = {name: results[src][out] for name, (src, out) in node.inputs.items()}
                 try:
@@ -85,11 +91,14 @@ class Executor:
             else:  # keep what the cached run memoised, for the next slider move
                 memo_keys[signature] = self._memo_keys.get(signature, [])
                 memos.update((key, self._memos[key]) for key in memo_keys[signature] if key in self._memos)
-            cache[signature] = results[node_id] = outputs
-        self._cache, self._memos, self._memo_keys = cache, memos, memo_keys
+            results[node_id] = outputs
+            if retain:
+                cache[signature] = outputs
+            else:
+                _release(results, node.inputs.values(), readers)
+        self._cache, self._memos, self._memo_keys = (cache, memos, memo_keys) if retain else ({}, {}, {})
         if progress:
             progress(len(order), len(order), "")
-        source, name = graph.output_node().inputs["image"]
         return RunResult(results[source][name], results, ran, seconds)
 
     def _memoiser(self, node_id: str, node_type: str, upstream: dict, memos: dict, keys: list):
@@ -106,6 +115,14 @@ class Executor:
             return memos[key]
 
         return memo
+
+
+def _release(results: dict, links, readers: Counter) -> None:
+    """Count down the readers of each linked node; drop a result nobody will read any more."""
+    for src in {src for src, _ in links}:
+        readers[src] -= sum(1 for s, _ in links if s == src)
+        if readers[src] <= 0:
+            results.pop(src, None)
 
 
 def _signature(node_type: str, params: dict, fingerprint: str, inputs: dict) -> str:

@@ -221,3 +221,13 @@ def test_the_single_solve_node_fuses_every_level_at_once(photo):
     del graph.nodes["single"].inputs["layer2"]
     with pytest.raises(MixmediaError, match="has 3 levels but input layer2 is not linked"):
         nodes.run(graph, photo)
+
+
+def test_a_one_shot_run_lets_results_go_and_gives_the_same_output(photo):
+    graph = nodes.standard_graph(["oil", "none", "pencil"])
+    kept = nodes.Executor().run(graph, photo)
+    executor = nodes.Executor()
+    lean = executor.run(graph, photo, retain=False)
+    np.testing.assert_array_equal(lean.output, kept.output)
+    assert set(lean.results) == {"color", "output"} and set(kept.results) == set(graph.nodes)
+    assert set(executor.run(graph, photo, retain=False).ran) == set(graph.nodes)  # nothing was cached
