@@ -17,7 +17,7 @@ from mixmedia.engine.errors import MixmediaError
 from mixmedia.engine.imageio import Picture
 from mixmedia.engine.params import Param
 from mixmedia.nodes.preview import to_picture
-from mixmedia.nodes.sockets import IMAGE, LEVELS, SOCKET_TYPES
+from mixmedia.nodes.sockets import IMAGE, LEVELS
 
 FILTERS = ["oil", "watercolor", "pencil"]
 

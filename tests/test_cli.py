@@ -1,6 +1,5 @@
 """The command line as a user types it: outputs, stages, and one-line errors that leave nothing behind."""
 
-import json
 import subprocess
 import sys
 

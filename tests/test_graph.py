@@ -8,7 +8,6 @@ from skimage import data
 
 from mixmedia import nodes
 from mixmedia.engine.errors import MixmediaError
-from mixmedia.nodes.presets import PRESET_DIR
 
 
 @pytest.fixture(scope="module")
@@ -16,7 +15,7 @@ def photo():
     return (data.astronaut()[::4, ::4] / 255.0).astype(np.float32)
 
 
-def preset_dict(**changes):
+def preset_dict():
     return json.loads(nodes.standard_graph(["none", "none", "none"]).to_json())
 
 
