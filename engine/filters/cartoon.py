@@ -34,12 +34,17 @@ def cartoon(rgb: np.ndarray, *, smoothing: float, bands: int, mask_radius: float
 
 
 def quantise_luminance(rgb: np.ndarray, bands: int) -> np.ndarray:
-    """Luminance soft-snapped to ``bands`` levels (colours scaled to match, so chroma is kept)."""
+    """Luminance soft-snapped to ``bands`` levels (colours scaled to match, so chroma is kept).
+
+    The scale is capped where it would push a channel past 1: a bright sky keeps its hue instead
+    of burning out to a white blotch.
+    """
     grey = luma(rgb)
     step = 1.0 / bands
     nearest = (np.floor(grey / step) + 0.5) * step
     snapped = nearest + 0.5 * step * np.tanh(24.0 * (grey - nearest) / step)
-    return rgb * (snapped / np.maximum(grey, 1e-3))[..., None]
+    scale = np.minimum(snapped / np.maximum(grey, 1e-3), 1.0 / np.maximum(rgb.max(axis=2), 1e-3))
+    return rgb * scale[..., None]
 
 
 def outlines(grey: np.ndarray, mask_radius: float, black: float) -> np.ndarray:
