@@ -8,6 +8,7 @@ left behind (outputs are written atomically, and only once the whole render has 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -45,6 +46,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("mixmedia: interrupted; nothing was written", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `mixmedia nodes | head`: the reader has gone, which is fine
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
