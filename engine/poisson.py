@@ -89,7 +89,16 @@ class _Level:
         h, w = self.size
         coarse = _Level((h + 1) // 2, (w + 1) // 2, self.values.shape[2])
         kernels.coarsen(self.inv, self.east, self.south, coarse.inv, coarse.east, coarse.south)
+        coarse.find_runs()
         return coarse
+
+    def find_runs(self) -> None:
+        """Index the runs of variables of each row, once the stencil is set (see :func:`.poisson_kernels.active_runs`)."""
+        self.row_ptr, self.runs = kernels.active_runs(self.inv)
+
+    def stencil(self) -> tuple[np.ndarray, ...]:
+        """The arguments every sweep kernel starts with."""
+        return self.inv, self.east, self.south, self.values, self.rhs, self.row_ptr, self.runs
 
     def matrix(self) -> tuple[np.ndarray, sp.csc_matrix]:
         """The flat indices of the variables and the level's operator on them (the padding keeps
@@ -120,6 +129,7 @@ class _Hierarchy:
         self.omega = np.ascontiguousarray(omega)
         finest = _Level(*omega.shape, kernels.CHANNELS)
         kernels.fine_stencil(self.omega, finest.inv, finest.east, finest.south)
+        finest.find_runs()
         self.levels = [finest]
         while max(self.levels[-1].size) > _COARSEST:
             self.levels.append(self.levels[-1].coarser())
@@ -142,13 +152,13 @@ class _Hierarchy:
         if k == len(self.levels) - 1:
             self._solve_coarsest(level)
             return 0.0
-        stencil = (level.inv, level.east, level.south, level.values, level.rhs)
+        stencil = level.stencil()
         coarse = self.levels[k + 1]
         kernels.smooth_and_restrict(*stencil, coarse.rhs, k > 0)
         visits = 1 if k == 0 else 2
         for visit in range(visits):
             self.cycle(k + 1)
-            largest = kernels.correct_and_smooth(*stencil, coarse.values, _COARSE_GAIN)
+            largest = kernels.correct_and_smooth(*stencil, coarse.values, _COARSE_GAIN, False)
             if visit < visits - 1:
                 kernels.smooth_and_restrict(*stencil, coarse.rhs, False)
         return float(largest)

@@ -89,33 +89,61 @@ def coarsen(inv, east, south, coarse_inv, coarse_east, coarse_south):
 
 
 @_compiled
-def _relax_row(inv, east, south, values, rhs, y, first, from_zero):
-    """Gauss–Seidel on every other cell of row ``y`` from column ``first`` (neighbours taken as 0 if ``from_zero``)."""
-    for x in range(first, inv.shape[1] - 1, 2):
-        scale, e, w, s, n = inv[y, x], east[y, x], east[y, x - 1], south[y, x], south[y - 1, x]
-        for c in range(CHANNELS):
-            total = rhs[y, x, c]
-            if not from_zero:
-                total += e * values[y, x + 1, c] + w * values[y, x - 1, c] + s * values[y + 1, x, c] + n * values[y - 1, x, c]
-            values[y, x, c] = scale * total
+def active_runs(inv):
+    """The runs of variables (inv > 0) of every row: ``row_ptr`` (rows + 1) indexes ``runs`` (n × 2,
+    first and one-past-last column). The sweeps visit only these — a clustering mask leaves
+    about 60 % of its bounding box outside Ω, at every level — and do exactly the arithmetic of a
+    sweep over the whole row (the other cells are zero and stay zero)."""
+    rows, cols = inv.shape
+    count = 0
+    for y in range(rows):
+        for x in range(1, cols):
+            if inv[y, x] > 0 and not inv[y, x - 1] > 0:
+                count += 1
+    row_ptr = np.zeros(rows + 1, np.int64)
+    runs = np.zeros((count, 2), np.int64)
+    n = 0
+    for y in range(rows):
+        for x in range(1, cols):
+            if inv[y, x] > 0 and not inv[y, x - 1] > 0:
+                runs[n, 0] = x
+            if not inv[y, x] > 0 and inv[y, x - 1] > 0:
+                runs[n, 1] = x
+                n += 1
+        row_ptr[y + 1] = n
+    return row_ptr, runs
 
 
 @_compiled
-def _residual_row(inv, east, south, values, rhs, y, coarse_rhs):
-    """Adds row ``y``'s residual rhs − A·values into the 2×2-block sums ``coarse_rhs``."""
+def _relax_row(inv, east, south, values, rhs, row_ptr, runs, y, parity, from_zero):
+    """Gauss–Seidel on the variables of row ``y`` whose column has the given parity (neighbours
+    taken as 0 if ``from_zero``)."""
+    for r in range(row_ptr[y], row_ptr[y + 1]):
+        for x in range(runs[r, 0] + ((runs[r, 0] ^ parity) & 1), runs[r, 1], 2):
+            scale, e, w, s, n = inv[y, x], east[y, x], east[y, x - 1], south[y, x], south[y - 1, x]
+            for c in range(CHANNELS):
+                total = rhs[y, x, c]
+                if not from_zero:
+                    total += e * values[y, x + 1, c] + w * values[y, x - 1, c] + s * values[y + 1, x, c] + n * values[y - 1, x, c]
+                values[y, x, c] = scale * total
+
+
+@_compiled
+def _residual_row(inv, east, south, values, rhs, row_ptr, runs, y, coarse_rhs):
+    """Adds the residual rhs − A·values of row ``y``'s variables into the 2×2-block sums ``coarse_rhs``."""
     cy = (y + 1) // 2
-    for x in range(1, inv.shape[1] - 1):
-        cx = (x + 1) // 2
-        active = 1.0 if inv[y, x] > 0 else 0.0
-        diagonal = active / (inv[y, x] + 1.0 - active)
-        e, w, s, n = east[y, x], east[y, x - 1], south[y, x], south[y - 1, x]
-        for c in range(CHANNELS):
-            coupled = e * values[y, x + 1, c] + w * values[y, x - 1, c] + s * values[y + 1, x, c] + n * values[y - 1, x, c]
-            coarse_rhs[cy, cx, c] += active * (rhs[y, x, c] + coupled) - diagonal * values[y, x, c]
+    for r in range(row_ptr[y], row_ptr[y + 1]):
+        for x in range(runs[r, 0], runs[r, 1]):
+            cx = (x + 1) // 2
+            diagonal = 1.0 / inv[y, x]
+            e, w, s, n = east[y, x], east[y, x - 1], south[y, x], south[y - 1, x]
+            for c in range(CHANNELS):
+                coupled = e * values[y, x + 1, c] + w * values[y, x - 1, c] + s * values[y + 1, x, c] + n * values[y - 1, x, c]
+                coarse_rhs[cy, cx, c] += (rhs[y, x, c] + coupled) - diagonal * values[y, x, c]
 
 
 @_compiled
-def smooth_and_restrict(inv, east, south, values, rhs, coarse_rhs, from_zero):
+def smooth_and_restrict(inv, east, south, values, rhs, row_ptr, runs, coarse_rhs, from_zero):
     """A forward red–black Gauss–Seidel sweep (red, then black one row behind), then the residual
     summed over 2×2 blocks into ``coarse_rhs`` (two rows behind): one pass over the level.
 
@@ -126,31 +154,44 @@ def smooth_and_restrict(inv, east, south, values, rhs, coarse_rhs, from_zero):
     last = inv.shape[0] - 2
     for y in range(1, last + 3):
         if y <= last:
-            _relax_row(inv, east, south, values, rhs, y, 2 - y % 2, from_zero)
+            _relax_row(inv, east, south, values, rhs, row_ptr, runs, y, y % 2, from_zero)
         if 1 < y <= last + 1:
-            _relax_row(inv, east, south, values, rhs, y - 1, 1 + (y - 1) % 2, False)
+            _relax_row(inv, east, south, values, rhs, row_ptr, runs, y - 1, y % 2, False)
         if y > 2:
-            _residual_row(inv, east, south, values, rhs, y - 2, coarse_rhs)
+            _residual_row(inv, east, south, values, rhs, row_ptr, runs, y - 2, coarse_rhs)
 
 
 @_compiled
-def correct_and_smooth(inv, east, south, values, rhs, coarse_values, gain):
-    """values += gain · P·coarse_values (each coarse value on its 2×2 block, variables only), then a
-    backward sweep (black, then red one row behind): the mirror image of :func:`smooth_and_restrict`.
+def correct_and_smooth(inv, east, south, values, rhs, row_ptr, runs, coarse_values, gain, replace):
+    """values += gain · P·coarse_values (each coarse value on its 2×2 block, variables only) — or
+    values = that if ``replace`` (the prolongation of a coarse solution) — then a backward sweep
+    (black, then red one row behind): the mirror image of :func:`smooth_and_restrict`.
     Returns the largest correction added (an estimate of the error the cycle removed)."""
     largest = np.float32(0)
+    scale = np.float64(gain)
     last = inv.shape[0] - 2
     for y in range(1, last + 3):
         if y <= last:
             cy = (y + 1) // 2
-            for x in range(1, inv.shape[1] - 1):
-                active = gain if inv[y, x] > 0 else 0.0
-                for c in range(CHANNELS):
-                    correction = active * coarse_values[cy, (x + 1) // 2, c]
-                    values[y, x, c] += correction
-                    largest = max(largest, abs(correction))
+            for r in range(row_ptr[y], row_ptr[y + 1]):
+                for x in range(runs[r, 0], runs[r, 1]):
+                    for c in range(CHANNELS):
+                        correction = scale * coarse_values[cy, (x + 1) // 2, c]
+                        values[y, x, c] = correction if replace else values[y, x, c] + correction
+                        largest = max(largest, abs(correction))
         if 1 < y <= last + 1:
-            _relax_row(inv, east, south, values, rhs, y - 1, 1 + (y - 1) % 2, False)
+            _relax_row(inv, east, south, values, rhs, row_ptr, runs, y - 1, y % 2, False)
         if y > 2:
-            _relax_row(inv, east, south, values, rhs, y - 2, 2 - (y - 2) % 2, False)
+            _relax_row(inv, east, south, values, rhs, row_ptr, runs, y - 2, y % 2, False)
     return largest
+
+
+@_compiled
+def restrict_sum(rhs, coarse_rhs):
+    """coarse_rhs (overwritten) = the sums of ``rhs`` over 2×2 blocks: Pᵀ·rhs, the right-hand side
+    of the same problem on the next level (used by the nested iteration of the fast mode)."""
+    coarse_rhs[:] = 0
+    for y in range(1, rhs.shape[0] - 1):
+        for x in range(1, rhs.shape[1] - 1):
+            for c in range(CHANNELS):
+                coarse_rhs[(y + 1) // 2, (x + 1) // 2, c] += rhs[y, x, c]
