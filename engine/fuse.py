@@ -49,7 +49,7 @@ def _solver(method: str):
     if method == "exact":
         return poisson.membrane_multigrid
     if method == "fast":
-        return lambda outside, omega: poisson.membrane_multigrid(outside, omega, 0.0, _FAST_CYCLES)
+        return poisson.membrane_nested
     if method == "direct":
         return poisson.membrane_direct
     raise MixmediaError(f"fuse: method must be one of {', '.join(FUSE_METHOD.choices)}, got {method!r}")

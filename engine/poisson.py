@@ -163,6 +163,23 @@ class _Hierarchy:
                 kernels.smooth_and_restrict(*stencil, coarse.rhs, False)
         return float(largest)
 
+    def nested_iteration(self) -> None:
+        """Full multigrid from the right-hand side: the problem restricted to every level (Pᵀ on
+        the boundary sums — for a membrane, whose sources are all on the boundary, the aggregated
+        problem is a coarse discretisation of the same membrane), solved on the coarsest, then on
+        each finer level the coarser solution prolonged (with a sweep) and improved by one cycle.
+        Measured on clustering masks: RMS error 0.2–0.3/255 after it, as after three cycles from
+        zero, for the work of about one and a half."""
+        for fine, coarse in zip(self.levels, self.levels[1:]):
+            kernels.restrict_sum(fine.rhs, coarse.rhs)
+        self._solve_coarsest(self.levels[-1])
+        for k in range(len(self.levels) - 2, -1, -1):
+            stencil, coarse = self.levels[k].stencil(), self.levels[k + 1]
+            kernels.correct_and_smooth(*stencil, coarse.values, np.float32(1), True)
+            kernels.smooth_and_restrict(*stencil, coarse.rhs, False)
+            self.cycle(k + 1)
+            kernels.correct_and_smooth(*stencil, coarse.values, _COARSE_GAIN, False)
+
     def _solve_coarsest(self, level: _Level) -> None:
         level.values[:] = 0
         if self.factor is not None:
@@ -185,6 +202,24 @@ def membrane_multigrid(outside: np.ndarray, omega: np.ndarray, tolerance: float 
 
     ``outside`` may be H×W or H×W×C: the channels share the hierarchy and, three at a time, every pass.
     """
+
+    def cycles(hierarchy: _Hierarchy) -> None:
+        for _ in range(max_cycles):
+            if not hierarchy.cycle() > tolerance:
+                break
+
+    return _solve_by_channel_groups(outside, omega, cycles)
+
+
+def membrane_nested(outside: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """The membrane by one nested iteration (full multigrid, :meth:`_Hierarchy.nested_iteration`):
+    the fast preview, RMS error a few tenths of a level, for about 1.5 cycles' work."""
+    return _solve_by_channel_groups(outside, omega, _Hierarchy.nested_iteration)
+
+
+def _solve_by_channel_groups(outside: np.ndarray, omega: np.ndarray, solve) -> np.ndarray:
+    """Runs ``solve(hierarchy)`` for each group of three channels of ``outside`` (H×W or H×W×C)
+    on one hierarchy for Ω and collects the finest level's values."""
     if kernels is None:
         return membrane_direct(outside, omega)
     planes = outside if outside.ndim == 3 else outside[..., None]
@@ -198,8 +233,6 @@ def membrane_multigrid(outside: np.ndarray, omega: np.ndarray, tolerance: float 
         if count < group:
             chunk = np.concatenate([chunk, np.zeros((h, w, group - count), np.float32)], axis=2)
         hierarchy.set_boundary(np.ascontiguousarray(chunk, dtype=np.float32))
-        for _ in range(max_cycles):
-            if not hierarchy.cycle() > tolerance:
-                break
+        solve(hierarchy)
         d[..., first : first + count] = hierarchy.levels[0].values[1 : h + 1, 1 : w + 1, :count]
     return d if outside.ndim == 3 else d[..., 0]
