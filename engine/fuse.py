@@ -74,15 +74,26 @@ def fuse(base: np.ndarray, src: np.ndarray, mask: np.ndarray, method: str = "exa
     solve = _solver(method)
     if mask.all():
         return src.astype(np.float32) + (base - src).mean(axis=(0, 1), dtype=np.float64).astype(np.float32)
-    out = base.astype(np.float32, copy=True)
     if not mask.any():
-        return out
+        return base.astype(np.float32, copy=True)
     rows, cols = _bounding_box(mask)
     crop = mask[rows, cols]
+    if method != "direct" and _in_place_ok(base, src):
+        out = np.empty(base.shape, np.float32)
+        poisson.fuse_in_place(base, src, crop, (rows.start, cols.start), out, nested=method == "fast")
+        return out
+    out = base.astype(np.float32, copy=True)
     s = src[rows, cols].astype(np.float32)
     d = solve(base[rows, cols].astype(np.float32) - s, crop)
     np.add(s, d.reshape(s.shape), out=out[rows, cols], where=crop[..., None])
     return out
+
+
+def _in_place_ok(base: np.ndarray, src: np.ndarray) -> bool:
+    """The compiled multigrid reads three-channel C-contiguous float32 images in place."""
+    return poisson.kernels is not None and all(
+        image.dtype == np.float32 and image.shape[2] == 3 and image.flags.c_contiguous for image in (base, src)
+    )
 
 
 def _bounding_box(omega: np.ndarray) -> tuple[slice, slice]:

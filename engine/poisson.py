@@ -13,6 +13,10 @@ the 5-point Laplacian whose neighbours across the image border are left out:
 
 from __future__ import annotations
 
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
 import cv2
 import numpy as np
 import scipy.sparse as sp
@@ -77,7 +81,11 @@ def membrane_direct(outside: np.ndarray, omega: np.ndarray) -> np.ndarray:
 
 
 class _Level:
-    """One grid of the multigrid: its padded stencil (see :mod:`.poisson_kernels`) and work arrays."""
+    """One grid of the multigrid: its padded stencil (see :mod:`.poisson_kernels`) and work arrays.
+
+    The kernels write every cell they use (none relies on zeroed memory but for the outer ring,
+    which nothing writes), so a level can serve the next solve of the same size: see :class:`_Scratch`.
+    """
 
     def __init__(self, h: int, w: int, channels: int):
         self.size = (h, w)
@@ -87,14 +95,48 @@ class _Level:
 
     def coarser(self) -> "_Level":
         h, w = self.size
-        coarse = _Level((h + 1) // 2, (w + 1) // 2, self.values.shape[2])
-        kernels.coarsen(self.inv, self.east, self.south, coarse.inv, coarse.east, coarse.south)
+        coarse = _SCRATCH.level((h + 1) // 2, (w + 1) // 2, self.values.shape[2])
+        stencils = (self.inv, self.east, self.south, coarse.inv, coarse.east, coarse.south)
+        _in_bands(kernels.coarsen, 1, self.inv.shape[0] // 2, *stencils)
         coarse.find_runs()
         return coarse
 
     def find_runs(self) -> None:
-        """Index the runs of variables of each row, once the stencil is set (see :func:`.poisson_kernels.active_runs`)."""
-        self.row_ptr, self.runs = kernels.active_runs(self.inv)
+        """Index the runs of variables of each row, once the stencil is set (see
+        :func:`.poisson_kernels.find_runs`), and on a big level split the passes in two bands
+        of about equal work for two threads."""
+        rows = self.inv.shape[0]
+        counts = np.zeros(rows, np.int64)
+        _in_bands(kernels.count_runs, 0, rows, self.inv, counts)
+        self.row_ptr = np.concatenate([[0], np.cumsum(counts)])
+        self.runs = np.empty((self.row_ptr[-1], 2), np.int64)
+        _in_bands(kernels.find_runs, 0, rows, self.inv, self.row_ptr, self.runs)
+        self.last = rows - 2
+        self.schedule = None
+        if self.last >= _TWO_BANDS_ROWS and _WORKER is not None:
+            work_before_row = np.concatenate([[0], np.cumsum(self.runs[:, 1] - self.runs[:, 0])])[self.row_ptr]
+            half = int(np.searchsorted(work_before_row, work_before_row[-1] / 2))
+            self.schedule = kernels.band_schedule(self.last, min(max(half // 2 * 2, 4), self.last - 4))
+
+    def smooth_and_restrict(self, coarse_rhs: np.ndarray, from_zero: bool) -> None:
+        """:func:`.poisson_kernels.smooth_and_restrict` over the level, in two bands at once if it is big."""
+        run = lambda rows: kernels.smooth_and_restrict(*self.stencil(), coarse_rhs, from_zero, rows)  # noqa: E731
+        if self.schedule is None:
+            run(kernels.whole_pass(self.last))
+            return
+        before, upper, lower, after = self.schedule[0]
+        run(before)
+        _at_once(lambda: run(upper), lambda: run(lower))
+        run(after)
+
+    def correct_and_smooth(self, coarse_values: np.ndarray, gain: np.float32) -> float:
+        """:func:`.poisson_kernels.correct_and_smooth` over the level, in two bands at once if it is big."""
+        run = lambda rows: kernels.correct_and_smooth(*self.stencil(), coarse_values, gain, rows)  # noqa: E731
+        if self.schedule is None:
+            return run(kernels.whole_pass(self.last))
+        before, upper, lower, _ = self.schedule[1]
+        first = run(before)
+        return max(first, *_at_once(lambda: run(upper), lambda: run(lower)))
 
     def stencil(self) -> tuple[np.ndarray, ...]:
         """The arguments every sweep kernel starts with."""
@@ -127,8 +169,8 @@ class _Hierarchy:
 
     def __init__(self, omega: np.ndarray):
         self.omega = np.ascontiguousarray(omega)
-        finest = _Level(*omega.shape, kernels.CHANNELS)
-        kernels.fine_stencil(self.omega, finest.inv, finest.east, finest.south)
+        finest = _SCRATCH.level(*omega.shape, kernels.CHANNELS)
+        _in_bands(kernels.fine_stencil, 0, omega.shape[0], self.omega, finest.inv, finest.east, finest.south)
         finest.find_runs()
         self.levels = [finest]
         while max(self.levels[-1].size) > _COARSEST:
@@ -136,10 +178,16 @@ class _Hierarchy:
         self.active, matrix = self.levels[-1].matrix()
         self.factor = spla.splu(matrix) if self.active.size else None
 
-    def set_boundary(self, outside: np.ndarray) -> None:
-        """A new right-hand side from the boundary values (h×w×3); the solution restarts from zero."""
-        kernels.boundary_sum(outside, self.omega, self.levels[0].rhs)
-        self.levels[0].values[:] = 0
+    def set_boundary(self, base: np.ndarray, src: np.ndarray, corner: tuple[int, int] = (0, 0)) -> None:
+        """The right-hand side from the boundary values base − src (h×w×3 images, or bigger ones
+        of which Ω is the crop at ``corner``)."""
+        _in_bands(kernels.boundary_sum, 0, self.omega.shape[0], base, src, self.omega, *corner, self.levels[0].rhs)
+
+    def cycle_until(self, tolerance: float, max_cycles: int) -> None:
+        """Cycles until one's largest coarse correction is below ``tolerance``, or ``max_cycles``."""
+        for _ in range(max_cycles):
+            if not self.cycle() > tolerance:
+                break
 
     def cycle(self, k: int = 0) -> float:
         """One multigrid cycle on level k: levels[k].values improved towards A⁻¹·levels[k].rhs (from
@@ -152,39 +200,103 @@ class _Hierarchy:
         if k == len(self.levels) - 1:
             self._solve_coarsest(level)
             return 0.0
-        stencil = level.stencil()
         coarse = self.levels[k + 1]
-        kernels.smooth_and_restrict(*stencil, coarse.rhs, k > 0)
+        level.smooth_and_restrict(coarse.rhs, k > 0)
         visits = 1 if k == 0 else 2
         for visit in range(visits):
             self.cycle(k + 1)
-            largest = kernels.correct_and_smooth(*stencil, coarse.values, _COARSE_GAIN, False)
+            largest = level.correct_and_smooth(coarse.values, _COARSE_GAIN)
             if visit < visits - 1:
-                kernels.smooth_and_restrict(*stencil, coarse.rhs, False)
+                level.smooth_and_restrict(coarse.rhs, False)
         return float(largest)
 
     def nested_iteration(self) -> None:
         """Full multigrid from the right-hand side: the problem restricted to every level (Pᵀ on
         the boundary sums — for a membrane, whose sources are all on the boundary, the aggregated
         problem is a coarse discretisation of the same membrane), solved on the coarsest, then on
-        each finer level the coarser solution prolonged (with a sweep) and improved by one cycle.
+        each finer level the coarser solution prolonged and improved by one cycle.
         Measured on clustering masks: RMS error 0.2–0.3/255 after it, as after three cycles from
         zero, for the work of about one and a half."""
         for fine, coarse in zip(self.levels, self.levels[1:]):
-            kernels.restrict_sum(fine.rhs, coarse.rhs)
+            _in_bands(kernels.restrict_sum, 1, fine.inv.shape[0] // 2, fine.rhs, fine.row_ptr, fine.runs, coarse.rhs)
         self._solve_coarsest(self.levels[-1])
         for k in range(len(self.levels) - 2, -1, -1):
-            stencil, coarse = self.levels[k].stencil(), self.levels[k + 1]
-            kernels.correct_and_smooth(*stencil, coarse.values, np.float32(1), True)
-            kernels.smooth_and_restrict(*stencil, coarse.rhs, False)
+            level, coarse = self.levels[k], self.levels[k + 1]
+            _in_bands(kernels.prolong, 1, level.last + 1, level.values, level.row_ptr, level.runs, coarse.values)
+            level.smooth_and_restrict(coarse.rhs, False)
             self.cycle(k + 1)
-            kernels.correct_and_smooth(*stencil, coarse.values, _COARSE_GAIN, False)
+            level.correct_and_smooth(coarse.values, _COARSE_GAIN)
 
     def _solve_coarsest(self, level: _Level) -> None:
         level.values[:] = 0
         if self.factor is not None:
             flat_rhs = level.rhs.reshape(-1, level.rhs.shape[2])
             level.values.reshape(flat_rhs.shape)[self.active] = self.factor.solve(flat_rhs[self.active].astype(np.float64))
+
+
+#: Levels with at least this many rows run each pass in two bands at once (:func:`_at_once`).
+_TWO_BANDS_ROWS = 128
+#: The second thread of the two-band passes (none on a single core). The kernels release the
+#: GIL; plain threads need no numba threading layer, so there is no layer to be missing or to
+#: abort on concurrent calls.
+_WORKER = ThreadPoolExecutor(1, thread_name_prefix="mixmedia-multigrid") if (os.cpu_count() or 1) > 1 else None
+
+
+def _at_once(first, second) -> tuple:
+    """first() here and second() on the worker thread, at the same time; both results."""
+    pending = _WORKER.submit(second)
+    return first(), pending.result()
+
+
+def _in_bands(kernel, first: int, last: int, *args) -> None:
+    """kernel(*args, first, last) for a kernel whose rows first..last−1 are independent: in two
+    halves at once if they are many."""
+    if _WORKER is None or last - first < _TWO_BANDS_ROWS:
+        kernel(*args, first, last)
+    else:
+        middle = (first + last) // 2
+        _at_once(lambda: kernel(*args, first, middle), lambda: kernel(*args, middle, last))
+
+
+class _Scratch:
+    """The levels of the last solve, kept for the next one of the same size.
+
+    Fresh memory is slow: the first write to each page of a new array costs more than a pass
+    over it (measured here: a solve at 1 MP takes 1.7× as long on new arrays). The preview re-fuses
+    images of one size over and over, so the levels are lent out and given back; this keeps one
+    solve's worth (about 50 bytes a pixel) alive until :meth:`clear` or the next solve of
+    another size. Thread-safe: a solve that finds no level of its size makes a new one.
+    """
+
+    def __init__(self) -> None:
+        self._free: dict[tuple[int, int, int], _Level] = {}
+        self._lock = threading.Lock()
+
+    def level(self, h: int, w: int, channels: int) -> _Level:
+        """A level of that size: values zero, the stencil and right-hand side left for the kernels to write."""
+        with self._lock:
+            level = self._free.pop((h, w, channels), None)
+        if level is None:
+            return _Level(h, w, channels)
+        level.values.fill(0)  # the only array read before it is written (and garbage could be NaN)
+        return level
+
+    def give_back(self, levels: list[_Level]) -> None:
+        """Keep these levels (the finished solve's) in place of any others."""
+        with self._lock:
+            self._free = {(*level.size, level.values.shape[2]): level for level in levels}
+
+    def clear(self) -> None:
+        with self._lock:
+            self._free = {}
+
+
+_SCRATCH = _Scratch()
+
+
+def release_scratch() -> None:
+    """Free the work arrays kept from the last multigrid solve (see :class:`_Scratch`)."""
+    _SCRATCH.clear()
 
 
 #: Grids at most this big (on their longer side) are solved directly.
@@ -202,13 +314,7 @@ def membrane_multigrid(outside: np.ndarray, omega: np.ndarray, tolerance: float 
 
     ``outside`` may be H×W or H×W×C: the channels share the hierarchy and, three at a time, every pass.
     """
-
-    def cycles(hierarchy: _Hierarchy) -> None:
-        for _ in range(max_cycles):
-            if not hierarchy.cycle() > tolerance:
-                break
-
-    return _solve_by_channel_groups(outside, omega, cycles)
+    return _solve_by_channel_groups(outside, omega, lambda hierarchy: hierarchy.cycle_until(tolerance, max_cycles))
 
 
 def membrane_nested(outside: np.ndarray, omega: np.ndarray) -> np.ndarray:
@@ -232,7 +338,27 @@ def _solve_by_channel_groups(outside: np.ndarray, omega: np.ndarray, solve) -> n
         chunk = planes[..., first : first + count]
         if count < group:
             chunk = np.concatenate([chunk, np.zeros((h, w, group - count), np.float32)], axis=2)
-        hierarchy.set_boundary(np.ascontiguousarray(chunk, dtype=np.float32))
+        hierarchy.levels[0].values.fill(0)
+        hierarchy.set_boundary(np.ascontiguousarray(chunk, dtype=np.float32), np.zeros_like(chunk, np.float32))
         solve(hierarchy)
         d[..., first : first + count] = hierarchy.levels[0].values[1 : h + 1, 1 : w + 1, :count]
+    _SCRATCH.give_back(hierarchy.levels)
     return d if outside.ndim == 3 else d[..., 0]
+
+
+def fuse_in_place(base: np.ndarray, src: np.ndarray, omega: np.ndarray, corner: tuple[int, int], out: np.ndarray, nested: bool) -> None:
+    """out = src + d on Ω and base elsewhere, d the membrane with boundary values base − src: Ω
+    is the crop of the images (float32 H×W×3, C-contiguous) whose top left corner is ``corner``.
+    The images are read in place — the crops, the difference and d itself, a pass over the image
+    each, are never made.
+
+    ``nested``: one nested iteration (the fast preview) rather than cycles to the default tolerance.
+    """
+    hierarchy = _Hierarchy(omega)
+    hierarchy.set_boundary(base, src, corner)
+    if nested:
+        hierarchy.nested_iteration()
+    else:
+        hierarchy.cycle_until(*membrane_multigrid.__defaults__)
+    _in_bands(kernels.compose, 0, base.shape[0], base, src, hierarchy.omega, *corner, hierarchy.levels[0].values, out)
+    _SCRATCH.give_back(hierarchy.levels)
