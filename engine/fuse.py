@@ -23,7 +23,8 @@ from .errors import MixmediaError
 from .params import Param
 
 #: How a stage is solved: "exact" (multigrid, within 0.5/255 of the direct solve), "fast"
-#: (a preview, RMS error about 1/255, pixels outside the mask untouched), "direct" (SuperLU, the
+#: (a preview: one nested iteration, RMS error at most 1/255 — 0.2–0.3/255 on clustering masks,
+#: max a few levels at narrow necks — pixels outside the mask untouched), "direct" (SuperLU, the
 #: reference: seconds to minutes per megapixel).
 FUSE_METHOD = Param(
     "method",
@@ -32,11 +33,6 @@ FUSE_METHOD = Param(
     "Poisson solver: exact (multigrid), fast (approximate preview) or direct (sparse LU reference, slow)",
     choices=("exact", "fast", "direct"),
 )
-
-#: The fast preview runs this many multigrid cycles: RMS error about 0.2–0.4/255 (max a few levels, at
-#: narrow necks of the mask), against five for the exact mode.
-_FAST_CYCLES = 3
-
 
 def _check(base: np.ndarray, src: np.ndarray, mask: np.ndarray) -> None:
     if base.shape != src.shape or base.ndim != 3:
@@ -49,7 +45,7 @@ def _solver(method: str):
     if method == "exact":
         return poisson.membrane_multigrid
     if method == "fast":
-        return poisson.membrane_nested
+        return poisson.membrane_preview
     if method == "direct":
         return poisson.membrane_direct
     raise MixmediaError(f"fuse: method must be one of {', '.join(FUSE_METHOD.choices)}, got {method!r}")
@@ -80,7 +76,7 @@ def fuse(base: np.ndarray, src: np.ndarray, mask: np.ndarray, method: str = "exa
     crop = mask[rows, cols]
     if method != "direct" and _in_place_ok(base, src):
         out = np.empty(base.shape, np.float32)
-        poisson.fuse_in_place(base, src, crop, (rows.start, cols.start), out, nested=method == "fast")
+        poisson.fuse_in_place(base, src, crop, (rows.start, cols.start), out, preview=method == "fast")
         return out
     out = base.astype(np.float32, copy=True)
     s = src[rows, cols].astype(np.float32)

@@ -169,7 +169,7 @@ class _Hierarchy:
 
     def __init__(self, omega: np.ndarray):
         self.omega = np.ascontiguousarray(omega)
-        finest = _SCRATCH.level(*omega.shape, kernels.CHANNELS)
+        finest = _SCRATCH.level(*omega.shape, kernels.CHANNELS, clear=False)
         _in_bands(kernels.fine_stencil, 0, omega.shape[0], self.omega, finest.inv, finest.east, finest.south)
         finest.find_runs()
         self.levels = [finest]
@@ -184,7 +184,8 @@ class _Hierarchy:
         _in_bands(kernels.boundary_sum, 0, self.omega.shape[0], base, src, self.omega, *corner, self.levels[0].rhs)
 
     def cycle_until(self, tolerance: float, max_cycles: int) -> None:
-        """Cycles until one's largest coarse correction is below ``tolerance``, or ``max_cycles``."""
+        """Cycles from zero until one's largest coarse correction is below ``tolerance``, or ``max_cycles``."""
+        self.levels[0].values.fill(0)
         for _ in range(max_cycles):
             if not self.cycle() > tolerance:
                 break
@@ -210,22 +211,42 @@ class _Hierarchy:
                 level.smooth_and_restrict(coarse.rhs, False)
         return float(largest)
 
-    def nested_iteration(self) -> None:
+    def preview(self) -> None:
+        """The fast mode: one nested iteration, then cycles only while the last correction says
+        the RMS error may still exceed :data:`_PREVIEW_RMS` (small problems with many small
+        pieces, whose coarse levels are crude: about one in fifty such masks)."""
+        correction = self.nested_iteration()
+        ratio = _NESTED_ERROR_RATIO
+        for _ in range(_PREVIEW_MAX_CYCLES):
+            if correction * ratio <= _PREVIEW_RMS:
+                return
+            self.cycle()
+            correction, ratio = self._correction_rms(), _CYCLE_ERROR_RATIO
+
+    def _correction_rms(self) -> float:
+        """The RMS of the last coarse correction of the finest level (0 with a single level)."""
+        if len(self.levels) == 1:
+            return 0.0
+        coarse = self.levels[1]
+        return float(_COARSE_GAIN) * float(np.sqrt(kernels.mean_square(coarse.values, coarse.row_ptr, coarse.runs)))
+
+    def nested_iteration(self) -> float:
         """Full multigrid from the right-hand side: the problem restricted to every level (Pᵀ on
         the boundary sums — for a membrane, whose sources are all on the boundary, the aggregated
         problem is a coarse discretisation of the same membrane), solved on the coarsest, then on
         each finer level the coarser solution prolonged and improved by one cycle.
         Measured on clustering masks: RMS error 0.2–0.3/255 after it, as after three cycles from
-        zero, for the work of about one and a half."""
+        zero, for the work of about one and a half. Returns the RMS of the last correction."""
         for fine, coarse in zip(self.levels, self.levels[1:]):
             _in_bands(kernels.restrict_sum, 1, fine.inv.shape[0] // 2, fine.rhs, fine.row_ptr, fine.runs, coarse.rhs)
         self._solve_coarsest(self.levels[-1])
         for k in range(len(self.levels) - 2, -1, -1):
             level, coarse = self.levels[k], self.levels[k + 1]
-            _in_bands(kernels.prolong, 1, level.last + 1, level.values, level.row_ptr, level.runs, coarse.values)
+            _in_bands(kernels.prolong, 1, level.last + 1, level.inv, level.values, coarse.values)
             level.smooth_and_restrict(coarse.rhs, False)
             self.cycle(k + 1)
             level.correct_and_smooth(coarse.values, _COARSE_GAIN)
+        return self._correction_rms()
 
     def _solve_coarsest(self, level: _Level) -> None:
         level.values[:] = 0
@@ -233,6 +254,14 @@ class _Hierarchy:
             flat_rhs = level.rhs.reshape(-1, level.rhs.shape[2])
             level.values.reshape(flat_rhs.shape)[self.active] = self.factor.solve(flat_rhs[self.active].astype(np.float64))
 
+
+#: The preview's aim: RMS error at most this (0..1 scale; its promise is one level, 1/255).
+_PREVIEW_RMS = 0.75 / 255
+#: RMS error after a nested iteration / after a cycle, at most this times the RMS of its last
+#: coarse correction (measured on 60 random blob masks: up to 0.22 and 0.39–0.51; median 0.17 and 0.31).
+_NESTED_ERROR_RATIO = 0.25
+_CYCLE_ERROR_RATIO = 0.5
+_PREVIEW_MAX_CYCLES = 3
 
 #: Levels with at least this many rows run each pass in two bands at once (:func:`_at_once`).
 _TWO_BANDS_ROWS = 128
@@ -272,13 +301,15 @@ class _Scratch:
         self._free: dict[tuple[int, int, int], _Level] = {}
         self._lock = threading.Lock()
 
-    def level(self, h: int, w: int, channels: int) -> _Level:
-        """A level of that size: values zero, the stencil and right-hand side left for the kernels to write."""
+    def level(self, h: int, w: int, channels: int, clear: bool = True) -> _Level:
+        """A level of that size, its values zero if ``clear`` (else whatever the last solve left);
+        the stencil and right-hand side are left for the kernels to write."""
         with self._lock:
             level = self._free.pop((h, w, channels), None)
         if level is None:
             return _Level(h, w, channels)
-        level.values.fill(0)  # the only array read before it is written (and garbage could be NaN)
+        if clear:  # values are the only array read before they are written (and old ones could be NaN)
+            level.values.fill(0)
         return level
 
     def give_back(self, levels: list[_Level]) -> None:
@@ -317,10 +348,10 @@ def membrane_multigrid(outside: np.ndarray, omega: np.ndarray, tolerance: float 
     return _solve_by_channel_groups(outside, omega, lambda hierarchy: hierarchy.cycle_until(tolerance, max_cycles))
 
 
-def membrane_nested(outside: np.ndarray, omega: np.ndarray) -> np.ndarray:
-    """The membrane by one nested iteration (full multigrid, :meth:`_Hierarchy.nested_iteration`):
-    the fast preview, RMS error a few tenths of a level, for about 1.5 cycles' work."""
-    return _solve_by_channel_groups(outside, omega, _Hierarchy.nested_iteration)
+def membrane_preview(outside: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """The fast preview (:meth:`_Hierarchy.preview`): one nested iteration (full multigrid), RMS
+    error a few tenths of a level, for about 1.5 cycles' work; more cycles where that may not do."""
+    return _solve_by_channel_groups(outside, omega, _Hierarchy.preview)
 
 
 def _solve_by_channel_groups(outside: np.ndarray, omega: np.ndarray, solve) -> np.ndarray:
@@ -338,7 +369,6 @@ def _solve_by_channel_groups(outside: np.ndarray, omega: np.ndarray, solve) -> n
         chunk = planes[..., first : first + count]
         if count < group:
             chunk = np.concatenate([chunk, np.zeros((h, w, group - count), np.float32)], axis=2)
-        hierarchy.levels[0].values.fill(0)
         hierarchy.set_boundary(np.ascontiguousarray(chunk, dtype=np.float32), np.zeros_like(chunk, np.float32))
         solve(hierarchy)
         d[..., first : first + count] = hierarchy.levels[0].values[1 : h + 1, 1 : w + 1, :count]
@@ -346,18 +376,18 @@ def _solve_by_channel_groups(outside: np.ndarray, omega: np.ndarray, solve) -> n
     return d if outside.ndim == 3 else d[..., 0]
 
 
-def fuse_in_place(base: np.ndarray, src: np.ndarray, omega: np.ndarray, corner: tuple[int, int], out: np.ndarray, nested: bool) -> None:
+def fuse_in_place(base: np.ndarray, src: np.ndarray, omega: np.ndarray, corner: tuple[int, int], out: np.ndarray, preview: bool) -> None:
     """out = src + d on Ω and base elsewhere, d the membrane with boundary values base − src: Ω
     is the crop of the images (float32 H×W×3, C-contiguous) whose top left corner is ``corner``.
     The images are read in place — the crops, the difference and d itself, a pass over the image
     each, are never made.
 
-    ``nested``: one nested iteration (the fast preview) rather than cycles to the default tolerance.
+    ``preview``: the fast preview (:meth:`_Hierarchy.preview`) rather than cycles to the default tolerance.
     """
     hierarchy = _Hierarchy(omega)
     hierarchy.set_boundary(base, src, corner)
-    if nested:
-        hierarchy.nested_iteration()
+    if preview:
+        hierarchy.preview()
     else:
         hierarchy.cycle_until(*membrane_multigrid.__defaults__)
     _in_bands(kernels.compose, 0, base.shape[0], base, src, hierarchy.omega, *corner, hierarchy.levels[0].values, out)

@@ -256,10 +256,24 @@ def restrict_sum(rhs, row_ptr, runs, coarse_rhs, first, last):
 
 
 @_compiled
-def prolong(values, row_ptr, runs, coarse_values, first, last):
-    """Rows first..last−1 of values (on the variables) = P·coarse_values: each coarse value on its 2×2 block."""
+def prolong(inv, values, coarse_values, first, last):
+    """Rows first..last−1 of values = P·coarse_values (each coarse value on its 2×2 block) on the
+    variables and 0 on the other cells: every cell of those rows is written."""
     for y in range(first, last):
+        for x in range(1, inv.shape[1] - 1):
+            active = inv[y, x] > 0
+            for c in range(CHANNELS):
+                values[y, x, c] = coarse_values[(y + 1) // 2, (x + 1) // 2, c] if active else 0.0
+
+
+@_compiled
+def mean_square(values, row_ptr, runs):
+    """The mean of values² over the variables and channels (0 if there are none)."""
+    total, count = 0.0, 0
+    for y in range(row_ptr.shape[0] - 1):
         for r in range(row_ptr[y], row_ptr[y + 1]):
             for x in range(runs[r, 0], runs[r, 1]):
                 for c in range(CHANNELS):
-                    values[y, x, c] = coarse_values[(y + 1) // 2, (x + 1) // 2, c]
+                    total += values[y, x, c] * values[y, x, c]
+                count += CHANNELS
+    return total / max(count, 1)

@@ -102,6 +102,94 @@ def test_exact_matches_direct_on_degenerate_masks(name):
         assert np.array_equal(fuse(base, src, mask), base)
 
 
+def _check_fast(base: np.ndarray, src: np.ndarray, mask: np.ndarray) -> None:
+    """The preview: RMS error at most one level against the direct solve, pixels outside Ω bit for bit."""
+    reference = fuse(base, src, mask, method="direct")
+    fast = fuse(base, src, mask, method="fast")
+    assert fast.dtype == np.float32 and np.all(np.isfinite(fast))
+    if mask.any():
+        assert np.sqrt(np.mean((fast - reference)[mask] ** 2)) <= LEVEL
+    assert np.array_equal(fast[~mask], base[~mask])
+
+
+@settings(max_examples=10, deadline=None)
+@given(
+    h=st.integers(30, 90),
+    w=st.integers(30, 90),
+    seed=st.integers(0, 2**16),
+    coverage=st.floats(0.05, 0.95),
+    slivers=st.integers(0, 4),
+)
+def test_fast_is_within_a_level_on_random_masks(h, w, seed, coverage, slivers):
+    base, src = _photo_pair(h, w, seed)
+    _check_fast(base, src, _blob_mask(h, w, seed, coverage, slivers))
+
+
+@pytest.mark.parametrize(
+    "name", ["empty", "full", "row sliver", "column sliver on the frame", "checkerboard", "frame ring", "free piece and hole"]
+)
+def test_fast_is_within_a_level_on_degenerate_masks(name):
+    base, src = _photo_pair(48, 64, seed=len(name))
+    _check_fast(base, src, _degenerate(name))
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_fast_and_exact_on_a_large_mask_solved_in_two_bands(seed):
+    """Big enough (300 rows) for the two-thread passes on the first levels, pieces touching the frame."""
+    base, src = _photo_pair(300, 260, seed)
+    mask = _blob_mask(300, 260, seed, 0.5, 3)
+    mask[:, :3] = True  # a strip along the frame, joined to many pieces
+    assert poisson._Hierarchy(mask).levels[1].schedule is not None
+    _check_fast(base, src, mask)
+    _check_exact(base, src, mask)
+
+
+def test_two_band_passes_equal_the_whole_pass_bit_for_bit():
+    _, src = _photo_pair(300, 280, seed=9)
+    mask = _blob_mask(300, 280, 9, 0.45, 2)
+    hierarchy = poisson._Hierarchy(mask)
+    hierarchy.set_boundary(src, np.zeros_like(src))
+    level, coarse = hierarchy.levels[0], hierarchy.levels[1]
+    assert level.schedule is not None
+    rng = np.random.default_rng(0)
+    start = (rng.random(level.values.shape) * (level.inv > 0)[..., None]).astype(np.float32)
+    coarse.values[:] = rng.random(coarse.values.shape).astype(np.float32)
+    results = []
+    for schedule in (level.schedule, None):
+        level.schedule = schedule
+        level.values[:] = start
+        level.smooth_and_restrict(coarse.rhs, False)
+        largest = level.correct_and_smooth(coarse.values, np.float32(1.4))
+        results.append((level.values.copy(), coarse.rhs.copy(), largest))
+    (values_a, rhs_a, largest_a), (values_b, rhs_b, largest_b) = results
+    assert np.array_equal(values_a, values_b) and np.array_equal(rhs_a, rhs_b) and largest_a == largest_b
+    assert not np.array_equal(values_a, start)
+
+
+def test_reused_work_arrays_give_the_same_result_as_new_ones():
+    """The levels of one solve serve the next of the same size: nothing of the first may leak into the second."""
+    base, src = _photo_pair(150, 200, seed=4)
+    first_mask, second_mask = _blob_mask(150, 200, 4, 0.7, 2), _blob_mask(150, 200, 5, 0.3, 2)
+    poisson.release_scratch()
+    fresh = [fuse(base, src, second_mask, method) for method in ("fast", "exact")]
+    poisson.release_scratch()
+    poisoned = np.full_like(base, np.nan)  # NaN boundary values: NaN work arrays
+    for method in ("fast", "exact"):
+        assert np.isnan(fuse(poisoned, src, first_mask, method)[first_mask]).all()
+    reused = [fuse(base, src, second_mask, method) for method in ("fast", "exact")]
+    for a, b in zip(fresh, reused):
+        assert np.array_equal(a, b)
+
+
+def test_fast_falls_back_for_other_channel_counts_and_dtypes():
+    base, src = _photo_pair(60, 70, seed=8)
+    mask = _blob_mask(60, 70, 8, 0.5, 1)
+    four = lambda image: np.dstack([image, image[..., :1]])  # noqa: E731
+    _check_fast(four(base), four(src), mask)
+    doubled = fuse(base.astype(np.float64), src.astype(np.float64), mask, "fast")
+    assert np.abs(doubled - fuse(base, src, mask, "fast")).max() < 1e-5
+
+
 @pytest.mark.parametrize("channels", [1, 4])
 def test_multigrid_solves_any_number_of_channels(channels):
     """Channels go through the solver three at a time: one and four exercise the padding of a group."""
