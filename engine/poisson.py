@@ -80,6 +80,10 @@ def membrane_direct(outside: np.ndarray, omega: np.ndarray) -> np.ndarray:
 # ------------------------------------------------------------------------------------ multigrid
 
 
+#: Grids at most this big (on their longer side) are solved directly.
+_COARSEST = 32
+
+
 class _Level:
     """One grid of the multigrid: its padded stencil (see :mod:`.poisson_kernels`) and work arrays.
 
@@ -87,10 +91,11 @@ class _Level:
     which nothing writes), so a level can serve the next solve of the same size: see :class:`_Scratch`.
     """
 
-    def __init__(self, h: int, w: int, channels: int):
+    def __init__(self, h: int, w: int, channels: int, couplings: type = np.float32):
         self.size = (h, w)
         shape = kernels.padded_shape(h, w)
-        self.inv, self.east, self.south = (np.zeros(shape, np.float32) for _ in range(3))
+        self.inv = np.zeros(shape, np.float32)
+        self.east, self.south = (np.zeros(shape, couplings) for _ in range(2))
         self.values, self.rhs = (np.zeros(shape + (channels,), np.float32) for _ in range(2))
 
     def coarser(self) -> "_Level":
@@ -167,14 +172,15 @@ class _Hierarchy:
     :meth:`cycle` then improves the solution in ``levels[0].values``.
     """
 
-    def __init__(self, omega: np.ndarray):
+    def __init__(self, omega: np.ndarray, coarsest: int = _COARSEST, single_visits: int = 0):
         self.omega = np.ascontiguousarray(omega)
-        finest = _SCRATCH.level(*omega.shape, kernels.CHANNELS, clear=False)
+        finest = _SCRATCH.level(*omega.shape, kernels.CHANNELS, finest=True)
         _in_bands(kernels.fine_stencil, 0, omega.shape[0], self.omega, finest.inv, finest.east, finest.south)
         finest.find_runs()
         self.levels = [finest]
-        while max(self.levels[-1].size) > _COARSEST:
+        while max(self.levels[-1].size) > coarsest:
             self.levels.append(self.levels[-1].coarser())
+        self.single_visits_from = len(self.levels) - 1 - single_visits
         self.active, matrix = self.levels[-1].matrix()
         self.factor = spla.splu(matrix) if self.active.size else None
 
@@ -203,7 +209,7 @@ class _Hierarchy:
             return 0.0
         coarse = self.levels[k + 1]
         level.smooth_and_restrict(coarse.rhs, k > 0)
-        visits = 1 if k == 0 else 2
+        visits = 1 if k == 0 or k >= self.single_visits_from else 2
         for visit in range(visits):
             self.cycle(k + 1)
             largest = level.correct_and_smooth(coarse.values, _COARSE_GAIN)
@@ -255,6 +261,11 @@ class _Hierarchy:
             level.values.reshape(flat_rhs.shape)[self.active] = self.factor.solve(flat_rhs[self.active].astype(np.float64))
 
 
+#: The preview's hierarchy: a bigger coarsest grid, and V-cycles (one visit) on the two levels
+#: above it: the small levels cost their calls more than their cells, and W there buys little
+#: (measured, realistic stage: 1 MP 40 → 34 ms, RMS 0.32 → 0.41/255; 12 MP RMS 0.19 → 0.28).
+_PREVIEW_COARSEST = 64
+_PREVIEW_SINGLE_VISITS = 2
 #: The preview's aim: RMS error at most this (0..1 scale; its promise is one level, 1/255).
 _PREVIEW_RMS = 0.75 / 255
 #: RMS error after a nested iteration / after a cycle, at most this times the RMS of its last
@@ -301,21 +312,22 @@ class _Scratch:
         self._free: dict[tuple[int, int, int], _Level] = {}
         self._lock = threading.Lock()
 
-    def level(self, h: int, w: int, channels: int, clear: bool = True) -> _Level:
-        """A level of that size, its values zero if ``clear`` (else whatever the last solve left);
-        the stencil and right-hand side are left for the kernels to write."""
+    def level(self, h: int, w: int, channels: int, finest: bool = False) -> _Level:
+        """A level of that size; the stencil and right-hand side are left for the kernels to write.
+        A coarse level's values are zero; the finest level's are whatever the last solve left (the
+        solvers set them first), and its couplings, 0 or 1, are bytes (less memory to stream)."""
         with self._lock:
-            level = self._free.pop((h, w, channels), None)
+            level = self._free.pop((h, w, channels, finest), None)
         if level is None:
-            return _Level(h, w, channels)
-        if clear:  # values are the only array read before they are written (and old ones could be NaN)
+            return _Level(h, w, channels, np.uint8 if finest else np.float32)
+        if not finest:  # values are the only array read before they are written (and old ones could be NaN)
             level.values.fill(0)
         return level
 
     def give_back(self, levels: list[_Level]) -> None:
         """Keep these levels (the finished solve's) in place of any others."""
         with self._lock:
-            self._free = {(*level.size, level.values.shape[2]): level for level in levels}
+            self._free = {(*level.size, level.values.shape[2], k == 0): level for k, level in enumerate(levels)}
 
     def clear(self) -> None:
         with self._lock:
@@ -330,8 +342,6 @@ def release_scratch() -> None:
     _SCRATCH.clear()
 
 
-#: Grids at most this big (on their longer side) are solved directly.
-_COARSEST = 32
 #: Piecewise-constant prolongation undershoots smooth errors (the Galerkin coarse operator is stiffer
 #: than the rediscretised one); over-correcting by this factor is the classic remedy for aggregation
 #: multigrid. Measured on clustering masks: 1.4 converges fastest (error ×0.3 per cycle; 1.2 and
@@ -384,7 +394,7 @@ def fuse_in_place(base: np.ndarray, src: np.ndarray, omega: np.ndarray, corner: 
 
     ``preview``: the fast preview (:meth:`_Hierarchy.preview`) rather than cycles to the default tolerance.
     """
-    hierarchy = _Hierarchy(omega)
+    hierarchy = _Hierarchy(omega, _PREVIEW_COARSEST, _PREVIEW_SINGLE_VISITS) if preview else _Hierarchy(omega)
     hierarchy.set_boundary(base, src, corner)
     if preview:
         hierarchy.preview()

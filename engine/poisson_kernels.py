@@ -142,7 +142,8 @@ def _relax_row(inv, east, south, values, rhs, row_ptr, runs, y, parity, from_zer
     taken as 0 if ``from_zero``)."""
     for r in range(row_ptr[y], row_ptr[y + 1]):
         for x in range(runs[r, 0] + ((runs[r, 0] ^ parity) & 1), runs[r, 1], 2):
-            scale, e, w, s, n = inv[y, x], east[y, x], east[y, x - 1], south[y, x], south[y - 1, x]
+            scale = inv[y, x]
+            e, w, s, n = np.float32(east[y, x]), np.float32(east[y, x - 1]), np.float32(south[y, x]), np.float32(south[y - 1, x])
             for c in range(CHANNELS):
                 total = rhs[y, x, c]
                 if not from_zero:
@@ -158,7 +159,7 @@ def _residual_row(inv, east, south, values, rhs, row_ptr, runs, y, coarse_rhs):
         for x in range(runs[r, 0], runs[r, 1]):
             cx = (x + 1) // 2
             diagonal = 1.0 / inv[y, x]
-            e, w, s, n = east[y, x], east[y, x - 1], south[y, x], south[y - 1, x]
+            e, w, s, n = np.float32(east[y, x]), np.float32(east[y, x - 1]), np.float32(south[y, x]), np.float32(south[y - 1, x])
             for c in range(CHANNELS):
                 coupled = e * values[y, x + 1, c] + w * values[y, x - 1, c] + s * values[y + 1, x, c] + n * values[y - 1, x, c]
                 coarse_rhs[cy, cx, c] += (rhs[y, x, c] + coupled) - diagonal * values[y, x, c]
