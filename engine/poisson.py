@@ -355,23 +355,28 @@ def membrane_multigrid(outside: np.ndarray, omega: np.ndarray, tolerance: float 
 
     ``outside`` may be H×W or H×W×C: the channels share the hierarchy and, three at a time, every pass.
     """
-    return _solve_by_channel_groups(outside, omega, lambda hierarchy: hierarchy.cycle_until(tolerance, max_cycles))
+    if kernels is None:
+        return membrane_direct(outside, omega)
+    return _solve_by_channel_groups(outside, omega, _Hierarchy(omega), lambda hierarchy: hierarchy.cycle_until(tolerance, max_cycles))
 
 
 def membrane_preview(outside: np.ndarray, omega: np.ndarray) -> np.ndarray:
     """The fast preview (:meth:`_Hierarchy.preview`): one nested iteration (full multigrid), RMS
     error a few tenths of a level, for about 1.5 cycles' work; more cycles where that may not do."""
-    return _solve_by_channel_groups(outside, omega, _Hierarchy.preview)
-
-
-def _solve_by_channel_groups(outside: np.ndarray, omega: np.ndarray, solve) -> np.ndarray:
-    """Runs ``solve(hierarchy)`` for each group of three channels of ``outside`` (H×W or H×W×C)
-    on one hierarchy for Ω and collects the finest level's values."""
     if kernels is None:
         return membrane_direct(outside, omega)
+    return _solve_by_channel_groups(outside, omega, _preview_hierarchy(omega), _Hierarchy.preview)
+
+
+def _preview_hierarchy(omega: np.ndarray) -> _Hierarchy:
+    return _Hierarchy(omega, _PREVIEW_COARSEST, _PREVIEW_SINGLE_VISITS)
+
+
+def _solve_by_channel_groups(outside: np.ndarray, omega: np.ndarray, hierarchy: _Hierarchy, solve) -> np.ndarray:
+    """Runs ``solve(hierarchy)`` (the hierarchy of Ω) for each group of three channels of
+    ``outside`` (H×W or H×W×C) and collects the finest level's values."""
     planes = outside if outside.ndim == 3 else outside[..., None]
     h, w, channels = planes.shape
-    hierarchy = _Hierarchy(omega)
     d = np.empty((h, w, channels), np.float32)
     group = kernels.CHANNELS
     for first in range(0, channels, group):
@@ -394,7 +399,7 @@ def fuse_in_place(base: np.ndarray, src: np.ndarray, omega: np.ndarray, corner: 
 
     ``preview``: the fast preview (:meth:`_Hierarchy.preview`) rather than cycles to the default tolerance.
     """
-    hierarchy = _Hierarchy(omega, _PREVIEW_COARSEST, _PREVIEW_SINGLE_VISITS) if preview else _Hierarchy(omega)
+    hierarchy = _preview_hierarchy(omega) if preview else _Hierarchy(omega)
     hierarchy.set_boundary(base, src, corner)
     if preview:
         hierarchy.preview()
