@@ -6,8 +6,10 @@ For each size: one realistic stage (a stylised photo as base, its pencil sketch 
 a thresholded blurred detail map of the photo at 40 % coverage: many pieces, many holes), each
 method timed (median of --runs), its max and RMS error against the reference (SuperLU where it
 is feasible, else the exact mode run to a tight tolerance) and the pixels it changed outside the
-mask. Also times blend() at 1 MP and the solver's first call in a fresh process (numba compiling
-into an empty cache, then loading from it). Prints a markdown table.
+mask. The fast and exact rows reuse the work arrays of the run before (as repeated previews
+do); "fast, new work arrays" allocates them afresh each run. Also times blend() at 1 MP and the
+solver's first call in a fresh process (numba compiling into an empty cache, then loading from
+it). Prints a markdown table.
 """
 
 from __future__ import annotations
@@ -69,6 +71,12 @@ def _seamless_clone(base: np.ndarray, src: np.ndarray, mask: np.ndarray) -> np.n
     return cloned.astype(np.float32) / 255
 
 
+def _without_scratch(run):
+    """A solve that cannot reuse the previous solve's work arrays (the first at a new size)."""
+    poisson.release_scratch()
+    return run()
+
+
 def _timed(run, repeats: int) -> tuple[float, np.ndarray]:
     times, result = [], None
     for _ in range(repeats):
@@ -84,6 +92,7 @@ def bench_size(megapixels: float, runs: int) -> list[str]:
     methods = {
         "exact": (lambda: fuse(base, src, mask, "exact"), runs),
         "fast": (lambda: fuse(base, src, mask, "fast"), runs),
+        "fast, new work arrays": (lambda: _without_scratch(lambda: fuse(base, src, mask, "fast")), runs),
         "cv2.seamlessClone": (lambda: _seamless_clone(base, src, mask), runs),
         "pyamg RS + CG": (lambda: _pyamg(base, src, mask), 1),
     }

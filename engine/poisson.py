@@ -6,9 +6,16 @@ pixel outside Ω), and returns d on the full grid (zero outside Ω). They share 
 the 5-point Laplacian whose neighbours across the image border are left out:
 
 * :func:`membrane_direct` — SuperLU on the masked system, the reference (seconds per megapixel);
-* :func:`membrane_multigrid` — conjugate gradients preconditioned with an aggregation multigrid
-  cycle (red–black Gauss–Seidel on Galerkin 2×2-aggregated 5-point stencils, compiled loops in
-  :mod:`.poisson_kernels`), from zero; exact to a stated tolerance, or a loose one for a preview.
+* :func:`membrane_multigrid` — aggregation multigrid cycles (red–black Gauss–Seidel on Galerkin
+  2×2-aggregated 5-point stencils, compiled loops in :mod:`.poisson_kernels`) from zero, to a
+  stated tolerance;
+* :func:`membrane_preview` — the fast preview: one nested iteration (full multigrid) on the same
+  hierarchy, RMS error a few tenths of a level;
+* :func:`fuse_in_place` — either multigrid reading the two images of a fusion in place and
+  writing the fused image (what :func:`.fuse.fuse` uses for three-channel float32 images).
+
+The big levels run each pass in two row bands on two threads (bit-identical to one thread), and
+the work arrays of a solve are kept for the next one of the same size (:class:`_Scratch`).
 """
 
 from __future__ import annotations
