@@ -13,8 +13,8 @@ from .errors import MixmediaError
 
 _RGB_TO_LMS = np.array([[0.3811, 0.5783, 0.0402], [0.1967, 0.7244, 0.0782], [0.0241, 0.1288, 0.8444]], np.float64)
 _LMS_TO_LAB = np.diag([1 / np.sqrt(3), 1 / np.sqrt(6), 1 / np.sqrt(2)]) @ np.array([[1, 1, 1], [1, 1, -2], [1, -1, 0]])
-#: log10 LMS → lαβ, and lαβ → natural-log LMS (so one cv2.exp undoes it).
-_LOG_LMS_TO_LAB = _LMS_TO_LAB.astype(np.float32)
+#: natural-log LMS → lαβ (of log10 LMS), and back (so one cv2.log / cv2.exp does the logarithm).
+_LN_LMS_TO_LAB = (_LMS_TO_LAB / np.log(10)).astype(np.float32)
 _LAB_TO_LN_LMS = (np.linalg.inv(_LMS_TO_LAB) * np.log(10)).astype(np.float32)
 _RGB_TO_LMS32 = _RGB_TO_LMS.astype(np.float32)
 _LMS_TO_RGB = np.linalg.inv(_RGB_TO_LMS).astype(np.float32)
@@ -23,30 +23,40 @@ _EPS = 1e-4
 
 
 def srgb_to_linear(rgb: np.ndarray) -> np.ndarray:
-    rgb = np.clip(rgb, 0.0, 1.0).astype(np.float32)
-    curve = cv2.pow((rgb + 0.055) / 1.055, 2.4)
-    np.copyto(curve, rgb / 12.92, where=rgb <= 0.04045)
+    curve = np.clip(rgb, 0.0, 1.0).astype(np.float32, copy=False)
+    low = curve <= 0.04045
+    straight = curve[low] / 12.92
+    curve += 0.055
+    curve /= 1.055
+    cv2.pow(curve, 2.4, dst=curve)
+    curve[low] = straight
     return curve
 
 
 def linear_to_srgb(lin: np.ndarray) -> np.ndarray:
-    lin = np.clip(lin, 0.0, 1.0).astype(np.float32)
-    curve = cv2.pow(lin, 1 / 2.4)
-    curve *= 1.055
-    curve -= 0.055
-    np.copyto(curve, lin * 12.92, where=lin <= 0.0031308)
-    return curve
+    """Linear light → sRGB; ``lin`` (float32) is clipped in place and reused as the result."""
+    np.clip(lin, 0.0, 1.0, out=lin)
+    low = lin <= 0.0031308
+    straight = lin[low] * 12.92
+    cv2.pow(lin, 1 / 2.4, dst=lin)
+    lin *= 1.055
+    lin -= 0.055
+    lin[low] = straight
+    return lin
 
 
 def rgb_to_lab(rgb: np.ndarray) -> np.ndarray:
-    """sRGB in [0, 1] → Ruderman lαβ (from linear RGB through log10 LMS)."""
+    """sRGB in [0, 1] → Ruderman lαβ (from linear RGB through log10 LMS), working in place."""
     lms = cv2.transform(srgb_to_linear(rgb), _RGB_TO_LMS32)
-    return cv2.transform(np.log10(np.maximum(lms, _EPS)), _LOG_LMS_TO_LAB)
+    np.maximum(lms, _EPS, out=lms)
+    cv2.log(lms, dst=lms)
+    return cv2.transform(lms, _LN_LMS_TO_LAB, dst=lms)
 
 
 def lab_to_rgb(lab: np.ndarray) -> np.ndarray:
-    lms = cv2.exp(cv2.transform(np.ascontiguousarray(lab, np.float32), _LAB_TO_LN_LMS))
-    return linear_to_srgb(cv2.transform(lms, _LMS_TO_RGB))
+    lms = cv2.transform(np.ascontiguousarray(lab, np.float32), _LAB_TO_LN_LMS)
+    cv2.exp(lms, dst=lms)
+    return linear_to_srgb(cv2.transform(lms, _LMS_TO_RGB, dst=lms))
 
 
 def mix_lab(lab_filtered: np.ndarray, lab_original: np.ndarray, alpha: float) -> np.ndarray:
