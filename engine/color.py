@@ -23,7 +23,7 @@ _EPS = 1e-4
 
 
 def srgb_to_linear(rgb: np.ndarray) -> np.ndarray:
-    curve = np.clip(rgb, 0.0, 1.0).astype(np.float32, copy=False)
+    curve = np.ascontiguousarray(np.clip(rgb, 0.0, 1.0), np.float32)
     low = curve <= 0.04045
     straight = curve[low] / 12.92
     curve += 0.055
@@ -34,7 +34,12 @@ def srgb_to_linear(rgb: np.ndarray) -> np.ndarray:
 
 
 def linear_to_srgb(lin: np.ndarray) -> np.ndarray:
-    """Linear light → sRGB; ``lin`` (float32) is clipped in place and reused as the result."""
+    """Linear light → sRGB, as a new contiguous float32 array."""
+    return _linear_to_srgb_in_place(np.ascontiguousarray(lin, np.float32).copy())
+
+
+def _linear_to_srgb_in_place(lin: np.ndarray) -> np.ndarray:
+    """:func:`linear_to_srgb` reusing ``lin`` (contiguous float32, a temporary of ours) as the result."""
     np.clip(lin, 0.0, 1.0, out=lin)
     low = lin <= 0.0031308
     straight = lin[low] * 12.92
@@ -56,7 +61,7 @@ def rgb_to_lab(rgb: np.ndarray) -> np.ndarray:
 def lab_to_rgb(lab: np.ndarray) -> np.ndarray:
     lms = cv2.transform(np.ascontiguousarray(lab, np.float32), _LAB_TO_LN_LMS)
     cv2.exp(lms, dst=lms)
-    return linear_to_srgb(cv2.transform(lms, _LMS_TO_RGB, dst=lms))
+    return _linear_to_srgb_in_place(cv2.transform(lms, _LMS_TO_RGB, dst=lms))
 
 
 def mix_lab(lab_filtered: np.ndarray, lab_original: np.ndarray, alpha: float) -> np.ndarray:

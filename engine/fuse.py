@@ -14,7 +14,6 @@ from __future__ import annotations
 
 from typing import Sequence
 
-import cv2
 import numpy as np
 import scipy.fft
 

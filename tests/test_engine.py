@@ -119,3 +119,13 @@ def test_fuse_keeps_the_outside_and_follows_the_source_gradients():
     np.testing.assert_array_equal(fused[~mask], base[~mask])
     whole = engine.fuse(base, src, np.ones((30, 40), bool))
     np.testing.assert_allclose(whole - src, np.broadcast_to((base - src).mean(axis=(0, 1)), src.shape), atol=1e-5)
+
+
+def test_colour_conversions_leave_their_input_alone_and_take_views(coffee):
+    from mixmedia.engine.color import linear_to_srgb, srgb_to_linear
+
+    flipped = coffee[::-1]  # a view, as Blender's bottom-up rows give
+    before = flipped.copy()
+    back = linear_to_srgb(srgb_to_linear(flipped))
+    np.testing.assert_array_equal(flipped, before)
+    np.testing.assert_allclose(back, before, atol=1e-5)
