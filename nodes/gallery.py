@@ -32,7 +32,7 @@ COMBOS = (
     ("stylization", "watercolor", "pencil_sketch"),
     ("soft_glow", "pointillize", "pencil"),
     ("paint_daubs", "impressionist", "cartoon"),
-    ("newsprint", "photocopy", NO_FILTER),
+    ("watercolor", "newsprint", "ink_outlines"),
     ("watercolor", "angled_strokes", "pencil"),
 )
 LABEL_HEIGHT = 22
