@@ -116,6 +116,11 @@ class Param:
         return schema
 
 
+def seed_param(help: str) -> Param:
+    """The ``seed`` parameter of anything random: same seed, same pixels."""
+    return Param("seed", "int", 0, help, min=0, max=2**31 - 1)
+
+
 def resolve(params: Sequence[Param], values: Mapping[str, Any], where: str) -> dict[str, Any]:
     """Defaults filled in, every value checked; unknown names are an error listing the valid ones."""
     known = {p.name: p for p in params}

@@ -18,7 +18,7 @@ from ..engine.color import mix_lab, rgb_to_lab
 from ..engine.errors import MixmediaError
 from ..engine.fuse import FUSE_METHOD, fuse_all
 from ..engine.imageio import check_image
-from ..engine.params import Param, scale_lengths
+from ..engine.params import Param, scale_lengths, seed_param
 from .preview import level_palette
 from .registry import NodeType, Socket, declare, register
 from .sockets import DETAIL, IMAGE, LEVELS, MASK, LevelMap
@@ -106,7 +106,7 @@ def detail_map(inputs, params, context):
          inputs=[Socket("detail", DETAIL), Socket("faces", LEVELS, "face levels from a Face Mask node: never split by detail", required=False)],
          outputs=[Socket("levels", LEVELS)],
          params=[Param("count", "int", 3, "number of detail levels", min=1, max=8),
-                 Param("seed", "int", 0, "seed of the subsample the mixture is fitted on", min=0, max=2**31 - 1)])
+                 seed_param("seed of the subsample the mixture is fitted on")])
 def cluster(inputs, params, context):
     n = params["count"]
     faces: LevelMap | None = inputs.get("faces")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ..params import Param
+from ..params import Param, seed_param
 from .common import gaussian, luma
 from .registry import register
 
@@ -64,7 +64,7 @@ def diagonal_mean(image: np.ndarray, length: float, rising: bool) -> np.ndarray:
         Param("length", "float", 15.0, "stroke length", min=1.0, max=400.0, length=True),
         Param("balance", "float", 50.0, "0: all strokes fall (−45°), 100: all rise (+45°)", min=0.0, max=100.0),
         Param("sharpness", "float", 3.0, "crispness of the strokes", min=0.0, max=10.0),
-        Param("seed", "int", 0, "random seed for the bristle streaks", min=0, max=2**31 - 1),
+        seed_param("random seed for the bristle streaks"),
     ],
 )
 def angled_strokes(rgb: np.ndarray, *, length: float, balance: float, sharpness: float, seed: int) -> np.ndarray:

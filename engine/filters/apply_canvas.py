@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..params import Param
+from ..params import Param, seed_param
 from .registry import register
 
 #: Unit light directions (x right, y down) of the four choices.
@@ -52,7 +52,7 @@ def canvas_height(shape: tuple[int, int], thread: float, seed: int) -> np.ndarra
         Param("thread", "float", 7.0, "width of one canvas thread", min=1.0, max=100.0, length=True),
         Param("depth", "float", 4.0, "strength of the relief", min=0.0, max=50.0),
         Param("light", "choice", "top-right", "where the light comes from", choices=tuple(LIGHTS)),
-        Param("seed", "int", 0, "random seed for the thread thicknesses", min=0, max=2**31 - 1),
+        seed_param("random seed for the thread thicknesses"),
     ],
 )
 def apply_canvas(rgb: np.ndarray, *, thread: float, depth: float, light: str, seed: int) -> np.ndarray:

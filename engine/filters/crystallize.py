@@ -10,7 +10,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ..params import Param
+from ..params import Param, seed_param
 from .common import planes
 from .registry import register
 
@@ -21,7 +21,7 @@ from .registry import register
     help="Flat polygonal cells of the photo's mean colour, like crystals or a stained-glass mosaic.",
     params=[
         Param("cell", "float", 16.0, "cell size", min=2.0, max=256.0, length=True),
-        Param("seed", "int", 0, "random seed of the cell layout", min=0, max=2**31 - 1),
+        seed_param("random seed of the cell layout"),
     ],
 )
 def crystallize(rgb: np.ndarray, *, cell: float, seed: int) -> np.ndarray:

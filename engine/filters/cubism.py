@@ -13,7 +13,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ..params import Param
+from ..params import Param, seed_param
 from .common import gaussian, planes
 from .registry import register
 
@@ -76,7 +76,7 @@ def top_tiles(shape: tuple[int, int], ys: np.ndarray, xs: np.ndarray, angles: np
     params=[
         Param("tile", "float", 10.0, "spacing of the tiles", min=2.0, max=256.0, length=True),
         Param("saturation", "float", 2.5, "tile side as a multiple of the spacing", min=1.0, max=10.0),
-        Param("seed", "int", 0, "random seed of the tile layout, angles and order", min=0, max=2**31 - 1),
+        seed_param("random seed of the tile layout, angles and order"),
     ],
 )
 def cubism(rgb: np.ndarray, *, tile: float, saturation: float, seed: int) -> np.ndarray:

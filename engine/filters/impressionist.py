@@ -14,7 +14,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ..params import Param
+from ..params import Param, seed_param
 from .common import edge_tangent, gaussian, luma, shrink, streaks
 from .registry import register
 
@@ -30,7 +30,7 @@ ORIENTATIONS = 8
         Param("brush_width", "float", 8.0, "width of a stroke", min=1.0, max=200.0, length=True),
         Param("density", "float", 2.0, "how many strokes cover each point on average", min=0.5, max=8.0),
         Param("relief", "float", 0.12, "strength of the paint relief", min=0.0, max=1.0),
-        Param("seed", "int", 0, "random seed of the stroke layout and order", min=0, max=2**31 - 1),
+        seed_param("random seed of the stroke layout and order"),
     ],
 )
 def impressionist(rgb, *, brush_length, brush_width, density, relief, seed):

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..params import Param
+from ..params import Param, seed_param
 from .common import dog_ink, line_blur, luma, planes, value_noise
 from .registry import register
 
@@ -28,7 +28,7 @@ INK = np.array([0.06, 0.05, 0.08], dtype=np.float32)
         Param("line_width", "float", 1.2, "scale of the contour lines", min=0.5, max=16.0, length=True),
         Param("dark", "float", 0.4, "how much the shadows are deepened", min=0.0, max=1.0),
         Param("light", "float", 0.2, "how much the lights are lifted", min=0.0, max=1.0),
-        Param("seed", "int", 0, "random seed of the pen strokes", min=0, max=2**31 - 1),
+        seed_param("random seed of the pen strokes"),
     ],
 )
 def ink_outlines(rgb, *, stroke_length, line_width, dark, light, seed):

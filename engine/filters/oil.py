@@ -13,7 +13,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ..params import Param
+from ..params import Param, seed_param
 from .common import edge_tangent, luma, planes, shrink, streaks
 from .registry import register
 
@@ -27,7 +27,7 @@ from .registry import register
         Param("exponent", "int", 8, "how strongly the commonest colour wins (higher = flatter dabs)", min=1, max=20),
         Param("levels", "int", 24, "number of luminance bins", min=4, max=128),
         Param("relief", "float", 0.12, "strength of the bristle texture", min=0.0, max=1.0),
-        Param("seed", "int", 0, "random seed of the bristle texture", min=0, max=2**31 - 1),
+        seed_param("random seed of the bristle texture"),
     ],
 )
 def oil_paint(rgb: np.ndarray, *, radius: float, exponent: int, levels: int, relief: float, seed: int) -> np.ndarray:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..params import Param
+from ..params import Param, seed_param
 from .common import dog_ink, gaussian, luma, row_strips, smooth_at_scale, value_noise
 from .registry import register
 
@@ -33,7 +33,7 @@ LAYER_TURNS = (0.0, -90.0, -45.0, 45.0)
         Param("outline", "float", 0.8, "strength of the pencilled contours", min=0.0, max=1.0),
         Param("outline_width", "float", 1.5, "scale of the contours", min=0.5, max=16.0, length=True),
         Param("saturation", "float", 1.3, "colour saturation of the pencils", min=0.0, max=3.0),
-        Param("seed", "int", 0, "random seed of the stroke wobble, pressure and paper tooth", min=0, max=2**31 - 1),
+        seed_param("random seed of the stroke wobble, pressure and paper tooth"),
     ],
 )
 def pencil(rgb, *, period, angle, layers, outline, outline_width, saturation, seed):

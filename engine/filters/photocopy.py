@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..params import Param
+from ..params import Param, seed_param
 from .common import black_ramp, gaussian, luma, relative_darkening, value_noise
 from .registry import register
 
@@ -25,7 +25,7 @@ from .registry import register
         Param("sharpness", "float", 0.5, "how fine the printed lines are", min=0.0, max=1.0),
         Param("black", "float", 0.2, "fraction of the darkened pixels that print full black", min=0.01, max=1.0),
         Param("fill", "float", 0.18, "luminance below which shadows print solid black", min=0.0, max=1.0),
-        Param("seed", "int", 0, "random seed of the toner roughness", min=0, max=2**31 - 1),
+        seed_param("random seed of the toner roughness"),
     ],
 )
 def photocopy(rgb: np.ndarray, *, mask_radius: float, sharpness: float, black: float, fill: float, seed: int) -> np.ndarray:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ..params import Param
+from ..params import Param, seed_param
 from .common import planes
 from .impressionist import stroke_centres
 from .registry import register
@@ -25,7 +25,7 @@ from .registry import register
         Param("cell", "float", 12.0, "spacing of the dots", min=2.0, max=256.0, length=True),
         Param("dot_size", "float", 0.45, "dot radius as a fraction of the spacing", min=0.1, max=1.0),
         Param("background", "float", 1.0, "grey level of the ground between the dots", min=0.0, max=1.0),
-        Param("seed", "int", 0, "random seed of the dot layout", min=0, max=2**31 - 1),
+        seed_param("random seed of the dot layout"),
     ],
 )
 def pointillize(rgb: np.ndarray, *, cell: float, dot_size: float, background: float, seed: int) -> np.ndarray:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ..params import Param
+from ..params import Param, seed_param
 from .common import edge_preserving, gaussian, luma, value_noise
 from .registry import register
 
@@ -30,7 +30,7 @@ from .registry import register
         Param("turbulence", "float", 0.35, "uneven pigment flow inside a wash", min=0.0, max=2.0),
         Param("edge_darkening", "float", 2.0, "pigment pooled along the edges of washes", min=0.0, max=4.0),
         Param("transparency", "float", 0.2, "how much the white paper lightens the washes", min=0.0, max=0.8),
-        Param("seed", "int", 0, "random seed of the paper and flow textures", min=0, max=2**31 - 1),
+        seed_param("random seed of the paper and flow textures"),
     ],
 )
 def watercolor(rgb, *, wash, merge, granulation, grain, turbulence, edge_darkening, transparency, seed):
