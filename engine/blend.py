@@ -15,16 +15,16 @@ membrane correction d = fused − src inside Ω, which is largest at the seam an
 That weight is the second mask of the paper: Ω's complement with a linear outer gradient of width
 ``width`` reaching into Ω. One width for the whole seam, or a per-pixel width map (for one width
 per boundary / level: ``np.asarray(widths, np.float32)[levels]``). It costs one distance transform
-and a few passes over the image.
+(which a slider moving over one mask computes once) and one compiled pass over the image.
 """
 
 from __future__ import annotations
 
-import math
-
 import cv2
 import numpy as np
 
+from . import pixel_kernels as kernels
+from .compiled import in_bands
 from .errors import MixmediaError
 from .params import Param
 
@@ -53,38 +53,29 @@ def seam_distance(mask: np.ndarray) -> np.ndarray:
 
 
 def blend(
-    base: np.ndarray, src: np.ndarray, fused: np.ndarray, mask: np.ndarray, width: float | np.ndarray
+    base: np.ndarray, src: np.ndarray, fused: np.ndarray, mask: np.ndarray, width: float | np.ndarray,
+    distance: np.ndarray | None = None,
 ) -> np.ndarray:
     """Mix the hard composite and the fused stage with a ramp of ``width`` px from the seam (see module doc).
 
     Parameters
     ----------
-    base, src, fused : float32 H×W×C — the stage's inputs and :func:`fuse`'s output for them
+    base, src, fused : float32 H×W×3 — the stage's inputs and :func:`fuse`'s output for them
     mask : bool H×W, the stage's Ω
     width : px of this image (scalar ≥ 0, ``math.inf``, or an H×W map of them)
+    distance : ``seam_distance(mask)``, if already at hand (a slider moving over one mask)
 
     Returns
     -------
-    float32 H×W×C: ``base`` outside ``mask``; ``src`` at weight 0, ``fused`` at weight 1.
+    float32 H×W×3: ``base`` outside ``mask``; ``src`` at weight 0, ``fused`` at weight 1.
     """
-    if not (base.shape == src.shape == fused.shape) or mask.shape != base.shape[:2] or mask.dtype != bool:
-        raise MixmediaError(f"blend: base, source, fused and mask sizes differ: {base.shape}, {src.shape}, {fused.shape}, {mask.shape}")
+    if not (base.shape == src.shape == fused.shape) or mask.shape != base.shape[:2] or mask.dtype != bool or base.shape[2:] != (3,):
+        raise MixmediaError(f"blend: base, source and fused must be H×W×3 and the mask bool H×W: {base.shape}, {src.shape}, {fused.shape}, {mask.shape}")
     width = np.asarray(width, np.float32)
     if width.shape not in ((), mask.shape) or not (width >= 0).all():
         raise MixmediaError(f"blend: width must be ≥ 0, one number or one per pixel {mask.shape}")
-    out = base.astype(np.float32, copy=True)
-    if width.ndim == 0 and math.isinf(width):
-        inside = fused.astype(np.float32)
-    else:
-        inside = cv2.add(src, cv2.multiply(cv2.merge([_ramp(mask, width)] * base.shape[2]), cv2.subtract(fused, src)))
-    cv2.copyTo(inside, mask.view(np.uint8), out)
+    distance = seam_distance(mask) if distance is None else distance
+    images = (np.asarray(image, np.float32) for image in (base, src, fused))
+    out = np.empty(base.shape, np.float32)
+    in_bands(kernels.ramp_blend, 0, mask.shape[0], *images, distance, np.broadcast_to(width, mask.shape), out)
     return out
-
-
-def _ramp(mask: np.ndarray, width: np.ndarray) -> np.ndarray:
-    """clip(1 − dist / width, 0, 1) inside ``mask``; an infinite width is weight 1 even where dist is infinite."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = seam_distance(mask) * np.float32(1) / width
-    if np.isinf(width).any():
-        ratio = np.nan_to_num(ratio, nan=0.0, posinf=np.inf)
-    return cv2.min(cv2.max(1 - ratio.astype(np.float32), 0), 1)

@@ -1,7 +1,8 @@
 """Stage 7, the colour control in Ruderman's lαβ space (Brooks, Sec. 3.4; Reinhard et al. 2001).
 
 The work splits in two so a colour slider is interactive: :func:`rgb_to_lab` converts each image
-once; :func:`mix_lab` is then a handful of OpenCV passes per α.
+once; :func:`mix_lab` is then one compiled pass, an exponential and another compiled pass per α
+(:mod:`.pixel_kernels`: sRGB curves interpolated in tables, within 2e-5 of the formulas).
 """
 
 from __future__ import annotations
@@ -9,6 +10,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from . import pixel_kernels as kernels
+from .compiled import in_bands
 from .errors import MixmediaError
 
 _RGB_TO_LMS = np.array([[0.3811, 0.5783, 0.0402], [0.1967, 0.7244, 0.0782], [0.0241, 0.1288, 0.8444]], np.float64)
@@ -19,58 +22,67 @@ _LAB_TO_LN_LMS = (np.linalg.inv(_LMS_TO_LAB) * np.log(10)).astype(np.float32)
 _RGB_TO_LMS32 = _RGB_TO_LMS.astype(np.float32)
 _LMS_TO_RGB = np.linalg.inv(_RGB_TO_LMS).astype(np.float32)
 #: Floor on LMS before the logarithm, so black stays finite.
-_EPS = 1e-4
+_EPS = np.float32(1e-4)
 
 
 def srgb_to_linear(rgb: np.ndarray) -> np.ndarray:
-    curve = np.ascontiguousarray(np.clip(rgb, 0.0, 1.0), np.float32)
-    low = curve <= 0.04045
-    straight = curve[low] / 12.92
-    curve += 0.055
-    curve /= 1.055
-    cv2.pow(curve, 2.4, dst=curve)
-    curve[low] = straight
-    return curve
+    """sRGB → linear light (IEC 61966-2-1), clipped to [0, 1], as a new float32 array."""
+    curve = np.clip(rgb, 0.0, 1.0).astype(np.float32)
+    return np.where(curve <= 0.04045, curve / 12.92, ((curve + 0.055) / 1.055) ** 2.4).astype(np.float32)
 
 
 def linear_to_srgb(lin: np.ndarray) -> np.ndarray:
-    """Linear light → sRGB, as a new contiguous float32 array."""
-    return _linear_to_srgb_in_place(np.ascontiguousarray(lin, np.float32).copy())
+    """Linear light → sRGB, clipped to [0, 1], as a new float32 array."""
+    curve = np.clip(lin, 0.0, 1.0).astype(np.float32)
+    return np.where(curve <= 0.0031308, curve * 12.92, 1.055 * curve ** (1 / 2.4) - 0.055).astype(np.float32)
 
 
-def _linear_to_srgb_in_place(lin: np.ndarray) -> np.ndarray:
-    """:func:`linear_to_srgb` reusing ``lin`` (contiguous float32, a temporary of ours) as the result."""
-    np.clip(lin, 0.0, 1.0, out=lin)
-    low = lin <= 0.0031308
-    straight = lin[low] * 12.92
-    cv2.pow(lin, 1 / 2.4, dst=lin)
-    lin *= 1.055
-    lin -= 0.055
-    lin[low] = straight
-    return lin
+def _table(curve, steps: int = 4096) -> np.ndarray:
+    """The 2 × (steps + 1) table of ``curve`` over [0, 1] that :mod:`.pixel_kernels` interpolates."""
+    values = curve(np.linspace(0.0, 1.0, steps + 1)).astype(np.float64)
+    return np.stack([values, np.append(np.diff(values), 0.0)]).astype(np.float32)
+
+
+_SRGB_TO_LINEAR = _table(srgb_to_linear)
+_LINEAR_TO_SRGB = _table(linear_to_srgb)
+
+
+def _pixels(image: np.ndarray, what: str) -> np.ndarray:
+    """``image`` as the kernels read it: H×W×3 float32 (a view of it where it already is)."""
+    if image.ndim != 3 or image.shape[2] != 3:
+        raise MixmediaError(f"colour: {what} must be H×W×3, got {image.shape}")
+    return np.asarray(image, np.float32)
 
 
 def rgb_to_lab(rgb: np.ndarray) -> np.ndarray:
-    """sRGB in [0, 1] → Ruderman lαβ (from linear RGB through log10 LMS), working in place."""
-    lms = cv2.transform(srgb_to_linear(rgb), _RGB_TO_LMS32)
-    np.maximum(lms, _EPS, out=lms)
+    """sRGB in [0, 1] → Ruderman lαβ (from linear RGB through log10 LMS), as a new array."""
+    rgb = _pixels(rgb, "the image")
+    lms = np.empty(rgb.shape, np.float32)
+    in_bands(kernels.srgb_to_lms, 0, rgb.shape[0], rgb, _SRGB_TO_LINEAR, _RGB_TO_LMS32, _EPS, lms)
     cv2.log(lms, dst=lms)
-    return cv2.transform(lms, _LN_LMS_TO_LAB, dst=lms)
+    return cv2.transform(lms, _LN_LMS_TO_LAB)
+
+
+def _log_lms_to_rgb(lms: np.ndarray) -> np.ndarray:
+    """Natural-log LMS (a temporary of ours, overwritten) → sRGB in [0, 1]."""
+    cv2.exp(lms, dst=lms)
+    in_bands(kernels.lms_to_srgb, 0, lms.shape[0], lms, _LMS_TO_RGB, _LINEAR_TO_SRGB, lms)
+    return lms
 
 
 def lab_to_rgb(lab: np.ndarray) -> np.ndarray:
-    lms = cv2.transform(np.ascontiguousarray(lab, np.float32), _LAB_TO_LN_LMS)
-    cv2.exp(lms, dst=lms)
-    return _linear_to_srgb_in_place(cv2.transform(lms, _LMS_TO_RGB, dst=lms))
+    """lαβ → sRGB in [0, 1] (out-of-gamut colours clipped), as a new array."""
+    return _log_lms_to_rgb(cv2.transform(_pixels(lab, "the lαβ image"), _LAB_TO_LN_LMS))
 
 
 def mix_lab(lab_filtered: np.ndarray, lab_original: np.ndarray, alpha: float) -> np.ndarray:
     """The colour mix of two images already in lαβ (see :func:`color_mix`), back in sRGB."""
     if not 0.0 <= alpha <= 1.0:
         raise MixmediaError(f"colour mix: alpha must be in [0, 1], got {alpha}")
-    mixed = cv2.addWeighted(lab_filtered, alpha, lab_original, 1.0 - alpha, 0.0)
-    mixed[..., 0] = lab_filtered[..., 0]
-    return lab_to_rgb(mixed)
+    lab_filtered, lab_original = _pixels(lab_filtered, "the filtered lαβ image"), _pixels(lab_original, "the original lαβ image")
+    lms = np.empty(lab_filtered.shape, np.float32)
+    in_bands(kernels.mix_to_log_lms, 0, lms.shape[0], lab_filtered, lab_original, np.float32(alpha), _LAB_TO_LN_LMS, lms)
+    return _log_lms_to_rgb(lms)
 
 
 def color_mix(filtered: np.ndarray, original: np.ndarray, alpha: float = 0.5) -> np.ndarray:

@@ -86,7 +86,7 @@ def fuse(base: np.ndarray, src: np.ndarray, mask: np.ndarray, method: str = "exa
 
 def _in_place_ok(base: np.ndarray, src: np.ndarray) -> bool:
     """The compiled multigrid reads three-channel C-contiguous float32 images in place."""
-    return poisson.kernels is not None and all(
+    return all(
         image.dtype == np.float32 and image.shape[2] == 3 and image.flags.c_contiguous for image in (base, src)
     )
 

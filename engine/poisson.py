@@ -20,19 +20,15 @@ the work arrays of a solve are kept for the next one of the same size (:class:`_
 
 from __future__ import annotations
 
-import os
 import threading
-from concurrent.futures import ThreadPoolExecutor
 
 import cv2
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-try:
-    from . import poisson_kernels as kernels
-except ImportError:  # no numba (e.g. an extension built without its wheel): the multigrid falls back to SuperLU
-    kernels = None
+from . import poisson_kernels as kernels
+from .compiled import TWO_BANDS_ROWS, at_once, in_bands, two_threads
 
 _CROSS = np.array([[0, 1, 0], [1, 0, 1], [0, 1, 0]], np.float32)
 
@@ -109,7 +105,7 @@ class _Level:
         h, w = self.size
         coarse = _SCRATCH.level((h + 1) // 2, (w + 1) // 2, self.values.shape[2])
         stencils = (self.inv, self.east, self.south, coarse.inv, coarse.east, coarse.south)
-        _in_bands(kernels.coarsen, 1, self.inv.shape[0] // 2, *stencils)
+        in_bands(kernels.coarsen, 1, self.inv.shape[0] // 2, *stencils)
         coarse.find_runs()
         return coarse
 
@@ -119,13 +115,13 @@ class _Level:
         of about equal work for two threads."""
         rows = self.inv.shape[0]
         counts = np.zeros(rows, np.int64)
-        _in_bands(kernels.count_runs, 0, rows, self.inv, counts)
+        in_bands(kernels.count_runs, 0, rows, self.inv, counts)
         self.row_ptr = np.concatenate([[0], np.cumsum(counts)])
         self.runs = np.empty((self.row_ptr[-1], 2), np.int64)
-        _in_bands(kernels.find_runs, 0, rows, self.inv, self.row_ptr, self.runs)
+        in_bands(kernels.find_runs, 0, rows, self.inv, self.row_ptr, self.runs)
         self.last = rows - 2
         self.schedule = None
-        if self.last >= _TWO_BANDS_ROWS and _WORKER is not None:
+        if self.last >= TWO_BANDS_ROWS and two_threads():
             work_before_row = np.concatenate([[0], np.cumsum(self.runs[:, 1] - self.runs[:, 0])])[self.row_ptr]
             half = int(np.searchsorted(work_before_row, work_before_row[-1] / 2))
             self.schedule = kernels.band_schedule(self.last, min(max(half // 2 * 2, 4), self.last - 4))
@@ -138,7 +134,7 @@ class _Level:
             return
         before, upper, lower, after = self.schedule[0]
         run(before)
-        _at_once(lambda: run(upper), lambda: run(lower))
+        at_once(lambda: run(upper), lambda: run(lower))
         run(after)
 
     def correct_and_smooth(self, coarse_values: np.ndarray, gain: np.float32) -> float:
@@ -148,7 +144,7 @@ class _Level:
             return run(kernels.whole_pass(self.last))
         before, upper, lower, _ = self.schedule[1]
         first = run(before)
-        return max(first, *_at_once(lambda: run(upper), lambda: run(lower)))
+        return max(first, *at_once(lambda: run(upper), lambda: run(lower)))
 
     def stencil(self) -> tuple[np.ndarray, ...]:
         """The arguments every sweep kernel starts with."""
@@ -182,7 +178,7 @@ class _Hierarchy:
     def __init__(self, omega: np.ndarray, coarsest: int = _COARSEST, single_visits: int = 0):
         self.omega = np.ascontiguousarray(omega)
         finest = _SCRATCH.level(*omega.shape, kernels.CHANNELS, finest=True)
-        _in_bands(kernels.fine_stencil, 0, omega.shape[0], self.omega, finest.inv, finest.east, finest.south)
+        in_bands(kernels.fine_stencil, 0, omega.shape[0], self.omega, finest.inv, finest.east, finest.south)
         finest.find_runs()
         self.levels = [finest]
         while max(self.levels[-1].size) > coarsest:
@@ -194,7 +190,7 @@ class _Hierarchy:
     def set_boundary(self, base: np.ndarray, src: np.ndarray, corner: tuple[int, int] = (0, 0)) -> None:
         """The right-hand side from the boundary values base − src (h×w×3 images, or bigger ones
         of which Ω is the crop at ``corner``)."""
-        _in_bands(kernels.boundary_sum, 0, self.omega.shape[0], base, src, self.omega, *corner, self.levels[0].rhs)
+        in_bands(kernels.boundary_sum, 0, self.omega.shape[0], base, src, self.omega, *corner, self.levels[0].rhs)
 
     def cycle_until(self, tolerance: float, max_cycles: int) -> None:
         """Cycles from zero until one's largest coarse correction is below ``tolerance``, or ``max_cycles``."""
@@ -251,11 +247,11 @@ class _Hierarchy:
         Measured on clustering masks: RMS error 0.2–0.3/255 after it, as after three cycles from
         zero, for the work of about one and a half. Returns the RMS of the last correction."""
         for fine, coarse in zip(self.levels, self.levels[1:]):
-            _in_bands(kernels.restrict_sum, 1, fine.inv.shape[0] // 2, fine.rhs, fine.row_ptr, fine.runs, coarse.rhs)
+            in_bands(kernels.restrict_sum, 1, fine.inv.shape[0] // 2, fine.rhs, fine.row_ptr, fine.runs, coarse.rhs)
         self._solve_coarsest(self.levels[-1])
         for k in range(len(self.levels) - 2, -1, -1):
             level, coarse = self.levels[k], self.levels[k + 1]
-            _in_bands(kernels.prolong, 1, level.last + 1, level.inv, level.values, coarse.values)
+            in_bands(kernels.prolong, 1, level.last + 1, level.inv, level.values, coarse.values)
             level.smooth_and_restrict(coarse.rhs, False)
             self.cycle(k + 1)
             level.correct_and_smooth(coarse.values, _COARSE_GAIN)
@@ -280,30 +276,6 @@ _PREVIEW_RMS = 0.75 / 255
 _NESTED_ERROR_RATIO = 0.25
 _CYCLE_ERROR_RATIO = 0.5
 _PREVIEW_MAX_CYCLES = 3
-
-#: Levels with at least this many rows run each pass in two bands at once (:func:`_at_once`).
-_TWO_BANDS_ROWS = 128
-#: The second thread of the two-band passes (none on a single core). The kernels release the
-#: GIL; plain threads need no numba threading layer, so there is no layer to be missing or to
-#: abort on concurrent calls.
-_WORKER = ThreadPoolExecutor(1, thread_name_prefix="mixmedia-multigrid") if (os.cpu_count() or 1) > 1 else None
-
-
-def _at_once(first, second) -> tuple:
-    """first() here and second() on the worker thread, at the same time; both results."""
-    pending = _WORKER.submit(second)
-    return first(), pending.result()
-
-
-def _in_bands(kernel, first: int, last: int, *args) -> None:
-    """kernel(*args, first, last) for a kernel whose rows first..last−1 are independent: in two
-    halves at once if they are many."""
-    if _WORKER is None or last - first < _TWO_BANDS_ROWS:
-        kernel(*args, first, last)
-    else:
-        middle = (first + last) // 2
-        _at_once(lambda: kernel(*args, first, middle), lambda: kernel(*args, middle, last))
-
 
 class _Scratch:
     """The levels of the last solve, kept for the next one of the same size.
@@ -362,16 +334,12 @@ def membrane_multigrid(outside: np.ndarray, omega: np.ndarray, tolerance: float 
 
     ``outside`` may be H×W or H×W×C: the channels share the hierarchy and, three at a time, every pass.
     """
-    if kernels is None:
-        return membrane_direct(outside, omega)
     return _solve_by_channel_groups(outside, omega, _Hierarchy(omega), lambda hierarchy: hierarchy.cycle_until(tolerance, max_cycles))
 
 
 def membrane_preview(outside: np.ndarray, omega: np.ndarray) -> np.ndarray:
     """The fast preview (:meth:`_Hierarchy.preview`): one nested iteration (full multigrid), RMS
     error a few tenths of a level, for about 1.5 cycles' work; more cycles where that may not do."""
-    if kernels is None:
-        return membrane_direct(outside, omega)
     return _solve_by_channel_groups(outside, omega, _preview_hierarchy(omega), _Hierarchy.preview)
 
 
@@ -412,5 +380,5 @@ def fuse_in_place(base: np.ndarray, src: np.ndarray, omega: np.ndarray, corner: 
         hierarchy.preview()
     else:
         hierarchy.cycle_until(*membrane_multigrid.__defaults__)
-    _in_bands(kernels.compose, 0, base.shape[0], base, src, hierarchy.omega, *corner, hierarchy.levels[0].values, out)
+    in_bands(kernels.compose, 0, base.shape[0], base, src, hierarchy.omega, *corner, hierarchy.levels[0].values, out)
     _SCRATCH.give_back(hierarchy.levels)

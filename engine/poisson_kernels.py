@@ -12,20 +12,9 @@ Sums over the image are accumulated in float64.
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
-from numba import njit
 
-
-def _compiled(function):
-    """``njit`` with an on-disk cache; without one (no writable cache folder) it compiles on every start."""
-    try:
-        return njit(cache=True, nogil=True, fastmath=False)(function)
-    except RuntimeError as error:  # numba: "cannot cache function …: no locator available"
-        warnings.warn(f"mixmedia: numba cannot cache {function.__name__} ({error}); compiling each session")
-        return njit(cache=False, nogil=True, fastmath=False)(function)
-
+from .compiled import compiled
 
 #: Channels per value array (callers pad the channel axis to a multiple of this).
 CHANNELS = 3
@@ -36,7 +25,7 @@ def padded_shape(h: int, w: int) -> tuple[int, int]:
     return 2 * ((h + 1) // 2) + 2, 2 * ((w + 1) // 2) + 2
 
 
-@_compiled
+@compiled
 def fine_stencil(omega, inv, east, south, first, last):
     """Rows first..last−1 of the full-resolution stencil of the masked −Δ (Neumann at the frame)
     into padded arrays (every cell of those rows is written; the outer ring must be zero): the
@@ -50,7 +39,7 @@ def fine_stencil(omega, inv, east, south, first, last):
             south[y + 1, x + 1] = inside and y + 1 < h and omega[y + 1, x]
 
 
-@_compiled
+@compiled
 def boundary_sum(base, src, omega, y0, x0, rhs, first, last):
     """Rows first..last−1 of rhs (padded; every cell of those rows is written) = for each pixel of
     Ω the sum of base − src over its in-frame neighbours that are not in Ω, 0 elsewhere: the
@@ -68,7 +57,7 @@ def boundary_sum(base, src, omega, y0, x0, rhs, first, last):
                 rhs[y + 1, x + 1, c] = total
 
 
-@_compiled
+@compiled
 def compose(base, src, omega, y0, x0, values, out, first, last):
     """Rows first..last−1 of the fused image: out = src + values (padded) on the pixels of Ω (the
     crop of the images at (y0, x0)), base everywhere else."""
@@ -86,7 +75,7 @@ def compose(base, src, omega, y0, x0, values, out, first, last):
                     out[y, x, c] = base[y, x, c]
 
 
-@_compiled
+@compiled
 def coarsen(inv, east, south, coarse_inv, coarse_east, coarse_south, first, last):
     """Coarse rows first..last−1 of the Galerkin aggregation Pᵀ·A·P over 2×2 blocks (P piecewise
     constant) into the coarse arrays (all rows: 1..padded rows / 2 − 1; every cell is written).
@@ -109,7 +98,7 @@ def coarsen(inv, east, south, coarse_inv, coarse_east, coarse_south, first, last
             coarse_south[cy, cx] = south[y + 1, x] + south[y + 1, x + 1]
 
 
-@_compiled
+@compiled
 def count_runs(inv, counts, first, last):
     """counts[y] = the number of runs of variables (inv > 0) in row y, for rows first..last−1."""
     for y in range(first, last):
@@ -119,7 +108,7 @@ def count_runs(inv, counts, first, last):
         counts[y] = count
 
 
-@_compiled
+@compiled
 def find_runs(inv, row_ptr, runs, first, last):
     """The runs of rows first..last−1: runs[row_ptr[y]:row_ptr[y + 1]] = (first column, one past
     the last) of each run of variables of row y (``row_ptr`` from :func:`count_runs`). The sweeps
@@ -136,7 +125,7 @@ def find_runs(inv, row_ptr, runs, first, last):
                 n += 1
 
 
-@_compiled
+@compiled
 def _relax_row(inv, east, south, values, rhs, row_ptr, runs, y, parity, from_zero):
     """Gauss–Seidel on the variables of row ``y`` whose column has the given parity (neighbours
     taken as 0 if ``from_zero``)."""
@@ -151,7 +140,7 @@ def _relax_row(inv, east, south, values, rhs, row_ptr, runs, y, parity, from_zer
                 values[y, x, c] = scale * total
 
 
-@_compiled
+@compiled
 def _residual_row(inv, east, south, values, rhs, row_ptr, runs, y, coarse_rhs):
     """Adds the residual rhs − A·values of row ``y``'s variables into the 2×2-block sums ``coarse_rhs``."""
     cy = (y + 1) // 2
@@ -165,7 +154,7 @@ def _residual_row(inv, east, south, values, rhs, row_ptr, runs, y, coarse_rhs):
                 coarse_rhs[cy, cx, c] += (rhs[y, x, c] + coupled) - diagonal * values[y, x, c]
 
 
-@_compiled
+@compiled
 def smooth_and_restrict(inv, east, south, values, rhs, row_ptr, runs, coarse_rhs, from_zero, rows):
     """A forward red–black Gauss–Seidel sweep (red, then black one row behind), then the residual
     summed over 2×2 blocks into ``coarse_rhs`` (two rows behind): one pass over the level.
@@ -187,7 +176,7 @@ def smooth_and_restrict(inv, east, south, values, rhs, row_ptr, runs, coarse_rhs
             _residual_row(inv, east, south, values, rhs, row_ptr, runs, y - 2, coarse_rhs)
 
 
-@_compiled
+@compiled
 def correct_and_smooth(inv, east, south, values, rhs, row_ptr, runs, coarse_values, gain, rows):
     """values += gain · P·coarse_values (each coarse value on its 2×2 block, variables only), then
     a backward sweep (black, then red one row behind): the mirror image of :func:`smooth_and_restrict`.
@@ -243,7 +232,7 @@ def band_schedule(last, split):
     return smooth, correct
 
 
-@_compiled
+@compiled
 def restrict_sum(rhs, row_ptr, runs, coarse_rhs, first, last):
     """Coarse rows first..last−1 of coarse_rhs (overwritten) = the sums of ``rhs`` (non-zero on
     variables only) over 2×2 blocks: Pᵀ·rhs, the right-hand side of the same problem on the next level."""
@@ -256,7 +245,7 @@ def restrict_sum(rhs, row_ptr, runs, coarse_rhs, first, last):
                         coarse_rhs[cy, (x + 1) // 2, c] += rhs[y, x, c]
 
 
-@_compiled
+@compiled
 def prolong(inv, values, coarse_values, first, last):
     """Rows first..last−1 of values = P·coarse_values (each coarse value on its 2×2 block) on the
     variables and 0 on the other cells: every cell of those rows is written."""
@@ -267,7 +256,7 @@ def prolong(inv, values, coarse_values, first, last):
                 values[y, x, c] = coarse_values[(y + 1) // 2, (x + 1) // 2, c] if active else 0.0
 
 
-@_compiled
+@compiled
 def mean_square(values, row_ptr, runs):
     """The mean of values² over the variables and channels (0 if there are none)."""
     total, count = 0.0, 0

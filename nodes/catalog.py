@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import engine
 from ..engine import face, filters
-from ..engine.blend import BLEND_WIDTH
+from ..engine.blend import BLEND_WIDTH, seam_distance
 from ..engine.color import mix_lab, rgb_to_lab
 from ..engine.errors import MixmediaError
 from ..engine.fuse import FUSE_METHOD, fuse_all
@@ -195,7 +195,8 @@ def poisson_fuse(inputs, params, context):
         return {"image": fused}
     if not params["pixel_lengths"]:
         params = scale_lengths(FUSE_PARAMS, params, fused.shape)
-    return {"image": engine.blend(inputs["base"], inputs["source"], fused, inputs["mask"], params["blend_width"])}
+    distance = context.memo("seam", lambda: seam_distance(inputs["mask"]), inputs=("mask",))
+    return {"image": engine.blend(inputs["base"], inputs["source"], fused, inputs["mask"], params["blend_width"], distance)}
 
 
 LAYERS = 8

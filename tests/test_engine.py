@@ -109,6 +109,26 @@ def test_lab_round_trip_and_color_mix_endpoints(coffee):
         engine.color_mix(coffee, coffee, 1.5)
 
 
+def _lab_reference(rgb):
+    """Ruderman lαβ of sRGB by the formulas, in float64 (the test's own copy of the definition)."""
+    rgb = np.clip(rgb.astype(np.float64), 0, 1)
+    linear = np.where(rgb <= 0.04045, rgb / 12.92, ((rgb + 0.055) / 1.055) ** 2.4)
+    lms = np.maximum(linear @ np.array([[0.3811, 0.5783, 0.0402], [0.1967, 0.7244, 0.0782], [0.0241, 0.1288, 0.8444]]).T, 1e-4)
+    to_lab = np.diag([1 / np.sqrt(3), 1 / np.sqrt(6), 1 / np.sqrt(2)]) @ np.array([[1, 1, 1], [1, 1, -2], [1, -1, 0]])
+    return np.log10(lms) @ to_lab.T
+
+
+def test_lab_conversions_follow_the_formulas_and_are_continuous(coffee):
+    np.testing.assert_allclose(rgb_to_lab(coffee), _lab_reference(coffee), atol=1e-4)
+    ramp = np.linspace(-0.1, 1.1, 3 * 4001, dtype=np.float32).reshape(1, -1, 3)
+    np.testing.assert_allclose(rgb_to_lab(ramp), _lab_reference(ramp), atol=2e-4)  # clipped outside [0, 1]
+    # A nudge of one float32 step moves the result by about as little: no table steps.
+    nudged = np.nextafter(coffee, np.float32(1))
+    assert np.abs(lab_to_rgb(rgb_to_lab(nudged)) - lab_to_rgb(rgb_to_lab(coffee))).max() < 1e-5
+    with pytest.raises(MixmediaError, match="H×W×3"):
+        rgb_to_lab(coffee[..., :2])
+
+
 def test_fuse_keeps_the_outside_and_follows_the_source_gradients():
     rng = np.random.default_rng(0)
     base = rng.random((30, 40, 3), dtype=np.float32)

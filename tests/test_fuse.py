@@ -240,6 +240,12 @@ def test_blend_endpoints_and_ramp(realistic):
     assert gaps[0] > gaps[1] > gaps[2]
     per_pixel = blend(base, src, fused, mask, np.full(mask.shape, 8.0, np.float32))
     assert np.array_equal(per_pixel, blend(base, src, fused, mask, 8.0))
+    assert np.array_equal(blend(base, src, fused, mask, 8.0, seam_distance(mask)), per_pixel)
+    whole = np.ones_like(mask)  # no seam: no ramp, only the two ends
+    assert np.array_equal(blend(base, src, fused, whole, 1e6), src)
+    assert np.array_equal(blend(base, src, fused, whole, math.inf), fused)
+    with pytest.raises(MixmediaError, match="width"):
+        blend(base, src, fused, mask, -1.0)
 
 
 def test_fuse_all_one_region_is_identity_and_offset_regions_join():

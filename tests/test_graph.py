@@ -183,9 +183,11 @@ def test_the_blend_slider_reuses_the_solve_and_reaches_both_ends(photo):
     full = executor.run(graph, photo).results
     graph.nodes["fuse1"].params["blend_width"] = 0.0
     hard = executor.run(graph, photo).results
-    graph.nodes["fuse1"].params["blend_width"] = 40.0
-    executor.run(graph, photo)
-    assert executor.preparations["fuse1"] == 1 and executor.evaluations["fuse1"] == 3
+    for width in (40.0, 80.0):
+        graph.nodes["fuse1"].params["blend_width"] = width
+        executor.run(graph, photo)
+    # One solve (full width), one seam distance (first ramp); the later moves only re-blend.
+    assert executor.preparations["fuse1"] == 2 and executor.evaluations["fuse1"] == 4
     mask = full["mask1"]["mask"]
     pencil = full["paint1"]["image"]
     expected_hard = np.where(mask[..., None], pencil, photo)
