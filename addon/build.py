@@ -26,7 +26,8 @@ PROJECT_DIR = ADDON_DIR.parent
 #: Versions that run on Blender's numpy 1.26 (OpenCV 4.12+ needs numpy 2).
 DEPENDENCIES = ("scipy==1.16.3", "opencv-contrib-python-headless==4.11.0.86", "scikit-learn==1.7.2", "joblib==1.6.0",
                 "threadpoolctl==3.8.0", "cloudpickle==3.1.3", "tqdm==4.70.1",  # joblib needs cloudpickle
-                "numba==0.68.1", "llvmlite==0.50.0")  # the compiled Poisson kernels
+                "numba==0.68.1", "llvmlite==0.50.0",  # the compiled Poisson and slider kernels
+                "xxhash==4.1.0")  # the executor's fingerprints of images
 PYTHON_VERSION = "3.11"
 WHEEL_PLATFORMS = ("manylinux2014_x86_64", "manylinux_2_28_x86_64")  # glibc 2.28, as Blender 4.2+ needs
 BLENDER_PLATFORM = "linux-x64"

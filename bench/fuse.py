@@ -7,7 +7,7 @@ a thresholded blurred detail map of the photo at 40 % coverage: many pieces, man
 method timed (median of --runs), its max and RMS error against the reference (SuperLU where it
 is feasible, else the exact mode run to a tight tolerance) and the pixels it changed outside the
 mask. The fast and exact rows reuse the work arrays of the run before (as repeated previews
-do); "fast, new work arrays" allocates them afresh each run. Also times blend() at 1 MP and the
+do); "fast, new work arrays" gets new ones each run (the first solve at a new size). Also times blend() at 1 MP and the
 solver's first call in a fresh process (numba compiling into an empty cache, then loading from
 it). Prints a markdown table.
 """
@@ -71,15 +71,12 @@ def _seamless_clone(base: np.ndarray, src: np.ndarray, mask: np.ndarray) -> np.n
     return cloned.astype(np.float32) / 255
 
 
-def _without_scratch(run):
-    """A solve that cannot reuse the previous solve's work arrays (the first at a new size)."""
-    poisson.release_scratch()
-    return run()
-
-
-def _timed(run, repeats: int) -> tuple[float, np.ndarray]:
+def _timed(run, repeats: int, before=None) -> tuple[float, np.ndarray]:
+    """Median seconds of ``run()`` over ``repeats`` runs (``before()``, untimed, ahead of each), and its last result."""
     times, result = [], None
     for _ in range(repeats):
+        if before:
+            before()
         start = time.perf_counter()
         result = run()
         times.append(time.perf_counter() - start)
@@ -90,15 +87,16 @@ def bench_size(megapixels: float, runs: int) -> list[str]:
     base, src, mask = realistic_stage(megapixels)
     mp = mask.size / 1e6
     methods = {
-        "exact": (lambda: fuse(base, src, mask, "exact"), runs),
-        "fast": (lambda: fuse(base, src, mask, "fast"), runs),
-        "fast, new work arrays": (lambda: _without_scratch(lambda: fuse(base, src, mask, "fast")), runs),
-        "cv2.seamlessClone": (lambda: _seamless_clone(base, src, mask), runs),
-        "pyamg RS + CG": (lambda: _pyamg(base, src, mask), 1),
+        "exact": (lambda: fuse(base, src, mask, "exact"), runs, None),
+        "fast": (lambda: fuse(base, src, mask, "fast"), runs, None),
+        # The first solve at a new size: its work arrays are new memory (the old ones freed untimed).
+        "fast, new work arrays": (lambda: fuse(base, src, mask, "fast"), runs, poisson.release_scratch),
+        "cv2.seamlessClone": (lambda: _seamless_clone(base, src, mask), runs, None),
+        "pyamg RS + CG": (lambda: _pyamg(base, src, mask), 1, None),
     }
     if mp <= DIRECT_LIMIT_MP:
-        methods = {"SuperLU (direct)": (lambda: fuse(base, src, mask, "direct"), 1), **methods}
-    results = {name: _timed(run, repeats) for name, (run, repeats) in methods.items()}
+        methods = {"SuperLU (direct)": (lambda: fuse(base, src, mask, "direct"), 1, None), **methods}
+    results = {name: _timed(run, repeats, before) for name, (run, repeats, before) in methods.items()}
     if "SuperLU (direct)" in results:
         reference, ref_name = results["SuperLU (direct)"][1], "SuperLU"
     else:
@@ -108,7 +106,7 @@ def bench_size(megapixels: float, runs: int) -> list[str]:
         err = (out - reference)[mask]
         changed = int(np.any(out[~mask] != base[~mask], axis=-1).sum())
         rows.append(
-            f"| {mp:.1f} | {name} | {seconds:.3f} | {seconds / results['exact'][0]:.2f} | "
+            f"| {mp:.1f} | {name} | {seconds:.3f} | {seconds * 1e3 / mp:.1f} | {seconds / results['exact'][0]:.2f} | "
             f"{np.abs(err).max() * 255:.3f} | {np.sqrt(np.mean(err ** 2)) * 255:.4f} | {ref_name} | {changed} |"
         )
     return rows
@@ -155,8 +153,8 @@ def main() -> None:
     parser.add_argument("--sizes", type=float, nargs="+", default=[1.0, 4.0], help="megapixels (12 is slow)")
     parser.add_argument("--runs", type=int, default=3, help="timed runs per fast method (median)")
     args = parser.parse_args()
-    print("| MP | method | time s | × exact | max err /255 | RMS err /255 | reference | px changed outside mask |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| MP | method | time s | ms/MP | × exact | max err /255 | RMS err /255 | reference | px changed outside mask |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for size in args.sizes:
         for row in bench_size(size, args.runs):
             print(row, flush=True)
