@@ -148,6 +148,15 @@ def test_cartoon_has_dark_outlines_on_edges_and_is_flat_elsewhere():
     assert np.median(local_std(luma(out))[away]) < 0.5 * np.median(local_std(luma(COFFEE))[away])
 
 
+def test_cartoon_draws_no_band_contour_across_a_smooth_sky():
+    ramp = np.linspace(0.35, 0.95, 256, dtype=np.float32)  # a sky from haze to blue, brighter upwards
+    sky = np.stack([ramp * 0.8, ramp * 0.9, ramp], axis=-1)[:, None, :].repeat(96, axis=1)
+    out = as_crop_of_1mp("cartoon", sky)
+    steps = np.abs(np.diff(luma(out)[8:-8, 48]))
+    assert steps.max() < 4 * (ramp[1] - ramp[0])  # no jump: the bands are eased into each other
+    assert np.ptp(luma(out)[8:-8, 48]) > 0.4  # and the sky still goes from dark to light
+
+
 def test_oil_has_fewer_distinct_colours_locally_than_the_photo():
     def distinct_per_window(rgb, k=8):
         q = (rgb * 31).astype(np.int64)

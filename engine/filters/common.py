@@ -111,14 +111,20 @@ def relative_darkening(grey: np.ndarray, small: float, large: float) -> np.ndarr
     return np.maximum(1.0 - ratio, 0.0)
 
 
+#: The least darkening that :func:`black_ramp` inks fully: 5 % (photos' ramps measured here: 6–35 %),
+#: so an image with no edges (a clear sky) gets no outlines from its faint ripples.
+LEAST_FULL_INK = 0.05
+
+
 def black_ramp(darkening: np.ndarray, black: float) -> np.ndarray:
     """``darkening`` mapped to ink in [0, 1], full ink for the top fraction ``black`` of the darkened pixels.
 
-    The ramp is set from the data, as GEGL's photocopy and cartoon do (a quantile on a subsample).
+    The ramp is set from the data, as GEGL's photocopy and cartoon do (a quantile on a subsample),
+    but never below :data:`LEAST_FULL_INK`.
     """
     sample = darkening[::2, ::2]
     sample = sample[sample > 0]
-    ramp = float(np.quantile(sample, 1.0 - black)) + 1e-4 if sample.size else 1.0
+    ramp = max(float(np.quantile(sample, 1.0 - black)), LEAST_FULL_INK) if sample.size else 1.0
     return np.clip(darkening / ramp, 0.0, 1.0)
 
 
