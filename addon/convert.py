@@ -2,7 +2,8 @@
 
 A node's graph id is its Blender name (made a valid id: other characters become ``_``); a
 parameter goes into the graph only if it was set on the node (``is_property_set``), so a preset
-read into a tree and written back is the same document. Frames are ignored and reroutes followed.
+read into a tree and written back is the same document. Frames are ignored and reroutes followed;
+a muted node stays in the graph, muted (the graph passes its inputs on as Blender draws it).
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ def tree_to_graph(tree) -> tuple[Graph, dict[str, str]]:
         if node_type not in NODE_TYPES:
             raise MixmediaError(f"node {node.name!r}: not a Mixed Media node ({node.bl_idname}); is its add-on or node type missing?")
         entry = graph.add(ids[node.name], node_type, node_params(node), location=(float(node.location.x), float(node.location.y)))
+        entry.muted = bool(node.mute)
         for socket in node.inputs:
             source = upstream(socket)
             if source is not None:
@@ -88,6 +90,7 @@ def graph_to_tree(graph: Graph, tree) -> None:
         bnode = tree.nodes.new(node_idname(node.type))
         bnode.name = node.id
         bnode.location = node.location if node.location is not None else (200.0 * index, 0.0)
+        bnode.mute = node.muted
         for name, value in node.params.items():
             setattr(bnode, PARAM_PREFIX + name, value)
         created[node.id] = bnode

@@ -134,7 +134,7 @@ def write_preview(tree, ids, result: RunResult) -> None:
         return
     outputs = NODE_TYPES[viewed.mm_type].outputs
     if outputs:
-        picture = to_picture(outputs[0].type, result.results[ids[viewed.name]][outputs[0].name])
+        picture = to_picture(outputs[0].type, result.value(ids[viewed.name], outputs[0].name))
     else:  # the Output node shows the result itself
         picture = result.output
     bridge.write_image(PREVIEW_IMAGE, picture)

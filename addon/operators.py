@@ -98,7 +98,7 @@ Adds a Painted Levels node that reads the painted image back"""
         if not outputs:
             raise MixmediaError(f"node {self.node or getattr(node, 'name', '')!r}: choose a node with a level-map output")
         result = evaluate.evaluate(tree, context)
-        levels = result.results[graph_ids(tree)[node.name]][outputs[0].name]
+        levels = result.value(graph_ids(tree)[node.name], outputs[0].name)
         image = bridge.write_image(f"{node.name} Levels", to_picture(LEVELS, levels), float_buffer=False)
         painted_node = painted_levels_node(tree, image.name, levels.count)
         painted_node.location = (node.location.x, node.location.y - 250)

@@ -181,6 +181,8 @@ def write_stages(graph: Graph, result, folder: Path) -> list[Path]:
     for index, node_id in enumerate(graph.order()):
         node_type = NODE_TYPES[graph.nodes[node_id].type]
         for socket in node_type.outputs:
+            if socket.name not in result.results[node_id]:  # a muted node that passes nothing on to it
+                continue
             path = folder / f"{index:02d}-{node_id}-{socket.name}.png"
             engine.write(path, Picture(to_picture(socket.type, result.results[node_id][socket.name])))
             written.append(path)

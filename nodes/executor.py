@@ -35,6 +35,15 @@ class RunResult:
     ran: list[str]  # node ids evaluated in this run (the rest came from the cache)
     seconds: dict[str, float] = field(default_factory=dict)
 
+    def value(self, node_id: str, output: str) -> Any:
+        """One output of one node, or a MixmediaError saying why there is none."""
+        outputs = self.results.get(node_id)
+        if outputs is None:
+            raise MixmediaError(f"node {node_id!r} has no results from this run")
+        if output not in outputs:
+            raise MixmediaError(f"node {node_id!r} is muted and passes nothing on to its output {output!r}")
+        return outputs[output]
+
 
 class Executor:
     def __init__(self) -> None:
@@ -73,6 +82,12 @@ class Executor:
             node_type = NODE_TYPES[node.type]
             params = graph.resolved_params(node_id)
             upstream = {name: (signatures[src], out) for name, (src, out) in node.inputs.items()}
+            if node.muted:  # passes its inputs on, runs nothing
+                signatures[node_id] = _signature("muted", {}, "", upstream)
+                results[node_id] = _passed_on(node, node_type, results)
+                if not retain:
+                    _release(results, node.inputs.values(), readers)
+                continue
             fingerprint = node_type.fingerprint(params, context) if node_type.fingerprint else ""
             signatures[node_id] = signature = _signature(node.type, params, fingerprint, upstream)
             outputs = self._cache.get(signature)
@@ -80,7 +95,7 @@ class Executor:
                 keys = memo_keys[signature] = []
                 context.memo = self._memoiser(node_id, node.type, upstream, memos if retain else {}, keys)
                 start = time.perf_counter()
-                inputs = {name: results[src][out] for name, (src, out) in node.inputs.items()}
+                inputs = {name: results[src][out] for name, (src, out) in node.inputs.items() if out in results[src]}
                 try:
                     outputs = node_type.run(inputs, params, context)
                 except MixmediaError as error:
@@ -115,6 +130,16 @@ class Executor:
             return memos[key]
 
         return memo
+
+
+def _passed_on(node, node_type, results: dict) -> dict[str, Any]:
+    """A muted node's outputs: each the value on its pass-through input, where that is linked and has one."""
+    outputs = {}
+    for socket in node_type.outputs:
+        link = node.inputs.get(node_type.pass_through(socket.name))
+        if link is not None and link[1] in results[link[0]]:
+            outputs[socket.name] = results[link[0]][link[1]]
+    return outputs
 
 
 def _release(results: dict, links, readers: Counter) -> None:

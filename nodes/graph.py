@@ -7,7 +7,8 @@ Preset format (``version`` 1)::
                 "inputs": {"image": "photo.image"}, "location": [200, 0]}, ...]}
 
 An input is linked as ``"<node id>.<output name>"``. Parameters left out take their defaults;
-``location`` (the node's place in an editor) is optional. Loading validates the whole graph and
+``location`` (the node's place in an editor) is optional; ``"muted": true`` bypasses a node as
+Blender does: each output passes on its node's first input of the same type, or nothing. Loading validates the whole graph and
 reports every problem at once; nothing in a preset is ever executed as code.
 """
 
@@ -36,6 +37,7 @@ class Node:
     params: dict[str, Any] = field(default_factory=dict)
     inputs: dict[str, tuple[str, str]] = field(default_factory=dict)  # input name -> (node id, output name)
     location: tuple[float, float] | None = None
+    muted: bool = False
 
 
 @dataclass
@@ -54,7 +56,24 @@ class Graph:
         outputs = [n for n in self.nodes.values() if "output" in NODE_TYPES[n.type].tags]
         if len(outputs) != 1:
             raise MixmediaError(f"graph {self.name!r}: needs exactly one Output node, has {len(outputs)}")
+        if outputs[0].muted:
+            raise MixmediaError(f"graph {self.name!r}: the Output node {outputs[0].id!r} is muted, so there is no result")
         return outputs[0]
+
+    def source(self, link: tuple[str, str]) -> tuple[str, str] | None:
+        """Where the value on ``link`` (node id, output) comes from once muted nodes pass their
+        inputs on: an output of a node that runs, or None if a muted node passes nothing on.
+        (The walk stops at a node that is missing or of an unknown type: validation reports those.)"""
+        seen = set()
+        node = self.nodes.get(link[0])
+        while node is not None and node.muted and node.type in NODE_TYPES and link not in seen:
+            seen.add(link)
+            passed = NODE_TYPES[node.type].pass_through(link[1])
+            if passed not in node.inputs:
+                return None
+            link = node.inputs[passed]
+            node = self.nodes.get(link[0])
+        return link
 
     def order(self) -> list[str]:
         """Node ids in an order where every node comes after the nodes that feed it."""
@@ -92,6 +111,8 @@ class Graph:
                 entry["inputs"] = {k: f"{a}.{b}" for k, (a, b) in node.inputs.items()}
             if node.location is not None:
                 entry["location"] = [round(float(v), 1) for v in node.location]
+            if node.muted:
+                entry["muted"] = True
             nodes.append(entry)
         return {"format": FORMAT, "version": VERSION, "name": self.name, "description": self.description, "nodes": nodes}
 
@@ -115,7 +136,7 @@ def _node_problems(graph: Graph, node: Node) -> list[str]:
     for socket in node_type.inputs:
         link = node.inputs.get(socket.name)
         if link is None:
-            if socket.required:
+            if socket.required and not node.muted:  # a muted node does not run
                 problems.append(f"{where}: required input {socket.name!r} is not linked")
             continue
         source = graph.nodes.get(link[0])
@@ -130,6 +151,9 @@ def _node_problems(graph: Graph, node: Node) -> list[str]:
             problems.append(f"{where}: input {socket.name!r} is linked to {link[0]}.{link[1]}, which is not an output of {source.type!r}")
         elif output.type != socket.type:
             problems.append(f"{where}: input {socket.name!r} takes {socket.type.name}, but {link[0]}.{link[1]} gives {output.type.name}")
+        elif socket.required and not node.muted and graph.source(link) is None:
+            problems.append(f"{where}: input {socket.name!r} is linked to {link[0]}.{link[1]}, but that node is muted and passes "
+                            f"nothing on to it (no linked input of type {output.type.name} upstream)")
     return problems
 
 
@@ -176,7 +200,10 @@ def _node_from_dict(entry: Any, where: str) -> Node:
         if not (isinstance(location, list) and len(location) == 2 and all(isinstance(v, (int, float)) for v in location)):
             raise MixmediaError(f"{where} ({node_id}): \"location\" must be [x, y]")
         location = (float(location[0]), float(location[1]))
-    return Node(node_id, node_type, dict(params), links, location)
+    muted = entry.get("muted", False)
+    if not isinstance(muted, bool):
+        raise MixmediaError(f"{where} ({node_id}): \"muted\" must be true or false, got {muted!r}")
+    return Node(node_id, node_type, dict(params), links, location, muted)
 
 
 def loads(text: str, source: str = "preset") -> Graph:

@@ -64,6 +64,11 @@ class NodeType:
     def output(self, name: str) -> Socket | None:
         return next((s for s in self.outputs if s.name == name), None)
 
+    def pass_through(self, output: str) -> str | None:
+        """The input a muted node passes on to ``output``: the first of the same socket type (Blender's rule)."""
+        socket = self.output(output)
+        return next((s.name for s in self.inputs if socket is not None and s.type == socket.type), None)
+
 
 NODE_TYPES: dict[str, NodeType] = {}
 CATEGORIES = ("Input", "Segment", "Portrait", "Filter", "Fuse", "Color", "Output")

@@ -170,6 +170,33 @@ def test_evaluate_matches_the_engine_and_survives_save_and_reopen(blank, photo_p
     assert np.array_equal(output_pixels(blank), first)
 
 
+def test_muting_follows_blender_and_survives_save_and_reopen(blank, photo_path, tmp_path):
+    from mixmedia.addon import evaluate
+    from mixmedia.addon.tree import node_idname
+
+    # Blender draws a muted node's pass-through links; the graph passes on exactly those.
+    tree = blank.data.node_groups.new("kinds", "MixmediaNodeTree")
+    for node_type in nodes.NODE_TYPES.values():
+        node = tree.nodes.new(node_idname(node_type.id))
+        node.mute = True
+        drawn = {link.to_socket.identifier: link.from_socket.identifier for link in node.internal_links}
+        ours = {s.name: node_type.pass_through(s.name) for s in node_type.outputs if node_type.pass_through(s.name)}
+        assert drawn == ours, node_type.id
+
+    painting = photo_tree(blank, photo_path)
+    unmuted = evaluate.evaluate(painting).output
+    painting.nodes["paint1"].mute = True
+    muted = evaluate.evaluate(painting)
+    assert "paint1" not in muted.ran and muted.results["paint1"]["image"] is muted.results["photo"]["image"]
+    assert np.abs(muted.output - unmuted).max() > 0.05
+    assert np.abs(muted.output - headless(painting, photo_path)).max() < 1e-4  # Blender reads the photo, not cv2
+    blend = tmp_path / "muted.blend"
+    blank.ops.wm.save_as_mainfile(filepath=str(blend))
+    blank.ops.wm.open_mainfile(filepath=str(blend))
+    assert blank.data.node_groups["painting"].nodes["paint1"].mute
+    assert np.abs(evaluate.evaluate(blank.data.node_groups["painting"]).output - muted.output).max() < 1e-6
+
+
 def test_the_image_node_reads_a_file_path_as_well_as_a_blender_image(blank, photo_path):
     from mixmedia.addon import evaluate
 

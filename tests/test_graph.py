@@ -232,3 +232,41 @@ def test_a_one_shot_run_lets_results_go_and_gives_the_same_output(photo):
     np.testing.assert_array_equal(lean.output, kept.output)
     assert set(lean.results) == {"color", "output"} and set(kept.results) == set(graph.nodes)
     assert set(executor.run(graph, photo, retain=False).ran) == set(graph.nodes)  # nothing was cached
+
+
+def test_a_muted_node_passes_its_input_on_as_in_blender(photo):
+    graph = nodes.standard_graph(["oil", "pencil"])
+    graph.nodes["paint0"].muted = True
+    graph.nodes["color"].muted = True  # passes "filtered" (its first image input) on
+    again = nodes.loads(graph.to_json())
+    assert again.nodes["paint0"].muted and not again.nodes["paint1"].muted
+    assert "muted" not in json.dumps(graph.to_dict()["nodes"][0])  # only written when set
+    executor = nodes.Executor()
+    result = executor.run(again, photo)
+    assert result.results["paint0"]["image"] is photo and "paint0" not in result.ran
+    assert result.output is result.results["fuse1"]["image"]
+    expected = nodes.Executor().run(nodes.standard_graph(["none", "pencil"]), photo).results["fuse1"]["image"]
+    np.testing.assert_array_equal(result.output, expected)
+    # Muting is part of the cache key: unmuted, the filter runs.
+    again.nodes["paint0"].muted = False
+    assert "paint0" in executor.run(again, photo).ran
+
+
+def test_a_muted_node_that_passes_nothing_on_is_reported_by_its_readers():
+    graph = nodes.standard_graph(["oil", "pencil"])
+    graph.nodes["mask1"].muted = True  # a Level Mask has no input of its output's type
+    graph.nodes["detail"].inputs.pop("image")  # a muted node's inputs may be left unlinked
+    graph.nodes["detail"].muted = True
+    with pytest.raises(MixmediaError) as error:
+        graph.validate()
+    message = str(error.value)
+    assert "node 'fuse1': input 'mask' is linked to mask1.mask, but that node is muted and passes nothing on" in message
+    assert "node 'cluster': input 'detail'" in message and "node 'detail': required input" not in message
+    graph = nodes.standard_graph(["oil"])
+    graph.nodes["output"].muted = True
+    with pytest.raises(MixmediaError, match="the Output node 'output' is muted"):
+        graph.validate()
+    document = graph.to_dict()
+    document["nodes"][0]["muted"] = "yes"
+    with pytest.raises(MixmediaError, match='"muted" must be true or false'):
+        nodes.graph.from_dict(document)
