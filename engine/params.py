@@ -101,20 +101,6 @@ class Param:
         unit = " (px at 1 MP, scaled with the image)" if self.length else ""
         return f"{self.name}={self.default!r}  {domain}{unit}  {self.help}"
 
-    def json_schema(self) -> dict:
-        schema: dict[str, Any] = {"description": self.help, "default": self.default}
-        if self.kind == "choice":
-            schema["enum"] = list(self.choices)
-        elif self.kind in ("float", "int"):
-            schema["type"] = "number" if self.kind == "float" else "integer"
-            if self.min is not None:
-                schema["minimum"] = self.min
-            if self.max is not None:
-                schema["maximum"] = self.max
-        else:
-            schema["type"] = {"bool": "boolean", "string": "string"}[self.kind]
-        return schema
-
 
 def seed_param(help: str) -> Param:
     """The ``seed`` parameter of anything random: same seed, same pixels."""

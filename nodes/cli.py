@@ -8,6 +8,7 @@ left behind (outputs are written atomically, and only once the whole render has 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import warnings
@@ -19,12 +20,13 @@ import numpy as np
 from .. import engine
 from ..engine import filters
 from ..engine.errors import MixmediaError
-from ..engine.imageio import Picture, same_file
+from ..engine.imageio import Picture, same_file, write_bytes_atomically
 from . import presets
 from .executor import Executor
 from .graph import Graph
 from .preview import to_picture
 from .registry import CATEGORIES, NODE_TYPES
+from .schema import preset_schema
 
 
 def show_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -71,6 +73,9 @@ def build_parser() -> argparse.ArgumentParser:
     commands.add_parser("presets", help="list the bundled presets").set_defaults(command=cmd_presets)
     commands.add_parser("nodes", help="list the node types and their parameters").set_defaults(command=cmd_nodes)
     commands.add_parser("filters", help="list the filters and their parameters").set_defaults(command=cmd_filters)
+    schema = commands.add_parser("schema", help="print the JSON Schema of presets (every node type and its parameters)")
+    schema.add_argument("-o", "--output", type=Path, help="write it to this file instead")
+    schema.set_defaults(command=cmd_schema)
 
     one = commands.add_parser("filter", help="apply one filter to a whole image",
                               description="Apply one filter to a whole image. Filters: " + ", ".join(sorted(filters.FILTERS)))
@@ -272,6 +277,18 @@ def cmd_filters(args) -> int:
         print(f"{spec.name}  {spec.label}: {spec.help}")
         for param in spec.params:
             print(f"    {param.describe()}")
+    return 0
+
+
+def cmd_schema(args) -> int:
+    text = json.dumps(preset_schema(), indent=2, ensure_ascii=False) + "\n"
+    if args.output is None:
+        sys.stdout.write(text)
+        return 0
+    if not args.output.parent.is_dir():
+        raise MixmediaError(f"{args.output}: the folder {args.output.parent} does not exist")
+    write_bytes_atomically(args.output, text.encode("utf-8"))
+    print(args.output)
     return 0
 
 

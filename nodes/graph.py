@@ -27,7 +27,9 @@ from .registry import NODE_TYPES, NodeType
 
 FORMAT = "mixmedia.graph"
 VERSION = 1
-_NODE_ID = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
+#: What a node id may be: a name of letters, digits, _ or -, not starting with a digit or -.
+NODE_ID = r"[A-Za-z_][A-Za-z0-9_\-]*"
+_NODE_ID = re.compile(NODE_ID)
 
 
 @dataclass
@@ -183,7 +185,7 @@ def _node_from_dict(entry: Any, where: str) -> Node:
     if not isinstance(entry, dict):
         raise MixmediaError(f"{where} must be an object")
     node_id, node_type = entry.get("id"), entry.get("type")
-    if not isinstance(node_id, str) or not _NODE_ID.match(node_id):
+    if not isinstance(node_id, str) or not _NODE_ID.fullmatch(node_id):
         raise MixmediaError(f"{where}: \"id\" must be a name of letters, digits, _ or -, got {node_id!r}")
     if not isinstance(node_type, str):
         raise MixmediaError(f"{where} ({node_id}): \"type\" must be a string")
