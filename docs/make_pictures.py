@@ -22,15 +22,15 @@ def save(name: str, rgb: np.ndarray) -> None:
 
 
 def stage_cells(graph, result, long_side: int) -> list[np.ndarray]:
-    cells = []
+    pictures, texts = [], []
     for node_id in graph.order():
         node_type = NODE_TYPES[graph.nodes[node_id].type]
         if node_type.category in ("Input", "Output") or node_id.startswith("mask"):
             continue
         for socket in node_type.outputs:
-            picture = to_picture(socket.type, result.results[node_id][socket.name])
-            cells.append(gallery.labelled(gallery.preview_size(picture, long_side), f"{node_id}: {node_type.label}"))
-    return cells
+            pictures.append(gallery.preview_size(to_picture(socket.type, result.results[node_id][socket.name]), long_side))
+            texts.append(f"{node_id}: {node_type.label}")
+    return gallery.labelled_all(pictures, texts)
 
 
 def portrait() -> None:
@@ -44,7 +44,7 @@ def portrait() -> None:
     result = nodes.Executor().run(graph, photo)
     cells = [photo, overlay(photo, result.results["face"]["mask"]), to_picture(LEVELS, result.results["close"]["levels"]), result.output]
     labels = ["photo", "face mask", "levels (face in pink)", "portrait preset"]
-    save("portrait.jpg", gallery.grid([gallery.labelled(c, t) for c, t in zip(cells, labels)], 4))
+    save("portrait.jpg", gallery.grid(gallery.labelled_all(cells, labels), 4))
 
 
 def main() -> None:

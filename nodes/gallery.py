@@ -44,12 +44,26 @@ def preview_size(rgb: np.ndarray, long_side: int) -> np.ndarray:
     return cv2.resize(rgb, (max(8, round(w * scale)), max(8, round(h * scale))), interpolation=cv2.INTER_AREA)
 
 
-def labelled(rgb: np.ndarray, text: str) -> np.ndarray:
+LABEL_FONT = cv2.FONT_HERSHEY_SIMPLEX
+
+
+def label_scale(texts: Sequence[str], width: int) -> float:
+    """One font scale for every label of a sheet: the largest (up to 0.45) at which the longest fits ``width``."""
+    widest = max(cv2.getTextSize(text, LABEL_FONT, 1.0, 1)[0][0] for text in texts)
+    return min(0.45, (width - 8) / max(1, widest))
+
+
+def labelled(rgb: np.ndarray, text: str, scale: float) -> np.ndarray:
     """The picture with ``text`` written in a white strip under it."""
     strip = np.full((LABEL_HEIGHT, rgb.shape[1], 3), 255, np.uint8)
-    scale = min(0.45, 0.45 * rgb.shape[1] / max(1, 9 * len(text)))
-    cv2.putText(strip, text, (4, LABEL_HEIGHT - 7), cv2.FONT_HERSHEY_SIMPLEX, scale, (25, 25, 25), 1, cv2.LINE_AA)
+    cv2.putText(strip, text, (4, LABEL_HEIGHT - 7), LABEL_FONT, scale, (25, 25, 25), 1, cv2.LINE_AA)
     return np.vstack([rgb, strip.astype(np.float32) / 255.0])
+
+
+def labelled_all(pictures: Sequence[np.ndarray], texts: Sequence[str]) -> list[np.ndarray]:
+    """Each picture labelled with its text, all in one font size."""
+    scale = label_scale(texts, min(p.shape[1] for p in pictures))
+    return [labelled(picture, text, scale) for picture, text in zip(pictures, texts)]
 
 
 def grid(cells: Sequence[np.ndarray], columns: int, gap: int = 6) -> np.ndarray:
@@ -66,12 +80,12 @@ def filter_sheet(rgb: np.ndarray, long_side: int = 320, columns: int = 5, progre
     """The photo and every registered filter applied to it, labelled."""
     small = preview_size(rgb, long_side)
     names = sorted(filters.FILTERS)
-    cells = [labelled(small, "photo")]
+    pictures = [small]
     for i, name in enumerate(names):
         if progress:
             progress(i, len(names), name)
-        cells.append(labelled(filters.apply(name, small), name))
-    return grid(cells, columns)
+        pictures.append(filters.apply(name, small))
+    return grid(labelled_all(pictures, ["photo", *names]), columns)
 
 
 def combo_sheet(rgb: np.ndarray, combos: Sequence[Sequence[str]] = COMBOS, long_side: int = 320, columns: int = 4,
@@ -80,9 +94,9 @@ def combo_sheet(rgb: np.ndarray, combos: Sequence[Sequence[str]] = COMBOS, long_
     small = preview_size(rgb, long_side)
     usable = [c for c in combos if all(n == NO_FILTER or n in filters.FILTERS for n in c)]
     executor = Executor()  # shared: the detail map and segmentation are computed once
-    cells = []
+    pictures = []
     for i, combo in enumerate(usable):
         if progress:
             progress(i, len(usable), " + ".join(combo))
-        cells.append(labelled(executor.run(standard_graph(combo), small, preview=True).output, " / ".join(combo)))
-    return grid(cells, columns)
+        pictures.append(executor.run(standard_graph(combo), small, preview=True).output)
+    return grid(labelled_all(pictures, [" / ".join(combo) for combo in usable]), columns)
