@@ -235,6 +235,20 @@ def test_impressionist_strokes_are_elongated_flat_dabs():
     assert np.median(ratios) > 2.0
 
 
+@pytest.mark.parametrize("orientation", range(8))
+def test_impressionist_strokes_at_every_angle_are_solid(orientation):
+    from mixmedia.engine.filters.impressionist import ORIENTATIONS, top_stroke
+
+    rng = np.random.default_rng(orientation)
+    ys, xs = (rng.integers(0, 160, 300) for _ in range(2))
+    top = top_stroke((160, 160), ys, xs, np.full(300, orientation % ORIENTATIONS), 30.0, 8.0, rng)
+    inner = top[1:-1, 1:-1]
+    around = [top[1:-1, :-2], top[1:-1, 2:], top[:-2, 1:-1], top[2:, 1:-1]]
+    # A pixel of one stroke with all four neighbours from one other stroke is a hole in that stroke.
+    holes = (around[0] == around[1]) & (around[1] == around[2]) & (around[2] == around[3]) & (inner != around[0])
+    assert holes.mean() < 0.01  # before the fix: 8 % at 22.5°, 57 % at 45°
+
+
 def test_ink_outlines_draws_black_lines_on_the_edges():
     out = luma(as_crop_of_1mp("ink_outlines", COFFEE))
     on_edge = cv2.dilate(edges(COFFEE).astype(np.uint8), np.ones((3, 3), np.uint8)) > 0

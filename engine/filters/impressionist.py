@@ -103,7 +103,8 @@ def top_stroke(shape, ys, xs, bins, length: float, width: float, rng) -> np.ndar
         start_x = np.clip(np.round(xs[chosen] - corner[1]), 0, shape[1] - 1).astype(np.int64)
         seeds = np.zeros(shape, order.dtype)
         seeds[start_y, start_x] = order[chosen]
-        stroke = dilate_along(dilate_along(seeds, step, int(round(length))), across, max(1, int(round(width))))
+        line = four_connected(dilate_along(seeds, step, int(round(length))), step)
+        stroke = dilate_along(line, across, max(1, int(round(width))))
         np.maximum(top, stroke, out=top)
     top = np.where(top == 0, cv2.dilate(top, np.ones((3, 3), np.uint8), iterations=3), top)  # close rare gaps
     by_priority = np.zeros(ys.size + 1, np.int64)
@@ -125,6 +126,17 @@ def dilate_along(plane: np.ndarray, step, length: int) -> np.ndarray:
         shift_max(out, int(round(s * step[0])), int(round(s * step[1])))
         covered += s
     return out
+
+
+def four_connected(lines: np.ndarray, step) -> np.ndarray:
+    """Slanted lines thickened by one pixel sideways (in place), so each is 4-connected.
+
+    A line drawn by shifts along a slanted ``step`` is a chain of diagonal steps; thickening it
+    across by shifts again would leave a hole at every diagonal step — a checkerboard of two strokes.
+    """
+    if abs(step[0]) > 1e-6 and abs(step[1]) > 1e-6:
+        shift_max(lines, 0, 1 if step[1] > 0 else -1)
+    return lines
 
 
 def shift_max(plane: np.ndarray, dy: int, dx: int) -> None:
