@@ -74,7 +74,9 @@ def blend(
     width = np.asarray(width, np.float32)
     if width.shape not in ((), mask.shape) or not (width >= 0).all():
         raise MixmediaError(f"blend: width must be ≥ 0, one number or one per pixel {mask.shape}")
-    distance = seam_distance(mask) if distance is None else distance
+    distance = seam_distance(mask) if distance is None else np.asarray(distance, np.float32)
+    if distance.shape != mask.shape:
+        raise MixmediaError(f"blend: the seam distances {distance.shape} are not those of the mask {mask.shape}")
     images = (np.asarray(image, np.float32) for image in (base, src, fused))
     out = np.empty(base.shape, np.float32)
     in_bands(kernels.ramp_blend, 0, mask.shape[0], *images, distance, np.broadcast_to(width, mask.shape), out)

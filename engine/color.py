@@ -80,6 +80,8 @@ def mix_lab(lab_filtered: np.ndarray, lab_original: np.ndarray, alpha: float) ->
     if not 0.0 <= alpha <= 1.0:
         raise MixmediaError(f"colour mix: alpha must be in [0, 1], got {alpha}")
     lab_filtered, lab_original = _pixels(lab_filtered, "the filtered lαβ image"), _pixels(lab_original, "the original lαβ image")
+    if lab_filtered.shape != lab_original.shape:
+        raise MixmediaError(f"colour mix: filtered {lab_filtered.shape} and original {lab_original.shape} differ in size")
     lms = np.empty(lab_filtered.shape, np.float32)
     in_bands(kernels.mix_to_log_lms, 0, lms.shape[0], lab_filtered, lab_original, np.float32(alpha), _LAB_TO_LN_LMS, lms)
     return _log_lms_to_rgb(lms)
@@ -92,6 +94,4 @@ def color_mix(filtered: np.ndarray, original: np.ndarray, alpha: float = 0.5) ->
     α, β from the filter (``alpha = 1``) or from the original photo (``alpha = 0``), which also
     removes colour bleeding across fused regions.
     """
-    if filtered.shape != original.shape:
-        raise MixmediaError(f"colour mix: filtered {filtered.shape} and original {original.shape} differ in size")
     return mix_lab(rgb_to_lab(filtered), rgb_to_lab(original), alpha)

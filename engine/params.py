@@ -48,6 +48,11 @@ class Param:
     def title(self) -> str:
         return self.label or self.name.replace("_", " ").capitalize()
 
+    @property
+    def unit(self) -> str:
+        """What the number means, for help texts: " (px at 1 MP, …)" for a length, else nothing."""
+        return " (px at 1 MP, scaled with the image)" if self.length else ""
+
     def check(self, value: Any, where: str) -> Any:
         """Return ``value`` converted to this parameter's type, or raise a MixmediaError naming ``where``."""
         name = f"{where}: parameter {self.name!r}"
@@ -98,8 +103,7 @@ class Param:
             domain = f"{self.kind} in [{self.min}, {self.max}]"
         else:
             domain = self.kind
-        unit = " (px at 1 MP, scaled with the image)" if self.length else ""
-        return f"{self.name}={self.default!r}  {domain}{unit}  {self.help}"
+        return f"{self.name}={self.default!r}  {domain}{self.unit}  {self.help}"
 
 
 def seed_param(help: str) -> Param:

@@ -221,8 +221,6 @@ def single_solve_fuse(inputs, params, context):
          params=[Param("alpha", "float", 0.5, "colour from the filters (1) or from the photo (0)", min=0.0, max=1.0)])
 def color_mix(inputs, params, context):
     filtered, original = inputs["filtered"], inputs["original"]
-    if filtered.shape != original.shape:
-        raise MixmediaError(f"filtered {filtered.shape} and original {original.shape} differ in size")
     lab_filtered = context.memo("lab", lambda: rgb_to_lab(filtered), inputs=("filtered",))
     lab_original = context.memo("lab", lambda: rgb_to_lab(original), inputs=("original",))
     return {"image": mix_lab(lab_filtered, lab_original, params["alpha"])}

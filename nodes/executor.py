@@ -41,7 +41,8 @@ class RunResult:
         if outputs is None:
             raise MixmediaError(f"node {node_id!r} has no results from this run")
         if output not in outputs:
-            raise MixmediaError(f"node {node_id!r} is muted and passes nothing on to its output {output!r}")
+            raise MixmediaError(f"node {node_id!r} gave no output {output!r} in this run (it gave: {', '.join(outputs) or 'none'}; "
+                                "a muted node passes nothing on to an output with no linked input of its type)")
         return outputs[output]
 
 
@@ -83,7 +84,7 @@ class Executor:
             params = graph.resolved_params(node_id)
             upstream = {name: (signatures[src], out) for name, (src, out) in node.inputs.items()}
             if node.muted:  # passes its inputs on, runs nothing
-                signatures[node_id] = _signature("muted", {}, "", upstream)
+                signatures[node_id] = _signature(node.type, {}, "muted", upstream)
                 results[node_id] = _passed_on(node, node_type, results)
                 if not retain:
                     _release(results, node.inputs.values(), readers)
@@ -136,7 +137,7 @@ def _passed_on(node, node_type, results: dict) -> dict[str, Any]:
     """A muted node's outputs: each the value on its pass-through input, where that is linked and has one."""
     outputs = {}
     for socket in node_type.outputs:
-        link = node.inputs.get(node_type.pass_through(socket.name))
+        link = node.inputs.get(node_type.pass_through(socket.name, node.inputs))
         if link is not None and link[1] in results[link[0]]:
             outputs[socket.name] = results[link[0]][link[1]]
     return outputs

@@ -8,7 +8,7 @@ Preset format (``version`` 1)::
 
 An input is linked as ``"<node id>.<output name>"``. Parameters left out take their defaults;
 ``location`` (the node's place in an editor) is optional; ``"muted": true`` bypasses a node as
-Blender does: each output passes on its node's first input of the same type, or nothing. Loading validates the whole graph and
+Blender does: each output passes on its node's first linked input of the same type, or nothing. Loading validates the whole graph and
 reports every problem at once; nothing in a preset is ever executed as code.
 """
 
@@ -70,7 +70,7 @@ class Graph:
         node = self.nodes.get(link[0])
         while node is not None and node.muted and node.type in NODE_TYPES and link not in seen:
             seen.add(link)
-            passed = NODE_TYPES[node.type].pass_through(link[1])
+            passed = NODE_TYPES[node.type].pass_through(link[1], node.inputs)
             if passed not in node.inputs:
                 return None
             link = node.inputs[passed]
@@ -168,7 +168,10 @@ def from_dict(data: Any, source: str = "preset") -> Graph:
     entries = data.get("nodes")
     if not isinstance(entries, list):
         raise MixmediaError(f"{source}: \"nodes\" must be a list")
-    graph = Graph(name=str(data.get("name", "")), description=str(data.get("description", "")))
+    name, description = data.get("name", ""), data.get("description", "")
+    if not isinstance(name, str) or not isinstance(description, str):
+        raise MixmediaError(f"{source}: \"name\" and \"description\" must be strings")
+    graph = Graph(name=name, description=description)
     for position, entry in enumerate(entries):
         node = _node_from_dict(entry, f"{source}: node #{position + 1}")
         if node.id in graph.nodes:
@@ -199,7 +202,7 @@ def _node_from_dict(entry: Any, where: str) -> Node:
         links[name] = tuple(link.split(".", 1))
     location = entry.get("location")
     if location is not None:
-        if not (isinstance(location, list) and len(location) == 2 and all(isinstance(v, (int, float)) for v in location)):
+        if not (isinstance(location, list) and len(location) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in location)):
             raise MixmediaError(f"{where} ({node_id}): \"location\" must be [x, y]")
         location = (float(location[0]), float(location[1]))
     muted = entry.get("muted", False)

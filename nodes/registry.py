@@ -64,10 +64,12 @@ class NodeType:
     def output(self, name: str) -> Socket | None:
         return next((s for s in self.outputs if s.name == name), None)
 
-    def pass_through(self, output: str) -> str | None:
-        """The input a muted node passes on to ``output``: the first of the same socket type (Blender's rule)."""
+    def pass_through(self, output: str, linked=()) -> str | None:
+        """The input a muted node passes on to ``output``, Blender's rule: of the inputs of the same
+        socket type, the first of those in ``linked`` (names of the linked inputs), else the first."""
         socket = self.output(output)
-        return next((s.name for s in self.inputs if socket is not None and s.type == socket.type), None)
+        same = [s.name for s in self.inputs if socket is not None and s.type == socket.type]
+        return next((name for name in same if name in linked), same[0] if same else None)
 
 
 NODE_TYPES: dict[str, NodeType] = {}

@@ -1,26 +1,38 @@
 """The JSON Schema (draft 2020-12) of a preset, generated from the node declarations.
 
 For editors and other tools: it says what :func:`~mixmedia.nodes.graph.from_dict` accepts node by
-node — each type's parameters (type, default, range, choices, help) and its input sockets. What a
-schema cannot say (links pointing at existing nodes and outputs of the right socket type, cycles,
-one Output node) is left to loading, which checks all of it.
+node — each type's parameters (type, default, range, choices, help) and its input sockets, each
+linkable to the outputs of its socket type. What a schema cannot say (unique node ids, links
+pointing at nodes that exist, cycles, one Output node and not muted, a muted node's readers getting
+a value) is left to loading, which checks all of it.
 """
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 from ..engine.params import Param
 from .graph import FORMAT, NODE_ID, VERSION
-from .registry import NODE_TYPES, NodeType
+from .registry import NODE_TYPES, NodeType, Socket
 
-_LINK = {"type": "string", "pattern": rf"^{NODE_ID}\.[A-Za-z0-9_]+$"}
+
+def whole(pattern: str) -> str:
+    """A pattern the whole string must match; ``(?!\n)`` because Python's ``$`` (which tools such as
+    the jsonschema package use) also matches before a final newline, ECMA's does not."""
+    return f"^(?:{pattern})$(?!\n)"
+
+
+def link_schema(socket: Socket) -> dict[str, Any]:
+    """An input link: ``"<node id>.<output>"`` to an output of the socket's type."""
+    outputs = sorted({o.name for t in NODE_TYPES.values() for o in t.outputs if o.type == socket.type})
+    return {"type": "string", "pattern": whole(rf"{NODE_ID}\.(?:{'|'.join(map(re.escape, outputs))})"),
+            "description": f"{socket.type.name}: {socket.help or socket.name}"}
 
 
 def param_schema(param: Param) -> dict[str, Any]:
     """One parameter: its JSON type, default, range or choices, and help."""
-    unit = " (px at 1 MP, scaled with the image)" if param.length else ""
-    schema: dict[str, Any] = {"title": param.title, "description": param.help + unit, "default": param.default}
+    schema: dict[str, Any] = {"title": param.title, "description": param.help + param.unit, "default": param.default}
     if param.kind == "choice":
         schema["enum"] = list(param.choices)
     elif param.kind in ("float", "int"):
@@ -33,7 +45,7 @@ def param_schema(param: Param) -> dict[str, Any]:
 
 def node_schema(node_type: NodeType) -> dict[str, Any]:
     """One node of ``node_type``: its parameters and input links (required ones unless it is muted)."""
-    inputs = {s.name: {**_LINK, "description": f"{s.type.name}: {s.help or s.name}"} for s in node_type.inputs}
+    inputs = {s.name: link_schema(s) for s in node_type.inputs}
     required = [s.name for s in node_type.inputs if s.required]
     schema: dict[str, Any] = {
         "title": node_type.label,
@@ -41,12 +53,12 @@ def node_schema(node_type: NodeType) -> dict[str, Any]:
         "type": "object",
         "required": ["id", "type"],
         "properties": {
-            "id": {"type": "string", "pattern": f"^{NODE_ID}$"},
+            "id": {"type": "string", "pattern": whole(NODE_ID)},
             "type": {"const": node_type.id},
             "params": {"type": "object", "properties": {p.name: param_schema(p) for p in node_type.params}, "additionalProperties": False},
             "inputs": {"type": "object", "properties": inputs, "additionalProperties": False},
             "location": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2},
-            "muted": {"type": "boolean", "description": "bypassed: each output passes on the first input of its type"},
+            "muted": {"type": "boolean", "description": "bypassed: each output passes on the first linked input of its type"},
         },
     }
     if required:  # a muted node does not run, so it may leave them unlinked

@@ -174,14 +174,19 @@ def test_muting_follows_blender_and_survives_save_and_reopen(blank, photo_path, 
     from mixmedia.addon import evaluate
     from mixmedia.addon.tree import node_idname
 
-    # Blender draws a muted node's pass-through links; the graph passes on exactly those.
+    # Blender draws a muted node's pass-through links; the graph passes on exactly those, with
+    # no input linked and with only the last input linked (a linked input goes first).
     tree = blank.data.node_groups.new("kinds", "MixmediaNodeTree")
+    photo = tree.nodes.new(node_idname("image_input"))
     for node_type in nodes.NODE_TYPES.values():
-        node = tree.nodes.new(node_idname(node_type.id))
-        node.mute = True
-        drawn = {link.to_socket.identifier: link.from_socket.identifier for link in node.internal_links}
-        ours = {s.name: node_type.pass_through(s.name) for s in node_type.outputs if node_type.pass_through(s.name)}
-        assert drawn == ours, node_type.id
+        for linked in ((), tuple(s.name for s in node_type.inputs if s.type == IMAGE)[-1:]):
+            node = tree.nodes.new(node_idname(node_type.id))
+            for name in linked:
+                tree.links.new(photo.outputs[0], next(s for s in node.inputs if s.identifier == name))
+            node.mute = True
+            drawn = {link.to_socket.identifier: link.from_socket.identifier for link in node.internal_links}
+            ours = {s.name: node_type.pass_through(s.name, linked) for s in node_type.outputs if node_type.pass_through(s.name)}
+            assert drawn == ours, (node_type.id, linked)
 
     painting = photo_tree(blank, photo_path)
     unmuted = evaluate.evaluate(painting).output

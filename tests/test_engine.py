@@ -7,7 +7,7 @@ from skimage import data
 
 from mixmedia import engine
 from mixmedia.engine.cluster import thresholds
-from mixmedia.engine.color import lab_to_rgb, rgb_to_lab
+from mixmedia.engine.color import lab_to_rgb, mix_lab, rgb_to_lab
 from mixmedia.engine.errors import MixmediaError
 from mixmedia.engine.filters.common import luma
 
@@ -122,11 +122,15 @@ def test_lab_conversions_follow_the_formulas_and_are_continuous(coffee):
     np.testing.assert_allclose(rgb_to_lab(coffee), _lab_reference(coffee), atol=1e-4)
     ramp = np.linspace(-0.1, 1.1, 3 * 4001, dtype=np.float32).reshape(1, -1, 3)
     np.testing.assert_allclose(rgb_to_lab(ramp), _lab_reference(ramp), atol=2e-4)  # clipped outside [0, 1]
-    # A nudge of one float32 step moves the result by about as little: no table steps.
-    nudged = np.nextafter(coffee, np.float32(1))
-    assert np.abs(lab_to_rgb(rgb_to_lab(nudged)) - lab_to_rgb(rgb_to_lab(coffee))).max() < 1e-5
+    # A sweep of greys 2⁻²⁰ apart comes back as a sweep: no jumps where a table lookup would step.
+    sweep = np.linspace(0, 1, 2**20 + 1, dtype=np.float32).repeat(3).reshape(1, -1, 3)
+    back = lab_to_rgb(rgb_to_lab(sweep))[0]
+    assert np.abs(np.diff(back, axis=0)).max() < 2e-5  # a lookup at the nearest entry: 3e-3
     with pytest.raises(MixmediaError, match="H×W×3"):
         rgb_to_lab(coffee[..., :2])
+    lab = rgb_to_lab(coffee)
+    with pytest.raises(MixmediaError, match="differ in size"):
+        mix_lab(lab, lab[:3], 0.5)
 
 
 def test_fuse_keeps_the_outside_and_follows_the_source_gradients():

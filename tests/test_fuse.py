@@ -246,6 +246,8 @@ def test_blend_endpoints_and_ramp(realistic):
     assert np.array_equal(blend(base, src, fused, whole, math.inf), fused)
     with pytest.raises(MixmediaError, match="width"):
         blend(base, src, fused, mask, -1.0)
+    with pytest.raises(MixmediaError, match="seam distances"):
+        blend(base, src, fused, mask, 8.0, seam_distance(mask)[:2, :2])
 
 
 def test_fuse_all_one_region_is_identity_and_offset_regions_join():

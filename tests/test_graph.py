@@ -242,14 +242,25 @@ def test_a_muted_node_passes_its_input_on_as_in_blender(photo):
     assert again.nodes["paint0"].muted and not again.nodes["paint1"].muted
     assert "muted" not in json.dumps(graph.to_dict()["nodes"][0])  # only written when set
     executor = nodes.Executor()
-    result = executor.run(again, photo)
-    assert result.results["paint0"]["image"] is photo and "paint0" not in result.ran
-    assert result.output is result.results["fuse1"]["image"]
+    again.nodes["paint0"].muted = again.nodes["color"].muted = False
+    unmuted = executor.run(again, photo).output
+    again.nodes["paint0"].muted = again.nodes["color"].muted = True
+    result = executor.run(again, photo)  # muting is part of the cache key: what lies below re-runs
+    assert result.results["paint0"]["image"] is photo and "paint0" not in result.ran and "fuse1" in result.ran
+    assert result.output is result.results["fuse1"]["image"] and np.abs(result.output - unmuted).max() > 0.05
     expected = nodes.Executor().run(nodes.standard_graph(["none", "pencil"]), photo).results["fuse1"]["image"]
     np.testing.assert_array_equal(result.output, expected)
-    # Muting is part of the cache key: unmuted, the filter runs.
-    again.nodes["paint0"].muted = False
-    assert "paint0" in executor.run(again, photo).ran
+
+
+def test_a_muted_node_passes_on_its_first_linked_input_of_the_type(photo):
+    graph = nodes.standard_graph(["oil", "pencil"])
+    fuse = graph.nodes["fuse1"]
+    fuse.inputs.pop("base")  # only the source is linked: Blender passes the source on
+    fuse.muted = True
+    result = nodes.Executor().run(graph, photo)
+    assert result.results["fuse1"]["image"] is result.results["paint1"]["image"]
+    with pytest.raises(MixmediaError, match="node 'mask1' gave no output 'levels' in this run .it gave: mask"):
+        result.value("mask1", "levels")
 
 
 def test_a_muted_node_that_passes_nothing_on_is_reported_by_its_readers():

@@ -56,7 +56,12 @@ BAD = {
     "out of range": (("nodes", "color", "params", "alpha"), 1.5),
     "not a number": (("nodes", "cluster", "params", "count"), "three"),
     "not whole": (("nodes", "cluster", "params", "count"), 2.5),
-    "bool as number": (("nodes", "close", "params", "pixel_lengths"), 1),
+    "number as bool": (("nodes", "close", "params", "pixel_lengths"), 1),
+    "link to an output of another type": (("nodes", "fuse1", "inputs", "mask"), "detail.detail"),
+    "id with a final newline": (("nodes", "detail", "id"), "detail\n"),
+    "link with a final newline": (("nodes", "close", "inputs", "levels"), "cluster.levels\n"),
+    "location of booleans": (("nodes", "detail", "location"), [True, False]),
+    "name not a string": (("name",), 7),
     "unknown choice": (("nodes", "fuse1", "params", "method"), "quick"),
     "unknown parameter": (("nodes", "close", "params", "radios"), 3),
     "unknown input": (("nodes", "close", "inputs", "image"), "photo.image"),
@@ -78,9 +83,32 @@ def test_the_schema_rejects_what_loading_rejects(case):
     assert not VALIDATOR.is_valid(document)
 
 
+GOOD = {
+    "int given as a whole float": (("nodes", "cluster", "params", "count"), 3.0),
+    "muted with its inputs gone": (("nodes", "close", "muted"), True),
+    "extra key on a node": (("nodes", "detail", "comment"), "kept out of the graph"),
+    "no location": (("nodes", "detail", "location"), None),
+    "no name": (("name",), None),
+}
+
+
+@pytest.mark.parametrize("case", list(GOOD))
+def test_the_schema_accepts_what_loading_accepts(case):
+    document = edited(*GOOD[case])
+    if case == "muted with its inputs gone":
+        next(n for n in document["nodes"] if n["id"] == "close")["inputs"].clear()
+        for reader in document["nodes"]:  # its reader takes the levels from the cluster node directly
+            reader["inputs"] = {k: ("cluster.levels" if v == "close.levels" else v) for k, v in reader.get("inputs", {}).items()}
+    assert loads_ok(document)
+    VALIDATOR.validate(document)
+
+
 @pytest.mark.parametrize("node_type", [t for t in nodes.NODE_TYPES.values() if t.params], ids=lambda t: t.id)
 def test_every_parameter_bound_and_default_follow_the_declaration(node_type):
-    inputs = {s.name: "x.y" for s in node_type.inputs if s.required}  # links are not the schema's business here
+    def some_output(socket):
+        return next(o.name for t in nodes.NODE_TYPES.values() for o in t.outputs if o.type == socket.type)
+
+    inputs = {s.name: f"x.{some_output(s)}" for s in node_type.inputs if s.required}
     for param in node_type.params:
         entry = {"id": "n", "type": node_type.id, "params": {param.name: param.default}, "inputs": inputs}
         schema = preset_schema()["$defs"][node_type.id]
