@@ -57,10 +57,17 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mixmedia", description="Mixed-media painting: one artistic filter per detail level, fused in the gradient domain.")
     commands = parser.add_subparsers(metavar="COMMAND")
 
-    render = commands.add_parser("render", help="render a photo with a preset", description="Render a photo as a mixed-media painting.")
-    render.add_argument("input", help="photo (PNG, JPEG or TIFF; 8 or 16 bit; grey, RGB or RGBA)")
-    render.add_argument("-o", "--output", required=True, help="output image (.png, .jpg, .tif); never the input")
+    render = commands.add_parser("render", help="render photos with a preset",
+                                 description="Render photos as mixed-media paintings. With several photos (or an existing folder as "
+                                             "--output) each is written into that folder as <name>.<format>; one that fails is "
+                                             "reported and the others go on (exit status 1).")
+    render.add_argument("input", nargs="+", help="photo (PNG, JPEG or TIFF; 8 or 16 bit; grey, RGB or RGBA)")
+    render.add_argument("-o", "--output", required=True, help="output image (.png, .jpg, .tif), or a folder; never an input")
+    render.add_argument("--format", choices=("png", "jpg", "tif"), default="png", help="file type of the images written into a folder")
     add_graph_options(render)
+    render.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
+                        help="set a parameter of a node of the graph, e.g. color.alpha=0.8; repeatable")
+    render.add_argument("--mute", action="append", default=[], metavar="NODE", help="mute a node of the graph (it passes its input on); repeatable")
     render.add_argument("--stages", metavar="DIR", help="also write every stage as a picture into DIR")
     render.add_argument("--max-size", type=int, metavar="PX", help="work on a copy whose long side is at most PX pixels")
     render.add_argument("--bits", type=int, choices=(8, 16), help="output bit depth (default: the input's)")
@@ -124,17 +131,69 @@ def graph_from_args(args) -> Graph:
 
 
 def cmd_render(args) -> int:
-    render_file(graph_from_args(args), args.input, args.output, stages=args.stages, max_size=args.max_size, bits=args.bits)
-    print(args.output)
-    return 0
+    graph = edited_graph(graph_from_args(args), args.set, args.mute)
+    jobs = render_jobs(args.input, Path(args.output), args.format)
+    done, failed = [], 0
+    for input_path, output_path in jobs:
+        stages = Path(args.stages) / Path(input_path).stem if args.stages and len(jobs) > 1 else args.stages
+        title = f"[{len(done) + failed + 1}/{len(jobs)}] {Path(input_path).name}" if len(jobs) > 1 else ""
+        try:
+            render_file(graph, input_path, output_path, stages=stages, max_size=args.max_size, bits=args.bits, title=title)
+        except MixmediaError as error:
+            if len(jobs) == 1:
+                raise
+            print(f"mixmedia: error: {error}", file=sys.stderr)
+            failed += 1
+            continue
+        done.append(output_path)
+        print(output_path)
+    if failed:
+        print(f"mixmedia: {failed} of {len(jobs)} photos failed", file=sys.stderr)
+    return 1 if failed else 0
 
 
-def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=None, bits=None, images=None) -> Path:
-    """Render one file into another: never over the input, atomically, and only once all of it has succeeded."""
+def render_jobs(inputs: list[str], output: Path, extension: str) -> list[tuple[str, Path]]:
+    """(input, output) pairs: one photo to a file, or photos into a folder as <stem>.<extension>."""
+    if len(inputs) == 1 and not output.is_dir():
+        return [(inputs[0], output)]
+    if not output.is_dir():
+        raise MixmediaError(f"{output}: with {len(inputs)} photos, --output must be an existing folder")
+    jobs = [(path, output / f"{Path(path).stem}.{extension}") for path in inputs]
+    targets = [target for _, target in jobs]
+    twice = sorted({str(t) for t in targets if targets.count(t) > 1})
+    if twice:
+        raise MixmediaError(f"two photos would be written to {twice[0]} (photos of one name from different folders)")
+    return jobs
+
+
+def edited_graph(graph: Graph, settings: list[str], muted: list[str]) -> Graph:
+    """``graph`` with --set NODE.PARAM=VALUE and --mute NODE applied, each checked against the node's declaration."""
+    for setting in settings:
+        key, sep, text = setting.partition("=")
+        node_id, dot, name = key.partition(".")
+        if not sep or not dot:
+            raise MixmediaError(f"--set expects NODE.PARAM=VALUE, got {setting!r}")
+        node = graph_node(graph, node_id, "--set")
+        node.params.update(parse_settings([f"{name}={text}"], NODE_TYPES[node.type].params, f"--set: node {node_id!r}"))
+    for node_id in muted:
+        graph_node(graph, node_id, "--mute").muted = True
+    graph.validate()
+    return graph
+
+
+def graph_node(graph: Graph, node_id: str, option: str):
+    if node_id not in graph.nodes:
+        raise MixmediaError(f"{option}: the graph has no node {node_id!r} (nodes: {', '.join(graph.nodes)})")
+    return graph.nodes[node_id]
+
+
+def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=None, bits=None, images=None, title="") -> Path:
+    """Render one file into another: never over the input, atomically, and only once all of it has succeeded.
+    ``title`` heads the progress bar."""
     check_output(input_path, output_path)
     picture = engine.read(input_path)
     try:
-        result, rgb = render(graph, picture, max_size, images, retain=bool(stages))
+        result, rgb = render(graph, picture, max_size, images, retain=bool(stages), title=title)
     except MixmediaError as error:
         raise MixmediaError(f"{input_path}: {error}") from None
     engine.write(output_path, Picture(result.output, resize_alpha(picture.alpha, rgb.shape), picture.grey, picture.bits), bits)
@@ -143,10 +202,11 @@ def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=
     return Path(output_path)
 
 
-def render(graph: Graph, picture: Picture, max_size: int | None = None, images: dict | None = None, retain: bool = True):
+def render(graph: Graph, picture: Picture, max_size: int | None = None, images: dict | None = None, retain: bool = True,
+           title: str = ""):
     """Run ``graph`` on the picture with a progress bar; ``retain=False`` keeps only the output (less memory)."""
     rgb = downscale(picture.rgb, max_size) if max_size else picture.rgb
-    with ProgressBar(graph) as bar:
+    with ProgressBar(graph, title) as bar:
         result = Executor().run(graph, rgb, bar.update, images, retain=retain)
     return result, rgb
 
@@ -197,15 +257,16 @@ def write_stages(graph: Graph, result, folder: Path) -> list[Path]:
 class ProgressBar:
     """The executor's progress callback as a terminal bar (tqdm; silent when stderr is no terminal)."""
 
-    def __init__(self, graph: Graph):
+    def __init__(self, graph: Graph, title: str = ""):
         from tqdm import tqdm
 
         self._bar = tqdm(total=len(graph.nodes), unit="node", file=sys.stderr, disable=None, leave=False)
         self._labels = {n.id: NODE_TYPES[n.type].label for n in graph.nodes.values()}
+        self._title = f"{title} " if title else ""
 
     def update(self, done: int, total: int, node_id: str) -> None:
         self._bar.n = done
-        self._bar.set_description(self._labels.get(node_id, "done"))
+        self._bar.set_description(self._title + self._labels.get(node_id, "done"))
         self._bar.refresh()
 
     def __enter__(self):

@@ -49,6 +49,32 @@ def test_a_preset_file_and_16_bit_output(tmp_path, photo):
     assert cv2.imread(str(out), cv2.IMREAD_UNCHANGED).dtype == np.uint16
 
 
+def test_set_and_mute_edit_the_graph_before_the_render(tmp_path, photo):
+    def rendered(*options):
+        out = tmp_path / f"out{len(list(tmp_path.iterdir()))}.png"
+        assert run("render", photo, "-o", out, "--filters", "oil,pencil", *options) == 0
+        return cv2.imread(str(out)).astype(int)
+
+    plain = rendered()
+    assert np.abs(rendered("--set", "color.alpha=1.0") - plain).mean() > 0.5
+    muted = rendered("--mute", "paint0")
+    assert np.abs(muted - plain).mean() > 0.5
+    assert run("render", photo, "-o", tmp_path / "none.png", "--filters", "none,pencil") == 0
+    assert np.array_equal(muted, cv2.imread(str(tmp_path / "none.png")).astype(int))
+
+
+def test_several_photos_render_into_a_folder_and_one_failure_stops_no_other(tmp_path, photo, capsys):
+    folder, other = tmp_path / "out", tmp_path / "other.png"
+    folder.mkdir()
+    cv2.imwrite(str(other), data.astronaut()[::6, ::6, ::-1])
+    assert run("render", photo, tmp_path / "missing.png", other, "-o", folder, "--format", "jpg") == 1
+    assert sorted(p.name for p in folder.iterdir()) == ["other.jpg", "photo.jpg"]
+    assert cv2.imread(str(folder / "other.jpg")).shape == cv2.imread(str(other)).shape
+    err = capsys.readouterr().err
+    assert "missing.png: no such file" in err and "1 of 3 photos failed" in err
+    assert run("render", photo, "-o", folder) == 0 and (folder / "photo.png").exists()  # one photo, a folder
+
+
 def test_listings_come_from_the_declarations(capsys):
     assert run("presets") == 0 and "default" in capsys.readouterr().out
     assert run("nodes") == 0
@@ -66,6 +92,13 @@ ERRORS = [
     (["render", "{flat}", "-o", "{out}"], "uniform detail"),
     (["render", "{photo}", "-o", "{tmp}/nofolder/out.png"], "does not exist"),
     (["render", "{photo}", "-o", "{out}", "--preset", "{badjson}"], "JSON syntax error"),
+    (["render", "{photo}", "-o", "{out}", "--set", "colr.alpha=1"], "--set: the graph has no node 'colr' (nodes: photo, "),
+    (["render", "{photo}", "-o", "{out}", "--set", "color.alfa=1"], "--set: node 'color': unknown parameter 'alfa' (valid: alpha)"),
+    (["render", "{photo}", "-o", "{out}", "--set", "color.alpha=3"], "alpha' = 3.0 is out of range"),
+    (["render", "{photo}", "-o", "{out}", "--set", "alpha"], "--set expects NODE.PARAM=VALUE"),
+    (["render", "{photo}", "-o", "{out}", "--mute", "output"], "the Output node 'output' is muted"),
+    (["render", "{photo}", "{photo}", "-o", "{out}"], "with 2 photos, --output must be an existing folder"),
+    (["render", "{photo}", "{tmp}/sub/photo.png", "-o", "{tmp}"], "two photos would be written to"),
     (["filter", "chalk", "{photo}", "-o", "{out}"], "unknown filter 'chalk' (valid: "),
     (["filter", "oil", "{photo}", "-o", "{out}", "--set", "radius=huge"], "must be a number"),
     (["filter", "oil", "{photo}", "-o", "{out}", "--set", "brush=3"], "unknown parameter 'brush' (valid: "),
