@@ -7,7 +7,8 @@ a thresholded blurred detail map of the photo at 40 % coverage: many pieces, man
 method timed (median of --runs), its max and RMS error against the reference (SuperLU where it
 is feasible, else the exact mode run to a tight tolerance) and the pixels it changed outside the
 mask. The fast and exact rows reuse the work arrays of the run before (as repeated previews
-do); "fast, new work arrays" gets new ones each run (the first solve at a new size). Also times blend() at 1 MP and the
+do); "fast, new work arrays" gets new ones each run (the first solve at a new size); "fast, after
+another stage" runs each time after a solve on a smaller crop, as the stages of a graph do. Also times blend() at 1 MP and the
 solver's first call in a fresh process (numba compiling into an empty cache, then loading from
 it). Prints a markdown table.
 """
@@ -85,12 +86,16 @@ def _timed(run, repeats: int, before=None) -> tuple[float, np.ndarray]:
 
 def bench_size(megapixels: float, runs: int) -> list[str]:
     base, src, mask = realistic_stage(megapixels)
+    other_stage = mask.copy()
+    other_stage[: mask.shape[0] // 10] = False
     mp = mask.size / 1e6
     methods = {
         "exact": (lambda: fuse(base, src, mask, "exact"), runs, None),
         "fast": (lambda: fuse(base, src, mask, "fast"), runs, None),
         # The first solve at a new size: its work arrays are new memory (the old ones freed untimed).
         "fast, new work arrays": (lambda: fuse(base, src, mask, "fast"), runs, poisson.release_scratch),
+        # As a graph's stages do: each run after a solve on another (smaller) crop.
+        "fast, after another stage": (lambda: fuse(base, src, mask, "fast"), runs, lambda: fuse(base, src, other_stage, "fast")),
         "cv2.seamlessClone": (lambda: _seamless_clone(base, src, mask), runs, None),
         "pyamg RS + CG": (lambda: _pyamg(base, src, mask), 1, None),
     }

@@ -90,20 +90,43 @@ _COARSEST = 32
 class _Level:
     """One grid of the multigrid: its padded stencil (see :mod:`.poisson_kernels`) and work arrays.
 
-    The kernels write every cell they use (none relies on zeroed memory but for the outer ring,
-    which nothing writes), so a level can serve the next solve of the same size: see :class:`_Scratch`.
+    The arrays are views of flat buffers, which may be bigger: the kernels write every interior
+    cell they use and need zeros only outside the interior (the outer ring and the extra row or
+    column of an odd side), so :meth:`fit` can re-cut a level for another solve of any size up to
+    its capacity by zeroing that border: see :class:`_Scratch`.
     """
 
-    def __init__(self, h: int, w: int, channels: int, couplings: type = np.float32):
+    def __init__(self, depth: int, h: int, w: int, channels: int):
+        self.depth = depth
+        cells = np.prod(kernels.padded_shape(h, w))
+        couplings = np.uint8 if depth == 0 else np.float32  # the finest level's are 0 or 1: bytes stream faster
+        self._flat = {"inv": np.zeros(cells, np.float32), "east": np.zeros(cells, couplings), "south": np.zeros(cells, couplings),
+                      "values": np.zeros(cells * channels, np.float32), "rhs": np.zeros(cells * channels, np.float32)}
+        self.channels = channels
+        self.fit(h, w)
+
+    @property
+    def capacity(self) -> int:
+        return self._flat["inv"].size
+
+    def fits(self, h: int, w: int, channels: int) -> bool:
+        return channels == self.channels and np.prod(kernels.padded_shape(h, w)) <= self.capacity
+
+    def fit(self, h: int, w: int) -> None:
+        """Cut the arrays for an h×w grid; everything outside its interior is zeroed."""
         self.size = (h, w)
         shape = kernels.padded_shape(h, w)
-        self.inv = np.zeros(shape, np.float32)
-        self.east, self.south = (np.zeros(shape, couplings) for _ in range(2))
-        self.values, self.rhs = (np.zeros(shape + (channels,), np.float32) for _ in range(2))
+        cells = shape[0] * shape[1]
+        for name, flat in self._flat.items():
+            planes = (self.channels,) if name in ("values", "rhs") else ()
+            array = flat[: cells * int(np.prod(planes))].reshape(shape + planes)
+            array[0] = array[h + 1 :] = 0
+            array[:, 0] = array[:, w + 1 :] = 0
+            setattr(self, name, array)
 
     def coarser(self) -> "_Level":
         h, w = self.size
-        coarse = _SCRATCH.level((h + 1) // 2, (w + 1) // 2, self.values.shape[2])
+        coarse = _SCRATCH.level(self.depth + 1, (h + 1) // 2, (w + 1) // 2, self.channels)
         stencils = (self.inv, self.east, self.south, coarse.inv, coarse.east, coarse.south)
         in_bands(kernels.coarsen, 1, self.inv.shape[0] // 2, *stencils)
         coarse.find_runs()
@@ -177,7 +200,7 @@ class _Hierarchy:
 
     def __init__(self, omega: np.ndarray, coarsest: int = _COARSEST, single_visits: int = 0):
         self.omega = np.ascontiguousarray(omega)
-        finest = _SCRATCH.level(*omega.shape, kernels.CHANNELS, finest=True)
+        finest = _SCRATCH.level(0, *omega.shape, kernels.CHANNELS)
         in_bands(kernels.fine_stencil, 0, omega.shape[0], self.omega, finest.inv, finest.east, finest.south)
         finest.find_runs()
         self.levels = [finest]
@@ -278,35 +301,41 @@ _CYCLE_ERROR_RATIO = 0.5
 _PREVIEW_MAX_CYCLES = 3
 
 class _Scratch:
-    """The levels of the last solve, kept for the next one of the same size.
+    """The levels of past solves, one per depth of the hierarchy, lent to the next solves.
 
     Fresh memory is slow: the first write to each page of a new array costs more than a pass
-    over it (measured here: a solve at 1 MP takes 1.7× as long on new arrays). The preview re-fuses
-    images of one size over and over, so the levels are lent out and given back; this keeps one
-    solve's worth (about 50 bytes a pixel) alive until :meth:`clear` or the next solve of
-    another size. Thread-safe: a solve that finds no level of its size makes a new one.
+    over it (measured here: a fresh page costs 2.4× a rewrite; a solve at 1 MP takes 1.7× as long on new
+    arrays). Previews re-fuse the stages of one graph over and over, each stage on its own crop, so
+    the level at each depth is kept at the largest size seen and cut down for smaller solves
+    (:meth:`_Level.fit`): one hierarchy's worth of memory (about 50 bytes a pixel of the largest
+    solve) stays alive until :meth:`clear`. Thread-safe: a solve that finds a depth's level lent
+    out, or too small, makes a new one.
     """
 
     def __init__(self) -> None:
-        self._free: dict[tuple[int, int, int], _Level] = {}
+        self._free: dict[int, _Level] = {}
         self._lock = threading.Lock()
 
-    def level(self, h: int, w: int, channels: int, finest: bool = False) -> _Level:
-        """A level of that size; the stencil and right-hand side are left for the kernels to write.
-        A coarse level's values are zero; the finest level's are whatever the last solve left (the
-        solvers set them first), and its couplings, 0 or 1, are bytes (less memory to stream)."""
+    def level(self, depth: int, h: int, w: int, channels: int) -> _Level:
+        """A level for an h×w grid at ``depth``; the stencil and right-hand side are left for the
+        kernels to write. A coarse level's values are zero; the finest level's are whatever the
+        last solve left (the solvers set them first)."""
         with self._lock:
-            level = self._free.pop((h, w, channels, finest), None)
-        if level is None:
-            return _Level(h, w, channels, np.uint8 if finest else np.float32)
-        if not finest:  # values are the only array read before they are written (and old ones could be NaN)
+            level = self._free.pop(depth, None)
+        if level is None or not level.fits(h, w, channels):
+            return _Level(depth, h, w, channels)
+        level.fit(h, w)
+        if depth > 0:  # values are the only array read before they are written (and old ones could be NaN)
             level.values.fill(0)
         return level
 
     def give_back(self, levels: list[_Level]) -> None:
-        """Keep these levels (the finished solve's) in place of any others."""
+        """Keep these levels (a finished solve's) where they are bigger than those kept."""
         with self._lock:
-            self._free = {(*level.size, level.values.shape[2], k == 0): level for k, level in enumerate(levels)}
+            for level in levels:
+                kept = self._free.get(level.depth)
+                if kept is None or kept.capacity < level.capacity:
+                    self._free[level.depth] = level
 
     def clear(self) -> None:
         with self._lock:
