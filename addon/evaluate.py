@@ -115,6 +115,23 @@ def bound_photo(tree, graph, ids):
     return photo
 
 
+def tree_photo(tree):
+    """The tree's photo as the engine sees it: the Image node's Blender image, else its file."""
+    from mixmedia import engine
+
+    from .convert import tree_to_graph
+
+    graph, ids = tree_to_graph(tree)
+    absolute_paths(graph)
+    photo = bound_photo(tree, graph, ids)
+    if photo is not None:
+        return photo
+    paths = [n.params.get("path", "") for n in graph.nodes.values() if n.type == "image_input"]
+    if not any(paths):
+        raise MixmediaError(f"tree {tree.name!r}: no Image node shows a photo")
+    return engine.read(next(p for p in paths if p)).rgb
+
+
 PAINTED_LEVELS = "painted_levels"
 
 

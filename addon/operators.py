@@ -13,6 +13,7 @@ from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from mixmedia import nodes
 from mixmedia.engine.errors import MixmediaError
+from mixmedia.nodes import gallery
 from mixmedia.engine.imageio import write_bytes_atomically
 from mixmedia.nodes.preview import to_picture
 from mixmedia.nodes.sockets import LEVELS
@@ -77,8 +78,53 @@ class MIXMEDIA_OT_build(ReportingOperator, bpy.types.Operator):
     def run(self, context):
         tree = find_tree(context, self.tree)
         names = [getattr(tree, f"filter_{k}") for k in range(tree.levels)]
-        graph_to_tree(nodes.standard_graph(names), tree)
+        rebuild(tree, nodes.standard_graph(names))
         return f"{tree.name}: built {tree.levels} levels: {', '.join(names)}"
+
+
+def rebuild(tree, graph) -> None:
+    """Replace the tree's nodes by ``graph``'s, keeping the photo its Image node showed."""
+    photo = next(((n.blender_image, n.mm_path) for n in tree.nodes if getattr(n, "mm_type", "") == "image_input"), None)
+    graph_to_tree(graph, tree)
+    if photo is not None:
+        for node in tree.nodes:
+            if getattr(node, "mm_type", "") == "image_input":
+                node.blender_image, node.mm_path = photo
+
+
+GALLERY_IMAGE = "MM Design Gallery"
+
+
+class MIXMEDIA_OT_design_gallery(ReportingOperator, bpy.types.Operator):
+    """Render the tree's photo in every look of the design gallery (real preview renders, labelled) into an image"""
+
+    bl_idname = "mixmedia.design_gallery"
+    bl_label = "Render Gallery"
+
+    def run(self, context):
+        tree = find_tree(context, self.tree)
+        photo = evaluate.tree_photo(tree)
+        with evaluate.Progress(context) as progress:
+            sheet = gallery.combo_sheet(photo, progress=progress.update)
+        bridge.write_image(GALLERY_IMAGE, sheet)
+        return f"{len(gallery.COMBOS)} looks in image {GALLERY_IMAGE!r} (see it in the Image Editor); choose one and Use Look"
+
+
+class MIXMEDIA_OT_use_look(ReportingOperator, bpy.types.Operator):
+    """Build the tree with the chosen look of the design gallery: its filters, low to high detail"""
+
+    bl_idname = "mixmedia.use_look"
+    bl_label = "Use Look"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def run(self, context):
+        tree = find_tree(context, self.tree)
+        names = tree.look.split(",")
+        tree.levels = len(names)
+        for k, name in enumerate(names):
+            setattr(tree, f"filter_{k}", name)
+        rebuild(tree, nodes.standard_graph(names))
+        return f"{tree.name}: built the look {' / '.join(names)}"
 
 
 class MIXMEDIA_OT_bake_levels(ReportingOperator, bpy.types.Operator):
@@ -162,7 +208,7 @@ class MIXMEDIA_OT_render(ReportingOperator, bpy.types.Operator):
         return f"wrote {path}"
 
 
-CLASSES = (MIXMEDIA_OT_evaluate_tree, MIXMEDIA_OT_build, MIXMEDIA_OT_bake_levels, MIXMEDIA_OT_export_preset,
-           MIXMEDIA_OT_import_preset, MIXMEDIA_OT_render)
+CLASSES = (MIXMEDIA_OT_evaluate_tree, MIXMEDIA_OT_build, MIXMEDIA_OT_design_gallery, MIXMEDIA_OT_use_look, MIXMEDIA_OT_bake_levels,
+           MIXMEDIA_OT_export_preset, MIXMEDIA_OT_import_preset, MIXMEDIA_OT_render)
 
 register, unregister = bpy.utils.register_classes_factory(CLASSES)

@@ -51,6 +51,12 @@ class MIXMEDIA_PT_simple(MixmediaPanel, bpy.types.Panel):
         for k in range(tree.levels):
             column.prop(tree, f"filter_{k}", text="Low" if k == 0 else "High" if k == tree.levels - 1 else f"Level {k + 1}")
         layout.operator("mixmedia.build", icon="NODETREE")
+        box = layout.box()
+        box.label(text="Design Gallery", icon="IMAGE_DATA")
+        box.operator("mixmedia.design_gallery", icon="RENDER_STILL")
+        row = box.row(align=True)
+        row.prop(tree, "look", text="")
+        row.operator("mixmedia.use_look", text="Use")
 
 
 class MIXMEDIA_PT_node(MixmediaPanel, bpy.types.Panel):

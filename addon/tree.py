@@ -67,6 +67,7 @@ def _tree_changed(self, context):
 def tree_properties() -> dict:
     """The tree's own settings: auto update, the preset's description and the paper's simple interface."""
     from mixmedia.engine import filters
+    from mixmedia.nodes.gallery import COMBOS
 
     names = ["none"] + sorted(filters.FILTERS)
     props = {
@@ -76,6 +77,10 @@ def tree_properties() -> dict:
         "levels": bpy.props.IntProperty(name="Levels", default=3, min=2, max=8, description="Number of detail levels, low to high"),
     }
     descriptions = {spec.name: spec.help for spec in filters.FILTERS.values()}
+    looks = [",".join(combo) for combo in COMBOS]
+    props["look"] = bpy.props.EnumProperty(
+        name="Look", description="A look of the design gallery, numbered as its cells read (left to right, top to bottom)",
+        items=[(look, f"{k + 1}: {look.replace(',', ' / ')}", "", number) for k, (look, _, _, number) in enumerate(enum_items(looks))])
     for k in range(8):
         props[f"filter_{k}"] = bpy.props.EnumProperty(name=f"Level {k + 1}", items=enum_items(names, descriptions),
                                                      description=f"Filter painting detail level {k + 1} (1 = lowest detail)")

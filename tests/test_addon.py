@@ -272,6 +272,28 @@ def test_the_simple_interface_builds_the_standard_tree(blank):
     assert built["nodes"] == expected["nodes"] and built["description"] == expected["description"]
 
 
+def test_the_design_gallery_renders_every_look_and_builds_the_chosen_one(blank, photo_path):
+    from mixmedia.addon import evaluate
+    from mixmedia.nodes.gallery import COMBOS
+
+    tree = photo_tree(blank, photo_path)
+    photo_image = tree.nodes["photo"].blender_image
+    assert blank.ops.mixmedia.design_gallery(tree="painting") == {"FINISHED"}
+    sheet = output_pixels(blank, "MM Design Gallery")
+    rows, columns = -(-len(COMBOS) // 4), 4
+    cell_h, cell_w = (sheet.shape[0] - 6) // rows - 6, (sheet.shape[1] - 6) // columns - 6
+    assert (cell_w, cell_h - 22) == (96, 64)  # the photo's size under a label strip
+    cells = [sheet[6 + r * (cell_h + 6): 6 + r * (cell_h + 6) + cell_h - 22, 6 + c * (cell_w + 6): 6 + c * (cell_w + 6) + cell_w]
+             for r in range(rows) for c in range(columns)][: len(COMBOS)]
+    assert min(np.abs(a - b).mean() for i, a in enumerate(cells) for b in cells[i + 1:]) > 0.003  # every look differs
+    tree.look = ",".join(COMBOS[3])
+    assert blank.ops.mixmedia.use_look(tree="painting") == {"FINISHED"}
+    assert tree.levels == 3 and [getattr(tree, f"filter_{k}") for k in range(3)] == list(COMBOS[3])
+    assert tree.nodes["photo"].blender_image == photo_image  # the photo is kept
+    assert [tree.nodes[f"paint{k}"].mm_type for k in range(3)] == [f"filter.{name}" for name in COMBOS[3]]
+    assert evaluate.evaluate(tree).output.shape == (64, 96, 3)
+
+
 def test_baked_levels_painted_over_are_read_back_as_levels(blank, photo_path):
     from mixmedia.addon import evaluate
     from mixmedia.addon.bridge import read_image, write_image
@@ -455,7 +477,8 @@ def test_panels_and_nodes_draw_only_what_exists(blank, photo_path):
     for panel in panels.CLASSES:
         assert panel.poll(context)
         panel.draw(SimpleNamespace(layout=layout), context)
-    assert {"mixmedia.evaluate_tree", "mixmedia.build", "mixmedia.bake_levels", "filter_2", "mm_count"} <= set(layout.drawn)
+    assert {"mixmedia.evaluate_tree", "mixmedia.build", "mixmedia.bake_levels", "mixmedia.design_gallery", "mixmedia.use_look", "look",
+            "filter_2", "mm_count"} <= set(layout.drawn)
     for node in tree.nodes:
         node.draw_buttons_ext(context, layout)
     assert "blender_image" in layout.drawn
