@@ -109,6 +109,11 @@ class _Level:
     def capacity(self) -> int:
         return self._flat["inv"].size
 
+    @property
+    def cells(self) -> int:
+        """Cells of the grid it is cut for now."""
+        return self.inv.size
+
     def fits(self, h: int, w: int, channels: int) -> bool:
         return channels == self.channels and np.prod(kernels.padded_shape(h, w)) <= self.capacity
 
@@ -308,12 +313,17 @@ class _Scratch:
     arrays). Previews re-fuse the stages of one graph over and over, each stage on its own crop, so
     the level at each depth is kept at the largest size seen and cut down for smaller solves
     (:meth:`_Level.fit`): one hierarchy's worth of memory (about 50 bytes a pixel of the largest
-    solve) stays alive until :meth:`clear`. Thread-safe: a solve that finds a depth's level lent
-    out, or too small, makes a new one.
+    solve) stays alive until :meth:`clear`, or until :data:`MAX_IDLE` solves in a row have used
+    less than a quarter of it (the photo got smaller: the big arrays are let go). Thread-safe: a
+    solve that finds a depth's level lent out, or too small, makes a new one.
     """
+
+    #: Solves in a row that may leave a kept level three-quarters unused before it is let go.
+    MAX_IDLE = 8
 
     def __init__(self) -> None:
         self._free: dict[int, _Level] = {}
+        self._idle: dict[int, int] = {}  # depth -> solves in a row that used < 1/4 of its kept level
         self._lock = threading.Lock()
 
     def level(self, depth: int, h: int, w: int, channels: int) -> _Level:
@@ -330,16 +340,22 @@ class _Scratch:
         return level
 
     def give_back(self, levels: list[_Level]) -> None:
-        """Keep these levels (a finished solve's) where they are bigger than those kept."""
+        """Keep these levels (a finished solve's) where they are bigger than those kept; let a kept
+        level go once it has been mostly idle for MAX_IDLE solves."""
         with self._lock:
             for level in levels:
-                kept = self._free.get(level.depth)
+                depth = level.depth
+                self._idle[depth] = 0 if 4 * level.cells >= level.capacity else self._idle.get(depth, 0) + 1
+                kept = self._free.get(depth)
                 if kept is None or kept.capacity < level.capacity:
-                    self._free[level.depth] = level
+                    self._free[depth] = kept = level
+                if self._idle[depth] > self.MAX_IDLE and kept is level:
+                    del self._free[depth]  # the next solve makes one of its own size
+                    self._idle[depth] = 0
 
     def clear(self) -> None:
         with self._lock:
-            self._free = {}
+            self._free, self._idle = {}, {}
 
 
 _SCRATCH = _Scratch()

@@ -267,3 +267,24 @@ def test_bad_inputs_name_the_culprit():
         fuse(base, src, np.ones((30, 30), bool), method="magic")
     with pytest.raises(MixmediaError, match="mask"):
         fuse(base, src, np.ones((30, 30), np.uint8))
+
+
+def test_work_arrays_serve_smaller_stages_and_are_let_go_when_the_photo_shrinks():
+    def solve(h, w):
+        base, src = _photo_pair(h, w, seed=1)
+        fuse(base, src, _blob_mask(h, w, 4, 0.4, 1), method="fast")
+
+    finest = lambda: poisson._SCRATCH._free.get(0)  # noqa: E731
+    poisson.release_scratch()
+    solve(120, 160)
+    kept = finest()
+    solve(100, 150)
+    assert finest() is kept  # a smaller stage: the arrays are cut down, no new memory
+    for _ in range(poisson._Scratch.MAX_IDLE):
+        solve(30, 40)
+    assert finest() is kept  # a few small solves keep them
+    solve(30, 40)
+    assert finest() is None  # mostly idle for long: let go
+    solve(30, 40)
+    assert finest().capacity < kept.capacity / 4
+    poisson.release_scratch()
