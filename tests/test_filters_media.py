@@ -93,6 +93,15 @@ def test_apply_canvas_adds_a_weave_periodic_in_two_threads(coffee):
     assert lag_correlation(relief, 0, 2) < 0.3, "half a thread away it does not"
 
 
+def test_canvas_threads_thicken_and_thin_along_their_length():
+    from mixmedia.engine.filters.apply_canvas import canvas_height
+
+    height = canvas_height((400, 40), 8.0, seed=3)
+    warp_centre = height[:, 4]  # the middle of the first warp thread
+    peaks = [warp_centre[y:y + 16].max() for y in range(0, 400, 16)]  # where it crosses over, every two threads
+    assert np.std(peaks) > 0.03 * np.mean(peaks), "a machine-perfect thread"
+
+
 @pytest.mark.parametrize("model", ["black", "cmyk"])
 def test_newsprint_is_binary_ink_that_keeps_the_tones(china, model):
     out = apply("newsprint", china, {"period": 8.0, "color_model": model}, pixel_lengths=True)

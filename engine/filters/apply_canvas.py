@@ -2,45 +2,60 @@
 
 A plain-weave canvas is synthesised, not tiled from a table: warp threads (vertical) and weft
 threads (horizontal), each a rounded ridge ``thread`` px wide, cross over and under in a
-checkerboard; each thread gets a slightly different thickness. The height field is embossed by a
-light direction and added to the photo, so the texture is periodic with a period of two threads.
-Every term is separable in x and y, so the field costs a few outer products.
+checkerboard; each thread gets a slightly different thickness, and its fibres thicken and thin
+along it (smooth noise a few threads long), so the weave is not a machine-made grid. The height
+field is embossed by a light direction and added to the photo; the weave repeats every two
+threads. The field costs a few outer products and one gather per thread direction.
 """
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from ..params import Param, seed_param
+from .common import value_noise
 from .registry import register
 
 #: Unit light directions (x right, y down) of the four choices.
 LIGHTS = {"top-right": (1.0, -1.0), "top-left": (-1.0, -1.0), "bottom-left": (-1.0, 1.0), "bottom-right": (1.0, 1.0)}
 
-#: Relative spread of the thread thicknesses.
+#: Relative spread of the thread thicknesses, and of the fibres' thickness along a thread.
 THREAD_VARIATION = 0.25
+FIBRE_VARIATION = 0.35
+#: Length of a fibre irregularity along its thread, in threads.
+FIBRE_LENGTH = 3.0
 
 
-def _threads(n: int, thread: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Along one axis of n px: the thread cross-section profile, its over/under sign, the crossing wave."""
+def _threads(n: int, thread: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Along one axis of n px: the thread cross-section profile, its over/under sign, the crossing
+    wave and each pixel's thread index."""
     t = np.arange(n, dtype=np.float64) / thread
     index = np.floor(t).astype(np.int64)
     thickness = 1.0 + THREAD_VARIATION * rng.standard_normal(index[-1] + 1)
     profile = np.sin(np.pi * (t - index)) * thickness[index]
     sign = np.where(index % 2 == 0, 1.0, -1.0)
     wave = np.cos(np.pi * (t - 0.5))
-    return profile, sign, wave
+    return profile, sign, wave, index
+
+
+def _fibres(length: int, index: np.ndarray, thread: float, rng: np.random.Generator) -> np.ndarray:
+    """length × len(index): each thread's fibre thickness along it, about 1 (smooth noise per thread)."""
+    noise = value_noise((length, int(index[-1]) + 1), 1.0, rng)  # one column per thread
+    along = cv2.GaussianBlur(noise, (0, 0), sigmaX=0.01, sigmaY=FIBRE_LENGTH * thread / 2) if length > 1 else noise
+    along = (along - along.mean()) / max(float(along.std()), 1e-6)
+    return (1.0 + FIBRE_VARIATION * np.clip(along, -2.5, 2.5) / 2.5)[:, index]
 
 
 def canvas_height(shape: tuple[int, int], thread: float, seed: int) -> np.ndarray:
     """Height field of a plain weave in about [0, 1]: warp over weft where column + row is even."""
     h, w = shape
     rng = np.random.default_rng(seed)
-    warp_profile, warp_sign, weft_wave = _threads(w, thread, rng)
-    weft_profile, weft_sign, warp_wave = _threads(h, thread, rng)
+    warp_profile, warp_sign, weft_wave, warp_index = _threads(w, thread, rng)
+    weft_profile, weft_sign, warp_wave, weft_index = _threads(h, thread, rng)
     # A warp thread rises where it crosses over (its sign times the wave along y is +1) and dips under.
-    warp = warp_profile[None, :] * (0.5 + 0.5 * warp_sign[None, :] * warp_wave[:, None])
-    weft = weft_profile[:, None] * (0.5 - 0.5 * weft_sign[:, None] * weft_wave[None, :])
+    warp = warp_profile[None, :] * (0.5 + 0.5 * warp_sign[None, :] * warp_wave[:, None]) * _fibres(h, warp_index, thread, rng)
+    weft = weft_profile[:, None] * (0.5 - 0.5 * weft_sign[:, None] * weft_wave[None, :]) * _fibres(w, weft_index, thread, rng).T
     return np.maximum(warp, weft).astype(np.float32)
 
 
