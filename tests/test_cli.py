@@ -67,8 +67,9 @@ def test_several_photos_render_into_a_folder_and_one_failure_stops_no_other(tmp_
     folder, other = tmp_path / "out", tmp_path / "other.png"
     folder.mkdir()
     cv2.imwrite(str(other), data.astronaut()[::6, ::6, ::-1])
-    assert run("render", photo, tmp_path / "missing.png", other, "-o", folder, "--format", "jpg") == 1
+    assert run("render", photo, tmp_path / "missing.png", other, "-o", folder, "--format", "jpg", "--stages", tmp_path / "stages") == 1
     assert sorted(p.name for p in folder.iterdir()) == ["other.jpg", "photo.jpg"]
+    assert sorted(p.name for p in (tmp_path / "stages").iterdir()) == ["other", "photo"]  # a folder of stages per photo
     assert cv2.imread(str(folder / "other.jpg")).shape == cv2.imread(str(other)).shape
     err = capsys.readouterr().err
     assert "missing.png: no such file" in err and "1 of 3 photos failed" in err
