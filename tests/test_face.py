@@ -126,6 +126,15 @@ def test_no_face_is_declared_on_photos_without_one(image):
     assert face_mask(as_float(image())) is None
 
 
+def test_a_weak_face_needs_eyes():
+    # The grey coins: their embossed heads give the face cascades 10 windows each, well over the
+    # bar of 7, but no eyes; the astronaut, 30 and more.
+    coins = np.repeat(as_float(data.coins())[..., None], 3, axis=2)
+    with pytest.warns(UserWarning):  # a grey image: no skin colour to search at
+        assert detect_faces(coins, min_eyes=0) and not detect_faces(coins)
+    assert detect_faces(as_float(data.astronaut()), min_eyes=100)  # strong: no eye check at all
+
+
 def lfw_image(crop: np.ndarray) -> np.ndarray:
     """A 25×25 lfw crop upscaled to 75 px and padded to 99 px, so a face has the margin cascades expect."""
     big = cv2.resize(crop.astype(np.float32), (75, 75), interpolation=cv2.INTER_CUBIC)

@@ -8,6 +8,12 @@ are kept only where the median skin mask says a face may be, pooled, and cluster
 Gaussian mixture whose component count minimises the description length (Rissanen). A cluster is
 a face when at least ``min_votes`` cascades each put ``min_hits`` points in it. (OpenCV steps its
 window 1–2 px in each scaled image, a finer scan than the paper's 3 px.)
+
+A cluster only just over that bar must also show eyes: OpenCV's eye cascade, run on the upper
+part of the window, must accept ``min_eyes`` windows there. Measured (eye windows in the face
+window): faces of lfw_subset 9 at the 5th percentile, the astronaut 234; the false faces that
+petals, coins and a cat's head give 0–3. A strongly supported face (``STRONG`` × ``min_hits``)
+needs no eyes, so sunglasses do not hide a clear face.
 """
 
 from __future__ import annotations
@@ -33,6 +39,12 @@ MAX_POINTS = 1500
 MAX_COMPONENTS = 8
 #: The scan runs where the smallest face searched for is this many pixels across.
 SCAN_SIDE = 48
+EYE_CASCADE = "haarcascade_eye"
+#: A face with this many times ``min_hits`` from its ``min_votes`` cascades needs no eye check.
+STRONG = 3
+#: The eye check looks at the window's top (this fraction of its side) scaled to EYE_SCAN_SIDE px wide.
+EYE_BAND = 0.62
+EYE_SCAN_SIDE = 120
 
 
 @dataclass(frozen=True)
@@ -54,16 +66,28 @@ class FaceWindow:
         return self.x <= px < self.x + self.w and self.y <= py < self.y + self.h
 
 
-@lru_cache(maxsize=1)
+@lru_cache(maxsize=None)
+def _cascade(name: str) -> cv2.CascadeClassifier:
+    path = f"{cv2.data.haarcascades}{name}.xml"
+    cascade = cv2.CascadeClassifier(path)
+    if cascade.empty():
+        raise MixmediaError(f"face detection: OpenCV's cascade {path} could not be loaded")
+    return cascade
+
+
 def _cascades() -> tuple[cv2.CascadeClassifier, ...]:
-    loaded = []
-    for name in CASCADES:
-        path = f"{cv2.data.haarcascades}{name}.xml"
-        cascade = cv2.CascadeClassifier(path)
-        if cascade.empty():
-            raise MixmediaError(f"face detection: OpenCV's cascade {path} could not be loaded")
-        loaded.append(cascade)
-    return tuple(loaded)
+    return tuple(_cascade(name) for name in CASCADES)
+
+
+def eye_windows(grey: np.ndarray, face: "FaceWindow") -> int:
+    """How many windows the eye cascade accepts in the top of ``face`` (ungrouped)."""
+    top = grey[max(0, face.y): face.y + round(EYE_BAND * face.h), max(0, face.x): face.x + face.w]
+    if min(top.shape) < 2:
+        return 0
+    scale = EYE_SCAN_SIDE / top.shape[1]
+    top = cv2.resize(top, (EYE_SCAN_SIDE, max(1, round(top.shape[0] * scale))), interpolation=cv2.INTER_LINEAR)
+    found = _cascade(EYE_CASCADE).detectMultiScale(top, scaleFactor=1.1, minNeighbors=0, minSize=(18, 18), maxSize=(60, 60))
+    return len(found)
 
 
 def smallest_face(shape: tuple[int, ...], min_face_area: float) -> int:
@@ -120,8 +144,10 @@ def _subsample(count: int) -> np.ndarray:
     return np.random.default_rng(0).choice(count, MAX_POINTS, replace=False)
 
 
-def vote_faces(windows: np.ndarray, voters: np.ndarray, min_hits: int, min_votes: int) -> list[FaceWindow]:
-    """Cluster the face points; one window per supported cluster, heaviest first, no two on one face."""
+def vote_faces(windows: np.ndarray, voters: np.ndarray, min_hits: int, min_votes: int,
+               eyes=lambda face: 0, min_eyes: int = 0) -> list[FaceWindow]:
+    """Cluster the face points; one window per supported cluster, heaviest first, no two on one face.
+    ``eyes(face)`` counts the eye windows of a weakly supported cluster, which needs ``min_eyes``."""
     keep = _subsample(len(windows))
     windows, voters = windows[keep], voters[keep]
     centres = windows[:, :2] + windows[:, 2:] / 2.0
@@ -132,17 +158,20 @@ def vote_faces(windows: np.ndarray, voters: np.ndarray, min_hits: int, min_votes
         members = labels == label
         if not members.any():
             continue
-        votes = int(sum(np.count_nonzero(voters[members] == c) >= min_hits for c in range(len(CASCADES))))
+        hits = sorted((np.count_nonzero(voters[members] == c) for c in range(len(CASCADES))), reverse=True)
+        votes = sum(h >= min_hits for h in hits)
         cx, cy = centres[members].mean(axis=0)
         side = float(np.median(windows[members, 2]))
         face = FaceWindow(round(cx - side / 2), round(cy - side / 2), round(side), round(side), votes)
-        if votes >= min_votes and not any(f.contains(face.centre) or face.contains(f.centre) for f in faces):
+        if votes < min_votes or any(f.contains(face.centre) or face.contains(f.centre) for f in faces):
+            continue
+        if hits[min_votes - 1] >= STRONG * min_hits or eyes(face) >= min_eyes:
             faces.append(face)
     return faces
 
 
 def find_faces(grey: np.ndarray, locations: np.ndarray | None, *, min_face_area: float, scale_step: float,
-               min_hits: int, min_votes: int) -> list[FaceWindow]:
+               min_hits: int, min_votes: int, min_eyes: int = 0) -> list[FaceWindow]:
     """Faces in a uint8 grey image, searched only at ``locations`` (bool H×W, or None for everywhere).
 
     The scan runs on a copy reduced so the smallest face searched for is ``SCAN_SIDE`` px across:
@@ -160,7 +189,8 @@ def find_faces(grey: np.ndarray, locations: np.ndarray | None, *, min_face_area:
     windows, voters = face_points(grey, locations, max(WINDOW, round(min_side * factor)), scale_step)
     if len(windows) < max(min_hits, 2):
         return []
-    return [_rescaled(face, 1.0 / factor) for face in vote_faces(windows, voters, min_hits, min_votes)]
+    faces = vote_faces(windows, voters, min_hits, min_votes, lambda face: eye_windows(grey, face), min_eyes)
+    return [_rescaled(face, 1.0 / factor) for face in faces]
 
 
 def _rescaled(face: FaceWindow, factor: float) -> FaceWindow:

@@ -25,6 +25,7 @@ from .skin import SkinModel, log_opponent, median_skin, skin_rule
 FACE_PARAMS = (
     Param("min_votes", "int", 2, "cascades (of 3) that must agree before a face is declared", min=1, max=3),
     Param("min_hits", "int", 7, "windows a cascade must accept on a face for its vote to count", min=1, max=100),
+    Param("min_eyes", "int", 4, "eye windows a face only just over min_hits must show (0: no eye check)", min=0, max=100),
     Param("min_face_area", "float", 0.01, "smallest face searched for, as a fraction of the image area",
           min=0.001, max=0.5),
     Param("scale_step", "float", 1.1, "ratio between successive scales of the face scan", min=1.02, max=1.5),
@@ -194,7 +195,7 @@ def _prepare(rgb: np.ndarray, values: dict, where: str):
     planes = _planes(image, grey, p)
     locations = None if grey else median_skin(planes.prior, p["median_size"])
     faces = find_faces(cv2.cvtColor(planes.rgb8, cv2.COLOR_RGB2GRAY), locations, min_face_area=p["min_face_area"],
-                       scale_step=p["scale_step"], min_hits=p["min_hits"], min_votes=p["min_votes"])
+                       scale_step=p["scale_step"], min_hits=p["min_hits"], min_votes=p["min_votes"], min_eyes=p["min_eyes"])
     return planes, faces, p
 
 
