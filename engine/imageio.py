@@ -80,7 +80,10 @@ def read(path: str | os.PathLike) -> Picture:
     path = Path(path)
     if not path.is_file():
         raise MixmediaError(f"{path}: no such file")
-    data = path.read_bytes()
+    try:
+        data = path.read_bytes()
+    except OSError as error:
+        raise MixmediaError(f"{path}: cannot read the file ({error.strerror or error.__class__.__name__})") from None
     if not data:
         raise MixmediaError(f"{path}: the file is empty (0 bytes)")
     if data[:2] == b"\xff\xd8" and b"\xff\xd9" not in data[-64:]:
@@ -139,15 +142,22 @@ def write(path: str | os.PathLike, picture: Picture, bits: int | None = None) ->
 
 
 def write_bytes_atomically(path: Path, data: bytes) -> None:
-    fd, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    """Write ``data`` to a temporary file beside ``path``, then rename it; an OS failure (no permission,
+    a full disk) is a MixmediaError naming the file, and leaves neither a part file nor a changed ``path``."""
+    try:
+        fd, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    except OSError as error:
+        raise MixmediaError(f"{path}: cannot write there ({error.strerror or error.__class__.__name__})") from None
     try:
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
         os.chmod(temporary, 0o666 & ~_umask())  # mkstemp makes it private; a written image is an ordinary file
         os.replace(temporary, path)
-    except BaseException:
+    except BaseException as error:
         if os.path.exists(temporary):
             os.unlink(temporary)
+        if isinstance(error, OSError):
+            raise MixmediaError(f"{path}: cannot write the file ({error.strerror or error.__class__.__name__})") from None
         raise
 
 

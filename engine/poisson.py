@@ -343,13 +343,15 @@ class _Scratch:
         """Keep these levels (a finished solve's) where they are bigger than those kept; let a kept
         level go once it has been mostly idle for MAX_IDLE solves."""
         with self._lock:
-            for level in levels:
-                depth = level.depth
-                self._idle[depth] = 0 if 4 * level.cells >= level.capacity else self._idle.get(depth, 0) + 1
+            used = {level.depth: level for level in levels}
+            for depth in set(used) | set(self._free):  # a depth this solve did not reach was idle too
+                level = used.get(depth)
+                busy = level is not None and 4 * level.cells >= level.capacity
+                self._idle[depth] = 0 if busy else self._idle.get(depth, 0) + 1
                 kept = self._free.get(depth)
-                if kept is None or kept.capacity < level.capacity:
+                if level is not None and (kept is None or kept.capacity < level.capacity):
                     self._free[depth] = kept = level
-                if self._idle[depth] > self.MAX_IDLE and kept is level:
+                if self._idle[depth] > self.MAX_IDLE and kept is not None:
                     del self._free[depth]  # the next solve makes one of its own size
                     self._idle[depth] = 0
 

@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mixmedia: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("mixmedia: interrupted; nothing was written", file=sys.stderr)
+        print("mixmedia: interrupted; no file was left half-written (what was printed above is complete)", file=sys.stderr)
         return 130
     except BrokenPipeError:  # `mixmedia nodes | head`: the reader has gone, which is fine
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
@@ -133,6 +133,10 @@ def graph_from_args(args) -> Graph:
 def cmd_render(args) -> int:
     graph = edited_graph(graph_from_args(args), args.set, args.mute)
     jobs = render_jobs(args.input, Path(args.output), args.format)
+    fixed = [f"{node_id}.path = {path}" for node_id, path in graph_files(graph) if graph.nodes[node_id].type == "image_input"]
+    if len(jobs) > 1 and fixed:
+        raise MixmediaError(f"the graph reads its photo from a file ({fixed[0]}): every photo of a batch would be that one; "
+                            "leave the Image node's path empty")
     done, failed = [], 0
     for input_path, output_path in jobs:
         stages = Path(args.stages) / Path(input_path).stem if args.stages and len(jobs) > 1 else args.stages
@@ -150,6 +154,12 @@ def cmd_render(args) -> int:
     if failed:
         print(f"mixmedia: {failed} of {len(jobs)} photos failed", file=sys.stderr)
     return 1 if failed else 0
+
+
+def graph_files(graph: Graph) -> list[tuple[str, str]]:
+    """(node id, path) of every file the graph's nodes read (their non-empty ``path`` parameters)."""
+    return [(node_id, path) for node_id in graph.nodes
+            if (path := graph.resolved_params(node_id).get("path")) and isinstance(path, str)]
 
 
 def render_jobs(inputs: list[str], output: Path, extension: str) -> list[tuple[str, Path]]:
@@ -188,9 +198,12 @@ def graph_node(graph: Graph, node_id: str, option: str):
 
 
 def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=None, bits=None, images=None, title="") -> Path:
-    """Render one file into another: never over the input, atomically, and only once all of it has succeeded.
-    ``title`` heads the progress bar."""
+    """Render one file into another: never over the input (nor a file the graph reads), atomically, and only once all of
+    it has succeeded. ``title`` heads the progress bar."""
     check_output(input_path, output_path)
+    for node_id, path in graph_files(graph):
+        if same_file(path, output_path):
+            raise MixmediaError(f"{output_path}: refusing to overwrite a file the graph reads (node {node_id!r})")
     picture = engine.read(input_path)
     try:
         result, rgb = render(graph, picture, max_size, images, retain=bool(stages), title=title)

@@ -100,6 +100,8 @@ ERRORS = [
     (["render", "{photo}", "-o", "{out}", "--mute", "output"], "the Output node 'output' is muted"),
     (["render", "{photo}", "{photo}", "-o", "{out}"], "with 2 photos, --output must be an existing folder"),
     (["render", "{photo}", "{tmp}/sub/photo.png", "-o", "{tmp}"], "two photos would be written to"),
+    (["render", "{photo}", "-o", "{flat}", "--set", "photo.path={flat}"], "refusing to overwrite a file the graph reads (node 'photo')"),
+    (["render", "{photo}", "{flat}", "-o", "{tmp}", "--set", "photo.path={photo}"], "every photo of a batch would be that one"),
     (["filter", "chalk", "{photo}", "-o", "{out}"], "unknown filter 'chalk' (valid: "),
     (["filter", "oil", "{photo}", "-o", "{out}", "--set", "radius=huge"], "must be a number"),
     (["filter", "oil", "{photo}", "-o", "{out}", "--set", "brush=3"], "unknown parameter 'brush' (valid: "),

@@ -100,6 +100,8 @@ def test_canvas_threads_thicken_and_thin_along_their_length():
     warp_centre = height[:, 4]  # the middle of the first warp thread
     peaks = [warp_centre[y:y + 16].max() for y in range(0, 400, 16)]  # where it crosses over, every two threads
     assert np.std(peaks) > 0.03 * np.mean(peaks), "a machine-perfect thread"
+    bigger = canvas_height((1600, 160), 32.0, seed=3)  # the same canvas at 4× the size
+    assert np.corrcoef(cv2.resize(bigger, (40, 400), interpolation=cv2.INTER_AREA).ravel(), height.ravel())[0, 1] > 0.9
 
 
 @pytest.mark.parametrize("model", ["black", "cmyk"])

@@ -283,8 +283,10 @@ def test_work_arrays_serve_smaller_stages_and_are_let_go_when_the_photo_shrinks(
     for _ in range(poisson._Scratch.MAX_IDLE):
         solve(30, 40)
     assert finest() is kept  # a few small solves keep them
+    deeper = set(poisson._SCRATCH._free) - {0}
+    assert deeper  # the big solve's coarse levels, which the small (one-level) solves never reach
     solve(30, 40)
-    assert finest() is None  # mostly idle for long: let go
+    assert finest() is None and not deeper & set(poisson._SCRATCH._free)  # mostly idle for long: let go, every depth
     solve(30, 40)
     assert finest().capacity < kept.capacity / 4
     poisson.release_scratch()

@@ -101,3 +101,20 @@ def test_write_is_atomic_and_leaves_nothing_on_failure(tmp_path, chelsea):
     umask = os.umask(0)
     os.umask(umask)
     assert target.stat().st_mode & 0o777 == 0o666 & ~umask  # an ordinary file, not the temporary file's 0600
+
+
+def test_a_failed_write_names_the_file_and_leaves_nothing(tmp_path, monkeypatch):
+    import errno
+
+    from mixmedia.engine import imageio
+
+    target = tmp_path / "out.png"
+    target.write_bytes(b"old")
+
+    def disk_full(*args):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(imageio.os, "replace", disk_full)
+    with pytest.raises(MixmediaError, match="out.png: cannot write the file .No space left on device."):
+        imageio.write_bytes_atomically(target, b"new")
+    assert target.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == ["out.png"]

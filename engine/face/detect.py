@@ -165,7 +165,7 @@ def vote_faces(windows: np.ndarray, voters: np.ndarray, min_hits: int, min_votes
         face = FaceWindow(round(cx - side / 2), round(cy - side / 2), round(side), round(side), votes)
         if votes < min_votes or any(f.contains(face.centre) or face.contains(f.centre) for f in faces):
             continue
-        if hits[min_votes - 1] >= STRONG * min_hits or eyes(face) >= min_eyes:
+        if min_eyes <= 0 or hits[min_votes - 1] >= STRONG * min_hits or eyes(face) >= min_eyes:
             faces.append(face)
     return faces
 

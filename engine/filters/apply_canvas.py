@@ -10,11 +10,9 @@ threads. The field costs a few outer products and one gather per thread directio
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
 from ..params import Param, seed_param
-from .common import value_noise
 from .registry import register
 
 #: Unit light directions (x right, y down) of the four choices.
@@ -40,15 +38,20 @@ def _threads(n: int, thread: float, rng: np.random.Generator) -> tuple[np.ndarra
 
 
 def _fibres(length: int, index: np.ndarray, thread: float, rng: np.random.Generator) -> np.ndarray:
-    """length × len(index): each thread's fibre thickness along it, about 1 (smooth noise per thread)."""
-    noise = value_noise((length, int(index[-1]) + 1), 1.0, rng)  # one column per thread
-    along = cv2.GaussianBlur(noise, (0, 0), sigmaX=0.01, sigmaY=FIBRE_LENGTH * thread / 2) if length > 1 else noise
-    along = (along - along.mean()) / max(float(along.std()), 1e-6)
-    return (1.0 + FIBRE_VARIATION * np.clip(along, -2.5, 2.5) / 2.5)[:, index]
+    """length × len(index): each thread's fibre thickness along it, 1 ± FIBRE_VARIATION.
+
+    The noise has a knot every FIBRE_LENGTH threads along each thread, so it is the same weave at
+    any image size (lengths scale with the image, the knots with them)."""
+    knots = rng.random((int(np.ceil(length / (FIBRE_LENGTH * thread))) + 2, int(index[-1]) + 1))
+    position = np.arange(length, dtype=np.float64) / (FIBRE_LENGTH * thread)
+    below = position.astype(np.int64)
+    ease = (1 - np.cos(np.pi * (position - below))) / 2  # a smooth step from one knot to the next
+    along = knots[below] * (1 - ease)[:, None] + knots[below + 1] * ease[:, None]
+    return (1.0 + FIBRE_VARIATION * (2 * along - 1))[:, index]
 
 
 def canvas_height(shape: tuple[int, int], thread: float, seed: int) -> np.ndarray:
-    """Height field of a plain weave in about [0, 1]: warp over weft where column + row is even."""
+    """Height field of a plain weave, in [0, 2] (mostly below 1): warp over weft where column + row is even."""
     h, w = shape
     rng = np.random.default_rng(seed)
     warp_profile, warp_sign, weft_wave, warp_index = _threads(w, thread, rng)
