@@ -81,6 +81,9 @@ def node_params(node) -> dict:
 
 def graph_to_tree(graph: Graph, tree) -> None:
     """Replace the nodes of ``tree`` by those of ``graph`` (node names = graph ids)."""
+    for node in tree.nodes:  # removing a node does not drop the users its image pointers hold
+        if getattr(node, "blender_image", None) is not None:
+            node.blender_image = None
     tree.nodes.clear()
     tree.mm_description = graph.description
     created = {}

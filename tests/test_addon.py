@@ -287,7 +287,9 @@ def test_the_design_gallery_renders_every_look_and_builds_the_chosen_one(blank, 
              for r in range(rows) for c in range(columns)][: len(COMBOS)]
     assert min(np.abs(a - b).mean() for i, a in enumerate(cells) for b in cells[i + 1:]) > 0.003  # every look differs
     tree.look = ",".join(COMBOS[3])
+    users = photo_image.users
     assert blank.ops.mixmedia.use_look(tree="painting") == {"FINISHED"}
+    assert photo_image.users == users  # rebuilt, not leaked
     assert tree.levels == 3 and [getattr(tree, f"filter_{k}") for k in range(3)] == list(COMBOS[3])
     assert tree.nodes["photo"].blender_image == photo_image  # the photo is kept
     assert [tree.nodes[f"paint{k}"].mm_type for k in range(3)] == [f"filter.{name}" for name in COMBOS[3]]
