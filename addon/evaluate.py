@@ -2,12 +2,16 @@
 
 Everything volatile — executors (with their caches), last errors, node timings — lives in Python
 dicts keyed by the tree's pointer, never in the .blend. Automatic re-evaluation is coalesced: a
-change only marks the tree, and a timer evaluates once the edits stop (timers never fire headless,
-so :func:`flush_pending` is also a plain call).
+change only marks the tree, and a timer evaluates once the edits stop, on a worker thread so the
+editor stays responsive: Blender's data is read before (the photo's pixels, the graph) and written
+after (the images), on Blender's own thread; only the executor runs on the worker. Timers never
+fire headless, so :func:`flush_pending` and :func:`finish_background` are also plain calls.
 """
 
 from __future__ import annotations
 
+import threading
+import traceback
 from dataclasses import dataclass, field
 
 import bpy
@@ -25,10 +29,40 @@ UPDATE_DELAY = 0.3
 
 
 @dataclass
+class Prepared:
+    """What a run needs from Blender, read on Blender's thread: the graph and the images it binds."""
+
+    graph: object
+    ids: dict[str, str]  # Blender node name -> graph id
+    photo: object
+    images: dict
+
+    @property
+    def names(self) -> dict[str, str]:
+        return {graph_id: name for name, graph_id in self.ids.items()}
+
+
+@dataclass
+class BackgroundRun:
+    """An automatic evaluation running on a worker thread."""
+
+    tree_name: str
+    prepared: Prepared
+    thread: threading.Thread | None = None
+    result: RunResult | None = None
+    error: Exception | None = None  # a MixmediaError for the panel, or a bug
+    fraction: float = 0.0  # of the nodes done, for Blender's progress indicator
+
+    def progress(self, done: int, total: int, node_id: str) -> None:
+        self.fraction = done / max(total, 1)
+
+
+@dataclass
 class TreeState:
     executor: Executor = field(default_factory=Executor)
     error: str = ""
     seconds: dict[str, float] = field(default_factory=dict)  # Blender node name -> seconds of its last run
+    running: BackgroundRun | None = None  # an automatic evaluation on the worker thread
 
 
 STATES: dict[int, TreeState] = {}
@@ -48,20 +82,42 @@ def evaluate(tree, context=None, preview: bool = False) -> RunResult:
     """Run ``tree`` and write its result into the Output node's image; raise MixmediaError, touching nothing, on bad input.
 
     Error messages name nodes as Blender shows them. ``preview`` (auto update) fuses in the fast mode.
+    An automatic evaluation still running on the worker thread is finished first.
     """
+    finish_background(tree)
+    tree_state = state(tree)
+    prepared = None
+    try:
+        prepared = prepare(tree)
+        with Progress(context) as progress:
+            result = tree_state.executor.run(prepared.graph, prepared.photo, progress.update, prepared.images, preview)
+        return _finish(tree, prepared, result)
+    except MixmediaError as error:
+        tree_state.error = blender_names(str(error), prepared.names if prepared else {})
+        raise MixmediaError(tree_state.error) from None
+
+
+def prepare(tree) -> Prepared:
+    """The tree's graph, validated, with the photo and painted images it binds (on Blender's thread)."""
     from .convert import tree_to_graph
 
-    tree_state = state(tree)
-    names: dict[str, str] = {}
+    graph, ids = tree_to_graph(tree)
     try:
-        graph, ids = tree_to_graph(tree)
-        names = {graph_id: name for name, graph_id in ids.items()}
-        result = _run(tree, graph, ids, tree_state.executor, context, preview)
+        graph.validate()
+        absolute_paths(graph)
+        return Prepared(graph, ids, bound_photo(tree, graph, ids), painted_images(tree))
     except MixmediaError as error:
-        tree_state.error = blender_names(str(error), names)
-        raise MixmediaError(tree_state.error) from None
+        raise MixmediaError(blender_names(str(error), {graph_id: name for name, graph_id in ids.items()})) from None
+
+
+def _finish(tree, prepared: Prepared, result: RunResult) -> RunResult:
+    """Write a run's images and timings (on Blender's thread)."""
+    graph = prepared.graph
+    bridge.write_image(graph.resolved_params(graph.output_node().id)["name"], result.output)
+    write_preview(tree, prepared.ids, result)
+    tree_state = state(tree)
     tree_state.error = ""
-    tree_state.seconds = {names[graph_id]: s for graph_id, s in result.seconds.items()}
+    tree_state.seconds = {prepared.names[graph_id]: s for graph_id, s in result.seconds.items()}
     return result
 
 
@@ -71,17 +127,6 @@ def blender_names(message: str, names: dict[str, str]) -> str:
         if graph_id != name:
             message = message.replace(repr(graph_id), repr(name))
     return message
-
-
-def _run(tree, graph, ids, executor: Executor, context, preview: bool) -> RunResult:
-    graph.validate()
-    absolute_paths(graph)
-    photo = bound_photo(tree, graph, ids)
-    with Progress(context) as progress:
-        result = executor.run(graph, photo, progress.update, painted_images(tree), preview)
-    bridge.write_image(graph.resolved_params(graph.output_node().id)["name"], result.output)
-    write_preview(tree, ids, result)
-    return result
 
 
 def absolute_paths(graph) -> None:
@@ -184,23 +229,96 @@ def request_update(tree) -> None:
 
 
 def _on_timer():
-    flush_pending()
+    flush_pending(background=True)
+    if any(s.running for s in STATES.values()) and not bpy.app.timers.is_registered(_on_poll):
+        bpy.app.timers.register(_on_poll, first_interval=POLL_INTERVAL)
     return None
 
 
-def flush_pending() -> list[str]:
-    """Evaluate every tree marked for update; an error is kept for the panel, never raised. Returns the names evaluated."""
-    names = sorted(_pending)
-    _pending.clear()
-    for name in names:
+#: Seconds between looks at the worker thread while it runs.
+POLL_INTERVAL = 0.1
+
+
+def _on_poll():
+    """Finish the runs the worker completed, start those asked for meanwhile; show the progress."""
+    finish_background(wait=False)
+    flush_pending(background=True)
+    fractions = [s.running.fraction for s in STATES.values() if s.running]
+    window_manager = bpy.context.window_manager
+    if fractions:
+        window_manager.progress_begin(0, 1)
+        window_manager.progress_update(min(fractions))
+        return POLL_INTERVAL
+    window_manager.progress_end()
+    return None
+
+
+def flush_pending(background: bool = False) -> list[str]:
+    """Evaluate every tree marked for update (``background``: on the worker thread; a tree still
+    running there stays marked); an error is kept for the panel, never raised. Returns the names started."""
+    names = []
+    for name in sorted(_pending):
         tree = bpy.data.node_groups.get(name)
+        if tree is not None and background and state(tree).running:
+            continue
+        _pending.discard(name)
         if tree is None:
             continue
+        names.append(name)
         try:
-            evaluate(tree, preview=True)
+            if background:
+                start_background(tree)
+            else:
+                evaluate(tree, preview=True)
         except MixmediaError:
             pass  # kept in the tree's state and shown in the panel
     return names
+
+
+def start_background(tree) -> None:
+    """Run an automatic (preview) evaluation of ``tree`` on a worker thread; :func:`finish_background` writes its images."""
+    tree_state = state(tree)
+    try:
+        prepared = prepare(tree)
+    except MixmediaError as error:
+        tree_state.error = str(error)
+        raise
+    run = BackgroundRun(tree.name, prepared)
+
+    def work():
+        try:
+            run.result = tree_state.executor.run(prepared.graph, prepared.photo, run.progress, prepared.images, preview=True)
+        except Exception as error:  # reported on Blender's thread by finish_background
+            run.error = error
+
+    run.thread = threading.Thread(target=work, name=f"mixmedia-{tree.name}", daemon=True)
+    tree_state.running = run
+    run.thread.start()
+
+
+def finish_background(tree=None, wait: bool = True) -> list[str]:
+    """Write the results of the worker's finished runs (of ``tree``, or all; ``wait`` for running ones).
+    Returns the names of the trees finished."""
+    finished = []
+    for tree_state in list(STATES.values()):
+        run = tree_state.running
+        if run is None or (tree is not None and run.tree_name != tree.name):
+            continue
+        if wait:
+            run.thread.join()
+        elif run.thread.is_alive():
+            continue
+        tree_state.running = None
+        target = bpy.data.node_groups.get(run.tree_name)
+        if isinstance(run.error, MixmediaError):
+            tree_state.error = blender_names(str(run.error), run.prepared.names)
+        elif run.error is not None:  # a bug: say so in the panel, and in full on the console
+            tree_state.error = f"internal error: {run.error.__class__.__name__}: {run.error} (see the console)"
+            traceback.print_exception(run.error)
+        elif target is not None:
+            _finish(target, run.prepared, run.result)
+        finished.append(run.tree_name)
+    return finished
 
 
 def pending() -> frozenset[str]:

@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+import threading
 from types import SimpleNamespace
 
 import cv2
@@ -245,6 +246,36 @@ def test_auto_update_coalesces_changes_and_never_evaluates_inside_update(blank, 
     assert executor.evaluations["color"] == 1 and "Mixed Media" in blank.data.images
     evaluate.evaluate(tree)  # the final evaluation solves again, exactly: auto update fused in the fast preview mode
     assert executor.preparations["fuse1"] == 2 and executor.evaluations["detail"] == 1
+
+
+def test_auto_update_runs_on_a_worker_thread_and_writes_on_blenders(blank, photo_path):
+    from mixmedia.addon import evaluate
+
+    tree = photo_tree(blank, photo_path, ["none", "oil"])
+    tree.auto_update = True
+    tree.nodes["color"].mm_alpha = 0.3
+    assert evaluate.flush_pending(background=True) == ["painting"]
+    running = evaluate.state(tree).running
+    assert running is not None and running.thread is not threading.main_thread()
+    tree.nodes["color"].mm_alpha = 0.4  # edited meanwhile: marked again, not started twice
+    assert evaluate.flush_pending(background=True) == [] and evaluate.pending() == {"painting"}
+    assert evaluate.finish_background() == ["painting"] and evaluate.state(tree).running is None
+    assert "Mixed Media" in blank.data.images and evaluate.state(tree).error == ""
+    assert evaluate.flush_pending(background=True) == ["painting"]
+    evaluate.finish_background()
+    background = output_pixels(blank)
+    np.testing.assert_allclose(background, evaluate.evaluate(tree, preview=True).output, atol=1e-6)
+    # A failure on the worker (a flat photo has no detail to split) reaches the panel, naming the
+    # node as Blender shows it, and writes nothing.
+    flat = blank.data.images.new("flat", 96, 64)
+    flat.pixels.foreach_set(np.full(96 * 64 * 4, 0.5, np.float32))
+    tree.nodes["photo"].blender_image = flat
+    tree.nodes["cluster"].name = "Level split"
+    evaluate.start_background(tree)
+    evaluate.finish_background()
+    error = evaluate.state(tree).error
+    assert "'Level split'" in error and "uniform" in error
+    assert np.array_equal(output_pixels(blank), background)
 
 
 def test_the_view_toggle_shows_one_node_in_the_preview_image(blank, photo_path):
