@@ -323,3 +323,25 @@ def finish_background(tree=None, wait: bool = True) -> list[str]:
 
 def pending() -> frozenset[str]:
     return frozenset(_pending)
+
+
+@bpy.app.handlers.persistent
+def forget_trees(*_args) -> None:
+    """Before another file is loaded: let the worker finish, then forget every tree's state and
+    pending update (their trees are gone; nothing is written into the new file)."""
+    for tree_state in STATES.values():
+        if tree_state.running is not None:
+            tree_state.running.thread.join()
+    STATES.clear()
+    _pending.clear()
+
+
+def register() -> None:
+    if forget_trees not in bpy.app.handlers.load_pre:
+        bpy.app.handlers.load_pre.append(forget_trees)
+
+
+def unregister() -> None:
+    if forget_trees in bpy.app.handlers.load_pre:
+        bpy.app.handlers.load_pre.remove(forget_trees)
+    forget_trees()

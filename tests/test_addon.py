@@ -276,6 +276,11 @@ def test_auto_update_runs_on_a_worker_thread_and_writes_on_blenders(blank, photo
     error = evaluate.state(tree).error
     assert "'Level split'" in error and "uniform" in error
     assert np.array_equal(output_pixels(blank), background)
+    # Another file: the worker is waited for and every tree's state forgotten.
+    tree.nodes["photo"].blender_image = blank.data.images.load(str(photo_path))
+    evaluate.start_background(tree)
+    blank.ops.wm.read_factory_settings(use_empty=True)
+    assert evaluate.STATES == {} and evaluate.pending() == frozenset()
 
 
 def test_the_view_toggle_shows_one_node_in_the_preview_image(blank, photo_path):
