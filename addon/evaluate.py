@@ -36,6 +36,7 @@ class Prepared:
     ids: dict[str, str]  # Blender node name -> graph id
     photo: object
     images: dict
+    viewed: str | None = None  # graph id of the node whose View is on
 
     @property
     def names(self) -> dict[str, str]:
@@ -46,7 +47,7 @@ class Prepared:
 class BackgroundRun:
     """An automatic evaluation running on a worker thread."""
 
-    tree_name: str
+    tree_key: int  # the tree's pointer, as STATES is keyed (a name can change or be taken during the run)
     prepared: Prepared
     thread: threading.Thread | None = None
     result: RunResult | None = None
@@ -105,7 +106,8 @@ def prepare(tree) -> Prepared:
     try:
         graph.validate()
         absolute_paths(graph)
-        return Prepared(graph, ids, bound_photo(tree, graph, ids), painted_images(tree))
+        viewed = next((ids[n.name] for n in tree.nodes if getattr(n, "mm_view", False) and n.name in ids), None)
+        return Prepared(graph, ids, bound_photo(tree, graph, ids), painted_images(tree), viewed)
     except MixmediaError as error:
         raise MixmediaError(blender_names(str(error), {graph_id: name for name, graph_id in ids.items()})) from None
 
@@ -114,7 +116,7 @@ def _finish(tree, prepared: Prepared, result: RunResult) -> RunResult:
     """Write a run's images and timings (on Blender's thread)."""
     graph = prepared.graph
     bridge.write_image(graph.resolved_params(graph.output_node().id)["name"], result.output)
-    write_preview(tree, prepared.ids, result)
+    write_preview(prepared, result)
     tree_state = state(tree)
     tree_state.error = ""
     tree_state.seconds = {prepared.names[graph_id]: s for graph_id, s in result.seconds.items()}
@@ -190,13 +192,13 @@ def painted_images(tree) -> dict:
     return images
 
 
-def write_preview(tree, ids, result: RunResult) -> None:
-    viewed = next((n for n in tree.nodes if getattr(n, "mm_view", False)), None)
-    if viewed is None:
+def write_preview(prepared: Prepared, result: RunResult) -> None:
+    """The result of the node whose View was on when the run was prepared, into the preview image."""
+    if prepared.viewed is None:
         return
-    outputs = NODE_TYPES[viewed.mm_type].outputs
+    outputs = NODE_TYPES[prepared.graph.nodes[prepared.viewed].type].outputs
     if outputs:
-        picture = to_picture(outputs[0].type, result.value(ids[viewed.name], outputs[0].name))
+        picture = to_picture(outputs[0].type, result.value(prepared.viewed, outputs[0].name))
     else:  # the Output node shows the result itself
         picture = result.output
     bridge.write_image(PREVIEW_IMAGE, picture)
@@ -230,8 +232,6 @@ def request_update(tree) -> None:
 
 def _on_timer():
     flush_pending(background=True)
-    if any(s.running for s in STATES.values()) and not bpy.app.timers.is_registered(_on_poll):
-        bpy.app.timers.register(_on_poll, first_interval=POLL_INTERVAL)
     return None
 
 
@@ -240,17 +240,22 @@ POLL_INTERVAL = 0.1
 
 
 def _on_poll():
-    """Finish the runs the worker completed, start those asked for meanwhile; show the progress."""
+    """Finish the runs the worker completed, start those asked for meanwhile, redraw the node
+    editors (their panel shows the progress); stop once nothing runs."""
     finish_background(wait=False)
     flush_pending(background=True)
-    fractions = [s.running.fraction for s in STATES.values() if s.running]
-    window_manager = bpy.context.window_manager
-    if fractions:
-        window_manager.progress_begin(0, 1)
-        window_manager.progress_update(min(fractions))
-        return POLL_INTERVAL
-    window_manager.progress_end()
-    return None
+    for window in bpy.context.window_manager.windows:
+        for area in window.screen.areas:
+            if area.type == "NODE_EDITOR":
+                area.tag_redraw()
+    return POLL_INTERVAL if any(s.running for s in STATES.values()) else None
+
+
+def progress(tree) -> float | None:
+    """How far the tree's automatic evaluation on the worker has come (0..1), or None if none runs."""
+    tree_state = STATES.get(tree.as_pointer())
+    run = tree_state.running if tree_state else None
+    return run.fraction if run else None
 
 
 def flush_pending(background: bool = False) -> list[str]:
@@ -272,7 +277,15 @@ def flush_pending(background: bool = False) -> list[str]:
                 evaluate(tree, preview=True)
         except MixmediaError:
             pass  # kept in the tree's state and shown in the panel
+        except Exception as error:  # the other trees go on
+            _report_bug(state(tree), error)
     return names
+
+
+def _report_bug(tree_state: TreeState, error: Exception) -> None:
+    """An error that is not bad input: in the panel, and in full on the console."""
+    tree_state.error = f"internal error: {error.__class__.__name__}: {error} (see the console)"
+    traceback.print_exception(error)
 
 
 def start_background(tree) -> None:
@@ -283,7 +296,7 @@ def start_background(tree) -> None:
     except MixmediaError as error:
         tree_state.error = str(error)
         raise
-    run = BackgroundRun(tree.name, prepared)
+    run = BackgroundRun(tree.as_pointer(), prepared)
 
     def work():
         try:
@@ -294,30 +307,35 @@ def start_background(tree) -> None:
     run.thread = threading.Thread(target=work, name=f"mixmedia-{tree.name}", daemon=True)
     tree_state.running = run
     run.thread.start()
+    if not bpy.app.timers.is_registered(_on_poll):
+        bpy.app.timers.register(_on_poll, first_interval=POLL_INTERVAL)
 
 
 def finish_background(tree=None, wait: bool = True) -> list[str]:
     """Write the results of the worker's finished runs (of ``tree``, or all; ``wait`` for running ones).
-    Returns the names of the trees finished."""
+    A failure is kept for the panel, never raised. Returns the names of the trees finished."""
     finished = []
-    for tree_state in list(STATES.values()):
+    for key, tree_state in list(STATES.items()):
         run = tree_state.running
-        if run is None or (tree is not None and run.tree_name != tree.name):
+        if run is None or (tree is not None and key != tree.as_pointer()):
             continue
         if wait:
             run.thread.join()
         elif run.thread.is_alive():
             continue
         tree_state.running = None
-        target = bpy.data.node_groups.get(run.tree_name)
-        if isinstance(run.error, MixmediaError):
-            tree_state.error = blender_names(str(run.error), run.prepared.names)
-        elif run.error is not None:  # a bug: say so in the panel, and in full on the console
-            tree_state.error = f"internal error: {run.error.__class__.__name__}: {run.error} (see the console)"
-            traceback.print_exception(run.error)
-        elif target is not None:
-            _finish(target, run.prepared, run.result)
-        finished.append(run.tree_name)
+        target = next((t for t in bpy.data.node_groups if t.as_pointer() == key), None)
+        try:
+            if run.error is not None:
+                raise run.error
+            if target is not None:
+                _finish(target, run.prepared, run.result)
+        except MixmediaError as error:
+            tree_state.error = blender_names(str(error), run.prepared.names)
+        except Exception as error:
+            _report_bug(tree_state, error)
+        if target is not None:
+            finished.append(target.name)
     return finished
 
 
@@ -334,6 +352,9 @@ def forget_trees(*_args) -> None:
             tree_state.running.thread.join()
     STATES.clear()
     _pending.clear()
+    for timer in (_on_timer, _on_poll):
+        if bpy.app.timers.is_registered(timer):
+            bpy.app.timers.unregister(timer)
 
 
 def register() -> None:

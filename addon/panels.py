@@ -30,6 +30,9 @@ class MIXMEDIA_PT_tree(MixmediaPanel, bpy.types.Panel):
         row = layout.row(align=True)
         row.operator("mixmedia.evaluate_tree", icon="PLAY")
         row.prop(tree, "auto_update", text="", icon="FILE_REFRESH")
+        fraction = evaluate.progress(tree)
+        if fraction is not None:
+            layout.label(text=f"Updating… {fraction:.0%}", icon="TIME")
         error = evaluate.state(tree).error
         if error:
             layout.label(text=error, icon="ERROR")

@@ -276,6 +276,14 @@ def test_auto_update_runs_on_a_worker_thread_and_writes_on_blenders(blank, photo
     error = evaluate.state(tree).error
     assert "'Level split'" in error and "uniform" in error
     assert np.array_equal(output_pixels(blank), background)
+    # Renamed during a run, and a View switched on: the result goes to the tree it was run for, and
+    # the preview shows what was viewed when the run began.
+    tree.nodes["photo"].blender_image = blank.data.images.load(str(photo_path))
+    evaluate.start_background(tree)
+    tree.name = "renamed"
+    tree.nodes["paint1"].mm_view = True
+    assert evaluate.finish_background() == ["renamed"] and evaluate.state(tree).error == ""
+    assert "MM Preview" not in blank.data.images
     # Another file: the worker is waited for and every tree's state forgotten.
     tree.nodes["photo"].blender_image = blank.data.images.load(str(photo_path))
     evaluate.start_background(tree)

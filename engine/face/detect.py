@@ -19,6 +19,7 @@ needs no eyes, so sunglasses do not hide a clear face.
 from __future__ import annotations
 
 import math
+import threading
 import warnings
 from dataclasses import dataclass
 from functools import lru_cache
@@ -66,6 +67,11 @@ class FaceWindow:
         return self.x <= px < self.x + self.w and self.y <= py < self.y + self.h
 
 
+#: OpenCV does not promise that one classifier may scan on two threads at once (Blender's worker
+#: and its own thread can both detect faces), so every scan holds this lock.
+_SCAN_LOCK = threading.Lock()
+
+
 @lru_cache(maxsize=None)
 def _cascade(name: str) -> cv2.CascadeClassifier:
     path = f"{cv2.data.haarcascades}{name}.xml"
@@ -86,7 +92,8 @@ def eye_windows(grey: np.ndarray, face: "FaceWindow") -> int:
         return 0
     scale = EYE_SCAN_SIDE / top.shape[1]
     top = cv2.resize(top, (EYE_SCAN_SIDE, max(1, round(top.shape[0] * scale))), interpolation=cv2.INTER_LINEAR)
-    found = _cascade(EYE_CASCADE).detectMultiScale(top, scaleFactor=1.1, minNeighbors=0, minSize=(18, 18), maxSize=(60, 60))
+    with _SCAN_LOCK:
+        found = _cascade(EYE_CASCADE).detectMultiScale(top, scaleFactor=1.1, minNeighbors=0, minSize=(18, 18), maxSize=(60, 60))
     return len(found)
 
 
@@ -102,7 +109,8 @@ def face_points(grey: np.ndarray, locations: np.ndarray | None, min_side: int, s
     """
     windows, voters = [], []
     for index, cascade in enumerate(_cascades()):
-        found = cascade.detectMultiScale(grey, scaleFactor=scale_step, minNeighbors=0, minSize=(min_side, min_side))
+        with _SCAN_LOCK:
+            found = cascade.detectMultiScale(grey, scaleFactor=scale_step, minNeighbors=0, minSize=(min_side, min_side))
         found = np.asarray(found, dtype=np.int64).reshape(-1, 4)
         if locations is not None and len(found):
             cx = np.clip(found[:, 0] + found[:, 2] // 2, 0, grey.shape[1] - 1)
