@@ -15,9 +15,10 @@ import traceback
 from dataclasses import dataclass, field
 
 import bpy
+import numpy as np
 
 from mixmedia.engine.errors import MixmediaError
-from mixmedia.nodes import Executor, RunResult
+from mixmedia.nodes import Executor, Graph, RunResult
 from mixmedia.nodes.preview import to_picture
 from mixmedia.nodes.registry import NODE_TYPES
 
@@ -32,10 +33,10 @@ UPDATE_DELAY = 0.3
 class Prepared:
     """What a run needs from Blender, read on Blender's thread: the graph and the images it binds."""
 
-    graph: object
+    graph: Graph
     ids: dict[str, str]  # Blender node name -> graph id
-    photo: object
-    images: dict
+    photo: np.ndarray | None
+    images: dict[str, np.ndarray]
     viewed: str | None = None  # graph id of the node whose View is on
 
     @property
@@ -45,14 +46,14 @@ class Prepared:
 
 @dataclass
 class BackgroundRun:
-    """An automatic evaluation running on a worker thread."""
+    """An automatic evaluation running on a worker thread (kept in its tree's state: STATES is keyed
+    by the tree's pointer, which a rename does not change)."""
 
-    tree_key: int  # the tree's pointer, as STATES is keyed (a name can change or be taken during the run)
     prepared: Prepared
     thread: threading.Thread | None = None
     result: RunResult | None = None
     error: Exception | None = None  # a MixmediaError for the panel, or a bug
-    fraction: float = 0.0  # of the nodes done, for Blender's progress indicator
+    fraction: float = 0.0  # of the nodes done, shown in the panel
 
     def progress(self, done: int, total: int, node_id: str) -> None:
         self.fraction = done / max(total, 1)
@@ -296,7 +297,7 @@ def start_background(tree) -> None:
     except MixmediaError as error:
         tree_state.error = str(error)
         raise
-    run = BackgroundRun(tree.as_pointer(), prepared)
+    run = BackgroundRun(prepared)
 
     def work():
         try:
