@@ -71,6 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--stages", metavar="DIR", help="also write every stage as a picture into DIR")
     render.add_argument("--max-size", type=int, metavar="PX", help="work on a copy whose long side is at most PX pixels")
     render.add_argument("--bits", type=int, choices=(8, 16), help="output bit depth (default: the input's)")
+    render.add_argument("--preview", action="store_true", help="a quick proof: fuse in the fast approximate mode (RMS error under 1/255)")
     render.set_defaults(command=cmd_render)
 
     demo = commands.add_parser("demo", help="render the default preset on a photo that ships with scikit-learn")
@@ -142,7 +143,8 @@ def cmd_render(args) -> int:
         stages = Path(args.stages) / Path(input_path).stem if args.stages and len(jobs) > 1 else args.stages
         title = f"[{len(done) + failed + 1}/{len(jobs)}] {Path(input_path).name}" if len(jobs) > 1 else ""
         try:
-            render_file(graph, input_path, output_path, stages=stages, max_size=args.max_size, bits=args.bits, title=title)
+            render_file(graph, input_path, output_path, stages=stages, max_size=args.max_size, bits=args.bits, title=title,
+                        preview=args.preview)
         except MixmediaError as error:
             if len(jobs) == 1:
                 raise
@@ -197,16 +199,17 @@ def graph_node(graph: Graph, node_id: str, option: str):
     return graph.nodes[node_id]
 
 
-def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=None, bits=None, images=None, title="") -> Path:
+def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=None, bits=None, images=None, title="",
+                preview=False) -> Path:
     """Render one file into another: never over the input (nor a file the graph reads), atomically, and only once all of
-    it has succeeded. ``title`` heads the progress bar."""
+    it has succeeded. ``title`` heads the progress bar; ``preview`` fuses in the fast mode."""
     check_output(input_path, output_path)
     for node_id, path in graph_files(graph):
         if same_file(path, output_path):
             raise MixmediaError(f"{output_path}: refusing to overwrite a file the graph reads (node {node_id!r})")
     picture = engine.read(input_path)
     try:
-        result, rgb = render(graph, picture, max_size, images, retain=bool(stages), title=title)
+        result, rgb = render(graph, picture, max_size, images, retain=bool(stages), title=title, preview=preview)
     except MixmediaError as error:
         raise MixmediaError(f"{input_path}: {error}") from None
     engine.write(output_path, Picture(result.output, resize_alpha(picture.alpha, rgb.shape), picture.grey, picture.bits), bits)
@@ -216,11 +219,11 @@ def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=
 
 
 def render(graph: Graph, picture: Picture, max_size: int | None = None, images: dict | None = None, retain: bool = True,
-           title: str = ""):
+           title: str = "", preview: bool = False):
     """Run ``graph`` on the picture with a progress bar; ``retain=False`` keeps only the output (less memory)."""
     rgb = downscale(picture.rgb, max_size) if max_size else picture.rgb
     with ProgressBar(graph, title) as bar:
-        result = Executor().run(graph, rgb, bar.update, images, retain=retain)
+        result = Executor().run(graph, rgb, bar.update, images, preview=preview, retain=retain)
     return result, rgb
 
 

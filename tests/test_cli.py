@@ -63,6 +63,13 @@ def test_set_and_mute_edit_the_graph_before_the_render(tmp_path, photo):
     assert np.array_equal(muted, cv2.imread(str(tmp_path / "none.png")).astype(int))
 
 
+def test_a_preview_render_is_a_close_proof(tmp_path, photo):
+    exact, proof = tmp_path / "exact.png", tmp_path / "proof.png"
+    assert run("render", photo, "-o", exact, "--bits", "16") == 0 and run("render", photo, "-o", proof, "--bits", "16", "--preview") == 0
+    a, b = (cv2.imread(str(p), cv2.IMREAD_UNCHANGED).astype(float) / 65535 for p in (exact, proof))
+    assert 0 < np.abs(a - b).max() and np.sqrt(np.mean((a - b) ** 2)) < 1 / 255
+
+
 def test_several_photos_render_into_a_folder_and_one_failure_stops_no_other(tmp_path, photo, capsys):
     folder, other = tmp_path / "out", tmp_path / "other.png"
     folder.mkdir()
