@@ -26,15 +26,28 @@ _EPS = np.float32(1e-4)
 
 
 def srgb_to_linear(rgb: np.ndarray) -> np.ndarray:
-    """sRGB → linear light (IEC 61966-2-1), clipped to [0, 1], as a new float32 array."""
-    curve = np.clip(rgb, 0.0, 1.0).astype(np.float32)
-    return np.where(curve <= 0.04045, curve / 12.92, ((curve + 0.055) / 1.055) ** 2.4).astype(np.float32)
+    """sRGB → linear light (IEC 61966-2-1), clipped to [0, 1], as a new float32 array (in place on
+    its own copy: Blender's image I/O runs it on every evaluation)."""
+    curve = np.ascontiguousarray(np.clip(rgb, 0.0, 1.0), np.float32)
+    low = curve <= 0.04045
+    straight = curve[low] / 12.92
+    curve += 0.055
+    curve /= 1.055
+    cv2.pow(curve, 2.4, dst=curve)
+    curve[low] = straight
+    return curve
 
 
 def linear_to_srgb(lin: np.ndarray) -> np.ndarray:
-    """Linear light → sRGB, clipped to [0, 1], as a new float32 array."""
-    curve = np.clip(lin, 0.0, 1.0).astype(np.float32)
-    return np.where(curve <= 0.0031308, curve * 12.92, 1.055 * curve ** (1 / 2.4) - 0.055).astype(np.float32)
+    """Linear light → sRGB, clipped to [0, 1], as a new float32 array (in place on its own copy)."""
+    curve = np.ascontiguousarray(np.clip(lin, 0.0, 1.0), np.float32)
+    low = curve <= 0.0031308
+    straight = curve[low] * 12.92
+    cv2.pow(curve, 1 / 2.4, dst=curve)
+    curve *= 1.055
+    curve -= 0.055
+    curve[low] = straight
+    return curve
 
 
 def _table(curve, steps: int = 4096) -> np.ndarray:
