@@ -77,9 +77,16 @@ class MIXMEDIA_OT_build(ReportingOperator, bpy.types.Operator):
 
     def run(self, context):
         tree = find_tree(context, self.tree)
-        names = [getattr(tree, f"filter_{k}") for k in range(tree.levels)]
-        rebuild(tree, nodes.standard_graph(names))
-        return f"{tree.name}: built {tree.levels} levels: {', '.join(names)}"
+        return build_levels(tree, [getattr(tree, f"filter_{k}") for k in range(tree.levels)])
+
+
+def build_levels(tree, names: list[str]) -> str:
+    """Set the simple interface to one filter per level (low detail first) and rebuild the tree with them."""
+    tree.levels = len(names)
+    for k, name in enumerate(names):
+        setattr(tree, f"filter_{k}", name)
+    rebuild(tree, nodes.standard_graph(names))
+    return f"{tree.name}: built {len(names)} levels: {', '.join(names)}"
 
 
 def rebuild(tree, graph) -> None:
@@ -119,12 +126,7 @@ class MIXMEDIA_OT_use_look(ReportingOperator, bpy.types.Operator):
 
     def run(self, context):
         tree = find_tree(context, self.tree)
-        names = tree.look.split(",")
-        tree.levels = len(names)
-        for k, name in enumerate(names):
-            setattr(tree, f"filter_{k}", name)
-        rebuild(tree, nodes.standard_graph(names))
-        return f"{tree.name}: built the look {' / '.join(names)}"
+        return build_levels(tree, tree.look.split(","))
 
 
 class MIXMEDIA_OT_bake_levels(ReportingOperator, bpy.types.Operator):

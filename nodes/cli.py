@@ -138,10 +138,10 @@ def cmd_render(args) -> int:
     if len(jobs) > 1 and fixed:
         raise MixmediaError(f"the graph reads its photo from a file ({fixed[0]}): every photo of a batch would be that one; "
                             "leave the Image node's path empty")
-    done, failed = [], 0
-    for input_path, output_path in jobs:
+    failed = 0
+    for number, (input_path, output_path) in enumerate(jobs, 1):
         stages = Path(args.stages) / Path(input_path).stem if args.stages and len(jobs) > 1 else args.stages
-        title = f"[{len(done) + failed + 1}/{len(jobs)}] {Path(input_path).name}" if len(jobs) > 1 else ""
+        title = f"[{number}/{len(jobs)}] {Path(input_path).name}" if len(jobs) > 1 else ""
         try:
             render_file(graph, input_path, output_path, stages=stages, max_size=args.max_size, bits=args.bits, title=title,
                         preview=args.preview)
@@ -151,7 +151,6 @@ def cmd_render(args) -> int:
             print(f"mixmedia: error: {error}", file=sys.stderr)
             failed += 1
             continue
-        done.append(output_path)
         print(output_path)
     if failed:
         print(f"mixmedia: {failed} of {len(jobs)} photos failed", file=sys.stderr)

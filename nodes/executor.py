@@ -81,7 +81,6 @@ class Executor:
                 progress(done, len(order), node_id)
             node = graph.nodes[node_id]
             node_type = NODE_TYPES[node.type]
-            params = graph.resolved_params(node_id)
             upstream = {name: (signatures[src], out) for name, (src, out) in node.inputs.items()}
             if node.muted:  # passes its inputs on, runs nothing
                 signatures[node_id] = _signature(node.type, {}, "muted", upstream)
@@ -89,6 +88,7 @@ class Executor:
                 if not retain:
                     _release(results, node.inputs.values(), readers)
                 continue
+            params = graph.resolved_params(node_id)
             fingerprint = node_type.fingerprint(params, context) if node_type.fingerprint else ""
             signatures[node_id] = signature = _signature(node.type, params, fingerprint, upstream)
             outputs = self._cache.get(signature)

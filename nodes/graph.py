@@ -8,8 +8,9 @@ Preset format (``version`` 1)::
 
 An input is linked as ``"<node id>.<output name>"``. Parameters left out take their defaults;
 ``location`` (the node's place in an editor) is optional; ``"muted": true`` bypasses a node as
-Blender does: each output passes on its node's first linked input of the same type, or nothing. Loading validates the whole graph and
-reports every problem at once; nothing in a preset is ever executed as code.
+Blender does: each output passes on its node's first linked input of the same type, or nothing.
+Loading validates the whole graph and reports every problem at once; nothing in a preset is ever
+executed as code.
 """
 
 from __future__ import annotations
