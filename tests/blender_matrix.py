@@ -1,0 +1,243 @@
+"""The Blenders the add-on supports, each as an environment the tests can run in (the support matrix).
+
+    python tests/blender_matrix.py            # build every cell that is missing, then print where each lives
+    python tests/blender_matrix.py --run CELL # build CELL and run its tests (what tests/test_blender_matrix.py does)
+
+| cell        | Blender                      | Python | numpy | how                                                        |
+|-------------|------------------------------|--------|-------|------------------------------------------------------------|
+| bpy-5.0.1   | 5.0 (bpy module)             | 3.11   | 1.26  | the README's own test run (this interpreter)               |
+| bpy-4.2.0   | 4.2 LTS (bpy module)         | 3.11   | 1.26  | a venv beside this Python                                  |
+| bpy-4.5.3   | 4.5 LTS (bpy module)         | 3.11   | 1.26  | a venv beside this Python                                  |
+| debian-13   | 5.3 (bpy 5.3.1) and Debian's | 3.13   | 2.x   | a Debian 13 root (debootstrap), entered with unshare+chroot |
+|             | own `blender` 4.3.2 binary   |        |       | the binary headless and in a real window under Xvfb        |
+
+Everything is kept in ``$MIXMEDIA_MATRIX_CACHE`` (default ``~/.cache/mixmedia``) and rebuilt only when
+its recipe changes; the Debian root is entered in a private mount namespace, so no mount outlives a run.
+A cell that cannot be built here (not root, no network) raises :class:`Unavailable` with the reason.
+"""
+
+from __future__ import annotations
+
+import argparse
+import fcntl
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import xml.etree.ElementTree as ElementTree
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+SOURCE = Path(__file__).resolve().parent.parent
+ROOT_PACKAGES = ("blender", "xvfb", "xauth", "libgl1-mesa-dri", "libglx-mesa0", "libegl-mesa0", "imagemagick")
+#: The add-on's tests: what every Blender cell runs (the Debian cell runs the whole suite).
+ADDON_TESTS = ("tests/test_addon.py", "tests/test_addon_install.py", "tests/test_blend_examples.py")
+
+
+class Unavailable(Exception):
+    """This machine cannot build the cell (the message says why)."""
+
+
+@dataclass(frozen=True)
+class Cell:
+    name: str
+    blender: str
+    python: str
+    numpy: str
+    recipe: tuple[str, ...]  # what the environment is made of: a change rebuilds it
+
+    @property
+    def key(self) -> str:
+        return hashlib.sha256(json.dumps([self.recipe, str(SOURCE)]).encode()).hexdigest()[:16]
+
+
+VENV_CELLS = {
+    version: Cell(f"bpy-{version}", blender, "3.11", "1.26",
+                  (f"bpy=={version}", "-e", f"{SOURCE}[test-engine]", "opencv-contrib-python-headless<4.12"))
+    for version, blender in (("4.2.0", "4.2 LTS"), ("4.5.3", "4.5 LTS"))
+}
+DEBIAN = Cell("debian-13", "5.3 (bpy 5.3.1) + Debian's blender 4.3.2", "3.13", "2.x",
+              ("trixie", *ROOT_PACKAGES, "bpy==5.3.1", "-e", "/src[test]"))
+CELLS = {cell.name: cell for cell in (*VENV_CELLS.values(), DEBIAN)}
+
+
+def cache() -> Path:
+    return Path(os.environ.get("MIXMEDIA_MATRIX_CACHE", "~/.cache/mixmedia")).expanduser()
+
+
+def run(command: list[str], log: Path, **kwargs) -> None:
+    """Run ``command``, its output appended to ``log``; a failure raises with the log's tail."""
+    with log.open("a") as out:
+        out.write(f"$ {' '.join(command)}\n")
+        out.flush()
+        done = subprocess.run(command, stdout=out, stderr=subprocess.STDOUT, **kwargs)
+    if done.returncode:
+        tail = log.read_text(errors="replace")[-3000:]
+        raise RuntimeError(f"{command[0]} failed (exit {done.returncode}); {log}:\n{tail}")
+
+
+@contextmanager
+def locked(folder: Path):
+    """One builder of ``folder`` at a time (two test runs may share the cache)."""
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    with open(folder.parent / f".{folder.name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
+
+
+def built(folder: Path, cell: Cell) -> bool:
+    stamp = folder / ".mixmedia-cell"
+    return stamp.is_file() and stamp.read_text() == cell.key
+
+
+def stamp(folder: Path, cell: Cell) -> None:
+    (folder / ".mixmedia-cell").write_text(cell.key)
+
+
+def venv(cell: Cell) -> Path:
+    """The cell's venv, built beside this Python 3.11 if missing; returns its python."""
+    if sys.version_info[:2] != (3, 11):
+        raise Unavailable(f"{cell.name} needs Python 3.11 (Blender {cell.blender}'s); this is {sys.version.split()[0]}")
+    folder = cache() / cell.name
+    with locked(folder):
+        if not built(folder, cell):
+            shutil.rmtree(folder, ignore_errors=True)
+            folder.mkdir(parents=True)
+            log = folder / "build.log"
+            run([sys.executable, "-m", "venv", str(folder)], log)
+            run([str(folder / "bin" / "python"), "-m", "pip", "install", "--quiet", *cell.recipe], log)
+            stamp(folder, cell)
+    return folder / "bin" / "python"
+
+
+def debian_root() -> Path:
+    """The Debian 13 root with Blender, Xvfb and a Python 3.13 venv (/v313) holding bpy 5.3.1 and mixmedia."""
+    if os.geteuid() != 0:
+        raise Unavailable("the Debian 13 cell needs root (debootstrap, chroot, mount namespaces)")
+    if shutil.which("unshare") is None:
+        raise Unavailable("the Debian 13 cell needs unshare (util-linux)")
+    root = cache() / DEBIAN.name
+    with locked(root):
+        if not built(root, DEBIAN):
+            build_debian_root(root)
+    return root
+
+
+def build_debian_root(root: Path) -> None:
+    shutil.rmtree(root, ignore_errors=True)
+    root.parent.mkdir(parents=True, exist_ok=True)
+    log = root.parent / f"{DEBIAN.name}-build.log"
+    log.write_text("")
+    if shutil.which("debootstrap") is None:
+        if shutil.which("apt-get") is None:
+            raise Unavailable("the Debian 13 cell needs debootstrap, and this machine has no apt-get to install it")
+        run(["apt-get", "install", "-y", "-q", "debootstrap"], log, env={**os.environ, "DEBIAN_FRONTEND": "noninteractive"})
+    run(["debootstrap", "--variant=minbase", "--include=python3,python3-venv,python3-pip,ca-certificates", "trixie", str(root)], log)
+    for name in ("etc/resolv.conf", "etc/ssl/certs/ca-certificates.crt", "etc/pip.conf"):
+        if (Path("/") / name).is_file():
+            shutil.copy2(Path("/") / name, root / name)
+    in_root(root, "apt-get update -q && apt-get install -y -q --no-install-recommends " + " ".join(ROOT_PACKAGES), log)
+    in_root(root, "python3 -m venv /v313 && /v313/bin/pip install --quiet bpy==5.3.1 -e '/src[test]'", log)
+    stamp(root, DEBIAN)
+
+
+def root_command(root: Path, script: str, env: dict[str, str] | None = None, binds: dict[str, Path] | None = None) -> list[str]:
+    """A command that runs ``script`` (sh) inside ``root``, with /src this checkout, in a mount namespace of its own."""
+    binds = {"/src": SOURCE, "/root/.cache/pip": pip_cache(), **(binds or {})}
+    mounts = [f"mount -t proc proc {root}/proc", f"mount --bind /dev {root}/dev", f"mount -t tmpfs tmpfs {root}/dev/shm"]
+    for inside, outside in binds.items():
+        outside.mkdir(parents=True, exist_ok=True)
+        (root / inside.lstrip("/")).mkdir(parents=True, exist_ok=True)
+        mounts.append(f"mount --bind {outside} {root}{inside}")
+    variables = {"HOME": "/tmp/home", "PATH": "/usr/bin:/bin", "LANG": "C.UTF-8", "DEBIAN_FRONTEND": "noninteractive", **(env or {})}
+    inner = "mkdir -p /tmp/home && " + script
+    chroot = ["chroot", str(root), "env", "-i", *(f"{k}={v}" for k, v in variables.items()), "sh", "-c", inner]
+    return ["unshare", "--mount", "--fork", "sh", "-c", " && ".join(mounts) + " && exec " + " ".join(map(sh_quote, chroot))]
+
+
+def in_root(root: Path, script: str, log: Path) -> None:
+    run(root_command(root, script), log)
+
+
+def pip_cache() -> Path:
+    return Path(os.environ.get("PIP_CACHE_DIR", "~/.cache/pip")).expanduser()
+
+
+def sh_quote(text: str) -> str:
+    return "'" + text.replace("'", "'\\''") + "'"
+
+
+@dataclass
+class Outcome:
+    passed: int
+    failed: int
+    skipped: int
+    log: str
+
+    @property
+    def ok(self) -> bool:
+        return self.failed == 0 and self.passed > 0
+
+
+def run_cell(name: str, artefacts: Path) -> Outcome:
+    """Build cell ``name`` if needed and run its tests; ``artefacts`` receives the JUnit report, log and screenshots."""
+    artefacts.mkdir(parents=True, exist_ok=True)
+    cell = CELLS[name]
+    variables = {"MIXMEDIA_MATRIX_CELL": name, "MIXMEDIA_REQUIRE_BLENDER": "1", "CI": os.environ.get("CI", "")}
+    if name == DEBIAN.name:
+        root = debian_root()
+        variables.update(MIXMEDIA_ARTEFACTS="/artefacts", MIXMEDIA_WHEEL_CACHE="/wheel-cache")
+        pytest_args = "-p no:cacheprovider -q -ra --junitxml=/artefacts/junit.xml --ignore=tests/test_blender_matrix.py tests"
+        command = root_command(root, f"cd /src && /v313/bin/python -m pytest {pytest_args}", variables,
+                               {"/artefacts": artefacts, "/wheel-cache": wheel_cache()})
+        env = None
+    else:
+        python = venv(cell)
+        command = [str(python), "-m", "pytest", "-p", "no:cacheprovider", "-q", "-ra", f"--junitxml={artefacts / 'junit.xml'}",
+                   *ADDON_TESTS]
+        env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "PYTEST"))} | variables
+        env["MIXMEDIA_ARTEFACTS"] = str(artefacts)
+    done = subprocess.run(command, cwd=SOURCE, env=env, capture_output=True, text=True)
+    log = done.stdout + done.stderr
+    (artefacts / "pytest.log").write_text(log)
+    return outcome(artefacts / "junit.xml", log, done.returncode)
+
+
+def wheel_cache() -> Path:
+    return Path(os.environ.get("MIXMEDIA_WHEEL_CACHE", "~/.cache/mixmedia-wheels")).expanduser()
+
+
+def outcome(junit: Path, log: str, returncode: int) -> Outcome:
+    if not junit.is_file():
+        return Outcome(0, 1, 0, log)
+    suite = ElementTree.parse(junit).getroot()
+    suite = suite if suite.tag == "testsuite" else suite.find("testsuite")
+    tests, failures, errors, skipped = (int(suite.get(k, 0)) for k in ("tests", "failures", "errors", "skipped"))
+    failed = failures + errors + (1 if returncode not in (0,) and failures + errors == 0 else 0)
+    return Outcome(tests - failures - errors - skipped, failed, skipped, log)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--run", choices=sorted(CELLS), help="build this cell and run its tests")
+    parser.add_argument("--artefacts", type=Path, default=cache() / "artefacts")
+    args = parser.parse_args(argv)
+    if args.run:
+        result = run_cell(args.run, args.artefacts / args.run)
+        print(result.log[-4000:])
+        print(f"{args.run}: {result.passed} passed, {result.failed} failed, {result.skipped} skipped")
+        return 0 if result.ok else 1
+    for cell in CELLS.values():
+        try:
+            where = debian_root() if cell is DEBIAN else venv(cell).parent.parent
+            print(f"{cell.name:10} Blender {cell.blender}, Python {cell.python}: {where}")
+        except Unavailable as reason:
+            print(f"{cell.name:10} unavailable: {reason}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

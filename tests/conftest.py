@@ -1,0 +1,49 @@
+"""Fixtures shared by the tests that drive a real Blender binary (headless, and in a window under Xvfb)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+
+def missing(reason: str):
+    """Skip for ``reason`` — or fail, where the environment promises a Blender (``MIXMEDIA_REQUIRE_BLENDER=1``, a matrix cell)."""
+    if os.environ.get("MIXMEDIA_REQUIRE_BLENDER") == "1":
+        pytest.fail(f"required but missing: {reason}")
+    pytest.skip(reason)
+
+
+@pytest.fixture(scope="session")
+def blender_binary() -> Path:
+    """A real Blender executable: ``$MIXMEDIA_BLENDER`` or ``blender`` on PATH."""
+    found = os.environ.get("MIXMEDIA_BLENDER") or shutil.which("blender")
+    if not found:
+        missing("no Blender binary (set MIXMEDIA_BLENDER or put blender on PATH; the Debian 13 cell of "
+                "tests/blender_matrix.py has one)")
+    return Path(found)
+
+
+@pytest.fixture(scope="session")
+def extension_zip(tmp_path_factory) -> Path:
+    """The extension zip for this platform: ``$MIXMEDIA_EXTENSION_ZIP``, or built now."""
+    given = os.environ.get("MIXMEDIA_EXTENSION_ZIP")
+    if given:
+        return Path(given)
+    pytest.importorskip("bpy", reason="building the extension needs Blender's extension builder, inside the bpy module")
+    dist = tmp_path_factory.mktemp("dist")
+    subprocess.run([sys.executable, "-m", "mixmedia.addon.build", "--output-dir", str(dist), "--platform", "linux-x64"], check=True)
+    (made,) = dist.glob("*linux*x64*.zip")
+    return made
+
+
+@pytest.fixture(scope="session")
+def artefacts(tmp_path_factory) -> Path:
+    """Where a test keeps what a person should look at (screenshots): ``$MIXMEDIA_ARTEFACTS`` or a temporary folder."""
+    folder = Path(os.environ["MIXMEDIA_ARTEFACTS"]) if os.environ.get("MIXMEDIA_ARTEFACTS") else tmp_path_factory.mktemp("artefacts")
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder

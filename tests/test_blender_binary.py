@@ -1,0 +1,90 @@
+"""A real Blender binary: the built extension zip installed with Blender's own command, every example rendered with the README's line.
+
+Runs where a ``blender`` executable is (the Debian 13 cell of tests/blender_matrix.py: Debian's Blender 4.3.2 on its system
+Python 3.13); elsewhere it skips, or fails under ``MIXMEDIA_REQUIRE_BLENDER=1``.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from mixmedia import engine
+from mixmedia.engine.imageio import Picture
+
+EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "blend_examples").glob("*.blend"))
+#: Generous bounds for one Blender call: a first start loads numba, scipy and OpenCV from the extension's wheels.
+TIMEOUT = 300
+
+
+@pytest.fixture(scope="module")
+def blender(blender_binary, extension_zip, tmp_path_factory):
+    """``blender_binary`` with the extension installed, by ``blender --command extension install-file``, into a fresh user folder."""
+    user = tmp_path_factory.mktemp("blender-user")
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
+    env.update(BLENDER_USER_RESOURCES=str(user), HOME=str(user))
+    start = time.perf_counter()
+    done = subprocess.run([str(blender_binary), "--command", "extension", "install-file", "-r", "user_default", "-e",
+                           str(extension_zip)], env=env, capture_output=True, text=True, timeout=TIMEOUT)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    assert "incompatible" not in done.stdout + done.stderr, done.stdout + done.stderr
+    print(f"install-file: {time.perf_counter() - start:.1f} s")
+    return blender_binary, env
+
+
+@pytest.fixture(scope="module")
+def photo(tmp_path_factory) -> Path:
+    """0.3 MP of a real portrait (skimage's astronaut, 600×600 → 0.36 MP), as a PNG."""
+    from skimage import data
+
+    rgb = cv2.resize(data.astronaut(), (600, 600), interpolation=cv2.INTER_CUBIC).astype(np.float32) / 255
+    return engine.write(tmp_path_factory.mktemp("photo") / "astronaut.png", Picture(np.clip(rgb, 0, 1)))
+
+
+def run_blender(blender, *args: str) -> subprocess.CompletedProcess:
+    binary, env = blender
+    done = subprocess.run([str(binary), *args], env=env, capture_output=True, text=True, timeout=TIMEOUT)
+    output = done.stdout + done.stderr
+    assert done.returncode == 0 and "Traceback" not in output, output[-3000:]
+    return done
+
+
+def mixmedia_command() -> list[str]:
+    """The ``mixmedia`` command of this environment (the one a user types)."""
+    script = Path(sys.executable).with_name("mixmedia")
+    return [str(script)] if script.is_file() else [shutil.which("mixmedia") or "mixmedia"]
+
+
+def test_there_are_examples():
+    assert {p.stem for p in EXAMPLES} >= {"still_life", "landscape", "portrait"}
+
+
+@pytest.mark.parametrize("example", EXAMPLES, ids=lambda p: p.stem)
+def test_the_readme_line_renders_each_example_as_mixmedia_render_does(blender, example, photo, tmp_path):
+    out = tmp_path / "blender.png"
+    start = time.perf_counter()
+    done = run_blender(blender, "-b", str(example), "--python-expr",
+                       f"import bpy; bpy.ops.mixmedia.render(input={str(photo)!r}, output={str(out)!r})")
+    seconds = time.perf_counter() - start
+    assert "newer Blender" not in done.stdout + done.stderr, "the example was written by a newer Blender than this one"
+    assert out.is_file(), done.stdout[-2000:]
+
+    preset = tmp_path / "preset.json"
+    run_blender(blender, "-b", str(example), "--python-expr",
+                f"import bpy; bpy.ops.mixmedia.export_preset(filepath={str(preset)!r})")
+    reference = tmp_path / "mixmedia.png"
+    subprocess.run([*mixmedia_command(), "render", str(photo), "-o", str(reference), "--preset", str(preset)], check=True,
+                   capture_output=True, timeout=TIMEOUT)
+    blender_rgb, mixmedia_rgb = engine.read(out).rgb, engine.read(reference).rgb
+    assert blender_rgb.shape == mixmedia_rgb.shape == (600, 600, 3)
+    assert np.abs(blender_rgb - mixmedia_rgb).max() <= 1 / 255 + 1e-6
+    assert blender_rgb.std() > 0.05  # a painting, not a blank
+    print(f"{example.stem}: Blender render of 0.36 MP in {seconds:.1f} s (process start included)")
