@@ -1,12 +1,19 @@
-"""Cartoon: flat bands of colour with dark outlines, as in a comic or an animation cel.
+"""Cartoon: flat broad areas of colour in a few tones, with bold clean outlines, as in a comic or a cel.
 
-Winnemöller et al.'s real-time video abstraction, written from the paper, with GEGL ``cartoon``'s
-outlines: the colours are flattened by an edge-preserving smoothing, the luminance is soft-
-quantised into ``bands`` (a tanh step, chroma kept), and the outlines darken where a small blur
-of the luminance is darker than a large one, on a ramp set so that the fraction ``black`` of
-those pixels is full black. As in Winnemöller et al., the step's sharpness follows the luminance
-gradient: crisp where the photo has an edge, soft in a smooth sky, where a hard step would draw a
-contour that is in no object.
+Written from Winnemöller, Olsen and Gooch, "Real-time video abstraction" (2006), and Winnemöller,
+Kyprianidis and Olsen, "XDoG" (2012):
+
+* **Abstraction**: an edge-preserving smoothing (the domain-transform recursive filter, twice:
+  wide and loose, then narrower and tighter) flattens each object into one colour while its
+  borders stay sharp.
+* **Cel tones**: the luminance of the abstraction, blurred a little so a band border is a smooth
+  curve and not a jagged fringe, is soft-quantised into ``bands`` tones (Winnemöller's tanh
+  staircase; the colour is scaled to match, so the hue stays). A median then rounds off islands
+  of a band smaller than a few pixels.
+* **Outlines**: a difference of Gaussians of a lightly abstracted luminance, smoothed along the
+  edges' direction (a cheap flow-guided DoG, after Kang et al.) so a line runs on instead of
+  breaking into dashes, soft-thresholded (XDoG); every stroke shorter than ``min_line`` is
+  dropped, so fur and grain give no speckle of dots.
 """
 
 from __future__ import annotations
@@ -15,49 +22,109 @@ import cv2
 import numpy as np
 
 from ..params import Param
-from .common import black_ramp, edge_preserving, gaussian, luma, relative_darkening
+from .common import edge_tangent, gaussian, line_blur, luma, shrink
 from .registry import register
 
 
 @register(
     "cartoon",
     label="Cartoon",
-    help="Flat colour bands with bold dark outlines, like a comic.",
+    help="Flat broad areas in a few tones with bold clean outlines, like a comic.",
     params=[
-        Param("smoothing", "float", 20.0, "extent of the colour flattening", min=1.0, max=400.0, length=True),
-        Param("bands", "int", 5, "number of luminance bands", min=2, max=32),
-        Param("mask_radius", "float", 7.0, "scale of the outlines", min=1.0, max=100.0, length=True),
-        Param("black", "float", 0.2, "fraction of the outline pixels that are full black", min=0.01, max=1.0),
+        Param("smoothing", "float", 30.0, "extent of the colour flattening", min=1.0, max=400.0, length=True),
+        Param("bands", "int", 4, "number of tones from dark to light", min=2, max=32),
+        Param("line_width", "float", 2.4, "width of the outlines", min=0.5, max=20.0, length=True),
+        Param("line_contrast", "float", 0.006, "how much darker than its surroundings an edge must be to get an outline",
+              min=0.001, max=0.5),
+        Param("min_line", "float", 14.0, "the shortest outline kept (shorter marks are dropped)", min=0.0, max=200.0, length=True),
+        Param("saturation", "float", 1.3, "colour strength of the flat areas (1 keeps the photo's)", min=0.0, max=3.0),
     ],
 )
-def cartoon(rgb: np.ndarray, *, smoothing: float, bands: int, mask_radius: float, black: float) -> np.ndarray:
-    flat = edge_preserving(rgb, smoothing, 0.3)
-    banded = quantise_luminance(flat, bands, smoothing / 2)
-    return banded * (1.0 - outlines(luma(rgb), mask_radius, black))[..., None]
+def cartoon(rgb: np.ndarray, *, smoothing: float, bands: int, line_width: float, line_contrast: float, min_line: float,
+            saturation: float) -> np.ndarray:
+    light = abstraction(rgb, 2.5 * line_width, 0.15)
+    flat = abstraction(light, smoothing, 0.3)
+    toned = cel_tones(saturate(flat, saturation), bands, line_width)
+    ink = outlines(luma(light), line_width, line_contrast, min_line)
+    return toned * (1.0 - ink)[..., None]
 
 
-#: Sharpness of the band step (tanh slope, per band) where the luminance is flat, and at an edge.
-SOFTEST, SHARPEST = 2.0, 24.0
+def abstraction(rgb: np.ndarray, extent: float, merge: float) -> np.ndarray:
+    """Two passes of the domain-transform recursive filter: regions flattened, their borders kept."""
+    return cv2.ximgproc.dtFilter(rgb, rgb, float(max(extent, 0.5)), float(merge), mode=cv2.ximgproc.DTF_RF, numIters=2)
 
 
-def quantise_luminance(rgb: np.ndarray, bands: int, reach: float) -> np.ndarray:
-    """Luminance soft-snapped to ``bands`` levels (colours scaled to match, so chroma is kept).
+def saturate(rgb: np.ndarray, strength: float) -> np.ndarray:
+    """Colours pushed away from their grey by ``strength`` (clipped to [0, 1])."""
+    grey = luma(rgb)[..., None]
+    return np.clip(grey + strength * (rgb - grey), 0.0, 1.0)
 
-    The step is sharpest where the luminance changes by a band or more within ``reach`` px, and
-    softest where it is flat. The scale is capped where it would push a channel past 1: a bright
-    sky keeps its hue instead of burning out to a white blotch.
+
+#: Steepness of the tone step (tanh slope per band). At 7 a band is two thirds flat and eases into
+#: the next over the remaining third, so a smooth sky gets broad flat bands but no hard contour.
+CEL_SHARPNESS = 7.0
+
+
+def cel_tones(flat: np.ndarray, bands: int, line_width: float) -> np.ndarray:
+    """``flat`` with its luminance soft-snapped to ``bands`` tones (colours scaled to match, so the hue is kept).
+
+    The scale is capped where it would push a channel past 1: a bright sky keeps its hue instead
+    of burning out to a white blotch.
     """
-    grey = luma(rgb)
+    grey = luma(flat)
     step = 1.0 / bands
-    nearest = (np.floor(grey / step) + 0.5) * step
-    slope = cv2.magnitude(cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3)) / 8
-    edge = np.minimum(gaussian(slope, 1.0) * (reach / step), 1.0)
-    sharpness = SOFTEST + (SHARPEST - SOFTEST) * edge
-    snapped = nearest + 0.5 * step * np.tanh(sharpness * (grey - nearest) / step) / np.tanh(0.5 * sharpness)
-    scale = np.minimum(snapped / np.maximum(grey, 1e-3), 1.0 / np.maximum(rgb.max(axis=2), 1e-3))
-    return rgb * scale[..., None]
+    smooth = gaussian(grey, line_width)
+    nearest = (np.floor(smooth / step) + 0.5) * step
+    snapped = nearest + 0.5 * step * np.tanh(CEL_SHARPNESS * (smooth - nearest) / step) / np.tanh(0.5 * CEL_SHARPNESS)
+    radius = max(1, int(round(1.5 * line_width)))
+    snapped = cv2.medianBlur(np.clip(snapped * 255.0 + 0.5, 0, 255).astype(np.uint8), 2 * radius + 1).astype(np.float32) / 255.0
+    scale = np.minimum(snapped / np.maximum(grey, 1e-3), 1.0 / np.maximum(flat.max(axis=2), 1e-3))
+    return flat * scale[..., None]
 
 
-def outlines(grey: np.ndarray, mask_radius: float, black: float) -> np.ndarray:
-    """Outline darkness in [0, 1]: where a blur of ``grey`` is darker than a wider blur."""
-    return black_ramp(relative_darkening(grey, 0.15 * mask_radius, 0.5 * mask_radius), black) ** 2
+#: Steepness of the outlines' soft threshold (XDoG's φ, per unit of luminance).
+LINE_SHARPNESS = 40.0
+
+
+def outlines(grey: np.ndarray, width: float, contrast: float, min_length: float) -> np.ndarray:
+    """Outline ink in [0, 1]: the dark side of ``grey``'s edges at scale ``width``, as clean strokes."""
+    dog = gaussian(grey, width) - gaussian(grey, 1.6 * width)
+    dog = along_edges(dog, edge_directions(grey, width), max(3, int(round(3 * width)) | 1))
+    ink = np.clip(np.tanh(LINE_SHARPNESS * (-dog - contrast) / max(1.0, width) ** 0.5), 0.0, 1.0)
+    ink = drop_short_strokes(ink, min_length)
+    return gaussian(ink, 0.35 * width)
+
+
+def edge_directions(grey: np.ndarray, width: float) -> np.ndarray:
+    """The edges' direction per pixel as k × 45° (uint8, k = 0…3), from the structure tensor at half resolution.
+
+    The tensor is smoothed over 2 ``width``: a field that smooth loses nothing at half resolution.
+    """
+    factor = 2.0 if min(grey.shape) >= 16 else 1.0
+    tangent = edge_tangent(shrink(grey, factor), max(1.0, 2.0 * width / factor))
+    direction = (np.round(tangent / (np.pi / 4)).astype(np.uint8) % 4)
+    return cv2.resize(direction, grey.shape[::-1], interpolation=cv2.INTER_NEAREST)
+
+
+def along_edges(plane: np.ndarray, direction: np.ndarray, length: int) -> np.ndarray:
+    """``plane`` averaged over ``length`` px along the edges (``direction`` k × 45° per pixel)."""
+    out = np.empty_like(plane)
+    for k in range(4):
+        cv2.copyTo(line_blur(plane, length, k), (direction == k).view(np.uint8), out)
+    return out
+
+
+def drop_short_strokes(ink: np.ndarray, min_length: float) -> np.ndarray:
+    """``ink`` keeping only its strokes whose bounding box spans ``min_length`` px or more.
+
+    A stroke is an 8-connected piece of ink over ½; its faint fringe (the soft threshold's
+    anti-aliasing, 2 px) goes with it.
+    """
+    if min_length <= 1.0:
+        return ink
+    strong = (ink > 0.5).view(np.uint8)
+    _, labels, stats, _ = cv2.connectedComponentsWithStats(strong, connectivity=8)
+    long_enough = (np.hypot(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]) >= min_length).view(np.uint8)
+    long_enough[0] = 0
+    kept = cv2.dilate(long_enough[labels], np.ones((5, 5), np.uint8))
+    return ink * kept
