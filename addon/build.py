@@ -1,12 +1,15 @@
-"""Build the Blender extension zip with mixmedia and its dependencies as wheels::
+"""Build the Blender extension: one zip per platform, each with mixmedia and its dependencies as wheels for Python 3.11 and 3.13.
 
-    python -m mixmedia.addon.build --output-dir dist
+    python -m mixmedia.addon.build --output-dir dist [--platform linux-x64 ...]
 
-A staging folder gets a copy of addon/ (the extension's code), the manifest with ``wheels`` and
-``platforms`` filled in, and wheels/: a wheel of mixmedia itself plus the dependency wheels for
-Blender's Python (cp311, Linux x86-64). numpy is left out: Blender ships it. Downloaded wheels are
-cached in ``~/.cache/mixmedia-wheels`` (or ``$MIXMEDIA_WHEEL_CACHE``). Blender's own extension
-builder (inside the bpy wheel) validates and zips the folder.
+For each platform a staging folder gets a copy of addon/ (the extension's code), the manifest with
+``platforms`` and ``wheels`` filled in, and wheels/: a wheel of mixmedia itself plus the dependency
+wheels of that platform for both Pythons that Blender runs (3.11: Blender 4.2 LTS to 5.0; 3.13:
+Blender 5.1 and later, and distributions' builds). Blender installs only the wheels whose tags fit
+its own Python and platform. numpy is left out: Blender ships it. Downloaded wheels are cached per
+Python and platform in ``~/.cache/mixmedia-wheels/<python>-<platform>/`` (or under
+``$MIXMEDIA_WHEEL_CACHE``). Blender's own extension tool (inside the bpy wheel) builds and validates
+each zip.
 """
 
 from __future__ import annotations
@@ -19,29 +22,58 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import tomllib
 from pathlib import Path
 
 ADDON_DIR = Path(__file__).resolve().parent
 PROJECT_DIR = ADDON_DIR.parent
-#: Versions that run on Blender's numpy 1.26 (OpenCV 4.12+ needs numpy 2).
+#: The Pythons of the supported Blenders: 3.11 (4.2 LTS to 5.0, numpy 1.26) and 3.13 (5.1 and later, distributions' builds, numpy 2.x).
+PYTHONS = ("3.11", "3.13")
+#: Blender's platform names and the wheel platform tags pip downloads for each. Linux: glibc 2.28, as Blender 4.2+ needs;
+#: macOS 13 or later, which OpenCV 4.11's wheels need.
+PLATFORMS = {
+    "linux-x64": ("manylinux2014_x86_64", "manylinux_2_28_x86_64"),
+    "windows-x64": ("win_amd64",),
+    "macos-arm64": ("macosx_13_0_arm64",),
+    "macos-x64": ("macosx_13_0_x86_64",),
+}
+#: The same versions for both Pythons: each has wheels for cp311 and cp313 on every platform and runs on numpy 1.26 and 2.x
+#: (OpenCV 4.12+ needs numpy 2; OpenCV 4.11 is one abi3 wheel for both Pythons).
 DEPENDENCIES = ("scipy==1.16.3", "opencv-contrib-python-headless==4.11.0.86", "scikit-learn==1.7.2", "joblib==1.6.0",
                 "threadpoolctl==3.8.0", "cloudpickle==3.1.3", "tqdm==4.70.1",  # joblib needs cloudpickle
-                "numba==0.68.1", "llvmlite==0.50.0",  # the compiled Poisson and slider kernels
                 "xxhash==4.1.0")  # the executor's fingerprints of images
-PYTHON_VERSION = "3.11"
-WHEEL_PLATFORMS = ("manylinux2014_x86_64", "manylinux_2_28_x86_64")  # glibc 2.28, as Blender 4.2+ needs
-BLENDER_PLATFORM = "linux-x64"
+#: numba and llvmlite compile the Poisson and slider kernels: 0.68.1 takes numpy 1.22 to 2.5; Intel Macs' last wheels are
+#: numba 0.62.1 (numpy 1.22 to 2.3, which covers Blender 5.1+'s numpy 2.3). tqdm needs colorama on Windows (pip evaluates
+#: a requirement's markers for the machine it runs on, not for the target platform, so it is listed here).
+NUMBA = ("numba==0.68.1", "llvmlite==0.50.0")
+PLATFORM_DEPENDENCIES = {"linux-x64": NUMBA, "windows-x64": NUMBA + ("colorama==0.4.6",), "macos-arm64": NUMBA,
+                         "macos-x64": ("numba==0.62.1", "llvmlite==0.45.1")}
+#: Distributions that every Blender bundles, so they get no wheel.
+SHIPPED_BY_BLENDER = ("numpy",)
 
 
 def wheel_cache() -> Path:
     return Path(os.environ.get("MIXMEDIA_WHEEL_CACHE", "~/.cache/mixmedia-wheels")).expanduser()
 
 
+def python_tag(python: str) -> str:
+    return "cp" + python.replace(".", "")
+
+
+def this_platform() -> str:
+    """The Blender platform name of this machine (``linux-x64``, ``windows-x64``, ``macos-arm64``, …)."""
+    import platform
+
+    system = {"darwin": "macos"}.get(platform.system().lower(), platform.system().lower())
+    machine = {"x86_64": "x64", "amd64": "x64", "aarch64": "arm64"}.get(platform.machine().lower(), platform.machine().lower())
+    return f"{system}-{machine}"
+
+
 def extension_builder() -> Path:
     """blender_ext.py, Blender's extension command line, from the installed bpy wheel."""
     spec = importlib.util.find_spec("bpy")
     if spec is None or not spec.submodule_search_locations:
-        raise SystemExit("build: the bpy module is not installed (pip install bpy==5.0.1); its extension builder is needed")
+        raise SystemExit("build: the bpy module is not installed (pip install -e '.[test]'); its extension builder is needed")
     found = sorted(Path(spec.submodule_search_locations[0]).glob("*/scripts/addons_core/bl_pkg/cli/blender_ext.py"))
     if not found:
         raise SystemExit("build: bpy has no scripts/addons_core/bl_pkg/cli/blender_ext.py")
@@ -54,16 +86,19 @@ def cached_wheel(requirement: str, folder: Path) -> Path | None:
     return next((p for p in sorted(folder.glob("*.whl")) if p.name.lower().startswith(prefix)), None)
 
 
-def dependency_wheels() -> list[Path]:
-    """The dependency wheels, downloaded once into the cache."""
-    cache = wheel_cache()
-    cache.mkdir(parents=True, exist_ok=True)
-    missing = [r for r in DEPENDENCIES if cached_wheel(r, cache) is None]
+def dependency_wheels(python: str, platform: str) -> list[Path]:
+    """The dependency wheels for one Python on one platform, downloaded once into that pair's cache folder."""
+    tags = PLATFORMS[platform]
+    folder = wheel_cache() / f"{python_tag(python)}-{tags[-1]}"
+    folder.mkdir(parents=True, exist_ok=True)
+    requirements = DEPENDENCIES + PLATFORM_DEPENDENCIES[platform]
+    missing = [r for r in requirements if cached_wheel(r, folder) is None]
     if missing:
+        print(f"downloading {len(missing)} wheels for Python {python} on {platform} into {folder}", flush=True)
         subprocess.run([sys.executable, "-m", "pip", "download", *missing, "--no-deps", "--only-binary=:all:",
-                        "--python-version", PYTHON_VERSION, *(f"--platform={p}" for p in WHEEL_PLATFORMS), "--implementation", "cp",
-                        "--dest", str(cache), "--quiet"], check=True)
-    return [cached_wheel(r, cache) for r in DEPENDENCIES]
+                        "--python-version", python, *(f"--platform={t}" for t in tags), "--implementation", "cp",
+                        "--dest", str(folder), "--quiet"], check=True)
+    return [cached_wheel(r, folder) for r in requirements]
 
 
 #: What a wheel of mixmedia is built from (copied first: an in-tree build/ folder could hold stale modules).
@@ -86,15 +121,26 @@ def mixmedia_wheel(folder: Path) -> Path:
         return Path(shutil.copy2(built, folder / built.name))
 
 
-def stage(staging: Path) -> Path:
-    """Fill ``staging`` with the extension's files and wheels; returns the staged manifest."""
-    shutil.copytree(ADDON_DIR, staging, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"), dirs_exist_ok=True)
+def link_or_copy(source: Path, folder: Path) -> str:
+    """``source`` put into ``folder`` as a hard link (wheels are large; the cache is usually on the same disk), else a copy."""
+    target = folder / source.name
+    try:
+        os.link(source, target)
+    except OSError:
+        shutil.copy2(source, target)
+    return source.name
+
+
+def stage(staging: Path, platform: str, own_wheel: Path) -> Path:
+    """Fill ``staging`` with the extension's files and one platform's wheels; returns the staged manifest."""
+    shutil.copytree(ADDON_DIR, staging, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     wheels = staging / "wheels"
     wheels.mkdir()
-    names = [mixmedia_wheel(wheels).name] + [shutil.copy2(w, wheels / w.name) and w.name for w in dependency_wheels()]
+    dependencies = {w.name: w for python in PYTHONS for w in dependency_wheels(python, platform)}  # abi3 and pure wheels once
+    names = [link_or_copy(own_wheel, wheels)] + [link_or_copy(w, wheels) for _, w in sorted(dependencies.items())]
     manifest = staging / "blender_manifest.toml"
     listed = ", ".join(f'"./wheels/{n}"' for n in names)
-    manifest.write_text(with_top_level_keys(manifest.read_text(encoding="utf-8"), f'platforms = ["{BLENDER_PLATFORM}"]\nwheels = [{listed}]\n'),
+    manifest.write_text(with_top_level_keys(manifest.read_text(encoding="utf-8"), f'platforms = ["{platform}"]\nwheels = [{listed}]\n'),
                         encoding="utf-8")
     return manifest
 
@@ -106,18 +152,30 @@ def with_top_level_keys(toml: str, keys: str) -> str:
     return toml[:at] + keys + "\n" + toml[at:]
 
 
-def build(output_dir: Path) -> Path:
-    """Build the extension zip into ``output_dir``; returns its path."""
+def zip_name(platform: str) -> str:
+    """The name Blender's own ``build --split-platforms`` would give: ``mixmedia-0.1.0-linux_x64.zip``."""
+    manifest = tomllib.loads((ADDON_DIR / "blender_manifest.toml").read_text(encoding="utf-8"))
+    return f"{manifest['id']}-{manifest['version']}-{platform.replace('-', '_')}.zip"
+
+
+def build(output_dir: Path, platforms: tuple[str, ...] = tuple(PLATFORMS)) -> dict[str, Path]:
+    """Build and validate one extension zip per platform into ``output_dir``; returns each platform's zip."""
+    unknown = sorted(set(platforms) - set(PLATFORMS))
+    if unknown:
+        raise SystemExit(f"build: unknown platform {', '.join(unknown)} (known: {', '.join(PLATFORMS)})")
     output_dir.mkdir(parents=True, exist_ok=True)
     builder = extension_builder()
+    zips = {}
     with tempfile.TemporaryDirectory(prefix="mixmedia-extension-") as folder:
-        staging = Path(folder) / "mixmedia"
-        stage(staging)
-        run_builder(builder, "validate", str(staging))
-        before = set(output_dir.glob("*.zip"))
-        run_builder(builder, "build", "--source-dir", str(staging), "--output-dir", str(output_dir))
-    made = sorted(set(output_dir.glob("*.zip")) - before) or sorted(output_dir.glob("mixmedia-*.zip"))
-    return max(made, key=lambda p: p.stat().st_mtime)
+        own_wheel = mixmedia_wheel(Path(folder))
+        for platform in platforms:
+            staging = Path(folder) / platform / "mixmedia"
+            stage(staging, platform, own_wheel)
+            zips[platform] = output_dir / zip_name(platform)
+            run_builder(builder, "build", "--source-dir", str(staging), "--output-filepath", str(zips[platform]))
+            run_builder(builder, "validate", str(zips[platform]))
+            shutil.rmtree(staging)
+    return zips
 
 
 def run_builder(builder: Path, *args: str) -> None:
@@ -128,9 +186,12 @@ def run_builder(builder: Path, *args: str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m mixmedia.addon.build", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--output-dir", default="dist", type=Path, help="folder for the zip (default: dist)")
-    zip_path = build(parser.parse_args(argv).output_dir)
-    print(f"{zip_path}  ({zip_path.stat().st_size / 1e6:.1f} MB)")
+    parser.add_argument("--output-dir", default="dist", type=Path, help="folder for the zips (default: dist)")
+    parser.add_argument("--platform", action="append", choices=list(PLATFORMS), dest="platforms",
+                        help="build only this platform's zip (repeatable; default: all four)")
+    args = parser.parse_args(argv)
+    for path in build(args.output_dir, tuple(args.platforms or PLATFORMS)).values():
+        print(f"{path}  ({path.stat().st_size / 1e6:.1f} MB)")
     return 0
 
 
