@@ -24,8 +24,14 @@ def read_image(image: bpy.types.Image, where: str) -> np.ndarray:
     image.pixels.foreach_get(flat)
     rgba = flat.reshape(height, width, channels)[::-1]
     rgb = rgba[..., :3] if channels >= 3 else np.repeat(rgba[..., :1], 3, axis=2)
-    rgb = linear_to_srgb(rgb) if image.is_float else np.clip(rgb, 0.0, 1.0)
+    rgb = linear_to_srgb(rgb) if image.is_float else byte_values(rgb)
     return check_image(np.ascontiguousarray(rgb, np.float32), f"{where}: image {image.name!r}")
+
+
+def byte_values(rgb: np.ndarray) -> np.ndarray:
+    """A byte image's values exactly as k / 255, as the engine reads the file: Blender versions divide by 255 with different
+    rounding (4.2 is off by up to 6e-8), and a filter that picks among neighbours (oil's) can turn that into 1e-3."""
+    return np.round(rgb * 255.0) / np.float32(255.0)
 
 
 def write_image(name: str, rgb: np.ndarray, float_buffer: bool = True) -> bpy.types.Image:

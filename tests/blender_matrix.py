@@ -2,6 +2,7 @@
 
     python tests/blender_matrix.py            # build every cell that is missing, then print where each lives
     python tests/blender_matrix.py --run CELL # build CELL and run its tests (what tests/test_blender_matrix.py does)
+    python tests/blender_matrix.py --exec "blender --version"   # a shell command in the Debian root, in /src (this checkout)
 
 | cell        | Blender                      | Python | numpy | how                                                        |
 |-------------|------------------------------|--------|-------|------------------------------------------------------------|
@@ -54,9 +55,10 @@ class Cell:
         return hashlib.sha256(json.dumps([self.recipe, str(SOURCE)]).encode()).hexdigest()[:16]
 
 
+#: Blender 4.2 to 5.0 bundle numpy 1.26.4; bpy 4.2.0 from PyPI does not pin it, so the cell does.
 VENV_CELLS = {
     version: Cell(f"bpy-{version}", blender, "3.11", "1.26",
-                  (f"bpy=={version}", "-e", f"{SOURCE}[test-engine]", "opencv-contrib-python-headless<4.12"))
+                  (f"bpy=={version}", "numpy==1.26.4", "-e", f"{SOURCE}[test-engine]", "opencv-contrib-python-headless<4.12"))
     for version, blender in (("4.2.0", "4.2 LTS"), ("4.5.3", "4.5 LTS"))
 }
 DEBIAN = Cell("debian-13", "5.3 (bpy 5.3.1) + Debian's blender 4.3.2", "3.13", "2.x",
@@ -224,7 +226,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--run", choices=sorted(CELLS), help="build this cell and run its tests")
     parser.add_argument("--artefacts", type=Path, default=cache() / "artefacts")
+    parser.add_argument("--exec", dest="script", help="run this shell command inside the Debian 13 root, in /src")
     args = parser.parse_args(argv)
+    if args.script:
+        return subprocess.run(root_command(debian_root(), "cd /src && " + args.script)).returncode
     if args.run:
         result = run_cell(args.run, args.artefacts / args.run)
         print(result.log[-4000:])
