@@ -221,7 +221,7 @@ def test_paint_daubs_flattens_detail_but_keeps_edges_sharp():
 
 
 def test_impressionist_strokes_are_elongated_flat_dabs():
-    out = apply("impressionist", COFFEE, {"brush_length": 24, "brush_width": 5, "relief": 0.0}, pixel_lengths=True)
+    out = apply("impressionist", COFFEE, {"brush": 2.5, "layers": 1, "stroke_length": 9, "relief": 0.0}, pixel_lengths=True)
     ids = colour_ids(out)
     ratios = []
     for value in np.unique(ids):
@@ -233,20 +233,6 @@ def test_impressionist_strokes_are_elongated_flat_dabs():
                 ratios.append(np.sqrt(eigen[1] / max(eigen[0], 1e-6)))
     assert len(ratios) > 30
     assert np.median(ratios) > 2.0
-
-
-@pytest.mark.parametrize("orientation", range(8))
-def test_impressionist_strokes_at_every_angle_are_solid(orientation):
-    from mixmedia.engine.filters.impressionist import ORIENTATIONS, top_stroke
-
-    rng = np.random.default_rng(orientation)
-    ys, xs = (rng.integers(0, 160, 300) for _ in range(2))
-    top = top_stroke((160, 160), ys, xs, np.full(300, orientation % ORIENTATIONS), 30.0, 8.0, rng)
-    inner = top[1:-1, 1:-1]
-    around = [top[1:-1, :-2], top[1:-1, 2:], top[:-2, 1:-1], top[2:, 1:-1]]
-    # A pixel of one stroke with all four neighbours from one other stroke is a hole in that stroke.
-    holes = (around[0] == around[1]) & (around[1] == around[2]) & (around[2] == around[3]) & (inner != around[0])
-    assert holes.mean() < 0.01  # before the fix: 8 % at 22.5°, 57 % at 45°
 
 
 def test_ink_outlines_draws_black_lines_on_the_edges():

@@ -1,0 +1,337 @@
+"""Painting with curved brush strokes of several sizes, coarse to fine, and a lit paint relief.
+
+Written from Hertzmann, "Painterly rendering with curved brush strokes of multiple sizes"
+(SIGGRAPH 1998). Each layer has a brush radius R, largest first. The layer's reference is the
+photo blurred by ``f_σ·R``; a grid of cells of side ``spacing·R`` is laid on the canvas, and in every
+cell where the canvas still differs from the reference by more than ``threshold`` (on average) a
+stroke starts at the cell's worst pixel. A stroke takes the reference's colour there and walks
+along the edges' direction (the structure tensor's minor eigenvector, so strokes follow the
+form) in steps of R, bending at most as ``curvature`` allows, until it has ``max_steps`` steps or
+reaches a point where the reference is closer to the canvas than to the stroke's colour (it would
+paint over what is already right) or far from its colour (it would cross an edge). Small
+brushes therefore only go where the detail is: eyes and mouths are repainted finely, skies stay
+broad.
+
+Strokes are drawn in random order, each as the set of pixels within R of its polyline, with an
+anti-aliased side, a round start and a dry-brush end where the weaker bristles give out first.
+Each stroke lays paint whose thickness is ridged by its bristles (a 1-D random profile across the
+stroke, so the marks run along it); the height field is lit from the top left for the relief.
+Tracing and drawing are compiled loops (numba); heights scale with R, so the relief looks the
+same at any image size.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..compiled import compiled
+from .common import gaussian, luma, wide_gaussian
+
+#: Samples in the table of bristle strengths; each stroke reads it from a random offset.
+BRISTLE_TABLE = 4096
+
+
+@dataclass(frozen=True)
+class Style:
+    """How a painting is made: brush sizes, stroke shape, colour handling and relief.
+
+    ``radii`` are in pixels of the image, largest first. ``max_steps`` and ``min_steps`` count
+    steps of one radius. ``threshold`` is a mean RGB distance; ``blur`` is Hertzmann's f_σ;
+    ``spacing`` his f_g. ``jitter`` varies each stroke's value and saturation (broken colour);
+    ``bristles`` is the number of bristle ridges across a brush; ``streak`` how much the bristles
+    vary the paint's tone (scaled down with a relief below 1: at relief 0 the paint is flat);
+    ``relief`` the strength of the lit height field.
+    """
+
+    radii: tuple[float, ...]
+    max_steps: int
+    min_steps: int
+    threshold: float
+    curvature: float = 1.0
+    blur: float = 0.5
+    spacing: float = 1.0
+    jitter: float = 0.0
+    bristles: float = 6.0
+    streak: float = 0.08
+    relief: float = 0.5
+    opacity: float = 1.0
+
+
+def paint(rgb: np.ndarray, style: Style, rng: np.random.Generator) -> np.ndarray:
+    """``rgb`` repainted with strokes in ``style``: float32 H×W×3 in [0, 1] (up to the relief's highlights)."""
+    h, w = rgb.shape[:2]
+    flow, flow_scale = flow_field(luma(rgb), style.radii[0])
+    canvas = gaussian(rgb, style.blur * style.radii[0] * 2)  # an underpainting where no stroke reaches
+    height = np.zeros((h, w), np.float32)
+    bristles = bristle_table(rng)
+    for radius in style.radii:
+        reference = gaussian(rgb, max(0.5, style.blur * radius))
+        first = radius == style.radii[0]
+        if first:  # the canvas is only an underpainting: strokes everywhere, one in every cell
+            ys, xs = stroke_centres((h, w), radius * style.spacing, rng)
+        else:
+            ys, xs = stroke_starts(canvas, reference, radius * style.spacing, style.threshold, rng)
+        if ys.size == 0:
+            continue
+        points, counts = trace(ys, xs, reference, canvas, flow, flow_scale, radius, style, first)
+        colours = stroke_colours(reference, ys, xs, style.jitter, rng)
+        order = rng.permutation(ys.size).astype(np.int64)
+        offsets = rng.integers(0, BRISTLE_TABLE - 64, ys.size).astype(np.int64)
+        draw_strokes(
+            order, points, counts, colours, offsets, bristles, np.float32(radius), np.float32(style.bristles),
+            np.float32(style.streak * min(1.0, style.relief)), np.float32(style.opacity), canvas, height,
+        )
+    if style.relief > 0:
+        canvas = lit(canvas, height, style.relief)
+    return canvas
+
+
+def flow_field(grey: np.ndarray, radius: float) -> tuple[np.ndarray, float]:
+    """The edges' direction as a doubled-angle field (cos 2φ, sin 2φ of the gradient angle φ), H'×W'×2.
+
+    The structure tensor of the photo blurred a little, smoothed over about two brush radii, so
+    strokes follow the forms rather than every ripple; where nothing is oriented a weak diagonal
+    takes over. A field that smooth is kept on a copy shrunk until the radius is 4 px; the second
+    value is that shrink factor (full-image pixels per field pixel). The doubled angle is what
+    interpolates: a direction and its opposite are the same edge.
+    """
+    factor = max(1.0, min(radius / 4.0, min(grey.shape) / 32.0))
+    small = grey if factor == 1.0 else cv2.resize(grey, None, fx=1 / factor, fy=1 / factor, interpolation=cv2.INTER_AREA)
+    small = gaussian(small, 1.0)
+    gx = cv2.Sobel(small, cv2.CV_32F, 1, 0, ksize=3)
+    gy = cv2.Sobel(small, cv2.CV_32F, 0, 1, ksize=3)
+    sigma = max(1.0, 2.0 * radius / factor)
+    jxx, jyy, jxy = (wide_gaussian(p, sigma) for p in (gx * gx, gy * gy, gx * gy))
+    bias = 0.05 * float(np.median(jxx + jyy)) + 1e-8
+    c2, s2 = jxx - jyy, 2 * jxy + bias  # the bias: a faint 45° gradient everywhere
+    norm = np.sqrt(c2 * c2 + s2 * s2) + 1e-12
+    return np.dstack([c2 / norm, s2 / norm]).astype(np.float32), float(grey.shape[1]) / small.shape[1]
+
+
+def bristle_table(rng: np.random.Generator) -> np.ndarray:
+    """Bristle strengths in [0, 1], one per sample, smoothed a little so neighbouring bristles differ but not by noise."""
+    table = rng.random(BRISTLE_TABLE).astype(np.float32)
+    table = 0.5 * table + 0.25 * (np.roll(table, 1) + np.roll(table, -1))
+    return (table - table.min()) / (table.max() - table.min())
+
+
+def stroke_centres(shape, spacing: float, rng):
+    """One random point in every ``spacing``² square: row and column arrays."""
+    h, w = shape
+    rows, cols = int(np.ceil(h / spacing)), int(np.ceil(w / spacing))
+    ys = (np.arange(rows)[:, None] + rng.random((rows, cols))) * spacing
+    xs = (np.arange(cols)[None, :] + rng.random((rows, cols))) * spacing
+    return np.minimum(ys.astype(np.int64), h - 1).ravel(), np.minimum(xs.astype(np.int64), w - 1).ravel()
+
+
+def stroke_starts(canvas, reference, spacing: float, threshold: float, rng):
+    """Rows and columns where strokes start: each grid cell's worst pixel, where the cell's mean error exceeds ``threshold``.
+
+    The grid is offset at random so that layers do not line up.
+    """
+    error = np.sqrt(((canvas - reference) ** 2).sum(axis=2, dtype=np.float32))
+    cell = max(1, int(round(spacing)))
+    oy, ox = (int(v) for v in rng.integers(0, cell, 2))
+    return worst_in_cells(error.astype(np.float32), cell, oy, ox, np.float32(threshold))
+
+
+@compiled
+def worst_in_cells(error, cell, oy, ox, threshold):
+    """For each cell of a grid of side ``cell`` offset by (−oy, −ox): the worst pixel, if the cell's mean error exceeds ``threshold``."""
+    h, w = error.shape
+    rows = (h + oy + cell - 1) // cell
+    cols = (w + ox + cell - 1) // cell
+    ys = np.empty(rows * cols, np.int64)
+    xs = np.empty(rows * cols, np.int64)
+    n = 0
+    for r in range(rows):
+        y0, y1 = max(0, r * cell - oy), min(h, (r + 1) * cell - oy)
+        for c in range(cols):
+            x0, x1 = max(0, c * cell - ox), min(w, (c + 1) * cell - ox)
+            if y1 <= y0 or x1 <= x0:
+                continue
+            total = 0.0
+            worst = -1.0
+            wy, wx = y0, x0
+            for y in range(y0, y1):
+                for x in range(x0, x1):
+                    e = error[y, x]
+                    total += e
+                    if e > worst:
+                        worst, wy, wx = e, y, x
+            if total / ((y1 - y0) * (x1 - x0)) > threshold:
+                ys[n], xs[n] = wy, wx
+                n += 1
+    return ys[:n], xs[:n]
+
+
+def trace(ys, xs, reference, canvas, flow, flow_scale, radius, style: Style, first: bool):
+    """Stroke polylines: points (n × (max_steps+1) × 2, x then y, float32) and each stroke's point count."""
+    points = np.zeros((ys.size, style.max_steps + 1, 2), np.float32)
+    counts = np.zeros(ys.size, np.int64)
+    trace_strokes(
+        ys, xs, reference, canvas, flow, np.float32(flow_scale), np.float32(radius), style.max_steps, style.min_steps,
+        np.float32(style.curvature), np.float32(2.0 * style.threshold), first, points, counts,
+    )
+    return points, counts
+
+
+@compiled
+def trace_strokes(ys, xs, reference, canvas, flow, flow_scale, radius, max_steps, min_steps, curvature, edge, first, points, counts):
+    """Hertzmann's curved strokes: from each start, steps of ``radius`` along the flow until a stop rule fires.
+
+    A stroke stops (after ``min_steps``) where the reference is nearer the canvas than the stroke's
+    colour (it would undo the right paint; not on the first layer, whose canvas is only an
+    underpainting), or where the reference is farther than ``edge`` from its colour (an edge).
+    """
+    h, w = reference.shape[:2]
+    fh, fw = flow.shape[:2]
+    for k in range(ys.size):
+        x, y = np.float32(xs[k]), np.float32(ys[k])
+        c0, c1, c2 = reference[ys[k], xs[k], 0], reference[ys[k], xs[k], 1], reference[ys[k], xs[k], 2]
+        points[k, 0, 0], points[k, 0, 1] = x, y
+        count = 1
+        px, py = np.float32(0.0), np.float32(0.0)
+        for step in range(max_steps):
+            # the flow (doubled angle, bilinear) at this point
+            fx = min(max(x / flow_scale - 0.5, 0.0), fw - 1.001)
+            fy = min(max(y / flow_scale - 0.5, 0.0), fh - 1.001)
+            ix, iy = int(fx), int(fy)
+            ax, ay = fx - ix, fy - iy
+            cc = (1 - ay) * ((1 - ax) * flow[iy, ix, 0] + ax * flow[iy, ix + 1, 0]) + ay * ((1 - ax) * flow[iy + 1, ix, 0] + ax * flow[iy + 1, ix + 1, 0])
+            ss = (1 - ay) * ((1 - ax) * flow[iy, ix, 1] + ax * flow[iy, ix + 1, 1]) + ay * ((1 - ax) * flow[iy + 1, ix, 1] + ax * flow[iy + 1, ix + 1, 1])
+            phi = 0.5 * np.arctan2(ss, cc)  # the gradient's angle; the stroke runs across it
+            dx, dy = -np.sin(phi), np.cos(phi)
+            if step > 0:
+                if dx * px + dy * py < 0:
+                    dx, dy = -dx, -dy
+                dx = curvature * dx + (1 - curvature) * px
+                dy = curvature * dy + (1 - curvature) * py
+                norm = np.sqrt(dx * dx + dy * dy) + 1e-12
+                dx, dy = dx / norm, dy / norm
+            nx, ny = x + radius * dx, y + radius * dy
+            if nx < 0 or ny < 0 or nx > w - 1 or ny > h - 1:
+                break
+            qx, qy = int(nx + 0.5), int(ny + 0.5)
+            r0, r1, r2 = reference[qy, qx, 0], reference[qy, qx, 1], reference[qy, qx, 2]
+            to_colour = (r0 - c0) ** 2 + (r1 - c1) ** 2 + (r2 - c2) ** 2
+            if step >= min_steps:
+                if to_colour > edge * edge:
+                    break
+                if not first:
+                    to_canvas = (r0 - canvas[qy, qx, 0]) ** 2 + (r1 - canvas[qy, qx, 1]) ** 2 + (r2 - canvas[qy, qx, 2]) ** 2
+                    if to_canvas < to_colour:
+                        break
+            x, y, px, py = nx, ny, dx, dy
+            points[k, count, 0], points[k, count, 1] = x, y
+            count += 1
+        counts[k] = count
+
+
+def stroke_colours(reference, ys, xs, jitter: float, rng) -> np.ndarray:
+    """n×3 float32: the reference's colour at each start, its value and saturation varied by up to ``jitter``."""
+    colours = reference[ys, xs].astype(np.float32)
+    if jitter > 0:
+        value = 1.0 + jitter * rng.uniform(-1.0, 1.0, (ys.size, 1)).astype(np.float32)
+        chroma = 1.0 + jitter * rng.uniform(-0.5, 1.5, (ys.size, 1)).astype(np.float32)
+        grey = colours.mean(axis=1, keepdims=True)
+        colours = (grey + (colours - grey) * chroma) * value
+    return np.clip(colours, 0.0, 1.0)
+
+
+@compiled
+def draw_strokes(order, points, counts, colours, offsets, bristles, radius, per_width, streak, opacity, canvas, height):
+    """Paint the strokes in ``order`` onto ``canvas`` and their paint thickness onto ``height`` (both in place).
+
+    A stroke covers the pixels within ``radius`` of its polyline. For each one, the nearest point
+    of the polyline gives ``s`` (arc length from the start) and ``u`` (signed distance across);
+    the bristle under it is read from the table at ``u``. Coverage: an anti-aliased side, a round
+    start, and past the last point a dry-brush tail where each bristle lasts as long as it is strong.
+    """
+    h, w = height.shape
+    reach = radius + 1.0
+    for k in order:
+        n = counts[k]
+        x0, x1, y0, y1 = points[k, 0, 0], points[k, 0, 0], points[k, 0, 1], points[k, 0, 1]
+        for i in range(1, n):
+            x0, x1 = min(x0, points[k, i, 0]), max(x1, points[k, i, 0])
+            y0, y1 = min(y0, points[k, i, 1]), max(y1, points[k, i, 1])
+        bx0, by0 = max(0, int(x0 - reach)), max(0, int(y0 - reach))
+        bx1, by1 = min(w - 1, int(x1 + reach) + 1), min(h - 1, int(y1 + reach) + 1)
+        bw, bh = bx1 - bx0 + 1, by1 - by0 + 1
+        best = np.full((bh, bw), np.inf, np.float32)
+        along = np.zeros((bh, bw), np.float32)
+        across = np.zeros((bh, bw), np.float32)
+        total = np.float32(0.0)
+        for i in range(max(1, n - 1)):
+            ax, ay = points[k, i, 0], points[k, i, 1]
+            ex, ey = (points[k, i + 1, 0], points[k, i + 1, 1]) if n > 1 else (ax, ay)
+            sx, sy = ex - ax, ey - ay
+            length2 = sx * sx + sy * sy
+            length = np.sqrt(length2)
+            lo_x, hi_x = max(bx0, int(min(ax, ex) - reach)), min(bx1, int(max(ax, ex) + reach) + 1)
+            lo_y, hi_y = max(by0, int(min(ay, ey) - reach)), min(by1, int(max(ay, ey) + reach) + 1)
+            for yy in range(lo_y, hi_y + 1):
+                for xx in range(lo_x, hi_x + 1):
+                    qx, qy = xx - ax, yy - ay
+                    t = (qx * sx + qy * sy) / length2 if length2 > 0 else 0.0
+                    beyond = 0.0
+                    if i == n - 2 and t > 1.0:  # past the last point: the tail
+                        beyond = (t - 1.0) * length
+                        t = 1.0
+                    t = min(max(t, 0.0), 1.0)
+                    rx, ry = qx - t * sx, qy - t * sy
+                    d2 = rx * rx + ry * ry
+                    cell_y, cell_x = yy - by0, xx - bx0
+                    if d2 < best[cell_y, cell_x]:
+                        best[cell_y, cell_x] = d2
+                        along[cell_y, cell_x] = total + t * length + beyond
+                        across[cell_y, cell_x] = (sx * qy - sy * qx) / length if length > 0 else qx
+            total += length
+        offset = offsets[k]
+        cr, cg, cb = colours[k, 0], colours[k, 1], colours[k, 2]
+        for cell_y in range(bh):
+            for cell_x in range(bw):
+                d2 = best[cell_y, cell_x]
+                if d2 >= reach * reach:
+                    continue
+                d = np.sqrt(d2)
+                u = across[cell_y, cell_x] / radius  # −1 … 1 across the brush
+                position = offset + (u + 1.0) * 0.5 * per_width
+                j = int(position)
+                f = position - j
+                bristle = (1 - f) * bristles[j] + f * bristles[j + 1]
+                side = min(max(radius - d + 0.5, 0.0), 1.0)
+                s = along[cell_y, cell_x]
+                tail = (s - total) / radius  # > 0 past the last point, in radii
+                end = min(max(2.0 * (bristle + 0.25 - tail), 0.0), 1.0) if tail > 0 else 1.0
+                alpha = opacity * side * end
+                if alpha <= 0:
+                    continue
+                yy, xx = by0 + cell_y, bx0 + cell_x
+                tone = 1.0 + streak * (bristle - 0.5)
+                canvas[yy, xx, 0] += alpha * (cr * tone - canvas[yy, xx, 0])
+                canvas[yy, xx, 1] += alpha * (cg * tone - canvas[yy, xx, 1])
+                canvas[yy, xx, 2] += alpha * (cb * tone - canvas[yy, xx, 2])
+                thickness = 0.08 * radius * (0.35 + 0.65 * bristle)
+                bead = min(max((radius - d) / (0.4 * radius), 0.0), 1.0)  # the paint's rounded side
+                height[yy, xx] += alpha * bead * (thickness - height[yy, xx])
+
+
+def lit(canvas: np.ndarray, height: np.ndarray, strength: float) -> np.ndarray:
+    """The canvas shaded by its paint relief, lit from the top left: diffuse plus a faint sheen on the ridges."""
+    gx = cv2.Sobel(height, cv2.CV_32F, 1, 0, ksize=3) / 8.0
+    gy = cv2.Sobel(height, cv2.CV_32F, 0, 1, ksize=3) / 8.0
+    gx, gy = gx * np.float32(strength), gy * np.float32(strength)
+    inv = 1.0 / np.sqrt(1.0 + gx * gx + gy * gy)
+    lx, ly, lz = -0.5, -0.5, 0.7071  # towards the top-left light
+    diffuse = (-gx * lx - gy * ly + lz) * inv / lz  # 1 on a flat canvas
+    half = np.array([lx, ly, lz + 1.0]) / np.linalg.norm([lx, ly, lz + 1.0])
+    sheen = np.maximum((-gx * half[0] - gy * half[1] + half[2]) * inv, 0.0) ** 40
+    flat_sheen = half[2] ** 40
+    shade = diffuse.astype(np.float32)
+    out = canvas * shade[..., None] + np.float32(0.1) * (sheen - flat_sheen).astype(np.float32)[..., None]
+    return np.clip(out, 0.0, 1.0)
