@@ -1,21 +1,62 @@
-"""numba as mixmedia uses it: kernels cached on disk, run over row bands by two threads at once.
+"""numba as mixmedia uses it: kernels compiled on first use, cached on disk, run over row bands by two threads at once.
+
+``import numba`` costs about half a second, so :func:`compiled` defers it: a kernel is a
+:class:`LazyKernel` until the first call of any kernel of its module, which compiles (or loads
+from numba's on-disk cache) every kernel of that module and puts the compiled functions in the
+module's namespace, where kernels calling kernels find them. Listing nodes or printing help never
+imports numba.
 
 Kernels take ``first, last`` (a band of rows) as their last arguments and release the GIL, so
 :func:`in_bands` can run two halves of an image at the same time on plain threads — no numba
 threading layer to be missing or to abort on concurrent calls (Blender runs its own threads).
+
+The cache: numba writes it into ``__pycache__`` beside the module when that folder is writable (an
+editable install, a wheel installed by the user), else into its user-wide folder
+(``~/.cache/numba`` or ``$NUMBA_CACHE_DIR``); either way the next session loads the kernels instead
+of compiling them.
 """
 
 from __future__ import annotations
 
 import os
+import threading
 import warnings
 from concurrent.futures import ThreadPoolExecutor
 
-from numba import njit
+
+class LazyKernel:
+    """A kernel not compiled yet: calling it compiles its whole module's kernels, then runs the compiled one."""
+
+    def __init__(self, function):
+        self.function = function
+        self.__name__ = function.__name__
+        self.__doc__ = function.__doc__
+
+    def __call__(self, *args):
+        return compile_module(self.function.__globals__)[self.__name__](*args)
 
 
-def compiled(function):
-    """``njit`` with an on-disk cache; without one (no writable cache folder) it compiles on every start."""
+_lock = threading.Lock()
+
+
+def compiled(function) -> LazyKernel:
+    """Declare a numba kernel (``njit``, on-disk cache, no GIL); it is compiled on first use."""
+    return LazyKernel(function)
+
+
+def compile_module(namespace: dict) -> dict:
+    """Replace every LazyKernel in a module's ``namespace`` by its numba dispatcher; the namespace."""
+    with _lock:
+        pending = {name: value for name, value in namespace.items() if isinstance(value, LazyKernel)}
+        if pending:
+            from numba import njit
+
+            for name, kernel in pending.items():
+                namespace[name] = _njit(njit, kernel.function)
+    return namespace
+
+
+def _njit(njit, function):
     try:
         return njit(cache=True, nogil=True, fastmath=False)(function)
     except RuntimeError as error:  # numba: "cannot cache function …: no locator available"

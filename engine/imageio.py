@@ -8,7 +8,11 @@ bit depth — so the output can be written back the way the input came.
 from __future__ import annotations
 
 import os
+import struct
 import tempfile
+import threading
+import zlib
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -75,9 +79,39 @@ def from_array(array: np.ndarray) -> Picture:
     return Picture(np.ascontiguousarray(rgb), alpha, channels <= 2, bits)
 
 
-def read(path: str | os.PathLike) -> Picture:
-    """Read an image file; every failure is a MixmediaError naming the file."""
+#: What a default render holds per pixel of its working image at its peak (float32 layers, masks,
+#: solver arrays, lαβ copies), measured with ``bench/startup.py --memory``; a caller whose work needs
+#: less (a single filter, bounded-memory rendering) says so to :func:`read`.
+RENDER_BYTES_PER_PIXEL = 260
+
+
+@dataclass(frozen=True)
+class Header:
+    """What an image file's header says, read before anything is decoded."""
+
+    format: str  # "PNG", "JPEG" or "TIFF"
+    width: int
+    height: int
+    channels: int  # as decoded: grey 1, grey+alpha 2, colour 3, colour+alpha 4
+    sample_bytes: int  # bytes per channel as decoded
+    orientation: int = 1  # EXIF orientation, 1 = as stored
+
+    @property
+    def decoded_bytes(self) -> int:
+        return self.width * self.height * self.channels * self.sample_bytes
+
+
+def read(path: str | os.PathLike, max_size: int | None = None, bytes_per_pixel: float = RENDER_BYTES_PER_PIXEL) -> Picture:
+    """Read an image file; every failure is a MixmediaError naming the file.
+
+    The header is read first: a photo whose decoding plus work (``bytes_per_pixel`` per working pixel)
+    needs more memory than the machine has available is refused before it is decoded. ``max_size``
+    bounds the long side of the work (the caller resizes); a JPEG is then decoded at reduced size.
+    The EXIF orientation is applied, so a phone's portrait stands upright.
+    """
     path = Path(path)
+    if path.is_dir():
+        raise MixmediaError(f"{path}: is a folder, not an image file")
     if not path.is_file():
         raise MixmediaError(f"{path}: no such file")
     try:
@@ -86,16 +120,174 @@ def read(path: str | os.PathLike) -> Picture:
         raise MixmediaError(f"{path}: cannot read the file ({error.strerror or error.__class__.__name__})") from None
     if not data:
         raise MixmediaError(f"{path}: the file is empty (0 bytes)")
-    if data[:2] == b"\xff\xd8" and b"\xff\xd9" not in data[-64:]:
-        raise MixmediaError(f"{path}: the JPEG file is truncated")
-    array = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
-    if array is None:
-        raise MixmediaError(f"{path}: not a readable image (or truncated); mixmedia reads PNG, JPEG and TIFF")
+    header = read_header(data, path)
+    reduction = jpeg_reduction(header, max_size)
+    check_memory(header, reduction, max_size, bytes_per_pixel, path)
+    array = decode(data, header, reduction, path)
+    if header.channels == 2 and array.ndim == 3 and array.shape[2] == 4:  # OpenCV decodes grey+alpha as BGRA
+        array = array[..., [0, 3]]
     if array.ndim == 3 and array.shape[2] >= 3:
         array = cv2.cvtColor(array, cv2.COLOR_BGRA2RGBA if array.shape[2] == 4 else cv2.COLOR_BGR2RGB)
-    picture = from_array(array)
+    picture = from_array(orient(array, header.orientation))
     check_image(picture.rgb, str(path))
     return picture
+
+
+_FORMATS_WE_REFUSE = ((b"GIF8", "a GIF"), (b"\x76\x2f\x31\x01", "an OpenEXR"), (b"RIFF", "a RIFF (WebP?)"), (b"BM", "a BMP"),
+                      (b"8BPS", "a Photoshop"), (b"\x00\x00\x00\x0cjP", "a JPEG 2000"))
+
+
+def read_header(data: bytes, path: Path) -> Header:
+    """The header of a PNG, JPEG or TIFF file; anything else, or a header cut short, is a MixmediaError."""
+    try:
+        if data.startswith(b"\x89PNG\r\n\x1a\n"):
+            return _png_header(data)
+        if data.startswith(b"\xff\xd8"):
+            return _jpeg_header(data)
+        if data[:4] in (b"II*\x00", b"MM\x00*"):
+            return _tiff_header(data)
+    except (struct.error, IndexError, KeyError, ValueError):
+        raise MixmediaError(f"{path}: not a readable image (its header is cut short or broken)") from None
+    kind = next((f"{name} file" for magic, name in _FORMATS_WE_REFUSE if data.startswith(magic)), "not a readable image")
+    raise MixmediaError(f"{path}: {kind}; mixmedia reads PNG, JPEG and TIFF")
+
+
+def _png_header(data: bytes) -> Header:
+    if data[12:16] != b"IHDR":
+        raise ValueError("no IHDR")
+    width, height, depth, colour = struct.unpack(">IIBB", data[16:26])
+    channels = {0: 1, 2: 3, 3: 3, 4: 2, 6: 4}[colour]
+    return Header("PNG", width, height, channels, 2 if depth == 16 else 1)
+
+
+def _jpeg_header(data: bytes) -> Header:
+    orientation, at = 1, 2
+    while True:
+        while data[at] != 0xFF or data[at + 1] == 0xFF:  # fill bytes before a marker
+            at += 1
+        marker = data[at + 1]
+        length = struct.unpack(">H", data[at + 2:at + 4])[0]
+        segment = data[at + 4:at + 2 + length]
+        if marker == 0xE1 and segment.startswith(b"Exif\x00\x00"):
+            orientation = _tiff_tags(segment[6:]).get(274, 1)
+        if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):  # a start of frame
+            height, width, components = struct.unpack(">HHB", segment[1:6])
+            return Header("JPEG", width, height, 1 if components == 1 else 3, 1, orientation if 1 <= orientation <= 8 else 1)
+        at += 2 + length
+
+
+def _tiff_header(data: bytes) -> Header:
+    tags = _tiff_tags(data)
+    samples = tags.get(277, 1)
+    bits = tags.get(258, 8)
+    width, height = tags[256], tags[257]
+    orientation = tags.get(274, 1)
+    return Header("TIFF", width, height, samples if samples in (1, 2, 3, 4) else 4, max(1, bits // 8),
+                  orientation if 1 <= orientation <= 8 else 1)
+
+
+def _tiff_tags(block: bytes) -> dict[int, int]:
+    """The first IFD's short/long tags of a TIFF block (a TIFF file, or the EXIF of a JPEG): tag -> first value."""
+    order = {b"II": "<", b"MM": ">"}[block[:2]]
+    (offset,) = struct.unpack(order + "I", block[4:8])
+    (count,) = struct.unpack(order + "H", block[offset:offset + 2])
+    tags = {}
+    for k in range(count):
+        tag, kind, number, value = struct.unpack(order + "HHI4s", block[offset + 2 + 12 * k:offset + 14 + 12 * k])
+        if kind == 3:  # SHORT: the first one is in the value field (when several, BitsPerSample, they are equal here)
+            if number <= 2:
+                tags[tag] = struct.unpack(order + "H", value[:2])[0]
+            else:
+                (at,) = struct.unpack(order + "I", value)
+                tags[tag] = struct.unpack(order + "H", block[at:at + 2])[0]
+        elif kind == 4:  # LONG
+            tags[tag] = struct.unpack(order + "I", value)[0]
+    return tags
+
+
+def jpeg_reduction(header: Header, max_size: int | None) -> int:
+    """The largest of 1, 2, 4, 8 by which libjpeg can shrink the JPEG while decoding and keep its long side ≥ ``max_size``."""
+    if header.format != "JPEG" or not max_size:
+        return 1
+    long_side = max(header.width, header.height)
+    return max((r for r in (1, 2, 4, 8) if -(-long_side // r) >= max_size), default=1)
+
+
+def available_memory() -> int:
+    """Bytes of memory available to a new allocation (Linux: MemAvailable; else the physical memory)."""
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+
+
+def check_memory(header: Header, reduction: int, max_size: int | None, bytes_per_pixel: float, path: Path) -> None:
+    """Refuse, from its header, a photo whose decoding and work would need more memory than is available."""
+    long_side = max(header.width, header.height)
+    scale = min(1.0, max_size / long_side) if max_size else 1.0
+    working = header.width * header.height * scale * scale
+    needed = header.decoded_bytes / reduction**2 + working * bytes_per_pixel
+    available = available_memory()
+    if needed <= available:
+        return
+    fits = int(long_side * min(1.0, ((available - header.decoded_bytes / reduction**2) / bytes_per_pixel / (header.width * header.height)) ** 0.5))
+    remedy = f"--max-size {fits // 100 * 100} works on a copy that fits" if fits >= 100 else "it does not fit even at reduced size"
+    raise MixmediaError(f"{path}: {header.width}×{header.height} pixels would need about {needed / 2**30:.1f} GB of memory, "
+                        f"{available / 2**30:.1f} GB is available; {remedy}")
+
+
+_stderr_lock = threading.Lock()
+
+
+@contextmanager
+def decoder_messages():
+    """Collect what the C decoders (libjpeg, libpng) print on standard error instead of letting it reach the
+    terminal; the context value is a list that holds the text once the block has run."""
+    collected: list[str] = []
+    with _stderr_lock, tempfile.TemporaryFile() as capture:
+        saved = os.dup(2)
+        os.dup2(capture.fileno(), 2)
+        try:
+            yield collected
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            capture.seek(0)
+            collected.append(capture.read().decode("utf-8", "replace"))
+
+
+_REDUCED = {2: cv2.IMREAD_REDUCED_COLOR_2, 4: cv2.IMREAD_REDUCED_COLOR_4, 8: cv2.IMREAD_REDUCED_COLOR_8}
+_REDUCED_GREY = {2: cv2.IMREAD_REDUCED_GRAYSCALE_2, 4: cv2.IMREAD_REDUCED_GRAYSCALE_4, 8: cv2.IMREAD_REDUCED_GRAYSCALE_8}
+
+
+def decode(data: bytes, header: Header, reduction: int, path: Path) -> np.ndarray:
+    """Decode, asking the decoder whether the data ran out: libjpeg fills a cut JPEG with grey and only warns."""
+    if reduction == 1:
+        flags = cv2.IMREAD_UNCHANGED
+    else:
+        flags = (_REDUCED_GREY if header.channels == 1 else _REDUCED)[reduction] | cv2.IMREAD_IGNORE_ORIENTATION
+    try:
+        with decoder_messages() as messages:
+            array = cv2.imdecode(np.frombuffer(data, np.uint8), flags)
+    except cv2.error as error:
+        raise MixmediaError(f"{path}: the decoder refused it ({str(error).strip().splitlines()[-1][:120]})") from None
+    if "premature end" in messages[0].lower():
+        raise MixmediaError(f"{path}: the {header.format} file is truncated (its decoder ran out of data)")
+    if array is None:
+        raise MixmediaError(f"{path}: not a readable image (truncated or corrupt {header.format})")
+    return array
+
+
+def orient(array: np.ndarray, orientation: int) -> np.ndarray:
+    """``array`` turned as its EXIF orientation (1–8) says, so it shows upright."""
+    turned = {1: lambda a: a, 2: lambda a: a[:, ::-1], 3: lambda a: a[::-1, ::-1], 4: lambda a: a[::-1],
+              5: lambda a: a.swapaxes(0, 1), 6: lambda a: a.swapaxes(0, 1)[:, ::-1], 7: lambda a: a.swapaxes(0, 1)[::-1, ::-1],
+              8: lambda a: a.swapaxes(0, 1)[::-1]}[orientation](array)
+    return np.ascontiguousarray(turned)
 
 
 def encode(picture: Picture, suffix: str, bits: int | None = None) -> bytes:
@@ -114,11 +306,28 @@ def encode(picture: Picture, suffix: str, bits: int | None = None) -> bytes:
     pixels = (np.rint(pixels) if bits != 32 else pixels).astype(dtype)
     if picture.alpha is not None and ext != ".jpg":
         alpha = _convert_alpha(picture.alpha, dtype, scale)
+        if pixels.ndim == 2 and ext == ".png":
+            return grey_alpha_png(pixels, alpha)
         pixels = np.dstack([pixels, alpha]) if pixels.ndim == 3 else np.dstack([pixels, pixels, pixels, alpha])
-    ok, buffer = cv2.imencode(ext, pixels)
+    # OpenCV writes a float TIFF with lossy LogLuv compression unless told otherwise: LZW keeps every value
+    options = [cv2.IMWRITE_TIFF_COMPRESSION, 5] if ext == ".tif" and bits == 32 else []
+    ok, buffer = cv2.imencode(ext, pixels, options)
     if not ok:
         raise MixmediaError(f"could not encode a {bits}-bit {ext} image")
     return buffer.tobytes()
+
+
+def grey_alpha_png(grey: np.ndarray, alpha: np.ndarray) -> bytes:
+    """A grey+alpha PNG (8 or 16 bit), which OpenCV cannot write: rows unfiltered, deflated."""
+    depth = 16 if grey.dtype == np.uint16 else 8
+    pixels = np.dstack([grey, alpha]).astype(">u2" if depth == 16 else np.uint8)
+    rows = np.concatenate([np.zeros((pixels.shape[0], 1), np.uint8), pixels.reshape(pixels.shape[0], -1).view(np.uint8)], axis=1)
+
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+
+    header = struct.pack(">IIBBBBB", grey.shape[1], grey.shape[0], depth, 4, 0, 0, 0)
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(rows.tobytes(), 6)) + chunk(b"IEND", b"")
 
 
 def _convert_alpha(alpha: np.ndarray, dtype, scale: float) -> np.ndarray:
@@ -159,6 +368,89 @@ def write_bytes_atomically(path: Path, data: bytes) -> None:
         if isinstance(error, OSError):
             raise MixmediaError(f"{path}: cannot write the file ({error.strerror or error.__class__.__name__})") from None
         raise
+
+
+class FileSet:
+    """Files written as one: each to a temporary file (a new folder to a temporary folder) beside its place,
+    all renamed into place when the ``with`` block ends without an error; on any error, SIGTERM or Ctrl-C
+    included, every temporary is removed and nothing has changed.
+
+    >>> with FileSet() as files:
+    ...     files.write(output, encode(picture, ".png"))
+    ...     files.write(files.folder(stages) / "01-detail.png", data)
+    """
+
+    def __init__(self) -> None:
+        self._files: list[tuple[Path, Path]] = []  # (temporary, final)
+        self._folders: dict[Path, Path] = {}  # final (absolute) -> temporary, for folders that do not exist yet
+
+    def folder(self, path: str | os.PathLike) -> Path:
+        """Where to write the files of folder ``path``: itself if it exists, else its place in a temporary folder."""
+        path = Path(path).absolute()
+        for final, temporary in self._folders.items():
+            if path == final or final in path.parents:
+                inside = temporary / path.relative_to(final)
+                inside.mkdir(parents=True, exist_ok=True)
+                return inside
+        if path.is_dir():
+            return path
+        top = path
+        while not top.parent.exists():
+            top = top.parent
+        try:
+            temporary = Path(tempfile.mkdtemp(prefix=f".{top.name}.", suffix=".part", dir=top.parent))
+        except OSError as error:
+            raise MixmediaError(f"{path}: cannot make the folder ({error.strerror or error.__class__.__name__})") from None
+        os.chmod(temporary, 0o777 & ~_umask())  # mkdtemp makes it private
+        self._folders[top] = temporary
+        return self.folder(path)
+
+    def write(self, path: str | os.PathLike, data: bytes) -> None:
+        path = Path(path)
+        try:
+            fd, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+        except OSError as error:
+            raise MixmediaError(f"{path}: cannot write there ({error.strerror or error.__class__.__name__})") from None
+        self._files.append((Path(temporary), path))
+        try:
+            with os.fdopen(fd, "wb") as handle:
+                handle.write(data)
+            os.chmod(temporary, 0o666 & ~_umask())  # mkstemp makes it private; a written image is an ordinary file
+        except OSError as error:
+            raise MixmediaError(f"{path}: cannot write the file ({error.strerror or error.__class__.__name__})") from None
+
+    def __enter__(self) -> FileSet:
+        return self
+
+    def __exit__(self, kind, error, trace) -> None:
+        try:
+            if kind is None:
+                self._commit()
+        finally:
+            self._remove_temporaries()
+
+    def _commit(self) -> None:
+        for temporary, final in self._files:
+            try:
+                os.replace(temporary, final)
+            except OSError as error:
+                raise MixmediaError(f"{final}: cannot write the file ({error.strerror or error.__class__.__name__})") from None
+        self._files = []
+        for final, temporary in list(self._folders.items()):
+            try:
+                os.rename(temporary, final)
+            except OSError as error:
+                raise MixmediaError(f"{final}: cannot make the folder ({error.strerror or error.__class__.__name__})") from None
+            del self._folders[final]
+
+    def _remove_temporaries(self) -> None:
+        import shutil
+
+        for temporary, _ in self._files:
+            if os.path.lexists(temporary):
+                os.unlink(temporary)
+        for temporary in self._folders.values():
+            shutil.rmtree(temporary, ignore_errors=True)
 
 
 def _umask() -> int:

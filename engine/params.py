@@ -62,18 +62,18 @@ class Param:
             return value
         if self.kind in ("float", "int"):
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise MixmediaError(f"{name} must be a number, got {value!r}")
-            if self.kind == "int":
-                if float(value) != int(value):
-                    raise MixmediaError(f"{name} must be a whole number, got {value!r}")
-                value = int(value)
-            else:
-                value = float(value)
-                if not math.isfinite(value):
-                    raise MixmediaError(f"{name} must be finite, got {value!r}")
+                raise MixmediaError(f"{name} must be a number, got {_short(value)}")
+            if isinstance(value, float) and not math.isfinite(value):
+                raise MixmediaError(f"{name} must be a finite number, got {value!r}")
             if (self.min is not None and value < self.min) or (self.max is not None and value > self.max):
-                raise MixmediaError(f"{name} = {value!r} is out of range [{self.min}, {self.max}]")
-            return value
+                raise MixmediaError(f"{name} = {_short(value)} is out of range [{self.min}, {self.max}]")
+            if self.kind == "int":
+                if value != int(value):
+                    raise MixmediaError(f"{name} must be a whole number, got {value!r}")
+                return int(value)
+            if isinstance(value, int) and abs(value) > 1e300:
+                raise MixmediaError(f"{name} = {_short(value)} is too large")
+            return float(value)
         if not isinstance(value, str):
             raise MixmediaError(f"{name} must be a string, got {value!r}")
         if self.kind == "choice" and value not in self.choices:
@@ -91,8 +91,8 @@ class Param:
             try:
                 number = float(text)
             except ValueError:
-                raise MixmediaError(f"{where}: parameter {self.name!r} must be a number, got {text!r}") from None
-            return self.check(int(number) if self.kind == "int" and number.is_integer() else number, where)
+                raise MixmediaError(f"{where}: parameter {self.name!r} must be a number, got {_short(text)}") from None
+            return self.check(number, where)
         return self.check(text, where)
 
     def describe(self) -> str:
@@ -104,6 +104,16 @@ class Param:
         else:
             domain = self.kind
         return f"{self.name}={self.default!r}  {domain}{self.unit}  {self.help}"
+
+
+def _short(value: Any) -> str:
+    """``repr(value)``, or for a number too long to read (an integer of 400 digits) its scientific form."""
+    text = repr(value)
+    if len(text) <= 40:
+        return text
+    if isinstance(value, int):
+        return f"{float(value):.3g}" if value.bit_length() < 1000 else f"an integer of {len(str(abs(value)))} digits"
+    return text[:37] + "…"
 
 
 def seed_param(help: str) -> Param:

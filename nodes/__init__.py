@@ -3,21 +3,47 @@
 >>> from mixmedia import nodes
 >>> graph = nodes.load_preset("default")            # or nodes.load("my.json")
 >>> result = nodes.Executor().run(graph, rgb)       # result.output, result.results[node_id]
+
+Each name is imported on first use (PEP 562), so ``mixmedia --help`` loads none of the engine.
 """
 
-from . import catalog  # noqa: F401  (registers the built-in node types)
-from .executor import Executor, RunResult
-from .graph import FORMAT, VERSION, Graph, Node, from_dict, load, loads
-from .presets import DEFAULT_FILTERS, load_preset, preset_names, standard_graph
-from .registry import CATEGORIES, NODE_TYPES, NodeType, Socket, declare, register, unregister
-from .sockets import SOCKET_TYPES, LevelMap
+from __future__ import annotations
+
+import importlib
+
+#: name -> the module of this package it is defined in
+_HOMES = {
+    "Executor": "executor", "RunResult": "executor",
+    "FORMAT": "graph", "VERSION": "graph", "Graph": "graph", "Node": "graph", "from_dict": "graph", "load": "graph", "loads": "graph",
+    "DEFAULT_FILTERS": "presets", "load_preset": "presets", "preset_names": "presets", "standard_graph": "presets",
+    "CATEGORIES": "registry", "NODE_TYPES": "registry", "NodeType": "registry", "Socket": "registry", "declare": "registry",
+    "register": "registry", "unregister": "registry",
+    "SOCKET_TYPES": "sockets", "LevelMap": "sockets",
+}
+_SUBMODULES = ("catalog", "cli", "executor", "gallery", "graph", "presets", "preview", "registry", "schema", "sockets")
 
 
-def run(graph: Graph, rgb, progress=None) -> RunResult:
-    """Run ``graph`` once on ``rgb`` (float32 H×W×3) with a fresh executor."""
+def __getattr__(name: str):
+    if name in _SUBMODULES:
+        return importlib.import_module(f".{name}", __name__)
+    if name not in _HOMES:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{_HOMES[name]}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_HOMES, *_SUBMODULES})
+
+
+def run(graph, rgb, progress=None):
+    """Run ``graph`` once on ``rgb`` (float32 H×W×3) with a fresh executor; its RunResult."""
+    from .executor import Executor
+
     return Executor().run(graph, rgb, progress)
 
 
 __all__ = ["CATEGORIES", "DEFAULT_FILTERS", "Executor", "FORMAT", "Graph", "LevelMap", "NODE_TYPES", "Node", "NodeType", "RunResult",
-           "SOCKET_TYPES", "Socket", "VERSION", "declare", "from_dict", "load", "load_preset", "loads", "preset_names", "register",
+           "SOCKET_TYPES", "Socket", "VERSION", "declare", "from_dict", "load", "load_preset", "preset_names", "register",
            "run", "standard_graph", "unregister"]

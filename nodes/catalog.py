@@ -20,10 +20,8 @@ from ..engine.fuse import FUSE_METHOD, fuse_all
 from ..engine.imageio import check_image
 from ..engine.params import Param, scale_lengths, seed_param
 from .preview import level_palette
-from .registry import NodeType, Socket, declare, register
+from .registry import FILTER_PREFIX, NodeType, Socket, declare, register
 from .sockets import DETAIL, IMAGE, LEVELS, MASK, LevelMap
-
-FILTER_PREFIX = "filter."
 
 
 def image_key(rgb: np.ndarray) -> str:

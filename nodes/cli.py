@@ -8,29 +8,29 @@ left behind (outputs are written atomically, and only once the whole render has 
 from __future__ import annotations
 
 import argparse
-import json
 import os
+import signal
 import sys
 import warnings
 from pathlib import Path
 
-import cv2
-import numpy as np
-
-from .. import engine
-from ..engine import filters
 from ..engine.errors import MixmediaError
-from ..engine.imageio import Picture, same_file, write_bytes_atomically
-from . import presets
-from .executor import Executor
-from .graph import Graph
-from .preview import to_picture
-from .registry import CATEGORIES, NODE_TYPES
-from .schema import preset_schema
+
+# The engine (numpy, OpenCV, scikit-learn, SciPy, numba) is imported inside the commands that use it:
+# `mixmedia --help` and `mixmedia presets` start in a fraction of the time.
+
+
+class Terminated(BaseException):
+    """SIGTERM (what `timeout` and job schedulers send), raised where the program is so that every
+    temporary file is removed on the way out, as for Ctrl-C."""
 
 
 def show_warning(message, category, filename, lineno, file=None, line=None) -> None:
     print(f"mixmedia: warning: {message}", file=sys.stderr)
+
+
+def _terminate(signum, frame) -> None:
+    raise Terminated()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -40,20 +40,31 @@ def main(argv: list[str] | None = None) -> int:
     if not hasattr(args, "command"):
         parser.print_help()
         return 2
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return args.command(args) or 0
     except MixmediaError as error:
         print(f"mixmedia: error: {error}", file=sys.stderr)
         return 2
+    except MemoryError:
+        print("mixmedia: error: out of memory (try --max-size to work on a smaller copy)", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("mixmedia: interrupted; no file was left half-written (what was printed above is complete)", file=sys.stderr)
         return 130
+    except Terminated:
+        print("mixmedia: terminated; no file was left half-written (what was printed above is complete)", file=sys.stderr)
+        return 128 + signal.SIGTERM
     except BrokenPipeError:  # `mixmedia nodes | head`: the reader has gone, which is fine
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .presets import DEFAULT_PRESET
+
     parser = argparse.ArgumentParser(prog="mixmedia", description="Mixed-media painting: one artistic filter per detail level, fused in the gradient domain.")
     commands = parser.add_subparsers(metavar="COMMAND")
 
@@ -64,46 +75,56 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("input", nargs="+", help="photo (PNG, JPEG or TIFF; 8 or 16 bit; grey, RGB or RGBA)")
     render.add_argument("-o", "--output", required=True, help="output image (.png, .jpg, .tif), or a folder; never an input")
     render.add_argument("--format", choices=("png", "jpg", "tif"), default="png", help="file type of the images written into a folder")
-    add_graph_options(render)
+    add_graph_options(render, DEFAULT_PRESET)
     render.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
                         help="set a parameter of a node of the graph, e.g. color.alpha=0.8; repeatable")
     render.add_argument("--mute", action="append", default=[], metavar="NODE", help="mute a node of the graph (it passes its input on); repeatable")
-    render.add_argument("--stages", metavar="DIR", help="also write every stage as a picture into DIR")
-    render.add_argument("--max-size", type=int, metavar="PX", help="work on a copy whose long side is at most PX pixels")
+    render.add_argument("--stages", metavar="DIR", help="also write every stage as a picture into DIR (a folder per photo in a batch)")
+    render.add_argument("--max-size", type=int, metavar="PX",
+                        help="work on a copy whose long side is at most PX pixels (a JPEG is decoded at reduced size)")
     render.add_argument("--bits", type=int, choices=(8, 16), help="output bit depth (default: the input's)")
     render.add_argument("--preview", action="store_true", help="a quick proof: fuse in the fast approximate mode (RMS error under 1/255)")
     render.set_defaults(command=cmd_render)
 
-    demo = commands.add_parser("demo", help="render the default preset on a photo that ships with scikit-learn")
+    demo = commands.add_parser("demo", help="render the default preset on a photo that ships with scikit-learn",
+                               description="Render the default preset on scikit-learn's china.jpg: the photo, the rendering and "
+                                           "every stage are written into DIR.")
     demo.add_argument("-o", "--output-dir", required=True, metavar="DIR", help="folder for the photo, the rendering and its stages")
     demo.set_defaults(command=cmd_demo)
 
-    commands.add_parser("presets", help="list the bundled presets").set_defaults(command=cmd_presets)
-    commands.add_parser("nodes", help="list the node types and their parameters").set_defaults(command=cmd_nodes)
-    commands.add_parser("filters", help="list the filters and their parameters").set_defaults(command=cmd_filters)
-    schema = commands.add_parser("schema", help="print the JSON Schema of presets (every node type and its parameters)")
+    commands.add_parser("presets", help="list the bundled presets", description="List the bundled presets with their descriptions."
+                        ).set_defaults(command=cmd_presets)
+    commands.add_parser("nodes", help="list the node types and their parameters",
+                        description="List every node type: its sockets and its parameters (type, default, range, help)."
+                        ).set_defaults(command=cmd_nodes)
+    commands.add_parser("filters", help="list the filters and their parameters",
+                        description="List every filter with its parameters (type, default, range, help).").set_defaults(command=cmd_filters)
+    schema = commands.add_parser("schema", help="print the JSON Schema of presets (every node type and its parameters)",
+                                 description="Print the JSON Schema (draft 2020-12) of preset files.")
     schema.add_argument("-o", "--output", type=Path, help="write it to this file instead")
     schema.set_defaults(command=cmd_schema)
 
     one = commands.add_parser("filter", help="apply one filter to a whole image",
-                              description="Apply one filter to a whole image. Filters: " + ", ".join(sorted(filters.FILTERS)))
+                              description="Apply one filter to a whole image (`mixmedia filters` lists them with their parameters).")
     one.add_argument("name", help="filter name (see `mixmedia filters`)")
-    one.add_argument("input")
-    one.add_argument("-o", "--output", required=True)
+    one.add_argument("input", help="photo (PNG, JPEG or TIFF)")
+    one.add_argument("-o", "--output", required=True, help="output image (.png, .jpg, .tif); never the input")
     one.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a filter parameter; repeatable")
     one.add_argument("--pixel-lengths", action="store_true", help="take lengths in pixels instead of scaling them with the image size")
     one.set_defaults(command=cmd_filter)
 
     face = commands.add_parser("face", help="write the facial-area mask of a portrait",
                                description="Write the facial-area mask (white on black). Exit status 1, and no file, when no face is found.")
-    face.add_argument("input")
+    face.add_argument("input", help="portrait photo (PNG, JPEG or TIFF)")
     face.add_argument("-o", "--output", required=True, help="the mask (.png)")
     face.add_argument("--overlay", metavar="FILE", help="also write the mask over the photo")
     face.add_argument("--fallback", action="store_true", help="with no face found, use the median skin mask of the whole image")
     face.set_defaults(command=cmd_face)
 
-    sheet = commands.add_parser("gallery", help="a labelled contact sheet of every filter, or (--combos) a design gallery of renders")
-    sheet.add_argument("input")
+    sheet = commands.add_parser("gallery", help="a labelled contact sheet of every filter, or (--combos) a design gallery of renders",
+                                description="A labelled contact sheet of every filter on the photo, or with --combos a grid of "
+                                            "mixed-media renders, one per filter combination over the levels.")
+    sheet.add_argument("input", help="photo (PNG, JPEG or TIFF)")
     sheet.add_argument("-o", "--output", required=True, help="the sheet (.png, .jpg)")
     sheet.add_argument("--combos", action="store_true", help="a grid of mixed-media renders, one per filter combination over the levels")
     sheet.add_argument("--size", type=int, default=320, metavar="PX", help="long side of each cell (default 320)")
@@ -111,19 +132,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def add_graph_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--preset", metavar="NAME|FILE.json", help=f"bundled preset name or preset file (default: {presets.DEFAULT_PRESET})")
+def add_graph_options(parser: argparse.ArgumentParser, default_preset: str) -> None:
+    parser.add_argument("--preset", metavar="NAME|FILE.json", help=f"bundled preset name or preset file (default: {default_preset})")
     parser.add_argument("--levels", type=int, metavar="N", help="number of detail levels of a standard graph (default 3)")
     parser.add_argument("--filters", metavar="A,B,…", help="one filter per level, low detail first ('none' leaves the photo)")
 
 
 def graph_from_args(args) -> Graph:
     """The preset, or the standard graph that --levels/--filters describe."""
+    from . import presets
+
     if args.levels is None and args.filters is None:
         return presets.load_preset(args.preset or presets.DEFAULT_PRESET)
     if args.preset:
         raise MixmediaError("--levels and --filters build a standard graph; they cannot be combined with --preset")
-    names = [n.strip() for n in args.filters.split(",")] if args.filters else None
+    names = None
+    if args.filters is not None:
+        names = [n.strip() for n in args.filters.split(",")]
+        if not all(names):
+            raise MixmediaError(f"--filters {args.filters!r} leaves a level without a filter (name one per level, or 'none')")
     if args.levels is not None and not 1 <= args.levels <= 8:
         raise MixmediaError(f"--levels must be between 1 and 8, got {args.levels}")
     if names is not None and args.levels is not None and len(names) != args.levels:
@@ -131,10 +158,19 @@ def graph_from_args(args) -> Graph:
     return presets.standard_graph(names or presets.default_filters(args.levels))
 
 
+def check_size(option: str, value: int | None) -> None:
+    """A size in pixels given on the command line: none, or at least the smallest side mixmedia works on."""
+    from ..engine.imageio import MIN_SIDE
+
+    if value is not None and value < MIN_SIDE:
+        raise MixmediaError(f"{option} must be at least {MIN_SIDE} pixels, got {value}")
+
+
 def cmd_render(args) -> int:
+    check_size("--max-size", args.max_size)
     graph = edited_graph(graph_from_args(args), args.set, args.mute)
     jobs = render_jobs(args.input, Path(args.output), args.format)
-    fixed = [f"{node_id}.path = {path}" for node_id, path in graph_files(graph) if graph.nodes[node_id].type == "image_input"]
+    fixed = fixed_photos(graph)
     if len(jobs) > 1 and fixed:
         raise MixmediaError(f"the graph reads its photo from a file ({fixed[0]}): every photo of a batch would be that one; "
                             "leave the Image node's path empty")
@@ -145,10 +181,10 @@ def cmd_render(args) -> int:
         try:
             render_file(graph, input_path, output_path, stages=stages, max_size=args.max_size, bits=args.bits, title=title,
                         preview=args.preview)
-        except MixmediaError as error:
+        except Exception as error:  # noqa: BLE001  a batch goes on past any photo's failure, ours or not
             if len(jobs) == 1:
                 raise
-            print(f"mixmedia: error: {error}", file=sys.stderr)
+            print(f"mixmedia: error: {batch_error(input_path, error)}", file=sys.stderr)
             failed += 1
             continue
         print(output_path)
@@ -157,10 +193,25 @@ def cmd_render(args) -> int:
     return 1 if failed else 0
 
 
+def batch_error(input_path, error: Exception) -> str:
+    """One line for a photo of a batch that failed: our message, or the error's type and first line."""
+    if isinstance(error, MixmediaError):
+        return str(error)
+    if isinstance(error, MemoryError):
+        return f"{input_path}: out of memory (try --max-size to work on a smaller copy)"
+    first = (str(error).strip().splitlines() or [""])[-1][:200]
+    return f"{input_path}: {error.__class__.__name__}: {first}"
+
+
 def graph_files(graph: Graph) -> list[tuple[str, str]]:
     """(node id, path) of every file the graph's nodes read (their non-empty ``path`` parameters)."""
     return [(node_id, path) for node_id in graph.nodes
             if (path := graph.resolved_params(node_id).get("path")) and isinstance(path, str)]
+
+
+def fixed_photos(graph: Graph) -> list[str]:
+    """``node.path = file`` for every Image node that reads its photo from a file instead of the one it is given."""
+    return [f"{node_id}.path = {path}" for node_id, path in graph_files(graph) if graph.nodes[node_id].type == "image_input"]
 
 
 def render_jobs(inputs: list[str], output: Path, extension: str) -> list[tuple[str, Path]]:
@@ -179,6 +230,8 @@ def render_jobs(inputs: list[str], output: Path, extension: str) -> list[tuple[s
 
 def edited_graph(graph: Graph, settings: list[str], muted: list[str]) -> Graph:
     """``graph`` with --set NODE.PARAM=VALUE and --mute NODE applied, each checked against the node's declaration."""
+    from .registry import NODE_TYPES
+
     for setting in settings:
         key, sep, text = setting.partition("=")
         node_id, dot, name = key.partition(".")
@@ -201,25 +254,37 @@ def graph_node(graph: Graph, node_id: str, option: str):
 def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=None, bits=None, images=None, title="",
                 preview=False) -> Path:
     """Render one file into another: never over the input (nor a file the graph reads), atomically, and only once all of
-    it has succeeded. ``title`` heads the progress bar; ``preview`` fuses in the fast mode."""
+    it has succeeded; the output and the stages are written together or not at all. ``title`` heads the progress bar;
+    ``preview`` fuses in the fast mode."""
+    from ..engine import imageio
+    from ..engine.imageio import Picture, same_file
+
     check_output(input_path, output_path)
     for node_id, path in graph_files(graph):
         if same_file(path, output_path):
             raise MixmediaError(f"{output_path}: refusing to overwrite a file the graph reads (node {node_id!r})")
-    picture = engine.read(input_path)
+    fixed = fixed_photos(graph)
+    if fixed:
+        raise MixmediaError(f"the graph reads its photo from a file ({fixed[0]}), not {input_path}; leave the Image node's path empty")
+    stage_files = check_stages(graph, Path(stages), [input_path, output_path]) if stages else []
+    picture = imageio.read(input_path, max_size=max_size)
     try:
         result, rgb = render(graph, picture, max_size, images, retain=bool(stages), title=title, preview=preview)
     except MixmediaError as error:
         raise MixmediaError(f"{input_path}: {error}") from None
-    engine.write(output_path, Picture(result.output, resize_alpha(picture.alpha, rgb.shape), picture.grey, picture.bits), bits)
-    if stages:
-        write_stages(graph, result, Path(stages))
+    output = Picture(result.output, resize_alpha(picture.alpha, rgb.shape), picture.grey, picture.bits)
+    with imageio.FileSet() as files:
+        files.write(output_path, imageio.encode(output, Path(output_path).suffix.lower(), bits))
+        if stages:
+            write_stages(files, Path(stages), stage_files, graph, result)
     return Path(output_path)
 
 
-def render(graph: Graph, picture: Picture, max_size: int | None = None, images: dict | None = None, retain: bool = True,
+def render(graph: Graph, picture, max_size: int | None = None, images: dict | None = None, retain: bool = True,
            title: str = "", preview: bool = False):
     """Run ``graph`` on the picture with a progress bar; ``retain=False`` keeps only the output (less memory)."""
+    from .executor import Executor
+
     rgb = downscale(picture.rgb, max_size) if max_size else picture.rgb
     with ProgressBar(graph, title) as bar:
         result = Executor().run(graph, rgb, bar.update, images, preview=preview, retain=retain)
@@ -228,44 +293,84 @@ def render(graph: Graph, picture: Picture, max_size: int | None = None, images: 
 
 def check_output(input_path, output_path) -> None:
     """Refuse to write over the input; the output's format and folder must be valid before any work starts."""
+    from ..engine.imageio import EXTENSIONS, same_file
+
     if same_file(input_path, output_path):
         raise MixmediaError(f"{output_path}: refusing to overwrite the input image")
     target = Path(output_path)
-    if target.suffix.lower() not in engine.imageio.EXTENSIONS:
+    if target.suffix.lower() not in EXTENSIONS:
         raise MixmediaError(f"{output_path}: unknown output format {target.suffix!r} (use .png, .jpg or .tif)")
     if not target.parent.is_dir():
         raise MixmediaError(f"{output_path}: the folder {target.parent} does not exist")
 
 
-def downscale(rgb: np.ndarray, max_size: int) -> np.ndarray:
-    if max_size < engine.imageio.MIN_SIDE:
-        raise MixmediaError(f"--max-size must be at least {engine.imageio.MIN_SIDE}, got {max_size}")
+def downscale(rgb, max_size: int):
+    import cv2
+
+    from ..engine.imageio import check_image
+
+    check_size("--max-size", max_size)
     h, w = rgb.shape[:2]
     scale = max_size / max(h, w)
     if scale >= 1:
         return rgb
     size = (max(1, round(w * scale)), max(1, round(h * scale)))
-    return engine.imageio.check_image(cv2.resize(rgb, size, interpolation=cv2.INTER_AREA), "downscaled image")
+    return check_image(cv2.resize(rgb, size, interpolation=cv2.INTER_AREA), "downscaled image")
 
 
 def resize_alpha(alpha, shape):
+    import cv2
+
     if alpha is None or alpha.shape == shape[:2]:
         return alpha
     return cv2.resize(alpha, (shape[1], shape[0]), interpolation=cv2.INTER_AREA)
 
 
-def write_stages(graph: Graph, result, folder: Path) -> list[Path]:
-    """Every node's every output as ``NN-node-output.png`` in ``folder``, in evaluation order."""
-    folder.mkdir(parents=True, exist_ok=True)
+def stage_names(graph: Graph) -> list[tuple[str, str, str]]:
+    """(file name, node id, output) of every stage a render of ``graph`` shows: ``NN-node-output.png`` for each output
+    of each node the result depends on, in evaluation order."""
+    from .executor import upstream_of
+    from .registry import NODE_TYPES
+
+    needed = upstream_of(graph, [graph.output_node().id])
+    order = [node_id for node_id in graph.order() if node_id in needed]
+    return [(f"{index:02d}-{node_id}-{socket.name}.png", node_id, socket.name)
+            for index, node_id in enumerate(order) for socket in NODE_TYPES[graph.nodes[node_id].type].outputs]
+
+
+def check_stages(graph: Graph, folder: Path, keep: list) -> list[tuple[str, str, str]]:
+    """The stage files of ``graph`` in ``folder``, refused before any work when one would overwrite a file of ``keep``
+    (the input, the output) or one the graph reads, or when ``folder`` cannot be a folder."""
+    from ..engine.imageio import same_file
+
+    for parent in (folder, *folder.parents):
+        if parent.exists():
+            if not parent.is_dir():
+                raise MixmediaError(f"--stages {folder}: {parent} is a file, not a folder")
+            break
+    stages = stage_names(graph)
+    protected = [*keep, *(path for _, path in graph_files(graph))]
+    for name, _, _ in stages:
+        for path in protected:
+            if same_file(folder / name, path):
+                raise MixmediaError(f"--stages {folder}: the stage {name} would overwrite {path}")
+    return stages
+
+
+def write_stages(files, folder: Path, stages: list[tuple[str, str, str]], graph: Graph, result) -> list[Path]:
+    """Every stage (from :func:`check_stages`) into ``folder`` as part of the set of ``files`` being written."""
+    from ..engine.imageio import Picture, encode
+    from .preview import to_picture
+    from .registry import NODE_TYPES
+
+    target = files.folder(folder)
     written = []
-    for index, node_id in enumerate(graph.order()):
-        node_type = NODE_TYPES[graph.nodes[node_id].type]
-        for socket in node_type.outputs:
-            if socket.name not in result.results[node_id]:  # a muted node that passes nothing on to it
-                continue
-            path = folder / f"{index:02d}-{node_id}-{socket.name}.png"
-            engine.write(path, Picture(to_picture(socket.type, result.results[node_id][socket.name])))
-            written.append(path)
+    for name, node_id, output in stages:
+        if output not in result.results.get(node_id, {}):  # a muted node that passes nothing on to it
+            continue
+        socket = NODE_TYPES[graph.nodes[node_id].type].output(output)
+        files.write(target / name, encode(Picture(to_picture(socket.type, result.results[node_id][output])), ".png"))
+        written.append(folder / name)
     return written
 
 
@@ -275,11 +380,14 @@ class ProgressBar:
     def __init__(self, graph: Graph, title: str = ""):
         from tqdm import tqdm
 
+        from .registry import NODE_TYPES
+
         self._bar = tqdm(total=len(graph.nodes), unit="node", file=sys.stderr, disable=None, leave=False)
         self._labels = {n.id: NODE_TYPES[n.type].label for n in graph.nodes.values()}
         self._title = f"{title} " if title else ""
 
     def update(self, done: int, total: int, node_id: str) -> None:
+        self._bar.total = total
         self._bar.n = done
         self._bar.set_description(self._title + self._labels.get(node_id, "done"))
         self._bar.refresh()
@@ -312,22 +420,42 @@ class StepBar:
         self._bar.close()
 
 
+def demo_photo() -> Path:
+    """scikit-learn's china.jpg, found without importing scikit-learn (whose loader needs Pillow)."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("sklearn")
+    photo = Path(spec.origin).parent / "datasets" / "images" / "china.jpg" if spec and spec.origin else None
+    if photo is None or not photo.is_file():
+        raise MixmediaError("scikit-learn's sample photo china.jpg was not found (is scikit-learn installed?)")
+    return photo
+
+
 def cmd_demo(args) -> int:
-    from sklearn.datasets import load_sample_image
+    """The photo, its rendering and every stage, written together: a failure leaves no folder behind."""
+    from ..engine import imageio
+    from ..engine.imageio import Picture, encode
+    from . import presets
 
     folder = Path(args.output_dir)
-    folder.mkdir(parents=True, exist_ok=True)
-    photo = Picture((load_sample_image("china.jpg") / 255.0).astype(np.float32))
+    if folder.exists() and not folder.is_dir():
+        raise MixmediaError(f"{folder}: is a file, not a folder")
+    photo = imageio.read(demo_photo())
     graph = presets.load_preset(presets.DEFAULT_PRESET)
     result, _ = render(graph, photo)
-    photo_path = engine.write(folder / "photo.png", photo)
-    render_path = engine.write(folder / "render.png", Picture(result.output))
-    stages = write_stages(graph, result, folder / "stages")
-    print(f"photo:     {photo_path}\nrendering: {render_path}\nstages:    {stages[0].parent}/ ({len(stages)} pictures)")
+    stages = stage_names(graph)
+    with imageio.FileSet() as files:
+        target = files.folder(folder)
+        files.write(target / "photo.png", encode(photo, ".png"))
+        files.write(target / "render.png", encode(Picture(result.output), ".png"))
+        written = write_stages(files, folder / "stages", stages, graph, result)
+    print(f"photo:     {folder / 'photo.png'}\nrendering: {folder / 'render.png'}\nstages:    {folder / 'stages'}/ ({len(written)} pictures)")
     return 0
 
 
 def cmd_presets(args) -> int:
+    from . import presets
+
     for name in presets.preset_names():
         graph = presets.load_preset(name)
         print(f"{name:16s} {graph.description}")
@@ -335,6 +463,8 @@ def cmd_presets(args) -> int:
 
 
 def cmd_nodes(args) -> int:
+    from .registry import CATEGORIES, NODE_TYPES
+
     for category in CATEGORIES:
         for node_type in (t for t in NODE_TYPES.values() if t.category == category):
             print(f"{node_type.id}  [{category}] {node_type.label}: {node_type.help}")
@@ -349,6 +479,8 @@ def cmd_nodes(args) -> int:
 
 
 def cmd_filters(args) -> int:
+    from ..engine import filters
+
     for spec in sorted(filters.FILTERS.values(), key=lambda s: s.name):
         print(f"{spec.name}  {spec.label}: {spec.help}")
         for param in spec.params:
@@ -357,6 +489,11 @@ def cmd_filters(args) -> int:
 
 
 def cmd_schema(args) -> int:
+    import json
+
+    from ..engine.imageio import write_bytes_atomically
+    from .schema import preset_schema
+
     text = json.dumps(preset_schema(), indent=2, ensure_ascii=False) + "\n"
     if args.output is None:
         sys.stdout.write(text)
@@ -369,17 +506,29 @@ def cmd_schema(args) -> int:
 
 
 def cmd_filter(args) -> int:
+    from ..engine import filters, imageio
+    from ..engine.imageio import Picture
+
     spec = filters.get(args.name)
     values = parse_settings(args.set, spec.params, f"filter {spec.name!r}")
     check_output(args.input, args.output)
-    picture = engine.read(args.input)
+    picture = imageio.read(args.input, bytes_per_pixel=FILTER_BYTES_PER_PIXEL)
     out = filters.apply(spec.name, picture.rgb, values, pixel_lengths=args.pixel_lengths)
-    engine.write(args.output, Picture(out, picture.alpha, picture.grey, picture.bits))
+    imageio.write(args.output, Picture(out, picture.alpha, picture.grey, picture.bits))
     print(args.output)
     return 0
 
 
+#: What one filter on a whole image holds per pixel at its peak (the image, its result and a few float32 planes).
+FILTER_BYTES_PER_PIXEL = 80
+
+
 def cmd_face(args) -> int:
+    import numpy as np
+
+    from .. import engine
+    from ..engine.imageio import Picture
+
     for path in filter(None, (args.output, args.overlay)):
         check_output(args.input, path)
     picture = engine.read(args.input)
@@ -394,8 +543,11 @@ def cmd_face(args) -> int:
     return 0
 
 
-def overlay(rgb: np.ndarray, mask: np.ndarray) -> np.ndarray:
+def overlay(rgb, mask):
     """The photo, dimmed outside ``mask``, with the mask's outline in magenta."""
+    import cv2
+    import numpy as np
+
     out = np.where(mask[..., None], rgb, rgb * 0.35)
     edge = mask ^ cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
     edge = cv2.dilate(edge.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
@@ -404,8 +556,11 @@ def overlay(rgb: np.ndarray, mask: np.ndarray) -> np.ndarray:
 
 
 def cmd_gallery(args) -> int:
+    from .. import engine
+    from ..engine.imageio import Picture
     from . import gallery
 
+    check_size("--size", args.size)
     check_output(args.input, args.output)
     picture = engine.read(args.input)
     make = gallery.combo_sheet if args.combos else gallery.filter_sheet

@@ -20,7 +20,6 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from ..engine.errors import MixmediaError
-from .catalog import image_key
 from .graph import Graph
 from .registry import NODE_TYPES, RunContext
 
@@ -55,8 +54,12 @@ class Executor:
         self.preparations: Counter[str] = Counter()  # node id -> times one of its memos was computed
 
     def run(self, graph: Graph, image: np.ndarray | None = None, progress: Progress | None = None,
-            images: dict[str, np.ndarray] | None = None, preview: bool = False, retain: bool = True) -> RunResult:
+            images: dict[str, np.ndarray] | None = None, preview: bool = False, retain: bool = True,
+            targets: Sequence[str] = ()) -> RunResult:
         """Evaluate ``graph`` with ``image`` bound to its Image nodes that have no path.
+
+        Only the nodes the Output node (and the nodes named in ``targets``, e.g. one being viewed) depend
+        on are run; the rest of the graph is validated but costs nothing.
 
         ``images`` binds named images (e.g. painted level maps) for the nodes that ask for one by name;
         ``preview`` lets nodes trade exactness for speed (interactive work; a final render leaves it off).
@@ -64,17 +67,20 @@ class Executor:
         has run, and nothing is cached, so a large image needs far less memory; ``results`` then holds
         only the Output node's source.
         """
+        from .catalog import image_key
+
         graph.validate()
         context = RunContext(image, image_key(image) if image is not None else "", dict(images or {}), preview=preview)
-        order = graph.order()
+        source, name = graph.output_node().inputs["image"]
+        needed = upstream_of(graph, [graph.output_node().id, *targets])
+        order = [node_id for node_id in graph.order() if node_id in needed]
         signatures: dict[str, str] = {}
         results: dict[str, dict[str, Any]] = {}
         cache: dict[str, dict[str, Any]] = {}
         memos: dict[str, Any] = {}
         memo_keys: dict[str, list[str]] = {}
         ran, seconds = [], {}
-        readers = Counter(src for node in graph.nodes.values() for src, _ in node.inputs.values())
-        source, name = graph.output_node().inputs["image"]
+        readers = Counter(src for node_id in order for src, _ in graph.nodes[node_id].inputs.values())
         readers[source] += 1  # the output itself is always kept
         for done, node_id in enumerate(order):
             if progress:
@@ -131,6 +137,20 @@ class Executor:
             return memos[key]
 
         return memo
+
+
+def upstream_of(graph: Graph, node_ids: Sequence[str]) -> set[str]:
+    """``node_ids`` and every node they read from, directly or not."""
+    unknown = [node_id for node_id in node_ids if node_id not in graph.nodes]
+    if unknown:
+        raise MixmediaError(f"the graph has no node {unknown[0]!r}")
+    needed, pending = set(), list(node_ids)
+    while pending:
+        node_id = pending.pop()
+        if node_id not in needed:
+            needed.add(node_id)
+            pending.extend(src for src, _ in graph.nodes[node_id].inputs.values())
+    return needed
 
 
 def _passed_on(node, node_type, results: dict) -> dict[str, Any]:

@@ -164,8 +164,9 @@ def from_dict(data: Any, source: str = "preset") -> Graph:
     """Build and validate a graph from a parsed preset; every error names ``source``."""
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise MixmediaError(f"{source}: not a mixmedia graph (expected \"format\": \"{FORMAT}\")")
-    if data.get("version") != VERSION:
-        raise MixmediaError(f"{source}: unknown format version {data.get('version')!r} (this mixmedia reads version {VERSION})")
+    version = data.get("version")
+    if type(version) is not int or version != VERSION:  # not True, which == 1 in Python
+        raise MixmediaError(f"{source}: unknown format version {json.dumps(version, default=str)[:20]} (this mixmedia reads version {VERSION})")
     entries = data.get("nodes")
     if not isinstance(entries, list):
         raise MixmediaError(f"{source}: \"nodes\" must be a list")
@@ -217,7 +218,14 @@ def loads(text: str, source: str = "preset") -> Graph:
         data = json.loads(text)
     except json.JSONDecodeError as error:
         raise MixmediaError(f"{source}: JSON syntax error at line {error.lineno}, column {error.colno}: {error.msg}") from None
-    return from_dict(data, source)
+    except RecursionError:
+        raise MixmediaError(f"{source}: the JSON is nested too deeply to be a preset") from None
+    except ValueError as error:  # an integer literal of more than 4300 digits
+        raise MixmediaError(f"{source}: not a preset ({str(error).split(';')[0]})") from None
+    try:
+        return from_dict(data, source)
+    except RecursionError:
+        raise MixmediaError(f"{source}: a value in the preset is nested too deeply") from None
 
 
 def load(path: str | Path) -> Graph:

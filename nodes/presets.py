@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Sequence
 
-from ..engine import filters
 from ..engine.errors import MixmediaError
 from . import graph as graphs
-from .catalog import FILTER_PREFIX
 from .graph import Graph
+from .registry import FILTER_PREFIX
 
 PRESET_DIR = Path(__file__).with_name("presets")
 #: The paper's default look, low → high detail: oil paint, watercolour, coloured pencil.
@@ -34,6 +34,8 @@ def standard_graph(filter_names: Sequence[str] = DEFAULT_FILTERS, *, face_filter
     With ``face_filter`` the facial area is found first, kept out of the detail levels, painted
     with that filter and fused last.
     """
+    from ..engine import filters
+
     if not filter_names:
         raise MixmediaError("a graph needs at least one level")
     for filter_name in (*filter_names, *([face_filter] if face_filter else [])):
@@ -72,8 +74,10 @@ def preset_names() -> list[str]:
 
 
 def load_preset(name_or_path: str) -> Graph:
-    """A bundled preset by name, or a preset file by path."""
-    if name_or_path.endswith(".json") or "/" in name_or_path or Path(name_or_path).is_file():
+    """A bundled preset by name, or a preset file by path: a name ending in .json or holding a folder
+    separator (``./mine`` for a file named ``mine``). A file in the current folder called like a
+    bundled preset does not hide it."""
+    if name_or_path.endswith(".json") or os.sep in name_or_path or "/" in name_or_path:
         return graphs.load(name_or_path)
     path = PRESET_DIR / f"{name_or_path}.json"
     if not path.is_file():

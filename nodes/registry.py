@@ -2,17 +2,25 @@
 
 The JSON preset schema, preset validation, ``mixmedia nodes`` and the Blender node classes are
 all generated from these declarations (:data:`NODE_TYPES`); a node type registered here appears
-everywhere with no further code.
+everywhere with no further code. The built-in ones (:mod:`.catalog`, which imports the engine) are
+registered the first time :data:`NODE_TYPES` is read, so a command that only prints its help never
+imports them.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 from ..engine.errors import MixmediaError
 from ..engine.params import Param
-from .sockets import SocketType
+
+if TYPE_CHECKING:
+    from .sockets import SocketType
+
+#: Filter node types are ``filter.<filter name>``.
+FILTER_PREFIX = "filter."
 
 
 @dataclass(frozen=True)
@@ -72,21 +80,48 @@ class NodeType:
         return next((name for name in same if name in linked), same[0] if same else None)
 
 
-NODE_TYPES: dict[str, NodeType] = {}
+class NodeTypes(Mapping):
+    """Node type id -> NodeType; reading it first registers the built-in node types."""
+
+    def __init__(self) -> None:
+        self.registered: dict[str, NodeType] = {}
+        self._built_in = False
+
+    def _all(self) -> dict[str, NodeType]:
+        if not self._built_in:
+            self._built_in = True
+            try:
+                from . import catalog  # noqa: F401  (registers the built-in node types)
+            except BaseException:
+                self._built_in = False
+                raise
+        return self.registered
+
+    def __getitem__(self, node_type_id: str) -> NodeType:
+        return self._all()[node_type_id]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._all())
+
+    def __len__(self) -> int:
+        return len(self._all())
+
+
+NODE_TYPES = NodeTypes()
 CATEGORIES = ("Input", "Segment", "Portrait", "Filter", "Fuse", "Color", "Output")
 
 
 def register(node_type: NodeType) -> NodeType:
-    if node_type.id in NODE_TYPES:
+    if node_type.id in NODE_TYPES.registered:
         raise RuntimeError(f"node type {node_type.id!r} registered twice")
     if node_type.category not in CATEGORIES:
         raise RuntimeError(f"node type {node_type.id!r}: unknown category {node_type.category!r}")
-    NODE_TYPES[node_type.id] = node_type
+    NODE_TYPES.registered[node_type.id] = node_type
     return node_type
 
 
 def unregister(node_type_id: str) -> None:
-    NODE_TYPES.pop(node_type_id, None)
+    NODE_TYPES.registered.pop(node_type_id, None)
 
 
 def get(node_type_id: str, where: str = "") -> NodeType:

@@ -110,8 +110,8 @@ ERRORS = [
     (["render", "{photo}", "-o", "{flat}", "--set", "photo.path={flat}"], "refusing to overwrite a file the graph reads (node 'photo')"),
     (["render", "{photo}", "{flat}", "-o", "{tmp}", "--set", "photo.path={photo}"], "every photo of a batch would be that one"),
     (["filter", "chalk", "{photo}", "-o", "{out}"], "unknown filter 'chalk' (valid: "),
-    (["filter", "oil", "{photo}", "-o", "{out}", "--set", "radius=huge"], "must be a number"),
-    (["filter", "oil", "{photo}", "-o", "{out}", "--set", "brush=3"], "unknown parameter 'brush' (valid: "),
+    (["filter", "oil", "{photo}", "-o", "{out}", "--set", "seed=huge"], "must be a number"),
+    (["filter", "oil", "{photo}", "-o", "{out}", "--set", "nosuch=3"], "unknown parameter 'nosuch' (valid: "),
 ]
 
 
