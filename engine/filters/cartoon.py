@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from ..params import Param
-from .common import edge_tangent, gaussian, line_blur, luma, shrink
+from .common import edge_tangent, enlarge, gaussian, line_blur, luma, shrink
 from .registry import register
 
 
@@ -44,9 +44,11 @@ def cartoon(rgb: np.ndarray, *, smoothing: float, bands: int, line_width: float,
             saturation: float) -> np.ndarray:
     light = abstraction(rgb, 2.5 * line_width, 0.15)
     flat = abstraction(light, smoothing, 0.3)
-    toned = cel_tones(saturate(flat, saturation), bands, line_width)
     ink = outlines(luma(light), line_width, line_contrast, min_line)
-    return toned * (1.0 - ink)[..., None]
+    gain, offset = cel_tones(flat, bands, line_width, saturation)
+    paint = 1.0 - ink
+    out = cv2.multiply(flat, cv2.merge([gain * paint] * 3))  # OpenCV: 2× numpy's broadcasting over the channels
+    return cv2.add(out, cv2.merge([offset * paint] * 3), dst=out)
 
 
 def abstraction(rgb: np.ndarray, extent: float, merge: float) -> np.ndarray:
@@ -54,32 +56,36 @@ def abstraction(rgb: np.ndarray, extent: float, merge: float) -> np.ndarray:
     return cv2.ximgproc.dtFilter(rgb, rgb, float(max(extent, 0.5)), float(merge), mode=cv2.ximgproc.DTF_RF, numIters=2)
 
 
-def saturate(rgb: np.ndarray, strength: float) -> np.ndarray:
-    """Colours pushed away from their grey by ``strength`` (clipped to [0, 1])."""
-    grey = luma(rgb)[..., None]
-    return np.clip(grey + strength * (rgb - grey), 0.0, 1.0)
-
-
 #: Steepness of the tone step (tanh slope per band). At 7 a band is two thirds flat and eases into
 #: the next over the remaining third, so a smooth sky gets broad flat bands but no hard contour.
 CEL_SHARPNESS = 7.0
 
 
-def cel_tones(flat: np.ndarray, bands: int, line_width: float) -> np.ndarray:
-    """``flat`` with its luminance soft-snapped to ``bands`` tones (colours scaled to match, so the hue is kept).
+def cel_tones(flat: np.ndarray, bands: int, line_width: float, saturation: float) -> tuple[np.ndarray, np.ndarray]:
+    """The cel colours as ``flat · gain + offset``: luminance soft-snapped to ``bands`` tones, chroma × ``saturation``.
 
-    The scale is capped where it would push a channel past 1: a bright sky keeps its hue instead
-    of burning out to a white blotch.
+    Snapping scales the colour with the luminance (the hue is kept); saturation pushes it away from
+    its grey. The gain is capped where it would push a channel past 1: a bright sky keeps its hue
+    instead of burning out to a white blotch. Before snapping, the luminance is blurred by
+    ``line_width`` so band borders are smooth curves; after it, a median removes islands of a band.
     """
     grey = luma(flat)
     step = 1.0 / bands
     smooth = gaussian(grey, line_width)
     nearest = (np.floor(smooth / step) + 0.5) * step
-    snapped = nearest + 0.5 * step * np.tanh(CEL_SHARPNESS * (smooth - nearest) / step) / np.tanh(0.5 * CEL_SHARPNESS)
-    radius = max(1, int(round(1.5 * line_width)))
-    snapped = cv2.medianBlur(np.clip(snapped * 255.0 + 0.5, 0, 255).astype(np.uint8), 2 * radius + 1).astype(np.float32) / 255.0
-    scale = np.minimum(snapped / np.maximum(grey, 1e-3), 1.0 / np.maximum(flat.max(axis=2), 1e-3))
-    return flat * scale[..., None]
+    snapped = nearest + (0.5 * step / np.tanh(0.5 * CEL_SHARPNESS)) * np.tanh((CEL_SHARPNESS / step) * (smooth - nearest))
+    gain = islands_removed(snapped, line_width) / np.maximum(grey, 1e-3)
+    brightest = cv2.max(cv2.max(flat[..., 0], flat[..., 1]), flat[..., 2])
+    scale, offset = saturation * gain, (1.0 - saturation) * gain * grey
+    cap = np.minimum(1.0, 1.0 / np.maximum(scale * brightest + offset, 1e-3))
+    return scale * cap, offset * cap
+
+
+def islands_removed(tone: np.ndarray, line_width: float) -> np.ndarray:
+    """A 5×5 median in 8 bits, on a copy shrunk so that it spans about 3 ``line_width`` px."""
+    factor = max(1.0, 1.5 * line_width / 2.0)
+    quantised = np.clip(shrink(tone, factor) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+    return enlarge(cv2.medianBlur(quantised, 5).astype(np.float32) * np.float32(1 / 255), tone.shape)
 
 
 #: Steepness of the outlines' soft threshold (XDoG's φ, per unit of luminance).

@@ -29,13 +29,17 @@ from .registry import register
         Param("grain", "float", 2.0, "size of the paper grain", min=0.5, max=32.0, length=True),
         Param("turbulence", "float", 0.35, "uneven pigment flow inside a wash", min=0.0, max=2.0),
         Param("edge_darkening", "float", 2.0, "pigment pooled along the edges of washes", min=0.0, max=4.0),
-        Param("transparency", "float", 0.2, "how much the white paper lightens the washes", min=0.0, max=0.8),
+        Param("transparency", "float", 0.2, "how much the white paper lightens the light and middle washes", min=0.0, max=0.8),
+        Param("detail", "float", 0.4, "fine detail painted with a small brush where the photo has it (0: broad washes only)",
+              min=0.0, max=1.0),
         seed_param("random seed of the paper and flow textures"),
     ],
 )
-def watercolor(rgb, *, wash, merge, granulation, grain, turbulence, edge_darkening, transparency, seed):
+def watercolor(rgb, *, wash, merge, granulation, grain, turbulence, edge_darkening, transparency, detail, seed):
     washes = abstract(rgb, wash, merge)
-    washes += transparency * (1.0 - washes)
+    if detail > 0:
+        washes = with_fine_detail(rgb, washes, wash, merge, detail, grain)
+    washes = through_paper(washes, transparency)
     rng = np.random.default_rng(seed)
     density = 1.0 + granulation * paper(rgb.shape[:2], grain, rng)
     density += turbulence * flow(rgb.shape[:2], wash, rng)
@@ -47,6 +51,28 @@ def abstract(rgb: np.ndarray, wash: float, merge: float) -> np.ndarray:
     """Flat washes: domain-transform smoothing, then a median to round off what is left of fine detail."""
     flat = edge_preserving(rgb, wash, merge)
     return cv2.medianBlur(flat, 5) if min(rgb.shape[:2]) >= 5 else flat
+
+
+def with_fine_detail(rgb, washes, wash, merge, detail, grain):
+    """Where the broad washes lose what the photo holds (eyes, whiskers, lettering), a small-brush copy instead.
+
+    The loss is the broad washes' local difference from the photo; ``detail`` sets how much loss
+    calls for the small brush (at 1 a tenth of the range does, at 0.1 only the strongest).
+    """
+    fine = cv2.ximgproc.dtFilter(rgb, rgb, float(max(0.5, wash / 6)), float(merge / 2), mode=cv2.ximgproc.DTF_RF, numIters=2)
+    loss = gaussian(np.abs(luma(rgb) - luma(washes)), 2 * grain)
+    weight = np.clip(loss * (10.0 * detail) ** 2 - 0.2, 0.0, 1.0)[..., None]
+    return washes + weight * (fine - washes)
+
+
+#: Washes darker than this luminance are not lightened by the paper: a dark is many glazes of pigment.
+FULL_DARK = 0.5
+
+
+def through_paper(washes: np.ndarray, transparency: float) -> np.ndarray:
+    """The washes lightened by the white paper showing through, in the lights and middle tones only."""
+    weight = np.minimum(luma(washes) / FULL_DARK, 1.0)[..., None]
+    return washes + (transparency * weight) * (1.0 - washes)
 
 
 def paper(shape, grain: float, rng) -> np.ndarray:
