@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from mixmedia import engine, nodes
+from mixmedia.addon.build import ADDON_DIR
 from mixmedia.engine.imageio import Picture
 
 pytest.importorskip("bpy")
@@ -66,22 +67,21 @@ def only_bpy_and_numpy(folder: Path) -> Path:
 
 @pytest.fixture(scope="module")
 def zip_path(tmp_path_factory):
-    from mixmedia.addon.build import build
+    """The zip for the platform this test runs on (tests/test_extension_wheels.py checks every platform's)."""
+    from mixmedia.addon.build import build, this_platform
 
-    return build(tmp_path_factory.mktemp("dist"))
+    return build(tmp_path_factory.mktemp("dist"), (this_platform(),))[this_platform()]
 
 
-def test_the_zip_holds_the_addon_and_its_wheels(zip_path):
+def test_the_zip_holds_the_addon_and_wheels_for_this_python(zip_path):
     with zipfile.ZipFile(zip_path) as archive:
         names = archive.namelist()
-        manifest = archive.read("blender_manifest.toml").decode()
-    assert "__init__.py" in names and "tree.py" in names
-    wheels = [n for n in names if n.startswith("wheels/")]
-    for package in ("mixmedia-", "scipy-", "opencv_contrib_python_headless-4.11.0.86", "scikit_learn-", "joblib-", "threadpoolctl-"):
-        assert any(w.startswith("wheels/" + package) for w in wheels), package
-    assert not any(w.startswith("wheels/numpy") for w in wheels)  # Blender ships numpy
-    assert all(f'"./{w}"' in manifest for w in wheels)
-    assert 'id = "mixmedia"' in manifest and 'blender_version_min = "4.2.0"' in manifest
+    assert sorted(p.name for p in ADDON_DIR.glob("*.py")) == sorted(n for n in names if "/" not in n and n.endswith(".py"))
+    this_python = f"-cp{sys.version_info.major}{sys.version_info.minor}-"
+    for package in ("scipy-", "scikit_learn-", "numba-", "llvmlite-", "xxhash-"):
+        assert any(n.startswith("wheels/" + package) and this_python in n for n in names), package
+    assert any(n.startswith("wheels/opencv_contrib_python_headless-") and "-abi3-" in n for n in names)
+    assert not any(n.startswith("wheels/numpy") for n in names)  # Blender ships numpy
 
 
 def test_the_installed_extension_evaluates_a_tree_with_its_own_copy(zip_path, tmp_path):

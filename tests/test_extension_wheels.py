@@ -1,0 +1,201 @@
+"""The extension zips, one per platform: each holds, for every Python the supported Blenders run, a wheel of everything the
+extension needs, with tags that fit that platform, and a manifest that lists exactly those wheels.
+
+What must be there is derived, not listed by hand: the dependency closure from the metadata of mixmedia's own wheel in the
+zip (``Requires-Dist`` with markers evaluated for each Python and platform, versions checked against the specifiers), and
+the third-party modules that the source of engine/, nodes/ and addon/ imports.
+"""
+
+from __future__ import annotations
+
+import ast
+import importlib.metadata
+import importlib.util
+import io
+import sys
+import tomllib
+import zipfile
+from dataclasses import dataclass
+from email.parser import HeaderParser
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("bpy")  # the build uses Blender's own extension tool, from the bpy wheel
+from packaging.requirements import Requirement  # noqa: E402
+from packaging.tags import Tag, compatible_tags, cpython_tags, mac_platforms  # noqa: E402
+from packaging.utils import canonicalize_name, parse_wheel_filename  # noqa: E402
+from packaging.version import Version  # noqa: E402
+
+from mixmedia.addon import build  # noqa: E402
+
+#: The support matrix's Pythons: 3.11 (Blender 4.2 LTS to 5.0) and 3.13 (5.1 and later, Debian 13's 4.3.2).
+SUPPORTED_PYTHONS = ("3.11", "3.13")
+#: The numpy those Blenders bring: 1.26 (4.2 LTS to 5.0); 2.2 (Debian 13's 4.3.2) and 2.3 (5.1 and later, VFX Platform 2026).
+BLENDER_NUMPY = {"3.11": ("1.26.4",), "3.13": ("2.2.4", "2.3.5")}
+#: The platform tags of the machines each zip is for: Linux with glibc 2.28 (what Blender 4.2+ needs), Windows, macOS 13+.
+MACHINE_TAGS = {
+    "linux-x64": [f"manylinux_2_{minor}_x86_64" for minor in range(28, 4, -1)]
+                 + ["manylinux2014_x86_64", "manylinux2010_x86_64", "manylinux1_x86_64"],
+    "windows-x64": ["win_amd64"],
+    "macos-arm64": list(mac_platforms((13, 0), "arm64")),
+    "macos-x64": list(mac_platforms((13, 0), "x86_64")),
+}
+MARKER_PLATFORM = {
+    "linux-x64": {"sys_platform": "linux", "platform_system": "Linux", "os_name": "posix", "platform_machine": "x86_64"},
+    "windows-x64": {"sys_platform": "win32", "platform_system": "Windows", "os_name": "nt", "platform_machine": "AMD64"},
+    "macos-arm64": {"sys_platform": "darwin", "platform_system": "Darwin", "os_name": "posix", "platform_machine": "arm64"},
+    "macos-x64": {"sys_platform": "darwin", "platform_system": "Darwin", "os_name": "posix", "platform_machine": "x86_64"},
+}
+
+
+@dataclass
+class Wheel:
+    filename: str
+    name: str
+    version: Version
+    tags: frozenset[Tag]
+    requires: list[Requirement]
+    top_level: set[str]  # the importable names it installs
+
+
+def read_wheel(data: bytes, filename: str) -> Wheel:
+    name, version, _, tags = parse_wheel_filename(filename)
+    with zipfile.ZipFile(io.BytesIO(data)) as wheel:
+        entries = wheel.namelist()
+        metadata_path = next(e for e in entries if e.count("/") == 1 and e.endswith(".dist-info/METADATA"))
+        metadata = HeaderParser().parsestr(wheel.read(metadata_path).decode("utf-8"))
+    top_level = {e.split("/")[0].split(".")[0] for e in entries if not e.split("/")[0].endswith((".dist-info", ".data"))}
+    return Wheel(filename, name, version, tags, [Requirement(r) for r in metadata.get_all("Requires-Dist", [])], top_level)
+
+
+@dataclass
+class Extension:
+    path: Path
+    manifest: dict
+    wheel_entries: list[str]
+    wheels: list[Wheel]
+
+
+@pytest.fixture(scope="module")
+def extensions(tmp_path_factory) -> dict[str, Extension]:
+    found = {}
+    for platform, path in build.build(tmp_path_factory.mktemp("dist")).items():
+        with zipfile.ZipFile(path) as archive:
+            entries = [n for n in archive.namelist() if n.startswith("wheels/")]
+            found[platform] = Extension(path, tomllib.loads(archive.read("blender_manifest.toml").decode("utf-8")), entries,
+                                        [read_wheel(archive.read(e), e.removeprefix("wheels/")) for e in entries])
+    return found
+
+
+def machine_tags(python: str, platform: str) -> set[Tag]:
+    version = tuple(int(part) for part in python.split("."))
+    return (set(cpython_tags(version, platforms=MACHINE_TAGS[platform]))
+            | set(compatible_tags(version, "cp" + python.replace(".", ""), platforms=MACHINE_TAGS[platform])))
+
+
+def installable(extension: Extension, python: str, platform: str) -> dict[str, list[Wheel]]:
+    """The zip's wheels that fit ``python`` on ``platform``, by distribution name."""
+    fit = machine_tags(python, platform)
+    by_name: dict[str, list[Wheel]] = {}
+    for wheel in extension.wheels:
+        if wheel.tags & fit:
+            by_name.setdefault(wheel.name, []).append(wheel)
+    return by_name
+
+
+def marker_environment(python: str, platform: str) -> dict[str, str]:
+    return {"python_version": python, "python_full_version": python + ".0", "implementation_name": "cpython",
+            "platform_python_implementation": "CPython", "extra": "", **MARKER_PLATFORM[platform]}
+
+
+def test_every_platform_has_a_zip_that_blenders_validator_accepts(extensions):
+    assert sorted(extensions) == sorted(MACHINE_TAGS)
+    builder = build.extension_builder()
+    for platform, extension in extensions.items():
+        assert extension.path.name.endswith(platform.replace("-", "_") + ".zip")
+        build.run_builder(builder, "validate", str(extension.path))  # raises on a rejected zip
+
+
+def test_each_manifest_names_its_platform_and_exactly_the_wheels_in_its_zip(extensions):
+    for platform, extension in extensions.items():
+        assert extension.manifest["platforms"] == [platform]
+        assert sorted(extension.manifest["wheels"]) == sorted("./" + e for e in extension.wheel_entries)
+        assert extension.manifest["blender_version_min"] == "4.2.0"
+        assert len(set(extension.wheel_entries)) == len(extension.wheel_entries)
+
+
+def test_every_wheel_fits_its_zips_platform_and_a_supported_python(extensions):
+    for platform, extension in extensions.items():
+        fits = set().union(*(machine_tags(python, platform) for python in SUPPORTED_PYTHONS))
+        strays = [w.filename for w in extension.wheels if not w.tags & fits]
+        assert not strays, (platform, strays)
+        # The Pythons the zip claims, read from its wheels' tags as Blender reads them (cpXY; abi3 only says "3").
+        claimed = {t.interpreter for w in extension.wheels for t in w.tags if t.interpreter.startswith("cp") and t.abi != "abi3"}
+        assert claimed == {"cp" + p.replace(".", "") for p in SUPPORTED_PYTHONS}, platform
+
+
+def test_each_python_gets_the_whole_dependency_closure_at_versions_that_fit(extensions):
+    """From mixmedia's own Requires-Dist down: one wheel per distribution, its version inside every specifier; what Blender
+    ships (numpy) gets no wheel and must be one of the numpy versions those Blenders bring; no wheel is there that nothing needs."""
+    for platform, extension in extensions.items():
+        for python in SUPPORTED_PYTHONS:
+            wheels = installable(extension, python, platform)
+            where = f"{platform}, Python {python}"
+            assert all(len(found) == 1 for found in wheels.values()), (where, {n: len(f) for n, f in wheels.items()})
+            environment = marker_environment(python, platform)
+            reached, pending = set(), [Requirement("mixmedia")]
+            while pending:
+                requirement = pending.pop()
+                if requirement.marker is not None and not requirement.marker.evaluate(environment):
+                    continue
+                name = canonicalize_name(requirement.name)
+                if name in build.SHIPPED_BY_BLENDER:
+                    assert name not in wheels, (where, name)
+                    assert all(requirement.specifier.contains(v) for v in BLENDER_NUMPY[python]), (where, str(requirement))
+                    continue
+                assert name in wheels, (where, f"no wheel for {requirement}")
+                wheel = wheels[name][0]
+                assert requirement.specifier.contains(wheel.version, prereleases=True), (where, str(requirement), wheel.filename)
+                if name not in reached:
+                    reached.add(name)
+                    pending.extend(wheel.requires)
+            assert reached == set(wheels), (where, "needed by nothing:", set(wheels) - reached)
+
+
+def imported_modules() -> set[str]:
+    """Top-level names of the modules that the extension's code (engine/, nodes/, addon/) imports, less the standard library."""
+    names = set()
+    for folder in ("engine", "nodes", "addon"):
+        for source in (build.PROJECT_DIR / folder).rglob("*.py"):
+            for node in ast.walk(ast.parse(source.read_text(encoding="utf-8"), str(source))):
+                if isinstance(node, ast.Import):
+                    names.update(alias.name.split(".")[0] for alias in node.names)
+                elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                    names.add(node.module.split(".")[0])
+    return names - set(sys.stdlib_module_names)
+
+
+def provided_by_blender(module: str) -> bool:
+    """Blender's own modules (bpy, mathutils, bpy_extras, …) and those of the distributions it ships (numpy)."""
+    import bpy  # noqa: F401  (puts Blender's own modules on the path)
+
+    shipped = importlib.metadata.packages_distributions().get(module, [])
+    if any(canonicalize_name(d) in build.SHIPPED_BY_BLENDER for d in shipped):
+        return True
+    if module in sys.modules and getattr(sys.modules[module], "__file__", None) is None:
+        return True  # built into Blender, like mathutils and gpu
+    blender = Path(importlib.util.find_spec("bpy").origin).parent  # the bpy wheel's folder: Blender's scripts are inside
+    spec = importlib.util.find_spec(module)
+    return spec is not None and spec.origin is not None and Path(spec.origin).is_relative_to(blender)
+
+
+def test_every_module_the_extension_imports_comes_from_a_wheel_for_each_python_or_from_blender(extensions):
+    modules = imported_modules()
+    assert {"bpy", "cv2", "scipy", "sklearn", "numba", "xxhash", "mixmedia"} <= modules  # the scan sees the imports
+    needed = {m for m in modules if not provided_by_blender(m)}
+    assert "numpy" not in needed and "bpy" not in needed and "cv2" in needed
+    for platform, extension in extensions.items():
+        for python in SUPPORTED_PYTHONS:
+            provided = set().union(*(w.top_level for found in installable(extension, python, platform).values() for w in found))
+            assert needed <= provided, (platform, python, sorted(needed - provided))
