@@ -27,8 +27,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..compiled import compiled
-from .common import gaussian, luma, wide_gaussian
+from ..compiled import at_once, compiled
+from .common import gaussian, luma, smooth_at_scale, wide_gaussian
 
 #: Samples in the table of bristle strengths; each stroke reads it from a random offset.
 BRISTLE_TABLE = 4096
@@ -64,11 +64,11 @@ def paint(rgb: np.ndarray, style: Style, rng: np.random.Generator) -> np.ndarray
     """``rgb`` repainted with strokes in ``style``: float32 H×W×3 in [0, 1] (up to the relief's highlights)."""
     h, w = rgb.shape[:2]
     flow, flow_scale = flow_field(luma(rgb), style.radii[0])
-    canvas = gaussian(rgb, style.blur * style.radii[0] * 2)  # an underpainting where no stroke reaches
+    canvas = smooth_at_scale(gaussian, rgb, style.blur * style.radii[0] * 2)  # an underpainting where no stroke reaches
     height = np.zeros((h, w), np.float32)
     bristles = bristle_table(rng)
     for radius in style.radii:
-        reference = gaussian(rgb, max(0.5, style.blur * radius))
+        reference = smooth_at_scale(gaussian, rgb, max(0.5, style.blur * radius))
         first = radius == style.radii[0]
         if first:  # the canvas is only an underpainting: strokes everywhere, one in every cell
             ys, xs = stroke_centres((h, w), radius * style.spacing, rng)
@@ -80,23 +80,27 @@ def paint(rgb: np.ndarray, style: Style, rng: np.random.Generator) -> np.ndarray
         colours = stroke_colours(reference, ys, xs, style.jitter, rng)
         order = rng.permutation(ys.size).astype(np.int64)
         offsets = rng.integers(0, BRISTLE_TABLE - 64, ys.size).astype(np.int64)
-        draw_strokes(
-            order, points, counts, colours, offsets, bristles, np.float32(radius), np.float32(style.bristles),
+        brush = (
+            points, counts, colours, offsets, bristles, np.float32(radius), np.float32(style.bristles),
             np.float32(style.streak * min(1.0, style.relief)), np.float32(style.opacity), canvas, height,
         )
+        upper, lower, straddling = split_by_halves(order, points, counts, radius, h)
+        at_once(lambda: draw_strokes(upper, *brush), lambda: draw_strokes(lower, *brush))
+        draw_strokes(straddling, *brush)
     if style.relief > 0:
         canvas = lit(canvas, height, style.relief)
     return canvas
 
 
 def flow_field(grey: np.ndarray, radius: float) -> tuple[np.ndarray, float]:
-    """The edges' direction as a doubled-angle field (cos 2φ, sin 2φ of the gradient angle φ), H'×W'×2.
+    """The edges' direction and how clear it is: H'×W'×3 of (cos 2φ, sin 2φ, anisotropy), φ the gradient's angle.
 
     The structure tensor of the photo blurred a little, smoothed over about two brush radii, so
     strokes follow the forms rather than every ripple; where nothing is oriented a weak diagonal
-    takes over. A field that smooth is kept on a copy shrunk until the radius is 4 px; the second
-    value is that shrink factor (full-image pixels per field pixel). The doubled angle is what
-    interpolates: a direction and its opposite are the same edge.
+    takes over. Anisotropy is (λ1 − λ2)/(λ1 + λ2) of the tensor: 0 where no direction dominates,
+    near 1 along a clean edge. A field that smooth is kept on a copy shrunk until the radius is
+    4 px; the second value is that shrink factor (full-image pixels per field pixel). The doubled
+    angle is what interpolates: a direction and its opposite are the same edge.
     """
     factor = max(1.0, min(radius / 4.0, min(grey.shape) / 32.0))
     small = grey if factor == 1.0 else cv2.resize(grey, None, fx=1 / factor, fy=1 / factor, interpolation=cv2.INTER_AREA)
@@ -108,7 +112,8 @@ def flow_field(grey: np.ndarray, radius: float) -> tuple[np.ndarray, float]:
     bias = 0.05 * float(np.median(jxx + jyy)) + 1e-8
     c2, s2 = jxx - jyy, 2 * jxy + bias  # the bias: a faint 45° gradient everywhere
     norm = np.sqrt(c2 * c2 + s2 * s2) + 1e-12
-    return np.dstack([c2 / norm, s2 / norm]).astype(np.float32), float(grey.shape[1]) / small.shape[1]
+    anisotropy = norm / (jxx + jyy + 2 * bias)
+    return np.dstack([c2 / norm, s2 / norm, anisotropy]).astype(np.float32), float(grey.shape[1]) / small.shape[1]
 
 
 def bristle_table(rng: np.random.Generator) -> np.ndarray:
@@ -132,16 +137,16 @@ def stroke_starts(canvas, reference, spacing: float, threshold: float, rng):
 
     The grid is offset at random so that layers do not line up.
     """
-    error = np.sqrt(((canvas - reference) ** 2).sum(axis=2, dtype=np.float32))
     cell = max(1, int(round(spacing)))
     oy, ox = (int(v) for v in rng.integers(0, cell, 2))
-    return worst_in_cells(error.astype(np.float32), cell, oy, ox, np.float32(threshold))
+    return worst_in_cells(canvas, reference, cell, oy, ox, np.float32(threshold))
 
 
 @compiled
-def worst_in_cells(error, cell, oy, ox, threshold):
-    """For each cell of a grid of side ``cell`` offset by (−oy, −ox): the worst pixel, if the cell's mean error exceeds ``threshold``."""
-    h, w = error.shape
+def worst_in_cells(canvas, reference, cell, oy, ox, threshold):
+    """For each cell of a grid of side ``cell`` offset by (−oy, −ox): the pixel where the canvas is
+    farthest (RGB distance) from the reference, if the cell's mean distance exceeds ``threshold``."""
+    h, w = canvas.shape[:2]
     rows = (h + oy + cell - 1) // cell
     cols = (w + ox + cell - 1) // cell
     ys = np.empty(rows * cols, np.int64)
@@ -158,7 +163,7 @@ def worst_in_cells(error, cell, oy, ox, threshold):
             wy, wx = y0, x0
             for y in range(y0, y1):
                 for x in range(x0, x1):
-                    e = error[y, x]
+                    e = np.sqrt((canvas[y, x, 0] - reference[y, x, 0]) ** 2 + (canvas[y, x, 1] - reference[y, x, 1]) ** 2 + (canvas[y, x, 2] - reference[y, x, 2]) ** 2)
                     total += e
                     if e > worst:
                         worst, wy, wx = e, y, x
@@ -242,6 +247,19 @@ def stroke_colours(reference, ys, xs, jitter: float, rng) -> np.ndarray:
     return np.clip(colours, 0.0, 1.0)
 
 
+def split_by_halves(order, points, counts, radius: float, height: int):
+    """``order`` split into the strokes that stay in the upper half of the image, those in the lower
+    half, and those that cross the middle: the first two can be drawn at once on two threads
+    (they touch no pixel in common), the third after them."""
+    ys = points[..., 1]
+    valid = np.arange(points.shape[1])[None, :] < counts[:, None]
+    top = np.where(valid, ys, np.inf).min(axis=1)[order] - radius - 2
+    bottom = np.where(valid, ys, -np.inf).max(axis=1)[order] + radius + 2
+    middle = height // 2
+    upper, lower = bottom < middle, top > middle
+    return order[upper], order[lower], order[~(upper | lower)]
+
+
 @compiled
 def draw_strokes(order, points, counts, colours, offsets, bristles, radius, per_width, streak, opacity, canvas, height):
     """Paint the strokes in ``order`` onto ``canvas`` and their paint thickness onto ``height`` (both in place).
@@ -275,7 +293,15 @@ def draw_strokes(order, points, counts, colours, offsets, bristles, radius, per_
             lo_x, hi_x = max(bx0, int(min(ax, ex) - reach)), min(bx1, int(max(ax, ex) + reach) + 1)
             lo_y, hi_y = max(by0, int(min(ay, ey) - reach)), min(by1, int(max(ay, ey) + reach) + 1)
             for yy in range(lo_y, hi_y + 1):
-                for xx in range(lo_x, hi_x + 1):
+                # the part of the row that the capsule (segment ± reach) can touch
+                if sy != 0:
+                    t0 = min(max((yy - reach - ay) / sy, 0.0), 1.0)
+                    t1 = min(max((yy + reach - ay) / sy, 0.0), 1.0)
+                    row_lo = max(lo_x, int(ax + min(t0, t1) * sx - reach) if sx >= 0 else int(ax + max(t0, t1) * sx - reach))
+                    row_hi = min(hi_x, int(ax + max(t0, t1) * sx + reach) + 1 if sx >= 0 else int(ax + min(t0, t1) * sx + reach) + 1)
+                else:
+                    row_lo, row_hi = lo_x, hi_x
+                for xx in range(row_lo, row_hi + 1):
                     qx, qy = xx - ax, yy - ay
                     t = (qx * sx + qy * sy) / length2 if length2 > 0 else 0.0
                     beyond = 0.0
@@ -321,17 +347,21 @@ def draw_strokes(order, points, counts, colours, offsets, bristles, radius, per_
                 height[yy, xx] += alpha * bead * (thickness - height[yy, xx])
 
 
+#: Towards the light (x right, y down, z out of the canvas): from the top left, 45° up.
+LIGHT = np.array([-0.5, -0.5, 0.7071], np.float32)
+#: Halfway between the light and the viewer: where a ridge faces it, the wet paint shines.
+SHINE = (LIGHT + np.float32([0, 0, 1])) / np.linalg.norm(LIGHT + np.float32([0, 0, 1]))
+#: Strength and tightness of that sheen.
+SHEEN, GLOSS = np.float32(0.1), 40
+
+
 def lit(canvas: np.ndarray, height: np.ndarray, strength: float) -> np.ndarray:
-    """The canvas shaded by its paint relief, lit from the top left: diffuse plus a faint sheen on the ridges."""
-    gx = cv2.Sobel(height, cv2.CV_32F, 1, 0, ksize=3) / 8.0
-    gy = cv2.Sobel(height, cv2.CV_32F, 0, 1, ksize=3) / 8.0
-    gx, gy = gx * np.float32(strength), gy * np.float32(strength)
+    """The canvas shaded by its paint relief (heights × ``strength``): diffuse light from the top left, 1 where flat, plus a faint sheen."""
+    gx = cv2.Sobel(height, cv2.CV_32F, 1, 0, ksize=3, scale=strength / 8.0)
+    gy = cv2.Sobel(height, cv2.CV_32F, 0, 1, ksize=3, scale=strength / 8.0)
     inv = 1.0 / np.sqrt(1.0 + gx * gx + gy * gy)
-    lx, ly, lz = -0.5, -0.5, 0.7071  # towards the top-left light
-    diffuse = (-gx * lx - gy * ly + lz) * inv / lz  # 1 on a flat canvas
-    half = np.array([lx, ly, lz + 1.0]) / np.linalg.norm([lx, ly, lz + 1.0])
-    sheen = np.maximum((-gx * half[0] - gy * half[1] + half[2]) * inv, 0.0) ** 40
-    flat_sheen = half[2] ** 40
-    shade = diffuse.astype(np.float32)
-    out = canvas * shade[..., None] + np.float32(0.1) * (sheen - flat_sheen).astype(np.float32)[..., None]
-    return np.clip(out, 0.0, 1.0)
+    diffuse = (LIGHT[2] - gx * LIGHT[0] - gy * LIGHT[1]) * inv / LIGHT[2]
+    facing = np.maximum((SHINE[2] - gx * SHINE[0] - gy * SHINE[1]) * inv, 0.0)
+    sheen = SHEEN * (cv2.pow(facing, GLOSS) - SHINE[2] ** GLOSS)
+    out = canvas * diffuse[..., None] + sheen[..., None]
+    return np.clip(out, 0.0, 1.0, out=out)

@@ -1,0 +1,108 @@
+"""The anisotropic Kuwahara filter: flat patches of paint stretched along the image's edges.
+
+Written from Kyprianidis, Kang and Döllner, "Image and video abstraction by anisotropic Kuwahara
+filtering" (Pacific Graphics 2009). Around each pixel an ellipse is laid along the edges'
+direction (from the structure tensor), longer along the edge the clearer the edge is:
+semi-axes r·(1 + A) along and r / (1 + A) across, A the anisotropy. The ellipse is cut into 8
+sectors; each sector's mean colour and variance are gathered, and the output is the sectors'
+means weighted by 1 / (1 + (255·σ²)^(q/2)): the most uniform sectors win, so an edge is never
+averaged across, and the patches follow the forms instead of the square blocks of the classic
+filter.
+
+For speed each sector is sampled at fixed points (2 rays × 3 radii, the same pattern in every
+ellipse) of the image pre-blurred by a sixth of the radius, so the cost per pixel does not grow
+with the radius; the loop is compiled and runs on two threads.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..compiled import in_bands
+from ..compiled import compiled
+from .brush import flow_field
+from .common import gaussian, luma
+
+SECTORS = 8
+RAYS_PER_SECTOR = 2
+RADII = (0.35, 0.65, 0.95)
+
+
+def anisotropic_kuwahara(rgb: np.ndarray, radius: float, sharpness: float = 8.0) -> np.ndarray:
+    """``rgb`` (float32 H×W×3) filtered with sectors of ``radius`` px; ``sharpness`` is the q of the sector weights."""
+    field, field_scale = flow_field(luma(rgb), radius)
+    source = np.ascontiguousarray(gaussian(rgb, radius / 12.0) if radius >= 6.0 else rgb)
+    offsets, sectors = sample_pattern()
+    out = np.empty_like(rgb)
+    in_bands(
+        kuwahara_rows, 0, rgb.shape[0], source, field, np.float32(field_scale), np.float32(radius),
+        np.float32(sharpness), offsets, sectors, out,
+    )
+    return out
+
+
+def sample_pattern() -> tuple[np.ndarray, np.ndarray]:
+    """The sample points in a unit disc (x along the edge, y across) and the sector of each."""
+    rays = SECTORS * RAYS_PER_SECTOR
+    angles = (np.arange(rays) + 0.5) * (2 * np.pi / rays)
+    points = [(r * np.cos(a), r * np.sin(a)) for a in angles for r in RADII]
+    sectors = [int(k) // RAYS_PER_SECTOR for k in range(rays) for _ in RADII]
+    return np.array(points, np.float32), np.array(sectors, np.int64)
+
+
+@compiled
+def kuwahara_rows(source, field, field_scale, radius, sharpness, offsets, sectors, out, first, last):
+    """Rows first..last−1 of the anisotropic Kuwahara of ``source`` into ``out``."""
+    h, w = source.shape[:2]
+    fh, fw = field.shape[:2]
+    sums = np.zeros((8, 5), np.float64)  # per sector: count, r, g, b, |c|²
+    for y in range(first, last):
+        fy = min(max(y / field_scale - 0.5, 0.0), fh - 1.001)
+        iy = int(fy)
+        ay = fy - iy
+        for x in range(w):
+            fx = min(max(x / field_scale - 0.5, 0.0), fw - 1.001)
+            ix = int(fx)
+            ax = fx - ix
+            cc = (1 - ay) * ((1 - ax) * field[iy, ix, 0] + ax * field[iy, ix + 1, 0]) + ay * ((1 - ax) * field[iy + 1, ix, 0] + ax * field[iy + 1, ix + 1, 0])
+            ss = (1 - ay) * ((1 - ax) * field[iy, ix, 1] + ax * field[iy, ix + 1, 1]) + ay * ((1 - ax) * field[iy + 1, ix, 1] + ax * field[iy + 1, ix + 1, 1])
+            an = (1 - ay) * ((1 - ax) * field[iy, ix, 2] + ax * field[iy, ix + 1, 2]) + ay * ((1 - ax) * field[iy + 1, ix, 2] + ax * field[iy + 1, ix + 1, 2])
+            phi = 0.5 * np.arctan2(ss, cc)  # the gradient's angle
+            nx, ny = np.cos(phi), np.sin(phi)  # across the edge
+            tx, ty = -ny, nx  # along it
+            along = radius * (1.0 + an)
+            across = radius / (1.0 + an)
+            c0, c1, c2 = source[y, x, 0], source[y, x, 1], source[y, x, 2]
+            centre = c0 * c0 + c1 * c1 + c2 * c2
+            for k in range(8):
+                sums[k, 0] = 1.0
+                sums[k, 1] = c0
+                sums[k, 2] = c1
+                sums[k, 3] = c2
+                sums[k, 4] = centre
+            for j in range(offsets.shape[0]):
+                u, v = offsets[j, 0] * along, offsets[j, 1] * across
+                qx = int(x + u * tx + v * nx + 0.5)
+                qy = int(y + u * ty + v * ny + 0.5)
+                qx = min(max(qx, 0), w - 1)
+                qy = min(max(qy, 0), h - 1)
+                r, g, b = source[qy, qx, 0], source[qy, qx, 1], source[qy, qx, 2]
+                k = sectors[j]
+                sums[k, 0] += 1.0
+                sums[k, 1] += r
+                sums[k, 2] += g
+                sums[k, 3] += b
+                sums[k, 4] += r * r + g * g + b * b
+            total, o0, o1, o2 = 0.0, 0.0, 0.0, 0.0
+            for k in range(8):
+                n = sums[k, 0]
+                m0, m1, m2 = sums[k, 1] / n, sums[k, 2] / n, sums[k, 3] / n
+                variance = max(sums[k, 4] / n - (m0 * m0 + m1 * m1 + m2 * m2), 0.0)
+                weight = 1.0 / (1.0 + (2000.0 * variance) ** (0.5 * sharpness))
+                total += weight
+                o0 += weight * m0
+                o1 += weight * m1
+                o2 += weight * m2
+            out[y, x, 0] = o0 / total
+            out[y, x, 1] = o1 / total
+            out[y, x, 2] = o2 / total
