@@ -16,7 +16,7 @@ from ..engine import face, filters
 from ..engine.blend import BLEND_WIDTH, seam_distance
 from ..engine.color import mix_lab, rgb_to_lab
 from ..engine.errors import MixmediaError
-from ..engine.fuse import FUSE_METHOD, fuse_all
+from ..engine.fuse import FUSE_METHOD, TEXTURE_FADE, fuse_all
 from ..engine.imageio import check_image
 from ..engine.params import Param, scale_lengths, seed_param
 from .preview import level_palette
@@ -89,6 +89,10 @@ def painted_levels(inputs, params, context):
     else:
         raise MixmediaError("choose the painted image, or set the path of a painted image file")
     rgb = check_image(rgb, "painted image")
+    if context.image is not None and rgb.shape[:2] != context.image.shape[:2]:
+        (h, w), (ph, pw) = rgb.shape[:2], context.image.shape[:2]
+        raise MixmediaError(f"the painted levels are {w}×{h} pixels but the photo is {pw}×{ph}: paint over a level map baked "
+                            "from this photo (or render at its size)")
     return {"levels": LevelMap(labels_from_colors(rgb, params["count"]), params["count"])}
 
 
@@ -173,7 +177,8 @@ def level_mask(inputs, params, context):
 FUSE_PARAMS = (
     FUSE_METHOD,
     BLEND_WIDTH,
-    Param("pixel_lengths", "bool", False, "take the blend width in pixels of this image instead of scaling it with the image size"),
+    TEXTURE_FADE,
+    Param("pixel_lengths", "bool", False, "take the blend width and texture fade in pixels of this image instead of scaling them with the image size"),
 )
 
 
@@ -187,14 +192,15 @@ def _preview_fingerprint(params, context) -> str:
          params=FUSE_PARAMS, fingerprint=_preview_fingerprint)
 def poisson_fuse(inputs, params, context):
     method = "fast" if context.preview and params["method"] == "exact" else params["method"]
-    fused = context.memo("solve", lambda: engine.fuse(inputs["base"], inputs["source"], inputs["mask"], method),
-                         inputs=("base", "source", "mask"), params={"method": method})
-    if params["blend_width"] >= BLEND_WIDTH.max:
+    lengths = params if params["pixel_lengths"] else scale_lengths(FUSE_PARAMS, params, inputs["base"].shape)
+    fade, blended = lengths["texture_fade"], params["blend_width"] < BLEND_WIDTH.max
+    seam = lambda: context.memo("seam", lambda: seam_distance(inputs["mask"]), inputs=("mask",))  # noqa: E731
+    fused = context.memo("solve", lambda: engine.fuse(inputs["base"], inputs["source"], inputs["mask"], method, fade,
+                                                      seam() if fade > 0 else None),
+                         inputs=("base", "source", "mask"), params={"method": method, "texture_fade": fade})
+    if not blended:
         return {"image": fused}
-    if not params["pixel_lengths"]:
-        params = scale_lengths(FUSE_PARAMS, params, fused.shape)
-    distance = context.memo("seam", lambda: seam_distance(inputs["mask"]), inputs=("mask",))
-    return {"image": engine.blend(inputs["base"], inputs["source"], fused, inputs["mask"], params["blend_width"], distance)}
+    return {"image": engine.blend(inputs["base"], inputs["source"], fused, inputs["mask"], lengths["blend_width"], seam())}
 
 
 LAYERS = 8
