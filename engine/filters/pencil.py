@@ -1,10 +1,12 @@
-"""Coloured pencil: tonal cross-hatching in the image's colours on white paper, with pencilled contours.
+"""Coloured pencil: layered hatching in the photo's own colours, along the form, on toothed paper.
 
-Tone is built the way an illustrator builds it: the lightest tones are bare paper, and each darker
-band of tone adds one more layer of parallel strokes at a new angle (``angle``, then ``angle − 90``,
-``angle − 45``, ``angle + 45``); inside a layer the strokes thicken as the tone darkens. Strokes
-waver slightly, vary in pressure and catch the paper's tooth. Each stroke takes the local colour
-of the photo, so the hatching is tinted; contours come from an extended difference of Gaussians.
+Strokes follow the edge tangent flow (Kang et al.) and tone comes from the photo's value (Lu, Xu
+and Jia): light areas are bare paper, each darker band of tone adds a layer of strokes at a new
+angle to the form, dark areas are covered almost wholly, so a navy jacket stays navy. Every stroke
+is tapered, has its own pressure and a slight wobble, and catches only the paper's tooth; its
+colour is the photo's local colour as a saturated pencil a little darker than the photo, so the
+layers build up the photo's hue and value together. Contours are drawn in a darker pencil of the
+same hue. The method is in :mod:`.hatching`.
 """
 
 from __future__ import annotations
@@ -12,103 +14,77 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param, seed_param
-from .common import dog_ink, gaussian, luma, row_strips, smooth_at_scale, value_noise
+from .common import gaussian, luma, smooth_at_scale
+from .hatching import LAYER_TURNS, Strokes, draw
 from .registry import register
 
 #: Slightly warm drawing paper.
 PAPER = np.array([0.98, 0.97, 0.94], dtype=np.float32)
-
-#: Each layer's angle relative to the first one, in degrees.
-LAYER_TURNS = (0.0, -90.0, -45.0, 45.0)
+#: Most of the paper a pencil of the photo's own hue should have to cover to reach its value (the
+#: rest of the paper shows between strokes); darker values take a darker pencil.
+USUAL_COVER = 0.7
+#: A pencil is between these fractions of the photo's local colour (pigment in strokes, not a wash).
+LEAST_DEPTH, MOST_DEPTH = 0.35, 0.85
+#: Strokes are drawn as if they covered at least this much of the paper (their chroma boost's limit).
+LEAST_COVER = 0.4
+#: The contour pencil's colour is the hatching pencil's times this.
+CONTOUR_DEPTH = 0.6
 
 
 @register(
     "pencil",
     label="Coloured pencil",
-    help="Cross-hatched coloured pencil: more layers of tinted strokes where the photo is darker, on white paper.",
+    help="Coloured-pencil drawing: tapered strokes in the photo's colours that follow the form, cross-hatched where it is darker, on toothed paper.",
     params=[
-        Param("period", "float", 7.0, "distance between hatch strokes", min=2.0, max=64.0, length=True),
-        Param("angle", "float", 45.0, "angle of the first hatch layer, degrees anticlockwise from horizontal", min=-180.0, max=180.0),
-        Param("layers", "int", 3, "most hatch layers, in the darkest tones", min=1, max=len(LAYER_TURNS)),
-        Param("outline", "float", 0.8, "strength of the pencilled contours", min=0.0, max=1.0),
-        Param("outline_width", "float", 1.5, "scale of the contours", min=0.5, max=16.0, length=True),
+        Param("stroke_width", "float", 1.6, "width of a pencil stroke", min=0.5, max=32.0, length=True),
+        Param("stroke_length", "float", 26.0, "length of a hatch stroke", min=3.0, max=400.0, length=True),
+        Param("layers", "int", 3, "most hatch layers, each at a new angle to the form, in the darkest tones", min=1, max=len(LAYER_TURNS)),
+        Param("flow_scale", "float", 12.0, "how broadly the hatching direction is averaged over the form", min=1.0, max=200.0, length=True),
+        Param("jitter", "float", 12.0, "how far a stroke's direction wanders from the form, degrees", min=0.0, max=45.0),
+        Param("pressure", "float", 0.6, "how much the pressure varies from stroke to stroke (0: all alike)", min=0.0, max=1.0),
+        Param("white", "float", 0.85, "the photo's luma left as bare paper; darker values are stretched below it", min=0.3, max=1.0),
+        Param("outline", "float", 0.5, "strength of the contours", min=0.0, max=1.0),
+        Param("outline_width", "float", 1.2, "width of the contours", min=0.5, max=32.0, length=True),
         Param("saturation", "float", 1.3, "colour saturation of the pencils", min=0.0, max=3.0),
-        seed_param("random seed of the stroke wobble, pressure and paper tooth"),
+        Param("grain", "float", 0.45, "how much of a stroke the paper's tooth breaks up", min=0.0, max=1.0),
+        seed_param("random seed of the strokes, their pressure and the paper's tooth"),
     ],
 )
-def pencil(rgb, *, period, angle, layers, outline, outline_width, saturation, seed):
-    rng = np.random.default_rng(seed)
-    shape = rgb.shape[:2]
-    colour = pencil_colours(rgb, period, saturation)
-    darkness = tone(rgb, period)
-    tooth = 0.65 + 0.35 * value_noise(shape, 1.0, rng)
-    hatches = [Hatch(shape, angle + LAYER_TURNS[i], period, rng) for i in range(layers)]
-    lines = outline * dog_ink(luma(rgb), outline_width)
-    out = np.empty_like(rgb)
-    for rows in row_strips(*shape):
-        bare = np.ones_like(tooth[rows])  # fraction of paper no stroke covers
-        for i, layer in enumerate(hatches):
-            strength = np.clip((darkness[rows] - (i + 0.5) / (layers + 1)) * (layers + 1), 0.0, 1.0)
-            bare *= 1.0 - tooth[rows] * strength * layer.coverage(rows, strength)
-        cover = 1.0 - bare * (1.0 - lines[rows])
-        out[rows] = PAPER + cover[..., None] * (colour[rows] - PAPER)
-    return out
+def pencil(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pressure, white, outline, outline_width, saturation, grain, seed):
+    colour = pencil_colours(rgb, stroke_width, saturation)
+    strokes = Strokes(stroke_width, stroke_length, pressure, jitter, flow_scale, layers)
+    pencil_colour = pencils(colour, white)
+    return draw(
+        rgb, pencil_colour, CONTOUR_DEPTH * pencil_colour, strokes,
+        white=white, outline=outline, outline_width=outline_width, grain=grain, paper=PAPER,
+        rng=np.random.default_rng(seed),
+    )
 
 
-def pencil_colours(rgb: np.ndarray, period: float, saturation: float) -> np.ndarray:
-    """The local colour of the photo, as the pencil that draws it: a little darker and more saturated.
-
-    A field this smooth is worked out at a reduced resolution on large images and enlarged.
-    """
+def pencil_colours(rgb: np.ndarray, stroke_width: float, saturation: float) -> np.ndarray:
+    """The photo's local colour (over a few stroke widths), saturated: the pencil that draws each place."""
 
     def saturated(image, sigma):
         local = gaussian(image, sigma)
         grey = luma(local)[..., None]
-        return np.clip(grey + saturation * (local - grey), 0.0, 1.0) * 0.9
+        return np.clip(grey + saturation * (local - grey), 0.0, 1.0)
 
-    return smooth_at_scale(saturated, rgb, period / 2)
-
-
-def tone(rgb: np.ndarray, period: float) -> np.ndarray:
-    """Darkness in [0, 1] at the scale of a stroke, stretched to the photo's own range (2nd–98th percentile)."""
-    dark = 1.0 - smooth_at_scale(gaussian, luma(rgb), period / 3)
-    low, high = np.percentile(dark[::4, ::4], (2, 98))
-    return np.clip((dark - low) / max(high - low, 1e-3), 0.0, 1.0)
+    return smooth_at_scale(saturated, rgb, 2.0 * stroke_width)
 
 
-class Hatch:
-    """One layer of parallel strokes at ``angle`` (degrees, anticlockwise on screen), drawn strip by strip.
+def pencils(colour: np.ndarray, white: float) -> np.ndarray:
+    """The pencil that draws each place: the photo's hue, as dark and as vivid as its strokes must be.
 
-    The across-stroke coordinate u and the along-stroke coordinate v are linear in x and y. Smooth
-    noise added to u makes the strokes waver; every stroke line gets its own pressure and is
-    broken into dashes of its own length and offset, which taper off at both ends. The noise and
-    the per-line tables are drawn here, once for the whole image.
+    Its value is the one whose strokes reach the photo's value when they cover
+    :data:`USUAL_COVER` of the paper: an orange suit is drawn densely in a bright orange, not
+    sparsely in a brick red; only dark values take a darker pencil (and then cover more). Its
+    chroma is the photo's divided by the share of paper its strokes cover, so that from a step
+    back (strokes and the paper between them averaged) the drawing has the photo's colour.
     """
-
-    def __init__(self, shape, angle: float, period: float, rng):
-        theta = np.deg2rad(angle)
-        self.sin, self.cos = np.float32(np.sin(theta)), np.float32(np.cos(theta))
-        self.period = np.float32(period)
-        self.x = np.arange(shape[1], dtype=np.float32)[None, :]
-        self.u = 0.15 * value_noise(shape, 6 * period, rng)
-        for rows in row_strips(*shape):
-            self.u[rows] += (self.x * self.sin + self.y(rows) * self.cos) / self.period
-        self.lowest = int(np.floor(self.u.min()))
-        lines = int(np.floor(self.u.max())) - self.lowest + 1
-        self.tables = rng.random((3, lines), dtype=np.float32)  # pressure, dash length, offset per line
-
-    @staticmethod
-    def y(rows: slice) -> np.ndarray:
-        return np.arange(rows.start, rows.stop, dtype=np.float32)[:, None]
-
-    def coverage(self, rows: slice, strength: np.ndarray) -> np.ndarray:
-        """Coverage in [0, 1] of the strokes on ``rows``; ``strength`` widens them from a fine line to most of the period."""
-        u, period = self.u[rows], self.period
-        line = np.floor(u)
-        distance = np.abs(u - line - 0.5) * period  # px from the stroke's centre line
-        stroke = np.clip(period * (0.1 + 0.25 * strength) - distance + 0.5, 0.0, 1.0)
-        index = (line - self.lowest).astype(np.intp)
-        pressure, dash, offset = (table[index] for table in self.tables)
-        along = (self.x * self.cos - self.y(rows) * self.sin) / (period * (6 + 10 * dash)) + offset
-        taper = np.clip(np.minimum(along - np.floor(along), np.ceil(along) - along) * 8.0, 0.0, 1.0)
-        return stroke * taper * (0.55 + 0.45 * pressure)
+    grey = luma(colour)
+    value = np.clip(grey / max(white, 1e-3), 1e-3, 1.0)
+    wanted = 1.0 - (1.0 - value) / USUAL_COVER  # the pencil's luma that gives the value at that cover
+    depth = np.clip(wanted / value, LEAST_DEPTH, MOST_DEPTH)
+    cover = np.clip((1.0 - value) / np.maximum(1.0 - depth * grey, 0.05), LEAST_COVER, 1.0)
+    boost = (depth / cover)[..., None]
+    return np.clip((depth * grey)[..., None] + boost * (colour - grey[..., None]), 0.0, 1.0)

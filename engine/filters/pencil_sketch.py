@@ -1,38 +1,62 @@
-"""Pencil sketch (OpenCV's ``cv2.pencilSketch``, colour output: sigma_s 60, sigma_r 0.07, shade 0.05).
+"""Pencil sketch: graphite contours and hatching along the form, toned by the photo's value.
 
-OpenCV's colour pencil drawing: domain-transform edges give dark pencil lines, with the photo's
-colour kept underneath and ``shade_factor`` setting how bright the drawing is.
-Its lines come from per-pixel gradients, so on a big image they fade; ``line_width`` (1 px at
-1 MP) runs it on a copy shrunk to that scale and enlarges the drawing, which keeps the look (and
-a constant cost) at any size, with lines that are soft when viewed at 100 % on huge images.
+Lu, Xu and Jia's pencil drawing ("Combining sketch and tone for pencil drawing production"): a
+stroke layer of contours drawn along the edges and a little past their ends, times a tone layer
+that darkens the paper as much as the photo is dark, here built of tapered graphite strokes that
+follow the edge tangent flow (Kang et al.), cross-hatched in the darks, with graphite rubbed into
+the paper's tooth where strokes alone stay too light. ``colour`` lays the photo's colour under the
+graphite (Lu et al.'s colour pencil drawing: the sketch as the value, the photo's chroma kept).
+The method is in :mod:`.hatching`.
 """
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
-from ..params import Param
-from .common import at_scale
+from ..params import Param, seed_param
+from .common import gaussian, luma, smooth_at_scale
+from .hatching import LAYER_TURNS, Strokes, draw
 from .registry import register
+
+#: Sketching paper, a touch cooler than the coloured pencil's.
+PAPER = np.array([0.96, 0.96, 0.94], dtype=np.float32)
+#: Graphite: a dark, slightly blue grey.
+GRAPHITE = np.array([0.22, 0.22, 0.25], dtype=np.float32)
 
 
 @register(
     "pencil_sketch",
     label="Pencil sketch",
-    help="Colour pencil drawing: pencil lines on the photo's washed-out colours (OpenCV pencilSketch).",
+    help="Graphite pencil sketch: contours and hatching that follow the form, as dark as the photo, on toothed paper.",
     params=[
-        Param("sigma_s", "float", 60.0, "spatial extent of the smoothing that finds the lines", min=1.0, max=1000.0, length=True),
-        Param("sigma_r", "float", 0.07, "colour difference that counts as an edge", min=0.01, max=1.0),
-        Param("shade_factor", "float", 0.05, "brightness of the drawing (0.05: light, on white paper; 0.02, OpenCV's default: dark and smudged)", min=0.0, max=0.1),
-        Param("line_width", "float", 1.0, "scale of the pencil lines (1 = OpenCV's)", min=0.1, max=50.0, length=True),
+        Param("stroke_width", "float", 1.4, "width of a pencil stroke", min=0.5, max=32.0, length=True),
+        Param("stroke_length", "float", 34.0, "length of a hatch stroke", min=3.0, max=400.0, length=True),
+        Param("layers", "int", 2, "most hatch layers, each at a new angle to the form, in the darkest tones", min=1, max=len(LAYER_TURNS)),
+        Param("flow_scale", "float", 10.0, "how broadly the hatching direction is averaged over the form", min=1.0, max=200.0, length=True),
+        Param("jitter", "float", 8.0, "how far a stroke's direction wanders from the form, degrees", min=0.0, max=45.0),
+        Param("pressure", "float", 0.6, "how much the pressure varies from stroke to stroke (0: all alike)", min=0.0, max=1.0),
+        Param("white", "float", 0.8, "the photo's luma left as bare paper; darker values are stretched below it", min=0.3, max=1.0),
+        Param("outline", "float", 1.0, "strength of the contours", min=0.0, max=1.0),
+        Param("outline_width", "float", 1.2, "width of the contours", min=0.5, max=32.0, length=True),
+        Param("colour", "float", 0.0, "how much of the photo's colour shows under the graphite (0: graphite only)", min=0.0, max=1.0),
+        Param("grain", "float", 0.5, "how much of a stroke the paper's tooth breaks up", min=0.0, max=1.0),
+        seed_param("random seed of the strokes, their pressure and the paper's tooth"),
     ],
 )
-def pencil_sketch(rgb: np.ndarray, *, sigma_s: float, sigma_r: float, shade_factor: float, line_width: float) -> np.ndarray:
-    def sketch(image: np.ndarray) -> np.ndarray:
-        bgr = cv2.cvtColor(np.round(image * 255).astype(np.uint8), cv2.COLOR_RGB2BGR)
-        sigma = float(sigma_s) / max(1.0, line_width)  # sigma_s is in full-size pixels
-        _, colour = cv2.pencilSketch(bgr, sigma_s=sigma, sigma_r=float(sigma_r), shade_factor=float(shade_factor))
-        return cv2.cvtColor(colour, cv2.COLOR_BGR2RGB).astype(np.float32) / np.float32(255)
+def pencil_sketch(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pressure, white, outline, outline_width, colour, grain, seed):
+    strokes = Strokes(stroke_width, stroke_length, pressure, jitter, flow_scale, layers)
+    sketch = draw(
+        rgb, GRAPHITE, GRAPHITE, strokes,
+        white=white, outline=outline, outline_width=outline_width, grain=grain, paper=PAPER,
+        rng=np.random.default_rng(seed),
+    )
+    if colour <= 0:
+        return sketch
+    return tinted(sketch, rgb, colour, stroke_width)
 
-    return at_scale(sketch, rgb, line_width)
+
+def tinted(sketch: np.ndarray, rgb: np.ndarray, amount: float, stroke_width: float) -> np.ndarray:
+    """The sketch's value with ``amount`` of the photo's local chroma (Lu et al.'s colour pencil drawing)."""
+    local = smooth_at_scale(gaussian, rgb, 2.0 * stroke_width)
+    chroma = local - luma(local)[..., None]
+    return sketch + np.float32(amount) * chroma

@@ -1,0 +1,207 @@
+"""Pencil drawing shared by coloured pencil and pencil sketch: hatching by tone along the form, contours, paper tooth.
+
+After Lu, Xu and Jia ("Combining sketch and tone for pencil drawing production", 2012): a drawing
+is a stroke layer (contours drawn along the edges, a little past their ends) times a tone layer
+(pencil texture laid down until the paper is as dark as the photo). Here the tone layer is made
+of separate strokes, as an illustrator hatches:
+
+* the photo's value sets how much of the paper the pencil must cover (light areas stay paper, a
+  navy jacket or a night sky is covered almost wholly), shared out among up to three layers of
+  hatching, each a new direction, so darker tones are cross-hatched;
+* each layer scatters stroke centres with a density set by the tone (the coverage of randomly
+  placed strokes is 1 − exp(−density × stroke area)) and a random pressure each, and draws each
+  as a line integral convolution along the edge tangent flow (Kang et al.): a stroke follows the
+  form, is tapered at both ends by a Hann window and is as wide and dark as its pressure;
+* a stroke fades where the photo turns lighter than its layer's tone, so hatching stops at the
+  edges of shadows; what the strokes still leave too light (a small dark pupil, the darkest
+  shadow) is filled with graphite rubbed into the paper's tooth (Lu et al.'s tone layer);
+* the pencil only catches the paper's tooth: every mark is modulated by a fine paper grain.
+
+Stroke fields are smooth, so they are drawn at a working resolution where a stroke is about
+:data:`WORK_WIDTH` px wide and enlarged before they are thresholded into marks: the marks stay
+crisp at any size and the cost stays that of a 1-MP drawing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..compiled import compiled, in_bands
+from .common import enlarge, gaussian, luma, shrink, value_noise, wide_gaussian
+from .flow import Flow, draw_strokes, edge_tangent_flow, hann_weights, line_integral_convolution
+
+#: Width, in px of the working resolution, of a stroke drawn there.
+WORK_WIDTH = 2.0
+#: Each hatch layer's direction relative to the flow, degrees (the first along the form).
+LAYER_TURNS = (0.0, 90.0, 45.0)
+#: Optical density −ln(1 − coverage) one hatch layer takes on before the next begins.
+LAYER_DENSITY = 0.7
+#: The share of a ``width`` × ``length`` box a stroke darkens, weighted by its darkness (its taper and fade).
+STROKE_FILL = 0.76
+#: How much of its direction a stroke keeps from step to step (0: a streamline of the flow).
+STIFFNESS = 0.6
+#: How strongly hatching keeps to the hand's natural 45° where the form gives no direction (see edge_tangent_flow).
+FLOW_PRIOR = 0.3
+#: Width, in px of its working resolution, of a contour drawn there (an edge strength this soft
+#: loses nothing at half the resolution of a 1-MP drawing).
+CONTOUR_WORK_WIDTH = 0.6
+#: A contour's smoothing window along the edge, in contour widths.
+CONTOUR_LENGTH = 8.0
+#: Most of the paper any mix of pencil marks covers.
+MOST_COVER = 0.97
+
+
+@dataclass(frozen=True)
+class Strokes:
+    """How the pencil is held, in px of the full image: stroke width and length, how much pressure and
+    direction vary from stroke to stroke (``jitter`` in degrees), how broadly the flow is averaged."""
+
+    width: float
+    length: float
+    pressure: float
+    jitter: float
+    flow_scale: float
+    layers: int
+
+
+def draw(
+    rgb: np.ndarray,
+    pencil: np.ndarray,
+    outline_colour: np.ndarray,
+    strokes: Strokes,
+    *,
+    white: float,
+    outline: float,
+    outline_width: float,
+    grain: float,
+    paper: np.ndarray,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """The drawing of ``rgb`` on ``paper`` with pencils of colour ``pencil`` (H×W×3, or a colour).
+
+    ``white`` is the photo's luma drawn as bare paper; the rest of the value range is stretched
+    below it, so the photo's darks stay dark. The paper is covered until the drawing's luma is the
+    photo's (subtractive: a mark of pencil colour C and strength m keeps 1 − m(1 − C) of the light).
+    """
+    shape = rgb.shape[:2]
+    grey = luma(rgb)
+    pencil = np.broadcast_to(pencil, rgb.shape)
+    pencil_luma = luma(np.ascontiguousarray(pencil, dtype=np.float32))
+    value = np.clip(gaussian(grey, 0.5 * strokes.width) / max(white, 1e-3), 0.0, 1.0)
+    cover = np.clip((1.0 - value) / np.maximum(1.0 - pencil_luma, 0.05), 0.0, MOST_COVER)
+    density = -np.log1p(-cover)  # the optical density the marks must reach
+
+    flow = edge_tangent_flow(grey, strokes.flow_scale, prior=FLOW_PRIOR)
+    tooth = paper_tooth(shape, strokes.width, grain, rng)
+    marks = np.empty((strokes.layers + 1, *shape), dtype=np.float32)  # the hatch layers, then the contours
+    for i in range(strokes.layers):
+        hatch_layer(density, flow, i, strokes, rng, out=marks[i])
+    bare = np.empty(shape, dtype=np.float32)  # light the hatching alone keeps, to find what it leaves too light
+    in_bands(_fade_layers, 0, shape[0], marks, density, tooth, np.float32(LAYER_DENSITY), strokes.layers, bare)
+    seen = 1.0 - wide_gaussian(bare, strokes.length / 4)  # the hatching's cover, seen from a step back
+    if outline > 0:
+        factor = max(1.0, outline_width / CONTOUR_WORK_WIDTH)
+        width = outline_width / factor
+        marks[-1] = enlarge(outline * contour_strength(shrink(grey, factor), width, rng), shape)
+    else:
+        marks[-1] = 0.0
+    out = np.empty_like(rgb)
+    in_bands(
+        _lay_down, 0, shape[0], marks, seen, cover.astype(np.float32), tooth, colour_plane(pencil),
+        colour_plane(outline_colour), np.ascontiguousarray(paper, dtype=np.float32), out,
+    )
+    return out
+
+
+def colour_plane(colour: np.ndarray) -> np.ndarray:
+    """An H×W×3 colour image as it is, a single colour as a 1×1×3 image (the kernels read either)."""
+    return np.ascontiguousarray(colour if colour.ndim == 3 else colour.reshape(1, 1, 3), dtype=np.float32)
+
+
+@compiled
+def _fade_layers(marks, density, tooth, layer_density, layers, bare, first, last):
+    """Each hatch layer's marks caught by the paper's tooth and faded where the photo is lighter than
+    the layer's tone (hatching stops at a shadow's edge); ``bare`` the light they keep together."""
+    w = bare.shape[1]
+    for y in range(first, last):
+        for x in range(w):
+            kept = 1.0
+            for i in range(layers):
+                fade = min(1.0, max(0.0, (density[y, x] - i * layer_density) / (0.25 * layer_density) + 0.5))
+                mark = marks[i, y, x] * tooth[y, x] * fade
+                marks[i, y, x] = mark
+                kept *= 1.0 - mark
+            bare[y, x] = kept
+
+
+@compiled
+def _lay_down(marks, seen, cover, tooth, pencil, contour, paper, out, first, last):
+    """The paper, with the hatch layers, Lu et al.'s tone layer (graphite rubbed in where the hatching,
+    seen from a step back, leaves the paper lighter than the photo) and the contours on top, each
+    mark of strength m and colour C keeping 1 − m(1 − C) of the light."""
+    layers = marks.shape[0] - 1
+    w = out.shape[1]
+    for y in range(first, last):
+        py = y if pencil.shape[0] > 1 else 0
+        cy = y if contour.shape[0] > 1 else 0
+        for x in range(w):
+            px = x if pencil.shape[1] > 1 else 0
+            cx = x if contour.shape[1] > 1 else 0
+            rubbed = min(1.0, max(0.0, (cover[y, x] - seen[y, x]) / max(1.0 - seen[y, x], 0.05))) * tooth[y, x]
+            line = min(1.0, max(0.0, marks[layers, y, x])) * tooth[y, x]
+            for c in range(3):
+                absorbed = 1.0 - pencil[py, px, c]
+                light = paper[c] * (1.0 - rubbed * absorbed) * (1.0 - line * (1.0 - contour[cy, cx, c]))
+                for i in range(layers):
+                    light *= 1.0 - marks[i, y, x] * absorbed
+                out[y, x, c] = light
+
+
+def hatch_layer(density: np.ndarray, flow: Flow, index: int, strokes: Strokes, rng, out: np.ndarray) -> None:
+    """Coverage of hatch layer ``index`` into ``out``: its strokes drawn along the flow turned by the layer's angle.
+
+    The layer takes on the optical density between ``index`` and ``index + 1`` times
+    :data:`LAYER_DENSITY` (the last layer all the rest); its stroke centres are scattered with the
+    Poisson density that gives it, each with its own pressure and a direction off the layer's by
+    up to ``jitter`` degrees.
+    """
+    low = index * LAYER_DENSITY
+    share = np.clip(density - low, 0.0, None if index == strokes.layers - 1 else LAYER_DENSITY)
+    area = STROKE_FILL * (1.0 - 0.5 * strokes.pressure) * strokes.width * strokes.length
+    ys, xs = np.nonzero(rng.random(density.shape, dtype=np.float32) < share / area)
+    count = len(ys)
+    jitter = np.deg2rad(strokes.jitter) * (2.0 * rng.random(count, dtype=np.float32) - 1.0)
+    pressure = 1.0 - strokes.pressure * rng.random(count, dtype=np.float32)
+    order = rng.permutation(count)  # strokes in random order: the two halves drawn at once cover alike
+    draw_strokes(
+        ys[order], xs[order], pressure, np.deg2rad(LAYER_TURNS[index]) + jitter,
+        flow, strokes.length, strokes.width, STIFFNESS, out,
+    )
+
+
+def contour_strength(grey: np.ndarray, width: float, rng) -> np.ndarray:
+    """Lu et al.'s stroke layer: the edge strength drawn along the edges' own fine flow, a little past their ends.
+
+    The gradient magnitude at the scale of ``width`` is smeared along a flow of the same scale
+    with a Hann window :data:`CONTOUR_LENGTH` widths long (which carries lines across small gaps
+    and past their ends), relative to the strong edges of the photo (its 97th percentile, never below
+    a faint edge so a flat photo draws nothing), and modulated by slow pressure noise.
+    """
+    smooth = gaussian(grey, 0.6 * width)
+    gx, gy = np.gradient(smooth)
+    magnitude = np.sqrt(gx * gx + gy * gy) * np.float32(width)  # per px of edge width: scale-free
+    step = 0.6 * width + 0.5  # the edge strength has no detail finer than about its width
+    lines = line_integral_convolution(magnitude, edge_tangent_flow(grey, 2.0 * width, prior=0.01), hann_weights(CONTOUR_LENGTH * width, step), step)
+    strong = max(float(np.percentile(lines[::2, ::2], 97)), 0.08)
+    pressure = 0.6 + 0.4 * value_noise(grey.shape, 4 * CONTOUR_LENGTH * width, rng)
+    return np.clip(lines / strong, 0.0, 1.0) ** 2 * pressure
+
+
+def paper_tooth(shape: tuple[int, int], width: float, grain: float, rng) -> np.ndarray:
+    """How much graphite the paper takes at each pixel, in [1 − grain, 1]: its tooth at two scales around a stroke's width."""
+    fine = value_noise(shape, max(1.0, 0.5 * width), rng)
+    coarse = value_noise(shape, max(1.0, 2.0 * width), rng)
+    return (1.0 - grain * np.clip(1.4 * (0.6 * fine + 0.4 * coarse) - 0.2, 0.0, 1.0)).astype(np.float32)
+
