@@ -7,17 +7,25 @@ d = base − src on the pixels next to Ω, Neumann at the image border (see :mod
 under adjacency is the whole grid): then there is no boundary value, and the correction is the
 constant that keeps the mean of ``base``.
 
+The solve fuses colour, but a medium's marks (hatching, brush strokes, paper grain) would still
+start and stop dead on the seam. With a ``texture_fade`` the guidance is cross-faded instead: over
+the first ``texture_fade`` px inside Ω the fine texture of ``base`` runs on and fades out while
+that of ``src`` fades in (see :func:`faded_source`); the colour is still left to the solve.
+
 :func:`fuse_all` is a different model, a single solve for all regions, labelled as such.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
+import cv2
 import numpy as np
 import scipy.fft
 
 from . import poisson
+from .blend import seam_distance
 from .errors import MixmediaError
 from .params import Param
 
@@ -32,6 +40,19 @@ FUSE_METHOD = Param(
     "Poisson solver: exact (multigrid), fast (approximate preview) or direct (sparse LU reference, slow)",
     choices=("exact", "fast", "direct"),
 )
+
+#: The bundled presets set it (12 px); its default keeps a plain Poisson stage, the paper's model.
+TEXTURE_FADE = Param(
+    "texture_fade",
+    "float",
+    0.0,
+    "Width of the band inside the region over which the source's marks fade in and the base's fade out "
+    "(0: the marks stop dead at the seam)",
+    min=0.0,
+    max=200.0,
+    length=True,
+)
+
 
 def _check(base: np.ndarray, src: np.ndarray, mask: np.ndarray) -> None:
     if base.shape != src.shape or base.ndim != 3:
@@ -50,7 +71,10 @@ def _solver(method: str):
     raise MixmediaError(f"fuse: method must be one of {', '.join(FUSE_METHOD.choices)}, got {method!r}")
 
 
-def fuse(base: np.ndarray, src: np.ndarray, mask: np.ndarray, method: str = "exact") -> np.ndarray:
+def fuse(
+    base: np.ndarray, src: np.ndarray, mask: np.ndarray, method: str = "exact", texture_fade: float = 0.0,
+    distance: np.ndarray | None = None,
+) -> np.ndarray:
     """Fuse ``src`` into ``base`` over ``mask``: ``src``'s gradients inside, ``base`` outside and on the seam.
 
     Parameters
@@ -60,6 +84,9 @@ def fuse(base: np.ndarray, src: np.ndarray, mask: np.ndarray, method: str = "exa
         1-px slivers, touching the frame, empty or the whole image)
     method : "exact" (default; max error below 0.5/255 against "direct"), "fast" (preview, RMS
         error ≤ 1/255) or "direct" (SuperLU; the reference)
+    texture_fade : px of this image; the width of the band inside ``mask`` over which the marks
+        of ``base`` give way to those of ``src`` (0: ``src``'s gradients right up to the seam)
+    distance : ``blend.seam_distance(mask)``, if already at hand
 
     Returns
     -------
@@ -67,6 +94,8 @@ def fuse(base: np.ndarray, src: np.ndarray, mask: np.ndarray, method: str = "exa
     """
     _check(base, src, mask)
     solve = _solver(method)
+    if texture_fade > 0 and mask.any() and not mask.all():
+        src = faded_source(base, src, mask, texture_fade, distance)
     if mask.all():
         return src.astype(np.float32) + (base - src).mean(axis=(0, 1), dtype=np.float64).astype(np.float32)
     if not mask.any():
@@ -82,6 +111,34 @@ def fuse(base: np.ndarray, src: np.ndarray, mask: np.ndarray, method: str = "exa
     d = solve(base[rows, cols].astype(np.float32) - s, crop)
     np.add(s, d.reshape(s.shape), out=out[rows, cols], where=crop[..., None])
     return out
+
+
+def faded_source(base: np.ndarray, src: np.ndarray, mask: np.ndarray, fade: float, distance: np.ndarray | None = None) -> np.ndarray:
+    """The guidance image of a stage whose marks cross-fade over ``fade`` px inside the seam.
+
+    With h = base − src and its texture h − G(h) (G a Gaussian of σ = ``fade``/2: what is finer
+    than the band is texture, the rest is colour), the guidance is
+
+        src + (1 − s) · (h − G(h)),    s = smoothstep(distance from the seam / fade)
+
+    At the seam (s = 0) that is ``base`` less its colour offset G(h), so ``base``'s marks run on
+    into Ω; ``fade`` px in (s = 1) it is ``src`` itself. Outside Ω it is ``base − G(h)`` too, so
+    the boundary values of the solve, base − guidance = G(h), are smooth: the membrane carries
+    the colour difference only, and the colour is fused exactly as without the fade.
+    """
+    distance = seam_distance(mask) if distance is None else distance
+    t = np.minimum(distance * np.float32(1.0 / fade), np.float32(1.0))
+    keep_base = 1.0 - t * t * (3.0 - 2.0 * t)
+    difference = base.astype(np.float32) - src
+    texture = difference - _smooth(difference, 0.5 * fade)
+    return src + cv2.merge([keep_base] * 3) * texture
+
+
+def _smooth(image: np.ndarray, sigma: float) -> np.ndarray:
+    """A Gaussian of ``sigma`` px approximated by two box filters of the same variance (O(1) per pixel at any sigma)."""
+    size = max(1, int(round(math.sqrt(6.0 * sigma * sigma + 1.0)))) | 1
+    once = cv2.blur(image, (size, size), borderType=cv2.BORDER_REFLECT)
+    return cv2.blur(once, (size, size), borderType=cv2.BORDER_REFLECT)
 
 
 def _in_place_ok(base: np.ndarray, src: np.ndarray) -> bool:

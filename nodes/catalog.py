@@ -193,12 +193,15 @@ def _preview_fingerprint(params, context) -> str:
 def poisson_fuse(inputs, params, context):
     method = "fast" if context.preview and params["method"] == "exact" else params["method"]
     lengths = params if params["pixel_lengths"] else scale_lengths(FUSE_PARAMS, params, inputs["base"].shape)
-    fade, blended = lengths["texture_fade"], params["blend_width"] < BLEND_WIDTH.max
-    seam = lambda: context.memo("seam", lambda: seam_distance(inputs["mask"]), inputs=("mask",))  # noqa: E731
+    fade = lengths["texture_fade"]
+
+    def seam():
+        return context.memo("seam", lambda: seam_distance(inputs["mask"]), inputs=("mask",))
+
     fused = context.memo("solve", lambda: engine.fuse(inputs["base"], inputs["source"], inputs["mask"], method, fade,
                                                       seam() if fade > 0 else None),
                          inputs=("base", "source", "mask"), params={"method": method, "texture_fade": fade})
-    if not blended:
+    if params["blend_width"] >= BLEND_WIDTH.max:
         return {"image": fused}
     return {"image": engine.blend(inputs["base"], inputs["source"], fused, inputs["mask"], lengths["blend_width"], seam())}
 

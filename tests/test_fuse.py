@@ -290,3 +290,45 @@ def test_work_arrays_serve_smaller_stages_and_are_let_go_when_the_photo_shrinks(
     solve(30, 40)
     assert finest().capacity < kept.capacity / 4
     poisson.release_scratch()
+
+
+def _hatching_over_a_plain_ground(h: int = 120, w: int = 240) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A flat dark base, a light source of 45° hatching (period 8 px), the source's region the right half."""
+    y, x = np.mgrid[0:h, 0:w]
+    lines = np.where(np.sin(2 * np.pi * (x + y) / 8) > 0, 0.95, 0.65).astype(np.float32)
+    src = np.repeat(lines[..., None], 3, axis=2) * np.array([1.0, 0.9, 0.8], np.float32)
+    base = np.full((h, w, 3), (0.25, 0.3, 0.2), np.float32)
+    mask = np.zeros((h, w), bool)
+    mask[:, w // 2 :] = True
+    return base, src, mask
+
+
+def _texture_energy_by_column(image: np.ndarray) -> np.ndarray:
+    """Mean |vertical difference| of each column: the hatching's gradient energy (the base has none)."""
+    return np.abs(np.diff(image[..., 0], axis=0)).mean(axis=0)
+
+
+@pytest.mark.parametrize("method", ["exact", "fast"])
+def test_texture_fade_ramps_the_marks_in_across_the_seam_instead_of_a_step(method):
+    base, src, mask = _hatching_over_a_plain_ground()
+    seam, fade = mask.shape[1] // 2, 24.0
+    full = _texture_energy_by_column(src)[seam:].mean()
+    hard = _texture_energy_by_column(fuse(base, src, mask, method))[seam:]
+    faded = _texture_energy_by_column(fuse(base, src, mask, method, texture_fade=fade))[seam:]
+    assert hard[1] > 0.9 * full  # without the fade the hatching is at full strength one pixel in: a step
+    ramp = [faded[round(fade * f)] / full for f in (0.1, 0.3, 0.5, 0.7)]
+    assert ramp[0] < 0.15 and all(a < b for a, b in zip(ramp, ramp[1:])) and 0.3 < ramp[2] < 0.7
+    assert faded[int(fade) + 2 :].min() > 0.95 * full  # beyond the band, the source's marks unchanged
+
+
+def test_texture_fade_leaves_the_colour_fused_and_the_outside_untouched():
+    base, src, mask = _hatching_over_a_plain_ground()
+    seam = mask.shape[1] // 2
+    out = fuse(base, src, mask, texture_fade=24.0)
+    assert np.array_equal(out[~mask], base[~mask])
+    step = out[:, seam].mean(axis=0) - base[:, seam - 1].mean(axis=0)
+    assert np.abs(step).max() < 0.02  # no colour seam: the membrane still joins the source's colour to the base
+    plain = fuse(base, src, mask)
+    far = slice(seam + 40, None)  # past the band, the fade changes nothing the eye would see
+    assert np.abs(out[:, far] - plain[:, far]).max() < 2 * LEVEL
+    np.testing.assert_array_equal(fuse(base, src, mask, texture_fade=0.0), plain)
