@@ -30,7 +30,8 @@ import numpy as np
 from ..compiled import at_once, compiled
 from .common import gaussian, luma, smooth_at_scale, wide_gaussian
 
-#: Samples in the table of bristle strengths; each stroke reads it from a random offset.
+#: Samples in the table of bristle strengths; each stroke reads it from a random offset at least
+#: 64 samples from either end (a brush spans a few samples, its anti-aliased rim a few more).
 BRISTLE_TABLE = 4096
 
 
@@ -79,7 +80,7 @@ def paint(rgb: np.ndarray, style: Style, rng: np.random.Generator) -> np.ndarray
         points, counts = trace(ys, xs, reference, canvas, flow, flow_scale, radius, style, first)
         colours = stroke_colours(reference, ys, xs, style.jitter, rng)
         order = rng.permutation(ys.size).astype(np.int64)
-        offsets = rng.integers(0, BRISTLE_TABLE - 64, ys.size).astype(np.int64)
+        offsets = rng.integers(64, BRISTLE_TABLE - 64, ys.size).astype(np.int64)
         brush = (
             points, counts, colours, offsets, bristles, np.float32(radius), np.float32(style.bristles),
             np.float32(style.streak * min(1.0, style.relief)), np.float32(style.opacity), canvas, height,
@@ -202,14 +203,18 @@ def trace_strokes(ys, xs, reference, canvas, flow, flow_scale, radius, max_steps
         px, py = np.float32(0.0), np.float32(0.0)
         for step in range(max_steps):
             # the flow (doubled angle, bilinear) at this point
-            fx = min(max(x / flow_scale - 0.5, 0.0), fw - 1.001)
-            fy = min(max(y / flow_scale - 0.5, 0.0), fh - 1.001)
+            fx = min(max(x / flow_scale - 0.5, 0.0), fw - 1.0)
+            fy = min(max(y / flow_scale - 0.5, 0.0), fh - 1.0)
             ix, iy = int(fx), int(fy)
+            ix1, iy1 = min(ix + 1, fw - 1), min(iy + 1, fh - 1)
             ax, ay = fx - ix, fy - iy
-            cc = (1 - ay) * ((1 - ax) * flow[iy, ix, 0] + ax * flow[iy, ix + 1, 0]) + ay * ((1 - ax) * flow[iy + 1, ix, 0] + ax * flow[iy + 1, ix + 1, 0])
-            ss = (1 - ay) * ((1 - ax) * flow[iy, ix, 1] + ax * flow[iy, ix + 1, 1]) + ay * ((1 - ax) * flow[iy + 1, ix, 1] + ax * flow[iy + 1, ix + 1, 1])
-            phi = 0.5 * np.arctan2(ss, cc)  # the gradient's angle; the stroke runs across it
-            dx, dy = -np.sin(phi), np.cos(phi)
+            cc = (1 - ay) * ((1 - ax) * flow[iy, ix, 0] + ax * flow[iy, ix1, 0]) + ay * ((1 - ax) * flow[iy1, ix, 0] + ax * flow[iy1, ix1, 0])
+            ss = (1 - ay) * ((1 - ax) * flow[iy, ix, 1] + ax * flow[iy, ix1, 1]) + ay * ((1 - ax) * flow[iy1, ix, 1] + ax * flow[iy1, ix1, 1])
+            norm = np.sqrt(cc * cc + ss * ss) + 1e-12
+            cc /= norm
+            # the half angle of (cc, ss) is the gradient's; the stroke runs across it
+            dx = -np.sqrt(max(0.5 * (1.0 - cc), 0.0)) * (1.0 if ss >= 0 else -1.0)
+            dy = np.sqrt(max(0.5 * (1.0 + cc), 0.0))
             if step > 0:
                 if dx * px + dy * py < 0:
                     dx, dy = -dx, -dy

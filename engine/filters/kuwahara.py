@@ -5,7 +5,7 @@ filtering" (Pacific Graphics 2009). Around each pixel an ellipse is laid along t
 direction (from the structure tensor), longer along the edge the clearer the edge is:
 semi-axes r·(1 + A) along and r / (1 + A) across, A the anisotropy. The ellipse is cut into 8
 sectors; each sector's mean colour and variance are gathered, and the output is the sectors'
-means weighted by 1 / (1 + (255·σ²)^(q/2)): the most uniform sectors win, so an edge is never
+means weighted by 1 / (1 + (k·σ²)^(q/2)), q = 8: the most uniform sectors win, so an edge is never
 averaged across, and the patches follow the forms instead of the square blocks of the classic
 filter.
 
@@ -26,17 +26,20 @@ from .common import gaussian, luma
 SECTORS = 8
 RAYS_PER_SECTOR = 2
 RADII = (0.35, 0.65, 0.95)
+#: Variances (summed over R, G, B, in [0, 1] units) are multiplied by this before the sector
+#: weights: a sector whose colours vary by a standard deviation of about 0.02 gets half weight.
+#: (The paper's 255 suits 8-bit-like noise; photos' smooth skin and sky need a sharper choice.)
+VARIANCE_SCALE = 2000.0
 
 
-def anisotropic_kuwahara(rgb: np.ndarray, radius: float, sharpness: float = 8.0) -> np.ndarray:
-    """``rgb`` (float32 H×W×3) filtered with sectors of ``radius`` px; ``sharpness`` is the q of the sector weights."""
+def anisotropic_kuwahara(rgb: np.ndarray, radius: float) -> np.ndarray:
+    """``rgb`` (float32 H×W×3) filtered with sectors of ``radius`` px."""
     field, field_scale = flow_field(luma(rgb), radius)
     source = np.ascontiguousarray(gaussian(rgb, radius / 12.0) if radius >= 6.0 else rgb)
     offsets, sectors = sample_pattern()
     out = np.empty_like(rgb)
     in_bands(
-        kuwahara_rows, 0, rgb.shape[0], source, field, np.float32(field_scale), np.float32(radius),
-        np.float32(sharpness), offsets, sectors, out,
+        kuwahara_rows, 0, rgb.shape[0], source, field, np.float32(field_scale), np.float32(radius), offsets, sectors, out,
     )
     return out
 
@@ -51,24 +54,28 @@ def sample_pattern() -> tuple[np.ndarray, np.ndarray]:
 
 
 @compiled
-def kuwahara_rows(source, field, field_scale, radius, sharpness, offsets, sectors, out, first, last):
+def kuwahara_rows(source, field, field_scale, radius, offsets, sectors, out, first, last):
     """Rows first..last−1 of the anisotropic Kuwahara of ``source`` into ``out``."""
     h, w = source.shape[:2]
     fh, fw = field.shape[:2]
     sums = np.zeros((8, 5), np.float64)  # per sector: count, r, g, b, |c|²
     for y in range(first, last):
-        fy = min(max(y / field_scale - 0.5, 0.0), fh - 1.001)
+        fy = min(max(y / field_scale - 0.5, 0.0), fh - 1.0)
         iy = int(fy)
+        iy1 = min(iy + 1, fh - 1)
         ay = fy - iy
         for x in range(w):
-            fx = min(max(x / field_scale - 0.5, 0.0), fw - 1.001)
+            fx = min(max(x / field_scale - 0.5, 0.0), fw - 1.0)
             ix = int(fx)
+            ix1 = min(ix + 1, fw - 1)
             ax = fx - ix
-            cc = (1 - ay) * ((1 - ax) * field[iy, ix, 0] + ax * field[iy, ix + 1, 0]) + ay * ((1 - ax) * field[iy + 1, ix, 0] + ax * field[iy + 1, ix + 1, 0])
-            ss = (1 - ay) * ((1 - ax) * field[iy, ix, 1] + ax * field[iy, ix + 1, 1]) + ay * ((1 - ax) * field[iy + 1, ix, 1] + ax * field[iy + 1, ix + 1, 1])
-            an = (1 - ay) * ((1 - ax) * field[iy, ix, 2] + ax * field[iy, ix + 1, 2]) + ay * ((1 - ax) * field[iy + 1, ix, 2] + ax * field[iy + 1, ix + 1, 2])
-            phi = 0.5 * np.arctan2(ss, cc)  # the gradient's angle
-            nx, ny = np.cos(phi), np.sin(phi)  # across the edge
+            cc = (1 - ay) * ((1 - ax) * field[iy, ix, 0] + ax * field[iy, ix1, 0]) + ay * ((1 - ax) * field[iy1, ix, 0] + ax * field[iy1, ix1, 0])
+            ss = (1 - ay) * ((1 - ax) * field[iy, ix, 1] + ax * field[iy, ix1, 1]) + ay * ((1 - ax) * field[iy1, ix, 1] + ax * field[iy1, ix1, 1])
+            an = (1 - ay) * ((1 - ax) * field[iy, ix, 2] + ax * field[iy, ix1, 2]) + ay * ((1 - ax) * field[iy1, ix, 2] + ax * field[iy1, ix1, 2])
+            norm = np.sqrt(cc * cc + ss * ss) + 1e-12
+            cc /= norm
+            nx = np.sqrt(max(0.5 * (1.0 + cc), 0.0))  # across the edge: the half angle of (cc, ss)
+            ny = np.sqrt(max(0.5 * (1.0 - cc), 0.0)) * (1.0 if ss >= 0 else -1.0)
             tx, ty = -ny, nx  # along it
             along = radius * (1.0 + an)
             across = radius / (1.0 + an)
@@ -98,7 +105,9 @@ def kuwahara_rows(source, field, field_scale, radius, sharpness, offsets, sector
                 n = sums[k, 0]
                 m0, m1, m2 = sums[k, 1] / n, sums[k, 2] / n, sums[k, 3] / n
                 variance = max(sums[k, 4] / n - (m0 * m0 + m1 * m1 + m2 * m2), 0.0)
-                weight = 1.0 / (1.0 + (2000.0 * variance) ** (0.5 * sharpness))
+                z = VARIANCE_SCALE * variance
+                z *= z
+                weight = 1.0 / (1.0 + z * z)  # 1 / (1 + (scale·σ²)^(q/2)) with Kyprianidis' q = 8
                 total += weight
                 o0 += weight * m0
                 o1 += weight * m1
