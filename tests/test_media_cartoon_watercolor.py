@@ -1,0 +1,112 @@
+"""Cartoon and watercolour read as their media: flat tones and clean strokes; deep darks and kept detail."""
+
+import cv2
+import numpy as np
+import pytest
+from skimage import data
+
+from mixmedia.engine.filters import apply
+from mixmedia.engine.filters import cartoon as cartoon_module
+from mixmedia.engine.filters.common import luma
+
+BANDS = 4
+
+
+def photo(name: str, width: int = 320) -> np.ndarray:
+    image = getattr(data, name)()
+    height = round(image.shape[0] * width / image.shape[1])
+    return (cv2.resize(image, (width, height), interpolation=cv2.INTER_AREA) / 255.0).astype(np.float32)
+
+
+def crop_of_1mp(name: str, rgb: np.ndarray, values: dict | None = None) -> np.ndarray:
+    """The filter with lengths in plain pixels: what a crop of a 1-MP photo gets."""
+    return apply(name, rgb, values, pixel_lengths=True)
+
+
+def small_islands(grey: np.ndarray, bands: int, area: int = 20) -> int:
+    """Pieces of a tone band (``grey`` cut into ``bands`` equal ranges) smaller than ``area`` px."""
+    band = np.clip(np.floor(grey * bands), 0, bands - 1).astype(np.uint8)
+    count = 0
+    for k in range(bands):
+        _, _, stats, _ = cv2.connectedComponentsWithStats((band == k).astype(np.uint8), connectivity=8)
+        count += int((stats[1:, cv2.CC_STAT_AREA] < area).sum())
+    return count
+
+
+def flat(grey: np.ndarray, slope: float = 0.002) -> float:
+    """The fraction of pixels where ``grey`` changes by less than ``slope`` per px: flat paint, no shading."""
+    gx = cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3) / 8
+    gy = cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3) / 8
+    return float((np.hypot(gx, gy) < slope).mean())
+
+
+# --- cartoon --------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["astronaut", "coffee", "chelsea"])
+def test_cartoon_paints_flat_areas_not_photographic_shading(name):
+    rgb = photo(name)
+    painted = flat(luma(crop_of_1mp("cartoon", rgb)))
+    assert painted > 0.35 and painted > 2.5 * flat(luma(rgb))  # the cartoon before this one: 0.25 on coffee, 0.28 on chelsea
+
+
+@pytest.mark.parametrize("name", ["astronaut", "coffee", "chelsea"])
+def test_cartoon_has_no_tiny_jagged_bands(name):
+    rgb = photo(name)
+    grey = luma(crop_of_1mp("cartoon", rgb, {"bands": BANDS}))
+    assert small_islands(grey, BANDS) < 0.1 * small_islands(luma(rgb), BANDS)
+
+
+def test_cartoon_outlines_are_strokes_not_dots():
+    grey = luma(cartoon_module.abstraction(photo("chelsea"), 6.0, 0.15))  # fur: the speckle test
+    min_line = 14.0
+    ink = cartoon_module.outlines(grey, 2.4, 0.006, min_line)
+    _, _, stats, _ = cv2.connectedComponentsWithStats((ink > 0.5).astype(np.uint8), connectivity=8)
+    extents = np.hypot(stats[1:, cv2.CC_STAT_WIDTH], stats[1:, cv2.CC_STAT_HEIGHT])
+    assert len(extents) >= 10 and extents.min() >= min_line - 3  # the fringe blur may shorten a stroke's end a little
+    _, _, unfiltered, _ = cv2.connectedComponentsWithStats((cartoon_module.outlines(grey, 2.4, 0.006, 0.0) > 0.5).astype(np.uint8))
+    assert (np.hypot(unfiltered[1:, 2], unfiltered[1:, 3]) < min_line).sum() > 20  # there were dots to drop
+
+
+def test_cartoon_outlines_are_bold():
+    rgb = photo("coffee")
+    ink = cartoon_module.outlines(luma(cartoon_module.abstraction(rgb, 6.0, 0.15)), 2.4, 0.006, 14.0) > 0.5
+    half_width = cv2.distanceTransform(ink.astype(np.uint8), cv2.DIST_L2, 5)
+    skeleton_ridge = half_width[(half_width >= cv2.dilate(half_width, np.ones((3, 3), np.uint8))) & ink]
+    assert np.median(skeleton_ridge) >= 1.4  # lines about 3 px wide or more at 1 MP, not hairlines
+
+
+# --- watercolour ----------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["astronaut", "coffee", "chelsea"])
+def test_watercolor_darks_stay_deep_while_the_lights_show_the_paper(name):
+    rgb = photo(name)
+    grey, out = luma(rgb), luma(crop_of_1mp("watercolor", rgb))
+    dark, light = grey <= np.quantile(grey, 0.05), grey > 0.6
+    assert out[dark].mean() < grey[dark].mean() + 0.05  # the old uniform lift made every dark ≥ 0.2: muddy grey
+    assert out[light].mean() > grey[light].mean()  # transparency: the paper still lightens the light washes
+
+
+def whisker(colour) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A 1-px anti-aliased line on a mid-tone, slightly mottled ground; the line's pixels, and the ground beside it."""
+    rng = np.random.default_rng(0)
+    rgb = np.full((200, 200, 3), (0.6, 0.5, 0.4), np.float32)
+    rgb += cv2.GaussianBlur(rng.normal(0, 0.05, (200, 200)).astype(np.float32), (0, 0), 1.5)[..., None]
+    cv2.line(rgb, (20, 40), (180, 160), colour, 1, cv2.LINE_AA)
+    line = np.zeros((200, 200), np.uint8)
+    cv2.line(line, (20, 40), (180, 160), 1, 1)
+    beside = cv2.dilate(line, np.ones((15, 15), np.uint8)) & ~cv2.dilate(line, np.ones((7, 7), np.uint8))
+    return np.clip(rgb, 0, 1), line > 0, beside > 0
+
+
+@pytest.mark.parametrize("colour", [(0.95, 0.92, 0.88), (0.35, 0.3, 0.25)])
+def test_watercolor_keeps_fine_detail_when_the_detail_level_asks_for_it(colour):
+    rgb, line, beside = whisker(colour)
+
+    def contrast(image):
+        grey = luma(image)
+        return float(np.median(grey[line]) - np.median(grey[beside]))
+
+    kept = {detail: contrast(crop_of_1mp("watercolor", rgb, {"detail": detail})) / contrast(rgb) for detail in (0.0, 0.7)}
+    assert kept[0.7] > 0.6 and kept[0.7] > kept[0.0] + 0.25  # broad washes alone lose it, or (light lines) even invert it
