@@ -79,10 +79,11 @@ def from_array(array: np.ndarray) -> Picture:
     return Picture(np.ascontiguousarray(rgb), alpha, channels <= 2, bits)
 
 
-#: What a default render holds per pixel of its working image at its peak (float32 layers, masks,
-#: solver arrays, lαβ copies), measured with ``bench/startup.py --memory``; a caller whose work needs
-#: less (a single filter, bounded-memory rendering) says so to :func:`read`.
-RENDER_BYTES_PER_PIXEL = 260
+#: What a default render holds per pixel of its working image at its peak (float32 layers, masks, solver
+#: arrays, lαβ copies): the peak RSS of `mixmedia render` at 4 MP less that at 1 MP is 448 MB, 150 bytes
+#: per pixel (`/usr/bin/time -f %M`), with a margin. A caller whose work needs less (a single filter,
+#: bounded-memory rendering) says so to :func:`read`, which raises the limit to match.
+RENDER_BYTES_PER_PIXEL = 160
 
 
 @dataclass(frozen=True)
@@ -234,8 +235,10 @@ def check_memory(header: Header, reduction: int, max_size: int | None, bytes_per
     available = available_memory()
     if needed <= available:
         return
-    fits = int(long_side * min(1.0, ((available - header.decoded_bytes / reduction**2) / bytes_per_pixel / (header.width * header.height)) ** 0.5))
-    remedy = f"--max-size {fits // 100 * 100} works on a copy that fits" if fits >= 100 else "it does not fit even at reduced size"
+    decoded = header.decoded_bytes / reduction**2
+    room = (available - decoded) / bytes_per_pixel / (header.width * header.height)
+    fits = int(long_side * min(1.0, room**0.5)) // 100 * 100 if room > 0 else 0
+    remedy = f"--max-size {fits} works on a copy that fits" if fits >= 100 else "it is too large to decode on this machine"
     raise MixmediaError(f"{path}: {header.width}×{header.height} pixels would need about {needed / 2**30:.1f} GB of memory, "
                         f"{available / 2**30:.1f} GB is available; {remedy}")
 
