@@ -9,9 +9,9 @@ means weighted by 1 / (1 + (k·σ²)^(q/2)), q = 8: the most uniform sectors win
 averaged across, and the patches follow the forms instead of the square blocks of the classic
 filter.
 
-For speed each sector is sampled at fixed points (2 rays × 3 radii, the same pattern in every
-ellipse) of the image pre-blurred by a sixth of the radius, so the cost per pixel does not grow
-with the radius; the loop is compiled and runs on two threads.
+For speed each sector is sampled at fixed points (2 rays × 2 radii, the same pattern in every
+ellipse), so the cost per pixel does not grow with the radius; large radii are filtered on a
+shrunk copy and enlarged guided by the photo; the loops are compiled and run on two threads.
 """
 
 from __future__ import annotations
@@ -21,27 +21,78 @@ import numpy as np
 from ..compiled import in_bands
 from ..compiled import compiled
 from .brush import flow_field
-from .common import gaussian, luma
+from .common import gaussian, luma, shrink
 
 SECTORS = 8
 RAYS_PER_SECTOR = 2
-RADII = (0.35, 0.65, 0.95)
+RADII = (0.4, 0.85)
 #: Variances (summed over R, G, B, in [0, 1] units) are multiplied by this before the sector
 #: weights: a sector whose colours vary by a standard deviation of about 0.02 gets half weight.
 #: (The paper's 255 suits 8-bit-like noise; photos' smooth skin and sky need a sharper choice.)
 VARIANCE_SCALE = 2000.0
+#: The largest radius (px) filtered at full resolution; larger ones run on a shrunk copy.
+WORK_RADIUS = 12.0
+#: The joint upsampling's colour weight is 1 / (1 + RANGE_WEIGHT·d²)², d the RGB distance in [0, 1]
+#: units: half weight at d ≈ 0.09 (a Gaussian's shape without its exponential).
+RANGE_WEIGHT = 50.0
 
 
 def anisotropic_kuwahara(rgb: np.ndarray, radius: float) -> np.ndarray:
-    """``rgb`` (float32 H×W×3) filtered with sectors of ``radius`` px."""
+    """``rgb`` (float32 H×W×3) filtered with sectors of ``radius`` px.
+
+    Beyond a radius of :data:`WORK_RADIUS` the filter runs on a copy shrunk to that radius (its
+    fixed sample pattern sees no finer detail anyway, and the samples stay in cache) and comes back
+    by joint bilateral upsampling, so the daubs' borders stay as crisp as the photo's edges.
+    """
+    factor = max(1.0, radius / WORK_RADIUS)
+    small = shrink(rgb, factor)
+    daubs = kuwahara_at(small, radius * small.shape[1] / rgb.shape[1])
+    if small is rgb:
+        return daubs
+    out = np.empty_like(rgb)
+    in_bands(joint_upsample_rows, 0, rgb.shape[0], daubs, small, rgb, out)
+    return out
+
+
+def kuwahara_at(rgb: np.ndarray, radius: float) -> np.ndarray:
     field, field_scale = flow_field(luma(rgb), radius)
     source = np.ascontiguousarray(gaussian(rgb, radius / 12.0) if radius >= 6.0 else rgb)
     offsets, sectors = sample_pattern()
     out = np.empty_like(rgb)
-    in_bands(
-        kuwahara_rows, 0, rgb.shape[0], source, field, np.float32(field_scale), np.float32(radius), offsets, sectors, out,
-    )
+    in_bands(kuwahara_rows, 0, rgb.shape[0], source, field, np.float32(field_scale), np.float32(radius), offsets, sectors, out)
     return out
+
+
+@compiled
+def joint_upsample_rows(low, low_guide, guide, out, first, last):
+    """Rows first..last−1 of ``low`` enlarged to ``guide``'s size: each pixel the mean of the 3×3
+    nearest pixels of ``low``, weighted by distance (a tent one low pixel wide) and by how close
+    ``low_guide`` there is to ``guide`` here (Kopf et al.'s joint bilateral upsampling)."""
+    h, w = guide.shape[:2]
+    lh, lw = low.shape[:2]
+    sy, sx = lh / h, lw / w
+    for y in range(first, last):
+        fy = (y + 0.5) * sy - 0.5
+        cy = int(np.floor(fy + 0.5))
+        for x in range(w):
+            fx = (x + 0.5) * sx - 0.5
+            cx = int(np.floor(fx + 0.5))
+            g0, g1, g2 = guide[y, x, 0], guide[y, x, 1], guide[y, x, 2]
+            total, o0, o1, o2 = 1e-12, 0.0, 0.0, 0.0
+            for qy in range(max(cy - 1, 0), min(cy + 2, lh)):
+                wy = max(1.5 - abs(qy - fy), 0.0)
+                for qx in range(max(cx - 1, 0), min(cx + 2, lw)):
+                    wx = max(1.5 - abs(qx - fx), 0.0)
+                    d0, d1, d2 = low_guide[qy, qx, 0] - g0, low_guide[qy, qx, 1] - g1, low_guide[qy, qx, 2] - g2
+                    closeness = 1.0 / (1.0 + (d0 * d0 + d1 * d1 + d2 * d2) * RANGE_WEIGHT)
+                    weight = wy * wx * closeness * closeness
+                    total += weight
+                    o0 += weight * low[qy, qx, 0]
+                    o1 += weight * low[qy, qx, 1]
+                    o2 += weight * low[qy, qx, 2]
+            out[y, x, 0] = o0 / total
+            out[y, x, 1] = o1 / total
+            out[y, x, 2] = o2 / total
 
 
 def sample_pattern() -> tuple[np.ndarray, np.ndarray]:
