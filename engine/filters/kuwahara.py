@@ -9,7 +9,7 @@ means weighted by 1 / (1 + (k·σ²)^(q/2)), q = 8: the most uniform sectors win
 averaged across, and the patches follow the forms instead of the square blocks of the classic
 filter.
 
-For speed each sector is sampled at fixed points (2 rays × 2 radii, the same pattern in every
+For speed each sector is sampled at fixed points (2 rays × 3 radii, the same pattern in every
 ellipse), so the cost per pixel does not grow with the radius; large radii are filtered on a
 shrunk copy and enlarged guided by the photo; the loops are compiled and run on two threads.
 """
@@ -25,7 +25,7 @@ from .common import gaussian, luma, shrink
 
 SECTORS = 8
 RAYS_PER_SECTOR = 2
-RADII = (0.4, 0.85)
+RADII = (0.35, 0.65, 0.95)
 #: Variances (summed over R, G, B, in [0, 1] units) are multiplied by this before the sector
 #: weights: a sector whose colours vary by a standard deviation of about 0.02 gets half weight.
 #: (The paper's 255 suits 8-bit-like noise; photos' smooth skin and sky need a sharper choice.)
