@@ -168,30 +168,13 @@ def test_oil_has_fewer_distinct_colours_locally_than_the_photo():
     assert distinct_per_window(as_crop_of_1mp("oil", COFFEE, {"relief": 0.0})) < 0.6 * distinct_per_window(COFFEE)
 
 
-@pytest.mark.parametrize("angle", [45.0, 0.0, -30.0])
-def test_pencil_hatches_are_periodic_lines_at_the_declared_angle(angle):
-    period = 8.0
-    out = apply("pencil", COFFEE, {"period": period, "angle": angle, "layers": 1, "outline": 0.0}, pixel_lengths=True)
-    grey = luma(out) - cv2.GaussianBlur(luma(out), (0, 0), 2 * period)
-    spectrum = np.abs(np.fft.fft2(grey * np.hanning(grey.shape[0])[:, None] * np.hanning(grey.shape[1])[None, :]))
-    fy, fx = np.meshgrid(np.fft.fftfreq(grey.shape[0]), np.fft.fftfreq(grey.shape[1]), indexing="ij")
-    spectrum[np.hypot(fx, fy) < 0.5 / period] = 0  # ignore the image's own low frequencies
-    peak = np.unravel_index(np.argmax(spectrum), spectrum.shape)
-    frequency = np.array([fx[peak], fy[peak]])
-    assert abs(np.hypot(*frequency) - 1 / period) < 0.2 / period
-    theta = np.deg2rad(angle)
-    normal = np.array([np.sin(theta), np.cos(theta)])  # across the strokes, in (x, y down)
-    cosine = abs(frequency @ normal) / np.hypot(*frequency)
-    assert cosine > np.cos(np.deg2rad(6))
-
-
 def test_pencil_puts_more_layers_on_darker_tones_over_white_paper():
     out = as_crop_of_1mp("pencil", COFFEE, {"outline": 0.0})
     tone = luma(COFFEE)
     ink = 1.0 - luma(out)
     dark, light = tone < np.quantile(tone, 0.2), tone > np.quantile(tone, 0.8)
     assert ink[dark].mean() > ink[light].mean() + 0.25
-    assert np.quantile(luma(out), 0.9) > 0.9  # bare, white-ish paper shows
+    assert np.median(luma(out)[tone > 0.75]) > 0.9  # where the photo is light, bare white-ish paper shows
 
 
 def test_watercolor_darkens_the_edges_of_washes():

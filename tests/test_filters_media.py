@@ -176,4 +176,5 @@ def test_pencil_sketch_draws_dark_lines_on_edges_over_light_paper(coffee):
     out = luma(apply("pencil_sketch", coffee))
     edges = gradient_magnitude(gaussian(luma(coffee), 1.0))
     strong, flat = edges > np.percentile(edges, 95), edges < np.percentile(edges, 50)
-    assert out[strong].mean() < out[flat].mean() - 0.1
+    light = gaussian(luma(coffee), 2.0) > 0.6  # the tone follows the photo's value: compare with light paper
+    assert out[strong].mean() < out[flat & light].mean() - 0.1

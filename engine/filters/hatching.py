@@ -56,7 +56,9 @@ MOST_COVER = 0.97
 @dataclass(frozen=True)
 class Strokes:
     """How the pencil is held, in px of the full image: stroke width and length, how much pressure and
-    direction vary from stroke to stroke (``jitter`` in degrees), how broadly the flow is averaged."""
+    direction vary from stroke to stroke (``jitter`` in degrees), how broadly the flow is averaged,
+    how many hatch layers at most, and how much of the tone is left to graphite rubbed into the
+    paper (``smudge``; the strokes lay down the rest)."""
 
     width: float
     length: float
@@ -64,6 +66,7 @@ class Strokes:
     jitter: float
     flow_scale: float
     layers: int
+    smudge: float
 
 
 def draw(
@@ -97,7 +100,7 @@ def draw(
     tooth = paper_tooth(shape, strokes.width, grain, rng)
     marks = np.empty((strokes.layers + 1, *shape), dtype=np.float32)  # the hatch layers, then the contours
     for i in range(strokes.layers):
-        hatch_layer(density, flow, i, strokes, rng, out=marks[i])
+        hatch_layer((1.0 - strokes.smudge) * density, flow, i, strokes, rng, out=marks[i])
     bare = np.empty(shape, dtype=np.float32)  # light the hatching alone keeps, to find what it leaves too light
     in_bands(_fade_layers, 0, shape[0], marks, density, tooth, np.float32(LAYER_DENSITY), strokes.layers, bare)
     seen = 1.0 - wide_gaussian(bare, strokes.length / 4)  # the hatching's cover, seen from a step back
@@ -129,7 +132,8 @@ def _fade_layers(marks, density, tooth, layer_density, layers, bare, first, last
         for x in range(w):
             kept = 1.0
             for i in range(layers):
-                fade = min(1.0, max(0.0, (density[y, x] - i * layer_density) / (0.25 * layer_density) + 0.5))
+                onset = max(0.0, (i - 0.1) * layer_density)
+                fade = min(1.0, max(0.0, (density[y, x] - onset) / (0.2 * layer_density)))
                 mark = marks[i, y, x] * tooth[y, x] * fade
                 marks[i, y, x] = mark
                 kept *= 1.0 - mark
@@ -186,7 +190,7 @@ def contour_strength(grey: np.ndarray, width: float, rng) -> np.ndarray:
 
     The gradient magnitude at the scale of ``width`` is smeared along a flow of the same scale
     with a Hann window :data:`CONTOUR_LENGTH` widths long (which carries lines across small gaps
-    and past their ends), relative to the strong edges of the photo (its 97th percentile, never below
+    and past their ends), relative to the strong edges of the photo (its 98th percentile, never below
     a faint edge so a flat photo draws nothing), and modulated by slow pressure noise.
     """
     smooth = gaussian(grey, 0.6 * width)
@@ -194,9 +198,9 @@ def contour_strength(grey: np.ndarray, width: float, rng) -> np.ndarray:
     magnitude = np.sqrt(gx * gx + gy * gy) * np.float32(width)  # per px of edge width: scale-free
     step = 0.6 * width + 0.5  # the edge strength has no detail finer than about its width
     lines = line_integral_convolution(magnitude, edge_tangent_flow(grey, 2.0 * width, prior=0.01), hann_weights(CONTOUR_LENGTH * width, step), step)
-    strong = max(float(np.percentile(lines[::2, ::2], 97)), 0.08)
+    strong = max(float(np.percentile(lines[::2, ::2], 98)), 0.08)
     pressure = 0.6 + 0.4 * value_noise(grey.shape, 4 * CONTOUR_LENGTH * width, rng)
-    return np.clip(lines / strong, 0.0, 1.0) ** 2 * pressure
+    return np.clip(lines / strong, 0.0, 1.0) ** 2.5 * pressure
 
 
 def paper_tooth(shape: tuple[int, int], width: float, grain: float, rng) -> np.ndarray:

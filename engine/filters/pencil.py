@@ -24,9 +24,9 @@ PAPER = np.array([0.98, 0.97, 0.94], dtype=np.float32)
 #: rest of the paper shows between strokes); darker values take a darker pencil.
 USUAL_COVER = 0.7
 #: A pencil is between these fractions of the photo's local colour (pigment in strokes, not a wash).
-LEAST_DEPTH, MOST_DEPTH = 0.35, 0.85
+LEAST_DEPTH, MOST_DEPTH = 0.6, 0.85
 #: Strokes are drawn as if they covered at least this much of the paper (their chroma boost's limit).
-LEAST_COVER = 0.4
+LEAST_COVER = 0.5
 #: The contour pencil's colour is the hatching pencil's times this.
 CONTOUR_DEPTH = 0.6
 
@@ -42,17 +42,18 @@ CONTOUR_DEPTH = 0.6
         Param("flow_scale", "float", 12.0, "how broadly the hatching direction is averaged over the form", min=1.0, max=200.0, length=True),
         Param("jitter", "float", 12.0, "how far a stroke's direction wanders from the form, degrees", min=0.0, max=45.0),
         Param("pressure", "float", 0.6, "how much the pressure varies from stroke to stroke (0: all alike)", min=0.0, max=1.0),
+        Param("smudge", "float", 0.15, "how much of the tone is graphite rubbed into the paper instead of strokes", min=0.0, max=1.0),
         Param("white", "float", 0.85, "the photo's luma left as bare paper; darker values are stretched below it", min=0.3, max=1.0),
         Param("outline", "float", 0.5, "strength of the contours", min=0.0, max=1.0),
         Param("outline_width", "float", 1.2, "width of the contours", min=0.5, max=32.0, length=True),
-        Param("saturation", "float", 1.3, "colour saturation of the pencils", min=0.0, max=3.0),
+        Param("saturation", "float", 1.15, "colour saturation of the pencils", min=0.0, max=3.0),
         Param("grain", "float", 0.45, "how much of a stroke the paper's tooth breaks up", min=0.0, max=1.0),
         seed_param("random seed of the strokes, their pressure and the paper's tooth"),
     ],
 )
-def pencil(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pressure, white, outline, outline_width, saturation, grain, seed):
+def pencil(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pressure, smudge, white, outline, outline_width, saturation, grain, seed):
     colour = pencil_colours(rgb, stroke_width, saturation)
-    strokes = Strokes(stroke_width, stroke_length, pressure, jitter, flow_scale, layers)
+    strokes = Strokes(stroke_width, stroke_length, pressure, jitter, flow_scale, layers, smudge)
     pencil_colour = pencils(colour, white)
     return draw(
         rgb, pencil_colour, CONTOUR_DEPTH * pencil_colour, strokes,
@@ -86,5 +87,5 @@ def pencils(colour: np.ndarray, white: float) -> np.ndarray:
     wanted = 1.0 - (1.0 - value) / USUAL_COVER  # the pencil's luma that gives the value at that cover
     depth = np.clip(wanted / value, LEAST_DEPTH, MOST_DEPTH)
     cover = np.clip((1.0 - value) / np.maximum(1.0 - depth * grey, 0.05), LEAST_COVER, 1.0)
-    boost = (depth / cover)[..., None]
+    boost = (1.0 / cover)[..., None]
     return np.clip((depth * grey)[..., None] + boost * (colour - grey[..., None]), 0.0, 1.0)

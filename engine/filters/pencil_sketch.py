@@ -35,16 +35,17 @@ GRAPHITE = np.array([0.22, 0.22, 0.25], dtype=np.float32)
         Param("flow_scale", "float", 10.0, "how broadly the hatching direction is averaged over the form", min=1.0, max=200.0, length=True),
         Param("jitter", "float", 8.0, "how far a stroke's direction wanders from the form, degrees", min=0.0, max=45.0),
         Param("pressure", "float", 0.6, "how much the pressure varies from stroke to stroke (0: all alike)", min=0.0, max=1.0),
+        Param("smudge", "float", 0.35, "how much of the tone is graphite rubbed into the paper instead of strokes", min=0.0, max=1.0),
         Param("white", "float", 0.8, "the photo's luma left as bare paper; darker values are stretched below it", min=0.3, max=1.0),
-        Param("outline", "float", 1.0, "strength of the contours", min=0.0, max=1.0),
+        Param("outline", "float", 0.65, "strength of the contours", min=0.0, max=1.0),
         Param("outline_width", "float", 1.2, "width of the contours", min=0.5, max=32.0, length=True),
         Param("colour", "float", 0.0, "how much of the photo's colour shows under the graphite (0: graphite only)", min=0.0, max=1.0),
         Param("grain", "float", 0.5, "how much of a stroke the paper's tooth breaks up", min=0.0, max=1.0),
         seed_param("random seed of the strokes, their pressure and the paper's tooth"),
     ],
 )
-def pencil_sketch(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pressure, white, outline, outline_width, colour, grain, seed):
-    strokes = Strokes(stroke_width, stroke_length, pressure, jitter, flow_scale, layers)
+def pencil_sketch(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pressure, smudge, white, outline, outline_width, colour, grain, seed):
+    strokes = Strokes(stroke_width, stroke_length, pressure, jitter, flow_scale, layers, smudge)
     sketch = draw(
         rgb, GRAPHITE, GRAPHITE, strokes,
         white=white, outline=outline, outline_width=outline_width, grain=grain, paper=PAPER,
