@@ -1,15 +1,17 @@
-"""Build the Blender extension: one zip per platform, each with mixmedia and its dependencies as wheels for Python 3.11 and 3.13.
+"""Build the Blender extension: a zip per platform and Python (3.11, 3.13) with mixmedia and its dependencies as wheels.
 
-    python -m mixmedia.addon.build --output-dir dist [--platform linux-x64 ...]
+    python -m mixmedia.addon.build --output-dir dist [--platform linux-x64 ...] [--python 3.13 ...]
 
-For each platform a staging folder gets a copy of addon/ (the extension's code), the manifest with
-``platforms`` and ``wheels`` filled in, and wheels/: a wheel of mixmedia itself plus the dependency
-wheels of that platform for both Pythons that Blender runs (3.11: Blender 4.2 LTS to 5.0; 3.13:
-Blender 5.1 and later, and distributions' builds). Blender installs only the wheels whose tags fit
-its own Python and platform. numpy is left out: Blender ships it. Downloaded wheels are cached per
-Python and platform in ``~/.cache/mixmedia-wheels/<python>-<platform>/`` (or under
-``$MIXMEDIA_WHEEL_CACHE``). Blender's own extension tool (inside the bpy wheel) builds and validates
-each zip.
+For each platform and Python a staging folder gets a copy of addon/ (the extension's code), the
+manifest with ``platforms``, ``wheels`` and the Blender range of that Python filled in, and wheels/:
+a wheel of mixmedia itself plus that platform's dependency wheels for that Python. numpy is left
+out: Blender ships it. Downloaded wheels are cached per Python and platform in
+``~/.cache/mixmedia-wheels/<python>-<platform>/`` (or under ``$MIXMEDIA_WHEEL_CACHE``). Blender's
+own extension tool (inside the bpy wheel) builds and validates each zip.
+
+Why not one zip per platform with both Pythons' wheels: Blender 4.2 picks an extension's wheels by
+platform only, and of two wheels of one version it keeps the one whose file name sorts last, the
+cp313 one, which cannot load on its Python 3.11 (Blender 4.3 and later pick by Python too).
 """
 
 from __future__ import annotations
@@ -27,8 +29,11 @@ from pathlib import Path
 
 ADDON_DIR = Path(__file__).resolve().parent
 PROJECT_DIR = ADDON_DIR.parent
-#: The Pythons of the supported Blenders: 3.11 (4.2 LTS to 5.0, numpy 1.26) and 3.13 (5.1 and later, distributions' builds, numpy 2.x).
-PYTHONS = ("3.11", "3.13")
+#: The Pythons of the supported Blenders, each with the Blender range its zips declare (the maximum is the first release not
+#: supported): 3.11 for Blender 4.2 LTS to 5.0 (numpy 1.26); 3.13 for 5.1 and later and for distributions' builds on Python
+#: 3.13 such as Debian 13's 4.3 (numpy 2.x). Blender 4.3+ refuses a zip whose wheels are for another Python with a clear
+#: message; 4.2 does not look, so the 3.13 zips start at 4.3.
+PYTHONS = {"3.11": ("4.2.0", "5.1.0"), "3.13": ("4.3.0", None)}
 #: Blender's platform names and the wheel platform tags pip downloads for each. Linux: glibc 2.28, as Blender 4.2+ needs;
 #: macOS 13 or later, which OpenCV 4.11's wheels need.
 PLATFORMS = {
@@ -131,50 +136,56 @@ def link_or_copy(source: Path, folder: Path) -> str:
     return source.name
 
 
-def stage(staging: Path, platform: str, own_wheel: Path) -> Path:
-    """Fill ``staging`` with the extension's files and one platform's wheels; returns the staged manifest."""
+def stage(staging: Path, platform: str, python: str, own_wheel: Path) -> Path:
+    """Fill ``staging`` with the extension's files and one platform's wheels for one Python; returns the staged manifest."""
     shutil.copytree(ADDON_DIR, staging, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     wheels = staging / "wheels"
     wheels.mkdir()
-    dependencies = {w.name: w for python in PYTHONS for w in dependency_wheels(python, platform)}  # abi3 and pure wheels once
-    names = [link_or_copy(own_wheel, wheels)] + [link_or_copy(w, wheels) for _, w in sorted(dependencies.items())]
+    names = [link_or_copy(own_wheel, wheels)] + [link_or_copy(w, wheels) for w in sorted(dependency_wheels(python, platform))]
     manifest = staging / "blender_manifest.toml"
     listed = ", ".join(f'"./wheels/{n}"' for n in names)
-    manifest.write_text(with_top_level_keys(manifest.read_text(encoding="utf-8"), f'platforms = ["{platform}"]\nwheels = [{listed}]\n'),
+    manifest.write_text(with_blender_range(manifest.read_text(encoding="utf-8"), *PYTHONS[python], f'platforms = ["{platform}"]\nwheels = [{listed}]\n'),
                         encoding="utf-8")
     return manifest
 
 
-def with_top_level_keys(toml: str, keys: str) -> str:
-    """``keys`` inserted before the first table header (after it they would belong to that table)."""
+def with_blender_range(toml: str, version_min: str, version_max: str | None, keys: str) -> str:
+    """The manifest with its Blender range set and ``keys`` added, before the first table header (after it they would
+    belong to that table)."""
+    toml, replaced = re.subn(r'^blender_version_min = ".*"$', f'blender_version_min = "{version_min}"', toml, flags=re.MULTILINE)
+    if replaced != 1:
+        raise SystemExit("build: addon/blender_manifest.toml needs one blender_version_min line")
+    if version_max:
+        keys = f'blender_version_max = "{version_max}"\n' + keys
     match = re.search(r"^\[", toml, re.MULTILINE)
     at = match.start() if match else len(toml)
     return toml[:at] + keys + "\n" + toml[at:]
 
 
-def zip_name(platform: str) -> str:
-    """The name Blender's own ``build --split-platforms`` would give: ``mixmedia-0.1.0-linux_x64.zip``."""
+def zip_name(platform: str, python: str) -> str:
+    """Blender's own name for a platform's zip (``build --split-platforms``) with the Python: ``mixmedia-0.1.0-linux_x64-python3.11.zip``."""
     manifest = tomllib.loads((ADDON_DIR / "blender_manifest.toml").read_text(encoding="utf-8"))
-    return f"{manifest['id']}-{manifest['version']}-{platform.replace('-', '_')}.zip"
+    return f"{manifest['id']}-{manifest['version']}-{platform.replace('-', '_')}-python{python}.zip"
 
 
-def build(output_dir: Path, platforms: tuple[str, ...] = tuple(PLATFORMS)) -> dict[str, Path]:
-    """Build and validate one extension zip per platform into ``output_dir``; returns each platform's zip."""
-    unknown = sorted(set(platforms) - set(PLATFORMS))
-    if unknown:
-        raise SystemExit(f"build: unknown platform {', '.join(unknown)} (known: {', '.join(PLATFORMS)})")
+def build(output_dir: Path, platforms: tuple[str, ...] = tuple(PLATFORMS), pythons: tuple[str, ...] = tuple(PYTHONS)) -> dict[tuple[str, str], Path]:
+    """Build and validate one extension zip per platform and Python into ``output_dir``; returns them by (platform, python)."""
+    for asked, known in ((platforms, PLATFORMS), (pythons, PYTHONS)):
+        if unknown := sorted(set(asked) - set(known)):
+            raise SystemExit(f"build: unknown {', '.join(unknown)} (known: {', '.join(known)})")
     output_dir.mkdir(parents=True, exist_ok=True)
     builder = extension_builder()
     zips = {}
     with tempfile.TemporaryDirectory(prefix="mixmedia-extension-") as folder:
         own_wheel = mixmedia_wheel(Path(folder))
         for platform in platforms:
-            staging = Path(folder) / platform / "mixmedia"
-            stage(staging, platform, own_wheel)
-            zips[platform] = output_dir / zip_name(platform)
-            run_builder(builder, "build", "--source-dir", str(staging), "--output-filepath", str(zips[platform]))
-            run_builder(builder, "validate", str(zips[platform]))
-            shutil.rmtree(staging)
+            for python in pythons:
+                staging = Path(folder) / f"{platform}-{python}" / "mixmedia"
+                stage(staging, platform, python, own_wheel)
+                path = zips[platform, python] = output_dir / zip_name(platform, python)
+                run_builder(builder, "build", "--source-dir", str(staging), "--output-filepath", str(path))
+                run_builder(builder, "validate", str(path))
+                shutil.rmtree(staging)
     return zips
 
 
@@ -188,9 +199,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m mixmedia.addon.build", description=__doc__.split("\n\n")[0])
     parser.add_argument("--output-dir", default="dist", type=Path, help="folder for the zips (default: dist)")
     parser.add_argument("--platform", action="append", choices=list(PLATFORMS), dest="platforms",
-                        help="build only this platform's zip (repeatable; default: all four)")
+                        help="build only this platform's zips (repeatable; default: all four)")
+    parser.add_argument("--python", action="append", choices=list(PYTHONS), dest="pythons",
+                        help="build only the zips for this Python (repeatable; default: both)")
     args = parser.parse_args(argv)
-    for path in build(args.output_dir, tuple(args.platforms or PLATFORMS)).values():
+    for path in build(args.output_dir, tuple(args.platforms or PLATFORMS), tuple(args.pythons or PYTHONS)).values():
         print(f"{path}  ({path.stat().st_size / 1e6:.1f} MB)")
     return 0
 

@@ -67,10 +67,11 @@ def only_bpy_and_numpy(folder: Path) -> Path:
 
 @pytest.fixture(scope="module")
 def zip_path(tmp_path_factory):
-    """The zip for the platform this test runs on (tests/test_extension_wheels.py checks every platform's)."""
+    """The zip for the platform and Python this test runs on (tests/test_extension_wheels.py checks all of them)."""
     from mixmedia.addon.build import build, this_platform
 
-    return build(tmp_path_factory.mktemp("dist"), (this_platform(),))[this_platform()]
+    platform, python = this_platform(), f"{sys.version_info.major}.{sys.version_info.minor}"
+    return build(tmp_path_factory.mktemp("dist"), (platform,), (python,))[platform, python]
 
 
 def test_the_zip_holds_the_addon_and_wheels_for_this_python(zip_path):

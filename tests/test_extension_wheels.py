@@ -1,5 +1,6 @@
-"""The extension zips, one per platform: each holds, for every Python the supported Blenders run, a wheel of everything the
-extension needs, with tags that fit that platform, and a manifest that lists exactly those wheels.
+"""The extension zips, one per platform and Python: each holds a wheel of everything the extension needs for that Python,
+with tags that fit that platform, a manifest that lists exactly those wheels, and a Blender range that covers the Blenders
+running that Python; Blender's own tools accept every zip and find no two that collide.
 
 What must be there is derived, not listed by hand: the dependency closure from the metadata of mixmedia's own wheel in the
 zip (``Requires-Dist`` with markers evaluated for each Python and platform, versions checked against the specifiers), and
@@ -12,6 +13,8 @@ import ast
 import importlib.metadata
 import importlib.util
 import io
+import json
+import subprocess
 import sys
 import tomllib
 import zipfile
@@ -29,8 +32,10 @@ from packaging.version import Version  # noqa: E402
 
 from mixmedia.addon import build  # noqa: E402
 
-#: The support matrix's Pythons: 3.11 (Blender 4.2 LTS to 5.0) and 3.13 (5.1 and later, Debian 13's 4.3.2).
-SUPPORTED_PYTHONS = ("3.11", "3.13")
+#: The support matrix: the Blenders that run each Python (3.13: 5.1 and later, and Debian 13's 4.3.2 on its system Python).
+SUPPORTED_BLENDERS = {"3.11": ("4.2.0", "4.2.16", "4.5.3", "5.0.1"), "3.13": ("4.3.2", "5.1.0", "5.3.1")}
+#: Blender 4.2 installs wheels for any Python (it picks them by platform only), so no 3.13 zip may claim it.
+PYTHON_BLIND_BLENDERS = ("4.2.0", "4.2.16")
 #: The numpy those Blenders bring: 1.26 (4.2 LTS to 5.0); 2.2 (Debian 13's 4.3.2) and 2.3 (5.1 and later, VFX Platform 2026).
 BLENDER_NUMPY = {"3.11": ("1.26.4",), "3.13": ("2.2.4", "2.3.5")}
 #: The platform tags of the machines each zip is for: Linux with glibc 2.28 (what Blender 4.2+ needs), Windows, macOS 13+.
@@ -78,14 +83,21 @@ class Extension:
 
 
 @pytest.fixture(scope="module")
-def extensions(tmp_path_factory) -> dict[str, Extension]:
+def extensions(tmp_path_factory) -> dict[tuple[str, str], Extension]:
+    """Every zip, by (platform, python)."""
     found = {}
-    for platform, path in build.build(tmp_path_factory.mktemp("dist")).items():
+    for key, path in build.build(tmp_path_factory.mktemp("dist")).items():
         with zipfile.ZipFile(path) as archive:
             entries = [n for n in archive.namelist() if n.startswith("wheels/")]
-            found[platform] = Extension(path, tomllib.loads(archive.read("blender_manifest.toml").decode("utf-8")), entries,
-                                        [read_wheel(archive.read(e), e.removeprefix("wheels/")) for e in entries])
+            found[key] = Extension(path, tomllib.loads(archive.read("blender_manifest.toml").decode("utf-8")), entries,
+                                   [read_wheel(archive.read(e), e.removeprefix("wheels/")) for e in entries])
     return found
+
+
+def blender_range_holds(manifest: dict, blender: str) -> bool:
+    version = Version(blender)
+    return Version(manifest["blender_version_min"]) <= version and (
+        "blender_version_max" not in manifest or version < Version(manifest["blender_version_max"]))
 
 
 def machine_tags(python: str, platform: str) -> set[Tag]:
@@ -109,58 +121,67 @@ def marker_environment(python: str, platform: str) -> dict[str, str]:
             "platform_python_implementation": "CPython", "extra": "", **MARKER_PLATFORM[platform]}
 
 
-def test_every_platform_has_a_zip_that_blenders_validator_accepts(extensions):
-    assert sorted(extensions) == sorted(MACHINE_TAGS)
+def test_every_platform_and_python_has_a_zip_that_blenders_validator_accepts(extensions):
+    assert sorted(extensions) == sorted((platform, python) for platform in MACHINE_TAGS for python in SUPPORTED_BLENDERS)
     builder = build.extension_builder()
-    for platform, extension in extensions.items():
-        assert extension.path.name.endswith(platform.replace("-", "_") + ".zip")
+    for (platform, python), extension in extensions.items():
+        assert extension.path.name.endswith(f"-{platform.replace('-', '_')}-python{python}.zip")
         build.run_builder(builder, "validate", str(extension.path))  # raises on a rejected zip
 
 
-def test_each_manifest_names_its_platform_and_exactly_the_wheels_in_its_zip(extensions):
-    for platform, extension in extensions.items():
+def test_each_manifest_names_its_platform_its_blenders_and_exactly_the_wheels_in_its_zip(extensions):
+    for (platform, python), extension in extensions.items():
         assert extension.manifest["platforms"] == [platform]
         assert sorted(extension.manifest["wheels"]) == sorted("./" + e for e in extension.wheel_entries)
-        assert extension.manifest["blender_version_min"] == "4.2.0"
         assert len(set(extension.wheel_entries)) == len(extension.wheel_entries)
+        for blender in SUPPORTED_BLENDERS[python]:
+            assert blender_range_holds(extension.manifest, blender), (platform, python, blender)
+        # Blender 4.3+ refuses wheels for another Python itself; 4.2 cannot, so only its Python's zip may claim it.
+        assert all(blender_range_holds(extension.manifest, b) == (python == "3.11") for b in PYTHON_BLIND_BLENDERS), python
 
 
-def test_every_wheel_fits_its_zips_platform_and_a_supported_python(extensions):
-    for platform, extension in extensions.items():
-        fits = set().union(*(machine_tags(python, platform) for python in SUPPORTED_PYTHONS))
-        strays = [w.filename for w in extension.wheels if not w.tags & fits]
-        assert not strays, (platform, strays)
-        # The Pythons the zip claims, read from its wheels' tags as Blender reads them (cpXY; abi3 only says "3").
-        claimed = {t.interpreter for w in extension.wheels for t in w.tags if t.interpreter.startswith("cp") and t.abi != "abi3"}
-        assert claimed == {"cp" + p.replace(".", "") for p in SUPPORTED_PYTHONS}, platform
+def test_blenders_repository_index_reads_each_zip_as_its_platform_and_python_with_no_two_colliding(extensions):
+    folder = next(iter(extensions.values())).path.parent
+    done = subprocess.run([sys.executable, str(build.extension_builder()), "server-generate", "--repo-dir", str(folder)],
+                          capture_output=True, text=True)
+    assert done.returncode == 0 and "duplicate" not in done.stdout + done.stderr, done.stdout + done.stderr
+    index = {entry["archive_url"].removeprefix("./"): entry for entry in json.loads((folder / "index.json").read_text())["data"]}
+    for (platform, python), extension in extensions.items():
+        assert index[extension.path.name]["platforms"] == [platform]
+        assert index[extension.path.name]["python_versions"] == [python]
 
 
-def test_each_python_gets_the_whole_dependency_closure_at_versions_that_fit(extensions):
+def test_every_wheel_fits_its_zips_platform_and_python(extensions):
+    for (platform, python), extension in extensions.items():
+        strays = [w.filename for w in extension.wheels if not w.tags & machine_tags(python, platform)]
+        assert not strays, (platform, python, strays)
+
+
+def test_each_zip_has_the_whole_dependency_closure_at_versions_that_fit(extensions):
     """From mixmedia's own Requires-Dist down: one wheel per distribution, its version inside every specifier; what Blender
     ships (numpy) gets no wheel and must be one of the numpy versions those Blenders bring; no wheel is there that nothing needs."""
-    for platform, extension in extensions.items():
-        for python in SUPPORTED_PYTHONS:
-            wheels = installable(extension, python, platform)
-            where = f"{platform}, Python {python}"
-            assert all(len(found) == 1 for found in wheels.values()), (where, {n: len(f) for n, f in wheels.items()})
-            environment = marker_environment(python, platform)
-            reached, pending = set(), [Requirement("mixmedia")]
-            while pending:
-                requirement = pending.pop()
-                if requirement.marker is not None and not requirement.marker.evaluate(environment):
-                    continue
-                name = canonicalize_name(requirement.name)
-                if name in build.SHIPPED_BY_BLENDER:
-                    assert name not in wheels, (where, name)
-                    assert all(requirement.specifier.contains(v) for v in BLENDER_NUMPY[python]), (where, str(requirement))
-                    continue
-                assert name in wheels, (where, f"no wheel for {requirement}")
-                wheel = wheels[name][0]
-                assert requirement.specifier.contains(wheel.version, prereleases=True), (where, str(requirement), wheel.filename)
-                if name not in reached:
-                    reached.add(name)
-                    pending.extend(wheel.requires)
-            assert reached == set(wheels), (where, "needed by nothing:", set(wheels) - reached)
+    for (platform, python), extension in extensions.items():
+        wheels = installable(extension, python, platform)
+        where = f"{platform}, Python {python}"
+        assert all(len(found) == 1 for found in wheels.values()), (where, {n: len(f) for n, f in wheels.items()})
+        environment = marker_environment(python, platform)
+        reached, pending = set(), [Requirement("mixmedia")]
+        while pending:
+            requirement = pending.pop()
+            if requirement.marker is not None and not requirement.marker.evaluate(environment):
+                continue
+            name = canonicalize_name(requirement.name)
+            if name in build.SHIPPED_BY_BLENDER:
+                assert name not in wheels, (where, name)
+                assert all(requirement.specifier.contains(v) for v in BLENDER_NUMPY[python]), (where, str(requirement))
+                continue
+            assert name in wheels, (where, f"no wheel for {requirement}")
+            wheel = wheels[name][0]
+            assert requirement.specifier.contains(wheel.version, prereleases=True), (where, str(requirement), wheel.filename)
+            if name not in reached:
+                reached.add(name)
+                pending.extend(wheel.requires)
+        assert reached == set(wheels), (where, "needed by nothing:", set(wheels) - reached)
 
 
 def imported_modules() -> set[str]:
@@ -190,12 +211,11 @@ def provided_by_blender(module: str) -> bool:
     return spec is not None and spec.origin is not None and Path(spec.origin).is_relative_to(blender)
 
 
-def test_every_module_the_extension_imports_comes_from_a_wheel_for_each_python_or_from_blender(extensions):
+def test_every_module_the_extension_imports_comes_from_a_wheel_in_each_zip_or_from_blender(extensions):
     modules = imported_modules()
     assert {"bpy", "cv2", "scipy", "sklearn", "numba", "xxhash", "mixmedia"} <= modules  # the scan sees the imports
     needed = {m for m in modules if not provided_by_blender(m)}
     assert "numpy" not in needed and "bpy" not in needed and "cv2" in needed
-    for platform, extension in extensions.items():
-        for python in SUPPORTED_PYTHONS:
-            provided = set().union(*(w.top_level for found in installable(extension, python, platform).values() for w in found))
-            assert needed <= provided, (platform, python, sorted(needed - provided))
+    for (platform, python), extension in extensions.items():
+        provided = set().union(*(w.top_level for found in installable(extension, python, platform).values() for w in found))
+        assert needed <= provided, (platform, python, sorted(needed - provided))
