@@ -41,10 +41,13 @@ def watercolor(rgb, *, wash, merge, granulation, grain, turbulence, edge_darkeni
         washes = with_fine_detail(rgb, washes, wash, merge, detail, grain)
     washes = through_paper(washes, transparency)
     rng = np.random.default_rng(seed)
-    density = 1.0 + granulation * paper(rgb.shape[:2], grain, rng)
-    density += turbulence * flow(rgb.shape[:2], wash, rng)
-    density += edge_darkening * wash_edges(washes, grain)
-    return washes - (washes - washes * washes) * (density - 1.0)[..., None]
+    excess = granulation * paper(rgb.shape[:2], grain, rng)  # pigment density d − 1
+    excess += turbulence * flow(rgb.shape[:2], wash, rng)
+    excess += edge_darkening * wash_edges(washes, grain)
+    # Bousseau's C' = C − (C − C²)(d − 1), as C (1 − e) + e C² with e = d − 1 (OpenCV: no numpy broadcasting temporaries)
+    e = cv2.merge([excess] * 3)
+    out = cv2.multiply(washes, 1.0 - e)
+    return cv2.add(out, cv2.multiply(e, cv2.multiply(washes, washes)), dst=out)
 
 
 def abstract(rgb: np.ndarray, wash: float, merge: float) -> np.ndarray:
@@ -54,15 +57,15 @@ def abstract(rgb: np.ndarray, wash: float, merge: float) -> np.ndarray:
 
 
 def with_fine_detail(rgb, washes, wash, merge, detail, grain):
-    """Where the broad washes lose what the photo holds (eyes, whiskers, lettering), a small-brush copy instead.
+    """Where the broad washes lose what the photo holds (eyes, whiskers, lettering), a small brush's paint instead.
 
     The loss is the broad washes' local difference from the photo; ``detail`` sets how much loss
     calls for the small brush (at 1 a tenth of the range does, at 0.1 only the strongest).
     """
-    fine = cv2.ximgproc.dtFilter(rgb, rgb, float(max(0.5, wash / 6)), float(merge / 2), mode=cv2.ximgproc.DTF_RF, numIters=2)
+    fine = gaussian(rgb, 0.25 * grain)  # the small brush: the photo itself, its noise below a grain softened
     loss = gaussian(np.abs(luma(rgb) - luma(washes)), 2 * grain)
-    weight = np.clip(loss * (10.0 * detail) ** 2 - 0.2, 0.0, 1.0)[..., None]
-    return washes + weight * (fine - washes)
+    weight = cv2.merge([np.clip(loss * (10.0 * detail) ** 2 - 0.2, 0.0, 1.0)] * 3)
+    return cv2.add(washes, cv2.multiply(weight, cv2.subtract(fine, washes)))
 
 
 #: Washes darker than this luminance are not lightened by the paper: a dark is many glazes of pigment.
@@ -71,8 +74,8 @@ FULL_DARK = 0.5
 
 def through_paper(washes: np.ndarray, transparency: float) -> np.ndarray:
     """The washes lightened by the white paper showing through, in the lights and middle tones only."""
-    weight = np.minimum(luma(washes) / FULL_DARK, 1.0)[..., None]
-    return washes + (transparency * weight) * (1.0 - washes)
+    weight = cv2.merge([np.minimum(luma(washes) * np.float32(transparency / FULL_DARK), np.float32(transparency))] * 3)
+    return cv2.add(washes, cv2.multiply(weight, 1.0 - washes))
 
 
 def paper(shape, grain: float, rng) -> np.ndarray:
