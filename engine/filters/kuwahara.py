@@ -31,7 +31,7 @@ RADII = (0.35, 0.65, 0.95)
 #: (The paper's 255 suits 8-bit-like noise; photos' smooth skin and sky need a sharper choice.)
 VARIANCE_SCALE = 2000.0
 #: The largest radius (px) filtered at full resolution; larger ones run on a shrunk copy.
-WORK_RADIUS = 12.0
+WORK_RADIUS = 6.0
 #: The joint upsampling's colour weight is 1 / (1 + RANGE_WEIGHT·d²)², d the RGB distance in [0, 1]
 #: units: half weight at d ≈ 0.09 (a Gaussian's shape without its exponential).
 RANGE_WEIGHT = 50.0
