@@ -16,7 +16,8 @@ import numpy as np
 from mixmedia.engine.errors import MixmediaError
 from mixmedia.nodes import NODE_TYPES, Graph
 
-from .tree import PARAM_PREFIX, node_idname
+from . import layout, previews
+from .tree import PARAM_PREFIX, building, node_idname
 
 _NOT_ID = re.compile(r"[^A-Za-z0-9_\-]")
 _LAYOUT_NODES = {"NodeFrame", "NodeReroute"}
@@ -80,26 +81,50 @@ def node_params(node) -> dict:
 
 
 def graph_to_tree(graph: Graph, tree) -> None:
-    """Replace the nodes of ``tree`` by those of ``graph`` (node names = graph ids)."""
+    """Replace the nodes of ``tree`` by those of ``graph`` (node names = graph ids), laid out without overlaps, none selected.
+
+    Linear in the graph's size as far as Python goes: the tree's own update runs once, at the end (not
+    after every node and link), and locations, mute and selection are set in one ``foreach_set`` each
+    (setting one node's location makes Blender update the whole tree).
+    """
     for node in tree.nodes:  # removing a node does not drop the users its image pointers hold
         if getattr(node, "blender_image", None) is not None:
             node.blender_image = None
-    tree.nodes.clear()
-    tree.mm_description = graph.description
-    created = {}
-    for index, node in enumerate(graph.nodes.values()):
-        if node.type not in NODE_TYPES:
-            raise MixmediaError(f"node {node.id!r}: unknown node type {node.type!r}")
-        bnode = tree.nodes.new(node_idname(node.type))
-        bnode.name = node.id
-        bnode.location = node.location if node.location is not None else (200.0 * index, 0.0)
-        bnode.mute = node.muted
-        for name, value in node.params.items():
-            setattr(bnode, PARAM_PREFIX + name, value)
-        created[node.id] = bnode
-    for node in graph.nodes.values():
-        for name, (source, output) in node.inputs.items():
-            tree.links.new(socket(created[source].outputs, output, source), socket(created[node.id].inputs, name, node.id))
+    previews.forget(tree)
+    with building(tree):
+        tree.nodes.clear()
+        tree.mm_description = graph.description
+        created = {}
+        for node in graph.nodes.values():
+            if node.type not in NODE_TYPES:
+                raise MixmediaError(f"node {node.id!r}: unknown node type {node.type!r}")
+            bnode = tree.nodes.new(node_idname(node.type))
+            bnode.name = node.id
+            for name, value in node.params.items():
+                setattr(bnode, PARAM_PREFIX + name, value)
+            created[node.id] = bnode
+        for node in graph.nodes.values():
+            for name, (source, output) in node.inputs.items():
+                tree.links.new(socket(created[source].outputs, output, source), socket(created[node.id].inputs, name, node.id))
+        places = node_places(graph, [float(bnode.width) for bnode in created.values()])
+        tree.nodes.foreach_set("location", [v for node_id in graph.nodes for v in places[node_id]])
+        tree.nodes.foreach_set("mute", [node.muted for node in graph.nodes.values()])
+        tree.nodes.foreach_set("select", [False] * len(created))
+        if created:  # one update by Blender of the whole batch (muted nodes' pass-through): set one location the usual way
+            first = tree.nodes[0]
+            first.location = tuple(first.location)
+
+
+def node_places(graph: Graph, widths: list[float]) -> dict[str, tuple[float, float]]:
+    """Where the graph's nodes go: their own locations (a node without one goes right of the one before),
+    moved apart where nodes of their drawn sizes would overlap."""
+    boxes, x = {}, 0.0
+    for node, width in zip(graph.nodes.values(), widths):
+        w, h = layout.node_size(NODE_TYPES[node.type], width)
+        left, top = node.location if node.location is not None else (x, 0.0)
+        boxes[node.id] = (left, top, w, h)
+        x = left + w + layout.GAP_X
+    return layout.arrange(boxes)
 
 
 def socket(sockets, identifier: str, node_id: str):

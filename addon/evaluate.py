@@ -22,7 +22,7 @@ from mixmedia.nodes import Executor, Graph, RunResult
 from mixmedia.nodes.preview import to_picture
 from mixmedia.nodes.registry import NODE_TYPES
 
-from . import bridge
+from . import bridge, previews
 
 PREVIEW_IMAGE = "MM Preview"
 #: Seconds of quiet after an edit before an automatic evaluation.
@@ -38,6 +38,8 @@ class Prepared:
     photo: np.ndarray | None
     images: dict[str, np.ndarray]
     viewed: str | None = None  # graph id of the node whose View is on
+    show_previews: bool = True  # the tree's Previews toggle when the run was prepared
+    unpictured: frozenset[str] = frozenset()  # graph ids of the nodes that had no preview then
 
     @property
     def names(self) -> dict[str, str]:
@@ -52,6 +54,7 @@ class BackgroundRun:
     prepared: Prepared
     thread: threading.Thread | None = None
     result: RunResult | None = None
+    pictures: dict[str, np.ndarray] | None = None  # the nodes' previews, made on the worker too
     error: Exception | None = None  # a MixmediaError for the panel, or a bug
     fraction: float = 0.0  # of the nodes done, shown in the panel
 
@@ -108,16 +111,25 @@ def prepare(tree) -> Prepared:
         graph.validate()
         absolute_paths(graph)
         viewed = next((ids[n.name] for n in tree.nodes if getattr(n, "mm_view", False) and n.name in ids), None)
-        return Prepared(graph, ids, bound_photo(tree, graph, ids), painted_images(tree), viewed)
+        unpictured = frozenset(ids[n.name] for n in tree.nodes if n.name in ids and previews.get(n) is None)
+        return Prepared(graph, ids, bound_photo(tree, graph, ids), painted_images(tree), viewed, tree.show_previews, unpictured)
     except MixmediaError as error:
         raise MixmediaError(blender_names(str(error), {graph_id: name for name, graph_id in ids.items()})) from None
 
 
-def _finish(tree, prepared: Prepared, result: RunResult) -> RunResult:
-    """Write a run's images and timings (on Blender's thread)."""
+def node_pictures(prepared: Prepared, result: RunResult) -> dict[str, np.ndarray]:
+    """The previews of the nodes that ran or had none, if the tree shows previews (numpy only: any thread)."""
+    if not prepared.show_previews:
+        return {}
+    return previews.pictures(prepared.graph, prepared.names, result, set(result.ran) | prepared.unpictured)
+
+
+def _finish(tree, prepared: Prepared, result: RunResult, pictures: dict[str, np.ndarray] | None = None) -> RunResult:
+    """Write a run's images, previews and timings (on Blender's thread)."""
     graph = prepared.graph
     bridge.write_image(graph.resolved_params(graph.output_node().id)["name"], result.output)
     write_preview(prepared, result)
+    previews.show(tree, node_pictures(prepared, result) if pictures is None else pictures)
     tree_state = state(tree)
     tree_state.error = ""
     tree_state.seconds = {prepared.names[graph_id]: s for graph_id, s in result.seconds.items()}
@@ -302,6 +314,7 @@ def start_background(tree) -> None:
     def work():
         try:
             run.result = tree_state.executor.run(prepared.graph, prepared.photo, run.progress, prepared.images, preview=True)
+            run.pictures = node_pictures(prepared, run.result)
         except Exception as error:  # reported on Blender's thread by finish_background
             run.error = error
 
@@ -330,7 +343,7 @@ def finish_background(tree=None, wait: bool = True) -> list[str]:
             if run.error is not None:
                 raise run.error
             if target is not None:
-                _finish(target, run.prepared, run.result)
+                _finish(target, run.prepared, run.result, run.pictures)
         except MixmediaError as error:
             tree_state.error = blender_names(str(error), run.prepared.names)
         except Exception as error:
@@ -353,6 +366,7 @@ def forget_trees(*_args) -> None:
             tree_state.running.thread.join()
     STATES.clear()
     _pending.clear()
+    previews.forget()
     for timer in (_on_timer, _on_poll):
         if bpy.app.timers.is_registered(timer):
             bpy.app.timers.unregister(timer)

@@ -30,6 +30,7 @@ class MIXMEDIA_PT_tree(MixmediaPanel, bpy.types.Panel):
         row = layout.row(align=True)
         row.operator("mixmedia.evaluate_tree", icon="PLAY")
         row.prop(tree, "auto_update", text="", icon="FILE_REFRESH")
+        row.prop(tree, "show_previews", text="", icon="IMAGE_DATA")
         fraction = evaluate.progress(tree)
         if fraction is not None:
             layout.label(text=f"Updating… {fraction:.0%}", icon="TIME")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 import zlib
+from contextlib import contextmanager
 
 import bpy
 import nodeitems_utils
@@ -18,7 +19,8 @@ from mixmedia.engine.params import Param
 from mixmedia.nodes import CATEGORIES, NODE_TYPES, SOCKET_TYPES, NodeType
 from mixmedia.nodes.sockets import SocketType
 
-from . import evaluate
+from . import evaluate, previews
+from . import layout as node_layout
 
 TREE_ID = "MixmediaNodeTree"
 IMAGE_INPUT = "image_input"
@@ -47,21 +49,50 @@ class MixmediaTree(bpy.types.NodeTree):
     bl_idname = TREE_ID
     bl_label = "Mixed Media"
     bl_icon = "BRUSHES_ALL"
+    #: Blender 4.4+: no group-interface settings (sockets, colour tag, node width) in the sidebar's Group tab.
+    bl_use_group_interface = False
 
     def update(self):
         """Blender calls this many times per edit: only mark links and ask for a (coalesced) re-run."""
-        if not _ready:  # registering the tree class updates the file's trees before their sockets are defined
-            return
-        if not self.use_fake_user:  # nothing else uses a Mixed Media tree: without a fake user it is not saved
-            self.use_fake_user = True
-        for link in self.links:
-            link.is_valid = link.from_socket.bl_idname == link.to_socket.bl_idname
-        if self.auto_update:
-            evaluate.request_update(self)
+        if not _ready or self.as_pointer() in _building:  # registering the tree class updates the file's trees before
+            return  # their sockets are defined; a tree being built is updated once, when it is complete
+        tree_changed(self)
+
+
+def tree_changed(tree) -> None:
+    """What an edit of ``tree`` calls for: a fake user (else the tree is not saved), links of wrong types marked red,
+    and a (coalesced) automatic evaluation."""
+    if not tree.use_fake_user:  # nothing else uses a Mixed Media tree
+        tree.use_fake_user = True
+    for link in tree.links:
+        link.is_valid = link.from_socket.bl_idname == link.to_socket.bl_idname
+    if tree.auto_update:
+        evaluate.request_update(tree)
+
+
+_building: set[int] = set()
+
+
+@contextmanager
+def building(tree):
+    """Create many nodes and links in ``tree`` without the tree's update running after each of them (Blender runs it
+    after every node, socket and link, and it looks at every link: quadratic); it runs once at the end."""
+    _building.add(tree.as_pointer())
+    try:
+        yield tree
+    finally:
+        _building.discard(tree.as_pointer())
+        tree_changed(tree)
 
 
 def _tree_changed(self, context):
     evaluate.request_update(self.id_data)
+
+
+def _previews_toggled(self, context):
+    """Previews off: forget them; on: the next evaluation makes them."""
+    if not self.show_previews:
+        previews.forget(self)
 
 
 def tree_properties() -> dict:
@@ -74,6 +105,8 @@ def tree_properties() -> dict:
         "auto_update": bpy.props.BoolProperty(name="Auto Update", default=False, update=_tree_changed,
                                                description="Evaluate the tree again after every change"),
         "mm_description": bpy.props.StringProperty(name="Description", description="The preset's description"),
+        "show_previews": bpy.props.BoolProperty(name="Previews", default=True, update=_previews_toggled,
+                                                 description="Show a picture of each node's result in the node (after an evaluation)"),
         "levels": bpy.props.IntProperty(name="Levels", default=3, min=2, max=8, description="Number of detail levels, low to high"),
     }
     descriptions = {spec.name: spec.help for spec in filters.FILTERS.values()}
@@ -139,6 +172,8 @@ class MixmediaNode:
         return NODE_TYPES[self.mm_type]
 
     def init(self, context):
+        self.use_custom_color = True
+        self.color = category_color(self.node_type.category)
         for socket in self.node_type.inputs:
             self.inputs.new(socket_idname(socket.type), socket.name.capitalize() + ("" if socket.required else " (optional)"),
                             identifier=socket.name)
@@ -153,6 +188,13 @@ class MixmediaNode:
             row.label(text=f"{seconds:.2f} s")
         if self.mm_type == IMAGE_INPUT:
             layout.template_ID(self, "blender_image", open="image.open")
+        self.draw_params(layout)
+        if self.id_data.show_previews:
+            icon = previews.icon_id(self)
+            if icon:
+                layout.template_icon(icon_value=icon, scale=node_layout.PREVIEW_SCALE)
+
+    def draw_params(self, layout):
         for param in self.node_type.params:
             if param.kind == "string" and param.name == "image":
                 layout.prop_search(self, PARAM_PREFIX + param.name, bpy.data, "images", text=param.title)
@@ -160,8 +202,15 @@ class MixmediaNode:
                 layout.prop(self, PARAM_PREFIX + param.name, text=param.title)
 
     def draw_buttons_ext(self, context, layout):
+        """The sidebar's Node panel: the node's help, its parameters and, bigger, its preview."""
         layout.label(text=self.node_type.help)
-        self.draw_buttons(context, layout)
+        layout.prop(self, "mm_view", text="View in \"MM Preview\"", icon="HIDE_OFF" if self.mm_view else "HIDE_ON", toggle=True)
+        if self.mm_type == IMAGE_INPUT:
+            layout.template_ID(self, "blender_image", open="image.open")
+        self.draw_params(layout)
+        icon = previews.icon_id(self) if self.id_data.show_previews else 0
+        if icon:
+            layout.template_icon(icon_value=icon, scale=SIDEBAR_PREVIEW_SCALE)
 
 
 def make_node_class(node_type: NodeType) -> type:
@@ -173,7 +222,29 @@ def make_node_class(node_type: NodeType) -> type:
                                                                  description="The photo; leave empty to read the path, or the image a render is given")
     return type(node_idname(node_type.id), (MixmediaNode, bpy.types.Node), {
         "bl_idname": node_idname(node_type.id), "bl_label": node_type.label, "__doc__": node_type.help,
-        "mm_type": node_type.id, "__annotations__": annotations})
+        "bl_width_default": node_layout.node_width(node_type), "mm_type": node_type.id, "__annotations__": annotations})
+
+
+#: Each category's colour in the theme's node editor, as Blender's own editors colour their node classes.
+CATEGORY_THEME_COLORS = {"Input": "input_node", "Segment": "converter_node", "Portrait": "matte_node", "Filter": "filter_node",
+                         "Fuse": "distor_node", "Color": "color_node", "Output": "output_node"}
+#: How much of the category's colour tints a node's body (Blender mixes 0.4 of it into a header).
+CATEGORY_TINT = 0.4
+SIDEBAR_PREVIEW_SCALE = 10.0
+
+
+def category_color(category: str) -> tuple[float, float, float]:
+    """A node body colour for ``category``: the theme's node background tinted with the category's theme colour.
+
+    Python nodes cannot choose their header colour in Blender 4.2-5.3 (``Node.color_tag`` is read-only and
+    follows the C node class, which a Python node cannot set: every Python node gets the Input class's
+    header), so the category shows in the body, through ``use_custom_color``/``color``, which every
+    supported Blender has.
+    """
+    theme = bpy.context.preferences.themes[0].node_editor
+    body = theme.node_backdrop[:3]
+    tint = getattr(theme, CATEGORY_THEME_COLORS.get(category, "converter_node"))[:3]
+    return tuple(b + CATEGORY_TINT * (t - b) for b, t in zip(body, tint))
 
 
 class MixmediaCategory(nodeitems_utils.NodeCategory):

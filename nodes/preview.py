@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from .sockets import DETAIL, IMAGE, LEVELS, MASK, LevelMap, SocketType
@@ -35,3 +36,22 @@ def to_picture(socket_type: SocketType, value) -> np.ndarray:
     if socket_type == MASK:
         return np.repeat(value[..., None].astype(np.float32), 3, axis=2)
     raise TypeError(f"no picture for socket type {socket_type.name}")
+
+
+def thumbnail(socket_type: SocketType | None, value, size: int) -> np.ndarray:
+    """:func:`to_picture` of ``value`` at most ``size`` pixels on its longer side: a node's preview.
+
+    The value is made small first (area-averaged; a level map by its nearest labels), so a preview
+    costs a downscale of the full-size result and the rest works on the small picture.
+    ``socket_type`` None: ``value`` is already a picture (the Output node's result).
+    """
+    labels = value.labels if socket_type == LEVELS else value
+    height, width = labels.shape[:2]
+    scale = min(1.0, size / max(height, width))
+    shape = (max(1, round(width * scale)), max(1, round(height * scale)))
+    if socket_type == LEVELS:
+        small = LevelMap(cv2.resize(labels, shape, interpolation=cv2.INTER_NEAREST), value.count, value.face_level)
+        return to_picture(LEVELS, small)
+    array = value.astype(np.float32) if socket_type == MASK else value
+    small = cv2.resize(array, shape, interpolation=cv2.INTER_AREA)
+    return to_picture(socket_type or IMAGE, small)  # a mask's small picture keeps the grey of its mixed pixels

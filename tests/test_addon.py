@@ -313,7 +313,11 @@ def test_the_simple_interface_builds_the_standard_tree(blank):
     assert blank.ops.mixmedia.build(tree="simple") == {"FINISHED"}
     built = tree_to_graph(tree)[0].to_dict()
     expected = nodes.standard_graph(["oil", "none", "watercolor", "pencil"]).to_dict()
-    assert built["nodes"] == expected["nodes"] and built["description"] == expected["description"]
+    assert without_locations(built["nodes"]) == without_locations(expected["nodes"]) and built["description"] == expected["description"]
+
+
+def without_locations(entries: list[dict]) -> list[dict]:
+    return [{k: v for k, v in entry.items() if k != "location"} for entry in entries]
 
 
 def test_the_design_gallery_renders_every_look_and_builds_the_chosen_one(blank, photo_path):
@@ -401,18 +405,23 @@ def test_presets_round_trip_through_a_tree(blank, tmp_path, name):
     preset = nodes.presets.PRESET_DIR / f"{name}.json"
     assert blank.ops.mixmedia.import_preset(filepath=str(preset)) == {"FINISHED"}
     tree = blank.data.node_groups[name]
-    graph = nodes.load(preset)
-    assert [tuple(n.location) for n in tree.nodes] == [n.location for n in graph.nodes.values()]
     exported = tmp_path / "again.json"
     assert blank.ops.mixmedia.export_preset(tree=name, filepath=str(exported)) == {"FINISHED"}
-    assert json.loads(exported.read_text()) == json.loads(preset.read_text())
+    original, again = json.loads(preset.read_text()), json.loads(exported.read_text())
+    assert without_locations(again.pop("nodes")) == without_locations(original.pop("nodes")) and again == original
+    # where the preset's nodes overlap at their drawn sizes the import moved them; from then on the round trip is exact
+    assert blank.ops.mixmedia.import_preset(filepath=str(exported)) == {"FINISHED"}
+    assert blank.ops.mixmedia.export_preset(tree=f"{name}.001", filepath=str(tmp_path / "third.json")) == {"FINISHED"}
+    assert json.loads((tmp_path / "third.json").read_text())["nodes"] == json.loads(exported.read_text())["nodes"]
 
 
 def test_a_float_parameter_keeps_its_decimal_value_through_a_tree(blank):
     from mixmedia.addon.convert import new_tree, tree_to_graph
 
     graph = nodes.standard_graph(["none", "none"], alpha=0.3)
-    assert tree_to_graph(new_tree(graph, graph.name))[0].to_dict() == graph.to_dict()
+    expected = graph.to_dict()
+    again = tree_to_graph(new_tree(graph, graph.name))[0].to_dict()
+    assert without_locations(again.pop("nodes")) == without_locations(expected.pop("nodes")) and again == expected
 
 
 def test_a_file_opened_without_the_addon_loses_nothing(blank, photo_path, tmp_path):

@@ -1,0 +1,89 @@
+"""A small picture of each node's result, drawn in the node itself (as the compositor's previews are).
+
+The pictures are ``bpy.utils.previews`` ImagePreviews — icons, not images: nothing is added to
+``bpy.data`` or saved in the .blend. After a run, only the nodes that ran get a new picture, made by
+:func:`pictures` from a downscale of their result (numpy only, so an automatic evaluation makes them
+on its worker thread); :func:`show` hands them to Blender on Blender's thread.
+"""
+
+from __future__ import annotations
+
+import bpy
+import bpy.utils.previews
+import numpy as np
+
+from mixmedia.nodes import RunResult
+from mixmedia.nodes.preview import thumbnail
+from mixmedia.nodes.registry import NODE_TYPES
+
+#: Longer side of a preview, in pixels (drawn at 120 editor units in the node, 200 in the sidebar).
+PREVIEW_SIZE = 128
+
+_collection = None
+
+
+def key(tree, node_name: str) -> str:
+    return f"{tree.as_pointer()}/{node_name}"
+
+
+def pictures(graph, names: dict[str, str], result: RunResult, graph_ids) -> dict[str, np.ndarray]:
+    """Blender node name -> the RGBA float rows (bottom-up, as Blender stores pixels) of the preview of
+    each of ``graph_ids`` (graph ids); the Output node shows the final result."""
+    made = {}
+    for graph_id in sorted(graph_ids):
+        values = result.results.get(graph_id)
+        outputs = NODE_TYPES[graph.nodes[graph_id].type].outputs
+        if values is None or (outputs and outputs[0].name not in values):  # not run, or muted with nothing to pass on
+            continue
+        if outputs:
+            rgb = thumbnail(outputs[0].type, values[outputs[0].name], PREVIEW_SIZE)
+        else:
+            rgb = thumbnail(None, result.output, PREVIEW_SIZE)
+        rgba = np.ones((*rgb.shape[:2], 4), np.float32)
+        rgba[..., :3] = rgb[::-1]
+        made[names[graph_id]] = rgba
+    return made
+
+
+def show(tree, made: dict[str, np.ndarray]) -> None:
+    """Hand the pictures of ``tree``'s nodes to Blender's icons (on Blender's thread)."""
+    for name, rgba in made.items():
+        preview = _collection.get(key(tree, name)) or _collection.new(key(tree, name))
+        height, width = rgba.shape[:2]
+        preview.image_size = (width, height)
+        preview.image_pixels_float.foreach_set(rgba.ravel())
+
+
+def get(node):
+    """The node's ImagePreview, or None if it has none yet."""
+    return _collection.get(key(node.id_data, node.name)) if _collection is not None else None
+
+
+def icon_id(node) -> int:
+    """The icon of the node's preview to draw, or 0 (none yet; or headless, where Blender makes no icons)."""
+    preview = get(node)
+    return preview.icon_id if preview is not None else 0
+
+
+def forget(tree=None) -> None:
+    """Drop the previews of ``tree`` (or of every tree: another file is loading)."""
+    if _collection is None:
+        return
+    if tree is None:
+        _collection.clear()
+        return
+    prefix = key(tree, "")
+    for name in [k for k in _collection.keys() if k.startswith(prefix)]:
+        del _collection[name]
+
+
+def register() -> None:
+    global _collection
+    _collection = bpy.utils.previews.new()
+
+
+def unregister() -> None:
+    global _collection
+    if _collection is not None:
+        bpy.utils.previews.remove(_collection)
+        _collection = None
