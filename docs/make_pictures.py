@@ -1,7 +1,14 @@
-"""Regenerate the README's pictures: python docs/make_pictures.py (writes docs/*.jpg)."""
+"""Regenerate the README's pictures: python docs/make_pictures.py [--gmic PYTHON] (writes docs/*.jpg).
+
+``--gmic`` names a Python that has ``pip install gmic`` (in its own venv): the media sheet then
+shows G'MIC's nearest filter beside ours. Without it the sheet has no reference column.
+"""
 
 from __future__ import annotations
 
+import argparse
+import importlib.util
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -14,11 +21,20 @@ from mixmedia.nodes.preview import to_picture
 from mixmedia.nodes.registry import NODE_TYPES
 
 HERE = Path(__file__).parent
+CACHE = Path(tempfile.gettempdir()) / "mixmedia-gmic-reference"  # G'MIC's results, kept between runs
 
 
 def save(name: str, rgb: np.ndarray) -> None:
     engine.write(HERE / name, Picture(rgb))
     print(HERE / name)
+
+
+def look_tool():
+    """bench/look.py, the side-by-side tool (a script, not a package)."""
+    spec = importlib.util.spec_from_file_location("look", HERE.parent / "bench" / "look.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def stage_cells(graph, result, long_side: int) -> list[np.ndarray]:
@@ -45,9 +61,60 @@ def portrait() -> None:
     cells = [photo, overlay(photo, result.results["face"]["mask"]), to_picture(LEVELS, result.results["close"]["levels"]), result.output]
     labels = ["photo", "face mask", "levels (face in pink)", "portrait preset"]
     save("portrait.jpg", gallery.grid(gallery.labelled_all(cells, labels), 4))
+    save("portrait_full.jpg", np.concatenate([photo, result.output], axis=1))
 
 
-def main() -> None:
+def media_sheet(gmic: str) -> None:
+    """Cartoon and watercolour at 1:1 beside the photo (and G'MIC's counterpart), one row per photo and medium."""
+    look = look_tool()
+    rows = []
+    for spec in ("astronaut@0.45,0.25", "chelsea@0.45,0.45", "coffee@0.5,0.4"):
+        label, rgb, centre = look.load_photo(spec, None)
+        box = look.crop_box(rgb.shape, centre, 256)
+        for medium in ("cartoon", "watercolor"):
+            reference = look.gmic_reference(gmic, medium, label, rgb, CACHE) if gmic else None
+            rows.append(look.row(rgb, engine.filters.apply(medium, rgb), reference, box, medium, label))
+    save("media_cartoon_watercolor.jpg", look.sheet(rows))
+
+
+def seam_fade(photo: np.ndarray) -> None:
+    """Across a region border of the default preset, enlarged 3×: the marks stop dead (texture fade 0) or fade in."""
+    import cv2
+
+    graph = nodes.load_preset("default")
+    executor = nodes.Executor()
+    faded = executor.run(graph, photo)
+    for node_id in ("fuse1", "fuse2"):
+        graph.nodes[node_id].params["texture_fade"] = 0.0
+    hard = executor.run(graph, photo).output
+    y, x = sharpest_texture_step(hard, faded.results["mask2"]["mask"], (60, 90))
+    box = (slice(y - 30, y + 30), slice(x - 45, x + 45))
+    cells = [cv2.resize(image[box], None, fx=3, fy=3, interpolation=cv2.INTER_NEAREST) for image in (hard, faded.output)]
+    texts = ["texture fade 0: the marks stop at the border", "the preset's texture fade: they fade in"]
+    save("seams.jpg", gallery.grid(gallery.labelled_all(cells, texts), 2))
+
+
+def sharpest_texture_step(image: np.ndarray, mask: np.ndarray, window: tuple[int, int]) -> tuple[int, int]:
+    """A point of ``mask``'s border where the texture inside is busiest and the paint outside calmest, clear of the frame."""
+    import cv2
+
+    grey = image.mean(axis=2)
+    energy = np.abs(cv2.Laplacian(grey, cv2.CV_32F))
+    inside, outside = mask.astype(np.float32), (~mask).astype(np.float32)
+    reach = (15, 15)
+    step = cv2.blur(energy * inside, reach) / (cv2.blur(inside, reach) + 1e-3) - 2 * cv2.blur(energy * outside, reach) / (
+        cv2.blur(outside, reach) + 1e-3)
+    border = (mask != cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool))
+    h, w = window[0] // 2, window[1] // 2
+    border[:h], border[-h:], border[:, :w], border[:, -w:] = False, False, False, False
+    y, x = np.unravel_index(np.argmax(np.where(border, step, -np.inf)), mask.shape)
+    return int(y), int(x)
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--gmic", default="", help="a Python with the gmic package, for the media sheet's reference column")
+    args = parser.parse_args(argv)
     portrait()
     photo = (load_sample_image("china.jpg") / 255.0).astype(np.float32)
     graph = nodes.load_preset("default")
@@ -56,6 +123,8 @@ def main() -> None:
     save("stages.jpg", gallery.grid(stage_cells(graph, result, 300), 4))
     save("filters.jpg", gallery.filter_sheet(photo, long_side=240, columns=6))
     save("combos.jpg", gallery.combo_sheet(photo, long_side=240, columns=4))
+    media_sheet(args.gmic)
+    seam_fade(photo)
 
 
 if __name__ == "__main__":

@@ -30,7 +30,7 @@ from .registry import register
         Param("turbulence", "float", 0.35, "uneven pigment flow inside a wash", min=0.0, max=2.0),
         Param("edge_darkening", "float", 2.0, "pigment pooled along the edges of washes", min=0.0, max=4.0),
         Param("transparency", "float", 0.2, "how much the white paper lightens the light and middle washes", min=0.0, max=0.8),
-        Param("detail", "float", 0.4, "fine detail painted with a small brush where the photo has it (0: broad washes only)",
+        Param("detail", "float", 0.3, "fine detail painted with a small brush where the photo has it (0: broad washes only)",
               min=0.0, max=1.0),
         seed_param("random seed of the paper and flow textures"),
     ],
