@@ -59,15 +59,16 @@ def edge_tangent_flow(grey: np.ndarray, sigma: float, *, prior_angle: float = 45
 
     The structure tensor is built from Sobel gradients of ``grey`` lightly presmoothed and averaged
     with a Gaussian of ``sigma``; its minor eigenvector is the tangent. A tensor of a plain edge at
-    ``prior_angle`` degrees (anticlockwise on screen), ``prior`` times the median tensor strength,
-    is added everywhere: where the photo has no edges the flow runs at that angle, elsewhere the
-    photo wins.
+    ``prior_angle`` degrees (anticlockwise on screen), ``prior`` times the photo's mean tensor
+    strength (the mean, not the median, so that the noise of a photo mostly of clear sky does not
+    steer), is added everywhere: where the photo has no edges the flow runs at that angle,
+    elsewhere the photo wins.
     """
     smooth = gaussian(grey, 1.0)
     gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3)
     jxx, jyy, jxy = (wide_gaussian(g, sigma) for g in (gx * gx, gy * gy, gx * gy))
-    strength = float(np.median(jxx + jyy)) + 1e-6
+    strength = float(np.mean(jxx[::2, ::2] + jyy[::2, ::2])) + 1e-6
     theta = np.deg2rad(prior_angle)
     nx, ny = np.sin(theta), np.cos(theta)  # the prior edge's normal, (x right, y down)
     jxx += prior * strength * nx * nx
@@ -148,21 +149,24 @@ def draw_strokes(ys, xs, strength, turn, flow: Flow, length: float, width: float
     ``width`` px wide in the middle and tapers to a third of that at its ends, where it also fades;
     ``strength[k]`` in [0, 1] is its pressure (how dark it is at its widest). Overlapping strokes
     keep the darker mark (a pencil does not darken paper it has already covered much).
-    Stamps are anti-aliased discs; the strokes are drawn in two halves at once, each in its own
+    ``flow`` may be smaller than ``out`` (found on a shrunk copy of the image): it is read at the
+    corresponding place. Stamps are anti-aliased discs; the strokes are drawn in two halves at once, each in its own
     plane, and the planes merged.
     """
     outs = [out, np.zeros_like(out)]
     out[:] = 0.0
     args = (ys.astype(np.float32), xs.astype(np.float32), strength.astype(np.float32), turn.astype(np.float32),
-            flow.tx, flow.ty, float(length), float(width), float(stiffness))
+            flow.tx, flow.ty, flow.shape[0] / out.shape[0], flow.shape[1] / out.shape[1],
+            float(length), float(width), float(stiffness))
     middle = len(ys) // 2
     at_once(lambda: _draw_stroke_range(*args, outs[0], 0, middle), lambda: _draw_stroke_range(*args, outs[1], middle, len(ys)))
     np.maximum(out, outs[1], out=out)
 
 
 @compiled
-def _draw_stroke_range(ys, xs, strength, turn, tx, ty, length, width, stiffness, out, first, last):
+def _draw_stroke_range(ys, xs, strength, turn, tx, ty, flow_y, flow_x, length, width, stiffness, out, first, last):
     h, w = out.shape
+    fh, fw = tx.shape
     step = max(1.0, 0.4 * width)
     half = max(1, int(0.5 * length / step))
     for k in range(first, last):
@@ -178,7 +182,7 @@ def _draw_stroke_range(ys, xs, strength, turn, tx, ty, length, width, stiffness,
                     radius = 0.5 * width * (0.33 + 0.67 * taper)
                     dark = strength[k] * (0.4 + 0.6 * taper)
                     _stamp(out, px, py, radius, dark, h, w)
-                nx, ny = int(px + 0.5), int(py + 0.5)
+                nx, ny = min(int(px * flow_x + 0.5), fw - 1), min(int(py * flow_y + 0.5), fh - 1)
                 ux, uy = sign * tx[ny, nx], sign * ty[ny, nx]
                 ux, uy = ux * cos + uy * sin, uy * cos - ux * sin  # turned anticlockwise on screen
                 if ux * dx + uy * dy < 0.0:

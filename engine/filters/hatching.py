@@ -9,17 +9,18 @@ of separate strokes, as an illustrator hatches:
   navy jacket or a night sky is covered almost wholly), shared out among up to three layers of
   hatching, each a new direction, so darker tones are cross-hatched;
 * each layer scatters stroke centres with a density set by the tone (the coverage of randomly
-  placed strokes is 1 − exp(−density × stroke area)) and a random pressure each, and draws each
-  as a line integral convolution along the edge tangent flow (Kang et al.): a stroke follows the
-  form, is tapered at both ends by a Hann window and is as wide and dark as its pressure;
+  placed strokes is 1 − exp(−density × stroke area)), a random pressure and a small turn each,
+  and draws each along its streamline of the edge tangent flow (Kang et al.), turned by the
+  layer's angle: a stroke follows the form (a little stiffer than the streamline, as a hand
+  is), tapers and fades towards both ends, and is as dark as its pressure;
 * a stroke fades where the photo turns lighter than its layer's tone, so hatching stops at the
   edges of shadows; what the strokes still leave too light (a small dark pupil, the darkest
   shadow) is filled with graphite rubbed into the paper's tooth (Lu et al.'s tone layer);
 * the pencil only catches the paper's tooth: every mark is modulated by a fine paper grain.
 
-Stroke fields are smooth, so they are drawn at a working resolution where a stroke is about
-:data:`WORK_WIDTH` px wide and enlarged before they are thresholded into marks: the marks stay
-crisp at any size and the cost stays that of a 1-MP drawing.
+Strokes are drawn at full resolution as anti-aliased tapered stamps along their streamline; the
+fields they follow (the flow, the contours' edge strength) are found at a reduced resolution, so
+the cost per pixel stays about that of a 1-MP drawing at any size.
 """
 
 from __future__ import annotations
@@ -32,7 +33,8 @@ from ..compiled import compiled, in_bands
 from .common import enlarge, gaussian, luma, shrink, value_noise, wide_gaussian
 from .flow import Flow, draw_strokes, edge_tangent_flow, hann_weights, line_integral_convolution
 
-#: Width, in px of the working resolution, of a stroke drawn there.
+#: The hatching's flow is found on the photo shrunk until a stroke is this many px wide (the
+#: strokes themselves are drawn at full resolution).
 WORK_WIDTH = 2.0
 #: Each hatch layer's direction relative to the flow, degrees (the first along the form).
 LAYER_TURNS = (0.0, 90.0, 45.0)
@@ -43,7 +45,7 @@ STROKE_FILL = 0.76
 #: How much of its direction a stroke keeps from step to step (0: a streamline of the flow).
 STIFFNESS = 0.6
 #: How strongly hatching keeps to the hand's natural 45° where the form gives no direction (see edge_tangent_flow).
-FLOW_PRIOR = 0.3
+FLOW_PRIOR = 0.1
 #: Width, in px of its working resolution, of a contour drawn there (an edge strength this soft
 #: loses nothing at half the resolution of a 1-MP drawing).
 CONTOUR_WORK_WIDTH = 0.6
@@ -90,13 +92,14 @@ def draw(
     """
     shape = rgb.shape[:2]
     grey = luma(rgb)
-    pencil = np.broadcast_to(pencil, rgb.shape)
-    pencil_luma = luma(np.ascontiguousarray(pencil, dtype=np.float32))
+    pencil, outline_colour = colour_plane(pencil), colour_plane(outline_colour)
+    pencil_luma = luma(pencil)
     value = np.clip(gaussian(grey, 0.5 * strokes.width) / max(white, 1e-3), 0.0, 1.0)
     cover = np.clip((1.0 - value) / np.maximum(1.0 - pencil_luma, 0.05), 0.0, MOST_COVER)
     density = -np.log1p(-cover)  # the optical density the marks must reach
 
-    flow = edge_tangent_flow(grey, strokes.flow_scale, prior=FLOW_PRIOR)
+    factor = max(1.0, strokes.width / WORK_WIDTH)  # the flow is found where a stroke is WORK_WIDTH px wide
+    flow = edge_tangent_flow(shrink(grey, factor), max(1.0, strokes.flow_scale / factor), prior=FLOW_PRIOR)
     tooth = paper_tooth(shape, strokes.width, grain, rng)
     marks = np.empty((strokes.layers + 1, *shape), dtype=np.float32)  # the hatch layers, then the contours
     for i in range(strokes.layers):
@@ -112,8 +115,8 @@ def draw(
         marks[-1] = 0.0
     out = np.empty_like(rgb)
     in_bands(
-        _lay_down, 0, shape[0], marks, seen, cover.astype(np.float32), tooth, colour_plane(pencil),
-        colour_plane(outline_colour), np.ascontiguousarray(paper, dtype=np.float32), out,
+        _lay_down, 0, shape[0], marks, seen, cover.astype(np.float32), tooth, pencil, outline_colour,
+        np.ascontiguousarray(paper, dtype=np.float32), out,
     )
     return out
 

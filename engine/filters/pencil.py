@@ -24,7 +24,7 @@ PAPER = np.array([0.98, 0.97, 0.94], dtype=np.float32)
 #: rest of the paper shows between strokes); darker values take a darker pencil.
 USUAL_COVER = 0.7
 #: A pencil is between these fractions of the photo's local colour (pigment in strokes, not a wash).
-LEAST_DEPTH, MOST_DEPTH = 0.6, 0.85
+LEAST_DEPTH, MOST_DEPTH = 0.6, 0.95
 #: Strokes are drawn as if they covered at least this much of the paper (their chroma boost's limit).
 LEAST_COVER = 0.5
 #: The contour pencil's colour is the hatching pencil's times this.
