@@ -38,7 +38,7 @@ from .registry import register
 def watercolor(rgb, *, wash, merge, granulation, grain, turbulence, edge_darkening, transparency, detail, seed):
     washes = abstract(rgb, wash, merge)
     if detail > 0:
-        washes = with_fine_detail(rgb, washes, wash, merge, detail, grain)
+        washes = with_fine_detail(rgb, washes, detail, grain)
     washes = through_paper(washes, transparency)
     rng = np.random.default_rng(seed)
     excess = granulation * paper(rgb.shape[:2], grain, rng)  # pigment density d − 1
@@ -53,19 +53,22 @@ def watercolor(rgb, *, wash, merge, granulation, grain, turbulence, edge_darkeni
 def abstract(rgb: np.ndarray, wash: float, merge: float) -> np.ndarray:
     """Flat washes: domain-transform smoothing, then a median to round off what is left of fine detail."""
     flat = edge_preserving(rgb, wash, merge)
-    return cv2.medianBlur(flat, 5) if min(rgb.shape[:2]) >= 5 else flat
+    if min(rgb.shape[:2]) < 5:
+        return flat
+    # in 8 bits: 4× faster than on floats, and a flat wash loses nothing to the quantisation (the grain goes on after)
+    eight_bit = cv2.medianBlur(cv2.convertScaleAbs(flat, alpha=255.0), 5)
+    return eight_bit.astype(np.float32) * np.float32(1 / 255)
 
 
-def with_fine_detail(rgb, washes, wash, merge, detail, grain):
+def with_fine_detail(rgb, washes, detail, grain):
     """Where the broad washes lose what the photo holds (eyes, whiskers, lettering), a small brush's paint instead.
 
     The loss is the broad washes' local difference from the photo; ``detail`` sets how much loss
     calls for the small brush (at 1 a tenth of the range does, at 0.1 only the strongest).
     """
-    fine = gaussian(rgb, 0.25 * grain)  # the small brush: the photo itself, its noise below a grain softened
     loss = gaussian(np.abs(luma(rgb) - luma(washes)), 2 * grain)
     weight = cv2.merge([np.clip(loss * (10.0 * detail) ** 2 - 0.2, 0.0, 1.0)] * 3)
-    return cv2.add(washes, cv2.multiply(weight, cv2.subtract(fine, washes)))
+    return cv2.add(washes, cv2.multiply(weight, cv2.subtract(rgb, washes)))  # the small brush paints the photo itself
 
 
 #: Washes darker than this luminance are not lightened by the paper: a dark is many glazes of pigment.
