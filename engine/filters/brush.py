@@ -30,6 +30,9 @@ import numpy as np
 from ..compiled import at_once, compiled
 from .common import gaussian, luma, smooth_at_scale, wide_gaussian
 
+#: How much of the old paint's relief a new stroke flattens (1: all, 0: it only adds its own). Fine
+#: strokes over thick broad ones would otherwise sink into them, outlined by a rim of light and shade.
+BURIED = 0.25
 #: Samples in the table of bristle strengths; each stroke reads it from a random offset at least
 #: 64 samples from either end (a brush spans a few samples, its anti-aliased rim a few more).
 BRISTLE_TABLE = 4096
@@ -71,15 +74,16 @@ def paint(rgb: np.ndarray, style: Style, rng: np.random.Generator) -> np.ndarray
     for radius in style.radii:
         reference = smooth_at_scale(gaussian, rgb, max(0.5, style.blur * radius))
         first = radius == style.radii[0]
-        if first:  # the canvas is only an underpainting: strokes everywhere, one in every cell
+        if first:  # the canvas is only an underpainting: strokes everywhere, one in every cell, in random order
             ys, xs = stroke_centres((h, w), radius * style.spacing, rng)
-        else:
-            ys, xs = stroke_starts(canvas, reference, radius * style.spacing, style.threshold, rng)
+            order = rng.permutation(ys.size).astype(np.int64)
+        else:  # the worst-painted cells last, so that their strokes (the details) stay on top
+            ys, xs, errors = stroke_starts(canvas, reference, radius * style.spacing, style.threshold, rng)
+            order = np.argsort(errors * (1.0 + rng.random(ys.size, dtype=np.float32)), kind="stable").astype(np.int64)
         if ys.size == 0:
             continue
         points, counts = trace(ys, xs, reference, canvas, flow, flow_scale, radius, style, first)
         colours = stroke_colours(reference, ys, xs, style.jitter, rng)
-        order = rng.permutation(ys.size).astype(np.int64)
         offsets = rng.integers(64, BRISTLE_TABLE - 64, ys.size).astype(np.int64)
         brush = (
             points, counts, colours, offsets, bristles, np.float32(radius), np.float32(style.bristles),
@@ -134,7 +138,7 @@ def stroke_centres(shape, spacing: float, rng):
 
 
 def stroke_starts(canvas, reference, spacing: float, threshold: float, rng):
-    """Rows and columns where strokes start: each grid cell's worst pixel, where the cell's mean error exceeds ``threshold``.
+    """Rows, columns and mean errors of the grid cells whose mean error exceeds ``threshold``; a stroke starts at each one's worst pixel.
 
     The grid is offset at random so that layers do not line up.
     """
@@ -152,6 +156,7 @@ def worst_in_cells(canvas, reference, cell, oy, ox, threshold):
     cols = (w + ox + cell - 1) // cell
     ys = np.empty(rows * cols, np.int64)
     xs = np.empty(rows * cols, np.int64)
+    errors = np.empty(rows * cols, np.float32)
     n = 0
     for r in range(rows):
         y0, y1 = max(0, r * cell - oy), min(h, (r + 1) * cell - oy)
@@ -168,10 +173,11 @@ def worst_in_cells(canvas, reference, cell, oy, ox, threshold):
                     total += e
                     if e > worst:
                         worst, wy, wx = e, y, x
-            if total / ((y1 - y0) * (x1 - x0)) > threshold:
-                ys[n], xs[n] = wy, wx
+            mean = total / ((y1 - y0) * (x1 - x0))
+            if mean > threshold:
+                ys[n], xs[n], errors[n] = wy, wx, mean
                 n += 1
-    return ys[:n], xs[:n]
+    return ys[:n], xs[:n], errors[:n]
 
 
 def trace(ys, xs, reference, canvas, flow, flow_scale, radius, style: Style, first: bool):
@@ -349,7 +355,7 @@ def draw_strokes(order, points, counts, colours, offsets, bristles, radius, per_
                 canvas[yy, xx, 2] += alpha * (cb * tone - canvas[yy, xx, 2])
                 thickness = 0.08 * radius * (0.35 + 0.65 * bristle)
                 bead = min(max((radius - d) / (0.4 * radius), 0.0), 1.0)  # the paint's rounded side
-                height[yy, xx] += alpha * bead * (thickness - height[yy, xx])
+                height[yy, xx] += alpha * bead * (thickness - BURIED * height[yy, xx])  # new paint on the old
 
 
 #: Towards the light (x right, y down, z out of the canvas): from the top left, 45° up.

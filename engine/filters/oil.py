@@ -1,4 +1,4 @@
-"""Oil paint: the photo repainted in curved, thick brush strokes of three sizes, coarse to fine, lit for their relief.
+"""Oil paint: the photo repainted in curved, thick brush strokes of several sizes, coarse to fine, lit for their relief.
 
 Hertzmann's layered painting (see :mod:`.brush`): broad strokes first, then ever smaller ones
 only where the canvas still misses the photo's detail; strokes follow the form and end in a
@@ -19,11 +19,11 @@ from .registry import register
     label="Oil paint",
     help="Thick curved brush strokes that follow the forms, broad ones first and finer ones where the detail is, lit for their relief.",
     params=[
-        Param("brush", "float", 8.0, "radius of the largest brush", min=1.0, max=64.0, length=True),
-        Param("layers", "int", 3, "number of brush sizes, each half the one before", min=1, max=5),
+        Param("brush", "float", 14.0, "radius of the largest brush", min=1.0, max=100.0, length=True),
+        Param("layers", "int", 4, "number of brush sizes, each half the one before", min=1, max=6),
         Param("stroke_length", "int", 8, "longest stroke, in steps of its brush radius", min=1, max=32),
-        Param("detail", "float", 0.06, "colour error a finer brush repaints (lower = more fine strokes)", min=0.01, max=0.5),
-        Param("relief", "float", 1.0, "strength of the lit paint relief", min=0.0, max=2.0),
+        Param("detail", "float", 0.08, "colour error a finer brush repaints (lower = more fine strokes)", min=0.01, max=0.5),
+        Param("relief", "float", 0.6, "strength of the lit paint relief", min=0.0, max=2.0),
         seed_param("random seed of the stroke order and bristles"),
     ],
 )
