@@ -361,3 +361,39 @@ def test_a_garbage_or_empty_blend_is_one_line(tmp_path):
         lines = (done.stdout + done.stderr).strip().splitlines()
         assert done.returncode == 2 and len(lines) == 1 and f"{name}.blend: {expected}" in lines[0], (done.stdout, done.stderr)
     assert not (tmp_path / "o.png").exists()
+
+
+BLENDER_OPERATORS = """
+import json, sys
+import bpy
+from mixmedia import addon, nodes
+addon.register()
+folder = sys.argv[1]
+document = nodes.load_preset("default").to_dict()
+next(n for n in document["nodes"] if n["id"] == "cluster")["params"]["count"] = float("nan")
+open(f"{folder}/nan.json", "w").write(json.dumps(document))
+open(f"{folder}/deep.json", "w").write("[" * 100000 + "]" * 100000)
+open(f"{folder}/in.exr", "wb").write(bytes([0x76, 0x2f, 0x31, 0x01]) + bytes(100))
+bpy.ops.mixmedia.import_preset(filepath=str(nodes.presets.PRESET_DIR / "default.json"))
+tree = bpy.data.node_groups[0].name
+calls = [lambda: bpy.ops.mixmedia.import_preset(filepath=f"{folder}/nan.json"),
+         lambda: bpy.ops.mixmedia.import_preset(filepath=f"{folder}/deep.json"),
+         lambda: bpy.ops.mixmedia.render(tree=tree, input=f"{folder}/in.exr", output=f"{folder}/o.png")]
+for call in calls:
+    try:
+        call()
+        print("REPORT no error")
+    except RuntimeError as error:
+        print("REPORT " + json.dumps(str(error)))
+"""
+
+
+def test_blender_operators_report_bad_input_in_one_line(tmp_path):
+    pytest.importorskip("bpy")
+    (tmp_path / "operators.py").write_text(BLENDER_OPERATORS)
+    done = subprocess.run([sys.executable, str(tmp_path / "operators.py"), str(tmp_path)], capture_output=True, text=True, timeout=300)
+    reports = [json.loads(line[len("REPORT "):]) for line in done.stdout.splitlines() if line.startswith('REPORT "')]
+    assert len(reports) == 3, done.stdout + done.stderr
+    for report, expected in zip(reports, ["must be a finite number, got nan", "nested too deeply", "an OpenEXR file"]):
+        assert report.startswith("Error: ") and expected in report and "Traceback" not in report and report.count("\n") <= 1, report
+    assert not (tmp_path / "o.png").exists()
