@@ -86,17 +86,11 @@ def hann_weights(length: float, step: float = 1.0) -> np.ndarray:
     return (0.5 + 0.5 * np.cos(np.pi * np.arange(half + 1) / (half + 1))).astype(np.float32)
 
 
-def gauss_weights(sigma: float, step: float = 1.0) -> np.ndarray:
-    """Weights of a Gaussian of ``sigma`` px out to 2.5 sigma at ``step``-px steps, from the centre outwards."""
-    half = max(1, int(np.ceil(2.5 * sigma / step)))
-    return np.exp(-0.5 * (step * np.arange(half + 1) / max(sigma, 1e-3)) ** 2).astype(np.float32)
-
-
 def line_integral_convolution(field: np.ndarray, flow: Flow, weights: np.ndarray, step: float = 1.0) -> np.ndarray:
     """``field`` averaged along each pixel's streamline of ``flow`` with symmetric ``weights``.
 
     ``weights[k]`` weighs the samples k steps of ``step`` px along the streamline on both sides
-    (``weights[0]`` the pixel itself): see :func:`hann_weights`, :func:`gauss_weights`; a step
+    (``weights[0]`` the pixel itself), e.g. :func:`hann_weights`; a step
     over 1 px suits fields with no detail finer than it. Streamlines are traced with Euler steps,
     the tangent taken at the nearest pixel and turned to continue the previous step (a tangent
     field has no sign); samples are bilinear; a streamline stops at the frame.

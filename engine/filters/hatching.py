@@ -179,6 +179,8 @@ def hatch_layer(density: np.ndarray, flow: Flow, index: int, strokes: Strokes, r
     area = STROKE_FILL * (1.0 - 0.5 * strokes.pressure) * strokes.width * strokes.length
     ys, xs = np.nonzero(rng.random(density.shape, dtype=np.float32) < share / area)
     count = len(ys)
+    ys = ys + rng.random(count, dtype=np.float32) - 0.5  # anywhere in their pixel, not on a grid
+    xs = xs + rng.random(count, dtype=np.float32) - 0.5
     jitter = np.deg2rad(strokes.jitter) * (2.0 * rng.random(count, dtype=np.float32) - 1.0)
     pressure = 1.0 - strokes.pressure * rng.random(count, dtype=np.float32)
     order = rng.permutation(count)  # strokes in random order: the two halves drawn at once cover alike
@@ -200,7 +202,8 @@ def contour_strength(grey: np.ndarray, width: float, rng) -> np.ndarray:
     gx, gy = np.gradient(smooth)
     magnitude = np.sqrt(gx * gx + gy * gy) * np.float32(width)  # per px of edge width: scale-free
     step = 0.6 * width + 0.5  # the edge strength has no detail finer than about its width
-    lines = line_integral_convolution(magnitude, edge_tangent_flow(grey, 2.0 * width, prior=0.01), hann_weights(CONTOUR_LENGTH * width, step), step)
+    along_edges = edge_tangent_flow(grey, 2.0 * width, prior=0.01)
+    lines = line_integral_convolution(magnitude, along_edges, hann_weights(CONTOUR_LENGTH * width, step), step)
     strong = max(float(np.percentile(lines[::2, ::2], 98)), 0.08)
     pressure = 0.6 + 0.4 * value_noise(grey.shape, 4 * CONTOUR_LENGTH * width, rng)
     return np.clip(lines / strong, 0.0, 1.0) ** 2.5 * pressure
