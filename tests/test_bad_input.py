@@ -242,8 +242,9 @@ def test_exif_orientation_is_applied_as_opencv_shows_it(tmp_path, orientation):
     upright = cv2.imread(str(path), cv2.IMREAD_COLOR)[..., ::-1]  # OpenCV's colour reader applies EXIF orientation
     ours = np.rint(engine.read(path).rgb * 255).astype(np.uint8)
     assert ours.shape == upright.shape and np.abs(ours.astype(int) - upright).max() <= 1
-    if orientation in (5, 6, 7, 8):
-        assert ours.shape[:2] == (256, 256 // 2) or ours.shape[:2] == (128, 256)
+    assert ours.shape[:2] == ((128, 256) if orientation in (5, 6, 7, 8) else (256, 128))
+    reduced = engine.read(path, max_size=64).rgb  # libjpeg's 1/4 decode, turned the same way
+    assert reduced.shape[:2] == (upright.shape[0] // 4, upright.shape[1] // 4)
 
 
 def test_jpeg_truncation_is_the_decoders_word(tmp_path, capfd):
