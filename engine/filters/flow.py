@@ -134,36 +134,35 @@ def _convolve_rows(field, tx, ty, weights, step, out, first, last):
             out[y, x] = total / norm
 
 
-def draw_strokes(ys, xs, strength, turn, flow: Flow, length: float, width: float, stiffness: float, out: np.ndarray) -> None:
+def draw_strokes(ys, xs, strength, turn, length, flow: Flow, width: float, stiffness: float, out: np.ndarray) -> None:
     """Coverage in [0, 1] of strokes drawn along ``flow``, one per centre (``ys``, ``xs``), into the plane ``out``.
 
-    Stroke k runs ``length`` px through its centre, both ways along the flow turned by ``turn[k]``
+    Stroke k runs ``length[k]`` px through its centre, both ways along the flow turned by ``turn[k]``
     radians (anticlockwise on screen); ``stiffness`` in [0, 1) keeps part of the previous step's
     direction at each step, so a stroke bends with the form more gently than a streamline. It is
     ``width`` px wide in the middle and tapers to a third of that at its ends, where it also fades;
     ``strength[k]`` in [0, 1] is its pressure (how dark it is at its widest). Overlapping strokes
     keep the darker mark (a pencil does not darken paper it has already covered much).
     ``flow`` may be smaller than ``out`` (found on a shrunk copy of the image): it is read at the
-    corresponding place. Stamps are anti-aliased discs; the strokes are drawn in two halves at once, each in its own
-    plane, and the planes merged.
+    corresponding place. Stamps are anti-aliased discs; the strokes are drawn in two halves at
+    once, each in its own plane, and the planes merged.
     """
     outs = [out, np.zeros_like(out)]
     out[:] = 0.0
-    args = (ys.astype(np.float32), xs.astype(np.float32), strength.astype(np.float32), turn.astype(np.float32),
-            flow.tx, flow.ty, flow.shape[0] / out.shape[0], flow.shape[1] / out.shape[1],
-            float(length), float(width), float(stiffness))
+    strokes = (np.asarray(a, dtype=np.float32) for a in (ys, xs, strength, turn, length))
+    args = (*strokes, flow.tx, flow.ty, flow.shape[0] / out.shape[0], flow.shape[1] / out.shape[1], float(width), float(stiffness))
     middle = len(ys) // 2
     at_once(lambda: _draw_stroke_range(*args, outs[0], 0, middle), lambda: _draw_stroke_range(*args, outs[1], middle, len(ys)))
     np.maximum(out, outs[1], out=out)
 
 
 @compiled
-def _draw_stroke_range(ys, xs, strength, turn, tx, ty, flow_y, flow_x, length, width, stiffness, out, first, last):
+def _draw_stroke_range(ys, xs, strength, turn, length, tx, ty, flow_y, flow_x, width, stiffness, out, first, last):
     h, w = out.shape
     fh, fw = tx.shape
     step = max(1.0, 0.4 * width)
-    half = max(1, int(0.5 * length / step))
     for k in range(first, last):
+        half = max(1, int(0.5 * length[k] / step))
         cos, sin = np.cos(turn[k]), np.sin(turn[k])
         for side in range(2):
             sign = 1.0 - 2.0 * side

@@ -42,6 +42,8 @@ LAYER_TURNS = (0.0, 90.0, 45.0)
 LAYER_DENSITY = 0.7
 #: The share of a ``width`` × ``length`` box a stroke darkens, weighted by its darkness (its taper and fade).
 STROKE_FILL = 0.76
+#: Strokes are between 1 − this and 1 times the declared length, at random.
+LENGTH_SPREAD = 0.4
 #: How much of its direction a stroke keeps from step to step (0: a streamline of the flow).
 STIFFNESS = 0.6
 #: How strongly hatching keeps to the hand's natural 45° where the form gives no direction (see edge_tangent_flow).
@@ -171,22 +173,23 @@ def hatch_layer(density: np.ndarray, flow: Flow, index: int, strokes: Strokes, r
 
     The layer takes on the optical density between ``index`` and ``index + 1`` times
     :data:`LAYER_DENSITY` (the last layer all the rest); its stroke centres are scattered with the
-    Poisson density that gives it, each with its own pressure and a direction off the layer's by
-    up to ``jitter`` degrees.
+    Poisson density that gives it, each with its own pressure, length (see :data:`LENGTH_SPREAD`)
+    and a direction off the layer's by up to ``jitter`` degrees.
     """
     low = index * LAYER_DENSITY
     share = np.clip(density - low, 0.0, None if index == strokes.layers - 1 else LAYER_DENSITY)
-    area = STROKE_FILL * (1.0 - 0.5 * strokes.pressure) * strokes.width * strokes.length
+    area = STROKE_FILL * (1.0 - 0.5 * strokes.pressure) * strokes.width * strokes.length * (1.0 - 0.5 * LENGTH_SPREAD)
     ys, xs = np.nonzero(rng.random(density.shape, dtype=np.float32) < share / area)
     count = len(ys)
     ys = ys + rng.random(count, dtype=np.float32) - 0.5  # anywhere in their pixel, not on a grid
     xs = xs + rng.random(count, dtype=np.float32) - 0.5
     jitter = np.deg2rad(strokes.jitter) * (2.0 * rng.random(count, dtype=np.float32) - 1.0)
     pressure = 1.0 - strokes.pressure * rng.random(count, dtype=np.float32)
+    length = strokes.length * (1.0 - LENGTH_SPREAD * rng.random(count, dtype=np.float32))
     order = rng.permutation(count)  # strokes in random order: the two halves drawn at once cover alike
     draw_strokes(
-        ys[order], xs[order], pressure, np.deg2rad(LAYER_TURNS[index]) + jitter,
-        flow, strokes.length, strokes.width, STIFFNESS, out,
+        ys[order], xs[order], pressure[order], (np.deg2rad(LAYER_TURNS[index]) + jitter)[order], length[order],
+        flow, strokes.width, STIFFNESS, out,
     )
 
 
