@@ -53,6 +53,9 @@ FLOW_PRIOR = 0.1
 CONTOUR_WORK_WIDTH = 0.6
 #: A contour's smoothing window along the edge, in contour widths.
 CONTOUR_LENGTH = 8.0
+#: How much of a contour's edge strength at four times its scale is taken off its own: a soft
+#: shading gradient (a cheek) is as strong at both and draws little, a crisp edge draws fully.
+SOFT_EDGES = 0.8
 #: Most of the paper any mix of pencil marks covers.
 MOST_COVER = 0.97
 
@@ -196,20 +199,25 @@ def hatch_layer(density: np.ndarray, flow: Flow, index: int, strokes: Strokes, r
 def contour_strength(grey: np.ndarray, width: float, rng) -> np.ndarray:
     """Lu et al.'s stroke layer: the edge strength drawn along the edges' own fine flow, a little past their ends.
 
-    The gradient magnitude at the scale of ``width`` is smeared along a flow of the same scale
+    The gradient magnitude at the scale of ``width``, less that of soft gradients
+    (:data:`SOFT_EDGES`), is smeared along a flow of the same scale
     with a Hann window :data:`CONTOUR_LENGTH` widths long (which carries lines across small gaps
     and past their ends), relative to the strong edges of the photo (its 98th percentile, never below
     a faint edge so a flat photo draws nothing), and modulated by slow pressure noise.
     """
-    smooth = gaussian(grey, 0.6 * width)
-    gx, gy = np.gradient(smooth)
-    magnitude = np.sqrt(gx * gx + gy * gy) * np.float32(width)  # per px of edge width: scale-free
+    magnitude = np.maximum(edge_strength(grey, 0.6 * width) - SOFT_EDGES * edge_strength(grey, 2.4 * width), 0.0)
     step = 0.6 * width + 0.5  # the edge strength has no detail finer than about its width
     along_edges = edge_tangent_flow(grey, 2.0 * width, prior=0.01)
     lines = line_integral_convolution(magnitude, along_edges, hann_weights(CONTOUR_LENGTH * width, step), step)
-    strong = max(float(np.percentile(lines[::2, ::2], 98)), 0.08)
+    strong = max(float(np.percentile(lines[::2, ::2], 98)), 0.05)
     pressure = 0.6 + 0.4 * value_noise(grey.shape, 4 * CONTOUR_LENGTH * width, rng)
     return np.clip(lines / strong, 0.0, 1.0) ** 2.5 * pressure
+
+
+def edge_strength(grey: np.ndarray, sigma: float) -> np.ndarray:
+    """Gradient magnitude of ``grey`` blurred by ``sigma``, times sigma: a step edge gives the same at any sigma."""
+    gx, gy = np.gradient(gaussian(grey, sigma))
+    return np.sqrt(gx * gx + gy * gy) * np.float32(sigma)
 
 
 def paper_tooth(shape: tuple[int, int], width: float, grain: float, rng) -> np.ndarray:
