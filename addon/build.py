@@ -144,8 +144,8 @@ def stage(staging: Path, platform: str, python: str, own_wheel: Path) -> Path:
     names = [link_or_copy(own_wheel, wheels)] + [link_or_copy(w, wheels) for w in sorted(dependency_wheels(python, platform))]
     manifest = staging / "blender_manifest.toml"
     listed = ", ".join(f'"./wheels/{n}"' for n in names)
-    manifest.write_text(with_blender_range(manifest.read_text(encoding="utf-8"), *PYTHONS[python], f'platforms = ["{platform}"]\nwheels = [{listed}]\n'),
-                        encoding="utf-8")
+    keys = f'platforms = ["{platform}"]\nwheels = [{listed}]\n'
+    manifest.write_text(with_blender_range(manifest.read_text(encoding="utf-8"), *PYTHONS[python], keys), encoding="utf-8")
     return manifest
 
 
@@ -163,13 +163,16 @@ def with_blender_range(toml: str, version_min: str, version_max: str | None, key
 
 
 def zip_name(platform: str, python: str) -> str:
-    """Blender's own name for a platform's zip (``build --split-platforms``) with the Python: ``mixmedia-0.1.0-linux_x64-python3.11.zip``."""
+    """Blender's name for a platform's zip (as ``build --split-platforms`` gives it) and the Python:
+    ``mixmedia-0.1.0-linux_x64-python3.11.zip``."""
     manifest = tomllib.loads((ADDON_DIR / "blender_manifest.toml").read_text(encoding="utf-8"))
     return f"{manifest['id']}-{manifest['version']}-{platform.replace('-', '_')}-python{python}.zip"
 
 
-def build(output_dir: Path, platforms: tuple[str, ...] = tuple(PLATFORMS), pythons: tuple[str, ...] = tuple(PYTHONS)) -> dict[tuple[str, str], Path]:
-    """Build and validate one extension zip per platform and Python into ``output_dir``; returns them by (platform, python)."""
+def build(output_dir: Path, platforms: tuple[str, ...] = tuple(PLATFORMS),
+          pythons: tuple[str, ...] = tuple(PYTHONS)) -> dict[tuple[str, str], Path]:
+    """Build one extension zip per platform and Python into ``output_dir``, each under its name only once Blender's validator
+    has accepted it; returns them by (platform, python)."""
     for asked, known in ((platforms, PLATFORMS), (pythons, PYTHONS)):
         if unknown := sorted(set(asked) - set(known)):
             raise SystemExit(f"build: unknown {', '.join(unknown)} (known: {', '.join(known)})")
@@ -183,8 +186,13 @@ def build(output_dir: Path, platforms: tuple[str, ...] = tuple(PLATFORMS), pytho
                 staging = Path(folder) / f"{platform}-{python}" / "mixmedia"
                 stage(staging, platform, python, own_wheel)
                 path = zips[platform, python] = output_dir / zip_name(platform, python)
-                run_builder(builder, "build", "--source-dir", str(staging), "--output-filepath", str(path))
-                run_builder(builder, "validate", str(path))
+                unchecked = path.with_name(f".unchecked-{path.name}")
+                try:
+                    run_builder(builder, "build", "--source-dir", str(staging), "--output-filepath", str(unchecked))
+                    run_builder(builder, "validate", str(unchecked))
+                    os.replace(unchecked, path)
+                finally:
+                    unchecked.unlink(missing_ok=True)
                 shutil.rmtree(staging)
     return zips
 
