@@ -34,9 +34,11 @@ from mixmedia.addon import build  # noqa: E402
 
 #: The support matrix: the Blenders that run each Python (3.13: 5.1 and later, and Debian 13's 4.3.2 on its system Python).
 SUPPORTED_BLENDERS = {"3.11": ("4.2.0", "4.2.16", "4.5.3", "5.0.1"), "3.13": ("4.3.2", "5.1.0", "5.3.1")}
-#: Blender 4.2 installs wheels for any Python (it picks them by platform only), so no 3.13 zip may claim it.
+#: Blender 4.2.0 installs an extension's wheels for any Python (it picks them by platform only; 4.3.2 and 4.5.3 pick by
+#: Python too), so no 3.13 zip may claim a 4.2 release; later 4.2 LTS releases are taken to be alike.
 PYTHON_BLIND_BLENDERS = ("4.2.0", "4.2.16")
-#: The numpy those Blenders bring: 1.26 (4.2 LTS to 5.0); 2.2 (Debian 13's 4.3.2) and 2.3 (5.1 and later, VFX Platform 2026).
+#: The numpy those Blenders bring: 1.26 (4.2 LTS to 5.0); 2.2 (Debian 13's python3-numpy, for its 4.3.2) and 2.3 (5.1 and
+#: later, which follow VFX Platform 2026).
 BLENDER_NUMPY = {"3.11": ("1.26.4",), "3.13": ("2.2.4", "2.3.5")}
 #: The platform tags of the machines each zip is for: Linux with glibc 2.28 (what Blender 4.2+ needs), Windows, macOS 13+.
 MACHINE_TAGS = {
