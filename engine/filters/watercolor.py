@@ -44,6 +44,7 @@ def watercolor(rgb, *, wash, merge, granulation, grain, turbulence, edge_darkeni
     excess = granulation * paper(rgb.shape[:2], grain, rng)  # pigment density d − 1
     excess += turbulence * flow(rgb.shape[:2], wash, rng)
     excess += edge_darkening * wash_edges(washes, grain)
+    np.clip(excess, -1.0, 1.0, out=excess)  # d in [0, 2], where the model holds: C' from 2C − C² to C², never below
     # Bousseau's C' = C − (C − C²)(d − 1), as C (1 − e) + e C² with e = d − 1 (OpenCV: no numpy broadcasting temporaries)
     e = cv2.merge([excess] * 3)
     out = cv2.multiply(washes, 1.0 - e)
