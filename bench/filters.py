@@ -5,7 +5,9 @@
 The photo is skimage's astronaut resized to each size (in megapixels). The reference row is
 ``cv2.GaussianBlur`` with sigma 5 on the same image; "ratio" is a filter's time over the
 reference's, which stays comparable between machines and loads. "floor" checks s/MP against the
-speed floors of the filter library (0.5 s/MP, oil paint 1.5 s/MP) at every size.
+speed floors of the filter library (0.5 s/MP; 1.5 s/MP for the stroke-based oil, impressionist and
+pencil) at every size. On a busy machine the seconds grow with the load and the ratios much less:
+read the floor together with the ratio column.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from skimage import data
 from mixmedia.engine.filters import FILTERS, apply
 
 FLOOR_S_PER_MP = 0.5
-FLOORS = {"oil": 1.5}
+FLOORS = {"oil": 1.5, "impressionist": 1.5, "pencil": 1.5}
 REFERENCE = "reference: GaussianBlur σ5"
 
 
