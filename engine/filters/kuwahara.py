@@ -18,8 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..compiled import in_bands
-from ..compiled import compiled
+from ..compiled import compiled, in_bands
 from .brush import flow_field
 from .common import gaussian, luma, shrink
 
@@ -42,25 +41,70 @@ def anisotropic_kuwahara(rgb: np.ndarray, radius: float) -> np.ndarray:
 
     Beyond a radius of :data:`WORK_RADIUS` the filter runs on a copy shrunk to that radius (its
     fixed sample pattern sees no finer detail anyway, and the samples stay in cache) and comes back
-    by joint bilateral upsampling, so the daubs' borders stay as crisp as the photo's edges.
+    by joint bilateral upsampling, so the daubs' borders stay as crisp as the photo's edges; then a
+    shock filter across the edges makes the soft borders the enlargement left between daubs steps again.
     """
     factor = max(1.0, radius / WORK_RADIUS)
     small = shrink(rgb, factor)
-    daubs = kuwahara_at(small, radius * small.shape[1] / rgb.shape[1])
+    field, field_scale = flow_field(luma(small), radius / factor)
+    daubs = kuwahara_at(small, field, field_scale, radius * small.shape[1] / rgb.shape[1])
     if small is rgb:
         return daubs
+    enlarged = np.empty_like(rgb)
+    in_bands(joint_upsample_rows, 0, rgb.shape[0], daubs, small, rgb, enlarged)
     out = np.empty_like(rgb)
-    in_bands(joint_upsample_rows, 0, rgb.shape[0], daubs, small, rgb, out)
+    grey = gaussian(luma(enlarged), factor / 2)
+    scale = np.float32(field_scale * rgb.shape[1] / small.shape[1])
+    in_bands(shock_rows, 0, rgb.shape[0], enlarged, grey, field, scale, np.float32(factor / 2), out)
     return out
 
 
-def kuwahara_at(rgb: np.ndarray, radius: float) -> np.ndarray:
-    field, field_scale = flow_field(luma(rgb), radius)
+def kuwahara_at(rgb: np.ndarray, field: np.ndarray, field_scale: float, radius: float) -> np.ndarray:
     source = np.ascontiguousarray(gaussian(rgb, radius / 12.0) if radius >= 6.0 else rgb)
     offsets, sectors = sample_pattern()
     out = np.empty_like(rgb)
     in_bands(kuwahara_rows, 0, rgb.shape[0], source, field, np.float32(field_scale), np.float32(radius), offsets, sectors, out)
     return out
+
+
+@compiled
+def shock_rows(rgb, grey, field, field_scale, reach, out, first, last):
+    """Rows first..last−1 of a shock filter across the edges (after Osher and Rudin, along the
+    gradient as in Weickert's coherence-enhancing one): each pixel takes the colour of the
+    brightest pixel within ``reach`` across the edge where ``grey`` is concave there, of the
+    darkest where convex."""
+    h, w = grey.shape
+    fh, fw = field.shape[:2]
+    steps = max(1, int(reach + 0.5))
+    for y in range(first, last):
+        fy = min(max(y / field_scale - 0.5, 0.0), fh - 1.0)
+        iy = int(fy)
+        iy1 = min(iy + 1, fh - 1)
+        ay = fy - iy
+        for x in range(w):
+            fx = min(max(x / field_scale - 0.5, 0.0), fw - 1.0)
+            ix = int(fx)
+            ix1 = min(ix + 1, fw - 1)
+            ax = fx - ix
+            cc = (1 - ay) * ((1 - ax) * field[iy, ix, 0] + ax * field[iy, ix1, 0]) + ay * ((1 - ax) * field[iy1, ix, 0] + ax * field[iy1, ix1, 0])
+            ss = (1 - ay) * ((1 - ax) * field[iy, ix, 1] + ax * field[iy, ix1, 1]) + ay * ((1 - ax) * field[iy1, ix, 1] + ax * field[iy1, ix1, 1])
+            norm = np.sqrt(cc * cc + ss * ss) + 1e-12
+            cc /= norm
+            nx = np.sqrt(max(0.5 * (1.0 + cc), 0.0))
+            ny = np.sqrt(max(0.5 * (1.0 - cc), 0.0)) * (1.0 if ss >= 0 else -1.0)
+            px, py = min(max(int(x + reach * nx + 0.5), 0), w - 1), min(max(int(y + reach * ny + 0.5), 0), h - 1)
+            mx, my = min(max(int(x - reach * nx + 0.5), 0), w - 1), min(max(int(y - reach * ny + 0.5), 0), h - 1)
+            concave = grey[py, px] + grey[my, mx] - 2.0 * grey[y, x] < 0.0
+            best_x, best_y, best = x, y, grey[y, x]
+            for k in range(-steps, steps + 1):
+                qx = min(max(int(x + k * nx + 0.5), 0), w - 1)
+                qy = min(max(int(y + k * ny + 0.5), 0), h - 1)
+                value = grey[qy, qx]
+                if (concave and value > best) or (not concave and value < best):
+                    best_x, best_y, best = qx, qy, value
+            out[y, x, 0] = rgb[best_y, best_x, 0]
+            out[y, x, 1] = rgb[best_y, best_x, 1]
+            out[y, x, 2] = rgb[best_y, best_x, 2]
 
 
 @compiled
