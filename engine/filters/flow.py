@@ -196,6 +196,8 @@ def _stamp(out, px, py, radius, dark, h, w):
     reach = radius + 0.5  # a pixel this far from the centre is not touched
     for y in range(max(0, int(np.ceil(py - reach))), min(h - 1, int(py + reach)) + 1):
         for x in range(max(0, int(np.ceil(px - reach))), min(w - 1, int(px + reach)) + 1):
-            cover = min(1.0, reach - np.sqrt((x - px) ** 2 + (y - py) ** 2)) * dark
-            if cover > out[y, x]:
-                out[y, x] = cover
+            squared = (x - px) ** 2 + (y - py) ** 2
+            if squared < reach * reach:
+                cover = min(1.0, reach - np.sqrt(squared)) * dark
+                if cover > out[y, x]:
+                    out[y, x] = cover

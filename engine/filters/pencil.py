@@ -3,7 +3,7 @@
 Strokes follow the edge tangent flow (Kang et al.) and tone comes from the photo's value (Lu, Xu
 and Jia): light areas are bare paper, each darker band of tone adds a layer of strokes at a new
 angle to the form, dark areas are covered almost wholly, so a navy jacket stays navy. Every stroke
-is tapered, has its own pressure and a slight wobble, and catches only the paper's tooth; its
+is tapered, has its own pressure, length and a slight turn, and catches only the paper's tooth; its
 colour is the photo's local colour as a saturated pencil a little darker than the photo, so the
 layers build up the photo's hue and value together. Contours are drawn in a darker pencil of the
 same hue. The method is in :mod:`.hatching`.
@@ -63,7 +63,7 @@ def pencil(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pres
 
 
 def pencil_colours(rgb: np.ndarray, stroke_width: float, saturation: float) -> np.ndarray:
-    """The photo's local colour (over a few stroke widths), saturated: the pencil that draws each place."""
+    """The photo's local colour over a few stroke widths, its saturation scaled by ``saturation``."""
 
     def saturated(image, sigma):
         local = gaussian(image, sigma)
