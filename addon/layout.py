@@ -22,12 +22,14 @@ BUTTON_ROW_HEIGHT = 26.0
 IMAGE_CHOOSER_HEIGHT = 29.0
 #: The node's result, drawn with ``template_icon(scale=PREVIEW_SCALE)``: a square of PREVIEW_SCALE units.
 PREVIEW_SCALE = 6.0
-PREVIEW_HEIGHT = PREVIEW_SCALE * 20.0 + 6.0
-#: Blender draws a node a few units wider than its ``width`` (the socket circles' margin).
-WIDTH_MARGIN = 6.0
+PREVIEW_HEIGHT = PREVIEW_SCALE * 20.0 + 11.0
+#: ``node.dimensions`` is 1/24 wider than the node's ``width`` (measured: 145.8 for 140, 177.1 for 170).
+WIDTH_SCALE = 1.05
 #: Average advance of Blender's UI font (11 pt at scale 1) per character, and what a field adds around its text.
 CHAR_WIDTH = 6.2
 FIELD_PADDING = 36.0
+#: Around a menu's title, and around a menu's value (which also holds the menu's arrow).
+MENU_LABEL_PADDING, MENU_PADDING = 12.0, 28.0
 MIN_WIDTH, MAX_WIDTH = 140.0, 300.0
 IMAGE_NODE_WIDTH = 220.0
 #: Free space kept between two columns and between two nodes of a column.
@@ -46,10 +48,15 @@ def value_text(param) -> str:
 
 
 def node_width(node_type: NodeType) -> float:
-    """A width at which every label of the node is drawn whole: its title, and each "Title: value" field."""
-    texts = [node_type.label + "    "]  # the header also holds the collapse arrow
-    texts += [f"{p.title}: {value_text(p)}" for p in node_type.params if p.kind != "string"]
-    widest = max(len(text) for text in texts) * CHAR_WIDTH + FIELD_PADDING
+    """A width at which every label of the node is drawn whole: its title, each "Title: value" field, and
+    each menu (drawn as the title on one half of the row and the menu on the other)."""
+    widths = [len(node_type.label + "    ") * CHAR_WIDTH]  # the header also holds the collapse arrow
+    for param in node_type.params:
+        if param.kind == "choice":
+            widths.append(2 * max(len(param.title) * CHAR_WIDTH + MENU_LABEL_PADDING, len(value_text(param)) * CHAR_WIDTH + MENU_PADDING))
+        elif param.kind != "string":
+            widths.append(len(f"{param.title}: {value_text(param)}") * CHAR_WIDTH)
+    widest = max(widths) + FIELD_PADDING
     minimum = IMAGE_NODE_WIDTH if node_type.id == "image_input" else MIN_WIDTH
     return float(min(MAX_WIDTH, max(minimum, 10 * math.ceil(widest / 10))))
 
@@ -69,7 +76,7 @@ def node_height(node_type: NodeType, preview: bool = True) -> float:
 
 def node_size(node_type: NodeType, width: float | None = None, preview: bool = True) -> tuple[float, float]:
     """(width, height) as drawn, ``width`` being the node's own (default: the node type's)."""
-    return (width if width is not None else node_width(node_type)) + WIDTH_MARGIN, node_height(node_type, preview)
+    return (width if width is not None else node_width(node_type)) * WIDTH_SCALE, node_height(node_type, preview)
 
 
 def arrange(boxes: dict[str, tuple[float, float, float, float]]) -> dict[str, tuple[float, float]]:

@@ -58,9 +58,8 @@ class MIXMEDIA_PT_simple(MixmediaPanel, bpy.types.Panel):
         box = layout.box()
         box.label(text="Design Gallery", icon="IMAGE_DATA")
         box.operator("mixmedia.design_gallery", icon="RENDER_STILL")
-        row = box.row(align=True)
-        row.prop(tree, "look", text="")
-        row.operator("mixmedia.use_look", text="Use")
+        box.prop(tree, "look", text="")
+        box.operator("mixmedia.use_look", text="Use Look", icon="CHECKMARK")
 
 
 class MIXMEDIA_PT_node(MixmediaPanel, bpy.types.Panel):

@@ -9,6 +9,7 @@ the Add menu, without add-on code.
 from __future__ import annotations
 
 import re
+import textwrap
 import zlib
 from contextlib import contextmanager
 
@@ -198,12 +199,17 @@ class MixmediaNode:
         for param in self.node_type.params:
             if param.kind == "string" and param.name == "image":
                 layout.prop_search(self, PARAM_PREFIX + param.name, bpy.data, "images", text=param.title)
+            elif param.kind == "choice":  # half for the title, half for the menu: a row shrinks both and cuts the title
+                split = layout.split(factor=0.5)
+                split.label(text=param.title)
+                split.prop(self, PARAM_PREFIX + param.name, text="")
             else:
                 layout.prop(self, PARAM_PREFIX + param.name, text=param.title)
 
     def draw_buttons_ext(self, context, layout):
         """The sidebar's Node panel: the node's help, its parameters and, bigger, its preview."""
-        layout.label(text=self.node_type.help)
+        for line in textwrap.wrap(self.node_type.help, max(20, int(context.region.width / HELP_CHAR_WIDTH))):
+            layout.label(text=line)
         layout.prop(self, "mm_view", text="View in \"MM Preview\"", icon="HIDE_OFF" if self.mm_view else "HIDE_ON", toggle=True)
         if self.mm_type == IMAGE_INPUT:
             layout.template_ID(self, "blender_image", open="image.open")
@@ -228,9 +234,11 @@ def make_node_class(node_type: NodeType) -> type:
 #: Each category's colour in the theme's node editor, as Blender's own editors colour their node classes.
 CATEGORY_THEME_COLORS = {"Input": "input_node", "Segment": "converter_node", "Portrait": "matte_node", "Filter": "filter_node",
                          "Fuse": "distor_node", "Color": "color_node", "Output": "output_node"}
-#: How much of the category's colour tints a node's body (Blender mixes 0.4 of it into a header).
-CATEGORY_TINT = 0.4
+#: How much of the category's colour tints a node's body (Blender mixes 0.4 of a class colour into a header).
+CATEGORY_TINT = 0.3
 SIDEBAR_PREVIEW_SCALE = 10.0
+#: Pixels per character of the sidebar's text, to wrap a node's help into lines that fit.
+HELP_CHAR_WIDTH = 7.5
 
 
 def category_color(category: str) -> tuple[float, float, float]:
