@@ -27,7 +27,7 @@ import scipy.fft
 from . import poisson
 from .blend import seam_distance
 from .errors import MixmediaError
-from .params import Param
+from .params import Param, scale_lengths
 
 #: How a stage is solved: "exact" (multigrid, within 0.5/255 of the direct solve), "fast"
 #: (a preview: one nested iteration, RMS error at most 1/255 — 0.2–0.3/255 on clustering masks,
@@ -41,11 +41,10 @@ FUSE_METHOD = Param(
     choices=("exact", "fast", "direct"),
 )
 
-#: The bundled presets set it (12 px); its default keeps a plain Poisson stage, the paper's model.
 TEXTURE_FADE = Param(
     "texture_fade",
     "float",
-    0.0,
+    12.0,
     "Width of the band inside the region over which the source's marks fade in and the base's fade out "
     "(0: the marks stop dead at the seam)",
     min=0.0,
@@ -72,7 +71,7 @@ def _solver(method: str):
 
 
 def fuse(
-    base: np.ndarray, src: np.ndarray, mask: np.ndarray, method: str = "exact", texture_fade: float = 0.0,
+    base: np.ndarray, src: np.ndarray, mask: np.ndarray, method: str = "exact", texture_fade: float | None = None,
     distance: np.ndarray | None = None,
 ) -> np.ndarray:
     """Fuse ``src`` into ``base`` over ``mask``: ``src``'s gradients inside, ``base`` outside and on the seam.
@@ -85,7 +84,9 @@ def fuse(
     method : "exact" (default; max error below 0.5/255 against "direct"), "fast" (preview, RMS
         error ≤ 1/255) or "direct" (SuperLU; the reference)
     texture_fade : px of this image; the width of the band inside ``mask`` over which the marks
-        of ``base`` give way to those of ``src`` (0: ``src``'s gradients right up to the seam)
+        of ``base`` give way to those of ``src`` (0: ``src``'s gradients right up to the seam, the
+        paper's model); None: :data:`TEXTURE_FADE`'s default scaled to this image, as a Poisson
+        Fuse node does
     distance : ``blend.seam_distance(mask)``, if already at hand
 
     Returns
@@ -94,6 +95,8 @@ def fuse(
     """
     _check(base, src, mask)
     solve = _solver(method)
+    if texture_fade is None:
+        texture_fade = scale_lengths((TEXTURE_FADE,), {TEXTURE_FADE.name: TEXTURE_FADE.default}, base.shape)[TEXTURE_FADE.name]
     if texture_fade > 0 and mask.any() and not mask.all():
         src = faded_source(base, src, mask, texture_fade, distance)
     if mask.all():
@@ -131,14 +134,14 @@ def faded_source(base: np.ndarray, src: np.ndarray, mask: np.ndarray, fade: floa
     keep_base = 1.0 - t * t * (3.0 - 2.0 * t)
     difference = base.astype(np.float32) - src
     texture = difference - _smooth(difference, 0.5 * fade)
-    return src + cv2.merge([keep_base] * 3) * texture
+    return src + keep_base[..., None] * texture
 
 
 def _smooth(image: np.ndarray, sigma: float) -> np.ndarray:
     """A Gaussian of ``sigma`` px approximated by two box filters of the same variance (O(1) per pixel at any sigma)."""
     size = max(1, int(round(math.sqrt(6.0 * sigma * sigma + 1.0)))) | 1
     once = cv2.blur(image, (size, size), borderType=cv2.BORDER_REFLECT)
-    return cv2.blur(once, (size, size), borderType=cv2.BORDER_REFLECT)
+    return cv2.blur(once, (size, size), borderType=cv2.BORDER_REFLECT).reshape(image.shape)  # OpenCV drops a single channel's axis
 
 
 def _in_place_ok(base: np.ndarray, src: np.ndarray) -> bool:

@@ -194,16 +194,12 @@ def poisson_fuse(inputs, params, context):
     method = "fast" if context.preview and params["method"] == "exact" else params["method"]
     lengths = params if params["pixel_lengths"] else scale_lengths(FUSE_PARAMS, params, inputs["base"].shape)
     fade = lengths["texture_fade"]
-
-    def seam():
-        return context.memo("seam", lambda: seam_distance(inputs["mask"]), inputs=("mask",))
-
-    fused = context.memo("solve", lambda: engine.fuse(inputs["base"], inputs["source"], inputs["mask"], method, fade,
-                                                      seam() if fade > 0 else None),
+    fused = context.memo("solve", lambda: engine.fuse(inputs["base"], inputs["source"], inputs["mask"], method, fade),
                          inputs=("base", "source", "mask"), params={"method": method, "texture_fade": fade})
     if params["blend_width"] >= BLEND_WIDTH.max:
         return {"image": fused}
-    return {"image": engine.blend(inputs["base"], inputs["source"], fused, inputs["mask"], lengths["blend_width"], seam())}
+    distance = context.memo("seam", lambda: seam_distance(inputs["mask"]), inputs=("mask",))
+    return {"image": engine.blend(inputs["base"], inputs["source"], fused, inputs["mask"], lengths["blend_width"], distance)}
 
 
 LAYERS = 8

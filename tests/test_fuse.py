@@ -313,7 +313,7 @@ def test_texture_fade_ramps_the_marks_in_across_the_seam_instead_of_a_step(metho
     base, src, mask = _hatching_over_a_plain_ground()
     seam, fade = mask.shape[1] // 2, 24.0
     full = _texture_energy_by_column(src)[seam:].mean()
-    hard = _texture_energy_by_column(fuse(base, src, mask, method))[seam:]
+    hard = _texture_energy_by_column(fuse(base, src, mask, method, texture_fade=0.0))[seam:]
     faded = _texture_energy_by_column(fuse(base, src, mask, method, texture_fade=fade))[seam:]
     assert hard[1] > 0.9 * full  # without the fade the hatching is at full strength one pixel in: a step
     ramp = [faded[round(fade * f)] / full for f in (0.1, 0.3, 0.5, 0.7)]
@@ -328,7 +328,16 @@ def test_texture_fade_leaves_the_colour_fused_and_the_outside_untouched():
     assert np.array_equal(out[~mask], base[~mask])
     step = out[:, seam].mean(axis=0) - base[:, seam - 1].mean(axis=0)
     assert np.abs(step).max() < 0.02  # no colour seam: the membrane still joins the source's colour to the base
-    plain = fuse(base, src, mask)
+    plain = fuse(base, src, mask, texture_fade=0.0)
     far = slice(seam + 40, None)  # past the band, the fade changes nothing the eye would see
     assert np.abs(out[:, far] - plain[:, far]).max() < 2 * LEVEL
-    np.testing.assert_array_equal(fuse(base, src, mask, texture_fade=0.0), plain)
+
+
+def test_the_default_texture_fade_is_the_declared_one_scaled_to_the_image():
+    from mixmedia.engine.fuse import TEXTURE_FADE
+    from mixmedia.engine.params import length_scale
+
+    base, src, mask = _hatching_over_a_plain_ground()
+    declared = TEXTURE_FADE.default * length_scale(base.shape)
+    np.testing.assert_array_equal(fuse(base, src, mask), fuse(base, src, mask, texture_fade=declared))
+    assert not np.array_equal(fuse(base, src, mask), fuse(base, src, mask, texture_fade=0.0))
