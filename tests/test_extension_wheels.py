@@ -146,8 +146,11 @@ def test_blenders_repository_index_reads_each_zip_as_its_platform_and_python_wit
     folder = next(iter(extensions.values())).path.parent
     done = subprocess.run([sys.executable, str(build.extension_builder()), "server-generate", "--repo-dir", str(folder)],
                           capture_output=True, text=True)
-    assert done.returncode == 0 and "duplicate" not in done.stdout + done.stderr, done.stdout + done.stderr
     index = {entry["archive_url"].removeprefix("./"): entry for entry in json.loads((folder / "index.json").read_text())["data"]}
+    if not any("python_versions" in entry for entry in index.values()):
+        pytest.skip("this bpy's repository tools (Blender 4.2's) know no Python versions, so they take a platform's 3.11 and "
+                    "3.13 zips for duplicates; Blender 4.5's and later tell them apart")
+    assert done.returncode == 0 and "duplicate" not in done.stdout + done.stderr, done.stdout + done.stderr
     for (platform, python), extension in extensions.items():
         assert index[extension.path.name]["platforms"] == [platform]
         assert index[extension.path.name]["python_versions"] == [python]
