@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mixmedia.engine.filters import apply
-from mixmedia.engine.filters.brush import bristle_table, draw_strokes
+from mixmedia.engine.filters.brush import DRYING, bristle_table, draw_strokes
 from mixmedia.engine.filters.common import luma
 
 PAINTED = ["oil", "impressionist", "paint_daubs"]
@@ -82,7 +82,7 @@ def test_any_size_keeps_its_shape_and_range(name, shape):
 
 
 def one_stroke(angle_deg: float, radius: float = 5.0, length: float = 40.0, size: int = 96):
-    """A black stroke with flat paint (no streaks) drawn once on white, from the centre along ``angle_deg``;
+    """A black stroke (no tone streaks, the full dry brush) drawn once on white, from the centre along ``angle_deg``;
     the canvas and the stroke's start and end points."""
     theta = np.deg2rad(angle_deg)
     start = np.array([size / 2 - 0.5 * length * np.cos(theta), size / 2 - 0.5 * length * np.sin(theta)])
@@ -95,7 +95,7 @@ def one_stroke(angle_deg: float, radius: float = 5.0, length: float = 40.0, size
     draw_strokes(
         np.zeros(1, np.int64), points, np.array([steps + 1]), np.zeros((1, 3), np.float32), np.array([100]),
         bristle_table(np.random.default_rng(0)), np.float32(radius), np.float32(6.0), np.float32(0.0),
-        np.float32(1.0), canvas, height,
+        np.float32(DRYING), np.float32(1.0), canvas, height,
     )
     return canvas[..., 0], points[0, 0], points[0, -1]
 
@@ -108,12 +108,14 @@ def distance_to_segment(shape, a, b):
 
 
 @pytest.mark.parametrize("angle", np.arange(0.0, 180.0, 22.5))
-def test_a_stroke_at_any_angle_is_solid_inside_soft_at_its_side_and_ragged_at_its_end(angle):
+def test_a_stroke_at_any_angle_is_solid_inside_soft_at_its_side_streaky_and_ragged_at_its_end(angle):
     radius = 5.0
     canvas, a, b = one_stroke(angle, radius)
     distance, t = distance_to_segment(canvas.shape, a, b)
     body = (distance < radius - 1) & (t > 0) & (t < 0.9)
-    assert (canvas[body] == 0.0).all()  # no hole, no seam, whatever the angle
+    assert (canvas[body] <= DRYING + 1e-6).all()  # no hole, no seam, whatever the angle
+    start, late = body & (t < 0.1), body & (t > 0.7)
+    assert canvas[late].std() > 2 * canvas[start].std() + 0.02  # the weak bristles run dry: streaks towards the end
     assert (canvas[distance > radius + 1] == 1.0).all()
     rim = (np.abs(distance - radius) < 0.5) & (t > 0) & (t < 1)
     assert ((canvas[rim] > 0.02) & (canvas[rim] < 0.98)).mean() > 0.5  # anti-aliased, not stair-stepped

@@ -33,6 +33,16 @@ from .common import gaussian, luma, smooth_at_scale, wide_gaussian
 #: How much of the old paint's relief a new stroke flattens (1: all, 0: it only adds its own). Fine
 #: strokes over thick broad ones would otherwise sink into them, outlined by a rim of light and shade.
 BURIED = 0.25
+#: How much of its paint a weak bristle has lost by the end of a stroke: the layer beneath shows
+#: through in streaks along the stroke, more towards its end.
+DRYING = 0.7
+#: A bristle ridge is at least this wide (px): a large brush has more bristles, not wider ones.
+BRISTLE_PX = 2.5
+#: At most this many bristles across a brush (the table offsets leave room for them).
+MAX_BRISTLES = 40.0
+#: Paint thickness: a body in proportion to the brush radius, and bristle ridges in proportion to
+#: their width (so their slopes, hence the lit relief, look alike at any size).
+BODY, RIDGE = 0.06, 0.25
 #: Samples in the table of bristle strengths; each stroke reads it from a random offset at least
 #: 64 samples from either end (a brush spans a few samples, its anti-aliased rim a few more).
 BRISTLE_TABLE = 4096
@@ -45,8 +55,10 @@ class Style:
     ``radii`` are in pixels of the image, largest first. ``max_steps`` and ``min_steps`` count
     steps of one radius. ``threshold`` is a mean RGB distance; ``blur`` is Hertzmann's f_σ;
     ``spacing`` his f_g. ``jitter`` varies each stroke's value and saturation (broken colour);
-    ``bristles`` is the number of bristle ridges across a brush; ``streak`` how much the bristles
-    vary the paint's tone (scaled down with a relief below 1: at relief 0 the paint is flat);
+    ``bristles`` is the number of bristle ridges across a brush (more on a brush wider than
+    ``bristles`` × :data:`BRISTLE_PX`); ``streak`` how much the bristles
+    vary the paint's tone (this and the dry-brush streaks scale down with a relief below 1: at
+    relief 0 the paint is flat);
     ``relief`` the strength of the lit height field.
     """
 
@@ -85,9 +97,11 @@ def paint(rgb: np.ndarray, style: Style, rng: np.random.Generator) -> np.ndarray
         points, counts = trace(ys, xs, reference, canvas, flow, flow_scale, radius, style, first)
         colours = stroke_colours(reference, ys, xs, style.jitter, rng)
         offsets = rng.integers(64, BRISTLE_TABLE - 64, ys.size).astype(np.int64)
+        across = min(max(style.bristles, radius / BRISTLE_PX), MAX_BRISTLES)
+        texture = min(1.0, style.relief)  # at relief 0 the paint is flat: no streaks, no dry brush
         brush = (
-            points, counts, colours, offsets, bristles, np.float32(radius), np.float32(style.bristles),
-            np.float32(style.streak * min(1.0, style.relief)), np.float32(style.opacity), canvas, height,
+            points, counts, colours, offsets, bristles, np.float32(radius), np.float32(across),
+            np.float32(style.streak * texture), np.float32(DRYING * texture), np.float32(style.opacity), canvas, height,
         )
         upper, lower, straddling = split_by_halves(order, points, counts, radius, h)
         at_once(lambda: draw_strokes(upper, *brush), lambda: draw_strokes(lower, *brush))
@@ -272,16 +286,19 @@ def split_by_halves(order, points, counts, radius: float, height: int):
 
 
 @compiled
-def draw_strokes(order, points, counts, colours, offsets, bristles, radius, per_width, streak, opacity, canvas, height):
+def draw_strokes(order, points, counts, colours, offsets, bristles, radius, per_width, streak, drying, opacity, canvas, height):
     """Paint the strokes in ``order`` onto ``canvas`` and their paint thickness onto ``height`` (both in place).
 
     A stroke covers the pixels within ``radius`` of its polyline. For each one, the nearest point
     of the polyline gives ``s`` (arc length from the start) and ``u`` (signed distance across);
     the bristle under it is read from the table at ``u``. Coverage: an anti-aliased side, a round
-    start, and past the last point a dry-brush tail where each bristle lasts as long as it is strong.
+    start, and past the last point a dry-brush tail where each bristle lasts as long as it is strong;
+    along the stroke the weak bristles run dry (by up to ``drying``), so the paint beneath shows
+    through in streaks.
     """
     h, w = height.shape
     reach = radius + 1.0
+    ridge_width = 2.0 * radius / per_width
     for k in order:
         n = counts[k]
         x0, x1, y0, y1 = points[k, 0, 0], points[k, 0, 0], points[k, 0, 1], points[k, 0, 1]
@@ -345,7 +362,8 @@ def draw_strokes(order, points, counts, colours, offsets, bristles, radius, per_
                 s = along[cell_y, cell_x]
                 tail = (s - total) / radius  # > 0 past the last point, in radii
                 end = min(max(2.0 * (bristle + 0.25 - tail), 0.0), 1.0) if tail > 0 else 1.0
-                alpha = opacity * side * end
+                dry = drying * min(s / (total + radius), 1.0) * (1.0 - bristle)  # the weak bristles run dry first
+                alpha = opacity * side * end * (1.0 - dry)
                 if alpha <= 0:
                     continue
                 yy, xx = by0 + cell_y, bx0 + cell_x
@@ -353,7 +371,7 @@ def draw_strokes(order, points, counts, colours, offsets, bristles, radius, per_
                 canvas[yy, xx, 0] += alpha * (cr * tone - canvas[yy, xx, 0])
                 canvas[yy, xx, 1] += alpha * (cg * tone - canvas[yy, xx, 1])
                 canvas[yy, xx, 2] += alpha * (cb * tone - canvas[yy, xx, 2])
-                thickness = 0.08 * radius * (0.35 + 0.65 * bristle)
+                thickness = BODY * radius + RIDGE * ridge_width * bristle
                 bead = min(max((radius - d) / (0.4 * radius), 0.0), 1.0)  # the paint's rounded side
                 height[yy, xx] += alpha * bead * (thickness - BURIED * height[yy, xx])  # new paint on the old
 
