@@ -163,3 +163,11 @@ def test_line_integral_convolution_smooths_along_the_flow_only():
     down = np.corrcoef(inner[:-4].ravel(), inner[4:].ravel())[0, 1]
     across = np.corrcoef(inner[:, :-4].ravel(), inner[:, 4:].ravel())[0, 1]
     assert down > 0.6 and across < 0.1
+
+
+@pytest.mark.parametrize("name", PENCILS)
+@pytest.mark.parametrize("shape", [(1, 1), (1, 7), (5, 1)])
+def test_draws_images_a_pixel_wide(name, shape):
+    photo = np.random.default_rng(0).random((*shape, 3), dtype=np.float32)
+    out = draw(name, photo, {"stroke_width": 20.0, "outline_width": 20.0})
+    assert out.shape == photo.shape and np.isfinite(out).all()

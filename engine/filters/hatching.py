@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from ..compiled import compiled, in_bands
@@ -216,8 +217,10 @@ def contour_strength(grey: np.ndarray, width: float, rng) -> np.ndarray:
 
 def edge_strength(grey: np.ndarray, sigma: float) -> np.ndarray:
     """Gradient magnitude of ``grey`` blurred by ``sigma``, times sigma: a step edge gives the same at any sigma."""
-    gx, gy = np.gradient(gaussian(grey, sigma))
-    return np.sqrt(gx * gx + gy * gy) * np.float32(sigma)
+    smooth = gaussian(grey, sigma)
+    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=1)  # central differences, twice: any size, even 1 px
+    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=1)
+    return cv2.magnitude(gx, gy) * np.float32(0.5 * sigma)
 
 
 def paper_tooth(shape: tuple[int, int], width: float, grain: float, rng) -> np.ndarray:
