@@ -29,7 +29,7 @@ RADII = (0.35, 0.65, 0.95)
 #: weights: a sector whose colours vary by a standard deviation of about 0.02 gets half weight.
 #: (The paper's 255 suits 8-bit-like noise; photos' smooth skin and sky need a sharper choice.)
 VARIANCE_SCALE = 2000.0
-#: The largest radius (px) filtered at full resolution; larger ones run on a shrunk copy.
+#: Radii past 1.5 × this (px) are filtered on a copy shrunk until the radius is this.
 WORK_RADIUS = 6.0
 #: The joint upsampling's colour weight is 1 / (1 + RANGE_WEIGHT·d²)², d the RGB distance in [0, 1]
 #: units: half weight at d ≈ 0.09 (a Gaussian's shape without its exponential).
@@ -39,12 +39,14 @@ RANGE_WEIGHT = 50.0
 def anisotropic_kuwahara(rgb: np.ndarray, radius: float) -> np.ndarray:
     """``rgb`` (float32 H×W×3) filtered with sectors of ``radius`` px.
 
-    Beyond a radius of :data:`WORK_RADIUS` the filter runs on a copy shrunk to that radius (its
+    Beyond 1.5 × :data:`WORK_RADIUS` the filter runs on a copy shrunk to that radius (its
     fixed sample pattern sees no finer detail anyway, and the samples stay in cache) and comes back
     by joint bilateral upsampling, so the daubs' borders stay as crisp as the photo's edges; then a
     shock filter across the edges makes the soft borders the enlargement left between daubs steps again.
     """
-    factor = max(1.0, radius / WORK_RADIUS)
+    factor = radius / WORK_RADIUS
+    if factor < 1.5:  # not worth it, and a resampling that close to 1:1 beats against the pixel grid
+        factor = 1.0
     small = shrink(rgb, factor)
     field, field_scale = flow_field(luma(small), radius / factor)
     daubs = kuwahara_at(small, field, field_scale, radius * small.shape[1] / rgb.shape[1])
