@@ -515,7 +515,11 @@ class CheckingLayout:
     def row(self, **kw):
         return self
 
-    column = box = row
+    column = box = split = row
+
+    def template_icon(self, icon_value, scale=1.0):
+        assert isinstance(icon_value, int) and icon_value > 0
+        self.drawn.append("template_icon")
 
     def label(self, **kw):
         pass
@@ -527,7 +531,7 @@ def test_panels_and_nodes_draw_only_what_exists(blank, photo_path):
     tree = photo_tree(blank, photo_path)
     evaluate.evaluate(tree)
     tree.nodes.active = tree.nodes["cluster"]
-    context = SimpleNamespace(space_data=SimpleNamespace(edit_tree=tree, tree_type="MixmediaNodeTree"))
+    context = SimpleNamespace(space_data=SimpleNamespace(edit_tree=tree, tree_type="MixmediaNodeTree"), region=SimpleNamespace(width=300))
     layout = CheckingLayout(blank)
     for panel in panels.CLASSES:
         assert panel.poll(context)
@@ -562,3 +566,152 @@ def test_a_saved_choice_survives_new_and_reordered_choices(blank, tmp_path):
         nodes.unregister("test_choice")
         addon.unregister()
         addon.register()
+
+
+def drawn_boxes(tree):
+    """(name, x, y, width, height) of each Mixed Media node as the layout estimates Blender draws it."""
+    from mixmedia.addon import layout
+
+    return [(n.name, n.location.x, n.location.y, *layout.node_size(nodes.NODE_TYPES[n.mm_type], n.width)) for n in tree.nodes]
+
+
+def built_trees(bpy):
+    """Trees as a user gets them: every bundled preset imported, Build at 2 to 8 levels, every look of the gallery used."""
+    from mixmedia.addon.operators import build_levels
+
+    for name in nodes.preset_names():
+        assert bpy.ops.mixmedia.import_preset(filepath=str(nodes.presets.PRESET_DIR / f"{name}.json")) == {"FINISHED"}
+        yield f"preset {name}", bpy.data.node_groups[name]
+    tree = bpy.data.node_groups.new("built", "MixmediaNodeTree")
+    for levels in range(2, 9):  # the tallest filters, so that a column of them is as long as it gets
+        build_levels(tree, ["pencil", "pencil_sketch", "watercolor", "oil", "cartoon", "impressionist", "photocopy", "none"][:levels])
+        yield f"Build {levels} levels", tree
+    for item in tree.bl_rna.properties["look"].enum_items:
+        tree.look = item.identifier
+        assert bpy.ops.mixmedia.use_look(tree="built") == {"FINISHED"}
+        yield f"Use {item.identifier}", tree
+
+
+def test_imported_and_built_trees_have_no_overlapping_nodes_and_none_selected(blank):
+    from mixmedia.addon import layout
+
+    seen = 0
+    for where, tree in built_trees(blank):
+        assert layout.overlapping(drawn_boxes(tree)) == [], where
+        assert not any(node.select for node in tree.nodes), where
+        seen += 1
+    assert seen == len(nodes.preset_names()) + 7 + len(nodes.gallery.COMBOS)
+
+
+def test_the_layout_moves_only_nodes_that_overlap(blank):
+    from mixmedia.addon import layout
+    from mixmedia.addon.convert import new_tree
+
+    graph = nodes.standard_graph(["oil", "pencil"])
+    for k, node in enumerate(graph.nodes.values()):  # far apart: nothing to move
+        node.location = (1000.0 * k, -2000.0 * (k % 3))
+    tree = new_tree(graph, "apart")
+    assert [tuple(n.location) for n in tree.nodes] == [n.location for n in graph.nodes.values()]
+    graph.nodes["paint1"].location = graph.nodes["paint0"].location  # one node on top of another: only it moves, down
+    tree = new_tree(graph, "stacked")
+    moved = {n.name for n, node in zip(tree.nodes, graph.nodes.values()) if tuple(n.location) != node.location}
+    assert moved == {"paint1"} and tree.nodes["paint1"].location.y < tree.nodes["paint0"].location.y
+    assert layout.overlapping(drawn_boxes(tree)) == []
+
+
+def test_nodes_are_wide_enough_for_their_labels(blank):
+    """Measured with Blender's own UI font: every field's "Title: value" and every header fits the node's width."""
+    import blf
+
+    from mixmedia.addon import layout
+    from mixmedia.addon.tree import node_class
+
+    blf.size(0, 11)
+    for node_type in nodes.NODE_TYPES.values():
+        width = node_class(node_type.id).bl_width_default
+        texts = [f"{p.title} {layout.value_text(p)}" for p in node_type.params if p.kind not in ("string", "choice")]
+        halves = [t for p in node_type.params if p.kind == "choice" for t in (p.title, layout.value_text(p) + "  ")]
+        assert all(blf.dimensions(0, text)[0] + 30 <= width for text in texts + [node_type.label]), node_type.id
+        assert all(blf.dimensions(0, text)[0] + 16 <= width / 2 for text in halves), node_type.id
+
+
+def test_node_bodies_are_coloured_by_category(blank):
+    from mixmedia.addon.convert import new_tree
+
+    tree = new_tree(nodes.standard_graph(["oil", "watercolor"]), "colours")
+    for node_type in nodes.NODE_TYPES.values():  # and a node added one by one, as the editor's Add menu does
+        tree.nodes.new(f"MixmediaNode_{node_type.id.replace('.', '_')}")
+    colours: dict[str, set] = {}
+    for node in tree.nodes:
+        assert node.use_custom_color, node.name
+        colours.setdefault(node.node_type.category, set()).add(tuple(round(c, 4) for c in node.color))
+    assert set(colours) == set(nodes.CATEGORIES)
+    assert all(len(shades) == 1 for shades in colours.values())  # one colour per category
+    assert len({next(iter(shades)) for shades in colours.values()}) == len(colours)  # and a different one for each
+
+
+def test_the_tree_shows_no_group_interface_settings(blank):
+    tree = blank.data.node_groups.new("plain", "MixmediaNodeTree")
+    assert tree.bl_use_group_interface is False
+
+
+def test_each_node_shows_a_preview_of_its_result_without_adding_images(blank, photo_path):
+    from mixmedia.addon import evaluate, previews
+    from mixmedia.nodes.preview import thumbnail
+
+    tree = photo_tree(blank, photo_path)
+    images = set(blank.data.images.keys())
+    result = evaluate.evaluate(tree)
+    assert set(blank.data.images.keys()) - images == {tree.nodes["output"].mm_name}  # only the Output node's image
+    photo_height, photo_width = 64, 96
+    for node in tree.nodes:
+        preview = previews.get(node)
+        assert preview is not None, node.name
+        width, height = preview.image_size
+        assert max(width, height) <= previews.PREVIEW_SIZE and abs(width / height - photo_width / photo_height) < 0.05
+    shown = np.array(previews.get(tree.nodes["paint0"]).image_pixels_float[:], np.float32).reshape(64, 96, 4)[::-1, :, :3]
+    byte = 1 / 255 + 1e-6  # Blender keeps a preview's pixels in 8 bits
+    assert np.abs(shown - thumbnail(IMAGE, result.results["paint0"]["image"], previews.PREVIEW_SIZE)).max() < byte
+    shown = np.array(previews.get(tree.nodes["close"]).image_pixels_float[:], np.float32).reshape(64, 96, 4)[::-1, :, :3]
+    assert np.abs(shown - to_picture(LEVELS, result.results["close"]["levels"])).max() < byte  # a level map in its colours
+
+    def pixels(name):
+        return np.array(previews.get(tree.nodes[name]).image_pixels_float[:], np.float32)
+
+    before = {name: pixels(name) for name in ("paint0", "color", "output")}
+    tree.nodes["color"].mm_alpha = 0.9  # a live slider: only what it changes gets a new picture
+    evaluate.evaluate(tree)
+    assert np.array_equal(pixels("paint0"), before["paint0"])
+    assert not np.array_equal(pixels("color"), before["color"]) and not np.array_equal(pixels("output"), before["output"])
+    tree.show_previews = False  # the toggle: previews forgotten, and none made while off
+    assert previews.get(tree.nodes["paint0"]) is None
+    tree.nodes["color"].mm_alpha = 0.2
+    evaluate.evaluate(tree)
+    assert all(previews.get(node) is None for node in tree.nodes)
+    tree.show_previews = True  # on again: the next run pictures every node, even those it takes from the cache
+    evaluate.evaluate(tree)
+    assert all(previews.get(node) is not None for node in tree.nodes)
+
+
+def test_building_a_tree_runs_its_update_once_whatever_its_size(blank, monkeypatch):
+    """Blender runs the tree's update after every node, socket and link it creates; the update looks at every link,
+    so building a tree that way is quadratic. A tree being built is updated once, at the end."""
+    from mixmedia.addon import tree as tree_module
+    from mixmedia.addon.convert import graph_to_tree
+
+    calls = []
+    real = tree_module.tree_changed
+    monkeypatch.setattr(tree_module, "tree_changed", lambda tree: (calls.append(tree.name), real(tree)))
+    for levels in (2, 8):
+        graph = nodes.standard_graph(["oil"] * levels)
+        graph.nodes["paint1"].muted = True
+        tree = blank.data.node_groups.new(f"levels{levels}", "MixmediaNodeTree")
+        calls.clear()
+        graph_to_tree(graph, tree)
+        assert calls == [tree.name]
+        assert [n.mute for n in tree.nodes] == [n.muted for n in graph.nodes.values()]
+        assert len(tree.links) == sum(len(n.inputs) for n in graph.nodes.values())
+        assert all(link.is_valid for link in tree.links)
+    tree.links.new(tree.nodes["detail"].outputs[0], tree.nodes["color"].inputs[0])  # a wrong type after the build: red
+    tree.update()
+    assert not tree.nodes["color"].inputs[0].links[0].is_valid
