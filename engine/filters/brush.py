@@ -12,12 +12,15 @@ paint over what is already right) or far from its colour (it would cross an edge
 brushes therefore only go where the detail is: eyes and mouths are repainted finely, skies stay
 broad.
 
-Strokes are drawn in random order, each as the set of pixels within R of its polyline, with an
-anti-aliased side, a round start and a dry-brush end where the weaker bristles give out first.
-Each stroke lays paint whose thickness is ridged by its bristles (a 1-D random profile across the
-stroke, so the marks run along it); the height field is lit from the top left for the relief.
-Tracing and drawing are compiled loops (numba); heights scale with R, so the relief looks the
-same at any image size.
+The first layer's strokes are drawn in random order, a finer layer's from the least to the most
+needed, so the details end on top. A stroke is the set of pixels within R of its polyline, with
+an anti-aliased side, a round start and a dry-brush end where the weaker bristles give out first;
+along it the weak bristles run dry, so the paint beneath shows through in streaks. Each stroke
+lays paint whose thickness is ridged by its bristles (a 1-D random profile across the stroke, so
+the marks run along it) on top of the paint already there; the height field is lit from the top
+left for the relief. Tracing and drawing are compiled loops (numba), drawing on two threads
+(strokes of the upper and lower half at once); heights scale with the brush and the bristle
+ridges, so the relief looks the same at any image size.
 """
 
 from __future__ import annotations
@@ -52,14 +55,13 @@ BRISTLE_TABLE = 4096
 class Style:
     """How a painting is made: brush sizes, stroke shape, colour handling and relief.
 
-    ``radii`` are in pixels of the image, largest first. ``max_steps`` and ``min_steps`` count
-    steps of one radius. ``threshold`` is a mean RGB distance; ``blur`` is Hertzmann's f_σ;
-    ``spacing`` his f_g. ``jitter`` varies each stroke's value and saturation (broken colour);
-    ``bristles`` is the number of bristle ridges across a brush (more on a brush wider than
-    ``bristles`` × :data:`BRISTLE_PX`); ``streak`` how much the bristles
-    vary the paint's tone (this and the dry-brush streaks scale down with a relief below 1: at
-    relief 0 the paint is flat);
-    ``relief`` the strength of the lit height field.
+    ``radii`` are in pixels of the image, largest first, all different. ``max_steps`` and
+    ``min_steps`` count steps of one radius. ``threshold`` is a mean RGB distance; ``blur`` is
+    Hertzmann's f_σ; ``spacing`` his f_g. ``jitter`` varies each stroke's value and saturation
+    (broken colour). ``bristles`` is the number of bristle ridges across a brush (more on a brush
+    wider than ``bristles`` × :data:`BRISTLE_PX`); ``streak`` how much the bristles vary the
+    paint's tone. ``relief`` is the strength of the lit height field; below 1 it also scales the
+    streaks and the dry brush down, so that at relief 0 the paint is flat.
     """
 
     radii: tuple[float, ...]
@@ -83,9 +85,9 @@ def paint(rgb: np.ndarray, style: Style, rng: np.random.Generator) -> np.ndarray
     canvas = smooth_at_scale(gaussian, rgb, style.blur * style.radii[0] * 2)  # an underpainting where no stroke reaches
     height = np.zeros((h, w), np.float32)
     bristles = bristle_table(rng)
-    for radius in style.radii:
+    for layer, radius in enumerate(style.radii):
         reference = smooth_at_scale(gaussian, rgb, max(0.5, style.blur * radius))
-        first = radius == style.radii[0]
+        first = layer == 0
         if first:  # the canvas is only an underpainting: strokes everywhere, one in every cell, in random order
             ys, xs = stroke_centres((h, w), radius * style.spacing, rng)
             order = rng.permutation(ys.size).astype(np.int64)
@@ -109,6 +111,11 @@ def paint(rgb: np.ndarray, style: Style, rng: np.random.Generator) -> np.ndarray
     if style.relief > 0:
         canvas = lit(canvas, height, style.relief)
     return canvas
+
+
+def halving_radii(largest: float, layers: int) -> tuple[float, ...]:
+    """Brush radii for ``layers`` layers, each half the one before, none below 1 px (so maybe fewer)."""
+    return tuple(sorted({max(1.0, largest / 2**k) for k in range(layers)}, reverse=True))
 
 
 def flow_field(grey: np.ndarray, radius: float) -> tuple[np.ndarray, float]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param, seed_param
-from .brush import Style, paint, stroke_centres  # noqa: F401  (pointillize lays its dots with stroke_centres)
+from .brush import Style, halving_radii, paint, stroke_centres  # noqa: F401  (pointillize lays its dots with stroke_centres)
 from .registry import register
 
 
@@ -26,14 +26,13 @@ from .registry import register
         Param("stroke_length", "int", 4, "longest stroke, in steps of its brush radius", min=1, max=32),
         Param("detail", "float", 0.08, "colour error a finer brush repaints (lower = more small dabs)", min=0.01, max=0.5),
         Param("jitter", "float", 0.12, "how much each dab's value and saturation vary (broken colour)", min=0.0, max=0.5),
-        Param("relief", "float", 0.3, "strength of the lit paint relief", min=0.0, max=2.0),
+        Param("relief", "float", 0.3, "strength of the paint's body: lit relief, bristle streaks, dry brush (0 = flat paint)", min=0.0, max=2.0),
         seed_param("random seed of the dabs' order, colour variation and bristles"),
     ],
 )
 def impressionist(rgb, *, brush, layers, stroke_length, detail, jitter, relief, seed):
-    radii = tuple(max(1.0, brush / 2**k) for k in range(layers))
     style = Style(
-        radii=radii, max_steps=stroke_length, min_steps=1, threshold=detail, curvature=1.0, spacing=1.5,
+        radii=halving_radii(brush, layers), max_steps=stroke_length, min_steps=1, threshold=detail, curvature=1.0, spacing=1.5,
         jitter=jitter, bristles=5.0, streak=0.12, relief=relief,
     )
     return paint(rgb, style, np.random.default_rng(seed))

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param, seed_param
-from .brush import Style, paint
+from .brush import Style, halving_radii, paint
 from .registry import register
 
 
@@ -23,11 +23,13 @@ from .registry import register
         Param("layers", "int", 4, "number of brush sizes, each half the one before", min=1, max=6),
         Param("stroke_length", "int", 8, "longest stroke, in steps of its brush radius", min=1, max=32),
         Param("detail", "float", 0.08, "colour error a finer brush repaints (lower = more fine strokes)", min=0.01, max=0.5),
-        Param("relief", "float", 0.6, "strength of the lit paint relief", min=0.0, max=2.0),
+        Param("relief", "float", 0.6, "strength of the paint's body: lit relief, bristle streaks, dry brush (0 = flat paint)", min=0.0, max=2.0),
         seed_param("random seed of the stroke order and bristles"),
     ],
 )
 def oil_paint(rgb: np.ndarray, *, brush: float, layers: int, stroke_length: int, detail: float, relief: float, seed: int) -> np.ndarray:
-    radii = tuple(max(1.0, brush / 2**k) for k in range(layers))
-    style = Style(radii=radii, max_steps=stroke_length, min_steps=1, threshold=detail, curvature=0.8, spacing=2.0, relief=relief)
+    style = Style(
+        radii=halving_radii(brush, layers), max_steps=stroke_length, min_steps=1, threshold=detail, curvature=0.8,
+        spacing=2.0, relief=relief,
+    )
     return paint(rgb, style, np.random.default_rng(seed))
