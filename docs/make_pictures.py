@@ -49,13 +49,17 @@ def stage_cells(graph, result, long_side: int) -> list[np.ndarray]:
     return gallery.labelled_all(pictures, texts)
 
 
-def portrait() -> None:
+def astronaut() -> np.ndarray:
     from skimage import data
 
+    return (data.astronaut() / 255.0).astype(np.float32)
+
+
+def portrait() -> None:
     from mixmedia.nodes.cli import overlay
     from mixmedia.nodes.sockets import LEVELS
 
-    photo = (data.astronaut() / 255.0).astype(np.float32)
+    photo = astronaut()
     graph = nodes.load_preset("portrait")
     result = nodes.Executor().run(graph, photo)
     cells = [photo, overlay(photo, result.results["face"]["mask"]), to_picture(LEVELS, result.results["close"]["levels"]), result.output]
@@ -77,38 +81,22 @@ def media_sheet(gmic: str) -> None:
     save("media_cartoon_watercolor.jpg", look.sheet(rows))
 
 
-def seam_fade(photo: np.ndarray) -> None:
-    """Across a region border of the default preset, enlarged 3×: the marks stop dead (texture fade 0) or fade in."""
+def seam_fade(photo: np.ndarray, preset: str, centre: tuple[int, int]) -> None:
+    """A crop of ``preset`` across region borders, enlarged 2×: the marks stop dead (texture fade 0) or fade in."""
     import cv2
 
-    graph = nodes.load_preset("default")
+    graph = nodes.load_preset(preset)
     executor = nodes.Executor()
-    faded = executor.run(graph, photo)
-    for node_id in ("fuse1", "fuse2"):
-        graph.nodes[node_id].params["texture_fade"] = 0.0
+    faded = executor.run(graph, photo).output.copy()
+    for node in graph.nodes.values():
+        if node.type == "poisson_fuse":
+            node.params["texture_fade"] = 0.0
     hard = executor.run(graph, photo).output
-    y, x = sharpest_texture_step(hard, faded.results["mask2"]["mask"], (60, 90))
-    box = (slice(y - 30, y + 30), slice(x - 45, x + 45))
-    cells = [cv2.resize(image[box], None, fx=3, fy=3, interpolation=cv2.INTER_NEAREST) for image in (hard, faded.output)]
-    texts = ["texture fade 0: the marks stop at the border", "the preset's texture fade: they fade in"]
+    y, x = centre
+    box = (slice(y - 60, y + 60), slice(x - 80, x + 80))
+    cells = [cv2.resize(image[box], None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST) for image in (hard, faded)]
+    texts = ["texture fade 0: the hatching stops on the border", "the preset's texture fade: it fades in"]
     save("seams.jpg", gallery.grid(gallery.labelled_all(cells, texts), 2))
-
-
-def sharpest_texture_step(image: np.ndarray, mask: np.ndarray, window: tuple[int, int]) -> tuple[int, int]:
-    """A point of ``mask``'s border where the texture inside is busiest and the paint outside calmest, clear of the frame."""
-    import cv2
-
-    grey = image.mean(axis=2)
-    energy = np.abs(cv2.Laplacian(grey, cv2.CV_32F))
-    inside, outside = mask.astype(np.float32), (~mask).astype(np.float32)
-    reach = (15, 15)
-    step = cv2.blur(energy * inside, reach) / (cv2.blur(inside, reach) + 1e-3) - 2 * cv2.blur(energy * outside, reach) / (
-        cv2.blur(outside, reach) + 1e-3)
-    border = (mask != cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool))
-    h, w = window[0] // 2, window[1] // 2
-    border[:h], border[-h:], border[:, :w], border[:, -w:] = False, False, False, False
-    y, x = np.unravel_index(np.argmax(np.where(border, step, -np.inf)), mask.shape)
-    return int(y), int(x)
 
 
 def main(argv=None) -> None:
@@ -124,7 +112,7 @@ def main(argv=None) -> None:
     save("filters.jpg", gallery.filter_sheet(photo, long_side=240, columns=6))
     save("combos.jpg", gallery.combo_sheet(photo, long_side=240, columns=4))
     media_sheet(args.gmic)
-    seam_fade(photo)
+    seam_fade(astronaut(), "portrait", (300, 90))
 
 
 if __name__ == "__main__":
