@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..compiled import at_once, compiled
+from ..compiled import at_once, compiled, in_bands
 from .common import gaussian, luma, smooth_at_scale, wide_gaussian
 
 #: How much of the old paint's relief a new stroke flattens (1: all, 0: it only adds its own). Fine
@@ -39,6 +39,9 @@ BURIED = 0.25
 #: How much of its paint a weak bristle has lost by the end of a stroke: the layer beneath shows
 #: through in streaks along the stroke, more towards its end.
 DRYING = 0.7
+#: The first layer's grid is this much wider than the others': its long broad strokes overlap
+#: enough (and an underpainting lies beneath).
+FIRST_SPACING = 1.25
 #: A bristle ridge is at least this wide (px): a large brush has more bristles, not wider ones.
 BRISTLE_PX = 2.5
 #: At most this many bristles across a brush (the table offsets leave room for them).
@@ -89,7 +92,7 @@ def paint(rgb: np.ndarray, style: Style, rng: np.random.Generator) -> np.ndarray
         reference = smooth_at_scale(gaussian, rgb, max(0.5, style.blur * radius))
         first = layer == 0
         if first:  # the canvas is only an underpainting: strokes everywhere, one in every cell, in random order
-            ys, xs = stroke_centres((h, w), radius * style.spacing, rng)
+            ys, xs = stroke_centres((h, w), radius * style.spacing * FIRST_SPACING, rng)
             order = rng.permutation(ys.size).astype(np.int64)
         else:  # the worst-painted cells last, so that their strokes (the details) stay on top
             ys, xs, errors = stroke_starts(canvas, reference, radius * style.spacing, style.threshold, rng)
@@ -293,6 +296,20 @@ def split_by_halves(order, points, counts, radius: float, height: int):
 
 
 @compiled
+def capsule_row(ax, ay, ex, ey, yy, reach, lo_x, hi_x):
+    """The columns (first, last, within lo_x..hi_x) of row ``yy`` that the capsule around the
+    segment (ax, ay)–(ex, ey) with radius ``reach`` can touch: the segment's part within ``reach``
+    of the row, widened by ``reach``."""
+    sx, sy = ex - ax, ey - ay
+    if sy == 0:
+        return max(lo_x, int(min(ax, ex) - reach)), min(hi_x, int(max(ax, ex) + reach) + 1)
+    t0 = min(max((yy - reach - ay) / sy, 0.0), 1.0)
+    t1 = min(max((yy + reach - ay) / sy, 0.0), 1.0)
+    x0, x1 = ax + t0 * sx, ax + t1 * sx
+    return max(lo_x, int(min(x0, x1) - reach)), min(hi_x, int(max(x0, x1) + reach) + 1)
+
+
+@compiled
 def draw_strokes(order, points, counts, colours, offsets, bristles, radius, per_width, streak, drying, opacity, canvas, height):
     """Paint the strokes in ``order`` onto ``canvas`` and their paint thickness onto ``height`` (both in place).
 
@@ -315,9 +332,21 @@ def draw_strokes(order, points, counts, colours, offsets, bristles, radius, per_
         bx0, by0 = max(0, int(x0 - reach)), max(0, int(y0 - reach))
         bx1, by1 = min(w - 1, int(x1 + reach) + 1), min(h - 1, int(y1 + reach) + 1)
         bw, bh = bx1 - bx0 + 1, by1 - by0 + 1
-        best = np.full((bh, bw), np.inf, np.float32)
-        along = np.zeros((bh, bw), np.float32)
-        across = np.zeros((bh, bw), np.float32)
+        # each row's span that some segment's capsule can touch: only those pixels are visited
+        first_x = np.full(bh, bw, np.int64)
+        last_x = np.full(bh, -1, np.int64)
+        for i in range(max(1, n - 1)):
+            ax, ay = points[k, i, 0], points[k, i, 1]
+            ex, ey = (points[k, i + 1, 0], points[k, i + 1, 1]) if n > 1 else (ax, ay)
+            for yy in range(max(by0, int(min(ay, ey) - reach)), min(by1, int(max(ay, ey) + reach) + 1) + 1):
+                lo, hi = capsule_row(ax, ay, ex, ey, yy, reach, bx0, bx1)
+                first_x[yy - by0] = min(first_x[yy - by0], lo - bx0)
+                last_x[yy - by0] = max(last_x[yy - by0], hi - bx0)
+        best = np.empty((bh, bw), np.float32)
+        along = np.empty((bh, bw), np.float32)
+        across = np.empty((bh, bw), np.float32)
+        for cell_y in range(bh):
+            best[cell_y, max(first_x[cell_y], 0) : last_x[cell_y] + 1] = np.inf
         total = np.float32(0.0)
         for i in range(max(1, n - 1)):
             ax, ay = points[k, i, 0], points[k, i, 1]
@@ -325,18 +354,9 @@ def draw_strokes(order, points, counts, colours, offsets, bristles, radius, per_
             sx, sy = ex - ax, ey - ay
             length2 = sx * sx + sy * sy
             length = np.sqrt(length2)
-            lo_x, hi_x = max(bx0, int(min(ax, ex) - reach)), min(bx1, int(max(ax, ex) + reach) + 1)
-            lo_y, hi_y = max(by0, int(min(ay, ey) - reach)), min(by1, int(max(ay, ey) + reach) + 1)
-            for yy in range(lo_y, hi_y + 1):
-                # the part of the row that the capsule (segment ± reach) can touch
-                if sy != 0:
-                    t0 = min(max((yy - reach - ay) / sy, 0.0), 1.0)
-                    t1 = min(max((yy + reach - ay) / sy, 0.0), 1.0)
-                    row_lo = max(lo_x, int(ax + min(t0, t1) * sx - reach) if sx >= 0 else int(ax + max(t0, t1) * sx - reach))
-                    row_hi = min(hi_x, int(ax + max(t0, t1) * sx + reach) + 1 if sx >= 0 else int(ax + min(t0, t1) * sx + reach) + 1)
-                else:
-                    row_lo, row_hi = lo_x, hi_x
-                for xx in range(row_lo, row_hi + 1):
+            for yy in range(max(by0, int(min(ay, ey) - reach)), min(by1, int(max(ay, ey) + reach) + 1) + 1):
+                lo, hi = capsule_row(ax, ay, ex, ey, yy, reach, bx0, bx1)
+                for xx in range(lo, hi + 1):
                     qx, qy = xx - ax, yy - ay
                     t = (qx * sx + qy * sy) / length2 if length2 > 0 else 0.0
                     beyond = 0.0
@@ -355,7 +375,7 @@ def draw_strokes(order, points, counts, colours, offsets, bristles, radius, per_
         offset = offsets[k]
         cr, cg, cb = colours[k, 0], colours[k, 1], colours[k, 2]
         for cell_y in range(bh):
-            for cell_x in range(bw):
+            for cell_x in range(max(first_x[cell_y], 0), last_x[cell_y] + 1):
                 d2 = best[cell_y, cell_x]
                 if d2 >= reach * reach:
                     continue
@@ -384,20 +404,40 @@ def draw_strokes(order, points, counts, colours, offsets, bristles, radius, per_
 
 
 #: Towards the light (x right, y down, z out of the canvas): from the top left, 45° up.
-LIGHT = np.array([-0.5, -0.5, 0.7071], np.float32)
+LIGHT = (-0.5, -0.5, 0.7071)
 #: Halfway between the light and the viewer: where a ridge faces it, the wet paint shines.
-SHINE = (LIGHT + np.float32([0, 0, 1])) / np.linalg.norm(LIGHT + np.float32([0, 0, 1]))
-#: Strength and tightness of that sheen.
-SHEEN, GLOSS = np.float32(0.1), 40
+SHINE = tuple(float(v) for v in np.add(LIGHT, (0, 0, 1)) / np.linalg.norm(np.add(LIGHT, (0, 0, 1))))
+#: Strength and tightness (a power of two: computed by squaring) of that sheen.
+SHEEN, GLOSS_SQUARINGS = 0.1, 5
 
 
 def lit(canvas: np.ndarray, height: np.ndarray, strength: float) -> np.ndarray:
     """The canvas shaded by its paint relief (heights × ``strength``): diffuse light from the top left, 1 where flat, plus a faint sheen."""
-    gx = cv2.Sobel(height, cv2.CV_32F, 1, 0, ksize=3, scale=strength / 8.0)
-    gy = cv2.Sobel(height, cv2.CV_32F, 0, 1, ksize=3, scale=strength / 8.0)
-    inv = 1.0 / np.sqrt(1.0 + gx * gx + gy * gy)
-    diffuse = (LIGHT[2] - gx * LIGHT[0] - gy * LIGHT[1]) * inv / LIGHT[2]
-    facing = np.maximum((SHINE[2] - gx * SHINE[0] - gy * SHINE[1]) * inv, 0.0)
-    sheen = SHEEN * (cv2.pow(facing, GLOSS) - SHINE[2] ** GLOSS)
-    out = canvas * diffuse[..., None] + sheen[..., None]
-    return np.clip(out, 0.0, 1.0, out=out)
+    out = np.empty_like(canvas)
+    in_bands(lit_rows, 0, canvas.shape[0], canvas, height, np.float32(strength), out)
+    return out
+
+
+@compiled
+def lit_rows(canvas, height, strength, out, first, last):
+    """Rows first..last−1 of :func:`lit`: the normal from the height's central differences."""
+    h, w = height.shape
+    lx, ly, lz = LIGHT
+    hx, hy, hz = SHINE
+    flat_sheen = hz
+    for _ in range(GLOSS_SQUARINGS):
+        flat_sheen *= flat_sheen
+    for y in range(first, last):
+        up, down = max(y - 1, 0), min(y + 1, h - 1)
+        for x in range(w):
+            left, right = max(x - 1, 0), min(x + 1, w - 1)
+            gx = 0.5 * strength * (height[y, right] - height[y, left])
+            gy = 0.5 * strength * (height[down, x] - height[up, x])
+            inv = 1.0 / np.sqrt(1.0 + gx * gx + gy * gy)
+            diffuse = (lz - gx * lx - gy * ly) * inv / lz
+            sheen = max((hz - gx * hx - gy * hy) * inv, 0.0)
+            for _ in range(GLOSS_SQUARINGS):
+                sheen *= sheen
+            glow = SHEEN * (sheen - flat_sheen)
+            for c in range(3):
+                out[y, x, c] = min(max(canvas[y, x, c] * diffuse + glow, 0.0), 1.0)
