@@ -3,7 +3,8 @@
     python bench/startup.py [--repeat 5]
 
 Each row is the median of ``--repeat`` runs of a fresh process; the ratio is against ``python -c pass``
-measured in the same run (the machine is shared, so absolute times wander; the ratios less). The floors are
+measured in the same run (the machine is shared, so absolute times wander; the ratios less), and the CPU time
+(user + system) of the process, which a busy machine disturbs least. The floors are
 issue 11's: ``--help`` 0.3 s, ``nodes`` 0.5 s, a 0.3 MP default render 1.5 s. Two render rows tell numba's
 cache apart: one with an empty cache folder (the first render after an install), one with the warm cache.
 """
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -26,15 +28,19 @@ def mixmedia_command() -> list[str]:
     return [script] if script else [sys.executable, "-m", "mixmedia.nodes.cli"]
 
 
-def median_seconds(argv: list[str], repeat: int, env: dict | None = None, before=None) -> float:
-    times = []
+def median_seconds(argv: list[str], repeat: int, env: dict | None = None, before=None) -> tuple[float, float]:
+    """Medians of the wall-clock time and of the CPU time (user + system) of ``repeat`` runs of ``argv``."""
+    times, cpu = [], []
     for _ in range(repeat):
         if before:
             before()
+        used = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
         subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
         times.append(time.perf_counter() - start)
-    return statistics.median(times)
+        now = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu.append(now.ru_utime - used.ru_utime + now.ru_stime - used.ru_stime)
+    return statistics.median(times), statistics.median(cpu)
 
 
 def main() -> None:
@@ -66,12 +72,12 @@ def main() -> None:
     ]
     subprocess.run(render, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # the warm cache
     reference = None
-    print(f"{'command':46s} {'median s':>9s} {'× python':>9s} {'floor s':>8s}")
+    print(f"{'command':46s} {'median s':>9s} {'× python':>9s} {'cpu s':>7s} {'floor s':>9s}")
     for label, argv, env, before, floor in rows:
-        seconds = median_seconds(argv, args.repeat, env, before)
+        seconds, cpu = median_seconds(argv, args.repeat, env, before)
         reference = reference or seconds
         mark = "" if floor is None else f"{floor:.1f} {'ok' if seconds <= floor else 'OVER'}"
-        print(f"{label:46s} {seconds:9.3f} {seconds / reference:9.1f} {mark:>8s}", flush=True)
+        print(f"{label:46s} {seconds:9.3f} {seconds / reference:9.1f} {cpu:7.2f} {mark:>9s}", flush=True)
     shutil.rmtree(work, ignore_errors=True)
 
 
