@@ -1,7 +1,7 @@
 """Side by side, to judge by eye: for every medium, photo | mixmedia (| reference) at 1:1 crops.
 
     python bench/look.py PHOTO... [--media oil,cartoon] [--presets default,portrait] [--out DIR]
-                         [--crop 320] [--megapixels 1] [--gmic PYTHON]
+                         [--crop 320] [--megapixels 1] [--gmic PYTHON] [--opencv]
 
 A PHOTO is an image file or the name of a photo bundled with scikit-image (astronaut, coffee,
 chelsea, rocket, …) or scikit-learn (china, flower); ``NAME@X,Y`` centres its crop at the
@@ -14,6 +14,7 @@ so lengths (declared at 1 MP) are judged at the size they were tuned for.
 The reference column is G'MIC's nearest filter at its defaults, run by ``--gmic PYTHON``, a Python
 that has ``pip install gmic`` (keep it in its own venv: G'MIC is not a dependency of mixmedia);
 its results are cached in ``DIR/reference/``. Media with no G'MIC counterpart get no reference.
+``--opencv`` adds OpenCV's own NPR filter where it has one (stylization, pencilSketch, oilPainting).
 """
 
 from __future__ import annotations
@@ -43,6 +44,31 @@ GMIC_REFERENCES = {
                   "1,0.5,0,8,1,0,128,128,128,0.5,1,8,0.2,1,1,0,27,0.75,0,1,20,40,40,1,2,1.25,0,2,1,27,1",
 }
 FRAME = np.array([1.0, 0.1, 0.1], np.float32)
+
+
+def _opencv_pencil(bgr: np.ndarray, colour: bool) -> np.ndarray:
+    grey, coloured = cv2.pencilSketch(bgr, sigma_s=60, sigma_r=0.07, shade_factor=0.05)
+    return coloured if colour else cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR)
+
+
+#: OpenCV's NPR functions at their documented defaults, on 8-bit BGR.
+OPENCV_REFERENCES = {
+    "cartoon": lambda bgr: cv2.stylization(bgr, sigma_s=60, sigma_r=0.45),
+    "watercolor": lambda bgr: cv2.stylization(bgr, sigma_s=60, sigma_r=0.45),
+    "pencil": lambda bgr: _opencv_pencil(bgr, True),
+    "pencil_sketch": lambda bgr: _opencv_pencil(bgr, False),
+    "oil": lambda bgr: cv2.xphoto.oilPainting(bgr, 7, 1),
+    "impressionist": lambda bgr: cv2.xphoto.oilPainting(bgr, 7, 1),
+}
+
+
+def opencv_reference(medium: str, rgb: np.ndarray) -> np.ndarray | None:
+    """OpenCV's counterpart of ``medium`` on ``rgb``, or None when it has none."""
+    function = OPENCV_REFERENCES.get(medium)
+    if function is None:
+        return None
+    bgr = cv2.cvtColor(np.clip(rgb * 255.0 + 0.5, 0, 255).astype(np.uint8), cv2.COLOR_RGB2BGR)
+    return cv2.cvtColor(function(bgr), cv2.COLOR_BGR2RGB).astype(np.float32) / 255.0
 
 
 def load_photo(spec: str, megapixels: float | None) -> tuple[str, np.ndarray, tuple[float, float]]:
@@ -116,13 +142,15 @@ def gmic_reference(python: str, medium: str, label: str, rgb: np.ndarray, cache:
     return engine.read(result).rgb
 
 
-def row(photo: np.ndarray, painted: np.ndarray, reference: np.ndarray | None, box, medium: str, label: str) -> list[np.ndarray]:
+def row(photo: np.ndarray, painted: np.ndarray, reference: np.ndarray | None, box, medium: str, label: str,
+        opencv: np.ndarray | None = None) -> list[np.ndarray]:
     side = box[0].stop - box[0].start
     cells = [overview(photo, box, side), photo[box], painted[box]]
     texts = [label, "photo 1:1", f"{medium} 1:1"]
-    if reference is not None:
-        cells.append(reference[box])
-        texts.append("G'MIC reference 1:1")
+    for image, text in ((reference, "G'MIC reference 1:1"), (opencv, "OpenCV reference 1:1")):
+        if image is not None:
+            cells.append(image[box])
+            texts.append(text)
     return gallery.labelled_all(cells, texts)
 
 
@@ -150,6 +178,7 @@ def main(argv=None) -> None:
     parser.add_argument("--crop", type=int, default=320, help="side of the 1:1 crops in px")
     parser.add_argument("--megapixels", type=float, default=None, help="resize every photo to this size first")
     parser.add_argument("--gmic", default="", help="a Python with the gmic package, for the reference column")
+    parser.add_argument("--opencv", action="store_true", help="add OpenCV's NPR filter as a second reference where it has one")
     args = parser.parse_args(argv)
     media = [m for m in args.media.split(",") if m] or ([] if args.presets else sorted(FILTERS))
     unknown = sorted(set(media) - set(FILTERS))
@@ -165,7 +194,8 @@ def main(argv=None) -> None:
         for label, rgb, centre in photos:
             box = crop_box(rgb.shape, centre, args.crop)
             reference = gmic_reference(args.gmic, medium, label, rgb, out / "reference") if args.gmic else None
-            rows.append(row(rgb, engine.filters.apply(medium, rgb), reference, box, medium, label))
+            opencv = opencv_reference(medium, rgb) if args.opencv else None
+            rows.append(row(rgb, engine.filters.apply(medium, rgb), reference, box, medium, label, opencv))
         engine.write(out / f"{medium}.png", Picture(sheet(rows)))
         print(out / f"{medium}.png")
     for preset in presets:
