@@ -33,7 +33,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 SOURCE = Path(__file__).resolve().parent.parent
-ROOT_PACKAGES = ("blender", "xvfb", "xauth", "libgl1-mesa-dri", "libglx-mesa0", "libegl-mesa0", "imagemagick")
+#: Debian's blender does not depend on numpy, which the add-on needs (a user installs it the same way).
+ROOT_PACKAGES = ("blender", "python3-numpy", "xvfb", "xauth", "libgl1-mesa-dri", "libglx-mesa0", "libegl-mesa0", "imagemagick")
 #: The add-on's tests: what every Blender cell runs (the Debian cell runs the whole suite).
 ADDON_TESTS = ("tests/test_addon.py", "tests/test_addon_install.py", "tests/test_blend_examples.py")
 

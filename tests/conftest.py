@@ -36,8 +36,10 @@ def extension_zip(tmp_path_factory) -> Path:
         return Path(given)
     pytest.importorskip("bpy", reason="building the extension needs Blender's extension builder, inside the bpy module")
     dist = tmp_path_factory.mktemp("dist")
-    subprocess.run([sys.executable, "-m", "mixmedia.addon.build", "--output-dir", str(dist), "--platform", "linux-x64"], check=True)
-    (made,) = dist.glob("*linux*x64*.zip")
+    python = f"{sys.version_info.major}.{sys.version_info.minor}"
+    subprocess.run([sys.executable, "-m", "mixmedia.addon.build", "--output-dir", str(dist), "--platform", "linux-x64",
+                    "--python", python], check=True)
+    (made,) = dist.glob(f"*linux*x64*python{python}.zip")
     return made
 
 
