@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import struct
+import sys
 import tempfile
 import threading
 import zlib
@@ -251,6 +252,7 @@ def decoder_messages():
     """Collect what the C decoders (libjpeg, libpng) print on standard error instead of letting it reach the
     terminal; the context value is a list that holds the text once the block has run."""
     collected: list[str] = []
+    sys.stderr.flush()  # what Python already buffered is ours, not the decoder's
     with _stderr_lock, tempfile.TemporaryFile() as capture:
         saved = os.dup(2)
         os.dup2(capture.fileno(), 2)
