@@ -57,15 +57,19 @@ def test_cartoon_has_no_tiny_jagged_bands(name):
     assert small_islands(grey, BANDS) < 0.1 * small_islands(luma(rgb), BANDS)
 
 
-def test_cartoon_outlines_are_strokes_not_dots():
-    grey = luma(cartoon_module.abstraction(photo("chelsea"), 6.0, 0.15))  # fur: the speckle test
+def marks(ink: np.ndarray) -> np.ndarray:
+    """The spans (bounding-box diagonals) of the 8-connected marks that visibly darken: ink over a quarter."""
+    _, _, stats, _ = cv2.connectedComponentsWithStats((ink > 0.25).astype(np.uint8), connectivity=8)
+    return np.hypot(stats[1:, cv2.CC_STAT_WIDTH], stats[1:, cv2.CC_STAT_HEIGHT])
+
+
+@pytest.mark.parametrize("name", ["chelsea", "coffee", "astronaut"])
+def test_cartoon_outlines_are_strokes_not_dots(name):
+    grey = luma(cartoon_module.abstraction(photo(name), 6.0, 0.15))  # the cat's fur: the speckle test
     min_line = 14.0
-    ink = cartoon_module.outlines(grey, 2.4, 0.006, min_line)
-    _, _, stats, _ = cv2.connectedComponentsWithStats((ink > 0.5).astype(np.uint8), connectivity=8)
-    extents = np.hypot(stats[1:, cv2.CC_STAT_WIDTH], stats[1:, cv2.CC_STAT_HEIGHT])
-    assert len(extents) >= 10 and extents.min() >= min_line - 3  # the fringe blur may shorten a stroke's end a little
-    _, _, unfiltered, _ = cv2.connectedComponentsWithStats((cartoon_module.outlines(grey, 2.4, 0.006, 0.0) > 0.5).astype(np.uint8))
-    assert (np.hypot(unfiltered[1:, 2], unfiltered[1:, 3]) < min_line).sum() > 20  # there were dots to drop
+    spans = marks(cartoon_module.outlines(grey, 2.4, 0.006, min_line))
+    assert len(spans) >= 10 and spans.min() >= min_line
+    assert (marks(cartoon_module.outlines(grey, 2.4, 0.006, 0.0)) < min_line).sum() >= 5  # there were dots to drop
 
 
 def test_cartoon_outlines_are_bold():

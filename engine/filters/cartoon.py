@@ -90,14 +90,18 @@ def islands_removed(tone: np.ndarray, line_width: float) -> np.ndarray:
 
 #: Steepness of the outlines' soft threshold (XDoG's φ, per unit of luminance).
 LINE_SHARPNESS = 40.0
+#: A stroke is drawn down to this fraction of ``line_contrast`` where it continues one that
+#: reaches the full contrast somewhere (hysteresis, as in Canny's edges): lines run on, no new dots.
+HYSTERESIS = 0.5
 
 
 def outlines(grey: np.ndarray, width: float, contrast: float, min_length: float) -> np.ndarray:
     """Outline ink in [0, 1]: the dark side of ``grey``'s edges at scale ``width``, as clean strokes."""
     dog = gaussian(grey, width) - gaussian(grey, 1.6 * width)
     dog = along_edges(dog, edge_directions(grey, width), max(3, int(round(3 * width)) | 1))
-    ink = np.clip(np.tanh(LINE_SHARPNESS * (-dog - contrast) / max(1.0, width) ** 0.5), 0.0, 1.0)
-    ink = drop_short_strokes(ink, min_length)
+    slope = LINE_SHARPNESS / max(1.0, width) ** 0.5
+    ink = np.clip(np.tanh(slope * (-dog - HYSTERESIS * contrast)), 0.0, 1.0)
+    ink = drop_short_strokes(ink, -dog > contrast, min_length)
     return gaussian(ink, 0.35 * width)
 
 
@@ -120,17 +124,18 @@ def along_edges(plane: np.ndarray, direction: np.ndarray, length: int) -> np.nda
     return out
 
 
-def drop_short_strokes(ink: np.ndarray, min_length: float) -> np.ndarray:
-    """``ink`` keeping only its strokes whose bounding box spans ``min_length`` px or more.
+def drop_short_strokes(ink: np.ndarray, seeds: np.ndarray, min_length: float) -> np.ndarray:
+    """``ink`` keeping only its strokes that hold a ``seeds`` pixel and span ``min_length`` px or more.
 
-    A stroke is an 8-connected piece of ink over ½; its faint fringe (the soft threshold's
-    anti-aliasing, 2 px) goes with it.
+    A stroke is an 8-connected piece of ink over ½ (its bounding box's diagonal is its span); its
+    faint fringe (the soft threshold's anti-aliasing, 2 px) goes with it.
     """
-    if min_length <= 1.0:
-        return ink
     strong = (ink > 0.5).view(np.uint8)
-    _, labels, stats, _ = cv2.connectedComponentsWithStats(strong, connectivity=8)
-    long_enough = (np.hypot(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]) >= min_length).view(np.uint8)
-    long_enough[0] = 0
-    kept = cv2.dilate(long_enough[labels], np.ones((5, 5), np.uint8))
-    return ink * kept
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(strong, connectivity=8)
+    seeded = np.bincount(labels[seeds & (strong > 0)], minlength=count) > 0
+    long_enough = np.hypot(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]) >= min_length
+    keep = (seeded & long_enough).view(np.uint8)
+    keep[0] = 0
+    kept = keep[labels]
+    fringe = (cv2.dilate(kept, np.ones((5, 5), np.uint8)) > 0) & ~((strong > 0) & (kept == 0))  # not a dropped stroke's pixels
+    return ink * fringe
