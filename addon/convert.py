@@ -127,6 +127,21 @@ def node_places(graph: Graph, widths: list[float]) -> dict[str, tuple[float, flo
     return layout.arrange(boxes)
 
 
+def drawn_box(bnode) -> tuple[str, float, float, float, float]:
+    """(name, x, y, width, height) of a Mixed Media node as Blender draws it (estimated: headless nothing is drawn)."""
+    width, height = layout.node_size(NODE_TYPES[bnode.mm_type], bnode.width)
+    return bnode.name, bnode.location.x, bnode.location.y, width, height
+
+
+def place_below(tree, anchor, bnode) -> None:
+    """Put ``bnode`` under ``anchor``, further down past any node it would overlap."""
+    others = [drawn_box(n) for n in tree.nodes if n != bnode and getattr(n, "mm_type", "") in NODE_TYPES]
+    _, x, y, _, height = drawn_box(anchor)
+    bnode.location = (x, y - height - layout.GAP_Y)
+    while hits := [box for box in others if layout.overlapping([drawn_box(bnode), box])]:
+        bnode.location.y = min(box[2] - box[4] for box in hits) - layout.GAP_Y
+
+
 def socket(sockets, identifier: str, node_id: str):
     """A socket by its identifier (the node type's socket name; the displayed name is capitalised)."""
     for candidate in sockets:

@@ -19,7 +19,7 @@ from mixmedia.nodes.preview import to_picture
 from mixmedia.nodes.sockets import LEVELS
 
 from . import bridge, evaluate
-from .convert import graph_ids, graph_to_tree, new_tree, tree_to_graph
+from .convert import graph_ids, graph_to_tree, new_tree, place_below, tree_to_graph
 from .tree import PARAM_PREFIX, TREE_ID, node_idname
 
 
@@ -149,7 +149,7 @@ Adds a Painted Levels node that reads the painted image back"""
         levels = result.value(graph_ids(tree)[node.name], outputs[0].name)
         image = bridge.write_image(f"{node.name} Levels", to_picture(LEVELS, levels), float_buffer=False)
         painted_node = painted_levels_node(tree, image.name, levels.count)
-        painted_node.location = (node.location.x, node.location.y - 250)
+        place_below(tree, node, painted_node)
         return f"baked {levels.count} levels into image {image.name!r}; paint it, then use node {painted_node.name!r}"
 
 

@@ -50,7 +50,8 @@ class MixmediaTree(bpy.types.NodeTree):
     bl_idname = TREE_ID
     bl_label = "Mixed Media"
     bl_icon = "BRUSHES_ALL"
-    #: Blender 4.4+: no group-interface settings (sockets, colour tag, node width) in the sidebar's Group tab.
+    #: No group-interface settings (sockets, colour tag, node width) in the sidebar's Group tab: Blender 4.5 and 5.x read
+    #: this; 4.2 and 4.3 show their Group tab for every node tree (measured in 4.3.2), with nothing to turn it off.
     bl_use_group_interface = False
 
     def update(self):

@@ -356,6 +356,9 @@ def test_baked_levels_painted_over_are_read_back_as_levels(blank, photo_path):
     levels = evaluate.evaluate(tree).results["close"]["levels"]
     (painted_node,) = [n for n in tree.nodes if n.mm_type == "painted_levels"]
     assert painted_node.mm_image == "close Levels" and painted_node.mm_count == 3
+    from mixmedia.addon import layout
+
+    assert layout.overlapping(drawn_boxes(tree)) == [] and painted_node.location.y < tree.nodes["close"].location.y
     painting = read_image(baked, "test")
     painting[10:30, 20:60] = nodes.preview.level_palette(3)[2]  # the user paints a high-detail patch
     write_image(baked.name, painting)
