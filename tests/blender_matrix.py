@@ -155,7 +155,7 @@ def root_command(root: Path, script: str, env: dict[str, str] | None = None, bin
         outside.mkdir(parents=True, exist_ok=True)
         (root / inside.lstrip("/")).mkdir(parents=True, exist_ok=True)
         mounts.append(f"mount --bind {outside} {root}{inside}")
-    variables = {"HOME": "/tmp/home", "PATH": "/usr/bin:/bin", "LANG": "C.UTF-8", "DEBIAN_FRONTEND": "noninteractive", **(env or {})}
+    variables = {"HOME": "/tmp/home", "PATH": "/usr/sbin:/usr/bin:/sbin:/bin", "LANG": "C.UTF-8", "DEBIAN_FRONTEND": "noninteractive", **(env or {})}
     inner = "mkdir -p /tmp/home && " + script
     chroot = ["chroot", str(root), "env", "-i", *(f"{k}={v}" for k, v in variables.items()), "sh", "-c", inner]
     return ["unshare", "--mount", "--fork", "sh", "-c", " && ".join(mounts) + " && exec " + " ".join(map(sh_quote, chroot))]

@@ -7,9 +7,7 @@ Python 3.13); elsewhere it skips, or fails under ``MIXMEDIA_REQUIRE_BLENDER=1``.
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -37,7 +35,8 @@ def blender(blender_binary, extension_zip, tmp_path_factory):
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     assert "incompatible" not in done.stdout + done.stderr, done.stdout + done.stderr
     print(f"install-file: {time.perf_counter() - start:.1f} s")
-    return blender_binary, env
+    (site,) = user.glob("extensions/.local/lib/python*/site-packages")
+    return blender_binary, env, site
 
 
 @pytest.fixture(scope="module")
@@ -50,17 +49,20 @@ def photo(tmp_path_factory) -> Path:
 
 
 def run_blender(blender, *args: str) -> subprocess.CompletedProcess:
-    binary, env = blender
+    binary, env, _ = blender
     done = subprocess.run([str(binary), *args], env=env, capture_output=True, text=True, timeout=TIMEOUT)
     output = done.stdout + done.stderr
     assert done.returncode == 0 and "Traceback" not in output, output[-3000:]
     return done
 
 
-def mixmedia_command() -> list[str]:
-    """The ``mixmedia`` command of this environment (the one a user types)."""
-    script = Path(sys.executable).with_name("mixmedia")
-    return [str(script)] if script.is_file() else [shutil.which("mixmedia") or "mixmedia"]
+def mixmedia_render(blender, *args: str) -> None:
+    """``mixmedia render`` with exactly the libraries Blender runs: its Python and numpy, the extension's installed wheels."""
+    binary, env, site = blender
+    python = subprocess.run([str(binary), "-b", "--python-expr", "import sys; print('PYTHON=' + sys.executable)"], env=env,
+                            capture_output=True, text=True, timeout=TIMEOUT).stdout.split("PYTHON=")[1].split()[0]
+    subprocess.run([python, "-m", "mixmedia.nodes.cli", "render", *args], env={**env, "PYTHONPATH": str(site)}, check=True,
+                   capture_output=True, timeout=TIMEOUT)
 
 
 def test_there_are_examples():
@@ -81,8 +83,7 @@ def test_the_readme_line_renders_each_example_as_mixmedia_render_does(blender, e
     run_blender(blender, "-b", str(example), "--python-expr",
                 f"import bpy; bpy.ops.mixmedia.export_preset(filepath={str(preset)!r})")
     reference = tmp_path / "mixmedia.png"
-    subprocess.run([*mixmedia_command(), "render", str(photo), "-o", str(reference), "--preset", str(preset)], check=True,
-                   capture_output=True, timeout=TIMEOUT)
+    mixmedia_render(blender, str(photo), "-o", str(reference), "--preset", str(preset))
     blender_rgb, mixmedia_rgb = engine.read(out).rgb, engine.read(reference).rgb
     assert blender_rgb.shape == mixmedia_rgb.shape == (600, 600, 3)
     assert np.abs(blender_rgb - mixmedia_rgb).max() <= 1 / 255 + 1e-6
