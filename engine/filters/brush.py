@@ -84,7 +84,8 @@ class Style:
 def paint(rgb: np.ndarray, style: Style, rng: np.random.Generator) -> np.ndarray:
     """``rgb`` repainted with strokes in ``style``: float32 H×W×3 in [0, 1] (up to the relief's highlights)."""
     h, w = rgb.shape[:2]
-    flow, flow_scale = flow_field(luma(rgb), style.radii[0])
+    grey = luma(rgb)
+    flows = {}
     canvas = smooth_at_scale(gaussian, rgb, style.blur * style.radii[0] * 2)  # an underpainting where no stroke reaches
     height = np.zeros((h, w), np.float32)
     bristles = bristle_table(rng)
@@ -99,6 +100,12 @@ def paint(rgb: np.ndarray, style: Style, rng: np.random.Generator) -> np.ndarray
             order = np.argsort(errors * (1.0 + rng.random(ys.size, dtype=np.float32)), kind="stable").astype(np.int64)
         if ys.size == 0:
             continue
+        # each brush follows the forms at its own scale, but none at a scale finer than half
+        # the largest brush (where the strokes would follow the photo's grain)
+        scale = max(radius, style.radii[0] / 2)
+        if scale not in flows:
+            flows[scale] = flow_field(grey, scale)
+        flow, flow_scale = flows[scale]
         points, counts = trace(ys, xs, reference, canvas, flow, flow_scale, radius, style, first)
         colours = stroke_colours(reference, ys, xs, style.jitter, rng)
         offsets = rng.integers(64, BRISTLE_TABLE - 64, ys.size).astype(np.int64)

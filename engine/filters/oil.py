@@ -29,7 +29,7 @@ from .registry import register
 )
 def oil_paint(rgb: np.ndarray, *, brush: float, layers: int, stroke_length: int, detail: float, relief: float, seed: int) -> np.ndarray:
     style = Style(
-        radii=halving_radii(brush, layers), max_steps=stroke_length, min_steps=1, threshold=detail, curvature=0.8,
+        radii=halving_radii(brush, layers), max_steps=stroke_length, min_steps=2, threshold=detail, curvature=0.8,
         spacing=2.0, relief=relief,
     )
     return paint(rgb, style, np.random.default_rng(seed))
