@@ -114,3 +114,17 @@ def test_watercolor_keeps_fine_detail_when_the_detail_level_asks_for_it(colour):
 
     kept = {detail: contrast(crop_of_1mp("watercolor", rgb, {"detail": detail})) / contrast(rgb) for detail in (0.0, 0.7)}
     assert kept[0.7] > 0.6 and kept[0.7] > kept[0.0] + 0.25  # broad washes alone lose it, or (light lines) even invert it
+
+
+def test_cartoon_outlines_look_the_same_at_any_size():
+    """Lengths scale with the image, and so must the lines: as much ink at 16× the pixels, not less."""
+    from mixmedia.engine.params import length_scale
+
+    def ink_share(width):
+        rgb = photo("astronaut", width)
+        scale = length_scale(rgb.shape)
+        grey = luma(cartoon_module.abstraction(rgb, 2.5 * 2.4 * scale, 0.15))
+        return float((cartoon_module.outlines(grey, 2.4 * scale, 0.006, 14.0 * scale) > 0.5).mean())
+
+    small, large = ink_share(256), ink_share(1024)
+    assert small > 0.02 and abs(large - small) < 0.15 * small  # a slope that shrank with the scale lost a third

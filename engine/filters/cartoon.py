@@ -99,8 +99,8 @@ def outlines(grey: np.ndarray, width: float, contrast: float, min_length: float)
     """Outline ink in [0, 1]: the dark side of ``grey``'s edges at scale ``width``, as clean strokes."""
     dog = gaussian(grey, width) - gaussian(grey, 1.6 * width)
     dog = along_edges(dog, edge_directions(grey, width), max(3, int(round(3 * width)) | 1))
-    slope = LINE_SHARPNESS / max(1.0, width) ** 0.5
-    ink = np.clip(np.tanh(slope * (-dog - HYSTERESIS * contrast)), 0.0, 1.0)
+    # A DoG at a scale in proportion to the image is the same at any size: so are the threshold and slope.
+    ink = np.clip(np.tanh(LINE_SHARPNESS * (-dog - HYSTERESIS * contrast)), 0.0, 1.0)
     ink = drop_short_strokes(ink, -dog > contrast, min_length)
     return gaussian(ink, 0.35 * width)
 
