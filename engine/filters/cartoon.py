@@ -96,9 +96,15 @@ HYSTERESIS = 0.5
 
 
 def outlines(grey: np.ndarray, width: float, contrast: float, min_length: float) -> np.ndarray:
-    """Outline ink in [0, 1]: the dark side of ``grey``'s edges at scale ``width``, as clean strokes."""
-    dog = gaussian(grey, width) - gaussian(grey, 1.6 * width)
-    dog = along_edges(dog, edge_directions(grey, width), max(3, int(round(3 * width)) | 1))
+    """Outline ink in [0, 1]: the dark side of ``grey``'s edges at scale ``width``, as clean strokes.
+
+    The difference of Gaussians is as smooth as its narrower Gaussian: on a large image it is
+    computed where ``width`` is 2 px and enlarged (the threshold then draws crisp lines at full size).
+    """
+    factor = width / 2.0 if width > 3.0 and min(grey.shape) / (width / 2.0) >= 16 else 1.0
+    small, w = shrink(grey, factor), width / factor
+    dog = gaussian(small, w) - gaussian(small, 1.6 * w)
+    dog = enlarge(along_edges(dog, edge_directions(small, w), max(3, int(round(3 * w)) | 1)), grey.shape)
     # A DoG at a scale in proportion to the image is the same at any size: so are the threshold and slope.
     ink = np.clip(np.tanh(LINE_SHARPNESS * (-dog - HYSTERESIS * contrast)), 0.0, 1.0)
     ink = drop_short_strokes(ink, -dog > contrast, min_length)
