@@ -96,7 +96,9 @@ def paint(rgb: np.ndarray, style: Style, rng: np.random.Generator) -> np.ndarray
             ys, xs = stroke_centres((h, w), radius * style.spacing * FIRST_SPACING, rng)
             order = rng.permutation(ys.size).astype(np.int64)
         else:  # the worst-painted cells last, so that their strokes (the details) stay on top
-            ys, xs, errors = stroke_starts(canvas, reference, radius * style.spacing, style.threshold, rng)
+            # a jittered stroke is off by about half its jitter on purpose: that is no error to repaint
+            tolerance = style.threshold + 0.5 * style.jitter
+            ys, xs, errors = stroke_starts(canvas, reference, radius * style.spacing, tolerance, rng)
             order = np.argsort(errors * (1.0 + rng.random(ys.size, dtype=np.float32)), kind="stable").astype(np.int64)
         if ys.size == 0:
             continue
