@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from ..params import Param, seed_param
-from .common import edge_preserving, gaussian, luma, value_noise
+from .common import at_scale, edge_preserving, gaussian, luma, value_noise, wide_gaussian
 from .registry import register
 
 
@@ -67,7 +67,7 @@ def with_fine_detail(rgb, washes, detail, grain):
     The loss is the broad washes' local difference from the photo; ``detail`` sets how much loss
     calls for the small brush (at 1 a tenth of the range does, at 0.1 only the strongest).
     """
-    loss = gaussian(np.abs(luma(rgb) - luma(washes)), 2 * grain)
+    loss = wide_gaussian(np.abs(luma(rgb) - luma(washes)), 2 * grain)
     weight = cv2.merge([np.clip(loss * (10.0 * detail) ** 2 - 0.2, 0.0, 1.0)] * 3)
     return cv2.add(washes, cv2.multiply(weight, cv2.subtract(rgb, washes)))  # the small brush paints the photo itself
 
@@ -97,11 +97,15 @@ def flow(shape, wash: float, rng) -> np.ndarray:
 def wash_edges(washes: np.ndarray, grain: float) -> np.ndarray:
     """Edge darkening in [0, 1]: the gradient of the washes, normalised by its high percentile, on the dark side."""
     grey = luma(washes)
-    smooth = gaussian(grey, grain)
-    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3)
-    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3)
-    magnitude = cv2.magnitude(gx, gy)
+    factor = max(1.0, grain / 2.0)
+    magnitude = at_scale(lambda small: blurred_gradient(small, grain / factor), grey, factor)
     scale = float(np.percentile(magnitude[::4, ::4], 99)) + 1e-4
     # pigment pools on the darker side of a border: where the pixel is darker than its neighbourhood
-    darker = np.clip((gaussian(grey, 2 * grain) - grey) * 40.0 + 0.5, 0.0, 1.0)
+    darker = np.clip((wide_gaussian(grey, 2 * grain) - grey) * 40.0 + 0.5, 0.0, 1.0)
     return np.clip(magnitude / scale, 0.0, 1.0) * darker
+
+
+def blurred_gradient(grey: np.ndarray, sigma: float) -> np.ndarray:
+    """|∇| of ``grey`` blurred by ``sigma`` (a field that smooth is computed where ``sigma`` is 2 px)."""
+    smooth = gaussian(grey, sigma)
+    return cv2.magnitude(cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3))
