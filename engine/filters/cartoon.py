@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from ..params import Param
-from .common import edge_tangent, enlarge, gaussian, line_blur, luma, shrink
+from .common import edge_tangent, enlarge, gaussian, line_blur, luma, shrink, wide_gaussian
 from .registry import register
 
 
@@ -71,7 +71,7 @@ def cel_tones(flat: np.ndarray, bands: int, line_width: float, saturation: float
     """
     grey = luma(flat)
     step = 1.0 / bands
-    smooth = gaussian(grey, line_width)
+    smooth = wide_gaussian(grey, line_width)
     nearest = (np.floor(smooth / step) + 0.5) * step
     snapped = nearest + (0.5 * step / np.tanh(0.5 * CEL_SHARPNESS)) * np.tanh((CEL_SHARPNESS / step) * (smooth - nearest))
     gain = islands_removed(snapped, line_width) / np.maximum(grey, 1e-3)
