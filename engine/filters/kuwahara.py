@@ -16,6 +16,7 @@ shrunk copy and enlarged guided by the photo; the loops are compiled and run on 
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from ..compiled import compiled, in_bands
@@ -56,9 +57,20 @@ def anisotropic_kuwahara(rgb: np.ndarray, radius: float) -> np.ndarray:
     in_bands(joint_upsample_rows, 0, rgb.shape[0], daubs, small, rgb, enlarged)
     out = np.empty_like(rgb)
     grey = gaussian(luma(enlarged), factor / 2)
-    scale = np.float32(field_scale * rgb.shape[1] / small.shape[1])
-    in_bands(shock_rows, 0, rgb.shape[0], enlarged, grey, field, scale, np.float32(factor / 2), out)
+    h, w = rgb.shape[:2]
+    fine = cv2.resize(field[..., :2], (max(1, w // 2), max(1, h // 2)), interpolation=cv2.INTER_LINEAR)
+    scale = np.float32(w / fine.shape[1])
+    in_bands(shock_rows, 0, h, enlarged, grey, edge_normals(fine), scale, np.float32(factor / 2), out)
     return out
+
+
+def edge_normals(field: np.ndarray) -> np.ndarray:
+    """Unit vectors (x, y) across the edges from a doubled-angle field (cos 2φ, sin 2φ, …): the half angle."""
+    cc, ss = field[..., 0], field[..., 1]
+    cc = cc / (np.sqrt(cc * cc + ss * ss) + 1e-12)
+    nx = np.sqrt(np.maximum(0.5 * (1.0 + cc), 0.0))
+    ny = np.sqrt(np.maximum(0.5 * (1.0 - cc), 0.0)) * np.where(ss >= 0, 1.0, -1.0)
+    return np.ascontiguousarray(np.dstack([nx, ny]), dtype=np.float32)
 
 
 def kuwahara_at(rgb: np.ndarray, field: np.ndarray, field_scale: float, radius: float) -> np.ndarray:
@@ -70,39 +82,29 @@ def kuwahara_at(rgb: np.ndarray, field: np.ndarray, field_scale: float, radius: 
 
 
 @compiled
-def shock_rows(rgb, grey, field, field_scale, reach, out, first, last):
+def shock_rows(rgb, grey, normals, field_scale, reach, out, first, last):
     """Rows first..last−1 of a shock filter across the edges (after Osher and Rudin, along the
     gradient as in Weickert's coherence-enhancing one): each pixel takes the colour of the
     brightest pixel within ``reach`` across the edge where ``grey`` is concave there, of the
-    darkest where convex."""
+    darkest where convex. ``normals`` (across the edges, x then y) are a field ``field_scale``
+    (about 2) times coarser than the image, read at the nearest point."""
     h, w = grey.shape
-    fh, fw = field.shape[:2]
+    fh, fw = normals.shape[:2]
     steps = max(1, int(reach + 0.5))
     for y in range(first, last):
-        fy = min(max(y / field_scale - 0.5, 0.0), fh - 1.0)
-        iy = int(fy)
-        iy1 = min(iy + 1, fh - 1)
-        ay = fy - iy
+        iy = min(int(y / field_scale), fh - 1)
         for x in range(w):
-            fx = min(max(x / field_scale - 0.5, 0.0), fw - 1.0)
-            ix = int(fx)
-            ix1 = min(ix + 1, fw - 1)
-            ax = fx - ix
-            cc = (1 - ay) * ((1 - ax) * field[iy, ix, 0] + ax * field[iy, ix1, 0]) + ay * ((1 - ax) * field[iy1, ix, 0] + ax * field[iy1, ix1, 0])
-            ss = (1 - ay) * ((1 - ax) * field[iy, ix, 1] + ax * field[iy, ix1, 1]) + ay * ((1 - ax) * field[iy1, ix, 1] + ax * field[iy1, ix1, 1])
-            norm = np.sqrt(cc * cc + ss * ss) + 1e-12
-            cc /= norm
-            nx = np.sqrt(max(0.5 * (1.0 + cc), 0.0))
-            ny = np.sqrt(max(0.5 * (1.0 - cc), 0.0)) * (1.0 if ss >= 0 else -1.0)
+            ix = min(int(x / field_scale), fw - 1)
+            nx, ny = normals[iy, ix, 0], normals[iy, ix, 1]
             px, py = min(max(int(x + reach * nx + 0.5), 0), w - 1), min(max(int(y + reach * ny + 0.5), 0), h - 1)
             mx, my = min(max(int(x - reach * nx + 0.5), 0), w - 1), min(max(int(y - reach * ny + 0.5), 0), h - 1)
-            concave = grey[py, px] + grey[my, mx] - 2.0 * grey[y, x] < 0.0
-            best_x, best_y, best = x, y, grey[y, x]
+            sign = 1.0 if grey[py, px] + grey[my, mx] - 2.0 * grey[y, x] < 0.0 else -1.0  # concave: seek the brightest
+            best_x, best_y, best = x, y, sign * grey[y, x]
             for k in range(-steps, steps + 1):
                 qx = min(max(int(x + k * nx + 0.5), 0), w - 1)
                 qy = min(max(int(y + k * ny + 0.5), 0), h - 1)
-                value = grey[qy, qx]
-                if (concave and value > best) or (not concave and value < best):
+                value = sign * grey[qy, qx]
+                if value > best:
                     best_x, best_y, best = qx, qy, value
             out[y, x, 0] = rgb[best_y, best_x, 0]
             out[y, x, 1] = rgb[best_y, best_x, 1]
@@ -112,8 +114,9 @@ def shock_rows(rgb, grey, field, field_scale, reach, out, first, last):
 @compiled
 def joint_upsample_rows(low, low_guide, guide, out, first, last):
     """Rows first..last−1 of ``low`` enlarged to ``guide``'s size: each pixel the mean of the 3×3
-    nearest pixels of ``low``, weighted by distance (a tent one low pixel wide) and by how close
-    ``low_guide`` there is to ``guide`` here (Kopf et al.'s joint bilateral upsampling)."""
+    nearest pixels of ``low``, weighted by distance (a tent one low pixel wide, so the low grid
+    leaves no blocks) and by how close ``low_guide`` there is to ``guide`` here (Kopf et al.'s
+    joint bilateral upsampling)."""
     h, w = guide.shape[:2]
     lh, lw = low.shape[:2]
     sy, sx = lh / h, lw / w
