@@ -233,7 +233,6 @@ def trace_strokes(ys, xs, reference, canvas, flow, flow_scale, radius, max_steps
     underpainting), or where the reference is farther than ``edge`` from its colour (an edge).
     """
     h, w = reference.shape[:2]
-    fh, fw = flow.shape[:2]
     for k in range(ys.size):
         x, y = np.float32(xs[k]), np.float32(ys[k])
         c0, c1, c2 = reference[ys[k], xs[k], 0], reference[ys[k], xs[k], 1], reference[ys[k], xs[k], 2]
@@ -241,19 +240,8 @@ def trace_strokes(ys, xs, reference, canvas, flow, flow_scale, radius, max_steps
         count = 1
         px, py = np.float32(0.0), np.float32(0.0)
         for step in range(max_steps):
-            # the flow (doubled angle, bilinear) at this point
-            fx = min(max(x / flow_scale - 0.5, 0.0), fw - 1.0)
-            fy = min(max(y / flow_scale - 0.5, 0.0), fh - 1.0)
-            ix, iy = int(fx), int(fy)
-            ix1, iy1 = min(ix + 1, fw - 1), min(iy + 1, fh - 1)
-            ax, ay = fx - ix, fy - iy
-            cc = (1 - ay) * ((1 - ax) * flow[iy, ix, 0] + ax * flow[iy, ix1, 0]) + ay * ((1 - ax) * flow[iy1, ix, 0] + ax * flow[iy1, ix1, 0])
-            ss = (1 - ay) * ((1 - ax) * flow[iy, ix, 1] + ax * flow[iy, ix1, 1]) + ay * ((1 - ax) * flow[iy1, ix, 1] + ax * flow[iy1, ix1, 1])
-            norm = np.sqrt(cc * cc + ss * ss) + 1e-12
-            cc /= norm
-            # the half angle of (cc, ss) is the gradient's; the stroke runs across it
-            dx = -np.sqrt(max(0.5 * (1.0 - cc), 0.0)) * (1.0 if ss >= 0 else -1.0)
-            dy = np.sqrt(max(0.5 * (1.0 + cc), 0.0))
+            nx, ny, _ = edge_at(flow, flow_scale, x, y)
+            dx, dy = -ny, nx  # the stroke runs along the edge
             if step > 0:
                 if dx * px + dy * py < 0:
                     dx, dy = -dx, -dy
@@ -261,10 +249,10 @@ def trace_strokes(ys, xs, reference, canvas, flow, flow_scale, radius, max_steps
                 dy = curvature * dy + (1 - curvature) * py
                 norm = np.sqrt(dx * dx + dy * dy) + 1e-12
                 dx, dy = dx / norm, dy / norm
-            nx, ny = x + radius * dx, y + radius * dy
-            if nx < 0 or ny < 0 or nx > w - 1 or ny > h - 1:
+            ahead_x, ahead_y = x + radius * dx, y + radius * dy
+            if ahead_x < 0 or ahead_y < 0 or ahead_x > w - 1 or ahead_y > h - 1:
                 break
-            qx, qy = int(nx + 0.5), int(ny + 0.5)
+            qx, qy = int(ahead_x + 0.5), int(ahead_y + 0.5)
             r0, r1, r2 = reference[qy, qx, 0], reference[qy, qx, 1], reference[qy, qx, 2]
             to_colour = (r0 - c0) ** 2 + (r1 - c1) ** 2 + (r2 - c2) ** 2
             if step >= min_steps:
@@ -274,10 +262,31 @@ def trace_strokes(ys, xs, reference, canvas, flow, flow_scale, radius, max_steps
                     to_canvas = (r0 - canvas[qy, qx, 0]) ** 2 + (r1 - canvas[qy, qx, 1]) ** 2 + (r2 - canvas[qy, qx, 2]) ** 2
                     if to_canvas < to_colour:
                         break
-            x, y, px, py = nx, ny, dx, dy
+            x, y, px, py = ahead_x, ahead_y, dx, dy
             points[k, count, 0], points[k, count, 1] = x, y
             count += 1
         counts[k] = count
+
+
+@compiled
+def edge_at(field, field_scale, x, y):
+    """At image point (x, y): the unit normal across the edges (x, y) and the anisotropy, from a
+    :func:`flow_field` of ``field_scale`` image px per cell, interpolated bilinearly (the doubled
+    angle is what interpolates; the normal is its half angle)."""
+    fh, fw = field.shape[:2]
+    fx = min(max(x / field_scale - 0.5, 0.0), fw - 1.0)
+    fy = min(max(y / field_scale - 0.5, 0.0), fh - 1.0)
+    ix, iy = int(fx), int(fy)
+    ix1, iy1 = min(ix + 1, fw - 1), min(iy + 1, fh - 1)
+    ax, ay = fx - ix, fy - iy
+    w00, w01, w10, w11 = (1 - ay) * (1 - ax), (1 - ay) * ax, ay * (1 - ax), ay * ax
+    cc = w00 * field[iy, ix, 0] + w01 * field[iy, ix1, 0] + w10 * field[iy1, ix, 0] + w11 * field[iy1, ix1, 0]
+    ss = w00 * field[iy, ix, 1] + w01 * field[iy, ix1, 1] + w10 * field[iy1, ix, 1] + w11 * field[iy1, ix1, 1]
+    anisotropy = w00 * field[iy, ix, 2] + w01 * field[iy, ix1, 2] + w10 * field[iy1, ix, 2] + w11 * field[iy1, ix1, 2]
+    cc /= np.sqrt(cc * cc + ss * ss) + 1e-12
+    nx = np.sqrt(max(0.5 * (1.0 + cc), 0.0))
+    ny = np.sqrt(max(0.5 * (1.0 - cc), 0.0)) * (1.0 if ss >= 0 else -1.0)
+    return nx, ny, anisotropy
 
 
 def stroke_colours(reference, ys, xs, jitter: float, rng) -> np.ndarray:

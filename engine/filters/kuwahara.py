@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 
 from ..compiled import compiled, in_bands
-from .brush import flow_field
+from .brush import edge_at, flow_field
 from .common import gaussian, luma, shrink
 
 SECTORS = 8
@@ -157,25 +157,10 @@ def sample_pattern() -> tuple[np.ndarray, np.ndarray]:
 def kuwahara_rows(source, field, field_scale, radius, offsets, sectors, out, first, last):
     """Rows first..last−1 of the anisotropic Kuwahara of ``source`` into ``out``."""
     h, w = source.shape[:2]
-    fh, fw = field.shape[:2]
     sums = np.zeros((8, 5), np.float64)  # per sector: count, r, g, b, |c|²
     for y in range(first, last):
-        fy = min(max(y / field_scale - 0.5, 0.0), fh - 1.0)
-        iy = int(fy)
-        iy1 = min(iy + 1, fh - 1)
-        ay = fy - iy
         for x in range(w):
-            fx = min(max(x / field_scale - 0.5, 0.0), fw - 1.0)
-            ix = int(fx)
-            ix1 = min(ix + 1, fw - 1)
-            ax = fx - ix
-            cc = (1 - ay) * ((1 - ax) * field[iy, ix, 0] + ax * field[iy, ix1, 0]) + ay * ((1 - ax) * field[iy1, ix, 0] + ax * field[iy1, ix1, 0])
-            ss = (1 - ay) * ((1 - ax) * field[iy, ix, 1] + ax * field[iy, ix1, 1]) + ay * ((1 - ax) * field[iy1, ix, 1] + ax * field[iy1, ix1, 1])
-            an = (1 - ay) * ((1 - ax) * field[iy, ix, 2] + ax * field[iy, ix1, 2]) + ay * ((1 - ax) * field[iy1, ix, 2] + ax * field[iy1, ix1, 2])
-            norm = np.sqrt(cc * cc + ss * ss) + 1e-12
-            cc /= norm
-            nx = np.sqrt(max(0.5 * (1.0 + cc), 0.0))  # across the edge: the half angle of (cc, ss)
-            ny = np.sqrt(max(0.5 * (1.0 - cc), 0.0)) * (1.0 if ss >= 0 else -1.0)
+            nx, ny, an = edge_at(field, field_scale, x, y)  # across the edge
             tx, ty = -ny, nx  # along it
             along = radius * (1.0 + an)
             across = radius / (1.0 + an)
