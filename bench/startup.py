@@ -1,6 +1,6 @@
 """How long a command takes as a user meets it: whole processes, start-up included.
 
-    python bench/startup.py [--repeat 5]
+    python bench/startup.py [--repeat 5] [--mixmedia PATH]
 
 Each row is the median of ``--repeat`` runs of a fresh process; the ratio is against ``python -c pass``
 measured in the same run (the machine is shared, so absolute times wander; the ratios less), and the CPU time
@@ -23,8 +23,8 @@ import time
 from pathlib import Path
 
 
-def mixmedia_command() -> list[str]:
-    script = shutil.which("mixmedia")
+def mixmedia_command(script: str | None) -> list[str]:
+    script = script or shutil.which("mixmedia")
     return [script] if script else [sys.executable, "-m", "mixmedia.nodes.cli"]
 
 
@@ -46,6 +46,7 @@ def median_seconds(argv: list[str], repeat: int, env: dict | None = None, before
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeat", type=int, default=5, help="runs per row (the median is shown)")
+    parser.add_argument("--mixmedia", metavar="PATH", help="the mixmedia script to time, e.g. a fresh venv's (default: the one on PATH)")
     args = parser.parse_args()
 
     import cv2
@@ -54,7 +55,8 @@ def main() -> None:
     work = Path(tempfile.mkdtemp(prefix="mixmedia-startup-"))
     photo = work / "photo.png"
     cv2.imwrite(str(photo), cv2.resize(data.astronaut(), (640, 480))[..., ::-1])  # 0.3 MP
-    mixmedia = mixmedia_command()
+    mixmedia = mixmedia_command(args.mixmedia)
+    print(f"timing {' '.join(mixmedia)}")
     cold_cache = work / "numba-cache"
 
     def empty_the_cache() -> None:
