@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param, seed_param
-from .brush import Style, halving_radii, paint, stroke_centres  # noqa: F401  (pointillize lays its dots with stroke_centres)
+from .brush import Style, halving_radii, paint
 from .registry import register
 
 

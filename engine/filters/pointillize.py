@@ -13,7 +13,7 @@ import numpy as np
 
 from ..params import Param, seed_param
 from .common import planes
-from .impressionist import stroke_centres
+from .brush import stroke_centres
 from .registry import register
 
 
