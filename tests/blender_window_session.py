@@ -12,6 +12,8 @@ records what was checked; the test also counts tracebacks in Blender's output.
 
 from __future__ import annotations
 
+import faulthandler
+import importlib
 import json
 import os
 import subprocess
@@ -64,6 +66,13 @@ def editor():
 def override():
     window, area, region = editor()
     return bpy.context.temp_override(window=window, area=area, region=region, screen=window.screen)
+
+
+def addon_module(name: str):
+    """A module of the add-on that registered the Mixed Media tree: the installed extension is its own package
+    (``bl_ext.user_default.mixmedia``), with its own state, beside the ``mixmedia.addon`` of its wheel."""
+    package = bpy.types.NodeTree.bl_rna_get_subclass_py("MixmediaNodeTree").__module__.rsplit(".", 1)[0]
+    return importlib.import_module(f"{package}.{name}")
 
 
 def the_tree():
@@ -122,9 +131,7 @@ class Session:
     def setup(self):
         bpy.context.preferences.view.show_splash = False
         bpy.context.preferences.view.smooth_view = 0  # view_all at once, not animated
-        window, area, _ = editor()
-        with bpy.context.temp_override(window=window, area=area):
-            bpy.ops.screen.screen_full_area()
+        editor()
         yield 0.5
 
     def example(self, blend: str):
@@ -147,8 +154,7 @@ class Session:
         REPORT["steps"].append(f"{name}: evaluate")
         with override():
             bpy.ops.mixmedia.evaluate_tree()
-        from mixmedia.addon import previews
-
+        previews = addon_module("previews")
         missing = [n.name for n in tree.nodes if hasattr(n, "mm_type") and previews.icon_id(n) == 0]
         if missing:
             problem(f"{name}: no preview after Evaluate for {missing}")
@@ -174,10 +180,8 @@ class Session:
         yield from shoot(f"{name}_node_panel")
 
         REPORT["steps"].append(f"{name}: auto update and a slider")
-        from mixmedia.addon import evaluate
-        from mixmedia.addon.convert import graph_ids
-
-        color_id = graph_ids(tree)[color.name]
+        evaluate = addon_module("evaluate")
+        color_id = addon_module("convert").graph_ids(tree)[color.name]
         before = evaluate.state(tree).executor.evaluations[color_id]
         tree.auto_update = True
         color.mm_alpha = 0.9 if color.mm_alpha < 0.8 else 0.2
@@ -185,11 +189,11 @@ class Session:
         while True:
             yield 0.2
             if evaluate.state(tree).executor.evaluations[color_id] > before and evaluate.progress(tree) is None:
+                REPORT["steps"].append(f"{name}: auto update arrived after {time.monotonic() - started:.1f} s")
                 break
             if time.monotonic() - started > AUTO_UPDATE_TIMEOUT:
                 problem(f"{name}: the automatic evaluation did not arrive within {AUTO_UPDATE_TIMEOUT:.0f} s")
                 break
-        REPORT["steps"].append(f"{name}: auto update arrived after {time.monotonic() - started:.1f} s")
         if evaluate.state(tree).error:
             problem(f"{name}: auto update: {evaluate.state(tree).error}")
         tree.auto_update = False
@@ -209,8 +213,9 @@ class Session:
             yield from self.gallery(tree, name)
 
     def add_every_node(self, tree, name: str) -> None:
-        from mixmedia.addon.tree import node_idname
         from mixmedia.nodes import NODE_TYPES
+
+        node_idname = addon_module("tree").node_idname
 
         top = max(n.location.y for n in tree.nodes) + 800
         for k, type_id in enumerate(NODE_TYPES):
@@ -247,8 +252,9 @@ class Session:
 
     def check_sizes(self, tree, where: str) -> None:
         """Compare what Blender drew (``node.dimensions``) with the layout's estimate, and look for overlaps."""
-        from mixmedia.addon import layout
         from mixmedia.nodes import NODE_TYPES
+
+        layout = addon_module("layout")
 
         boxes, sizes = [], {}
         for node in tree.nodes:
@@ -277,6 +283,7 @@ def main() -> None:
     """Check the extension is there (or, with MIXMEDIA_FROM_SOURCE=1, register the source tree that the caller put on
     Python's path), then start the steps."""
     ARTEFACTS.mkdir(parents=True, exist_ok=True)
+    faulthandler.enable()  # a crash in Blender prints the Python line that led to it
     if bpy.types.NodeTree.bl_rna_get_subclass_py("MixmediaNodeTree") is not None:
         REPORT["registered_by"] = "extension"
     elif os.environ.get("MIXMEDIA_FROM_SOURCE") == "1":
