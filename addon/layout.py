@@ -42,9 +42,7 @@ def value_text(param) -> str:
         return f"{param.default:.3f}"
     if param.kind == "choice":
         return max((c.replace("_", " ").capitalize() for c in param.choices), key=len)
-    if param.kind == "string":
-        return ""
-    return str(param.default)
+    return str(param.default)  # a string: its default (a file path's is empty)
 
 
 def node_width(node_type: NodeType) -> float:
@@ -54,7 +52,7 @@ def node_width(node_type: NodeType) -> float:
     for param in node_type.params:
         if param.kind == "choice":
             widths.append(2 * max(len(param.title) * CHAR_WIDTH + MENU_LABEL_PADDING, len(value_text(param)) * CHAR_WIDTH + MENU_PADDING))
-        elif param.kind != "string":
+        else:
             widths.append(len(f"{param.title}: {value_text(param)}") * CHAR_WIDTH)
     widest = max(widths) + FIELD_PADDING
     minimum = IMAGE_NODE_WIDTH if node_type.id == "image_input" else MIN_WIDTH
