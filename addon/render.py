@@ -100,6 +100,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mixmedia: error: {error}", file=sys.stderr)
         return 2
     finally:
+        # Blender 4.2's bpy module crashes at exit if a tree of an unregistered type is still loaded.
+        bpy.ops.wm.read_factory_settings(use_empty=True)
         addon.unregister()
     return 0
 

@@ -187,7 +187,8 @@ def test_muting_follows_blender_and_survives_save_and_reopen(blank, photo_path, 
             node.mute = True
             drawn = {link.to_socket.identifier: link.from_socket.identifier for link in node.internal_links}
             ours = {s.name: node_type.pass_through(s.name, linked) for s in node_type.outputs if node_type.pass_through(s.name)}
-            assert drawn == ours, (node_type.id, linked)
+            # Blender 4.2 and 4.3 give Python nodes no internal links (measured): a muted node draws no pass-through there.
+            assert drawn == (ours if blank.app.version >= (4, 5) else {}), (node_type.id, linked)
 
     painting = photo_tree(blank, photo_path)
     unmuted = evaluate.evaluate(painting).output
