@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from sklearn.mixture import GaussianMixture
-from threadpoolctl import threadpool_limits
-
 from .errors import MixmediaError
+from .mixture import fit_mixture
 
 #: Pixels the mixture is fitted on; the thresholds then assign every pixel exactly.
 SAMPLE_SIZE = 10_000
@@ -39,12 +37,10 @@ def cluster(detail: np.ndarray, n: int = 3, *, mask: np.ndarray | None = None, s
     if distinct < n:
         what = "uniform detail (a constant image?)" if distinct == 1 else f"only {distinct} distinct detail values"
         raise MixmediaError(f"cluster: the image has {what}; it cannot be split into {n} detail levels")
-    # One BLAS thread: on 1-D data, thread start-up costs more than the arithmetic (20× on a busy machine).
-    with threadpool_limits(1):
-        gmm = GaussianMixture(n, covariance_type="full", random_state=seed, reg_covar=1e-9).fit(sample.reshape(-1, 1).astype(np.float64))
-    means = gmm.means_.ravel()
-    variances = gmm.covariances_.ravel()
-    weights = gmm.weights_
+    mixture = fit_mixture(sample.reshape(-1, 1), n, reg_covar=1e-9, seed=seed)
+    means = mixture.means.ravel()
+    variances = mixture.covariances.ravel()
+    weights = mixture.weights
     breaks, owners = thresholds(means, variances, weights)
     rank = np.empty(n, np.uint8)
     rank[np.argsort(means)] = np.arange(n)

@@ -22,7 +22,6 @@ from typing import Sequence
 
 import cv2
 import numpy as np
-import scipy.fft
 
 from . import poisson
 from .blend import seam_distance
@@ -203,6 +202,8 @@ def fuse_all(filtered_list: Sequence[np.ndarray], levels: np.ndarray) -> np.ndar
 
 def _integrate_neumann(gx: np.ndarray, gy: np.ndarray, mean: np.ndarray) -> np.ndarray:
     """The least-squares f with ∇f ≈ (gx, gy) and the given per-channel mean (DCT-II solve)."""
+    import scipy.fft
+
     h, w = gy.shape[0] + 1, gx.shape[1] + 1
     div = np.zeros((h, w, gx.shape[2]), np.float32)
     div[:, :-1] += gx

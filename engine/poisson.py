@@ -21,14 +21,16 @@ the work arrays of a solve are kept for the next one of the same size (:class:`_
 from __future__ import annotations
 
 import threading
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from . import poisson_kernels as kernels
 from .compiled import TWO_BANDS_ROWS, at_once, in_bands, two_threads
+
+if TYPE_CHECKING:  # scipy.sparse is imported where it is used: start-up pays only for the solvers that run
+    import scipy.sparse as sp
 
 _CROSS = np.array([[0, 1, 0], [1, 0, 1], [0, 1, 0]], np.float32)
 
@@ -46,6 +48,8 @@ def boundary_sum(outside: np.ndarray, omega: np.ndarray) -> np.ndarray:
 
 def laplacian_matrix(omega: np.ndarray) -> sp.csc_matrix:
     """The masked −Δ on the pixels of Ω in row-major order (degree counts in-image neighbours)."""
+    import scipy.sparse as sp
+
     h, w = omega.shape
     index = -np.ones((h, w), np.int64)
     ys, xs = np.nonzero(omega)
@@ -73,6 +77,8 @@ def membrane_direct(outside: np.ndarray, omega: np.ndarray) -> np.ndarray:
     ``outside`` may be H×W or H×W×C: the channels share one factorisation. COLAMD ordering
     factors 6× faster than minimum degree on clustering masks for 1.7× the fill.
     """
+    import scipy.sparse.linalg as spla
+
     d = np.zeros(outside.shape, np.float32)
     if omega.any():
         factor = spla.splu(laplacian_matrix(omega), permc_spec="COLAMD")
@@ -181,6 +187,8 @@ class _Level:
     def matrix(self) -> tuple[np.ndarray, sp.csc_matrix]:
         """The flat indices of the variables and the level's operator on them (the padding keeps
         every neighbour index in range; couplings to non-variables are 0)."""
+        import scipy.sparse as sp
+
         active = np.flatnonzero(self.inv.ravel() > 0)
         n = active.size
         index = -np.ones(self.inv.size, np.int64)
@@ -213,6 +221,8 @@ class _Hierarchy:
             self.levels.append(self.levels[-1].coarser())
         self.single_visits_from = len(self.levels) - 1 - single_visits
         self.active, matrix = self.levels[-1].matrix()
+        import scipy.sparse.linalg as spla
+
         self.factor = spla.splu(matrix) if self.active.size else None
 
     def set_boundary(self, base: np.ndarray, src: np.ndarray, corner: tuple[int, int] = (0, 0)) -> None:

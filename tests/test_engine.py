@@ -10,6 +10,7 @@ from mixmedia.engine.cluster import thresholds
 from mixmedia.engine.color import lab_to_rgb, mix_lab, rgb_to_lab
 from mixmedia.engine.errors import MixmediaError
 from mixmedia.engine.filters.common import luma
+from mixmedia.engine.mixture import fit_mixture
 
 
 @pytest.fixture(scope="module")
@@ -58,20 +59,77 @@ def test_cluster_orders_levels_from_low_to_high_detail(coffee):
     assert means == sorted(means) and len(np.unique(labels)) == 3
 
 
-def test_cluster_assigns_like_the_mixture_posterior(coffee):
-    from sklearn.mixture import GaussianMixture
-
-    detail = engine.detail_map(coffee)
-    labels = engine.cluster(detail, 3, seed=3)
-    # Refit as cluster() does and check its assignment is the posterior argmax, ranked by mean.
-    rng = np.random.default_rng(3)
+def _cluster_sample(detail: np.ndarray, seed: int) -> np.ndarray:
+    """The subsample cluster() fits its mixture on, drawn as it draws it."""
+    rng = np.random.default_rng(seed)
     values = detail.ravel()
     size = engine.cluster.__globals__["SAMPLE_SIZE"]
     sample = values[rng.integers(0, values.size, size)] if values.size > size else values
-    gmm = GaussianMixture(3, covariance_type="full", random_state=3, reg_covar=1e-9).fit(sample.reshape(-1, 1).astype(np.float64))
-    rank = np.argsort(np.argsort(gmm.means_.ravel()))
-    expected = rank[gmm.predict(values.reshape(-1, 1).astype(np.float64))].reshape(detail.shape)
+    return sample.reshape(-1, 1).astype(np.float64)
+
+
+def test_cluster_assigns_like_the_mixture_posterior(coffee):
+    detail = engine.detail_map(coffee)
+    labels = engine.cluster(detail, 3, seed=3)
+    # Refit as cluster() does and check its assignment is the posterior argmax, ranked by mean.
+    mixture = fit_mixture(_cluster_sample(detail, 3), 3, reg_covar=1e-9, seed=3)
+    rank = np.argsort(np.argsort(mixture.means.ravel()))
+    expected = rank[mixture.predict(detail.reshape(-1, 1))].reshape(detail.shape)
     assert (labels == expected).mean() > 0.9999
+
+
+def _photos():
+    from sklearn.datasets import load_sample_image
+
+    return {"astronaut": data.astronaut(), "coffee": data.coffee(), "chelsea": data.chelsea(),
+            "china": load_sample_image("china.jpg")}
+
+
+@pytest.mark.parametrize("name", ["astronaut", "coffee", "chelsea", "china"])
+def test_cluster_mixture_matches_scikit_learn(name):
+    """Our EM and scikit-learn's, fitted on the same subsample, stop within one convergence tolerance
+    of each other's likelihood and split the photo alike."""
+    from sklearn.mixture import GaussianMixture
+
+    detail = engine.detail_map((_photos()[name] / 255.0).astype(np.float32))
+    for seed in (0, 3):
+        sample = _cluster_sample(detail, seed)
+        ours = fit_mixture(sample, 3, reg_covar=1e-9, seed=seed)
+        theirs = GaussianMixture(3, covariance_type="full", random_state=seed, reg_covar=1e-9).fit(sample)
+        assert abs(ours.score(sample) - theirs.score(sample)) < theirs.tol
+        rank = np.empty(3, np.uint8)
+        rank[np.argsort(theirs.means_.ravel())] = np.arange(3)
+        breaks, owners = thresholds(theirs.means_.ravel(), theirs.covariances_.ravel(), theirs.weights_)
+        expected = rank[owners][np.searchsorted(breaks, detail, side="right")]
+        assert (engine.cluster(detail, 3, seed=seed) == expected).mean() > 0.99
+
+
+def test_mixture_is_deterministic_and_recovers_separated_components():
+    rng = np.random.default_rng(1)
+    truth = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])
+    points = np.concatenate([rng.normal(centre, 1.0, (300, 2)) for centre in truth])
+    first, again = fit_mixture(points, 3, reg_covar=1e-6, seed=5), fit_mixture(points, 3, reg_covar=1e-6, seed=5)
+    assert np.array_equal(first.means, again.means) and np.array_equal(first.covariances, again.covariances)
+    order = np.argsort(first.means[:, 0] + 2 * first.means[:, 1])
+    np.testing.assert_allclose(first.means[order], truth, atol=0.2)
+    np.testing.assert_allclose(first.covariances[order], np.broadcast_to(np.eye(2), (3, 2, 2)), atol=0.2)
+    np.testing.assert_allclose(first.weights, 1 / 3, atol=0.01)
+    labels = first.predict(points)
+    assert all(len(np.unique(labels[i * 300:(i + 1) * 300])) == 1 for i in range(3))
+
+
+def test_mixture_stays_finite_on_repeated_points():
+    """More components than distinct values: the regularised covariances keep every density finite."""
+    points = np.repeat([[1.0, 2.0], [5.0, 5.0]], 20, axis=0)
+    mixture = fit_mixture(points, 4, reg_covar=1.0, seed=0)
+    assert np.isfinite(mixture.score(points)) and np.isfinite(mixture.means).all()
+    assert len(np.unique(mixture.predict(points)[:20])) == 1
+
+
+def test_cluster_splits_exactly_as_many_distinct_values_as_levels():
+    detail = np.repeat(np.array([0.0, 0.5, 1.0], np.float32), 400).reshape(30, 40)
+    labels = engine.cluster(detail, 3)
+    assert [np.unique(labels[detail == v]).tolist() for v in (0.0, 0.5, 1.0)] == [[0], [1], [2]]
 
 
 def test_cluster_refuses_a_constant_image_and_too_many_levels():

@@ -20,17 +20,14 @@ from __future__ import annotations
 
 import math
 import threading
-import warnings
 from dataclasses import dataclass
 from functools import lru_cache
 
 import cv2
 import numpy as np
-from sklearn.exceptions import ConvergenceWarning
-from sklearn.mixture import GaussianMixture
-from threadpoolctl import threadpool_limits
 
 from ..errors import MixmediaError
+from ..mixture import Mixture, fit_mixture
 
 CASCADES = ("haarcascade_frontalface_default", "haarcascade_frontalface_alt", "haarcascade_frontalface_alt2")
 #: The cascades' training window, the smallest face they can see.
@@ -121,7 +118,7 @@ def face_points(grey: np.ndarray, locations: np.ndarray | None, min_side: int, s
     return np.concatenate(windows), np.concatenate(voters)
 
 
-def description_length(mixture: GaussianMixture, points: np.ndarray) -> float:
+def description_length(mixture: Mixture, points: np.ndarray) -> float:
     """Rissanen's MDL of a 2-D full-covariance mixture: −log L + ½ (6n − 1) log(2M)."""
     n, m = mixture.n_components, len(points)
     return -mixture.score(points) * m + 0.5 * (6 * n - 1) * math.log(2 * m)
@@ -131,18 +128,15 @@ def cluster_points(points: np.ndarray, max_components: int) -> np.ndarray:
     """Component label of every point, from the mixture with the smallest description length.
 
     Component counts are tried upwards and the search stops at the first that does not shorten
-    the description: MDL over the count is unimodal in practice. The fits are tiny, so BLAS runs
-    on one thread (on a busy machine its thread pool makes each fit 20× slower).
+    the description: MDL over the count is unimodal in practice.
     """
     best, best_mdl = None, math.inf
-    with warnings.catch_warnings(), threadpool_limits(1):
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        for n in range(1, min(max_components, len(points)) + 1):
-            mixture = GaussianMixture(n, covariance_type="full", reg_covar=1.0, random_state=0).fit(points)
-            mdl = description_length(mixture, points)
-            if mdl >= best_mdl:
-                break
-            best, best_mdl = mixture, mdl
+    for n in range(1, min(max_components, len(points)) + 1):
+        mixture = fit_mixture(points, n, reg_covar=1.0, seed=0)
+        mdl = description_length(mixture, points)
+        if mdl >= best_mdl:
+            break
+        best, best_mdl = mixture, mdl
     return best.predict(points)
 
 

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy import ndimage
 
 from ..detail import detail_map
 from ..errors import MixmediaError
@@ -106,6 +105,8 @@ def _bounds(region: np.ndarray, margin: int) -> tuple[slice, slice]:
 
 def _component_touching(mask: np.ndarray, seed: np.ndarray) -> np.ndarray:
     """The connected parts of ``mask`` that overlap ``seed``, holes filled."""
+    from scipy import ndimage
+
     labels, _ = ndimage.label(mask)
     keep = np.unique(labels[seed & mask])
     return ndimage.binary_fill_holes(np.isin(labels, keep[keep > 0]))

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy import ndimage
 
 from ..detail import detail_map
 
@@ -60,6 +59,8 @@ def median_skin(skin: np.ndarray, size: int) -> np.ndarray:
 
     The median of a binary image is a box mean thresholded at one half, which OpenCV does in O(1).
     """
+    from scipy import ndimage
+
     size = max(1, int(size))
     share = cv2.blur(skin.astype(np.float32), (size, size), borderType=cv2.BORDER_REFLECT)
     return ndimage.binary_fill_holes(share >= 0.5)
