@@ -45,6 +45,11 @@ class Prepared:
     def names(self) -> dict[str, str]:
         return {graph_id: name for name, graph_id in self.ids.items()}
 
+    @property
+    def targets(self) -> list[str]:
+        """What the executor runs besides the Output node's inputs: the viewed node, even if unconnected."""
+        return [self.viewed] if self.viewed else []
+
 
 @dataclass
 class BackgroundRun:
@@ -95,7 +100,8 @@ def evaluate(tree, context=None, preview: bool = False) -> RunResult:
     try:
         prepared = prepare(tree)
         with Progress(context) as progress:
-            result = tree_state.executor.run(prepared.graph, prepared.photo, progress.update, prepared.images, preview)
+            result = tree_state.executor.run(prepared.graph, prepared.photo, progress.update, prepared.images, preview,
+                                             targets=prepared.targets)
         return _finish(tree, prepared, result)
     except MixmediaError as error:
         tree_state.error = blender_names(str(error), prepared.names if prepared else {})
@@ -313,7 +319,8 @@ def start_background(tree) -> None:
 
     def work():
         try:
-            run.result = tree_state.executor.run(prepared.graph, prepared.photo, run.progress, prepared.images, preview=True)
+            run.result = tree_state.executor.run(prepared.graph, prepared.photo, run.progress, prepared.images, preview=True,
+                                                 targets=prepared.targets)
             run.pictures = node_pictures(prepared, run.result)
         except Exception as error:  # reported on Blender's thread by finish_background
             run.error = error

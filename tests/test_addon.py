@@ -719,3 +719,28 @@ def test_building_a_tree_runs_its_update_once_whatever_its_size(blank, monkeypat
     tree.links.new(tree.nodes["detail"].outputs[0], tree.nodes["color"].inputs[0])  # a wrong type after the build: red
     tree.update()
     assert not tree.nodes["color"].inputs[0].links[0].is_valid
+
+
+def test_viewing_a_node_not_connected_to_the_output_runs_it(blank, photo_path):
+    from mixmedia.addon import evaluate
+    from mixmedia.addon.tree import node_idname
+
+    tree = photo_tree(blank, photo_path)
+    loose = tree.nodes.new(node_idname("detail_map"))
+    tree.links.new(tree.nodes["photo"].outputs["Image"], loose.inputs["Image"])
+    loose.mm_view = True
+    for run in (lambda: evaluate.evaluate(tree), lambda: _background_result(evaluate, tree)):
+        result = run()
+        ids = evaluate.prepare(tree).ids
+        detail = result.results[ids[loose.name]]["detail"]
+        np.testing.assert_allclose(detail, engine.detail_map(engine.read(photo_path).rgb), atol=1e-5)
+        shown = output_pixels(blank, evaluate.PREVIEW_IMAGE)
+        assert np.abs(shown - to_picture(nodes.NODE_TYPES["detail_map"].outputs[0].type, detail)).max() < 1e-4
+
+
+def _background_result(evaluate, tree):
+    """The result of an automatic evaluation on the worker thread, its images written."""
+    evaluate.start_background(tree)
+    run = evaluate.state(tree).running
+    evaluate.finish_background(tree)
+    return run.result
