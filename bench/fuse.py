@@ -16,6 +16,7 @@ it). Prints a markdown table.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import statistics
 import subprocess
@@ -30,7 +31,10 @@ from sklearn.datasets import load_sample_image
 from mixmedia.engine import poisson
 from mixmedia.engine.blend import blend
 from mixmedia.engine.detail import detail_map
-from mixmedia.engine.fuse import fuse
+from mixmedia.engine.fuse import fuse as staged_fuse
+
+#: The bare Poisson stage (the node's texture fade, a guidance cross-fade before the solve, is left out of these timings).
+fuse = functools.partial(staged_fuse, texture_fade=0.0)
 
 #: Sizes up to this many megapixels get the SuperLU reference.
 DIRECT_LIMIT_MP = 4.5

@@ -4,7 +4,7 @@ The stages, in the order of Brooks' method:
 :func:`detail_map` → :func:`cluster` → :func:`close_levels` → :mod:`filters` → :func:`fuse`
 → :func:`color_mix`; portraits add :func:`face_mask`.
 
-Each name is imported on first use (PEP 562): scikit-learn, SciPy and numba take about two seconds
+Each name is imported on first use (PEP 562): SciPy and numba take about a second
 to import, and a command that lists nodes or reads a photo should not pay for them.
 """
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from ..engine.errors import MixmediaError
 
-# The engine (numpy, OpenCV, scikit-learn, SciPy, numba) is imported inside the commands that use it:
+# The engine (numpy, OpenCV, SciPy, numba) is imported inside the commands that use it:
 # `mixmedia --help` and `mixmedia presets` start in a fraction of the time.
 
 

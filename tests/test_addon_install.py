@@ -1,7 +1,7 @@
 """The extension zip: built with Blender's builder, installed into a clean Blender, evaluated from the installed copy.
 
 The installing Blender runs in a subprocess that sees only bpy and numpy (``python -S`` with a
-PYTHONPATH of links to those two), so mixmedia, scipy, OpenCV and scikit-learn can only come from
+PYTHONPATH of links to those two), so mixmedia, scipy, OpenCV and numba can only come from
 the wheels inside the zip.
 """
 
@@ -39,7 +39,7 @@ INSTALL_AND_EVALUATE = textwrap.dedent("""
     bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default", enable_on_install=True)
     installed = time.perf_counter()
     extension = sys.modules["bl_ext.user_default.mixmedia"]
-    import mixmedia.nodes, scipy, cv2, sklearn
+    import mixmedia.nodes, scipy, cv2, numba
     from bl_ext.user_default.mixmedia import bridge, convert
 
     tree = convert.new_tree(mixmedia.nodes.standard_graph(filters), "painting")
@@ -49,7 +49,7 @@ INSTALL_AND_EVALUATE = textwrap.dedent("""
     print("REPORT " + json.dumps({
         "result": sorted(result), "install_seconds": installed - start, "evaluate_seconds": time.perf_counter() - installed,
         "files": {name: module.__file__ for name, module in
-                  [("extension", extension), ("mixmedia", mixmedia.nodes), ("scipy", scipy), ("cv2", cv2), ("sklearn", sklearn)]},
+                  [("extension", extension), ("mixmedia", mixmedia.nodes), ("scipy", scipy), ("cv2", cv2), ("numba", numba)]},
         "preset": convert.tree_to_graph(tree)[0].to_json()}))
 """)
 

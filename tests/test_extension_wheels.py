@@ -218,7 +218,7 @@ def provided_by_blender(module: str) -> bool:
 
 def test_every_module_the_extension_imports_comes_from_a_wheel_in_each_zip_or_from_blender(extensions):
     modules = imported_modules()
-    assert {"bpy", "cv2", "scipy", "sklearn", "numba", "xxhash", "mixmedia"} <= modules  # the scan sees the imports
+    assert {"bpy", "cv2", "scipy", "numba", "xxhash", "mixmedia"} <= modules  # the scan sees the imports
     needed = {m for m in modules if not provided_by_blender(m)}
     assert "numpy" not in needed and "bpy" not in needed and "cv2" in needed
     for (platform, python), extension in extensions.items():
