@@ -2,9 +2,10 @@
 
     python blend_examples/build.py [--output-dir blend_examples]
 
-then, e.g., ``python -m mixmedia.addon.render blend_examples/landscape.blend -i photo.jpg -o out.png``.
-portrait.blend needs a face node type ("face_mask") and a bundled "portrait" preset; it is skipped,
-with a message, while either is missing.
+Run it with the oldest supported Blender's bpy (4.2 LTS: ``pip install bpy==4.2.0 numpy==1.26.4``, or the bpy-4.2.0 cell
+of tests/blender_matrix.py): a .blend opens in the Blender that wrote it and every later one, never in an earlier one.
+portrait.blend holds the bundled "portrait" preset. Then, e.g.,
+``python -m mixmedia.addon.render blend_examples/landscape.blend -i photo.jpg -o out.png``.
 """
 
 from __future__ import annotations
@@ -27,24 +28,19 @@ EXAMPLES = {
 }
 
 
-def portrait_graph() -> nodes.Graph | None:
-    if "face_mask" not in nodes.NODE_TYPES or "portrait" not in nodes.preset_names():
-        return None
-    return nodes.load_preset("portrait")
-
-
 def build(folder: Path) -> list[Path]:
     graphs = {name: nodes.standard_graph(filters, alpha=alpha, name=name, description=text)
               for name, (filters, alpha, text) in EXAMPLES.items()}
-    portrait = portrait_graph()
-    if portrait is None:
-        print("portrait.blend skipped: no face_mask node type or no bundled portrait preset yet", file=sys.stderr)
-    else:
-        graphs["portrait"] = portrait
+    graphs["portrait"] = nodes.load_preset("portrait")
     written = []
     for name, graph in graphs.items():
         bpy.ops.wm.read_factory_settings(use_empty=True)
-        new_tree(graph, name)
+        tree = new_tree(graph, name)
+        if name in EXAMPLES:  # the sidebar's Levels and Filters shows what the tree was built from
+            filters = EXAMPLES[name][0]
+            tree.levels = len(filters)
+            for k, filter_name in enumerate(filters):
+                setattr(tree, f"filter_{k}", filter_name)
         path = folder / f"{name}.blend"
         bpy.ops.wm.save_as_mainfile(filepath=str(path.resolve()), compress=True)
         written.append(path)
@@ -60,6 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         for path in build(args.output_dir):
             print(f"{path}  ({path.stat().st_size / 1e3:.0f} kB)")
     finally:
+        bpy.ops.wm.read_factory_settings(use_empty=True)  # bpy 4.2 crashes at exit with a tree of an unregistered type loaded
         addon.unregister()
     return 0
 
