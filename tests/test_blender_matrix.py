@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import sys
 from pathlib import Path
 
 import pytest
 
 _spec = importlib.util.spec_from_file_location("blender_matrix", Path(__file__).with_name("blender_matrix.py"))
-matrix = importlib.util.module_from_spec(_spec)
+matrix = sys.modules["blender_matrix"] = importlib.util.module_from_spec(_spec)  # dataclasses look their module up
 _spec.loader.exec_module(matrix)
 
 IN_CI = os.environ.get("CI", "").lower() == "true"
