@@ -6,6 +6,8 @@ filters run with their lengths in plain pixels, as on a crop of a 1-MP photo.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import cv2
 import numpy as np
 import pytest
@@ -57,6 +59,19 @@ def test_same_seed_same_drawing_another_seed_another(name):
     assert np.abs(first - draw(name, photo, {"seed": 7})).mean() > 0.01
     assert first.shape == photo.shape and first.dtype == np.float32
     assert first.min() >= 0.0 and first.max() <= 1.0
+
+
+@pytest.mark.parametrize("name", PENCILS)
+def test_bit_identical_run_after_run_and_with_two_drawings_racing(name):
+    # cv2.magnitude once made the contours differ by an ulp from run to run (its result depended on
+    # where the arrays lay in memory); the 128-px astronaut is where that was seen
+    photo = (data.astronaut()[::4, ::4] / 255.0).astype(np.float32)
+    first = draw(name, photo)
+    for _ in range(4):
+        np.testing.assert_array_equal(draw(name, photo), first)
+    with ThreadPoolExecutor(2) as pool:
+        for raced in pool.map(lambda _: draw(name, photo), range(6)):
+            np.testing.assert_array_equal(raced, first)
 
 
 @pytest.mark.parametrize("name", PENCILS)

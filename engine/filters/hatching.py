@@ -220,7 +220,9 @@ def edge_strength(grey: np.ndarray, sigma: float) -> np.ndarray:
     smooth = gaussian(grey, sigma)
     gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=1)  # central differences, twice: any size, even 1 px
     gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=1)
-    return cv2.magnitude(gx, gy) * np.float32(0.5 * sigma)
+    # numpy, not cv2.magnitude: OpenCV's result differs by an ulp from run to run (its vector
+    # path depends on where the arrays lie in memory), and a seed must give the same pixels
+    return np.sqrt(gx * gx + gy * gy) * np.float32(0.5 * sigma)
 
 
 def paper_tooth(shape: tuple[int, int], width: float, grain: float, rng) -> np.ndarray:
