@@ -95,7 +95,7 @@ def one_stroke(angle_deg: float, radius: float = 5.0, length: float = 40.0, size
     draw_strokes(
         np.zeros(1, np.int64), points, np.array([steps + 1]), np.zeros((1, 3), np.float32), np.array([100]),
         bristle_table(np.random.default_rng(0)), np.float32(radius), np.float32(6.0), np.float32(0.0),
-        np.float32(DRYING), np.float32(1.0), canvas, height,
+        np.float32(DRYING), np.float32(1.0), np.float32(1.0), canvas, height,
     )
     return canvas[..., 0], points[0, 0], points[0, -1]
 
@@ -121,3 +121,11 @@ def test_a_stroke_at_any_angle_is_solid_inside_soft_at_its_side_streaky_and_ragg
     assert ((canvas[rim] > 0.02) & (canvas[rim] < 0.98)).mean() > 0.5  # anti-aliased, not stair-stepped
     past_end = (distance < radius - 1) & (t == 1.0)  # the cap beyond the last point
     assert np.ptp(canvas[past_end]) > 0.5  # a dry-brush tail: some bristles reach further than others
+
+
+def test_oil_on_a_flat_colour_is_a_low_bristle_texture_not_lit_tubes():
+    # broad strokes on a sky once stood out as embossed worms, lit ±16 % of the colour
+    flat = np.full((300, 400, 3), 0.6, np.float32)
+    deviation = apply("oil", flat, pixel_lengths=True) - 0.6
+    assert np.percentile(np.abs(deviation), 98) < 0.06
+    assert deviation.std() > 0.003  # still paint, not a flat fill

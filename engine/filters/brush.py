@@ -18,7 +18,9 @@ an anti-aliased side, a round start and a dry-brush end where the weaker bristle
 along it the weak bristles run dry, so the paint beneath shows through in streaks. Each stroke
 lays paint whose thickness is ridged by its bristles (a 1-D random profile across the stroke, so
 the marks run along it) on top of the paint already there; the height field is lit from the top
-left for the relief. Tracing and drawing are compiled loops (numba), drawing on two threads
+left for the relief: the height less its blur over the largest brush (piled-up paint is no hill
+to light), its slopes compressed (no stroke lit like a tube), the paint thin under the broad
+brushes and thick under the fine ones (impasto on the detail). Tracing and drawing are compiled loops (numba), drawing on two threads
 (strokes of the upper and lower half at once); heights scale with the brush and the bristle
 ridges, so the relief looks the same at any image size.
 """
@@ -47,8 +49,15 @@ BRISTLE_PX = 2.5
 #: At most this many bristles across a brush (the table offsets leave room for them).
 MAX_BRISTLES = 40.0
 #: Paint thickness: a body in proportion to the brush radius, and bristle ridges in proportion to
-#: their width (so their slopes, hence the lit relief, look alike at any size).
-BODY, RIDGE = 0.06, 0.25
+#: their width (so their slopes, hence the lit relief, look alike at any size), both times the
+#: layer's :func:`layer_impasto`.
+BODY, RIDGE = 0.03, 0.15
+#: The relief is the height field less its blur over this many largest brush radii: paint piled up
+#: by many overlapping strokes is no mountain to light, only the marks on it are.
+RELIEF_REACH = 1.0
+#: The lit slope never exceeds about this (gradients beyond it are compressed): paint is low, no
+#: stroke's side is lit like a tube.
+STEEPEST = 0.25
 #: Samples in the table of bristle strengths; each stroke reads it from a random offset at least
 #: 64 samples from either end (a brush spans a few samples, its anti-aliased rim a few more).
 BRISTLE_TABLE = 4096
@@ -115,14 +124,23 @@ def paint(rgb: np.ndarray, style: Style, rng: np.random.Generator) -> np.ndarray
         texture = min(1.0, style.relief)  # at relief 0 the paint is flat: no streaks, no dry brush
         brush = (
             points, counts, colours, offsets, bristles, np.float32(radius), np.float32(across),
-            np.float32(style.streak * texture), np.float32(DRYING * texture), np.float32(style.opacity), canvas, height,
+            np.float32(style.streak * texture), np.float32(DRYING * texture), np.float32(style.opacity),
+            np.float32(layer_impasto(radius, style.radii)), canvas, height,
         )
         upper, lower, straddling = split_by_halves(order, points, counts, radius, h)
         at_once(lambda: draw_strokes(upper, *brush), lambda: draw_strokes(lower, *brush))
         draw_strokes(straddling, *brush)
     if style.relief > 0:
-        canvas = lit(canvas, height, style.relief)
+        relief = height - wide_gaussian(height, RELIEF_REACH * style.radii[0])
+        canvas = lit(canvas, relief, style.relief)
     return canvas
+
+
+def layer_impasto(radius: float, radii: tuple[float, ...]) -> float:
+    """How thick a brush of ``radius`` lays its paint, 1 for the finest of ``radii``: a broad brush
+    spreads a thin film (on a sky, bristle marks, no ridged tubes), a small one dabs it on thick
+    (the impasto is on the detail). The square root of the radii's ratio, so the same at any size."""
+    return float(np.sqrt(radii[-1] / radius))
 
 
 def halving_radii(largest: float, layers: int) -> tuple[float, ...]:
@@ -328,7 +346,7 @@ def capsule_row(ax, ay, ex, ey, yy, reach, lo_x, hi_x):
 
 
 @compiled
-def draw_strokes(order, points, counts, colours, offsets, bristles, radius, per_width, streak, drying, opacity, canvas, height):
+def draw_strokes(order, points, counts, colours, offsets, bristles, radius, per_width, streak, drying, opacity, impasto, canvas, height):
     """Paint the strokes in ``order`` onto ``canvas`` and their paint thickness onto ``height`` (both in place).
 
     A stroke covers the pixels within ``radius`` of its polyline. For each one, the nearest point
@@ -416,7 +434,7 @@ def draw_strokes(order, points, counts, colours, offsets, bristles, radius, per_
                 canvas[yy, xx, 0] += alpha * (cr * tone - canvas[yy, xx, 0])
                 canvas[yy, xx, 1] += alpha * (cg * tone - canvas[yy, xx, 1])
                 canvas[yy, xx, 2] += alpha * (cb * tone - canvas[yy, xx, 2])
-                thickness = BODY * radius + RIDGE * ridge_width * bristle
+                thickness = impasto * (BODY * radius + RIDGE * ridge_width * bristle)
                 bead = min(max((radius - d) / (0.4 * radius), 0.0), 1.0)  # the paint's rounded side
                 height[yy, xx] += alpha * bead * (thickness - BURIED * height[yy, xx])  # new paint on the old
 
@@ -451,6 +469,8 @@ def lit_rows(canvas, height, strength, out, first, last):
             left, right = max(x - 1, 0), min(x + 1, w - 1)
             gx = 0.5 * strength * (height[y, right] - height[y, left])
             gy = 0.5 * strength * (height[down, x] - height[up, x])
+            steep = 1.0 / np.sqrt(1.0 + (gx * gx + gy * gy) / (STEEPEST * STEEPEST))
+            gx, gy = gx * steep, gy * steep
             inv = 1.0 / np.sqrt(1.0 + gx * gx + gy * gy)
             diffuse = (lz - gx * lx - gy * ly) * inv / lz
             sheen = max((hz - gx * hx - gy * hy) * inv, 0.0)
