@@ -36,8 +36,8 @@ CONTOUR_DEPTH = 0.6
     label="Coloured pencil",
     help="Coloured-pencil drawing: tapered strokes in the photo's colours that follow the form, cross-hatched where it is darker, on toothed paper.",
     params=[
-        Param("stroke_width", "float", 1.6, "width of a pencil stroke", min=0.5, max=32.0, length=True),
-        Param("stroke_length", "float", 26.0, "length of a hatch stroke", min=3.0, max=400.0, length=True),
+        Param("stroke_width", "float", 2.4, "width of a pencil stroke", min=0.5, max=32.0, length=True),
+        Param("stroke_length", "float", 34.0, "length of a hatch stroke", min=3.0, max=400.0, length=True),
         Param("layers", "int", 3, "most hatch layers, each at a new angle to the form, in the darkest tones", min=1, max=len(LAYER_TURNS)),
         Param("flow_scale", "float", 12.0, "how broadly the hatching direction is averaged over the form", min=1.0, max=200.0, length=True),
         Param("jitter", "float", 12.0, "how far a stroke's direction wanders from the form, degrees", min=0.0, max=45.0),
