@@ -4,6 +4,7 @@ written, nothing left behind, the input never touched; and what a batch, a signa
 import errno
 import json
 import os
+import re
 import signal
 import struct
 import subprocess
@@ -350,6 +351,9 @@ def test_every_subcommand_and_argument_has_a_help_line():
             assert action.help, f"mixmedia {name} {action.dest}"
 
 
+BLENDER_LOG = re.compile(r"^\d\d:\d\d\.\d{3}  \S+ +\| ")
+
+
 def test_a_garbage_or_empty_blend_is_one_line(tmp_path):
     pytest.importorskip("bpy")
     (tmp_path / "garbage.blend").write_bytes(os.urandom(2000))
@@ -359,7 +363,8 @@ def test_a_garbage_or_empty_blend_is_one_line(tmp_path):
     for name, expected in [("garbage", "not a .blend file"), ("empty", "the file is empty"), ("cut", "not a readable .blend file")]:
         done = subprocess.run([sys.executable, "-m", "mixmedia.addon.render", str(tmp_path / f"{name}.blend"), "-i", str(tmp_path / "photo.png"),
                                "-o", str(tmp_path / "o.png")], capture_output=True, text=True, timeout=300)
-        lines = (done.stdout + done.stderr).strip().splitlines()
+        # Blender's own start-up log (bpy 5.3 prints its colour management config as "00:00.027  color_management | …").
+        lines = [line for line in (done.stdout + done.stderr).strip().splitlines() if not BLENDER_LOG.match(line)]
         assert done.returncode == 2 and len(lines) == 1 and f"{name}.blend: {expected}" in lines[0], (done.stdout, done.stderr)
     assert not (tmp_path / "o.png").exists()
 

@@ -119,7 +119,7 @@ def radial_ramp(size: int = 256) -> np.ndarray:
     """Grey rising with the distance from the centre: its isophotes are circles."""
     y, x = np.mgrid[:size, :size].astype(np.float32) - size / 2
     grey = 0.45 + 0.35 * np.hypot(x, y) / (size / np.sqrt(2))
-    return np.repeat(grey[..., None], 3, axis=2)
+    return np.repeat(grey[..., None], 3, axis=2).astype(np.float32)  # numpy 2 keeps np.sqrt's float64
 
 
 @pytest.mark.parametrize("name", PENCILS)
