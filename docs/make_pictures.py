@@ -81,6 +81,36 @@ def media_sheet(gmic: str) -> None:
     save("media_cartoon_watercolor.jpg", look.sheet(rows))
 
 
+def crops_sheet(rows: list[tuple[str, list[str]]], gmic: str, gmic_medium: str, crop: int, megapixels: float) -> np.ndarray:
+    """One row per (photo spec, media): the photo, each medium and G'MIC's ``gmic_medium``, 1:1 crops at ``megapixels``."""
+    look = look_tool()
+    lines = []
+    for spec, media in rows:
+        label, rgb, centre = look.load_photo(spec, megapixels)
+        box = look.crop_box(rgb.shape, centre, crop)
+        cells = [rgb[box]] + [engine.filters.apply(medium, rgb)[box] for medium in media]
+        texts = [f"photo: {label} ({megapixels:g} MP, 1:1)"] + [f"mixmedia {medium}" for medium in media]
+        reference = look.gmic_reference(gmic, gmic_medium, f"{label}_{megapixels:g}MP", rgb, CACHE) if gmic else None
+        if reference is not None:
+            cells.append(reference[box])
+            texts.append(f"G'MIC {look.GMIC_REFERENCES[gmic_medium].split()[0]} (defaults)")
+        lines.append(gallery.labelled_all(cells, texts))
+    return look.sheet(lines)
+
+
+def media_pencil(gmic: str) -> None:
+    """Pencil and pencil sketch beside the photo (and G'MIC's sketch) at 1:1, 1 MP."""
+    specs = ("chelsea@0.33,0.45", "astronaut@0.45,0.22", "china@0.35,0.3", "rocket@0.5,0.85", "coffee@0.45,0.35")
+    save("media_pencil.jpg", crops_sheet([(spec, ["pencil", "pencil_sketch"]) for spec in specs], gmic, "pencil", 300, 1.0))
+
+
+def media_paint(gmic: str) -> None:
+    """Oil, impressionist and paint daubs beside the photo (and G'MIC's brushify) at 1:1, 1 MP."""
+    rows = [("astronaut@0.45,0.22", ["oil"]), ("coffee@0.45,0.35", ["oil"]), ("china@0.4,0.5", ["impressionist"]),
+            ("rocket@0.5,0.75", ["impressionist"]), ("chelsea@0.4,0.45", ["paint_daubs"]), ("coffee@0.45,0.35", ["paint_daubs"])]
+    save("media_paint.jpg", crops_sheet(rows, gmic, "oil", 300, 1.0))
+
+
 def seam_fade(photo: np.ndarray, preset: str, centre: tuple[int, int]) -> None:
     """A crop of ``preset`` across region borders, enlarged 2×: the marks stop dead (texture fade 0) or fade in."""
     import cv2
@@ -112,6 +142,8 @@ def main(argv=None) -> None:
     save("filters.jpg", gallery.filter_sheet(photo, long_side=240, columns=6))
     save("combos.jpg", gallery.combo_sheet(photo, long_side=240, columns=4))
     media_sheet(args.gmic)
+    media_pencil(args.gmic)
+    media_paint(args.gmic)
     seam_fade(astronaut(), "portrait", (300, 90))
 
 
