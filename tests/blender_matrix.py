@@ -49,11 +49,11 @@ class Cell:
     blender: str
     python: str
     numpy: str
-    recipe: tuple[str, ...]  # what the environment is made of: a change rebuilds it
+    recipe: tuple[str, ...]  # what the environment is made of (with the checkout's path, for an editable install): a change rebuilds it
 
     @property
     def key(self) -> str:
-        return hashlib.sha256(json.dumps([self.recipe, str(SOURCE)]).encode()).hexdigest()[:16]
+        return hashlib.sha256(json.dumps(self.recipe).encode()).hexdigest()[:16]
 
 
 #: Blender 4.2 to 5.0 bundle numpy 1.26.4; bpy 4.2.0 from PyPI does not pin it, so the cell does.

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from ..params import Param
-from .common import gaussian, luma
+from .common import gaussian, luma, magnitude
 from .registry import register
 
 #: Brightness that leaves the edges unchanged; 0 and 50 push them fully to black and to white.
@@ -29,12 +29,11 @@ def edge_strength(rgb: np.ndarray, width: float, smoothness: float) -> np.ndarra
     grey = gaussian(luma(rgb), smoothness)
     gx = cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3)
-    magnitude = cv2.magnitude(gx, gy)
     k = 2 * max(1, round(width / 2)) + 1
-    magnitude = cv2.dilate(magnitude, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
-    sample = magnitude[:: max(1, magnitude.shape[0] // 256), :: max(1, magnitude.shape[1] // 256)]
+    strength = cv2.dilate(magnitude(gx, gy), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
+    sample = strength[:: max(1, strength.shape[0] // 256), :: max(1, strength.shape[1] // 256)]
     low, high = np.percentile(sample, [EDGE_FLOOR_PERCENTILE, 99])
-    return np.clip((magnitude - np.float32(low)) / np.float32(max(high - low, 1e-6)), 0.0, 1.0)
+    return np.clip((strength - np.float32(low)) / np.float32(max(high - low, 1e-6)), 0.0, 1.0)
 
 
 @register(

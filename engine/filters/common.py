@@ -21,6 +21,12 @@ def gaussian(image: np.ndarray, sigma: float) -> np.ndarray:
     return cv2.GaussianBlur(image, (0, 0), sigmaX=float(sigma), borderType=cv2.BORDER_REFLECT)
 
 
+def magnitude(gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+    """√(gx² + gy²) in numpy, not cv2.magnitude: OpenCV's differs by an ulp from run to run (its vector path depends on
+    where the arrays lie in memory), and a seed must give the same pixels."""
+    return np.sqrt(gx * gx + gy * gy)
+
+
 def box(image: np.ndarray, radius: int) -> np.ndarray:
     """Mean over a (2r+1)² window, O(1) per pixel."""
     k = 2 * int(radius) + 1

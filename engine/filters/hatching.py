@@ -31,7 +31,7 @@ import cv2
 import numpy as np
 
 from ..compiled import compiled, in_bands
-from .common import enlarge, gaussian, luma, shrink, value_noise, wide_gaussian
+from .common import enlarge, gaussian, luma, magnitude, shrink, value_noise, wide_gaussian
 from .flow import Flow, draw_strokes, edge_tangent_flow, hann_weights, line_integral_convolution
 
 #: The hatching's flow is found on the photo shrunk until a stroke is this many px wide (the
@@ -220,9 +220,7 @@ def edge_strength(grey: np.ndarray, sigma: float) -> np.ndarray:
     smooth = gaussian(grey, sigma)
     gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=1)  # central differences, twice: any size, even 1 px
     gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=1)
-    # numpy, not cv2.magnitude: OpenCV's result differs by an ulp from run to run (its vector
-    # path depends on where the arrays lie in memory), and a seed must give the same pixels
-    return np.sqrt(gx * gx + gy * gy) * np.float32(0.5 * sigma)
+    return magnitude(gx, gy) * np.float32(0.5 * sigma)
 
 
 def paper_tooth(shape: tuple[int, int], width: float, grain: float, rng) -> np.ndarray:

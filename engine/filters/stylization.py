@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from ..params import Param
-from .common import at_scale, planes
+from .common import at_scale, magnitude, planes
 from .registry import register
 
 
@@ -22,7 +22,7 @@ def edge_darkening(rgb: np.ndarray) -> np.ndarray:
     """``1 − Σ_c |Sobel(rgb_c)|``: 1 on flat areas, falling to 0 and below across strong edges."""
     total = np.zeros(rgb.shape[:2], np.float32)
     for p in planes(rgb):
-        total += cv2.magnitude(cv2.Sobel(p, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(p, cv2.CV_32F, 0, 1, ksize=3))
+        total += magnitude(cv2.Sobel(p, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(p, cv2.CV_32F, 0, 1, ksize=3))
     return 1.0 - total
 
 

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from ..params import Param, seed_param
-from .common import at_scale, edge_preserving, gaussian, luma, value_noise, wide_gaussian
+from .common import at_scale, edge_preserving, gaussian, luma, magnitude, value_noise, wide_gaussian
 from .registry import register
 
 
@@ -108,4 +108,4 @@ def wash_edges(washes: np.ndarray, grain: float) -> np.ndarray:
 def blurred_gradient(grey: np.ndarray, sigma: float) -> np.ndarray:
     """|∇| of ``grey`` blurred by ``sigma`` (a field that smooth is computed where ``sigma`` is 2 px)."""
     smooth = gaussian(grey, sigma)
-    return cv2.magnitude(cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3))
+    return magnitude(cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3))
