@@ -178,11 +178,12 @@ class Outcome:
     passed: int
     failed: int
     skipped: int
+    returncode: int  # pytest's: a crash at exit (Blender's, say) fails the cell though every test passed
     log: str
 
     @property
     def ok(self) -> bool:
-        return self.failed == 0 and self.passed > 0
+        return self.failed == 0 and self.passed > 0 and self.returncode == 0
 
 
 def run_cell(name: str, artefacts: Path) -> Outcome:
@@ -215,12 +216,11 @@ def wheel_cache() -> Path:
 
 def outcome(junit: Path, log: str, returncode: int) -> Outcome:
     if not junit.is_file():
-        return Outcome(0, 1, 0, log)
+        return Outcome(0, 1, 0, returncode, log)
     suite = ElementTree.parse(junit).getroot()
     suite = suite if suite.tag == "testsuite" else suite.find("testsuite")
     tests, failures, errors, skipped = (int(suite.get(k, 0)) for k in ("tests", "failures", "errors", "skipped"))
-    failed = failures + errors + (1 if returncode not in (0,) and failures + errors == 0 else 0)
-    return Outcome(tests - failures - errors - skipped, failed, skipped, log)
+    return Outcome(tests - failures - errors - skipped, failures + errors, skipped, returncode, log)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -234,7 +234,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.run:
         result = run_cell(args.run, args.artefacts / args.run)
         print(result.log[-4000:])
-        print(f"{args.run}: {result.passed} passed, {result.failed} failed, {result.skipped} skipped")
+        print(f"{args.run}: {result.passed} passed, {result.failed} failed, {result.skipped} skipped, pytest exit {result.returncode}")
         return 0 if result.ok else 1
     for cell in CELLS.values():
         try:

@@ -25,6 +25,7 @@ def bpy(tmp_path_factory):
 
         addon.register()
         yield module
+        module.ops.wm.read_factory_settings(use_empty=True)  # bpy 4.2 crashes at exit with a tree of an unregistered type loaded
         addon.unregister()
 
 

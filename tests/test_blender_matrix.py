@@ -38,7 +38,7 @@ def test_the_addon_tests_pass_in(cell, artefacts):
         if IN_CI:
             pytest.fail(f"{cell} cannot be built here: {reason}")
         pytest.skip(f"{cell} cannot be built here: {reason}")
-    summary = f"{cell}: {result.passed} passed, {result.failed} failed, {result.skipped} skipped"
+    summary = f"{cell}: {result.passed} passed, {result.failed} failed, {result.skipped} skipped, pytest exit {result.returncode}"
     print(summary)
     assert result.ok, summary + "\n" + result.log[-6000:]
     assert result.skipped == 0, summary + " (a Blender cell promises every add-on test runs)\n" + result.log[-3000:]
