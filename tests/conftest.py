@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+EXIT_STATUS = pytest.StashKey[int]()
+
 
 def missing(reason: str):
     """Skip for ``reason`` — or fail, where the environment promises a Blender (``MIXMEDIA_REQUIRE_BLENDER=1``, a matrix cell)."""
@@ -49,3 +51,17 @@ def artefacts(tmp_path_factory) -> Path:
     folder = Path(os.environ["MIXMEDIA_ARTEFACTS"]) if os.environ.get("MIXMEDIA_ARTEFACTS") else tmp_path_factory.mktemp("artefacts")
     folder.mkdir(parents=True, exist_ok=True)
     return folder
+
+
+def pytest_sessionfinish(session, exitstatus):
+    session.config.stash[EXIT_STATUS] = int(exitstatus)
+
+
+def pytest_unconfigure(config):
+    """End a bpy 4.5 run here, once every report is written: its module can deadlock at exit, its delayed-close thread's
+    global state destroyed while that thread still waits on it (gdb: ``GlobalState::~GlobalState`` → ``pthread_cond_destroy``)."""
+    bpy = sys.modules.get("bpy")
+    if bpy is not None and tuple(bpy.app.version[:2]) == (4, 5) and EXIT_STATUS in config.stash:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(config.stash[EXIT_STATUS])
