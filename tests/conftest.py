@@ -1,4 +1,5 @@
-"""Fixtures shared by the tests that drive a real Blender binary (headless, and in a window under Xvfb)."""
+"""Fixtures shared by the tests in real Blender: the bpy module with the add-on, and a real Blender binary (headless, and in
+a window under Xvfb)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,20 @@ from pathlib import Path
 import pytest
 
 EXIT_STATUS = pytest.StashKey[int]()
+
+
+@pytest.fixture(scope="module")
+def bpy(tmp_path_factory):
+    """bpy with the add-on registered, Blender's user folders in a temporary directory."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("BLENDER_USER_RESOURCES", str(tmp_path_factory.mktemp("blender-user")))
+        module = pytest.importorskip("bpy")
+        from mixmedia import addon
+
+        addon.register()
+        yield module
+        module.ops.wm.read_factory_settings(use_empty=True)  # bpy 4.2 crashes at exit with a tree of an unregistered type loaded
+        addon.unregister()
 
 
 def missing(reason: str):

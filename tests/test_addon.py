@@ -23,20 +23,6 @@ from mixmedia.nodes.sockets import IMAGE, LEVELS
 FILTERS = ["oil", "watercolor", "pencil"]
 
 
-@pytest.fixture(scope="module")
-def bpy(tmp_path_factory):
-    """bpy with the add-on registered, Blender's user folders in a temporary directory."""
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv("BLENDER_USER_RESOURCES", str(tmp_path_factory.mktemp("blender-user")))
-        module = pytest.importorskip("bpy")
-        from mixmedia import addon
-
-        addon.register()
-        yield module
-        module.ops.wm.read_factory_settings(use_empty=True)  # bpy 4.2 crashes at exit with a tree of an unregistered type loaded
-        addon.unregister()
-
-
 @pytest.fixture
 def blank(bpy):
     """An empty file for each test."""

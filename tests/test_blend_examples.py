@@ -16,19 +16,6 @@ EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "blend_examples").gl
 OLDEST = (4, 2)
 
 
-@pytest.fixture(scope="module")
-def bpy(tmp_path_factory):
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv("BLENDER_USER_RESOURCES", str(tmp_path_factory.mktemp("blender-user")))
-        module = pytest.importorskip("bpy")
-        from mixmedia import addon
-
-        addon.register()
-        yield module
-        module.ops.wm.read_factory_settings(use_empty=True)  # bpy 4.2 crashes at exit with a tree of an unregistered type loaded
-        addon.unregister()
-
-
 def test_the_manifest_admits_the_blender_that_wrote_the_examples():
     manifest = (Path(__file__).resolve().parent.parent / "addon" / "blender_manifest.toml").read_text()
     assert f'blender_version_min = "{OLDEST[0]}.{OLDEST[1]}.0"' in manifest
