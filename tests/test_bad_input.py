@@ -351,7 +351,7 @@ def test_every_subcommand_and_argument_has_a_help_line():
             assert action.help, f"mixmedia {name} {action.dest}"
 
 
-BLENDER_LOG = re.compile(r"^\d\d:\d\d\.\d{3}  \S+ +\| ")
+BLENDER_LOG = re.compile(r"^(\d\d:\d\d\.\d{3}  \S+ +\| |Error: Loading \")")
 
 
 def test_a_garbage_or_empty_blend_is_one_line(tmp_path):
@@ -363,7 +363,8 @@ def test_a_garbage_or_empty_blend_is_one_line(tmp_path):
     for name, expected in [("garbage", "not a .blend file"), ("empty", "the file is empty"), ("cut", "not a readable .blend file")]:
         done = subprocess.run([sys.executable, "-m", "mixmedia.addon.render", str(tmp_path / f"{name}.blend"), "-i", str(tmp_path / "photo.png"),
                                "-o", str(tmp_path / "o.png")], capture_output=True, text=True, timeout=300)
-        # Blender's own start-up log (bpy 5.3 prints its colour management config as "00:00.027  color_management | …").
+        # Blender's own log, which it writes to a descriptor of its own that no redirection reaches: bpy 5.3 prints its
+        # colour management config ("00:00.027  color_management | …") and, for a file cut short, its load report.
         lines = [line for line in (done.stdout + done.stderr).strip().splitlines() if not BLENDER_LOG.match(line)]
         assert done.returncode == 2 and len(lines) == 1 and f"{name}.blend: {expected}" in lines[0], (done.stdout, done.stderr)
     assert not (tmp_path / "o.png").exists()
