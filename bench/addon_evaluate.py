@@ -28,19 +28,17 @@ def median_seconds(function, runs: int) -> float:
     return statistics.median(times)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--runs", type=int, default=3)
-    parser.add_argument("--size", type=int, default=512, help="long side of the photo in pixels")
-    args = parser.parse_args()
+def china_tree(size: int):
+    """bpy with the add-on registered and the default tree on sklearn's china.jpg (long side ``size`` px) as a Blender image;
+    returns (bpy, tree, rgb)."""
     os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="mixmedia-bench-"))
     import bpy
 
     from mixmedia import addon, nodes
-    from mixmedia.addon import convert, evaluate
+    from mixmedia.addon import convert
 
     china = load_sample_image("china.jpg")
-    scale = args.size / max(china.shape[:2])
+    scale = size / max(china.shape[:2])
     rgb = cv2.resize(china, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA).astype(np.float32) / 255
     h, w = rgb.shape[:2]
     addon.register()
@@ -50,6 +48,19 @@ def main() -> None:
     image.pixels.foreach_set(rgba.ravel())
     tree = convert.new_tree(nodes.standard_graph(nodes.DEFAULT_FILTERS), "bench")
     tree.nodes["photo"].blender_image = image
+    return bpy, tree, rgb
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--size", type=int, default=512, help="long side of the photo in pixels")
+    args = parser.parse_args()
+    _, tree, rgb = china_tree(args.size)
+    from mixmedia import addon, nodes
+    from mixmedia.addon import convert, evaluate
+
+    h, w = rgb.shape[:2]
     graph = convert.tree_to_graph(tree)[0]
 
     def fresh_blender():

@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 import tempfile
-import time
 from pathlib import Path
+
+from addon_evaluate import median_seconds
 
 
 def big_graph(stages: int):
@@ -84,15 +84,6 @@ def bare_import(graph) -> None:
         for name, (source, output) in node.inputs.items():
             tree.links.new(created[source].outputs[output], created[node.id].inputs[name])
     bpy.data.node_groups.remove(tree)
-
-
-def median_seconds(function, runs: int) -> float:
-    times = []
-    for _ in range(runs):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def main() -> None:

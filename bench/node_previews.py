@@ -9,14 +9,10 @@ A move re-runs the Color Mix and Output nodes; with previews on, those two also 
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
-import tempfile
 import time
 
-import cv2
-import numpy as np
-from sklearn.datasets import load_sample_image
+from addon_evaluate import china_tree  # the same tree and photo as the evaluation bench
 
 
 def main() -> None:
@@ -24,23 +20,11 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=7)
     parser.add_argument("--size", type=int, default=1200, help="long side of the photo in pixels")
     args = parser.parse_args()
-    os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="mixmedia-bench-"))
-    import bpy
+    _, tree, rgb = china_tree(args.size)
+    from mixmedia import addon
+    from mixmedia.addon import evaluate
 
-    from mixmedia import addon, nodes
-    from mixmedia.addon import convert, evaluate
-
-    china = load_sample_image("china.jpg")
-    scale = args.size / max(china.shape[:2])
-    rgb = cv2.resize(china, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA).astype(np.float32) / 255
     height, width = rgb.shape[:2]
-    addon.register()
-    image = bpy.data.images.new("photo", width, height)
-    rgba = np.ones((height, width, 4), np.float32)
-    rgba[..., :3] = rgb[::-1]
-    image.pixels.foreach_set(rgba.ravel())
-    tree = convert.new_tree(nodes.standard_graph(nodes.DEFAULT_FILTERS), "bench")
-    tree.nodes["photo"].blender_image = image
 
     def slider_moves(show: bool) -> float:
         tree.show_previews = show
