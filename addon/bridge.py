@@ -9,9 +9,7 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from mixmedia.engine.color import linear_to_srgb, srgb_to_linear
-from mixmedia.engine.errors import MixmediaError
-from mixmedia.engine.imageio import check_image
+from mixmedia.nodes.host_api import MixmediaError, check_image, linear_to_srgb, srgb_to_linear
 
 
 def read_image(image: bpy.types.Image, where: str) -> np.ndarray:

@@ -13,11 +13,12 @@ import re
 import bpy
 import numpy as np
 
-from mixmedia.engine.errors import MixmediaError
 from mixmedia.nodes import NODE_TYPES, Graph
+from mixmedia.nodes.host_api import MixmediaError
 
 from . import layout, previews
-from .tree import PARAM_PREFIX, building, node_idname
+from .names import PARAM_PREFIX, TREE_ID, node_idname
+from .state import building
 
 _NOT_ID = re.compile(r"[^A-Za-z0-9_\-]")
 _LAYOUT_NODES = {"NodeFrame", "NodeReroute"}
@@ -151,6 +152,6 @@ def socket(sockets, identifier: str, node_id: str):
 
 
 def new_tree(graph: Graph, name: str = ""):
-    tree = bpy.data.node_groups.new(name or graph.name or "Mixed Media", "MixmediaNodeTree")
+    tree = bpy.data.node_groups.new(name or graph.name or "Mixed Media", TREE_ID)
     graph_to_tree(graph, tree)
     return tree

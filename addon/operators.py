@@ -12,32 +12,17 @@ import bpy
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from mixmedia import nodes
-from mixmedia.engine.errors import MixmediaError
 from mixmedia.nodes import gallery
-from mixmedia.engine.imageio import write_bytes_atomically
+from mixmedia.nodes.host_api import MixmediaError, write_bytes_atomically
 from mixmedia.nodes.preview import to_picture
 from mixmedia.nodes.sockets import LEVELS
 
-from . import bridge, evaluate
+from . import bridge
+from .binding import find_tree, tree_photo
 from .convert import graph_ids, graph_to_tree, new_tree, place_below, tree_to_graph
-from .tree import PARAM_PREFIX, TREE_ID, node_idname
-
-
-def find_tree(context, name: str = ""):
-    """The tree called ``name``, else the one in the node editor, else the file's only Mixed Media tree."""
-    if name:
-        tree = bpy.data.node_groups.get(name)
-        if tree is None or tree.bl_idname != TREE_ID:
-            raise MixmediaError(f"no Mixed Media node tree named {name!r}")
-        return tree
-    edited = getattr(context.space_data, "edit_tree", None)
-    if edited is not None and edited.bl_idname == TREE_ID:
-        return edited
-    trees = [t for t in bpy.data.node_groups if t.bl_idname == TREE_ID]
-    if len(trees) != 1:
-        names = ", ".join(t.name for t in trees) or "none"
-        raise MixmediaError(f"name the Mixed Media tree to use (the file has: {names})")
-    return trees[0]
+from .evaluate import evaluate
+from .names import IMAGE_INPUT, PAINTED_LEVELS, PARAM_PREFIX, node_idname
+from .progress import Progress
 
 
 class ReportingOperator:
@@ -64,7 +49,7 @@ class MIXMEDIA_OT_evaluate_tree(ReportingOperator, bpy.types.Operator):
 
     def run(self, context):
         tree = find_tree(context, self.tree)
-        result = evaluate.evaluate(tree, context)
+        result = evaluate(tree, context)
         return f"{tree.name}: {len(result.ran)} of {len(result.results)} nodes ran"
 
 
@@ -91,11 +76,11 @@ def build_levels(tree, names: list[str]) -> str:
 
 def rebuild(tree, graph) -> None:
     """Replace the tree's nodes by ``graph``'s, keeping the photo its Image node showed."""
-    photo = next(((n.blender_image, n.mm_path) for n in tree.nodes if getattr(n, "mm_type", "") == "image_input"), None)
+    photo = next(((n.blender_image, n.mm_path) for n in tree.nodes if getattr(n, "mm_type", "") == IMAGE_INPUT), None)
     graph_to_tree(graph, tree)
     if photo is not None:
         for node in tree.nodes:
-            if getattr(node, "mm_type", "") == "image_input":
+            if getattr(node, "mm_type", "") == IMAGE_INPUT:
                 node.blender_image, node.mm_path = photo
 
 
@@ -110,8 +95,8 @@ class MIXMEDIA_OT_design_gallery(ReportingOperator, bpy.types.Operator):
 
     def run(self, context):
         tree = find_tree(context, self.tree)
-        photo = evaluate.tree_photo(tree)
-        with evaluate.Progress(context) as progress:
+        photo = tree_photo(tree)
+        with Progress(context) as progress:
             sheet = gallery.combo_sheet(photo, progress=progress.update)
         bridge.write_image(GALLERY_IMAGE, sheet)
         return f"{len(gallery.COMBOS)} looks in image {GALLERY_IMAGE!r} (see it in the Image Editor); choose one and Use Look"
@@ -145,7 +130,7 @@ Adds a Painted Levels node that reads the painted image back"""
         outputs = [s for s in nodes.NODE_TYPES[node.mm_type].outputs if s.type == LEVELS] if node and hasattr(node, "mm_type") else []
         if not outputs:
             raise MixmediaError(f"node {self.node or getattr(node, 'name', '')!r}: choose a node with a level-map output")
-        result = evaluate.evaluate(tree, context)
+        result = evaluate(tree, context)
         levels = result.value(graph_ids(tree)[node.name], outputs[0].name)
         image = bridge.write_image(f"{node.name} Levels", to_picture(LEVELS, levels), float_buffer=False)
         painted_node = painted_levels_node(tree, image.name, levels.count)
@@ -156,9 +141,9 @@ Adds a Painted Levels node that reads the painted image back"""
 def painted_levels_node(tree, image_name: str, count: int):
     """The tree's Painted Levels node reading ``image_name``, created if there is none."""
     for node in tree.nodes:
-        if getattr(node, "mm_type", "") == evaluate.PAINTED_LEVELS and node.mm_image == image_name:
+        if getattr(node, "mm_type", "") == PAINTED_LEVELS and node.mm_image == image_name:
             return node
-    node = tree.nodes.new(node_idname(evaluate.PAINTED_LEVELS))
+    node = tree.nodes.new(node_idname(PAINTED_LEVELS))
     setattr(node, PARAM_PREFIX + "image", image_name)
     setattr(node, PARAM_PREFIX + "count", count)
     return node

@@ -7,8 +7,8 @@ import bpy
 from mixmedia.nodes import NODE_TYPES
 from mixmedia.nodes.sockets import LEVELS
 
-from . import evaluate
-from .tree import TREE_ID
+from . import state
+from .names import TREE_ID
 
 
 class MixmediaPanel:
@@ -31,12 +31,12 @@ class MIXMEDIA_PT_tree(MixmediaPanel, bpy.types.Panel):
         row.operator("mixmedia.evaluate_tree", icon="PLAY")
         row.prop(tree, "auto_update", text="", icon="FILE_REFRESH")
         row.prop(tree, "show_previews", text="", icon="IMAGE_DATA")
-        fraction = evaluate.progress(tree)
+        fraction = state.progress(tree)
         if fraction is not None:
             layout.label(text=f"Updating… {fraction:.0%}", icon="TIME")
-        error = evaluate.state(tree).error
-        if error:
-            layout.label(text=error, icon="ERROR")
+        tree_state = state.lookup(tree)
+        if tree_state is not None and tree_state.error:
+            layout.label(text=tree_state.error, icon="ERROR")
         row = layout.row(align=True)
         row.operator("mixmedia.import_preset", icon="IMPORT")
         row.operator("mixmedia.export_preset", icon="EXPORT")

@@ -16,6 +16,8 @@ from mixmedia.nodes import RunResult
 from mixmedia.nodes.preview import thumbnail
 from mixmedia.nodes.registry import NODE_TYPES
 
+from . import state
+
 #: Longer side of a preview, in pixels (drawn at 120 editor units in the node, 200 in the sidebar).
 PREVIEW_SIZE = 128
 
@@ -23,7 +25,8 @@ _collection = None
 
 
 def key(tree, node_name: str) -> str:
-    return f"{tree.as_pointer()}/{node_name}"
+    """The preview's name: the tree's key (a tree never keyed has none) and the node's name."""
+    return f"{state.identifier(tree)}/{node_name}"
 
 
 def pictures(graph, names: dict[str, str], result: RunResult, graph_ids) -> dict[str, np.ndarray]:
@@ -47,6 +50,7 @@ def pictures(graph, names: dict[str, str], result: RunResult, graph_ids) -> dict
 
 def show(tree, made: dict[str, np.ndarray]) -> None:
     """Hand the pictures of ``tree``'s nodes to Blender's icons (on Blender's thread)."""
+    state.key(tree)
     for name, rgba in made.items():
         preview = _collection.get(key(tree, name)) or _collection.new(key(tree, name))
         height, width = rgba.shape[:2]

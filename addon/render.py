@@ -15,14 +15,14 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-from mixmedia.engine.errors import MixmediaError
 from mixmedia.nodes import cli
+from mixmedia.nodes.host_api import MixmediaError
 
 
 def render_tree(tree, input_path: str, output_path: str) -> Path:
     """Render ``input_path`` with ``tree`` into ``output_path``; raises MixmediaError on bad input."""
+    from .binding import absolute_paths, painted_images
     from .convert import tree_to_graph
-    from .evaluate import absolute_paths, painted_images
 
     graph, _ = tree_to_graph(tree)
     graph.validate()
@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     import bpy
 
     from mixmedia import addon
-    from mixmedia.addon.operators import find_tree
+    from mixmedia.addon.binding import find_tree
 
     addon.register()
     try:

@@ -8,34 +8,23 @@ the Add menu, without add-on code.
 
 from __future__ import annotations
 
-import re
 import textwrap
 import zlib
-from contextlib import contextmanager
 
 import bpy
 import nodeitems_utils
 
-from mixmedia.engine.params import Param
 from mixmedia.nodes import CATEGORIES, NODE_TYPES, SOCKET_TYPES, NodeType
+from mixmedia.nodes.gallery import COMBOS
+from mixmedia.nodes.host_api import FILTERS, Param
 from mixmedia.nodes.sockets import SocketType
 
-from . import evaluate, previews
 from . import layout as node_layout
+from . import previews, state
+from .auto_update import request_update
+from .names import IMAGE_INPUT, PARAM_PREFIX, TREE_ID, node_idname, socket_idname
 
-TREE_ID = "MixmediaNodeTree"
-IMAGE_INPUT = "image_input"
-#: A parameter ``p`` is the node property ``mm_p`` (Node has attributes called name, location, …).
-PARAM_PREFIX = "mm_"
 _INT_LIMIT = 2**31 - 1
-
-
-def socket_idname(socket_type: SocketType) -> str:
-    return f"MixmediaSocket_{socket_type.name}"
-
-
-def node_idname(node_type_id: str) -> str:
-    return "MixmediaNode_" + re.sub(r"\W", "_", node_type_id)
 
 
 def enum_items(names, descriptions=None):
@@ -56,7 +45,7 @@ class MixmediaTree(bpy.types.NodeTree):
 
     def update(self):
         """Blender calls this many times per edit: only mark links and ask for a (coalesced) re-run."""
-        if not _ready or self.as_pointer() in _building:  # registering the tree class updates the file's trees before
+        if not _ready or state.is_building(self):  # registering the tree class updates the file's trees before
             return  # their sockets are defined; a tree being built is updated once, when it is complete
         tree_changed(self)
 
@@ -69,26 +58,11 @@ def tree_changed(tree) -> None:
     for link in tree.links:
         link.is_valid = link.from_socket.bl_idname == link.to_socket.bl_idname
     if tree.auto_update:
-        evaluate.request_update(tree)
-
-
-_building: set[int] = set()
-
-
-@contextmanager
-def building(tree):
-    """Create many nodes and links in ``tree`` without the tree's update running after each of them (Blender runs it
-    after every node, socket and link, and it looks at every link: quadratic); it runs once at the end."""
-    _building.add(tree.as_pointer())
-    try:
-        yield tree
-    finally:
-        _building.discard(tree.as_pointer())
-        tree_changed(tree)
+        request_update(tree)
 
 
 def _tree_changed(self, context):
-    evaluate.request_update(self.id_data)
+    request_update(self.id_data)
 
 
 def _previews_toggled(self, context):
@@ -99,19 +73,18 @@ def _previews_toggled(self, context):
 
 def tree_properties() -> dict:
     """The tree's own settings: auto update, the preset's description and the paper's simple interface."""
-    from mixmedia.engine import filters
-    from mixmedia.nodes.gallery import COMBOS
-
-    names = ["none"] + sorted(filters.FILTERS)
+    names = ["none"] + sorted(FILTERS)
     props = {
         "auto_update": bpy.props.BoolProperty(name="Auto Update", default=False, update=_tree_changed,
                                                description="Evaluate the tree again after every change"),
         "mm_description": bpy.props.StringProperty(name="Description", description="The preset's description"),
         "show_previews": bpy.props.BoolProperty(name="Previews", default=True, update=_previews_toggled,
                                                  description="Show a picture of each node's result in the node (after an evaluation)"),
+        state.IDENTIFIER: bpy.props.StringProperty(name="Identifier", options={"HIDDEN"},
+                                                   description="The tree's key to its volatile state (kept across renames)"),
         "levels": bpy.props.IntProperty(name="Levels", default=3, min=2, max=8, description="Number of detail levels, low to high"),
     }
-    descriptions = {spec.name: spec.help for spec in filters.FILTERS.values()}
+    descriptions = {spec.name: spec.help for spec in FILTERS.values()}
     looks = [",".join(combo) for combo in COMBOS]
     props["look"] = bpy.props.EnumProperty(
         name="Look", description="A look of the design gallery, numbered as its cells read (left to right, top to bottom)",
@@ -185,7 +158,7 @@ class MixmediaNode:
     def draw_buttons(self, context, layout):
         row = layout.row(align=True)
         row.prop(self, "mm_view", text="View", icon="HIDE_OFF" if self.mm_view else "HIDE_ON", toggle=True)
-        seconds = evaluate.node_seconds(self)
+        seconds = state.node_seconds(self)
         if seconds is not None:
             row.label(text=f"{seconds:.2f} s")
         if self.mm_type == IMAGE_INPUT:

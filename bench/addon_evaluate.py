@@ -58,13 +58,13 @@ def main() -> None:
     args = parser.parse_args()
     _, tree, rgb = china_tree(args.size)
     from mixmedia import addon, nodes
-    from mixmedia.addon import convert, evaluate
+    from mixmedia.addon import convert, evaluate, state
 
     h, w = rgb.shape[:2]
     graph = convert.tree_to_graph(tree)[0]
 
     def fresh_blender():
-        evaluate.STATES.clear()
+        state.STATES.clear()
         evaluate.evaluate(tree)
 
     def slider(run):

@@ -16,11 +16,13 @@ _HOMES = {
     "Executor": "executor", "RunResult": "executor",
     "FORMAT": "graph", "VERSION": "graph", "Graph": "graph", "Node": "graph", "from_dict": "graph", "load": "graph", "loads": "graph",
     "DEFAULT_FILTERS": "presets", "load_preset": "presets", "preset_names": "presets", "standard_graph": "presets",
-    "CATEGORIES": "registry", "NODE_TYPES": "registry", "NodeType": "registry", "Socket": "registry", "declare": "registry",
-    "register": "registry", "unregister": "registry",
+    "NODE_TYPES": "registry",
+    "CATEGORIES": "node_type", "NodeType": "node_type", "Socket": "node_type", "declare": "node_type", "register": "node_type",
+    "unregister": "node_type",
     "SOCKET_TYPES": "sockets", "LevelMap": "sockets",
 }
-_SUBMODULES = ("catalog", "cli", "executor", "gallery", "graph", "presets", "preview", "registry", "schema", "sockets")
+_SUBMODULES = ("catalog", "cli", "executor", "fingerprints", "gallery", "graph", "node_type", "presets", "preview", "registry", "schema",
+               "sockets")
 
 
 def __getattr__(name: str):

@@ -9,7 +9,6 @@ from __future__ import annotations
 import os
 
 import numpy as np
-import xxhash
 
 from .. import engine
 from ..engine import face, filters
@@ -20,18 +19,9 @@ from ..engine.fuse import FUSE_METHOD, TEXTURE_FADE, fuse_all
 from ..engine.imageio import check_image
 from ..engine.params import Param, scale_lengths, seed_param
 from .preview import level_palette
-from .registry import FILTER_PREFIX, NodeType, Socket, declare, register
+from .fingerprints import image_key
+from .node_type import FILTER_PREFIX, NodeType, Socket, declare, register
 from .sockets import DETAIL, IMAGE, LEVELS, MASK, LevelMap
-
-
-def image_key(rgb: np.ndarray) -> str:
-    """Cache fingerprint of an in-memory image: its shape, type and a 128-bit XXH3 of its pixels.
-
-    Not a cryptographic hash: it only has to notice that a photo or a painting changed, and at
-    0.4 ms per megapixel (CRC-32: 2.5 ms) it stays out of the way of an interactive slider.
-    """
-    pixels = np.ascontiguousarray(rgb)
-    return f"{pixels.shape}:{pixels.dtype}:{xxhash.xxh3_128_hexdigest(pixels.data)}"
 
 
 def _input_fingerprint(params, context) -> str:

@@ -20,6 +20,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from ..engine.errors import MixmediaError
+from .fingerprints import image_key
 from .graph import Graph
 from .registry import NODE_TYPES, RunContext
 
@@ -67,8 +68,6 @@ class Executor:
         has run, and nothing is cached, so a large image needs far less memory; ``results`` then holds
         only the Output node's source.
         """
-        from .catalog import image_key
-
         graph.validate()
         context = RunContext(image, image_key(image) if image is not None else "", dict(images or {}), preview=preview)
         source, name = graph.output_node().inputs["image"]

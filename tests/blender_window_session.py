@@ -180,22 +180,22 @@ class Session:
         yield from shoot(f"{name}_node_panel")
 
         REPORT["steps"].append(f"{name}: auto update and a slider")
-        evaluate = addon_module("evaluate")
+        state = addon_module("state")
         color_id = addon_module("convert").graph_ids(tree)[color.name]
-        before = evaluate.state(tree).executor.evaluations[color_id]
+        before = state.state(tree).executor.evaluations[color_id]
         tree.auto_update = True
         color.mm_alpha = 0.9 if color.mm_alpha < 0.8 else 0.2
         started = time.monotonic()
         while True:
             yield 0.2
-            if evaluate.state(tree).executor.evaluations[color_id] > before and evaluate.progress(tree) is None:
+            if state.state(tree).executor.evaluations[color_id] > before and state.progress(tree) is None:
                 REPORT["steps"].append(f"{name}: auto update arrived after {time.monotonic() - started:.1f} s")
                 break
             if time.monotonic() - started > AUTO_UPDATE_TIMEOUT:
                 problem(f"{name}: the automatic evaluation did not arrive within {AUTO_UPDATE_TIMEOUT:.0f} s")
                 break
-        if evaluate.state(tree).error:
-            problem(f"{name}: auto update: {evaluate.state(tree).error}")
+        if state.state(tree).error:
+            problem(f"{name}: auto update: {state.state(tree).error}")
         tree.auto_update = False
         yield 0.5
         yield from shoot(f"{name}_slider_moved")

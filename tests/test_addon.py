@@ -205,12 +205,12 @@ def test_the_image_node_reads_a_file_path_as_well_as_a_blender_image(blank, phot
 
 
 def test_a_parameter_change_reruns_only_what_lies_downstream(blank, photo_path):
-    from mixmedia.addon import evaluate
+    from mixmedia.addon import evaluate, state
 
     tree = photo_tree(blank, photo_path)
     evaluate.evaluate(tree)
     before = output_pixels(blank)
-    executor = evaluate.state(tree).executor
+    executor = state.state(tree).executor
     tree.nodes["color"].mm_alpha = 0.9
     result = evaluate.evaluate(tree)
     assert sorted(result.ran) == ["color", "output"]
@@ -219,38 +219,38 @@ def test_a_parameter_change_reruns_only_what_lies_downstream(blank, photo_path):
 
 
 def test_auto_update_coalesces_changes_and_never_evaluates_inside_update(blank, photo_path):
-    from mixmedia.addon import evaluate
+    from mixmedia.addon import auto_update, evaluate, state
 
     tree = photo_tree(blank, photo_path, ["none", "oil"])
     tree.nodes["color"].mm_alpha = 0.2
-    assert evaluate.pending() == frozenset()  # auto update is off
+    assert auto_update.pending() == frozenset()  # auto update is off
     tree.auto_update = True
     tree.nodes["color"].mm_alpha = 0.3
     tree.nodes["paint1"].location.x += 10
     tree.update()
-    assert evaluate.pending() == {"painting"} and "Mixed Media" not in blank.data.images
-    assert evaluate.flush_pending() == ["painting"]
-    executor = evaluate.state(tree).executor
+    assert auto_update.pending() == {"painting"} and "Mixed Media" not in blank.data.images
+    assert auto_update.flush_pending() == ["painting"]
+    executor = state.state(tree).executor
     assert executor.evaluations["color"] == 1 and "Mixed Media" in blank.data.images
     evaluate.evaluate(tree)  # the final evaluation solves again, exactly: auto update fused in the fast preview mode
     assert executor.preparations["fuse1"] == 2 and executor.evaluations["detail"] == 1
 
 
 def test_auto_update_runs_on_a_worker_thread_and_writes_on_blenders(blank, photo_path):
-    from mixmedia.addon import evaluate
+    from mixmedia.addon import auto_update, evaluate, state, worker
 
     tree = photo_tree(blank, photo_path, ["none", "oil"])
     tree.auto_update = True
     tree.nodes["color"].mm_alpha = 0.3
-    assert evaluate.flush_pending(background=True) == ["painting"]
-    running = evaluate.state(tree).running
+    assert auto_update.flush_pending(background=True) == ["painting"]
+    running = state.state(tree).running
     assert running is not None and running.thread is not threading.main_thread()
     tree.nodes["color"].mm_alpha = 0.4  # edited meanwhile: marked again, not started twice
-    assert evaluate.flush_pending(background=True) == [] and evaluate.pending() == {"painting"}
-    assert evaluate.finish_background() == ["painting"] and evaluate.state(tree).running is None
-    assert "Mixed Media" in blank.data.images and evaluate.state(tree).error == ""
-    assert evaluate.flush_pending(background=True) == ["painting"]
-    evaluate.finish_background()
+    assert auto_update.flush_pending(background=True) == [] and auto_update.pending() == {"painting"}
+    assert worker.finish_background() == ["painting"] and state.state(tree).running is None
+    assert "Mixed Media" in blank.data.images and state.state(tree).error == ""
+    assert auto_update.flush_pending(background=True) == ["painting"]
+    worker.finish_background()
     background = output_pixels(blank)
     np.testing.assert_allclose(background, evaluate.evaluate(tree, preview=True).output, atol=1e-6)
     # A failure on the worker (a flat photo has no detail to split) reaches the panel, naming the
@@ -259,35 +259,57 @@ def test_auto_update_runs_on_a_worker_thread_and_writes_on_blenders(blank, photo
     flat.pixels.foreach_set(np.full(96 * 64 * 4, 0.5, np.float32))
     tree.nodes["photo"].blender_image = flat
     tree.nodes["cluster"].name = "Level split"
-    evaluate.start_background(tree)
-    evaluate.finish_background()
-    error = evaluate.state(tree).error
+    worker.start_background(tree)
+    worker.finish_background()
+    error = state.state(tree).error
     assert "'Level split'" in error and "uniform" in error
     assert np.array_equal(output_pixels(blank), background)
     # Renamed during a run, and a View switched on: the result goes to the tree it was run for, and
     # the preview shows what was viewed when the run began.
     tree.nodes["photo"].blender_image = blank.data.images.load(str(photo_path))
-    evaluate.start_background(tree)
+    worker.start_background(tree)
     tree.name = "renamed"
     tree.nodes["paint1"].mm_view = True
-    assert evaluate.finish_background() == ["renamed"] and evaluate.state(tree).error == ""
+    assert worker.finish_background() == ["renamed"] and state.state(tree).error == ""
     assert "MM Preview" not in blank.data.images
     # Another file: the worker is waited for and every tree's state forgotten.
     tree.nodes["photo"].blender_image = blank.data.images.load(str(photo_path))
-    evaluate.start_background(tree)
+    worker.start_background(tree)
     blank.ops.wm.read_factory_settings(use_empty=True)
-    assert evaluate.STATES == {} and evaluate.pending() == frozenset()
+    assert state.STATES == {} and auto_update.pending() == frozenset()
+
+
+def test_a_trees_state_is_keyed_by_its_identifier_through_renames_saves_and_copies(blank, photo_path, tmp_path):
+    """One key per tree, the persistent ``mm_identifier``: a rename keeps the tree's executor, a saved and reopened
+    file keeps the key, and a copy of the tree (which carries its original's identifier) gets a state of its own."""
+    from mixmedia.addon import evaluate, state
+
+    tree = photo_tree(blank, photo_path, ["none", "oil"])
+    evaluate.evaluate(tree)
+    executor, key = state.state(tree).executor, tree.mm_identifier
+    assert key and state.lookup(tree).executor is executor
+    tree.name = "renamed"
+    assert state.state(tree).executor is executor and tree.mm_identifier == key
+    copy = tree.copy()
+    assert copy.mm_identifier == key  # Blender copies the property with the tree
+    assert state.state(copy).executor is not executor and copy.mm_identifier != key
+    assert state.state(tree).executor is executor and tree.mm_identifier == key
+    path = tmp_path / "keyed.blend"
+    blank.ops.wm.save_as_mainfile(filepath=str(path))
+    blank.ops.wm.open_mainfile(filepath=str(path))
+    assert state.STATES == {}  # volatile: nothing of it is in the file
+    assert blank.data.node_groups["renamed"].mm_identifier == key
 
 
 def test_the_view_toggle_shows_one_node_in_the_preview_image(blank, photo_path):
-    from mixmedia.addon import evaluate
+    from mixmedia.addon import evaluate, results
 
     tree = photo_tree(blank, photo_path)
     tree.nodes["detail"].mm_view = True
     tree.nodes["close"].mm_view = True
     assert not tree.nodes["detail"].mm_view
     result = evaluate.evaluate(tree)
-    shown = output_pixels(blank, evaluate.PREVIEW_IMAGE)
+    shown = output_pixels(blank, results.PREVIEW_IMAGE)
     assert np.abs(shown - to_picture(LEVELS, result.results["close"]["levels"])).max() < 1e-4
 
 
@@ -709,25 +731,27 @@ def test_building_a_tree_runs_its_update_once_whatever_its_size(blank, monkeypat
 
 
 def test_viewing_a_node_not_connected_to_the_output_runs_it(blank, photo_path):
-    from mixmedia.addon import evaluate
+    from mixmedia.addon import binding, evaluate, results
     from mixmedia.addon.tree import node_idname
 
     tree = photo_tree(blank, photo_path)
     loose = tree.nodes.new(node_idname("detail_map"))
     tree.links.new(tree.nodes["photo"].outputs["Image"], loose.inputs["Image"])
     loose.mm_view = True
-    for run in (lambda: evaluate.evaluate(tree), lambda: _background_result(evaluate, tree)):
+    for run in (lambda: evaluate.evaluate(tree), lambda: _background_result(tree)):
         result = run()
-        ids = evaluate.prepare(tree).ids
+        ids = binding.prepare(tree).ids
         detail = result.results[ids[loose.name]]["detail"]
         np.testing.assert_allclose(detail, engine.detail_map(engine.read(photo_path).rgb), atol=1e-5)
-        shown = output_pixels(blank, evaluate.PREVIEW_IMAGE)
+        shown = output_pixels(blank, results.PREVIEW_IMAGE)
         assert np.abs(shown - to_picture(nodes.NODE_TYPES["detail_map"].outputs[0].type, detail)).max() < 1e-4
 
 
-def _background_result(evaluate, tree):
+def _background_result(tree):
     """The result of an automatic evaluation on the worker thread, its images written."""
-    evaluate.start_background(tree)
-    run = evaluate.state(tree).running
-    evaluate.finish_background(tree)
+    from mixmedia.addon import state, worker
+
+    worker.start_background(tree)
+    run = state.state(tree).running
+    worker.finish_background(tree)
     return run.result

@@ -1,0 +1,131 @@
+"""What a run reads from Blender, on Blender's thread: the tree's graph, validated, and the photo and painted images
+it binds; error messages that name nodes as Blender shows them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import bpy
+import numpy as np
+
+from mixmedia.nodes import Graph
+from mixmedia.nodes.host_api import MixmediaError, read
+
+from . import bridge, previews
+from .convert import tree_to_graph
+from .names import IMAGE_INPUT, PAINTED_LEVELS, TREE_ID
+
+
+def find_tree(context, name: str = ""):
+    """The tree called ``name``, else the one in the node editor, else the file's only Mixed Media tree."""
+    if name:
+        tree = bpy.data.node_groups.get(name)
+        if tree is None or tree.bl_idname != TREE_ID:
+            raise MixmediaError(f"no Mixed Media node tree named {name!r}")
+        return tree
+    edited = getattr(context.space_data, "edit_tree", None)
+    if edited is not None and edited.bl_idname == TREE_ID:
+        return edited
+    trees = [t for t in bpy.data.node_groups if t.bl_idname == TREE_ID]
+    if len(trees) != 1:
+        names = ", ".join(t.name for t in trees) or "none"
+        raise MixmediaError(f"name the Mixed Media tree to use (the file has: {names})")
+    return trees[0]
+
+
+@dataclass
+class Prepared:
+    """What a run needs from Blender, read on Blender's thread: the graph and the images it binds."""
+
+    graph: Graph
+    ids: dict[str, str]  # Blender node name -> graph id
+    photo: np.ndarray | None
+    images: dict[str, np.ndarray]
+    viewed: str | None = None  # graph id of the node whose View is on
+    show_previews: bool = True  # the tree's Previews toggle when the run was prepared
+    unpictured: frozenset[str] = frozenset()  # graph ids of the nodes that had no preview then
+
+    @property
+    def names(self) -> dict[str, str]:
+        return {graph_id: name for name, graph_id in self.ids.items()}
+
+    @property
+    def targets(self) -> list[str]:
+        """What the executor runs besides the Output node's inputs: the viewed node, even if unconnected."""
+        return [self.viewed] if self.viewed else []
+
+
+def prepare(tree) -> Prepared:
+    """The tree's graph, validated, with the photo and painted images it binds (on Blender's thread)."""
+    graph, ids = tree_to_graph(tree)
+    try:
+        graph.validate()
+        absolute_paths(graph)
+        viewed = next((ids[n.name] for n in tree.nodes if getattr(n, "mm_view", False) and n.name in ids), None)
+        unpictured = frozenset(ids[n.name] for n in tree.nodes if n.name in ids and previews.get(n) is None)
+        return Prepared(graph, ids, bound_photo(tree, graph, ids), painted_images(tree), viewed, tree.show_previews, unpictured)
+    except MixmediaError as error:
+        raise MixmediaError(blender_names(str(error), {graph_id: name for name, graph_id in ids.items()})) from None
+
+
+def blender_names(message: str, names: dict[str, str]) -> str:
+    """``message`` with quoted graph ids replaced by the Blender node names they stand for."""
+    for graph_id, name in names.items():
+        if graph_id != name:
+            message = message.replace(repr(graph_id), repr(name))
+    return message
+
+
+def absolute_paths(graph) -> None:
+    """Blender's file-relative paths (``//photo.jpg``) as real paths, for the engine."""
+    for node in graph.nodes.values():
+        for name, value in node.params.items():
+            if name.endswith("path") and isinstance(value, str) and value.startswith("//"):
+                node.params[name] = bpy.path.abspath(value)
+
+
+def bound_photo(tree, graph, ids):
+    """The pixels of the Blender image chosen on the Image nodes (one photo per run), or None.
+
+    A node showing a Blender image reads it rather than its path: the path leaves ``graph``.
+    """
+    photo, source = None, None
+    for node in tree.nodes:
+        if getattr(node, "mm_type", "") != IMAGE_INPUT:
+            continue
+        image = node.blender_image
+        if image is None:
+            if not node.mm_path:
+                raise MixmediaError(f"node {ids[node.name]!r} (Image): choose an image or set a file path")
+            continue
+        graph.nodes[ids[node.name]].params.pop("path", None)
+        if source is not None and image != source:
+            raise MixmediaError(f"node {ids[node.name]!r} (Image): a tree takes one photo, but it shows {image.name!r} and another "
+                                f"Image node {source.name!r}")
+        if photo is None:
+            photo, source = bridge.read_image(image, f"node {ids[node.name]!r} (Image)"), image
+    return photo
+
+
+def tree_photo(tree):
+    """The tree's photo as the engine sees it: the Image node's Blender image, else its file."""
+    graph, ids = tree_to_graph(tree)
+    absolute_paths(graph)
+    photo = bound_photo(tree, graph, ids)
+    if photo is not None:
+        return photo
+    paths = [n.params.get("path", "") for n in graph.nodes.values() if n.type == IMAGE_INPUT]
+    if not any(paths):
+        raise MixmediaError(f"tree {tree.name!r}: no Image node shows a photo")
+    return read(next(p for p in paths if p)).rgb
+
+
+
+def painted_images(tree) -> dict:
+    """The pixels of the Blender images that the tree's Painted Levels nodes name, by name."""
+    images = {}
+    for node in tree.nodes:
+        name = getattr(node, "mm_image", "") if getattr(node, "mm_type", "") == PAINTED_LEVELS else ""
+        if name and name in bpy.data.images:
+            images[name] = bridge.read_image(bpy.data.images[name], f"node {node.name!r} (Painted Levels)")
+    return images

@@ -1,0 +1,15 @@
+"""What a host of the node layer (the Blender add-on) uses of the engine, so that it imports the node layer only.
+
+The add-on reads and writes Blender images (colour conversion, the engine's image check), reads a photo from
+a file, lists the filters for its menus, writes presets atomically and reports the engine's one error type.
+"""
+
+from __future__ import annotations
+
+from ..engine.color import linear_to_srgb, srgb_to_linear
+from ..engine.errors import MixmediaError
+from ..engine.filters import FILTERS
+from ..engine.imageio import check_image, read, write_bytes_atomically
+from ..engine.params import Param
+
+__all__ = ["FILTERS", "MixmediaError", "Param", "check_image", "linear_to_srgb", "read", "srgb_to_linear", "write_bytes_atomically"]

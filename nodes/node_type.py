@@ -1,0 +1,106 @@
+"""What a node type is: its sockets, parameters and run function, declared once with :func:`declare`.
+
+The built-in node types (:mod:`.catalog`) and a host's own declare themselves here; :mod:`.registry`
+is where every part of mixmedia looks them up (:data:`~.registry.NODE_TYPES`), loading the built-in
+ones on first use. This module imports none of them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Callable, Sequence
+
+from ..engine.params import Param
+
+if TYPE_CHECKING:
+    from .sockets import SocketType
+
+#: Filter node types are ``filter.<filter name>``.
+FILTER_PREFIX = "filter."
+
+
+@dataclass(frozen=True)
+class Socket:
+    name: str
+    type: SocketType
+    help: str = ""
+    required: bool = True
+
+
+@dataclass
+class RunContext:
+    """What a run gives every node besides its inputs: the image bound to the graph's input."""
+
+    image: Any = None  # float32 H×W×3 or None
+    image_key: str = ""  # fingerprint of ``image`` for the cache
+    images: dict = field(default_factory=dict)  # named images a host binds to the run (Blender: bpy.data.images)
+    preview: bool = False  # an interactive preview: nodes may trade exactness for speed (the fuse's fast mode)
+    memo: Callable[..., Any] = None  # set by the executor for each node: see Executor.memo
+
+
+@dataclass(frozen=True)
+class NodeType:
+    """``run(inputs, params, context) -> {output name: value}``; it must never modify its inputs.
+
+    ``fingerprint(params, context) -> str`` is for nodes whose output depends on something outside
+    the graph (a file, the bound image); it enters the cache key.
+
+    A node whose expensive part depends on only some of its inputs and parameters (a Poisson solve
+    under a blend slider, the lαβ conversions under the colour slider) wraps that part in
+    ``context.memo(label, compute, inputs=…, params=…)``: kept across runs, keyed by exactly what it
+    names, so moving the slider costs only the cheap remainder.
+    """
+
+    id: str
+    label: str
+    category: str
+    help: str
+    run: Callable[[Mapping[str, Any], Mapping[str, Any], RunContext], dict[str, Any]]
+    inputs: tuple[Socket, ...] = ()
+    outputs: tuple[Socket, ...] = ()
+    params: tuple[Param, ...] = ()
+    fingerprint: Callable[[Mapping[str, Any], RunContext], str] | None = None
+    tags: frozenset[str] = field(default_factory=frozenset)
+
+    def input(self, name: str) -> Socket | None:
+        return next((s for s in self.inputs if s.name == name), None)
+
+    def output(self, name: str) -> Socket | None:
+        return next((s for s in self.outputs if s.name == name), None)
+
+    def pass_through(self, output: str, linked=()) -> str | None:
+        """The input a muted node passes on to ``output``, Blender's rule: of the inputs of the same
+        socket type, the first of those in ``linked`` (names of the linked inputs), else the first."""
+        socket = self.output(output)
+        same = [s.name for s in self.inputs if socket is not None and s.type == socket.type]
+        return next((name for name in same if name in linked), same[0] if same else None)
+
+
+CATEGORIES = ("Input", "Segment", "Portrait", "Filter", "Fuse", "Color", "Output")
+#: node type id -> NodeType, every one registered so far (the built-in ones once :mod:`.catalog` is imported)
+REGISTERED: dict[str, NodeType] = {}
+
+
+def register(node_type: NodeType) -> NodeType:
+    if node_type.id in REGISTERED:
+        raise RuntimeError(f"node type {node_type.id!r} registered twice")
+    if node_type.category not in CATEGORIES:
+        raise RuntimeError(f"node type {node_type.id!r}: unknown category {node_type.category!r}")
+    REGISTERED[node_type.id] = node_type
+    return node_type
+
+
+def unregister(node_type_id: str) -> None:
+    REGISTERED.pop(node_type_id, None)
+
+
+def declare(id: str, label: str, category: str, help: str, *, inputs: Sequence[Socket] = (), outputs: Sequence[Socket] = (),
+            params: Sequence[Param] = (), fingerprint=None, tags: Sequence[str] = ()):
+    """Decorator form of :func:`register` for a run function."""
+
+    def decorate(run):
+        register(NodeType(id, label, category, help, run, tuple(inputs), tuple(outputs), tuple(params), fingerprint, frozenset(tags)))
+        return run
+
+    return decorate
