@@ -1,12 +1,12 @@
-"""Compiled loops (numba) of the multigrid membrane solver in :mod:`.poisson`.
+"""Compiled loops (numba) of the multigrid membrane solver in :mod:`.poisson_multigrid`.
 
 Every level is a 5-point stencil with per-cell coefficients, stored *padded*: arrays of
 (2⌈H/2⌉ + 2) × (2⌈W/2⌉ + 2) cells whose outer ring (and the extra row/column of an odd side) are
 zero, so no loop needs a bounds test. ``inv`` is 1/diagonal on the variables and 0 elsewhere (a
 cell with inv 0 is not a variable and stays 0); ``east``/``south`` are the couplings of a cell to
 its right/lower neighbour. Values are H×W×3 with the channels innermost: the three channels share
-one read of the stencil, and a literal channel count lets the compiler unroll that loop (twice as
-fast as a run-time count). Loops are branch-free where a mask would make branches unpredictable.
+one read of the stencil, and a literal channel count lets the compiler unroll that loop (a run-time count
+is markedly slower). Loops are branch-free where a mask would make branches unpredictable.
 Sums over the image are accumulated in float64.
 """
 
@@ -40,7 +40,7 @@ def fine_stencil(omega, inv, east, south, first, last):
 
 
 @compiled
-def boundary_sum(base, src, omega, y0, x0, rhs, first, last):
+def rhs_from_boundary(base, src, omega, y0, x0, rhs, first, last):
     """Rows first..last−1 of rhs (padded; every cell of those rows is written) = for each pixel of
     Ω the sum of base − src over its in-frame neighbours that are not in Ω, 0 elsewhere: the
     boundary values' share of the right-hand side. Ω is the crop of base and src (H×W×3) whose

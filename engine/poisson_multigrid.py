@@ -1,0 +1,322 @@
+"""The multigrid membrane solvers: aggregation multigrid (red–black Gauss–Seidel on Galerkin 2×2-aggregated 5-point
+stencils, compiled loops in :mod:`.poisson_kernels`), by cycles to a tolerance or by one nested iteration (the preview).
+
+The big levels run each pass in two row bands on two threads (bit-identical to one thread), and the work arrays
+of a solve are kept for the next one of the same size (:mod:`.poisson_scratch`).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from . import poisson_kernels as kernels
+from .compiled import TWO_BANDS_ROWS, at_once, in_bands, two_threads
+from .poisson_scratch import SCRATCH
+
+if TYPE_CHECKING:  # scipy.sparse is imported where it is used: start-up pays only for the solvers that run
+    import scipy.sparse as sp
+
+
+#: Grids at most this big (on their longer side) are solved directly.
+_COARSEST = 32
+
+
+class Level:
+    """One grid of the multigrid: its padded stencil (see :mod:`.poisson_kernels`) and work arrays.
+
+    The arrays are views of flat buffers, which may be bigger: the kernels write every interior
+    cell they use and need zeros only outside the interior (the outer ring and the extra row or
+    column of an odd side), so :meth:`fit` can re-cut a level for another solve of any size up to
+    its capacity by zeroing that border: see :class:`.poisson_scratch.Scratch`.
+    """
+
+    def __init__(self, depth: int, h: int, w: int, channels: int):
+        self.depth = depth
+        cells = np.prod(kernels.padded_shape(h, w))
+        couplings = np.uint8 if depth == 0 else np.float32  # the finest level's are 0 or 1: bytes stream faster
+        self._flat = {"inv": np.zeros(cells, np.float32), "east": np.zeros(cells, couplings), "south": np.zeros(cells, couplings),
+                      "values": np.zeros(cells * channels, np.float32), "rhs": np.zeros(cells * channels, np.float32)}
+        self.channels = channels
+        self.fit(h, w)
+
+    @property
+    def capacity(self) -> int:
+        return self._flat["inv"].size
+
+    @property
+    def cells(self) -> int:
+        """Cells of the grid it is cut for now."""
+        return self.inv.size
+
+    def fits(self, h: int, w: int, channels: int) -> bool:
+        return channels == self.channels and np.prod(kernels.padded_shape(h, w)) <= self.capacity
+
+    def fit(self, h: int, w: int) -> None:
+        """Cut the arrays for an h×w grid; everything outside its interior is zeroed."""
+        self.size = (h, w)
+        shape = kernels.padded_shape(h, w)
+        cells = shape[0] * shape[1]
+        for name, flat in self._flat.items():
+            planes = (self.channels,) if name in ("values", "rhs") else ()
+            array = flat[: cells * int(np.prod(planes))].reshape(shape + planes)
+            array[0] = array[h + 1 :] = 0
+            array[:, 0] = array[:, w + 1 :] = 0
+            setattr(self, name, array)
+
+    def coarser(self) -> "Level":
+        h, w = self.size
+        coarse = borrow_level(self.depth + 1, (h + 1) // 2, (w + 1) // 2, self.channels)
+        stencils = (self.inv, self.east, self.south, coarse.inv, coarse.east, coarse.south)
+        in_bands(kernels.coarsen, 1, self.inv.shape[0] // 2, *stencils)
+        coarse.find_runs()
+        return coarse
+
+    def find_runs(self) -> None:
+        """Index the runs of variables of each row, once the stencil is set (see
+        :func:`.poisson_kernels.find_runs`), and on a big level split the passes in two bands
+        of about equal work for two threads."""
+        rows = self.inv.shape[0]
+        counts = np.zeros(rows, np.int64)
+        in_bands(kernels.count_runs, 0, rows, self.inv, counts)
+        self.row_ptr = np.concatenate([[0], np.cumsum(counts)])
+        self.runs = np.empty((self.row_ptr[-1], 2), np.int64)
+        in_bands(kernels.find_runs, 0, rows, self.inv, self.row_ptr, self.runs)
+        self.last = rows - 2
+        self.schedule = None
+        if self.last >= TWO_BANDS_ROWS and two_threads():
+            work_before_row = np.concatenate([[0], np.cumsum(self.runs[:, 1] - self.runs[:, 0])])[self.row_ptr]
+            half = int(np.searchsorted(work_before_row, work_before_row[-1] / 2))
+            self.schedule = kernels.band_schedule(self.last, min(max(half // 2 * 2, 4), self.last - 4))
+
+    def smooth_and_restrict(self, coarse_rhs: np.ndarray, from_zero: bool) -> None:
+        """:func:`.poisson_kernels.smooth_and_restrict` over the level, in two bands at once if it is big."""
+        run = lambda rows: kernels.smooth_and_restrict(*self.stencil(), coarse_rhs, from_zero, rows)  # noqa: E731
+        if self.schedule is None:
+            run(kernels.whole_pass(self.last))
+            return
+        before, upper, lower, after = self.schedule[0]
+        run(before)
+        at_once(lambda: run(upper), lambda: run(lower))
+        run(after)
+
+    def correct_and_smooth(self, coarse_values: np.ndarray, gain: np.float32) -> float:
+        """:func:`.poisson_kernels.correct_and_smooth` over the level, in two bands at once if it is big."""
+        run = lambda rows: kernels.correct_and_smooth(*self.stencil(), coarse_values, gain, rows)  # noqa: E731
+        if self.schedule is None:
+            return run(kernels.whole_pass(self.last))
+        before, upper, lower, _ = self.schedule[1]
+        first = run(before)
+        return max(first, *at_once(lambda: run(upper), lambda: run(lower)))
+
+    def stencil(self) -> tuple[np.ndarray, ...]:
+        """The arguments every sweep kernel starts with."""
+        return self.inv, self.east, self.south, self.values, self.rhs, self.row_ptr, self.runs
+
+    def matrix(self) -> tuple[np.ndarray, sp.csc_matrix]:
+        """The flat indices of the variables and the level's operator on them (the padding keeps
+        every neighbour index in range; couplings to non-variables are 0)."""
+        import scipy.sparse as sp
+
+        active = np.flatnonzero(self.inv.ravel() > 0)
+        n = active.size
+        index = -np.ones(self.inv.size, np.int64)
+        index[active] = np.arange(n)
+        rows, cols, values = [np.arange(n)], [np.arange(n)], [1.0 / self.inv.ravel()[active].astype(np.float64)]
+        for coupling, offset in ((self.east.ravel(), 1), (self.south.ravel(), self.inv.shape[1])):
+            linked = active[coupling[active] > 0]
+            for p, q in ((index[linked], index[linked + offset]), (index[linked + offset], index[linked])):
+                rows.append(p)
+                cols.append(q)
+                values.append(-coupling[linked].astype(np.float64))
+        matrix = sp.csc_matrix((np.concatenate(values), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+        return active, matrix
+
+
+class Hierarchy:
+    """Galerkin-aggregated levels from the full-resolution problem down to a direct solve.
+
+    :meth:`set_boundary` puts a membrane problem's right-hand side on the finest level; each
+    :meth:`cycle` then improves the solution in ``levels[0].values``.
+    """
+
+    def __init__(self, omega: np.ndarray, coarsest: int = _COARSEST, single_visits: int = 0):
+        self.omega = np.ascontiguousarray(omega)
+        finest = borrow_level(0, *omega.shape, kernels.CHANNELS)
+        in_bands(kernels.fine_stencil, 0, omega.shape[0], self.omega, finest.inv, finest.east, finest.south)
+        finest.find_runs()
+        self.levels = [finest]
+        while max(self.levels[-1].size) > coarsest:
+            self.levels.append(self.levels[-1].coarser())
+        self.single_visits_from = len(self.levels) - 1 - single_visits
+        self.active, matrix = self.levels[-1].matrix()
+        import scipy.sparse.linalg as spla
+
+        self.factor = spla.splu(matrix) if self.active.size else None
+
+    def set_boundary(self, base: np.ndarray, src: np.ndarray, corner: tuple[int, int] = (0, 0)) -> None:
+        """The right-hand side from the boundary values base − src (h×w×3 images, or bigger ones
+        of which Ω is the crop at ``corner``)."""
+        in_bands(kernels.rhs_from_boundary, 0, self.omega.shape[0], base, src, self.omega, *corner, self.levels[0].rhs)
+
+    def cycle_until(self, tolerance: float, max_cycles: int) -> None:
+        """Cycles from zero until one's largest coarse correction is below ``tolerance``, or ``max_cycles``."""
+        self.levels[0].values.fill(0)
+        for _ in range(max_cycles):
+            if not self.cycle() > tolerance:
+                break
+
+    def cycle(self, k: int = 0) -> float:
+        """One multigrid cycle on level k: levels[k].values improved towards A⁻¹·levels[k].rhs (from
+        zero below the top). A Gauss–Seidel sweep either side of each coarse-grid correction; the
+        coarse grid visited once from the finest level and twice from every other (a W-cycle below
+        the top, which aggregation multigrid needs to converge independently of the number of
+        levels). Returns the largest coarse correction, which bounds the error left (measured: the
+        error after a cycle is a third to a half of it)."""
+        level = self.levels[k]
+        if k == len(self.levels) - 1:
+            self._solve_coarsest(level)
+            return 0.0
+        coarse = self.levels[k + 1]
+        level.smooth_and_restrict(coarse.rhs, k > 0)
+        visits = 1 if k == 0 or k >= self.single_visits_from else 2
+        for visit in range(visits):
+            self.cycle(k + 1)
+            largest = level.correct_and_smooth(coarse.values, _COARSE_GAIN)
+            if visit < visits - 1:
+                level.smooth_and_restrict(coarse.rhs, False)
+        return float(largest)
+
+    def preview(self) -> None:
+        """The fast mode: one nested iteration, then cycles only while the last correction says
+        the RMS error may still exceed :data:`_PREVIEW_RMS` (small problems with many small
+        pieces, whose coarse levels are crude: about one in fifty such masks)."""
+        correction = self.nested_iteration()
+        ratio = _NESTED_ERROR_RATIO
+        for _ in range(_PREVIEW_MAX_CYCLES):
+            if correction * ratio <= _PREVIEW_RMS:
+                return
+            self.cycle()
+            correction, ratio = self._correction_rms(), _CYCLE_ERROR_RATIO
+
+    def _correction_rms(self) -> float:
+        """The RMS of the last coarse correction of the finest level (0 with a single level)."""
+        if len(self.levels) == 1:
+            return 0.0
+        coarse = self.levels[1]
+        return float(_COARSE_GAIN) * float(np.sqrt(kernels.mean_square(coarse.values, coarse.row_ptr, coarse.runs)))
+
+    def nested_iteration(self) -> float:
+        """Full multigrid from the right-hand side: the problem restricted to every level (Pᵀ on
+        the boundary sums — for a membrane, whose sources are all on the boundary, the aggregated
+        problem is a coarse discretisation of the same membrane), solved on the coarsest, then on
+        each finer level the coarser solution prolonged and improved by one cycle. On clustering
+        masks it leaves the error of about three cycles from zero for the work of about one and a
+        half (tests/test_fuse.py holds it to the preview's promise). Returns the RMS of the last correction."""
+        for fine, coarse in zip(self.levels, self.levels[1:]):
+            in_bands(kernels.restrict_sum, 1, fine.inv.shape[0] // 2, fine.rhs, fine.row_ptr, fine.runs, coarse.rhs)
+        self._solve_coarsest(self.levels[-1])
+        for k in range(len(self.levels) - 2, -1, -1):
+            level, coarse = self.levels[k], self.levels[k + 1]
+            in_bands(kernels.prolong, 1, level.last + 1, level.inv, level.values, coarse.values)
+            level.smooth_and_restrict(coarse.rhs, False)
+            self.cycle(k + 1)
+            level.correct_and_smooth(coarse.values, _COARSE_GAIN)
+        return self._correction_rms()
+
+    def _solve_coarsest(self, level: Level) -> None:
+        level.values[:] = 0
+        if self.factor is not None:
+            flat_rhs = level.rhs.reshape(-1, level.rhs.shape[2])
+            level.values.reshape(flat_rhs.shape)[self.active] = self.factor.solve(flat_rhs[self.active].astype(np.float64))
+
+
+#: The preview's hierarchy: a bigger coarsest grid, and V-cycles (one visit) on the two levels
+#: above it: the small levels cost their calls more than their cells, and W there buys little
+#: accuracy (well within the preview's aim) for noticeably more time.
+_PREVIEW_COARSEST = 64
+_PREVIEW_SINGLE_VISITS = 2
+#: The preview's aim: RMS error at most this (0..1 scale; its promise is one level, 1/255).
+_PREVIEW_RMS = 0.75 / 255
+#: RMS error after a nested iteration / after a cycle, at most this times the RMS of its last
+#: coarse correction (measured on 60 random blob masks: up to 0.22 and 0.39–0.51; median 0.17 and 0.31).
+_NESTED_ERROR_RATIO = 0.25
+_CYCLE_ERROR_RATIO = 0.5
+_PREVIEW_MAX_CYCLES = 3
+
+
+def borrow_level(depth: int, h: int, w: int, channels: int) -> Level:
+    """A level for an h×w grid at ``depth``, the pool's if it fits (else a new one); the stencil and right-hand side
+    are left for the kernels to write. A coarse level's values are zero; the finest level's are whatever the last
+    solve left (the solvers set them first)."""
+    level = SCRATCH.lend(depth)
+    if level is None or not level.fits(h, w, channels):
+        return Level(depth, h, w, channels)
+    level.fit(h, w)
+    if depth > 0:  # values are the only array read before they are written (and old ones could be NaN)
+        level.values.fill(0)
+    return level
+
+
+#: Piecewise-constant prolongation undershoots smooth errors (the Galerkin coarse operator is stiffer
+#: than the rediscretised one); over-correcting by this factor is the classic remedy for aggregation
+#: multigrid. On clustering masks 1.4 converges fastest (error about ×0.3 per cycle; 1.2 and 1.6
+#: about ×0.5).
+_COARSE_GAIN = np.float32(1.4)
+
+
+def membrane_multigrid(outside: np.ndarray, omega: np.ndarray, tolerance: float = 2e-3, max_cycles: int = 40) -> np.ndarray:
+    """The membrane by multigrid cycles from zero, until a cycle's largest coarse correction is
+    below ``tolerance`` (on the 0..1 scale; the error left is below a half of it), or ``max_cycles``.
+
+    ``outside`` may be H×W or H×W×C: the channels share the hierarchy and, three at a time, every pass.
+    """
+    return _solve_by_channel_groups(outside, omega, Hierarchy(omega), lambda hierarchy: hierarchy.cycle_until(tolerance, max_cycles))
+
+
+def membrane_preview(outside: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """The fast preview (:meth:`Hierarchy.preview`): one nested iteration (full multigrid), RMS
+    error a few tenths of a level, for about 1.5 cycles' work; more cycles where that may not do."""
+    return _solve_by_channel_groups(outside, omega, _preview_hierarchy(omega), Hierarchy.preview)
+
+
+def _preview_hierarchy(omega: np.ndarray) -> Hierarchy:
+    return Hierarchy(omega, _PREVIEW_COARSEST, _PREVIEW_SINGLE_VISITS)
+
+
+def _solve_by_channel_groups(outside: np.ndarray, omega: np.ndarray, hierarchy: Hierarchy, solve) -> np.ndarray:
+    """Runs ``solve(hierarchy)`` (the hierarchy of Ω) for each group of three channels of
+    ``outside`` (H×W or H×W×C) and collects the finest level's values."""
+    planes = outside if outside.ndim == 3 else outside[..., None]
+    h, w, channels = planes.shape
+    d = np.empty((h, w, channels), np.float32)
+    group = kernels.CHANNELS
+    for first in range(0, channels, group):
+        count = min(group, channels - first)
+        chunk = planes[..., first : first + count]
+        if count < group:
+            chunk = np.concatenate([chunk, np.zeros((h, w, group - count), np.float32)], axis=2)
+        hierarchy.set_boundary(np.ascontiguousarray(chunk, dtype=np.float32), np.zeros_like(chunk, np.float32))
+        solve(hierarchy)
+        d[..., first : first + count] = hierarchy.levels[0].values[1 : h + 1, 1 : w + 1, :count]
+    SCRATCH.give_back(hierarchy.levels)
+    return d if outside.ndim == 3 else d[..., 0]
+
+
+def fuse_in_place(base: np.ndarray, src: np.ndarray, omega: np.ndarray, corner: tuple[int, int], out: np.ndarray, preview: bool) -> None:
+    """out = src + d on Ω and base elsewhere, d the membrane with boundary values base − src: Ω
+    is the crop of the images (float32 H×W×3, C-contiguous) whose top left corner is ``corner``.
+    The images are read in place — the crops, the difference and d itself, a pass over the image
+    each, are never made.
+
+    ``preview``: the fast preview (:meth:`Hierarchy.preview`) rather than cycles to the default tolerance.
+    """
+    hierarchy = _preview_hierarchy(omega) if preview else Hierarchy(omega)
+    hierarchy.set_boundary(base, src, corner)
+    if preview:
+        hierarchy.preview()
+    else:
+        hierarchy.cycle_until(*membrane_multigrid.__defaults__)
+    in_bands(kernels.compose, 0, base.shape[0], base, src, hierarchy.omega, *corner, hierarchy.levels[0].values, out)
+    SCRATCH.give_back(hierarchy.levels)
