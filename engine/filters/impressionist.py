@@ -26,7 +26,7 @@ from .registry import register
         Param("stroke_length", "int", 4, "longest stroke, in steps of its brush radius", min=1, max=32),
         Param("detail", "float", 0.08, "colour error a finer brush repaints (lower = more small dabs)", min=0.01, max=0.5),
         Param("jitter", "float", 0.12, "how much each dab's value and saturation vary (broken colour)", min=0.0, max=0.5),
-        Param("relief", "float", 0.3, "strength of the paint's body: lit relief, bristle streaks, dry brush (0 = flat paint)", min=0.0, max=2.0),
+        Param("relief", "float", 0.6, "strength of the paint's body: lit relief, bristle streaks, dry brush (0 = flat paint)", min=0.0, max=2.0),
         seed_param("random seed of the dabs' order, colour variation and bristles"),
     ],
 )
