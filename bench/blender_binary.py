@@ -17,11 +17,11 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import cv2
 import numpy as np
+from timing import seconds_of
 
 from mixmedia import engine
 from mixmedia.engine.imageio import Picture
@@ -30,9 +30,7 @@ EXAMPLE = Path(__file__).resolve().parent.parent / "blend_examples" / "still_lif
 
 
 def timed(command: list[str], env: dict[str, str]) -> float:
-    start = time.perf_counter()
-    subprocess.run(command, env=env, check=True, capture_output=True)
-    return time.perf_counter() - start
+    return seconds_of(lambda: subprocess.run(command, env=env, check=True, capture_output=True))
 
 
 def one_run(blender: str, zip_path: Path, photo: Path, folder: Path) -> tuple[float, float, float]:

@@ -9,26 +9,17 @@ Prints a table of medians (and the floor, the fastest run) with the ratio to the
 from __future__ import annotations
 
 import argparse
-import time
 import warnings
 
 import cv2
 import numpy as np
 from skimage import data
+from timing import time_runs
 
 from mixmedia.engine.face import detect_faces, face_mask
 from mixmedia.engine.face.detect import CASCADES, smallest_face
 
 FLOOR_LIMIT = 1.5  # seconds for face_mask at 1 MP
-
-
-def timings(fn, runs: int) -> list[float]:
-    out = []
-    for _ in range(runs):
-        start = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - start)
-    return out
 
 
 def lfw_rates() -> tuple[float, float]:
@@ -55,21 +46,20 @@ def main() -> None:
     side = smallest_face(grey.shape, 0.01)
     face_mask(image)  # load the cascades once, outside the timing
 
-    reference = timings(lambda: cascade.detectMultiScale(grey, 1.1, 3, minSize=(side, side)), args.runs)
-    ours = timings(lambda: face_mask(image), args.runs)
-    ref_median = float(np.median(reference))
+    reference = time_runs(lambda: cascade.detectMultiScale(grey, 1.1, 3, minSize=(side, side)), args.runs)
+    ours = time_runs(lambda: face_mask(image), args.runs)
 
     print(f"1000×1000 astronaut, {args.runs} runs")
     print(f"{'what':<44}{'median s':>10}{'floor s':>10}{'× ref':>8}")
     for name, t in [("reference: 1 cascade detectMultiScale", reference), ("face_mask (3 cascades, MDL, GrabCut)", ours)]:
-        print(f"{name:<44}{np.median(t):>10.3f}{min(t):>10.3f}{np.median(t) / ref_median:>8.1f}")
-    verdict = "ok" if min(ours) <= FLOOR_LIMIT else "TOO SLOW"
-    print(f"floor {min(ours):.3f} s, limit {FLOOR_LIMIT} s: {verdict}")
+        print(f"{name:<44}{t.median:>10.3f}{t.floor:>10.3f}{t.median / reference.median:>8.1f}")
+    verdict = "ok" if ours.floor <= FLOOR_LIMIT else "TOO SLOW"
+    print(f"floor {ours.floor:.3f} s, limit {FLOOR_LIMIT} s: {verdict}")
 
-    start = time.perf_counter()
-    fn, fp = lfw_rates()
+    rates = time_runs(lfw_rates, 1)
+    fn, fp = rates.result
     print(f"lfw_subset 200 crops (75 px + 12 px pad): false negatives {fn:.1%}, false positives {fp:.1%} "
-          f"({time.perf_counter() - start:.1f} s)")
+          f"({rates.floor:.1f} s)")
 
 
 if __name__ == "__main__":

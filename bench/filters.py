@@ -13,12 +13,11 @@ read the floor together with the ratio column.
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 
 import cv2
 import numpy as np
 from skimage import data
+from timing import median_seconds
 
 from mixmedia.engine.filters import FILTERS, apply
 
@@ -31,15 +30,6 @@ def photo(megapixels: float) -> np.ndarray:
     image = data.astronaut()
     side = int(round(np.sqrt(megapixels * 1e6)))
     return (cv2.resize(image, (side, side), interpolation=cv2.INTER_CUBIC) / 255.0).astype(np.float32)
-
-
-def median_seconds(run, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def main(argv=None) -> None:

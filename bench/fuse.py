@@ -18,15 +18,14 @@ from __future__ import annotations
 import argparse
 import functools
 import os
-import statistics
 import subprocess
 import sys
 import tempfile
-import time
 
 import cv2
 import numpy as np
 from sklearn.datasets import load_sample_image
+from timing import time_runs
 
 from mixmedia.engine import poisson
 from mixmedia.engine.blend import blend
@@ -78,14 +77,8 @@ def _seamless_clone(base: np.ndarray, src: np.ndarray, mask: np.ndarray) -> np.n
 
 def _timed(run, repeats: int, before=None) -> tuple[float, np.ndarray]:
     """Median seconds of ``run()`` over ``repeats`` runs (``before()``, untimed, ahead of each), and its last result."""
-    times, result = [], None
-    for _ in range(repeats):
-        if before:
-            before()
-        start = time.perf_counter()
-        result = run()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times), result
+    timing = time_runs(run, repeats, before)
+    return timing.median, timing.result
 
 
 def bench_size(megapixels: float, runs: int) -> list[str]:

@@ -17,7 +17,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from addon_evaluate import median_seconds
+from timing import median_seconds
 
 
 def big_graph(stages: int):

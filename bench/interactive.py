@@ -10,12 +10,11 @@ The reference row is one cv2.GaussianBlur (sigma 5) of the same image, in the sa
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 
 import cv2
 import numpy as np
 from sklearn.datasets import load_sample_image
+from timing import seconds_of, time_runs
 
 from mixmedia import nodes
 
@@ -28,12 +27,8 @@ def photo() -> np.ndarray:
 
 
 def timed(function, repeat: int) -> float:
-    times = []
-    for i in range(repeat):
-        start = time.perf_counter()
-        function(i)
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+    """The median seconds of ``function(i)`` for i = 0 … repeat − 1."""
+    return time_runs(function, repeat, numbered=True).median
 
 
 def main() -> None:
@@ -43,9 +38,7 @@ def main() -> None:
     image = photo()
     graph = nodes.load_preset("default")
     executor = nodes.Executor()
-    start = time.perf_counter()
-    executor.run(graph, image)
-    first = time.perf_counter() - start
+    first = seconds_of(lambda: executor.run(graph, image))
 
     def move(node_id, param, values):
         def step(i):

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 
 from addon_evaluate import china_tree  # the same tree and photo as the evaluation bench
+from timing import time_runs
 
 
 def main() -> None:
@@ -29,13 +29,11 @@ def main() -> None:
     def slider_moves(show: bool) -> float:
         tree.show_previews = show
         evaluate.evaluate(tree, preview=True)
-        times = []
-        for k in range(args.runs):
+        def move(k):
             tree.nodes["color"].mm_alpha = 0.3 + 0.05 * k
-            start = time.perf_counter()
             evaluate.evaluate(tree, preview=True)
-            times.append(time.perf_counter() - start)
-        return statistics.median(times)
+
+        return time_runs(move, args.runs, numbered=True).median
 
     evaluate.evaluate(tree, preview=True)  # every node once, and the kernels compiled
     off = [slider_moves(False), slider_moves(False)]

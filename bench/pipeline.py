@@ -15,8 +15,8 @@ import resource
 import statistics
 import subprocess
 import sys
-import time
 
+from timing import seconds_of, time_runs
 
 
 def photo(megapixels: float):
@@ -40,13 +40,10 @@ def measure(megapixels: float, repeat: int) -> dict:
     stage_times: dict[str, list[float]] = {}
     totals, references = [], []
     for _ in range(repeat):
-        start = time.perf_counter()
-        cv2.GaussianBlur(image, (0, 0), 5)
-        references.append(time.perf_counter() - start)
-        start = time.perf_counter()
-        result = nodes.Executor().run(graph, image, retain=False)  # as `mixmedia render` runs it
-        totals.append(time.perf_counter() - start)
-        for node_id, seconds in result.seconds.items():
+        references.append(seconds_of(lambda: cv2.GaussianBlur(image, (0, 0), 5)))
+        run = time_runs(lambda: nodes.Executor().run(graph, image, retain=False), 1)  # as `mixmedia render` runs it
+        totals.extend(run.seconds)
+        for node_id, seconds in run.result.seconds.items():
             stage_times.setdefault(node_id, []).append(seconds)
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return {"mp": image.shape[0] * image.shape[1] / 1e6, "stages": {k: statistics.median(v) for k, v in stage_times.items()},

@@ -19,8 +19,9 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from timing import time_runs
 
 
 def mixmedia_command(script: str | None) -> list[str]:
@@ -30,17 +31,15 @@ def mixmedia_command(script: str | None) -> list[str]:
 
 def median_seconds(argv: list[str], repeat: int, env: dict | None = None, before=None) -> tuple[float, float]:
     """Medians of the wall-clock time and of the CPU time (user + system) of ``repeat`` runs of ``argv``."""
-    times, cpu = [], []
-    for _ in range(repeat):
-        if before:
-            before()
+    cpu = []
+
+    def run() -> None:
         used = resource.getrusage(resource.RUSAGE_CHILDREN)
-        start = time.perf_counter()
         subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
-        times.append(time.perf_counter() - start)
         now = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu.append(now.ru_utime - used.ru_utime + now.ru_stime - used.ru_stime)
-    return statistics.median(times), statistics.median(cpu)
+
+    return time_runs(run, repeat, before).median, statistics.median(cpu)
 
 
 def main() -> None:
