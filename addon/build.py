@@ -17,6 +17,8 @@ cp313 one, which cannot load on its Python 3.11 (Blender 4.3 and later pick by P
 from __future__ import annotations
 
 import argparse
+import base64
+import hashlib
 import importlib.util
 import os
 import re
@@ -25,6 +27,7 @@ import subprocess
 import sys
 import tempfile
 import tomllib
+import zipfile
 from pathlib import Path
 
 ADDON_DIR = Path(__file__).resolve().parent
@@ -55,6 +58,9 @@ PLATFORM_DEPENDENCIES = {"linux-x64": NUMBA, "windows-x64": NUMBA + ("colorama==
                          "macos-x64": ("numba==0.62.1", "llvmlite==0.45.1")}
 #: Distributions that every Blender bundles, so they get no wheel.
 SHIPPED_BY_BLENDER = ("numpy",)
+#: The numba CPU target of the kernels a zip ships precompiled. numba finds a cached kernel only for the target it was
+#: compiled for, so not this machine's CPU but numba's portable target (bench/portable_kernels.py compares the two).
+KERNEL_TARGET = "generic"
 
 
 def wheel_cache() -> Path:
@@ -126,6 +132,65 @@ def mixmedia_wheel(folder: Path) -> Path:
         return Path(shutil.copy2(built, folder / built.name))
 
 
+def target_python(python: str) -> str | None:
+    """An interpreter of that Python version on this machine: this one, else ``pythonX.Y`` on PATH."""
+    if f"{sys.version_info.major}.{sys.version_info.minor}" == python:
+        return sys.executable
+    return shutil.which(f"python{python}")
+
+
+def with_precompiled_kernels(own_wheel: Path, platform: str, python: str, folder: Path) -> Path:
+    """A copy of ``own_wheel`` in ``folder`` that also holds numba's cache of every kernel, compiled by that Python on the
+    zip's own wheels (``mixmedia.nodes.precompile``), so a fresh install's first render compiles nothing; ``own_wheel``
+    itself where this machine cannot run that platform's or that Python's code."""
+    interpreter = target_python(python)
+    if platform != this_platform() or interpreter is None:
+        print(f"{platform}, Python {python}: kernels not precompiled (only this machine's platform and Pythons can be); "
+              "a fresh install compiles them on its first render", flush=True)
+        return own_wheel
+    with tempfile.TemporaryDirectory(prefix="mixmedia-kernels-") as work:
+        site = Path(work)
+        for wheel in (own_wheel, *dependency_wheels(python, platform)):
+            with zipfile.ZipFile(wheel) as archive:
+                archive.extractall(site)
+        target_file = site / "mixmedia" / "engine" / "precompiled_kernels.txt"
+        target_file.write_text(KERNEL_TARGET, encoding="utf-8")
+        run_precompile(interpreter, site)
+        caches = sorted(p for p in (site / "mixmedia").rglob("__pycache__/*") if p.suffix in (".nbi", ".nbc"))
+        return wheel_with(own_wheel, site, [target_file, *caches], folder)
+
+
+def run_precompile(interpreter: str, site: Path) -> None:
+    """``mixmedia.nodes.precompile`` run by ``interpreter`` on the unpacked wheels in ``site`` (and nothing else of ours)."""
+    code = (f"import sys; sys.path.insert(0, {str(site)!r}); import mixmedia.engine as engine; "
+            f"assert engine.__file__.startswith({str(site)!r}), engine.__file__; "
+            "from mixmedia.nodes.precompile import main; sys.exit(main())")
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("NUMBA_", "PYTHON"))}
+    print(f"precompiling the kernels with {interpreter}", flush=True)
+    done = subprocess.run([interpreter, "-s", "-c", code], env=env, capture_output=True, text=True)
+    if done.returncode:
+        raise SystemExit(f"build: precompiling the kernels with {interpreter} failed:\n{done.stdout}{done.stderr}")
+
+
+def wheel_with(wheel: Path, root: Path, files: list[Path], folder: Path) -> Path:
+    """A copy of ``wheel`` in ``folder`` with ``files`` (paths under ``root``) added and listed in its RECORD."""
+    folder.mkdir(parents=True, exist_ok=True)
+    target = folder / wheel.name
+    with zipfile.ZipFile(wheel) as source, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as out:
+        record = next(name for name in source.namelist() if name.endswith(".dist-info/RECORD"))
+        for info in source.infolist():
+            if info.filename != record:
+                out.writestr(info, source.read(info))
+        lines = [line for line in source.read(record).decode().splitlines() if line and not line.startswith(record + ",")]
+        for path in files:
+            data, name = path.read_bytes(), path.relative_to(root).as_posix()
+            out.writestr(name, data)
+            digest = base64.urlsafe_b64encode(hashlib.sha256(data).digest()).rstrip(b"=").decode()
+            lines.append(f"{name},sha256={digest},{len(data)}")
+        out.writestr(record, "\n".join([*lines, f"{record},,"]) + "\n")
+    return target
+
+
 def link_or_copy(source: Path, folder: Path) -> str:
     """``source`` put into ``folder`` as a hard link (wheels are large; the cache is usually on the same disk), else a copy."""
     target = folder / source.name
@@ -184,7 +249,8 @@ def build(output_dir: Path, platforms: tuple[str, ...] = tuple(PLATFORMS),
         for platform in platforms:
             for python in pythons:
                 staging = Path(folder) / f"{platform}-{python}" / "mixmedia"
-                stage(staging, platform, python, own_wheel)
+                wheel = with_precompiled_kernels(own_wheel, platform, python, Path(folder) / f"{platform}-{python}-wheel")
+                stage(staging, platform, python, wheel)
                 path = zips[platform, python] = output_dir / zip_name(platform, python)
                 unchecked = path.with_name(f".unchecked-{path.name}")
                 try:

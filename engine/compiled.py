@@ -13,12 +13,15 @@ threading layer to be missing or to abort on concurrent calls (Blender runs its 
 The cache: numba writes it into ``__pycache__`` beside the module when that folder is writable (an
 editable install, a wheel installed by the user), else into its user-wide folder
 (``~/.cache/numba`` or ``$NUMBA_CACHE_DIR``); either way the next session loads the kernels instead
-of compiling them.
+of compiling them. The Blender extension ships that cache, compiled for numba's portable CPU target
+(``generic``) and named in :data:`SHIPPED_TARGET_FILE`, so even its first render loads its kernels
+(see ``mixmedia.nodes.precompile``).
 """
 
 from __future__ import annotations
 
 import os
+import sys
 import threading
 import warnings
 from concurrent.futures import ThreadPoolExecutor
@@ -37,6 +40,8 @@ class LazyKernel:
 
 
 _lock = threading.Lock()
+#: The numba dispatchers compiled so far, in order (for :func:`cache_report`).
+_dispatchers: list = []
 
 
 def compiled(function) -> LazyKernel:
@@ -49,11 +54,37 @@ def compile_module(namespace: dict) -> dict:
     with _lock:
         pending = {name: value for name, value in namespace.items() if isinstance(value, LazyKernel)}
         if pending:
+            _use_shipped_target()
             from numba import njit
 
             for name, kernel in pending.items():
                 namespace[name] = _njit(njit, kernel.function)
+                _dispatchers.append(namespace[name])
     return namespace
+
+
+def cache_report() -> dict[str, tuple[int, int]]:
+    """Each kernel called so far (``module.name``) with how many of its signatures numba loaded from its cache and how
+    many it had to compile."""
+    report = {}
+    for dispatcher in _dispatchers:
+        stats = dispatcher.stats
+        if stats.cache_hits or stats.cache_misses:
+            name = f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__name__}"
+            report[name] = (sum(stats.cache_hits.values()), sum(stats.cache_misses.values()))
+    return report
+
+
+#: Written by the extension build beside this module when it ships the kernels precompiled: the numba CPU target they
+#: were compiled for (numba finds a cached kernel only for the target it was compiled for).
+SHIPPED_TARGET_FILE = os.path.join(os.path.dirname(__file__), "precompiled_kernels.txt")
+
+
+def _use_shipped_target() -> None:
+    """Compile for the target the shipped kernels were compiled for, unless the user chose one (or numba runs already)."""
+    if os.path.isfile(SHIPPED_TARGET_FILE) and "numba" not in sys.modules:
+        with open(SHIPPED_TARGET_FILE, encoding="utf-8") as file:
+            os.environ.setdefault("NUMBA_CPU_NAME", file.read().strip())
 
 
 def _njit(njit, function):

@@ -6,9 +6,13 @@ Python 3.13); elsewhere it skips, or fails under ``MIXMEDIA_REQUIRE_BLENDER=1``.
 
 from __future__ import annotations
 
+import ast
+import io
 import os
+import re
 import subprocess
 import time
+import zipfile
 from pathlib import Path
 
 import cv2
@@ -89,3 +93,27 @@ def test_the_readme_line_renders_each_example_as_mixmedia_render_does(blender, e
     assert np.abs(blender_rgb - mixmedia_rgb).max() <= 1 / 255 + 1e-6
     assert blender_rgb.std() > 0.05  # a painting, not a blank
     print(f"{example.stem}: Blender render of 0.36 MP in {seconds:.1f} s (process start included)")
+
+
+def shipped_kernels(extension_zip: Path) -> set[str]:
+    """The numba cache files inside the zip's own mixmedia wheel, as paths in site-packages."""
+    with zipfile.ZipFile(extension_zip) as archive:
+        (wheel,) = [n for n in archive.namelist() if re.fullmatch(r"wheels/mixmedia-[^/]*\.whl", n)]
+        with zipfile.ZipFile(io.BytesIO(archive.read(wheel))) as own:
+            return {n for n in own.namelist() if n.endswith((".nbi", ".nbc"))}
+
+
+def test_a_fresh_install_loads_every_kernel_of_a_render_from_the_shipped_cache(blender, extension_zip, photo, tmp_path):
+    """The zip ships numba's cache of its kernels, compiled for the portable target: rendering compiles nothing, and
+    no render of this install (the tests above included) has added a kernel to the cache."""
+    shipped = shipped_kernels(extension_zip)
+    assert any(n.endswith(".nbc") for n in shipped), "the zip ships no precompiled kernels"
+    report = "from mixmedia.engine.compiled import cache_report; print('KERNELS=' + repr(cache_report()))"
+    done = run_blender(blender, "-b", str(EXAMPLES[0]), "--python-expr",
+                       f"import bpy; bpy.ops.mixmedia.render(input={str(photo)!r}, output={str(tmp_path / 'out.png')!r}); {report}")
+    kernels = ast.literal_eval(done.stdout.split("KERNELS=")[1].splitlines()[0])
+    assert kernels and all(cached >= 1 for cached, _ in kernels.values()), kernels
+    assert [name for name, (_, compiled) in kernels.items() if compiled] == []
+    site = blender[2]
+    installed = {p.relative_to(site).as_posix() for p in (site / "mixmedia").rglob("__pycache__/*.nb[ic]")}
+    assert installed == shipped
