@@ -14,6 +14,8 @@ from typing import Iterable
 
 from mixmedia.nodes import NodeType
 
+from .names import IMAGE_INPUT
+
 #: Header and the padding above the first and below the last row.
 FRAME_HEIGHT = 29.0
 SOCKET_HEIGHT = 24.0
@@ -55,7 +57,7 @@ def node_width(node_type: NodeType) -> float:
         else:
             widths.append(len(f"{param.title}: {value_text(param)}") * CHAR_WIDTH)
     widest = max(widths) + FIELD_PADDING
-    minimum = IMAGE_NODE_WIDTH if node_type.id == "image_input" else MIN_WIDTH
+    minimum = IMAGE_NODE_WIDTH if node_type.id == IMAGE_INPUT else MIN_WIDTH
     return float(min(MAX_WIDTH, max(minimum, 10 * math.ceil(widest / 10))))
 
 
@@ -67,7 +69,7 @@ def button_rows(node_type: NodeType) -> int:
 def node_height(node_type: NodeType, preview: bool = True) -> float:
     sockets = len(node_type.inputs) + len(node_type.outputs)
     height = FRAME_HEIGHT + SOCKET_HEIGHT * sockets + BUTTON_ROW_HEIGHT * button_rows(node_type)
-    if node_type.id == "image_input":
+    if node_type.id == IMAGE_INPUT:
         height += IMAGE_CHOOSER_HEIGHT
     return height + (PREVIEW_HEIGHT if preview else 0.0)
 

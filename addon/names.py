@@ -1,13 +1,13 @@
-"""The Blender ids and property names of mixmedia's tree, nodes and sockets, and the node types the add-on treats apart."""
+"""The Blender ids and property names of mixmedia's tree, nodes and sockets, and the node types the add-on treats apart
+(the photo's node shows a Blender image; a Painted Levels node reads one)."""
 
 from __future__ import annotations
 
 import re
 
+from mixmedia.nodes.node_type import IMAGE_INPUT, PAINTED_LEVELS
+
 TREE_ID = "MixmediaNodeTree"
-#: The photo's node (it shows a Blender image) and the node that reads a painted level map from one.
-IMAGE_INPUT = "image_input"
-PAINTED_LEVELS = "painted_levels"
 #: A parameter ``p`` is the node property ``mm_p`` (Node has attributes called name, location, …).
 PARAM_PREFIX = "mm_"
 
@@ -19,3 +19,6 @@ def socket_idname(socket_type) -> str:
 
 def node_idname(node_type_id: str) -> str:
     return "MixmediaNode_" + re.sub(r"\W", "_", node_type_id)
+
+
+__all__ = ["IMAGE_INPUT", "PAINTED_LEVELS", "PARAM_PREFIX", "TREE_ID", "node_idname", "socket_idname"]

@@ -20,7 +20,7 @@ from ..engine.imageio import check_image
 from ..engine.params import Param, scale_lengths, seed_param
 from .preview import level_palette
 from .fingerprints import image_key
-from .node_type import FILTER_PREFIX, NodeType, Socket, declare, register
+from .node_type import FILTER_PREFIX, IMAGE_INPUT, PAINTED_LEVELS, NodeType, Socket, declare, register
 from .sockets import DETAIL, IMAGE, LEVELS, MASK, LevelMap
 
 
@@ -35,7 +35,7 @@ def _input_fingerprint(params, context) -> str:
     return f"{os.path.abspath(path)}:{stat.st_size}:{stat.st_mtime_ns}"
 
 
-@declare("image_input", "Image", "Input", "The photo: a file, or the image the run is given (path left empty).",
+@declare(IMAGE_INPUT, "Image", "Input", "The photo: a file, or the image the run is given (path left empty).",
          outputs=[Socket("image", IMAGE)],
          params=[Param("path", "string", "", "image file to read; empty = the image given to the render")],
          fingerprint=_input_fingerprint)
@@ -61,7 +61,7 @@ def _painted_fingerprint(params, context) -> str:
     return _input_fingerprint(params, context)
 
 
-@declare("painted_levels", "Painted Levels", "Input",
+@declare(PAINTED_LEVELS, "Painted Levels", "Input",
          "A level map painted by hand (over a baked one): each pixel takes the level of the nearest palette colour.",
          outputs=[Socket("levels", LEVELS)],
          params=[Param("image", "string", "", "name of the painted image bound to the run (in Blender: an image in the file)"),

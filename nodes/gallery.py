@@ -15,6 +15,7 @@ import numpy as np
 from ..engine import filters
 from .executor import Executor
 from .presets import NO_FILTER, standard_graph
+from .preview import fitted_size
 
 #: A varied set of three-level looks, low → high detail.
 COMBOS = (
@@ -39,9 +40,8 @@ LABEL_HEIGHT = 22
 
 
 def preview_size(rgb: np.ndarray, long_side: int) -> np.ndarray:
-    h, w = rgb.shape[:2]
-    scale = min(1.0, long_side / max(h, w))
-    return cv2.resize(rgb, (max(8, round(w * scale)), max(8, round(h * scale))), interpolation=cv2.INTER_AREA)
+    """``rgb`` at most ``long_side`` pixels on its longer side (area-averaged), at least 8 on each."""
+    return cv2.resize(rgb, fitted_size(rgb.shape, long_side, smallest=8), interpolation=cv2.INTER_AREA)
 
 
 LABEL_FONT = cv2.FONT_HERSHEY_SIMPLEX

@@ -78,6 +78,9 @@ class NodeType:
 
 
 CATEGORIES = ("Input", "Segment", "Portrait", "Filter", "Fuse", "Color", "Output")
+#: The built-in node types a host treats apart: the photo's node, and the node that reads a painted level map.
+IMAGE_INPUT = "image_input"
+PAINTED_LEVELS = "painted_levels"
 #: node type id -> NodeType, every one registered so far (the built-in ones once :mod:`.catalog` is imported)
 REGISTERED: dict[str, NodeType] = {}
 

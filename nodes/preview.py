@@ -38,6 +38,14 @@ def to_picture(socket_type: SocketType, value) -> np.ndarray:
     raise TypeError(f"no picture for socket type {socket_type.name}")
 
 
+def fitted_size(shape: tuple[int, ...], long_side: int, smallest: int = 1) -> tuple[int, int]:
+    """(width, height) — cv2's order — of an image of ``shape`` (H, W, …) made at most ``long_side`` pixels on its longer
+    side, never larger than it is, each side at least ``smallest`` pixels."""
+    height, width = shape[:2]
+    scale = min(1.0, long_side / max(height, width))
+    return max(smallest, round(width * scale)), max(smallest, round(height * scale))
+
+
 def thumbnail(socket_type: SocketType | None, value, size: int) -> np.ndarray:
     """:func:`to_picture` of ``value`` at most ``size`` pixels on its longer side: a node's preview.
 
@@ -46,9 +54,7 @@ def thumbnail(socket_type: SocketType | None, value, size: int) -> np.ndarray:
     ``socket_type`` None: ``value`` is already a picture (the Output node's result).
     """
     labels = value.labels if socket_type == LEVELS else value
-    height, width = labels.shape[:2]
-    scale = min(1.0, size / max(height, width))
-    shape = (max(1, round(width * scale)), max(1, round(height * scale)))
+    shape = fitted_size(labels.shape, size)
     if socket_type == LEVELS:
         small = LevelMap(cv2.resize(labels, shape, interpolation=cv2.INTER_NEAREST), value.count, value.face_level)
         return to_picture(LEVELS, small)

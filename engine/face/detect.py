@@ -177,7 +177,7 @@ def find_faces(grey: np.ndarray, locations: np.ndarray | None, *, min_face_area:
     """Faces in a uint8 grey image, searched only at ``locations`` (bool H×W, or None for everywhere).
 
     The scan runs on a copy reduced so the smallest face searched for is ``SCAN_SIDE`` px across:
-    the cascades need no more, and at 1 MP this makes the scan four times cheaper.
+    the cascades need no more, and a smaller image is scanned at fewer positions and scales.
     """
     min_side = smallest_face(grey.shape, min_face_area)
     if min(grey.shape) < min_side:

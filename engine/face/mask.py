@@ -133,7 +133,8 @@ def _skin_guess(planes: _Planes, crop, region, sample, p) -> np.ndarray:
 def _grabcut_reduced(rgb8: np.ndarray, guess, sure, allowed, iterations: int, side: float) -> np.ndarray:
     """GrabCut on a copy scaled so the face is about ``GRABCUT_SIDE`` px across; the result back at full size.
 
-    GrabCut costs ~1 s per 100 k pixels; the face's outline needs no more resolution than this.
+    GrabCut's cost grows with the pixels it labels (it dominates ``face_mask`` at full size, bench/face.py), and the
+    face's outline needs no more resolution than this.
     """
     factor = min(1.0, GRABCUT_SIDE / max(side, 1.0))
     if factor == 1.0:
