@@ -6,11 +6,13 @@ derived from these declarations.
 
 A parameter marked ``length=True`` is a distance in pixels *as measured on a one-megapixel
 image*; :func:`scale_lengths` converts it to pixels of the actual image, so a preset looks the
-same on a 0.3 MP preview and on a 24 MP final. A caller may pin lengths to plain pixels instead.
+same on a 0.3 MP preview and on a 24 MP final. A caller may pin lengths to plain pixels instead
+(:data:`PIXEL_LENGTHS`, the one declaration of that switch).
 """
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
@@ -116,6 +118,11 @@ def _short(value: Any) -> str:
     return text[:37] + "…"
 
 
+#: The switch of anything with lengths: take them in pixels of this image rather than scaling them (a node's, the
+#: ``filter`` command's).
+PIXEL_LENGTHS = Param("pixel_lengths", "bool", False, "take lengths in pixels of this image instead of scaling them with the image size")
+
+
 def seed_param(help: str) -> Param:
     """The ``seed`` parameter of anything random: same seed, same pixels."""
     return Param("seed", "int", 0, help, min=0, max=2**31 - 1)
@@ -136,12 +143,30 @@ def length_scale(shape: Sequence[int]) -> float:
     return math.sqrt(shape[0] * shape[1] / REFERENCE_PIXELS)
 
 
-def scale_lengths(params: Sequence[Param], values: Mapping[str, Any], shape: Sequence[int]) -> dict[str, Any]:
-    """Convert every ``length`` parameter from 1-MP reference pixels to pixels of ``shape``."""
-    factor = length_scale(shape)
+def scale_lengths(params: Sequence[Param], values: Mapping[str, Any], shape: Sequence[int], pinned: bool = False) -> dict[str, Any]:
+    """Convert every ``length`` parameter from 1-MP reference pixels to pixels of ``shape``, unless ``pinned``
+    (:data:`PIXEL_LENGTHS`): then they are pixels of this image already. The one place lengths are scaled."""
     out = dict(values)
+    if pinned:
+        return out
+    factor = length_scale(shape)
     for p in params:
         if p.length:
             scaled = out[p.name] * factor
             out[p.name] = max(1, round(scaled)) if p.kind == "int" else max(scaled, p.min or 0.0)
     return out
+
+
+def keywords_of(params: Sequence[Param]):
+    """Decorator for ``function(image, **values)``: its signature shows the declared parameters as keywords with
+    their defaults (``help()``, ``inspect.signature``), while the values are still checked against the one
+    declaration (:func:`resolve`), so no second copy of the names and defaults is written."""
+
+    def decorate(function):
+        signature = inspect.signature(function)
+        positional = [p for p in signature.parameters.values() if p.kind is not inspect.Parameter.VAR_KEYWORD]
+        keywords = [inspect.Parameter(p.name, inspect.Parameter.KEYWORD_ONLY, default=p.default) for p in params]
+        function.__signature__ = signature.replace(parameters=positional + keywords)
+        return function
+
+    return decorate

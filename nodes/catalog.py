@@ -17,7 +17,7 @@ from ..engine.color import mix_lab, rgb_to_lab
 from ..engine.errors import MixmediaError
 from ..engine.fuse import FUSE_METHOD, TEXTURE_FADE, fuse_all
 from ..engine.imageio import check_image
-from ..engine.params import Param, scale_lengths, seed_param
+from ..engine.params import PIXEL_LENGTHS, Param, scale_lengths, seed_param
 from .preview import level_palette
 from .fingerprints import image_key
 from .node_type import FILTER_PREFIX, IMAGE_INPUT, PAINTED_LEVELS, NodeType, Socket, declare, register
@@ -112,7 +112,7 @@ def cluster(inputs, params, context):
 
 CLOSE_PARAMS = (
     Param("radius", "int", 12, "disk radius of the closing (the paper: 5 px on a 0.17 MP image)", min=0, max=200, length=True),
-    Param("pixel_lengths", "bool", False, "take the radius in pixels of this image instead of scaling it with the image size"),
+    PIXEL_LENGTHS,
 )
 
 
@@ -120,8 +120,7 @@ CLOSE_PARAMS = (
          inputs=[Socket("levels", LEVELS)], outputs=[Socket("levels", LEVELS)], params=CLOSE_PARAMS)
 def close(inputs, params, context):
     levels = inputs["levels"]
-    if not params["pixel_lengths"]:
-        params = scale_lengths(CLOSE_PARAMS, params, levels.labels.shape)
+    params = scale_lengths(CLOSE_PARAMS, params, levels.labels.shape, pinned=params["pixel_lengths"])
     if levels.face_level is None:
         return {"levels": LevelMap(engine.close_levels(levels.labels, levels.count, params["radius"]), levels.count)}
     # Only the detail levels are closed; face levels stay exactly as detected.
@@ -168,7 +167,7 @@ FUSE_PARAMS = (
     FUSE_METHOD,
     BLEND_WIDTH,
     TEXTURE_FADE,
-    Param("pixel_lengths", "bool", False, "take the blend width and texture fade in pixels of this image instead of scaling them with the image size"),
+    PIXEL_LENGTHS,
 )
 
 
@@ -182,7 +181,7 @@ def _preview_fingerprint(params, context) -> str:
          params=FUSE_PARAMS, fingerprint=_preview_fingerprint)
 def poisson_fuse(inputs, params, context):
     method = "fast" if context.preview and params["method"] == "exact" else params["method"]
-    lengths = params if params["pixel_lengths"] else scale_lengths(FUSE_PARAMS, params, inputs["base"].shape)
+    lengths = scale_lengths(FUSE_PARAMS, params, inputs["base"].shape, pinned=params["pixel_lengths"])
     fade = lengths["texture_fade"]
     fused = context.memo("solve", lambda: engine.fuse(inputs["base"], inputs["source"], inputs["mask"], method, fade),
                          inputs=("base", "source", "mask"), params={"method": method, "texture_fade": fade})
@@ -230,11 +229,11 @@ def output(inputs, params, context):
 def _filter_node(spec: filters.FilterSpec) -> NodeType:
     params = spec.params
     if any(p.length for p in params):
-        params += (Param("pixel_lengths", "bool", False, "take lengths in pixels of this image instead of scaling them with the image size"),)
+        params += (PIXEL_LENGTHS,)
 
     def run(inputs, values, context):
         values = dict(values)
-        pinned = values.pop("pixel_lengths", False)
+        pinned = values.pop(PIXEL_LENGTHS.name, False)
         return {"image": filters.apply(spec.name, inputs["image"], values, pixel_lengths=pinned)}
 
     return NodeType(FILTER_PREFIX + spec.name, spec.label, "Filter", spec.help, run,

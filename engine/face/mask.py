@@ -17,7 +17,7 @@ import numpy as np
 
 from ..detail import detail_map
 from ..errors import MixmediaError
-from ..params import Param, resolve, scale_lengths
+from ..params import Param, keywords_of, resolve, scale_lengths
 from .detect import FaceWindow, find_faces
 from .skin import SkinModel, log_opponent, median_skin, skin_rule
 
@@ -201,17 +201,20 @@ def _prepare(rgb: np.ndarray, values: dict, where: str):
     return planes, faces, p
 
 
+@keywords_of(FACE_PARAMS)
 def detect_faces(rgb: np.ndarray, **params) -> list[FaceWindow]:
     """Face windows (x, y, w, h, votes), heaviest cluster first; takes the detection keywords of FACE_PARAMS."""
     return _prepare(rgb, params, "face detection")[1]
 
 
+@keywords_of(FACE_PARAMS)
 def face_masks(rgb: np.ndarray, **params) -> list[np.ndarray]:
     """One bool H×W facial-area mask per face found (``fallback`` has no effect here)."""
     planes, faces, p = _prepare(rgb, params, "face masks")
     return [_facial_area(planes, face, p) for face in faces]
 
 
+@keywords_of(FACE_PARAMS)
 def face_mask(rgb: np.ndarray, **params) -> np.ndarray | None:
     """Union of the facial areas of all faces found, or None when no face is declared.
 

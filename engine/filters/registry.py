@@ -56,9 +56,7 @@ def apply(name: str, rgb: np.ndarray, values: Mapping[str, Any] | None = None, *
     Lengths are scaled to the image size unless ``pixel_lengths`` pins them in pixels.
     """
     spec = get(name)
-    checked = resolve(spec.params, values or {}, f"filter {name!r}")
-    if not pixel_lengths:
-        checked = scale_lengths(spec.params, checked, rgb.shape)
+    checked = scale_lengths(spec.params, resolve(spec.params, values or {}, f"filter {name!r}"), rgb.shape, pinned=pixel_lengths)
     if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.float32:
         raise MixmediaError(f"filter {name!r}: expected a float32 H×W×3 image, got {rgb.dtype} {rgb.shape}")
     if rgb.size and (rgb.min() < 0.0 or rgb.max() > 1.0):
