@@ -111,6 +111,19 @@ def media_paint(gmic: str) -> None:
     save("media_paint.jpg", crops_sheet(rows, gmic, "oil", 300, 1.0))
 
 
+def mixed_media() -> None:
+    """The presets at 1 MP on a still life and a portrait: the whole render, then photo | render at 1:1."""
+    look = look_tool()
+    rows = []
+    for spec, preset in (("flower@0.5,0.45", "default"), ("astronaut@0.47,0.22", "default"), ("astronaut@0.47,0.22", "portrait")):
+        label, photo, centre = look.load_photo(spec, 1.0)
+        box = look.crop_box(photo.shape, centre, 360)
+        render = nodes.Executor().run(nodes.load_preset(preset), photo, retain=False).output
+        cells = [look.overview(photo, box, 360), look.overview(render, box, 360), photo[box], render[box]]
+        rows.append(gallery.labelled_all(cells, [label, f"{preset} preset", "photo 1:1", f"{preset} preset 1:1"]))
+    save("mixed.jpg", look.sheet(rows))
+
+
 def seam_fade(photo: np.ndarray, preset: str, centre: tuple[int, int]) -> None:
     """A crop of ``preset`` across region borders, enlarged 2×: the marks stop dead (texture fade 0) or fade in."""
     import cv2
@@ -144,6 +157,7 @@ def main(argv=None) -> None:
     media_sheet(args.gmic)
     media_pencil(args.gmic)
     media_paint(args.gmic)
+    mixed_media()
     seam_fade(astronaut(), "portrait", (300, 90))
 
 

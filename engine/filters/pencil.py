@@ -22,7 +22,7 @@ from .registry import register
 PAPER = np.array([0.98, 0.97, 0.94], dtype=np.float32)
 #: Most of the paper a pencil of the photo's own hue should have to cover to reach its value (the
 #: rest of the paper shows between strokes); darker values take a darker pencil.
-USUAL_COVER = 0.7
+USUAL_COVER = 0.85
 #: A pencil is between these fractions of the photo's local colour (pigment in strokes, not a wash).
 LEAST_DEPTH, MOST_DEPTH = 0.6, 0.95
 #: Strokes are drawn as if they covered at least this much of the paper (their chroma boost's limit).
