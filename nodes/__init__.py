@@ -21,8 +21,8 @@ _HOMES = {
     "unregister": "node_type",
     "SOCKET_TYPES": "sockets", "LevelMap": "sockets",
 }
-_SUBMODULES = ("catalog", "cli", "executor", "fingerprints", "gallery", "graph", "node_type", "presets", "preview", "registry", "schema",
-               "sockets")
+_SUBMODULES = ("catalog", "cli", "executor", "fingerprints", "gallery", "graph", "host_api", "node_type", "presets", "preview",
+               "registry", "schema", "sockets")
 
 
 def __getattr__(name: str):
