@@ -127,8 +127,8 @@ def test_the_reading_sees_a_circle_and_a_deferred_import(tmp_path):
     (package / "a.py").write_text("from . import b\n")
     (package / "b.py").write_text("def f():\n    from .a import thing\n    import bpy\n")
     (package / "c.py").write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from . import a\n")
-    known = {"mixmedia.pkg", "mixmedia.pkg.a", "mixmedia.pkg.b", "mixmedia.pkg.c"}
-    known = dict.fromkeys(known, None)
+    known = {name: package / f"{name.rpartition('.')[2]}.py" for name in ("mixmedia.pkg.a", "mixmedia.pkg.b", "mixmedia.pkg.c")}
+    known["mixmedia.pkg"] = package / "__init__.py"
     assert imports_of("mixmedia.pkg.a", package / "a.py", known) == {("mixmedia.pkg.b", 1)}
     assert imports_of("mixmedia.pkg.b", package / "b.py", known) == {("mixmedia.pkg.a", 2), ("bpy", 3)}
     assert imports_of("mixmedia.pkg.c", package / "c.py", known) == {("typing", 1)}
