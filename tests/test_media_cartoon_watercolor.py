@@ -128,3 +128,14 @@ def test_cartoon_outlines_look_the_same_at_any_size():
 
     small, large = ink_share(256), ink_share(1024)
     assert small > 0.02 and abs(large - small) < 0.15 * small  # a slope that shrank with the scale lost a third
+
+
+def test_watercolor_grain_does_not_speckle_the_darks():
+    """A dark wash fills the paper's tooth: its grain, relative to its value, stays within twice a light
+    wash's (it was 2.8 times, light speckle on a dark backdrop)."""
+
+    def relative_grain(value):
+        grey = luma(crop_of_1mp("watercolor", np.full((256, 256, 3), value, np.float32)))
+        return float(grey.std() / grey.mean())
+
+    assert relative_grain(0.08) < 2.0 * relative_grain(0.6)

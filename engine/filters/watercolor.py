@@ -41,7 +41,7 @@ def watercolor(rgb, *, wash, merge, granulation, grain, turbulence, edge_darkeni
         washes = with_fine_detail(rgb, washes, detail, grain)
     washes = through_paper(washes, transparency)
     rng = np.random.default_rng(seed)
-    excess = granulation * paper(rgb.shape[:2], grain, rng)  # pigment density d − 1
+    excess = granulation * paper(rgb.shape[:2], grain, rng) * grain_showing(washes)  # pigment density d − 1
     excess += turbulence * flow(rgb.shape[:2], wash, rng)
     excess += edge_darkening * wash_edges(washes, grain)
     np.clip(excess, -1.0, 1.0, out=excess)  # d in [0, 2], where the model holds: C' from 2C − C² to C², never below
@@ -80,6 +80,20 @@ def through_paper(washes: np.ndarray, transparency: float) -> np.ndarray:
     """The washes lightened by the white paper showing through, in the lights and middle tones only."""
     weight = cv2.merge([np.minimum(luma(washes) * np.float32(transparency / FULL_DARK), np.float32(transparency))] * 3)
     return cv2.add(washes, cv2.multiply(weight, 1.0 - washes))
+
+
+#: How much of the paper's grain still shows in the darkest wash (the lights show all of it).
+DARK_GRAIN = 0.35
+
+
+def grain_showing(washes: np.ndarray) -> np.ndarray:
+    """How much the paper's grain shows through each wash, in [DARK_GRAIN, 1].
+
+    A dark is many glazes of pigment that fill the paper's tooth, so it granulates less; without
+    this the model's lightening, small in absolute terms, is large relative to a dark and the
+    grain shows there as light speckle (a night sky, a dark backdrop), not as pigment.
+    """
+    return np.float32(DARK_GRAIN) + np.float32(1.0 - DARK_GRAIN) * np.minimum(luma(washes) * np.float32(1.0 / FULL_DARK), 1.0)
 
 
 def paper(shape, grain: float, rng) -> np.ndarray:
