@@ -8,7 +8,8 @@ chelsea, rocket, …) or scikit-learn (china, flower); ``NAME@X,Y`` centres its 
 fractions X, Y of the width and height (default the centre). For each medium one contact sheet,
 ``DIR/<medium>.png``, has a row per photo: the whole photo (small, the crop framed), then the
 photo, the medium and the reference at 1:1 over the same crop. ``--presets`` adds a sheet per
-mixed-media preset (the full render, not one filter). ``--megapixels`` resizes every photo first,
+mixed-media preset (the full render, not one filter), each row ending with the whole render and
+its closed level map (where each medium went). ``--megapixels`` resizes every photo first,
 so lengths (declared at 1 MP) are judged at the size they were tuned for.
 
 The reference column is G'MIC's nearest filter at its defaults, run by ``--gmic PYTHON``, a Python
@@ -31,6 +32,8 @@ from mixmedia import engine, nodes
 from mixmedia.engine.filters import FILTERS
 from mixmedia.engine.imageio import Picture
 from mixmedia.nodes import gallery
+from mixmedia.nodes.preview import to_picture
+from mixmedia.nodes.sockets import LEVELS
 
 #: G'MIC commands at their defaults (the GUI filters' defaults written out: ``fx_`` commands need every argument).
 GMIC_REFERENCES = {
@@ -202,8 +205,13 @@ def main(argv=None) -> None:
         graph = nodes.load_preset(preset)
         rows = []
         for label, rgb, centre in photos:
-            render = nodes.Executor().run(graph, rgb, retain=False).output
-            rows.append(row(rgb, render, None, crop_box(rgb.shape, centre, args.crop), f"preset {preset}", label))
+            result = nodes.Executor().run(graph, rgb)
+            render, box = result.output, crop_box(rgb.shape, centre, args.crop)
+            side = box[0].stop - box[0].start
+            levels = to_picture(LEVELS, result.results["close"]["levels"])  # where each medium went
+            cells = row(rgb, render, None, box, f"preset {preset}", label)
+            cells += gallery.labelled_all([overview(render, box, side), overview(levels, box, side)], ["the render", "levels, closed"])
+            rows.append(cells)
             engine.write(out / f"preset_{preset}_{label}.png", Picture(render))
         engine.write(out / f"preset_{preset}.png", Picture(sheet(rows)))
         print(out / f"preset_{preset}.png")
