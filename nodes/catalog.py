@@ -11,7 +11,7 @@ import os
 import numpy as np
 
 from .. import engine
-from ..engine import face, filters
+from ..engine import face, filters, poisson, tiles
 from ..engine.blend import BLEND_WIDTH, seam_distance
 from ..engine.color import mix_lab, rgb_to_lab
 from ..engine.errors import MixmediaError
@@ -185,6 +185,8 @@ def poisson_fuse(inputs, params, context):
     fade = lengths["texture_fade"]
     fused = context.memo("solve", lambda: engine.fuse(inputs["base"], inputs["source"], inputs["mask"], method, fade),
                          inputs=("base", "source", "mask"), params={"method": method, "texture_fade": fade})
+    if context.one_shot:  # the next stage may be a filter: its memory, not the solver's kept work arrays
+        poisson.release_scratch()
     if params["blend_width"] >= BLEND_WIDTH.max:
         return {"image": fused}
     distance = context.memo("seam", lambda: seam_distance(inputs["mask"]), inputs=("mask",))
@@ -213,6 +215,9 @@ def single_solve_fuse(inputs, params, context):
          params=[Param("alpha", "float", 0.5, "colour from the filters (1) or from the photo (0)", min=0.0, max=1.0)])
 def color_mix(inputs, params, context):
     filtered, original = inputs["filtered"], inputs["original"]
+    if context.one_shot:  # nothing to keep for the slider: per pixel, in bands (two lαβ images, their mix, the output)
+        return {"image": tiles.banded(lambda f, o: mix_lab(rgb_to_lab(f), rgb_to_lab(o), params["alpha"]), filtered, original,
+                                      halo=0, bytes_per_pixel=6 * filtered[0, 0].nbytes)}
     lab_filtered = context.memo("lab", lambda: rgb_to_lab(filtered), inputs=("filtered",))
     lab_original = context.memo("lab", lambda: rgb_to_lab(original), inputs=("original",))
     return {"image": mix_lab(lab_filtered, lab_original, params["alpha"])}

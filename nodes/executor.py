@@ -64,15 +64,17 @@ class Executor:
 
         ``images`` binds named images (e.g. painted level maps) for the nodes that ask for one by name;
         ``preview`` lets nodes trade exactness for speed (interactive work; a final render leaves it off).
-        ``retain=False`` is for one-shot renders: each result is let go once the last node that reads it
-        has run, and nothing is cached, so a large image needs far less memory; ``results`` then holds
-        only the Output node's source.
+        ``retain=False`` is for one-shot renders: nodes run in :func:`depth_first_order`, each result is
+        let go once the last node that reads it has run, and nothing is cached, so a large image needs
+        far less memory; ``results`` then holds only the Output node's source.
         """
         graph.validate()
-        context = RunContext(image, image_key(image) if image is not None else "", dict(images or {}), preview=preview)
+        context = RunContext(image, image_key(image) if image is not None else "", dict(images or {}), preview=preview,
+                             one_shot=not retain)
         source, name = graph.output_node().inputs["image"]
-        needed = upstream_of(graph, [graph.output_node().id, *targets])
-        order = [node_id for node_id in graph.order() if node_id in needed]
+        roots = [graph.output_node().id, *targets]
+        needed = upstream_of(graph, roots)
+        order = [node_id for node_id in graph.order() if node_id in needed] if retain else depth_first_order(graph, roots)
         signatures: dict[str, str] = {}
         results: dict[str, dict[str, Any]] = {}
         cache: dict[str, dict[str, Any]] = {}
@@ -150,6 +152,28 @@ def upstream_of(graph: Graph, node_ids: Sequence[str]) -> set[str]:
             needed.add(node_id)
             pending.extend(src for src, _ in graph.nodes[node_id].inputs.values())
     return needed
+
+
+def depth_first_order(graph: Graph, roots: Sequence[str]) -> list[str]:
+    """The nodes ``roots`` need, each right after the last of its inputs (a depth-first post-order).
+
+    What a node makes is read soon after: of a fusion's three inputs, each is made just before it
+    and the fusion lets them go, rather than every filter's painting waiting, alive, for the first
+    fusion. The order ``graph.order()`` gives may hold all the layers at once.
+    """
+    graph.order()  # raises on a cycle
+    order, seen = [], set()
+    for root in roots:
+        pending = [(root, False)]
+        while pending:
+            node_id, inputs_done = pending.pop()
+            if inputs_done:
+                order.append(node_id)
+            elif node_id not in seen:
+                seen.add(node_id)
+                pending.append((node_id, True))
+                pending.extend((src, False) for src, _ in reversed(list(graph.nodes[node_id].inputs.values())))
+    return order
 
 
 def _passed_on(node, node_type, results: dict) -> dict[str, Any]:

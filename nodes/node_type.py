@@ -37,6 +37,7 @@ class RunContext:
     images: dict = field(default_factory=dict)  # named images a host binds to the run (Blender: bpy.data.images)
     preview: bool = False  # an interactive preview: nodes may trade exactness for speed (the fuse's fast mode)
     memo: Callable[..., Any] = None  # set by the executor for each node: see Executor.memo
+    one_shot: bool = False  # a render that keeps nothing for the next run: nodes let go of their work memory
 
 
 @dataclass(frozen=True)

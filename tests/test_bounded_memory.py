@@ -1,0 +1,105 @@
+"""Bounded memory: one-shot renders in depth-first order, per-pixel stages in bands under a memory budget (engine.tiles)."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+from skimage import data
+
+from mixmedia import engine, nodes
+from mixmedia.engine import poisson, tiles
+from mixmedia.engine.color import color_mix
+from mixmedia.engine.errors import MixmediaError
+from mixmedia.engine.poisson_scratch import SCRATCH
+from mixmedia.nodes.executor import depth_first_order
+
+
+@pytest.fixture(scope="module")
+def photo():
+    """The astronaut at 384×384: the default render takes a few seconds."""
+    rgb = (data.astronaut() / 255.0).astype(np.float32)
+    return cv2.resize(rgb, (384, 384), interpolation=cv2.INTER_AREA)
+
+
+def test_sizes_are_read_like_2GB():
+    assert tiles.parse_memory("2GB") == 2 * 2**30
+    assert tiles.parse_memory("512 mb") == 512 * 2**20
+    assert tiles.parse_memory("1.5G") == int(1.5 * 2**30)
+    for bad in ("lots", "-1GB", "0", "2 PB"):
+        with pytest.raises(MixmediaError, match="max memory"):
+            tiles.parse_memory(bad)
+
+
+def test_the_default_budget_is_a_share_of_the_machine_and_a_block_can_set_its_own():
+    import os
+
+    physical = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    assert tiles.current_budget() == int(tiles.DEFAULT_SHARE * physical) < physical
+    with tiles.memory_budget(2**30):
+        assert tiles.current_budget() == 2**30
+        with tiles.memory_budget(None):
+            assert tiles.current_budget() == tiles.default_budget()
+    assert tiles.current_budget() == tiles.default_budget()
+
+
+def test_the_band_height_follows_the_budget():
+    shape = (10_000, 4_000, 3)
+    with tiles.memory_budget(2**40):
+        assert tiles.band_height(shape, 72, 0) == 10_000  # fits: the image runs whole
+    with tiles.memory_budget(2**30):
+        rows = tiles.band_height(shape, 72, 16)
+        assert rows < 10_000 and (rows + 32) * 4_000 * 72 <= tiles.BAND_SHARE * 2**30
+    with tiles.memory_budget(1):
+        assert tiles.band_height(shape, 72, 100) == 100  # never less than the halo, nor than MIN_BAND
+        assert tiles.band_height(shape, 72, 0) == tiles.MIN_BAND
+
+
+def test_bands_cover_every_row_once_with_their_halos():
+    rows = []
+    for read, own in tiles.bands(1000, 300, 40):
+        assert read.start == max(own.start + read.start - 40, 0) and read.stop <= 1000
+        rows.extend(range(read.start + own.start, read.start + own.stop))
+    assert rows == list(range(1000))
+
+
+def test_a_local_function_banded_is_the_whole_image_run(photo):
+    """A 9×9 blur (4 px reach) in bands of 37 rows with a 4-row halo: equal to the whole-image blur everywhere."""
+    blur = lambda image: cv2.GaussianBlur(image, (9, 9), 0, borderType=cv2.BORDER_REFLECT)
+    whole = blur(photo)
+    banded = tiles.banded(blur, photo, halo=4, bytes_per_pixel=24, band=37)
+    np.testing.assert_allclose(banded, whole, atol=1e-6)
+    short_halo = tiles.banded(blur, photo, halo=1, bytes_per_pixel=24, band=37)
+    assert np.abs(short_halo - whole).max() > 1 / 255  # the halo matters: the test can fail
+    with pytest.raises(MixmediaError, match="differ in size"):
+        tiles.banded(lambda a, b: a, photo, photo[:10], halo=0, bytes_per_pixel=1)
+
+
+def test_the_colour_mix_in_bands_is_the_whole_image_mix(photo):
+    filtered = engine.filters.apply("pencil", photo)
+    whole = color_mix(filtered, photo, 0.5)
+    banded = tiles.banded(lambda f, o: color_mix(f, o, 0.5), filtered, photo, halo=0, bytes_per_pixel=72, band=tiles.MIN_BAND)
+    assert np.abs(banded - whole).max() <= 1e-6
+
+
+def test_a_one_shot_render_runs_depth_first_and_matches_the_kept_render(photo):
+    graph = nodes.load_preset("default")
+    order = depth_first_order(graph, [graph.output_node().id])
+    assert sorted(order) == sorted(graph.nodes)
+    for position, node_id in enumerate(order):  # every node after what it reads
+        assert all(order.index(src) < position for src, _ in graph.nodes[node_id].inputs.values())
+    # the first fusion lets its two layers go before the third painting is made
+    assert order.index("fuse1") < order.index("paint2")
+    kept = nodes.Executor().run(graph, photo)
+    with tiles.memory_budget(2**16):  # a budget so small the colour mix runs in bands of MIN_BAND rows
+        assert tiles.band_height(photo.shape, 72, 0) == tiles.MIN_BAND < photo.shape[0]
+        lean = nodes.Executor().run(graph, photo, retain=False)
+    assert list(lean.seconds) == order
+    assert np.abs(lean.output - kept.output).max() <= 1e-6
+    assert not SCRATCH._free  # the solver's work arrays were let go
+
+
+def test_a_kept_run_keeps_the_solvers_work_arrays_for_the_next_slider_move(photo):
+    poisson.release_scratch()
+    nodes.Executor().run(nodes.load_preset("default"), photo)
+    assert SCRATCH._free
