@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import sys
 from pathlib import Path
 
 import cv2
@@ -22,7 +23,11 @@ LEVEL = 1 / 255
 
 
 def _bench():
-    spec = importlib.util.spec_from_file_location("bench_fuse", Path(__file__).parents[1] / "bench" / "fuse.py")
+    """bench/fuse.py as a module (it imports bench/timing.py as ``timing``, as it does when run as a script)."""
+    folder = str(Path(__file__).parents[1] / "bench")
+    if folder not in sys.path:
+        sys.path.append(folder)
+    spec = importlib.util.spec_from_file_location("bench_fuse", Path(folder) / "fuse.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
