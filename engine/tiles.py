@@ -9,15 +9,17 @@ function's temporaries included — fits in :data:`BAND_SHARE` of it. An image t
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import contextvars
 import os
 import re
-from typing import Callable, Iterator
-
-import numpy as np
+from typing import TYPE_CHECKING, Callable, Iterator
 
 from .errors import MixmediaError
+
+if TYPE_CHECKING:  # numpy is imported where bands are cut: a command line's --max-memory option costs no numpy import
+    import numpy as np
 
 _UNITS = {"": 1, "B": 1, "K": 2**10, "KB": 2**10, "M": 2**20, "MB": 2**20, "G": 2**30, "GB": 2**30, "T": 2**40, "TB": 2**40}
 #: The share of the machine's memory a render takes by default: room for the rest of the machine.
@@ -29,6 +31,7 @@ BAND_SHARE = 0.125
 MIN_BAND = 64
 
 _budget: contextvars.ContextVar[int | None] = contextvars.ContextVar("memory_budget", default=None)
+_process_budget: int | None = None  # set once for the process (`mixmedia render --max-memory`), seen by every thread
 
 
 def parse_memory(text: str) -> int:
@@ -40,8 +43,16 @@ def parse_memory(text: str) -> int:
 
 
 def default_budget() -> int:
-    """:data:`DEFAULT_SHARE` of the machine's physical memory."""
+    """The process's budget (:func:`limit_memory`), else :data:`DEFAULT_SHARE` of the machine's physical memory."""
+    if _process_budget is not None:
+        return _process_budget
     return int(DEFAULT_SHARE * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+
+
+def limit_memory(limit: int | None) -> None:
+    """Set the budget of every render of this process (None: back to the share of the machine)."""
+    global _process_budget
+    _process_budget = limit
 
 
 def current_budget() -> int:
@@ -58,6 +69,23 @@ def memory_budget(limit: int | None) -> Iterator[None]:
         yield
     finally:
         _budget.reset(token)
+
+
+class MaxMemoryAction(argparse.Action):
+    """A command line's ``--max-memory 2GB``: :func:`limit_memory` for the process; a bad size is a usage error."""
+
+    def __call__(self, parser, namespace, value, option_string=None):
+        try:
+            limit_memory(parse_memory(value))
+        except MixmediaError as error:
+            raise argparse.ArgumentError(self, str(error)) from None
+        setattr(namespace, self.dest, value)
+
+
+#: ``parser.add_argument("--max-memory", **MAX_MEMORY_OPTION)``: the option, its help from this module's one declaration.
+MAX_MEMORY_OPTION = dict(action=MaxMemoryAction, metavar="SIZE",
+                         help=f"memory a render may use, e.g. 2GB: sets the height of the bands the banded stages run in "
+                              f"(default: {DEFAULT_SHARE * 100:.0f}%% of the machine's memory)")
 
 
 def band_height(shape: tuple[int, ...], bytes_per_pixel: float, halo: int, share: float = BAND_SHARE) -> int:
@@ -83,6 +111,8 @@ def banded(function: Callable[..., np.ndarray], *images: np.ndarray, halo: int, 
     working set, inputs and output included. ``band`` forces the band height (tests), else
     :func:`band_height` picks it from the budget.
     """
+    import numpy as np
+
     shape = images[0].shape
     if any(image.shape[:2] != shape[:2] for image in images):
         raise MixmediaError(f"banded: the images differ in size ({', '.join(str(i.shape[:2]) for i in images)})")

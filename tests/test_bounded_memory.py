@@ -103,3 +103,23 @@ def test_a_kept_run_keeps_the_solvers_work_arrays_for_the_next_slider_move(photo
     poisson.release_scratch()
     nodes.Executor().run(nodes.load_preset("default"), photo)
     assert SCRATCH._free
+
+
+def test_max_memory_on_the_command_line_sets_the_budget_and_a_bad_size_is_one_line(tmp_path, capsys):
+    from mixmedia.nodes import cli
+
+    photo, out, lean = tmp_path / "photo.png", tmp_path / "out.png", tmp_path / "lean.png"
+    cv2.imwrite(str(photo), data.coffee()[::4, ::4, ::-1])
+    assert cli.main(["render", str(photo), "-o", str(out)]) == 0
+    try:
+        assert cli.main(["render", str(photo), "-o", str(lean), "--max-memory", "1MB"]) == 0
+        assert tiles.current_budget() == 2**20
+        assert tiles.band_height((100, 150, 3), 72, 0) == tiles.MIN_BAND  # the colour mix ran in bands
+    finally:
+        tiles.limit_memory(None)
+    assert np.array_equal(cv2.imread(str(out)), cv2.imread(str(lean)))
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["render", str(photo), "-o", str(tmp_path / "bad.png"), "--max-memory", "lots"])
+    assert exit_.value.code == 2 and not (tmp_path / "bad.png").exists()
+    assert capsys.readouterr().err.strip().splitlines()[-1] == \
+        "mixmedia render: error: argument --max-memory: max memory: 'lots' is not a size like 2GB or 512MB"
