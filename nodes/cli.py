@@ -15,6 +15,7 @@ import warnings
 from pathlib import Path
 
 from ..engine.errors import MixmediaError
+from ..engine.tiles import MAX_MEMORY_OPTION
 
 # The engine (numpy, OpenCV, SciPy, numba) is imported inside the commands that use it:
 # `mixmedia --help` and `mixmedia presets` start in a fraction of the time.
@@ -83,6 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--max-size", type=int, metavar="PX",
                         help="work on a copy whose long side is at most PX pixels (a JPEG is decoded at reduced size)")
     render.add_argument("--bits", type=int, choices=(8, 16), help="output bit depth (default: the input's)")
+    render.add_argument("--max-memory", **MAX_MEMORY_OPTION)
     render.add_argument("--preview", action="store_true", help="a quick proof: fuse in the fast approximate mode (RMS error under 1/255)")
     render.set_defaults(command=cmd_render)
 
