@@ -6,6 +6,7 @@ registry, so a filter added to ``engine/filters`` is a node with no code here.
 
 from __future__ import annotations
 
+import math
 import os
 
 import numpy as np
@@ -17,6 +18,7 @@ from ..engine.color import mix_lab, rgb_to_lab
 from ..engine.errors import MixmediaError
 from ..engine.fuse import FUSE_METHOD, TEXTURE_FADE, fuse_all
 from ..engine.imageio import check_image
+from ..engine.morphology import TOP_LEVEL_GROWTH
 from ..engine.params import PIXEL_LENGTHS, Param, scale_lengths, seed_param
 from .preview import level_palette
 from .fingerprints import image_key
@@ -120,14 +122,30 @@ CLOSE_PARAMS = (
          inputs=[Socket("levels", LEVELS)], outputs=[Socket("levels", LEVELS)], params=CLOSE_PARAMS)
 def close(inputs, params, context):
     levels = inputs["levels"]
-    params = scale_lengths(CLOSE_PARAMS, params, levels.labels.shape, pinned=params["pixel_lengths"])
+    radius = scale_lengths(CLOSE_PARAMS, params, levels.labels.shape, pinned=params["pixel_lengths"])["radius"]
     if levels.face_level is None:
-        return {"levels": LevelMap(engine.close_levels(levels.labels, levels.count, params["radius"]), levels.count)}
+        return {"levels": LevelMap(close_in_bands(levels.labels, levels.count, radius), levels.count)}
     # Only the detail levels are closed; face levels stay exactly as detected.
-    closed = engine.close_levels(levels.labels, levels.face_level, params["radius"])
+    closed = close_in_bands(levels.labels, levels.face_level, radius)
     on_face = levels.labels >= levels.face_level
     closed[on_face] = levels.labels[on_face]
     return {"levels": LevelMap(closed, levels.count, levels.face_level)}
+
+
+def close_reach(radius: float) -> int:
+    """Rows of context a band of the closing cascade needs: its closing (the top level's the widest) and opening
+    each dilate and erode once, by thresholds of chamfer distances (a tenth over the Euclidean, for safety)."""
+    return math.ceil(1.1 * (2 * TOP_LEVEL_GROWTH * radius + 2 * radius)) + 2
+
+
+def close_in_bands(labels: np.ndarray, count: int, radius: float, band: int | None = None) -> np.ndarray:
+    """:func:`engine.close_levels` in bands of the memory budget (the same level map: the halo is its reach)."""
+    return tiles.banded(lambda rows: engine.close_levels(rows, count, radius), labels, halo=close_reach(radius),
+                        bytes_per_pixel=CLOSE_BYTES_PER_PIXEL, band=band)
+
+
+#: The closing cascade's working set: the level maps in and out, and per level a mask, two distance maps and their thresholds.
+CLOSE_BYTES_PER_PIXEL = 16
 
 
 FACE_NODE_PARAMS = face.FACE_PARAMS + (

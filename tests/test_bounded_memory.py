@@ -123,3 +123,16 @@ def test_max_memory_on_the_command_line_sets_the_budget_and_a_bad_size_is_one_li
     assert exit_.value.code == 2 and not (tmp_path / "bad.png").exists()
     assert capsys.readouterr().err.strip().splitlines()[-1] == \
         "mixmedia render: error: argument --max-memory: max memory: 'lots' is not a size like 2GB or 512MB"
+
+
+def test_the_closing_cascade_in_bands_is_the_whole_image_cascade(photo):
+    from mixmedia.nodes.catalog import close_in_bands, close_reach
+
+    big = cv2.resize(photo, (768, 768), interpolation=cv2.INTER_CUBIC).clip(0, 1)
+    labels = engine.cluster(engine.detail_map(big, 4), 3)
+    for radius in (5, 20):
+        whole = engine.close_levels(labels, 3, radius)
+        assert np.array_equal(close_in_bands(labels, 3, radius, band=tiles.MIN_BAND), whole)
+        short = tiles.banded(lambda rows: engine.close_levels(rows, 3, radius), labels, halo=close_reach(radius) // 4,
+                             bytes_per_pixel=16, band=tiles.MIN_BAND)
+        assert (short != whole).any()  # a halo short of the reach shows at the band borders: the test can fail
