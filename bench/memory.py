@@ -6,8 +6,8 @@ Each size renders once, in its own process, as ``mixmedia render`` runs it (``re
 sklearn's china.jpg enlarged bicubically. Peak RSS is the kernel's high-water mark (VmHWM); with
 ``--nodes`` it is reset before each node (``/proc/self/clear_refs``), so each node's row is the
 peak of the process while that node ran: what it held plus what was still alive upstream. The
-reference row is one cv2.GaussianBlur (sigma 5) of the same image in the same process, for
-ratios steadier than seconds on a shared machine.
+reference is the median of five cv2.GaussianBlur (sigma 5) of the same image in the same process: the
+time per MP in those units, against the first size's, is steadier than seconds on a shared machine.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import subprocess
 import sys
 
 from pipeline import photo
-from timing import seconds_of
+from timing import seconds_of, time_runs
 
 
 def high_water_mb() -> float:
@@ -50,9 +50,10 @@ def measure(megapixels: float, per_node: bool, max_memory: str | None) -> dict:
     from mixmedia import nodes
     from mixmedia.engine import tiles
 
-    image = photo(megapixels)
-    reference = seconds_of(lambda: cv2.GaussianBlur(image, (0, 0), 5))
     graph = nodes.load_preset("default")
+    nodes.Executor().run(graph, photo(0.1), retain=False)  # numba's kernels loaded before the clock starts
+    image = photo(megapixels)
+    reference = time_runs(lambda: cv2.GaussianBlur(image, (0, 0), 5), 5).median
     node_peaks: dict[str, tuple[float, float]] = {}  # node id -> (resident MB when it started, peak MB while it ran)
     running = ["", 0.0]
 
@@ -93,19 +94,26 @@ def main() -> None:
 
 def report(runs: list[dict]) -> None:
     first = runs[0]
-    first_rate = first["seconds"] / first["mp"] / first["reference"]
-    print("| MP | seconds | s/MP | s/MP ÷ ref, vs first row | peak MB | MB/MP | peak ÷ image |")
+    first_rate = first["seconds"] / first["reference"]
+    print("| MP | seconds | s/MP | s/MP vs first row, in reference units | peak MB | MB/MP | peak ÷ image |")
     print("|---|---|---|---|---|---|---|")
     for run in runs:
-        rate = run["seconds"] / run["mp"] / run["reference"]
+        rate = run["seconds"] / run["reference"]  # the render in blurs of the same image: the machine's speed now
         print(f"| {run['mp']:.1f} | {run['seconds']:.1f} | {run['seconds'] / run['mp']:.2f} | {rate / first_rate:.2f} | "
               f"{run['peak_mb']:.0f} | {run['peak_mb'] / run['mp']:.0f} | {run['peak_mb'] / run['image_mb']:.1f} |")
+    by_size = {round(run["mp"]): run for run in runs}
+    if 12 in by_size and 48 in by_size:
+        twelve, big = by_size[12], by_size[48]
+        ratio = (big["seconds"] / big["reference"] / big["mp"]) / (twelve["seconds"] / twelve["reference"] / twelve["mp"])
+        print(f"\nfloor 48 MP peak ≤ 2560 MB: {big['peak_mb']:.0f} MB {'ok' if big['peak_mb'] <= 2560 else 'OVER'}; "
+              f"floor time per MP ≤ 1.3× the 12 MP figure (in reference units): {ratio:.2f}× {'ok' if ratio <= 1.3 else 'OVER'}")
     for run in runs:
         if run["nodes"]:
             print(f"\nMB resident when each node started, and peak while it ran, {run['mp']:.1f} MP "
                   f"(the float32 photo is {run['image_mb']:.0f} MB):")
+            print(f"  {'node':10s} {'start':>7s} {'peak':>7s} {'added':>7s}  added ÷ photo")
             for node_id, (start, peak) in run["nodes"].items():
-                print(f"  {node_id:10s} {start:7.0f} {peak:7.0f}  +{peak - start:.0f}")
+                print(f"  {node_id:10s} {start:7.0f} {peak:7.0f} {peak - start:7.0f}  {(peak - start) / run['image_mb']:.1f}")
 
 
 if __name__ == "__main__":

@@ -132,6 +132,10 @@ def close(inputs, params, context):
     return {"levels": LevelMap(closed, levels.count, levels.face_level)}
 
 
+#: The closing cascade's working set: the level maps in and out, and per level a mask, two distance maps and their thresholds.
+CLOSE_BYTES_PER_PIXEL = 16
+
+
 def close_reach(radius: float) -> int:
     """Rows of context a band of the closing cascade needs: its closing (the top level's the widest) and opening
     each dilate and erode once, by thresholds of chamfer distances (a tenth over the Euclidean, for safety)."""
@@ -142,10 +146,6 @@ def close_in_bands(labels: np.ndarray, count: int, radius: float, band: int | No
     """:func:`engine.close_levels` in bands of the memory budget (the same level map: the halo is its reach)."""
     return tiles.banded(lambda rows: engine.close_levels(rows, count, radius), labels, halo=close_reach(radius),
                         bytes_per_pixel=CLOSE_BYTES_PER_PIXEL, band=band)
-
-
-#: The closing cascade's working set: the level maps in and out, and per level a mask, two distance maps and their thresholds.
-CLOSE_BYTES_PER_PIXEL = 16
 
 
 FACE_NODE_PARAMS = face.FACE_PARAMS + (
