@@ -6,8 +6,10 @@ derived from these declarations.
 
 A parameter marked ``length=True`` is a distance in pixels *as measured on a one-megapixel
 image*; :func:`scale_lengths` converts it to pixels of the actual image, so a preset looks the
-same on a 0.3 MP preview and on a 24 MP final. A caller may pin lengths to plain pixels instead
-(:data:`PIXEL_LENGTHS`, the one declaration of that switch).
+same on a 1 MP and on a 24 MP image. A length also marked ``mark=True`` is the size of a medium's
+mark (a stroke's width or length, a hatch's spacing, a brush's radius): it shrinks with the image
+only down to :data:`MARK_SCALE_FLOOR` of its 1-MP size (see there why). A caller may pin lengths to
+plain pixels instead (:data:`PIXEL_LENGTHS`, the one declaration of that switch).
 """
 
 from __future__ import annotations
@@ -21,6 +23,15 @@ from .errors import MixmediaError
 
 #: Lengths are declared in pixels of an image of this many pixels.
 REFERENCE_PIXELS = 1_000_000
+
+#: The least factor a mark's length is scaled by (``Param.mark``): below 0.64 MP marks stop shrinking with the
+#: image. Scaled all the way down, a small photo's marks fall under the size at which a medium reads: at 0.27 MP
+#: (sklearn's china.jpg) a pencil stroke would be 1.2 px wide and an oil brush half its 1-MP radius, and at 1:1
+#: the render reads as a lightly processed photo, not as strokes. A floor on the factor, not a minimum in pixels
+#: per parameter, so a length a user sets is honoured as given at 1 MP and above, and the marks of one medium
+#: keep their proportions to each other. Region geometry (the closing, the face, the blend) is not a mark and
+#: scales freely, so where each medium goes stays the same at every size.
+MARK_SCALE_FLOOR = 0.8
 
 _TYPES = {"float": float, "int": int, "bool": bool, "choice": str, "string": str}
 
@@ -37,9 +48,12 @@ class Param:
     max: float | None = None
     choices: tuple[str, ...] = field(default_factory=tuple)
     length: bool = False
+    mark: bool = False
     label: str = ""
 
     def __post_init__(self):
+        if self.mark and not self.length:
+            raise TypeError(f"parameter {self.name!r}: a mark's size must be a length")
         if self.kind not in _TYPES:
             raise TypeError(f"parameter {self.name!r}: unknown kind {self.kind!r}")
         if self.kind == "choice" and self.default not in self.choices:
@@ -53,6 +67,8 @@ class Param:
     @property
     def unit(self) -> str:
         """What the number means, for help texts: " (px at 1 MP, …)" for a length, else nothing."""
+        if self.mark:
+            return f" (px at 1 MP, scaled with the image down to {MARK_SCALE_FLOOR:g}x on small ones)"
         return " (px at 1 MP, scaled with the image)" if self.length else ""
 
     def check(self, value: Any, where: str) -> Any:
@@ -145,14 +161,15 @@ def length_scale(shape: Sequence[int]) -> float:
 
 def scale_lengths(params: Sequence[Param], values: Mapping[str, Any], shape: Sequence[int], pinned: bool = False) -> dict[str, Any]:
     """Convert every ``length`` parameter from 1-MP reference pixels to pixels of ``shape``, unless ``pinned``
-    (:data:`PIXEL_LENGTHS`): then they are pixels of this image already. The one place lengths are scaled."""
+    (:data:`PIXEL_LENGTHS`): then they are pixels of this image already. The one place lengths are scaled:
+    a ``mark`` is scaled by no less than :data:`MARK_SCALE_FLOOR`."""
     out = dict(values)
     if pinned:
         return out
     factor = length_scale(shape)
     for p in params:
         if p.length:
-            scaled = out[p.name] * factor
+            scaled = out[p.name] * (max(factor, MARK_SCALE_FLOOR) if p.mark else factor)
             out[p.name] = max(1, round(scaled)) if p.kind == "int" else max(scaled, p.min or 0.0)
     return out
 

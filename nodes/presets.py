@@ -12,8 +12,9 @@ from .graph import Graph
 from .registry import FILTER_PREFIX
 
 PRESET_DIR = Path(__file__).with_name("presets")
-#: The paper's default look, low → high detail: oil paint, watercolour, coloured pencil.
-DEFAULT_FILTERS = ("oil", "watercolor", "pencil")
+#: The paper's default look (its Figure 1), low → high detail: a watercolour ground, oil paint in between,
+#: coloured-pencil cross-hatching where the detail is.
+DEFAULT_FILTERS = ("watercolor", "oil", "pencil")
 NO_FILTER = "none"
 DEFAULT_PRESET = "default"
 

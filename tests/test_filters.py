@@ -87,6 +87,69 @@ def test_lengths_are_scaled_to_the_image_unless_pinned_in_pixels(name):
     assert np.abs(unscaled - default_output(name)).mean() > 0.002
 
 
+
+CHINA_SHAPE = (427, 640)  # sklearn's china.jpg, the README demo: 0.27 MP
+SIZES_THAT_SCALE_FREELY = [(1000, 1000), (817, 1224), (3000, 4000)]  # 1 MP, china.jpg resized to 1 MP, 12 MP
+
+
+def test_every_length_of_a_filter_is_a_mark():
+    for name in NAMES:
+        assert all(p.mark for p in get(name).params if p.length), name
+
+
+def test_marks_stop_shrinking_at_the_floor_below_0_64_mp_and_region_lengths_do_not():
+    from mixmedia.engine.params import MARK_SCALE_FLOOR, length_scale
+    from mixmedia.nodes.catalog import CLOSE_PARAMS
+
+    pencil = get("pencil")
+    small = scale_lengths(pencil.params, pencil.defaults(), CHINA_SHAPE)
+    assert length_scale(CHINA_SHAPE) < 0.55 < MARK_SCALE_FLOOR <= 1.0
+    assert small["stroke_width"] == pytest.approx(2.4 * MARK_SCALE_FLOOR) and small["stroke_width"] > 1.9
+    assert small["stroke_length"] == pytest.approx(34.0 * MARK_SCALE_FLOOR)
+    assert small["jitter"] == pencil.defaults()["jitter"]  # not a length: never scaled
+    close = scale_lengths(CLOSE_PARAMS, {p.name: p.default for p in CLOSE_PARAMS}, CHINA_SHAPE)
+    assert close["radius"] == round(12 * length_scale(CHINA_SHAPE)) == 6  # where each medium goes: scaled freely
+    tiny = scale_lengths(pencil.params, pencil.defaults(), (100, 100))
+    assert tiny["stroke_width"] == small["stroke_width"]  # a floor, not a slope
+
+
+@pytest.mark.parametrize("shape", SIZES_THAT_SCALE_FREELY)
+def test_the_floor_changes_no_length_at_1_mp_and_above(shape):
+    from mixmedia.engine.params import length_scale
+
+    factor = length_scale(shape)
+    for name in NAMES:
+        spec = get(name)
+        scaled = scale_lengths(spec.params, spec.defaults(), shape)
+        for p in spec.params:
+            if p.length:
+                expected = max(1, round(p.default * factor)) if p.kind == "int" else p.default * factor
+                assert scaled[p.name] == pytest.approx(expected), (name, p.name)
+
+
+@lru_cache(maxsize=None)
+def china() -> np.ndarray:
+    from sklearn.datasets import load_sample_image
+
+    return (load_sample_image("china.jpg")[150:310, 200:400] / 255.0).astype(np.float32)
+
+
+@pytest.mark.parametrize("name", ["pencil", "oil"])
+def test_a_small_photo_is_painted_with_floored_marks_and_the_same_pixels_for_a_seed(name):
+    """china.jpg's own 0.27 MP: the marks are the floor's size, not half their 1-MP size, and reproducible."""
+    from mixmedia.engine.params import MARK_SCALE_FLOOR, length_scale
+
+    spec, crop = get(name), china()
+    full_size = (*CHINA_SHAPE, 3)  # a crop of the photo at its own size, painted as the whole photo is
+    floored = scale_lengths(spec.params, spec.defaults(), full_size)
+    out = apply(name, crop, floored, pixel_lengths=True)
+    np.testing.assert_array_equal(out, apply(name, crop, floored, pixel_lengths=True))
+    assert all(floored[n] == pytest.approx(spec.defaults()[n] * MARK_SCALE_FLOOR) for n in length_params(name))
+    halved = {**floored, **{n: spec.defaults()[n] * length_scale(full_size) for n in length_params(name)}}
+    unfloored = apply(name, crop, halved, pixel_lengths=True)  # the marks scaled all the way down, as before the floor
+    assert np.abs(out - unfloored).mean() > 0.01  # the floor bites at this size
+
+
 # --- one property of each medium -----------------------------------------------------------------
 
 

@@ -41,9 +41,9 @@ def edge_strength(rgb: np.ndarray, width: float, smoothness: float) -> np.ndarra
     label="Accented edges",
     help="Edges traced in bright chalk (or dark ink) over the photo.",
     params=[
-        Param("width", "float", 2.0, "thickness of the accented edges", min=1.0, max=64.0, length=True),
+        Param("width", "float", 2.0, "thickness of the accented edges", min=1.0, max=64.0, length=True, mark=True),
         Param("brightness", "float", 38.0, "edge tone: 0 black ink, 25 unchanged, above ~42 white chalk", min=0.0, max=50.0),
-        Param("smoothness", "float", 1.0, "blur before the edges are found (Gaussian sigma)", min=0.3, max=30.0, length=True),
+        Param("smoothness", "float", 1.0, "blur before the edges are found (Gaussian sigma)", min=0.3, max=30.0, length=True, mark=True),
     ],
 )
 def accented_edges(rgb: np.ndarray, *, width: float, brightness: float, smoothness: float) -> np.ndarray:

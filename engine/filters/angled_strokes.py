@@ -61,7 +61,7 @@ def diagonal_mean(image: np.ndarray, length: float, rising: bool) -> np.ndarray:
     label="Angled strokes",
     help="Repainted in diagonal strokes: light areas one way, dark areas the other.",
     params=[
-        Param("length", "float", 15.0, "stroke length", min=1.0, max=400.0, length=True),
+        Param("length", "float", 15.0, "stroke length", min=1.0, max=400.0, length=True, mark=True),
         Param("balance", "float", 50.0, "0: all strokes fall (−45°), 100: all rise (+45°)", min=0.0, max=100.0),
         Param("sharpness", "float", 3.0, "crispness of the strokes", min=0.0, max=10.0),
         seed_param("random seed for the bristle streaks"),

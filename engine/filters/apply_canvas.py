@@ -67,7 +67,7 @@ def canvas_height(shape: tuple[int, int], thread: float, seed: int) -> np.ndarra
     label="Apply canvas",
     help="The photo printed on woven canvas: an embossed thread texture over the whole image.",
     params=[
-        Param("thread", "float", 7.0, "width of one canvas thread", min=1.0, max=100.0, length=True),
+        Param("thread", "float", 7.0, "width of one canvas thread", min=1.0, max=100.0, length=True, mark=True),
         Param("depth", "float", 4.0, "strength of the relief", min=0.0, max=50.0),
         Param("light", "choice", "top-right", "where the light comes from", choices=tuple(LIGHTS)),
         seed_param("random seed for the thread thicknesses"),

@@ -31,12 +31,12 @@ from .registry import register
     label="Cartoon",
     help="Flat broad areas in a few tones with bold clean outlines, like a comic.",
     params=[
-        Param("smoothing", "float", 30.0, "extent of the colour flattening", min=1.0, max=400.0, length=True),
+        Param("smoothing", "float", 30.0, "extent of the colour flattening", min=1.0, max=400.0, length=True, mark=True),
         Param("bands", "int", 4, "number of tones from dark to light", min=2, max=32),
-        Param("line_width", "float", 2.4, "width of the outlines", min=0.5, max=20.0, length=True),
+        Param("line_width", "float", 2.4, "width of the outlines", min=0.5, max=20.0, length=True, mark=True),
         Param("line_contrast", "float", 0.006, "how much darker than its surroundings an edge must be to get an outline",
               min=0.001, max=0.5),
-        Param("min_line", "float", 14.0, "the shortest outline kept (shorter marks are dropped)", min=0.0, max=200.0, length=True),
+        Param("min_line", "float", 14.0, "the shortest outline kept (shorter marks are dropped)", min=0.0, max=200.0, length=True, mark=True),
         Param("saturation", "float", 1.3, "colour strength of the flat areas (1 keeps the photo's)", min=0.0, max=3.0),
     ],
 )

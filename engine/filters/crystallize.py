@@ -20,7 +20,7 @@ from .registry import register
     label="Crystallize",
     help="Flat polygonal cells of the photo's mean colour, like crystals or a stained-glass mosaic.",
     params=[
-        Param("cell", "float", 16.0, "cell size", min=2.0, max=256.0, length=True),
+        Param("cell", "float", 16.0, "cell size", min=2.0, max=256.0, length=True, mark=True),
         seed_param("random seed of the cell layout"),
     ],
 )

@@ -74,7 +74,7 @@ def top_tiles(shape: tuple[int, int], ys: np.ndarray, xs: np.ndarray, angles: np
     label="Cubism",
     help="The photo rebuilt from overlapping flat square tiles at random angles.",
     params=[
-        Param("tile", "float", 10.0, "spacing of the tiles", min=2.0, max=256.0, length=True),
+        Param("tile", "float", 10.0, "spacing of the tiles", min=2.0, max=256.0, length=True, mark=True),
         Param("saturation", "float", 2.5, "tile side as a multiple of the spacing", min=1.0, max=10.0),
         seed_param("random seed of the tile layout, angles and order"),
     ],

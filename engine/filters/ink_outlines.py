@@ -24,8 +24,8 @@ INK = np.array([0.06, 0.05, 0.08], dtype=np.float32)
     label="Ink outlines",
     help="Dark pen contours and diagonal pen strokes in the shadows over a smeared, high-contrast copy.",
     params=[
-        Param("stroke_length", "float", 8.0, "length of the diagonal smear and pen strokes", min=1.0, max=128.0, length=True),
-        Param("line_width", "float", 1.2, "scale of the contour lines", min=0.5, max=16.0, length=True),
+        Param("stroke_length", "float", 8.0, "length of the diagonal smear and pen strokes", min=1.0, max=128.0, length=True, mark=True),
+        Param("line_width", "float", 1.2, "scale of the contour lines", min=0.5, max=16.0, length=True, mark=True),
         Param("dark", "float", 0.4, "how much the shadows are deepened", min=0.0, max=1.0),
         Param("light", "float", 0.2, "how much the lights are lifted", min=0.0, max=1.0),
         seed_param("random seed of the pen strokes"),

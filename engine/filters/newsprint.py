@@ -53,7 +53,7 @@ def _coverage(ink: np.ndarray, period: float, angle: float, pattern: str) -> np.
     label="Newsprint",
     help="Halftone print: the photo's tones as ink lines or dots of varying width on paper.",
     params=[
-        Param("period", "float", 12.0, "spacing of the halftone screen", min=1.0, max=200.0, length=True),
+        Param("period", "float", 12.0, "spacing of the halftone screen", min=1.0, max=200.0, length=True, mark=True),
         Param("angle", "float", 75.0, "screen angle in degrees (black ink)", min=-180.0, max=180.0),
         Param("pattern", "choice", "line", "halftone shape", choices=("line", "dot")),
         Param("color_model", "choice", "black", "black ink on white, or four CMYK inks", choices=("black", "cmyk")),

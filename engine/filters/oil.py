@@ -19,7 +19,7 @@ from .registry import register
     label="Oil paint",
     help="Thick curved brush strokes that follow the forms, broad ones first and finer ones where the detail is, lit for their relief.",
     params=[
-        Param("brush", "float", 14.0, "radius of the largest brush", min=1.0, max=100.0, length=True),
+        Param("brush", "float", 14.0, "radius of the largest brush", min=1.0, max=100.0, length=True, mark=True),
         Param("layers", "int", 4, "number of brush sizes, each half the one before", min=1, max=6),
         Param("stroke_length", "int", 8, "longest stroke, in steps of its brush radius", min=1, max=32),
         Param("detail", "float", 0.08, "colour error a finer brush repaints (lower = more fine strokes)", min=0.01, max=0.5),

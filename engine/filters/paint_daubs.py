@@ -22,7 +22,7 @@ from .registry import register
     label="Paint daubs",
     help="Flat daubs of paint stretched along the forms, with crisp borders (anisotropic Kuwahara + sharpening).",
     params=[
-        Param("size", "float", 14.0, "daub size (the radius of the filter's ellipses)", min=2.0, max=128.0, length=True),
+        Param("size", "float", 14.0, "daub size (the radius of the filter's ellipses)", min=2.0, max=128.0, length=True, mark=True),
         Param("sharpness", "float", 0.3, "unsharp-mask strength on the daubs' borders", min=0.0, max=4.0),
     ],
 )

@@ -21,7 +21,7 @@ from .registry import register
     label="Photocopy",
     help="High-contrast black toner on white paper: edges and deep shadows print, the rest is blank.",
     params=[
-        Param("mask_radius", "float", 16.0, "size of the neighbourhood an edge is compared with", min=1.0, max=200.0, length=True),
+        Param("mask_radius", "float", 16.0, "size of the neighbourhood an edge is compared with", min=1.0, max=200.0, length=True, mark=True),
         Param("sharpness", "float", 0.5, "how fine the printed lines are", min=0.0, max=1.0),
         Param("black", "float", 0.2, "fraction of the darkened pixels that print full black", min=0.01, max=1.0),
         Param("fill", "float", 0.18, "luminance below which shadows print solid black", min=0.0, max=1.0),

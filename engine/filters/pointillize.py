@@ -22,7 +22,7 @@ from .registry import register
     label="Pointillize",
     help="The photo as round dots of its colours on a white (or chosen grey) ground.",
     params=[
-        Param("cell", "float", 12.0, "spacing of the dots", min=2.0, max=256.0, length=True),
+        Param("cell", "float", 12.0, "spacing of the dots", min=2.0, max=256.0, length=True, mark=True),
         Param("dot_size", "float", 0.45, "dot radius as a fraction of the spacing", min=0.1, max=1.0),
         Param("background", "float", 1.0, "grey level of the ground between the dots", min=0.0, max=1.0),
         seed_param("random seed of the dot layout"),

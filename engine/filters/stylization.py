@@ -31,9 +31,9 @@ def edge_darkening(rgb: np.ndarray) -> np.ndarray:
     label="Stylization",
     help="Flat, smoothed colour regions with dark edges, like a watercolour cartoon (OpenCV stylization).",
     params=[
-        Param("sigma_s", "float", 60.0, "spatial extent of the smoothing", min=1.0, max=1000.0, length=True),
+        Param("sigma_s", "float", 60.0, "spatial extent of the smoothing", min=1.0, max=1000.0, length=True, mark=True),
         Param("sigma_r", "float", 0.45, "how different colours may be and still be smoothed together", min=0.01, max=1.0),
-        Param("edge_width", "float", 1.0, "scale of the dark edge lines (1 = OpenCV's)", min=0.1, max=50.0, length=True),
+        Param("edge_width", "float", 1.0, "scale of the dark edge lines (1 = OpenCV's)", min=0.1, max=50.0, length=True, mark=True),
     ],
 )
 def stylization(rgb: np.ndarray, *, sigma_s: float, sigma_r: float, edge_width: float) -> np.ndarray:

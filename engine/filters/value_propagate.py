@@ -51,7 +51,7 @@ def _row_best(stack: list[np.ndarray], radius: int) -> list[np.ndarray]:
     help="Bright (or dark) values spread into their neighbours: blotchy, blocky highlights.",
     params=[
         Param("mode", "choice", "white", "which values spread: the brightest or the darkest", choices=("white", "black")),
-        Param("radius", "int", 3, "how far a value spreads (1 = GEGL's 3×3 step)", min=1, max=64, length=True),
+        Param("radius", "int", 3, "how far a value spreads (1 = GEGL's 3×3 step)", min=1, max=64, length=True, mark=True),
         Param("rate", "float", 1.0, "blend from the photo (0) to the propagated result (1)", min=0.0, max=1.0),
     ],
 )

@@ -23,10 +23,10 @@ from .registry import register
     label="Watercolour",
     help="Transparent flat washes with darkened edges, pigment granulation and paper grain.",
     params=[
-        Param("wash", "float", 32.0, "size of the flat washes (smoothing extent)", min=1.0, max=400.0, length=True),
+        Param("wash", "float", 32.0, "size of the flat washes (smoothing extent)", min=1.0, max=400.0, length=True, mark=True),
         Param("merge", "float", 0.25, "colour difference merged into one wash", min=0.01, max=1.0),
-        Param("granulation", "float", 1.4, "pigment settling into the paper grain", min=0.0, max=2.0),
-        Param("grain", "float", 2.0, "size of the paper grain", min=0.5, max=32.0, length=True),
+        Param("granulation", "float", 1.2, "pigment settling into the paper grain", min=0.0, max=2.0),
+        Param("grain", "float", 2.0, "size of the paper grain", min=0.5, max=32.0, length=True, mark=True),
         Param("turbulence", "float", 0.5, "uneven pigment flow inside a wash", min=0.0, max=2.0),
         Param("edge_darkening", "float", 2.5, "pigment pooled along the edges of washes", min=0.0, max=4.0),
         Param("transparency", "float", 0.25, "how much the white paper lightens the light and middle washes", min=0.0, max=0.8),
