@@ -98,6 +98,17 @@ def built(folder: Path, cell: Cell) -> bool:
 
 def stamp(folder: Path, cell: Cell) -> None:
     (folder / ".mixmedia-cell").write_text(cell.key)
+    (folder / ".mixmedia-dependencies").write_text(dependencies_key())
+
+
+def dependencies_key() -> str:
+    """mixmedia's declared dependencies (pyproject.toml): when they change, a cell reinstalls its editable mixmedia."""
+    return hashlib.sha256((SOURCE / "pyproject.toml").read_bytes()).hexdigest()[:16]
+
+
+def dependencies_current(folder: Path) -> bool:
+    stamp = folder / ".mixmedia-dependencies"
+    return stamp.is_file() and stamp.read_text() == dependencies_key()
 
 
 def venv(cell: Cell) -> Path:
@@ -113,6 +124,9 @@ def venv(cell: Cell) -> Path:
             run([sys.executable, "-m", "venv", str(folder)], log)
             run([str(folder / "bin" / "python"), "-m", "pip", "install", "--quiet", *cell.recipe], log)
             stamp(folder, cell)
+        elif not dependencies_current(folder):
+            run([str(folder / "bin" / "python"), "-m", "pip", "install", "--quiet", *cell.recipe], folder / "build.log")
+            stamp(folder, cell)
     return folder / "bin" / "python"
 
 
@@ -126,6 +140,9 @@ def debian_root() -> Path:
     with locked(root):
         if not built(root, DEBIAN):
             build_debian_root(root)
+        elif not dependencies_current(root):
+            in_root(root, V313_INSTALL, root.parent / f"{DEBIAN.name}-build.log")
+            stamp(root, DEBIAN)
     return root
 
 
@@ -143,8 +160,12 @@ def build_debian_root(root: Path) -> None:
         if (Path("/") / name).is_file():
             shutil.copy2(Path("/") / name, root / name)
     in_root(root, "apt-get update -q && apt-get install -y -q --no-install-recommends " + " ".join(ROOT_PACKAGES), log)
-    in_root(root, "python3 -m venv /v313 && /v313/bin/pip install --quiet bpy==5.3.1 -e '/src[test]'", log)
+    in_root(root, "python3 -m venv /v313 && " + V313_INSTALL, log)
     stamp(root, DEBIAN)
+
+
+#: The Debian cell's Python 3.13 environment: bpy 5.3.1 and mixmedia with its test extras.
+V313_INSTALL = "/v313/bin/pip install --quiet bpy==5.3.1 -e '/src[test]'"
 
 
 def root_command(root: Path, script: str, env: dict[str, str] | None = None, binds: dict[str, Path] | None = None) -> list[str]:
