@@ -159,17 +159,23 @@ def length_scale(shape: Sequence[int]) -> float:
     return math.sqrt(shape[0] * shape[1] / REFERENCE_PIXELS)
 
 
-def scale_lengths(params: Sequence[Param], values: Mapping[str, Any], shape: Sequence[int], pinned: bool = False) -> dict[str, Any]:
+def scale_lengths(params: Sequence[Param], values: Mapping[str, Any], shape: Sequence[int], pinned: bool = False,
+                  preview_of: Sequence[int] | None = None) -> dict[str, Any]:
     """Convert every ``length`` parameter from 1-MP reference pixels to pixels of ``shape``, unless ``pinned``
     (:data:`PIXEL_LENGTHS`): then they are pixels of this image already. The one place lengths are scaled:
-    a ``mark`` is scaled by no less than :data:`MARK_SCALE_FLOOR`."""
+    a ``mark`` is scaled by no less than :data:`MARK_SCALE_FLOOR`.
+
+    ``preview_of`` says ``shape`` is a thumbnail of an image of that shape (a contact sheet, the design
+    gallery): the lengths are the full image's, floors included, shrunk with the thumbnail, so it shows
+    the full render's look shrunk, not the marks of a photo that small."""
     out = dict(values)
     if pinned:
         return out
-    factor = length_scale(shape)
+    factor = length_scale(preview_of or shape)
+    shrink = length_scale(shape) / factor if preview_of else 1.0
     for p in params:
         if p.length:
-            scaled = out[p.name] * (max(factor, MARK_SCALE_FLOOR) if p.mark else factor)
+            scaled = out[p.name] * (max(factor, MARK_SCALE_FLOOR) if p.mark else factor) * shrink
             out[p.name] = max(1, round(scaled)) if p.kind == "int" else max(scaled, p.min or 0.0)
     return out
 

@@ -13,14 +13,15 @@ import cv2
 import numpy as np
 
 from ..engine import filters
+from ..engine.params import PIXEL_LENGTHS, scale_lengths
 from .executor import Executor
 from .presets import NO_FILTER, standard_graph
 from .preview import fitted_size
 
 #: A varied set of three-level looks, low → high detail.
 COMBOS = (
-    ("oil", "watercolor", "pencil"),
-    ("watercolor", "oil", "ink_outlines"),
+    ("watercolor", "oil", "pencil"),
+    ("oil", "watercolor", "ink_outlines"),
     ("impressionist", "watercolor", "pencil"),
     ("paint_daubs", "crystallize", "ink_outlines"),
     ("soft_glow", "watercolor", "accented_edges"),
@@ -76,6 +77,14 @@ def grid(cells: Sequence[np.ndarray], columns: int, gap: int = 6) -> np.ndarray:
     return sheet
 
 
+def thumbnail_lengths(name: str, small: np.ndarray, rgb: np.ndarray) -> dict:
+    """Filter ``name``'s lengths in pixels of ``small``, a thumbnail of ``rgb``: the marks of ``rgb``'s own
+    render, shrunk with it (on the thumbnail itself their size floor would make them huge)."""
+    spec = filters.get(name)
+    lengths = scale_lengths(spec.params, spec.defaults(), small.shape, preview_of=rgb.shape)
+    return {p.name: lengths[p.name] for p in spec.params if p.length}
+
+
 def filter_sheet(rgb: np.ndarray, long_side: int = 320, columns: int = 5, progress: Callable[[int, int, str], None] | None = None) -> np.ndarray:
     """The photo and every registered filter applied to it, labelled."""
     small = preview_size(rgb, long_side)
@@ -84,7 +93,7 @@ def filter_sheet(rgb: np.ndarray, long_side: int = 320, columns: int = 5, progre
     for i, name in enumerate(names):
         if progress:
             progress(i, len(names), name)
-        pictures.append(filters.apply(name, small))
+        pictures.append(filters.apply(name, small, thumbnail_lengths(name, small, rgb), pixel_lengths=True))
     return grid(labelled_all(pictures, ["photo", *names]), columns)
 
 
@@ -98,5 +107,9 @@ def combo_sheet(rgb: np.ndarray, combos: Sequence[Sequence[str]] = COMBOS, long_
     for i, combo in enumerate(usable):
         if progress:
             progress(i, len(usable), " + ".join(combo))
-        pictures.append(executor.run(standard_graph(combo), small, preview=True).output)
+        graph = standard_graph(combo)
+        for level, name in enumerate(combo):
+            if name != NO_FILTER:
+                graph.nodes[f"paint{level}"].params.update(thumbnail_lengths(name, small, rgb), **{PIXEL_LENGTHS.name: True})
+        pictures.append(executor.run(graph, small, preview=True).output)
     return grid(labelled_all(pictures, [" / ".join(combo) for combo in usable]), columns)

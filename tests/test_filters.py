@@ -127,6 +127,19 @@ def test_the_floor_changes_no_length_at_1_mp_and_above(shape):
                 assert scaled[p.name] == pytest.approx(expected), (name, p.name)
 
 
+def test_a_thumbnail_gets_its_photo_s_marks_shrunk_not_floored_marks_of_its_own():
+    from mixmedia.engine.params import MARK_SCALE_FLOOR, length_scale
+
+    pencil, thumbnail = get("pencil"), (160, 240)
+    own = scale_lengths(pencil.params, pencil.defaults(), thumbnail)
+    of_china = scale_lengths(pencil.params, pencil.defaults(), thumbnail, preview_of=CHINA_SHAPE)
+    of_12_mp = scale_lengths(pencil.params, pencil.defaults(), thumbnail, preview_of=(3000, 4000))
+    shrink = length_scale(thumbnail) / length_scale(CHINA_SHAPE)
+    assert own["stroke_width"] == pytest.approx(2.4 * MARK_SCALE_FLOOR)
+    assert of_china["stroke_width"] == pytest.approx(2.4 * MARK_SCALE_FLOOR * shrink) and of_china["stroke_width"] < own["stroke_width"]
+    assert of_12_mp["stroke_length"] == pytest.approx(34.0 * length_scale(thumbnail))  # above the floor: plain scaling
+
+
 @lru_cache(maxsize=None)
 def china() -> np.ndarray:
     from sklearn.datasets import load_sample_image

@@ -29,6 +29,9 @@ def test_each_gallery_cell_is_a_real_render_of_its_combination():
     combos = [("oil", "watercolor", "pencil"), ("none", "none", "ink_outlines")]
     sheet = gallery.combo_sheet(rgb, combos, long_side=48, columns=2)
     second = sheet[6:6 + 48, 6 + 54:6 + 54 + 48]
-    expected = Executor().run(standard_graph(combos[1]), gallery.preview_size(rgb, 48), preview=True).output
+    small, graph = gallery.preview_size(rgb, 48), standard_graph(combos[1])
+    # the photo's own marks shrunk with the thumbnail (their size floor would make them huge on 48 px)
+    graph.nodes["paint2"].params.update(gallery.thumbnail_lengths("ink_outlines", small, rgb), pixel_lengths=True)
+    expected = Executor().run(graph, small, preview=True).output
     np.testing.assert_allclose(second, expected, atol=1e-5)
     assert np.abs(sheet[6:54, 6:54] - second).mean() > 0.01
