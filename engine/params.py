@@ -68,7 +68,7 @@ class Param:
     def unit(self) -> str:
         """What the number means, for help texts: " (px at 1 MP, …)" for a length, else nothing."""
         if self.mark:
-            return f" (px at 1 MP, scaled with the image down to {MARK_SCALE_FLOOR:g}x on small ones)"
+            return f" (px at 1 MP, scaled with the image, never below {MARK_SCALE_FLOOR:g}×)"
         return " (px at 1 MP, scaled with the image)" if self.length else ""
 
     def check(self, value: Any, where: str) -> Any:
