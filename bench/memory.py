@@ -1,6 +1,6 @@
 """Peak memory of the default render against the photo's size: the MP-vs-seconds-and-peak-MB curve, and where the peak comes from.
 
-    python bench/memory.py [--sizes 2,4,8] [--max-memory 2GB] [--nodes]
+    python bench/memory.py [--sizes 2,4,8] [--max-memory 2GB] [--nodes] [--topological]
 
 Each size renders once, in its own process, as ``mixmedia render`` runs it (``retain=False``), on
 sklearn's china.jpg enlarged bicubically. Peak RSS is the kernel's high-water mark (VmHWM); with
@@ -44,11 +44,15 @@ def reset_high_water() -> None:
         refs.write("5")
 
 
-def measure(megapixels: float, per_node: bool, max_memory: str | None) -> dict:
+def measure(megapixels: float, per_node: bool, max_memory: str | None, topological: bool = False) -> dict:
     import cv2
 
     from mixmedia import nodes
     from mixmedia.engine import tiles
+    from mixmedia.nodes import executor
+
+    if topological:  # the order one-shot renders ran in before depth_first_order, for comparison
+        executor.depth_first_order = lambda graph, roots: [n for n in graph.order() if n in executor.upstream_of(graph, roots)]
 
     graph = nodes.load_preset("default")
     nodes.Executor().run(graph, photo(0.1), retain=False)  # numba's kernels loaded before the clock starts
@@ -77,31 +81,34 @@ def main() -> None:
     parser.add_argument("--sizes", default="2,4,8", help="megapixels, comma-separated")
     parser.add_argument("--max-memory", help="the render's memory budget (e.g. 2GB); default: the engine's own")
     parser.add_argument("--nodes", action="store_true", help="also the peak while each node ran")
+    parser.add_argument("--topological", action="store_true", help="also each size in the graph's topological order (the old one)")
     parser.add_argument("--child", type=float, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        print(json.dumps(measure(args.child, args.nodes, args.max_memory)))
+        run = measure(args.child, args.nodes, args.max_memory, args.topological)
+        print(json.dumps(run | {"order": "topological" if args.topological else "depth-first"}))
         return
     runs = []
     for size in (float(s) for s in args.sizes.split(",")):
-        command = [sys.executable, __file__, "--child", str(size)] + (["--nodes"] if args.nodes else [])
-        command += ["--max-memory", args.max_memory] if args.max_memory else []
-        done = subprocess.run(command, capture_output=True, text=True, check=True)
-        runs.append(json.loads(done.stdout.strip().splitlines()[-1]))
-        print(f"… {runs[-1]['mp']:.1f} MP: {runs[-1]['seconds']:.1f} s, {runs[-1]['peak_mb']:.0f} MB", file=sys.stderr)
+        for topological in (False, True) if args.topological else (False,):
+            command = [sys.executable, __file__, "--child", str(size)] + (["--nodes"] if args.nodes else [])
+            command += (["--max-memory", args.max_memory] if args.max_memory else []) + (["--topological"] if topological else [])
+            done = subprocess.run(command, capture_output=True, text=True, check=True)
+            runs.append(json.loads(done.stdout.strip().splitlines()[-1]))
+            print(f"… {runs[-1]['mp']:.1f} MP ({runs[-1]['order']}): {runs[-1]['seconds']:.1f} s, {runs[-1]['peak_mb']:.0f} MB", file=sys.stderr)
     report(runs)
 
 
 def report(runs: list[dict]) -> None:
     first = runs[0]
     first_rate = first["seconds"] / first["reference"]
-    print("| MP | seconds | s/MP | s/MP vs first row, in reference units | peak MB | MB/MP | peak ÷ image |")
-    print("|---|---|---|---|---|---|---|")
+    print("| MP | order | seconds | s/MP | s/MP vs first row, in reference units | peak MB | MB/MP | peak ÷ image |")
+    print("|---|---|---|---|---|---|---|---|")
     for run in runs:
         rate = run["seconds"] / run["reference"]  # the render in blurs of the same image: the machine's speed now
-        print(f"| {run['mp']:.1f} | {run['seconds']:.1f} | {run['seconds'] / run['mp']:.2f} | {rate / first_rate:.2f} | "
+        print(f"| {run['mp']:.1f} | {run['order']} | {run['seconds']:.1f} | {run['seconds'] / run['mp']:.2f} | {rate / first_rate:.2f} | "
               f"{run['peak_mb']:.0f} | {run['peak_mb'] / run['mp']:.0f} | {run['peak_mb'] / run['image_mb']:.1f} |")
-    by_size = {round(run["mp"]): run for run in runs}
+    by_size = {round(run["mp"]): run for run in runs if run["order"] == "depth-first"}
     if 12 in by_size and 48 in by_size:
         twelve, big = by_size[12], by_size[48]
         ratio = (big["seconds"] / big["reference"] / big["mp"]) / (twelve["seconds"] / twelve["reference"] / twelve["mp"])
@@ -109,7 +116,7 @@ def report(runs: list[dict]) -> None:
               f"floor time per MP ≤ 1.3× the 12 MP figure (in reference units): {ratio:.2f}× {'ok' if ratio <= 1.3 else 'OVER'}")
     for run in runs:
         if run["nodes"]:
-            print(f"\nMB resident when each node started, and peak while it ran, {run['mp']:.1f} MP "
+            print(f"\nMB resident when each node started, and peak while it ran, {run['mp']:.1f} MP, {run['order']} "
                   f"(the float32 photo is {run['image_mb']:.0f} MB):")
             print(f"  {'node':10s} {'start':>7s} {'peak':>7s} {'added':>7s}  added ÷ photo")
             for node_id, (start, peak) in run["nodes"].items():
