@@ -1,6 +1,6 @@
 """Peak memory of the default render against the photo's size: the MP-vs-seconds-and-peak-MB curve, and where the peak comes from.
 
-    python bench/memory.py [--sizes 2,4,8] [--max-memory 2GB] [--nodes] [--topological]
+    python bench/memory.py [--sizes 2,4,8] [--max-memory 2GB] [--nodes] [--topological] [--filters]
 
 Each size renders once, in its own process, as ``mixmedia render`` runs it (``retain=False``), on
 sklearn's china.jpg enlarged bicubically. Peak RSS is the kernel's high-water mark (VmHWM); with
@@ -76,14 +76,39 @@ def measure(megapixels: float, per_node: bool, max_memory: str | None, topologic
             "image_mb": image.nbytes / 2**20, "nodes": node_peaks if per_node else {}}
 
 
+def preset_filters() -> list[str]:
+    from mixmedia import nodes
+    from mixmedia.nodes.node_type import FILTER_PREFIX
+
+    graph = nodes.load_preset("default")
+    return [node.type[len(FILTER_PREFIX):] for node in graph.nodes.values() if node.type.startswith(FILTER_PREFIX)]
+
+
+def filter_working_set(name: str, megapixels: float) -> float:
+    """One filter alone on the photo (in a process of its own): its added peak, output included, in photo sizes."""
+    from mixmedia.engine import filters
+
+    filters.apply(name, photo(0.1))  # numba's kernels loaded first
+    image = photo(megapixels)
+    start = resident_mb()
+    reset_high_water()
+    filters.apply(name, image)
+    return (high_water_mb() - start) / (image.nbytes / 2**20)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", default="2,4,8", help="megapixels, comma-separated")
     parser.add_argument("--max-memory", help="the render's memory budget (e.g. 2GB); default: the engine's own")
     parser.add_argument("--nodes", action="store_true", help="also the peak while each node ran")
     parser.add_argument("--topological", action="store_true", help="also each size in the graph's topological order (the old one)")
+    parser.add_argument("--filters", action="store_true", help="also each filter of the preset alone (at the first size)")
     parser.add_argument("--child", type=float, help=argparse.SUPPRESS)
+    parser.add_argument("--child-filter", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.child_filter:
+        print(json.dumps(filter_working_set(args.child_filter, float(args.sizes.split(",")[0]))))
+        return
     if args.child:
         run = measure(args.child, args.nodes, args.max_memory, args.topological)
         print(json.dumps(run | {"order": "topological" if args.topological else "depth-first"}))
@@ -97,6 +122,13 @@ def main() -> None:
             runs.append(json.loads(done.stdout.strip().splitlines()[-1]))
             print(f"… {runs[-1]['mp']:.1f} MP ({runs[-1]['order']}): {runs[-1]['seconds']:.1f} s, {runs[-1]['peak_mb']:.0f} MB", file=sys.stderr)
     report(runs)
+    if args.filters:
+        size = args.sizes.split(",")[0]
+        print(f"\neach filter alone at {size} MP, memory added while it ran (its output included), in photo sizes:")
+        for name in preset_filters():
+            command = [sys.executable, __file__, "--child-filter", name, "--sizes", size]
+            done = subprocess.run(command, capture_output=True, text=True, check=True)
+            print(f"  {name:12s} {json.loads(done.stdout.strip().splitlines()[-1]):.1f}")
 
 
 def report(runs: list[dict]) -> None:
