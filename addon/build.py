@@ -133,10 +133,15 @@ def mixmedia_wheel(folder: Path) -> Path:
 
 
 def target_python(python: str) -> str | None:
-    """An interpreter of that Python version on this machine: this one, else ``pythonX.Y`` on PATH."""
+    """An interpreter of that Python version on this machine with numpy (which the zips leave to Blender): this one,
+    else a working ``pythonX.Y`` on PATH (a pyenv shim of a version not installed is not one)."""
     if f"{sys.version_info.major}.{sys.version_info.minor}" == python:
         return sys.executable
-    return shutil.which(f"python{python}")
+    found = shutil.which(f"python{python}")
+    if found is None:
+        return None
+    check = subprocess.run([found, "-c", "import numpy"], capture_output=True)
+    return found if check.returncode == 0 else None
 
 
 def with_precompiled_kernels(own_wheel: Path, platform: str, python: str, folder: Path) -> Path:
@@ -145,8 +150,8 @@ def with_precompiled_kernels(own_wheel: Path, platform: str, python: str, folder
     itself where this machine cannot run that platform's or that Python's code."""
     interpreter = target_python(python)
     if platform != this_platform() or interpreter is None:
-        print(f"{platform}, Python {python}: kernels not precompiled (only this machine's platform and Pythons can be); "
-              "a fresh install compiles them on its first render", flush=True)
+        print(f"{platform}, Python {python}: kernels not precompiled (only this machine's platform and its Pythons with "
+              "numpy can); a fresh install compiles them on its first render", flush=True)
         return own_wheel
     with tempfile.TemporaryDirectory(prefix="mixmedia-kernels-") as work:
         site = Path(work)
