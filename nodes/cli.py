@@ -73,8 +73,10 @@ def build_parser() -> argparse.ArgumentParser:
                                              "--output) each is written into that folder as <name>.<format>; one that fails is "
                                              "reported and the others go on (exit status 1).")
     render.add_argument("input", nargs="+", help="photo (PNG, JPEG or TIFF; 8 or 16 bit; grey, RGB or RGBA)")
-    render.add_argument("-o", "--output", required=True, help="output image (.png, .jpg, .tif), or a folder; never an input")
-    render.add_argument("--format", choices=("png", "jpg", "tif"), default="png", help="file type of the images written into a folder")
+    render.add_argument("-o", "--output", required=True,
+                        help="output image (.png, .jpg, .tif; .exr: a multilayer OpenEXR with every stage as a layer), or a folder; "
+                             "never an input")
+    render.add_argument("--format", choices=("png", "jpg", "tif", "exr"), default="png", help="file type of the images written into a folder")
     add_graph_options(render, DEFAULT_PRESET)
     render.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
                         help="set a parameter of a node of the graph, e.g. color.alpha=0.8; repeatable")
@@ -82,7 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--stages", metavar="DIR", help="also write every stage as a picture into DIR (a folder per photo in a batch)")
     render.add_argument("--max-size", type=int, metavar="PX",
                         help="work on a copy whose long side is at most PX pixels (a JPEG is decoded at reduced size)")
-    render.add_argument("--bits", type=int, choices=(8, 16), help="output bit depth (default: the input's)")
+    render.add_argument("--bits", type=int, choices=(8, 16), help="output bit depth (default: the input's; an .exr is always 32-bit float)")
     render.add_argument("--preview", action="store_true", help="a quick proof: fuse in the fast approximate mode (RMS error under 1/255)")
     render.set_defaults(command=cmd_render)
 
@@ -259,7 +261,10 @@ def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=
     from ..engine import imageio
     from ..engine.imageio import Picture, same_file
 
-    check_output(input_path, output_path)
+    check_output(input_path, output_path, layers=True)
+    layered = is_layered(output_path)
+    if layered and bits:
+        raise MixmediaError(f"{output_path}: --bits {bits}: an OpenEXR output is always 32-bit float")
     for node_id, path in graph_files(graph):
         if same_file(path, output_path):
             raise MixmediaError(f"{output_path}: refusing to overwrite a file the graph reads (node {node_id!r})")
@@ -269,12 +274,13 @@ def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=
     stage_files = check_stages(graph, Path(stages), [input_path, output_path]) if stages else []
     picture = imageio.read(input_path, max_size=max_size)
     try:
-        result, rgb = render(graph, picture, max_size, images, retain=bool(stages), title=title, preview=preview)
+        result, rgb = render(graph, picture, max_size, images, retain=bool(stages) or layered, title=title, preview=preview)
     except MixmediaError as error:
         raise MixmediaError(f"{input_path}: {error}") from None
     output = Picture(result.output, resize_alpha(picture.alpha, rgb.shape), picture.grey, picture.bits)
     with imageio.FileSet() as files:
-        files.write(output_path, imageio.encode(output, Path(output_path).suffix.lower(), bits))
+        files.write(output_path, encode_layers(graph, result, output) if layered else
+                    imageio.encode(output, Path(output_path).suffix.lower(), bits))
         if stages:
             write_stages(files, Path(stages), stage_files, graph, result)
     return Path(output_path)
@@ -291,17 +297,40 @@ def render(graph: Graph, picture, max_size: int | None = None, images: dict | No
     return result, rgb
 
 
-def check_output(input_path, output_path) -> None:
-    """Refuse to write over the input; the output's format and folder must be valid before any work starts."""
+#: The output suffix of a multilayer OpenEXR: the result and every stage as its layers.
+LAYERED = ".exr"
+
+
+def is_layered(path) -> bool:
+    return Path(path).suffix.lower() == LAYERED
+
+
+def check_output(input_path, output_path, layers: bool = False) -> None:
+    """Refuse to write over the input; the output's format and folder must be valid before any work starts.
+    ``layers``: a multilayer .exr is a valid output too."""
     from ..engine.imageio import EXTENSIONS, same_file
 
     if same_file(input_path, output_path):
         raise MixmediaError(f"{output_path}: refusing to overwrite the input image")
     target = Path(output_path)
-    if target.suffix.lower() not in EXTENSIONS:
-        raise MixmediaError(f"{output_path}: unknown output format {target.suffix!r} (use .png, .jpg or .tif)")
+    if target.suffix.lower() not in EXTENSIONS and not (layers and is_layered(target)):
+        known = ".png, .jpg, .tif or .exr" if layers else ".png, .jpg or .tif"
+        raise MixmediaError(f"{output_path}: unknown output format {target.suffix!r} (use {known})")
     if not target.parent.is_dir():
         raise MixmediaError(f"{output_path}: the folder {target.parent} does not exist")
+
+
+def encode_layers(graph: Graph, result, picture) -> bytes:
+    """The multilayer OpenEXR of a render: the result (``Combined``, with the photo's alpha) and every stage."""
+    import numpy as np
+
+    from ..engine.exr import encode_multilayer
+    from .layers import stage_passes
+
+    alpha = picture.alpha
+    if alpha is not None:
+        alpha = alpha.astype(np.float32) / (np.iinfo(alpha.dtype).max if np.issubdtype(alpha.dtype, np.integer) else 1.0)
+    return encode_multilayer(stage_passes(graph, result, alpha))
 
 
 def downscale(rgb, max_size: int):
