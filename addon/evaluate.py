@@ -22,7 +22,7 @@ from mixmedia.nodes import Executor, Graph, RunResult
 from mixmedia.nodes.preview import to_picture
 from mixmedia.nodes.registry import NODE_TYPES
 
-from . import bridge, previews
+from . import bridge, compositor, previews
 
 PREVIEW_IMAGE = "MM Preview"
 #: Seconds of quiet after an edit before an automatic evaluation.
@@ -133,7 +133,10 @@ def node_pictures(prepared: Prepared, result: RunResult) -> dict[str, np.ndarray
 def _finish(tree, prepared: Prepared, result: RunResult, pictures: dict[str, np.ndarray] | None = None) -> RunResult:
     """Write a run's images, previews and timings (on Blender's thread)."""
     graph = prepared.graph
-    bridge.write_image(graph.resolved_params(graph.output_node().id)["name"], result.output)
+    output = graph.resolved_params(graph.output_node().id)
+    bridge.write_image(output["name"], result.output)
+    if output["layers"]:
+        compositor.write_stages_image(f"{output['name']} Layers", graph, result)
     write_preview(prepared, result)
     previews.show(tree, node_pictures(prepared, result) if pictures is None else pictures)
     tree_state = state(tree)

@@ -20,7 +20,7 @@ from mixmedia.engine.params import Param
 from mixmedia.nodes import CATEGORIES, NODE_TYPES, SOCKET_TYPES, NodeType
 from mixmedia.nodes.sockets import SocketType
 
-from . import evaluate, previews
+from . import compositor, evaluate, previews
 from . import layout as node_layout
 
 TREE_ID = "MixmediaNodeTree"
@@ -200,6 +200,9 @@ class MixmediaNode:
         for param in self.node_type.params:
             if param.kind == "string" and param.name == "image":
                 layout.prop_search(self, PARAM_PREFIX + param.name, bpy.data, "images", text=param.title)
+            elif param.kind == "string" and param.name == "group":
+                layout.prop_search(self, PARAM_PREFIX + param.name, bpy.data, "node_groups", text=param.title)
+                compositor.draw_group_inputs(layout, getattr(self, PARAM_PREFIX + param.name))
             elif param.kind == "choice":  # half for the title, half for the menu: a row shrinks both and cuts the title
                 split = layout.split(factor=0.5)
                 split.label(text=param.title)

@@ -231,10 +231,45 @@ def color_mix(inputs, params, context):
 
 @declare("output", "Output", "Output", "The result of the graph; in Blender, the image it is written to.",
          inputs=[Socket("image", IMAGE)],
-         params=[Param("name", "string", "Mixed Media", "name of the Blender image the result is written to")],
+         params=[Param("name", "string", "Mixed Media", "name of the Blender image the result is written to"),
+                 Param("layers", "bool", False, "in Blender, also write every stage into the multilayer image '<name> Layers' "
+                                                "(a compositor Image node gives one output per stage)")],
          tags=["output"])
 def output(inputs, params, context):
     return {}
+
+
+class CompositorHost:
+    """Where a host that has Blender's compositor plugs in (the add-on, on register): ``host.render(group, rgb, settings)``
+    gives the group's painting of ``rgb``, ``host.fingerprint(group)`` a hash of what the group computes."""
+
+    host = None
+
+
+COMPOSITOR = CompositorHost()
+
+
+def _compositor_fingerprint(params, context) -> str:
+    host = COMPOSITOR.host
+    return host.fingerprint(params["group"]) if host is not None else "no compositor"
+
+
+@declare("compositor_filter", "Compositor Filter", "Filter",
+         "A compositor node group of the .blend file as the medium (Kuwahara, blurs, glares, your own group), rendered by "
+         "Blender's compositor on the level's image.",
+         inputs=[Socket("image", IMAGE)], outputs=[Socket("image", IMAGE)],
+         params=[Param("group", "string", "", "name of the compositor node group: its first colour input takes the image, its "
+                                             "first colour output gives the painting"),
+                 Param("settings", "string", "", "the group's inputs for this node, as Name=value, … (e.g. Size=8, Uniformity=2); "
+                                                "the others keep the group's values")],
+         fingerprint=_compositor_fingerprint, tags=["filter"])
+def compositor_filter(inputs, params, context):
+    if not params["group"]:
+        raise MixmediaError("choose the compositor node group that paints this level")
+    if COMPOSITOR.host is None:
+        raise MixmediaError(f"the compositor group {params['group']!r} renders only in Blender, where the .blend file that holds "
+                            "it is open (python -m mixmedia.addon.render FILE.blend renders from the command line)")
+    return {"image": COMPOSITOR.host.render(params["group"], inputs["image"], params["settings"])}
 
 
 def _filter_node(spec: filters.FilterSpec) -> NodeType:
