@@ -1,0 +1,218 @@
+"""Compositor filters in: a compositor node group of the file (here Blender's anisotropic Kuwahara) as a level's medium,
+rendered headless by Blender's compositor, against the compositor's own render of that group on the same photo."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from types import SimpleNamespace
+
+import cv2
+import numpy as np
+import pytest
+from skimage import data
+
+from mixmedia import engine, nodes
+from mixmedia.engine.color import linear_to_srgb
+from mixmedia.engine.errors import MixmediaError
+from mixmedia.nodes import catalog, cli
+
+OpenEXR = pytest.importorskip("OpenEXR")
+
+
+@pytest.fixture(scope="module")
+def photo(tmp_path_factory):
+    path = tmp_path_factory.mktemp("photo") / "coffee.png"
+    cv2.imwrite(str(path), cv2.resize(data.coffee(), (120, 80), interpolation=cv2.INTER_AREA)[..., ::-1])
+    return path
+
+
+def kuwahara_graph(settings: str = "Size=4") -> nodes.Graph:
+    """The standard graph whose medium level is painted by the compositor group "Kuwahara"."""
+    graph = nodes.standard_graph(["oil", "watercolor", "pencil"])
+    graph.nodes["paint1"].type = "compositor_filter"
+    graph.nodes["paint1"].params = {"group": "Kuwahara", "settings": settings}
+    return graph
+
+
+def test_without_blender_the_node_says_where_it_renders(photo, tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(catalog.COMPOSITOR, "host", None)
+    with pytest.raises(MixmediaError, match="node 'paint1' \\(Compositor Filter\\): the compositor group 'Kuwahara' renders only in Blender"):
+        nodes.Executor().run(kuwahara_graph(), engine.read(photo).rgb)
+    preset = tmp_path / "kuwahara.json"
+    preset.write_text(kuwahara_graph().to_json())
+    assert cli.main(["render", str(photo), "-o", str(tmp_path / "out.png"), "--preset", str(preset)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "'Kuwahara' renders only in Blender" in err
+    assert not (tmp_path / "out.png").exists()
+
+
+@pytest.fixture
+def blender5(bpy):
+    from mixmedia.addon import compositor
+
+    if bpy.app.version < compositor.FIRST_BLENDER:
+        pytest.skip(f"the compositor renders headless as a scene's node group from Blender 5.0 on; this is {bpy.app.version_string}")
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    return bpy
+
+
+def kuwahara_group(bpy, name: str = "Kuwahara"):
+    """A user's compositor group: Image and Size in, Blender's anisotropic Kuwahara, Image out."""
+    group = bpy.data.node_groups.new(name, "CompositorNodeTree")
+    group.interface.new_socket("Image", in_out="INPUT", socket_type="NodeSocketColor")
+    group.interface.new_socket("Size", in_out="INPUT", socket_type="NodeSocketFloat").default_value = 6.0
+    group.interface.new_socket("Image", in_out="OUTPUT", socket_type="NodeSocketColor")
+    given, result, kuwahara = group.nodes.new("NodeGroupInput"), group.nodes.new("NodeGroupOutput"), group.nodes.new("CompositorNodeKuwahara")
+    group.links.new(given.outputs["Image"], kuwahara.inputs["Image"])
+    group.links.new(given.outputs["Size"], kuwahara.inputs["Size"])
+    group.links.new(kuwahara.outputs["Image"], result.inputs["Image"])
+    return group
+
+
+def compositors_own_render(bpy, group, photo, size: float) -> np.ndarray:
+    """The group on the photo as a compositing artist renders it: the photo file in an Image node, the group, a 32-bit EXR
+    (Standard view); sRGB, top row first. Written here, apart from the add-on's code."""
+    scene = bpy.data.scenes.new("reference")
+    tree = bpy.data.node_groups.new("reference", "CompositorNodeTree")
+    tree.interface.new_socket("Image", in_out="OUTPUT", socket_type="NodeSocketColor")
+    source, painter, out = tree.nodes.new("CompositorNodeImage"), tree.nodes.new("CompositorNodeGroup"), tree.nodes.new("NodeGroupOutput")
+    source.image = bpy.data.images.load(str(photo), check_existing=True)
+    painter.node_tree = group
+    painter.inputs["Size"].default_value = size
+    tree.links.new(source.outputs["Image"], painter.inputs["Image"])
+    tree.links.new(painter.outputs["Image"], out.inputs["Image"])
+    scene.compositing_node_group = tree
+    scene.render.resolution_x, scene.render.resolution_y = source.image.size
+    scene.render.resolution_percentage = 100
+    scene.render.image_settings.file_format, scene.render.image_settings.color_depth = "OPEN_EXR", "32"
+    scene.view_settings.view_transform = "Standard"
+    with tempfile.TemporaryDirectory() as folder:
+        scene.render.filepath = os.path.join(folder, "reference.exr")
+        bpy.ops.render.render(write_still=True, scene=scene.name)
+        channels = OpenEXR.File(scene.render.filepath, separate_channels=True).channels()
+    return linear_to_srgb(np.dstack([channels[c].pixels for c in "RGB"]))
+
+
+def kuwahara_tree(bpy, photo, settings: str = "Size=4"):
+    from mixmedia.addon.convert import new_tree
+
+    tree = new_tree(kuwahara_graph(settings), "kuwahara")
+    tree.nodes["photo"].blender_image = bpy.data.images.load(str(photo), check_existing=True)
+    return tree
+
+
+def test_a_kuwahara_group_paints_a_level_as_the_compositor_does(blender5, photo, tmp_path):
+    from mixmedia.addon import evaluate
+    from mixmedia.addon.render import render_tree
+
+    group = kuwahara_group(blender5)
+    tree = kuwahara_tree(blender5, photo)
+    result = evaluate.evaluate(tree)
+    painted = result.results["paint1"]["image"]
+    reference = compositors_own_render(blender5, group, photo, size=4.0)
+    assert painted.shape == reference.shape
+    assert np.abs(painted - reference).max() <= 1 / 255
+    rgb = engine.read(photo).rgb
+    assert np.abs(painted - rgb).mean() > 0.01  # the Kuwahara painted it
+    assert np.abs(painted - compositors_own_render(blender5, group, photo, size=10.0)).mean() > 0.003  # Size=4 was used
+    level1 = result.results["close"]["levels"].labels == 1
+    assert np.abs(result.results["fuse2"]["image"][level1] - painted[level1]).mean() < np.abs(rgb[level1] - painted[level1]).mean()
+    render_tree(tree, str(photo), str(tmp_path / "out.png"))  # `python -m mixmedia.addon.render` renders it too
+    assert np.abs(engine.read(tmp_path / "out.png").rgb - result.output).max() <= 1 / 255
+
+
+def test_the_groups_inputs_are_set_by_name_and_checked(blender5, photo):
+    from mixmedia.addon import compositor
+
+    kuwahara_group(blender5)
+    rgb = engine.read(photo).rgb
+    assert np.abs(compositor.render_group("Kuwahara", rgb, "Size=2") - compositor.render_group("Kuwahara", rgb, "Size = 9")).mean() > 0.003
+    with pytest.raises(MixmediaError, match="compositor group 'Kuwahara' has no input 'Radius' \\(its inputs: Size\\)"):
+        compositor.render_group("Kuwahara", rgb, "Radius=3")
+    with pytest.raises(MixmediaError, match="input 'Size' takes a number, got 'big'"):
+        compositor.render_group("Kuwahara", rgb, "Size=big")
+    flat = blender5.data.node_groups.new("Flat", "CompositorNodeTree")
+    flat.interface.new_socket("Amount", in_out="INPUT", socket_type="NodeSocketFloat")
+    with pytest.raises(MixmediaError, match="compositor group 'Flat' needs a colour input and a colour output"):
+        compositor.render_group("Flat", rgb)
+
+
+def test_an_edit_of_the_group_renders_again_and_nothing_else_does(blender5, photo):
+    from mixmedia.addon import evaluate
+
+    group = kuwahara_group(blender5)
+    tree = kuwahara_tree(blender5, photo)
+    first = evaluate.evaluate(tree)
+    assert "paint1" in evaluate.evaluate(tree).results and evaluate.evaluate(tree).ran == []
+    group.nodes["Kuwahara"].inputs["Uniformity"].default_value = 12
+    again = evaluate.evaluate(tree)
+    assert "paint1" in again.ran and "paint0" not in again.ran
+    assert np.abs(again.results["paint1"]["image"] - first.results["paint1"]["image"]).max() > 0
+
+
+def test_the_preset_stores_the_group_by_name_and_a_file_without_it_names_it(blender5, photo):
+    from mixmedia.addon import evaluate
+    from mixmedia.addon.convert import new_tree, tree_to_graph
+
+    kuwahara_group(blender5)
+    preset = tree_to_graph(kuwahara_tree(blender5, photo))[0].to_json()
+    entry = next(n for n in json.loads(preset)["nodes"] if n["id"] == "paint1")
+    assert entry["type"] == "compositor_filter" and entry["params"] == {"group": "Kuwahara", "settings": "Size=4"}
+    blender5.ops.wm.read_factory_settings(use_empty=True)
+    kuwahara_group(blender5, "Blur")
+    tree = new_tree(nodes.loads(preset), "imported")
+    tree.nodes["photo"].blender_image = blender5.data.images.load(str(photo))
+    with pytest.raises(MixmediaError, match="node 'paint1' \\(Compositor Filter\\): no compositor node group named 'Kuwahara' in this "
+                                            "file \\(its compositor groups: 'Blur'\\)"):
+        evaluate.evaluate(tree)
+
+
+def test_auto_update_on_the_worker_thread_says_to_press_evaluate(blender5, photo):
+    from mixmedia.addon import evaluate
+
+    kuwahara_group(blender5)
+    tree = kuwahara_tree(blender5, photo)
+    evaluate.start_background(tree)
+    evaluate.finish_background(tree)
+    assert "runs only on Blender's own thread: press Evaluate" in evaluate.state(tree).error
+    assert blender5.data.images.get("Mixed Media") is None
+
+
+class DrawnLayout:
+    """Stands in for a UI layout: records what a draw function shows, each a property that exists."""
+
+    def __init__(self):
+        self.drawn = []
+
+    def prop(self, data, name, text="", **kw):
+        assert name in data.bl_rna.properties, f"{data!r} has no property {name!r}"
+        self.drawn.append((name, text))
+
+    def prop_search(self, data, name, search_data, search_name, **kw):
+        assert name in data.bl_rna.properties and hasattr(search_data, search_name)
+        self.drawn.append((name, search_name))
+
+    def row(self, **kw):
+        return self
+
+    column = split = row
+
+    def label(self, text="", **kw):
+        self.drawn.append(("label", text))
+
+    def template_icon(self, **kw):
+        pass
+
+
+def test_the_node_shows_the_groups_menu_and_its_inputs(blender5, photo):
+    kuwahara_group(blender5)
+    node = kuwahara_tree(blender5, photo).nodes["paint1"]
+    layout = DrawnLayout()
+    node.draw_buttons(SimpleNamespace(), layout)
+    assert ("mm_group", "node_groups") in layout.drawn and ("default_value", "Size") in layout.drawn
+    node.mm_group = "Gone"
+    layout = DrawnLayout()
+    node.draw_buttons(SimpleNamespace(), layout)
+    assert ("label", "No compositor group 'Gone'") in layout.drawn
