@@ -132,6 +132,16 @@ def _plain(value):
     return value if isinstance(value, (int, float, str, bool, type(None))) else getattr(value, "name", None)
 
 
+def use_compositor(scene, tree) -> None:
+    """Make ``tree`` the compositor of ``scene``: a compositor effect from Blender 5.3 on (where the scene's
+    ``compositing_node_group`` is deprecated), the scene's node group before."""
+    effects = getattr(scene, "compositor_effects", None)
+    if effects is None:
+        scene.compositing_node_group = tree
+    else:
+        effects.new(name="mixmedia").node_group = tree
+
+
 def render_tree(tree, width: int, height: int) -> np.ndarray:
     """What the compositor tree ``tree`` (a Group Output with a colour socket) gives at ``width``×``height``: float32
     H×W×4, scene-linear, top row first."""
@@ -143,7 +153,7 @@ def render_tree(tree, width: int, height: int) -> np.ndarray:
 
     scene = bpy.data.scenes.new(_WORK)
     try:
-        scene.compositing_node_group = tree
+        use_compositor(scene, tree)
         settings = scene.render
         settings.resolution_x, settings.resolution_y, settings.resolution_percentage = width, height, 100
         settings.image_settings.file_format = "OPEN_EXR"

@@ -83,7 +83,10 @@ def compositors_own_render(bpy, group, photo, size: float) -> np.ndarray:
     painter.inputs["Size"].default_value = size
     tree.links.new(source.outputs["Image"], painter.inputs["Image"])
     tree.links.new(painter.outputs["Image"], out.inputs["Image"])
-    scene.compositing_node_group = tree
+    if hasattr(scene, "compositor_effects"):  # Blender 5.3
+        scene.compositor_effects.new(name="reference").node_group = tree
+    else:
+        scene.compositing_node_group = tree
     scene.render.resolution_x, scene.render.resolution_y = source.image.size
     scene.render.resolution_percentage = 100
     scene.render.image_settings.file_format, scene.render.image_settings.color_depth = "OPEN_EXR", "32"
