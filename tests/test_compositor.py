@@ -219,3 +219,15 @@ def test_the_node_shows_the_groups_menu_and_its_inputs(blender5, photo):
     layout = DrawnLayout()
     node.draw_buttons(SimpleNamespace(), layout)
     assert ("label", "No compositor group 'Gone'") in layout.drawn
+
+
+def test_an_older_blender_says_which_version_the_compositor_filter_needs(bpy, photo):
+    from mixmedia.addon import compositor, evaluate
+
+    if bpy.app.version >= compositor.FIRST_BLENDER:
+        pytest.skip(f"Blender {bpy.app.version_string} renders compositor groups (tested above)")
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    tree = kuwahara_tree(bpy, photo)
+    with pytest.raises(MixmediaError, match=f"'paint1' \\(Compositor Filter\\): a compositor group as a filter needs Blender 5.0 or "
+                                            f"later; this is Blender {bpy.app.version_string}"):
+        evaluate.evaluate(tree)
