@@ -14,6 +14,7 @@ import hashlib
 import os
 import tempfile
 import threading
+from pathlib import Path
 
 import bpy
 import numpy as np
@@ -280,6 +281,130 @@ def write_layers_image(name: str, data: bytes):
     return image
 
 
+#: The bundled asset library: one .blend with the "Mixed Media" compositor group, and its catalog.
+ASSETS_DIR = Path(__file__).with_name("assets")
+ASSET_LIBRARY = "Mixed Media"
+ASSET_FILE = "mixmedia_compositor.blend"
+MIX_GROUP = "Mixed Media"
+CATALOG_ID = "5d3c8e2a-6f1b-4c57-9a0e-2b7d41c9e3f6"
+CATALOG_PATH = "Mixed Media"
+#: Level inputs of the group: as many as the add-on's levels.
+MIX_LEVELS = 8
+
+
+def make_mix_group(name: str = MIX_GROUP):
+    """The compositor group that re-mixes the layers of a render (see :mod:`mixmedia.nodes.layers`) for grading:
+
+    each level's painting shows at its opacity over the photo (1 − Σ level·(1 − opacity), so a level mask left
+    unlinked keeps the painting), then the colour mix keeps that result's luminance and takes its chroma from it (1)
+    or from the photo (0). The compositor has no lαβ, so the colour mix is done in YUV (BT.709): the same rule as the
+    add-on's Color Mix node in another colour space. Scene-linear in, scene-linear out.
+    """
+    group = bpy.data.node_groups.new(name, COMPOSITOR_TREE)
+    group.description = "Re-mix a Mixed Media render's layers: per-level opacity over the photo, colour from painting or photo"
+    face = group.interface
+    for label, help in (("Photo", "the 'photo' layer"), ("Painting", "a fusion stage, e.g. the last 'fuse' layer")):
+        face.new_socket(label, in_out="INPUT", socket_type="NodeSocketColor", description=help)
+    colour = face.new_socket("Colour Mix", in_out="INPUT", socket_type="NodeSocketFloat",
+                             description="chroma from the painting (1) or the photo (0); the luminance stays the painting's")
+    colour.subtype, colour.min_value, colour.max_value, colour.default_value = "FACTOR", 0.0, 1.0, 1.0
+    for k in range(MIX_LEVELS):
+        level = face.new_socket(f"Level {k}", in_out="INPUT", socket_type="NodeSocketFloat",
+                                description=f"the mask of level {k} (a '…_level{k}' layer)")
+        level.min_value, level.max_value, level.default_value = 0.0, 1.0, 0.0
+        opacity = face.new_socket(f"Opacity {k}", in_out="INPUT", socket_type="NodeSocketFloat",
+                                  description=f"how much of the painting shows in level {k}")
+        opacity.subtype, opacity.min_value, opacity.max_value, opacity.default_value = "FACTOR", 0.0, 1.0, 1.0
+    face.new_socket("Image", in_out="OUTPUT", socket_type="NodeSocketColor")
+    nodes, links = group.nodes, group.links
+    given, result = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
+
+    def math(operation, a, b):
+        node = nodes.new("ShaderNodeMath")
+        node.operation = operation
+        for socket, value in zip(node.inputs, (a, b)):
+            if isinstance(value, float):
+                socket.default_value = value
+            else:
+                links.new(value, socket)
+        return node.outputs[0]
+
+    hidden = 0.0
+    for k in range(MIX_LEVELS):
+        shown = math("SUBTRACT", 1.0, given.outputs[f"Opacity {k}"])
+        part = math("MULTIPLY", given.outputs[f"Level {k}"], shown)
+        hidden = part if isinstance(hidden, float) else math("ADD", hidden, part)
+    factor = math("SUBTRACT", 1.0, hidden)
+    over = nodes.new("ShaderNodeMix")
+    over.data_type, over.clamp_factor = "RGBA", True
+    links.new(factor, over.inputs["Factor"])
+    links.new(given.outputs["Photo"], _socket(over.inputs, "A_Color"))
+    links.new(given.outputs["Painting"], _socket(over.inputs, "B_Color"))
+    painted, photo = (nodes.new("CompositorNodeSeparateColor") for _ in range(2))
+    combined = nodes.new("CompositorNodeCombineColor")
+    for node in (painted, photo, combined):
+        node.mode = "YUV"
+    links.new(_socket(over.outputs, "Result_Color"), painted.inputs[0])
+    links.new(given.outputs["Photo"], photo.inputs[0])
+    links.new(painted.outputs[0], combined.inputs[0])
+    for channel in (1, 2):
+        chroma = nodes.new("ShaderNodeMix")
+        chroma.data_type = "FLOAT"
+        links.new(given.outputs["Colour Mix"], chroma.inputs["Factor"])
+        links.new(photo.outputs[channel], _socket(chroma.inputs, "A_Float"))
+        links.new(painted.outputs[channel], _socket(chroma.inputs, "B_Float"))
+        links.new(_socket(chroma.outputs, "Result_Float"), combined.inputs[channel])
+    links.new(painted.outputs[3], combined.inputs[3])
+    links.new(combined.outputs[0], result.inputs["Image"])
+    arrange(group)
+    return group
+
+
+def arrange(tree, column: float = 220.0, row: float = 170.0) -> None:
+    """Nodes in columns by their depth from the inputs, so the group reads left to right when opened."""
+    depth = {node.name: 0 for node in tree.nodes}
+    for _ in tree.nodes:  # longest path, relaxed once per node (the graph is acyclic)
+        for link in tree.links:
+            depth[link.to_node.name] = max(depth[link.to_node.name], depth[link.from_node.name] + 1)
+    rows: dict[int, int] = {}
+    for node in tree.nodes:
+        level = depth[node.name]
+        node.location = (level * column, -rows.get(level, 0) * row)
+        rows[level] = rows.get(level, 0) + 1
+
+
+def write_asset_library(folder: Path = ASSETS_DIR) -> Path:
+    """The asset library the extension ships: ``make_mix_group()`` marked as an asset in its catalog, and the catalog file.
+    (``python -m mixmedia.addon.compositor`` rebuilds it; build it with the oldest Blender that can use it, 5.0.)"""
+    check_blender()
+    folder.mkdir(exist_ok=True)
+    group = make_mix_group()
+    try:
+        group.asset_mark()
+        group.asset_data.catalog_id = CATALOG_ID
+        group.asset_data.description = group.description
+        path = folder / ASSET_FILE
+        bpy.data.libraries.write(str(path), {group}, fake_user=True, compress=True)
+    finally:
+        bpy.data.node_groups.remove(group)
+    (folder / "blender_assets.cats.txt").write_text(f"VERSION 1\n\n{CATALOG_ID}:{CATALOG_PATH}:{CATALOG_PATH}\n", encoding="utf-8")
+    return path
+
+
+def register_asset_library() -> None:
+    """The bundled library in the Asset Browser, the compositor's Asset Shelf and its Add menu (Blender 5.0+)."""
+    libraries = bpy.context.preferences.filepaths.asset_libraries
+    if bpy.app.version >= FIRST_BLENDER and ASSET_LIBRARY not in libraries:
+        libraries.new(name=ASSET_LIBRARY, directory=str(ASSETS_DIR))
+
+
+def unregister_asset_library() -> None:
+    libraries = bpy.context.preferences.filepaths.asset_libraries
+    library = libraries.get(ASSET_LIBRARY)
+    if library is not None and Path(library.path) == ASSETS_DIR:
+        libraries.remove(library)
+
+
 class BlenderCompositor:
     """What the Compositor Filter node asks of its host (:data:`mixmedia.nodes.catalog.COMPOSITOR`)."""
 
@@ -287,10 +412,26 @@ class BlenderCompositor:
     fingerprint = staticmethod(group_fingerprint)
 
 
+@bpy.app.handlers.persistent
+def keep_asset_library(*_args) -> None:
+    """After a file (or the factory settings, which reset the preferences) is loaded, the library is there again."""
+    register_asset_library()
+
+
 def register() -> None:
     catalog.COMPOSITOR.host = BlenderCompositor
+    register_asset_library()
+    if keep_asset_library not in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.append(keep_asset_library)
 
 
 def unregister() -> None:
     catalog.COMPOSITOR.host = None
+    if keep_asset_library in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.remove(keep_asset_library)
+    unregister_asset_library()
+
+
+if __name__ == "__main__":
+    print(write_asset_library())
 
