@@ -135,8 +135,6 @@ def test_the_output_nodes_layers_make_a_packed_multilayer_image(bpy, photo):
     from mixmedia.addon import compositor, evaluate
     from mixmedia.addon.convert import new_tree
 
-    if bpy.app.version < compositor.FIRST_BLENDER:
-        pytest.skip(f"reading a pass back renders the compositor headless, which needs Blender 5.0; this is {bpy.app.version_string}")
     bpy.ops.wm.read_factory_settings(use_empty=True)
     tree = new_tree(nodes.standard_graph(["oil", "pencil"]), "layers")
     tree.nodes["photo"].blender_image = bpy.data.images.load(str(photo))
@@ -147,6 +145,8 @@ def test_the_output_nodes_layers_make_a_packed_multilayer_image(bpy, photo):
     user = bpy.data.node_groups.new("grade", "CompositorNodeTree").nodes.new("CompositorNodeImage")
     user.image = image
     assert {"Combined", "paint0", "paint1", "fuse1", "detail", "close_level0", "close_level1"} <= {s.name for s in user.outputs}
+    if bpy.app.version < compositor.FIRST_BLENDER:
+        pytest.skip(f"reading a pass back renders the compositor headless, which needs Blender 5.0; this is {bpy.app.version_string}")
     fused = compositor.render_pass(image, "fuse1")[..., :3]
     assert np.abs(linear_to_srgb(fused) - np.clip(result.results["fuse1"]["image"], 0, 1)).max() <= TOLERANCE
     tree.nodes["color"].mm_alpha = 0.9
