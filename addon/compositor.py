@@ -19,9 +19,8 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from mixmedia.engine.color import linear_to_srgb
-from mixmedia.engine.errors import MixmediaError
 from mixmedia.nodes import catalog
+from mixmedia.nodes.host_api import MixmediaError, linear_to_srgb
 
 from . import bridge
 
@@ -244,11 +243,10 @@ def image_size(image) -> tuple[int, int]:
 
 
 def write_stages_image(name: str, graph, result):
-    """Every stage of a run (see :mod:`mixmedia.nodes.layers`) into the multilayer image ``name``."""
-    from mixmedia.engine.exr import encode_multilayer
-    from mixmedia.nodes.layers import stage_passes
+    """Every stage of a run (see :mod:`mixmedia.nodes.passes`) into the multilayer image ``name``."""
+    from mixmedia.nodes.passes import encode_stages
 
-    return write_layers_image(name, encode_multilayer(stage_passes(graph, result)))
+    return write_layers_image(name, encode_stages(graph, result))
 
 
 def draw_group_inputs(layout, name: str) -> None:
@@ -293,7 +291,7 @@ MIX_LEVELS = 8
 
 
 def make_mix_group(name: str = MIX_GROUP):
-    """The compositor group that re-mixes the layers of a render (see :mod:`mixmedia.nodes.layers`) for grading:
+    """The compositor group that re-mixes the layers of a render (see :mod:`mixmedia.nodes.passes`) for grading:
 
     each level's painting shows at its opacity over the photo (1 − Σ level·(1 − opacity), so a level mask left
     unlinked keeps the painting), then the colour mix keeps that result's luminance and takes its chroma from it (1)

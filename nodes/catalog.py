@@ -9,29 +9,19 @@ from __future__ import annotations
 import os
 
 import numpy as np
-import xxhash
 
 from .. import engine
-from ..engine import face, filters
+from ..engine import face, filters, poisson, tiles
 from ..engine.blend import BLEND_WIDTH, seam_distance
 from ..engine.color import mix_lab, rgb_to_lab
 from ..engine.errors import MixmediaError
 from ..engine.fuse import FUSE_METHOD, TEXTURE_FADE, fuse_all
 from ..engine.imageio import check_image
-from ..engine.params import Param, scale_lengths, seed_param
+from ..engine.params import PIXEL_LENGTHS, Param, scale_lengths, seed_param
 from .preview import level_palette
-from .registry import FILTER_PREFIX, NodeType, Socket, declare, register
+from .fingerprints import image_key
+from .node_type import FILTER_PREFIX, IMAGE_INPUT, PAINTED_LEVELS, NodeType, Socket, declare, register
 from .sockets import DETAIL, IMAGE, LEVELS, MASK, LevelMap
-
-
-def image_key(rgb: np.ndarray) -> str:
-    """Cache fingerprint of an in-memory image: its shape, type and a 128-bit XXH3 of its pixels.
-
-    Not a cryptographic hash: it only has to notice that a photo or a painting changed, and at
-    0.4 ms per megapixel (CRC-32: 2.5 ms) it stays out of the way of an interactive slider.
-    """
-    pixels = np.ascontiguousarray(rgb)
-    return f"{pixels.shape}:{pixels.dtype}:{xxhash.xxh3_128_hexdigest(pixels.data)}"
 
 
 def _input_fingerprint(params, context) -> str:
@@ -45,7 +35,7 @@ def _input_fingerprint(params, context) -> str:
     return f"{os.path.abspath(path)}:{stat.st_size}:{stat.st_mtime_ns}"
 
 
-@declare("image_input", "Image", "Input", "The photo: a file, or the image the run is given (path left empty).",
+@declare(IMAGE_INPUT, "Image", "Input", "The photo: a file, or the image the run is given (path left empty).",
          outputs=[Socket("image", IMAGE)],
          params=[Param("path", "string", "", "image file to read; empty = the image given to the render")],
          fingerprint=_input_fingerprint)
@@ -71,7 +61,7 @@ def _painted_fingerprint(params, context) -> str:
     return _input_fingerprint(params, context)
 
 
-@declare("painted_levels", "Painted Levels", "Input",
+@declare(PAINTED_LEVELS, "Painted Levels", "Input",
          "A level map painted by hand (over a baked one): each pixel takes the level of the nearest palette colour.",
          outputs=[Socket("levels", LEVELS)],
          params=[Param("image", "string", "", "name of the painted image bound to the run (in Blender: an image in the file)"),
@@ -122,7 +112,7 @@ def cluster(inputs, params, context):
 
 CLOSE_PARAMS = (
     Param("radius", "int", 12, "disk radius of the closing (the paper: 5 px on a 0.17 MP image)", min=0, max=200, length=True),
-    Param("pixel_lengths", "bool", False, "take the radius in pixels of this image instead of scaling it with the image size"),
+    PIXEL_LENGTHS,
 )
 
 
@@ -130,8 +120,7 @@ CLOSE_PARAMS = (
          inputs=[Socket("levels", LEVELS)], outputs=[Socket("levels", LEVELS)], params=CLOSE_PARAMS)
 def close(inputs, params, context):
     levels = inputs["levels"]
-    if not params["pixel_lengths"]:
-        params = scale_lengths(CLOSE_PARAMS, params, levels.labels.shape)
+    params = scale_lengths(CLOSE_PARAMS, params, levels.labels.shape, pinned=params["pixel_lengths"])
     if levels.face_level is None:
         return {"levels": LevelMap(engine.close_levels(levels.labels, levels.count, params["radius"]), levels.count)}
     # Only the detail levels are closed; face levels stay exactly as detected.
@@ -178,7 +167,7 @@ FUSE_PARAMS = (
     FUSE_METHOD,
     BLEND_WIDTH,
     TEXTURE_FADE,
-    Param("pixel_lengths", "bool", False, "take the blend width and texture fade in pixels of this image instead of scaling them with the image size"),
+    PIXEL_LENGTHS,
 )
 
 
@@ -192,10 +181,12 @@ def _preview_fingerprint(params, context) -> str:
          params=FUSE_PARAMS, fingerprint=_preview_fingerprint)
 def poisson_fuse(inputs, params, context):
     method = "fast" if context.preview and params["method"] == "exact" else params["method"]
-    lengths = params if params["pixel_lengths"] else scale_lengths(FUSE_PARAMS, params, inputs["base"].shape)
+    lengths = scale_lengths(FUSE_PARAMS, params, inputs["base"].shape, pinned=params["pixel_lengths"])
     fade = lengths["texture_fade"]
     fused = context.memo("solve", lambda: engine.fuse(inputs["base"], inputs["source"], inputs["mask"], method, fade),
                          inputs=("base", "source", "mask"), params={"method": method, "texture_fade": fade})
+    if context.one_shot:  # the next stage may be a filter: its memory, not the solver's kept work arrays
+        poisson.release_scratch()
     if params["blend_width"] >= BLEND_WIDTH.max:
         return {"image": fused}
     distance = context.memo("seam", lambda: seam_distance(inputs["mask"]), inputs=("mask",))
@@ -224,6 +215,9 @@ def single_solve_fuse(inputs, params, context):
          params=[Param("alpha", "float", 0.5, "colour from the filters (1) or from the photo (0)", min=0.0, max=1.0)])
 def color_mix(inputs, params, context):
     filtered, original = inputs["filtered"], inputs["original"]
+    if context.one_shot:  # nothing to keep for the slider: per pixel, in bands (two lαβ images, their mix, the output)
+        return {"image": tiles.banded(lambda f, o: mix_lab(rgb_to_lab(f), rgb_to_lab(o), params["alpha"]), filtered, original,
+                                      halo=0, bytes_per_pixel=6 * filtered[0, 0].nbytes)}
     lab_filtered = context.memo("lab", lambda: rgb_to_lab(filtered), inputs=("filtered",))
     lab_original = context.memo("lab", lambda: rgb_to_lab(original), inputs=("original",))
     return {"image": mix_lab(lab_filtered, lab_original, params["alpha"])}
@@ -275,11 +269,11 @@ def compositor_filter(inputs, params, context):
 def _filter_node(spec: filters.FilterSpec) -> NodeType:
     params = spec.params
     if any(p.length for p in params):
-        params += (Param("pixel_lengths", "bool", False, "take lengths in pixels of this image instead of scaling them with the image size"),)
+        params += (PIXEL_LENGTHS,)
 
     def run(inputs, values, context):
         values = dict(values)
-        pinned = values.pop("pixel_lengths", False)
+        pinned = values.pop(PIXEL_LENGTHS.name, False)
         return {"image": filters.apply(spec.name, inputs["image"], values, pixel_lengths=pinned)}
 
     return NodeType(FILTER_PREFIX + spec.name, spec.label, "Filter", spec.help, run,

@@ -15,6 +15,7 @@ import warnings
 from pathlib import Path
 
 from ..engine.errors import MixmediaError
+from ..engine.tiles import MAX_MEMORY_OPTION
 
 # The engine (numpy, OpenCV, SciPy, numba) is imported inside the commands that use it:
 # `mixmedia --help` and `mixmedia presets` start in a fraction of the time.
@@ -85,6 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--max-size", type=int, metavar="PX",
                         help="work on a copy whose long side is at most PX pixels (a JPEG is decoded at reduced size)")
     render.add_argument("--bits", type=int, choices=(8, 16), help="output bit depth (default: the input's; an .exr is always 32-bit float)")
+    render.add_argument("--max-memory", **MAX_MEMORY_OPTION)
     render.add_argument("--preview", action="store_true", help="a quick proof: fuse in the fast approximate mode (RMS error under 1/255)")
     render.set_defaults(command=cmd_render)
 
@@ -176,6 +178,9 @@ def cmd_render(args) -> int:
     if len(jobs) > 1 and fixed:
         raise MixmediaError(f"the graph reads its photo from a file ({fixed[0]}): every photo of a batch would be that one; "
                             "leave the Image node's path empty")
+    from ..engine.compiled import start_numba_in_background
+
+    start_numba_in_background()  # while the first photo is read and segmented
     failed = 0
     for number, (input_path, output_path) in enumerate(jobs, 1):
         stages = Path(args.stages) / Path(input_path).stem if args.stages and len(jobs) > 1 else args.stages
@@ -324,13 +329,12 @@ def encode_layers(graph: Graph, result, picture) -> bytes:
     """The multilayer OpenEXR of a render: the result (``Combined``, with the photo's alpha) and every stage."""
     import numpy as np
 
-    from ..engine.exr import encode_multilayer
-    from .layers import stage_passes
+    from .passes import encode_stages
 
     alpha = picture.alpha
     if alpha is not None:
         alpha = alpha.astype(np.float32) / (np.iinfo(alpha.dtype).max if np.issubdtype(alpha.dtype, np.integer) else 1.0)
-    return encode_multilayer(stage_passes(graph, result, alpha))
+    return encode_stages(graph, result, alpha)
 
 
 def downscale(rgb, max_size: int):

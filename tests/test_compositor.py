@@ -173,13 +173,13 @@ def test_the_preset_stores_the_group_by_name_and_a_file_without_it_names_it(blen
 
 
 def test_auto_update_on_the_worker_thread_says_to_press_evaluate(blender5, photo):
-    from mixmedia.addon import evaluate
+    from mixmedia.addon import state, worker
 
     kuwahara_group(blender5)
     tree = kuwahara_tree(blender5, photo)
-    evaluate.start_background(tree)
-    evaluate.finish_background(tree)
-    assert "runs only on Blender's own thread: press Evaluate" in evaluate.state(tree).error
+    worker.start_background(tree)
+    worker.finish_background(tree)
+    assert "runs only on Blender's own thread: press Evaluate" in state.state(tree).error
     assert blender5.data.images.get("Mixed Media") is None
 
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..engine.color import srgb_to_linear
 from ..engine.errors import MixmediaError
-from ..engine.exr import COMBINED
+from ..engine.exr import COMBINED, encode_multilayer
 from .executor import RunResult, upstream_of
 from .graph import Graph
 from .registry import NODE_TYPES
@@ -61,3 +61,8 @@ def add_pass(passes: dict, name: str, pixels: np.ndarray) -> None:
     if name in passes:
         raise MixmediaError(f"two stages would be the EXR pass {name!r}: rename the node {name!r}")
     passes[name] = pixels
+
+
+def encode_stages(graph: Graph, result: RunResult, alpha: np.ndarray | None = None) -> bytes:
+    """The multilayer OpenEXR of :func:`stage_passes`."""
+    return encode_multilayer(stage_passes(graph, result, alpha))
