@@ -16,6 +16,7 @@ from skimage import data
 from mixmedia import engine, nodes
 from mixmedia.engine.color import linear_to_srgb
 from mixmedia.engine.errors import MixmediaError
+from mixmedia.engine.exr import read_multilayer
 from mixmedia.nodes import catalog, cli
 
 OpenEXR = pytest.importorskip("OpenEXR")
@@ -124,6 +125,8 @@ def test_a_kuwahara_group_paints_a_level_as_the_compositor_does(blender5, photo,
     assert np.abs(result.results["fuse2"]["image"][level1] - painted[level1]).mean() < np.abs(rgb[level1] - painted[level1]).mean()
     render_tree(tree, str(photo), str(tmp_path / "out.png"))  # `python -m mixmedia.addon.render` renders it too
     assert np.abs(engine.read(tmp_path / "out.png").rgb - result.output).max() <= 1 / 255
+    render_tree(tree, str(photo), str(tmp_path / "out.exr"))  # and its layers
+    assert np.abs(linear_to_srgb(read_multilayer(tmp_path / "out.exr")["paint1"]) - painted).max() <= 1e-4
 
 
 def test_the_groups_inputs_are_set_by_name_and_checked(blender5, photo):
