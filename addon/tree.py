@@ -20,7 +20,7 @@ from mixmedia.nodes.host_api import FILTERS, Param
 from mixmedia.nodes.sockets import SocketType
 
 from . import layout as node_layout
-from . import previews, state
+from . import compositor, previews, state
 from .auto_update import request_update
 from .names import IMAGE_INPUT, PARAM_PREFIX, TREE_ID, node_idname, socket_idname
 
@@ -173,6 +173,9 @@ class MixmediaNode:
         for param in self.node_type.params:
             if param.kind == "string" and param.name == "image":
                 layout.prop_search(self, PARAM_PREFIX + param.name, bpy.data, "images", text=param.title)
+            elif param.kind == "string" and param.name == "group":
+                layout.prop_search(self, PARAM_PREFIX + param.name, bpy.data, "node_groups", text=param.title)
+                compositor.draw_group_inputs(layout, getattr(self, PARAM_PREFIX + param.name))
             elif param.kind == "choice":  # half for the title, half for the menu: a row shrinks both and cuts the title
                 split = layout.split(factor=0.5)
                 split.label(text=param.title)
