@@ -143,9 +143,10 @@ def report(runs: list[dict]) -> None:
     by_size = {round(run["mp"]): run for run in runs if run["order"] == "depth-first"}
     if 12 in by_size and 48 in by_size:
         twelve, big = by_size[12], by_size[48]
-        ratio = (big["seconds"] / big["reference"] / big["mp"]) / (twelve["seconds"] / twelve["reference"] / twelve["mp"])
+        ratio = (big["seconds"] / big["reference"]) / (twelve["seconds"] / twelve["reference"])  # the reference grows with the MP
         print(f"\nfloor 48 MP peak ≤ 2560 MB: {big['peak_mb']:.0f} MB {'ok' if big['peak_mb'] <= 2560 else 'OVER'}; "
-              f"floor time per MP ≤ 1.3× the 12 MP figure (in reference units): {ratio:.2f}× {'ok' if ratio <= 1.3 else 'OVER'}")
+              f"floor time per MP ≤ 1.3× the 12 MP figure (in reference units): {ratio:.2f}× {'ok' if ratio <= 1.3 else 'OVER'} "
+              f"(in seconds: {big['seconds'] / big['mp'] / (twelve['seconds'] / twelve['mp']):.2f}×)")
     for run in runs:
         if run["nodes"]:
             print(f"\nMB resident when each node started, and peak while it ran, {run['mp']:.1f} MP, {run['order']} "
