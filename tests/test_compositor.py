@@ -224,12 +224,16 @@ def test_the_node_shows_the_groups_menu_and_its_inputs(blender5, photo):
     assert ("label", "No compositor group 'Gone'") in layout.drawn
 
 
-def test_an_older_blender_says_which_version_the_compositor_filter_needs(bpy, photo):
+def test_the_compositor_filter_renders_or_says_which_blender_it_needs(bpy, photo):
+    """Every Blender of the matrix runs this (none skips it): 5.0 and later paint the level, older ones refuse in one line."""
     from mixmedia.addon import compositor, evaluate
 
-    if bpy.app.version >= compositor.FIRST_BLENDER:
-        pytest.skip(f"Blender {bpy.app.version_string} renders compositor groups (tested above)")
     bpy.ops.wm.read_factory_settings(use_empty=True)
+    if bpy.app.version >= compositor.FIRST_BLENDER:
+        kuwahara_group(bpy)
+        result = evaluate.evaluate(kuwahara_tree(bpy, photo))
+        assert np.abs(result.results["paint1"]["image"] - engine.read(photo).rgb).mean() > 0.01
+        return
     tree = kuwahara_tree(bpy, photo)
     with pytest.raises(MixmediaError, match=f"'paint1' \\(Compositor Filter\\): a compositor group as a filter needs Blender 5.0 or "
                                             f"later; this is Blender {bpy.app.version_string}"):
