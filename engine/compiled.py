@@ -63,27 +63,6 @@ def compile_module(namespace: dict) -> dict:
     return namespace
 
 
-def start_numba_in_background() -> threading.Thread:
-    """Import numba and load its typing and lowering registries on a thread of their own, now.
-
-    That start costs the same in every process (about 0.7 s of CPU here, before the first kernel is found in the cache)
-    and needs nothing of the caller's: a render that calls this first pays for it while it reads and segments its photo.
-    The first kernel call waits for it to finish (numba's compiler lock); so does the process's exit (the thread is not a
-    daemon: a process that ends early, on bad input, must not end in the middle of numba's start)."""
-
-    def start() -> None:
-        _use_shipped_target()
-        from numba.core.compiler_lock import global_compiler_lock
-        from numba.core.registry import cpu_target
-
-        with global_compiler_lock:
-            cpu_target.target_context.refresh()
-
-    thread = threading.Thread(target=start, name="mixmedia-numba-start")
-    thread.start()
-    return thread
-
-
 def cache_report() -> dict[str, tuple[int, int]]:
     """Each kernel called so far (``module.name``) with how many of its signatures numba loaded from its cache and how
     many it had to compile."""

@@ -178,9 +178,6 @@ def cmd_render(args) -> int:
     if len(jobs) > 1 and fixed:
         raise MixmediaError(f"the graph reads its photo from a file ({fixed[0]}): every photo of a batch would be that one; "
                             "leave the Image node's path empty")
-    from ..engine.compiled import start_numba_in_background
-
-    start_numba_in_background()  # while the first photo is read and segmented
     failed = 0
     for number, (input_path, output_path) in enumerate(jobs, 1):
         stages = Path(args.stages) / Path(input_path).stem if args.stages and len(jobs) > 1 else args.stages
