@@ -88,6 +88,10 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--bits", type=int, choices=(8, 16), help="output bit depth (default: the input's; an .exr is always 32-bit float)")
     render.add_argument("--max-memory", **MAX_MEMORY_OPTION)
     render.add_argument("--preview", action="store_true", help="a quick proof: fuse in the fast approximate mode (RMS error under 1/255)")
+    render.add_argument("--sequence", action="store_true",
+                        help="the photos (or the one folder) are the frames of one sequence, in name order; a video (.mp4, .avi) in "
+                             "or out is one too; --output: a folder of frames or a video")
+    render.add_argument("--no-coherence", action="store_true", help="render a sequence's frames independently (to compare)")
     render.set_defaults(command=cmd_render)
 
     demo = commands.add_parser("demo", help="render the default preset on a photo that ships with scikit-learn",
@@ -173,6 +177,9 @@ def check_size(option: str, value: int | None) -> None:
 def cmd_render(args) -> int:
     check_size("--max-size", args.max_size)
     graph = edited_graph(graph_from_args(args), args.set, args.mute)
+    from . import sequence
+    if sequence.wants_sequence(args):
+        return sequence.cmd_render_sequence(graph, args)
     jobs = render_jobs(args.input, Path(args.output), args.format)
     fixed = fixed_photos(graph)
     if len(jobs) > 1 and fixed:

@@ -56,7 +56,7 @@ class Executor:
 
     def run(self, graph: Graph, image: np.ndarray | None = None, progress: Progress | None = None,
             images: dict[str, np.ndarray] | None = None, preview: bool = False, retain: bool = True,
-            targets: Sequence[str] = ()) -> RunResult:
+            targets: Sequence[str] = (), given: Mapping[str, dict[str, Any]] | None = None) -> RunResult:
         """Evaluate ``graph`` with ``image`` bound to its Image nodes that have no path.
 
         Only the nodes the Output node (and the nodes named in ``targets``, e.g. one being viewed) depend
@@ -64,6 +64,8 @@ class Executor:
 
         ``images`` binds named images (e.g. painted level maps) for the nodes that ask for one by name;
         ``preview`` lets nodes trade exactness for speed (interactive work; a final render leaves it off).
+        ``given`` fixes the outputs of some nodes (node id -> {output name: value}): they are not run, and what lies
+        downstream sees those values (a sequence carries a level map fitted on earlier frames forward this way).
         ``retain=False`` is for one-shot renders: nodes run in :func:`depth_first_order`, each result is
         let go once the last node that reads it has run, and nothing is cached, so a large image needs
         far less memory; ``results`` then holds only the Output node's source.
@@ -92,6 +94,12 @@ class Executor:
             if node.muted:  # passes its inputs on, runs nothing
                 signatures[node_id] = _signature(node.type, {}, "muted", upstream)
                 results[node_id] = _passed_on(node, node_type, results)
+                if not retain:
+                    _release(results, node.inputs.values(), readers)
+                continue
+            if given and node_id in given:
+                signatures[node_id] = _signature(node.type, {}, _given_key(given[node_id]), upstream)
+                results[node_id] = given[node_id]
                 if not retain:
                     _release(results, node.inputs.values(), readers)
                 continue
@@ -192,6 +200,15 @@ def _release(results: dict, links, readers: Counter) -> None:
         readers[src] -= sum(1 for s, _ in links if s == src)
         if readers[src] <= 0:
             results.pop(src, None)
+
+
+def _given_key(outputs: dict[str, Any]) -> str:
+    """Fingerprint of given outputs: the pixels of every array in them (a level map's labels included)."""
+    keys = []
+    for name, value in sorted(outputs.items()):
+        array = value if isinstance(value, np.ndarray) else getattr(value, "labels", None)
+        keys.append(f"{name}={image_key(array) if array is not None else repr(value)}:{getattr(value, 'count', '')}")
+    return "given:" + ",".join(keys)
 
 
 def _signature(node_type: str, params: dict, fingerprint: str, inputs: dict) -> str:

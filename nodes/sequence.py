@@ -1,0 +1,278 @@
+"""Rendering image sequences and videos, frame by frame, coherent in time.
+
+Frames come from image files (in name order) or a video (OpenCV's VideoCapture) and go to image files
+in a folder or a video (VideoWriter: ``mp4v`` in .mp4, ``MJPG`` in .avi; frame rate and size kept).
+Nothing is written until the last frame is done: frames go to temporary files renamed into place at
+the end, a video to a temporary file beside its place.
+
+Coherence (:class:`Coherence`, on by default) keeps what a per-frame render recomputes from jumping:
+the thresholds of each Cluster node's mixture are fitted on the first frame and carried forward
+(smoothed over time), a pixel keeps the level it had (followed along the DIS flow) unless its detail
+clearly crossed a threshold, and the render is carried along the flow where the flow is trusted.
+Seeded textures use the same seed on every frame (the graph's seed parameters), so they stay still.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..engine.errors import MixmediaError
+from .graph import Graph
+from .sockets import LevelMap
+
+#: Suffixes read and written as videos, and the codec each is written with.
+VIDEO_CODECS = {".mp4": "mp4v", ".avi": "MJPG"}
+#: Frame rate of a video made from image files.
+FRAMES_PER_SECOND = 24.0
+
+
+@dataclass(frozen=True)
+class Coherence:
+    """What a sequence carries from frame to frame; :data:`NO_COHERENCE` is the independent per-frame render."""
+
+    levels: bool = True  # Cluster thresholds fitted on the first frame, carried forward and smoothed
+    threshold_memory: float = 0.9  # share of the last frame's thresholds in this frame's
+    hysteresis: float = 0.25  # a pixel changes level only past a threshold by this fraction of it (where the flow holds)
+    carry: bool = True  # the last render carried along the flow where it is trusted
+    carry_memory: float = 0.6  # share of the carried render in a trusted pixel
+
+
+COHERENT = Coherence()
+NO_COHERENCE = Coherence(levels=False, hysteresis=0.0, carry=False)
+
+
+class SequenceRenderer:
+    """Renders the frames of one sequence in order, carrying state from each frame to the next."""
+
+    def __init__(self, graph: Graph, coherence: Coherence = COHERENT, preview: bool = False):
+        self.graph = graph
+        self.coherence = coherence
+        self.preview = preview
+        self.clusters = carried_clusters(graph) if coherence.levels else []
+        self._input = self._output = None
+        self._breaks: dict[str, np.ndarray] = {}
+        self._labels: dict[str, np.ndarray] = {}
+
+    def render(self, rgb: np.ndarray) -> np.ndarray:
+        """The rendering of the next frame (float32 H×W×3)."""
+        from ..engine import temporal
+        from .executor import Executor
+
+        back_flow = keep = None
+        if self._input is not None and (self.clusters or self.coherence.carry):
+            if self._input.shape != rgb.shape:
+                raise MixmediaError(f"frame of {rgb.shape[1]}×{rgb.shape[0]} pixels after frames of "
+                                    f"{self._input.shape[1]}×{self._input.shape[0]}: a sequence keeps one size")
+            back_flow = temporal.optical_flow(rgb, self._input)
+            keep = temporal.trusted(back_flow, temporal.optical_flow(self._input, rgb))
+        given = {}
+        for cluster_id, detail_id in self.clusters:
+            given.update(self._levels(cluster_id, detail_id, rgb, back_flow, keep))
+        output = Executor().run(self.graph, rgb, preview=self.preview, retain=False, given=given).output
+        if back_flow is not None and self.coherence.carry:
+            output = temporal.carry_forward(self._output, output, back_flow, keep, self.coherence.carry_memory)
+        self._input, self._output = rgb, output
+        return output
+
+    def _levels(self, cluster_id: str, detail_id: str, rgb, back_flow, keep) -> dict:
+        """The detail map and the levels of one Cluster node for this frame, with the thresholds carried forward."""
+        from .. import engine
+        from ..engine import temporal
+
+        count = self.graph.resolved_params(cluster_id)["count"]
+        detail = engine.detail_map(rgb, self.graph.resolved_params(detail_id)["levels"])
+        fitted = temporal.level_breaks(detail, count, self.graph.resolved_params(cluster_id)["seed"])
+        breaks = self._breaks[cluster_id] = temporal.smoothed_breaks(self._breaks.get(cluster_id), fitted,
+                                                                     self.coherence.threshold_memory)
+        previous = self._labels.get(cluster_id)
+        warped = temporal.warp(previous, back_flow, nearest=True) if previous is not None and back_flow is not None else None
+        labels = self._labels[cluster_id] = temporal.assign_levels(detail, breaks, warped, keep, self.coherence.hysteresis)
+        return {detail_id: {"detail": detail}, cluster_id: {"levels": LevelMap(labels, count)}}
+
+
+def carried_clusters(graph: Graph) -> list[tuple[str, str]]:
+    """(cluster node, its detail node) for every Cluster node whose levels a sequence can carry forward: one fed by a
+    Detail Map node of the photo, with no face levels linked (a portrait's face is found again on every frame)."""
+    pairs = []
+    for node in graph.nodes.values():
+        if node.type != "cluster" or node.muted or "faces" in node.inputs or "detail" not in node.inputs:
+            continue
+        detail = graph.nodes[node.inputs["detail"][0]]
+        if detail.type == "detail_map" and not detail.muted and graph.nodes[detail.inputs["image"][0]].type == "image_input":
+            pairs.append((node.id, detail.id))
+    return pairs
+
+
+def is_video(path) -> bool:
+    return Path(path).suffix.lower() in VIDEO_CODECS
+
+
+def frame_paths(inputs: list[str]) -> list[Path]:
+    """The frames of a sequence in name order: the image files given, or those inside one folder given."""
+    from ..engine.imageio import EXTENSIONS
+
+    paths = [Path(p) for p in inputs]
+    if len(paths) == 1 and paths[0].is_dir():
+        paths = [p for p in paths[0].iterdir() if p.suffix.lower() in EXTENSIONS and not p.name.startswith(".")]
+        if not paths:
+            raise MixmediaError(f"{inputs[0]}: the sequence is empty (no .png, .jpg or .tif frames in this folder)")
+    for path in paths:
+        if not path.is_file():
+            raise MixmediaError(f"{path}: no such frame")
+    return sorted(paths, key=lambda p: p.name)
+
+
+class VideoFrames:
+    """The frames of a video file as float32 RGB images, with its frame rate and size."""
+
+    def __init__(self, path):
+        import cv2
+
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise MixmediaError(f"{path}: no such video")
+        self._capture = cv2.VideoCapture(str(path))
+        ok, first = self._capture.read() if self._capture.isOpened() else (False, None)
+        if not ok:
+            self._capture.release()
+            raise MixmediaError(f"{path}: cannot read this video (not a video OpenCV can decode, or no frames)")
+        self._first = first
+        self.fps = self._capture.get(cv2.CAP_PROP_FPS) or FRAMES_PER_SECOND
+        self.count = int(self._capture.get(cv2.CAP_PROP_FRAME_COUNT)) or None
+        self.size = (first.shape[1], first.shape[0])
+
+    def __iter__(self):
+        frame = self._first
+        try:
+            while frame is not None:
+                yield frame[..., ::-1].astype(np.float32) / 255.0
+                ok, frame = self._capture.read()
+                frame = frame if ok else None
+        finally:
+            self._capture.release()
+
+
+class ImageFrames:
+    """The frames of an image sequence, read one at a time."""
+
+    def __init__(self, paths: list[Path], max_size: int | None = None):
+        self.paths, self.max_size = paths, max_size
+        self.count = len(paths)
+        self.fps = FRAMES_PER_SECOND
+
+    def __iter__(self):
+        from ..engine import imageio
+
+        for path in self.paths:
+            yield imageio.read(path, max_size=self.max_size).rgb
+
+
+class VideoOutput:
+    """A video written to a temporary file beside ``path`` and renamed into place by :meth:`commit`."""
+
+    def __init__(self, path: Path, fps: float):
+        self.path, self.fps = path, fps
+        fd, self.temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".part{path.suffix}", dir=path.parent)
+        os.close(fd)
+        self._writer = None
+
+    def write(self, rgb: np.ndarray) -> None:
+        import cv2
+
+        if self._writer is None:
+            size = (rgb.shape[1], rgb.shape[0])
+            self._writer = cv2.VideoWriter(self.temporary, cv2.VideoWriter_fourcc(*VIDEO_CODECS[self.path.suffix.lower()]),
+                                           self.fps, size)
+            if not self._writer.isOpened():
+                raise MixmediaError(f"{self.path}: OpenCV cannot write this kind of video here")
+        self._writer.write(np.clip(rgb[..., ::-1] * 255 + 0.5, 0, 255).astype(np.uint8))
+
+    def commit(self) -> None:
+        self._writer.release()
+        os.chmod(self.temporary, 0o644)
+        os.replace(self.temporary, self.path)
+
+    def discard(self) -> None:
+        if self._writer is not None:
+            self._writer.release()
+        if os.path.exists(self.temporary):
+            os.unlink(self.temporary)
+
+
+def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coherence = COHERENT, extension: str = "png",
+                    max_size: int | None = None, preview: bool = False) -> list[Path]:
+    """Render a video or an image sequence into a video or a folder of frames; the files written.
+
+    A video in (one .mp4/.avi input) keeps its frame rate; frames in are read in name order. Output: a
+    video file (.mp4, .avi), or a folder (made if missing) of ``<name>.<extension>`` frames — named after
+    the input frames, or ``frame_0001`` … for a video.
+    """
+    from tqdm import tqdm
+
+    from ..engine import imageio
+    from ..engine.imageio import Picture, same_file
+    from .cli import downscale
+
+    output = Path(output)
+    video_in = len(inputs) == 1 and is_video(inputs[0])
+    frames = VideoFrames(inputs[0]) if video_in else ImageFrames(frame_paths(inputs), max_size)
+    names = [f"frame_{n:04d}" for n in range(1, (frames.count or 0) + 1)] if video_in else [p.stem for p in frames.paths]
+    if is_video(output):
+        if not output.parent.is_dir():
+            raise MixmediaError(f"{output}: the folder {output.parent} does not exist")
+        if video_in and same_file(inputs[0], output):
+            raise MixmediaError(f"{output}: refusing to overwrite the input video")
+    elif output.exists() and not output.is_dir():
+        raise MixmediaError(f"{output}: a sequence is written into a folder or a video (.mp4, .avi), not over a file")
+    else:
+        protected = [] if video_in else frames.paths
+        for name in names:
+            if any(same_file(output / f"{name}.{extension}", p) for p in protected):
+                raise MixmediaError(f"{output / f'{name}.{extension}'}: refusing to overwrite an input frame")
+    renderer = SequenceRenderer(graph, coherence, preview)
+    written = []
+    video = VideoOutput(output, frames.fps) if is_video(output) else None
+    try:
+        with imageio.FileSet() as files, tqdm(total=frames.count, unit="frame", file=sys.stderr, disable=None, leave=False) as bar:
+            folder = None if video else files.folder(output)
+            for number, rgb in enumerate(frames):
+                rgb = downscale(rgb, max_size) if max_size else rgb
+                try:
+                    rendered = renderer.render(rgb)
+                except MixmediaError as error:
+                    raise MixmediaError(f"{inputs[0] if video_in else frames.paths[number]}: frame {number + 1}: {error}") from None
+                if video:
+                    video.write(rendered)
+                else:
+                    name = names[number] if number < len(names) else f"frame_{number + 1:04d}"
+                    files.write(folder / f"{name}.{extension}", imageio.encode(Picture(rendered), f".{extension}"))
+                    written.append(output / f"{name}.{extension}")
+                bar.update(1)
+            if video:
+                video.commit()
+                written = [output]
+    finally:
+        if video:
+            video.discard()
+    return written
+
+
+def cmd_render_sequence(graph: Graph, args) -> int:
+    """`mixmedia render` of a video, or of frames with --sequence: the video written, or how many frames."""
+    if args.stages or args.bits or args.format == "exr":
+        raise MixmediaError("--stages, --bits and --format exr are for single photos, not (yet) for a sequence or a video")
+    written = render_sequence(graph, args.input, args.output, coherence=NO_COHERENCE if args.no_coherence else COHERENT,
+                              extension=args.format, max_size=args.max_size, preview=args.preview)
+    print(written[0] if len(written) == 1 else f"{args.output}: {len(written)} frames")
+    return 0
+
+
+def wants_sequence(args) -> bool:
+    """Whether a `mixmedia render` is of a sequence: --sequence, or a video in or out."""
+    return args.sequence or is_video(args.output) or (len(args.input) == 1 and is_video(args.input[0]))
