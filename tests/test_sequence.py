@@ -1,0 +1,122 @@
+"""Sequences and video: one output per frame in order, a video kept a video, coherence that measurably lowers the
+warping error, and bad input refused in one line with nothing written.
+
+The clip is a synthetic camera pan and zoom over skimage's astronaut (a real photo), small so the tests stay light.
+"""
+
+import cv2
+import numpy as np
+import pytest
+from skimage import data
+
+from mixmedia.engine.temporal import camera_move, optical_flow, trusted, warp, warping_error
+from mixmedia.nodes import cli, standard_graph
+from mixmedia.nodes.sequence import COHERENT, NO_COHERENCE, SequenceRenderer
+
+FILTERS = "watercolor,oil,cartoon"
+
+
+def run(*args):
+    return cli.main([str(a) for a in args])
+
+
+def clip(frames=6, size=(160, 120)):
+    return camera_move(data.astronaut().astype(np.float32) / 255.0, frames, size, pan=(2.5, 1.0))
+
+
+def to_bgr8(rgb):
+    return np.clip(rgb[..., ::-1] * 255 + 0.5, 0, 255).astype(np.uint8)
+
+
+@pytest.fixture()
+def frames_folder(tmp_path):
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    for number, frame in enumerate(clip()):  # written out of order: the sequence is read in name order
+        cv2.imwrite(str(folder / f"shot_{number:03d}.png"), to_bgr8(frame))
+    return folder
+
+
+@pytest.fixture()
+def video(tmp_path):
+    path = tmp_path / "clip.mp4"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 12.5, (160, 120))
+    for frame in clip(5):
+        writer.write(to_bgr8(frame))
+    writer.release()
+    return path
+
+
+def test_a_sequence_renders_one_output_per_frame_in_name_order(tmp_path, frames_folder):
+    paths = sorted(frames_folder.glob("*.png"))
+    out = tmp_path / "out"
+    assert run("render", *reversed(paths), "-o", out, "--sequence", "--filters", FILTERS) == 0
+    assert sorted(p.name for p in out.iterdir()) == [p.name for p in paths]
+    inputs = [cv2.imread(str(p)).astype(np.float32) for p in paths]
+    for number, path in enumerate(paths):
+        rendered = cv2.imread(str(out / path.name)).astype(np.float32)
+        assert rendered.shape == inputs[number].shape
+        distances = [np.abs(rendered - frame).mean() for frame in inputs]
+        assert int(np.argmin(distances)) == number  # each output is the painting of its own frame
+        assert distances[number] > 2  # and painted, not a copy
+
+
+def test_a_video_in_gives_a_video_out_with_its_frame_count_size_and_rate(tmp_path, video):
+    out = tmp_path / "out.mp4"
+    assert run("render", video, "-o", out, "--filters", FILTERS) == 0
+    capture = cv2.VideoCapture(str(out))
+    assert capture.get(cv2.CAP_PROP_FRAME_COUNT) == 5
+    assert capture.get(cv2.CAP_PROP_FPS) == pytest.approx(12.5)
+    ok, frame = capture.read()
+    capture.release()
+    assert ok and frame.shape == (120, 160, 3)
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []  # no temporary left
+
+
+def test_no_coherence_differs_from_the_coherent_run(tmp_path, frames_folder):
+    coherent, independent = tmp_path / "coherent", tmp_path / "independent"
+    assert run("render", frames_folder, "-o", coherent, "--sequence", "--filters", FILTERS) == 0
+    assert run("render", frames_folder, "-o", independent, "--sequence", "--no-coherence", "--filters", FILTERS) == 0
+    last = sorted(p.name for p in coherent.iterdir())[-1]
+    a, b = (cv2.imread(str(folder / last)).astype(int) for folder in (coherent, independent))
+    assert np.abs(a - b).mean() > 1
+
+
+def test_coherence_lowers_the_warping_error_without_blurring_the_painting_away():
+    from skimage.metrics import structural_similarity
+
+    frames = clip(8, (200, 150))
+    graph = standard_graph(FILTERS.split(","))
+    renders = {}
+    for name, mode in (("independent", NO_COHERENCE), ("coherent", COHERENT)):
+        renderer = SequenceRenderer(graph, mode)
+        renders[name] = [renderer.render(frame) for frame in frames]
+    floor = warping_error(frames, frames)
+    independent, coherent = (warping_error(renders[name], frames) for name in ("independent", "coherent"))
+    assert floor < coherent < 0.5 * independent  # bench/video.py measures about 0.12× on 24 frames of 400×300
+    similarity = np.mean([structural_similarity(a, b, channel_axis=2, data_range=1.0)
+                          for a, b in zip(renders["coherent"], renders["independent"])])
+    assert similarity > 0.75
+
+
+def test_the_flow_and_its_trust_on_a_known_shift():
+    frames = camera_move(data.astronaut().astype(np.float32) / 255.0, 2, (200, 150), pan=(3.0, 2.0), zoom=0.0)
+    flow = optical_flow(frames[0], frames[1])
+    keep = trusted(flow, optical_flow(frames[1], frames[0]))
+    assert 0.8 < keep.mean() < 1.0  # the strip that leaves the frame is not trusted
+    assert np.median(flow[keep], axis=0) == pytest.approx([-3.0, -2.0], abs=0.25)
+    assert np.abs(warp(frames[1], flow) - frames[0])[keep].mean() < 0.02
+
+
+def test_bad_sequences_and_videos_give_one_line_and_exit_2(tmp_path, capsys):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    broken = tmp_path / "broken.mp4"
+    broken.write_bytes(b"not a video at all")
+    cases = [(empty, tmp_path / "out", "the sequence is empty"), (broken, tmp_path / "out.mp4", "cannot read this video"),
+             (tmp_path / "missing.mp4", tmp_path / "out.avi", "no such video")]
+    for source, target, message in cases:
+        assert run("render", source, "-o", target, "--sequence") == 2
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert len(lines) == 1 and message in lines[0] and str(source) in lines[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.mp4", "empty"]
