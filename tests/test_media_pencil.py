@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 import pytest
 from skimage import data
+from sklearn.datasets import load_sample_image
 
 from mixmedia.engine.filters import apply
 from mixmedia.engine.filters.common import luma
@@ -142,6 +143,46 @@ def test_hatching_direction_follows_a_vertical_edge_and_not_a_fixed_screen():
         across, coherence = gradient_orientation(out, 8.0)
         inner = (slice(30, -30), slice(30, -30))
         assert np.median(angle_between(across[inner], np.float32(expected))) < 15
+
+
+def test_light_tones_are_hatched_one_way_and_only_dark_tones_cross_hatched():
+    # a light cheek takes one light layer along the form; cross-hatching is for shadows
+    def coherence_of(value):
+        out = luma(draw("pencil", flat((value, value, value), (200, 200)), {"outline": 0.0, "smudge": 0.0, "jitter": 0.0}))
+        return np.median(gradient_orientation(out, 6.0)[1][30:-30, 30:-30])
+
+    assert coherence_of(0.7) > 0.4  # one direction of strokes
+    assert coherence_of(0.6) > 0.4
+    assert coherence_of(0.3) < 0.3  # several directions cross
+
+
+def test_no_dark_strokes_across_a_light_cheek():
+    # the default preset's pencil once drew brown cross-hatching over the astronaut's cheeks
+    photo = (cv2.resize(data.astronaut(), (1000, 1000), interpolation=cv2.INTER_AREA)[150:390, 330:570] / 255.0).astype(np.float32)
+    grey = luma(photo)
+    smooth = cv2.GaussianBlur(grey, (0, 0), 4.0)
+    spread = np.sqrt(np.maximum(cv2.GaussianBlur(grey * grey, (0, 0), 4.0) - smooth**2, 0.0))
+    skin = (smooth > 0.5) & (spread < 0.06) & (photo[..., 0] > photo[..., 2] + 0.05)
+    assert skin.mean() > 0.15
+    out = luma(draw("pencil", photo))
+    assert (out < smooth - 0.15)[skin].mean() < 0.008  # was 1.2-2.2 %, strokes far darker than the skin
+    assert abs(out[skin].mean() - grey[skin].mean()) < 0.06  # the skin's value is kept
+
+
+@pytest.mark.parametrize(("name", "least"), [("pencil", 0.77), ("pencil_sketch", 0.83)])
+def test_the_photos_detail_shows_through_dark_hatching(name, least):
+    # china.jpg's pagoda: windows and brackets in dark wood, once buried under dense cross-hatching
+    photo = (load_sample_image("china.jpg")[40:260, 100:340] / 255.0).astype(np.float32)
+    grey = luma(photo)
+
+    def detail(image):  # structure a few px across, finer than the tone, coarser than a stroke's grain
+        return cv2.GaussianBlur(image, (0, 0), 1.5) - cv2.GaussianBlur(image, (0, 0), 6.0)
+
+    dark = cv2.GaussianBlur(grey, (0, 0), 4.0) < 0.35
+    assert dark.mean() > 0.3
+    out = luma(draw(name, photo))
+    assert np.corrcoef(detail(out)[dark], detail(grey)[dark])[0, 1] > least  # was 0.74 and 0.79
+    assert out[dark].mean() < grey[dark].mean() + 0.1  # and the wood stays dark
 
 
 def test_strokes_have_ends_and_a_length_near_the_declared_one():

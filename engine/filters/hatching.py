@@ -6,15 +6,17 @@ is a stroke layer (contours drawn along the edges, a little past their ends) tim
 of separate strokes, as an illustrator hatches:
 
 * the photo's value sets how much of the paper the pencil must cover (light areas stay paper, a
-  navy jacket or a night sky is covered almost wholly), shared out among up to three layers of
-  hatching, each a new direction, so darker tones are cross-hatched;
+  navy jacket or a night sky is covered almost wholly), shared out among the layers of hatching
+  its tone band has (:data:`LAYER_TONES`: one along the form in light tones, a second and third
+  direction only in mid and dark ones), so darker tones are cross-hatched and light ones are not;
 * each layer scatters stroke centres with a density set by the tone (the coverage of randomly
   placed strokes is 1 − exp(−density × stroke area)), a random pressure and a small turn each,
   and draws each along its streamline of the edge tangent flow (Kang et al.), turned by the
   layer's angle: a stroke follows the form (a little stiffer than the streamline, as a hand
   is), tapers and fades towards both ends, and is as dark as its pressure;
-* a stroke fades where the photo turns lighter than its layer's tone, so hatching stops at the
-  edges of shadows; what the strokes still leave too light (a small dark pupil, the darkest
+* a stroke fades, pixel by pixel, where the photo itself (unblurred) is lighter than its layer's
+  tone, so hatching stops at the edges of shadows and a window's frame, a bracket, a light
+  lattice on dark wood stays visible through the cross-hatching; what the strokes still leave too light (a small dark pupil, the darkest
   shadow) is filled with graphite rubbed into the paper's tooth (Lu et al.'s tone layer);
 * the pencil only catches the paper's tooth: every mark is modulated by a fine paper grain.
 
@@ -39,8 +41,16 @@ from .flow import Flow, draw_strokes, edge_tangent_flow, hann_weights, line_inte
 WORK_WIDTH = 2.0
 #: Each hatch layer's direction relative to the flow, degrees (the first along the form).
 LAYER_TURNS = (0.0, 90.0, 45.0)
-#: Optical density −ln(1 − coverage) one hatch layer takes on before the next begins.
-LAYER_DENSITY = 0.7
+#: The darkness (1 − the drawing's value) at which each hatch layer begins: light tones are one
+#: light layer along the form, only mid and dark tones are cross-hatched.
+LAYER_TONES = (0.0, 0.4, 0.65)
+#: Over how much darkness a hatch layer fades in past its tone.
+TONE_RAMP = 0.12
+#: In the darkest tones (from the first to the second darkness) up to this much more of the tone is
+#: graphite rubbed into the paper instead of strokes: dense hatching over bare paper would bury the
+#: photo's own detail (a window's lattice in dark wood) under stroke-and-gap noise, the rubbed
+#: tone follows the photo pixel by pixel and the strokes on it read at a lower contrast.
+DARK_RUB = (0.5, 0.9, 0.5)
 #: The share of a ``width`` × ``length`` box a stroke darkens, weighted by its darkness (its taper and fade).
 STROKE_FILL = 0.76
 #: Strokes are between 1 − this and 1 times the declared length, at random.
@@ -57,6 +67,9 @@ CONTOUR_LENGTH = 8.0
 #: How much of a contour's edge strength at four times its scale is taken off its own: a soft
 #: shading gradient (a cheek) is as strong at both and draws little, a crisp edge draws fully.
 SOFT_EDGES = 0.8
+#: How much of the paper's tooth rubbed graphite skips, relative to a stroke (a stump pushes it
+#: into the valleys a stroke rides over).
+RUBBED_TOOTH = 0.4
 #: Most of the paper any mix of pencil marks covers.
 MOST_COVER = 0.97
 
@@ -103,15 +116,23 @@ def draw(
     value = np.clip(gaussian(grey, 0.5 * strokes.width) / max(white, 1e-3), 0.0, 1.0)
     cover = np.clip((1.0 - value) / np.maximum(1.0 - pencil_luma, 0.05), 0.0, MOST_COVER)
     density = -np.log1p(-cover)  # the optical density the marks must reach
+    darkness = 1.0 - value
+    fine_darkness = (1.0 - np.clip(grey / max(white, 1e-3), 0.0, 1.0)).astype(np.float32)
+    tones = np.asarray(LAYER_TONES[: strokes.layers], dtype=np.float32)
+    weights = [np.clip((darkness - tone) / TONE_RAMP, 0.0, 1.0) for tone in tones]
+    start, end, most = DARK_RUB
+    rubbed = strokes.smudge + (1.0 - strokes.smudge) * most * np.clip((darkness - start) / (end - start), 0.0, 1.0)
+    layer_share = (1.0 - rubbed) * density / np.maximum(sum(weights), 1e-3)
 
     factor = max(1.0, strokes.width / WORK_WIDTH)  # the flow is found where a stroke is WORK_WIDTH px wide
     flow = edge_tangent_flow(shrink(grey, factor), max(1.0, strokes.flow_scale / factor), prior=FLOW_PRIOR)
     tooth = paper_tooth(shape, strokes.width, grain, rng)
     marks = np.empty((strokes.layers + 1, *shape), dtype=np.float32)  # the hatch layers, then the contours
-    for i in range(strokes.layers):
-        hatch_layer((1.0 - strokes.smudge) * density, flow, i, strokes, rng, out=marks[i])
+    for i, weight in enumerate(weights):
+        hatch_layer(weight * layer_share, flow, i, strokes, rng, out=marks[i])
+    del weights, layer_share, rubbed
     bare = np.empty(shape, dtype=np.float32)  # light the hatching alone keeps, to find what it leaves too light
-    in_bands(_fade_layers, 0, shape[0], marks, density, tooth, np.float32(LAYER_DENSITY), strokes.layers, bare)
+    in_bands(_fade_layers, 0, shape[0], marks, fine_darkness, tooth, tones, np.float32(TONE_RAMP), bare)
     seen = 1.0 - wide_gaussian(bare, strokes.length / 4)  # the hatching's cover, seen from a step back
     if outline > 0:
         factor = max(1.0, outline_width / CONTOUR_WORK_WIDTH)
@@ -133,16 +154,16 @@ def colour_plane(colour: np.ndarray) -> np.ndarray:
 
 
 @compiled
-def _fade_layers(marks, density, tooth, layer_density, layers, bare, first, last):
-    """Each hatch layer's marks caught by the paper's tooth and faded where the photo is lighter than
-    the layer's tone (hatching stops at a shadow's edge); ``bare`` the light they keep together."""
+def _fade_layers(marks, darkness, tooth, tones, ramp, bare, first, last):
+    """Each hatch layer's marks caught by the paper's tooth and faded where the photo's own
+    ``darkness`` is below the layer's tone (hatching stops at a shadow's edge, light detail shows
+    through); ``bare`` the light they keep together."""
     w = bare.shape[1]
     for y in range(first, last):
         for x in range(w):
             kept = 1.0
-            for i in range(layers):
-                onset = max(0.0, (i - 0.1) * layer_density)
-                fade = min(1.0, max(0.0, (density[y, x] - onset) / (0.2 * layer_density)))
+            for i in range(tones.shape[0]):
+                fade = min(1.0, max(0.0, (darkness[y, x] - tones[i]) / ramp))
                 mark = marks[i, y, x] * tooth[y, x] * fade
                 marks[i, y, x] = mark
                 kept *= 1.0 - mark
@@ -152,7 +173,7 @@ def _fade_layers(marks, density, tooth, layer_density, layers, bare, first, last
 @compiled
 def _lay_down(marks, seen, cover, tooth, pencil, contour, paper, out, first, last):
     """The paper, with the hatch layers, Lu et al.'s tone layer (graphite rubbed in where the hatching,
-    seen from a step back, leaves the paper lighter than the photo) and the contours on top, each
+    seen from a step back, leaves the paper lighter than the photo; see :data:`RUBBED_TOOTH`) and the contours on top, each
     mark of strength m and colour C keeping 1 − m(1 − C) of the light."""
     layers = marks.shape[0] - 1
     w = out.shape[1]
@@ -162,7 +183,8 @@ def _lay_down(marks, seen, cover, tooth, pencil, contour, paper, out, first, las
         for x in range(w):
             px = x if pencil.shape[1] > 1 else 0
             cx = x if contour.shape[1] > 1 else 0
-            rubbed = min(1.0, max(0.0, (cover[y, x] - seen[y, x]) / max(1.0 - seen[y, x], 0.05))) * tooth[y, x]
+            rubbed = min(1.0, max(0.0, (cover[y, x] - seen[y, x]) / max(1.0 - seen[y, x], 0.05)))
+            rubbed *= 1.0 - RUBBED_TOOTH * (1.0 - tooth[y, x])
             line = min(1.0, max(0.0, marks[layers, y, x])) * tooth[y, x]
             for c in range(3):
                 absorbed = 1.0 - pencil[py, px, c]
@@ -172,18 +194,15 @@ def _lay_down(marks, seen, cover, tooth, pencil, contour, paper, out, first, las
                 out[y, x, c] = light
 
 
-def hatch_layer(density: np.ndarray, flow: Flow, index: int, strokes: Strokes, rng, out: np.ndarray) -> None:
+def hatch_layer(share: np.ndarray, flow: Flow, index: int, strokes: Strokes, rng, out: np.ndarray) -> None:
     """Coverage of hatch layer ``index`` into ``out``: its strokes drawn along the flow turned by the layer's angle.
 
-    The layer takes on the optical density between ``index`` and ``index + 1`` times
-    :data:`LAYER_DENSITY` (the last layer all the rest); its stroke centres are scattered with the
+    The layer takes on the optical density ``share``; its stroke centres are scattered with the
     Poisson density that gives it, each with its own pressure, length (see :data:`LENGTH_SPREAD`)
     and a direction off the layer's by up to ``jitter`` degrees.
     """
-    low = index * LAYER_DENSITY
-    share = np.clip(density - low, 0.0, None if index == strokes.layers - 1 else LAYER_DENSITY)
     area = STROKE_FILL * (1.0 - 0.5 * strokes.pressure) * strokes.width * strokes.length * (1.0 - 0.5 * LENGTH_SPREAD)
-    ys, xs = np.nonzero(rng.random(density.shape, dtype=np.float32) < share / area)
+    ys, xs = np.nonzero(rng.random(share.shape, dtype=np.float32) < share / area)
     count = len(ys)
     ys = ys + rng.random(count, dtype=np.float32) - 0.5  # anywhere in their pixel, not on a grid
     xs = xs + rng.random(count, dtype=np.float32) - 0.5

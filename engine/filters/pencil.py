@@ -23,8 +23,10 @@ PAPER = np.array([0.98, 0.97, 0.94], dtype=np.float32)
 #: Most of the paper a pencil of the photo's own hue should have to cover to reach its value (the
 #: rest of the paper shows between strokes); darker values take a darker pencil.
 USUAL_COVER = 0.85
-#: A pencil is between these fractions of the photo's local colour (pigment in strokes, not a wash).
-LEAST_DEPTH, MOST_DEPTH = 0.6, 0.95
+#: A pencil is between these fractions of the photo's local colour: in light tones a little lighter
+#: than the photo (a light touch: they are drawn lighter than the photo, see ``white``), in dark
+#: tones darker (pigment pressed in, not a wash).
+LEAST_DEPTH, MOST_DEPTH = 0.6, 1.15
 #: Strokes are drawn as if they covered at least this much of the paper (their chroma boost's limit).
 LEAST_COVER = 0.5
 #: The contour pencil's colour is the hatching pencil's times this.
@@ -63,14 +65,14 @@ def pencil(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pres
 
 
 def pencil_colours(rgb: np.ndarray, stroke_width: float, saturation: float) -> np.ndarray:
-    """The photo's local colour over a few stroke widths, its saturation scaled by ``saturation``."""
+    """The photo's local colour over a stroke's width (a window's colour is kept, not the wall's around it), its saturation scaled by ``saturation``."""
 
     def saturated(image, sigma):
         local = gaussian(image, sigma)
         grey = luma(local)[..., None]
         return np.clip(grey + saturation * (local - grey), 0.0, 1.0)
 
-    return smooth_at_scale(saturated, rgb, 2.0 * stroke_width)
+    return smooth_at_scale(saturated, rgb, stroke_width)
 
 
 def pencils(colour: np.ndarray, white: float) -> np.ndarray:
@@ -85,7 +87,7 @@ def pencils(colour: np.ndarray, white: float) -> np.ndarray:
     grey = luma(colour)
     value = np.clip(grey / max(white, 1e-3), 1e-3, 1.0)
     wanted = 1.0 - (1.0 - value) / USUAL_COVER  # the pencil's luma that gives the value at that cover
-    depth = np.clip(wanted / value, LEAST_DEPTH, MOST_DEPTH)
+    depth = np.clip(wanted / np.maximum(grey, 1e-3), LEAST_DEPTH, MOST_DEPTH)
     cover = np.clip((1.0 - value) / np.maximum(1.0 - depth * grey, 0.05), LEAST_COVER, 1.0)
     boost = (1.0 / cover)[..., None]
     return np.clip((depth * grey)[..., None] + boost * (colour - grey[..., None]), 0.0, 1.0)
