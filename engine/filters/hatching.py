@@ -50,7 +50,7 @@ TONE_RAMP = 0.12
 #: graphite rubbed into the paper instead of strokes: dense hatching over bare paper would bury the
 #: photo's own detail (a window's lattice in dark wood) under stroke-and-gap noise, the rubbed
 #: tone follows the photo pixel by pixel and the strokes on it read at a lower contrast.
-DARK_RUB = (0.5, 0.9, 0.5)
+DARK_RUB = (0.4, 0.85, 0.65)
 #: The share of a ``width`` × ``length`` box a stroke darkens, weighted by its darkness (its taper and fade).
 STROKE_FILL = 0.76
 #: Strokes are between 1 − this and 1 times the declared length, at random.

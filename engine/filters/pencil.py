@@ -26,7 +26,7 @@ USUAL_COVER = 0.85
 #: A pencil is between these fractions of the photo's local colour: in light tones a little lighter
 #: than the photo (a light touch: they are drawn lighter than the photo, see ``white``), in dark
 #: tones darker (pigment pressed in, not a wash).
-LEAST_DEPTH, MOST_DEPTH = 0.6, 1.15
+LEAST_DEPTH, MOST_DEPTH = 0.75, 1.15
 #: Strokes are drawn as if they covered at least this much of the paper (their chroma boost's limit).
 LEAST_COVER = 0.5
 #: The contour pencil's colour is the hatching pencil's times this.
