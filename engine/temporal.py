@@ -87,9 +87,10 @@ def warping_error(outputs: Sequence[np.ndarray], inputs: Sequence[np.ndarray]) -
 def level_breaks(detail: np.ndarray, n: int, seed: int = 0) -> np.ndarray:
     """The n − 1 detail values where the levels of a 1-D Gaussian mixture fitted to ``detail`` change, low to high.
 
-    As :func:`engine.cluster` fits it (the same subsample and EM), made monotone: break k is the lowest
-    detail at which a component ranked k or higher wins, so :func:`assign_levels` with these breaks
-    gives :func:`engine.cluster`'s levels wherever the mixture's winners rise with the detail.
+    The mixture is :func:`engine.cluster`'s (the same subsample and EM). Its argmax need not rise with the
+    detail (a broad component also wins a far tail), so the breaks are made monotone: break k is the
+    sample quantile that leaves below it the share of the sample the mixture puts below level k. Where
+    the argmax does rise within the data, these are its own breaks.
     """
     values = detail.ravel()
     rng = np.random.default_rng(seed)
@@ -101,9 +102,8 @@ def level_breaks(detail: np.ndarray, n: int, seed: int = 0) -> np.ndarray:
     breaks, owners = thresholds(means, mixture.covariances.ravel(), mixture.weights)
     rank = np.empty(n, int)
     rank[np.argsort(means)] = np.arange(n)
-    ranks = rank[owners]
-    lowest = [breaks[np.flatnonzero(ranks[1:] >= k)[0]] if (ranks[1:] >= k).any() else np.inf for k in range(1, n)]
-    return np.maximum.accumulate(np.array(lowest, np.float64))
+    levels = rank[owners][np.searchsorted(breaks, sample, side="right")]
+    return np.quantile(sample, [np.mean(levels < k) for k in range(1, n)]).astype(np.float64)
 
 
 def smoothed_breaks(previous: np.ndarray | None, current: np.ndarray, memory: float) -> np.ndarray:
@@ -132,17 +132,30 @@ def assign_levels(detail: np.ndarray, breaks: np.ndarray, previous: np.ndarray |
 
 
 def carry_forward(previous: np.ndarray, current: np.ndarray, back_flow: np.ndarray, keep: np.ndarray,
-                  memory: float) -> np.ndarray:
+                  memory: float, texture_scale: float = 3.0) -> np.ndarray:
     """This frame's render with the last one carried along the flow where it is trusted.
 
     ``back_flow`` runs from this frame to the last (so :func:`warp` lines the last up with this one);
     where ``keep``, the result is ``memory`` × the warped last render + (1 − ``memory``) × ``current``,
-    elsewhere (occluded, new to the frame) it is ``current`` alone. The blend edge is softened over a
+    elsewhere (occluded, new to the frame) it is ``current`` alone; the blend weight is softened over a
     few pixels so no seam shows where the flow stops being trusted.
+
+    A plain blend of two unrelated textures (strokes drawn anew each frame) has less contrast than
+    either, and blended frame after frame the strokes fade to a wash. So only the base (a Gaussian of
+    ``texture_scale`` px) is blended plainly; the detail above it is blended, then scaled back up to
+    the local contrast of this frame's own detail (at most by 1/√(w² + (1 − w)²), what two unrelated
+    textures lose; as in Neyret's and Bénard et al.'s contrast-preserving texture blending). Detail the
+    two frames share (the photo's edges) loses nothing in the blend, so it is not amplified.
     """
-    weight = cv2.GaussianBlur(keep.astype(np.float32), (0, 0), 2.0) * memory
+    weight = (cv2.GaussianBlur(keep.astype(np.float32), (0, 0), 2.0) * memory)[..., None]
     carried = warp(previous, back_flow)
-    return (weight[..., None] * carried + (1 - weight[..., None]) * current).astype(np.float32)
+    base = lambda image: cv2.GaussianBlur(image, (0, 0), texture_scale)
+    carried_base, current_base = base(carried), base(current)
+    own = current - current_base
+    detail = weight * (carried - carried_base) + (1 - weight) * own
+    contrast = lambda image: np.sqrt(base((image ** 2).sum(axis=2)) + 1e-8)[..., None]
+    gain = np.clip(contrast(own) / contrast(detail), 1.0, 1 / np.sqrt(weight ** 2 + (1 - weight) ** 2))
+    return np.clip(weight * carried_base + (1 - weight) * current_base + gain * detail, 0, 1).astype(np.float32)
 
 
 def camera_move(photo: np.ndarray, frames: int, size: tuple[int, int], pan: tuple[float, float] = (3.5, 1.5),

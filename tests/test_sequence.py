@@ -93,7 +93,7 @@ def test_coherence_lowers_the_warping_error_without_blurring_the_painting_away()
         renders[name] = [renderer.render(frame) for frame in frames]
     floor = warping_error(frames, frames)
     independent, coherent = (warping_error(renders[name], frames) for name in ("independent", "coherent"))
-    assert floor < coherent < 0.5 * independent  # bench/video.py measures about 0.12× on 24 frames of 400×300
+    assert floor < coherent < 0.5 * independent  # measured 0.20× here; bench/video.py: 0.18× on 24 frames of 400×300
     similarity = np.mean([structural_similarity(a, b, channel_axis=2, data_range=1.0)
                           for a, b in zip(renders["coherent"], renders["independent"])])
     assert similarity > 0.75
