@@ -216,7 +216,7 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
     from tqdm import tqdm
 
     from ..engine import imageio
-    from ..engine.imageio import Picture, same_file
+    from ..engine.imageio import EXTENSIONS, Picture, same_file
     from .cli import downscale
 
     output = Path(output)
@@ -228,7 +228,7 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
             raise MixmediaError(f"{output}: the folder {output.parent} does not exist")
         if video_in and same_file(inputs[0], output):
             raise MixmediaError(f"{output}: refusing to overwrite the input video")
-    elif output.exists() and not output.is_dir():
+    elif (output.exists() and not output.is_dir()) or output.suffix.lower() in EXTENSIONS:
         raise MixmediaError(f"{output}: a sequence is written into a folder or a video (.mp4, .avi), not over a file")
     else:
         protected = [] if video_in else frames.paths
