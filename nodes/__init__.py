@@ -3,6 +3,7 @@
 >>> from mixmedia import nodes
 >>> graph = nodes.load_preset("default")            # or nodes.load("my.json")
 >>> result = nodes.Executor().run(graph, rgb)       # result.output, result.results[node_id]
+>>> nodes.render_batch(graph, photos, "renders/", client=None, workers=2)   # a batch, on Dask with workers > 1
 
 Each name is imported on first use (PEP 562), so ``mixmedia --help`` loads none of the engine.
 """
@@ -13,6 +14,7 @@ import importlib
 
 #: name -> the module of this package it is defined in
 _HOMES = {
+    "BatchResult": "batch", "RenderOptions": "batch", "render_batch": "batch",
     "Executor": "executor", "RunResult": "executor",
     "FORMAT": "graph", "VERSION": "graph", "Graph": "graph", "Node": "graph", "from_dict": "graph", "load": "graph", "loads": "graph",
     "DEFAULT_FILTERS": "presets", "load_preset": "presets", "preset_names": "presets", "standard_graph": "presets",
@@ -20,7 +22,7 @@ _HOMES = {
     "register": "registry", "unregister": "registry",
     "SOCKET_TYPES": "sockets", "LevelMap": "sockets",
 }
-_SUBMODULES = ("catalog", "cli", "executor", "gallery", "graph", "presets", "preview", "registry", "schema", "sockets")
+_SUBMODULES = ("batch", "catalog", "cli", "executor", "gallery", "graph", "presets", "preview", "registry", "schema", "sockets")
 
 
 def __getattr__(name: str):
@@ -44,6 +46,6 @@ def run(graph, rgb, progress=None):
     return Executor().run(graph, rgb, progress)
 
 
-__all__ = ["CATEGORIES", "DEFAULT_FILTERS", "Executor", "FORMAT", "Graph", "LevelMap", "NODE_TYPES", "Node", "NodeType", "RunResult",
+__all__ = ["BatchResult", "CATEGORIES", "DEFAULT_FILTERS", "Executor", "FORMAT", "Graph", "LevelMap", "NODE_TYPES", "Node", "NodeType", "RenderOptions", "RunResult",
            "SOCKET_TYPES", "Socket", "VERSION", "declare", "from_dict", "load", "load_preset", "preset_names", "register",
-           "run", "standard_graph", "unregister"]
+           "render_batch", "run", "standard_graph", "unregister"]

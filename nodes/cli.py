@@ -84,6 +84,13 @@ def build_parser() -> argparse.ArgumentParser:
                         help="work on a copy whose long side is at most PX pixels (a JPEG is decoded at reduced size)")
     render.add_argument("--bits", type=int, choices=(8, 16), help="output bit depth (default: the input's)")
     render.add_argument("--preview", action="store_true", help="a quick proof: fuse in the fast approximate mode (RMS error under 1/255)")
+    render.add_argument("--workers", type=int, default=1, metavar="N",
+                        help="render a batch on an embedded Dask cluster of N processes (needs mixmedia[dask]; default 1: a loop)")
+    render.add_argument("--scheduler", metavar="tcp://HOST:8786",
+                        help="render a batch on the Dask cluster of this scheduler (default: $MIXMEDIA_SCHEDULER, if set)")
+    render.add_argument("--resume", action="store_true",
+                        help="in a batch into a folder, keep a fingerprint of photo, graph and options beside each output, and skip "
+                             "the photos whose output is already there with the same fingerprint")
     render.set_defaults(command=cmd_render)
 
     demo = commands.add_parser("demo", help="render the default preset on a photo that ships with scikit-learn",
@@ -174,23 +181,31 @@ def cmd_render(args) -> int:
     if len(jobs) > 1 and fixed:
         raise MixmediaError(f"the graph reads its photo from a file ({fixed[0]}): every photo of a batch would be that one; "
                             "leave the Image node's path empty")
-    failed = 0
-    for number, (input_path, output_path) in enumerate(jobs, 1):
-        stages = Path(args.stages) / Path(input_path).stem if args.stages and len(jobs) > 1 else args.stages
-        title = f"[{number}/{len(jobs)}] {Path(input_path).name}" if len(jobs) > 1 else ""
-        try:
-            render_file(graph, input_path, output_path, stages=stages, max_size=args.max_size, bits=args.bits, title=title,
-                        preview=args.preview)
-        except Exception as error:  # noqa: BLE001  a batch goes on past any photo's failure, ours or not
-            if len(jobs) == 1:
-                raise
-            print(f"mixmedia: error: {batch_error(input_path, error)}", file=sys.stderr)
-            failed += 1
-            continue
-        print(output_path)
-    if failed:
-        print(f"mixmedia: {failed} of {len(jobs)} photos failed", file=sys.stderr)
-    return 1 if failed else 0
+    if args.workers < 1:
+        raise MixmediaError(f"--workers must be at least 1, got {args.workers}")
+    if args.resume and not Path(args.output).is_dir():
+        raise MixmediaError(f"--resume: {args.output} is not a folder (it resumes a batch into a folder)")
+    if len(jobs) == 1 and not args.resume:
+        render_file(graph, *jobs[0], stages=args.stages, max_size=args.max_size, bits=args.bits, preview=args.preview)
+        print(jobs[0][1])
+        return 0
+    from . import batch
+
+    options = batch.RenderOptions(max_size=args.max_size, bits=args.bits, preview=args.preview)
+    with batch.batch_client(args.workers, args.scheduler) as client:
+        done = batch.render_batch(graph, args.input, Path(args.output), client, extension=args.format, resume=args.resume,
+                                  options=options, stages=args.stages, report=print_photo)
+    if done.failed:
+        print(f"mixmedia: {len(done.failed)} of {len(jobs)} photos failed", file=sys.stderr)
+    return 1 if done.failed else 0
+
+
+def print_photo(result) -> None:
+    """A batch's photo as it finishes: its output on standard output, or its error on standard error."""
+    if result.status == "failed":
+        print(f"mixmedia: error: {result.error}", file=sys.stderr)
+    elif result.status == "written":
+        print(result.output, flush=True)
 
 
 def batch_error(input_path, error: Exception) -> str:
