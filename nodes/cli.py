@@ -195,6 +195,8 @@ def cmd_render(args) -> int:
     with batch.batch_client(args.workers, args.scheduler) as client:
         done = batch.render_batch(graph, args.input, Path(args.output), client, extension=args.format, resume=args.resume,
                                   options=options, stages=args.stages, report=print_photo)
+    if skipped := done.with_status("skipped"):
+        print(f"mixmedia: {len(skipped)} of {len(jobs)} photos were already rendered (--resume): skipped", file=sys.stderr)
     if done.failed:
         print(f"mixmedia: {len(done.failed)} of {len(jobs)} photos failed", file=sys.stderr)
     return 1 if done.failed else 0
