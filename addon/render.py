@@ -1,9 +1,15 @@
 """Render a photo with a tree of a .blend file, headless, exactly as ``mixmedia render`` does with the exported preset::
 
     python -m mixmedia.addon.render FILE.blend -i photo.jpg -o out.png [--tree NAME]
+    python -m mixmedia.addon.render FILE.blend -i 'shots/*.jpg' -o renders/ --chunk 3/8    # a farm's task
 
 The tree becomes a preset and goes through the ``mixmedia render`` command itself, so the pixels
-are the same and the output is written atomically, never over the input.
+are the same and the output is written atomically, never over the input. ``--chunk K/N`` renders
+the K-th of N runs of the photos (folders and patterns expanded here, in name order: a farm's task
+gets no shell), skipping those already rendered from the same photo and tree, so a task run again
+goes on where it stopped. In a Blender binary the same chunk is :func:`farm_chunk`::
+
+    blender -b FILE.blend --python-exit-code 1 --python-expr "import mixmedia.addon.render as r; r.farm_chunk('shots/*.jpg', 'renders', '3/8')"
 """
 
 from __future__ import annotations
@@ -16,7 +22,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from mixmedia.engine.errors import MixmediaError
-from mixmedia.nodes import cli
+from mixmedia.nodes import batch, cli
 
 
 def render_tree(tree, input_path: str, output_path: str) -> Path:
@@ -28,6 +34,37 @@ def render_tree(tree, input_path: str, output_path: str) -> Path:
     graph.validate()
     absolute_paths(graph)
     return cli.render_file(graph, input_path, output_path, images=painted_images(tree))
+
+
+def render_chunk(photos, output_dir: str, chunk: str = "1/1", tree: str = "", extension: str = "png") -> batch.BatchResult:
+    """Render chunk ``K/N`` of ``photos`` (paths, folders, patterns) into ``output_dir`` with a tree of the open file,
+    each photo's output and error line printed as it finishes; photos already rendered the same way are skipped."""
+    import bpy
+
+    from .convert import tree_to_graph
+    from .evaluate import absolute_paths, painted_images
+    from .operators import find_tree
+
+    chosen = batch.chunk_of(batch.photo_paths(photos), chunk)
+    found = find_tree(bpy.context, tree)
+    graph, _ = tree_to_graph(found)
+    graph.validate()
+    absolute_paths(graph)
+    return batch.render_batch(graph, chosen, output_dir, extension=extension, resume=True, images=painted_images(found),
+                              report=cli.print_photo)
+
+
+def farm_chunk(photos, output_dir: str, chunk: str, tree: str = "", extension: str = "png") -> None:
+    """What a farm task's ``blender -b FILE.blend --python-expr`` runs: :func:`render_chunk`, then exit status 1 (with
+    one line saying how many) if a photo failed, 2 for a bad chunk, folder or tree."""
+    try:
+        result = render_chunk(photos, output_dir, chunk, tree, extension)
+    except MixmediaError as error:
+        print(f"mixmedia: error: {error}", file=sys.stderr)
+        sys.exit(2)
+    if result.failed:
+        print(f"mixmedia: {len(result.failed)} of {len(result.results)} photos of chunk {chunk} failed", file=sys.stderr)
+        sys.exit(1)
 
 
 #: How a .blend file starts: plain, or compressed with zstd (Blender 3.0+) or gzip (before).
@@ -83,10 +120,15 @@ def blender_messages():
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m mixmedia.addon.render", description=__doc__.split("\n\n")[0])
     parser.add_argument("blend", help=".blend file with a Mixed Media node tree")
-    parser.add_argument("-i", "--input", required=True, help="photo to render")
-    parser.add_argument("-o", "--output", required=True, help="image file to write (never the input)")
+    parser.add_argument("-i", "--input", required=True, nargs="+",
+                        help="photo to render; for a batch, photos, folders and quoted patterns ('shots/*.jpg')")
+    parser.add_argument("-o", "--output", required=True, help="image file to write (never the input), or a batch's folder")
     parser.add_argument("--tree", default="", help="tree to use when the file has several")
+    parser.add_argument("--chunk", metavar="K/N", help="render only the K-th of N runs of the photos (a farm's task), into "
+                                                       "the folder -o, skipping those already rendered the same way")
+    parser.add_argument("--format", choices=("png", "jpg", "tif"), default="png", help="file type of a batch's images")
     args = parser.parse_args(argv)
+    one_photo = args.chunk is None and len(args.input) == 1 and not Path(args.output).is_dir()
     import bpy
 
     from mixmedia import addon
@@ -94,8 +136,16 @@ def main(argv: list[str] | None = None) -> int:
 
     addon.register()
     try:
+        if args.chunk:
+            batch.parse_chunk(args.chunk)
         open_blend(args.blend)
-        render_tree(find_tree(bpy.context, args.tree), args.input, args.output)
+        if one_photo:
+            render_tree(find_tree(bpy.context, args.tree), args.input[0], args.output)
+        else:
+            failed = render_chunk(args.input, args.output, args.chunk or "1/1", args.tree, args.format).failed
+            if failed:
+                print(f"mixmedia: {len(failed)} photos failed", file=sys.stderr)
+                return 1
     except MixmediaError as error:
         print(f"mixmedia: error: {error}", file=sys.stderr)
         return 2
