@@ -2,6 +2,7 @@
 (an embedded LocalCluster, and a separately started `dask scheduler` with two `dask worker` processes, one of which is
 killed mid-batch)."""
 
+import json
 import os
 import shutil
 import signal
@@ -144,6 +145,24 @@ def test_two_embedded_workers_give_the_loops_bytes_and_go_on_past_a_bad_photo(tm
     out, err = capsys.readouterr()
     assert sorted(Path(line).name for line in out.split()) == sorted(outputs(serial))
     assert f"mixmedia: error: {empty}: " in err and "1 of 5 photos failed" in err
+
+
+def test_a_scheduler_without_workers_is_one_clear_error(tmp_path, photos, monkeypatch, capsys):
+    scheduler_file = tmp_path / "scheduler.json"
+    scheduler = subprocess.Popen([*dask_command("scheduler"), "--scheduler-file", scheduler_file, "--port", "0",
+                                  "--dashboard-address", ":0", "--no-show"], stderr=subprocess.DEVNULL)
+    try:
+        wait_for(scheduler_file.exists, "the scheduler file")
+        address = json.loads(scheduler_file.read_text())["address"]
+        monkeypatch.setattr(batch, "WORKER_WAIT_SECONDS", 1)
+        assert run("render", *photos[:2], "-o", tmp_path, "--scheduler", address) == 2
+        assert capsys.readouterr().err.strip().splitlines() == [
+            f"mixmedia: error: --scheduler {address}: the cluster has no workers (start some with `dask worker {address}`)"]
+    finally:
+        scheduler.terminate()
+        scheduler.wait(timeout=20)
+    assert run("render", *photos[:2], "-o", tmp_path, "--scheduler", address) == 2  # and one that is gone
+    assert "cannot reach a Dask scheduler there" in capsys.readouterr().err
 
 
 @pytest.fixture()

@@ -28,9 +28,9 @@ const JOB_TYPE = {
           description: "File type of the renders" },
 
         // Automatically evaluated settings (in Blender, when the job is submitted):
-        { key: "photos_path", type: "string", editable: false, eval: "str(abspath(settings.photos))", visible: "web",
+        { key: "photos_path", type: "string", editable: false, eval: "str(abspath(settings.photos))",
           description: "The photos, as an absolute folder or pattern" },
-        { key: "output_path", type: "string", editable: false, eval: "str(abspath(settings.output_folder))", visible: "web",
+        { key: "output_path", type: "string", editable: false, eval: "str(abspath(settings.output_folder))",
           description: "The output folder, as an absolute path" },
         { key: "photo_count", type: "int32", visible: "hidden",
           eval: "__import__('mixmedia.nodes.batch', fromlist=['count_photos']).count_photos(str(abspath(settings.photos)))",

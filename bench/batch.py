@@ -1,0 +1,94 @@
+"""A batch of photos: the serial loop against an embedded Dask cluster of 2 workers (the floor: ≤ 0.6× the loop's time).
+
+    python bench/batch.py [--photos 16] [--megapixels 1] [--workers 2] [--repeat 3]
+
+Both run the default preset through ``nodes.render_batch`` into a fresh folder, the cluster's time
+including its start and its stop (what ``mixmedia render … --workers 2`` costs). Wall and CPU
+seconds (this process and its worker processes) are medians over the repeats, alternating loop and
+cluster so that a neighbour's load falls on both; the ratio is against the loop of the same run.
+Every cluster output is checked to be the loop's bytes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def write_photos(folder: Path, count: int, megapixels: float) -> list[Path]:
+    """``count`` photos of about ``megapixels`` each, from the bundled photos (scikit-image, scikit-learn), flipped and
+    rotated so that no two are the same."""
+    import cv2
+    from skimage import data
+    from sklearn.datasets import load_sample_image
+
+    sources = [data.astronaut(), data.coffee(), data.chelsea(), data.rocket(), load_sample_image("china.jpg"),
+               load_sample_image("flower.jpg")]
+    paths = []
+    for index in range(count):
+        image = sources[index % len(sources)]
+        image = [image, image[:, ::-1], image[::-1], image[::-1, ::-1]][index // len(sources) % 4]
+        h, w = image.shape[:2]
+        scale = (megapixels * 1e6 / (h * w)) ** 0.5
+        image = cv2.resize(image, (round(w * scale), round(h * scale)), interpolation=cv2.INTER_CUBIC)
+        paths.append(folder / f"photo{index:02d}.png")
+        cv2.imwrite(str(paths[-1]), image[..., ::-1])
+    return paths
+
+
+def cpu_seconds() -> float:
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+def timed_batch(photos: list[Path], workers: int, root: Path) -> tuple[float, float, dict[str, bytes]]:
+    from mixmedia import nodes
+
+    folder = Path(tempfile.mkdtemp(dir=root))
+    graph = nodes.load_preset("default")
+    cpu, start = cpu_seconds(), time.perf_counter()
+    result = nodes.render_batch(graph, photos, folder, workers=workers)
+    wall, cpu = time.perf_counter() - start, cpu_seconds() - cpu
+    if result.failed:
+        raise SystemExit(f"bench: {result.failed[0].error}")
+    return wall, cpu, {p.name: p.read_bytes() for p in folder.iterdir()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--photos", type=int, default=16)
+    parser.add_argument("--megapixels", type=float, default=1.0)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory(prefix="mixmedia-bench-batch-") as work:
+        root = Path(work)
+        (root / "photos").mkdir()
+        photos = write_photos(root / "photos", args.photos, args.megapixels)
+        timed_batch(photos[:1], 1, root)  # numba's compilations, once, before any timing
+        runs: dict[str, list[tuple[float, float]]] = {"loop": [], "cluster": []}
+        for _ in range(args.repeat):
+            wall, cpu, reference = timed_batch(photos, 1, root)
+            runs["loop"].append((wall, cpu))
+            wall, cpu, outputs = timed_batch(photos, args.workers, root)
+            runs["cluster"].append((wall, cpu))
+            if outputs != reference:
+                raise SystemExit("bench: the cluster's outputs differ from the loop's")
+    loop_wall = statistics.median(w for w, _ in runs["loop"])
+    print(f"{args.photos} photos of {args.megapixels:g} MP, default preset, {os.cpu_count()} cores, median of {args.repeat}")
+    print(f"{'':28s} {'wall s':>8s} {'CPU s':>8s} {'s/photo':>8s} {'× loop':>7s}")
+    for name, label in (("loop", "serial loop"), ("cluster", f"Dask, {args.workers} local workers")):
+        wall = statistics.median(w for w, _ in runs[name])
+        cpu = statistics.median(c for _, c in runs[name])
+        print(f"{label:28s} {wall:8.2f} {cpu:8.2f} {wall / args.photos:8.2f} {wall / loop_wall:7.2f}")
+    print("every cluster output is byte-identical to the loop's", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
