@@ -184,7 +184,7 @@ def render_photo(graph_json: str, job: PhotoJob, options: RenderOptions, resume:
         if stamp and is_done(job.output, stamp):
             return PhotoResult(job.input, job.output, "skipped")
         render_file(graph, job.input, job.output, stages=job.stages, max_size=options.max_size, bits=options.bits,
-                    images=images, title=title, preview=options.preview)
+                    images=images, title=title, preview=options.preview, progress=threads is None)  # a worker: no bar
         if stamp:
             write_fingerprint(job.output, stamp)
     except Exception as error:  # noqa: BLE001  a batch goes on past any photo's failure, ours or not

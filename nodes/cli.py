@@ -203,11 +203,14 @@ def cmd_render(args) -> int:
 
 
 def print_photo(result) -> None:
-    """A batch's photo as it finishes: its output on standard output, or its error on standard error."""
+    """A batch's photo as it finishes: its output on standard output, or its error on standard error (above the bar)."""
+    from tqdm import tqdm
+
     if result.status == "failed":
-        print(f"mixmedia: error: {result.error}", file=sys.stderr)
+        tqdm.write(f"mixmedia: error: {result.error}", file=sys.stderr)
     elif result.status == "written":
-        print(result.output, flush=True)
+        tqdm.write(result.output, file=sys.stdout)
+        sys.stdout.flush()
 
 
 def batch_error(input_path, error: Exception) -> str:
@@ -269,10 +272,10 @@ def graph_node(graph: Graph, node_id: str, option: str):
 
 
 def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=None, bits=None, images=None, title="",
-                preview=False) -> Path:
+                preview=False, progress=True) -> Path:
     """Render one file into another: never over the input (nor a file the graph reads), atomically, and only once all of
-    it has succeeded; the output and the stages are written together or not at all. ``title`` heads the progress bar;
-    ``preview`` fuses in the fast mode."""
+    it has succeeded; the output and the stages are written together or not at all. ``title`` heads the progress bar
+    (none with ``progress=False``); ``preview`` fuses in the fast mode."""
     from ..engine import imageio
     from ..engine.imageio import Picture, same_file
 
@@ -286,7 +289,8 @@ def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=
     stage_files = check_stages(graph, Path(stages), [input_path, output_path]) if stages else []
     picture = imageio.read(input_path, max_size=max_size)
     try:
-        result, rgb = render(graph, picture, max_size, images, retain=bool(stages), title=title, preview=preview)
+        result, rgb = render(graph, picture, max_size, images, retain=bool(stages), title=title, preview=preview,
+                             progress=progress)
     except MixmediaError as error:
         raise MixmediaError(f"{input_path}: {error}") from None
     output = Picture(result.output, resize_alpha(picture.alpha, rgb.shape), picture.grey, picture.bits)
@@ -298,12 +302,12 @@ def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=
 
 
 def render(graph: Graph, picture, max_size: int | None = None, images: dict | None = None, retain: bool = True,
-           title: str = "", preview: bool = False):
-    """Run ``graph`` on the picture with a progress bar; ``retain=False`` keeps only the output (less memory)."""
+           title: str = "", preview: bool = False, progress: bool = True):
+    """Run ``graph`` on the picture with a progress bar (or none); ``retain=False`` keeps only the output (less memory)."""
     from .executor import Executor
 
     rgb = downscale(picture.rgb, max_size) if max_size else picture.rgb
-    with ProgressBar(graph, title) as bar:
+    with ProgressBar(graph, title, shown=progress) as bar:
         result = Executor().run(graph, rgb, bar.update, images, preview=preview, retain=retain)
     return result, rgb
 
@@ -394,12 +398,12 @@ def write_stages(files, folder: Path, stages: list[tuple[str, str, str]], graph:
 class ProgressBar:
     """The executor's progress callback as a terminal bar (tqdm; silent when stderr is no terminal)."""
 
-    def __init__(self, graph: Graph, title: str = ""):
+    def __init__(self, graph: Graph, title: str = "", shown: bool = True):
         from tqdm import tqdm
 
         from .registry import NODE_TYPES
 
-        self._bar = tqdm(total=len(graph.nodes), unit="node", file=sys.stderr, disable=None, leave=False)
+        self._bar = tqdm(total=len(graph.nodes), unit="node", file=sys.stderr, disable=None if shown else True, leave=False)
         self._labels = {n.id: NODE_TYPES[n.type].label for n in graph.nodes.values()}
         self._title = f"{title} " if title else ""
 
