@@ -21,19 +21,19 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-from mixmedia.engine.errors import MixmediaError
-from mixmedia.nodes import batch, cli
+from mixmedia.nodes import batch, cli, rendering
+from mixmedia.nodes.host_api import MixmediaError
 
 
 def render_tree(tree, input_path: str, output_path: str) -> Path:
     """Render ``input_path`` with ``tree`` into ``output_path``; raises MixmediaError on bad input."""
+    from .binding import absolute_paths, painted_images
     from .convert import tree_to_graph
-    from .evaluate import absolute_paths, painted_images
 
     graph, _ = tree_to_graph(tree)
     graph.validate()
     absolute_paths(graph)
-    return cli.render_file(graph, input_path, output_path, images=painted_images(tree))
+    return rendering.render_file(graph, input_path, output_path, images=painted_images(tree))
 
 
 def render_chunk(photos, output_dir: str, chunk: str = "1/1", tree: str = "", extension: str = "png") -> batch.BatchResult:
@@ -41,9 +41,8 @@ def render_chunk(photos, output_dir: str, chunk: str = "1/1", tree: str = "", ex
     each photo's output and error line printed as it finishes; photos already rendered the same way are skipped."""
     import bpy
 
+    from .binding import absolute_paths, find_tree, painted_images
     from .convert import tree_to_graph
-    from .evaluate import absolute_paths, painted_images
-    from .operators import find_tree
 
     chosen = batch.chunk_of(batch.photo_paths(photos), chunk)
     found = find_tree(bpy.context, tree)
@@ -132,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     import bpy
 
     from mixmedia import addon
-    from mixmedia.addon.operators import find_tree
+    from mixmedia.addon.binding import find_tree
 
     addon.register()
     try:

@@ -6,11 +6,15 @@ derived from these declarations.
 
 A parameter marked ``length=True`` is a distance in pixels *as measured on a one-megapixel
 image*; :func:`scale_lengths` converts it to pixels of the actual image, so a preset looks the
-same on a 0.3 MP preview and on a 24 MP final. A caller may pin lengths to plain pixels instead.
+same on a 1 MP and on a 24 MP image. A length also marked ``mark=True`` is the size of a medium's
+mark (a stroke's width or length, a hatch's spacing, a brush's radius): it shrinks with the image
+only down to :data:`MARK_SCALE_FLOOR` of its 1-MP size (see there why). A caller may pin lengths to
+plain pixels instead (:data:`PIXEL_LENGTHS`, the one declaration of that switch).
 """
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
@@ -19,6 +23,15 @@ from .errors import MixmediaError
 
 #: Lengths are declared in pixels of an image of this many pixels.
 REFERENCE_PIXELS = 1_000_000
+
+#: The least factor a mark's length is scaled by (``Param.mark``): below 0.64 MP marks stop shrinking with the
+#: image. Scaled all the way down, a small photo's marks fall under the size at which a medium reads: at 0.27 MP
+#: (sklearn's china.jpg) a pencil stroke would be 1.2 px wide and an oil brush half its 1-MP radius, and at 1:1
+#: the render reads as a lightly processed photo, not as strokes. A floor on the factor, not a minimum in pixels
+#: per parameter, so a length a user sets is honoured as given at 1 MP and above, and the marks of one medium
+#: keep their proportions to each other. Region geometry (the closing, the face, the blend) is not a mark and
+#: scales freely, so where each medium goes stays the same at every size.
+MARK_SCALE_FLOOR = 0.8
 
 _TYPES = {"float": float, "int": int, "bool": bool, "choice": str, "string": str}
 
@@ -35,9 +48,12 @@ class Param:
     max: float | None = None
     choices: tuple[str, ...] = field(default_factory=tuple)
     length: bool = False
+    mark: bool = False
     label: str = ""
 
     def __post_init__(self):
+        if self.mark and not self.length:
+            raise TypeError(f"parameter {self.name!r}: a mark's size must be a length")
         if self.kind not in _TYPES:
             raise TypeError(f"parameter {self.name!r}: unknown kind {self.kind!r}")
         if self.kind == "choice" and self.default not in self.choices:
@@ -51,6 +67,8 @@ class Param:
     @property
     def unit(self) -> str:
         """What the number means, for help texts: " (px at 1 MP, …)" for a length, else nothing."""
+        if self.mark:
+            return f" (px at 1 MP, scaled with the image, never below {MARK_SCALE_FLOOR:g}×)"
         return " (px at 1 MP, scaled with the image)" if self.length else ""
 
     def check(self, value: Any, where: str) -> Any:
@@ -116,6 +134,11 @@ def _short(value: Any) -> str:
     return text[:37] + "…"
 
 
+#: The switch of anything with lengths: take them in pixels of this image rather than scaling them (a node's, the
+#: ``filter`` command's).
+PIXEL_LENGTHS = Param("pixel_lengths", "bool", False, "take lengths in pixels of this image instead of scaling them with the image size")
+
+
 def seed_param(help: str) -> Param:
     """The ``seed`` parameter of anything random: same seed, same pixels."""
     return Param("seed", "int", 0, help, min=0, max=2**31 - 1)
@@ -136,12 +159,37 @@ def length_scale(shape: Sequence[int]) -> float:
     return math.sqrt(shape[0] * shape[1] / REFERENCE_PIXELS)
 
 
-def scale_lengths(params: Sequence[Param], values: Mapping[str, Any], shape: Sequence[int]) -> dict[str, Any]:
-    """Convert every ``length`` parameter from 1-MP reference pixels to pixels of ``shape``."""
-    factor = length_scale(shape)
+def scale_lengths(params: Sequence[Param], values: Mapping[str, Any], shape: Sequence[int], pinned: bool = False,
+                  preview_of: Sequence[int] | None = None) -> dict[str, Any]:
+    """Convert every ``length`` parameter from 1-MP reference pixels to pixels of ``shape``, unless ``pinned``
+    (:data:`PIXEL_LENGTHS`): then they are pixels of this image already. The one place lengths are scaled:
+    a ``mark`` is scaled by no less than :data:`MARK_SCALE_FLOOR`.
+
+    ``preview_of`` says ``shape`` is a thumbnail of an image of that shape (a contact sheet, the design
+    gallery): the lengths are the full image's, floors included, shrunk with the thumbnail, so it shows
+    the full render's look shrunk, not the marks of a photo that small."""
     out = dict(values)
+    if pinned:
+        return out
+    factor = length_scale(preview_of or shape)
+    shrink = length_scale(shape) / factor if preview_of else 1.0
     for p in params:
         if p.length:
-            scaled = out[p.name] * factor
+            scaled = out[p.name] * (max(factor, MARK_SCALE_FLOOR) if p.mark else factor) * shrink
             out[p.name] = max(1, round(scaled)) if p.kind == "int" else max(scaled, p.min or 0.0)
     return out
+
+
+def keywords_of(params: Sequence[Param]):
+    """Decorator for ``function(image, **values)``: its signature shows the declared parameters as keywords with
+    their defaults (``help()``, ``inspect.signature``), while the values are still checked against the one
+    declaration (:func:`resolve`), so no second copy of the names and defaults is written."""
+
+    def decorate(function):
+        signature = inspect.signature(function)
+        positional = [p for p in signature.parameters.values() if p.kind is not inspect.Parameter.VAR_KEYWORD]
+        keywords = [inspect.Parameter(p.name, inspect.Parameter.KEYWORD_ONLY, default=p.default) for p in params]
+        function.__signature__ = signature.replace(parameters=positional + keywords)
+        return function
+
+    return decorate

@@ -6,7 +6,7 @@
 >>> nodes.render_batch(graph, photos, "renders/", client=Client("tcp://host:8786"))        # an existing cluster
 
 A task takes paths and returns paths: the worker reads the photo, renders it and writes the output
-itself (atomically, through the same :func:`~mixmedia.nodes.cli.render_file` as ``mixmedia render``),
+itself (atomically, through the same :func:`~mixmedia.nodes.rendering.render_file` as ``mixmedia render``),
 so no image goes through the scheduler. With ``resume=True`` a small fingerprint file beside each
 output records the photo, the graph and the options it was made from, and a photo whose output has
 the same fingerprint is skipped, so an interrupted batch goes on where it stopped (without it, a
@@ -102,7 +102,7 @@ def render_batch(graph, inputs, output_dir, client=None, *, workers: int = 1, ex
 
 
 def batch_jobs(graph, inputs: list[str], output_dir: Path, extension: str, stages) -> list[PhotoJob]:
-    from .cli import fixed_photos, render_jobs
+    from .rendering import fixed_photos, render_jobs
 
     if not output_dir.is_dir():
         raise MixmediaError(f"{output_dir}: the output folder of a batch must be an existing folder")
@@ -117,7 +117,7 @@ def batch_jobs(graph, inputs: list[str], output_dir: Path, extension: str, stage
 
 def portable_graph(graph):
     """A copy of ``graph`` whose file paths are absolute: a worker's current folder is not ours."""
-    from .cli import graph_files
+    from .rendering import graph_files
     from .graph import from_dict
 
     copy = from_dict(graph.to_dict())
@@ -172,7 +172,7 @@ def chunk_of(items: list, chunk: str) -> list:
 def render_photo(graph_json: str, job: PhotoJob, options: RenderOptions, resume: bool, images: dict | None = None,
                  title: str = "", threads: dict | None = None) -> PhotoResult:
     """Render one photo of a batch (a Dask task, or one turn of the loop); never raises for the photo's own failure."""
-    from .cli import batch_error, render_file
+    from .rendering import batch_error, render_file
     from .graph import loads
 
     if threads is not None:
@@ -215,7 +215,7 @@ def fingerprint(graph, input_path: str, options: RenderOptions, images: dict | N
 
     import xxhash
 
-    from .cli import graph_files
+    from .rendering import graph_files
 
     digest = xxhash.xxh3_128()
     document = graph.to_dict()

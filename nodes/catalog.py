@@ -6,32 +6,24 @@ registry, so a filter added to ``engine/filters`` is a node with no code here.
 
 from __future__ import annotations
 
+import math
 import os
 
 import numpy as np
-import xxhash
 
 from .. import engine
-from ..engine import face, filters
+from ..engine import face, filters, poisson, tiles
 from ..engine.blend import BLEND_WIDTH, seam_distance
 from ..engine.color import mix_lab, rgb_to_lab
 from ..engine.errors import MixmediaError
 from ..engine.fuse import FUSE_METHOD, TEXTURE_FADE, fuse_all
 from ..engine.imageio import check_image
-from ..engine.params import Param, scale_lengths, seed_param
+from ..engine.morphology import TOP_LEVEL_GROWTH
+from ..engine.params import PIXEL_LENGTHS, Param, scale_lengths, seed_param
 from .preview import level_palette
-from .registry import FILTER_PREFIX, NodeType, Socket, declare, register
+from .fingerprints import image_key
+from .node_type import FILTER_PREFIX, IMAGE_INPUT, PAINTED_LEVELS, NodeType, Socket, declare, register
 from .sockets import DETAIL, IMAGE, LEVELS, MASK, LevelMap
-
-
-def image_key(rgb: np.ndarray) -> str:
-    """Cache fingerprint of an in-memory image: its shape, type and a 128-bit XXH3 of its pixels.
-
-    Not a cryptographic hash: it only has to notice that a photo or a painting changed, and at
-    0.4 ms per megapixel (CRC-32: 2.5 ms) it stays out of the way of an interactive slider.
-    """
-    pixels = np.ascontiguousarray(rgb)
-    return f"{pixels.shape}:{pixels.dtype}:{xxhash.xxh3_128_hexdigest(pixels.data)}"
 
 
 def _input_fingerprint(params, context) -> str:
@@ -45,7 +37,7 @@ def _input_fingerprint(params, context) -> str:
     return f"{os.path.abspath(path)}:{stat.st_size}:{stat.st_mtime_ns}"
 
 
-@declare("image_input", "Image", "Input", "The photo: a file, or the image the run is given (path left empty).",
+@declare(IMAGE_INPUT, "Image", "Input", "The photo: a file, or the image the run is given (path left empty).",
          outputs=[Socket("image", IMAGE)],
          params=[Param("path", "string", "", "image file to read; empty = the image given to the render")],
          fingerprint=_input_fingerprint)
@@ -71,7 +63,7 @@ def _painted_fingerprint(params, context) -> str:
     return _input_fingerprint(params, context)
 
 
-@declare("painted_levels", "Painted Levels", "Input",
+@declare(PAINTED_LEVELS, "Painted Levels", "Input",
          "A level map painted by hand (over a baked one): each pixel takes the level of the nearest palette colour.",
          outputs=[Socket("levels", LEVELS)],
          params=[Param("image", "string", "", "name of the painted image bound to the run (in Blender: an image in the file)"),
@@ -122,7 +114,7 @@ def cluster(inputs, params, context):
 
 CLOSE_PARAMS = (
     Param("radius", "int", 12, "disk radius of the closing (the paper: 5 px on a 0.17 MP image)", min=0, max=200, length=True),
-    Param("pixel_lengths", "bool", False, "take the radius in pixels of this image instead of scaling it with the image size"),
+    PIXEL_LENGTHS,
 )
 
 
@@ -130,15 +122,30 @@ CLOSE_PARAMS = (
          inputs=[Socket("levels", LEVELS)], outputs=[Socket("levels", LEVELS)], params=CLOSE_PARAMS)
 def close(inputs, params, context):
     levels = inputs["levels"]
-    if not params["pixel_lengths"]:
-        params = scale_lengths(CLOSE_PARAMS, params, levels.labels.shape)
+    radius = scale_lengths(CLOSE_PARAMS, params, levels.labels.shape, pinned=params["pixel_lengths"])["radius"]
     if levels.face_level is None:
-        return {"levels": LevelMap(engine.close_levels(levels.labels, levels.count, params["radius"]), levels.count)}
+        return {"levels": LevelMap(close_in_bands(levels.labels, levels.count, radius), levels.count)}
     # Only the detail levels are closed; face levels stay exactly as detected.
-    closed = engine.close_levels(levels.labels, levels.face_level, params["radius"])
+    closed = close_in_bands(levels.labels, levels.face_level, radius)
     on_face = levels.labels >= levels.face_level
     closed[on_face] = levels.labels[on_face]
     return {"levels": LevelMap(closed, levels.count, levels.face_level)}
+
+
+#: The closing cascade's working set: the level maps in and out, and per level a mask, two distance maps and their thresholds.
+CLOSE_BYTES_PER_PIXEL = 16
+
+
+def close_reach(radius: float) -> int:
+    """Rows of context a band of the closing cascade needs: its closing (the top level's the widest) and opening
+    each dilate and erode once, by thresholds of chamfer distances (a tenth over the Euclidean, for safety)."""
+    return math.ceil(1.1 * (2 * TOP_LEVEL_GROWTH * radius + 2 * radius)) + 2
+
+
+def close_in_bands(labels: np.ndarray, count: int, radius: float, band: int | None = None) -> np.ndarray:
+    """:func:`engine.close_levels` in bands of the memory budget (the same level map: the halo is its reach)."""
+    return tiles.banded(lambda rows: engine.close_levels(rows, count, radius), labels, halo=close_reach(radius),
+                        bytes_per_pixel=CLOSE_BYTES_PER_PIXEL, band=band)
 
 
 FACE_NODE_PARAMS = face.FACE_PARAMS + (
@@ -178,7 +185,7 @@ FUSE_PARAMS = (
     FUSE_METHOD,
     BLEND_WIDTH,
     TEXTURE_FADE,
-    Param("pixel_lengths", "bool", False, "take the blend width and texture fade in pixels of this image instead of scaling them with the image size"),
+    PIXEL_LENGTHS,
 )
 
 
@@ -192,10 +199,12 @@ def _preview_fingerprint(params, context) -> str:
          params=FUSE_PARAMS, fingerprint=_preview_fingerprint)
 def poisson_fuse(inputs, params, context):
     method = "fast" if context.preview and params["method"] == "exact" else params["method"]
-    lengths = params if params["pixel_lengths"] else scale_lengths(FUSE_PARAMS, params, inputs["base"].shape)
+    lengths = scale_lengths(FUSE_PARAMS, params, inputs["base"].shape, pinned=params["pixel_lengths"])
     fade = lengths["texture_fade"]
     fused = context.memo("solve", lambda: engine.fuse(inputs["base"], inputs["source"], inputs["mask"], method, fade),
                          inputs=("base", "source", "mask"), params={"method": method, "texture_fade": fade})
+    if context.one_shot:  # the next stage may be a filter: its memory, not the solver's kept work arrays
+        poisson.release_scratch()
     if params["blend_width"] >= BLEND_WIDTH.max:
         return {"image": fused}
     distance = context.memo("seam", lambda: seam_distance(inputs["mask"]), inputs=("mask",))
@@ -224,6 +233,9 @@ def single_solve_fuse(inputs, params, context):
          params=[Param("alpha", "float", 0.5, "colour from the filters (1) or from the photo (0)", min=0.0, max=1.0)])
 def color_mix(inputs, params, context):
     filtered, original = inputs["filtered"], inputs["original"]
+    if context.one_shot:  # nothing to keep for the slider: per pixel, in bands (two lαβ images, their mix, the output)
+        return {"image": tiles.banded(lambda f, o: mix_lab(rgb_to_lab(f), rgb_to_lab(o), params["alpha"]), filtered, original,
+                                      halo=0, bytes_per_pixel=6 * filtered[0, 0].nbytes)}
     lab_filtered = context.memo("lab", lambda: rgb_to_lab(filtered), inputs=("filtered",))
     lab_original = context.memo("lab", lambda: rgb_to_lab(original), inputs=("original",))
     return {"image": mix_lab(lab_filtered, lab_original, params["alpha"])}
@@ -231,20 +243,55 @@ def color_mix(inputs, params, context):
 
 @declare("output", "Output", "Output", "The result of the graph; in Blender, the image it is written to.",
          inputs=[Socket("image", IMAGE)],
-         params=[Param("name", "string", "Mixed Media", "name of the Blender image the result is written to")],
+         params=[Param("name", "string", "Mixed Media", "name of the Blender image the result is written to"),
+                 Param("layers", "bool", False, "in Blender, also write every stage into the multilayer image '<name> Layers' "
+                                                "(a compositor Image node gives one output per stage)")],
          tags=["output"])
 def output(inputs, params, context):
     return {}
 
 
+class CompositorHost:
+    """Where a host that has Blender's compositor plugs in (the add-on, on register): ``host.render(group, rgb, settings)``
+    gives the group's painting of ``rgb``, ``host.fingerprint(group)`` a hash of what the group computes."""
+
+    host = None
+
+
+COMPOSITOR = CompositorHost()
+
+
+def _compositor_fingerprint(params, context) -> str:
+    host = COMPOSITOR.host
+    return host.fingerprint(params["group"]) if host is not None else "no compositor"
+
+
+@declare("compositor_filter", "Compositor Filter", "Filter",
+         "A compositor node group of the .blend file as the medium (Kuwahara, blurs, glares, your own group), rendered by "
+         "Blender's compositor on the level's image.",
+         inputs=[Socket("image", IMAGE)], outputs=[Socket("image", IMAGE)],
+         params=[Param("group", "string", "", "name of the compositor node group: its first colour input takes the image, its "
+                                             "first colour output gives the painting"),
+                 Param("settings", "string", "", "the group's inputs for this node, as Name=value, … (e.g. Size=8, Uniformity=2); "
+                                                "the others keep the group's values")],
+         fingerprint=_compositor_fingerprint, tags=["filter"])
+def compositor_filter(inputs, params, context):
+    if not params["group"]:
+        raise MixmediaError("choose the compositor node group that paints this level")
+    if COMPOSITOR.host is None:
+        raise MixmediaError(f"the compositor group {params['group']!r} renders only in Blender, where the .blend file that holds "
+                            "it is open (python -m mixmedia.addon.render FILE.blend renders from the command line)")
+    return {"image": COMPOSITOR.host.render(params["group"], inputs["image"], params["settings"])}
+
+
 def _filter_node(spec: filters.FilterSpec) -> NodeType:
     params = spec.params
     if any(p.length for p in params):
-        params += (Param("pixel_lengths", "bool", False, "take lengths in pixels of this image instead of scaling them with the image size"),)
+        params += (PIXEL_LENGTHS,)
 
     def run(inputs, values, context):
         values = dict(values)
-        pinned = values.pop("pixel_lengths", False)
+        pinned = values.pop(PIXEL_LENGTHS.name, False)
         return {"image": filters.apply(spec.name, inputs["image"], values, pixel_lengths=pinned)}
 
     return NodeType(FILTER_PREFIX + spec.name, spec.label, "Filter", spec.help, run,

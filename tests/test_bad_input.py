@@ -19,7 +19,7 @@ from skimage import data
 from mixmedia import engine, nodes
 from mixmedia.engine import imageio
 from mixmedia.engine.errors import MixmediaError
-from mixmedia.nodes import cli
+from mixmedia.nodes import cli, rendering
 
 
 @pytest.fixture()
@@ -50,7 +50,7 @@ def fails_cleanly(capsys, folder, argv, expected, untouched=()):
 
 
 def stage_of(node_id):
-    return next(name for name, node, _ in cli.stage_names(nodes.load_preset("default")) if node == node_id)
+    return next(name for name, node, _ in rendering.stage_names(nodes.load_preset("default")) if node == node_id)
 
 
 def test_stages_never_overwrite_the_input(tmp_path, photo, capsys, monkeypatch):

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..detail import detail_map
 from ..errors import MixmediaError
-from ..params import Param, resolve, scale_lengths
+from ..params import Param, keywords_of, resolve, scale_lengths
 from .detect import FaceWindow, find_faces
 from .skin import SkinModel, log_opponent, median_skin, skin_rule
 
@@ -133,7 +133,8 @@ def _skin_guess(planes: _Planes, crop, region, sample, p) -> np.ndarray:
 def _grabcut_reduced(rgb8: np.ndarray, guess, sure, allowed, iterations: int, side: float) -> np.ndarray:
     """GrabCut on a copy scaled so the face is about ``GRABCUT_SIDE`` px across; the result back at full size.
 
-    GrabCut costs ~1 s per 100 k pixels; the face's outline needs no more resolution than this.
+    GrabCut's cost grows with the pixels it labels (it dominates ``face_mask`` at full size, bench/face.py), and the
+    face's outline needs no more resolution than this.
     """
     factor = min(1.0, GRABCUT_SIDE / max(side, 1.0))
     if factor == 1.0:
@@ -200,17 +201,20 @@ def _prepare(rgb: np.ndarray, values: dict, where: str):
     return planes, faces, p
 
 
+@keywords_of(FACE_PARAMS)
 def detect_faces(rgb: np.ndarray, **params) -> list[FaceWindow]:
     """Face windows (x, y, w, h, votes), heaviest cluster first; takes the detection keywords of FACE_PARAMS."""
     return _prepare(rgb, params, "face detection")[1]
 
 
+@keywords_of(FACE_PARAMS)
 def face_masks(rgb: np.ndarray, **params) -> list[np.ndarray]:
     """One bool H×W facial-area mask per face found (``fallback`` has no effect here)."""
     planes, faces, p = _prepare(rgb, params, "face masks")
     return [_facial_area(planes, face, p) for face in faces]
 
 
+@keywords_of(FACE_PARAMS)
 def face_mask(rgb: np.ndarray, **params) -> np.ndarray | None:
     """Union of the facial areas of all faces found, or None when no face is declared.
 

@@ -22,7 +22,7 @@ from .registry import register
 PAPER = np.array([0.98, 0.97, 0.94], dtype=np.float32)
 #: Most of the paper a pencil of the photo's own hue should have to cover to reach its value (the
 #: rest of the paper shows between strokes); darker values take a darker pencil.
-USUAL_COVER = 0.7
+USUAL_COVER = 0.85
 #: A pencil is between these fractions of the photo's local colour (pigment in strokes, not a wash).
 LEAST_DEPTH, MOST_DEPTH = 0.6, 0.95
 #: Strokes are drawn as if they covered at least this much of the paper (their chroma boost's limit).
@@ -36,16 +36,16 @@ CONTOUR_DEPTH = 0.6
     label="Coloured pencil",
     help="Coloured-pencil drawing: tapered strokes in the photo's colours that follow the form, cross-hatched where it is darker, on toothed paper.",
     params=[
-        Param("stroke_width", "float", 2.4, "width of a pencil stroke", min=0.5, max=32.0, length=True),
-        Param("stroke_length", "float", 34.0, "length of a hatch stroke", min=3.0, max=400.0, length=True),
+        Param("stroke_width", "float", 2.4, "width of a pencil stroke", min=0.5, max=32.0, length=True, mark=True),
+        Param("stroke_length", "float", 34.0, "length of a hatch stroke", min=3.0, max=400.0, length=True, mark=True),
         Param("layers", "int", 3, "most hatch layers, each at a new angle to the form, in the darkest tones", min=1, max=len(LAYER_TURNS)),
-        Param("flow_scale", "float", 12.0, "how broadly the hatching direction is averaged over the form", min=1.0, max=200.0, length=True),
+        Param("flow_scale", "float", 12.0, "how broadly the hatching direction is averaged over the form", min=1.0, max=200.0, length=True, mark=True),
         Param("jitter", "float", 12.0, "how far a stroke's direction wanders from the form, degrees", min=0.0, max=45.0),
         Param("pressure", "float", 0.6, "how much the pressure varies from stroke to stroke (0: all alike)", min=0.0, max=1.0),
-        Param("smudge", "float", 0.15, "how much of the tone is graphite rubbed into the paper instead of strokes", min=0.0, max=1.0),
-        Param("white", "float", 0.85, "the photo's luma left as bare paper; darker values are stretched below it", min=0.3, max=1.0),
+        Param("smudge", "float", 0.3, "how much of the tone is graphite rubbed into the paper instead of strokes", min=0.0, max=1.0),
+        Param("white", "float", 0.9, "the photo's luma left as bare paper; darker values are stretched below it", min=0.3, max=1.0),
         Param("outline", "float", 0.5, "strength of the contours", min=0.0, max=1.0),
-        Param("outline_width", "float", 1.2, "width of the contours", min=0.5, max=32.0, length=True),
+        Param("outline_width", "float", 1.2, "width of the contours", min=0.5, max=32.0, length=True, mark=True),
         Param("saturation", "float", 1.15, "colour saturation of the pencils", min=0.0, max=3.0),
         Param("grain", "float", 0.45, "how much of a stroke the paper's tooth breaks up", min=0.0, max=1.0),
         seed_param("random seed of the strokes, their pressure and the paper's tooth"),

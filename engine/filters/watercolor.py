@@ -23,14 +23,14 @@ from .registry import register
     label="Watercolour",
     help="Transparent flat washes with darkened edges, pigment granulation and paper grain.",
     params=[
-        Param("wash", "float", 24.0, "size of the flat washes (smoothing extent)", min=1.0, max=400.0, length=True),
+        Param("wash", "float", 32.0, "size of the flat washes (smoothing extent)", min=1.0, max=400.0, length=True, mark=True),
         Param("merge", "float", 0.25, "colour difference merged into one wash", min=0.01, max=1.0),
-        Param("granulation", "float", 1.0, "pigment settling into the paper grain", min=0.0, max=2.0),
-        Param("grain", "float", 2.0, "size of the paper grain", min=0.5, max=32.0, length=True),
-        Param("turbulence", "float", 0.35, "uneven pigment flow inside a wash", min=0.0, max=2.0),
-        Param("edge_darkening", "float", 2.0, "pigment pooled along the edges of washes", min=0.0, max=4.0),
-        Param("transparency", "float", 0.2, "how much the white paper lightens the light and middle washes", min=0.0, max=0.8),
-        Param("detail", "float", 0.3, "fine detail painted with a small brush where the photo has it (0: broad washes only)",
+        Param("granulation", "float", 1.2, "pigment settling into the paper grain", min=0.0, max=2.0),
+        Param("grain", "float", 2.0, "size of the paper grain", min=0.5, max=32.0, length=True, mark=True),
+        Param("turbulence", "float", 0.5, "uneven pigment flow inside a wash", min=0.0, max=2.0),
+        Param("edge_darkening", "float", 2.5, "pigment pooled along the edges of washes", min=0.0, max=4.0),
+        Param("transparency", "float", 0.25, "how much the white paper lightens the light and middle washes", min=0.0, max=0.8),
+        Param("detail", "float", 0.2, "fine detail painted with a small brush where the photo has it (0: broad washes only)",
               min=0.0, max=1.0),
         seed_param("random seed of the paper and flow textures"),
     ],
@@ -41,7 +41,7 @@ def watercolor(rgb, *, wash, merge, granulation, grain, turbulence, edge_darkeni
         washes = with_fine_detail(rgb, washes, detail, grain)
     washes = through_paper(washes, transparency)
     rng = np.random.default_rng(seed)
-    excess = granulation * paper(rgb.shape[:2], grain, rng)  # pigment density d − 1
+    excess = granulation * paper(rgb.shape[:2], grain, rng) * grain_showing(washes)  # pigment density d − 1
     excess += turbulence * flow(rgb.shape[:2], wash, rng)
     excess += edge_darkening * wash_edges(washes, grain)
     np.clip(excess, -1.0, 1.0, out=excess)  # d in [0, 2], where the model holds: C' from 2C − C² to C², never below
@@ -80,6 +80,20 @@ def through_paper(washes: np.ndarray, transparency: float) -> np.ndarray:
     """The washes lightened by the white paper showing through, in the lights and middle tones only."""
     weight = cv2.merge([np.minimum(luma(washes) * np.float32(transparency / FULL_DARK), np.float32(transparency))] * 3)
     return cv2.add(washes, cv2.multiply(weight, 1.0 - washes))
+
+
+#: How much of the paper's grain still shows in the darkest wash (the lights show all of it).
+DARK_GRAIN = 0.35
+
+
+def grain_showing(washes: np.ndarray) -> np.ndarray:
+    """How much the paper's grain shows through each wash, in [DARK_GRAIN, 1].
+
+    A dark is many glazes of pigment that fill the paper's tooth, so it granulates less; without
+    this the model's lightening, small in absolute terms, is large relative to a dark and the
+    grain shows there as light speckle (a night sky, a dark backdrop), not as pigment.
+    """
+    return np.float32(DARK_GRAIN) + np.float32(1.0 - DARK_GRAIN) * np.minimum(luma(washes) * np.float32(1.0 / FULL_DARK), 1.0)
 
 
 def paper(shape, grain: float, rng) -> np.ndarray:
