@@ -16,6 +16,9 @@ from pathlib import Path
 
 from ..engine.errors import MixmediaError
 from ..engine.tiles import MAX_MEMORY_OPTION
+from .graph import Graph
+from .rendering import (check_output, check_size, demo_photo, fixed_photos, render, render_file, render_jobs, stage_names,
+                        write_stages)
 
 # The engine (numpy, OpenCV, SciPy, numba) is imported inside the commands that use it:
 # `mixmedia --help` and `mixmedia presets` start in a fraction of the time.
@@ -92,6 +95,13 @@ def build_parser() -> argparse.ArgumentParser:
                         help="the photos (or the one folder) are the frames of one sequence, in name order; a video (.mp4, .avi) in "
                              "or out is one too; --output: a folder of frames or a video")
     render.add_argument("--no-coherence", action="store_true", help="render a sequence's frames independently (to compare)")
+    render.add_argument("--workers", type=int, default=1, metavar="N",
+                        help="render a batch on an embedded Dask cluster of N processes (needs mixmedia[dask]; default 1: a loop)")
+    render.add_argument("--scheduler", metavar="tcp://HOST:8786",
+                        help="render a batch on the Dask cluster of this scheduler (default: $MIXMEDIA_SCHEDULER, if set)")
+    render.add_argument("--resume", action="store_true",
+                        help="in a batch into a folder, keep a fingerprint of photo, graph and options beside each output, and skip "
+                             "the photos whose output is already there with the same fingerprint")
     render.set_defaults(command=cmd_render)
 
     demo = commands.add_parser("demo", help="render the default preset on a photo that ships with scikit-learn",
@@ -166,18 +176,11 @@ def graph_from_args(args) -> Graph:
     return presets.standard_graph(names or presets.default_filters(args.levels))
 
 
-def check_size(option: str, value: int | None) -> None:
-    """A size in pixels given on the command line: none, or at least the smallest side mixmedia works on."""
-    from ..engine.imageio import MIN_SIDE
-
-    if value is not None and value < MIN_SIDE:
-        raise MixmediaError(f"{option} must be at least {MIN_SIDE} pixels, got {value}")
-
-
 def cmd_render(args) -> int:
     check_size("--max-size", args.max_size)
     graph = edited_graph(graph_from_args(args), args.set, args.mute)
     from . import sequence
+
     if sequence.wants_sequence(args):
         return sequence.cmd_render_sequence(graph, args)
     jobs = render_jobs(args.input, Path(args.output), args.format)
@@ -185,58 +188,36 @@ def cmd_render(args) -> int:
     if len(jobs) > 1 and fixed:
         raise MixmediaError(f"the graph reads its photo from a file ({fixed[0]}): every photo of a batch would be that one; "
                             "leave the Image node's path empty")
-    failed = 0
-    for number, (input_path, output_path) in enumerate(jobs, 1):
-        stages = Path(args.stages) / Path(input_path).stem if args.stages and len(jobs) > 1 else args.stages
-        title = f"[{number}/{len(jobs)}] {Path(input_path).name}" if len(jobs) > 1 else ""
-        try:
-            render_file(graph, input_path, output_path, stages=stages, max_size=args.max_size, bits=args.bits, title=title,
-                        preview=args.preview)
-        except Exception as error:  # noqa: BLE001  a batch goes on past any photo's failure, ours or not
-            if len(jobs) == 1:
-                raise
-            print(f"mixmedia: error: {batch_error(input_path, error)}", file=sys.stderr)
-            failed += 1
-            continue
-        print(output_path)
-    if failed:
-        print(f"mixmedia: {failed} of {len(jobs)} photos failed", file=sys.stderr)
-    return 1 if failed else 0
+    if args.workers < 1:
+        raise MixmediaError(f"--workers must be at least 1, got {args.workers}")
+    if args.resume and not Path(args.output).is_dir():
+        raise MixmediaError(f"--resume: {args.output} is not a folder (it resumes a batch into a folder)")
+    if len(jobs) == 1 and not args.resume:
+        render_file(graph, *jobs[0], stages=args.stages, max_size=args.max_size, bits=args.bits, preview=args.preview)
+        print(jobs[0][1])
+        return 0
+    from . import batch
+
+    options = batch.RenderOptions(max_size=args.max_size, bits=args.bits, preview=args.preview)
+    with batch.batch_client(args.workers, args.scheduler) as client:
+        done = batch.render_batch(graph, args.input, Path(args.output), client, extension=args.format, resume=args.resume,
+                                  options=options, stages=args.stages, report=print_photo)
+    if skipped := done.with_status("skipped"):
+        print(f"mixmedia: {len(skipped)} of {len(jobs)} photos were already rendered (--resume): skipped", file=sys.stderr)
+    if done.failed:
+        print(f"mixmedia: {len(done.failed)} of {len(jobs)} photos failed", file=sys.stderr)
+    return 1 if done.failed else 0
 
 
-def batch_error(input_path, error: Exception) -> str:
-    """One line for a photo of a batch that failed: our message, or the error's type and first line."""
-    if isinstance(error, MixmediaError):
-        return str(error)
-    if isinstance(error, MemoryError):
-        return f"{input_path}: out of memory (try --max-size to work on a smaller copy)"
-    first = (str(error).strip().splitlines() or [""])[-1][:200]
-    return f"{input_path}: {error.__class__.__name__}: {first}"
+def print_photo(result) -> None:
+    """A batch's photo as it finishes: its output on standard output, or its error on standard error (above the bar)."""
+    from tqdm import tqdm
 
-
-def graph_files(graph: Graph) -> list[tuple[str, str]]:
-    """(node id, path) of every file the graph's nodes read (their non-empty ``path`` parameters)."""
-    return [(node_id, path) for node_id in graph.nodes
-            if (path := graph.resolved_params(node_id).get("path")) and isinstance(path, str)]
-
-
-def fixed_photos(graph: Graph) -> list[str]:
-    """``node.path = file`` for every Image node that reads its photo from a file instead of the one it is given."""
-    return [f"{node_id}.path = {path}" for node_id, path in graph_files(graph) if graph.nodes[node_id].type == "image_input"]
-
-
-def render_jobs(inputs: list[str], output: Path, extension: str) -> list[tuple[str, Path]]:
-    """(input, output) pairs: one photo to a file, or photos into a folder as <stem>.<extension>."""
-    if len(inputs) == 1 and not output.is_dir():
-        return [(inputs[0], output)]
-    if not output.is_dir():
-        raise MixmediaError(f"{output}: with {len(inputs)} photos, --output must be an existing folder")
-    jobs = [(path, output / f"{Path(path).stem}.{extension}") for path in inputs]
-    targets = [target for _, target in jobs]
-    twice = sorted({str(t) for t in targets if targets.count(t) > 1})
-    if twice:
-        raise MixmediaError(f"two photos would be written to {twice[0]} (photos of one name from different folders)")
-    return jobs
+    if result.status == "failed":
+        tqdm.write(f"mixmedia: error: {result.error}", file=sys.stderr)
+    elif result.status == "written":
+        tqdm.write(result.output, file=sys.stdout)
+        sys.stdout.flush()
 
 
 def edited_graph(graph: Graph, settings: list[str], muted: list[str]) -> Graph:
@@ -262,180 +243,6 @@ def graph_node(graph: Graph, node_id: str, option: str):
     return graph.nodes[node_id]
 
 
-def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=None, bits=None, images=None, title="",
-                preview=False) -> Path:
-    """Render one file into another: never over the input (nor a file the graph reads), atomically, and only once all of
-    it has succeeded; the output and the stages are written together or not at all. ``title`` heads the progress bar;
-    ``preview`` fuses in the fast mode."""
-    from ..engine import imageio
-    from ..engine.imageio import Picture, same_file
-
-    check_output(input_path, output_path, layers=True)
-    layered = is_layered(output_path)
-    if layered and bits:
-        raise MixmediaError(f"{output_path}: --bits {bits}: an OpenEXR output is always 32-bit float")
-    for node_id, path in graph_files(graph):
-        if same_file(path, output_path):
-            raise MixmediaError(f"{output_path}: refusing to overwrite a file the graph reads (node {node_id!r})")
-    fixed = fixed_photos(graph)
-    if fixed:
-        raise MixmediaError(f"the graph reads its photo from a file ({fixed[0]}), not {input_path}; leave the Image node's path empty")
-    stage_files = check_stages(graph, Path(stages), [input_path, output_path]) if stages else []
-    picture = imageio.read(input_path, max_size=max_size)
-    try:
-        result, rgb = render(graph, picture, max_size, images, retain=bool(stages) or layered, title=title, preview=preview)
-    except MixmediaError as error:
-        raise MixmediaError(f"{input_path}: {error}") from None
-    output = Picture(result.output, resize_alpha(picture.alpha, rgb.shape), picture.grey, picture.bits)
-    with imageio.FileSet() as files:
-        files.write(output_path, encode_layers(graph, result, output) if layered else
-                    imageio.encode(output, Path(output_path).suffix.lower(), bits))
-        if stages:
-            write_stages(files, Path(stages), stage_files, graph, result)
-    return Path(output_path)
-
-
-def render(graph: Graph, picture, max_size: int | None = None, images: dict | None = None, retain: bool = True,
-           title: str = "", preview: bool = False):
-    """Run ``graph`` on the picture with a progress bar; ``retain=False`` keeps only the output (less memory)."""
-    from .executor import Executor
-
-    rgb = downscale(picture.rgb, max_size) if max_size else picture.rgb
-    with ProgressBar(graph, title) as bar:
-        result = Executor().run(graph, rgb, bar.update, images, preview=preview, retain=retain)
-    return result, rgb
-
-
-#: The output suffix of a multilayer OpenEXR: the result and every stage as its layers.
-LAYERED = ".exr"
-
-
-def is_layered(path) -> bool:
-    return Path(path).suffix.lower() == LAYERED
-
-
-def check_output(input_path, output_path, layers: bool = False) -> None:
-    """Refuse to write over the input; the output's format and folder must be valid before any work starts.
-    ``layers``: a multilayer .exr is a valid output too."""
-    from ..engine.imageio import EXTENSIONS, same_file
-
-    if same_file(input_path, output_path):
-        raise MixmediaError(f"{output_path}: refusing to overwrite the input image")
-    target = Path(output_path)
-    if target.suffix.lower() not in EXTENSIONS and not (layers and is_layered(target)):
-        known = ".png, .jpg, .tif or .exr" if layers else ".png, .jpg or .tif"
-        raise MixmediaError(f"{output_path}: unknown output format {target.suffix!r} (use {known})")
-    if not target.parent.is_dir():
-        raise MixmediaError(f"{output_path}: the folder {target.parent} does not exist")
-
-
-def encode_layers(graph: Graph, result, picture) -> bytes:
-    """The multilayer OpenEXR of a render: the result (``Combined``, with the photo's alpha) and every stage."""
-    import numpy as np
-
-    from .passes import encode_stages
-
-    alpha = picture.alpha
-    if alpha is not None:
-        alpha = alpha.astype(np.float32) / (np.iinfo(alpha.dtype).max if np.issubdtype(alpha.dtype, np.integer) else 1.0)
-    return encode_stages(graph, result, alpha)
-
-
-def downscale(rgb, max_size: int):
-    import cv2
-
-    from ..engine.imageio import check_image
-
-    check_size("--max-size", max_size)
-    h, w = rgb.shape[:2]
-    scale = max_size / max(h, w)
-    if scale >= 1:
-        return rgb
-    size = (max(1, round(w * scale)), max(1, round(h * scale)))
-    return check_image(cv2.resize(rgb, size, interpolation=cv2.INTER_AREA), "downscaled image")
-
-
-def resize_alpha(alpha, shape):
-    import cv2
-
-    if alpha is None or alpha.shape == shape[:2]:
-        return alpha
-    return cv2.resize(alpha, (shape[1], shape[0]), interpolation=cv2.INTER_AREA)
-
-
-def stage_names(graph: Graph) -> list[tuple[str, str, str]]:
-    """(file name, node id, output) of every stage a render of ``graph`` shows: ``NN-node-output.png`` for each output
-    of each node the result depends on, in evaluation order."""
-    from .executor import upstream_of
-    from .registry import NODE_TYPES
-
-    needed = upstream_of(graph, [graph.output_node().id])
-    order = [node_id for node_id in graph.order() if node_id in needed]
-    return [(f"{index:02d}-{node_id}-{socket.name}.png", node_id, socket.name)
-            for index, node_id in enumerate(order) for socket in NODE_TYPES[graph.nodes[node_id].type].outputs]
-
-
-def check_stages(graph: Graph, folder: Path, keep: list) -> list[tuple[str, str, str]]:
-    """The stage files of ``graph`` in ``folder``, refused before any work when one would overwrite a file of ``keep``
-    (the input, the output) or one the graph reads, or when ``folder`` cannot be a folder."""
-    from ..engine.imageio import same_file
-
-    for parent in (folder, *folder.parents):
-        if parent.exists():
-            if not parent.is_dir():
-                raise MixmediaError(f"--stages {folder}: {parent} is a file, not a folder")
-            break
-    stages = stage_names(graph)
-    protected = [*keep, *(path for _, path in graph_files(graph))]
-    for name, _, _ in stages:
-        for path in protected:
-            if same_file(folder / name, path):
-                raise MixmediaError(f"--stages {folder}: the stage {name} would overwrite {path}")
-    return stages
-
-
-def write_stages(files, folder: Path, stages: list[tuple[str, str, str]], graph: Graph, result) -> list[Path]:
-    """Every stage (from :func:`check_stages`) into ``folder`` as part of the set of ``files`` being written."""
-    from ..engine.imageio import Picture, encode
-    from .preview import to_picture
-    from .registry import NODE_TYPES
-
-    target = files.folder(folder)
-    written = []
-    for name, node_id, output in stages:
-        if output not in result.results.get(node_id, {}):  # a muted node that passes nothing on to it
-            continue
-        socket = NODE_TYPES[graph.nodes[node_id].type].output(output)
-        files.write(target / name, encode(Picture(to_picture(socket.type, result.results[node_id][output])), ".png"))
-        written.append(folder / name)
-    return written
-
-
-class ProgressBar:
-    """The executor's progress callback as a terminal bar (tqdm; silent when stderr is no terminal)."""
-
-    def __init__(self, graph: Graph, title: str = ""):
-        from tqdm import tqdm
-
-        from .registry import NODE_TYPES
-
-        self._bar = tqdm(total=len(graph.nodes), unit="node", file=sys.stderr, disable=None, leave=False)
-        self._labels = {n.id: NODE_TYPES[n.type].label for n in graph.nodes.values()}
-        self._title = f"{title} " if title else ""
-
-    def update(self, done: int, total: int, node_id: str) -> None:
-        self._bar.total = total
-        self._bar.n = done
-        self._bar.set_description(self._title + self._labels.get(node_id, "done"))
-        self._bar.refresh()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self._bar.close()
-
-
 class StepBar:
     """A terminal bar for a progress(done, total, label) callback."""
 
@@ -455,17 +262,6 @@ class StepBar:
 
     def __exit__(self, *exc):
         self._bar.close()
-
-
-def demo_photo() -> Path:
-    """scikit-learn's china.jpg, found without importing scikit-learn (whose loader needs Pillow)."""
-    import importlib.util
-
-    spec = importlib.util.find_spec("sklearn")
-    photo = Path(spec.origin).parent / "datasets" / "images" / "china.jpg" if spec and spec.origin else None
-    if photo is None or not photo.is_file():
-        raise MixmediaError("scikit-learn's sample photo china.jpg was not found (is scikit-learn installed?)")
-    return photo
 
 
 def cmd_demo(args) -> int:

@@ -26,7 +26,7 @@ def photo() -> np.ndarray:
     import cv2
 
     from ..engine import read
-    from .cli import demo_photo
+    from .rendering import demo_photo
 
     rgb = read(demo_photo()).rgb
     h, w = rgb.shape[:2]

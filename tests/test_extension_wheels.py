@@ -216,10 +216,16 @@ def provided_by_blender(module: str) -> bool:
     return spec is not None and spec.origin is not None and Path(spec.origin).is_relative_to(blender)
 
 
+#: Imported by nodes/batch.py only for a batch on a Dask cluster (--workers, --scheduler: the optional mixmedia[dask]);
+#: Blender renders its chunks of a farm batch in a loop, so the zips leave Dask out.
+CLUSTER_ONLY = {"dask", "distributed"}
+
+
 def test_every_module_the_extension_imports_comes_from_a_wheel_in_each_zip_or_from_blender(extensions):
     modules = imported_modules()
     assert {"bpy", "cv2", "scipy", "numba", "xxhash", "mixmedia"} <= modules  # the scan sees the imports
-    needed = {m for m in modules if not provided_by_blender(m)}
+    assert CLUSTER_ONLY <= modules
+    needed = {m for m in modules if not provided_by_blender(m)} - CLUSTER_ONLY
     assert "numpy" not in needed and "bpy" not in needed and "cv2" in needed
     for (platform, python), extension in extensions.items():
         provided = set().union(*(w.top_level for found in installable(extension, python, platform).values() for w in found))

@@ -1,0 +1,243 @@
+"""Render one photo file into another with a graph: the library under ``mixmedia render``, batches, sequences and the
+add-on's headless render.
+
+Never over the input (nor a file the graph reads), atomically, and only once all of it has succeeded; the output and
+the stages are written together or not at all; a multilayer OpenEXR output holds every stage as a layer.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..engine.errors import MixmediaError
+from .graph import Graph
+
+
+def check_size(option: str, value: int | None) -> None:
+    """A size in pixels given on the command line: none, or at least the smallest side mixmedia works on."""
+    from ..engine.imageio import MIN_SIDE
+
+    if value is not None and value < MIN_SIDE:
+        raise MixmediaError(f"{option} must be at least {MIN_SIDE} pixels, got {value}")
+
+
+def batch_error(input_path, error: Exception) -> str:
+    """One line for a photo of a batch that failed: our message, or the error's type and first line."""
+    if isinstance(error, MixmediaError):
+        return str(error)
+    if isinstance(error, MemoryError):
+        return f"{input_path}: out of memory (try --max-size to work on a smaller copy)"
+    first = (str(error).strip().splitlines() or [""])[-1][:200]
+    return f"{input_path}: {error.__class__.__name__}: {first}"
+
+
+def graph_files(graph: Graph) -> list[tuple[str, str]]:
+    """(node id, path) of every file the graph's nodes read (their non-empty ``path`` parameters)."""
+    return [(node_id, path) for node_id in graph.nodes
+            if (path := graph.resolved_params(node_id).get("path")) and isinstance(path, str)]
+
+
+def fixed_photos(graph: Graph) -> list[str]:
+    """``node.path = file`` for every Image node that reads its photo from a file instead of the one it is given."""
+    return [f"{node_id}.path = {path}" for node_id, path in graph_files(graph) if graph.nodes[node_id].type == "image_input"]
+
+
+def render_jobs(inputs: list[str], output: Path, extension: str) -> list[tuple[str, Path]]:
+    """(input, output) pairs: one photo to a file, or photos into a folder as <stem>.<extension>."""
+    if len(inputs) == 1 and not output.is_dir():
+        return [(inputs[0], output)]
+    if not output.is_dir():
+        raise MixmediaError(f"{output}: with {len(inputs)} photos, --output must be an existing folder")
+    jobs = [(path, output / f"{Path(path).stem}.{extension}") for path in inputs]
+    targets = [target for _, target in jobs]
+    twice = sorted({str(t) for t in targets if targets.count(t) > 1})
+    if twice:
+        raise MixmediaError(f"two photos would be written to {twice[0]} (photos of one name from different folders)")
+    return jobs
+
+
+def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=None, bits=None, images=None, title="",
+                preview=False, progress=True) -> Path:
+    """Render one file into another: never over the input (nor a file the graph reads), atomically, and only once all of
+    it has succeeded; the output and the stages are written together or not at all. ``title`` heads the progress bar
+    (none with ``progress=False``); ``preview`` fuses in the fast mode."""
+    from ..engine import imageio
+    from ..engine.imageio import Picture, same_file
+
+    check_output(input_path, output_path, layers=True)
+    layered = is_layered(output_path)
+    if layered and bits:
+        raise MixmediaError(f"{output_path}: --bits {bits}: an OpenEXR output is always 32-bit float")
+    for node_id, path in graph_files(graph):
+        if same_file(path, output_path):
+            raise MixmediaError(f"{output_path}: refusing to overwrite a file the graph reads (node {node_id!r})")
+    fixed = fixed_photos(graph)
+    if fixed:
+        raise MixmediaError(f"the graph reads its photo from a file ({fixed[0]}), not {input_path}; leave the Image node's path empty")
+    stage_files = check_stages(graph, Path(stages), [input_path, output_path]) if stages else []
+    picture = imageio.read(input_path, max_size=max_size)
+    try:
+        result, rgb = render(graph, picture, max_size, images, retain=bool(stages) or layered, title=title, preview=preview,
+                             progress=progress)
+    except MixmediaError as error:
+        raise MixmediaError(f"{input_path}: {error}") from None
+    output = Picture(result.output, resize_alpha(picture.alpha, rgb.shape), picture.grey, picture.bits)
+    with imageio.FileSet() as files:
+        files.write(output_path, encode_layers(graph, result, output) if layered else
+                    imageio.encode(output, Path(output_path).suffix.lower(), bits))
+        if stages:
+            write_stages(files, Path(stages), stage_files, graph, result)
+    return Path(output_path)
+
+
+def render(graph: Graph, picture, max_size: int | None = None, images: dict | None = None, retain: bool = True,
+           title: str = "", preview: bool = False, progress: bool = True):
+    """Run ``graph`` on the picture with a progress bar (or none); ``retain=False`` keeps only the output (less memory)."""
+    from .executor import Executor
+
+    rgb = downscale(picture.rgb, max_size) if max_size else picture.rgb
+    with ProgressBar(graph, title, shown=progress) as bar:
+        result = Executor().run(graph, rgb, bar.update, images, preview=preview, retain=retain)
+    return result, rgb
+
+
+#: The output suffix of a multilayer OpenEXR: the result and every stage as its layers.
+LAYERED = ".exr"
+
+
+def is_layered(path) -> bool:
+    return Path(path).suffix.lower() == LAYERED
+
+
+def check_output(input_path, output_path, layers: bool = False) -> None:
+    """Refuse to write over the input; the output's format and folder must be valid before any work starts.
+    ``layers``: a multilayer .exr is a valid output too."""
+    from ..engine.imageio import EXTENSIONS, same_file
+
+    if same_file(input_path, output_path):
+        raise MixmediaError(f"{output_path}: refusing to overwrite the input image")
+    target = Path(output_path)
+    if target.suffix.lower() not in EXTENSIONS and not (layers and is_layered(target)):
+        known = ".png, .jpg, .tif or .exr" if layers else ".png, .jpg or .tif"
+        raise MixmediaError(f"{output_path}: unknown output format {target.suffix!r} (use {known})")
+    if not target.parent.is_dir():
+        raise MixmediaError(f"{output_path}: the folder {target.parent} does not exist")
+
+
+def encode_layers(graph: Graph, result, picture) -> bytes:
+    """The multilayer OpenEXR of a render: the result (``Combined``, with the photo's alpha) and every stage."""
+    import numpy as np
+
+    from .passes import encode_stages
+
+    alpha = picture.alpha
+    if alpha is not None:
+        alpha = alpha.astype(np.float32) / (np.iinfo(alpha.dtype).max if np.issubdtype(alpha.dtype, np.integer) else 1.0)
+    return encode_stages(graph, result, alpha)
+
+
+def downscale(rgb, max_size: int):
+    import cv2
+
+    from ..engine.imageio import check_image
+
+    check_size("--max-size", max_size)
+    h, w = rgb.shape[:2]
+    scale = max_size / max(h, w)
+    if scale >= 1:
+        return rgb
+    size = (max(1, round(w * scale)), max(1, round(h * scale)))
+    return check_image(cv2.resize(rgb, size, interpolation=cv2.INTER_AREA), "downscaled image")
+
+
+def resize_alpha(alpha, shape):
+    import cv2
+
+    if alpha is None or alpha.shape == shape[:2]:
+        return alpha
+    return cv2.resize(alpha, (shape[1], shape[0]), interpolation=cv2.INTER_AREA)
+
+
+def stage_names(graph: Graph) -> list[tuple[str, str, str]]:
+    """(file name, node id, output) of every stage a render of ``graph`` shows: ``NN-node-output.png`` for each output
+    of each node the result depends on, in evaluation order."""
+    from .executor import upstream_of
+    from .registry import NODE_TYPES
+
+    needed = upstream_of(graph, [graph.output_node().id])
+    order = [node_id for node_id in graph.order() if node_id in needed]
+    return [(f"{index:02d}-{node_id}-{socket.name}.png", node_id, socket.name)
+            for index, node_id in enumerate(order) for socket in NODE_TYPES[graph.nodes[node_id].type].outputs]
+
+
+def check_stages(graph: Graph, folder: Path, keep: list) -> list[tuple[str, str, str]]:
+    """The stage files of ``graph`` in ``folder``, refused before any work when one would overwrite a file of ``keep``
+    (the input, the output) or one the graph reads, or when ``folder`` cannot be a folder."""
+    from ..engine.imageio import same_file
+
+    for parent in (folder, *folder.parents):
+        if parent.exists():
+            if not parent.is_dir():
+                raise MixmediaError(f"--stages {folder}: {parent} is a file, not a folder")
+            break
+    stages = stage_names(graph)
+    protected = [*keep, *(path for _, path in graph_files(graph))]
+    for name, _, _ in stages:
+        for path in protected:
+            if same_file(folder / name, path):
+                raise MixmediaError(f"--stages {folder}: the stage {name} would overwrite {path}")
+    return stages
+
+
+def write_stages(files, folder: Path, stages: list[tuple[str, str, str]], graph: Graph, result) -> list[Path]:
+    """Every stage (from :func:`check_stages`) into ``folder`` as part of the set of ``files`` being written."""
+    from ..engine.imageio import Picture, encode
+    from .preview import to_picture
+    from .registry import NODE_TYPES
+
+    target = files.folder(folder)
+    written = []
+    for name, node_id, output in stages:
+        if output not in result.results.get(node_id, {}):  # a muted node that passes nothing on to it
+            continue
+        socket = NODE_TYPES[graph.nodes[node_id].type].output(output)
+        files.write(target / name, encode(Picture(to_picture(socket.type, result.results[node_id][output])), ".png"))
+        written.append(folder / name)
+    return written
+
+
+class ProgressBar:
+    """The executor's progress callback as a terminal bar (tqdm; silent when stderr is no terminal)."""
+
+    def __init__(self, graph: Graph, title: str = "", shown: bool = True):
+        from tqdm import tqdm
+
+        from .registry import NODE_TYPES
+
+        self._bar = tqdm(total=len(graph.nodes), unit="node", file=sys.stderr, disable=None if shown else True, leave=False)
+        self._labels = {n.id: NODE_TYPES[n.type].label for n in graph.nodes.values()}
+        self._title = f"{title} " if title else ""
+
+    def update(self, done: int, total: int, node_id: str) -> None:
+        self._bar.total = total
+        self._bar.n = done
+        self._bar.set_description(self._title + self._labels.get(node_id, "done"))
+        self._bar.refresh()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._bar.close()
+
+
+def demo_photo() -> Path:
+    """scikit-learn's china.jpg, found without importing scikit-learn (whose loader needs Pillow)."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("sklearn")
+    photo = Path(spec.origin).parent / "datasets" / "images" / "china.jpg" if spec and spec.origin else None
+    if photo is None or not photo.is_file():
+        raise MixmediaError("scikit-learn's sample photo china.jpg was not found (is scikit-learn installed?)")
+    return photo
