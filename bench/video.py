@@ -44,7 +44,7 @@ def moving_object(frames: int, width: int, height: int, step: float = 6.0) -> li
     """The coffee cup (an ellipse cut from skimage's coffee) sliding left to right over china.jpg, which stays still."""
     import cv2
 
-    from mixmedia.nodes.cli import demo_photo
+    from mixmedia.nodes.rendering import demo_photo
 
     background = cv2.imread(str(demo_photo()))[..., ::-1].astype(np.float32) / 255.0
     background = cv2.resize(background, (width, height), interpolation=cv2.INTER_AREA)

@@ -26,13 +26,27 @@ def grey8(rgb: np.ndarray) -> np.ndarray:
     return np.clip(grey * 255 + 0.5, 0, 255).astype(np.uint8)
 
 
-def optical_flow(first: np.ndarray, second: np.ndarray) -> np.ndarray:
-    """float32 H×W×2 DIS flow (medium preset) from ``first`` to ``second`` (float RGB images of one size)."""
+def optical_flow(first: np.ndarray, second: np.ndarray, max_side: int | None = None) -> np.ndarray:
+    """float32 H×W×2 DIS flow (medium preset) from ``first`` to ``second`` (float RGB images of one size).
+
+    ``max_side`` computes it on copies whose long side is at most that (a quarter of the pixels of a
+    1 MP frame at 800) and scales it back up: the flow of a render carried forward need not be finer.
+    """
     if first.shape[:2] != second.shape[:2]:
         raise MixmediaError(f"optical flow: frames of different sizes ({first.shape[1]}×{first.shape[0]} and "
                             f"{second.shape[1]}×{second.shape[0]})")
     dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
-    return dis.calc(grey8(first), grey8(second), None)
+    a, b = grey8(first), grey8(second)
+    h, w = a.shape
+    scale = min(1.0, max_side / max(h, w)) if max_side else 1.0
+    if scale == 1.0:
+        return dis.calc(a, b, None)
+    small = (max(1, round(w * scale)), max(1, round(h * scale)))
+    flow = dis.calc(cv2.resize(a, small, interpolation=cv2.INTER_AREA), cv2.resize(b, small, interpolation=cv2.INTER_AREA), None)
+    flow = cv2.resize(flow, (w, h), interpolation=cv2.INTER_LINEAR)
+    flow[..., 0] *= w / small[0]
+    flow[..., 1] *= h / small[1]
+    return flow
 
 
 def warp(image: np.ndarray, flow: np.ndarray, nearest: bool = False) -> np.ndarray:

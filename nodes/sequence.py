@@ -28,6 +28,8 @@ from .sockets import LevelMap
 
 #: Suffixes read and written as videos, and the codec each is written with.
 VIDEO_CODECS = {".mp4": "mp4v", ".avi": "MJPG"}
+#: Longest side of the copies of the frames the flow is computed on (the flow is then scaled up to the frame).
+FLOW_SIDE = 800
 #: Frame rate of a video made from image files.
 FRAMES_PER_SECOND = 24.0
 
@@ -69,8 +71,8 @@ class SequenceRenderer:
             if self._input.shape != rgb.shape:
                 raise MixmediaError(f"frame of {rgb.shape[1]}×{rgb.shape[0]} pixels after frames of "
                                     f"{self._input.shape[1]}×{self._input.shape[0]}: a sequence keeps one size")
-            back_flow = temporal.optical_flow(rgb, self._input)
-            keep = temporal.trusted(back_flow, temporal.optical_flow(self._input, rgb))
+            back_flow = temporal.optical_flow(rgb, self._input, FLOW_SIDE)
+            keep = temporal.trusted(back_flow, temporal.optical_flow(self._input, rgb, FLOW_SIDE))
         given = {}
         for cluster_id, detail_id in self.clusters:
             given.update(self._levels(cluster_id, detail_id, rgb, back_flow, keep))
@@ -217,7 +219,7 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
 
     from ..engine import imageio
     from ..engine.imageio import EXTENSIONS, Picture, same_file
-    from .cli import downscale
+    from .rendering import downscale
 
     output = Path(output)
     video_in = len(inputs) == 1 and is_video(inputs[0])
