@@ -67,10 +67,10 @@ class SequenceRenderer:
         from .executor import Executor
 
         back_flow = keep = None
+        if self._input is not None and self._input.shape != rgb.shape:
+            raise MixmediaError(f"frame of {rgb.shape[1]}×{rgb.shape[0]} pixels after frames of "
+                                f"{self._input.shape[1]}×{self._input.shape[0]}: a sequence keeps one size")
         if self._input is not None and (self.clusters or self.coherence.carry):
-            if self._input.shape != rgb.shape:
-                raise MixmediaError(f"frame of {rgb.shape[1]}×{rgb.shape[0]} pixels after frames of "
-                                    f"{self._input.shape[1]}×{self._input.shape[0]}: a sequence keeps one size")
             back_flow = temporal.optical_flow(rgb, self._input, FLOW_SIDE)
             keep = temporal.trusted(back_flow, temporal.optical_flow(self._input, rgb, FLOW_SIDE))
         given = {}

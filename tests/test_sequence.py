@@ -120,3 +120,13 @@ def test_bad_sequences_and_videos_give_one_line_and_exit_2(tmp_path, capsys):
         lines = capsys.readouterr().err.strip().splitlines()
         assert len(lines) == 1 and message in lines[0] and str(source) in lines[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.mp4", "empty"]
+
+
+def test_frames_of_different_sizes_are_refused_with_nothing_written(tmp_path, frames_folder, capsys):
+    odd = frames_folder / "shot_999.png"
+    cv2.imwrite(str(odd), to_bgr8(clip(1, (120, 90))[0]))
+    for target in (tmp_path / "out", tmp_path / "out.avi"):
+        assert run("render", frames_folder, "-o", target, "--sequence", "--no-coherence", "--filters", "none,oil") == 2
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert len(lines) == 1 and "shot_999.png" in lines[0] and "one size" in lines[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["frames"]
