@@ -267,8 +267,9 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
 
 def cmd_render_sequence(graph: Graph, args) -> int:
     """`mixmedia render` of a video, or of frames with --sequence: the video written, or how many frames."""
-    if args.stages or args.bits or args.format == "exr":
-        raise MixmediaError("--stages, --bits and --format exr are for single photos, not (yet) for a sequence or a video")
+    if args.stages or args.bits or args.format == "exr" or args.resume or args.workers != 1 or args.scheduler:
+        raise MixmediaError("--stages, --bits, --format exr, --resume, --workers and --scheduler are for photos, not (yet) for "
+                            "a sequence or a video (its frames are rendered in order, each from the last)")
     written = render_sequence(graph, args.input, args.output, coherence=NO_COHERENCE if args.no_coherence else COHERENT,
                               extension=args.format, max_size=args.max_size, preview=args.preview)
     print(written[0] if len(written) == 1 else f"{args.output}: {len(written)} frames")
