@@ -13,12 +13,15 @@ import signal
 import sys
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..engine.errors import MixmediaError
 from ..engine.tiles import MAX_MEMORY_OPTION
-from .graph import Graph
-from .rendering import (check_output, check_size, demo_photo, fixed_photos, render, render_file, render_jobs, stage_names,
-                        write_stages)
+from .rendering import (ProgressBar, check_output, check_size, demo_photo, fixed_photos, render, render_file, render_jobs,
+                        stage_names, write_stages)
+
+if TYPE_CHECKING:  # annotations only: `mixmedia --help` imports no graph code
+    from .graph import Graph
 
 # The engine (numpy, OpenCV, SciPy, numba) is imported inside the commands that use it:
 # `mixmedia --help` and `mixmedia presets` start in a fraction of the time.
@@ -243,27 +246,6 @@ def graph_node(graph: Graph, node_id: str, option: str):
     return graph.nodes[node_id]
 
 
-class StepBar:
-    """A terminal bar for a progress(done, total, label) callback."""
-
-    def __init__(self):
-        from tqdm import tqdm
-
-        self._bar = tqdm(file=sys.stderr, disable=None, leave=False)
-
-    def update(self, done: int, total: int, label: str) -> None:
-        self._bar.total = total
-        self._bar.n = done
-        self._bar.set_description(label)
-        self._bar.refresh()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self._bar.close()
-
-
 def cmd_demo(args) -> int:
     """The photo, its rendering and every stage, written together: a failure leaves no folder behind."""
     from ..engine import imageio
@@ -397,7 +379,7 @@ def cmd_gallery(args) -> int:
     check_output(args.input, args.output)
     picture = engine.read(args.input)
     make = gallery.combo_sheet if args.combos else gallery.filter_sheet
-    with StepBar() as bar:
+    with ProgressBar() as bar:
         sheet = make(picture.rgb, long_side=args.size, progress=bar.update)
     engine.write(args.output, Picture(sheet))
     print(args.output)

@@ -9,9 +9,12 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..engine.errors import MixmediaError
-from .graph import Graph
+
+if TYPE_CHECKING:  # annotations only: `mixmedia --help` imports no graph code
+    from .graph import Graph
 
 
 def check_size(option: str, value: int | None) -> None:
@@ -97,7 +100,7 @@ def render(graph: Graph, picture, max_size: int | None = None, images: dict | No
     from .executor import Executor
 
     rgb = downscale(picture.rgb, max_size) if max_size else picture.rgb
-    with ProgressBar(graph, title, shown=progress) as bar:
+    with ProgressBar(node_labels(graph), title, shown=progress) as bar:
         result = Executor().run(graph, rgb, bar.update, images, preview=preview, retain=retain)
     return result, rgb
 
@@ -138,16 +141,17 @@ def encode_layers(graph: Graph, result, picture) -> bytes:
 
 
 def downscale(rgb, max_size: int):
+    """``rgb`` made at most ``max_size`` pixels on its longer side (area-averaged); as it is if it fits."""
     import cv2
 
     from ..engine.imageio import check_image
 
+    from .preview import fitted_size
+
     check_size("--max-size", max_size)
-    h, w = rgb.shape[:2]
-    scale = max_size / max(h, w)
-    if scale >= 1:
+    size = fitted_size(rgb.shape, max_size)
+    if size == (rgb.shape[1], rgb.shape[0]):
         return rgb
-    size = (max(1, round(w * scale)), max(1, round(h * scale)))
     return check_image(cv2.resize(rgb, size, interpolation=cv2.INTER_AREA), "downscaled image")
 
 
@@ -208,21 +212,21 @@ def write_stages(files, folder: Path, stages: list[tuple[str, str, str]], graph:
 
 
 class ProgressBar:
-    """The executor's progress callback as a terminal bar (tqdm; silent when stderr is no terminal)."""
+    """A ``progress(done, total, label)`` callback as a terminal bar (tqdm; silent when stderr is no terminal, or with
+    ``shown=False``). ``labels`` names what it is called with (:func:`node_labels` for the executor's node ids; a label
+    it does not name shows as "done"); without them a label shows as it is. ``title`` heads the bar."""
 
-    def __init__(self, graph: Graph, title: str = "", shown: bool = True):
+    def __init__(self, labels: dict[str, str] | None = None, title: str = "", shown: bool = True):
         from tqdm import tqdm
 
-        from .registry import NODE_TYPES
-
-        self._bar = tqdm(total=len(graph.nodes), unit="node", file=sys.stderr, disable=None if shown else True, leave=False)
-        self._labels = {n.id: NODE_TYPES[n.type].label for n in graph.nodes.values()}
+        self._bar = tqdm(total=len(labels) if labels else None, file=sys.stderr, disable=None if shown else True, leave=False)
+        self._labels = labels
         self._title = f"{title} " if title else ""
 
-    def update(self, done: int, total: int, node_id: str) -> None:
+    def update(self, done: int, total: int, label: str) -> None:
         self._bar.total = total
         self._bar.n = done
-        self._bar.set_description(self._title + self._labels.get(node_id, "done"))
+        self._bar.set_description(self._title + (label if self._labels is None else self._labels.get(label, "done")))
         self._bar.refresh()
 
     def __enter__(self):
@@ -230,6 +234,13 @@ class ProgressBar:
 
     def __exit__(self, *exc):
         self._bar.close()
+
+
+def node_labels(graph: Graph) -> dict[str, str]:
+    """Each node id of ``graph`` with its type's label, as a progress bar shows it."""
+    from .registry import NODE_TYPES
+
+    return {n.id: NODE_TYPES[n.type].label for n in graph.nodes.values()}
 
 
 def demo_photo() -> Path:
