@@ -142,6 +142,17 @@ def use_compositor(scene, tree) -> None:
         effects.new(name="mixmedia").node_group = tree
 
 
+def without_gpu(scene) -> None:
+    """Render ``scene`` with Cycles on the CPU (one sample: the compositor reads an image, not the scene) and composite on
+    the CPU. Blender's default engine needs a GPU context; on a headless machine without EGL (a farm, a container)
+    opening one aborts Blender."""
+    scene.render.engine = "CYCLES"
+    scene.cycles.device = "CPU"
+    scene.cycles.samples = 1
+    if hasattr(scene.render, "compositor_device"):
+        scene.render.compositor_device = "CPU"
+
+
 def render_tree(tree, width: int, height: int) -> np.ndarray:
     """What the compositor tree ``tree`` (a Group Output with a colour socket) gives at ``width``×``height``: float32
     H×W×4, scene-linear, top row first."""
@@ -154,6 +165,7 @@ def render_tree(tree, width: int, height: int) -> np.ndarray:
     scene = bpy.data.scenes.new(_WORK)
     try:
         use_compositor(scene, tree)
+        without_gpu(scene)
         settings = scene.render
         settings.resolution_x, settings.resolution_y, settings.resolution_percentage = width, height, 100
         settings.image_settings.file_format = "OPEN_EXR"

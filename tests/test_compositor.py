@@ -88,6 +88,9 @@ def compositors_own_render(bpy, group, photo, size: float) -> np.ndarray:
         scene.compositor_effects.new(name="reference").node_group = tree
     else:
         scene.compositing_node_group = tree
+    scene.render.engine, scene.cycles.device, scene.cycles.samples = "CYCLES", "CPU", 1  # no GPU context (none here)
+    if hasattr(scene.render, "compositor_device"):
+        scene.render.compositor_device = "CPU"
     scene.render.resolution_x, scene.render.resolution_y = source.image.size
     scene.render.resolution_percentage = 100
     scene.render.image_settings.file_format, scene.render.image_settings.color_depth = "OPEN_EXR", "32"
