@@ -101,5 +101,7 @@ def test_the_installed_extension_evaluates_a_tree_with_its_own_copy(zip_path, tm
     for name, path in report["files"].items():
         assert Path(path).resolve().is_relative_to(user.resolve()), (name, path)
     expected = nodes.Executor().run(nodes.loads(report["preset"]), engine.read(photo).rgb).output
-    assert np.abs(np.load(tmp_path / "out.npy") - expected).max() < 1e-4
+    # Within a level of 8 bits: the installed copy runs the zip's own OpenCV and SciPy (4.11, 1.16), which need not be the
+    # versions of this environment (the Debian cell has OpenCV 5.1 and SciPy 1.18), as tests/test_blender_binary.py allows.
+    assert np.abs(np.load(tmp_path / "out.npy") - expected).max() <= 1 / 255
     print(f"install {report['install_seconds']:.1f} s, evaluate {report['evaluate_seconds']:.1f} s")
