@@ -80,3 +80,39 @@ def pytest_unconfigure(config):
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(config.stash[EXIT_STATUS])
+
+
+#: The photos of the batch tests (tests/test_batch.py, tests/test_batch_dask.py): four of scikit-image's.
+BATCH_PHOTOS = ("coffee", "astronaut", "chelsea", "rocket")
+
+
+@pytest.fixture(scope="session")
+def write_photos():
+    """``write_photos(folder, step)``: the batch tests' photos, every ``step``-th pixel, as PNGs in ``folder``; their paths."""
+    import cv2
+    from skimage import data
+
+    def write(folder: Path, step: int) -> list[Path]:
+        folder.mkdir(exist_ok=True)
+        paths = [folder / f"{name}.png" for name in BATCH_PHOTOS]
+        for name, path in zip(BATCH_PHOTOS, paths):
+            cv2.imwrite(str(path), getattr(data, name)()[::step, ::step, ::-1])
+        return paths
+
+    return write
+
+
+@pytest.fixture(scope="module")
+def photos(write_photos, tmp_path_factory) -> list[Path]:
+    """A batch of four small photos (a quarter of their size in each direction)."""
+    return write_photos(tmp_path_factory.mktemp("photos"), 4)
+
+
+@pytest.fixture(scope="module")
+def serial(photos, tmp_path_factory) -> Path:
+    """The batch rendered by the loop, the reference every cluster's outputs must equal byte for byte."""
+    from mixmedia.nodes import cli
+
+    folder = tmp_path_factory.mktemp("serial")
+    assert cli.main(["render", *map(str, photos), "-o", str(folder)]) == 0
+    return folder

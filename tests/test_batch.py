@@ -7,36 +7,10 @@ import cv2
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from skimage import data
 
 from mixmedia import nodes
 from mixmedia.engine.errors import MixmediaError
 from mixmedia.nodes import batch, cli
-
-PHOTOS = {"coffee": data.coffee, "astronaut": data.astronaut, "chelsea": data.chelsea, "rocket": data.rocket}
-
-
-def write_photos(folder: Path, step: int) -> list[Path]:
-    folder.mkdir(exist_ok=True)
-    paths = []
-    for name, load in PHOTOS.items():
-        paths.append(folder / f"{name}.png")
-        cv2.imwrite(str(paths[-1]), load()[::step, ::step, ::-1])
-    return paths
-
-
-@pytest.fixture(scope="module")
-def photos(tmp_path_factory) -> list[Path]:
-    return write_photos(tmp_path_factory.mktemp("photos"), 4)
-
-
-@pytest.fixture(scope="module")
-def serial(photos, tmp_path_factory) -> Path:
-    """The batch rendered by the loop, the reference every cluster's outputs must equal byte for byte."""
-    folder = tmp_path_factory.mktemp("serial")
-    assert cli.main(["render", *map(str, photos), "-o", str(folder)]) == 0
-    return folder
-
 
 def outputs(folder: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if not p.name.startswith(".")}
