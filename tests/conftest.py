@@ -116,3 +116,16 @@ def serial(photos, tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("serial")
     assert cli.main(["render", *map(str, photos), "-o", str(folder)]) == 0
     return folder
+
+
+@pytest.fixture
+def blender5(bpy):
+    """``bpy`` emptied, for what starts with Blender 5.0 (the compositor as a scene's node group, rendered headless; the
+    compositor's asset shelf); an older Blender skips, naming its version."""
+    from mixmedia.addon import compositor
+
+    if bpy.app.version < compositor.FIRST_BLENDER:
+        pytest.skip(f"the compositor renders a node group headless, and has an asset shelf, from Blender 5.0 on; this is "
+                    f"{bpy.app.version_string}")
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    return bpy

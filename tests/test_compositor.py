@@ -49,16 +49,6 @@ def test_without_blender_the_node_says_where_it_renders(photo, tmp_path, monkeyp
     assert not (tmp_path / "out.png").exists()
 
 
-@pytest.fixture
-def blender5(bpy):
-    from mixmedia.addon import compositor
-
-    if bpy.app.version < compositor.FIRST_BLENDER:
-        pytest.skip(f"the compositor renders headless as a scene's node group from Blender 5.0 on; this is {bpy.app.version_string}")
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    return bpy
-
-
 def kuwahara_group(bpy, name: str = "Kuwahara"):
     """A user's compositor group: Image and Size in, Blender's anisotropic Kuwahara, Image out."""
     group = bpy.data.node_groups.new(name, "CompositorNodeTree")

@@ -18,16 +18,6 @@ pytest.importorskip("OpenEXR")
 RGB_TO_YUV = np.array([[0.2126, 0.7152, 0.0722], [-0.09991, -0.33609, 0.436], [0.615, -0.55861, -0.05639]], np.float64)
 
 
-@pytest.fixture
-def blender5(bpy):
-    from mixmedia.addon import compositor
-
-    if bpy.app.version < compositor.FIRST_BLENDER:
-        pytest.skip(f"the compositor's asset shelf and headless rendering start with Blender 5.0; this is {bpy.app.version_string}")
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    return bpy
-
-
 @pytest.fixture(scope="module")
 def layers(tmp_path_factory):
     folder = tmp_path_factory.mktemp("layers")
