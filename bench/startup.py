@@ -5,8 +5,10 @@
 Each row is the median of ``--repeat`` runs of a fresh process; the ratio is against ``python -c pass``
 measured in the same run (the machine is shared, so absolute times wander; the ratios less), and the CPU time
 (user + system) of the process, which a busy machine disturbs least. The floors are
-issue 11's: ``--help`` 0.3 s, ``nodes`` 0.5 s, a 0.3 MP default render 1.5 s. Two render rows tell numba's
-cache apart: one with an empty cache folder (the first render after an install), one with the warm cache.
+issue 11's: ``--help`` 0.3 s, ``nodes`` 0.5 s, a 0.3 MP default render 1.5 s. Three render rows tell the
+kernels' sources apart: numba with an empty cache folder (the first render after an install), numba with its cache
+warm, and the library of kernels compiled ahead of time (built here first, into a scratch folder, and timed). The last
+line is a second render inside one process: what a render costs with no start-up at all.
 """
 
 from __future__ import annotations
@@ -42,6 +44,14 @@ def median_seconds(argv: list[str], repeat: int, env: dict | None = None, before
     return time_runs(run, repeat, before).median, statistics.median(cpu)
 
 
+def second_render(photo: Path, work: Path) -> str:
+    """A script that renders twice in one process and times the second: the floor of what a first render could cost."""
+    render = f"render_file(load_preset('default'), Path({str(photo)!r}), Path({str(work / 'again.png')!r}))"
+    return ("import time, sys; from pathlib import Path; from mixmedia.nodes.rendering import render_file; "
+            f"from mixmedia.nodes.presets import load_preset; {render}; start = time.perf_counter(); {render}; "
+            "sys.stdout.write(f'{time.perf_counter() - start}')")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeat", type=int, default=5, help="runs per row (the median is shown)")
@@ -62,16 +72,22 @@ def main() -> None:
         shutil.rmtree(cold_cache, ignore_errors=True)
 
     render = [*mixmedia, "render", str(photo), "-o", str(work / "out.png")]
+    numba_only = {**os.environ, "MIXMEDIA_AHEAD_OF_TIME": "off"}
+    library = {**os.environ, "MIXMEDIA_KERNEL_LIBRARY": str(work / "kernels")}
     rows = [
         ("python -c pass (reference)", [sys.executable, "-c", "pass"], None, None, None),
         ("python -c 'import numpy, cv2'", [sys.executable, "-c", "import numpy, cv2"], None, None, None),
         ("mixmedia --help", [*mixmedia, "--help"], None, None, 0.3),
         ("mixmedia presets", [*mixmedia, "presets"], None, None, None),
         ("mixmedia nodes", [*mixmedia, "nodes"], None, None, 0.5),
-        ("mixmedia render 0.3 MP, numba cache empty", render, {**os.environ, "NUMBA_CACHE_DIR": str(cold_cache)}, empty_the_cache, None),
-        ("mixmedia render 0.3 MP, cache warm", render, None, None, 1.5),
+        ("render 0.3 MP, numba cache empty", render, {**numba_only, "NUMBA_CACHE_DIR": str(cold_cache)}, empty_the_cache, None),
+        ("render 0.3 MP, numba cache warm", render, numba_only, None, None),
+        ("render 0.3 MP, kernels compiled ahead of time", render, library, None, 1.5),
     ]
-    subprocess.run(render, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # the warm cache
+    subprocess.run(render, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=numba_only)  # warm cache
+    build = time_runs(lambda: subprocess.run([sys.executable, "-m", "mixmedia.nodes.precompile", "--ahead-of-time"],
+                                             check=True, stdout=subprocess.DEVNULL, env=library), 1).median
+    print(f"building the library of kernels compiled ahead of time took {build:.1f} s (once per install, in the background)")
     reference = None
     print(f"{'command':46s} {'median s':>9s} {'× python':>9s} {'cpu s':>7s} {'floor s':>9s}")
     for label, argv, env, before, floor in rows:
@@ -79,6 +95,10 @@ def main() -> None:
         reference = reference or seconds
         mark = "" if floor is None else f"{floor:.1f} {'ok' if seconds <= floor else 'OVER'}"
         print(f"{label:46s} {seconds:9.3f} {seconds / reference:9.1f} {cpu:7.2f} {mark:>9s}", flush=True)
+    again = statistics.median(float(subprocess.run([sys.executable, "-c", second_render(photo, work)], check=True,
+                                                   capture_output=True, text=True, env=library).stdout)
+                              for _ in range(args.repeat))
+    print(f"{'a second render in the same process':46s} {again:9.3f} {again / reference:9.1f}   (no start-up at all)")
     shutil.rmtree(work, ignore_errors=True)
 
 

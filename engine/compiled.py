@@ -16,6 +16,10 @@ editable install, a wheel installed by the user), else into its user-wide folder
 of compiling them. The Blender extension ships that cache, compiled for numba's portable CPU target
 (``generic``) and named in :data:`SHIPPED_TARGET_FILE`, so even its first render loads its kernels
 (see ``mixmedia.nodes.precompile``).
+
+Faster still, once built: the library compiled ahead of time (:mod:`.ahead_of_time`) serves the kernels for the
+signatures it holds without importing numba at all; numba serves a module as soon as one of its kernels is called
+with a signature the library lacks.
 """
 
 from __future__ import annotations
@@ -25,6 +29,8 @@ import sys
 import threading
 import warnings
 from concurrent.futures import ThreadPoolExecutor
+
+from . import ahead_of_time
 
 
 class LazyKernel:
@@ -39,9 +45,31 @@ class LazyKernel:
         return compile_module(self.function.__globals__)[self.__name__](*args)
 
 
+class AheadOfTimeKernel:
+    """A kernel served by the library compiled ahead of time (:mod:`.ahead_of_time`) for the signatures it holds;
+    a call with any other signature compiles the module with numba, which then serves every kernel of the module."""
+
+    def __init__(self, function, by_signature: dict):
+        self.function = function
+        self.by_signature = by_signature
+        self.__name__ = function.__name__
+        self.__doc__ = function.__doc__
+
+    def __call__(self, *args):
+        compiled_function = self.by_signature.get(ahead_of_time.signature_key(args))
+        if compiled_function is None:
+            _ahead_of_time_misses.append(f"{self.function.__module__}.{self.__name__}")
+            return compile_with_numba(self.function.__globals__)[self.__name__](*args)
+        _ahead_of_time_calls[self.function.__module__ + "." + self.__name__] = True
+        return compiled_function(*args)
+
+
 _lock = threading.Lock()
 #: The numba dispatchers compiled so far, in order (for :func:`cache_report`).
 _dispatchers: list = []
+#: Kernels called from the library compiled ahead of time, and kernels called with a signature it lacks.
+_ahead_of_time_calls: dict[str, bool] = {}
+_ahead_of_time_misses: list[str] = []
 
 
 def compiled(function) -> LazyKernel:
@@ -50,9 +78,25 @@ def compiled(function) -> LazyKernel:
 
 
 def compile_module(namespace: dict) -> dict:
-    """Replace every LazyKernel in a module's ``namespace`` by its numba dispatcher; the namespace."""
+    """Replace every LazyKernel in a module's ``namespace`` by the library's kernel when a library compiled ahead of
+    time is installed, else by its numba dispatcher; the namespace."""
     with _lock:
         pending = {name: value for name, value in namespace.items() if isinstance(value, LazyKernel)}
+        if not pending:
+            return namespace
+        library = ahead_of_time.library()
+        if library is not None:
+            for name, kernel in pending.items():
+                namespace[name] = AheadOfTimeKernel(kernel.function, library.kernel(kernel.function.__module__, name))
+            return namespace
+    return compile_with_numba(namespace)
+
+
+def compile_with_numba(namespace: dict) -> dict:
+    """Replace every kernel of a module's ``namespace`` not yet numba's by its numba dispatcher (numba's compiled code
+    calls other kernels through the module's globals, so they must all be numba's); the namespace."""
+    with _lock:
+        pending = {name: value for name, value in namespace.items() if isinstance(value, (LazyKernel, AheadOfTimeKernel))}
         if pending:
             _use_shipped_target()
             from numba import njit
@@ -64,8 +108,8 @@ def compile_module(namespace: dict) -> dict:
 
 
 def cache_report() -> dict[str, tuple[int, int]]:
-    """Each kernel called so far (``module.name``) with how many of its signatures numba loaded from its cache and how
-    many it had to compile."""
+    """Each kernel called so far through numba (``module.name``) with how many of its signatures numba loaded from its
+    cache and how many it had to compile."""
     report = {}
     for dispatcher in _dispatchers:
         stats = dispatcher.stats
@@ -73,6 +117,16 @@ def cache_report() -> dict[str, tuple[int, int]]:
             name = f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__name__}"
             report[name] = (sum(stats.cache_hits.values()), sum(stats.cache_misses.values()))
     return report
+
+
+def ahead_of_time_report() -> tuple[list[str], list[str]]:
+    """The kernels called so far from the library compiled ahead of time, and those called with a signature it lacks."""
+    return sorted(_ahead_of_time_calls), sorted(set(_ahead_of_time_misses))
+
+
+def dispatchers() -> list:
+    """The numba dispatchers compiled so far (what :func:`.ahead_of_time.build` compiles)."""
+    return list(_dispatchers)
 
 
 #: Written by the extension build beside this module when it ships the kernels precompiled: the numba CPU target they

@@ -198,6 +198,7 @@ def cmd_render(args) -> int:
     if len(jobs) == 1 and not args.resume:
         render_file(graph, *jobs[0], stages=args.stages, max_size=args.max_size, bits=args.bits, preview=args.preview)
         print(jobs[0][1])
+        start_kernel_library()
         return 0
     from . import batch
 
@@ -209,7 +210,20 @@ def cmd_render(args) -> int:
         print(f"mixmedia: {len(skipped)} of {len(jobs)} photos were already rendered (--resume): skipped", file=sys.stderr)
     if done.failed:
         print(f"mixmedia: {len(done.failed)} of {len(jobs)} photos failed", file=sys.stderr)
+    start_kernel_library()
     return 1 if done.failed else 0
+
+
+def start_kernel_library() -> None:
+    """After a render that needed numba because this install has no library of kernels compiled ahead of time yet,
+    start building one in the background (once), so that later commands start without numba."""
+    if "numba" not in sys.modules:
+        return
+    from ..engine import ahead_of_time
+
+    if ahead_of_time.build_in_background():
+        print(f"mixmedia: compiling the kernels ahead of time in the background, once, so that later renders start "
+              f"faster (log: {ahead_of_time.folder()}; {ahead_of_time.SWITCH_VARIABLE}=off to skip)", file=sys.stderr)
 
 
 def print_photo(result) -> None:
@@ -265,6 +279,7 @@ def cmd_demo(args) -> int:
         files.write(target / "render.png", encode(Picture(result.output), ".png"))
         written = write_stages(files, folder / "stages", stages, graph, result)
     print(f"photo:     {folder / 'photo.png'}\nrendering: {folder / 'render.png'}\nstages:    {folder / 'stages'}/ ({len(written)} pictures)")
+    start_kernel_library()
     return 0
 
 

@@ -1,15 +1,21 @@
 """Compile every numba kernel that the bundled presets and the filters use, so later sessions load them from the cache.
 
-    python -m mixmedia.nodes.precompile
+    python -m mixmedia.nodes.precompile [--ahead-of-time]
 
 Runs each bundled preset (a final render and an interactive preview) and every filter once on a small photo. numba
 keeps what it compiles in ``__pycache__`` beside each module; the extension build runs this with the target
 Blender's Python on the zip's own wheels and ships those files, so a fresh install's first render loads its kernels
 instead of compiling them. Prints each kernel with how many signatures it compiled and how many it found cached.
+
+``--ahead-of-time`` then compiles every signature called into this install's library of kernels compiled ahead of
+time (``mixmedia.engine.ahead_of_time``), at low priority: the command line starts it in the background after a
+render that found no library. A machine where it cannot be built (no C compiler) is marked so, and not asked again.
 """
 
 from __future__ import annotations
 
+import argparse
+import os
 import sys
 
 import numpy as np
@@ -56,12 +62,42 @@ def precompile() -> dict[str, tuple[int, int]]:
     return cache_report()
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m mixmedia.nodes.precompile", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--ahead-of-time", action="store_true",
+                        help="then build the library of kernels compiled ahead of time, at low priority")
+    args = parser.parse_args(argv)
+    if args.ahead_of_time:
+        return build_library()
     report = precompile()
     for name, (cached, compiled) in sorted(report.items()):
         print(f"{name:60s} {compiled:3d} compiled {cached:3d} cached")
     print(f"{len(report)} kernels: {sum(c for _, c in report.values())} signatures compiled, "
           f"{sum(c for c, _ in report.values())} loaded from the cache")
+    return 0
+
+
+def build_library() -> int:
+    """Every kernel through numba (the library is built from numba's dispatchers), then the library; a failure is
+    written beside it as ``kernels-<digest>.failed`` so that no later render starts another build."""
+    from ..engine import ahead_of_time
+
+    if hasattr(os, "nice"):
+        os.nice(10)
+    os.environ[ahead_of_time.SWITCH_VARIABLE] = "off"
+    digest = ahead_of_time.sources_digest()
+    try:
+        precompile()
+        from ..engine.compiled import dispatchers
+
+        path = ahead_of_time.build(dispatchers(), digest)
+    except Exception as error:  # noqa: BLE001 — whatever stops the build (no compiler, no setuptools) is recorded
+        failed = ahead_of_time.folder() / f"kernels-{digest}.failed"
+        failed.write_text(f"{type(error).__name__}: {error}\n", encoding="utf-8")
+        print(f"mixmedia: the kernels could not be compiled ahead of time ({error}); numba's serve", file=sys.stderr)
+        return 1
+    (ahead_of_time.folder() / f"kernels-{digest}.started").unlink(missing_ok=True)
+    print(path)
     return 0
 
 

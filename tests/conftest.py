@@ -13,6 +13,10 @@ import pytest
 
 EXIT_STATUS = pytest.StashKey[int]()
 
+# The kernels are numba's in the tests, and no render starts a background build of the library compiled ahead of time
+# (tests/test_ahead_of_time.py turns it on where it is tested).
+os.environ.setdefault("MIXMEDIA_AHEAD_OF_TIME", "off")
+
 
 @pytest.fixture(scope="module")
 def bpy(tmp_path_factory):

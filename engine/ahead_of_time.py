@@ -1,0 +1,231 @@
+"""The kernels compiled ahead of time into one extension module, so that a session's first render imports no numba.
+
+A numba kernel loaded from numba's on-disk cache still costs a session about 0.7 s before its first call: numba's own
+import and its typing and lowering registries, whatever the kernel. An extension module built by ``numba.pycc`` from
+the same kernels imports in milliseconds and needs neither numba nor LLVM at run time, so
+:mod:`mixmedia.engine.compiled` calls a kernel from this library when the library has the kernel's exact signature,
+and numba's just-in-time kernel otherwise (a new signature, a library not built yet, or a platform without a C
+compiler).
+
+The library is built by ``python -m mixmedia.nodes.precompile --ahead-of-time`` (the command line starts it in the
+background, once, after a render that found no library) from every signature the bundled presets and the filters
+call. It lives in the user's cache folder, named by a digest of the engine's sources, of the Python and of numpy's
+version, so an edited or upgraded install never loads a stale one. Its functions release the GIL, as the
+just-in-time kernels do, so two row bands still run at once.
+
+``MIXMEDIA_AHEAD_OF_TIME=off`` turns it off: kernels are numba's, and no library is built.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.machinery
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+import sysconfig
+import time
+from pathlib import Path
+
+#: The environment variable that turns the library off (``off``) or names its folder (``MIXMEDIA_KERNEL_LIBRARY``).
+SWITCH_VARIABLE = "MIXMEDIA_AHEAD_OF_TIME"
+FOLDER_VARIABLE = "MIXMEDIA_KERNEL_LIBRARY"
+#: The extension module's import name (``PyInit_<name>``), whatever its file is called.
+MODULE_NAME = "mixmedia_kernels"
+ENGINE = Path(__file__).resolve().parent
+#: Seconds after which a build that started and left no library is taken for dead and started again.
+ABANDONED_AFTER = 3600
+
+
+def enabled() -> bool:
+    return os.environ.get(SWITCH_VARIABLE, "").strip().lower() not in ("off", "0", "false", "no")
+
+
+def folder() -> Path:
+    """Where libraries are kept: ``$MIXMEDIA_KERNEL_LIBRARY``, else the platform's user cache folder."""
+    if os.environ.get(FOLDER_VARIABLE):
+        return Path(os.environ[FOLDER_VARIABLE])
+    if sys.platform == "win32":
+        base = Path(os.environ.get("LOCALAPPDATA") or Path.home() / "AppData" / "Local")
+    elif sys.platform == "darwin":
+        base = Path.home() / "Library" / "Caches"
+    else:
+        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "mixmedia" / "kernels"
+
+
+def sources_digest() -> str:
+    """A digest of everything a library's code depends on: the engine's sources, the Python, numpy's version."""
+    import numpy
+
+    digest = hashlib.sha256(f"{sys.implementation.cache_tag} {sysconfig.get_platform()} {numpy.__version__}".encode())
+    for path in sorted(ENGINE.rglob("*.py")):
+        digest.update(path.relative_to(ENGINE).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:20]
+
+
+def library_paths(digest: str) -> tuple[Path, Path]:
+    """The extension module and its manifest (which kernel each exported function is) for ``digest``."""
+    stem = folder() / f"kernels-{digest}"
+    return stem.with_name(stem.name + importlib.machinery.EXTENSION_SUFFIXES[0]), stem.with_suffix(".json")
+
+
+def type_name(value) -> str | None:
+    """numba's name for the type of a kernel argument (``array(float32, 2d, C)``, ``int64``…), without numba; None for
+    a value this library cannot tell (the call then goes to numba)."""
+    import numpy as np
+
+    if isinstance(value, np.ndarray):
+        flags = value.flags
+        layout = "C" if flags.c_contiguous else "F" if flags.f_contiguous else "A"
+        name = f"array({value.dtype.name}, {value.ndim}d, {layout})"
+        if not flags.aligned:
+            return None
+        return name if flags.writeable else "readonly " + name
+    if isinstance(value, (bool, np.bool_)):
+        return "bool"
+    if isinstance(value, int):
+        return "int64"
+    if isinstance(value, float):
+        return "float64"
+    if isinstance(value, np.generic):
+        return value.dtype.name
+    if isinstance(value, tuple) and value and all(type(item) is int for item in value):
+        return f"UniTuple(int64 x {len(value)})"
+    return None
+
+
+def signature_key(args) -> tuple | None:
+    names = tuple(type_name(arg) for arg in args)
+    return None if None in names else names
+
+
+class Library:
+    """A loaded library: each kernel (``module``, ``name``) with its compiled functions by signature."""
+
+    def __init__(self, module, manifest: list[dict]):
+        self.functions: dict[tuple[str, str], dict[tuple, object]] = {}
+        for entry in manifest:
+            kernel = self.functions.setdefault((entry["module"], entry["name"]), {})
+            kernel[tuple(entry["args"])] = getattr(module, entry["export"])
+
+    def kernel(self, module: str, name: str) -> dict[tuple, object]:
+        return self.functions.get((module, name), {})
+
+
+_loaded: list = []  # [Library | None] once looked for
+
+
+def library() -> Library | None:
+    """This install's library if it has been built (looked for once per session), else None."""
+    if not _loaded:
+        _loaded.append(_load() if enabled() else None)
+    return _loaded[0]
+
+
+def _load() -> Library | None:
+    extension, manifest = library_paths(sources_digest())
+    if not (extension.is_file() and manifest.is_file()):
+        return None
+    try:
+        entries = json.loads(manifest.read_text(encoding="utf-8"))
+        spec = importlib.util.spec_from_file_location(MODULE_NAME, extension)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return Library(module, entries)
+    except (OSError, ImportError, ValueError, KeyError, AttributeError):
+        return None  # a damaged or foreign library: numba's kernels serve, as without one
+
+
+def export_name(module: str, name: str, index: int) -> str:
+    return f"{module.rsplit('mixmedia.engine.', 1)[-1].replace('.', '_')}__{name}__{index}"
+
+
+def build(dispatchers, digest: str) -> Path:
+    """Compile every signature numba has compiled for ``dispatchers`` into this install's library; its path.
+
+    Written beside its final name and renamed into place, manifest last, so a reader never loads half a library.
+    """
+    import warnings
+
+    from numba.core.compiler import Flags
+    import numba.pycc.compiler
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # pycc's pending-deprecation notice
+        from numba.pycc import CC
+
+    class GilFreeFlags(Flags):
+        """pycc compiles with default flags, which hold the GIL; the kernels are declared ``nogil``."""
+
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.release_gil = True
+
+    extension, manifest_path = library_paths(digest)
+    extension.parent.mkdir(parents=True, exist_ok=True)
+    scratch = extension.parent / f".build-{digest}-{os.getpid()}"
+    scratch.mkdir(exist_ok=True)
+    compiler = CC(MODULE_NAME)
+    compiler.output_dir = str(scratch)
+    compiler.verbose = False
+    manifest = []
+    for dispatcher in dispatchers:
+        module, name = dispatcher.py_func.__module__, dispatcher.py_func.__name__
+        for index, overload in enumerate(dispatcher.overloads.values()):
+            symbol = export_name(module, name, index)
+            compiler.export(symbol, overload.signature)(dispatcher.py_func)
+            manifest.append({"module": module, "name": name, "args": [str(arg) for arg in overload.signature.args],
+                             "export": symbol})
+    original_flags = numba.pycc.compiler.Flags
+    numba.pycc.compiler.Flags = GilFreeFlags
+    try:
+        compiler.compile()
+    finally:
+        numba.pycc.compiler.Flags = original_flags
+    built = next(scratch.glob(MODULE_NAME + "*" + importlib.machinery.EXTENSION_SUFFIXES[0]))
+    os.replace(built, extension)
+    partial = manifest_path.with_name(f".{manifest_path.name}.{os.getpid()}")
+    partial.write_text(json.dumps(manifest, indent=1), encoding="utf-8")
+    os.replace(partial, manifest_path)
+    _remove_tree(scratch)
+    return extension
+
+
+def _remove_tree(path: Path) -> None:
+    import shutil
+
+    shutil.rmtree(path, ignore_errors=True)
+
+
+def build_in_background() -> bool:
+    """Start building this install's library in a detached, low-priority process unless it exists, is being built,
+    or failed to build here before (a machine without a C compiler); whether one was started."""
+    if not enabled() or library() is not None:
+        return False
+    digest = sources_digest()
+    base = folder()
+    marker = base / f"kernels-{digest}.started"
+    if (base / f"kernels-{digest}.failed").exists():
+        return False
+    try:
+        base.mkdir(parents=True, exist_ok=True)
+        if marker.is_file() and time.time() - marker.stat().st_mtime > ABANDONED_AFTER:
+            marker.unlink()  # a build that died with its machine: try again
+        with open(marker, "x", encoding="utf-8") as file:  # exclusive: one build per library, ever
+            file.write(f"{os.getpid()}\n")
+        log = open(base / f"kernels-{digest}.log", "w", encoding="utf-8")
+    except OSError:
+        return False
+    command = [sys.executable, "-m", "mixmedia.nodes.precompile", "--ahead-of-time"]
+    options = {"stdin": subprocess.DEVNULL, "stdout": log, "stderr": subprocess.STDOUT, "cwd": str(base)}
+    if sys.platform == "win32":
+        options["creationflags"] = subprocess.DETACHED_PROCESS | subprocess.BELOW_NORMAL_PRIORITY_CLASS
+    else:
+        options["start_new_session"] = True  # the build lowers its own priority (precompile --ahead-of-time)
+    with log:
+        subprocess.Popen(command, **options)
+    return True

@@ -1,0 +1,122 @@
+"""The library of kernels compiled ahead of time: built in the background after a render, then serving renders that
+import no numba, with the same pixels; and where it cannot be built (no C compiler), recorded once and not retried."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mixmedia.engine import ahead_of_time
+
+SCRIPT_REPORT = ("import sys, runpy; sys.argv = ['mixmedia'] + sys.argv[1:]; from mixmedia.nodes import cli; "
+                 "status = cli.main(); from mixmedia.engine import compiled; "
+                 "print('NUMBA', 'numba' in sys.modules); print('SERVED', compiled.ahead_of_time_report()); "
+                 "sys.exit(status)")
+
+
+def values_numba_types():
+    """Kernel arguments of every kind the kernels take, and a few they do not."""
+    grid = np.zeros((6, 8, 3), np.float32)
+    readonly = np.zeros((4, 4), np.uint8)
+    readonly.flags.writeable = False
+    return [grid, grid[:, :, 0], grid[::2], np.asfortranarray(grid), np.zeros(5, np.int64), np.zeros((2, 2), bool),
+            readonly, np.zeros(3, np.float64), np.zeros((1, 5), np.float32), np.zeros((0, 3), np.float32), 3, 2.5,
+            True, np.float32(1.5), np.int64(4), np.bool_(False), (1, 2, 3, 4, 5, 6)]
+
+
+@pytest.mark.parametrize("value", values_numba_types(), ids=lambda value: type(value).__name__)
+def test_a_calls_signature_is_named_as_numba_names_it(value):
+    numba = pytest.importorskip("numba")
+    assert ahead_of_time.type_name(value) == str(numba.typeof(value))
+
+
+def test_values_the_library_cannot_name_go_to_numba():
+    assert ahead_of_time.signature_key((np.zeros(3, np.float32), "text")) is None
+    assert ahead_of_time.signature_key(((1, 2.0),)) is None
+
+
+def has_c_compiler() -> bool:
+    return any(shutil.which(name) for name in ("cc", "gcc", "clang"))
+
+
+def render(photo: Path, output: Path, env: dict) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", SCRIPT_REPORT, "render", str(photo), "-o", str(output)],
+                          capture_output=True, text=True, env=env, timeout=600, check=True)
+
+
+def wait_for_build(folder: Path, seconds: float = 900) -> str:
+    """'built' or 'failed', once the background build has finished."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        if list(folder.glob("kernels-*.failed")):
+            return "failed"
+        if list(folder.glob("kernels-*.json")):
+            return "built"
+        time.sleep(2)
+    raise AssertionError(f"no library after {seconds} s; log: {[p.read_text() for p in folder.glob('*.log')]}")
+
+
+def test_a_render_builds_the_library_in_the_background_and_the_next_renders_without_numba(tmp_path):
+    import cv2
+    from skimage import data
+
+    photo = tmp_path / "astronaut.png"
+    cv2.imwrite(str(photo), cv2.resize(data.astronaut(), (320, 240))[..., ::-1])
+    folder = tmp_path / "kernels"
+    env = {**os.environ, ahead_of_time.SWITCH_VARIABLE: "auto", ahead_of_time.FOLDER_VARIABLE: str(folder)}
+    first = render(photo, tmp_path / "first.png", env)
+    assert "NUMBA True" in first.stdout
+    assert "compiling the kernels ahead of time in the background" in first.stderr
+    outcome = wait_for_build(folder)
+    if not has_c_compiler():  # a machine like a Debian cell or a Windows desktop: numba serves, and no build is retried
+        assert outcome == "failed"
+        again = render(photo, tmp_path / "again.png", env)
+        assert "NUMBA True" in again.stdout and "compiling the kernels" not in again.stderr
+        return
+    assert outcome == "built", [p.read_text() for p in folder.glob("*.log")]
+    second = render(photo, tmp_path / "second.png", env)
+    assert "NUMBA False" in second.stdout, second.stdout
+    served = second.stdout.split("SERVED ", 1)[1]
+    assert "poisson_kernels" in served and "brush" in served and served.rstrip().endswith("[])"), served
+    assert "compiling the kernels" not in second.stderr
+    assert (tmp_path / "first.png").read_bytes() == (tmp_path / "second.png").read_bytes()
+
+
+def test_a_library_for_other_sources_is_not_loaded(tmp_path, monkeypatch):
+    monkeypatch.setenv(ahead_of_time.FOLDER_VARIABLE, str(tmp_path))
+    extension, manifest = ahead_of_time.library_paths("0" * 20)
+    extension.write_bytes(b"not a library")
+    manifest.write_text("[]")
+    assert ahead_of_time._load() is None  # this install's digest names other files
+    extension, manifest = ahead_of_time.library_paths(ahead_of_time.sources_digest())
+    extension.write_bytes(b"\x7fELF damaged")
+    manifest.write_text("[]")
+    assert ahead_of_time._load() is None  # a damaged library is passed over, not an error
+
+
+def test_a_build_is_started_once_and_never_after_it_failed(tmp_path, monkeypatch):
+    monkeypatch.setenv(ahead_of_time.SWITCH_VARIABLE, "auto")
+    monkeypatch.setenv(ahead_of_time.FOLDER_VARIABLE, str(tmp_path))
+    monkeypatch.setattr(ahead_of_time, "_loaded", [None])
+    started = []
+    monkeypatch.setattr(ahead_of_time.subprocess, "Popen", lambda command, **options: started.append(command))
+    assert ahead_of_time.build_in_background()
+    assert not ahead_of_time.build_in_background()  # one is under way
+    digest = ahead_of_time.sources_digest()
+    os.utime(tmp_path / f"kernels-{digest}.started", (0, 0))  # …that died long ago
+    assert ahead_of_time.build_in_background()
+    assert started == [[sys.executable, "-m", "mixmedia.nodes.precompile", "--ahead-of-time"]] * 2
+    (tmp_path / f"kernels-{digest}.failed").write_text("no compiler")
+    os.utime(tmp_path / f"kernels-{digest}.started", (0, 0))
+    assert not ahead_of_time.build_in_background()
+    (tmp_path / f"kernels-{digest}.failed").unlink()
+    monkeypatch.setenv(ahead_of_time.SWITCH_VARIABLE, "off")
+    assert not ahead_of_time.build_in_background()
+    assert len(started) == 2
