@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import importlib.machinery
 import importlib.util
+import shutil
 import json
 import os
 import subprocess
@@ -191,20 +192,25 @@ def build(dispatchers, digest: str) -> Path:
     partial = manifest_path.with_name(f".{manifest_path.name}.{os.getpid()}")
     partial.write_text(json.dumps(manifest, indent=1), encoding="utf-8")
     os.replace(partial, manifest_path)
-    _remove_tree(scratch)
+    shutil.rmtree(scratch, ignore_errors=True)
     return extension
 
 
-def _remove_tree(path: Path) -> None:
-    import shutil
 
-    shutil.rmtree(path, ignore_errors=True)
+
+def can_build() -> bool:
+    """Whether numba.pycc can build here: it needs setuptools (or Python's old distutils) and a C compiler."""
+    if not (importlib.util.find_spec("setuptools") or importlib.util.find_spec("distutils")):
+        return False
+    if sys.platform == "win32":
+        return True  # MSVC is found by setuptools, not on PATH; a failed build is recorded
+    return any(shutil.which(name) for name in (os.environ.get("CC", "cc"), "gcc", "clang"))
 
 
 def build_in_background() -> bool:
     """Start building this install's library in a detached, low-priority process unless it exists, is being built,
-    or failed to build here before (a machine without a C compiler); whether one was started."""
-    if not enabled() or library() is not None:
+    failed to build here before, or cannot be built here; whether one was started."""
+    if not enabled() or library() is not None or not can_build():
         return False
     digest = sources_digest()
     base = folder()

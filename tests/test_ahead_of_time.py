@@ -1,10 +1,10 @@
 """The library of kernels compiled ahead of time: built in the background after a render, then serving renders that
-import no numba, with the same pixels; and where it cannot be built (no C compiler), recorded once and not retried."""
+import no numba, with the same pixels; where it cannot be built (no C compiler), numba's kernels serve and no build is
+started, and a build that failed is not retried."""
 
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
 import time
@@ -42,10 +42,6 @@ def test_values_the_library_cannot_name_go_to_numba():
     assert ahead_of_time.signature_key(((1, 2.0),)) is None
 
 
-def has_c_compiler() -> bool:
-    return any(shutil.which(name) for name in ("cc", "gcc", "clang"))
-
-
 def render(photo: Path, output: Path, env: dict) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", SCRIPT_REPORT, "render", str(photo), "-o", str(output)],
                           capture_output=True, text=True, env=env, timeout=600, check=True)
@@ -73,14 +69,11 @@ def test_a_render_builds_the_library_in_the_background_and_the_next_renders_with
     env = {**os.environ, ahead_of_time.SWITCH_VARIABLE: "auto", ahead_of_time.FOLDER_VARIABLE: str(folder)}
     first = render(photo, tmp_path / "first.png", env)
     assert "NUMBA True" in first.stdout
-    assert "compiling the kernels ahead of time in the background" in first.stderr
-    outcome = wait_for_build(folder)
-    if not has_c_compiler():  # a machine like a Debian cell or a Windows desktop: numba serves, and no build is retried
-        assert outcome == "failed"
-        again = render(photo, tmp_path / "again.png", env)
-        assert "NUMBA True" in again.stdout and "compiling the kernels" not in again.stderr
+    if not ahead_of_time.can_build():  # no C compiler or setuptools (the Debian cell): numba serves, nothing is started
+        assert "compiling the kernels" not in first.stderr and not folder.exists()
         return
-    assert outcome == "built", [p.read_text() for p in folder.glob("*.log")]
+    assert "compiling the kernels ahead of time in the background" in first.stderr
+    assert wait_for_build(folder) == "built", [p.read_text() for p in folder.glob("*.log")]
     second = render(photo, tmp_path / "second.png", env)
     assert "NUMBA False" in second.stdout, second.stdout
     served = second.stdout.split("SERVED ", 1)[1]
@@ -105,6 +98,7 @@ def test_a_build_is_started_once_and_never_after_it_failed(tmp_path, monkeypatch
     monkeypatch.setenv(ahead_of_time.SWITCH_VARIABLE, "auto")
     monkeypatch.setenv(ahead_of_time.FOLDER_VARIABLE, str(tmp_path))
     monkeypatch.setattr(ahead_of_time, "_loaded", [None])
+    monkeypatch.setattr(ahead_of_time, "can_build", lambda: True)
     started = []
     monkeypatch.setattr(ahead_of_time.subprocess, "Popen", lambda command, **options: started.append(command))
     assert ahead_of_time.build_in_background()
