@@ -19,10 +19,11 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from mixmedia.nodes import catalog
-from mixmedia.nodes.host_api import MixmediaError, linear_to_srgb
+from mixmedia.nodes import NODE_TYPES, catalog
+from mixmedia.nodes.host_api import LAB_MIX, MixmediaError, Param, linear_to_srgb
 
 from . import bridge
+from .names import PARAM_PREFIX
 
 COMPOSITOR_TREE = "CompositorNodeTree"
 #: The first Blender whose compositor is a node group of the scene (``scene.compositing_node_group``).
@@ -63,9 +64,49 @@ def image_sockets(group) -> tuple[str, str]:
     return inputs[0].identifier, outputs[0].identifier
 
 
+#: The group input types a node sets for itself, as the kind of parameter each is. Colour, vector and menu inputs have no
+#: parameter kind: they keep the group's own value.
+PARAM_KINDS = {"NodeSocketFloat": "float", "NodeSocketInt": "int", "NodeSocketBool": "bool"}
+#: Blender's "no limit" of a float or int input (±FLT_MAX, ±(2³¹ − 1) and beyond): no range.
+_NO_LIMIT = 2**31 - 1
+
+
+def group_params(group) -> tuple[Param, ...]:
+    """The inputs of ``group`` a Compositor Filter node sets for itself, as parameters declared by the group's own
+    interface: name, type, default, range and help (its description). The one declaration of them: the node's sockets,
+    the check of a preset's settings and the values a render sets all follow from it. The image input is not among
+    them, nor an input whose name a ``Name=value, …`` text cannot hold (a comma or an equals sign)."""
+    return tuple(param for _, param in group_inputs(group))
+
+
+def group_inputs(group) -> list[tuple[object, Param]]:
+    """(interface socket, parameter) of each input of :func:`group_params`, in the group's order."""
+    image_in, _ = image_sockets(group)
+    inputs, names = [], set()
+    for item in group_sockets(group, "INPUT"):
+        kind = PARAM_KINDS.get(item.socket_type)
+        if kind is None or item.identifier == image_in or set(item.name) & set(",="):
+            continue
+        if item.name in names:
+            raise MixmediaError(f"compositor group {group.name!r} has two inputs named {item.name!r}: rename one")
+        names.add(item.name)
+        number = {"float": _decimal, "int": int, "bool": bool}[kind]
+        limits = {key: number(getattr(item, f"{key}_value")) for key in ("min", "max")
+                  if kind != "bool" and abs(getattr(item, f"{key}_value")) < _NO_LIMIT}
+        default = number(item.default_value)
+        help = item.description or f"the group's input {item.name!r}"
+        inputs.append((item, Param(item.name, kind, default, help, label=item.name, **limits)))
+    return inputs
+
+
+def _decimal(value: float) -> float:
+    """The shortest decimal that is Blender's 32-bit ``value`` (0.3, not 0.30000001192092896)."""
+    return float(str(np.float32(value)))
+
+
 def group_settings(group, text: str) -> dict[str, object]:
-    """``Name=value, …`` as values for the group's inputs by name, each converted to its socket's type."""
-    known = {s.name: s for s in group_sockets(group, "INPUT") if s.socket_type != "NodeSocketColor"}
+    """``Name=value, …`` as values for the group's inputs by name, each checked against its parameter (type, range)."""
+    known = {param.name: param for param in group_params(group)}
     values = {}
     for entry in filter(None, (part.strip() for part in text.split(","))):
         name, sep, value = (part.strip() for part in entry.partition("="))
@@ -73,24 +114,18 @@ def group_settings(group, text: str) -> dict[str, object]:
             raise MixmediaError(f"settings {text!r}: expected Name=value, got {entry!r}")
         if name not in known:
             raise MixmediaError(f"compositor group {group.name!r} has no input {name!r} (its inputs: {', '.join(known) or 'none'})")
-        values[name] = socket_value(known[name], value, group.name)
+        values[name] = known[name].parse(value, f"compositor group {group.name!r}")
     return values
 
 
-def socket_value(socket, text: str, group_name: str):
-    kind = socket.socket_type
-    try:
-        if kind in ("NodeSocketFloat", "NodeSocketFloatFactor", "NodeSocketFloatDistance", "NodeSocketFloatAngle"):
-            return float(text)
-        if kind == "NodeSocketInt":
-            return int(text)
-        if kind == "NodeSocketBool":
-            if text.lower() not in ("true", "false", "1", "0", "on", "off"):
-                raise ValueError(text)
-            return text.lower() in ("true", "1", "on")
-    except ValueError:
-        raise MixmediaError(f"compositor group {group_name!r}: input {socket.name!r} takes a number, got {text!r}") from None
-    return text  # a menu: the item's name
+def settings_text(values: dict[str, object]) -> str:
+    """The ``Name=value, …`` text of ``values`` (what a preset stores): floats as their shortest 32-bit decimal."""
+    def text(value):
+        if isinstance(value, bool):
+            return str(value).lower()
+        return np.format_float_positional(np.float32(value), trim="-") if isinstance(value, float) else str(value)
+
+    return ", ".join(f"{name}={text(value)}" for name, value in values.items())
 
 
 def group_fingerprint(name: str) -> str:
@@ -261,19 +296,6 @@ def write_stages_image(name: str, graph, result):
     return write_layers_image(name, encode_stages(graph, result))
 
 
-def draw_group_inputs(layout, name: str) -> None:
-    """The inputs of the compositor group ``name`` (its own values, shared by every node that uses it), under its menu."""
-    group = bpy.data.node_groups.get(name) if name else None
-    if group is None or group.bl_idname != COMPOSITOR_TREE:
-        if name:
-            layout.label(text=f"No compositor group {name!r}", icon="ERROR")
-        return
-    column = layout.column(align=True)
-    for socket in group_sockets(group, "INPUT"):
-        if socket.socket_type != "NodeSocketColor" and hasattr(socket, "default_value"):
-            column.prop(socket, "default_value", text=socket.name)
-
-
 def write_layers_image(name: str, data: bytes):
     """The multilayer EXR ``data`` as the image ``name``, packed into the .blend (no file beside it to lose): a compositor
     Image node showing it has one output per layer. An image of that name is replaced, keeping whatever uses it."""
@@ -306,18 +328,19 @@ def make_mix_group(name: str = MIX_GROUP):
     """The compositor group that re-mixes the layers of a render (see :mod:`mixmedia.nodes.passes`) for grading:
 
     each level's painting shows at its opacity over the photo (1 − Σ level·(1 − opacity), so a level mask left
-    unlinked keeps the painting), then the colour mix keeps that result's luminance and takes its chroma from it (1)
-    or from the photo (0). The compositor has no lαβ, so the colour mix is done in YUV (BT.709): the same rule as the
-    add-on's Color Mix node in another colour space. Scene-linear in, scene-linear out.
+    unlinked keeps the painting), then the add-on's Color Mix (its ``alpha`` is the group's Colour Mix, default and
+    help included) of that result and the photo: in lαβ, as the engine computes it (:data:`LAB_MIX`), of the
+    compositor's own math nodes. With every opacity 1 and the fusion stage before the render's colour mix as the
+    painting, it gives the render's result. Scene-linear in, scene-linear out.
     """
     group = bpy.data.node_groups.new(name, COMPOSITOR_TREE)
     group.description = "Re-mix a Mixed Media render's layers: per-level opacity over the photo, colour from painting or photo"
     face = group.interface
     for label, help in (("Photo", "the 'photo' layer"), ("Painting", "a fusion stage, e.g. the last 'fuse' layer")):
         face.new_socket(label, in_out="INPUT", socket_type="NodeSocketColor", description=help)
-    colour = face.new_socket("Colour Mix", in_out="INPUT", socket_type="NodeSocketFloat",
-                             description="chroma from the painting (1) or the photo (0); the luminance stays the painting's")
-    colour.subtype, colour.min_value, colour.max_value, colour.default_value = "FACTOR", 0.0, 1.0, 1.0
+    alpha = next(p for p in NODE_TYPES["color_mix"].params if p.name == "alpha")
+    colour = face.new_socket("Colour Mix", in_out="INPUT", socket_type="NodeSocketFloat", description=alpha.help)
+    colour.subtype, colour.min_value, colour.max_value, colour.default_value = "FACTOR", alpha.min, alpha.max, alpha.default
     for k in range(MIX_LEVELS):
         level = face.new_socket(f"Level {k}", in_out="INPUT", socket_type="NodeSocketFloat",
                                 description=f"the mask of level {k} (a '…_level{k}' layer)")
@@ -326,48 +349,88 @@ def make_mix_group(name: str = MIX_GROUP):
                                   description=f"how much of the painting shows in level {k}")
         opacity.subtype, opacity.min_value, opacity.max_value, opacity.default_value = "FACTOR", 0.0, 1.0, 1.0
     face.new_socket("Image", in_out="OUTPUT", socket_type="NodeSocketColor")
-    nodes, links = group.nodes, group.links
-    given, result = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
-
-    def math(operation, a, b):
-        node = nodes.new("ShaderNodeMath")
-        node.operation = operation
-        for socket, value in zip(node.inputs, (a, b)):
-            if isinstance(value, float):
-                socket.default_value = value
-            else:
-                links.new(value, socket)
-        return node.outputs[0]
-
-    hidden = 0.0
+    build = GroupBuilder(group)
+    given, result = build.node("NodeGroupInput"), build.node("NodeGroupOutput")
+    hidden = None
     for k in range(MIX_LEVELS):
-        shown = math("SUBTRACT", 1.0, given.outputs[f"Opacity {k}"])
-        part = math("MULTIPLY", given.outputs[f"Level {k}"], shown)
-        hidden = part if isinstance(hidden, float) else math("ADD", hidden, part)
-    factor = math("SUBTRACT", 1.0, hidden)
-    over = nodes.new("ShaderNodeMix")
-    over.data_type, over.clamp_factor = "RGBA", True
-    links.new(factor, over.inputs["Factor"])
-    links.new(given.outputs["Photo"], _socket(over.inputs, "A_Color"))
-    links.new(given.outputs["Painting"], _socket(over.inputs, "B_Color"))
-    painted, photo = (nodes.new("CompositorNodeSeparateColor") for _ in range(2))
-    combined = nodes.new("CompositorNodeCombineColor")
-    for node in (painted, photo, combined):
-        node.mode = "YUV"
-    links.new(_socket(over.outputs, "Result_Color"), painted.inputs[0])
-    links.new(given.outputs["Photo"], photo.inputs[0])
-    links.new(painted.outputs[0], combined.inputs[0])
-    for channel in (1, 2):
-        chroma = nodes.new("ShaderNodeMix")
-        chroma.data_type = "FLOAT"
-        links.new(given.outputs["Colour Mix"], chroma.inputs["Factor"])
-        links.new(photo.outputs[channel], _socket(chroma.inputs, "A_Float"))
-        links.new(painted.outputs[channel], _socket(chroma.inputs, "B_Float"))
-        links.new(_socket(chroma.outputs, "Result_Float"), combined.inputs[channel])
-    links.new(painted.outputs[3], combined.inputs[3])
-    links.new(combined.outputs[0], result.inputs["Image"])
+        part = build.math("MULTIPLY", given.outputs[f"Level {k}"], build.math("SUBTRACT", 1.0, given.outputs[f"Opacity {k}"]))
+        hidden = part if hidden is None else build.math("ADD", hidden, part)
+    over = build.node("ShaderNodeMix", data_type="RGBA", clamp_factor=True)
+    build.link(build.math("SUBTRACT", 1.0, hidden), over.inputs["Factor"])
+    build.link(given.outputs["Photo"], _socket(over.inputs, "A_Color"))
+    build.link(given.outputs["Painting"], _socket(over.inputs, "B_Color"))
+    painted_rgba = build.node("CompositorNodeSeparateColor", mode="RGB")
+    build.link(_socket(over.outputs, "Result_Color"), painted_rgba.inputs[0])
+    painted = build.lab(painted_rgba)
+    photo = build.lab(given.outputs["Photo"], channels=(1, 2))
+    mixed = [painted[0]] + [build.mix(given.outputs["Colour Mix"], photo[k], painted[k]) for k in (1, 2)]
+    combined = build.node("CompositorNodeCombineColor", mode="RGB")
+    for channel, value in enumerate(build.linear_rgb(mixed)):
+        build.link(value, combined.inputs[channel])
+    build.link(painted_rgba.outputs[3], combined.inputs[3])
+    build.link(combined.outputs[0], result.inputs["Image"])
     arrange(group)
     return group
+
+
+class GroupBuilder:
+    """Compositor nodes of a group, made and linked in one call each: the arithmetic of :func:`make_mix_group`."""
+
+    def __init__(self, group):
+        self.nodes, self.links = group.nodes, group.links
+
+    def node(self, idname: str, **settings):
+        node = self.nodes.new(idname)
+        for key, value in settings.items():
+            setattr(node, key, value)
+        return node
+
+    def link(self, value, socket) -> None:
+        """``socket`` takes ``value``: a number, or an output socket linked to it."""
+        if isinstance(value, float):
+            socket.default_value = value
+        else:
+            self.links.new(value, socket)
+
+    def math(self, operation: str, *operands, clamp: bool = False):
+        node = self.node("ShaderNodeMath", operation=operation, use_clamp=clamp)
+        for socket, value in zip(node.inputs, operands):
+            self.link(float(value) if isinstance(value, (int, float, np.floating)) else value, socket)
+        return node.outputs[0]
+
+    def mix(self, factor, a, b):
+        """a + factor·(b − a)."""
+        node = self.node("ShaderNodeMix", data_type="FLOAT")
+        self.link(factor, node.inputs["Factor"])
+        self.link(a, _socket(node.inputs, "A_Float"))
+        self.link(b, _socket(node.inputs, "B_Float"))
+        return _socket(node.outputs, "Result_Float")
+
+    def transform(self, matrix, values, rows=None) -> list:
+        """matrix · values, each row a chain of multiply-adds (of the rows asked for)."""
+        out = []
+        for row in range(len(matrix)) if rows is None else rows:
+            total = self.math("MULTIPLY", values[0], matrix[row][0])
+            for value, weight in zip(values[1:], matrix[row][1:]):
+                total = self.math("MULTIPLY_ADD", value, weight, total)
+            out.append(total)
+        return out
+
+    def lab(self, colour, channels=(0, 1, 2)) -> dict:
+        """Channel -> output of the lαβ of a scene-linear colour (an output, or a Separate Color node of it): clipped to
+        [0, 1], to LMS, floored, natural log, to lαβ (the engine's :func:`~mixmedia.engine.color.rgb_to_lab`)."""
+        split = colour if hasattr(colour, "outputs") else self.node("CompositorNodeSeparateColor", mode="RGB")
+        if split is not colour:
+            self.link(colour, split.inputs[0])
+        rgb = [self.math("MAXIMUM", split.outputs[c], 0.0, clamp=True) for c in range(3)]
+        lms = [self.math("MAXIMUM", value, LAB_MIX.floor) for value in self.transform(LAB_MIX.rgb_to_lms, rgb)]
+        logs = [self.math("LOGARITHM", value, np.e) for value in lms]
+        return dict(zip(channels, self.transform(LAB_MIX.ln_lms_to_lab, logs, rows=channels)))
+
+    def linear_rgb(self, lab: list) -> list:
+        """The scene-linear RGB of lαβ values, clipped to [0, 1] (the engine's :func:`~mixmedia.engine.color.lab_to_rgb`)."""
+        lms = [self.math("EXPONENT", value) for value in self.transform(LAB_MIX.lab_to_ln_lms, lab)]
+        return [self.math("MAXIMUM", value, 0.0, clamp=True) for value in self.transform(LAB_MIX.lms_to_rgb, lms)]
 
 
 def arrange(tree, column: float = 220.0, row: float = 170.0) -> None:
@@ -415,6 +478,165 @@ def unregister_asset_library() -> None:
         libraries.remove(library)
 
 
+#: The Compositor Filter node type (:mod:`mixmedia.nodes.catalog`), whose Blender node is bound here.
+FILTER_NODE = "compositor_filter"
+#: A Compositor Filter node's ID property for settings it could not apply (its group missing, or the text not fitting
+#: the group), kept as given so that nothing is lost and a render names what is wrong.
+_PENDING = "mm_settings_pending"
+
+
+def filter_properties(node_type, changed) -> dict:
+    """The node's two parameters as Blender binds them: choosing the group gives the node one socket per group input
+    (:func:`sync_inputs`); the settings are the text of those sockets' values (what a preset stores), and setting the text
+    sets them. ``changed`` is the tree's update callback."""
+    group, settings = (next(p for p in node_type.params if p.name == name) for name in ("group", "settings"))
+
+    def group_chosen(node, context):
+        sync_inputs(node)
+        changed(node, context)
+
+    return {PARAM_PREFIX + group.name: bpy.props.StringProperty(name=group.title, description=group.help, update=group_chosen),
+            PARAM_PREFIX + settings.name: bpy.props.StringProperty(name=settings.title, description=settings.help,
+                                                                   get=get_settings, set=set_settings, update=changed)}
+
+
+def node_group(node):
+    """The compositor group the node names, or None."""
+    group = bpy.data.node_groups.get(node.mm_group) if node.mm_group else None
+    return group if group is not None and group.bl_idname == COMPOSITOR_TREE else None
+
+
+def input_sockets(node) -> list:
+    """The node's sockets of its group's inputs: those after the node type's own (the image)."""
+    return list(node.inputs)[len(node.node_type.inputs):]
+
+
+def socket_idname(item) -> str:
+    """The socket type of a group input with its subtype (a factor's slider, an angle in degrees), as a group node shows it."""
+    subtyped = item.socket_type + getattr(item, "subtype", "NONE").title().replace("_", "")
+    return subtyped if hasattr(bpy.types, subtyped) else item.socket_type
+
+
+def usable_inputs(node) -> list | None:
+    """:func:`group_inputs` of the node's group, or None if it has no usable group."""
+    group = node_group(node)
+    try:
+        return group_inputs(group) if group is not None else None
+    except MixmediaError:
+        return None
+
+
+def sync_inputs(node) -> None:
+    """One socket per parameter of the node's group, in its order: a socket of the same name and type keeps its value, a
+    new one takes the group's default; settings the node kept because they did not fit are applied if they fit now. A
+    missing or unusable group leaves the sockets alone (so renaming a group loses no values)."""
+    inputs = usable_inputs(node)
+    if inputs is None:
+        return
+    match_sockets(node, inputs)
+    if _PENDING in node:
+        set_settings(node, node[_PENDING])
+
+
+def match_sockets(node, inputs) -> None:
+    wanted = {param.name: (socket_idname(item), param) for item, param in inputs}
+    for socket in input_sockets(node):
+        if wanted.get(socket.name, ("",))[0] != socket.bl_idname:
+            node.inputs.remove(socket)
+    have = {socket.name: socket for socket in input_sockets(node)}
+    first = len(node.node_type.inputs)
+    for position, (name, (idname, param)) in enumerate(wanted.items(), start=first):
+        socket = have.get(name)
+        if socket is None:
+            socket = node.inputs.new(idname, name, identifier=name)
+            socket.default_value = param.default
+        described = f"{param.help} ({param.kind}{_range(param)})"
+        socket.description = described if len(described.encode()) < _DESCRIPTION_BYTES else param.help
+        index = list(node.inputs).index(socket)
+        if index != position:
+            node.inputs.move(index, position)
+
+
+#: What a socket's description holds (Blender cuts it there).
+_DESCRIPTION_BYTES = 64
+
+
+def _range(param) -> str:
+    return f" in [{param.min:g}, {param.max:g}]" if param.min is not None and param.max is not None else ""
+
+
+def get_settings(node) -> str:
+    """The node's settings: its group sockets' values as ``Name=value, …``, or the text it could not apply."""
+    if _PENDING in node:
+        return node[_PENDING]
+    return settings_text({socket.name: socket.default_value for socket in input_sockets(node)})
+
+
+def set_settings(node, text: str) -> None:
+    """Set the node's group sockets from ``text``, checked against the group; the inputs it leaves out take the group's
+    defaults. Text that does not fit (or a missing group) is kept as given, for a render to report (an error raised
+    here would only be printed by Blender)."""
+    inputs, values = usable_inputs(node), None
+    if inputs is not None:
+        try:
+            values = group_settings(node_group(node), text)
+        except MixmediaError:
+            pass
+    if values is None:
+        node[_PENDING] = text
+        return
+    if _PENDING in node:
+        del node[_PENDING]
+    match_sockets(node, inputs)
+    sockets = {socket.name: socket for socket in input_sockets(node)}
+    for _, param in inputs:
+        sockets[param.name].default_value = values.get(param.name, param.default)
+
+
+def filter_problem(node) -> tuple[str, bool]:
+    """What is wrong with the node's group or settings, as a line for the node ('' if nothing), and whether choosing the
+    group again (:class:`UpdateGroupInputs`) mends it (its group's inputs changed since)."""
+    group = node_group(node)
+    if group is None:
+        return (f"No compositor group {node.mm_group!r}" if node.mm_group else ""), False
+    try:
+        inputs = group_inputs(group)
+        if _PENDING in node:
+            group_settings(group, node[_PENDING])
+    except MixmediaError as error:
+        return str(error), False
+    if [(s.name, s.bl_idname) for s in input_sockets(node)] != [(p.name, socket_idname(item)) for item, p in inputs]:
+        return "The group's inputs changed", True
+    return "", False
+
+
+def draw_filter_params(node, layout) -> None:
+    """The node's group menu and what is wrong with it; the group's inputs are the node's sockets, drawn by Blender."""
+    layout.prop_search(node, PARAM_PREFIX + "group", bpy.data, "node_groups", text="Group")
+    problem, mendable = filter_problem(node)
+    if problem:
+        layout.label(text=problem, icon="ERROR")
+    if mendable:
+        layout.context_pointer_set("node", node)
+        layout.operator(UpdateGroupInputs.bl_idname, icon="FILE_REFRESH")
+
+
+class UpdateGroupInputs(bpy.types.Operator):
+    """Give this Compositor Filter node the inputs its group has now (same-named inputs keep their values)"""
+
+    bl_idname = "mixmedia.update_group_inputs"
+    bl_label = "Update Inputs"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return getattr(getattr(context, "node", None), "mm_type", "") == FILTER_NODE
+
+    def execute(self, context):
+        sync_inputs(context.node)
+        return {"FINISHED"}
+
+
 class BlenderCompositor:
     """What the Compositor Filter node asks of its host (:data:`mixmedia.nodes.catalog.COMPOSITOR`)."""
 
@@ -429,6 +651,7 @@ def keep_asset_library(*_args) -> None:
 
 
 def register() -> None:
+    bpy.utils.register_class(UpdateGroupInputs)
     catalog.COMPOSITOR.host = BlenderCompositor
     register_asset_library()
     if keep_asset_library not in bpy.app.handlers.load_post:
@@ -440,6 +663,7 @@ def unregister() -> None:
     if keep_asset_library in bpy.app.handlers.load_post:
         bpy.app.handlers.load_post.remove(keep_asset_library)
     unregister_asset_library()
+    bpy.utils.unregister_class(UpdateGroupInputs)
 
 
 if __name__ == "__main__":

@@ -170,12 +170,12 @@ class MixmediaNode:
                 layout.template_icon(icon_value=icon, scale=node_layout.PREVIEW_SCALE)
 
     def draw_params(self, layout):
+        if self.mm_type == compositor.FILTER_NODE:  # its group's inputs are its sockets
+            compositor.draw_filter_params(self, layout)
+            return
         for param in self.node_type.params:
             if param.kind == "string" and param.name == "image":
                 layout.prop_search(self, PARAM_PREFIX + param.name, bpy.data, "images", text=param.title)
-            elif param.kind == "string" and param.name == "group":
-                layout.prop_search(self, PARAM_PREFIX + param.name, bpy.data, "node_groups", text=param.title)
-                compositor.draw_group_inputs(layout, getattr(self, PARAM_PREFIX + param.name))
             elif param.kind == "choice":  # half for the title, half for the menu: a row shrinks both and cuts the title
                 split = layout.split(factor=0.5)
                 split.label(text=param.title)
@@ -198,6 +198,8 @@ class MixmediaNode:
 
 def make_node_class(node_type: NodeType) -> type:
     annotations = {PARAM_PREFIX + p.name: param_property(p) for p in node_type.params}
+    if node_type.id == compositor.FILTER_NODE:
+        annotations.update(compositor.filter_properties(node_type, _tree_changed))
     annotations["mm_view"] = bpy.props.BoolProperty(name="View", update=_view_changed,
                                                     description="Show this node's result in the image \"MM Preview\"")
     if node_type.id == IMAGE_INPUT:

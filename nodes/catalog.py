@@ -272,8 +272,9 @@ def _compositor_fingerprint(params, context) -> str:
          inputs=[Socket("image", IMAGE)], outputs=[Socket("image", IMAGE)],
          params=[Param("group", "string", "", "name of the compositor node group: its first colour input takes the image, its "
                                              "first colour output gives the painting"),
-                 Param("settings", "string", "", "the group's inputs for this node, as Name=value, … (e.g. Size=8, Uniformity=2); "
-                                                "the others keep the group's values")],
+                 Param("settings", "string", "", "the group's inputs for this node, as Name=value, … (e.g. Size=8, Uniformity=2), "
+                                                "checked against their types and ranges in the group; the others take the "
+                                                "group's defaults (in Blender: the node's sockets)")],
          fingerprint=_compositor_fingerprint, tags=["filter"])
 def compositor_filter(inputs, params, context):
     if not params["group"]:

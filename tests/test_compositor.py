@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
 from types import SimpleNamespace
 
@@ -49,15 +50,26 @@ def test_without_blender_the_node_says_where_it_renders(photo, tmp_path, monkeyp
     assert not (tmp_path / "out.png").exists()
 
 
+#: The settings text of a Compositor Filter node whose Kuwahara group (kuwahara_group) has Size 4 and its other defaults.
+SIZE_4 = "Size=4, Uniformity=4, Sharpness=1, High Precision=false"
+
+
 def kuwahara_group(bpy, name: str = "Kuwahara"):
-    """A user's compositor group: Image and Size in, Blender's anisotropic Kuwahara, Image out."""
+    """A user's compositor group: Image, Size (0 to 50), Uniformity, Sharpness (a factor) and High Precision in, Blender's
+    anisotropic Kuwahara, Image out."""
     group = bpy.data.node_groups.new(name, "CompositorNodeTree")
-    group.interface.new_socket("Image", in_out="INPUT", socket_type="NodeSocketColor")
-    group.interface.new_socket("Size", in_out="INPUT", socket_type="NodeSocketFloat").default_value = 6.0
-    group.interface.new_socket("Image", in_out="OUTPUT", socket_type="NodeSocketColor")
+    face = group.interface
+    face.new_socket("Image", in_out="INPUT", socket_type="NodeSocketColor")
+    size = face.new_socket("Size", in_out="INPUT", socket_type="NodeSocketFloat", description="the brush's radius in pixels")
+    size.default_value, size.min_value, size.max_value = 6.0, 0.0, 50.0
+    face.new_socket("Uniformity", in_out="INPUT", socket_type="NodeSocketInt").default_value = 4
+    sharpness = face.new_socket("Sharpness", in_out="INPUT", socket_type="NodeSocketFloat")
+    sharpness.subtype, sharpness.min_value, sharpness.max_value, sharpness.default_value = "FACTOR", 0.0, 1.0, 1.0
+    face.new_socket("High Precision", in_out="INPUT", socket_type="NodeSocketBool")
+    face.new_socket("Image", in_out="OUTPUT", socket_type="NodeSocketColor")
     given, result, kuwahara = group.nodes.new("NodeGroupInput"), group.nodes.new("NodeGroupOutput"), group.nodes.new("CompositorNodeKuwahara")
-    group.links.new(given.outputs["Image"], kuwahara.inputs["Image"])
-    group.links.new(given.outputs["Size"], kuwahara.inputs["Size"])
+    for socket in ("Image", "Size", "Uniformity", "Sharpness", "High Precision"):
+        group.links.new(given.outputs[socket], kuwahara.inputs[socket])
     group.links.new(kuwahara.outputs["Image"], result.inputs["Image"])
     return group
 
@@ -128,14 +140,82 @@ def test_the_groups_inputs_are_set_by_name_and_checked(blender5, photo):
     kuwahara_group(blender5)
     rgb = engine.read(photo).rgb
     assert np.abs(compositor.render_group("Kuwahara", rgb, "Size=2") - compositor.render_group("Kuwahara", rgb, "Size = 9")).mean() > 0.003
-    with pytest.raises(MixmediaError, match="compositor group 'Kuwahara' has no input 'Radius' \\(its inputs: Size\\)"):
-        compositor.render_group("Kuwahara", rgb, "Radius=3")
-    with pytest.raises(MixmediaError, match="input 'Size' takes a number, got 'big'"):
-        compositor.render_group("Kuwahara", rgb, "Size=big")
+    inputs = "its inputs: Size, Uniformity, Sharpness, High Precision"
+    for settings, message in (("Radius=3", f"compositor group 'Kuwahara' has no input 'Radius' \\({inputs}\\)"),
+                              ("Size=big", "compositor group 'Kuwahara': parameter 'Size' must be a number, got 'big'"),
+                              ("Size=500", "compositor group 'Kuwahara': parameter 'Size' = 500.0 is out of range \\[0.0, 50.0\\]"),
+                              ("Uniformity=2.5", "parameter 'Uniformity' must be a whole number, got 2.5"),
+                              ("High Precision=maybe", "parameter 'High Precision' must be true or false, got 'maybe'")):
+        with pytest.raises(MixmediaError, match=message):
+            compositor.render_group("Kuwahara", rgb, settings)
     flat = blender5.data.node_groups.new("Flat", "CompositorNodeTree")
     flat.interface.new_socket("Amount", in_out="INPUT", socket_type="NodeSocketFloat")
     with pytest.raises(MixmediaError, match="compositor group 'Flat' needs a colour input and a colour output"):
         compositor.render_group("Flat", rgb)
+
+
+def test_the_groups_interface_declares_the_nodes_parameters(blender5):
+    from mixmedia.addon import compositor
+
+    group = kuwahara_group(blender5)
+    size, uniformity, sharpness, precise = compositor.group_params(group)
+    assert (size.name, size.kind, size.default, size.min, size.max, size.help) == ("Size", "float", 6.0, 0.0, 50.0, "the brush's radius in pixels")
+    assert (uniformity.kind, uniformity.default, uniformity.min, uniformity.max) == ("int", 4, None, None)  # Blender's ±2³¹: no range
+    assert (sharpness.kind, sharpness.default, sharpness.min, sharpness.max) == ("float", 1.0, 0.0, 1.0)
+    assert (precise.kind, precise.default, precise.title) == ("bool", False, "High Precision")
+    group.interface.new_socket("Offset", in_out="INPUT", socket_type="NodeSocketVector")  # no parameter kind: the group's value
+    assert [p.name for p in compositor.group_params(group)] == ["Size", "Uniformity", "Sharpness", "High Precision"]
+    group.interface.new_socket("Size", in_out="INPUT", socket_type="NodeSocketFloat")
+    with pytest.raises(MixmediaError, match="compositor group 'Kuwahara' has two inputs named 'Size': rename one"):
+        compositor.group_params(group)
+
+
+def test_the_node_has_the_groups_inputs_as_its_own_sockets(blender5, photo):
+    from mixmedia.addon import compositor, evaluate
+    from mixmedia.addon.convert import tree_to_graph
+
+    kuwahara_group(blender5)
+    tree = kuwahara_tree(blender5, photo)
+    node = tree.nodes["paint1"]
+    sockets = compositor.input_sockets(node)
+    assert [(s.name, s.bl_idname) for s in sockets] == [("Size", "NodeSocketFloat"), ("Uniformity", "NodeSocketInt"),
+                                                       ("Sharpness", "NodeSocketFloatFactor"), ("High Precision", "NodeSocketBool")]
+    assert [s.default_value for s in sockets] == [4.0, 4, 1.0, False]  # the preset's Size, the group's defaults
+    assert sockets[0].description == "the brush's radius in pixels (float in [0, 50])"
+    assert node.mm_settings == SIZE_4
+    first = evaluate.evaluate(tree)
+    node.inputs["Uniformity"].default_value = 12
+    node.inputs["Sharpness"].default_value = 0.3
+    assert node.mm_settings == "Size=4, Uniformity=12, Sharpness=0.3, High Precision=false"
+    entry = json.loads(tree_to_graph(tree)[0].to_json())["nodes"]
+    assert next(n for n in entry if n["id"] == "paint1")["params"]["settings"] == node.mm_settings
+    again = evaluate.evaluate(tree)
+    assert "paint1" in again.ran and "paint0" not in again.ran and np.abs(again.results["paint1"]["image"] - first.results["paint1"]["image"]).mean() > 1e-3
+    other = kuwahara_group(blender5, "Soft")
+    other.interface.remove(other.interface.items_tree["Uniformity"])
+    node.mm_group = "Soft"  # the sockets follow the group; same-named ones keep this node's values
+    assert [(s.name, s.default_value) for s in compositor.input_sockets(node)] == [("Size", 4.0), ("Sharpness", pytest.approx(0.3)),
+                                                                                  ("High Precision", False)]
+    node.mm_group = "Gone"  # a missing (or renamed) group leaves them alone
+    assert len(compositor.input_sockets(node)) == 3 and compositor.filter_problem(node) == ("No compositor group 'Gone'", False)
+
+
+def test_an_edited_interface_is_flagged_and_updated_on_the_node(blender5, photo):
+    from mixmedia.addon import compositor
+
+    group = kuwahara_group(blender5)
+    node = kuwahara_tree(blender5, photo).nodes["paint1"]
+    assert compositor.filter_problem(node) == ("", False)
+    extra = group.interface.new_socket("Extra", in_out="INPUT", socket_type="NodeSocketFloat")
+    extra.default_value = 2.5
+    assert compositor.filter_problem(node) == ("The group's inputs changed", True)
+    layout = DrawnLayout()
+    node.draw_buttons(SimpleNamespace(), layout)
+    assert ("operator", "mixmedia.update_group_inputs") in layout.drawn
+    with blender5.context.temp_override(node=node):
+        assert blender5.ops.mixmedia.update_group_inputs() == {"FINISHED"}
+    assert compositor.filter_problem(node) == ("", False)
+    assert node.mm_settings == SIZE_4 + ", Extra=2.5"
 
 
 def test_an_edit_of_the_group_renders_again_and_nothing_else_does(blender5, photo):
@@ -145,20 +225,20 @@ def test_an_edit_of_the_group_renders_again_and_nothing_else_does(blender5, phot
     tree = kuwahara_tree(blender5, photo)
     first = evaluate.evaluate(tree)
     assert "paint1" in evaluate.evaluate(tree).results and evaluate.evaluate(tree).ran == []
-    group.nodes["Kuwahara"].inputs["Uniformity"].default_value = 12
+    group.nodes["Kuwahara"].inputs["Eccentricity"].default_value = 0.2  # not an input of the group: its own value
     again = evaluate.evaluate(tree)
     assert "paint1" in again.ran and "paint0" not in again.ran
     assert np.abs(again.results["paint1"]["image"] - first.results["paint1"]["image"]).max() > 0
 
 
 def test_the_preset_stores_the_group_by_name_and_a_file_without_it_names_it(blender5, photo):
-    from mixmedia.addon import evaluate
+    from mixmedia.addon import compositor, evaluate
     from mixmedia.addon.convert import new_tree, tree_to_graph
 
     kuwahara_group(blender5)
     preset = tree_to_graph(kuwahara_tree(blender5, photo))[0].to_json()
     entry = next(n for n in json.loads(preset)["nodes"] if n["id"] == "paint1")
-    assert entry["type"] == "compositor_filter" and entry["params"] == {"group": "Kuwahara", "settings": "Size=4"}
+    assert entry["type"] == "compositor_filter" and entry["params"] == {"group": "Kuwahara", "settings": SIZE_4}
     blender5.ops.wm.read_factory_settings(use_empty=True)
     kuwahara_group(blender5, "Blur")
     tree = new_tree(nodes.loads(preset), "imported")
@@ -166,6 +246,27 @@ def test_the_preset_stores_the_group_by_name_and_a_file_without_it_names_it(blen
     with pytest.raises(MixmediaError, match="node 'paint1' \\(Compositor Filter\\): no compositor node group named 'Kuwahara' in this "
                                             "file \\(its compositor groups: 'Blur'\\)"):
         evaluate.evaluate(tree)
+    node = tree.nodes["paint1"]
+    assert tree_to_graph(tree)[0].nodes["paint1"].params["settings"] == SIZE_4  # kept as it was, for when the group comes
+    kuwahara_group(blender5)
+    node.mm_group = "Kuwahara"
+    assert [s.default_value for s in compositor.input_sockets(node)] == [4.0, 4, 1.0, False] and node.mm_settings == SIZE_4
+    assert compositor.filter_problem(node) == ("", False)
+
+
+def test_settings_out_of_the_groups_range_are_kept_and_named(blender5, photo):
+    from mixmedia.addon import compositor, evaluate
+
+    kuwahara_group(blender5)
+    tree = kuwahara_tree(blender5, photo, "Size=500")
+    node = tree.nodes["paint1"]
+    assert node.mm_settings == "Size=500" and compositor.input_sockets(node)[0].default_value == 6.0  # not applied
+    problem = "compositor group 'Kuwahara': parameter 'Size' = 500.0 is out of range [0.0, 50.0]"
+    assert compositor.filter_problem(node) == (problem, False)
+    with pytest.raises(MixmediaError, match=f"^node 'paint1' \\(Compositor Filter\\): {re.escape(problem)}$"):
+        evaluate.evaluate(tree)
+    node.mm_settings = "Size=7"
+    assert node.mm_settings == "Size=7, Uniformity=4, Sharpness=1, High Precision=false"
 
 
 def test_auto_update_on_the_worker_thread_says_to_press_evaluate(blender5, photo):
@@ -201,16 +302,23 @@ class DrawnLayout:
     def label(self, text="", **kw):
         self.drawn.append(("label", text))
 
+    def operator(self, idname, **kw):
+        self.drawn.append(("operator", idname))
+
+    def context_pointer_set(self, name, data):
+        pass
+
     def template_icon(self, **kw):
         pass
 
 
-def test_the_node_shows_the_groups_menu_and_its_inputs(blender5, photo):
+def test_the_node_shows_the_groups_menu_and_what_is_wrong(blender5, photo):
     kuwahara_group(blender5)
     node = kuwahara_tree(blender5, photo).nodes["paint1"]
     layout = DrawnLayout()
     node.draw_buttons(SimpleNamespace(), layout)
-    assert ("mm_group", "node_groups") in layout.drawn and ("default_value", "Size") in layout.drawn
+    assert ("mm_group", "node_groups") in layout.drawn and not any(name == "mm_settings" for name, _ in layout.drawn)
+    assert not any(name == "label" for name, _ in layout.drawn)  # nothing wrong, not evaluated: no line
     node.mm_group = "Gone"
     layout = DrawnLayout()
     node.draw_buttons(SimpleNamespace(), layout)

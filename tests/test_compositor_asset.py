@@ -1,5 +1,5 @@
 """The "Mixed Media" compositor group the extension ships as an asset: its library registered with a catalog, the asset listed
-and appended, and what it renders from a render's layers against the same re-mix computed here in numpy."""
+and appended, and what it renders from a render's layers against the same re-mix by the engine (its lαβ colour mix)."""
 
 from __future__ import annotations
 
@@ -10,12 +10,14 @@ import numpy as np
 import pytest
 from skimage import data
 
+from mixmedia.engine.color import color_mix, linear_to_srgb, srgb_to_linear
 from mixmedia.engine.exr import read_multilayer
 from mixmedia.nodes import cli
 
 pytest.importorskip("OpenEXR")
-#: Blender's YUV (BT.709), as its Separate/Combine Color nodes use it.
-RGB_TO_YUV = np.array([[0.2126, 0.7152, 0.0722], [-0.09991, -0.33609, 0.436], [0.615, -0.55861, -0.05639]], np.float64)
+#: How close the group's re-mix (the compositor's 32-bit math nodes on exact linear values) comes to the engine's (its
+#: sRGB curves from tables within 2e-5), in linear light: 2e-6 measured on bpy 5.0.1.
+MIX_TOLERANCE = 1e-5
 
 
 @pytest.fixture(scope="module")
@@ -65,17 +67,17 @@ def test_the_appended_asset_is_the_group_the_add_on_makes(blender5):
 
 
 def expected_mix(passes, opacities: dict[int, float], colour: float) -> np.ndarray:
-    photo, painting = passes["photo"].astype(np.float64), passes["fuse2"].astype(np.float64)
+    """The re-mix by the engine: each level's painting over the photo at its opacity, in linear light as the compositor
+    mixes, then the engine's colour mix of that and the photo."""
+    photo, painting = passes["photo"], passes["fuse2"]
     hidden = sum(passes[f"close_level{k}"] * (1.0 - opacity) for k, opacity in opacities.items())
-    shown = np.clip(1.0 - hidden, 0.0, 1.0)[..., None]
-    over = photo + shown * (painting - photo)
-    yuv_over, yuv_photo = over @ RGB_TO_YUV.T, photo @ RGB_TO_YUV.T
-    yuv = yuv_over.copy()
-    yuv[..., 1:] = yuv_photo[..., 1:] + colour * (yuv_over[..., 1:] - yuv_photo[..., 1:])
-    return yuv @ np.linalg.inv(RGB_TO_YUV).T
+    over = photo + np.clip(1.0 - hidden, 0.0, 1.0)[..., None] * (painting - photo)
+    return srgb_to_linear(color_mix(linear_to_srgb(over), linear_to_srgb(photo), colour))
 
 
-def render_mix(bpy, group, layers_path, opacities: dict[int, float], colour: float) -> np.ndarray:
+def render_mix(bpy, group, layers_path, opacities: dict[int, float], colour: float | None = None) -> np.ndarray:
+    """The group in the compositor on the render's layers: photo, last fusion stage, level masks; ``colour`` None keeps its
+    default."""
     from mixmedia.addon import compositor
 
     image = bpy.data.images.load(str(layers_path))
@@ -89,7 +91,8 @@ def render_mix(bpy, group, layers_path, opacities: dict[int, float], colour: flo
         tree.links.new(source.outputs[f"close_level{k}"], mix.inputs[f"Level {k}"])
     for k, opacity in opacities.items():
         mix.inputs[f"Opacity {k}"].default_value = opacity
-    mix.inputs["Colour Mix"].default_value = colour
+    if colour is not None:
+        mix.inputs["Colour Mix"].default_value = colour
     tree.links.new(mix.outputs["Image"], out.inputs["Image"])
     width, height = compositor.image_size(image)
     try:
@@ -98,15 +101,26 @@ def render_mix(bpy, group, layers_path, opacities: dict[int, float], colour: flo
         bpy.data.node_groups.remove(tree)
 
 
-def test_the_group_re_mixes_the_layers_in_the_compositor(blender5, layers):
+def test_the_group_re_mixes_the_layers_as_the_engine_does(blender5, layers):
     group = appended_group(blender5)
     passes = read_multilayer(layers)
-    untouched = render_mix(blender5, group, layers, {0: 1.0, 1: 1.0, 2: 1.0}, 1.0)
-    assert np.abs(untouched - passes["fuse2"]).max() <= 1e-4  # all opacities 1, colour from the painting: the painting
+    as_rendered = render_mix(blender5, group, layers, {})
+    assert np.abs(as_rendered - passes["Combined"][..., :3]).max() <= MIX_TOLERANCE  # its defaults: the render's result
     graded = render_mix(blender5, group, layers, {1: 0.25, 2: 0.0}, 0.3)
-    assert np.abs(graded - expected_mix(passes, {1: 0.25, 2: 0.0}, 0.3)).max() <= 1e-4
-    assert np.abs(graded - untouched).mean() > 0.005  # the controls did something
+    assert np.abs(graded - expected_mix(passes, {1: 0.25, 2: 0.0}, 0.3)).max() <= MIX_TOLERANCE
+    assert np.abs(graded - as_rendered).mean() > 0.005  # the controls did something
+    painting = render_mix(blender5, group, layers, {}, 1.0)
+    assert np.abs(painting - passes["fuse2"]).max() <= 1e-4  # colour from the painting: the painting, through lαβ and back
     level2 = passes["close_level2"] > 0.5
-    photo_only = render_mix(blender5, group, layers, {2: 0.0}, 1.0)
-    assert np.abs(photo_only[level2] - passes["photo"][level2]).max() <= 1e-4  # opacity 0: the photo shows in that level
-    assert np.abs(photo_only[~level2] - passes["fuse2"][~level2]).max() <= 1e-4
+    photo_there = render_mix(blender5, group, layers, {2: 0.0}, 1.0)
+    assert np.abs(photo_there - expected_mix(passes, {2: 0.0}, 1.0)).max() <= MIX_TOLERANCE
+    assert np.abs(photo_there[level2] - passes["photo"][level2]).max() <= 1e-4  # opacity 0: the photo shows in that level
+    assert np.abs(photo_there[~level2] - passes["fuse2"][~level2]).max() <= 1e-4
+
+
+def test_the_groups_colour_mix_is_the_color_mix_nodes_parameter(blender5):
+    from mixmedia.nodes import NODE_TYPES
+
+    alpha = next(p for p in NODE_TYPES["color_mix"].params if p.name == "alpha")
+    colour = appended_group(blender5).interface.items_tree["Colour Mix"]
+    assert (colour.default_value, colour.min_value, colour.max_value, colour.description) == (alpha.default, alpha.min, alpha.max, alpha.help)
