@@ -6,6 +6,9 @@ the user's group, a Group Output. It renders in a scene of its own (the user's s
 alone) to a 32-bit OpenEXR with the Standard view transform, so nothing is tone-mapped, and the
 file is read back (a Render Result has no pixels headless). Blender 5.0 gave the compositor its
 node-group form (``scene.compositing_node_group``); older Blenders are refused with their version.
+
+The Compositor Filter node is bound here too: its group's interface declares the node's own parameters
+(:func:`group_params`), which the node holds as sockets and a preset as its settings text.
 """
 
 from __future__ import annotations
@@ -322,6 +325,9 @@ CATALOG_ID = "5d3c8e2a-6f1b-4c57-9a0e-2b7d41c9e3f6"
 CATALOG_PATH = "Mixed Media"
 #: Level inputs of the group: as many as the add-on's levels.
 MIX_LEVELS = 8
+#: Width of a node of the group, in which "Colour Mix" and its value both show (at Blender's 140 the name is cut short,
+#: seen in Blender 5.2.2).
+MIX_NODE_WIDTH = 180
 
 
 def make_mix_group(name: str = MIX_GROUP):
@@ -335,6 +341,7 @@ def make_mix_group(name: str = MIX_GROUP):
     """
     group = bpy.data.node_groups.new(name, COMPOSITOR_TREE)
     group.description = "Re-mix a Mixed Media render's layers: per-level opacity over the photo, colour from painting or photo"
+    group.default_group_node_width = MIX_NODE_WIDTH
     face = group.interface
     for label, help in (("Photo", "the 'photo' layer"), ("Painting", "a fusion stage, e.g. the last 'fuse' layer")):
         face.new_socket(label, in_out="INPUT", socket_type="NodeSocketColor", description=help)

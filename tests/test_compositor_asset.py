@@ -54,6 +54,7 @@ def test_the_appended_asset_is_the_group_the_add_on_makes(blender5):
     group = appended_group(blender5)
     assert group.bl_idname == "CompositorNodeTree" and group.asset_data is not None
     assert group.asset_data.catalog_id == compositor.CATALOG_ID
+    assert group.default_group_node_width == compositor.MIX_NODE_WIDTH  # "Colour Mix" and its value both show
     made = compositor.make_mix_group("made now")
     def value(socket):
         default = getattr(socket, "default_value", None)
