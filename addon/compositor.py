@@ -322,7 +322,10 @@ ASSET_LIBRARY = "Mixed Media"
 ASSET_FILE = "mixmedia_compositor.blend"
 MIX_GROUP = "Mixed Media"
 CATALOG_ID = "5d3c8e2a-6f1b-4c57-9a0e-2b7d41c9e3f6"
-CATALOG_PATH = "Mixed Media"
+#: Under Blender's own "Creative" compositing catalog: the compositor's Asset Shelf shows only the catalogs ticked in its
+#: catalog selector, Blender ticks its own, and there is no Python API to tick one of ours (bpy 5.0); a catalog of its
+#: own would be on the shelf only once the user ticked it (seen in Blender 5.2.2). The Add menu lists it there too.
+CATALOG_PATH = "Compositing/Creative/Mixed Media"
 #: Level inputs of the group: as many as the add-on's levels.
 MIX_LEVELS = 8
 #: Width of a node of the group, in which "Colour Mix" and its value both show (at Blender's 140 the name is cut short,
@@ -467,7 +470,8 @@ def write_asset_library(folder: Path = ASSETS_DIR) -> Path:
         bpy.data.libraries.write(str(path), {group}, fake_user=True, compress=True)
     finally:
         bpy.data.node_groups.remove(group)
-    (folder / "blender_assets.cats.txt").write_text(f"VERSION 1\n\n{CATALOG_ID}:{CATALOG_PATH}:{CATALOG_PATH}\n", encoding="utf-8")
+    simple_name = CATALOG_PATH.replace("/", "-")  # the catalog file's third field, as Blender writes it
+    (folder / "blender_assets.cats.txt").write_text(f"VERSION 1\n\n{CATALOG_ID}:{CATALOG_PATH}:{simple_name}\n", encoding="utf-8")
     return path
 
 

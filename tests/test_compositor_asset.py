@@ -34,7 +34,8 @@ def test_the_library_is_registered_with_a_catalog_and_lists_the_asset(blender5):
     library = blender5.context.preferences.filepaths.asset_libraries[compositor.ASSET_LIBRARY]
     assert library.path.rstrip("/") == str(compositor.ASSETS_DIR)
     catalogs = (compositor.ASSETS_DIR / "blender_assets.cats.txt").read_text().splitlines()
-    assert f"{compositor.CATALOG_ID}:Mixed Media:Mixed Media" in catalogs and uuid.UUID(compositor.CATALOG_ID)
+    entry = f"{compositor.CATALOG_ID}:Compositing/Creative/Mixed Media:Compositing-Creative-Mixed Media"
+    assert entry in catalogs and uuid.UUID(compositor.CATALOG_ID)  # under Blender's "Creative", ticked on the Asset Shelf
     with blender5.data.libraries.load(str(compositor.ASSETS_DIR / compositor.ASSET_FILE), assets_only=True) as (found, _):
         assert found.node_groups == [compositor.MIX_GROUP]
 
