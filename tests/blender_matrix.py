@@ -216,7 +216,9 @@ def run_cell(name: str, artefacts: Path) -> Outcome:
     if name == DEBIAN.name:
         root = debian_root()
         variables.update(MIXMEDIA_ARTEFACTS="/artefacts", MIXMEDIA_WHEEL_CACHE="/wheel-cache")
-        pytest_args = "-p no:cacheprovider -q -ra --junitxml=/artefacts/junit.xml --ignore=tests/test_blender_matrix.py tests"
+        # The compositor's Asset Shelf window test needs a Blender 5 binary; Debian 13's is 4.3.2.
+        pytest_args = ("-p no:cacheprovider -q -ra --junitxml=/artefacts/junit.xml --ignore=tests/test_blender_matrix.py "
+                       "--ignore=tests/test_compositor_window.py tests")
         command = root_command(root, f"cd /src && /v313/bin/python -m pytest {pytest_args}", variables,
                                {"/artefacts": artefacts, "/wheel-cache": wheel_cache()})
         env = None
