@@ -47,6 +47,7 @@ def edge_strength(rgb: np.ndarray, width: float, smoothness: float) -> np.ndarra
     ],
 )
 def accented_edges(rgb: np.ndarray, *, width: float, brightness: float, smoothness: float) -> np.ndarray:
+    """The photo with its edges pulled towards white or black: chalk or ink accents along the contours, flat areas left as they are."""
     amount = np.float32(np.clip(1.5 * (brightness - NEUTRAL_BRIGHTNESS) / NEUTRAL_BRIGHTNESS, -1.0, 1.0))
     edges = (edge_strength(rgb, width, smoothness) * amount)[..., None]
     target = 1.0 - rgb if amount > 0 else rgb

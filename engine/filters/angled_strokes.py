@@ -68,6 +68,8 @@ def diagonal_mean(image: np.ndarray, length: float, rising: bool) -> np.ndarray:
     ],
 )
 def angled_strokes(rgb: np.ndarray, *, length: float, balance: float, sharpness: float, seed: int) -> np.ndarray:
+    """The photo smeared along diagonal strokes, light areas one way and dark areas the other, with bristle streaks
+    and an unsharp mask for crispness."""
     h, w = rgb.shape[:2]
     # Bristles a few px wide: white noise blurred across, then smeared along each stroke.
     width = max(0.5, length / STROKES_PER_WIDTH)

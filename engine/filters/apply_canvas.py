@@ -74,6 +74,7 @@ def canvas_height(shape: tuple[int, int], thread: float, seed: int) -> np.ndarra
     ],
 )
 def apply_canvas(rgb: np.ndarray, *, thread: float, depth: float, light: str, seed: int) -> np.ndarray:
+    """The photo with the embossed relief of a woven canvas added: lit thread ridges, the colours otherwise kept."""
     height = canvas_height(rgb.shape[:2], thread, seed)
     gy, gx = np.gradient(height)
     lx, ly = LIGHTS[light]

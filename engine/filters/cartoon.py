@@ -42,6 +42,7 @@ from .registry import register
 )
 def cartoon(rgb: np.ndarray, *, smoothing: float, bands: int, line_width: float, line_contrast: float, min_line: float,
             saturation: float) -> np.ndarray:
+    """Flat cel tones of an edge-preserving abstraction under dark XDoG outlines: the look of a comic, its colours the photo's."""
     light = abstraction(rgb, 2.5 * line_width, 0.15)
     flat = abstraction(light, smoothing, 0.3)
     ink = outlines(luma(light), line_width, line_contrast, min_line)

@@ -25,6 +25,7 @@ from .registry import register
     ],
 )
 def crystallize(rgb: np.ndarray, *, cell: float, seed: int) -> np.ndarray:
+    """The photo as Voronoi cells around jittered seeds, each filled with the mean colour under it."""
     labels = voronoi_cells(rgb.shape[:2], cell, np.random.default_rng(seed)).ravel()
     counts = np.bincount(labels)
     means = [np.bincount(labels, weights=p.ravel(), minlength=counts.size) / np.maximum(counts, 1) for p in planes(rgb)]

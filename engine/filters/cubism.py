@@ -80,6 +80,7 @@ def top_tiles(shape: tuple[int, int], ys: np.ndarray, xs: np.ndarray, angles: np
     ],
 )
 def cubism(rgb: np.ndarray, *, tile: float, saturation: float, seed: int) -> np.ndarray:
+    """The photo rebuilt from rotated flat square tiles in random order, each the (lightly blurred) colour under its centre."""
     rng = np.random.default_rng(seed)
     h, w = rgb.shape[:2]
     side = max(2, int(round(tile * saturation)))

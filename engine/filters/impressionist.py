@@ -31,6 +31,7 @@ from .registry import register
     ],
 )
 def impressionist(rgb, *, brush, layers, stroke_length, detail, jitter, relief, seed):
+    """Hertzmann's layered painting in short, freely turning dabs of jittered colour: broken colour that follows the forms."""
     style = Style(
         radii=halving_radii(brush, layers), max_steps=stroke_length, min_steps=1, threshold=detail, curvature=1.0, spacing=1.5,
         jitter=jitter, bristles=5.0, streak=0.12, relief=relief,

@@ -32,6 +32,7 @@ INK = np.array([0.06, 0.05, 0.08], dtype=np.float32)
     ],
 )
 def ink_outlines(rgb, *, stroke_length, line_width, dark, light, seed):
+    """A smeared, higher-contrast copy of the photo under dark XDoG contours and diagonal pen strokes in the shadows."""
     length = max(1, int(round(stroke_length)))
     smeared = np.dstack([line_blur(plane, length, 3) for plane in planes(rgb)])
     grey = luma(smeared)[..., None]

@@ -74,6 +74,7 @@ def edge_normals(field: np.ndarray) -> np.ndarray:
 
 
 def kuwahara_at(rgb: np.ndarray, field: np.ndarray, field_scale: float, radius: float) -> np.ndarray:
+    """The anisotropic Kuwahara filter of ``rgb`` along ``field`` at one ellipse radius (the kernel does the sectors, in bands)."""
     source = np.ascontiguousarray(gaussian(rgb, radius / 12.0) if radius >= 6.0 else rgb)
     offsets, sectors = sample_pattern()
     out = np.empty_like(rgb)

@@ -60,6 +60,7 @@ def _coverage(ink: np.ndarray, period: float, angle: float, pattern: str) -> np.
     ],
 )
 def newsprint(rgb: np.ndarray, *, period: float, angle: float, pattern: str, color_model: str) -> np.ndarray:
+    """The photo as a printed halftone screen, black or CMYK, whose ink coverage averages back to the photo's values."""
     if color_model == "black":
         ink = 1.0 - luma(rgb)
         paper = 1.0 - _coverage(ink, period, angle, pattern)

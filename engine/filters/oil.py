@@ -28,6 +28,7 @@ from .registry import register
     ],
 )
 def oil_paint(rgb: np.ndarray, *, brush: float, layers: int, stroke_length: int, detail: float, relief: float, seed: int) -> np.ndarray:
+    """Hertzmann's layered painting in long curved strokes, broad to fine, with the lit relief of thick paint."""
     style = Style(
         radii=halving_radii(brush, layers), max_steps=stroke_length, min_steps=2, threshold=detail, curvature=0.8,
         spacing=2.0, relief=relief,

@@ -27,6 +27,7 @@ from .registry import register
     ],
 )
 def paint_daubs(rgb: np.ndarray, *, size: float, sharpness: float) -> np.ndarray:
+    """The anisotropic Kuwahara filter's elongated flat daubs, their borders sharpened by an unsharp mask."""
     daubs = anisotropic_kuwahara(rgb, max(1.0, size))
     blurred = smooth_at_scale(gaussian, daubs, max(0.7, size / 4))
     return cv2.addWeighted(daubs, 1.0 + sharpness, blurred, -sharpness, 0.0)

@@ -54,6 +54,7 @@ CONTOUR_DEPTH = 0.6
     ],
 )
 def pencil(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pressure, smudge, white, outline, outline_width, saturation, grain, seed):
+    """Coloured-pencil hatching along the form in pencils of the photo's own hues, layered as its tone darkens, on toothed paper."""
     colour = pencil_colours(rgb, stroke_width, saturation)
     strokes = Strokes(stroke_width, stroke_length, pressure, jitter, flow_scale, layers, smudge)
     pencil_colour = pencils(colour, white)

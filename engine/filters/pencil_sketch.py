@@ -45,6 +45,7 @@ GRAPHITE = np.array([0.22, 0.22, 0.25], dtype=np.float32)
     ],
 )
 def pencil_sketch(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pressure, smudge, white, outline, outline_width, colour, grain, seed):
+    """Graphite contours and hatching along the form, as dark as the photo, on toothed paper; ``colour`` lays the photo's chroma under it."""
     strokes = Strokes(stroke_width, stroke_length, pressure, jitter, flow_scale, layers, smudge)
     sketch = draw(
         rgb, GRAPHITE, GRAPHITE, strokes,

@@ -29,6 +29,7 @@ from .registry import register
     ],
 )
 def photocopy(rgb: np.ndarray, *, mask_radius: float, sharpness: float, black: float, fill: float, seed: int) -> np.ndarray:
+    """Black toner where the photo is darker than its neighbourhood or deep in shadow, white paper elsewhere, with rough toner edges."""
     grey = luma(rgb)
     small = max(0.5, 0.3 * mask_radius * (1.0 - sharpness))
     toner = black_ramp(relative_darkening(grey, small, 0.3 * mask_radius), black)

@@ -29,6 +29,7 @@ from .registry import register
     ],
 )
 def pointillize(rgb: np.ndarray, *, cell: float, dot_size: float, background: float, seed: int) -> np.ndarray:
+    """Round dots on a plain ground, one per jittered cell, each the mean colour of its Voronoi cell, antialiased at the rim."""
     shape = rgb.shape[:2]
     ys, xs = stroke_centres(shape, cell, np.random.default_rng(seed))
     free = np.ones(shape, np.uint8)

@@ -28,6 +28,7 @@ SIGMOID_GAIN = 10.0
     ],
 )
 def soft_glow(rgb: np.ndarray, *, radius: float, brightness: float, sharpness: float) -> np.ndarray:
+    """The highlights, blurred into a halo, screen-blended over the photo: a bloom that never darkens it."""
     gain = np.float32(SIGMOID_GAIN * sharpness)
     highlights = np.float32(brightness) / (1.0 + np.exp(-gain * (luma(rgb) - np.float32(0.5))))
     dark = 1.0 - wide_gaussian(np.clip(highlights, 0.0, 1.0), radius)

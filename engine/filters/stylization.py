@@ -2,8 +2,8 @@
 
 ``cv2.stylization`` smooths with the domain-transform normalised-convolution filter (Gastal and
 Oliveira 2011) and multiplies the result by ``1 − Σ_c |∇ result_c|`` (3×3 Sobel per channel), which
-darkens its edges into ink lines. OpenCV's photo-module filter takes about 0.7 s/MP here; the same
-filter from ``cv2.ximgproc.dtFilter`` is an order of magnitude faster, so it is used instead.
+darkens its edges into ink lines. The same smoothing from ``cv2.ximgproc.dtFilter`` is much faster than the
+photo module's, so it is used instead.
 The 3×3 Sobel makes lines about 2 px wide at any size; ``edge_width`` (1 px at 1 MP) computes the
 darkening on a copy shrunk to that scale, so big images get proportionally wide lines.
 """
@@ -37,5 +37,6 @@ def edge_darkening(rgb: np.ndarray) -> np.ndarray:
     ],
 )
 def stylization(rgb: np.ndarray, *, sigma_s: float, sigma_r: float, edge_width: float) -> np.ndarray:
+    """Edge-preserving smoothing darkened by its own gradients, as ``cv2.stylization`` does: flat colour regions with ink-like edges."""
     smooth = cv2.ximgproc.dtFilter(rgb, rgb, float(sigma_s), float(sigma_r), mode=cv2.ximgproc.DTF_NC, numIters=3)
     return smooth * at_scale(edge_darkening, smooth, edge_width)[..., None]

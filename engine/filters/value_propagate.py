@@ -21,6 +21,7 @@ from .registry import register
 
 
 def _take(a: np.ndarray, start: int, length: int) -> np.ndarray:
+    """The columns ``start`` … ``start + length`` of every row of ``a`` (a view)."""
     return a[:, start:start + length]
 
 
@@ -56,6 +57,7 @@ def _row_best(stack: list[np.ndarray], radius: int) -> list[np.ndarray]:
     ],
 )
 def value_propagate(rgb: np.ndarray, *, mode: str, radius: int, rate: float) -> np.ndarray:
+    """Each pixel takes the colour of the brightest (or darkest) pixel of its window, mixed with the photo by ``rate``: spreading blotches."""
     h, w = rgb.shape[:2]
     r, g, b = planes(rgb)
     key = r * r + g * g + b * b

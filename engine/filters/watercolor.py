@@ -36,6 +36,7 @@ from .registry import register
     ],
 )
 def watercolor(rgb, *, wash, merge, granulation, grain, turbulence, edge_darkening, transparency, detail, seed):
+    """Bousseau's watercolour: abstracted washes lightened towards the paper, their pigment density varied by grain, flow and pooled edges."""
     washes = abstract(rgb, wash, merge)
     if detail > 0:
         washes = with_fine_detail(rgb, washes, detail, grain)
