@@ -14,7 +14,7 @@ import numpy as np
 
 from mixmedia.nodes import RunResult
 from mixmedia.nodes.preview import thumbnail
-from mixmedia.nodes.registry import NODE_TYPES
+from mixmedia.nodes.node_types import NODE_TYPES
 
 from . import state
 

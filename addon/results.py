@@ -7,7 +7,7 @@ import numpy as np
 
 from mixmedia.nodes import RunResult
 from mixmedia.nodes.preview import to_picture
-from mixmedia.nodes.registry import NODE_TYPES
+from mixmedia.nodes.node_types import NODE_TYPES
 
 from . import bridge, compositor, previews
 from .binding import Prepared

@@ -24,7 +24,7 @@ from skimage.metrics import structural_similarity
 
 from mixmedia.engine.temporal import camera_move, warping_error
 from mixmedia.nodes import presets
-from mixmedia.nodes.registry import NODE_TYPES
+from mixmedia.nodes.node_types import NODE_TYPES
 from mixmedia.nodes.sequence import COHERENT, NO_COHERENCE, Coherence, SequenceRenderer
 
 MODES = {

@@ -18,7 +18,7 @@ from mixmedia import engine, nodes
 from mixmedia.engine.imageio import Picture
 from mixmedia.nodes import gallery
 from mixmedia.nodes.preview import to_picture
-from mixmedia.nodes.registry import NODE_TYPES
+from mixmedia.nodes.node_types import NODE_TYPES
 
 HERE = Path(__file__).parent
 CACHE = Path(tempfile.gettempdir()) / "mixmedia-gmic-reference"  # G'MIC's results, kept between runs

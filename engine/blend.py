@@ -38,6 +38,7 @@ BLEND_WIDTH = Param(
     min=0.0,
     max=1000.0,
     length=True,
+    unlimited_at_max=True,
 )
 
 

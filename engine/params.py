@@ -50,8 +50,11 @@ class Param:
     length: bool = False
     mark: bool = False
     label: str = ""
+    unlimited_at_max: bool = False  # a length whose maximum stands for no limit: scaled to ``math.inf``
 
     def __post_init__(self):
+        if self.unlimited_at_max and (not self.length or self.max is None):
+            raise TypeError(f"parameter {self.name!r}: only a length with a maximum can stand for no limit there")
         if self.mark and not self.length:
             raise TypeError(f"parameter {self.name!r}: a mark's size must be a length")
         if self.kind not in _TYPES:
@@ -163,18 +166,21 @@ def scale_lengths(params: Sequence[Param], values: Mapping[str, Any], shape: Seq
                   preview_of: Sequence[int] | None = None) -> dict[str, Any]:
     """Convert every ``length`` parameter from 1-MP reference pixels to pixels of ``shape``, unless ``pinned``
     (:data:`PIXEL_LENGTHS`): then they are pixels of this image already. The one place lengths are scaled:
-    a ``mark`` is scaled by no less than :data:`MARK_SCALE_FLOOR`.
+    a ``mark`` is scaled by no less than :data:`MARK_SCALE_FLOOR`, and a length at the maximum that stands for no
+    limit (``unlimited_at_max``) becomes ``math.inf``, pinned or not.
 
     ``preview_of`` says ``shape`` is a thumbnail of an image of that shape (a contact sheet, the design
     gallery): the lengths are the full image's, floors included, shrunk with the thumbnail, so it shows
     the full render's look shrunk, not the marks of a photo that small."""
     out = dict(values)
+    unlimited = [p.name for p in params if p.unlimited_at_max and out[p.name] >= p.max]
+    out.update(dict.fromkeys(unlimited, math.inf))
     if pinned:
         return out
     factor = length_scale(preview_of or shape)
     shrink = length_scale(shape) / factor if preview_of else 1.0
     for p in params:
-        if p.length:
+        if p.length and p.name not in unlimited:
             scaled = out[p.name] * (max(factor, MARK_SCALE_FLOOR) if p.mark else factor) * shrink
             out[p.name] = max(1, round(scaled)) if p.kind == "int" else max(scaled, p.min or 0.0)
     return out

@@ -18,13 +18,13 @@ _HOMES = {
     "Executor": "executor", "RunResult": "executor",
     "FORMAT": "graph", "VERSION": "graph", "Graph": "graph", "Node": "graph", "from_dict": "graph", "load": "graph", "loads": "graph",
     "DEFAULT_FILTERS": "presets", "load_preset": "presets", "preset_names": "presets", "standard_graph": "presets",
-    "NODE_TYPES": "registry",
+    "NODE_TYPES": "node_types",
     "CATEGORIES": "node_type", "NodeType": "node_type", "Socket": "node_type", "declare": "node_type", "register": "node_type",
     "unregister": "node_type",
     "SOCKET_TYPES": "sockets", "LevelMap": "sockets",
 }
-_SUBMODULES = ("batch", "catalog", "cli", "executor", "fingerprints", "gallery", "graph", "host_api", "node_type", "presets",
-               "preview", "registry", "schema", "sockets")
+_SUBMODULES = ("batch", "catalog", "cli", "executor", "fingerprints", "gallery", "graph", "host_api", "node_type", "node_types",
+               "presets", "preview", "schema", "sockets")
 
 
 def __getattr__(name: str):

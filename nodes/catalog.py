@@ -1,7 +1,9 @@
 """The built-in node types: one declaration each, a thin call into the engine.
 
 One filter node type per registered filter (``filter.<name>``) is generated from the filter
-registry, so a filter added to ``engine/filters`` is a node with no code here.
+registry, so a filter added to ``engine/filters`` is a node with no code here. A run function takes
+its parameters as keyword arguments, checked and with lengths in pixels of its image
+(:meth:`.node_type.NodeType.arguments`); none of them scales or checks a parameter itself.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from ..engine.errors import MixmediaError
 from ..engine.fuse import FUSE_METHOD, TEXTURE_FADE, fuse_all
 from ..engine.imageio import check_image
 from ..engine.morphology import TOP_LEVEL_GROWTH
-from ..engine.params import PIXEL_LENGTHS, Param, scale_lengths, seed_param
+from ..engine.params import Param, seed_param
 from .preview import level_palette
 from .fingerprints import image_key
 from .node_type import FILTER_PREFIX, IMAGE_INPUT, PAINTED_LEVELS, NodeType, Socket, declare, register
@@ -41,9 +43,9 @@ def _input_fingerprint(params, context) -> str:
          outputs=[Socket("image", IMAGE)],
          params=[Param("path", "string", "", "image file to read; empty = the image given to the render")],
          fingerprint=_input_fingerprint)
-def image_input(inputs, params, context):
-    if params["path"]:
-        return {"image": engine.read(params["path"]).rgb}
+def image_input(inputs, context, *, path: str):
+    if path:
+        return {"image": engine.read(path).rgb}
     if context.image is None:
         raise MixmediaError("Image node: no path is set and the render was given no image")
     return {"image": context.image}
@@ -70,12 +72,11 @@ def _painted_fingerprint(params, context) -> str:
                  Param("path", "string", "", "painted image file, used when no image name is given"),
                  Param("count", "int", 3, "number of levels painted, i.e. palette colours", min=1, max=8)],
          fingerprint=_painted_fingerprint)
-def painted_levels(inputs, params, context):
-    name, path = params["image"], params["path"]
-    if name:
-        if name not in context.images:
-            raise MixmediaError(f"no painted image named {name!r} is bound to this run (set a path to read a file instead)")
-        rgb = context.images[name]
+def painted_levels(inputs, context, *, image: str, path: str, count: int):
+    if image:
+        if image not in context.images:
+            raise MixmediaError(f"no painted image named {image!r} is bound to this run (set a path to read a file instead)")
+        rgb = context.images[image]
     elif path:
         rgb = engine.read(path).rgb
     else:
@@ -85,14 +86,14 @@ def painted_levels(inputs, params, context):
         (h, w), (ph, pw) = rgb.shape[:2], context.image.shape[:2]
         raise MixmediaError(f"the painted levels are {w}×{h} pixels but the photo is {pw}×{ph}: paint over a level map baked "
                             "from this photo (or render at its size)")
-    return {"levels": LevelMap(labels_from_colors(rgb, params["count"]), params["count"])}
+    return {"levels": LevelMap(labels_from_colors(rgb, count), count)}
 
 
 @declare("detail_map", "Detail Map", "Segment", "How much local detail each pixel has: Σ |Laplacian pyramid levels|.",
          inputs=[Socket("image", IMAGE)], outputs=[Socket("detail", DETAIL)],
          params=[Param("levels", "int", 4, "Laplacian pyramid levels summed", min=1, max=10)])
-def detail_map(inputs, params, context):
-    return {"detail": engine.detail_map(inputs["image"], params["levels"])}
+def detail_map(inputs, context, *, levels: int):
+    return {"detail": engine.detail_map(inputs["image"], levels)}
 
 
 @declare("cluster", "Cluster", "Segment",
@@ -101,28 +102,26 @@ def detail_map(inputs, params, context):
          outputs=[Socket("levels", LEVELS)],
          params=[Param("count", "int", 3, "number of detail levels", min=1, max=8),
                  seed_param("seed of the subsample the mixture is fitted on")])
-def cluster(inputs, params, context):
-    n = params["count"]
+def cluster(inputs, context, *, count: int, seed: int):
+    n = count
     faces: LevelMap | None = inputs.get("faces")
     if faces is None or not faces.labels.any():
-        return {"levels": LevelMap(engine.cluster(inputs["detail"], n, seed=params["seed"]), n)}
+        return {"levels": LevelMap(engine.cluster(inputs["detail"], n, seed=seed), n)}
     on_face = faces.labels > 0
-    labels = engine.cluster(inputs["detail"], n, mask=~on_face, seed=params["seed"])
+    labels = engine.cluster(inputs["detail"], n, mask=~on_face, seed=seed)
     labels[on_face] = n - 1 + faces.labels[on_face]
     return {"levels": LevelMap(labels, n + faces.count - 1, face_level=n)}
 
 
 CLOSE_PARAMS = (
     Param("radius", "int", 12, "disk radius of the closing (the paper: 5 px on a 0.17 MP image)", min=0, max=200, length=True),
-    PIXEL_LENGTHS,
 )
 
 
 @declare("close", "Close", "Segment", "Morphological closing of each level, recursively, so regions are paintable shapes.",
          inputs=[Socket("levels", LEVELS)], outputs=[Socket("levels", LEVELS)], params=CLOSE_PARAMS)
-def close(inputs, params, context):
+def close(inputs, context, *, radius: int):
     levels = inputs["levels"]
-    radius = scale_lengths(CLOSE_PARAMS, params, levels.labels.shape, pinned=params["pixel_lengths"])["radius"]
     if levels.face_level is None:
         return {"levels": LevelMap(close_in_bands(levels.labels, levels.count, radius), levels.count)}
     # Only the detail levels are closed; face levels stay exactly as detected.
@@ -157,13 +156,12 @@ FACE_NODE_PARAMS = face.FACE_PARAMS + (
          "The facial area (skin from forehead to chin, cheek to cheek) of every face found; none found: no face level.",
          inputs=[Socket("image", IMAGE)],
          outputs=[Socket("mask", MASK, "union of the faces"), Socket("faces", LEVELS, "0 = no face, 1 … = the face levels")],
-         params=FACE_NODE_PARAMS)
-def face_mask(inputs, params, context):
-    params = dict(params)
-    separate = params.pop("separate")
-    masks = face.face_masks(inputs["image"], **params)
-    if not masks and params["fallback"]:
-        fallback = face.face_mask(inputs["image"], **params)
+         params=FACE_NODE_PARAMS, scales_lengths=False)  # engine.face takes its lengths at 1 MP and scales them
+def face_mask(inputs, context, *, separate: bool, **detection):
+    """``detection``: the keywords of :data:`engine.face.FACE_PARAMS`, passed on as they are."""
+    masks = face.face_masks(inputs["image"], **detection)
+    if not masks and detection["fallback"]:
+        fallback = face.face_mask(inputs["image"], **detection)
         masks = [fallback] if fallback is not None and fallback.any() else []
     labels = np.zeros(inputs["image"].shape[:2], np.uint8)
     for k, mask in enumerate(masks):
@@ -175,9 +173,9 @@ def face_mask(inputs, params, context):
          inputs=[Socket("levels", LEVELS)], outputs=[Socket("mask", MASK)],
          params=[Param("level", "int", 1, "level number, 0 = lowest detail", min=0, max=15),
                  Param("mode", "choice", "at_or_above", "this level only, or this level and all above it", choices=("at_or_above", "equal"))])
-def level_mask(inputs, params, context):
+def level_mask(inputs, context, *, level: int, mode: str):
     labels = inputs["levels"].labels
-    mask = labels >= params["level"] if params["mode"] == "at_or_above" else labels == params["level"]
+    mask = labels >= level if mode == "at_or_above" else labels == level
     return {"mask": mask}
 
 
@@ -185,7 +183,6 @@ FUSE_PARAMS = (
     FUSE_METHOD,
     BLEND_WIDTH,
     TEXTURE_FADE,
-    PIXEL_LENGTHS,
 )
 
 
@@ -197,18 +194,16 @@ def _preview_fingerprint(params, context) -> str:
          "Fuse the source into the base over the mask in the gradient domain (one stage); the blend width eases it to a hard edge.",
          inputs=[Socket("base", IMAGE), Socket("source", IMAGE), Socket("mask", MASK)], outputs=[Socket("image", IMAGE)],
          params=FUSE_PARAMS, fingerprint=_preview_fingerprint)
-def poisson_fuse(inputs, params, context):
-    method = "fast" if context.preview and params["method"] == "exact" else params["method"]
-    lengths = scale_lengths(FUSE_PARAMS, params, inputs["base"].shape, pinned=params["pixel_lengths"])
-    fade = lengths["texture_fade"]
-    fused = context.memo("solve", lambda: engine.fuse(inputs["base"], inputs["source"], inputs["mask"], method, fade),
-                         inputs=("base", "source", "mask"), params={"method": method, "texture_fade": fade})
+def poisson_fuse(inputs, context, *, method: str, blend_width: float, texture_fade: float):
+    method = "fast" if context.preview and method == "exact" else method
+    fused = context.memo("solve", lambda: engine.fuse(inputs["base"], inputs["source"], inputs["mask"], method, texture_fade),
+                         inputs=("base", "source", "mask"), params={"method": method, "texture_fade": texture_fade})
     if context.one_shot:  # the next stage may be a filter: its memory, not the solver's kept work arrays
         poisson.release_scratch()
-    if params["blend_width"] >= BLEND_WIDTH.max:
+    if math.isinf(blend_width):  # the slider's top: the full gradient blend
         return {"image": fused}
     distance = context.memo("seam", lambda: seam_distance(inputs["mask"]), inputs=("mask",))
-    return {"image": engine.blend(inputs["base"], inputs["source"], fused, inputs["mask"], lengths["blend_width"], distance)}
+    return {"image": engine.blend(inputs["base"], inputs["source"], fused, inputs["mask"], blend_width, distance)}
 
 
 LAYERS = 8
@@ -219,7 +214,7 @@ LAYERS = 8
          "outside the regions.",
          inputs=[Socket("levels", LEVELS)] + [Socket(f"layer{k}", IMAGE, f"painting of level {k}", required=k == 0) for k in range(LAYERS)],
          outputs=[Socket("image", IMAGE)])
-def single_solve_fuse(inputs, params, context):
+def single_solve_fuse(inputs, context):
     levels = inputs["levels"]
     layers = [inputs.get(f"layer{k}") for k in range(levels.count)]
     missing = [k for k, layer in enumerate(layers) if layer is None]
@@ -231,14 +226,14 @@ def single_solve_fuse(inputs, params, context):
 @declare("color_mix", "Color Mix", "Color", "Keep the filtered luminance; take colour from the filter (1) or the photo (0), in lαβ.",
          inputs=[Socket("filtered", IMAGE), Socket("original", IMAGE)], outputs=[Socket("image", IMAGE)],
          params=[Param("alpha", "float", 0.5, "colour from the filters (1) or from the photo (0)", min=0.0, max=1.0)])
-def color_mix(inputs, params, context):
+def color_mix(inputs, context, *, alpha: float):
     filtered, original = inputs["filtered"], inputs["original"]
     if context.one_shot:  # nothing to keep for the slider: per pixel, in bands (two lαβ images, their mix, the output)
-        return {"image": tiles.banded(lambda f, o: mix_lab(rgb_to_lab(f), rgb_to_lab(o), params["alpha"]), filtered, original,
+        return {"image": tiles.banded(lambda f, o: mix_lab(rgb_to_lab(f), rgb_to_lab(o), alpha), filtered, original,
                                       halo=0, bytes_per_pixel=6 * filtered[0, 0].nbytes)}
     lab_filtered = context.memo("lab", lambda: rgb_to_lab(filtered), inputs=("filtered",))
     lab_original = context.memo("lab", lambda: rgb_to_lab(original), inputs=("original",))
-    return {"image": mix_lab(lab_filtered, lab_original, params["alpha"])}
+    return {"image": mix_lab(lab_filtered, lab_original, alpha)}
 
 
 @declare("output", "Output", "Output", "The result of the graph; in Blender, the image it is written to.",
@@ -247,7 +242,7 @@ def color_mix(inputs, params, context):
                  Param("layers", "bool", False, "in Blender, also write every stage into the multilayer image '<name> Layers' "
                                                 "(a compositor Image node gives one output per stage)")],
          tags=["output"])
-def output(inputs, params, context):
+def output(inputs, context, *, name: str, layers: bool):
     return {}
 
 
@@ -275,27 +270,21 @@ def _compositor_fingerprint(params, context) -> str:
                  Param("settings", "string", "", "the group's inputs for this node, as Name=value, … (e.g. Size=8, Uniformity=2); "
                                                 "the others keep the group's values")],
          fingerprint=_compositor_fingerprint, tags=["filter"])
-def compositor_filter(inputs, params, context):
-    if not params["group"]:
+def compositor_filter(inputs, context, *, group: str, settings: str):
+    if not group:
         raise MixmediaError("choose the compositor node group that paints this level")
     if COMPOSITOR.host is None:
-        raise MixmediaError(f"the compositor group {params['group']!r} renders only in Blender, where the .blend file that holds "
+        raise MixmediaError(f"the compositor group {group!r} renders only in Blender, where the .blend file that holds "
                             "it is open (python -m mixmedia.addon.render FILE.blend renders from the command line)")
-    return {"image": COMPOSITOR.host.render(params["group"], inputs["image"], params["settings"])}
+    return {"image": COMPOSITOR.host.render(group, inputs["image"], settings)}
 
 
 def _filter_node(spec: filters.FilterSpec) -> NodeType:
-    params = spec.params
-    if any(p.length for p in params):
-        params += (PIXEL_LENGTHS,)
-
-    def run(inputs, values, context):
-        values = dict(values)
-        pinned = values.pop(PIXEL_LENGTHS.name, False)
-        return {"image": filters.apply(spec.name, inputs["image"], values, pixel_lengths=pinned)}
+    def run(inputs, context, **values):
+        return {"image": spec.paint(inputs["image"], values)}
 
     return NodeType(FILTER_PREFIX + spec.name, spec.label, "Filter", spec.help, run,
-                    (Socket("image", IMAGE),), (Socket("image", IMAGE),), params, tags=frozenset({"filter"}))
+                    (Socket("image", IMAGE),), (Socket("image", IMAGE),), spec.params, tags=frozenset({"filter"}))
 
 
 for _spec in filters.FILTERS.values():

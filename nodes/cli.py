@@ -130,8 +130,9 @@ def build_parser() -> argparse.ArgumentParser:
     one.add_argument("name", help="filter name (see `mixmedia filters`)")
     one.add_argument("input", help="photo (PNG, JPEG or TIFF)")
     one.add_argument("-o", "--output", required=True, help="output image (.png, .jpg, .tif); never the input")
-    one.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a filter parameter; repeatable")
-    one.add_argument("--pixel-lengths", action="store_true", help="take lengths in pixels instead of scaling them with the image size")
+    one.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="a parameter of the filter's node (as `render --set NODE.KEY=VALUE` sets one), e.g. pixel_lengths=true; "
+                          "repeatable")
     one.set_defaults(command=cmd_filter)
 
     face = commands.add_parser("face", help="write the facial-area mask of a portrait",
@@ -225,7 +226,7 @@ def print_photo(result) -> None:
 
 def edited_graph(graph: Graph, settings: list[str], muted: list[str]) -> Graph:
     """``graph`` with --set NODE.PARAM=VALUE and --mute NODE applied, each checked against the node's declaration."""
-    from .registry import NODE_TYPES
+    from .node_types import NODE_TYPES
 
     for setting in settings:
         key, sep, text = setting.partition("=")
@@ -278,7 +279,7 @@ def cmd_presets(args) -> int:
 
 
 def cmd_nodes(args) -> int:
-    from .registry import CATEGORIES, NODE_TYPES
+    from .node_types import CATEGORIES, NODE_TYPES
 
     for category in CATEGORIES:
         for node_type in (t for t in NODE_TYPES.values() if t.category == category):
@@ -298,9 +299,16 @@ def cmd_filters(args) -> int:
 
     for spec in sorted(filters.FILTERS.values(), key=lambda s: s.name):
         print(f"{spec.name}  {spec.label}: {spec.help}")
-        for param in spec.params:
+        for param in filter_node(spec).params:
             print(f"    {param.describe()}")
     return 0
+
+
+def filter_node(spec):
+    """The node type of a filter: its parameters are those the ``filter`` command takes, as ``render`` does for the node."""
+    from .node_types import FILTER_PREFIX, NODE_TYPES
+
+    return NODE_TYPES[FILTER_PREFIX + spec.name]
 
 
 def cmd_schema(args) -> int:
@@ -323,12 +331,15 @@ def cmd_schema(args) -> int:
 def cmd_filter(args) -> int:
     from ..engine import filters, imageio
     from ..engine.imageio import Picture
+    from ..engine.params import resolve
 
     spec = filters.get(args.name)
-    values = parse_settings(args.set, spec.params, f"filter {spec.name!r}")
+    node_type = filter_node(spec)
+    where = f"filter {spec.name!r}"
+    values = resolve(node_type.params, parse_settings(args.set, node_type.params, where), where)
     check_output(args.input, args.output)
     picture = imageio.read(args.input, bytes_per_pixel=FILTER_BYTES_PER_PIXEL)
-    out = filters.apply(spec.name, picture.rgb, values, pixel_lengths=args.pixel_lengths)
+    out = spec.paint(picture.rgb, node_type.arguments(values, {"image": picture.rgb}))
     imageio.write(args.output, Picture(out, picture.alpha, picture.grey, picture.bits))
     print(args.output)
     return 0

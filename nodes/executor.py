@@ -22,7 +22,7 @@ import numpy as np
 from ..engine.errors import MixmediaError
 from .fingerprints import image_key
 from .graph import Graph
-from .registry import NODE_TYPES, RunContext
+from .node_types import NODE_TYPES, RunContext
 
 #: progress(done, total, node_id): called before each node runs and once at the end (node_id "").
 Progress = Callable[[int, int, str], None]
@@ -113,7 +113,7 @@ class Executor:
                 start = time.perf_counter()
                 inputs = {name: results[src][out] for name, (src, out) in node.inputs.items() if out in results[src]}
                 try:
-                    outputs = node_type.run(inputs, params, context)
+                    outputs = node_type.run(inputs, context, **node_type.arguments(params, inputs))
                 except MixmediaError as error:
                     raise MixmediaError(f"node {node_id!r} ({node_type.label}): {error}") from None
                 seconds[node_id] = time.perf_counter() - start

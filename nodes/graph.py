@@ -24,7 +24,7 @@ from typing import Any
 
 from ..engine.errors import MixmediaError
 from ..engine.params import resolve
-from .registry import NODE_TYPES, NodeType
+from .node_types import NODE_TYPES, NodeType
 
 FORMAT = "mixmedia.graph"
 VERSION = 1

@@ -1,7 +1,7 @@
 """What a node type is: its sockets, parameters and run function, declared once with :func:`declare`.
 
-The built-in node types (:mod:`.catalog`) and a host's own declare themselves here; :mod:`.registry`
-is where every part of mixmedia looks them up (:data:`~.registry.NODE_TYPES`), loading the built-in
+The built-in node types (:mod:`.catalog`) and a host's own declare themselves here; :mod:`.node_types`
+is where every part of mixmedia looks them up (:data:`~.node_types.NODE_TYPES`), loading the built-in
 ones on first use. This module imports none of them.
 """
 
@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Callable, Sequence
 
-from ..engine.params import Param
+from ..engine.params import PIXEL_LENGTHS, Param, scale_lengths
 
 if TYPE_CHECKING:
     from .sockets import SocketType
@@ -42,7 +42,14 @@ class RunContext:
 
 @dataclass(frozen=True)
 class NodeType:
-    """``run(inputs, params, context) -> {output name: value}``; it must never modify its inputs.
+    """``run(inputs, context, **params) -> {output name: value}``; it must never modify its inputs.
+
+    The node layer resolves and checks the parameters against ``params`` and scales their lengths
+    (:meth:`arguments`) before ``run``, which takes them as keyword arguments: lengths arrive in pixels
+    of the node's image. A node type with a length parameter is given the :data:`PIXEL_LENGTHS` switch
+    here, unless ``scales_lengths`` is off: then its lengths arrive as declared (px at 1 MP), for an
+    engine call that scales them itself (:func:`engine.face.face_masks` takes the lengths of its public
+    interface that way).
 
     ``fingerprint(params, context) -> str`` is for nodes whose output depends on something outside
     the graph (a file, the bound image); it enters the cache key.
@@ -57,12 +64,31 @@ class NodeType:
     label: str
     category: str
     help: str
-    run: Callable[[Mapping[str, Any], Mapping[str, Any], RunContext], dict[str, Any]]
+    run: Callable[..., dict[str, Any]]
     inputs: tuple[Socket, ...] = ()
     outputs: tuple[Socket, ...] = ()
     params: tuple[Param, ...] = ()
     fingerprint: Callable[[Mapping[str, Any], RunContext], str] | None = None
     tags: frozenset[str] = field(default_factory=frozenset)
+    scales_lengths: bool = True
+
+    def __post_init__(self):
+        if self.has_lengths and PIXEL_LENGTHS not in self.params:
+            object.__setattr__(self, "params", (*self.params, PIXEL_LENGTHS))
+
+    @property
+    def has_lengths(self) -> bool:
+        """Whether the node layer scales lengths for this node type (and it has the :data:`PIXEL_LENGTHS` switch)."""
+        return self.scales_lengths and any(p.length for p in self.params)
+
+    def arguments(self, values: Mapping[str, Any], inputs: Mapping[str, Any]) -> dict[str, Any]:
+        """The keyword arguments of ``run``: the resolved ``values`` with every length in pixels of the image the node
+        works on, its first input (unless :data:`PIXEL_LENGTHS` pins them); the switch itself is not passed on."""
+        if not self.has_lengths:
+            return dict(values)
+        arguments = dict(values)
+        pinned = arguments.pop(PIXEL_LENGTHS.name)
+        return scale_lengths(self.params, arguments, image_shape(inputs[self.inputs[0].name]), pinned=pinned)
 
     def input(self, name: str) -> Socket | None:
         return next((s for s in self.inputs if s.name == name), None)
@@ -76,6 +102,11 @@ class NodeType:
         socket = self.output(output)
         same = [s.name for s in self.inputs if socket is not None and s.type == socket.type]
         return next((name for name in same if name in linked), same[0] if same else None)
+
+
+def image_shape(value) -> tuple[int, ...]:
+    """The shape of the image a socket's value covers: an array's, or a level map's labels'."""
+    return getattr(value, "labels", value).shape
 
 
 CATEGORIES = ("Input", "Segment", "Portrait", "Filter", "Fuse", "Color", "Output")
@@ -100,11 +131,12 @@ def unregister(node_type_id: str) -> None:
 
 
 def declare(id: str, label: str, category: str, help: str, *, inputs: Sequence[Socket] = (), outputs: Sequence[Socket] = (),
-            params: Sequence[Param] = (), fingerprint=None, tags: Sequence[str] = ()):
+            params: Sequence[Param] = (), fingerprint=None, tags: Sequence[str] = (), scales_lengths: bool = True):
     """Decorator form of :func:`register` for a run function."""
 
     def decorate(run):
-        register(NodeType(id, label, category, help, run, tuple(inputs), tuple(outputs), tuple(params), fingerprint, frozenset(tags)))
+        register(NodeType(id, label, category, help, run, tuple(inputs), tuple(outputs), tuple(params), fingerprint, frozenset(tags),
+                          scales_lengths))
         return run
 
     return decorate

@@ -17,7 +17,7 @@ from ..engine.errors import MixmediaError
 from ..engine.exr import COMBINED, encode_multilayer
 from .executor import RunResult, upstream_of
 from .graph import Graph
-from .registry import NODE_TYPES
+from .node_types import NODE_TYPES
 from .sockets import DETAIL, IMAGE, LEVELS, MASK, LevelMap
 
 

@@ -9,7 +9,7 @@ from typing import Sequence
 from ..engine.errors import MixmediaError
 from . import graph as graphs
 from .graph import Graph
-from .registry import FILTER_PREFIX
+from .node_types import FILTER_PREFIX
 
 PRESET_DIR = Path(__file__).with_name("presets")
 #: The paper's default look (its Figure 1), low → high detail: a watercolour ground, oil paint in between,

@@ -167,7 +167,7 @@ def stage_names(graph: Graph) -> list[tuple[str, str, str]]:
     """(file name, node id, output) of every stage a render of ``graph`` shows: ``NN-node-output.png`` for each output
     of each node the result depends on, in evaluation order."""
     from .executor import upstream_of
-    from .registry import NODE_TYPES
+    from .node_types import NODE_TYPES
 
     needed = upstream_of(graph, [graph.output_node().id])
     order = [node_id for node_id in graph.order() if node_id in needed]
@@ -198,7 +198,7 @@ def write_stages(files, folder: Path, stages: list[tuple[str, str, str]], graph:
     """Every stage (from :func:`check_stages`) into ``folder`` as part of the set of ``files`` being written."""
     from ..engine.imageio import Picture, encode
     from .preview import to_picture
-    from .registry import NODE_TYPES
+    from .node_types import NODE_TYPES
 
     target = files.folder(folder)
     written = []
@@ -238,7 +238,7 @@ class ProgressBar:
 
 def node_labels(graph: Graph) -> dict[str, str]:
     """Each node id of ``graph`` with its type's label, as a progress bar shows it."""
-    from .registry import NODE_TYPES
+    from .node_types import NODE_TYPES
 
     return {n.id: NODE_TYPES[n.type].label for n in graph.nodes.values()}
 

@@ -14,7 +14,7 @@ from typing import Any
 
 from ..engine.params import Param
 from .graph import FORMAT, NODE_ID, VERSION
-from .registry import NODE_TYPES, NodeType, Socket
+from .node_types import NODE_TYPES, NodeType, Socket
 
 
 def whole(pattern: str) -> str:

@@ -103,7 +103,7 @@ def test_a_node_type_registered_in_the_node_layer_appears_in_blender(blank, phot
     from mixmedia.addon.tree import PARAM_PREFIX, node_class, node_idname
 
     invert = nodes.NodeType(id="test_invert", label="Invert", category="Color", help="1 − image, blended by amount",
-                            run=lambda i, p, c: {"image": (1 - p["amount"]) * i["image"] + p["amount"] * (1 - i["image"])},
+                            run=lambda i, c, amount: {"image": (1 - amount) * i["image"] + amount * (1 - i["image"])},
                             inputs=(nodes.Socket("image", IMAGE),), outputs=(nodes.Socket("image", IMAGE),),
                             params=(Param("amount", "float", 1.0, "how much to invert", min=0.0, max=1.0),))
     nodes.register(invert)
@@ -562,7 +562,7 @@ def test_a_saved_choice_survives_new_and_reordered_choices(blank, tmp_path):
 
     def declare(choices):
         nodes.unregister("test_choice")
-        nodes.register(nodes.NodeType(id="test_choice", label="Choice", category="Color", help="a choice", run=lambda i, p, c: {},
+        nodes.register(nodes.NodeType(id="test_choice", label="Choice", category="Color", help="a choice", run=lambda i, c, look: {},
                                       params=(Param("look", "choice", "dry", "the look", choices=choices),)))
         addon.unregister()
         addon.register()

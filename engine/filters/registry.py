@@ -27,6 +27,18 @@ class FilterSpec:
     def defaults(self) -> dict[str, Any]:
         return {p.name: p.default for p in self.params}
 
+    def paint(self, rgb: np.ndarray, values: Mapping[str, Any]) -> np.ndarray:
+        """The filter on ``rgb`` with ``values`` already resolved and checked, lengths in pixels of ``rgb`` (what
+        :func:`apply` and a filter node, whose node layer resolves and scales them, call)."""
+        if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.float32:
+            raise MixmediaError(f"filter {self.name!r}: expected a float32 H×W×3 image, got {rgb.dtype} {rgb.shape}")
+        if rgb.size and (rgb.min() < 0.0 or rgb.max() > 1.0):
+            rgb = np.clip(rgb, 0.0, 1.0)  # e.g. the overshoot of a bicubic resize; filters assume [0, 1]
+        out = self.function(rgb, **values)
+        if out.shape != rgb.shape:
+            raise RuntimeError(f"filter {self.name!r} returned shape {out.shape} for input {rgb.shape}")
+        return np.clip(out, 0.0, 1.0, out=np.ascontiguousarray(out, dtype=np.float32))
+
 
 FILTERS: dict[str, FilterSpec] = {}
 
@@ -56,12 +68,5 @@ def apply(name: str, rgb: np.ndarray, values: Mapping[str, Any] | None = None, *
     Lengths are scaled to the image size unless ``pixel_lengths`` pins them in pixels.
     """
     spec = get(name)
-    checked = scale_lengths(spec.params, resolve(spec.params, values or {}, f"filter {name!r}"), rgb.shape, pinned=pixel_lengths)
-    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.float32:
-        raise MixmediaError(f"filter {name!r}: expected a float32 H×W×3 image, got {rgb.dtype} {rgb.shape}")
-    if rgb.size and (rgb.min() < 0.0 or rgb.max() > 1.0):
-        rgb = np.clip(rgb, 0.0, 1.0)  # e.g. the overshoot of a bicubic resize; filters assume [0, 1]
-    out = spec.function(rgb, **checked)
-    if out.shape != rgb.shape:
-        raise RuntimeError(f"filter {name!r} returned shape {out.shape} for input {rgb.shape}")
-    return np.clip(out, 0.0, 1.0, out=np.ascontiguousarray(out, dtype=np.float32))
+    return spec.paint(rgb, scale_lengths(spec.params, resolve(spec.params, values or {}, f"filter {name!r}"), rgb.shape,
+                                         pinned=pixel_lengths))
