@@ -14,6 +14,7 @@ from mixmedia.nodes.host_api import MixmediaError, read
 from . import bridge, previews
 from .convert import tree_to_graph
 from .names import IMAGE_INPUT, PAINTED_LEVELS, TREE_ID
+from .state import node_keys
 
 
 def find_tree(context, name: str = ""):
@@ -39,6 +40,7 @@ class Prepared:
 
     graph: Graph
     ids: dict[str, str]  # Blender node name -> graph id
+    keys: dict[str, str]  # graph id -> the node's key (its previews and timings are kept by it: state.node_keys)
     photo: np.ndarray | None
     images: dict[str, np.ndarray]
     viewed: str | None = None  # graph id of the node whose View is on
@@ -58,12 +60,13 @@ class Prepared:
 def prepare(tree) -> Prepared:
     """The tree's graph, validated, with the photo and painted images it binds (on Blender's thread)."""
     graph, ids = tree_to_graph(tree)
+    keys = {ids[name]: node_key for name, node_key in node_keys(tree).items() if name in ids}
     try:
         graph.validate()
         absolute_paths(graph)
         viewed = next((ids[n.name] for n in tree.nodes if getattr(n, "mm_view", False) and n.name in ids), None)
         unpictured = frozenset(ids[n.name] for n in tree.nodes if n.name in ids and previews.get(n) is None)
-        return Prepared(graph, ids, bound_photo(tree, graph, ids), painted_images(tree), viewed, tree.show_previews, unpictured)
+        return Prepared(graph, ids, keys, bound_photo(tree, graph, ids), painted_images(tree), viewed, tree.show_previews, unpictured)
     except MixmediaError as error:
         raise MixmediaError(blender_names(str(error), {graph_id: name for name, graph_id in ids.items()})) from None
 

@@ -24,14 +24,14 @@ PREVIEW_SIZE = 128
 _collection = None
 
 
-def key(tree, node_name: str) -> str:
-    """The preview's name: the tree's key (a tree never keyed has none) and the node's name."""
-    return f"{state.identifier(tree)}/{node_name}"
+def key(tree, node_key: str) -> str:
+    """The preview's name: the tree's key and the node's (:func:`state.node_keys`; "" for a tree or node never keyed)."""
+    return f"{state.identifier(tree)}/{node_key}"
 
 
-def pictures(graph, names: dict[str, str], result: RunResult, graph_ids) -> dict[str, np.ndarray]:
-    """Blender node name -> the RGBA float rows (bottom-up, as Blender stores pixels) of the preview of
-    each of ``graph_ids`` (graph ids); the Output node shows the final result."""
+def pictures(graph, keys: dict[str, str], result: RunResult, graph_ids) -> dict[str, np.ndarray]:
+    """Node key (``keys``: graph id -> node key) -> the RGBA float rows (bottom-up, as Blender stores pixels) of the
+    preview of each of ``graph_ids`` (graph ids); the Output node shows the final result."""
     made = {}
     for graph_id in sorted(graph_ids):
         values = result.results.get(graph_id)
@@ -44,15 +44,15 @@ def pictures(graph, names: dict[str, str], result: RunResult, graph_ids) -> dict
             rgb = thumbnail(None, result.output, PREVIEW_SIZE)
         rgba = np.ones((*rgb.shape[:2], 4), np.float32)
         rgba[..., :3] = rgb[::-1]
-        made[names[graph_id]] = rgba
+        made[keys[graph_id]] = rgba
     return made
 
 
 def show(tree, made: dict[str, np.ndarray]) -> None:
-    """Hand the pictures of ``tree``'s nodes to Blender's icons (on Blender's thread)."""
+    """Hand the pictures of ``tree``'s nodes (node key -> rows) to Blender's icons (on Blender's thread)."""
     state.key(tree)
-    for name, rgba in made.items():
-        preview = _collection.get(key(tree, name)) or _collection.new(key(tree, name))
+    for node_key, rgba in made.items():
+        preview = _collection.get(key(tree, node_key)) or _collection.new(key(tree, node_key))
         height, width = rgba.shape[:2]
         preview.image_size = (width, height)
         preview.image_pixels_float.foreach_set(rgba.ravel())
@@ -60,7 +60,8 @@ def show(tree, made: dict[str, np.ndarray]) -> None:
 
 def get(node):
     """The node's ImagePreview, or None if it has none yet."""
-    return _collection.get(key(node.id_data, node.name)) if _collection is not None else None
+    node_key = state.identifier(node)
+    return _collection.get(key(node.id_data, node_key)) if _collection is not None and node_key else None
 
 
 def icon_id(node) -> int:

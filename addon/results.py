@@ -20,7 +20,7 @@ def node_pictures(prepared: Prepared, result: RunResult) -> dict[str, np.ndarray
     """The previews of the nodes that ran or had none, if the tree shows previews (numpy only: any thread)."""
     if not prepared.show_previews:
         return {}
-    return previews.pictures(prepared.graph, prepared.names, result, set(result.ran) | prepared.unpictured)
+    return previews.pictures(prepared.graph, prepared.keys, result, set(result.ran) | prepared.unpictured)
 
 
 def write_results(tree, prepared: Prepared, result: RunResult, pictures: dict[str, np.ndarray] | None = None) -> RunResult:
@@ -34,7 +34,7 @@ def write_results(tree, prepared: Prepared, result: RunResult, pictures: dict[st
     previews.show(tree, node_pictures(prepared, result) if pictures is None else pictures)
     tree_state = state(tree)
     tree_state.error = ""
-    tree_state.seconds = {prepared.names[graph_id]: s for graph_id, s in result.seconds.items()}
+    tree_state.seconds = {prepared.keys[graph_id]: s for graph_id, s in result.seconds.items()}
     return result
 
 

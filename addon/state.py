@@ -6,6 +6,9 @@ the same way): given the first time the tree is evaluated or built, saved with t
 unlike the tree's memory address or name. A duplicated tree carries its original's identifier; whichever of the
 two asks second is given a new one. Reading (:func:`identifier`, :func:`lookup`) never writes the tree, so panels and
 node drawing may call it.
+
+A node's preview and timing are keyed the same way, by the node's own ``mm_identifier`` (:func:`node_keys`), so a
+renamed node keeps them and a node given another's old name does not take them over.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ import bpy
 
 from mixmedia.nodes import Executor
 
-#: The tree property that holds its key (declared with the tree's other properties).
+#: The tree's and each node's property that holds its key (declared with their other properties).
 IDENTIFIER = "mm_identifier"
 
 
@@ -27,7 +30,7 @@ IDENTIFIER = "mm_identifier"
 class TreeState:
     executor: Executor = field(default_factory=Executor)
     error: str = ""
-    seconds: dict[str, float] = field(default_factory=dict)  # Blender node name -> seconds of its last run
+    seconds: dict[str, float] = field(default_factory=dict)  # node key -> seconds of its last run
     running: Any = None  # a background.BackgroundRun while an automatic evaluation runs on the worker thread
 
 
@@ -39,9 +42,9 @@ _holders: dict[str, int] = {}
 _building: set[str] = set()
 
 
-def identifier(tree) -> str:
-    """The tree's key as stored ("" if it never had one); writes nothing."""
-    return getattr(tree, IDENTIFIER, "")
+def identifier(holder) -> str:
+    """The key of a tree or node as stored ("" if it never had one); writes nothing."""
+    return getattr(holder, IDENTIFIER, "")
 
 
 def key(tree) -> str:
@@ -73,9 +76,27 @@ def lookup(tree) -> TreeState | None:
     return STATES.get(identifier(tree)) if identifier(tree) else None
 
 
+def node_keys(tree) -> dict[str, str]:
+    """Blender node name -> the node's key, for every node with one to hold; a node is first given one if it has none or
+    shares one with a node before it (its copy: Shift+D and paste copy properties, and put the copy last). Writes the
+    nodes: not while drawing."""
+    keys: dict[str, str] = {}
+    taken: set[str] = set()
+    for node in tree.nodes:
+        if not hasattr(node, IDENTIFIER):  # frames, reroutes
+            continue
+        current = identifier(node)
+        if not current or current in taken:
+            current = uuid.uuid4().hex
+            setattr(node, IDENTIFIER, current)
+        keys[node.name] = current
+        taken.add(current)
+    return keys
+
+
 def node_seconds(node) -> float | None:
     tree_state = lookup(node.id_data)
-    return tree_state.seconds.get(node.name) if tree_state else None
+    return tree_state.seconds.get(identifier(node)) if tree_state and identifier(node) else None
 
 
 def progress(tree) -> float | None:

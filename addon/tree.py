@@ -200,6 +200,8 @@ def make_node_class(node_type: NodeType) -> type:
     annotations = {PARAM_PREFIX + p.name: param_property(p) for p in node_type.params}
     annotations["mm_view"] = bpy.props.BoolProperty(name="View", update=_view_changed,
                                                     description="Show this node's result in the image \"MM Preview\"")
+    annotations[state.IDENTIFIER] = bpy.props.StringProperty(name="Identifier", options={"HIDDEN"},
+                                                             description="The node's key to its preview and timing (kept across renames)")
     if node_type.id == IMAGE_INPUT:
         annotations["blender_image"] = bpy.props.PointerProperty(type=bpy.types.Image, name="Image", update=_tree_changed,
                                                                  description="The photo; leave empty to read the path, or the image a render is given")

@@ -706,6 +706,33 @@ def test_each_node_shows_a_preview_of_its_result_without_adding_images(blank, ph
     assert all(previews.get(node) is not None for node in tree.nodes)
 
 
+def test_a_renamed_node_keeps_its_preview_and_timing(blank, photo_path):
+    """Previews and timings are keyed by the node's persistent identifier, not its name: two nodes that swap names each
+    keep their own, and a copy of a node (which copies its identifier) is given one of its own."""
+    from mixmedia.addon import evaluate, previews, state
+
+    tree = photo_tree(blank, photo_path)
+    evaluate.evaluate(tree)
+    paint, close = tree.nodes["paint0"], tree.nodes["close"]
+
+    def pixels(node):
+        return np.array(previews.get(node).image_pixels_float[:], np.float32)
+
+    before = {node.name: (pixels(node), state.node_seconds(node)) for node in (paint, close)}
+    assert not np.array_equal(before["paint0"][0], before["close"][0]) and None not in (before["paint0"][1], before["close"][1])
+    paint.name, close.name = "swap", "paint0"
+    paint.name = "close"
+    assert (paint.name, close.name) == ("close", "paint0")
+    for node, old_name in ((paint, "paint0"), (close, "close")):
+        assert np.array_equal(pixels(node), before[old_name][0]) and state.node_seconds(node) == before[old_name][1]
+    copy = tree.nodes.new(paint.bl_idname)
+    setattr(copy, state.IDENTIFIER, state.identifier(paint))  # as Shift+D copies it
+    tree.links.new(paint.inputs[0].links[0].from_socket, copy.inputs[0])
+    evaluate.evaluate(tree)
+    assert state.identifier(copy) not in ("", state.identifier(paint))
+    assert np.array_equal(pixels(paint), before["paint0"][0])  # the original keeps its picture (its result is unchanged)
+
+
 def test_building_a_tree_runs_its_update_once_whatever_its_size(blank, monkeypatch):
     """Blender runs the tree's update after every node, socket and link it creates; the update looks at every link,
     so building a tree that way is quadratic. A tree being built is updated once, at the end."""
