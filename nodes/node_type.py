@@ -73,6 +73,8 @@ class NodeType:
     scales_lengths: bool = True
 
     def __post_init__(self):
+        if self.has_lengths and not self.inputs:
+            raise TypeError(f"node type {self.id!r}: its lengths are scaled to its first input's image, and it has no input")
         if self.has_lengths and PIXEL_LENGTHS not in self.params:
             object.__setattr__(self, "params", (*self.params, PIXEL_LENGTHS))
 

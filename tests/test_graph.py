@@ -281,3 +281,34 @@ def test_a_muted_node_that_passes_nothing_on_is_reported_by_its_readers():
     document["nodes"][0]["muted"] = "yes"
     with pytest.raises(MixmediaError, match='"muted" must be true or false'):
         nodes.graph.from_dict(document)
+
+
+def test_each_run_function_takes_its_declared_parameters_as_keywords():
+    """The node layer hands ``run`` its checked, scaled parameters by name: a run function's keyword-only parameters are
+    its declaration's (less the PIXEL_LENGTHS switch the layer consumes), so a renamed or missing one fails here."""
+    import inspect
+
+    from mixmedia.engine.params import PIXEL_LENGTHS
+
+    for node_type in nodes.NODE_TYPES.values():
+        signature = inspect.signature(node_type.run).parameters.values()
+        keywords = {p.name for p in signature if p.kind is inspect.Parameter.KEYWORD_ONLY}
+        declared = {p.name for p in node_type.params} - ({PIXEL_LENGTHS.name} if node_type.has_lengths else set())
+        if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in signature):  # a filter's node, the face node: passed on
+            assert keywords < declared or not keywords, node_type.id
+        else:
+            assert keywords == declared, node_type.id
+
+
+def test_the_node_layer_scales_lengths_to_the_first_input_once_and_pins_them_on_request():
+    import math
+
+    fuse = nodes.NODE_TYPES["poisson_fuse"]
+    values = {"method": "exact", "blend_width": 500.0, "texture_fade": 12.0, "pixel_lengths": False}
+    base = {"base": np.zeros((2000, 2000, 3), np.float32)}  # 4 MP: lengths × 2
+    assert fuse.arguments(values, base) == {"method": "exact", "blend_width": 1000.0, "texture_fade": 24.0}
+    assert fuse.arguments({**values, "pixel_lengths": True}, base) == {"method": "exact", "blend_width": 500.0, "texture_fade": 12.0}
+    assert math.isinf(fuse.arguments({**values, "blend_width": 1000.0}, base)["blend_width"])  # the slider's top: no limit
+    close = nodes.NODE_TYPES["close"]
+    levels = nodes.LevelMap(np.zeros((500, 500), np.uint8), 1)  # 0.25 MP: × 0.5, a level map's labels measured
+    assert close.arguments({"radius": 12, "pixel_lengths": False}, {"levels": levels}) == {"radius": 6}
