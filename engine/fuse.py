@@ -31,7 +31,7 @@ from .params import Param, scale_lengths
 #: How a stage is solved: "exact" (multigrid, within 0.5/255 of the direct solve), "fast"
 #: (a preview: one nested iteration, RMS error at most 1/255 — 0.2–0.3/255 on clustering masks,
 #: max a few levels at narrow necks — pixels outside the mask untouched), "direct" (SuperLU, the
-#: reference: seconds to minutes per megapixel).
+#: reference, far slower than the multigrid).
 FUSE_METHOD = Param(
     "method",
     "choice",

@@ -13,7 +13,8 @@ def close_disk(mask: np.ndarray, radius: float) -> np.ndarray:
 
     Dilation and erosion are thresholds of Euclidean distance transforms (OpenCV's 5×5-mask
     approximation), so the cost per pixel does not grow with the radius — the closing radius
-    scales with the image, and at 12 MP a structuring-element closing was ten times slower.
+    scales with the image, so on a large image a structuring-element closing, whose cost grows with its
+    area, would be far slower.
     Pixels beyond the frame count as neither inside nor outside.
     """
     region = mask.astype(np.uint8)
