@@ -204,6 +204,8 @@ def can_build() -> bool:
         return False
     if sys.platform == "win32":
         return True  # MSVC is found by setuptools, not on PATH; a failed build is recorded
+    if sys.platform == "darwin" and subprocess.run(["xcode-select", "-p"], capture_output=True).returncode != 0:
+        return False  # /usr/bin/cc is then a stub that asks the user to install Apple's command line tools
     return any(shutil.which(name) for name in (os.environ.get("CC", "cc"), "gcc", "clang"))
 
 
