@@ -1,14 +1,18 @@
 """Temporal coherence of sequence renders, by Lai et al.'s warping error (``python bench/video.py``).
 
-Two clips, both synthetic motion of real photos, 24 frames of 400×300 unless told otherwise: ``pan``, a camera
-pan and zoom (3.5 px, 1.5 px and 0.5 % per frame, sub-pixel, bilinear) over skimage's astronaut; ``object``,
-skimage's coffee cup (an elliptical cut-out) sliding 6 px per frame over scikit-learn's china.jpg, a still
-background, so part of the frame is occluded and uncovered on every frame. E_warp uses DIS flow on
-the *input* frames and Ruder et al.'s forward–backward mask (engine/temporal.py); the input's own E_warp
-is the floor. Each mode is rendered once; its ratio to the input's and to the per-frame render's E_warp,
-its mean SSIM to the per-frame renders (coherence must not come from blurring the painting away) and its
-median seconds per frame are printed. The per-frame modes: today's (the graph's fixed seeds on every
-frame) and one drawing new seeds on every frame (what part (b), keeping the seeds, prevents).
+Three clips, all synthetic motion of real photos, 24 frames of 400×300 unless told otherwise: ``pan``, a camera
+pan and zoom (3.5 px, 1.5 px and 0.5 % per frame, sub-pixel, bilinear) over skimage's astronaut; ``zoom``, the
+camera zooming in 1 % per frame on the middle of skimage's chelsea (every pixel moves, by its distance from the
+middle); ``object``, skimage's coffee cup (an elliptical cut-out) sliding 6 px per frame over scikit-learn's
+china.jpg, a still background, so part of the frame is occluded and uncovered on every frame. E_warp uses DIS
+flow on the *input* frames and Ruder et al.'s forward–backward mask (engine/temporal.py); the input's own E_warp
+is the floor. Each mode is rendered once; printed: its E_warp, its ratio to the input's and to the per-frame
+render's, its mean SSIM to the per-frame renders (coherence must not come from blurring the painting away), its
+fine contrast (the standard deviation of the picture minus a 1.5 px Gaussian of it, mean over frames) against
+the per-frame renders', and its median seconds per frame. The per-frame modes: today's (the graph's fixed seeds
+on every frame) and one drawing new seeds on every frame; the latter's SSIM is what a painting of the same frame
+with marks in other places gets, which is what marks that move with the scene become to the per-frame render
+(whose marks stay put on the screen). Last, the issue's floors for the default mode, met or not.
 """
 
 from __future__ import annotations
@@ -27,12 +31,17 @@ from mixmedia.nodes import presets
 from mixmedia.nodes.registry import NODE_TYPES
 from mixmedia.nodes.sequence import COHERENT, NO_COHERENCE, Coherence, SequenceRenderer
 
+PER_FRAME = "per-frame (today)"
+DEFAULT = "(a)+(b)+(c)+(d) (default)"
 MODES = {
-    "per-frame (today)": NO_COHERENCE,
-    "(a) thresholds carried": Coherence(levels=True, hysteresis=0.0, carry=False),
-    "(a) + level hysteresis on flow": Coherence(levels=True, carry=False),
-    "(a) + hysteresis + (c) render carried": COHERENT,
+    PER_FRAME: NO_COHERENCE,
+    "(a) thresholds carried, (b) level hysteresis": Coherence(carry=False, anchor=False),
+    "(a)+(b)+(c) render carried": Coherence(anchor=False),
+    "(a)+(b)+(d) painted layers anchored": Coherence(carry=False),
+    DEFAULT: COHERENT,
 }
+#: The issue's floors for the default mode: E_warp at most these times the input's and the per-frame render's, SSIM.
+FLOORS = {"x input": 2.0, "x per-frame": 0.4, "SSIM": 0.75}
 
 
 def clip(frames: int, width: int, height: int) -> list[np.ndarray]:
@@ -62,7 +71,20 @@ def moving_object(frames: int, width: int, height: int, step: float = 6.0) -> li
     return views
 
 
-CLIPS = {"pan": clip, "object": moving_object}
+def zoom(frames: int, width: int, height: int, rate: float = 0.01) -> list[np.ndarray]:
+    """The camera zooming in by ``rate`` per frame on the middle of skimage's chelsea (bilinear, sub-pixel)."""
+    import cv2
+
+    photo = cv2.resize(data.chelsea().astype(np.float32) / 255.0, (width, height), interpolation=cv2.INTER_AREA)
+    views = []
+    for t in range(frames):
+        matrix = cv2.getRotationMatrix2D((width / 2, height / 2), 0, (1 + rate) ** t)
+        views.append(np.clip(cv2.warpAffine(photo, matrix, (width, height), flags=cv2.INTER_LINEAR,
+                                            borderMode=cv2.BORDER_REFLECT), 0, 1).astype(np.float32))
+    return views
+
+
+CLIPS = {"pan": clip, "zoom": zoom, "object": moving_object}
 
 
 def reseeded(graph, frame: int):
@@ -95,31 +117,48 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=24)
     parser.add_argument("--size", type=int, nargs=2, default=(400, 300), metavar=("W", "H"))
     parser.add_argument("--filters", nargs="+", default=["watercolor", "oil", "pencil"], help="one filter per level")
-    parser.add_argument("--clips", nargs="+", choices=sorted(CLIPS), default=["pan", "object"])
+    parser.add_argument("--clips", nargs="+", choices=sorted(CLIPS), default=list(CLIPS))
+    parser.add_argument("--modes", nargs="+", choices=list(MODES), default=list(MODES),
+                        help=f"modes to render ({PER_FRAME!r} always is, as the reference)")
     args = parser.parse_args()
     graph = presets.standard_graph(args.filters)
     for clip_name in args.clips:
         print(f"clip {clip_name!r}: {args.frames} frames of {args.size[0]}x{args.size[1]}; filters {', '.join(args.filters)}")
-        table(graph, CLIPS[clip_name](args.frames, *args.size))
+        table(graph, CLIPS[clip_name](args.frames, *args.size), args.modes)
         print()
 
 
-def table(graph, frames) -> None:
+def fine_contrast(images) -> float:
+    """Mean over ``images`` of the standard deviation of each minus a 1.5 px Gaussian of it: how sharp the marks are."""
+    import cv2
+
+    return float(np.mean([np.std(image - cv2.GaussianBlur(image, (0, 0), 1.5)) for image in images]))
+
+
+def table(graph, frames, modes) -> None:
     floor = warping_error(frames, frames)
-    print(f"{'mode':42s} {'E_warp':>9s} {'x input':>8s} {'x per-frame':>11s} {'SSIM to per-frame':>17s} {'s/frame':>8s} "
-          f"{'x per-frame':>11s}")
-    print(f"{'input frames (floor)':42s} {floor:9.5f} {1:8.2f}")
-    reference, reference_error, reference_seconds = None, None, None
-    rows = [("per-frame, new seeds every frame", NO_COHERENCE, True), *((name, mode, False) for name, mode in MODES.items())]
+    print(f"{'mode':45s} {'E_warp':>9s} {'x input':>8s} {'x per-frame':>11s} {'SSIM to per-frame':>17s} "
+          f"{'fine contrast x per-frame':>25s} {'s/frame':>8s} {'x per-frame':>11s}")
+    print(f"{'input frames (floor)':45s} {floor:9.5f} {1:8.2f}")
+    reference, reference_seconds = render_all(graph, frames, NO_COHERENCE)
+    reference_error, reference_contrast = warping_error(reference, frames), fine_contrast(reference)
+    rows = [("per-frame, new seeds every frame", NO_COHERENCE, True),
+            *((name, MODES[name], False) for name in MODES if name in modes or name == PER_FRAME)]
+    measured = {}
     for name, mode, new_seeds in rows:
-        outputs, seconds = render_all(graph, frames, mode, new_seeds)
+        outputs, seconds = (reference, reference_seconds) if name == PER_FRAME else render_all(graph, frames, mode, new_seeds)
         error = warping_error(outputs, frames)
-        if name == "per-frame (today)":
-            reference, reference_error, reference_seconds = outputs, error, seconds
-        versus = f"{error / reference_error:11.2f}" if reference_error else f"{'':>11s}"
-        ssim = f"{mean_ssim(outputs, reference):17.3f}" if reference is not None else f"{'':>17s}"
-        slower = f"{seconds / reference_seconds:11.2f}" if reference_seconds else ""
-        print(f"{name:42s} {error:9.5f} {error / floor:8.2f} {versus} {ssim} {seconds:8.2f} {slower}")
+        measured[name] = {"x input": error / floor, "x per-frame": error / reference_error, "SSIM": mean_ssim(outputs, reference)}
+        row = measured[name]
+        print(f"{name:45s} {error:9.5f} {row['x input']:8.2f} {row['x per-frame']:11.2f} {row['SSIM']:17.3f} "
+              f"{fine_contrast(outputs) / reference_contrast:25.2f} {seconds:8.2f} {seconds / reference_seconds:11.2f}")
+    if DEFAULT in measured:
+        verdicts = [f"E_warp {measured[DEFAULT]['x input']:.2f}x input (floor <= {FLOORS['x input']})",
+                    f"{measured[DEFAULT]['x per-frame']:.2f}x per-frame (floor <= {FLOORS['x per-frame']})",
+                    f"SSIM {measured[DEFAULT]['SSIM']:.3f} (floor >= {FLOORS['SSIM']})"]
+        met = [measured[DEFAULT]["x input"] <= FLOORS["x input"], measured[DEFAULT]["x per-frame"] <= FLOORS["x per-frame"],
+               measured[DEFAULT]["SSIM"] >= FLOORS["SSIM"]]
+        print("floors, default mode: " + "; ".join(f"{v}: {'met' if ok else 'MISSED'}" for v, ok in zip(verdicts, met)))
 
 
 if __name__ == "__main__":

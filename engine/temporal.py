@@ -49,15 +49,19 @@ def optical_flow(first: np.ndarray, second: np.ndarray, max_side: int | None = N
     return flow
 
 
-def warp(image: np.ndarray, flow: np.ndarray, nearest: bool = False) -> np.ndarray:
+INTERPOLATIONS = {"nearest": cv2.INTER_NEAREST, "linear": cv2.INTER_LINEAR, "cubic": cv2.INTER_CUBIC}
+
+
+def warp(image: np.ndarray, flow: np.ndarray, interpolation: str = "linear") -> np.ndarray:
     """``image`` sampled at x + flow(x): the second frame of a flow lined up with the first.
 
-    ``nearest`` samples without interpolation (for level maps). Pixels that land outside repeat the border.
+    ``interpolation`` is one of :data:`INTERPOLATIONS`: "nearest" for level maps, "cubic" for a painting
+    carried on (it keeps the marks' contrast). Pixels that land outside repeat the border.
     """
     h, w = flow.shape[:2]
     grid_x, grid_y = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
-    interpolation = cv2.INTER_NEAREST if nearest else cv2.INTER_LINEAR
-    return cv2.remap(image, grid_x + flow[..., 0], grid_y + flow[..., 1], interpolation, borderMode=cv2.BORDER_REPLICATE)
+    return cv2.remap(image, grid_x + flow[..., 0], grid_y + flow[..., 1], INTERPOLATIONS[interpolation],
+                     borderMode=cv2.BORDER_REPLICATE)
 
 
 def trusted(forward: np.ndarray, backward: np.ndarray) -> np.ndarray:
@@ -162,7 +166,7 @@ def carry_forward(previous: np.ndarray, current: np.ndarray, back_flow: np.ndarr
     two frames share (the photo's edges) loses nothing in the blend, so it is not amplified.
     """
     weight = (cv2.GaussianBlur(keep.astype(np.float32), (0, 0), 2.0) * memory)[..., None]
-    carried = warp(previous, back_flow)
+    carried = warp(previous, back_flow, "cubic")
     base = lambda image: cv2.GaussianBlur(image, (0, 0), texture_scale)
     carried_base, current_base = base(carried), base(current)
     own = current - current_base
@@ -170,6 +174,172 @@ def carry_forward(previous: np.ndarray, current: np.ndarray, back_flow: np.ndarr
     contrast = lambda image: np.sqrt(base((image ** 2).sum(axis=2)) + 1e-8)[..., None]
     gain = np.clip(contrast(own) / contrast(detail), 1.0, 1 / np.sqrt(weight ** 2 + (1 - weight) ** 2))
     return np.clip(weight * carried_base + (1 - weight) * current_base + gain * detail, 0, 1).astype(np.float32)
+
+
+class AnchoredLayers:
+    """The painted layers of a sequence attached to the scene: their marks move with what they depict.
+
+    Each pixel samples the painting of the frame on which it was last painted (its *anchor*), at the
+    point of that frame the flow has followed it back to. Following the coordinates instead of
+    warping the painting frame after frame keeps the marks sharp: a painting is resampled once
+    (warped on every frame, it would blur a little more each time). A pixel is painted anew where the
+    flow is not trusted (occluded, new to the frame) or where the scene has stretched its marks by
+    more than ``max_stretch`` in area (a long zoom). The map of anchors is one for all layers (they
+    share the flow); each layer keeps its own paintings, cropped to the pixels painted. An anchor is
+    kept as long as some pixel samples it; past ``max_anchors``, each layer as it stands becomes the
+    one anchor of every pixel, so memory stays bounded (the marks are then resampled once more).
+    The scene's tone (light, colour) still comes from each frame: the base (a Gaussian of
+    ``tone_scale`` px) of what is carried is replaced by the base of the frame's own painting, so
+    only the marks above it are carried (``tone_scale=0`` carries everything).
+
+    Per frame: :meth:`advance` with the flow, then :meth:`carry` for each layer.
+    """
+
+    def __init__(self, max_stretch: float = 2.0, tone_scale: float = 16.0, max_anchors: int = 8):
+        self.max_stretch, self.tone_scale, self.max_anchors = max_stretch, tone_scale, max_anchors
+        self._source: np.ndarray | None = None  # int32 H×W: the anchor each pixel samples
+        self._coords: np.ndarray | None = None  # float32 H×W×2: where in its anchor's frame it samples
+        self._origins: dict[int, np.ndarray] = {}  # anchor -> (x, y) of its paintings' crop
+        self._paintings: dict[str, dict[int, np.ndarray]] = {}  # layer -> anchor -> painting crop
+        self._groups: list[tuple[int, np.ndarray, np.ndarray]] = []  # (anchor, flat pixels, points in its crop)
+        self._painted: tuple[int, slice, slice] | None = None  # this frame's anchor and the crop of it kept
+        self.repainted: np.ndarray | None = None  # bool H×W: the pixels painted anew on this frame
+        self._collapse: int | None = None  # the anchor every layer is being saved as, after too many
+        self._next = 0
+
+    @property
+    def anchor_count(self) -> int:
+        """How many frames' paintings the pixels sample."""
+        return len(self._origins)
+
+    def advance(self, shape: tuple[int, int], back_flow: np.ndarray | None, keep: np.ndarray | None) -> None:
+        """Move on to a frame of ``shape`` (h, w): ``back_flow`` runs from it to the last frame, ``keep`` is where it
+        is trusted; without them (the first frame, or a new size) every pixel is painted anew."""
+        h, w = shape
+        grid = np.dstack(np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32)))
+        if self._collapse is not None:
+            self._source[:], self._coords, self._origins = self._collapse, grid.copy(), {self._collapse: np.float32([0, 0])}
+        if back_flow is None or self._source is None or self._source.shape != (h, w):
+            self._source, self._coords = np.zeros((h, w), np.int32), grid.copy()
+            self._origins, self._paintings = {}, {}
+            repaint = np.ones((h, w), bool)
+        else:
+            self._follow(grid + back_flow)
+            repaint = ~keep | self._stretched()
+        self.repainted = repaint
+        rows, cols = np.flatnonzero(repaint.any(axis=1)), np.flatnonzero(repaint.any(axis=0))
+        self._painted = None
+        if rows.size:  # the new anchor: this frame, cropped (with a margin to interpolate) to the pixels painted on it
+            y0, x0 = max(rows[0] - 3, 0), max(cols[0] - 3, 0)
+            self._painted = (self._next, slice(y0, rows[-1] + 4), slice(x0, cols[-1] + 4))
+            self._source[repaint], self._coords[repaint] = self._next, grid[repaint]
+            self._origins[self._next] = np.float32([x0, y0])
+            self._next += 1
+        used = np.flatnonzero(np.bincount(self._source.ravel(), minlength=self._next))
+        self._origins = {anchor: origin for anchor, origin in self._origins.items() if anchor in used}
+        for paintings in self._paintings.values():
+            for anchor in [a for a in paintings if a not in self._origins]:
+                del paintings[anchor]
+        source, coords = self._source.ravel(), self._coords.reshape(-1, 2)
+        self._groups = []
+        carried = ~repaint.ravel()
+        for anchor in used:
+            pixels = np.flatnonzero((source == anchor) & carried)
+            if pixels.size:
+                self._groups.append((anchor, pixels, coords[pixels] - self._origins[anchor]))
+        self._collapse = None
+        if len(self._origins) > self.max_anchors:
+            self._collapse, self._next = self._next, self._next + 1
+
+    def carry(self, layer: str, fresh: np.ndarray) -> np.ndarray:
+        """This frame's painting of ``layer``: ``fresh`` (painted on this frame) where it is painted anew, its anchors
+        elsewhere (and ``fresh`` where the layer has no painting of a pixel's anchor: a layer new to the sequence)."""
+        self._keep(layer, fresh)
+        result = self.carried(layer, fresh)
+        if self.tone_scale:
+            result += blurred(fresh - result, self.tone_scale)
+        np.clip(result, 0, 1, out=result)
+        self._settle(layer, result)
+        return result
+
+    def carried(self, layer: str, fill: np.ndarray, interpolation: str = "cubic") -> np.ndarray:
+        """``layer`` as its anchors hold it on this frame (sampled with one of :data:`INTERPOLATIONS`), ``fill`` where they
+        do not: the pixels painted anew on this frame, and those whose anchor this layer has no painting of."""
+        paintings = self._paintings.get(layer, {})
+        result = fill.copy()
+        flat = result.reshape(-1, *fill.shape[2:])
+        for anchor, pixels, points in self._groups:
+            if anchor in paintings:
+                flat[pixels] = sample_at(paintings[anchor], points, interpolation)
+        return result
+
+    def paint(self, layer: str, image: np.ndarray) -> None:
+        """``image`` is this frame's painting of ``layer`` (what its pixels painted anew keep for the frames to come)."""
+        self._keep(layer, image)
+        self._settle(layer, image)
+
+    def _keep(self, layer: str, image: np.ndarray) -> None:
+        if self._painted:
+            anchor, rows, cols = self._painted
+            self._paintings.setdefault(layer, {})[anchor] = np.ascontiguousarray(image[rows, cols])
+
+    def _settle(self, layer: str, image: np.ndarray) -> None:
+        """Past ``max_anchors``: ``image``, the layer as it stands, becomes its one anchor."""
+        if self._collapse is not None:
+            self._paintings[layer] = {self._collapse: image}
+
+    def _follow(self, points: np.ndarray) -> None:
+        """Each pixel's anchor and coordinates taken from the last frame's at ``points`` (its place there).
+
+        Coordinates are interpolated bilinearly where the four pixels around the point sample one
+        anchor; across the edge between two anchors, the nearest pixel's are moved by the sub-pixel rest.
+        """
+        h, w = self._source.shape
+        nearest_x = np.clip(np.rint(points[..., 0]), 0, w - 1).astype(np.intp)
+        nearest_y = np.clip(np.rint(points[..., 1]), 0, h - 1).astype(np.intp)
+        source = self._source[nearest_y, nearest_x]
+        spread = cv2.remap(self._source.astype(np.float32), points[..., 0], points[..., 1], cv2.INTER_LINEAR,
+                           borderMode=cv2.BORDER_REPLICATE)
+        coords = cv2.remap(self._coords, points[..., 0], points[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        edge = np.abs(spread - source) > 1e-3
+        rest = points[edge] - np.stack((nearest_x[edge], nearest_y[edge]), axis=1).astype(np.float32)
+        coords[edge] = self._coords[nearest_y[edge], nearest_x[edge]] + rest
+        self._source, self._coords = source, coords
+
+    def _stretched(self) -> np.ndarray:
+        """bool H×W: where the area a pixel samples of its anchor is off by more than ``max_stretch`` either way.
+
+        Only pixels whose four neighbours sample the same anchor are judged (coordinates in two anchors do not compare).
+        """
+        dx = np.gradient(self._coords, axis=1)
+        dy = np.gradient(self._coords, axis=0)
+        area = np.abs(dx[..., 0] * dy[..., 1] - dx[..., 1] * dy[..., 0])
+        source = self._source
+        around = np.pad(source, 1, mode="edge")
+        inside = ((around[1:-1, 2:] == source) & (around[1:-1, :-2] == source)
+                  & (around[2:, 1:-1] == source) & (around[:-2, 1:-1] == source))
+        return inside & ((area > self.max_stretch) | (area < 1 / self.max_stretch))
+
+
+def blurred(image: np.ndarray, sigma: float) -> np.ndarray:
+    """A Gaussian of ``sigma`` px of ``image``, computed on a copy a quarter of ``sigma`` smaller (a base needs no more)."""
+    h, w = image.shape[:2]
+    factor = max(1, int(sigma / 4))
+    if factor == 1:
+        return cv2.GaussianBlur(image, (0, 0), sigma)
+    small = cv2.resize(image, (max(1, w // factor), max(1, h // factor)), interpolation=cv2.INTER_AREA)
+    return cv2.resize(cv2.GaussianBlur(small, (0, 0), sigma / factor), (w, h), interpolation=cv2.INTER_LINEAR)
+
+
+def sample_at(image: np.ndarray, points: np.ndarray, interpolation: str = "cubic") -> np.ndarray:
+    """``image`` sampled at N (x, y) ``points`` with one of :data:`INTERPOLATIONS` (bicubic: a painting resampled keeps
+    its contrast): N values (N × channels for a colour image)."""
+    width = 1024  # remap takes maps of fewer than 2^15 rows and columns: the points go in rows of this many
+    padded = np.zeros((-(-len(points) // width) * width, 2), np.float32)
+    padded[:len(points)] = points
+    padded = padded.reshape(-1, width, 2)
+    sampled = cv2.remap(image, padded[..., 0], padded[..., 1], INTERPOLATIONS[interpolation], borderMode=cv2.BORDER_REPLICATE)
+    return sampled.reshape(-1, *image.shape[2:])[:len(points)]
 
 
 def camera_move(photo: np.ndarray, frames: int, size: tuple[int, int], pan: tuple[float, float] = (3.5, 1.5),

@@ -56,7 +56,8 @@ class Executor:
 
     def run(self, graph: Graph, image: np.ndarray | None = None, progress: Progress | None = None,
             images: dict[str, np.ndarray] | None = None, preview: bool = False, retain: bool = True,
-            targets: Sequence[str] = (), given: Mapping[str, dict[str, Any]] | None = None) -> RunResult:
+            targets: Sequence[str] = (), given: Mapping[str, dict[str, Any]] | None = None,
+            amend: Callable[[str, dict[str, Any]], dict[str, Any]] | None = None) -> RunResult:
         """Evaluate ``graph`` with ``image`` bound to its Image nodes that have no path.
 
         Only the nodes the Output node (and the nodes named in ``targets``, e.g. one being viewed) depend
@@ -66,10 +67,14 @@ class Executor:
         ``preview`` lets nodes trade exactness for speed (interactive work; a final render leaves it off).
         ``given`` fixes the outputs of some nodes (node id -> {output name: value}): they are not run, and what lies
         downstream sees those values (a sequence carries a level map fitted on earlier frames forward this way).
+        ``amend(node_id, outputs)`` replaces what a node that ran passes downstream (a sequence carries a painted layer
+        along the flow this way); only with ``retain=False``, as nothing is cached under signatures that do not know of it.
         ``retain=False`` is for one-shot renders: nodes run in :func:`depth_first_order`, each result is
         let go once the last node that reads it has run, and nothing is cached, so a large image needs
         far less memory; ``results`` then holds only the Output node's source.
         """
+        if amend and retain:
+            raise ValueError("amend is for one-shot runs (retain=False)")
         graph.validate()
         context = RunContext(image, image_key(image) if image is not None else "", dict(images or {}), preview=preview,
                              one_shot=not retain)
@@ -122,7 +127,7 @@ class Executor:
             else:  # keep what the cached run memoised, for the next slider move
                 memo_keys[signature] = self._memo_keys.get(signature, [])
                 memos.update((key, self._memos[key]) for key in memo_keys[signature] if key in self._memos)
-            results[node_id] = outputs
+            results[node_id] = amend(node_id, outputs) if amend else outputs
             if retain:
                 cache[signature] = outputs
             else:

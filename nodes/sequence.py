@@ -24,6 +24,7 @@ import numpy as np
 
 from ..engine.errors import MixmediaError
 from .graph import Graph
+from .node_type import FILTER_PREFIX
 from .sockets import LevelMap
 
 #: Suffixes read and written as videos, and the codec each is written with.
@@ -43,10 +44,12 @@ class Coherence:
     hysteresis: float = 0.25  # a pixel changes level only past a threshold by this fraction of it (where the flow holds)
     carry: bool = True  # the last render carried along the flow where it is trusted
     carry_memory: float = 0.6  # share of the carried render in a trusted pixel
+    anchor: bool = True  # each filter's painting attached to the scene by the flow, painted anew where it is not trusted
+    tone_scale: float = 16.0  # px: the base of an anchored painting taken from this frame's own (light and colour)
 
 
 COHERENT = Coherence()
-NO_COHERENCE = Coherence(levels=False, hysteresis=0.0, carry=False)
+NO_COHERENCE = Coherence(levels=False, hysteresis=0.0, carry=False, anchor=False)
 
 
 class SequenceRenderer:
@@ -59,7 +62,7 @@ class SequenceRenderer:
         self.clusters = carried_clusters(graph) if coherence.levels else []
         self._input = self._output = None
         self._breaks: dict[str, np.ndarray] = {}
-        self._labels: dict[str, np.ndarray] = {}
+        self._layers = None  # the level maps and the filters' paintings attached to the scene (temporal.AnchoredLayers)
 
     def render(self, rgb: np.ndarray) -> np.ndarray:
         """The rendering of the next frame (float32 H×W×3)."""
@@ -70,19 +73,30 @@ class SequenceRenderer:
         if self._input is not None and self._input.shape != rgb.shape:
             raise MixmediaError(f"frame of {rgb.shape[1]}×{rgb.shape[0]} pixels after frames of "
                                 f"{self._input.shape[1]}×{self._input.shape[0]}: a sequence keeps one size")
-        if self._input is not None and (self.clusters or self.coherence.carry):
+        if self._input is not None and (self.clusters or self.coherence.carry or self.coherence.anchor):
             back_flow = temporal.optical_flow(rgb, self._input, FLOW_SIDE)
             keep = temporal.trusted(back_flow, temporal.optical_flow(self._input, rgb, FLOW_SIDE))
+        if self.clusters or self.coherence.anchor:
+            self._layers = self._layers or temporal.AnchoredLayers(tone_scale=self.coherence.tone_scale)
+            self._layers.advance(rgb.shape[:2], back_flow, keep)
         given = {}
         for cluster_id, detail_id in self.clusters:
-            given.update(self._levels(cluster_id, detail_id, rgb, back_flow, keep))
-        output = Executor().run(self.graph, rgb, preview=self.preview, retain=False, given=given).output
+            given.update(self._levels(cluster_id, detail_id, rgb, keep))
+        anchor = self._anchored if self.coherence.anchor else None
+        output = Executor().run(self.graph, rgb, preview=self.preview, retain=False, given=given, amend=anchor).output
         if back_flow is not None and self.coherence.carry:
             output = temporal.carry_forward(self._output, output, back_flow, keep, self.coherence.carry_memory)
         self._input, self._output = rgb, output
         return output
 
-    def _levels(self, cluster_id: str, detail_id: str, rgb, back_flow, keep) -> dict:
+    def _anchored(self, node_id: str, outputs: dict) -> dict:
+        """A filter node's painting attached to the scene (:class:`engine.temporal.AnchoredLayers`); other nodes'
+        outputs as they are."""
+        if not self.graph.nodes[node_id].type.startswith(FILTER_PREFIX):
+            return outputs
+        return {**outputs, "image": self._layers.carry(node_id, outputs["image"])}
+
+    def _levels(self, cluster_id: str, detail_id: str, rgb, keep) -> dict:
         """The detail map and the levels of one Cluster node for this frame, with the thresholds carried forward."""
         from .. import engine
         from ..engine import temporal
@@ -92,9 +106,9 @@ class SequenceRenderer:
         fitted = temporal.level_breaks(detail, count, self.graph.resolved_params(cluster_id)["seed"])
         breaks = self._breaks[cluster_id] = temporal.smoothed_breaks(self._breaks.get(cluster_id), fitted,
                                                                      self.coherence.threshold_memory)
-        previous = self._labels.get(cluster_id)
-        warped = temporal.warp(previous, back_flow, nearest=True) if previous is not None and back_flow is not None else None
-        labels = self._labels[cluster_id] = temporal.assign_levels(detail, breaks, warped, keep, self.coherence.hysteresis)
+        previous = None if keep is None else self._layers.carried(cluster_id, np.zeros(detail.shape, np.uint8), "nearest")
+        labels = temporal.assign_levels(detail, breaks, previous, ~self._layers.repainted, self.coherence.hysteresis)
+        self._layers.paint(cluster_id, labels)
         return {detail_id: {"detail": detail}, cluster_id: {"levels": LevelMap(labels, count)}}
 
 

@@ -82,7 +82,11 @@ def test_no_coherence_differs_from_the_coherent_run(tmp_path, frames_folder):
     assert np.abs(a - b).mean() > 1
 
 
-def test_coherence_lowers_the_warping_error_without_blurring_the_painting_away():
+def fine_contrast(images):
+    return np.mean([np.std(image - cv2.GaussianBlur(image, (0, 0), 1.5)) for image in images])
+
+
+def test_coherence_brings_the_warping_error_near_the_inputs_own_without_blurring_the_painting_away():
     from skimage.metrics import structural_similarity
 
     frames = clip(8, (200, 150))
@@ -91,12 +95,49 @@ def test_coherence_lowers_the_warping_error_without_blurring_the_painting_away()
     for name, mode in (("independent", NO_COHERENCE), ("coherent", COHERENT)):
         renderer = SequenceRenderer(graph, mode)
         renders[name] = [renderer.render(frame) for frame in frames]
+    renders["other seeds"] = [SequenceRenderer(reseeded(graph), NO_COHERENCE).render(frame) for frame in frames]
     floor = warping_error(frames, frames)
     independent, coherent = (warping_error(renders[name], frames) for name in ("independent", "coherent"))
-    assert floor < coherent < 0.5 * independent  # measured 0.20× here; bench/video.py: 0.18× on 24 frames of 400×300
-    similarity = np.mean([structural_similarity(a, b, channel_axis=2, data_range=1.0)
-                          for a, b in zip(renders["coherent"], renders["independent"])])
-    assert similarity > 0.75
+    assert floor < coherent < 2 * floor and coherent < 0.4 * independent  # measured 1.6× the input's, 0.06× per-frame
+    assert fine_contrast(renders["coherent"]) > 0.9 * fine_contrast(renders["independent"])  # the marks are as sharp
+    similarity = {name: np.mean([structural_similarity(a, b, channel_axis=2, data_range=1.0)
+                                 for a, b in zip(renders[name], renders["independent"])]) for name in ("coherent", "other seeds")}
+    # marks that move with the scene are not where the per-frame render's stay on the screen: the coherent render is as
+    # like the per-frame one as a painting of the same frames with other marks, not more (measured 0.67 and 0.63)
+    assert similarity["coherent"] > similarity["other seeds"]
+
+
+def reseeded(graph, seed=7):
+    import copy
+
+    from mixmedia.nodes.registry import NODE_TYPES
+
+    graph = copy.deepcopy(graph)
+    for node in graph.nodes.values():
+        if any(p.name == "seed" for p in NODE_TYPES[node.type].params):
+            node.params["seed"] = seed
+    return graph
+
+
+def test_an_anchored_layer_moves_with_the_scene_keeps_its_contrast_and_its_anchors_bounded():
+    from mixmedia.engine import filters
+    from mixmedia.engine.temporal import AnchoredLayers
+
+    frames = clip(12, (200, 150))
+    values = {p.name: p.default for p in filters.get("oil").params}
+    layers = AnchoredLayers(max_anchors=4)
+    fresh, carried, previous = [], [], None
+    for frame in frames:
+        back = None if previous is None else optical_flow(frame, previous)
+        keep = None if previous is None else trusted(back, optical_flow(previous, frame))
+        layers.advance(frame.shape[:2], back, keep)
+        fresh.append(filters.apply("oil", frame, values))
+        carried.append(layers.carry("oil", fresh[-1]))
+        assert layers.anchor_count <= 5  # past 4 anchors the layer becomes one
+        previous = frame
+    floor = warping_error(frames, frames)
+    assert warping_error(carried, frames) < 2.5 * floor < 0.1 * warping_error(fresh, frames)  # measured 2.0× and 32×
+    assert fine_contrast(carried) > 0.95 * fine_contrast(fresh)
 
 
 def test_the_flow_and_its_trust_on_a_known_shift():
