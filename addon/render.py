@@ -2,6 +2,7 @@
 
     python -m mixmedia.addon.render FILE.blend -i photo.jpg -o out.png [--tree NAME]
     python -m mixmedia.addon.render FILE.blend -i 'shots/*.jpg' -o renders/ --chunk 3/8    # a farm's task
+    python -m mixmedia.addon.render FILE.blend -i frames/ -o out.mp4 --sequence --frame-range 10 20  # a shot, coherent
 
 The tree becomes a preset and goes through the ``mixmedia render`` command itself, so the pixels
 are the same and the output is written atomically, never over the input. ``--chunk K/N`` renders
@@ -21,7 +22,7 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-from mixmedia.nodes import batch, cli, rendering
+from mixmedia.nodes import batch, cli, rendering, sequence
 from mixmedia.nodes.host_api import MixmediaError
 
 
@@ -126,8 +127,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--chunk", metavar="K/N", help="render only the K-th of N runs of the photos (a farm's task), into "
                                                        "the folder -o, skipping those already rendered the same way")
     parser.add_argument("--format", choices=("png", "jpg", "tif"), default="png", help="file type of a batch's images")
+    parser.add_argument("--sequence", action="store_true", help="the inputs are the frames of one shot (or a video in or "
+                                                                "out): rendered in order, coherent in time")
+    parser.add_argument("--frame-range", type=int, nargs=2, metavar=("FIRST", "LAST"),
+                        help="render only these frames of the sequence (from 1, both included)")
     args = parser.parse_args(argv)
-    one_photo = args.chunk is None and len(args.input) == 1 and not Path(args.output).is_dir()
+    shot = sequence.wants_sequence(args) or args.frame_range is not None
+    one_photo = args.chunk is None and len(args.input) == 1 and not Path(args.output).is_dir() and not shot
     import bpy
 
     from mixmedia import addon
@@ -138,7 +144,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.chunk:
             batch.parse_chunk(args.chunk)
         open_blend(args.blend)
-        if one_photo:
+        if shot:
+            from .animation import render_tree_sequence
+
+            written = render_tree_sequence(find_tree(bpy.context, args.tree), args.input, args.output,
+                                           tuple(args.frame_range) if args.frame_range else None, args.format)
+            print(written[0] if len(written) == 1 else f"{args.output}: {len(written)} frames")
+        elif one_photo:
             render_tree(find_tree(bpy.context, args.tree), args.input[0], args.output)
         else:
             failed = render_chunk(args.input, args.output, args.chunk or "1/1", args.tree, args.format).failed

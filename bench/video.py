@@ -120,11 +120,15 @@ def main() -> None:
     parser.add_argument("--clips", nargs="+", choices=sorted(CLIPS), default=list(CLIPS))
     parser.add_argument("--modes", nargs="+", choices=list(MODES), default=list(MODES),
                         help=f"modes to render ({PER_FRAME!r} always is, as the reference)")
+    parser.add_argument("--pictures", metavar="FOLDER", help="also save, for each clip, three consecutive frames of the "
+                                                              "per-frame and the default renders side by side (<clip>.png)")
     args = parser.parse_args()
     graph = presets.standard_graph(args.filters)
     for clip_name in args.clips:
         print(f"clip {clip_name!r}: {args.frames} frames of {args.size[0]}x{args.size[1]}; filters {', '.join(args.filters)}")
-        table(graph, CLIPS[clip_name](args.frames, *args.size), args.modes)
+        renders = table(graph, CLIPS[clip_name](args.frames, *args.size), args.modes)
+        if args.pictures and DEFAULT in renders:
+            save_frames(f"{args.pictures}/{clip_name}.png", renders[PER_FRAME], renders[DEFAULT])
         print()
 
 
@@ -135,7 +139,17 @@ def fine_contrast(images) -> float:
     return float(np.mean([np.std(image - cv2.GaussianBlur(image, (0, 0), 1.5)) for image in images]))
 
 
-def table(graph, frames, modes) -> None:
+def save_frames(path: str, per_frame, coherent, first: int | None = None) -> None:
+    """Three consecutive frames (from the middle of the clip), per-frame above and coherent below, at 1:1."""
+    import cv2
+
+    first = len(coherent) // 2 if first is None else first
+    rows = [np.hstack([frame for frame in renders[first:first + 3]]) for renders in (per_frame, coherent)]
+    cv2.imwrite(path, np.clip(np.vstack(rows)[..., ::-1] * 255 + 0.5, 0, 255).astype(np.uint8))
+
+
+def table(graph, frames, modes) -> dict:
+    """Print the table of one clip; the renders of each mode by name."""
     floor = warping_error(frames, frames)
     print(f"{'mode':45s} {'E_warp':>9s} {'x input':>8s} {'x per-frame':>11s} {'SSIM to per-frame':>17s} "
           f"{'fine contrast x per-frame':>25s} {'s/frame':>8s} {'x per-frame':>11s}")
@@ -144,12 +158,12 @@ def table(graph, frames, modes) -> None:
     reference_error, reference_contrast = warping_error(reference, frames), fine_contrast(reference)
     rows = [("per-frame, new seeds every frame", NO_COHERENCE, True),
             *((name, MODES[name], False) for name in MODES if name in modes or name == PER_FRAME)]
-    measured = {}
+    measured, renders = {}, {}
     for name, mode, new_seeds in rows:
         outputs, seconds = (reference, reference_seconds) if name == PER_FRAME else render_all(graph, frames, mode, new_seeds)
         error = warping_error(outputs, frames)
         measured[name] = {"x input": error / floor, "x per-frame": error / reference_error, "SSIM": mean_ssim(outputs, reference)}
-        row = measured[name]
+        row, renders[name] = measured[name], outputs
         print(f"{name:45s} {error:9.5f} {row['x input']:8.2f} {row['x per-frame']:11.2f} {row['SSIM']:17.3f} "
               f"{fine_contrast(outputs) / reference_contrast:25.2f} {seconds:8.2f} {seconds / reference_seconds:11.2f}")
     if DEFAULT in measured:
@@ -159,6 +173,7 @@ def table(graph, frames, modes) -> None:
         met = [measured[DEFAULT]["x input"] <= FLOORS["x input"], measured[DEFAULT]["x per-frame"] <= FLOORS["x per-frame"],
                measured[DEFAULT]["SSIM"] >= FLOORS["SSIM"]]
         print("floors, default mode: " + "; ".join(f"{v}: {'met' if ok else 'MISSED'}" for v, ok in zip(verdicts, met)))
+    return renders
 
 
 if __name__ == "__main__":

@@ -201,7 +201,8 @@ class AnchoredLayers:
         self._coords: np.ndarray | None = None  # float32 H×W×2: where in its anchor's frame it samples
         self._origins: dict[int, np.ndarray] = {}  # anchor -> (x, y) of its paintings' crop
         self._paintings: dict[str, dict[int, np.ndarray]] = {}  # layer -> anchor -> painting crop
-        self._groups: list[tuple[int, np.ndarray, np.ndarray]] = []  # (anchor, flat pixels, points in its crop)
+        self._main: tuple[int, np.ndarray, np.ndarray] | None = None  # (anchor, H×W×2 points in its crop, not its pixels)
+        self._groups: list[tuple[int, np.ndarray, np.ndarray]] = []  # the others: (anchor, flat pixels, points in its crop)
         self._painted: tuple[int, slice, slice] | None = None  # this frame's anchor and the crop of it kept
         self.repainted: np.ndarray | None = None  # bool H×W: the pixels painted anew on this frame
         self._collapse: int | None = None  # the anchor every layer is being saved as, after too many
@@ -240,16 +241,24 @@ class AnchoredLayers:
         for paintings in self._paintings.values():
             for anchor in [a for a in paintings if a not in self._origins]:
                 del paintings[anchor]
-        source, coords = self._source.ravel(), self._coords.reshape(-1, 2)
-        self._groups = []
-        carried = ~repaint.ravel()
-        for anchor in used:
-            pixels = np.flatnonzero((source == anchor) & carried)
-            if pixels.size:
-                self._groups.append((anchor, pixels, coords[pixels] - self._origins[anchor]))
+        self._group(used, ~repaint)
         self._collapse = None
         if len(self._origins) > self.max_anchors:
             self._collapse, self._next = self._next, self._next + 1
+
+    def _group(self, used: np.ndarray, carried: np.ndarray) -> None:
+        """Where each anchor is sampled: the one most pixels sample, densely (its map over the whole frame and the mask of
+        its pixels: one remap per layer), the others as lists of pixels and points."""
+        counts = np.bincount(self._source[carried], minlength=self._next)
+        main = int(np.argmax(counts))
+        mask = (self._source == main) & carried
+        self._main = (main, self._coords - self._origins[main], ~mask) if counts[main] else None
+        source, coords = self._source.ravel(), self._coords.reshape(-1, 2)
+        self._groups = []
+        for anchor in used:
+            pixels = np.flatnonzero((source == anchor) & carried.ravel()) if anchor != main and counts[anchor] else ()
+            if len(pixels):
+                self._groups.append((anchor, pixels, coords[pixels] - self._origins[anchor]))
 
     def carry(self, layer: str, fresh: np.ndarray) -> np.ndarray:
         """This frame's painting of ``layer``: ``fresh`` (painted on this frame) where it is painted anew, its anchors
@@ -266,7 +275,13 @@ class AnchoredLayers:
         """``layer`` as its anchors hold it on this frame (sampled with one of :data:`INTERPOLATIONS`), ``fill`` where they
         do not: the pixels painted anew on this frame, and those whose anchor this layer has no painting of."""
         paintings = self._paintings.get(layer, {})
-        result = fill.copy()
+        if self._main and self._main[0] in paintings:
+            anchor, points, elsewhere = self._main
+            result = cv2.remap(paintings[anchor], points[..., 0], points[..., 1], INTERPOLATIONS[interpolation],
+                               borderMode=cv2.BORDER_REPLICATE)
+            np.copyto(result, fill, where=elsewhere[..., None] if fill.ndim == 3 else elsewhere)
+        else:
+            result = fill.copy()
         flat = result.reshape(-1, *fill.shape[2:])
         for anchor, pixels, points in self._groups:
             if anchor in paintings:

@@ -7,9 +7,12 @@ the end, a video to a temporary file beside its place.
 
 Coherence (:class:`Coherence`, on by default) keeps what a per-frame render recomputes from jumping:
 the thresholds of each Cluster node's mixture are fitted on the first frame and carried forward
-(smoothed over time), a pixel keeps the level it had (followed along the DIS flow) unless its detail
-clearly crossed a threshold, and the render is carried along the flow where the flow is trusted.
-Seeded textures use the same seed on every frame (the graph's seed parameters), so they stay still.
+(smoothed over time); a pixel keeps the level it had (followed along the DIS flow) unless its detail
+clearly crossed a threshold; every filter node's painting — its strokes, hatching, grain, canvas —
+is attached to the scene (:class:`engine.temporal.AnchoredLayers`): a pixel samples the painting of
+the frame it was last painted on, where the flow followed it back to, and is painted anew only where
+the flow is not trusted, so marks move with what they depict and stay put where the camera is still;
+last, the render is carried along the flow where the flow is trusted.
 """
 
 from __future__ import annotations
@@ -55,8 +58,8 @@ NO_COHERENCE = Coherence(levels=False, hysteresis=0.0, carry=False, anchor=False
 class SequenceRenderer:
     """Renders the frames of one sequence in order, carrying state from each frame to the next."""
 
-    def __init__(self, graph: Graph, coherence: Coherence = COHERENT, preview: bool = False):
-        self.graph = graph
+    def __init__(self, graph: Graph, coherence: Coherence = COHERENT, preview: bool = False, images: dict | None = None):
+        self.graph, self.images = graph, images
         self.coherence = coherence
         self.preview = preview
         self.clusters = carried_clusters(graph) if coherence.levels else []
@@ -83,7 +86,8 @@ class SequenceRenderer:
         for cluster_id, detail_id in self.clusters:
             given.update(self._levels(cluster_id, detail_id, rgb, keep))
         anchor = self._anchored if self.coherence.anchor else None
-        output = Executor().run(self.graph, rgb, preview=self.preview, retain=False, given=given, amend=anchor).output
+        output = Executor().run(self.graph, rgb, preview=self.preview, retain=False, given=given, amend=anchor,
+                                images=self.images).output
         if back_flow is not None and self.coherence.carry:
             output = temporal.carry_forward(self._output, output, back_flow, keep, self.coherence.carry_memory)
         self._input, self._output = rgb, output
@@ -162,8 +166,24 @@ class VideoFrames:
         self.fps = self._capture.get(cv2.CAP_PROP_FPS) or FRAMES_PER_SECOND
         self.count = int(self._capture.get(cv2.CAP_PROP_FRAME_COUNT)) or None
         self.size = (first.shape[1], first.shape[0])
+        self._range: tuple[int, int | None] = (1, None)
+
+    def between(self, first: int, last: int | None) -> "VideoFrames":
+        """Only frames ``first`` to ``last`` (from 1, both included; ``None``: to the end)."""
+        self._range = (first, last)
+        if self.count:
+            self.count = max(0, min(self.count, last or self.count) - first + 1)
+        return self
 
     def __iter__(self):
+        first, last = self._range
+        for number, frame in enumerate(self._frames(), start=1):
+            if last is not None and number > last:
+                break
+            if number >= first:
+                yield frame
+
+    def _frames(self):
         frame = self._first
         try:
             while frame is not None:
@@ -222,12 +242,15 @@ class VideoOutput:
 
 
 def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coherence = COHERENT, extension: str = "png",
-                    max_size: int | None = None, preview: bool = False) -> list[Path]:
+                    max_size: int | None = None, preview: bool = False, frame_range: tuple[int, int] | None = None,
+                    images: dict | None = None) -> list[Path]:
     """Render a video or an image sequence into a video or a folder of frames; the files written.
 
     A video in (one .mp4/.avi input) keeps its frame rate; frames in are read in name order. Output: a
     video file (.mp4, .avi), or a folder (made if missing) of ``<name>.<extension>`` frames — named after
-    the input frames, or ``frame_0001`` … for a video.
+    the input frames, or ``frame_0001`` … for a video (numbered as in the video). ``frame_range`` (first,
+    last; from 1, both included) renders only those frames, coherent from the first of them. ``images``
+    binds named images (painted level maps) as for a photo.
     """
     from tqdm import tqdm
 
@@ -237,8 +260,17 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
 
     output = Path(output)
     video_in = len(inputs) == 1 and is_video(inputs[0])
-    frames = VideoFrames(inputs[0]) if video_in else ImageFrames(frame_paths(inputs), max_size)
-    names = [f"frame_{n:04d}" for n in range(1, (frames.count or 0) + 1)] if video_in else [p.stem for p in frames.paths]
+    first, last = frame_range or (1, None)
+    if frame_range and not 1 <= first <= last:
+        raise MixmediaError(f"frame range {first}–{last}: frames are numbered from 1, the first no later than the last")
+    if video_in:
+        frames = VideoFrames(inputs[0]).between(first, last)
+    else:
+        paths = frame_paths(inputs)
+        frames = ImageFrames(paths[first - 1:last], max_size)
+        if not frames.paths:
+            raise MixmediaError(f"{inputs[0]}: frame range {first}–{last} holds none of its {len(paths)} frames")
+    names = [f"frame_{n:04d}" for n in range(first, first + (frames.count or 0))] if video_in else [p.stem for p in frames.paths]
     if is_video(output):
         if not output.parent.is_dir():
             raise MixmediaError(f"{output}: the folder {output.parent} does not exist")
@@ -251,25 +283,28 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
         for name in names:
             if any(same_file(output / f"{name}.{extension}", p) for p in protected):
                 raise MixmediaError(f"{output / f'{name}.{extension}'}: refusing to overwrite an input frame")
-    renderer = SequenceRenderer(graph, coherence, preview)
+    renderer = SequenceRenderer(graph, coherence, preview, images)
     written = []
     video = VideoOutput(output, frames.fps) if is_video(output) else None
     try:
         with imageio.FileSet() as files, tqdm(total=frames.count, unit="frame", file=sys.stderr, disable=None, leave=False) as bar:
             folder = None if video else files.folder(output)
+            number = -1
             for number, rgb in enumerate(frames):
                 rgb = downscale(rgb, max_size) if max_size else rgb
                 try:
                     rendered = renderer.render(rgb)
                 except MixmediaError as error:
-                    raise MixmediaError(f"{inputs[0] if video_in else frames.paths[number]}: frame {number + 1}: {error}") from None
+                    raise MixmediaError(f"{inputs[0] if video_in else frames.paths[number]}: frame {first + number}: {error}") from None
                 if video:
                     video.write(rendered)
                 else:
-                    name = names[number] if number < len(names) else f"frame_{number + 1:04d}"
+                    name = names[number] if number < len(names) else f"frame_{first + number:04d}"
                     files.write(folder / f"{name}.{extension}", imageio.encode(Picture(rendered), f".{extension}"))
                     written.append(output / f"{name}.{extension}")
                 bar.update(1)
+            if number < 0:
+                raise MixmediaError(f"{inputs[0]}: frame range {first}–{last} holds none of its frames")
             if video:
                 video.commit()
                 written = [output]

@@ -98,12 +98,12 @@ def test_coherence_brings_the_warping_error_near_the_inputs_own_without_blurring
     renders["other seeds"] = [SequenceRenderer(reseeded(graph), NO_COHERENCE).render(frame) for frame in frames]
     floor = warping_error(frames, frames)
     independent, coherent = (warping_error(renders[name], frames) for name in ("independent", "coherent"))
-    assert floor < coherent < 2 * floor and coherent < 0.4 * independent  # measured 1.6× the input's, 0.06× per-frame
-    assert fine_contrast(renders["coherent"]) > 0.9 * fine_contrast(renders["independent"])  # the marks are as sharp
+    assert floor < coherent < 2 * floor and coherent < 0.4 * independent  # measured 1.55× the input's, 0.05× per-frame
+    assert fine_contrast(renders["coherent"]) > 0.9 * fine_contrast(renders["independent"])  # the marks are as sharp (measured 1.00×)
     similarity = {name: np.mean([structural_similarity(a, b, channel_axis=2, data_range=1.0)
                                  for a, b in zip(renders[name], renders["independent"])]) for name in ("coherent", "other seeds")}
     # marks that move with the scene are not where the per-frame render's stay on the screen: the coherent render is as
-    # like the per-frame one as a painting of the same frames with other marks, not more (measured 0.67 and 0.63)
+    # like the per-frame one as a painting of the same frames with other marks, not more (measured 0.67 and 0.62)
     assert similarity["coherent"] > similarity["other seeds"]
 
 
@@ -171,3 +171,33 @@ def test_frames_of_different_sizes_are_refused_with_nothing_written(tmp_path, fr
         lines = capsys.readouterr().err.strip().splitlines()
         assert len(lines) == 1 and "shot_999.png" in lines[0] and "one size" in lines[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["frames"]
+
+
+def test_a_frame_range_of_a_shot_renders_from_a_blend_file_as_mixmedia_renders_it(bpy, tmp_path, frames_folder):
+    import os
+    import subprocess
+    import sys
+
+    from mixmedia.addon.convert import new_tree, tree_to_graph
+    from mixmedia.nodes.sequence import render_sequence
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    tree = new_tree(standard_graph(["watercolor", "oil"]), "painting")
+    blend = tmp_path / "shot.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    env = {**os.environ, "BLENDER_USER_RESOURCES": str(tmp_path / "user")}
+
+    def addon_render(*args):
+        return subprocess.run([sys.executable, "-m", "mixmedia.addon.render", str(blend), "-i", str(frames_folder), *map(str, args)],
+                              env=env, capture_output=True, text=True, timeout=300)
+
+    script = addon_render("-o", tmp_path / "blend", "--sequence", "--frame-range", 2, 4)
+    assert script.returncode == 0, script.stderr
+    paths = sorted(frames_folder.glob("*.png"))
+    render_sequence(tree_to_graph(tree)[0], [str(p) for p in paths[1:4]], tmp_path / "library")
+    assert sorted(p.name for p in (tmp_path / "blend").iterdir()) == [p.name for p in paths[1:4]]
+    for path in paths[1:4]:
+        assert np.array_equal(cv2.imread(str(tmp_path / "blend" / path.name)), cv2.imread(str(tmp_path / "library" / path.name)))
+    bad = addon_render("-o", tmp_path / "none", "--sequence", "--frame-range", 9, 12)
+    assert bad.returncode == 2 and "frame range 9–12 holds none of its 6 frames" in bad.stderr.strip().splitlines()[-1]
+    assert not (tmp_path / "none").exists()
