@@ -12,7 +12,10 @@ fine contrast (the standard deviation of the picture minus a 1.5 px Gaussian of 
 the per-frame renders', and its median seconds per frame. The per-frame modes: today's (the graph's fixed seeds
 on every frame) and one drawing new seeds on every frame; the latter's SSIM is what a painting of the same frame
 with marks in other places gets, which is what marks that move with the scene become to the per-frame render
-(whose marks stay put on the screen). Last, the issue's floors for the default mode, met or not.
+(whose marks stay put on the screen). On the camera clips, a last row moves frame 0's per-frame render by the
+exact camera motion (bicubic): marks perfectly attached to the scene and never repainted, what such marks score
+— their E_warp (the measure warps bilinearly, and a painting has more fine detail than the photo) and their SSIM
+to the per-frame renders. Last, the issue's floors for the default mode, met or not.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ import numpy as np
 from skimage import data
 from skimage.metrics import structural_similarity
 
-from mixmedia.engine.temporal import camera_move, warping_error
+from mixmedia.engine.temporal import camera_matrix, camera_move, warping_error
 from mixmedia.nodes import presets
 from mixmedia.nodes.registry import NODE_TYPES
 from mixmedia.nodes.sequence import COHERENT, NO_COHERENCE, Coherence, SequenceRenderer
@@ -44,9 +47,19 @@ MODES = {
 FLOORS = {"x input": 2.0, "x per-frame": 0.4, "SSIM": 0.75}
 
 
+PAN, PAN_ZOOM = (3.5, 1.5), 0.005
+
+
 def clip(frames: int, width: int, height: int) -> list[np.ndarray]:
     photo = data.astronaut().astype(np.float32) / 255.0
-    return camera_move(photo, frames, (width, height))
+    return camera_move(photo, frames, (width, height), PAN, PAN_ZOOM)
+
+
+def zoom_matrix(t: int, width: int, height: int, rate: float = 0.01) -> np.ndarray:
+    """The 2×3 affine map from frame 0 of :func:`zoom` to frame ``t``."""
+    import cv2
+
+    return cv2.getRotationMatrix2D((width / 2, height / 2), 0, (1 + rate) ** t)
 
 
 def moving_object(frames: int, width: int, height: int, step: float = 6.0) -> list[np.ndarray]:
@@ -78,13 +91,25 @@ def zoom(frames: int, width: int, height: int, rate: float = 0.01) -> list[np.nd
     photo = cv2.resize(data.chelsea().astype(np.float32) / 255.0, (width, height), interpolation=cv2.INTER_AREA)
     views = []
     for t in range(frames):
-        matrix = cv2.getRotationMatrix2D((width / 2, height / 2), 0, (1 + rate) ** t)
-        views.append(np.clip(cv2.warpAffine(photo, matrix, (width, height), flags=cv2.INTER_LINEAR,
+        views.append(np.clip(cv2.warpAffine(photo, zoom_matrix(t, width, height, rate), (width, height), flags=cv2.INTER_LINEAR,
                                             borderMode=cv2.BORDER_REFLECT), 0, 1).astype(np.float32))
     return views
 
 
 CLIPS = {"pan": clip, "zoom": zoom, "object": moving_object}
+#: The exact camera motion of the camera clips: frame t's affine map from frame 0 (t, width, height -> 2×3).
+CAMERA_MOTION = {"pan": lambda t, width, height: camera_matrix(t, PAN, PAN_ZOOM), "zoom": zoom_matrix}
+MOVED = "frame 0's render moved by the exact camera"
+
+
+def moved_with_the_camera(painting: np.ndarray, motion, frames: int) -> list[np.ndarray]:
+    """``painting`` carried to every frame by the exact camera motion (bicubic): a painting whose marks are perfectly
+    attached to the scene and never repainted, the least E_warp a painting of these marks can have here."""
+    import cv2
+
+    height, width = painting.shape[:2]
+    return [np.clip(cv2.warpAffine(painting, motion(t, width, height), (width, height), flags=cv2.INTER_CUBIC,
+                                   borderMode=cv2.BORDER_REFLECT), 0, 1) for t in range(frames)]
 
 
 def reseeded(graph, frame: int):
@@ -126,7 +151,7 @@ def main() -> None:
     graph = presets.standard_graph(args.filters)
     for clip_name in args.clips:
         print(f"clip {clip_name!r}: {args.frames} frames of {args.size[0]}x{args.size[1]}; filters {', '.join(args.filters)}")
-        renders = table(graph, CLIPS[clip_name](args.frames, *args.size), args.modes)
+        renders = table(graph, CLIPS[clip_name](args.frames, *args.size), args.modes, CAMERA_MOTION.get(clip_name))
         if args.pictures and DEFAULT in renders:
             save_frames(f"{args.pictures}/{clip_name}.png", renders[PER_FRAME], renders[DEFAULT])
         print()
@@ -148,7 +173,7 @@ def save_frames(path: str, per_frame, coherent, first: int | None = None) -> Non
     cv2.imwrite(path, np.clip(np.vstack(rows)[..., ::-1] * 255 + 0.5, 0, 255).astype(np.uint8))
 
 
-def table(graph, frames, modes) -> dict:
+def table(graph, frames, modes, motion=None) -> dict:
     """Print the table of one clip; the renders of each mode by name."""
     floor = warping_error(frames, frames)
     print(f"{'mode':45s} {'E_warp':>9s} {'x input':>8s} {'x per-frame':>11s} {'SSIM to per-frame':>17s} "
@@ -158,14 +183,22 @@ def table(graph, frames, modes) -> dict:
     reference_error, reference_contrast = warping_error(reference, frames), fine_contrast(reference)
     rows = [("per-frame, new seeds every frame", NO_COHERENCE, True),
             *((name, MODES[name], False) for name in MODES if name in modes or name == PER_FRAME)]
+    if motion:
+        rows.append((MOVED, None, False))
     measured, renders = {}, {}
     for name, mode, new_seeds in rows:
-        outputs, seconds = (reference, reference_seconds) if name == PER_FRAME else render_all(graph, frames, mode, new_seeds)
+        if name == MOVED:
+            outputs, seconds = moved_with_the_camera(reference[0], motion, len(frames)), None
+        elif name == PER_FRAME:
+            outputs, seconds = reference, reference_seconds
+        else:
+            outputs, seconds = render_all(graph, frames, mode, new_seeds)
         error = warping_error(outputs, frames)
         measured[name] = {"x input": error / floor, "x per-frame": error / reference_error, "SSIM": mean_ssim(outputs, reference)}
         row, renders[name] = measured[name], outputs
         print(f"{name:45s} {error:9.5f} {row['x input']:8.2f} {row['x per-frame']:11.2f} {row['SSIM']:17.3f} "
-              f"{fine_contrast(outputs) / reference_contrast:25.2f} {seconds:8.2f} {seconds / reference_seconds:11.2f}")
+              f"{fine_contrast(outputs) / reference_contrast:25.2f} "
+              + (f"{seconds:8.2f} {seconds / reference_seconds:11.2f}" if seconds is not None else ""))
     if DEFAULT in measured:
         verdicts = [f"E_warp {measured[DEFAULT]['x input']:.2f}x input (floor <= {FLOORS['x input']})",
                     f"{measured[DEFAULT]['x per-frame']:.2f}x per-frame (floor <= {FLOORS['x per-frame']})",

@@ -364,8 +364,13 @@ def camera_move(photo: np.ndarray, frames: int, size: tuple[int, int], pan: tupl
     width, height = size
     views = []
     for t in range(frames):
-        scale = 1 + zoom * t
-        matrix = np.array([[scale, 0, -pan[0] * t * scale], [0, scale, -pan[1] * t * scale]], np.float32)
-        view = cv2.warpAffine(photo, matrix, (width, height), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+        view = cv2.warpAffine(photo, camera_matrix(t, pan, zoom), (width, height), flags=cv2.INTER_LINEAR,
+                              borderMode=cv2.BORDER_REFLECT)
         views.append(np.clip(view, 0, 1).astype(np.float32))
     return views
+
+
+def camera_matrix(t: int, pan: tuple[float, float], zoom: float) -> np.ndarray:
+    """The 2×3 affine map from ``photo`` (and from frame 0) to frame ``t`` of :func:`camera_move`."""
+    scale = 1 + zoom * t
+    return np.array([[scale, 0, -pan[0] * t * scale], [0, scale, -pan[1] * t * scale]], np.float32)
