@@ -9,8 +9,9 @@ flow on the *input* frames and Ruder et al.'s forward–backward mask (engine/te
 is the floor. Each mode is rendered once; printed: its E_warp, its ratio to the input's and to the per-frame
 render's, its mean SSIM to the per-frame renders (coherence must not come from blurring the painting away), its
 fine contrast (the standard deviation of the picture minus a 1.5 px Gaussian of it, mean over frames) against
-the per-frame renders', and its median seconds per frame. The per-frame modes: today's (the graph's fixed seeds
-on every frame) and one drawing new seeds on every frame; the latter's SSIM is what a painting of the same frame
+the per-frame renders', and its median seconds per frame (and, for the default mode, timed frame by frame in
+turn with a single-photo render, against which the issue's floor is set). The per-frame modes: today's (the
+graph's fixed seeds on every frame) and one drawing new seeds on every frame; the latter's SSIM is what a painting of the same frame
 with marks in other places gets, which is what marks that move with the scene become to the per-frame render
 (whose marks stay put on the screen). On the camera clips, a last row moves frame 0's per-frame render by the
 exact camera motion (bicubic): marks perfectly attached to the scene and never repainted, what such marks score
@@ -44,7 +45,7 @@ MODES = {
     DEFAULT: COHERENT,
 }
 #: The issue's floors for the default mode: E_warp at most these times the input's and the per-frame render's, SSIM.
-FLOORS = {"x input": 2.0, "x per-frame": 0.4, "SSIM": 0.75}
+FLOORS = {"x input": 2.0, "x per-frame": 0.4, "SSIM": 0.75, "x single render": 1.2}
 
 
 PAN, PAN_ZOOM = (3.5, 1.5), 0.005
@@ -133,6 +134,23 @@ def render_all(graph, frames, coherence, new_seeds=False):
     return outputs, statistics.median(seconds)
 
 
+def interleaved_seconds(graph, frames, coherence) -> tuple[float, float]:
+    """Median seconds per frame of a single-photo render and of ``coherence``'s, timed frame by frame in turn (on a
+    shared machine the load drifts; timed in turn, both see the same)."""
+    from mixmedia.nodes.executor import Executor
+
+    renderer = SequenceRenderer(graph, coherence)
+    single, sequence = [], []
+    for rgb in frames:
+        start = time.perf_counter()
+        Executor().run(graph, rgb, retain=False)
+        single.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        renderer.render(rgb)
+        sequence.append(time.perf_counter() - start)
+    return statistics.median(single[1:]), statistics.median(sequence[1:])  # frame 0 has no flow to compute
+
+
 def mean_ssim(a, b) -> float:
     return float(np.mean([structural_similarity(x, y, channel_axis=2, data_range=1.0) for x, y in zip(a, b)]))
 
@@ -205,6 +223,10 @@ def table(graph, frames, modes, motion=None) -> dict:
                     f"SSIM {measured[DEFAULT]['SSIM']:.3f} (floor >= {FLOORS['SSIM']})"]
         met = [measured[DEFAULT]["x input"] <= FLOORS["x input"], measured[DEFAULT]["x per-frame"] <= FLOORS["x per-frame"],
                measured[DEFAULT]["SSIM"] >= FLOORS["SSIM"]]
+        single, coherent = interleaved_seconds(graph, frames, COHERENT)
+        verdicts.append(f"s/frame {coherent:.2f} against {single:.2f} for a single photo, timed in turn: {coherent / single:.2f}x "
+                        f"(floor <= {FLOORS['x single render']})")
+        met.append(coherent / single <= FLOORS["x single render"])
         print("floors, default mode: " + "; ".join(f"{v}: {'met' if ok else 'MISSED'}" for v, ok in zip(verdicts, met)))
     return renders
 

@@ -150,7 +150,7 @@ def assign_levels(detail: np.ndarray, breaks: np.ndarray, previous: np.ndarray |
 
 
 def carry_forward(previous: np.ndarray, current: np.ndarray, back_flow: np.ndarray, keep: np.ndarray,
-                  memory: float, texture_scale: float = 3.0) -> np.ndarray:
+                  memory: float, texture_scale: float = 3.0, shared_marks: bool = False) -> np.ndarray:
     """This frame's render with the last one carried along the flow where it is trusted.
 
     ``back_flow`` runs from this frame to the last (so :func:`warp` lines the last up with this one);
@@ -163,10 +163,17 @@ def carry_forward(previous: np.ndarray, current: np.ndarray, back_flow: np.ndarr
     ``texture_scale`` px) is blended plainly; the detail above it is blended, then scaled back up to
     the local contrast of this frame's own detail (at most by 1/√(w² + (1 − w)²), what two unrelated
     textures lose; as in Neyret's and Bénard et al.'s contrast-preserving texture blending). Detail the
-    two frames share (the photo's edges) loses nothing in the blend, so it is not amplified.
+    two frames share (the photo's edges) loses nothing in the blend, so it is not amplified. With
+    ``shared_marks`` (the layers were attached to the scene, so both frames hold the same marks) the
+    blend is plain.
     """
     weight = (cv2.GaussianBlur(keep.astype(np.float32), (0, 0), 2.0) * memory)[..., None]
     carried = warp(previous, back_flow, "cubic")
+    if shared_marks:
+        carried -= current
+        carried *= weight
+        carried += current
+        return np.clip(carried, 0, 1, out=carried)
     base = lambda image: cv2.GaussianBlur(image, (0, 0), texture_scale)
     carried_base, current_base = base(carried), base(current)
     own = current - current_base

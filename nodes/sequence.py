@@ -89,7 +89,8 @@ class SequenceRenderer:
         output = Executor().run(self.graph, rgb, preview=self.preview, retain=False, given=given, amend=anchor,
                                 images=self.images).output
         if back_flow is not None and self.coherence.carry:
-            output = temporal.carry_forward(self._output, output, back_flow, keep, self.coherence.carry_memory)
+            output = temporal.carry_forward(self._output, output, back_flow, keep, self.coherence.carry_memory,
+                                            shared_marks=self.coherence.anchor)
         self._input, self._output = rgb, output
         return output
 
