@@ -98,8 +98,8 @@ def test_coherence_brings_the_warping_error_near_the_inputs_own_without_blurring
     renders["other seeds"] = [SequenceRenderer(reseeded(graph), NO_COHERENCE).render(frame) for frame in frames]
     floor = warping_error(frames, frames)
     independent, coherent = (warping_error(renders[name], frames) for name in ("independent", "coherent"))
-    assert floor < coherent < 2 * floor and coherent < 0.4 * independent  # measured 1.55× the input's, 0.05× per-frame
-    assert fine_contrast(renders["coherent"]) > 0.9 * fine_contrast(renders["independent"])  # the marks are as sharp (measured 1.00×)
+    assert floor < coherent < 2 * floor and coherent < 0.4 * independent  # measured 1.44× the input's, 0.05× per-frame
+    assert fine_contrast(renders["coherent"]) > 0.9 * fine_contrast(renders["independent"])  # the marks are as sharp (measured 0.99×)
     similarity = {name: np.mean([structural_similarity(a, b, channel_axis=2, data_range=1.0)
                                  for a, b in zip(renders[name], renders["independent"])]) for name in ("coherent", "other seeds")}
     # marks that move with the scene are not where the per-frame render's stay on the screen: the coherent render is as
