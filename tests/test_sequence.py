@@ -110,7 +110,7 @@ def test_coherence_brings_the_warping_error_near_the_inputs_own_without_blurring
 def reseeded(graph, seed=7):
     import copy
 
-    from mixmedia.nodes.registry import NODE_TYPES
+    from mixmedia.nodes.node_types import NODE_TYPES
 
     graph = copy.deepcopy(graph)
     for node in graph.nodes.values():
