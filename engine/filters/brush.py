@@ -99,41 +99,51 @@ def paint(rgb: np.ndarray, style: Style, rng: np.random.Generator) -> np.ndarray
     height = np.zeros((h, w), np.float32)
     bristles = bristle_table(rng)
     for layer, radius in enumerate(style.radii):
-        reference = smooth_at_scale(gaussian, rgb, max(0.5, style.blur * radius))
-        first = layer == 0
-        if first:  # the canvas is only an underpainting: strokes everywhere, one in every cell, in random order
-            ys, xs = stroke_centres((h, w), radius * style.spacing * FIRST_SPACING, rng)
-            order = rng.permutation(ys.size).astype(np.int64)
-        else:  # the worst-painted cells last, so that their strokes (the details) stay on top
-            # a jittered stroke is off by about half its jitter on purpose: that is no error to repaint
-            tolerance = style.threshold + 0.5 * style.jitter
-            ys, xs, errors = stroke_starts(canvas, reference, radius * style.spacing, tolerance, rng)
-            order = np.argsort(errors * (1.0 + rng.random(ys.size, dtype=np.float32)), kind="stable").astype(np.int64)
-        if ys.size == 0:
-            continue
         # each brush follows the forms at its own scale, but none at a scale finer than half
         # the largest brush (where the strokes would follow the photo's grain)
         scale = max(radius, style.radii[0] / 2)
         if scale not in flows:
             flows[scale] = flow_field(grey, scale)
-        flow, flow_scale = flows[scale]
-        points, counts = trace(ys, xs, reference, canvas, flow, flow_scale, radius, style, first)
-        colours = stroke_colours(reference, ys, xs, style.jitter, rng)
-        offsets = rng.integers(64, BRISTLE_TABLE - 64, ys.size).astype(np.int64)
-        across = min(max(style.bristles, radius / BRISTLE_PX), MAX_BRISTLES)
-        texture = min(1.0, style.relief)  # at relief 0 the paint is flat: no streaks, no dry brush
-        brush = (
-            points, counts, colours, offsets, bristles, np.float32(radius), np.float32(across),
-            np.float32(style.streak * texture), np.float32(DRYING * texture), np.float32(style.opacity),
-            np.float32(layer_impasto(radius, style.radii)), canvas, height,
-        )
-        upper, lower, straddling = split_by_halves(order, points, counts, radius, h)
-        at_once(lambda: draw_strokes(upper, *brush), lambda: draw_strokes(lower, *brush))
-        draw_strokes(straddling, *brush)
+        paint_layer(rgb, canvas, height, flows[scale], bristles, radius, style, layer == 0, rng)
+    del grey, flows
     if style.relief > 0:
-        relief = height - wide_gaussian(height, RELIEF_REACH * style.radii[0])
-        canvas = lit(canvas, relief, style.relief)
+        height -= wide_gaussian(height, RELIEF_REACH * style.radii[0])  # the relief: the marks, not the piled-up paint
+        canvas = lit(canvas, height, style.relief)
     return canvas
+
+
+def paint_layer(rgb, canvas, height, flow: tuple[np.ndarray, float], bristles, radius: float, style: Style, first: bool, rng) -> None:
+    """One layer of strokes of brush ``radius`` onto ``canvas`` and its paint ``height``, following ``flow``.
+
+    The layer's reference (the photo blurred for this brush) lives only while the layer is painted.
+    """
+    h = rgb.shape[0]
+    reference = smooth_at_scale(gaussian, rgb, max(0.5, style.blur * radius))
+    if first:  # the canvas is only an underpainting: strokes everywhere, one in every cell, in random order
+        ys, xs = stroke_centres(rgb.shape[:2], radius * style.spacing * FIRST_SPACING, rng)
+        order = rng.permutation(ys.size).astype(np.int64)
+    else:  # the worst-painted cells last, so that their strokes (the details) stay on top
+        # a jittered stroke is off by about half its jitter on purpose: that is no error to repaint
+        tolerance = style.threshold + 0.5 * style.jitter
+        ys, xs, errors = stroke_starts(canvas, reference, radius * style.spacing, tolerance, rng)
+        order = np.argsort(errors * (1.0 + rng.random(ys.size, dtype=np.float32)), kind="stable").astype(np.int64)
+    if ys.size == 0:
+        return
+    field, flow_scale = flow
+    points, counts = trace(ys, xs, reference, canvas, field, flow_scale, radius, style, first)
+    colours = stroke_colours(reference, ys, xs, style.jitter, rng)
+    del reference
+    offsets = rng.integers(64, BRISTLE_TABLE - 64, ys.size).astype(np.int64)
+    across = min(max(style.bristles, radius / BRISTLE_PX), MAX_BRISTLES)
+    texture = min(1.0, style.relief)  # at relief 0 the paint is flat: no streaks, no dry brush
+    brush = (
+        points, counts, colours, offsets, bristles, np.float32(radius), np.float32(across),
+        np.float32(style.streak * texture), np.float32(DRYING * texture), np.float32(style.opacity),
+        np.float32(layer_impasto(radius, style.radii)), canvas, height,
+    )
+    upper, lower, straddling = split_by_halves(order, points, counts, radius, h)
+    at_once(lambda: draw_strokes(upper, *brush), lambda: draw_strokes(lower, *brush))
+    draw_strokes(straddling, *brush)
 
 
 def layer_impasto(radius: float, radii: tuple[float, ...]) -> float:

@@ -134,7 +134,8 @@ def _convolve_rows(field, tx, ty, weights, step, out, first, last):
             out[y, x] = total / norm
 
 
-def draw_strokes(ys, xs, strength, turn, length, flow: Flow, width: float, stiffness: float, out: np.ndarray) -> None:
+def draw_strokes(ys, xs, strength, turn, length, flow: Flow, width: float, stiffness: float, out: np.ndarray,
+                 spare: np.ndarray | None = None) -> None:
     """Coverage in [0, 1] of strokes drawn along ``flow``, one per centre (``ys``, ``xs``), into the plane ``out``.
 
     Stroke k runs ``length[k]`` px through its centre, both ways along the flow turned by ``turn[k]``
@@ -145,10 +146,11 @@ def draw_strokes(ys, xs, strength, turn, length, flow: Flow, width: float, stiff
     keep the darker mark (a pencil does not darken paper it has already covered much).
     ``flow`` may be smaller than ``out`` (found on a shrunk copy of the image): it is read at the
     corresponding place. Stamps are anti-aliased discs; the strokes are drawn in two halves at
-    once, each in its own plane, and the planes merged.
+    once, each in its own plane (the second ``spare``, if given: a scratch plane of ``out``'s size), and the planes merged.
     """
-    outs = [out, np.zeros_like(out)]
+    outs = [out, np.zeros_like(out) if spare is None else spare]
     out[:] = 0.0
+    outs[1][:] = 0.0
     strokes = (np.asarray(a, dtype=np.float32) for a in (ys, xs, strength, turn, length))
     args = (*strokes, flow.tx, flow.ty, flow.shape[0] / out.shape[0], flow.shape[1] / out.shape[1], float(width), float(stiffness))
     middle = len(ys) // 2

@@ -102,50 +102,70 @@ def draw(
     grain: float,
     paper: np.ndarray,
     rng: np.random.Generator,
+    outline_depth: float = 1.0,
 ) -> np.ndarray:
     """The drawing of ``rgb`` on ``paper`` with pencils of colour ``pencil`` (H×W×3, or a colour).
 
     ``white`` is the photo's luma drawn as bare paper; the rest of the value range is stretched
     below it, so the photo's darks stay dark. The paper is covered until the drawing's luma is the
     photo's (subtractive: a mark of pencil colour C and strength m keeps 1 − m(1 − C) of the light).
+    The contours are drawn in ``outline_depth`` × ``outline_colour`` (a darker pencil of the same
+    image without another copy of it). Each full-size field is let go as soon as it is used: the
+    drawing's peak memory is its marks, the pencils and the output.
     """
     shape = rgb.shape[:2]
     grey = luma(rgb)
     pencil, outline_colour = colour_plane(pencil), colour_plane(outline_colour)
-    pencil_luma = luma(pencil)
     value = np.clip(gaussian(grey, 0.5 * strokes.width) / max(white, 1e-3), 0.0, 1.0)
-    cover = np.clip((1.0 - value) / np.maximum(1.0 - pencil_luma, 0.05), 0.0, MOST_COVER)
-    density = -np.log1p(-cover)  # the optical density the marks must reach
+    cover = np.clip((1.0 - value) / np.maximum(1.0 - luma(pencil), 0.05), 0.0, MOST_COVER)
     darkness = 1.0 - value
+    del value
     fine_darkness = (1.0 - np.clip(grey / max(white, 1e-3), 0.0, 1.0)).astype(np.float32)
     tones = np.asarray(LAYER_TONES[: strokes.layers], dtype=np.float32)
-    weights = [np.clip((darkness - tone) / TONE_RAMP, 0.0, 1.0) for tone in tones]
-    start, end, most = DARK_RUB
-    rubbed = strokes.smudge + (1.0 - strokes.smudge) * most * np.clip((darkness - start) / (end - start), 0.0, 1.0)
-    layer_share = (1.0 - rubbed) * density / np.maximum(sum(weights), 1e-3)
+    layer_share = hatch_shares(darkness, cover, tones, strokes.smudge)
 
     factor = max(1.0, strokes.width / WORK_WIDTH)  # the flow is found where a stroke is WORK_WIDTH px wide
     flow = edge_tangent_flow(shrink(grey, factor), max(1.0, strokes.flow_scale / factor), prior=FLOW_PRIOR)
     tooth = paper_tooth(shape, strokes.width, grain, rng)
     marks = np.empty((strokes.layers + 1, *shape), dtype=np.float32)  # the hatch layers, then the contours
-    for i, weight in enumerate(weights):
-        hatch_layer(weight * layer_share, flow, i, strokes, rng, out=marks[i])
-    del weights, layer_share, rubbed
+    for i, tone in enumerate(tones):  # the contours' plane is the strokes' second canvas until they are drawn
+        hatch_layer(tone_weight(darkness, tone) * layer_share, flow, i, strokes, rng, out=marks[i], spare=marks[-1])
+    del darkness, layer_share
     bare = np.empty(shape, dtype=np.float32)  # light the hatching alone keeps, to find what it leaves too light
     in_bands(_fade_layers, 0, shape[0], marks, fine_darkness, tooth, tones, np.float32(TONE_RAMP), bare)
+    del fine_darkness
     seen = 1.0 - wide_gaussian(bare, strokes.length / 4)  # the hatching's cover, seen from a step back
+    del bare
     if outline > 0:
         factor = max(1.0, outline_width / CONTOUR_WORK_WIDTH)
         width = outline_width / factor
         marks[-1] = enlarge(outline * contour_strength(shrink(grey, factor), width, rng), shape)
     else:
         marks[-1] = 0.0
+    del grey
     out = np.empty_like(rgb)
     in_bands(
-        _lay_down, 0, shape[0], marks, seen, cover.astype(np.float32), tooth, pencil, outline_colour,
-        np.ascontiguousarray(paper, dtype=np.float32), out,
+        _lay_down, 0, shape[0], marks, seen, np.ascontiguousarray(cover, dtype=np.float32), tooth, pencil, outline_colour,
+        np.float32(outline_depth), np.ascontiguousarray(paper, dtype=np.float32), out,
     )
     return out
+
+
+def tone_weight(darkness: np.ndarray, tone: float) -> np.ndarray:
+    """How much of a hatch layer that begins at ``tone`` each pixel of ``darkness`` has, in [0, 1]."""
+    return np.clip((darkness - tone) / TONE_RAMP, 0.0, 1.0)
+
+
+def hatch_shares(darkness: np.ndarray, cover: np.ndarray, tones: np.ndarray, smudge: float) -> np.ndarray:
+    """The optical density each hatch layer at full weight takes on: the marks' density (what ``cover``
+    needs), less what is rubbed in (see :data:`DARK_RUB`), shared among the layers the tone has."""
+    start, end, most = DARK_RUB
+    rubbed = smudge + (1.0 - smudge) * most * np.clip((darkness - start) / (end - start), 0.0, 1.0)
+    weights = 0
+    for tone in tones:
+        weights = weights + tone_weight(darkness, tone)
+    density = -np.log1p(-cover)  # the optical density the marks must reach
+    return (1.0 - rubbed) * density / np.maximum(weights, 1e-3)
 
 
 def colour_plane(colour: np.ndarray) -> np.ndarray:
@@ -171,10 +191,10 @@ def _fade_layers(marks, darkness, tooth, tones, ramp, bare, first, last):
 
 
 @compiled
-def _lay_down(marks, seen, cover, tooth, pencil, contour, paper, out, first, last):
+def _lay_down(marks, seen, cover, tooth, pencil, contour, depth, paper, out, first, last):
     """The paper, with the hatch layers, Lu et al.'s tone layer (graphite rubbed in where the hatching,
-    seen from a step back, leaves the paper lighter than the photo; see :data:`RUBBED_TOOTH`) and the contours on top, each
-    mark of strength m and colour C keeping 1 − m(1 − C) of the light."""
+    seen from a step back, leaves the paper lighter than the photo; see :data:`RUBBED_TOOTH`) and the contours on top
+    (in ``depth`` × ``contour``), each mark of strength m and colour C keeping 1 − m(1 − C) of the light."""
     layers = marks.shape[0] - 1
     w = out.shape[1]
     for y in range(first, last):
@@ -188,21 +208,22 @@ def _lay_down(marks, seen, cover, tooth, pencil, contour, paper, out, first, las
             line = min(1.0, max(0.0, marks[layers, y, x])) * tooth[y, x]
             for c in range(3):
                 absorbed = 1.0 - pencil[py, px, c]
-                light = paper[c] * (1.0 - rubbed * absorbed) * (1.0 - line * (1.0 - contour[cy, cx, c]))
+                light = paper[c] * (1.0 - rubbed * absorbed) * (1.0 - line * (1.0 - depth * contour[cy, cx, c]))
                 for i in range(layers):
                     light *= 1.0 - marks[i, y, x] * absorbed
                 out[y, x, c] = light
 
 
-def hatch_layer(share: np.ndarray, flow: Flow, index: int, strokes: Strokes, rng, out: np.ndarray) -> None:
+def hatch_layer(share: np.ndarray, flow: Flow, index: int, strokes: Strokes, rng, out: np.ndarray, spare: np.ndarray) -> None:
     """Coverage of hatch layer ``index`` into ``out``: its strokes drawn along the flow turned by the layer's angle.
 
     The layer takes on the optical density ``share``; its stroke centres are scattered with the
     Poisson density that gives it, each with its own pressure, length (see :data:`LENGTH_SPREAD`)
-    and a direction off the layer's by up to ``jitter`` degrees.
+    and a direction off the layer's by up to ``jitter`` degrees. ``spare`` is a plane of
+    ``out``'s size the drawing may use as its second canvas.
     """
     area = STROKE_FILL * (1.0 - 0.5 * strokes.pressure) * strokes.width * strokes.length * (1.0 - 0.5 * LENGTH_SPREAD)
-    ys, xs = np.nonzero(rng.random(share.shape, dtype=np.float32) < share / area)
+    ys, xs = scattered_centres(share, area, rng)
     count = len(ys)
     ys = ys + rng.random(count, dtype=np.float32) - 0.5  # anywhere in their pixel, not on a grid
     xs = xs + rng.random(count, dtype=np.float32) - 0.5
@@ -212,8 +233,24 @@ def hatch_layer(share: np.ndarray, flow: Flow, index: int, strokes: Strokes, rng
     order = rng.permutation(count)  # strokes in random order: the two halves drawn at once cover alike
     draw_strokes(
         ys[order], xs[order], pressure[order], (np.deg2rad(LAYER_TURNS[index]) + jitter)[order], length[order],
-        flow, strokes.width, STIFFNESS, out,
+        flow, strokes.width, STIFFNESS, out, spare=spare,
     )
+
+
+#: Rows of random numbers drawn at once when stroke centres are scattered (the same stream as one draw
+#: over the whole image, without a full-size plane of it).
+SCATTER_ROWS = 256
+
+
+def scattered_centres(share: np.ndarray, area: float, rng) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and columns of the pixels that start a stroke: each with probability ``share`` / ``area``."""
+    rows, cols = [], []
+    for top in range(0, share.shape[0], SCATTER_ROWS):
+        band = share[top:top + SCATTER_ROWS]
+        ys, xs = np.nonzero(rng.random(band.shape, dtype=np.float32) < band / area)
+        rows.append(ys + top)
+        cols.append(xs)
+    return np.concatenate(rows), np.concatenate(cols)
 
 
 def contour_strength(grey: np.ndarray, width: float, rng) -> np.ndarray:

@@ -54,13 +54,12 @@ CONTOUR_DEPTH = 0.6
     ],
 )
 def pencil(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pressure, smudge, white, outline, outline_width, saturation, grain, seed):
-    colour = pencil_colours(rgb, stroke_width, saturation)
     strokes = Strokes(stroke_width, stroke_length, pressure, jitter, flow_scale, layers, smudge)
-    pencil_colour = pencils(colour, white)
+    pencil_colour = pencils(pencil_colours(rgb, stroke_width, saturation), white)
     return draw(
-        rgb, pencil_colour, CONTOUR_DEPTH * pencil_colour, strokes,
+        rgb, pencil_colour, pencil_colour, strokes,
         white=white, outline=outline, outline_width=outline_width, grain=grain, paper=PAPER,
-        rng=np.random.default_rng(seed),
+        rng=np.random.default_rng(seed), outline_depth=CONTOUR_DEPTH,
     )
 
 
@@ -83,11 +82,14 @@ def pencils(colour: np.ndarray, white: float) -> np.ndarray:
     sparsely in a brick red; only dark values take a darker pencil (and then cover more). Its
     chroma is the photo's divided by the share of paper its strokes cover, so that from a step
     back (strokes and the paper between them averaged) the drawing has the photo's colour.
+    ``colour`` (a temporary of the caller's) becomes the pencils, in place.
     """
     grey = luma(colour)
     value = np.clip(grey / max(white, 1e-3), 1e-3, 1.0)
     wanted = 1.0 - (1.0 - value) / USUAL_COVER  # the pencil's luma that gives the value at that cover
     depth = np.clip(wanted / np.maximum(grey, 1e-3), LEAST_DEPTH, MOST_DEPTH)
     cover = np.clip((1.0 - value) / np.maximum(1.0 - depth * grey, 0.05), LEAST_COVER, 1.0)
-    boost = (1.0 / cover)[..., None]
-    return np.clip((depth * grey)[..., None] + boost * (colour - grey[..., None]), 0.0, 1.0)
+    chroma = np.subtract(colour, grey[..., None], out=colour)
+    chroma *= (1.0 / cover)[..., None]  # boosted
+    chroma += (depth * grey)[..., None]
+    return np.clip(chroma, 0.0, 1.0, out=chroma)

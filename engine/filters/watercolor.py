@@ -13,6 +13,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from ..compiled import compiled, in_bands
 from ..params import Param, seed_param
 from .common import at_scale, edge_preserving, gaussian, luma, magnitude, value_noise, wide_gaussian
 from .registry import register
@@ -45,10 +46,21 @@ def watercolor(rgb, *, wash, merge, granulation, grain, turbulence, edge_darkeni
     excess += turbulence * flow(rgb.shape[:2], wash, rng)
     excess += edge_darkening * wash_edges(washes, grain)
     np.clip(excess, -1.0, 1.0, out=excess)  # d in [0, 2], where the model holds: C' from 2C − C² to C², never below
-    # Bousseau's C' = C − (C − C²)(d − 1), as C (1 − e) + e C² with e = d − 1 (OpenCV: no numpy broadcasting temporaries)
-    e = cv2.merge([excess] * 3)
-    out = cv2.multiply(washes, 1.0 - e)
-    return cv2.add(out, cv2.multiply(e, cv2.multiply(washes, washes)), dst=out)
+    in_bands(_darken, 0, washes.shape[0], washes, excess, washes)
+    return washes
+
+
+@compiled
+def _darken(washes, excess, out, first, last):
+    """Bousseau's C' = C − (C − C²)(d − 1), as C (1 − e) + e C² with e = d − 1, rows first..last−1 (in float32,
+    pixel by pixel: ``out`` may be ``washes``)."""
+    one = np.float32(1.0)
+    for y in range(first, last):
+        for x in range(washes.shape[1]):
+            e = excess[y, x]
+            for c in range(3):
+                colour = washes[y, x, c]
+                out[y, x, c] = colour * (one - e) + e * (colour * colour)
 
 
 def abstract(rgb: np.ndarray, wash: float, merge: float) -> np.ndarray:
