@@ -96,7 +96,8 @@ def fuse(
     solve = _solver(method)
     if texture_fade is None:
         texture_fade = scale_lengths((TEXTURE_FADE,), {TEXTURE_FADE.name: TEXTURE_FADE.default}, base.shape)[TEXTURE_FADE.name]
-    if texture_fade > 0 and mask.any() and not mask.all():
+    faded = texture_fade > 0 and mask.any() and not mask.all()
+    if faded:
         src = faded_source(base, src, mask, texture_fade, distance)
     if mask.all():
         return src.astype(np.float32) + (base - src).mean(axis=(0, 1), dtype=np.float64).astype(np.float32)
@@ -105,7 +106,7 @@ def fuse(
     rows, cols = _bounding_box(mask)
     crop = mask[rows, cols]
     if method != "direct" and _in_place_ok(base, src):
-        out = np.empty(base.shape, np.float32)
+        out = src if faded else np.empty(base.shape, np.float32)  # the fused pixel is written where its guidance was read
         poisson.fuse_in_place(base, src, crop, (rows.start, cols.start), out, preview=method == "fast")
         return out
     out = base.astype(np.float32, copy=True)
@@ -129,15 +130,21 @@ def faded_source(base: np.ndarray, src: np.ndarray, mask: np.ndarray, fade: floa
     the colour difference only, and the colour is fused exactly as without the fade.
     """
     distance = seam_distance(mask) if distance is None else distance
-    t = np.minimum(distance * np.float32(1.0 / fade), np.float32(1.0))
-    keep_base = 1.0 - t * t * (3.0 - 2.0 * t)
     difference = np.subtract(base, src, dtype=np.float32)
     texture = np.subtract(difference, _smooth(difference, 0.5 * fade), out=difference)
-    if texture.shape[2] in (3, 4):  # OpenCV's per-channel weighting: a third of numpy's broadcasting time
-        texture = cv2.multiply(texture, cv2.merge([keep_base] * texture.shape[2]), dst=texture)
-    else:
-        texture *= keep_base[..., None]
-    return np.add(src, texture, dtype=np.float32)
+    for top in range(0, texture.shape[0], _STRIP_ROWS):  # the weights a strip at a time: no image-size temporaries
+        strip = texture[top:top + _STRIP_ROWS]
+        t = np.minimum(distance[top:top + _STRIP_ROWS] * np.float32(1.0 / fade), np.float32(1.0))
+        keep_base = 1.0 - t * t * (3.0 - 2.0 * t)
+        if strip.shape[2] in (3, 4):  # OpenCV's per-channel weighting: a third of numpy's broadcasting time
+            cv2.multiply(strip, cv2.merge([keep_base] * strip.shape[2]), dst=strip)
+        else:
+            strip *= keep_base[..., None]
+    return np.add(src, texture, out=texture, dtype=np.float32)
+
+
+#: Rows of an image weighted at once by :func:`faded_source`.
+_STRIP_ROWS = 256
 
 
 def _smooth(image: np.ndarray, sigma: float) -> np.ndarray:

@@ -80,8 +80,7 @@ def with_fine_detail(rgb, washes, detail, grain):
     calls for the small brush (at 1 a tenth of the range does, at 0.1 only the strongest).
     """
     loss = wide_gaussian(np.abs(luma(rgb) - luma(washes)), 2 * grain)
-    weight = cv2.merge([np.clip(loss * (10.0 * detail) ** 2 - 0.2, 0.0, 1.0)] * 3)
-    return cv2.add(washes, cv2.multiply(weight, cv2.subtract(rgb, washes)))  # the small brush paints the photo itself
+    return towards(washes, np.clip(loss * (10.0 * detail) ** 2 - 0.2, 0.0, 1.0), rgb)  # the small brush paints the photo itself
 
 
 #: Washes darker than this luminance are not lightened by the paper: a dark is many glazes of pigment.
@@ -90,8 +89,26 @@ FULL_DARK = 0.5
 
 def through_paper(washes: np.ndarray, transparency: float) -> np.ndarray:
     """The washes lightened by the white paper showing through, in the lights and middle tones only."""
-    weight = cv2.merge([np.minimum(luma(washes) * np.float32(transparency / FULL_DARK), np.float32(transparency))] * 3)
-    return cv2.add(washes, cv2.multiply(weight, 1.0 - washes))
+    weight = np.minimum(luma(washes) * np.float32(transparency / FULL_DARK), np.float32(transparency))
+    return towards(washes, weight, np.ones((1, 1, 3), np.float32))
+
+
+def towards(washes: np.ndarray, weight: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """``washes`` moved by ``weight`` (H×W) of the way to ``target`` (H×W×3, or a 1×1×3 colour), in place."""
+    in_bands(_towards, 0, washes.shape[0], washes, weight, target, washes)
+    return washes
+
+
+@compiled
+def _towards(washes, weight, target, out, first, last):
+    """Rows first..last−1 of washes + weight · (target − washes), in float32 (``out`` may be ``washes``)."""
+    for y in range(first, last):
+        ty = y if target.shape[0] > 1 else 0
+        for x in range(washes.shape[1]):
+            tx = x if target.shape[1] > 1 else 0
+            for c in range(3):
+                colour = washes[y, x, c]
+                out[y, x, c] = colour + weight[y, x] * (target[ty, tx, c] - colour)
 
 
 #: How much of the paper's grain still shows in the darkest wash (the lights show all of it).
