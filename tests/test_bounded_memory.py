@@ -136,3 +136,50 @@ def test_the_closing_cascade_in_bands_is_the_whole_image_cascade(photo):
         short = tiles.banded(lambda rows: engine.close_levels(rows, 3, radius), labels, halo=close_reach(radius) // 4,
                              bytes_per_pixel=16, band=tiles.MIN_BAND)
         assert (short != whole).any()  # a halo short of the reach shows at the band borders: the test can fail
+
+
+def test_stroke_centres_scattered_in_strips_are_those_of_one_draw_over_the_photo(photo):
+    """The pencil draws its random numbers SCATTER_ROWS rows at a time: the same stream, so the same strokes."""
+    from mixmedia.engine.filters.hatching import SCATTER_ROWS, scattered_centres
+
+    tall = cv2.resize(photo, (300, 2 * SCATTER_ROWS + 77), interpolation=cv2.INTER_AREA)  # strips that do not divide it
+    share = 1.0 - engine.filters.common.luma(tall)
+    area = 20.0
+    ys, xs = scattered_centres(share, area, np.random.default_rng(7))
+    whole_ys, whole_xs = np.nonzero(np.random.default_rng(7).random(share.shape, dtype=np.float32) < share / area)
+    assert ys.size > 1000 and (ys >= 2 * SCATTER_ROWS).any()
+    assert np.array_equal(ys, whole_ys) and np.array_equal(xs, whole_xs)
+    other_ys, _ = scattered_centres(share, area, np.random.default_rng(8))
+    assert not np.array_equal(other_ys, ys)  # the seed matters: the test can fail
+
+
+def test_the_watercolour_washes_moved_in_place_are_opencvs_weighted_sum(photo):
+    from mixmedia.engine.filters.watercolor import towards
+
+    washes = engine.filters.common.gaussian(photo, 4.0)
+    weight = np.clip(engine.filters.common.luma(photo) * 2.0 - 0.5, 0.0, 1.0)
+    expected = cv2.add(washes, cv2.multiply(cv2.merge([weight] * 3), cv2.subtract(photo, washes)))
+    to_white = cv2.add(washes, cv2.multiply(cv2.merge([weight] * 3), 1.0 - washes))
+    moved = washes.copy()
+    assert towards(moved, weight, photo) is moved and np.array_equal(moved, expected)
+    assert np.array_equal(towards(washes.copy(), weight, np.ones((1, 1, 3), np.float32)), to_white)
+    assert not np.array_equal(expected, washes)
+
+
+def test_a_faded_fusion_written_over_its_guidance_is_the_fusion_into_a_new_image(photo):
+    """With a texture fade the fused image is written into the faded guidance's buffer: the same pixels as composing
+    into a fresh image, and the layers given are left as they were."""
+    from mixmedia.engine.fuse import _bounding_box, faded_source
+
+    base, source = engine.filters.apply("watercolor", photo), engine.filters.apply("pencil", photo)
+    mask = engine.close_levels(engine.cluster(engine.detail_map(photo, 4), 3), 3, 5) >= 1
+    kept_base, kept_source = base.copy(), source.copy()
+    fused = engine.fuse(base, source, mask, texture_fade=12.0)
+    assert np.array_equal(base, kept_base) and np.array_equal(source, kept_source)
+    rows, cols = _bounding_box(mask)
+    fresh = np.empty_like(base)
+    poisson.fuse_in_place(base, faded_source(base, source, mask, 12.0), mask[rows, cols], (rows.start, cols.start), fresh,
+                          preview=False)
+    assert np.array_equal(fused, fresh)
+    assert np.array_equal(fused[~mask], base[~mask]) and 0.3 < mask.mean() < 0.9
+    assert np.abs(fused[mask] - source[mask]).max() > 1 / 255  # the solve moved the source: the comparison can fail
