@@ -103,6 +103,7 @@ def draw(
     paper: np.ndarray,
     rng: np.random.Generator,
     outline_depth: float = 1.0,
+    out: np.ndarray | None = None,
 ) -> np.ndarray:
     """The drawing of ``rgb`` on ``paper`` with pencils of colour ``pencil`` (H×W×3, or a colour).
 
@@ -110,8 +111,10 @@ def draw(
     below it, so the photo's darks stay dark. The paper is covered until the drawing's luma is the
     photo's (subtractive: a mark of pencil colour C and strength m keeps 1 − m(1 − C) of the light).
     The contours are drawn in ``outline_depth`` × ``outline_colour`` (a darker pencil of the same
-    image without another copy of it). Each full-size field is let go as soon as it is used: the
-    drawing's peak memory is its marks, the pencils and the output.
+    image without another copy of it). The drawing goes into ``out`` if given (an H×W×3 float32
+    array, which may be ``pencil``: each pixel's pencil is read before the drawing overwrites it).
+    Each full-size field is let go as soon as it is used: the drawing's peak memory is its marks,
+    the pencils and the output.
     """
     shape = rgb.shape[:2]
     grey = luma(rgb)
@@ -143,7 +146,7 @@ def draw(
     else:
         marks[-1] = 0.0
     del grey
-    out = np.empty_like(rgb)
+    out = np.empty_like(rgb) if out is None else out
     in_bands(
         _lay_down, 0, shape[0], marks, seen, np.ascontiguousarray(cover, dtype=np.float32), tooth, pencil, outline_colour,
         np.float32(outline_depth), np.ascontiguousarray(paper, dtype=np.float32), out,

@@ -59,7 +59,7 @@ def pencil(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pres
     return draw(
         rgb, pencil_colour, pencil_colour, strokes,
         white=white, outline=outline, outline_width=outline_width, grain=grain, paper=PAPER,
-        rng=np.random.default_rng(seed), outline_depth=CONTOUR_DEPTH,
+        rng=np.random.default_rng(seed), outline_depth=CONTOUR_DEPTH, out=pencil_colour,
     )
 
 
