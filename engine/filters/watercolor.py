@@ -13,6 +13,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from ..compiled import compiled, in_bands
 from ..params import Param, seed_param
 from .common import at_scale, edge_preserving, gaussian, luma, magnitude, value_noise, wide_gaussian
 from .registry import register
@@ -46,10 +47,21 @@ def watercolor(rgb, *, wash, merge, granulation, grain, turbulence, edge_darkeni
     excess += turbulence * flow(rgb.shape[:2], wash, rng)
     excess += edge_darkening * wash_edges(washes, grain)
     np.clip(excess, -1.0, 1.0, out=excess)  # d in [0, 2], where the model holds: C' from 2C − C² to C², never below
-    # Bousseau's C' = C − (C − C²)(d − 1), as C (1 − e) + e C² with e = d − 1 (OpenCV: no numpy broadcasting temporaries)
-    e = cv2.merge([excess] * 3)
-    out = cv2.multiply(washes, 1.0 - e)
-    return cv2.add(out, cv2.multiply(e, cv2.multiply(washes, washes)), dst=out)
+    in_bands(_darken, 0, washes.shape[0], washes, excess, washes)
+    return washes
+
+
+@compiled
+def _darken(washes, excess, out, first, last):
+    """Bousseau's C' = C − (C − C²)(d − 1), as C (1 − e) + e C² with e = d − 1, rows first..last−1 (in float32,
+    pixel by pixel: ``out`` may be ``washes``)."""
+    one = np.float32(1.0)
+    for y in range(first, last):
+        for x in range(washes.shape[1]):
+            e = excess[y, x]
+            for c in range(3):
+                colour = washes[y, x, c]
+                out[y, x, c] = colour * (one - e) + e * (colour * colour)
 
 
 def abstract(rgb: np.ndarray, wash: float, merge: float) -> np.ndarray:
@@ -69,8 +81,7 @@ def with_fine_detail(rgb, washes, detail, grain):
     calls for the small brush (at 1 a tenth of the range does, at 0.1 only the strongest).
     """
     loss = wide_gaussian(np.abs(luma(rgb) - luma(washes)), 2 * grain)
-    weight = cv2.merge([np.clip(loss * (10.0 * detail) ** 2 - 0.2, 0.0, 1.0)] * 3)
-    return cv2.add(washes, cv2.multiply(weight, cv2.subtract(rgb, washes)))  # the small brush paints the photo itself
+    return towards(washes, np.clip(loss * (10.0 * detail) ** 2 - 0.2, 0.0, 1.0), rgb)  # the small brush paints the photo itself
 
 
 #: Washes darker than this luminance are not lightened by the paper: a dark is many glazes of pigment.
@@ -79,8 +90,26 @@ FULL_DARK = 0.5
 
 def through_paper(washes: np.ndarray, transparency: float) -> np.ndarray:
     """The washes lightened by the white paper showing through, in the lights and middle tones only."""
-    weight = cv2.merge([np.minimum(luma(washes) * np.float32(transparency / FULL_DARK), np.float32(transparency))] * 3)
-    return cv2.add(washes, cv2.multiply(weight, 1.0 - washes))
+    weight = np.minimum(luma(washes) * np.float32(transparency / FULL_DARK), np.float32(transparency))
+    return towards(washes, weight, np.ones((1, 1, 3), np.float32))
+
+
+def towards(washes: np.ndarray, weight: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """``washes`` moved by ``weight`` (H×W) of the way to ``target`` (H×W×3, or a 1×1×3 colour), in place."""
+    in_bands(_towards, 0, washes.shape[0], washes, weight, target, washes)
+    return washes
+
+
+@compiled
+def _towards(washes, weight, target, out, first, last):
+    """Rows first..last−1 of washes + weight · (target − washes), in float32 (``out`` may be ``washes``)."""
+    for y in range(first, last):
+        ty = y if target.shape[0] > 1 else 0
+        for x in range(washes.shape[1]):
+            tx = x if target.shape[1] > 1 else 0
+            for c in range(3):
+                colour = washes[y, x, c]
+                out[y, x, c] = colour + weight[y, x] * (target[ty, tx, c] - colour)
 
 
 #: How much of the paper's grain still shows in the darkest wash (the lights show all of it).
