@@ -153,15 +153,23 @@ def _njit(njit, function):
 TWO_BANDS_ROWS = 128
 #: The second thread (none on a single core).
 _WORKER = ThreadPoolExecutor(1, thread_name_prefix="mixmedia-bands") if (os.cpu_count() or 1) > 1 else None
+#: Whether work is split over the two threads: on more than one core, unless the process was given one core's share.
+_split = [_WORKER is not None]
+
+
+def use_threads(count: int) -> None:
+    """Give the kernels ``count`` threads' share of the machine (a batch worker's share of its cores): with one, no
+    work is split, so that two workers on two cores do not run four threads."""
+    _split[0] = _WORKER is not None and count > 1
 
 
 def two_threads() -> bool:
-    return _WORKER is not None
+    return _split[0]
 
 
 def at_once(first, second) -> tuple:
     """first() here and second() on the worker thread, at the same time; both results."""
-    if _WORKER is None:
+    if not _split[0]:
         return first(), second()
     pending = _WORKER.submit(second)
     return first(), pending.result()
@@ -170,7 +178,7 @@ def at_once(first, second) -> tuple:
 def in_bands(kernel, first: int, last: int, *args) -> None:
     """kernel(*args, first, last) for a kernel whose rows first..last−1 are independent: in two
     halves at once if they are many."""
-    if _WORKER is None or last - first < TWO_BANDS_ROWS:
+    if not _split[0] or last - first < TWO_BANDS_ROWS:
         kernel(*args, first, last)
     else:
         middle = (first + last) // 2

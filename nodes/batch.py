@@ -193,19 +193,17 @@ def render_photo(graph_json: str, job: PhotoJob, options: RenderOptions, resume:
 
 
 def pin_threads(threads: dict) -> None:
-    """Give OpenCV (and numba) this worker's share of its machine's cores, so that the workers of one machine do not
-    each start a thread per core. ``threads`` maps worker addresses to their share (see :func:`thread_shares`)."""
+    """Give OpenCV and mixmedia's kernels this worker's share of its machine's cores, so that the workers of one
+    machine do not each start a thread per core. ``threads`` maps worker addresses to their share (see
+    :func:`thread_shares`)."""
     import cv2
     from distributed import get_worker
 
+    from ..engine.compiled import use_threads
+
     count = threads.get(get_worker().address, 1)
     cv2.setNumThreads(count)
-    try:
-        import numba
-
-        numba.set_num_threads(min(count, numba.config.NUMBA_NUM_THREADS))
-    except (ImportError, ValueError):
-        pass
+    use_threads(count)
 
 
 def fingerprint(graph, input_path: str, options: RenderOptions, images: dict | None = None) -> str:
