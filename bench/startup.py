@@ -61,6 +61,14 @@ def main() -> None:
     import cv2
     from skimage import data
 
+    import mixmedia.engine
+    import mixmedia.nodes
+
+    # Python writes each module's bytecode on first import; where PYTHONDONTWRITEBYTECODE is set (as on these
+    # machines) an edited module would be compiled again by every process timed here, which a user never sees.
+    packages = [str(Path(package.__file__).parent) for package in (mixmedia.engine, mixmedia.nodes)]
+    subprocess.run([sys.executable, "-m", "compileall", "-q", *packages], check=True, stdout=subprocess.DEVNULL)
+
     work = Path(tempfile.mkdtemp(prefix="mixmedia-startup-"))
     photo = work / "photo.png"
     cv2.imwrite(str(photo), cv2.resize(data.astronaut(), (640, 480))[..., ::-1])  # 0.3 MP

@@ -7,17 +7,11 @@ of a solve are kept for the next one of the same size (:mod:`.poisson_scratch`).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from . import poisson_kernels as kernels
 from .compiled import TWO_BANDS_ROWS, at_once, in_bands, two_threads
 from .poisson_scratch import SCRATCH
-
-if TYPE_CHECKING:  # scipy.sparse is imported where it is used: start-up pays only for the solvers that run
-    import scipy.sparse as sp
-
 
 #: Grids at most this big (on their longer side) are solved directly.
 _COARSEST = 32
@@ -114,24 +108,48 @@ class Level:
         """The arguments every sweep kernel starts with."""
         return self.inv, self.east, self.south, self.values, self.rhs, self.row_ptr, self.runs
 
-    def matrix(self) -> tuple[np.ndarray, sp.csc_matrix]:
-        """The flat indices of the variables and the level's operator on them (the padding keeps
-        every neighbour index in range; couplings to non-variables are 0)."""
-        import scipy.sparse as sp
-
+    def couplings(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The level's operator on its variables: their flat indices, the diagonal, and the (row, column, value) of
+        each coupling, both ways (the padding keeps every neighbour index in range; couplings to non-variables
+        are 0)."""
         active = np.flatnonzero(self.inv.ravel() > 0)
-        n = active.size
         index = -np.ones(self.inv.size, np.int64)
-        index[active] = np.arange(n)
-        rows, cols, values = [np.arange(n)], [np.arange(n)], [1.0 / self.inv.ravel()[active].astype(np.float64)]
+        index[active] = np.arange(active.size)
+        rows, cols, values = [], [], []
         for coupling, offset in ((self.east.ravel(), 1), (self.south.ravel(), self.inv.shape[1])):
             linked = active[coupling[active] > 0]
             for p, q in ((index[linked], index[linked + offset]), (index[linked + offset], index[linked])):
                 rows.append(p)
                 cols.append(q)
                 values.append(-coupling[linked].astype(np.float64))
-        matrix = sp.csc_matrix((np.concatenate(values), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
-        return active, matrix
+        diagonal = 1.0 / self.inv.ravel()[active].astype(np.float64)
+        return active, diagonal, np.concatenate(rows), np.concatenate(cols), np.concatenate(values)
+
+
+#: Coarsest grids with at most this many variables are solved with their operator's dense inverse (a few
+#: milliseconds to make, and no scipy.sparse to import for it); bigger ones (the preview's) by sparse LU.
+DENSE_VARIABLES = 1536
+
+
+class CoarsestSolver:
+    """The exact solve on the coarsest level, made once per hierarchy."""
+
+    def __init__(self, level: Level):
+        self.active, diagonal, rows, cols, values = level.couplings()
+        n = self.active.size
+        if n <= DENSE_VARIABLES:
+            matrix = np.zeros((n, n))
+            matrix[np.arange(n), np.arange(n)] = diagonal
+            matrix[rows, cols] = values  # every (row, column) pair occurs once
+            self.solve = np.linalg.inv(matrix).__matmul__
+        else:
+            import scipy.sparse as sp
+            import scipy.sparse.linalg as spla
+
+            matrix = sp.csc_matrix((np.concatenate([diagonal, values]),
+                                    (np.concatenate([np.arange(n), rows]), np.concatenate([np.arange(n), cols]))),
+                                   shape=(n, n))
+            self.solve = spla.splu(matrix).solve
 
 
 class Hierarchy:
@@ -150,10 +168,7 @@ class Hierarchy:
         while max(self.levels[-1].size) > coarsest:
             self.levels.append(self.levels[-1].coarser())
         self.single_visits_from = len(self.levels) - 1 - single_visits
-        self.active, matrix = self.levels[-1].matrix()
-        import scipy.sparse.linalg as spla
-
-        self.factor = spla.splu(matrix) if self.active.size else None
+        self.coarsest = CoarsestSolver(self.levels[-1])
 
     def set_boundary(self, base: np.ndarray, src: np.ndarray, corner: tuple[int, int] = (0, 0)) -> None:
         """The right-hand side from the boundary values base − src (h×w×3 images, or bigger ones
@@ -227,9 +242,10 @@ class Hierarchy:
 
     def _solve_coarsest(self, level: Level) -> None:
         level.values[:] = 0
-        if self.factor is not None:
+        active = self.coarsest.active
+        if active.size:
             flat_rhs = level.rhs.reshape(-1, level.rhs.shape[2])
-            level.values.reshape(flat_rhs.shape)[self.active] = self.factor.solve(flat_rhs[self.active].astype(np.float64))
+            level.values.reshape(flat_rhs.shape)[active] = self.coarsest.solve(flat_rhs[active].astype(np.float64))
 
 
 #: The preview's hierarchy: a bigger coarsest grid, and V-cycles (one visit) on the two levels
