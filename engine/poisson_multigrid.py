@@ -14,7 +14,7 @@ from .compiled import TWO_BANDS_ROWS, at_once, in_bands, two_threads
 from .poisson_scratch import SCRATCH
 
 #: Grids at most this big (on their longer side) are solved directly.
-_COARSEST = 32
+_COARSEST = 16
 
 
 class Level:
