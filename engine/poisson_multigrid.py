@@ -128,7 +128,7 @@ class Level:
 
 #: Coarsest grids with at most this many variables are solved with their operator's dense inverse (a few
 #: milliseconds to make, and no scipy.sparse to import for it); bigger ones (the preview's) by sparse LU.
-DENSE_VARIABLES = 1536
+DENSE_VARIABLES = 400
 
 
 class CoarsestSolver:
