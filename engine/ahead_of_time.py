@@ -24,7 +24,6 @@ import importlib.util
 import shutil
 import json
 import os
-import subprocess
 import sys
 import sysconfig
 import time
@@ -200,6 +199,8 @@ def build(dispatchers, digest: str) -> Path:
 
 def can_build() -> bool:
     """Whether numba.pycc can build here: it needs setuptools (or Python's old distutils) and a C compiler."""
+    import subprocess  # here, not at the top: only a render that needed numba gets this far
+
     if not (importlib.util.find_spec("setuptools") or importlib.util.find_spec("distutils")):
         return False
     if sys.platform == "win32":
@@ -212,6 +213,8 @@ def can_build() -> bool:
 def build_in_background() -> bool:
     """Start building this install's library in a detached, low-priority process unless it exists, is being built,
     failed to build here before, or cannot be built here; whether one was started."""
+    import subprocess
+
     if not enabled() or library() is not None or not can_build():
         return False
     digest = sources_digest()

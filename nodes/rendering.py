@@ -217,13 +217,17 @@ class ProgressBar:
     it does not name shows as "done"); without them a label shows as it is. ``title`` heads the bar."""
 
     def __init__(self, labels: dict[str, str] | None = None, title: str = "", shown: bool = True):
-        from tqdm import tqdm
+        self._bar = None  # tqdm's own rule, a bar on a terminal only, without importing tqdm where it would be silent
+        if shown and sys.stderr.isatty():
+            from tqdm import tqdm
 
-        self._bar = tqdm(total=len(labels) if labels else None, file=sys.stderr, disable=None if shown else True, leave=False)
+            self._bar = tqdm(total=len(labels) if labels else None, file=sys.stderr, leave=False)
         self._labels = labels
         self._title = f"{title} " if title else ""
 
     def update(self, done: int, total: int, label: str) -> None:
+        if self._bar is None:
+            return
         self._bar.total = total
         self._bar.n = done
         self._bar.set_description(self._title + (label if self._labels is None else self._labels.get(label, "done")))
@@ -233,7 +237,8 @@ class ProgressBar:
         return self
 
     def __exit__(self, *exc):
-        self._bar.close()
+        if self._bar is not None:
+            self._bar.close()
 
 
 def node_labels(graph: Graph) -> dict[str, str]:

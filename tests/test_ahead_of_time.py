@@ -100,7 +100,7 @@ def test_a_build_is_started_once_and_never_after_it_failed(tmp_path, monkeypatch
     monkeypatch.setattr(ahead_of_time, "_loaded", [None])
     monkeypatch.setattr(ahead_of_time, "can_build", lambda: True)
     started = []
-    monkeypatch.setattr(ahead_of_time.subprocess, "Popen", lambda command, **options: started.append(command))
+    monkeypatch.setattr(subprocess, "Popen", lambda command, **options: started.append(command))
     assert ahead_of_time.build_in_background()
     assert not ahead_of_time.build_in_background()  # one is under way
     digest = ahead_of_time.sources_digest()

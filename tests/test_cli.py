@@ -145,3 +145,46 @@ def test_demo_renders_a_bundled_photo(tmp_path, capsys):
     assert "render.png" in printed
     render, photo = cv2.imread(str(tmp_path / "render.png")), cv2.imread(str(tmp_path / "photo.png"))
     assert render.shape == photo.shape == (427, 640, 3) and np.abs(render.astype(int) - photo).mean() > 3
+
+
+def _render_under(tmp_path, photo, terminal: bool) -> tuple[bytes, list[str]]:
+    """`mixmedia render` with its stderr on a pseudo-terminal or on a pipe: what stderr received, and the tqdm
+    modules the process had imported by the end."""
+    import ast
+    import fcntl
+    import os
+    import pty
+    import struct
+    import termios
+
+    script = ("import sys, runpy; sys.argv = ['mixmedia', 'render', sys.argv[1], '-o', sys.argv[2]]\n"
+              "try:\n    runpy.run_module('mixmedia.nodes.cli', run_name='__main__')\n"
+              "finally:\n    print(sorted(m for m in sys.modules if m.startswith('tqdm')), file=sys.stdout, flush=True)\n")
+    argv = [sys.executable, "-c", script, str(photo), str(tmp_path / f"o-{terminal}.png")]
+    if not terminal:
+        done = subprocess.run(argv, capture_output=True)
+        return done.stderr, ast.literal_eval(done.stdout.decode().splitlines()[-1])
+    leader, follower = pty.openpty()
+    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # a new pty is 0 wide: tqdm draws nothing
+    with subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=follower) as process:
+        os.close(follower)
+        received = b""
+        while True:
+            try:
+                chunk = os.read(leader, 4096)
+            except OSError:  # the terminal closed with the process
+                break
+            if not chunk:
+                break
+            received += chunk
+        lines = process.stdout.read().decode().splitlines()
+    os.close(leader)
+    return received, ast.literal_eval(lines[-1])
+
+
+def test_the_progress_bar_shows_on_a_terminal_and_costs_nothing_elsewhere(tmp_path, photo):
+    on_terminal, imported = _render_under(tmp_path, photo, terminal=True)
+    assert b"Poisson" in on_terminal and b"%|" in on_terminal, on_terminal[-400:]  # tqdm's bar, node labels in it
+    assert "tqdm" in imported
+    on_pipe, imported = _render_under(tmp_path, photo, terminal=False)
+    assert b"%|" not in on_pipe and imported == []

@@ -5,12 +5,14 @@ parameters declared at the top through :func:`register`, one process function be
 """
 
 import importlib
-import pkgutil
+import os
 
 from .registry import FILTERS, FilterSpec, apply, get, register
 
-for _module in pkgutil.iter_modules(__path__):
-    if _module.name not in ("registry", "common"):
-        importlib.import_module(f"{__name__}.{_module.name}")
+# The package's own .py files, not pkgutil.iter_modules: that also lists __pycache__ to see whether it is a package,
+# which costs a render more than importing the filters once the cache holds many Pythons' bytecode.
+for _file in sorted(os.listdir(__path__[0])):
+    if _file.endswith(".py") and _file not in ("__init__.py", "registry.py", "common.py"):
+        importlib.import_module(f"{__name__}.{_file[:-3]}")
 
 __all__ = ["FILTERS", "FilterSpec", "apply", "get", "register"]
