@@ -7,20 +7,25 @@ measured in the same run (the machine is shared, so absolute times wander; the r
 (user + system) of the process, which a busy machine disturbs least. The floors are
 issue 11's: ``--help`` 0.3 s, ``nodes`` 0.5 s, a 0.3 MP default render 1.5 s. Three render rows tell the
 kernels' sources apart: numba with an empty cache folder (the first render after an install), numba with its cache
-warm, and the library of kernels compiled ahead of time (built here first, into a scratch folder, and timed). The last
-line is a second render inside one process: what a render costs with no start-up at all.
+warm, and the library of kernels compiled ahead of time (built here first, into a scratch folder, and timed), the
+last also with its standard error on a terminal, where the progress bar is drawn (elsewhere tqdm is not imported). The
+last line is a second render inside one process: what a render costs with no start-up at all.
 """
 
 from __future__ import annotations
 
 import argparse
+import fcntl
 import os
+import pty
 import resource
 import shutil
 import statistics
+import struct
 import subprocess
 import sys
 import tempfile
+import termios
 from pathlib import Path
 
 from timing import time_runs
@@ -31,13 +36,35 @@ def mixmedia_command(script: str | None) -> list[str]:
     return [script] if script else [sys.executable, "-m", "mixmedia.nodes.cli"]
 
 
-def median_seconds(argv: list[str], repeat: int, env: dict | None = None, before=None) -> tuple[float, float]:
-    """Medians of the wall-clock time and of the CPU time (user + system) of ``repeat`` runs of ``argv``."""
+def run_on_a_terminal(argv: list[str], env: dict | None) -> None:
+    """``argv`` with its standard error on a pseudo-terminal 100 columns wide, as in a user's terminal (where the
+    progress bar is drawn), read and dropped as it comes."""
+    leader, follower = pty.openpty()
+    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+    with subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=follower, env=env) as process:
+        os.close(follower)
+        try:
+            while os.read(leader, 4096):
+                pass
+        except OSError:  # EIO: the process closed the terminal
+            pass
+    os.close(leader)
+    if process.returncode:
+        raise subprocess.CalledProcessError(process.returncode, argv)
+
+
+def median_seconds(argv: list[str], repeat: int, env: dict | None = None, before=None,
+                   terminal: bool = False) -> tuple[float, float]:
+    """Medians of the wall-clock time and of the CPU time (user + system) of ``repeat`` runs of ``argv`` (its standard
+    error on a terminal, or on nothing)."""
     cpu = []
 
     def run() -> None:
         used = resource.getrusage(resource.RUSAGE_CHILDREN)
-        subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+        if terminal:
+            run_on_a_terminal(argv, env)
+        else:
+            subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
         now = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu.append(now.ru_utime - used.ru_utime + now.ru_stime - used.ru_stime)
 
@@ -91,6 +118,7 @@ def main() -> None:
         ("render 0.3 MP, numba cache empty", render, {**numba_only, "NUMBA_CACHE_DIR": str(cold_cache)}, empty_the_cache, None),
         ("render 0.3 MP, numba cache warm", render, numba_only, None, None),
         ("render 0.3 MP, kernels compiled ahead of time", render, library, None, 1.5),
+        ("the same on a terminal (progress bar drawn)", render, library, None, 1.5),
     ]
     subprocess.run(render, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=numba_only)  # warm cache
     build = time_runs(lambda: subprocess.run([sys.executable, "-m", "mixmedia.nodes.precompile", "--ahead-of-time"],
@@ -99,7 +127,7 @@ def main() -> None:
     reference = None
     print(f"{'command':46s} {'median s':>9s} {'× python':>9s} {'cpu s':>7s} {'floor s':>9s}")
     for label, argv, env, before, floor in rows:
-        seconds, cpu = median_seconds(argv, args.repeat, env, before)
+        seconds, cpu = median_seconds(argv, args.repeat, env, before, terminal="terminal" in label)
         reference = reference or seconds
         mark = "" if floor is None else f"{floor:.1f} {'ok' if seconds <= floor else 'OVER'}"
         print(f"{label:46s} {seconds:9.3f} {seconds / reference:9.1f} {cpu:7.2f} {mark:>9s}", flush=True)
