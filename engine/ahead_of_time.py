@@ -37,6 +37,8 @@ MODULE_NAME = "mixmedia_kernels"
 ENGINE = Path(__file__).resolve().parent
 #: Seconds after which a build that started and left no library is taken for dead and started again.
 ABANDONED_AFTER = 3600
+#: Seconds after which another digest's library that no process has loaded is deleted by the next build.
+UNUSED_FOR = 30 * 24 * 3600
 
 
 def enabled() -> bool:
@@ -135,6 +137,8 @@ def _load() -> Library | None:
         spec = importlib.util.spec_from_file_location(MODULE_NAME, extension)
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
+        if time.time() - manifest.stat().st_mtime > UNUSED_FOR / 30:
+            os.utime(manifest)  # in use: see prune()
         return Library(module, entries)
     except (OSError, ImportError, ValueError, KeyError, AttributeError):
         return None  # a damaged or foreign library: numba's kernels serve, as without one
@@ -192,9 +196,26 @@ def build(dispatchers, digest: str) -> Path:
     partial.write_text(json.dumps(manifest, indent=1), encoding="utf-8")
     os.replace(partial, manifest_path)
     shutil.rmtree(scratch, ignore_errors=True)
+    prune(keep=digest)
     return extension
 
 
+def prune(keep: str) -> list[Path]:
+    """Delete the libraries of other digests (older sources, another Python or numpy) that no process has loaded for
+    :data:`UNUSED_FOR` seconds; the files deleted. Loading a library refreshes its manifest's time (:func:`_load`), so
+    another live install sharing the folder keeps its own."""
+    deleted = []
+    for manifest in folder().glob("kernels-*.json"):
+        digest = manifest.stem.removeprefix("kernels-")
+        try:
+            if digest == keep or time.time() - manifest.stat().st_mtime < UNUSED_FOR:
+                continue
+            for path in folder().glob(f"kernels-{digest}*"):
+                path.unlink()
+                deleted.append(path)
+        except OSError:
+            continue  # loaded right now (Windows), or deleted by another process: kept, or gone anyway
+    return deleted
 
 
 def can_build() -> bool:

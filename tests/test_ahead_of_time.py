@@ -74,8 +74,11 @@ def test_a_render_builds_the_library_in_the_background_and_the_next_renders_with
         return
     assert "compiling the kernels ahead of time in the background" in first.stderr
     assert wait_for_build(folder) == "built", [p.read_text() for p in folder.glob("*.log")]
+    manifest = next(folder.glob("kernels-*.json"))
+    os.utime(manifest, (0, 0))  # as if unused for decades: loading it marks it in use again
     second = render(photo, tmp_path / "second.png", env)
     assert "NUMBA False" in second.stdout, second.stdout
+    assert time.time() - manifest.stat().st_mtime < 600
     served = second.stdout.split("SERVED ", 1)[1]
     assert "poisson_kernels" in served and "brush" in served and served.rstrip().endswith("[])"), served
     assert "compiling the kernels" not in second.stderr
@@ -114,3 +117,18 @@ def test_a_build_is_started_once_and_never_after_it_failed(tmp_path, monkeypatch
     monkeypatch.setenv(ahead_of_time.SWITCH_VARIABLE, "off")
     assert not ahead_of_time.build_in_background()
     assert len(started) == 2
+
+
+def test_a_build_deletes_other_libraries_no_process_has_loaded_for_a_month(tmp_path, monkeypatch):
+    monkeypatch.setenv(ahead_of_time.FOLDER_VARIABLE, str(tmp_path))
+    month_ago = time.time() - ahead_of_time.UNUSED_FOR - 60
+    files = {}
+    for digest, age in (("a" * 20, month_ago), ("b" * 20, time.time() - 3600), ("c" * 20, month_ago)):
+        extension, manifest = ahead_of_time.library_paths(digest)
+        files[digest] = [extension, manifest, extension.with_name(f"kernels-{digest}.log")]
+        for path in files[digest]:
+            path.write_text("x")
+        os.utime(manifest, (age, age))
+    deleted = ahead_of_time.prune(keep="c" * 20)  # the library just built, however old its manifest
+    assert sorted(deleted) == sorted(files["a" * 20])
+    assert all(path.exists() for path in files["b" * 20] + files["c" * 20])
