@@ -1,9 +1,15 @@
 """What a run reads from Blender, on Blender's thread: the tree's graph, validated, and the photo and painted images
-it binds; error messages that name nodes as Blender shows them."""
+it binds; error messages that name nodes as Blender shows them.
+
+An Image node showing a sequence or a movie binds the frame the scene's current frame shows, picked as Blender's
+image user picks it (:func:`image_frame`), read from its file as ``mixmedia render`` reads frames.
+"""
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
+from pathlib import Path
 
 import bpy
 import numpy as np
@@ -106,8 +112,83 @@ def bound_photo(tree, graph, ids):
             raise MixmediaError(f"node {ids[node.name]!r} (Image): a tree takes one photo, but it shows {image.name!r} and another "
                                 f"Image node {source.name!r}")
         if photo is None:
-            photo, source = bridge.read_image(image, f"node {ids[node.name]!r} (Image)"), image
+            photo, source = node_picture(node, bpy.context.scene.frame_current, f"node {ids[node.name]!r} (Image)"), image
     return photo
+
+
+#: The sources of a Blender image whose pixels change with the frame.
+MOVING_SOURCES = frozenset({"SEQUENCE", "MOVIE"})
+#: The frame number in a sequence's file name: its last run of digits (as Blender's BLI_path_sequence_decode reads it).
+_FRAME_NUMBER = re.compile(r"(\d+)(\D*)$")
+
+
+def node_picture(node, scene_frame: int, where: str) -> np.ndarray:
+    """The pixels an Image node shows at ``scene_frame``: its Blender image, or the frame of its sequence or movie."""
+    image = node.blender_image
+    if image.source not in MOVING_SOURCES:
+        return bridge.read_image(image, where)
+    number = image_frame(node, scene_frame)
+    path = Path(bpy.path.abspath(image.filepath, library=image.library))
+    if image.source == "MOVIE":
+        return movie_frame(path, min(max(number, 1), image.frame_duration), f"{where}: movie {image.name!r}")
+    frame = sequence_file(path, number)
+    if not frame.is_file():
+        raise MixmediaError(f"{where}: sequence {image.name!r} has no frame {number} (no file {frame}) at scene frame {scene_frame}")
+    return read(frame).rgb
+
+
+def image_frame(node, scene_frame: int) -> int:
+    """The number of the picture an Image node shows at ``scene_frame``, by Blender's image user rule
+    (BKE_image_user_frame_get): frames counted from Start Frame, held at the first and last of Frames (or cycled), then
+    shifted by Offset. A sequence's picture number is its file's number; a movie's counts its frames from 1."""
+    frames = node.frame_duration
+    if frames == 0:
+        return 0
+    frame = scene_frame - node.frame_start + 1
+    if node.use_cyclic:
+        frame = frame % frames or frames
+    return min(max(frame, 0), frames) + node.frame_offset
+
+
+def sequence_file(path: Path, number: int) -> Path:
+    """The file of picture ``number`` of the sequence whose file ``path`` is: its frame number replaced, zero-padded to
+    as many digits."""
+    match = _FRAME_NUMBER.search(path.stem)
+    if match is None:
+        raise MixmediaError(f"{path}: not a frame of a sequence (no number in its name)")
+    return path.with_name(f"{path.stem[:match.start()]}{number:0{len(match.group(1))}d}{match.group(2)}{path.suffix}")
+
+
+def moving_picture_frames(image) -> tuple[int, int] | None:
+    """(Frames, Offset) of a sequence or movie as Blender's Open Image sets them, or None for a still image: a sequence
+    runs from its file's number through the files numbered on from it, a movie through its frames."""
+    if image is None or image.source not in MOVING_SOURCES:
+        return None
+    if image.source == "MOVIE":
+        return image.frame_duration, 0
+    path = Path(bpy.path.abspath(image.filepath, library=image.library))
+    match = _FRAME_NUMBER.search(path.stem)
+    if match is None:
+        return 1, 0
+    first = count = int(match.group(1))
+    while sequence_file(path, count + 1).is_file():
+        count += 1
+    return count - first + 1, first - 1
+
+
+def movie_frame(path: Path, number: int, where: str) -> np.ndarray:
+    """Frame ``number`` (from 1) of a movie file, float32 sRGB, as OpenCV decodes it for ``mixmedia render clip.mp4``."""
+    import cv2
+
+    capture = cv2.VideoCapture(str(path))
+    try:
+        capture.set(cv2.CAP_PROP_POS_FRAMES, number - 1)
+        ok, frame = capture.read() if capture.isOpened() else (False, None)
+    finally:
+        capture.release()
+    if not ok:
+        raise MixmediaError(f"{where}: cannot read frame {number} of {path}")
+    return frame[..., ::-1].astype(np.float32) / 255.0
 
 
 def tree_photo(tree):

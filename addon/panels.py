@@ -8,6 +8,7 @@ from mixmedia.nodes import NODE_TYPES
 from mixmedia.nodes.sockets import LEVELS
 
 from . import state
+from .animation import SETTINGS, MixmediaRenderSettings
 from .names import TREE_ID
 
 
@@ -77,6 +78,29 @@ class MIXMEDIA_PT_node(MixmediaPanel, bpy.types.Panel):
             self.layout.operator("mixmedia.bake_levels", icon="BRUSH_DATA").node = node.name
 
 
-CLASSES = (MIXMEDIA_PT_tree, MIXMEDIA_PT_simple, MIXMEDIA_PT_node)
+class MIXMEDIA_PT_render_frames(bpy.types.Panel):
+    """The scene's painting of its rendered frames by a Mixed Media tree (Output properties)"""
+
+    bl_label = "Mixed Media"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "output"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw_header(self, context):
+        self.layout.prop(getattr(context.scene, SETTINGS), "use_painting", text="")
+
+    def draw(self, context):
+        settings = getattr(context.scene, SETTINGS)
+        layout = self.layout
+        layout.use_property_split = True
+        layout.active = settings.use_painting
+        shown = {"suffix": settings.placement == "SUFFIX", "directory": settings.placement == "FOLDER"}
+        for name in MixmediaRenderSettings.__annotations__:
+            if name != "use_painting" and shown.get(name, True):
+                layout.prop(settings, name)
+
+
+CLASSES = (MIXMEDIA_PT_tree, MIXMEDIA_PT_simple, MIXMEDIA_PT_node, MIXMEDIA_PT_render_frames)
 
 register, unregister = bpy.utils.register_classes_factory(CLASSES)

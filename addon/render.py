@@ -28,13 +28,10 @@ from mixmedia.nodes.host_api import MixmediaError
 
 def render_tree(tree, input_path: str, output_path: str) -> Path:
     """Render ``input_path`` with ``tree`` into ``output_path``; raises MixmediaError on bad input."""
-    from .binding import absolute_paths, painted_images
-    from .convert import tree_to_graph
+    from .animation import tree_graph
 
-    graph, _ = tree_to_graph(tree)
-    graph.validate()
-    absolute_paths(graph)
-    return rendering.render_file(graph, input_path, output_path, images=painted_images(tree))
+    graph, images = tree_graph(tree)
+    return rendering.render_file(graph, input_path, output_path, images=images)
 
 
 def render_chunk(photos, output_dir: str, chunk: str = "1/1", tree: str = "", extension: str = "png") -> batch.BatchResult:
@@ -42,15 +39,12 @@ def render_chunk(photos, output_dir: str, chunk: str = "1/1", tree: str = "", ex
     each photo's output and error line printed as it finishes; photos already rendered the same way are skipped."""
     import bpy
 
-    from .binding import absolute_paths, find_tree, painted_images
-    from .convert import tree_to_graph
+    from .animation import tree_graph
+    from .binding import find_tree
 
     chosen = batch.chunk_of(batch.photo_paths(photos), chunk)
-    found = find_tree(bpy.context, tree)
-    graph, _ = tree_to_graph(found)
-    graph.validate()
-    absolute_paths(graph)
-    return batch.render_batch(graph, chosen, output_dir, extension=extension, resume=True, images=painted_images(found),
+    graph, images = tree_graph(find_tree(bpy.context, tree))
+    return batch.render_batch(graph, chosen, output_dir, extension=extension, resume=True, images=images,
                               report=cli.print_photo)
 
 

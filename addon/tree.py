@@ -22,9 +22,25 @@ from mixmedia.nodes.sockets import SocketType
 from . import layout as node_layout
 from . import compositor, previews, state
 from .auto_update import request_update
+from .binding import MOVING_SOURCES, moving_picture_frames
 from .names import IMAGE_INPUT, PARAM_PREFIX, TREE_ID, node_idname, socket_idname
 
 _INT_LIMIT = 2**31 - 1
+#: Blender's highest frame number (MAXFRAME).
+MAX_FRAME = 1048574
+#: How the Image node picks the frame of a sequence or movie for the scene's frame, as Blender's image user does (the
+#: Image Texture and compositor Image nodes' Frames, Start Frame, Offset, Cyclic and Auto Refresh): the one declaration
+#: its properties and fields follow. They are Blender's, not the graph's: a preset holds no frame.
+IMAGE_USER_PARAMS = (
+    Param("frame_duration", "int", 1, "Number of images of the movie or sequence to use", min=0, max=MAX_FRAME, label="Frames"),
+    Param("frame_start", "int", 1, "Global starting frame of the movie or sequence, assuming the first picture has a #1",
+          min=-MAX_FRAME, max=MAX_FRAME, label="Start Frame"),
+    Param("frame_offset", "int", 0, "Offset the number of the frame to use in the animation", min=-MAX_FRAME, max=MAX_FRAME,
+          label="Offset"),
+    Param("use_cyclic", "bool", False, "Cycle the images in the movie", label="Cyclic"),
+    Param("use_auto_refresh", "bool", True, "Always refresh the image on frame changes (evaluates again with Auto Update)",
+          label="Auto Refresh"),
+)
 
 
 def enum_items(names, descriptions=None):
@@ -124,6 +140,15 @@ def param_property(param: Param):
     return bpy.props.StringProperty(default=param.default, subtype=subtype, **common)
 
 
+def _image_chosen(self, context):
+    """A sequence or movie chosen: its frames counted and numbered as Blender's Open Image sets an image user's."""
+    frames = moving_picture_frames(self.blender_image)
+    if frames is not None:
+        self.frame_duration, self.frame_offset = frames
+        self.frame_start = 1
+    _tree_changed(self, context)
+
+
 def _view_changed(self, context):
     """One node is viewed at a time."""
     if self.mm_view:
@@ -161,13 +186,22 @@ class MixmediaNode:
         seconds = state.node_seconds(self)
         if seconds is not None:
             row.label(text=f"{seconds:.2f} s")
-        if self.mm_type == IMAGE_INPUT:
-            layout.template_ID(self, "blender_image", open="image.open")
+        self.draw_image(layout)
         self.draw_params(layout)
         if self.id_data.show_previews:
             icon = previews.icon_id(self)
             if icon:
                 layout.template_icon(icon_value=icon, scale=node_layout.PREVIEW_SCALE)
+
+    def draw_image(self, layout):
+        """The Image node's chooser and, for a sequence or movie, which of its frames the scene's frame shows."""
+        if self.mm_type != IMAGE_INPUT:
+            return
+        layout.template_ID(self, "blender_image", open="image.open")
+        if getattr(self.blender_image, "source", "") in MOVING_SOURCES:
+            column = layout.column(align=True)
+            for param in IMAGE_USER_PARAMS:
+                column.prop(self, param.name)
 
     def draw_params(self, layout):
         if self.mm_type == compositor.FILTER_NODE:  # its group's inputs are its sockets
@@ -188,8 +222,7 @@ class MixmediaNode:
         for line in textwrap.wrap(self.node_type.help, max(20, int(context.region.width / HELP_CHAR_WIDTH))):
             layout.label(text=line)
         layout.prop(self, "mm_view", text="View in \"MM Preview\"", icon="HIDE_OFF" if self.mm_view else "HIDE_ON", toggle=True)
-        if self.mm_type == IMAGE_INPUT:
-            layout.template_ID(self, "blender_image", open="image.open")
+        self.draw_image(layout)
         self.draw_params(layout)
         icon = previews.icon_id(self) if self.id_data.show_previews else 0
         if icon:
@@ -205,8 +238,11 @@ def make_node_class(node_type: NodeType) -> type:
     annotations[state.IDENTIFIER] = bpy.props.StringProperty(name="Identifier", options={"HIDDEN"},
                                                              description="The node's key to its preview and timing (kept across renames)")
     if node_type.id == IMAGE_INPUT:
-        annotations["blender_image"] = bpy.props.PointerProperty(type=bpy.types.Image, name="Image", update=_tree_changed,
-                                                                 description="The photo; leave empty to read the path, or the image a render is given")
+        annotations["blender_image"] = bpy.props.PointerProperty(type=bpy.types.Image, name="Image", update=_image_chosen,
+                                                                 description="The photo, or a sequence or movie (the frame the "
+                                                                             "scene's frame shows); leave empty to read the path, "
+                                                                             "or the image a render is given")
+        annotations.update({param.name: param_property(param) for param in IMAGE_USER_PARAMS})
     return type(node_idname(node_type.id), (MixmediaNode, bpy.types.Node), {
         "bl_idname": node_idname(node_type.id), "bl_label": node_type.label, "__doc__": node_type.help,
         "bl_width_default": node_layout.node_width(node_type), "mm_type": node_type.id, "__annotations__": annotations})

@@ -117,6 +117,34 @@ class SequenceRenderer:
         return {detail_id: {"detail": detail}, cluster_id: {"levels": LevelMap(labels, count)}}
 
 
+class FrameFiles:
+    """A sequence painted one frame file at a time, as the frames arrive (a Blender render writing an animation): each
+    frame is read, painted by a :class:`SequenceRenderer` that carries the state of the frame before, and written
+    atomically at once. The frames painted in order are those :func:`render_sequence` paints from the same files; a
+    frame that does not follow the last one (by ``step``) starts the sequence afresh."""
+
+    def __init__(self, graph: Graph, coherence: Coherence = COHERENT, images: dict | None = None, step: int = 1):
+        self.graph, self.coherence, self.images, self.step = graph, coherence, images, step
+        self._renderer: SequenceRenderer | None = None
+        self._next: int | None = None  # the number of the frame that continues the sequence
+
+    def render(self, number: int, source, target) -> Path:
+        """Paint frame ``number``, read from the image file ``source``, into the image file ``target`` (its alpha kept)."""
+        from ..engine import imageio
+        from ..engine.imageio import Picture
+
+        if number != self._next:
+            self._renderer = SequenceRenderer(self.graph, self.coherence, images=self.images)
+        picture = imageio.read(source)
+        try:
+            rendered = self._renderer.render(picture.rgb)
+        except MixmediaError as error:
+            raise MixmediaError(f"{source}: frame {number}: {error}") from None
+        written = imageio.write(target, Picture(rendered, alpha=picture.alpha, bits=picture.bits))
+        self._next = number + self.step
+        return written
+
+
 def carried_clusters(graph: Graph) -> list[tuple[str, str]]:
     """(cluster node, its detail node) for every Cluster node whose levels a sequence can carry forward: one fed by a
     Detail Map node of the photo, with no face levels linked (a portrait's face is found again on every frame)."""
