@@ -1,12 +1,12 @@
 """Moving pictures in Blender: a tree applied to the frames of a shot, coherent in time.
 
-Three routes. ``python -m mixmedia.addon.render FILE.blend -i frames/ -o out/ --sequence --frame-range 10 20`` paints
-the frames of a shot (image files in name order, or a video) through :func:`mixmedia.nodes.sequence.render_sequence`
-(:func:`render_tree_sequence`). A scene's "Mixed Media" output settings (:class:`MixmediaRenderSettings`) paint every
-frame a render writes — Render Animation, or ``blender -b scene.blend -a`` — as it is written: a ``render_write``
-handler reads the frame file and paints it with :class:`mixmedia.nodes.sequence.FrameFiles`, which carries the levels
-and the painting from each frame to the next in this process, as ``render_sequence`` does. And an Image node showing a
-sequence or a movie evaluates the frame of the scene's current frame (:mod:`.binding`), again on frame changes.
+Besides ``python -m mixmedia.addon.render FILE.blend -i frames/ -o out/ --sequence --frame-range 10 20``
+(:func:`.render.render_tree_sequence`), two routes. A scene's "Mixed Media" output settings
+(:class:`MixmediaRenderSettings`) paint every frame a render writes (Render Animation, ``blender -b scene.blend -a``)
+as it is written: a ``render_write`` handler reads the frame file and paints it with
+:class:`mixmedia.nodes.sequence.FrameFiles`, which carries the levels and the painting from each frame to the next in
+this process, as ``render_sequence`` does. And an Image node showing a sequence or a movie evaluates the frame of the
+scene's current frame (:mod:`.binding`), again on frame changes.
 """
 
 from __future__ import annotations
@@ -19,31 +19,13 @@ import bpy
 from mixmedia.nodes import sequence
 from mixmedia.nodes.host_api import MixmediaError
 
+from .binding import MOVING_SOURCES, checked_graph
 from .names import IMAGE_INPUT, TREE_ID
 
 #: The scene's property that holds its settings.
 SETTINGS = "mixmedia_render"
 #: Blender's file formats of rendered frames that a tree paints, and their files' suffixes.
 PAINTED_FORMATS = {"PNG": ".png", "JPEG": ".jpg", "TIFF": ".tif"}
-
-
-def render_tree_sequence(tree, inputs: list[str], output: str, frame_range: tuple[int, int] | None = None,
-                         extension: str = "png") -> list[Path]:
-    """Render frames ``frame_range`` (first, last; from 1) of ``inputs`` with ``tree`` into ``output`` (a folder or a
-    video); the files written. Raises MixmediaError on bad input, with nothing written."""
-    graph, images = tree_graph(tree)
-    return sequence.render_sequence(graph, inputs, output, frame_range=frame_range, extension=extension, images=images)
-
-
-def tree_graph(tree):
-    """The graph of ``tree``, validated, with Blender's paths made real, and the painted images it binds."""
-    from .binding import absolute_paths, painted_images
-    from .convert import tree_to_graph
-
-    graph, _ = tree_to_graph(tree)
-    graph.validate()
-    absolute_paths(graph)
-    return graph, painted_images(tree)
 
 
 def _is_mixmedia_tree(settings, tree) -> bool:
@@ -97,7 +79,7 @@ class FramePainter:
         if settings.placement == "SUFFIX" and not settings.suffix:
             raise MixmediaError(f"{where}: a painted frame next to the render needs a suffix (else it would replace it)")
         try:
-            graph, images = tree_graph(settings.tree)
+            graph, images = checked_graph(settings.tree)
         except MixmediaError as error:
             raise MixmediaError(f"tree {settings.tree.name!r}: {error}") from None
         for node in graph.nodes.values():
@@ -164,7 +146,6 @@ def on_frame_change(scene, *_):
     """A frame change evaluates again (with Auto Update) the trees whose Image node plays a sequence or a movie with
     Auto Refresh on, as Blender refreshes its own image users."""
     from .auto_update import request_update
-    from .binding import MOVING_SOURCES
 
     for tree in bpy.data.node_groups:
         if tree.bl_idname == TREE_ID and tree.auto_update and any(

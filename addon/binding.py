@@ -77,6 +77,15 @@ def prepare(tree) -> Prepared:
         raise MixmediaError(blender_names(str(error), {graph_id: name for name, graph_id in ids.items()})) from None
 
 
+def checked_graph(tree):
+    """The graph of ``tree``, validated, with Blender's paths made real, and the painted images it binds: what a render
+    of files takes (the photos come from the files, not from the Image nodes)."""
+    graph, _ = tree_to_graph(tree)
+    graph.validate()
+    absolute_paths(graph)
+    return graph, painted_images(tree)
+
+
 def blender_names(message: str, names: dict[str, str]) -> str:
     """``message`` with quoted graph ids replaced by the Blender node names they stand for."""
     for graph_id, name in names.items():

@@ -101,6 +101,8 @@ class MIXMEDIA_PT_render_frames(bpy.types.Panel):
                 layout.prop(settings, name)
 
 
-CLASSES = (MIXMEDIA_PT_tree, MIXMEDIA_PT_simple, MIXMEDIA_PT_node, MIXMEDIA_PT_render_frames)
+#: The node editor's panels, and the properties editor's.
+CLASSES = (MIXMEDIA_PT_tree, MIXMEDIA_PT_simple, MIXMEDIA_PT_node)
+SCENE_CLASSES = (MIXMEDIA_PT_render_frames,)
 
-register, unregister = bpy.utils.register_classes_factory(CLASSES)
+register, unregister = bpy.utils.register_classes_factory(CLASSES + SCENE_CLASSES)

@@ -28,10 +28,21 @@ from mixmedia.nodes.host_api import MixmediaError
 
 def render_tree(tree, input_path: str, output_path: str) -> Path:
     """Render ``input_path`` with ``tree`` into ``output_path``; raises MixmediaError on bad input."""
-    from .animation import tree_graph
+    from .binding import checked_graph
 
-    graph, images = tree_graph(tree)
+    graph, images = checked_graph(tree)
     return rendering.render_file(graph, input_path, output_path, images=images)
+
+
+def render_tree_sequence(tree, inputs: list[str], output: str, frame_range: tuple[int, int] | None = None,
+                         extension: str = "png") -> list[Path]:
+    """Render frames ``frame_range`` (first, last; from 1) of ``inputs`` (image files in name order, or a video) with
+    ``tree`` into ``output`` (a folder or a video), coherent as ``mixmedia render --sequence``; the files written.
+    Raises MixmediaError on bad input, with nothing written."""
+    from .binding import checked_graph
+
+    graph, images = checked_graph(tree)
+    return sequence.render_sequence(graph, inputs, output, frame_range=frame_range, extension=extension, images=images)
 
 
 def render_chunk(photos, output_dir: str, chunk: str = "1/1", tree: str = "", extension: str = "png") -> batch.BatchResult:
@@ -39,11 +50,10 @@ def render_chunk(photos, output_dir: str, chunk: str = "1/1", tree: str = "", ex
     each photo's output and error line printed as it finishes; photos already rendered the same way are skipped."""
     import bpy
 
-    from .animation import tree_graph
-    from .binding import find_tree
+    from .binding import checked_graph, find_tree
 
     chosen = batch.chunk_of(batch.photo_paths(photos), chunk)
-    graph, images = tree_graph(find_tree(bpy.context, tree))
+    graph, images = checked_graph(find_tree(bpy.context, tree))
     return batch.render_batch(graph, chosen, output_dir, extension=extension, resume=True, images=images,
                               report=cli.print_photo)
 
@@ -139,8 +149,6 @@ def main(argv: list[str] | None = None) -> int:
             batch.parse_chunk(args.chunk)
         open_blend(args.blend)
         if shot:
-            from .animation import render_tree_sequence
-
             written = render_tree_sequence(find_tree(bpy.context, args.tree), args.input, args.output,
                                            tuple(args.frame_range) if args.frame_range else None, args.format)
             print(written[0] if len(written) == 1 else f"{args.output}: {len(written)} frames")

@@ -7,6 +7,7 @@ Workbench render of a camera panning over a plane textured with the astronaut.
 
 from __future__ import annotations
 
+import inspect
 from types import SimpleNamespace
 
 import cv2
@@ -17,6 +18,7 @@ from mixmedia import engine, nodes
 from mixmedia.engine.errors import MixmediaError
 from mixmedia.engine.imageio import Picture
 from mixmedia.engine.temporal import warping_error
+from tests.test_blender_binary import blender  # noqa: F401  (the fixture: a Blender binary with the extension installed)
 
 FILTERS = ["watercolor", "oil"]
 #: A shot of the scene's render: frames and size (the issue's tiny scene).
@@ -97,6 +99,28 @@ def test_an_image_sequence_node_evaluates_the_frame_of_the_scene(blank, sequence
     assert np.array_equal(prepare(tree).photo, engine.read(sequence_folder / "shot_003.png").rgb)
 
 
+def test_the_frame_fields_and_the_scene_panel_draw_only_what_exists(blank, sequence_folder):
+    from tests.test_addon import CheckingLayout
+
+    from mixmedia.addon import panels
+
+    image = blank.data.images.load(str(sequence_folder / "shot_003.png"))
+    tree = image_tree(blank, image)
+    context = SimpleNamespace(region=SimpleNamespace(width=300), scene=blank.context.scene)
+    still = CheckingLayout(blank)
+    tree.nodes["photo"].draw_buttons_ext(context, still)
+    image.source = "SEQUENCE"
+    moving = CheckingLayout(blank)
+    tree.nodes["photo"].draw_buttons_ext(context, moving)
+    frame_fields = ["frame_duration", "frame_start", "frame_offset", "use_cyclic", "use_auto_refresh"]
+    assert [name for name in moving.drawn if name not in still.drawn] == frame_fields  # for a sequence or movie only
+    layout = CheckingLayout(blank)
+    for panel in panels.SCENE_CLASSES:
+        panel.draw_header(SimpleNamespace(layout=layout), context)
+        panel.draw(SimpleNamespace(layout=layout), context)
+    assert layout.drawn == ["use_painting", "tree", "placement", "suffix", "coherent"]
+
+
 def test_a_missing_frame_of_a_sequence_is_refused_naming_the_node_and_the_file(blank, sequence_folder):
     from mixmedia.addon.binding import prepare
 
@@ -129,14 +153,20 @@ def test_a_movie_node_evaluates_the_frame_of_the_scene_held_at_its_ends(blank, t
         assert np.array_equal(prepare(tree).photo, decoded[picture - 1])
 
 
-def panning_scene(bpy, tmp_path, tree):
-    """A Workbench render of a camera panning over a plane textured with skimage's astronaut: 3 frames of 64×48,
-    written as PNG files ``render/shot_0001.png`` …; the scene's painting set to ``tree``."""
+@pytest.fixture(scope="module")
+def texture(tmp_path_factory):
     from skimage import data
 
-    texture = engine.write(tmp_path / "astronaut.png", Picture(data.astronaut().astype(np.float32) / 255))
+    return engine.write(tmp_path_factory.mktemp("texture") / "astronaut.png", Picture(data.astronaut().astype(np.float32) / 255))
+
+
+def panning_scene(bpy, tmp_path, tree, texture):
+    """A Workbench render of a camera panning over a plane textured with ``texture``: 3 frames of 64×48, written as
+    PNG files ``render/shot_0001.png`` …; the scene's painting set to ``tree``. Also run in a Blender binary."""
     bpy.ops.mesh.primitive_plane_add(size=4)
     material = bpy.data.materials.new("astronaut")
+    if bpy.app.version < (5, 0, 0):
+        material.use_nodes = True
     image_node = material.node_tree.nodes.new("ShaderNodeTexImage")
     image_node.image = bpy.data.images.load(str(texture))
     material.node_tree.nodes.active = image_node
@@ -166,13 +196,13 @@ def read_frames(paths):
     return [engine.read(p).rgb for p in paths]
 
 
-def test_a_rendered_animation_is_painted_frame_by_frame_coherent_as_render_sequence_paints_it(blank, tmp_path, capsys):
-    from mixmedia.addon.animation import tree_graph
+def test_a_rendered_animation_is_painted_frame_by_frame_coherent_as_render_sequence_paints_it(blank, tmp_path, texture):
+    from mixmedia.addon.binding import checked_graph
     from mixmedia.addon.convert import new_tree
     from mixmedia.nodes.sequence import render_sequence
 
     tree = new_tree(nodes.standard_graph(FILTERS), "painting")
-    scene = panning_scene(blank, tmp_path, tree)
+    scene = panning_scene(blank, tmp_path, tree, texture)
     scene.mixmedia_render.use_painting = True
     blank.ops.render.render(animation=True)
     render = tmp_path / "render"
@@ -183,7 +213,7 @@ def test_a_rendered_animation_is_painted_frame_by_frame_coherent_as_render_seque
     assert not np.allclose(inputs[0], inputs[-1], atol=0.05)  # the camera moved
 
     # Frame by frame in the render job, exactly as render_sequence paints the rendered frames in one go.
-    render_sequence(tree_graph(tree)[0], [str(p) for p in plain], tmp_path / "library")
+    render_sequence(checked_graph(tree)[0], [str(p) for p in plain], tmp_path / "library")
     for path, painted in zip(plain, coherent):
         assert np.array_equal(cv2.imread(str(painted)), cv2.imread(str(tmp_path / "library" / path.name)))
 
@@ -207,10 +237,10 @@ def test_a_rendered_animation_is_painted_frame_by_frame_coherent_as_render_seque
     assert sorted(p.name for p in (tmp_path / "off").iterdir()) == [p.name for p in plain]
 
 
-def test_painting_settings_that_cannot_paint_are_refused_in_one_line_with_no_frame_painted(blank, tmp_path, capsys):
+def test_painting_settings_that_cannot_paint_are_refused_in_one_line_with_no_frame_painted(blank, tmp_path, capsys, texture):
     from mixmedia.addon.convert import new_tree
 
-    scene = panning_scene(blank, tmp_path, None)
+    scene = panning_scene(blank, tmp_path, None, texture)
     scene.mixmedia_render.use_painting = True
     scene.frame_end = 1
     refusals = {"choose the tree that paints the rendered frames": {},
@@ -230,3 +260,30 @@ def test_painting_settings_that_cannot_paint_are_refused_in_one_line_with_no_fra
         lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("mixmedia")]
         assert len(lines) == 1 and lines[0].startswith("mixmedia: error: ") and message in lines[0], lines
         assert [p.stem for p in (tmp_path / f"refused{number}").iterdir()] == ["shot_0001"]  # the plain render alone
+
+
+def test_blender_b_a_paints_the_animation_as_mixmedia_render_sequence_does(blender, texture, tmp_path):
+    """A real Blender binary: the scene built and saved by the binary itself (a .blend of the bpy module may be newer
+    than it), ``blender -b scene.blend -a``, and the painted frames against ``mixmedia render --sequence`` of its plain
+    frames with the libraries Blender runs."""
+    from tests.test_blender_binary import mixmedia_render, run_blender
+
+    blend, preset = tmp_path / "scene.blend", tmp_path / "painting.json"
+    build = "\n".join([
+        "import bpy", "from mixmedia import nodes", "from mixmedia.addon.convert import new_tree",
+        f"FRAMES, SIZE = {FRAMES!r}, {SIZE!r}", inspect.getsource(panning_scene),
+        "for thing in list(bpy.data.objects): bpy.data.objects.remove(thing)",
+        f"tree = new_tree(nodes.standard_graph({FILTERS!r}), 'painting')",
+        f"panning_scene(bpy, __import__('pathlib').Path({str(tmp_path)!r}), tree, {str(texture)!r}).mixmedia_render.use_painting = True",
+        f"bpy.ops.mixmedia.export_preset(filepath={str(preset)!r}, tree='painting')",
+        f"bpy.ops.wm.save_as_mainfile(filepath={str(blend)!r})"])
+    (tmp_path / "build.py").write_text(build)
+    run_blender(blender, "-b", "--python-exit-code", "1", "--python", str(tmp_path / "build.py"))
+    done = run_blender(blender, "-b", str(blend), "-a")
+    plain = [tmp_path / "render" / f"shot_{n:04d}.png" for n in range(1, FRAMES + 1)]
+    painted = [p.with_name(p.stem + "_mixmedia.png") for p in plain]
+    assert sorted((tmp_path / "render").iterdir()) == sorted(plain + painted), done.stdout[-2000:]
+    mixmedia_render(blender, *map(str, plain), "-o", str(tmp_path / "library"), "--sequence", "--preset", str(preset))
+    for path, frame in zip(plain, painted):
+        blender_rgb, library_rgb = engine.read(frame).rgb, engine.read(tmp_path / "library" / path.name).rgb
+        assert np.abs(blender_rgb - library_rgb).max() <= 1 / 255 + 1e-6
