@@ -2,7 +2,7 @@
 scene's rendered animation painted frame by frame, coherent in time.
 
 The pictures are skimage's coffee and astronaut (real photos), shifted from frame to frame; the animation is a
-Workbench render of a camera panning over a plane textured with the astronaut.
+Cycles render of a camera panning over a plane textured with the astronaut.
 """
 
 from __future__ import annotations
@@ -160,16 +160,35 @@ def texture(tmp_path_factory):
     return engine.write(tmp_path_factory.mktemp("texture") / "astronaut.png", Picture(data.astronaut().astype(np.float32) / 255))
 
 
+def test_frame_files_carry_the_sequence_only_from_the_frame_before(tmp_path, sequence_folder):
+    """Frames painted one file at a time, in order, are render_sequence's; a frame that does not follow starts afresh."""
+    from mixmedia.nodes.sequence import FrameFiles, render_sequence
+
+    graph = nodes.standard_graph(FILTERS)
+    sources = [sequence_folder / f"shot_{n:03d}.png" for n in range(3, 8)]
+    render_sequence(graph, [str(p) for p in sources[:3]], tmp_path / "together")
+    render_sequence(graph, [str(sources[4])], tmp_path / "alone")
+    frames = FrameFiles(graph)
+    for number, source in zip((3, 4, 5, 7), sources[:3] + sources[4:]):
+        frames.render(number, source, tmp_path / source.name)
+    for source in sources[:3]:
+        assert np.array_equal(cv2.imread(str(tmp_path / source.name)), cv2.imread(str(tmp_path / "together" / source.name)))
+    assert np.array_equal(cv2.imread(str(tmp_path / sources[4].name)), cv2.imread(str(tmp_path / "alone" / sources[4].name)))
+
+
 def panning_scene(bpy, tmp_path, tree, texture):
-    """A Workbench render of a camera panning over a plane textured with ``texture``: 3 frames of 64×48, written as
-    PNG files ``render/shot_0001.png`` …; the scene's painting set to ``tree``. Also run in a Blender binary."""
+    """A Cycles render (on the CPU: it needs no GPU) of a camera panning over a plane that shines ``texture``: 3 frames
+    of 64×48, written as PNG files ``render/shot_0001.png`` …; the scene's painting set to ``tree``. Also run in a
+    Blender binary."""
     bpy.ops.mesh.primitive_plane_add(size=4)
     material = bpy.data.materials.new("astronaut")
     if bpy.app.version < (5, 0, 0):
         material.use_nodes = True
-    image_node = material.node_tree.nodes.new("ShaderNodeTexImage")
+    shader = material.node_tree
+    image_node, emission = shader.nodes.new("ShaderNodeTexImage"), shader.nodes.new("ShaderNodeEmission")
     image_node.image = bpy.data.images.load(str(texture))
-    material.node_tree.nodes.active = image_node
+    shader.links.new(image_node.outputs["Color"], emission.inputs["Color"])
+    shader.links.new(emission.outputs["Emission"], next(n for n in shader.nodes if n.type == "OUTPUT_MATERIAL").inputs["Surface"])
     bpy.context.object.data.materials.append(material)
     bpy.ops.object.camera_add(location=(-0.6, 0, 3))
     camera = bpy.context.object
@@ -180,8 +199,8 @@ def panning_scene(bpy, tmp_path, tree, texture):
     for frame, x in ((1, -0.6), (FRAMES, -0.4)):
         camera.location.x = x
         camera.keyframe_insert("location", frame=frame)
-    scene.render.engine = "BLENDER_WORKBENCH"
-    scene.display.shading.light, scene.display.shading.color_type = "FLAT", "TEXTURE"
+    scene.render.engine = "CYCLES"
+    scene.cycles.device, scene.cycles.samples, scene.cycles.use_denoising = "CPU", 16, False
     scene.view_settings.view_transform = "Standard"
     scene.render.resolution_x, scene.render.resolution_y = SIZE
     scene.render.resolution_percentage = 100
@@ -229,6 +248,14 @@ def test_a_rendered_animation_is_painted_frame_by_frame_coherent_as_render_seque
     per_frame_error = warping_error(read_frames(per_frame), inputs)
     print(f"E_warp: input {warping_error(inputs, inputs):.5f}, per frame {per_frame_error:.5f}, coherent {coherent_error:.5f}")
     assert coherent_error < per_frame_error
+
+    # Instead of the render: the same coherent painting, over the rendered frames.
+    scene.mixmedia_render.coherent, scene.mixmedia_render.placement = True, "REPLACE"
+    scene.render.filepath = str(tmp_path / "replaced" / "shot_")
+    blank.ops.render.render(animation=True)
+    assert sorted(p.name for p in (tmp_path / "replaced").iterdir()) == [p.name for p in plain]
+    for path, painted in zip(plain, coherent):
+        assert np.array_equal(cv2.imread(str(tmp_path / "replaced" / path.name)), cv2.imread(str(painted)))
 
     # Off: the plain render only.
     scene.mixmedia_render.use_painting = False
