@@ -121,6 +121,22 @@ def test_the_frame_fields_and_the_scene_panel_draw_only_what_exists(blank, seque
     assert layout.drawn == ["use_painting", "tree", "placement", "suffix", "coherent"]
 
 
+def test_a_frame_change_evaluates_again_a_tree_playing_a_sequence_with_auto_refresh(blank, sequence_folder):
+    from mixmedia.addon import auto_update
+
+    image = blank.data.images.load(str(sequence_folder / "shot_003.png"))
+    image.source = "SEQUENCE"
+    tree = image_tree(blank, image)
+    tree.auto_update = True
+    auto_update.flush_pending()  # the edits' own evaluation
+    blank.context.scene.frame_set(2)
+    assert auto_update.pending() == {"painting"}
+    tree.nodes["photo"].use_auto_refresh = False
+    auto_update.flush_pending()
+    blank.context.scene.frame_set(3)
+    assert auto_update.pending() == frozenset()
+
+
 def test_a_missing_frame_of_a_sequence_is_refused_naming_the_node_and_the_file(blank, sequence_folder):
     from mixmedia.addon.binding import prepare
 
