@@ -23,7 +23,7 @@ from typing import Sequence
 import cv2
 import numpy as np
 
-from . import poisson
+from . import poisson, tiles
 from .blend import seam_distance
 from .errors import MixmediaError
 from .params import Param, scale_lengths
@@ -106,8 +106,8 @@ def fuse(
     rows, cols = _bounding_box(mask)
     crop = mask[rows, cols]
     if method != "direct" and _in_place_ok(base, src):
-        out = src if faded else np.empty(base.shape, np.float32)  # the fused pixel is written where its guidance was read
-        poisson.fuse_in_place(base, src, crop, (rows.start, cols.start), out, preview=method == "fast")
+        out = base if tiles.is_spare(base) else base.copy()  # the fused image is relaxed where it ends, over the base
+        poisson.fuse_in_place(out, src, crop, (rows.start, cols.start), preview=method == "fast")
         return out
     out = base.astype(np.float32, copy=True)
     s = src[rows, cols].astype(np.float32)

@@ -8,6 +8,11 @@ its right/lower neighbour. Values are H×W×3 with the channels innermost: the t
 one read of the stencil, and a literal channel count lets the compiler unroll that loop (a run-time count
 is markedly slower). Loops are branch-free where a mask would make branches unpredictable.
 Sums over the image are accumulated in float64.
+
+The finest level is the exception (``fine_*``): it has no arrays but a padded mask of its
+variables. Its values are the fused image f itself, relaxed in place in the output image, whose
+pixels outside Ω hold the base — the boundary values — and its guidance is the source image g:
+its unknown is the correction f − g, its operator the masked 5-point Laplacian, every coupling 1.
 """
 
 from __future__ import annotations
@@ -26,53 +31,22 @@ def padded_shape(h: int, w: int) -> tuple[int, int]:
 
 
 @compiled
-def fine_stencil(omega, inv, east, south, first, last):
-    """Rows first..last−1 of the full-resolution stencil of the masked −Δ (Neumann at the frame)
-    into padded arrays (every cell of those rows is written; the outer ring must be zero): the
-    diagonal counts a pixel's in-frame neighbours, the couplings link pixels of Ω."""
-    h, w = omega.shape
+def fine_mask(omega, active, first, last):
+    """Rows first..last−1 of Ω copied into the padded mask of the finest level (its variables; the outer ring must be
+    False)."""
     for y in range(first, last):
-        for x in range(w):
-            inside = omega[y, x]
-            inv[y + 1, x + 1] = 1.0 / ((y > 0) + (y < h - 1) + (x > 0) + (x < w - 1)) if inside else 0.0
-            east[y + 1, x + 1] = inside and x + 1 < w and omega[y, x + 1]
-            south[y + 1, x + 1] = inside and y + 1 < h and omega[y + 1, x]
+        for x in range(omega.shape[1]):
+            active[y + 1, x + 1] = omega[y, x]
 
 
 @compiled
-def rhs_from_boundary(base, src, omega, y0, x0, rhs, first, last):
-    """Rows first..last−1 of rhs (padded; every cell of those rows is written) = for each pixel of
-    Ω the sum of base − src over its in-frame neighbours that are not in Ω, 0 elsewhere: the
-    boundary values' share of the right-hand side. Ω is the crop of base and src (H×W×3) whose
-    top left corner is (y0, x0): the images are read in place, no crop or difference is made."""
-    h, w = omega.shape
+def start_values(active, f, g, y0, x0, row_ptr, runs, first, last):
+    """Rows first..last−1 of the finest level: f = g on its variables (the correction f − g is zero), f untouched elsewhere."""
     for y in range(first, last):
-        for x in range(w):
-            for c in range(CHANNELS):
-                total = np.float32(0)
-                if omega[y, x]:
-                    for qy, qx in ((y - 1, x), (y + 1, x), (y, x - 1), (y, x + 1)):
-                        if 0 <= qy < h and 0 <= qx < w and not omega[qy, qx]:
-                            total += base[y0 + qy, x0 + qx, c] - src[y0 + qy, x0 + qx, c]
-                rhs[y + 1, x + 1, c] = total
-
-
-@compiled
-def compose(base, src, omega, y0, x0, values, out, first, last):
-    """Rows first..last−1 of the fused image: out = src + values (padded) on the pixels of Ω (the
-    crop of the images at (y0, x0)), base everywhere else."""
-    h, w = omega.shape
-    for y in range(first, last):
-        oy = y - y0
-        inside = 0 <= oy < h
-        for x in range(base.shape[1]):
-            ox = x - x0
-            if inside and 0 <= ox < w and omega[oy, ox]:
+        for r in range(row_ptr[y], row_ptr[y + 1]):
+            for x in range(runs[r, 0], runs[r, 1]):
                 for c in range(CHANNELS):
-                    out[y, x, c] = src[y, x, c] + values[oy + 1, ox + 1, c]
-            else:
-                for c in range(CHANNELS):
-                    out[y, x, c] = base[y, x, c]
+                    f[y0 + y - 1, x0 + x - 1, c] = g[y0 + y - 1, x0 + x - 1, c]
 
 
 @compiled
@@ -96,6 +70,27 @@ def coarsen(inv, east, south, coarse_inv, coarse_east, coarse_south, first, last
             coarse_inv[cy, cx] = 1.0 / diagonal if diagonal > 1e-6 else 0.0
             coarse_east[cy, cx] = east[y, x + 1] + east[y + 1, x + 1]
             coarse_south[cy, cx] = south[y + 1, x] + south[y + 1, x + 1]
+
+
+@compiled
+def coarsen_mask(active, h, w, coarse_inv, coarse_east, coarse_south, first, last):
+    """:func:`coarsen` for the finest level, whose operator follows from its mask ``active`` (padded, of an h×w crop):
+    each variable's diagonal is its count of neighbours in the crop (Neumann at the frame: a crop's edge that is not
+    the frame holds no variable), and every coupling between two variables is 1."""
+    for cy in range(first, last):
+        for cx in range(1, active.shape[1] // 2):
+            y, x = 2 * cy - 1, 2 * cx - 1
+            diagonal = 0.0
+            for yy in (y, y + 1):
+                for xx in (x, x + 1):
+                    if active[yy, xx]:
+                        diagonal += (yy > 1) + (yy < h) + (xx > 1) + (xx < w)
+            inside = ((active[y, x] and active[y, x + 1]) + (active[y + 1, x] and active[y + 1, x + 1])
+                      + (active[y, x] and active[y + 1, x]) + (active[y, x + 1] and active[y + 1, x + 1]))
+            diagonal -= 2.0 * inside
+            coarse_inv[cy, cx] = 1.0 / diagonal if diagonal > 1e-6 else 0.0
+            coarse_east[cy, cx] = (active[y, x + 1] and active[y, x + 2]) + (active[y + 1, x + 1] and active[y + 1, x + 2])
+            coarse_south[cy, cx] = (active[y + 1, x] and active[y + 2, x]) + (active[y + 1, x + 1] and active[y + 2, x + 1])
 
 
 @compiled
@@ -201,6 +196,100 @@ def correct_and_smooth(inv, east, south, values, rhs, row_ptr, runs, coarse_valu
     return largest
 
 
+#: 1 / the number of a pixel's neighbours in the frame (0–4).
+_RECIPROCALS = np.array([0.0, 1.0, 1.0 / 2.0, 1.0 / 3.0, 1.0 / 4.0], np.float32)
+
+
+@compiled
+def _fine_relax_row(f, g, y0, x0, h, w, row_ptr, runs, y, parity):
+    """Gauss–Seidel on the finest level's variables of row ``y`` whose column has the given parity, on the
+    correction f − g: each becomes the mean of its in-frame neighbours' (Ω's, or the boundary values f = base
+    next to Ω). f and g are the full images; the level is their crop at (y0, x0), of h×w pixels."""
+    iy = y0 + y - 1
+    up, down = y > 1, y < h
+    for r in range(row_ptr[y], row_ptr[y + 1]):
+        for x in range(runs[r, 0] + ((runs[r, 0] ^ parity) & 1), runs[r, 1], 2):
+            ix = x0 + x - 1
+            left, right = x > 1, x < w
+            scale = _RECIPROCALS[up + down + left + right]
+            for c in range(CHANNELS):
+                total = _neighbour_corrections(f, g, iy, ix, c, up, down, left, right)
+                f[iy, ix, c] = g[iy, ix, c] + scale * total
+
+
+@compiled
+def _neighbour_corrections(f, g, iy, ix, c, up, down, left, right):
+    """The sum of f − g over the in-frame neighbours of pixel (iy, ix), channel c."""
+    total = np.float32(0)
+    if up:
+        total += f[iy - 1, ix, c] - g[iy - 1, ix, c]
+    if down:
+        total += f[iy + 1, ix, c] - g[iy + 1, ix, c]
+    if left:
+        total += f[iy, ix - 1, c] - g[iy, ix - 1, c]
+    if right:
+        total += f[iy, ix + 1, c] - g[iy, ix + 1, c]
+    return total
+
+
+@compiled
+def _fine_residual_row(f, g, y0, x0, h, w, row_ptr, runs, y, coarse_rhs):
+    """Adds the residual of row ``y``'s variables (of the correction f − g, the boundary values included) into
+    the 2×2-block sums ``coarse_rhs``."""
+    cy, iy = (y + 1) // 2, y0 + y - 1
+    up, down = y > 1, y < h
+    for r in range(row_ptr[y], row_ptr[y + 1]):
+        for x in range(runs[r, 0], runs[r, 1]):
+            cx, ix = (x + 1) // 2, x0 + x - 1
+            left, right = x > 1, x < w
+            count = np.float32(up + down + left + right)
+            for c in range(CHANNELS):
+                total = _neighbour_corrections(f, g, iy, ix, c, up, down, left, right)
+                coarse_rhs[cy, cx, c] += total - count * (f[iy, ix, c] - g[iy, ix, c])
+
+
+@compiled
+def fine_smooth_and_restrict(f, g, y0, x0, h, w, row_ptr, runs, coarse_rhs, rows):
+    """:func:`smooth_and_restrict` on the finest level, whose values are the fused image f itself (see
+    :func:`_fine_relax_row`): the same sweep, order and ``rows``."""
+    red_first, red_last, black_first, black_last, residual_first, residual_last = rows
+    for cy in range((residual_first + 1) // 2, (residual_last + 1) // 2 + 1):
+        coarse_rhs[cy] = 0
+    for y in range(min(red_first, black_first + 1, residual_first + 2), max(red_last, black_last + 1, residual_last + 2) + 1):
+        if red_first <= y <= red_last:
+            _fine_relax_row(f, g, y0, x0, h, w, row_ptr, runs, y, y % 2)
+        if black_first <= y - 1 <= black_last:
+            _fine_relax_row(f, g, y0, x0, h, w, row_ptr, runs, y - 1, y % 2)
+        if residual_first <= y - 2 <= residual_last:
+            _fine_residual_row(f, g, y0, x0, h, w, row_ptr, runs, y - 2, coarse_rhs)
+
+
+@compiled
+def fine_correct_and_smooth(f, g, y0, x0, h, w, row_ptr, runs, coarse_values, gain, rows):
+    """:func:`correct_and_smooth` on the finest level (f += gain · P·coarse_values on Ω, then the backward sweep)."""
+    correct_first, correct_last, black_first, black_last, red_first, red_last = rows
+    largest = np.float32(0)
+    scale = np.float64(gain)
+    for y in range(min(correct_first, black_first + 1, red_first + 2), max(correct_last, black_last + 1, red_last + 2) + 1):
+        if correct_first <= y <= correct_last:
+            cy, iy = (y + 1) // 2, y0 + y - 1
+            for r in range(row_ptr[y], row_ptr[y + 1]):
+                for x in range(runs[r, 0], runs[r, 1]):
+                    for c in range(CHANNELS):
+                        correction = scale * coarse_values[cy, (x + 1) // 2, c]
+                        f[iy, x0 + x - 1, c] += correction
+                        largest = max(largest, abs(correction))
+        if black_first <= y - 1 <= black_last:
+            _fine_relax_row(f, g, y0, x0, h, w, row_ptr, runs, y - 1, y % 2)
+        if red_first <= y - 2 <= red_last:
+            _fine_relax_row(f, g, y0, x0, h, w, row_ptr, runs, y - 2, y % 2)
+    return largest
+
+
+#: The ``rows`` of a part of a pass that does nothing (first > last).
+NO_ROWS = (1 << 40, -(1 << 40))
+
+
 def whole_pass(last):
     """The ``rows`` of a pass over all rows 1..last of a level, in one piece."""
     return (1, last) * 3
@@ -216,7 +305,7 @@ def band_schedule(last, split):
     there that both bands read; last (alone): the residual rows that read both bands. The two
     bands then write disjoint cells and coarse rows and read none the other writes.
     """
-    m, none = split, (1 << 40, -(1 << 40))
+    m, none = split, NO_ROWS
     smooth = (
         (m - 1, m) + none + none,
         (1, m - 2, 1, m - 1, 1, m - 2),

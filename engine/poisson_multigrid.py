@@ -1,6 +1,9 @@
 """The multigrid membrane solvers: aggregation multigrid (red–black Gauss–Seidel on Galerkin 2×2-aggregated 5-point
 stencils, compiled loops in :mod:`.poisson_kernels`), by cycles to a tolerance or by one nested iteration (the preview).
 
+The finest level keeps no image-size arrays but a mask (:class:`FineLevel`): the fused image is relaxed in place in
+the output, which holds the base outside Ω, so a fusion's own memory is about 13 bytes a pixel (the mask, and the
+coarser levels: a quarter of a Level's 36 bytes a cell, and so on down) beside the base, the source and the output.
 The big levels run each pass in two row bands on two threads (bit-identical to one thread), and the work arrays
 of a solve are kept for the next one of the same size (:mod:`.poisson_scratch`).
 """
@@ -17,8 +20,9 @@ from .poisson_scratch import SCRATCH
 _COARSEST = 16
 
 
-class Level:
-    """One grid of the multigrid: its padded stencil (see :mod:`.poisson_kernels`) and work arrays.
+class Grid:
+    """What every level of the multigrid has: padded arrays (see :mod:`.poisson_kernels`), the runs of its variables,
+    and the split of its passes over two threads.
 
     The arrays are views of flat buffers, which may be bigger: the kernels write every interior
     cell they use and need zeros only outside the interior (the outer ring and the extra row or
@@ -26,23 +30,23 @@ class Level:
     its capacity by zeroing that border: see :class:`.poisson_scratch.Scratch`.
     """
 
-    def __init__(self, depth: int, h: int, w: int, channels: int):
+    def __init__(self, depth: int, h: int, w: int, channels: int, arrays: dict[str, tuple[type, int]]):
         self.depth = depth
         cells = np.prod(kernels.padded_shape(h, w))
-        couplings = np.uint8 if depth == 0 else np.float32  # the finest level's are 0 or 1: bytes stream faster
-        self._flat = {"inv": np.zeros(cells, np.float32), "east": np.zeros(cells, couplings), "south": np.zeros(cells, couplings),
-                      "values": np.zeros(cells * channels, np.float32), "rhs": np.zeros(cells * channels, np.float32)}
+        self._planes = {name: planes for name, (_, planes) in arrays.items()}
+        self._flat = {name: np.zeros(cells * planes, dtype) for name, (dtype, planes) in arrays.items()}
+        self._first = next(iter(arrays))
         self.channels = channels
         self.fit(h, w)
 
     @property
     def capacity(self) -> int:
-        return self._flat["inv"].size
+        return self._flat[self._first].size // self._planes[self._first]
 
     @property
     def cells(self) -> int:
         """Cells of the grid it is cut for now."""
-        return self.inv.size
+        return getattr(self, self._first).shape[0] * getattr(self, self._first).shape[1]
 
     def fits(self, h: int, w: int, channels: int) -> bool:
         return channels == self.channels and np.prod(kernels.padded_shape(h, w)) <= self.capacity
@@ -53,30 +57,22 @@ class Level:
         shape = kernels.padded_shape(h, w)
         cells = shape[0] * shape[1]
         for name, flat in self._flat.items():
-            planes = (self.channels,) if name in ("values", "rhs") else ()
-            array = flat[: cells * int(np.prod(planes))].reshape(shape + planes)
+            planes = self._planes[name]
+            array = flat[: cells * planes].reshape(shape + ((planes,) if planes > 1 else ()))
             array[0] = array[h + 1 :] = 0
             array[:, 0] = array[:, w + 1 :] = 0
             setattr(self, name, array)
 
-    def coarser(self) -> "Level":
-        h, w = self.size
-        coarse = borrow_level(self.depth + 1, (h + 1) // 2, (w + 1) // 2, self.channels)
-        stencils = (self.inv, self.east, self.south, coarse.inv, coarse.east, coarse.south)
-        in_bands(kernels.coarsen, 1, self.inv.shape[0] // 2, *stencils)
-        coarse.find_runs()
-        return coarse
-
-    def find_runs(self) -> None:
-        """Index the runs of variables of each row, once the stencil is set (see
-        :func:`.poisson_kernels.find_runs`), and on a big level split the passes in two bands
+    def find_runs(self, variables: np.ndarray) -> None:
+        """Index the runs of ``variables`` (> 0: the level's inv, or the finest level's mask) in each row, once the
+        stencil is set (see :func:`.poisson_kernels.find_runs`), and on a big level split the passes in two bands
         of about equal work for two threads."""
-        rows = self.inv.shape[0]
+        rows = variables.shape[0]
         counts = np.zeros(rows, np.int64)
-        in_bands(kernels.count_runs, 0, rows, self.inv, counts)
+        in_bands(kernels.count_runs, 0, rows, variables, counts)
         self.row_ptr = np.concatenate([[0], np.cumsum(counts)])
         self.runs = np.empty((self.row_ptr[-1], 2), np.int64)
-        in_bands(kernels.find_runs, 0, rows, self.inv, self.row_ptr, self.runs)
+        in_bands(kernels.find_runs, 0, rows, variables, self.row_ptr, self.runs)
         self.last = rows - 2
         self.schedule = None
         if self.last >= TWO_BANDS_ROWS and two_threads():
@@ -86,7 +82,7 @@ class Level:
 
     def smooth_and_restrict(self, coarse_rhs: np.ndarray, from_zero: bool) -> None:
         """:func:`.poisson_kernels.smooth_and_restrict` over the level, in two bands at once if it is big."""
-        run = lambda rows: kernels.smooth_and_restrict(*self.stencil(), coarse_rhs, from_zero, rows)  # noqa: E731
+        run = lambda rows: self._smooth_pass(coarse_rhs, from_zero, rows)  # noqa: E731
         if self.schedule is None:
             run(kernels.whole_pass(self.last))
             return
@@ -97,12 +93,34 @@ class Level:
 
     def correct_and_smooth(self, coarse_values: np.ndarray, gain: np.float32) -> float:
         """:func:`.poisson_kernels.correct_and_smooth` over the level, in two bands at once if it is big."""
-        run = lambda rows: kernels.correct_and_smooth(*self.stencil(), coarse_values, gain, rows)  # noqa: E731
+        run = lambda rows: self._correct_pass(coarse_values, gain, rows)  # noqa: E731
         if self.schedule is None:
             return run(kernels.whole_pass(self.last))
         before, upper, lower, _ = self.schedule[1]
         first = run(before)
         return max(first, *at_once(lambda: run(upper), lambda: run(lower)))
+
+
+class Level(Grid):
+    """A coarse grid of the multigrid: its padded stencil and its values and right-hand side, all float32."""
+
+    def __init__(self, depth: int, h: int, w: int, channels: int):
+        scalar, planes = (np.float32, 1), (np.float32, channels)
+        super().__init__(depth, h, w, channels, {"inv": scalar, "east": scalar, "south": scalar, "values": planes, "rhs": planes})
+
+    def coarser(self) -> "Level":
+        h, w = self.size
+        coarse = borrow_level(Level, self.depth + 1, (h + 1) // 2, (w + 1) // 2, self.channels)
+        stencils = (self.inv, self.east, self.south, coarse.inv, coarse.east, coarse.south)
+        in_bands(kernels.coarsen, 1, self.inv.shape[0] // 2, *stencils)
+        coarse.find_runs(coarse.inv)
+        return coarse
+
+    def _smooth_pass(self, coarse_rhs, from_zero, rows) -> None:
+        kernels.smooth_and_restrict(*self.stencil(), coarse_rhs, from_zero, rows)
+
+    def _correct_pass(self, coarse_values, gain, rows) -> float:
+        return kernels.correct_and_smooth(*self.stencil(), coarse_values, gain, rows)
 
     def stencil(self) -> tuple[np.ndarray, ...]:
         """The arguments every sweep kernel starts with."""
@@ -124,6 +142,49 @@ class Level:
                 values.append(-coupling[linked].astype(np.float64))
         diagonal = 1.0 / self.inv.ravel()[active].astype(np.float64)
         return active, diagonal, np.concatenate(rows), np.concatenate(cols), np.concatenate(values)
+
+
+class FineLevel(Grid):
+    """The full-resolution grid: only a padded mask of its variables (Ω) of its own. It relaxes the fused image f in
+    place in an output image whose pixels outside Ω hold the base, with the guidance g (the source) beside it
+    (:meth:`bind`): the finest level's values and right-hand side are those two images, its stencil follows from
+    the mask (see the ``fine_*`` kernels of :mod:`.poisson_kernels`)."""
+
+    def __init__(self, depth: int, h: int, w: int, channels: int):
+        super().__init__(depth, h, w, channels, {"active": (np.bool_, 1)})
+
+    def set_mask(self, omega: np.ndarray) -> None:
+        in_bands(kernels.fine_mask, 0, omega.shape[0], omega, self.active)
+        self.find_runs(self.active)
+
+    def bind(self, f: np.ndarray, g: np.ndarray, corner: tuple[int, int]) -> None:
+        """Solve in ``f`` (H×W×3 float32, the base outside Ω) with the guidance ``g``: Ω is their crop at ``corner``."""
+        self.images = (f, g, *corner, *self.size)
+
+    def start(self) -> None:
+        """f = g on Ω: the correction from zero."""
+        in_bands(kernels.start_values, 1, self.last + 1, self.active, *self.images[:4], self.row_ptr, self.runs)
+
+    def restrict_residual(self, coarse_rhs: np.ndarray) -> None:
+        """coarse_rhs = the residual summed over 2×2 blocks, with no sweep before it."""
+        self._smooth_pass(coarse_rhs, False, kernels.NO_ROWS * 2 + (1, self.last))
+
+    def add(self, coarse_values: np.ndarray) -> None:
+        """f += P·coarse_values on Ω, with no sweep after it."""
+        self._correct_pass(coarse_values, np.float32(1), (1, self.last) + kernels.NO_ROWS * 2)
+
+    def coarser(self) -> Level:
+        h, w = self.size
+        coarse = borrow_level(Level, 1, (h + 1) // 2, (w + 1) // 2, self.channels)
+        in_bands(kernels.coarsen_mask, 1, self.active.shape[0] // 2, self.active, h, w, coarse.inv, coarse.east, coarse.south)
+        coarse.find_runs(coarse.inv)
+        return coarse
+
+    def _smooth_pass(self, coarse_rhs, from_zero, rows) -> None:
+        kernels.fine_smooth_and_restrict(*self.images, self.row_ptr, self.runs, coarse_rhs, rows)
+
+    def _correct_pass(self, coarse_values, gain, rows) -> float:
+        return kernels.fine_correct_and_smooth(*self.images, self.row_ptr, self.runs, coarse_values, gain, rows)
 
 
 #: Coarsest grids with at most this many variables are solved with their operator's dense inverse (a few
@@ -155,29 +216,33 @@ class CoarsestSolver:
 class Hierarchy:
     """Galerkin-aggregated levels from the full-resolution problem down to a direct solve.
 
-    :meth:`set_boundary` puts a membrane problem's right-hand side on the finest level; each
-    :meth:`cycle` then improves the solution in ``levels[0].values``.
+    :meth:`bind` names the images a membrane problem is solved in (the output, holding its boundary values,
+    and the guidance); each :meth:`cycle` then improves the fused image in the output.
     """
 
     def __init__(self, omega: np.ndarray, coarsest: int = _COARSEST, single_visits: int = 0):
         self.omega = np.ascontiguousarray(omega)
-        finest = borrow_level(0, *omega.shape, kernels.CHANNELS)
-        in_bands(kernels.fine_stencil, 0, omega.shape[0], self.omega, finest.inv, finest.east, finest.south)
-        finest.find_runs()
+        finest = borrow_level(FineLevel, 0, *omega.shape, kernels.CHANNELS)
+        finest.set_mask(self.omega)
         self.levels = [finest]
-        while max(self.levels[-1].size) > coarsest:
+        while len(self.levels) == 1 or max(self.levels[-1].size) > coarsest:  # the finest level is never the coarsest
             self.levels.append(self.levels[-1].coarser())
         self.single_visits_from = len(self.levels) - 1 - single_visits
         self.coarsest = CoarsestSolver(self.levels[-1])
 
-    def set_boundary(self, base: np.ndarray, src: np.ndarray, corner: tuple[int, int] = (0, 0)) -> None:
-        """The right-hand side from the boundary values base − src (h×w×3 images, or bigger ones
-        of which Ω is the crop at ``corner``)."""
-        in_bands(kernels.rhs_from_boundary, 0, self.omega.shape[0], base, src, self.omega, *corner, self.levels[0].rhs)
+    def bind(self, out: np.ndarray, guidance: np.ndarray, corner: tuple[int, int] = (0, 0)) -> None:
+        """Solve in ``out`` (an h×w×3 image holding the boundary values outside Ω, or a bigger one of which Ω is the
+        crop at ``corner``) with the guidance ``guidance`` (the same size): see :class:`FineLevel`."""
+        self.levels[0].bind(out, guidance, corner)
+
+    def release(self) -> None:
+        """Give the levels back to the pool (:mod:`.poisson_scratch`), the images they were bound to let go."""
+        self.levels[0].bind(None, None, (0, 0))
+        SCRATCH.give_back(self.levels)
 
     def cycle_until(self, tolerance: float, max_cycles: int) -> None:
         """Cycles from zero until one's largest coarse correction is below ``tolerance``, or ``max_cycles``."""
-        self.levels[0].values.fill(0)
+        self.levels[0].start()
         for _ in range(max_cycles):
             if not self.cycle() > tolerance:
                 break
@@ -229,12 +294,18 @@ class Hierarchy:
         each finer level the coarser solution prolonged and improved by one cycle. On clustering
         masks it leaves the error of about three cycles from zero for the work of about one and a
         half (tests/test_fuse.py holds it to the preview's promise). Returns the RMS of the last correction."""
-        for fine, coarse in zip(self.levels, self.levels[1:]):
+        finest = self.levels[0]
+        finest.start()
+        finest.restrict_residual(self.levels[1].rhs)
+        for fine, coarse in zip(self.levels[1:], self.levels[2:]):
             in_bands(kernels.restrict_sum, 1, fine.inv.shape[0] // 2, fine.rhs, fine.row_ptr, fine.runs, coarse.rhs)
         self._solve_coarsest(self.levels[-1])
         for k in range(len(self.levels) - 2, -1, -1):
             level, coarse = self.levels[k], self.levels[k + 1]
-            in_bands(kernels.prolong, 1, level.last + 1, level.inv, level.values, coarse.values)
+            if k == 0:
+                finest.add(coarse.values)
+            else:
+                in_bands(kernels.prolong, 1, level.last + 1, level.inv, level.values, coarse.values)
             level.smooth_and_restrict(coarse.rhs, False)
             self.cycle(k + 1)
             level.correct_and_smooth(coarse.values, _COARSE_GAIN)
@@ -262,13 +333,12 @@ _CYCLE_ERROR_RATIO = 0.5
 _PREVIEW_MAX_CYCLES = 3
 
 
-def borrow_level(depth: int, h: int, w: int, channels: int) -> Level:
-    """A level for an h×w grid at ``depth``, the pool's if it fits (else a new one); the stencil and right-hand side
-    are left for the kernels to write. A coarse level's values are zero; the finest level's are whatever the last
-    solve left (the solvers set them first)."""
+def borrow_level(kind: type, depth: int, h: int, w: int, channels: int) -> Grid:
+    """A level of ``kind`` for an h×w grid at ``depth``, the pool's if it fits (else a new one); the stencil and
+    right-hand side are left for the kernels to write. A coarse level's values are zero."""
     level = SCRATCH.lend(depth)
-    if level is None or not level.fits(h, w, channels):
-        return Level(depth, h, w, channels)
+    if not isinstance(level, kind) or not level.fits(h, w, channels):
+        return kind(depth, h, w, channels)
     level.fit(h, w)
     if depth > 0:  # values are the only array read before they are written (and old ones could be NaN)
         level.values.fill(0)
@@ -303,36 +373,34 @@ def _preview_hierarchy(omega: np.ndarray) -> Hierarchy:
 
 def _solve_by_channel_groups(outside: np.ndarray, omega: np.ndarray, hierarchy: Hierarchy, solve) -> np.ndarray:
     """Runs ``solve(hierarchy)`` (the hierarchy of Ω) for each group of three channels of
-    ``outside`` (H×W or H×W×C) and collects the finest level's values."""
+    ``outside`` (H×W or H×W×C), with no guidance (zero), and collects the solution on Ω (zero elsewhere)."""
     planes = outside if outside.ndim == 3 else outside[..., None]
     h, w, channels = planes.shape
     d = np.empty((h, w, channels), np.float32)
     group = kernels.CHANNELS
     for first in range(0, channels, group):
         count = min(group, channels - first)
-        chunk = planes[..., first : first + count]
-        if count < group:
-            chunk = np.concatenate([chunk, np.zeros((h, w, group - count), np.float32)], axis=2)
-        hierarchy.set_boundary(np.ascontiguousarray(chunk, dtype=np.float32), np.zeros_like(chunk, np.float32))
+        chunk = np.zeros((h, w, group), np.float32)
+        chunk[..., :count] = planes[..., first : first + count]
+        hierarchy.bind(chunk, np.zeros_like(chunk))
         solve(hierarchy)
-        d[..., first : first + count] = hierarchy.levels[0].values[1 : h + 1, 1 : w + 1, :count]
-    SCRATCH.give_back(hierarchy.levels)
+        np.multiply(chunk[..., :count], hierarchy.omega[..., None], out=d[..., first : first + count])
+    hierarchy.release()
     return d if outside.ndim == 3 else d[..., 0]
 
 
-def fuse_in_place(base: np.ndarray, src: np.ndarray, omega: np.ndarray, corner: tuple[int, int], out: np.ndarray, preview: bool) -> None:
-    """out = src + d on Ω and base elsewhere, d the membrane with boundary values base − src: Ω
-    is the crop of the images (float32 H×W×3, C-contiguous) whose top left corner is ``corner``.
-    The images are read in place — the crops, the difference and d itself, a pass over the image
-    each, are never made.
+def fuse_in_place(out: np.ndarray, src: np.ndarray, omega: np.ndarray, corner: tuple[int, int], preview: bool) -> None:
+    """out = src + d on Ω, d the membrane with boundary values base − src, where ``out`` holds the base on entry
+    (it may be the base itself) and is left untouched outside Ω: Ω is the crop of the images (float32 H×W×3,
+    C-contiguous, ``src`` not ``out``) whose top left corner is ``corner``. Nothing of image size is made: the
+    fused image is relaxed where it ends (see :class:`FineLevel`).
 
     ``preview``: the fast preview (:meth:`Hierarchy.preview`) rather than cycles to the default tolerance.
     """
     hierarchy = _preview_hierarchy(omega) if preview else Hierarchy(omega)
-    hierarchy.set_boundary(base, src, corner)
+    hierarchy.bind(out, src, corner)
     if preview:
         hierarchy.preview()
     else:
         hierarchy.cycle_until(*membrane_multigrid.__defaults__)
-    in_bands(kernels.compose, 0, base.shape[0], base, src, hierarchy.omega, *corner, hierarchy.levels[0].values, out)
-    SCRATCH.give_back(hierarchy.levels)
+    hierarchy.release()

@@ -31,6 +31,7 @@ BAND_SHARE = 0.125
 MIN_BAND = 64
 
 _budget: contextvars.ContextVar[int | None] = contextvars.ContextVar("memory_budget", default=None)
+_spare: contextvars.ContextVar[tuple] = contextvars.ContextVar("spare_arrays", default=())
 _process_budget: int | None = None  # set once for the process (`mixmedia render --max-memory`), seen by every thread
 
 
@@ -69,6 +70,22 @@ def memory_budget(limit: int | None) -> Iterator[None]:
         yield
     finally:
         _budget.reset(token)
+
+
+@contextlib.contextmanager
+def spare(arrays) -> Iterator[None]:
+    """Run the block with ``arrays`` given up by their owner: nothing else reads them any more, so the functions
+    called may write their results over them (:func:`is_spare`) rather than into new image-size arrays."""
+    token = _spare.set(tuple(arrays))
+    try:
+        yield
+    finally:
+        _spare.reset(token)
+
+
+def is_spare(array) -> bool:
+    """Whether ``array`` itself (not a view of it) was given up by its owner (:func:`spare`)."""
+    return any(array is given for given in _spare.get())
 
 
 class MaxMemoryAction(argparse.Action):

@@ -19,6 +19,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from ..engine import tiles
 from ..engine.errors import MixmediaError
 from .fingerprints import image_key
 from .graph import Graph
@@ -117,8 +118,10 @@ class Executor:
                 context.memo = self._memoiser(node_id, node.type, upstream, memos if retain else {}, keys)
                 start = time.perf_counter()
                 inputs = {name: results[src][out] for name, (src, out) in node.inputs.items() if out in results[src]}
+                spare = () if retain or amend else self._spare_inputs(node, results, readers, ran, context)
                 try:
-                    outputs = node_type.run(inputs, context, **node_type.arguments(params, inputs))
+                    with tiles.spare(spare):
+                        outputs = node_type.run(inputs, context, **node_type.arguments(params, inputs))
                 except MixmediaError as error:
                     raise MixmediaError(f"node {node_id!r} ({node_type.label}): {error}") from None
                 seconds[node_id] = time.perf_counter() - start
@@ -136,6 +139,23 @@ class Executor:
         if progress:
             progress(len(order), len(order), "")
         return RunResult(results[source][name], results, ran, seconds)
+
+    def _spare_inputs(self, node, results: dict, readers: Counter, ran: list, context: RunContext) -> list:
+        """The input arrays of a one-shot run's ``node`` that it may write over (see :func:`..engine.tiles.spare`):
+        those it is the last reader of, made in this run by a node that ran, sharing no memory with anything
+        still alive — another result, a bound image, a memo or a cached output of an earlier run."""
+        links = list(node.inputs.values())
+        kept = [context.image, *context.images.values(), *self._memos.values(),
+                *(value for outputs in self._cache.values() for value in outputs.values())]
+        spare = []
+        for src, out in set(links):
+            value = results[src].get(out)
+            if src not in ran or readers[src] > sum(1 for s, _ in links if s == src) or not isinstance(value, np.ndarray):
+                continue
+            others = kept + [v for node_id, outputs in results.items() for name, v in outputs.items() if (node_id, name) != (src, out)]
+            if not any(isinstance(other, np.ndarray) and np.may_share_memory(value, other) for other in others):
+                spare.append(value)
+        return spare
 
     def _memoiser(self, node_id: str, node_type: str, upstream: dict, memos: dict, keys: list):
         def memo(label: str, compute: Callable[[], Any], inputs: Sequence[str] = (), params: Mapping | None = None) -> Any:

@@ -166,20 +166,34 @@ def test_the_watercolour_washes_moved_in_place_are_opencvs_weighted_sum(photo):
     assert not np.array_equal(expected, washes)
 
 
-def test_a_faded_fusion_written_over_its_guidance_is_the_fusion_into_a_new_image(photo):
-    """With a texture fade the fused image is written into the faded guidance's buffer: the same pixels as composing
-    into a fresh image, and the layers given are left as they were."""
-    from mixmedia.engine.fuse import _bounding_box, faded_source
-
+def test_a_fusion_given_its_base_writes_over_it_and_leaves_what_it_was_not_given(photo):
+    """The fused image is relaxed in place over a copy of the base, or over the base itself when its owner gives it
+    up (tiles.spare): the same pixels either way, and what was not given up is left as it was."""
     base, source = engine.filters.apply("watercolor", photo), engine.filters.apply("pencil", photo)
     mask = engine.close_levels(engine.cluster(engine.detail_map(photo, 4), 3), 3, 5) >= 1
     kept_base, kept_source = base.copy(), source.copy()
     fused = engine.fuse(base, source, mask, texture_fade=12.0)
-    assert np.array_equal(base, kept_base) and np.array_equal(source, kept_source)
-    rows, cols = _bounding_box(mask)
-    fresh = np.empty_like(base)
-    poisson.fuse_in_place(base, faded_source(base, source, mask, 12.0), mask[rows, cols], (rows.start, cols.start), fresh,
-                          preview=False)
-    assert np.array_equal(fused, fresh)
+    assert fused is not base and np.array_equal(base, kept_base) and np.array_equal(source, kept_source)
+    given = base.copy()
+    with tiles.spare([given]):
+        assert tiles.is_spare(given) and not tiles.is_spare(given[:]) and not tiles.is_spare(base)
+        over = engine.fuse(given, source, mask, texture_fade=12.0)
+    assert over is given and np.array_equal(over, fused) and np.array_equal(source, kept_source)
+    assert not tiles.is_spare(given)
     assert np.array_equal(fused[~mask], base[~mask]) and 0.3 < mask.mean() < 0.9
     assert np.abs(fused[mask] - source[mask]).max() > 1 / 255  # the solve moved the source: the comparison can fail
+
+
+def test_a_one_shot_render_writes_over_the_layers_it_is_done_with_and_never_over_the_photo(photo, monkeypatch):
+    """Each fusion of a one-shot render gets its base (a painting or the last stage, read by nothing else) to
+    write over: the render is pixel for pixel the kept render, and the photo is untouched."""
+    graph = nodes.load_preset("default")
+    given_up = []
+    spare = tiles.spare
+    monkeypatch.setattr(tiles, "spare", lambda arrays: given_up.append(len(arrays)) or spare(arrays))
+    kept = photo.copy()
+    one_shot = nodes.Executor().run(graph, photo, retain=False).output
+    assert np.array_equal(photo, kept)
+    assert sum(given_up) >= 2  # both fusions' bases at least
+    monkeypatch.setattr(tiles, "spare", spare)
+    assert np.array_equal(one_shot, nodes.Executor().run(graph, photo).output)

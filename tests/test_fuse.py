@@ -153,19 +153,20 @@ def test_two_band_passes_equal_the_whole_pass_bit_for_bit():
     _, src = _photo_pair(300, 280, seed=9)
     mask = _blob_mask(300, 280, 9, 0.45, 2)
     hierarchy = poisson_multigrid.Hierarchy(mask)
-    hierarchy.set_boundary(src, np.zeros_like(src))
+    rng = np.random.default_rng(0)
+    start = np.where(mask[..., None], rng.random(src.shape, np.float32), src)
+    fused = start.copy()
+    hierarchy.bind(fused, np.zeros_like(src))
     level, coarse = hierarchy.levels[0], hierarchy.levels[1]
     assert level.schedule is not None
-    rng = np.random.default_rng(0)
-    start = (rng.random(level.values.shape) * (level.inv > 0)[..., None]).astype(np.float32)
     coarse.values[:] = rng.random(coarse.values.shape).astype(np.float32)
     results = []
     for schedule in (level.schedule, None):
         level.schedule = schedule
-        level.values[:] = start
+        fused[:] = start
         level.smooth_and_restrict(coarse.rhs, False)
         largest = level.correct_and_smooth(coarse.values, np.float32(1.4))
-        results.append((level.values.copy(), coarse.rhs.copy(), largest))
+        results.append((fused.copy(), coarse.rhs.copy(), largest))
     (values_a, rhs_a, largest_a), (values_b, rhs_b, largest_b) = results
     assert np.array_equal(values_a, values_b) and np.array_equal(rhs_a, rhs_b) and largest_a == largest_b
     assert not np.array_equal(values_a, start)
