@@ -192,7 +192,9 @@ def depth_first_order(graph: Graph, roots: Sequence[str]) -> list[str]:
 
     What a node makes is read soon after: of a fusion's three inputs, each is made just before it
     and the fusion lets them go, rather than every filter's painting waiting, alive, for the first
-    fusion. The order ``graph.order()`` gives may hold all the layers at once.
+    fusion. The order ``graph.order()`` gives may hold all the layers at once. A node's inputs are
+    visited the one with the most nodes upstream first (Sethi–Ullman's order): the long chain that
+    makes a small mask runs before the one node that makes a large painting, not beside it.
     """
     graph.order()  # raises on a cycle
     order, seen = [], set()
@@ -205,7 +207,9 @@ def depth_first_order(graph: Graph, roots: Sequence[str]) -> list[str]:
             elif node_id not in seen:
                 seen.add(node_id)
                 pending.append((node_id, True))
-                pending.extend((src, False) for src, _ in reversed(list(graph.nodes[node_id].inputs.values())))
+                sources = sorted(dict.fromkeys(src for src, _ in graph.nodes[node_id].inputs.values()),
+                                 key=lambda src: len(upstream_of(graph, [src])), reverse=True)
+                pending.extend((src, False) for src in reversed(sources))
     return order
 
 
