@@ -25,8 +25,9 @@ _UNITS = {"": 1, "B": 1, "K": 2**10, "KB": 2**10, "M": 2**20, "MB": 2**20, "G": 
 #: The share of the machine's memory a render takes by default: room for the rest of the machine.
 DEFAULT_SHARE = 0.25
 #: The share of the budget a band's working set may take: the rest is for the whole images alive meanwhile
-#: (the photo, the layers not yet fused, the output being filled).
-BAND_SHARE = 0.125
+#: (the photo, the layers not yet fused, the output being filled). Small: a few hundred rows of a 48-MP photo
+#: at the default budget already run at full speed, and a band's memory comes on top of all those images.
+BAND_SHARE = 1 / 32
 #: Fewest rows a band is cut to, whatever the budget: below that the halos are most of the work.
 MIN_BAND = 64
 

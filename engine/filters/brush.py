@@ -93,19 +93,18 @@ class Style:
 def paint(rgb: np.ndarray, style: Style, rng: np.random.Generator) -> np.ndarray:
     """``rgb`` repainted with strokes in ``style``: float32 H×W×3 in [0, 1] (up to the relief's highlights)."""
     h, w = rgb.shape[:2]
+    # each brush follows the forms at its own scale, but none at a scale finer than half
+    # the largest brush (where the strokes would follow the photo's grain)
+    scales = [max(radius, style.radii[0] / 2) for radius in style.radii]
     grey = luma(rgb)
-    flows = {}
+    flows = {scale: flow_field(grey, scale) for scale in scales}  # small fields: the grey image goes before the paint
+    del grey
     canvas = smooth_at_scale(gaussian, rgb, style.blur * style.radii[0] * 2)  # an underpainting where no stroke reaches
     height = np.zeros((h, w), np.float32)
     bristles = bristle_table(rng)
-    for layer, radius in enumerate(style.radii):
-        # each brush follows the forms at its own scale, but none at a scale finer than half
-        # the largest brush (where the strokes would follow the photo's grain)
-        scale = max(radius, style.radii[0] / 2)
-        if scale not in flows:
-            flows[scale] = flow_field(grey, scale)
+    for layer, (radius, scale) in enumerate(zip(style.radii, scales)):
         paint_layer(rgb, canvas, height, flows[scale], bristles, radius, style, layer == 0, rng)
-    del grey, flows
+    del flows
     if style.relief > 0:
         height -= wide_gaussian(height, RELIEF_REACH * style.radii[0])  # the relief: the marks, not the piled-up paint
         canvas = lit(canvas, height, style.relief)

@@ -123,7 +123,6 @@ def draw(
     cover = np.clip((1.0 - value) / np.maximum(1.0 - luma(pencil), 0.05), 0.0, MOST_COVER)
     darkness = 1.0 - value
     del value
-    fine_darkness = (1.0 - np.clip(grey / max(white, 1e-3), 0.0, 1.0)).astype(np.float32)
     tones = np.asarray(LAYER_TONES[: strokes.layers], dtype=np.float32)
     layer_share = hatch_shares(darkness, cover, tones, strokes.smudge)
 
@@ -132,13 +131,17 @@ def draw(
     tooth = paper_tooth(shape, strokes.width, grain, rng)
     marks = np.empty((strokes.layers + 1, *shape), dtype=np.float32)  # the hatch layers, then the contours
     for i, tone in enumerate(tones):  # the contours' plane is the strokes' second canvas until they are drawn
-        hatch_layer(tone_weight(darkness, tone) * layer_share, flow, i, strokes, rng, out=marks[i], spare=marks[-1])
+        density = tone_weight(darkness, tone)
+        density *= layer_share
+        centres = scattered_centres(density, stroke_area(strokes), rng)
+        del density  # before the strokes are drawn
+        hatch_layer(centres, flow, i, strokes, rng, out=marks[i], spare=marks[-1])
     del darkness, layer_share
     bare = np.empty(shape, dtype=np.float32)  # light the hatching alone keeps, to find what it leaves too light
-    in_bands(_fade_layers, 0, shape[0], marks, fine_darkness, tooth, tones, np.float32(TONE_RAMP), bare)
-    del fine_darkness
-    seen = 1.0 - wide_gaussian(bare, strokes.length / 4)  # the hatching's cover, seen from a step back
+    in_bands(_fade_layers, 0, shape[0], marks, grey, np.float32(max(white, 1e-3)), tooth, tones, np.float32(TONE_RAMP), bare)
+    seen = wide_gaussian(bare, strokes.length / 4)
     del bare
+    seen = np.subtract(1.0, seen, out=seen)  # the hatching's cover, seen from a step back
     if outline > 0:
         factor = max(1.0, outline_width / CONTOUR_WORK_WIDTH)
         width = outline_width / factor
@@ -156,7 +159,9 @@ def draw(
 
 def tone_weight(darkness: np.ndarray, tone: float) -> np.ndarray:
     """How much of a hatch layer that begins at ``tone`` each pixel of ``darkness`` has, in [0, 1]."""
-    return np.clip((darkness - tone) / TONE_RAMP, 0.0, 1.0)
+    weight = darkness - tone  # in place from here: one temporary
+    weight /= TONE_RAMP
+    return np.clip(weight, 0.0, 1.0, out=weight)
 
 
 def hatch_shares(darkness: np.ndarray, cover: np.ndarray, tones: np.ndarray, smudge: float) -> np.ndarray:
@@ -177,16 +182,17 @@ def colour_plane(colour: np.ndarray) -> np.ndarray:
 
 
 @compiled
-def _fade_layers(marks, darkness, tooth, tones, ramp, bare, first, last):
+def _fade_layers(marks, grey, white, tooth, tones, ramp, bare, first, last):
     """Each hatch layer's marks caught by the paper's tooth and faded where the photo's own
-    ``darkness`` is below the layer's tone (hatching stops at a shadow's edge, light detail shows
-    through); ``bare`` the light they keep together."""
+    darkness (1 − its luma ``grey`` over ``white``, unblurred) is below the layer's tone (hatching
+    stops at a shadow's edge, light detail shows through); ``bare`` the light they keep together."""
     w = bare.shape[1]
     for y in range(first, last):
         for x in range(w):
+            darkness = np.float32(1.0) - min(max(grey[y, x] / white, np.float32(0.0)), np.float32(1.0))
             kept = 1.0
             for i in range(tones.shape[0]):
-                fade = min(1.0, max(0.0, (darkness[y, x] - tones[i]) / ramp))
+                fade = min(1.0, max(0.0, (darkness - tones[i]) / ramp))
                 mark = marks[i, y, x] * tooth[y, x] * fade
                 marks[i, y, x] = mark
                 kept *= 1.0 - mark
@@ -217,16 +223,21 @@ def _lay_down(marks, seen, cover, tooth, pencil, contour, depth, paper, out, fir
                 out[y, x, c] = light
 
 
-def hatch_layer(share: np.ndarray, flow: Flow, index: int, strokes: Strokes, rng, out: np.ndarray, spare: np.ndarray) -> None:
+def stroke_area(strokes: Strokes) -> float:
+    """The optical density one stroke lays down over one pixel, summed over the pixels it darkens."""
+    return STROKE_FILL * (1.0 - 0.5 * strokes.pressure) * strokes.width * strokes.length * (1.0 - 0.5 * LENGTH_SPREAD)
+
+
+def hatch_layer(centres: tuple[np.ndarray, np.ndarray], flow: Flow, index: int, strokes: Strokes, rng, out: np.ndarray,
+                spare: np.ndarray) -> None:
     """Coverage of hatch layer ``index`` into ``out``: its strokes drawn along the flow turned by the layer's angle.
 
-    The layer takes on the optical density ``share``; its stroke centres are scattered with the
-    Poisson density that gives it, each with its own pressure, length (see :data:`LENGTH_SPREAD`)
-    and a direction off the layer's by up to ``jitter`` degrees. ``spare`` is a plane of
+    The layer's stroke centres (rows, columns) are scattered with the Poisson density that gives it its optical
+    density (:func:`scattered_centres` with :func:`stroke_area`), each stroke with its own pressure, length (see
+    :data:`LENGTH_SPREAD`) and a direction off the layer's by up to ``jitter`` degrees. ``spare`` is a plane of
     ``out``'s size the drawing may use as its second canvas.
     """
-    area = STROKE_FILL * (1.0 - 0.5 * strokes.pressure) * strokes.width * strokes.length * (1.0 - 0.5 * LENGTH_SPREAD)
-    ys, xs = scattered_centres(share, area, rng)
+    ys, xs = centres
     count = len(ys)
     ys = ys + rng.random(count, dtype=np.float32) - 0.5  # anywhere in their pixel, not on a grid
     xs = xs + rng.random(count, dtype=np.float32) - 0.5
