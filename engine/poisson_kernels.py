@@ -201,67 +201,51 @@ _RECIPROCALS = np.array([0.0, 1.0, 1.0 / 2.0, 1.0 / 3.0, 1.0 / 4.0], np.float32)
 
 
 @compiled
-def _fine_relax_row(f, g, y0, x0, h, w, row_ptr, runs, y, parity):
-    """Gauss–Seidel on the finest level's variables of row ``y`` whose column has the given parity, on the
-    correction f − g: each becomes the mean of its in-frame neighbours' (Ω's, or the boundary values f = base
-    next to Ω). f and g are the full images; the level is their crop at (y0, x0), of h×w pixels."""
+def _fine_row(f, g, y0, x0, h, w, row_ptr, runs, y, parity, relax, coarse_rhs):
+    """Row ``y`` of the finest level, on the correction f − g: with ``relax``, Gauss–Seidel on its variables whose
+    column has the given parity (each becomes the mean of its in-frame neighbours': Ω's, or the boundary values
+    f = base next to Ω); else their residuals added into the 2×2-block sums ``coarse_rhs``. f and g are the full
+    images; the level is their crop at (y0, x0), of h×w pixels. (One function for both: the neighbours' sum written
+    once, inline — a kernel called per pixel runs several times slower.)"""
     iy = y0 + y - 1
     up, down = y > 1, y < h
+    step = 2 if relax else 1
     for r in range(row_ptr[y], row_ptr[y + 1]):
-        for x in range(runs[r, 0] + ((runs[r, 0] ^ parity) & 1), runs[r, 1], 2):
+        begin = runs[r, 0] + ((runs[r, 0] ^ parity) & 1) if relax else runs[r, 0]
+        for x in range(begin, runs[r, 1], step):
             ix = x0 + x - 1
             left, right = x > 1, x < w
-            scale = _RECIPROCALS[up + down + left + right]
+            count = np.int64(up) + np.int64(down) + np.int64(left) + np.int64(right)
             for c in range(CHANNELS):
-                total = _neighbour_corrections(f, g, iy, ix, c, up, down, left, right)
-                f[iy, ix, c] = g[iy, ix, c] + scale * total
-
-
-@compiled
-def _neighbour_corrections(f, g, iy, ix, c, up, down, left, right):
-    """The sum of f − g over the in-frame neighbours of pixel (iy, ix), channel c."""
-    total = np.float32(0)
-    if up:
-        total += f[iy - 1, ix, c] - g[iy - 1, ix, c]
-    if down:
-        total += f[iy + 1, ix, c] - g[iy + 1, ix, c]
-    if left:
-        total += f[iy, ix - 1, c] - g[iy, ix - 1, c]
-    if right:
-        total += f[iy, ix + 1, c] - g[iy, ix + 1, c]
-    return total
-
-
-@compiled
-def _fine_residual_row(f, g, y0, x0, h, w, row_ptr, runs, y, coarse_rhs):
-    """Adds the residual of row ``y``'s variables (of the correction f − g, the boundary values included) into
-    the 2×2-block sums ``coarse_rhs``."""
-    cy, iy = (y + 1) // 2, y0 + y - 1
-    up, down = y > 1, y < h
-    for r in range(row_ptr[y], row_ptr[y + 1]):
-        for x in range(runs[r, 0], runs[r, 1]):
-            cx, ix = (x + 1) // 2, x0 + x - 1
-            left, right = x > 1, x < w
-            count = np.float32(up + down + left + right)
-            for c in range(CHANNELS):
-                total = _neighbour_corrections(f, g, iy, ix, c, up, down, left, right)
-                coarse_rhs[cy, cx, c] += total - count * (f[iy, ix, c] - g[iy, ix, c])
+                total = np.float32(0)
+                if up:
+                    total += f[iy - 1, ix, c] - g[iy - 1, ix, c]
+                if down:
+                    total += f[iy + 1, ix, c] - g[iy + 1, ix, c]
+                if left:
+                    total += f[iy, ix - 1, c] - g[iy, ix - 1, c]
+                if right:
+                    total += f[iy, ix + 1, c] - g[iy, ix + 1, c]
+                if relax:
+                    f[iy, ix, c] = g[iy, ix, c] + _RECIPROCALS[count] * total
+                else:
+                    coarse_rhs[(y + 1) // 2, (x + 1) // 2, c] += total - np.float32(count) * (f[iy, ix, c] - g[iy, ix, c])
 
 
 @compiled
 def fine_smooth_and_restrict(f, g, y0, x0, h, w, row_ptr, runs, coarse_rhs, rows):
     """:func:`smooth_and_restrict` on the finest level, whose values are the fused image f itself (see
-    :func:`_fine_relax_row`): the same sweep, order and ``rows``."""
+    :func:`_fine_row`): the same sweep, order and ``rows``."""
     red_first, red_last, black_first, black_last, residual_first, residual_last = rows
     for cy in range((residual_first + 1) // 2, (residual_last + 1) // 2 + 1):
         coarse_rhs[cy] = 0
     for y in range(min(red_first, black_first + 1, residual_first + 2), max(red_last, black_last + 1, residual_last + 2) + 1):
         if red_first <= y <= red_last:
-            _fine_relax_row(f, g, y0, x0, h, w, row_ptr, runs, y, y % 2)
+            _fine_row(f, g, y0, x0, h, w, row_ptr, runs, y, y % 2, True, coarse_rhs)
         if black_first <= y - 1 <= black_last:
-            _fine_relax_row(f, g, y0, x0, h, w, row_ptr, runs, y - 1, y % 2)
+            _fine_row(f, g, y0, x0, h, w, row_ptr, runs, y - 1, y % 2, True, coarse_rhs)
         if residual_first <= y - 2 <= residual_last:
-            _fine_residual_row(f, g, y0, x0, h, w, row_ptr, runs, y - 2, coarse_rhs)
+            _fine_row(f, g, y0, x0, h, w, row_ptr, runs, y - 2, 0, False, coarse_rhs)
 
 
 @compiled
@@ -280,9 +264,9 @@ def fine_correct_and_smooth(f, g, y0, x0, h, w, row_ptr, runs, coarse_values, ga
                         f[iy, x0 + x - 1, c] += correction
                         largest = max(largest, abs(correction))
         if black_first <= y - 1 <= black_last:
-            _fine_relax_row(f, g, y0, x0, h, w, row_ptr, runs, y - 1, y % 2)
+            _fine_row(f, g, y0, x0, h, w, row_ptr, runs, y - 1, y % 2, True, coarse_values)
         if red_first <= y - 2 <= red_last:
-            _fine_relax_row(f, g, y0, x0, h, w, row_ptr, runs, y - 2, y % 2)
+            _fine_row(f, g, y0, x0, h, w, row_ptr, runs, y - 2, y % 2, True, coarse_values)
     return largest
 
 
