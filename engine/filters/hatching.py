@@ -27,6 +27,7 @@ the cost per pixel stays about that of a 1-MP drawing at any size.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import cv2
@@ -128,7 +129,9 @@ def draw(
 
     factor = max(1.0, strokes.width / WORK_WIDTH)  # the flow is found where a stroke is WORK_WIDTH px wide
     flow = edge_tangent_flow(shrink(grey, factor), max(1.0, strokes.flow_scale / factor), prior=FLOW_PRIOR)
-    tooth = paper_tooth(shape, strokes.width, grain, rng)
+    del grey  # made again for the contours: not alive beside the strokes
+    tooth_stream = copy.deepcopy(rng)  # the paper's tooth comes here in the random stream, but is made after the strokes
+    paper_tooth(shape, strokes.width, grain, rng)
     marks = np.empty((strokes.layers + 1, *shape), dtype=np.float32)  # the hatch layers, then the contours
     for i, tone in enumerate(tones):  # the contours' plane is the strokes' second canvas until they are drawn
         density = tone_weight(darkness, tone)
@@ -137,18 +140,21 @@ def draw(
         del density  # before the strokes are drawn
         hatch_layer(centres, flow, i, strokes, rng, out=marks[i], spare=marks[-1])
     del darkness, layer_share
+    tooth = paper_tooth(shape, strokes.width, grain, tooth_stream)
+    grey = luma(rgb)
+    contour_factor = max(1.0, outline_width / CONTOUR_WORK_WIDTH)  # the contours are found where they are this thin
+    contour_grey = shrink(grey, contour_factor)
     bare = np.empty(shape, dtype=np.float32)  # light the hatching alone keeps, to find what it leaves too light
     in_bands(_fade_layers, 0, shape[0], marks, grey, np.float32(max(white, 1e-3)), tooth, tones, np.float32(TONE_RAMP), bare)
+    del grey
     seen = wide_gaussian(bare, strokes.length / 4)
     del bare
     seen = np.subtract(1.0, seen, out=seen)  # the hatching's cover, seen from a step back
     if outline > 0:
-        factor = max(1.0, outline_width / CONTOUR_WORK_WIDTH)
-        width = outline_width / factor
-        marks[-1] = enlarge(outline * contour_strength(shrink(grey, factor), width, rng), shape)
+        marks[-1] = enlarge(outline * contour_strength(contour_grey, outline_width / contour_factor, rng), shape)
     else:
         marks[-1] = 0.0
-    del grey
+    del contour_grey
     out = np.empty_like(rgb) if out is None else out
     in_bands(
         _lay_down, 0, shape[0], marks, seen, np.ascontiguousarray(cover, dtype=np.float32), tooth, pencil, outline_colour,
@@ -295,7 +301,15 @@ def edge_strength(grey: np.ndarray, sigma: float) -> np.ndarray:
 
 def paper_tooth(shape: tuple[int, int], width: float, grain: float, rng) -> np.ndarray:
     """How much graphite the paper takes at each pixel, in [1 − grain, 1]: its tooth at two scales around a stroke's width."""
-    fine = value_noise(shape, max(1.0, 0.5 * width), rng)
+    tooth = value_noise(shape, max(1.0, 0.5 * width), rng)  # in place from here: 1 − grain·clip(1.4·(0.6·fine + 0.4·coarse) − 0.2)
+    tooth *= 0.6
     coarse = value_noise(shape, max(1.0, 2.0 * width), rng)
-    return (1.0 - grain * np.clip(1.4 * (0.6 * fine + 0.4 * coarse) - 0.2, 0.0, 1.0)).astype(np.float32)
+    coarse *= 0.4
+    tooth += coarse
+    del coarse
+    tooth *= 1.4
+    tooth -= 0.2
+    np.clip(tooth, 0.0, 1.0, out=tooth)
+    tooth *= grain
+    return np.subtract(1.0, tooth, out=tooth, dtype=np.float32)
 
