@@ -90,6 +90,7 @@ def test_a_one_shot_render_runs_depth_first_and_matches_the_kept_render(photo):
         assert all(order.index(src) < position for src, _ in graph.nodes[node_id].inputs.values())
     # the first fusion lets its two layers go before the third painting is made
     assert order.index("fuse1") < order.index("paint2")
+    assert order.index("close") < order.index("paint0")  # the long chain to a small level map first
     kept = nodes.Executor().run(graph, photo)
     with tiles.memory_budget(2**16):  # a budget so small the colour mix runs in bands of MIN_BAND rows
         assert tiles.band_height(photo.shape, 72, 0) == tiles.MIN_BAND < photo.shape[0]
@@ -190,10 +191,65 @@ def test_a_one_shot_render_writes_over_the_layers_it_is_done_with_and_never_over
     graph = nodes.load_preset("default")
     given_up = []
     spare = tiles.spare
-    monkeypatch.setattr(tiles, "spare", lambda arrays: given_up.append(len(arrays)) or spare(arrays))
+    monkeypatch.setattr(tiles, "spare", lambda arrays: given_up.append(list(arrays)) or spare(arrays))
     kept = photo.copy()
     one_shot = nodes.Executor().run(graph, photo, retain=False).output
     assert np.array_equal(photo, kept)
-    assert sum(given_up) >= 2  # both fusions' bases at least
+    given = [array for arrays in given_up for array in arrays]
+    assert sum(array.shape == photo.shape for array in given) >= 2  # both fusions' bases at least (and level maps)
+    assert not any(np.may_share_memory(array, photo) for array in given)
     monkeypatch.setattr(tiles, "spare", spare)
     assert np.array_equal(one_shot, nodes.Executor().run(graph, photo).output)
+
+
+def test_an_input_another_node_still_reads_or_a_kept_run_holds_is_never_given_up(photo, monkeypatch):
+    """The photo feeds the paintings, the detail map and the colour mix: never spare; a kept run gives nothing up."""
+    graph = nodes.load_preset("default")
+    given_up = []
+    spare = tiles.spare
+    monkeypatch.setattr(tiles, "spare", lambda arrays: given_up.append(list(arrays)) or spare(arrays))
+    executor = nodes.Executor()
+    kept = executor.run(graph, photo)
+    assert not any(given_up)
+    cached = [value for outputs in executor._cache.values() for value in outputs.values() if isinstance(value, np.ndarray)]
+    first_stage = kept.value("fuse1", "image").copy()
+    graph.nodes["fuse2"].params["texture_fade"] = 20.0  # the last fusion runs again; what it reads comes from the cache
+    executor.run(graph, photo, retain=False)
+    assert executor.evaluations["fuse2"] == 2 and executor.evaluations["fuse1"] == 1
+    assert given_up and not any(np.may_share_memory(array, value) for arrays in given_up for array in arrays for value in cached)
+    assert np.array_equal(kept.value("fuse1", "image"), first_stage)  # the cached stage the fusion read was not written over
+
+
+def test_the_finest_level_reads_only_the_mask_and_its_ring_and_writes_only_the_mask():
+    """The fused image is relaxed in the output: pixels neither in Ω nor next to it are never read (NaN there
+    changes nothing) nor written, and the result is the solve into a plain copy of the base."""
+    rng = np.random.default_rng(3)
+    base, src = rng.random((90, 120, 3), np.float32), rng.random((90, 120, 3), np.float32)
+    mask = cv2.GaussianBlur(rng.random((90, 120)), (0, 0), 4) > 0.5
+    mask[:, :2] = True  # a piece on the frame
+    ring = cv2.dilate(mask.view(np.uint8), np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], np.uint8)).astype(bool)
+    plain = base.copy()
+    poisson.fuse_in_place(plain, src, mask, (0, 0), preview=False)
+    poisoned = np.where(ring[..., None], base, np.nan).astype(np.float32)
+    guidance = np.where(ring[..., None], src, np.nan).astype(np.float32)
+    poisson.fuse_in_place(poisoned, guidance, mask, (0, 0), preview=False)
+    assert np.array_equal(poisoned[ring], plain[ring]) and np.isnan(poisoned[~ring]).all()
+    assert np.array_equal(plain[~mask], base[~mask]) and np.abs(plain[mask] - src[mask]).max() > 1 / 255
+
+
+def test_the_faded_guidance_made_in_strips_is_the_whole_image_formula(photo):
+    """The texture fade's colour offset, blurred small and enlarged a strip at a time, is cv2's whole-image
+    enlargement of it; the guidance is src + (1 − smoothstep) · (base − src − offset), at both resolutions."""
+    from mixmedia.engine.blend import seam_distance
+    from mixmedia.engine.fuse import _smooth_difference, faded_source
+
+    base, source = engine.filters.apply("watercolor", photo), engine.filters.apply("pencil", photo)
+    mask = engine.close_levels(engine.cluster(engine.detail_map(photo, 4), 3), 3, 5) >= 1
+    for fade in (6.0, 40.0):  # blurred at full size, and shrunk five times
+        offset = _smooth_difference(base, source, 0.5 * fade)
+        whole = offset(slice(0, photo.shape[0]))
+        assert np.abs(np.concatenate([offset(slice(top, top + 50)) for top in range(0, photo.shape[0], 50)]) - whole).max() <= 1e-6
+        t = np.minimum(seam_distance(mask) / fade, 1.0)[..., None]
+        expected = source + (1.0 - t * t * (3.0 - 2.0 * t)) * (base - source - whole)
+        assert np.abs(faded_source(base, source, mask, fade) - expected).max() <= 1e-5
+        assert np.abs(whole).max() > 1 / 255  # the offset is there: the comparison can fail
