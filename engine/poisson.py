@@ -10,8 +10,9 @@ the 5-point Laplacian whose neighbours across the image border are left out:
   (:mod:`.poisson_multigrid`, its compiled loops in :mod:`.poisson_kernels`);
 * :func:`membrane_preview` — the fast preview: one nested iteration (full multigrid) on the same
   hierarchy, RMS error a few tenths of a level;
-* :func:`fuse_in_place` — either multigrid reading the two images of a fusion in place and
-  writing the fused image (what :func:`.fuse.fuse` uses for three-channel float32 images).
+* :func:`fuse_in_place` — either multigrid solving a fusion in place: the fused image is relaxed in
+  the output, which holds the base, with the source read beside it, and no full-resolution work
+  array is made (what :func:`.fuse.fuse` uses for three-channel float32 images).
 
 The multigrid keeps the work arrays of a solve for the next (:mod:`.poisson_scratch`);
 :func:`release_scratch` lets them go. This module is the solvers' one front: the fusion imports it.

@@ -12,13 +12,13 @@ class Scratch:
     it, so a solve on new arrays takes markedly longer (``bench/fuse.py``: "new work arrays").
     Previews re-fuse the stages of one graph over and over, each stage on its own crop, so the level
     at each depth is kept at the largest size seen and cut down for smaller solves (its ``fit``):
-    one hierarchy's worth of memory (about 50 bytes a pixel of the largest solve) stays alive until
+    one hierarchy's worth of memory (about 13 bytes a pixel of the largest solve) stays alive until
     :meth:`clear`, or until :data:`MAX_IDLE` solves in a row have used less than a quarter of it (the
     photo got smaller: the big arrays are let go). Thread-safe: a solve that finds a depth's level
     lent out, or too small, makes a new one.
 
     A level is anything with ``depth``, ``cells`` (in use) and ``capacity`` (kept) — the
-    multigrid's :class:`~.poisson_multigrid.Level`.
+    multigrid's levels (:class:`~.poisson_multigrid.Grid`).
     """
 
     #: Solves in a row that may leave a kept level three-quarters unused before it is let go.
