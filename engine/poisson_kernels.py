@@ -40,7 +40,7 @@ def fine_mask(omega, active, first, last):
 
 
 @compiled
-def start_values(active, f, g, y0, x0, row_ptr, runs, first, last):
+def start_values(f, g, y0, x0, row_ptr, runs, first, last):
     """Rows first..last−1 of the finest level: f = g on its variables (the correction f − g is zero), f untouched elsewhere."""
     for y in range(first, last):
         for r in range(row_ptr[y], row_ptr[y + 1]):

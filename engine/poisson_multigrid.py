@@ -163,7 +163,7 @@ class FineLevel(Grid):
 
     def start(self) -> None:
         """f = g on Ω: the correction from zero."""
-        in_bands(kernels.start_values, 1, self.last + 1, self.active, *self.images[:4], self.row_ptr, self.runs)
+        in_bands(kernels.start_values, 1, self.last + 1, *self.images[:4], self.row_ptr, self.runs)
 
     def restrict_residual(self, coarse_rhs: np.ndarray) -> None:
         """coarse_rhs = the residual summed over 2×2 blocks, with no sweep before it."""
