@@ -25,12 +25,14 @@ _UNITS = {"": 1, "B": 1, "K": 2**10, "KB": 2**10, "M": 2**20, "MB": 2**20, "G": 
 #: The share of the machine's memory a render takes by default: room for the rest of the machine.
 DEFAULT_SHARE = 0.25
 #: The share of the budget a band's working set may take: the rest is for the whole images alive meanwhile
-#: (the photo, the layers not yet fused, the output being filled).
-BAND_SHARE = 0.125
+#: (the photo, the layers not yet fused, the output being filled). Small: a few hundred rows of a 48-MP photo
+#: at the default budget already run at full speed, and a band's memory comes on top of all those images.
+BAND_SHARE = 1 / 32
 #: Fewest rows a band is cut to, whatever the budget: below that the halos are most of the work.
 MIN_BAND = 64
 
 _budget: contextvars.ContextVar[int | None] = contextvars.ContextVar("memory_budget", default=None)
+_spare: contextvars.ContextVar[tuple] = contextvars.ContextVar("spare_arrays", default=())
 _process_budget: int | None = None  # set once for the process (`mixmedia render --max-memory`), seen by every thread
 
 
@@ -69,6 +71,22 @@ def memory_budget(limit: int | None) -> Iterator[None]:
         yield
     finally:
         _budget.reset(token)
+
+
+@contextlib.contextmanager
+def spare(arrays) -> Iterator[None]:
+    """Run the block with ``arrays`` given up by their owner: nothing else reads them any more, so the functions
+    called may write their results over them (:func:`is_spare`) rather than into new image-size arrays."""
+    token = _spare.set(tuple(arrays))
+    try:
+        yield
+    finally:
+        _spare.reset(token)
+
+
+def is_spare(array) -> bool:
+    """Whether ``array`` itself (not a view of it) was given up by its owner (:func:`spare`)."""
+    return any(array is given for given in _spare.get())
 
 
 class MaxMemoryAction(argparse.Action):
