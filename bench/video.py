@@ -4,7 +4,9 @@ Three clips, all synthetic motion of real photos, 24 frames of 400×300 unless t
 pan and zoom (3.5 px, 1.5 px and 0.5 % per frame, sub-pixel, bilinear) over skimage's astronaut; ``zoom``, the
 camera zooming in 1 % per frame on the middle of skimage's chelsea (every pixel moves, by its distance from the
 middle); ``object``, skimage's coffee cup (an elliptical cut-out) sliding 6 px per frame over scikit-learn's
-china.jpg, a still background, so part of the frame is occluded and uncovered on every frame. E_warp uses DIS
+china.jpg, a still background, so part of the frame is occluded and uncovered on every frame; ``portrait``, the
+pan's frames rendered with the portrait preset (a face level found by the Face Mask node), where a last line
+compares the face mask's own E_warp carried along the flow (the default mode) and detected on every frame. E_warp uses DIS
 flow on the *input* frames and Ruder et al.'s forward–backward mask (engine/temporal.py); the input's own E_warp
 is the floor. Each mode is rendered once; printed: its E_warp, its ratio to the input's and to the per-frame
 render's, its mean SSIM to the per-frame renders (coherence must not come from blurring the painting away), its
@@ -97,7 +99,9 @@ def zoom(frames: int, width: int, height: int, rate: float = 0.01) -> list[np.nd
     return views
 
 
-CLIPS = {"pan": clip, "zoom": zoom, "object": moving_object}
+CLIPS = {"pan": clip, "zoom": zoom, "object": moving_object, "portrait": clip}
+#: The graph of a clip, from the filters asked for (the portrait clip has its preset's).
+CLIP_GRAPHS = {"portrait": lambda filters: presets.load_preset("portrait")}
 #: The exact camera motion of the camera clips: frame t's affine map from frame 0 (t, width, height -> 2×3).
 CAMERA_MOTION = {"pan": lambda t, width, height: camera_matrix(t, PAN, PAN_ZOOM), "zoom": zoom_matrix}
 MOVED = "frame 0's render moved by the exact camera"
@@ -122,7 +126,9 @@ def reseeded(graph, frame: int):
     return graph
 
 
-def render_all(graph, frames, coherence, new_seeds=False):
+def render_all(graph, frames, coherence, new_seeds=False, faces=None):
+    """The renders of ``frames`` and the median seconds per frame; a carried face's mask of each frame is appended to
+    ``faces`` (a list) if given."""
     renderer = SequenceRenderer(graph, coherence)
     outputs, seconds = [], []
     for number, rgb in enumerate(frames):
@@ -131,7 +137,19 @@ def render_all(graph, frames, coherence, new_seeds=False):
         start = time.perf_counter()
         outputs.append(renderer.render(rgb))
         seconds.append(time.perf_counter() - start)
+        if faces is not None and renderer.faces:
+            faces.append(next(iter(renderer.faces.values())).levels > 0)
     return outputs, statistics.median(seconds)
+
+
+def detected_faces(graph, frames) -> list[np.ndarray]:
+    """The mask of the graph's (first) Face Mask node detected on every frame on its own, as the node finds it."""
+    from mixmedia.engine import face
+
+    face_id = next(node.id for node in graph.nodes.values() if node.type == "face_mask")
+    params = {name: value for name, value in graph.resolved_params(face_id).items() if name != "separate"}
+    masks = [face.face_mask(rgb, **params) for rgb in frames]
+    return [np.zeros(rgb.shape[:2], bool) if mask is None else mask for mask, rgb in zip(masks, frames)]
 
 
 def interleaved_seconds(graph, frames, coherence) -> tuple[float, float]:
@@ -166,9 +184,9 @@ def main() -> None:
     parser.add_argument("--pictures", metavar="FOLDER", help="also save, for each clip, three consecutive frames of the "
                                                               "per-frame and the default renders side by side (<clip>.png)")
     args = parser.parse_args()
-    graph = presets.standard_graph(args.filters)
     for clip_name in args.clips:
-        print(f"clip {clip_name!r}: {args.frames} frames of {args.size[0]}x{args.size[1]}; filters {', '.join(args.filters)}")
+        graph = CLIP_GRAPHS.get(clip_name, presets.standard_graph)(args.filters)
+        print(f"clip {clip_name!r}: {args.frames} frames of {args.size[0]}x{args.size[1]}; graph {graph.description}")
         renders = table(graph, CLIPS[clip_name](args.frames, *args.size), args.modes, CAMERA_MOTION.get(clip_name))
         if args.pictures and DEFAULT in renders:
             save_frames(f"{args.pictures}/{clip_name}.png", renders[PER_FRAME], renders[DEFAULT])
@@ -203,20 +221,26 @@ def table(graph, frames, modes, motion=None) -> dict:
             *((name, MODES[name], False) for name in MODES if name in modes or name == PER_FRAME)]
     if motion:
         rows.append((MOVED, None, False))
-    measured, renders = {}, {}
+    measured, renders, carried_faces = {}, {}, []
     for name, mode, new_seeds in rows:
         if name == MOVED:
             outputs, seconds = moved_with_the_camera(reference[0], motion, len(frames)), None
         elif name == PER_FRAME:
             outputs, seconds = reference, reference_seconds
         else:
-            outputs, seconds = render_all(graph, frames, mode, new_seeds)
+            outputs, seconds = render_all(graph, frames, mode, new_seeds, carried_faces if name == DEFAULT else None)
         error = warping_error(outputs, frames)
         measured[name] = {"x input": error / floor, "x per-frame": error / reference_error, "SSIM": mean_ssim(outputs, reference)}
         row, renders[name] = measured[name], outputs
         print(f"{name:45s} {error:9.5f} {row['x input']:8.2f} {row['x per-frame']:11.2f} {row['SSIM']:17.3f} "
               f"{fine_contrast(outputs) / reference_contrast:25.2f} "
               + (f"{seconds:8.2f} {seconds / reference_seconds:11.2f}" if seconds is not None else ""))
+    if carried_faces:
+        as_float = lambda masks: [mask.astype(np.float32) for mask in masks]
+        detected = warping_error(as_float(detected_faces(graph, frames)), frames)
+        carried = warping_error(as_float(carried_faces), frames)
+        print(f"face mask E_warp: carried along the flow {carried:.5f}, detected on every frame {detected:.5f} "
+              f"({carried / detected:.2f}x)")
     if DEFAULT in measured:
         verdicts = [f"E_warp {measured[DEFAULT]['x input']:.2f}x input (floor <= {FLOORS['x input']})",
                     f"{measured[DEFAULT]['x per-frame']:.2f}x per-frame (floor <= {FLOORS['x per-frame']})",

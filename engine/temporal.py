@@ -11,6 +11,7 @@ consistency", ECCV 2018), on values in [0, 1].
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -26,27 +27,68 @@ def grey8(rgb: np.ndarray) -> np.ndarray:
     return np.clip(grey * 255 + 0.5, 0, 255).astype(np.uint8)
 
 
-def optical_flow(first: np.ndarray, second: np.ndarray, max_side: int | None = None) -> np.ndarray:
-    """float32 H×W×2 DIS flow (medium preset) from ``first`` to ``second`` (float RGB images of one size).
-
-    ``max_side`` computes it on copies whose long side is at most that (a quarter of the pixels of a
-    1 MP frame at 800) and scales it back up: the flow of a render carried forward need not be finer.
-    """
+def optical_flow(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """float32 H×W×2 DIS flow (medium preset, full size) from ``first`` to ``second`` (float RGB images of one size):
+    the flow :func:`warping_error` judges by."""
     if first.shape[:2] != second.shape[:2]:
         raise MixmediaError(f"optical flow: frames of different sizes ({first.shape[1]}×{first.shape[0]} and "
                             f"{second.shape[1]}×{second.shape[0]})")
-    dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
-    a, b = grey8(first), grey8(second)
-    h, w = a.shape
+    return dis_flow(grey8(first), grey8(second), "medium")
+
+
+#: OpenCV's DIS presets by name (fewer, coarser patches and iterations from medium to ultrafast).
+DIS_PRESETS = {"medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM, "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
+               "ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST}
+
+
+def dis_flow(first: np.ndarray, second: np.ndarray, preset: str) -> np.ndarray:
+    """float32 H×W×2 DIS flow between two uint8 grey images of one size, with one of :data:`DIS_PRESETS`."""
+    return cv2.DISOpticalFlow_create(DIS_PRESETS[preset]).calc(first, second, None)
+
+
+def flow_copy(rgb: np.ndarray, max_side: int | None = None) -> np.ndarray:
+    """uint8 grey copy of a float RGB image with its long side at most ``max_side`` (area-averaged): what flow is
+    computed on. A sequence makes one per frame and keeps it for the next frame's pair."""
+    grey = grey8(rgb)
+    h, w = grey.shape
     scale = min(1.0, max_side / max(h, w)) if max_side else 1.0
     if scale == 1.0:
-        return dis.calc(a, b, None)
-    small = (max(1, round(w * scale)), max(1, round(h * scale)))
-    flow = dis.calc(cv2.resize(a, small, interpolation=cv2.INTER_AREA), cv2.resize(b, small, interpolation=cv2.INTER_AREA), None)
+        return grey
+    return cv2.resize(grey, (max(1, round(w * scale)), max(1, round(h * scale))), interpolation=cv2.INTER_AREA)
+
+
+def upscaled(flow: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """A flow computed on small copies, resized (bilinear) and scaled to frames of ``shape`` (h, w)."""
+    h, w = shape
+    if flow.shape[:2] == (h, w):
+        return flow
+    small_h, small_w = flow.shape[:2]
     flow = cv2.resize(flow, (w, h), interpolation=cv2.INTER_LINEAR)
-    flow[..., 0] *= w / small[0]
-    flow[..., 1] *= h / small[1]
+    flow *= np.float32([w / small_w, h / small_h])
     return flow
+
+
+def motion(previous: np.ndarray, current: np.ndarray, shape: tuple[int, int], preset: str = "fast"
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """(back flow, trusted) of a sequence's frame ``shape`` (h, w) from its :func:`flow_copy` and the last frame's.
+
+    The back flow runs from this frame to the last (what :class:`AnchoredLayers` and :func:`carry_forward`
+    follow); both flows and the forward–backward check are made on the small copies, and only the back
+    flow and the bool mask of where it is trusted are scaled up: a render carried forward needs no finer flow.
+    """
+    back, forward = dis_flow(current, previous, preset), dis_flow(previous, current, preset)
+    keep = trusted(back, forward, scale=current.shape[1] / shape[1])
+    keep = cv2.resize(keep.view(np.uint8), (shape[1], shape[0]), interpolation=cv2.INTER_NEAREST).view(bool)
+    return upscaled(back, shape), keep
+
+
+@lru_cache(maxsize=4)
+def pixel_grid(h: int, w: int) -> np.ndarray:
+    """float32 H×W×2, read-only: each pixel's own (x, y), the identity map a flow is added to (made once per size:
+    at 1 MP a meshgrid costs about as much as the remap it feeds)."""
+    grid = np.dstack(np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32)))
+    grid.flags.writeable = False
+    return grid
 
 
 INTERPOLATIONS = {"nearest": cv2.INTER_NEAREST, "linear": cv2.INTER_LINEAR, "cubic": cv2.INTER_CUBIC}
@@ -58,25 +100,24 @@ def warp(image: np.ndarray, flow: np.ndarray, interpolation: str = "linear") -> 
     ``interpolation`` is one of :data:`INTERPOLATIONS`: "nearest" for level maps, "cubic" for a painting
     carried on (it keeps the marks' contrast). Pixels that land outside repeat the border.
     """
-    h, w = flow.shape[:2]
-    grid_x, grid_y = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
-    return cv2.remap(image, grid_x + flow[..., 0], grid_y + flow[..., 1], INTERPOLATIONS[interpolation],
+    return cv2.remap(image, pixel_grid(*flow.shape[:2]) + flow, None, INTERPOLATIONS[interpolation],
                      borderMode=cv2.BORDER_REPLICATE)
 
 
-def trusted(forward: np.ndarray, backward: np.ndarray) -> np.ndarray:
+def trusted(forward: np.ndarray, backward: np.ndarray, scale: float = 1.0) -> np.ndarray:
     """bool H×W: where ``forward`` (first → second) is confirmed by ``backward`` (second → first).
 
     Ruder et al.'s test: |w + ŵ|² ≤ 0.01 (|w|² + |ŵ|²) + 0.5, with ŵ the backward flow at x + w(x);
-    pixels whose flow leaves the frame are not trusted either.
+    pixels whose flow leaves the frame are not trusted either. ``scale`` is the flows' size over the
+    frames' (flows made on small copies): the 0.5 px² stays 0.5 of the frames' pixels.
     """
-    returned = warp(backward, forward)
-    error = ((forward + returned) ** 2).sum(axis=2)
-    bound = 0.01 * ((forward ** 2).sum(axis=2) + (returned ** 2).sum(axis=2)) + 0.5
     h, w = forward.shape[:2]
-    grid_x, grid_y = np.meshgrid(np.arange(w), np.arange(h))
-    inside = ((grid_x + forward[..., 0] >= 0) & (grid_x + forward[..., 0] <= w - 1)
-              & (grid_y + forward[..., 1] >= 0) & (grid_y + forward[..., 1] <= h - 1))
+    points = pixel_grid(h, w) + forward
+    returned = cv2.remap(backward, points, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    squared = lambda flow: flow[..., 0] ** 2 + flow[..., 1] ** 2
+    error = squared(forward + returned)
+    bound = 0.01 * (squared(forward) + squared(returned)) + 0.5 * scale ** 2
+    inside = (points[..., 0] >= 0) & (points[..., 0] <= w - 1) & (points[..., 1] >= 0) & (points[..., 1] <= h - 1)
     return (error <= bound) & inside
 
 
@@ -139,14 +180,27 @@ def assign_levels(detail: np.ndarray, breaks: np.ndarray, previous: np.ndarray |
     along the flow) unless its detail has crossed a break by more than ``margin`` × that break: a
     pixel does not change level without a reason.
     """
-    labels = np.searchsorted(breaks, detail, side="right").astype(np.uint8)
+    labels = breaks_passed(breaks, detail)
     if previous is None or keep is None or margin <= 0:
         return labels
     finite = np.where(np.isfinite(breaks), breaks, np.finfo(np.float32).max)
-    lowest = np.searchsorted(finite * (1 + margin), detail, side="right")
-    highest = np.searchsorted(finite * (1 - margin), detail, side="right")
-    held = np.clip(previous.astype(int), lowest, highest).astype(np.uint8)
+    held = np.maximum(previous, breaks_passed(finite * (1 + margin), detail))
+    np.minimum(held, breaks_passed(finite * (1 - margin), detail), out=held)
     return np.where(keep, held, labels)
+
+
+def breaks_passed(breaks: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """uint8: how many of the ascending ``breaks`` (a few) each value is at or above, as
+    ``np.searchsorted(breaks, values, side="right")`` — one comparison per break. For float32 values each
+    break is first raised to the least float32 not below it, so the float32 comparison decides as the exact one.
+    """
+    counts = np.zeros(values.shape, np.uint8)
+    for edge in np.asarray(breaks, np.float64):
+        if values.dtype == np.float32 and np.isfinite(edge):
+            edge32 = np.float32(edge)
+            edge = np.nextafter(edge32, np.float32(np.inf)) if edge32 < edge else edge32
+        counts += values >= edge
+    return counts
 
 
 def carry_forward(previous: np.ndarray, current: np.ndarray, back_flow: np.ndarray, keep: np.ndarray,
@@ -173,7 +227,8 @@ def carry_forward(previous: np.ndarray, current: np.ndarray, back_flow: np.ndarr
         carried -= current
         carried *= weight
         carried += current
-        return np.clip(carried, 0, 1, out=carried)
+        np.maximum(carried, 0, out=carried)
+        return np.minimum(carried, 1, out=carried)
     base = lambda image: cv2.GaussianBlur(image, (0, 0), texture_scale)
     carried_base, current_base = base(carried), base(current)
     own = current - current_base
@@ -224,7 +279,7 @@ class AnchoredLayers:
         """Move on to a frame of ``shape`` (h, w): ``back_flow`` runs from it to the last frame, ``keep`` is where it
         is trusted; without them (the first frame, or a new size) every pixel is painted anew."""
         h, w = shape
-        grid = np.dstack(np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32)))
+        grid = pixel_grid(h, w)
         if self._collapse is not None:
             self._source[:], self._coords, self._origins = self._collapse, grid.copy(), {self._collapse: np.float32([0, 0])}
         if back_flow is None or self._source is None or self._source.shape != (h, w):
@@ -255,17 +310,19 @@ class AnchoredLayers:
 
     def _group(self, used: np.ndarray, carried: np.ndarray) -> None:
         """Where each anchor is sampled: the one most pixels sample, densely (its map over the whole frame and the mask of
-        its pixels: one remap per layer), the others as lists of pixels and points."""
+        its pixels: one remap per layer), the others as lists of pixels and points (one pass over the frame for all)."""
         counts = np.bincount(self._source[carried], minlength=self._next)
         main = int(np.argmax(counts))
         mask = (self._source == main) & carried
-        self._main = (main, self._coords - self._origins[main], ~mask) if counts[main] else None
-        source, coords = self._source.ravel(), self._coords.reshape(-1, 2)
+        self._main = (main, self._coords - self._origins[main], (~mask).view(np.uint8)) if counts[main] else None
+        others = np.flatnonzero(carried & ~mask)
+        anchors = self._source.ravel()[others]
+        order = np.argsort(anchors, kind="stable")
+        others, anchors = others[order], anchors[order]
+        coords = self._coords.reshape(-1, 2)
         self._groups = []
-        for anchor in used:
-            pixels = np.flatnonzero((source == anchor) & carried.ravel()) if anchor != main and counts[anchor] else ()
-            if len(pixels):
-                self._groups.append((anchor, pixels, coords[pixels] - self._origins[anchor]))
+        for anchor, pixels in zip(np.unique(anchors), np.split(others, np.flatnonzero(np.diff(anchors)) + 1)):
+            self._groups.append((int(anchor), pixels, coords[pixels] - self._origins[int(anchor)]))
 
     def carry(self, layer: str, fresh: np.ndarray) -> np.ndarray:
         """This frame's painting of ``layer``: ``fresh`` (painted on this frame) where it is painted anew, its anchors
@@ -273,8 +330,9 @@ class AnchoredLayers:
         self._keep(layer, fresh)
         result = self.carried(layer, fresh)
         if self.tone_scale:
-            result += blurred(fresh - result, self.tone_scale)
-        np.clip(result, 0, 1, out=result)
+            add_base(result, fresh, self.tone_scale)
+        np.maximum(result, 0, out=result)
+        np.minimum(result, 1, out=result)
         self._settle(layer, result)
         return result
 
@@ -284,9 +342,8 @@ class AnchoredLayers:
         paintings = self._paintings.get(layer, {})
         if self._main and self._main[0] in paintings:
             anchor, points, elsewhere = self._main
-            result = cv2.remap(paintings[anchor], points[..., 0], points[..., 1], INTERPOLATIONS[interpolation],
-                               borderMode=cv2.BORDER_REPLICATE)
-            np.copyto(result, fill, where=elsewhere[..., None] if fill.ndim == 3 else elsewhere)
+            result = cv2.remap(paintings[anchor], points, None, INTERPOLATIONS[interpolation], borderMode=cv2.BORDER_REPLICATE)
+            cv2.copyTo(fill, elsewhere, result)
         else:
             result = fill.copy()
         flat = result.reshape(-1, *fill.shape[2:])
@@ -317,16 +374,16 @@ class AnchoredLayers:
         anchor; across the edge between two anchors, the nearest pixel's are moved by the sub-pixel rest.
         """
         h, w = self._source.shape
-        nearest_x = np.clip(np.rint(points[..., 0]), 0, w - 1).astype(np.intp)
-        nearest_y = np.clip(np.rint(points[..., 1]), 0, h - 1).astype(np.intp)
-        source = self._source[nearest_y, nearest_x]
-        spread = cv2.remap(self._source.astype(np.float32), points[..., 0], points[..., 1], cv2.INTER_LINEAR,
-                           borderMode=cv2.BORDER_REPLICATE)
-        coords = cv2.remap(self._coords, points[..., 0], points[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        anchors = self._source.astype(np.float32)  # exact: anchors are small integers
+        source = cv2.remap(anchors, points, None, cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
+        spread = cv2.remap(anchors, points, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        coords = cv2.remap(self._coords, points, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         edge = np.abs(spread - source) > 1e-3
-        rest = points[edge] - np.stack((nearest_x[edge], nearest_y[edge]), axis=1).astype(np.float32)
-        coords[edge] = self._coords[nearest_y[edge], nearest_x[edge]] + rest
-        self._source, self._coords = source, coords
+        if edge.any():
+            inner = points[edge]
+            nearest = np.clip(np.rint(inner), 0, [w - 1, h - 1]).astype(np.intp)
+            coords[edge] = self._coords[nearest[:, 1], nearest[:, 0]] + (inner - nearest)
+        self._source, self._coords = source.astype(np.int32), coords
 
     def _stretched(self) -> np.ndarray:
         """bool H×W: where the area a pixel samples of its anchor is off by more than ``max_stretch`` either way.
@@ -343,14 +400,23 @@ class AnchoredLayers:
         return inside & ((area > self.max_stretch) | (area < 1 / self.max_stretch))
 
 
-def blurred(image: np.ndarray, sigma: float) -> np.ndarray:
-    """A Gaussian of ``sigma`` px of ``image``, computed on a copy a quarter of ``sigma`` smaller (a base needs no more)."""
-    h, w = image.shape[:2]
+def add_base(result: np.ndarray, fresh: np.ndarray, sigma: float) -> None:
+    """``result`` += a Gaussian of ``sigma`` px of ``fresh`` − ``result``, in place: ``fresh``'s base (light, colour)
+    under ``result``'s marks.
+
+    The Gaussian is taken on copies a quarter of ``sigma`` smaller (a base needs no more) and enlarged bilinearly;
+    the two images are shrunk each (area-averaged, which is linear: the difference of the copies is the copy of the
+    difference), so no full-size difference is made.
+    """
+    h, w = result.shape[:2]
     factor = max(1, int(sigma / 4))
     if factor == 1:
-        return cv2.GaussianBlur(image, (0, 0), sigma)
-    small = cv2.resize(image, (max(1, w // factor), max(1, h // factor)), interpolation=cv2.INTER_AREA)
-    return cv2.resize(cv2.GaussianBlur(small, (0, 0), sigma / factor), (w, h), interpolation=cv2.INTER_LINEAR)
+        result += cv2.GaussianBlur(fresh - result, (0, 0), sigma)
+        return
+    size = (max(1, w // factor), max(1, h // factor))
+    small = cv2.resize(fresh, size, interpolation=cv2.INTER_AREA)
+    small -= cv2.resize(result, size, interpolation=cv2.INTER_AREA)
+    result += cv2.resize(cv2.GaussianBlur(small, (0, 0), sigma / factor), (w, h), interpolation=cv2.INTER_LINEAR)
 
 
 def sample_at(image: np.ndarray, points: np.ndarray, interpolation: str = "cubic") -> np.ndarray:

@@ -12,7 +12,10 @@ clearly crossed a threshold; every filter node's painting — its strokes, hatch
 is attached to the scene (:class:`engine.temporal.AnchoredLayers`): a pixel samples the painting of
 the frame it was last painted on, where the flow followed it back to, and is painted anew only where
 the flow is not trusted, so marks move with what they depict and stay put where the camera is still;
-last, the render is carried along the flow where the flow is trusted.
+a portrait's face (each Face Mask node) is detected on the first frame and followed along the flow,
+detected again every few frames and where the flow under it is not trusted
+(:class:`engine.face.track.FaceTrack`); last, the render is carried along the flow where the flow is
+trusted.
 """
 
 from __future__ import annotations
@@ -32,8 +35,9 @@ from .sockets import LevelMap
 
 #: Suffixes read and written as videos, and the codec each is written with.
 VIDEO_CODECS = {".mp4": "mp4v", ".avi": "MJPG"}
-#: Longest side of the copies of the frames the flow is computed on (the flow is then scaled up to the frame).
-FLOW_SIDE = 800
+#: Longest side of the copies of the frames the flow is computed on (the flow is then scaled up to the frame), and
+#: the DIS preset it is computed with.
+FLOW_SIDE, FLOW_PRESET = 576, "fast"
 #: Frame rate of a video made from image files.
 FRAMES_PER_SECOND = 24.0
 
@@ -49,21 +53,27 @@ class Coherence:
     carry_memory: float = 0.6  # share of the carried render in a trusted pixel
     anchor: bool = True  # each filter's painting attached to the scene by the flow, painted anew where it is not trusted
     tone_scale: float = 16.0  # px: the base of an anchored painting taken from this frame's own (light and colour)
+    faces: bool = True  # a Face Mask node's face levels carried along the flow (engine.face.track), re-detected now and then
+    face_every: int = 12  # frames between detections of a carried face (sooner where the flow under it is not trusted)
 
 
 COHERENT = Coherence()
-NO_COHERENCE = Coherence(levels=False, hysteresis=0.0, carry=False, anchor=False)
+NO_COHERENCE = Coherence(levels=False, hysteresis=0.0, carry=False, anchor=False, faces=False)
 
 
 class SequenceRenderer:
     """Renders the frames of one sequence in order, carrying state from each frame to the next."""
 
     def __init__(self, graph: Graph, coherence: Coherence = COHERENT, preview: bool = False, images: dict | None = None):
+        from ..engine.face.track import FaceTrack
+
         self.graph, self.images = graph, images
         self.coherence = coherence
         self.preview = preview
         self.clusters = carried_clusters(graph) if coherence.levels else []
+        self.faces = {node_id: FaceTrack(coherence.face_every) for node_id in carried_faces(graph)} if coherence.faces else {}
         self._input = self._output = None
+        self._flow_copy = None  # the last frame's grey copy the flow is computed on (temporal.flow_copy)
         self._breaks: dict[str, np.ndarray] = {}
         self._layers = None  # the level maps and the filters' paintings attached to the scene (temporal.AnchoredLayers)
 
@@ -76,17 +86,23 @@ class SequenceRenderer:
         if self._input is not None and self._input.shape != rgb.shape:
             raise MixmediaError(f"frame of {rgb.shape[1]}×{rgb.shape[0]} pixels after frames of "
                                 f"{self._input.shape[1]}×{self._input.shape[0]}: a sequence keeps one size")
-        if self._input is not None and (self.clusters or self.coherence.carry or self.coherence.anchor):
-            back_flow = temporal.optical_flow(rgb, self._input, FLOW_SIDE)
-            keep = temporal.trusted(back_flow, temporal.optical_flow(self._input, rgb, FLOW_SIDE))
+        if self.clusters or self.faces or self.coherence.carry or self.coherence.anchor:
+            flow_copy = temporal.flow_copy(rgb, FLOW_SIDE)
+            if self._flow_copy is not None:
+                back_flow, keep = temporal.motion(self._flow_copy, flow_copy, rgb.shape[:2], FLOW_PRESET)
+            self._flow_copy = flow_copy
         if self.clusters or self.coherence.anchor:
             self._layers = self._layers or temporal.AnchoredLayers(tone_scale=self.coherence.tone_scale)
             self._layers.advance(rgb.shape[:2], back_flow, keep)
         given = {}
         for cluster_id, detail_id in self.clusters:
             given.update(self._levels(cluster_id, detail_id, rgb, keep))
-        anchor = self._anchored if self.coherence.anchor else None
-        output = Executor().run(self.graph, rgb, preview=self.preview, retain=False, given=given, amend=anchor,
+        for face_id, track in self.faces.items():
+            track.advance(rgb.shape[:2], back_flow, keep)
+            if not track.due:
+                given[face_id] = face_outputs(track.levels, track.count)
+        amend = self._amended if self.coherence.anchor or self.faces else None
+        output = Executor().run(self.graph, rgb, preview=self.preview, retain=False, given=given, amend=amend,
                                 images=self.images).output
         if back_flow is not None and self.coherence.carry:
             output = temporal.carry_forward(self._output, output, back_flow, keep, self.coherence.carry_memory,
@@ -94,10 +110,13 @@ class SequenceRenderer:
         self._input, self._output = rgb, output
         return output
 
-    def _anchored(self, node_id: str, outputs: dict) -> dict:
-        """A filter node's painting attached to the scene (:class:`engine.temporal.AnchoredLayers`); other nodes'
-        outputs as they are."""
-        if not self.graph.nodes[node_id].type.startswith(FILTER_PREFIX):
+    def _amended(self, node_id: str, outputs: dict) -> dict:
+        """A filter node's painting attached to the scene (:class:`engine.temporal.AnchoredLayers`), a carried face's
+        detection reconciled with its track (:class:`engine.face.track.FaceTrack`); other nodes' outputs as they are."""
+        if node_id in self.faces:
+            faces = outputs["faces"]
+            return face_outputs(self.faces[node_id].detected(faces.labels, faces.count), self.faces[node_id].count)
+        if not self.coherence.anchor or not self.graph.nodes[node_id].type.startswith(FILTER_PREFIX):
             return outputs
         return {**outputs, "image": self._layers.carry(node_id, outputs["image"])}
 
@@ -119,7 +138,8 @@ class SequenceRenderer:
 
 def carried_clusters(graph: Graph) -> list[tuple[str, str]]:
     """(cluster node, its detail node) for every Cluster node whose levels a sequence can carry forward: one fed by a
-    Detail Map node of the photo, with no face levels linked (a portrait's face is found again on every frame)."""
+    Detail Map node of the photo, with no face levels linked (a portrait's detail levels are split around its face on every
+    frame; the face itself is carried, :func:`carried_faces`)."""
     pairs = []
     for node in graph.nodes.values():
         if node.type != "cluster" or node.muted or "faces" in node.inputs or "detail" not in node.inputs:
@@ -128,6 +148,17 @@ def carried_clusters(graph: Graph) -> list[tuple[str, str]]:
         if detail.type == "detail_map" and not detail.muted and graph.nodes[detail.inputs["image"][0]].type == "image_input":
             pairs.append((node.id, detail.id))
     return pairs
+
+
+def carried_faces(graph: Graph) -> list[str]:
+    """The Face Mask nodes of the photo (not muted): those whose face a sequence follows along the flow."""
+    return [node.id for node in graph.nodes.values() if node.type == "face_mask" and not node.muted
+            and graph.nodes[node.inputs["image"][0]].type == "image_input"]
+
+
+def face_outputs(levels: np.ndarray, count: int) -> dict:
+    """A Face Mask node's outputs for face ``levels`` (0 = no face) with their LevelMap ``count``."""
+    return {"mask": levels > 0, "faces": LevelMap(levels, count)}
 
 
 def is_video(path) -> bool:
