@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 
 from .cluster import SAMPLE_SIZE, thresholds
+from .compiled import at_once
 from .errors import MixmediaError
 from .mixture import fit_mixture
 
@@ -33,17 +34,12 @@ def optical_flow(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     if first.shape[:2] != second.shape[:2]:
         raise MixmediaError(f"optical flow: frames of different sizes ({first.shape[1]}×{first.shape[0]} and "
                             f"{second.shape[1]}×{second.shape[0]})")
-    return dis_flow(grey8(first), grey8(second), "medium")
+    return dis_flow(grey8(first), grey8(second))
 
 
-#: OpenCV's DIS presets by name (fewer, coarser patches and iterations from medium to ultrafast).
-DIS_PRESETS = {"medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM, "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
-               "ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST}
-
-
-def dis_flow(first: np.ndarray, second: np.ndarray, preset: str) -> np.ndarray:
-    """float32 H×W×2 DIS flow between two uint8 grey images of one size, with one of :data:`DIS_PRESETS`."""
-    return cv2.DISOpticalFlow_create(DIS_PRESETS[preset]).calc(first, second, None)
+def dis_flow(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """float32 H×W×2 DIS flow (medium preset) between two uint8 grey images of one size."""
+    return cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM).calc(first, second, None)
 
 
 def flow_copy(rgb: np.ndarray, max_side: int | None = None) -> np.ndarray:
@@ -68,15 +64,18 @@ def upscaled(flow: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return flow
 
 
-def motion(previous: np.ndarray, current: np.ndarray, shape: tuple[int, int], preset: str = "fast"
-           ) -> tuple[np.ndarray, np.ndarray]:
+def motion(previous: np.ndarray, current: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
     """(back flow, trusted) of a sequence's frame ``shape`` (h, w) from its :func:`flow_copy` and the last frame's.
 
     The back flow runs from this frame to the last (what :class:`AnchoredLayers` and :func:`carry_forward`
-    follow); both flows and the forward–backward check are made on the small copies, and only the back
-    flow and the bool mask of where it is trusted are scaled up: a render carried forward needs no finer flow.
+    follow). Both flows and the forward–backward check are made on the small copies; only the back flow and
+    the bool mask of where it is trusted are scaled up to the frame; the two flows are made at once, on two
+    threads (:func:`engine.compiled.at_once`). Both flows take DIS's medium preset:
+    with the fast one, for either flow, more pixels are marked untrusted or followed less well, and the
+    marks flicker more (on bench/video.py's pan at 1 MP, E_warp rose from 1.15× the input's to 1.23× with
+    a fast forward flow, and to 1.47× with both fast on copies of 576 px).
     """
-    back, forward = dis_flow(current, previous, preset), dis_flow(previous, current, preset)
+    back, forward = at_once(lambda: dis_flow(current, previous), lambda: dis_flow(previous, current))
     keep = trusted(back, forward, scale=current.shape[1] / shape[1])
     keep = cv2.resize(keep.view(np.uint8), (shape[1], shape[0]), interpolation=cv2.INTER_NEAREST).view(bool)
     return upscaled(back, shape), keep

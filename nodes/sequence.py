@@ -35,9 +35,8 @@ from .sockets import LevelMap
 
 #: Suffixes read and written as videos, and the codec each is written with.
 VIDEO_CODECS = {".mp4": "mp4v", ".avi": "MJPG"}
-#: Longest side of the copies of the frames the flow is computed on (the flow is then scaled up to the frame), and
-#: the DIS preset it is computed with.
-FLOW_SIDE, FLOW_PRESET = 576, "fast"
+#: Longest side of the copies of the frames the flow is computed on (the flow is then scaled up to the frame).
+FLOW_SIDE = 800
 #: Frame rate of a video made from image files.
 FRAMES_PER_SECOND = 24.0
 
@@ -78,19 +77,18 @@ class SequenceRenderer:
         self._layers = None  # the level maps and the filters' paintings attached to the scene (temporal.AnchoredLayers)
 
     def render(self, rgb: np.ndarray) -> np.ndarray:
-        """The rendering of the next frame (float32 H×W×3)."""
+        """The rendering of the next frame (float32 H×W×3). A coherent sequence renders a frame that repeats the last
+        one exactly (a held frame) as the last one, without running the graph."""
         from ..engine import temporal
         from .executor import Executor
 
-        back_flow = keep = None
         if self._input is not None and self._input.shape != rgb.shape:
             raise MixmediaError(f"frame of {rgb.shape[1]}×{rgb.shape[0]} pixels after frames of "
                                 f"{self._input.shape[1]}×{self._input.shape[0]}: a sequence keeps one size")
-        if self.clusters or self.faces or self.coherence.carry or self.coherence.anchor:
-            flow_copy = temporal.flow_copy(rgb, FLOW_SIDE)
-            if self._flow_copy is not None:
-                back_flow, keep = temporal.motion(self._flow_copy, flow_copy, rgb.shape[:2], FLOW_PRESET)
-            self._flow_copy = flow_copy
+        coherent = self.clusters or self.faces or self.coherence.carry or self.coherence.anchor
+        if coherent and self._input is not None and np.array_equal(rgb, self._input):
+            return self._output.copy()
+        back_flow, keep = self._motion(rgb) if coherent else (None, None)
         if self.clusters or self.coherence.anchor:
             self._layers = self._layers or temporal.AnchoredLayers(tone_scale=self.coherence.tone_scale)
             self._layers.advance(rgb.shape[:2], back_flow, keep)
@@ -109,6 +107,17 @@ class SequenceRenderer:
                                             shared_marks=self.coherence.anchor)
         self._input, self._output = rgb, output
         return output
+
+    def _motion(self, rgb: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """The flow from this frame back to the last and where it is trusted (none on the first frame), from small grey
+        copies of the two (this frame's is kept for the next pair)."""
+        from ..engine import temporal
+
+        flow_copy = temporal.flow_copy(rgb, FLOW_SIDE)
+        previous, self._flow_copy = self._flow_copy, flow_copy
+        if previous is None:
+            return None, None
+        return temporal.motion(previous, flow_copy, rgb.shape[:2])
 
     def _amended(self, node_id: str, outputs: dict) -> dict:
         """A filter node's painting attached to the scene (:class:`engine.temporal.AnchoredLayers`), a carried face's

@@ -201,3 +201,16 @@ def test_a_frame_range_of_a_shot_renders_from_a_blend_file_as_mixmedia_renders_i
     bad = addon_render("-o", tmp_path / "none", "--sequence", "--frame-range", 9, 12)
     assert bad.returncode == 2 and "frame range 9–12 holds none of its 6 frames" in bad.stderr.strip().splitlines()[-1]
     assert not (tmp_path / "none").exists()
+
+
+def test_a_held_frame_repeats_the_last_render_without_running_the_graph(monkeypatch):
+    from mixmedia.nodes import executor
+
+    runs = []
+    original = executor.Executor.run
+    monkeypatch.setattr(executor.Executor, "run", lambda self, *args, **kwargs: runs.append(1) or original(self, *args, **kwargs))
+    first, second = clip(2)
+    renderer = SequenceRenderer(standard_graph(FILTERS.split(",")), COHERENT)
+    outputs = [renderer.render(frame) for frame in (first, first.copy(), second)]
+    assert len(runs) == 2 and np.array_equal(outputs[0], outputs[1]) and outputs[1] is not outputs[0]
+    assert np.abs(outputs[2] - outputs[1]).mean() > 0.01  # the next frame is painted as usual

@@ -39,9 +39,9 @@ def test_a_carried_face_changes_less_along_the_flow_than_one_detected_on_every_f
         carried.append(track.levels > 0)
     assert track.detections < len(frames) / 2  # followed, not found again on every frame
     as_float = lambda masks: [mask.astype(np.float32) for mask in masks]
-    # measured 0.00034 carried against 0.00103 detected on every frame, one detection
+    # measured 0.00047 carried against 0.00100 detected on every frame, one detection
     assert warping_error(as_float(carried), frames) < 0.7 * warping_error(as_float(per_frame), frames)
-    assert min(overlap(a, b) for a, b in zip(carried, per_frame)) > 0.9  # and it is still the face (measured ≥ 0.96)
+    assert min(overlap(a, b) for a, b in zip(carried, per_frame)) > 0.9  # and it is still the face (measured ≥ 0.97)
 
 
 def test_detection_is_due_every_few_frames_and_where_the_flow_under_the_face_is_not_trusted():
