@@ -1,24 +1,25 @@
 """Temporal coherence of sequence renders, by Lai et al.'s warping error (``python bench/video.py``).
 
-Three clips, all synthetic motion of real photos, 24 frames of 400×300 unless told otherwise: ``pan``, a camera
+Four clips, all synthetic motion of real photos, 24 frames of 400×300 unless told otherwise: ``pan``, a camera
 pan and zoom (3.5 px, 1.5 px and 0.5 % per frame, sub-pixel, bilinear) over skimage's astronaut; ``zoom``, the
 camera zooming in 1 % per frame on the middle of skimage's chelsea (every pixel moves, by its distance from the
 middle); ``object``, skimage's coffee cup (an elliptical cut-out) sliding 6 px per frame over scikit-learn's
 china.jpg, a still background, so part of the frame is occluded and uncovered on every frame; ``portrait``, the
 pan's frames rendered with the portrait preset (a face level found by the Face Mask node), where a last line
-compares the face mask's own E_warp carried along the flow (the default mode) and detected on every frame. E_warp uses DIS
-flow on the *input* frames and Ruder et al.'s forward–backward mask (engine/temporal.py); the input's own E_warp
-is the floor. Each mode is rendered once; printed: its E_warp, its ratio to the input's and to the per-frame
-render's, its mean SSIM to the per-frame renders (coherence must not come from blurring the painting away), its
-fine contrast (the standard deviation of the picture minus a 1.5 px Gaussian of it, mean over frames) against
-the per-frame renders', and its median seconds per frame (and, for the default mode, timed frame by frame in
-turn with a single-photo render, against which the issue's floor is set). The per-frame modes: today's (the
-graph's fixed seeds on every frame) and one drawing new seeds on every frame; the latter's SSIM is what a painting of the same frame
-with marks in other places gets, which is what marks that move with the scene become to the per-frame render
-(whose marks stay put on the screen). On the camera clips, a last row moves frame 0's per-frame render by the
-exact camera motion (bicubic): marks perfectly attached to the scene and never repainted, what such marks score
-— their E_warp (the measure warps bilinearly, and a painting has more fine detail than the photo) and their SSIM
-to the per-frame renders. Last, the issue's floors for the default mode, met or not.
+compares the face mask's own E_warp carried along the flow (the default mode) and detected on every frame. E_warp
+uses DIS flow on the *input* frames and Ruder et al.'s forward–backward mask (engine/temporal.py); the input's
+own E_warp is the floor. Each mode is rendered once; printed: its E_warp, its ratio to the input's and to the
+per-frame render's, its mean SSIM to the per-frame renders (coherence must not come from blurring the painting
+away), its fine contrast (the standard deviation of the picture minus a 1.5 px Gaussian of it, mean over frames)
+against the per-frame renders', and its median seconds per frame (and, for the default mode, timed frame by frame
+in turn with a single-photo render, against which the issue's floor is set, in wall and in CPU seconds). The
+per-frame modes: today's (the graph's fixed seeds on every frame) and one drawing new seeds on every frame; the
+latter's SSIM is what a painting of the same frame with marks in other places gets, which is what marks that move
+with the scene become to the per-frame render (whose marks stay put on the screen). On the camera clips, a last
+row moves frame 0's per-frame render by the exact camera motion (bicubic): marks perfectly attached to the scene
+and never repainted, what such marks score — their E_warp (the measure warps bilinearly, and a painting has more
+fine detail than the photo) and their SSIM to the per-frame renders. Last, the issue's floors for the default
+mode, met or not.
 """
 
 from __future__ import annotations
@@ -152,21 +153,26 @@ def detected_faces(graph, frames) -> list[np.ndarray]:
     return [np.zeros(rgb.shape[:2], bool) if mask is None else mask for mask, rgb in zip(masks, frames)]
 
 
-def interleaved_seconds(graph, frames, coherence) -> tuple[float, float]:
+def interleaved_seconds(graph, frames, coherence) -> dict[str, tuple[float, float]]:
     """Median seconds per frame of a single-photo render and of ``coherence``'s, timed frame by frame in turn (on a
-    shared machine the load drifts; timed in turn, both see the same)."""
+    shared machine the load drifts; timed in turn, both see the same): {"wall": (single, sequence), "CPU": (…)}. The
+    process's CPU seconds (both threads) are what other work on the machine changes least."""
     from mixmedia.nodes.executor import Executor
 
     renderer = SequenceRenderer(graph, coherence)
-    single, sequence = [], []
+    seconds = {"wall": ([], []), "CPU": ([], [])}
+
+    def timed(render, which: int) -> None:
+        wall, cpu = time.perf_counter(), time.process_time()
+        render()
+        seconds["wall"][which].append(time.perf_counter() - wall)
+        seconds["CPU"][which].append(time.process_time() - cpu)
+
     for rgb in frames:
-        start = time.perf_counter()
-        Executor().run(graph, rgb, retain=False)
-        single.append(time.perf_counter() - start)
-        start = time.perf_counter()
-        renderer.render(rgb)
-        sequence.append(time.perf_counter() - start)
-    return statistics.median(single[1:]), statistics.median(sequence[1:])  # frame 0 has no flow to compute
+        timed(lambda: Executor().run(graph, rgb, retain=False), 0)
+        timed(lambda: renderer.render(rgb), 1)
+    # frame 0 has no flow to compute
+    return {clock: (statistics.median(single[1:]), statistics.median(sequence[1:])) for clock, (single, sequence) in seconds.items()}
 
 
 def mean_ssim(a, b) -> float:
@@ -247,8 +253,10 @@ def table(graph, frames, modes, motion=None) -> dict:
                     f"SSIM {measured[DEFAULT]['SSIM']:.3f} (floor >= {FLOORS['SSIM']})"]
         met = [measured[DEFAULT]["x input"] <= FLOORS["x input"], measured[DEFAULT]["x per-frame"] <= FLOORS["x per-frame"],
                measured[DEFAULT]["SSIM"] >= FLOORS["SSIM"]]
-        single, coherent = interleaved_seconds(graph, frames, COHERENT)
+        timings = interleaved_seconds(graph, frames, COHERENT)
+        (single, coherent), (single_cpu, coherent_cpu) = timings["wall"], timings["CPU"]
         verdicts.append(f"s/frame {coherent:.2f} against {single:.2f} for a single photo, timed in turn: {coherent / single:.2f}x "
+                        f"(CPU s {coherent_cpu:.2f} against {single_cpu:.2f}: {coherent_cpu / single_cpu:.2f}x) "
                         f"(floor <= {FLOORS['x single render']})")
         met.append(coherent / single <= FLOORS["x single render"])
         print("floors, default mode: " + "; ".join(f"{v}: {'met' if ok else 'MISSED'}" for v, ok in zip(verdicts, met)))
