@@ -72,8 +72,8 @@ def motion(previous: np.ndarray, current: np.ndarray, shape: tuple[int, int]) ->
     the bool mask of where it is trusted are scaled up to the frame; the two flows are made at once, on two
     threads (:func:`engine.compiled.at_once`). Both flows take DIS's medium preset:
     with the fast one, for either flow, more pixels are marked untrusted or followed less well, and the
-    marks flicker more (on bench/video.py's pan at 1 MP, E_warp rose from 1.15× the input's to 1.23× with
-    a fast forward flow, and to 1.47× with both fast on copies of 576 px).
+    marks flicker more (on 6 frames of bench/video.py's pan at 1 MP, E_warp rose from 1.15× the input's to
+    1.23× with a fast forward flow, and to 1.47× with both fast on copies of 576 px).
     """
     back, forward = at_once(lambda: dis_flow(current, previous), lambda: dis_flow(previous, current))
     keep = trusted(back, forward, scale=current.shape[1] / shape[1])
@@ -302,12 +302,12 @@ class AnchoredLayers:
         for paintings in self._paintings.values():
             for anchor in [a for a in paintings if a not in self._origins]:
                 del paintings[anchor]
-        self._group(used, ~repaint)
+        self._group(~repaint)
         self._collapse = None
         if len(self._origins) > self.max_anchors:
             self._collapse, self._next = self._next, self._next + 1
 
-    def _group(self, used: np.ndarray, carried: np.ndarray) -> None:
+    def _group(self, carried: np.ndarray) -> None:
         """Where each anchor is sampled: the one most pixels sample, densely (its map over the whole frame and the mask of
         its pixels: one remap per layer), the others as lists of pixels and points (one pass over the frame for all)."""
         counts = np.bincount(self._source[carried], minlength=self._next)
