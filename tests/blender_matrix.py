@@ -172,7 +172,8 @@ V313_INSTALL = "/v313/bin/pip install --quiet bpy==5.3.1 -e '/src[test]'"
 def root_command(root: Path, script: str, env: dict[str, str] | None = None, binds: dict[str, Path] | None = None) -> list[str]:
     """A command that runs ``script`` (sh) inside ``root``, with /src this checkout, in a mount namespace of its own."""
     binds = {"/src": SOURCE, "/root/.cache/pip": pip_cache(), **(binds or {})}
-    mounts = [f"mount -t proc proc {root}/proc", f"mount --bind /dev {root}/dev", f"mount -t tmpfs tmpfs {root}/dev/shm"]
+    mounts = [f"mount -t proc proc {root}/proc", f"mount --bind /dev {root}/dev", f"mount --bind /dev/pts {root}/dev/pts",
+              f"mount -t tmpfs tmpfs {root}/dev/shm"]  # /dev/pts: pseudo-terminals, as on a Debian machine
     for inside, outside in binds.items():
         outside.mkdir(parents=True, exist_ok=True)
         (root / inside.lstrip("/")).mkdir(parents=True, exist_ok=True)
