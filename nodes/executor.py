@@ -187,6 +187,19 @@ def upstream_of(graph: Graph, node_ids: Sequence[str]) -> set[str]:
     return needed
 
 
+def upstream_counts(graph: Graph) -> dict[str, int]:
+    """Each node's ``len(upstream_of(graph, [node]))``, for all nodes at once: the sets as bits of an integer, made in
+    topological order (raises on a cycle), so a big graph costs no walk per node."""
+    bit = {node_id: 1 << index for index, node_id in enumerate(graph.nodes)}
+    reach = {}
+    for node_id in graph.order():
+        bits = bit[node_id]
+        for src, _ in graph.nodes[node_id].inputs.values():
+            bits |= reach[src]
+        reach[node_id] = bits
+    return {node_id: bits.bit_count() for node_id, bits in reach.items()}
+
+
 def depth_first_order(graph: Graph, roots: Sequence[str]) -> list[str]:
     """The nodes ``roots`` need, each right after the last of its inputs (a depth-first post-order).
 
@@ -196,7 +209,7 @@ def depth_first_order(graph: Graph, roots: Sequence[str]) -> list[str]:
     visited the one with the most nodes upstream first (Sethi–Ullman's order): the long chain that
     makes a small mask runs before the one node that makes a large painting, not beside it.
     """
-    graph.order()  # raises on a cycle
+    upstream = upstream_counts(graph)
     order, seen = [], set()
     for root in roots:
         pending = [(root, False)]
@@ -208,7 +221,7 @@ def depth_first_order(graph: Graph, roots: Sequence[str]) -> list[str]:
                 seen.add(node_id)
                 pending.append((node_id, True))
                 sources = sorted(dict.fromkeys(src for src, _ in graph.nodes[node_id].inputs.values()),
-                                 key=lambda src: len(upstream_of(graph, [src])), reverse=True)
+                                 key=upstream.__getitem__, reverse=True)
                 pending.extend((src, False) for src in reversed(sources))
     return order
 
