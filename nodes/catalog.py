@@ -166,7 +166,13 @@ def face_mask(inputs, context, *, separate: bool, **detection):
     labels = np.zeros(inputs["image"].shape[:2], np.uint8)
     for k, mask in enumerate(masks):
         labels[mask] = k + 1 if separate else 1
-    return {"mask": labels > 0, "faces": LevelMap(labels, 1 + (len(masks) if separate else min(1, len(masks))))}
+    return face_outputs(labels, 1 + (len(masks) if separate else min(1, len(masks))))
+
+
+def face_outputs(labels: np.ndarray, count: int) -> dict:
+    """A Face Mask node's outputs for face ``labels`` (0 = no face) with their LevelMap ``count`` (what a sequence
+    gives the node in place of a detection, too)."""
+    return {"mask": labels > 0, "faces": LevelMap(labels, count)}
 
 
 @declare("level_mask", "Level Mask", "Segment", "The region of one level (or of it and every level above), as a mask.",

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..engine.errors import MixmediaError
+from .catalog import face_outputs
 from .graph import Graph
 from .node_type import FILTER_PREFIX
 from .sockets import LevelMap
@@ -191,11 +192,6 @@ def carried_faces(graph: Graph) -> list[str]:
     """The Face Mask nodes of the photo (not muted): those whose face a sequence follows along the flow."""
     return [node.id for node in graph.nodes.values() if node.type == "face_mask" and not node.muted
             and graph.nodes[node.inputs["image"][0]].type == "image_input"]
-
-
-def face_outputs(levels: np.ndarray, count: int) -> dict:
-    """A Face Mask node's outputs for face ``levels`` (0 = no face) with their LevelMap ``count``."""
-    return {"mask": levels > 0, "faces": LevelMap(levels, count)}
 
 
 def is_video(path) -> bool:
