@@ -186,18 +186,13 @@ def moving_picture_frames(image) -> tuple[int, int] | None:
 
 
 def movie_frame(path: Path, number: int, where: str) -> np.ndarray:
-    """Frame ``number`` (from 1) of a movie file, float32 sRGB, as OpenCV decodes it for ``mixmedia render clip.mp4``."""
-    import cv2
+    """Frame ``number`` (from 1) of a movie file, as ``mixmedia render clip.mp4`` decodes it."""
+    from mixmedia.nodes.sequence import video_frame
 
-    capture = cv2.VideoCapture(str(path))
-    try:
-        capture.set(cv2.CAP_PROP_POS_FRAMES, number - 1)
-        ok, frame = capture.read() if capture.isOpened() else (False, None)
-    finally:
-        capture.release()
-    if not ok:
+    frame = video_frame(path, number)
+    if frame is None:
         raise MixmediaError(f"{where}: cannot read frame {number} of {path}")
-    return frame[..., ::-1].astype(np.float32) / 255.0
+    return frame
 
 
 def tree_photo(tree):

@@ -252,11 +252,30 @@ class VideoFrames:
         frame = self._first
         try:
             while frame is not None:
-                yield frame[..., ::-1].astype(np.float32) / 255.0
+                yield video_rgb(frame)
                 ok, frame = self._capture.read()
                 frame = frame if ok else None
         finally:
             self._capture.release()
+
+
+def video_rgb(frame: np.ndarray) -> np.ndarray:
+    """A frame as OpenCV decodes it (8-bit BGR) as the engine takes it: float32 sRGB in [0, 1]."""
+    return frame[..., ::-1].astype(np.float32) / 255.0
+
+
+def video_frame(path, number: int) -> np.ndarray | None:
+    """Frame ``number`` (from 1) of a video file, as :class:`VideoFrames` gives it, reached by seeking; None if it
+    cannot be read."""
+    import cv2
+
+    capture = cv2.VideoCapture(str(path))
+    try:
+        capture.set(cv2.CAP_PROP_POS_FRAMES, number - 1)
+        ok, frame = capture.read() if capture.isOpened() else (False, None)
+    finally:
+        capture.release()
+    return video_rgb(frame) if ok else None
 
 
 class ImageFrames:
