@@ -28,6 +28,7 @@ import argparse
 import copy
 import statistics
 import time
+from pathlib import Path
 
 import numpy as np
 from skimage import data
@@ -210,6 +211,7 @@ def save_frames(path: str, per_frame, coherent, first: int | None = None) -> Non
     """Three consecutive frames (from the middle of the clip), per-frame above and coherent below, at 1:1."""
     import cv2
 
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     first = len(coherent) // 2 if first is None else first
     rows = [np.hstack([frame for frame in renders[first:first + 3]]) for renders in (per_frame, coherent)]
     cv2.imwrite(path, np.clip(np.vstack(rows)[..., ::-1] * 255 + 0.5, 0, 255).astype(np.uint8))

@@ -10,7 +10,7 @@ consistency", ECCV 2018), on values in [0, 1].
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import lru_cache
 
 import cv2
@@ -20,6 +20,7 @@ from .cluster import SAMPLE_SIZE, thresholds
 from .compiled import at_once
 from .errors import MixmediaError
 from .mixture import fit_mixture
+from .params import length_scale
 
 
 def grey8(rgb: np.ndarray) -> np.ndarray:
@@ -249,9 +250,11 @@ class AnchoredLayers:
     share the flow); each layer keeps its own paintings, cropped to the pixels painted. An anchor is
     kept as long as some pixel samples it; past ``max_anchors``, each layer as it stands becomes the
     one anchor of every pixel, so memory stays bounded (the marks are then resampled once more).
-    The scene's tone (light, colour) still comes from each frame: the base (a Gaussian of
-    ``tone_scale`` px) of what is carried is replaced by the base of the frame's own painting, so
-    only the marks above it are carried (``tone_scale=0`` carries everything).
+    A layer is painted only around the pixels painted anew (:func:`painted_around`), so a frame costs a
+    fraction of a whole painting. The scene's tone (light, colour) still comes from each frame: what is
+    carried is moved by how the layer's source image has changed where it was painted (the change's
+    base, a Gaussian of ``tone_scale`` px), so a light that dims dims the marks it lit
+    (``tone_scale=0`` carries everything as painted).
 
     Per frame: :meth:`advance` with the flow, then :meth:`carry` for each layer.
     """
@@ -323,13 +326,21 @@ class AnchoredLayers:
         for anchor, pixels in zip(np.unique(anchors), np.split(others, np.flatnonzero(np.diff(anchors)) + 1)):
             self._groups.append((int(anchor), pixels, coords[pixels] - self._origins[int(anchor)]))
 
-    def carry(self, layer: str, fresh: np.ndarray) -> np.ndarray:
-        """This frame's painting of ``layer``: ``fresh`` (painted on this frame) where it is painted anew, its anchors
-        elsewhere (and ``fresh`` where the layer has no painting of a pixel's anchor: a layer new to the sequence)."""
+    def carry(self, layer: str, source: np.ndarray, paint: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+        """This frame's painting of ``layer``, which ``paint`` makes of its ``source`` image (and of a crop of it):
+        painted on this frame where its pixels are painted anew, or where the layer has no painting of their anchor
+        (a layer new to the sequence), its anchors elsewhere."""
+        own = self._painted[0] if self._painted else None
+        missing = [anchor for anchor in self._origins if anchor != own and anchor not in self._paintings.get(layer, {})]
+        new = self.repainted | np.isin(self._source, missing) if missing else self.repainted
+        fresh = painted_around(source, new, paint)
         self._keep(layer, fresh)
         result = self.carried(layer, fresh)
         if self.tone_scale:
-            add_base(result, fresh, self.tone_scale)
+            key = ("source", layer)
+            self._keep(key, source)
+            add_base(result, source, self.carried(key, source), self.tone_scale)
+            self._settle(key, source)
         np.maximum(result, 0, out=result)
         np.minimum(result, 1, out=result)
         self._settle(layer, result)
@@ -399,9 +410,9 @@ class AnchoredLayers:
         return inside & ((area > self.max_stretch) | (area < 1 / self.max_stretch))
 
 
-def add_base(result: np.ndarray, fresh: np.ndarray, sigma: float) -> None:
-    """``result`` += a Gaussian of ``sigma`` px of ``fresh`` − ``result``, in place: ``fresh``'s base (light, colour)
-    under ``result``'s marks.
+def add_base(result: np.ndarray, now: np.ndarray, then: np.ndarray, sigma: float) -> None:
+    """``result`` += a Gaussian of ``sigma`` px of ``now`` − ``then``, in place: the change of light and colour between
+    two images, without their detail, added to ``result``.
 
     The Gaussian is taken on copies a quarter of ``sigma`` smaller (a base needs no more) and enlarged bilinearly;
     the two images are shrunk each (area-averaged, which is linear: the difference of the copies is the copy of the
@@ -410,12 +421,62 @@ def add_base(result: np.ndarray, fresh: np.ndarray, sigma: float) -> None:
     h, w = result.shape[:2]
     factor = max(1, int(sigma / 4))
     if factor == 1:
-        result += cv2.GaussianBlur(fresh - result, (0, 0), sigma)
+        result += cv2.GaussianBlur(now - then, (0, 0), sigma)
         return
     size = (max(1, w // factor), max(1, h // factor))
-    small = cv2.resize(fresh, size, interpolation=cv2.INTER_AREA)
-    small -= cv2.resize(result, size, interpolation=cv2.INTER_AREA)
+    small = cv2.resize(now, size, interpolation=cv2.INTER_AREA)
+    small -= cv2.resize(then, size, interpolation=cv2.INTER_AREA)
     result += cv2.resize(cv2.GaussianBlur(small, (0, 0), sigma / factor), (w, h), interpolation=cv2.INTER_LINEAR)
+
+
+#: Side of the squares, in pixels, in which the pixels a layer paints anew are gathered (one crop painted per run of
+#: squares: a filter's own cost per call is a few milliseconds).
+REPAINT_TILE = 64
+#: Margin, in pixels of a 1-MP frame (scaled with the frame, as a filter's lengths are), painted around each run of
+#: squares and thrown away: what a filter does at the edge of a crop stays out of the pixels kept.
+REPAINT_HALO = 16
+#: Share of the frame past which the crops would cost about what one whole painting does.
+WHOLE_FRAME_SHARE = 0.7
+
+
+def repaint_boxes(new: np.ndarray, tile: int = REPAINT_TILE) -> list[tuple[int, int, int, int]]:
+    """(y0, y1, x0, x1) boxes that cover the True pixels of ``new`` (H×W bool): the ``tile`` px squares holding one,
+    taken as runs along each row of squares, a run going on down while the next row has the same run (the strip a pan
+    uncovers on a side is one box)."""
+    h, w = new.shape
+    rows, cols = -(-h // tile), -(-w // tile)
+    padded = np.zeros((rows * tile, cols * tile), bool)
+    padded[:h, :w] = new
+    squares = padded.reshape(rows, tile, cols, tile).any(axis=(1, 3))
+    boxes, open_runs = [], {}
+    for row in range(rows + 1):
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], squares[row], [0]]).astype(np.int8))) if row < rows else []
+        runs = list(zip(edges[::2], edges[1::2]))
+        for run, first in open_runs.items():
+            if run not in runs:
+                boxes.append((first * tile, min(row * tile, h), run[0] * tile, min(run[1] * tile, w)))
+        open_runs = {run: open_runs.get(run, row) for run in runs}
+    return boxes
+
+
+def painted_around(source: np.ndarray, new: np.ndarray, paint: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """``paint``'s painting of ``source`` where ``new`` (H×W bool) is set and a few pixels around (what a painting
+    sampled bicubically there reads), zero far from it: each of :func:`repaint_boxes` painted on its crop of
+    ``source`` with :data:`REPAINT_HALO` around it. Past :data:`WHOLE_FRAME_SHARE` of the frame in crops, or with every
+    pixel new, the whole frame is painted at once."""
+    h, w = new.shape
+    halo = max(8, round(REPAINT_HALO * length_scale(new.shape)))
+    grown = lambda box: (max(box[0] - halo, 0), min(box[1] + halo, h), max(box[2] - halo, 0), min(box[3] + halo, w))
+    boxes = [] if new.all() else repaint_boxes(new)
+    if not boxes or sum((b[1] - b[0]) * (b[3] - b[2]) for b in map(grown, boxes)) > WHOLE_FRAME_SHARE * h * w:
+        return paint(source) if new.any() else np.zeros_like(source)
+    fresh = np.zeros_like(source)
+    for box in boxes:
+        y0, y1, x0, x1 = grown(box)
+        crop = paint(np.ascontiguousarray(source[y0:y1, x0:x1]))
+        k0, k1, j0, j1 = max(box[0] - 4, 0), min(box[1] + 4, h), max(box[2] - 4, 0), min(box[3] + 4, w)
+        fresh[k0:k1, j0:j1] = crop[k0 - y0:k1 - y0, j0 - x0:j1 - x0]
+    return fresh
 
 
 def sample_at(image: np.ndarray, points: np.ndarray, interpolation: str = "cubic") -> np.ndarray:

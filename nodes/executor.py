@@ -58,7 +58,8 @@ class Executor:
     def run(self, graph: Graph, image: np.ndarray | None = None, progress: Progress | None = None,
             images: dict[str, np.ndarray] | None = None, preview: bool = False, retain: bool = True,
             targets: Sequence[str] = (), given: Mapping[str, dict[str, Any]] | None = None,
-            amend: Callable[[str, dict[str, Any]], dict[str, Any]] | None = None) -> RunResult:
+            around: Callable[[str, dict[str, Any], Callable[[dict[str, Any]], dict[str, Any]]], dict[str, Any]] | None = None
+            ) -> RunResult:
         """Evaluate ``graph`` with ``image`` bound to its Image nodes that have no path.
 
         Only the nodes the Output node (and the nodes named in ``targets``, e.g. one being viewed) depend
@@ -68,14 +69,16 @@ class Executor:
         ``preview`` lets nodes trade exactness for speed (interactive work; a final render leaves it off).
         ``given`` fixes the outputs of some nodes (node id -> {output name: value}): they are not run, and what lies
         downstream sees those values (a sequence carries a level map fitted on earlier frames forward this way).
-        ``amend(node_id, outputs)`` replaces what a node that ran passes downstream (a sequence carries a painted layer
-        along the flow this way); only with ``retain=False``, as nothing is cached under signatures that do not know of it.
+        ``around(node_id, inputs, run)`` gives what a node passes downstream in place of ``run(inputs)``, its own run
+        (``run`` takes inputs of any size and keeps the arguments of the node's own, its lengths in pixels among them:
+        a sequence paints a filter on crops of the frame where the frame is new, and carries the rest of the layer along
+        the flow, this way); only with ``retain=False``, as nothing is cached under signatures that do not know of it.
         ``retain=False`` is for one-shot renders: nodes run in :func:`depth_first_order`, each result is
         let go once the last node that reads it has run, and nothing is cached, so a large image needs
         far less memory; ``results`` then holds only the Output node's source.
         """
-        if amend and retain:
-            raise ValueError("amend is for one-shot runs (retain=False)")
+        if around and retain:
+            raise ValueError("around is for one-shot runs (retain=False)")
         graph.validate()
         context = RunContext(image, image_key(image) if image is not None else "", dict(images or {}), preview=preview,
                              one_shot=not retain)
@@ -112,16 +115,18 @@ class Executor:
             params = graph.resolved_params(node_id)
             fingerprint = node_type.fingerprint(params, context) if node_type.fingerprint else ""
             signatures[node_id] = signature = _signature(node.type, params, fingerprint, upstream)
-            outputs = self._cache.get(signature)
+            outputs = None if around else self._cache.get(signature)
             if outputs is None:
                 keys = memo_keys[signature] = []
                 context.memo = self._memoiser(node_id, node.type, upstream, memos if retain else {}, keys)
                 start = time.perf_counter()
                 inputs = {name: results[src][out] for name, (src, out) in node.inputs.items() if out in results[src]}
-                spare = () if retain or amend else self._spare_inputs(node, results, readers, ran, context)
+                spare = () if retain or around else self._spare_inputs(node, results, readers, ran, context)
+                arguments = node_type.arguments(params, inputs)
+                run = lambda inputs: node_type.run(inputs, context, **arguments)
                 try:
                     with tiles.spare(spare):
-                        outputs = node_type.run(inputs, context, **node_type.arguments(params, inputs))
+                        outputs = around(node_id, inputs, run) if around else run(inputs)
                 except MixmediaError as error:
                     raise MixmediaError(f"node {node_id!r} ({node_type.label}): {error}") from None
                 seconds[node_id] = time.perf_counter() - start
@@ -130,7 +135,7 @@ class Executor:
             else:  # keep what the cached run memoised, for the next slider move
                 memo_keys[signature] = self._memo_keys.get(signature, [])
                 memos.update((key, self._memos[key]) for key in memo_keys[signature] if key in self._memos)
-            results[node_id] = amend(node_id, outputs) if amend else outputs
+            results[node_id] = outputs
             if retain:
                 cache[signature] = outputs
             else:

@@ -11,7 +11,8 @@ the thresholds of each Cluster node's mixture are fitted on the first frame and 
 clearly crossed a threshold; every filter node's painting — its strokes, hatching, grain, canvas —
 is attached to the scene (:class:`engine.temporal.AnchoredLayers`): a pixel samples the painting of
 the frame it was last painted on, where the flow followed it back to, and is painted anew only where
-the flow is not trusted, so marks move with what they depict and stay put where the camera is still;
+the flow is not trusted (the filter runs on crops around those pixels alone), so marks move with what
+they depict and stay put where the camera is still;
 a portrait's face (each Face Mask node) is detected on the first frame and followed along the flow,
 detected again every few frames and where the flow under it is not trusted
 (:class:`engine.face.track.FaceTrack`); last, the render is carried along the flow where the flow is
@@ -100,8 +101,8 @@ class SequenceRenderer:
             track.advance(rgb.shape[:2], back_flow, keep)
             if not track.due:
                 given[face_id] = face_outputs(track.levels, track.count)
-        amend = self._amended if self.coherence.anchor or self.faces else None
-        output = Executor().run(self.graph, rgb, preview=self.preview, retain=False, given=given, amend=amend,
+        around = self._around if self.coherence.anchor or self.faces else None
+        output = Executor().run(self.graph, rgb, preview=self.preview, retain=False, given=given, around=around,
                                 images=self.images).output
         if back_flow is not None and self.coherence.carry:
             output = temporal.carry_forward(self._output, output, back_flow, keep, self.coherence.carry_memory,
@@ -120,15 +121,17 @@ class SequenceRenderer:
             return None, None
         return temporal.motion(previous, flow_copy, rgb.shape[:2])
 
-    def _amended(self, node_id: str, outputs: dict) -> dict:
-        """A filter node's painting attached to the scene (:class:`engine.temporal.AnchoredLayers`), a carried face's
-        detection reconciled with its track (:class:`engine.face.track.FaceTrack`); other nodes' outputs as they are."""
+    def _around(self, node_id: str, inputs: dict, run) -> dict:
+        """A filter node's painting attached to the scene, painted only where the frame is new
+        (:class:`engine.temporal.AnchoredLayers`); a carried face's detection reconciled with its track
+        (:class:`engine.face.track.FaceTrack`); other nodes run as they are."""
         if node_id in self.faces:
-            faces = outputs["faces"]
+            faces = run(inputs)["faces"]
             return face_outputs(self.faces[node_id].detected(faces.labels, faces.count), self.faces[node_id].count)
         if not self.coherence.anchor or not self.graph.nodes[node_id].type.startswith(FILTER_PREFIX):
-            return outputs
-        return {**outputs, "image": self._layers.carry(node_id, outputs["image"])}
+            return run(inputs)
+        paint = lambda image: run({**inputs, "image": image})["image"]
+        return {"image": self._layers.carry(node_id, inputs["image"], paint)}
 
     def _levels(self, cluster_id: str, detail_id: str, rgb, keep) -> dict:
         """The detail map and the levels of one Cluster node for this frame, with the thresholds carried forward."""

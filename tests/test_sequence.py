@@ -121,23 +121,55 @@ def reseeded(graph, seed=7):
 
 def test_an_anchored_layer_moves_with_the_scene_keeps_its_contrast_and_its_anchors_bounded():
     from mixmedia.engine import filters
+    from mixmedia.engine.params import scale_lengths
     from mixmedia.engine.temporal import AnchoredLayers
 
     frames = clip(12, (200, 150))
-    values = {p.name: p.default for p in filters.get("oil").params}
+    oil = filters.get("oil")
+    values = scale_lengths(oil.params, oil.defaults(), frames[0].shape)  # the frame's lengths, kept on its crops
+    paint = lambda image: oil.paint(image, values)
     layers = AnchoredLayers(max_anchors=4)
     fresh, carried, previous = [], [], None
     for frame in frames:
         back = None if previous is None else optical_flow(frame, previous)
         keep = None if previous is None else trusted(back, optical_flow(previous, frame))
         layers.advance(frame.shape[:2], back, keep)
-        fresh.append(filters.apply("oil", frame, values))
-        carried.append(layers.carry("oil", fresh[-1]))
+        fresh.append(paint(frame))
+        carried.append(layers.carry("oil", frame, paint))
         assert layers.anchor_count <= 5  # past 4 anchors the layer becomes one
         previous = frame
     floor = warping_error(frames, frames)
     assert warping_error(carried, frames) < 2.5 * floor < 0.1 * warping_error(fresh, frames)  # measured 2.0× and 32×
     assert fine_contrast(carried) > 0.95 * fine_contrast(fresh)
+
+
+def test_a_layer_is_painted_on_crops_around_its_new_pixels_alone():
+    from mixmedia.engine.temporal import painted_around, repaint_boxes
+
+    new = np.zeros((300, 400), bool)
+    new[:, 392:] = True  # the strip a pan uncovers
+    new[120:126, 50:58] = True  # an occlusion
+    covered = np.zeros_like(new)
+    boxes = repaint_boxes(new)
+    for y0, y1, x0, x1 in boxes:
+        covered[y0:y1, x0:x1] = True
+    assert len(boxes) == 2 and covered[new].all() and covered.mean() < 0.25  # only the squares that hold a new pixel
+
+    source = cv2.resize(data.astronaut().astype(np.float32) / 255.0, (400, 300))
+    crops = []
+
+    def blur(image):  # reaches 6 px, less than the halo: a crop's painting is the whole one's where it is kept
+        crops.append(image.shape[0] * image.shape[1])
+        return cv2.GaussianBlur(image, (0, 0), 1.5)
+
+    fresh = painted_around(source, new, blur)
+    near = cv2.dilate(new.view(np.uint8), np.ones((9, 9), np.uint8)).view(bool)  # what bicubic sampling there reads
+    assert np.abs(fresh - cv2.GaussianBlur(source, (0, 0), 1.5))[near].max() < 1e-6
+    assert len(crops) == 2 and sum(crops) < 0.5 * new.size
+    assert not fresh[~cv2.dilate(covered.view(np.uint8), np.ones((9, 9), np.uint8)).view(bool)].any()
+    crops.clear()
+    assert np.array_equal(painted_around(source, np.ones_like(new), blur), cv2.GaussianBlur(source, (0, 0), 1.5))
+    assert crops == [new.size]  # a frame new everywhere is painted at once
 
 
 def test_the_flow_and_its_trust_on_a_known_shift():
