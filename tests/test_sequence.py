@@ -172,6 +172,29 @@ def test_a_layer_is_painted_on_crops_around_its_new_pixels_alone():
     assert crops == [new.size]  # a frame new everywhere is painted at once
 
 
+def test_an_anchored_layer_takes_the_light_of_each_frame_and_keeps_its_marks():
+    from mixmedia.engine import filters
+    from mixmedia.engine.params import scale_lengths
+    from mixmedia.engine.temporal import AnchoredLayers
+
+    still = clip(1, (200, 150))[0]
+    frames = [still * (1 - 0.04 * t) for t in range(8)]  # the light dims, nothing moves
+    oil = filters.get("oil")
+    values = scale_lengths(oil.params, oil.defaults(), still.shape)
+    paint = lambda image: oil.paint(image, values)
+    layers, no_tone = AnchoredLayers(), AnchoredLayers(tone_scale=0)
+    still_flow, trusted_everywhere = np.zeros((150, 200, 2), np.float32), np.ones((150, 200), bool)
+    for t, frame in enumerate(frames):
+        for anchored in (layers, no_tone):
+            anchored.advance(frame.shape[:2], still_flow if t else None, trusted_everywhere if t else None)
+        toned, untoned = layers.carry("oil", frame, paint), no_tone.carry("oil", frame, paint)
+    fresh = paint(frames[-1])
+    assert abs(toned.mean() - fresh.mean()) < 0.1 * abs(untoned.mean() - fresh.mean())  # dimmed with the frame
+    detail = lambda image: image - cv2.GaussianBlur(image, (0, 0), 3)
+    first = paint(frames[0])
+    assert np.corrcoef(detail(toned).ravel(), detail(first).ravel())[0, 1] > 0.9  # the first frame's marks, not new ones
+
+
 def test_the_flow_and_its_trust_on_a_known_shift():
     frames = camera_move(data.astronaut().astype(np.float32) / 255.0, 2, (200, 150), pan=(3.0, 2.0), zoom=0.0)
     flow = optical_flow(frames[0], frames[1])
