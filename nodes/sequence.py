@@ -95,13 +95,11 @@ class SequenceRenderer:
             self._layers = self._layers or temporal.AnchoredLayers(tone_scale=self.coherence.tone_scale)
             self._layers.advance(rgb.shape[:2], back_flow, keep)
         given = {}
-        for cluster_id, detail_id in self.clusters:
-            given.update(self._levels(cluster_id, detail_id, rgb, keep))
         for face_id, track in self.faces.items():
             track.advance(rgb.shape[:2], back_flow, keep)
             if not track.due:
                 given[face_id] = face_outputs(track.levels, track.count)
-        around = self._around if self.coherence.anchor or self.faces else None
+        around = self._around if self.clusters or self.coherence.anchor or self.faces else None
         output = Executor().run(self.graph, rgb, preview=self.preview, retain=False, given=given, around=around,
                                 images=self.images).output
         if back_flow is not None and self.coherence.carry:
@@ -122,9 +120,11 @@ class SequenceRenderer:
         return temporal.motion(previous, flow_copy, rgb.shape[:2])
 
     def _around(self, node_id: str, inputs: dict, run) -> dict:
-        """A filter node's painting attached to the scene, painted only where the frame is new
-        (:class:`engine.temporal.AnchoredLayers`); a carried face's detection reconciled with its track
-        (:class:`engine.face.track.FaceTrack`); other nodes run as they are."""
+        """A carried Cluster node's levels (:meth:`_levels`); a filter node's painting attached to the scene, painted
+        only where the frame is new (:class:`engine.temporal.AnchoredLayers`); a carried face's detection reconciled
+        with its track (:class:`engine.face.track.FaceTrack`); other nodes run as they are."""
+        if node_id in self.clusters:
+            return {"levels": self._levels(node_id, inputs["detail"], inputs.get("faces"))}
         if node_id in self.faces:
             faces = run(inputs)["faces"]
             return face_outputs(self.faces[node_id].detected(faces.labels, faces.count), self.faces[node_id].count)
@@ -133,20 +133,24 @@ class SequenceRenderer:
         paint = lambda image: run({**inputs, "image": image})["image"]
         return {"image": self._layers.carry(node_id, inputs["image"], paint)}
 
-    def _levels(self, cluster_id: str, detail_id: str, rgb, keep) -> dict:
-        """The detail map and the levels of one Cluster node for this frame, with the thresholds carried forward."""
-        from .. import engine
+    def _levels(self, cluster_id: str, detail: np.ndarray, faces: LevelMap | None) -> LevelMap:
+        """The levels of one Cluster node for this frame, as the node makes them (its ``faces``, if any, on top) but with
+        the thresholds carried forward, and each pixel's detail level held where the flow is trusted."""
         from ..engine import temporal
 
-        count = self.graph.resolved_params(cluster_id)["count"]
-        detail = engine.detail_map(rgb, self.graph.resolved_params(detail_id)["levels"])
-        fitted = temporal.level_breaks(detail, count, self.graph.resolved_params(cluster_id)["seed"])
+        params = self.graph.resolved_params(cluster_id)
+        count = params["count"]
+        on_face = faces.labels > 0 if faces is not None and faces.labels.any() else None
+        fitted = temporal.level_breaks(detail if on_face is None else detail[~on_face], count, params["seed"])
         breaks = self._breaks[cluster_id] = temporal.smoothed_breaks(self._breaks.get(cluster_id), fitted,
                                                                      self.coherence.threshold_memory)
-        previous = None if keep is None else self._layers.carried(cluster_id, np.zeros(detail.shape, np.uint8), "nearest")
+        previous = self._layers.carried(cluster_id, np.zeros(detail.shape, np.uint8), "nearest")
         labels = temporal.assign_levels(detail, breaks, previous, ~self._layers.repainted, self.coherence.hysteresis)
         self._layers.paint(cluster_id, labels)
-        return {detail_id: {"detail": detail}, cluster_id: {"levels": LevelMap(labels, count)}}
+        if on_face is None:
+            return LevelMap(labels, count)
+        return LevelMap(np.where(on_face, count - 1 + faces.labels, labels).astype(labels.dtype), count + faces.count - 1,
+                        face_level=count)
 
 
 class FrameFiles:
@@ -177,18 +181,17 @@ class FrameFiles:
         return written
 
 
-def carried_clusters(graph: Graph) -> list[tuple[str, str]]:
-    """(cluster node, its detail node) for every Cluster node whose levels a sequence can carry forward: one fed by a
-    Detail Map node of the photo, with no face levels linked (a portrait's detail levels are split around its face on every
-    frame; the face itself is carried, :func:`carried_faces`)."""
-    pairs = []
+def carried_clusters(graph: Graph) -> list[str]:
+    """The Cluster nodes whose levels a sequence can carry forward: those fed by a Detail Map node of the photo (a
+    portrait's among them: its face, carried on its own by :func:`carried_faces`, is laid over the carried levels)."""
+    carried = []
     for node in graph.nodes.values():
-        if node.type != "cluster" or node.muted or "faces" in node.inputs or "detail" not in node.inputs:
+        if node.type != "cluster" or node.muted or "detail" not in node.inputs:
             continue
         detail = graph.nodes[node.inputs["detail"][0]]
         if detail.type == "detail_map" and not detail.muted and graph.nodes[detail.inputs["image"][0]].type == "image_input":
-            pairs.append((node.id, detail.id))
-    return pairs
+            carried.append(node.id)
+    return carried
 
 
 def carried_faces(graph: Graph) -> list[str]:

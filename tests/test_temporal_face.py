@@ -4,6 +4,7 @@ less from frame to frame than the face detected on every frame, stays on the fac
 The clip is a synthetic camera pan and zoom over skimage's astronaut (a real photo, the one colour portrait shipped).
 """
 
+import cv2
 import numpy as np
 from skimage import data
 
@@ -99,3 +100,40 @@ def test_a_portrait_sequence_detects_its_face_once_and_the_independent_render_on
     (track,) = renderers[COHERENT].faces.values()
     assert track.levels.mean() > 0.03 and track.detections == 1  # the face, carried to the last frame
     assert renderers[NO_COHERENCE].faces == {}
+
+
+def test_a_portraits_detail_levels_are_carried_with_its_face_laid_on_top():
+    from mixmedia.engine.temporal import warp
+    from mixmedia.nodes.sequence import Coherence, carried_clusters
+
+    graph = presets.load_preset("portrait")
+    assert carried_clusters(graph) == ["cluster"]
+    frames = portrait_clip(6)
+    changed = {}
+    for carried in (True, False):
+        renderer = SequenceRenderer(graph, Coherence(levels=carried, carry=False, anchor=False))
+        levels, around = [], renderer._around
+
+        def seen(node_id, inputs, run):  # the Cluster node's levels as the graph downstream gets them
+            outputs = around(node_id, inputs, run) if around else run(inputs)
+            if node_id == "cluster":
+                levels.append(outputs["levels"])
+            return outputs
+
+        renderer._around = seen if around else None
+        for frame in frames:
+            renderer.render(frame)
+        assert len(levels) == len(frames) and all(
+            level.face_level and (level.labels >= level.face_level).any() for level in levels)
+        fractions = []
+        for t in range(1, len(frames)):
+            forward = optical_flow(frames[t - 1], frames[t])
+            keep = trusted(forward, optical_flow(frames[t], frames[t - 1]))
+            followed = warp(levels[t].labels, forward, "nearest")
+            last = levels[t - 1].labels
+            inside = cv2.erode(last, np.ones((5, 5), np.uint8)) == cv2.dilate(last, np.ones((5, 5), np.uint8))
+            detail = keep & inside & (last < levels[t - 1].face_level)  # away from the edges of levels and the face
+            fractions.append(np.mean(followed[detail] != last[detail]))
+        changed[carried] = np.mean(fractions)
+    print(f"levels changed along the flow: carried {changed[True]:.4f}, fitted each frame {changed[False]:.4f}")
+    assert changed[True] < 0.3 * changed[False]  # measured 0.0012 against 0.0092
