@@ -5,7 +5,9 @@
 Both run the default preset through ``nodes.render_batch`` into a fresh folder, the cluster's time
 including its start and its stop (what ``mixmedia render … --workers 2`` costs). Wall and CPU
 seconds (this process and its worker processes) are medians over the repeats, alternating loop and
-cluster so that a neighbour's load falls on both; the ratio is against the loop of the same run.
+cluster so that a neighbour's load falls on both; the ratio is against the loop of the same run. A last row is
+the loop's CPU seconds spread over the workers' cores: the least time any split of the same work can take (the
+loop's own kernels already keep more than one core busy, so the cluster's bound is above 1/N of the loop).
 Every cluster output is checked to be the loop's bytes.
 """
 
@@ -87,6 +89,10 @@ def main() -> None:
         wall = statistics.median(w for w, _ in runs[name])
         cpu = statistics.median(c for _, c in runs[name])
         print(f"{label:28s} {wall:8.2f} {cpu:8.2f} {wall / args.photos:8.2f} {wall / loop_wall:7.2f}")
+    cores = min(args.workers, os.cpu_count())
+    bound = statistics.median(c for _, c in runs["loop"]) / cores
+    print(f"{f'the loop CPU on {cores} cores':28s} {bound:8.2f} {'':8s} {bound / args.photos:8.2f} {bound / loop_wall:7.2f}"
+          "  (the least any split of this work can take)")
     print("every cluster output is byte-identical to the loop's", file=sys.stderr)
 
 
