@@ -437,6 +437,9 @@ REPAINT_TILE = 64
 REPAINT_HALO = 16
 #: Share of the frame past which the crops would cost about what one whole painting does.
 WHOLE_FRAME_SHARE = 0.7
+#: Pixels kept from a crop's painting around its squares: what bicubic sampling next to a new pixel reads (the crop an
+#: anchor keeps of its paintings has a margin of 3).
+KEPT_RING = 4
 
 
 def repaint_boxes(new: np.ndarray, tile: int = REPAINT_TILE) -> list[tuple[int, int, int, int]]:
@@ -460,23 +463,26 @@ def repaint_boxes(new: np.ndarray, tile: int = REPAINT_TILE) -> list[tuple[int, 
 
 
 def painted_around(source: np.ndarray, new: np.ndarray, paint: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
-    """``paint``'s painting of ``source`` where ``new`` (H×W bool) is set and a few pixels around (what a painting
-    sampled bicubically there reads), zero far from it: each of :func:`repaint_boxes` painted on its crop of
-    ``source`` with :data:`REPAINT_HALO` around it. Past :data:`WHOLE_FRAME_SHARE` of the frame in crops, or with every
-    pixel new, the whole frame is painted at once."""
-    h, w = new.shape
-    halo = max(8, round(REPAINT_HALO * length_scale(new.shape)))
-    grown = lambda box: (max(box[0] - halo, 0), min(box[1] + halo, h), max(box[2] - halo, 0), min(box[3] + halo, w))
+    """``paint``'s painting of ``source`` where ``new`` (H×W bool) is set and :data:`KEPT_RING` px around, zero far from
+    it: each of :func:`repaint_boxes` painted on its crop of ``source`` with :data:`REPAINT_HALO` around it. Past
+    :data:`WHOLE_FRAME_SHARE` of the frame in crops, or with every pixel new, the whole frame is painted at once."""
+    halo = max(2 * KEPT_RING, round(REPAINT_HALO * length_scale(new.shape)))
     boxes = [] if new.all() else repaint_boxes(new)
-    if not boxes or sum((b[1] - b[0]) * (b[3] - b[2]) for b in map(grown, boxes)) > WHOLE_FRAME_SHARE * h * w:
+    crops = [grown(box, halo, new.shape) for box in boxes]
+    if not boxes or sum((y1 - y0) * (x1 - x0) for y0, y1, x0, x1 in crops) > WHOLE_FRAME_SHARE * new.size:
         return paint(source) if new.any() else np.zeros_like(source)
     fresh = np.zeros_like(source)
-    for box in boxes:
-        y0, y1, x0, x1 = grown(box)
-        crop = paint(np.ascontiguousarray(source[y0:y1, x0:x1]))
-        k0, k1, j0, j1 = max(box[0] - 4, 0), min(box[1] + 4, h), max(box[2] - 4, 0), min(box[3] + 4, w)
-        fresh[k0:k1, j0:j1] = crop[k0 - y0:k1 - y0, j0 - x0:j1 - x0]
+    for box, (y0, y1, x0, x1) in zip(boxes, crops):
+        painting = paint(np.ascontiguousarray(source[y0:y1, x0:x1]))
+        k0, k1, j0, j1 = grown(box, KEPT_RING, new.shape)
+        fresh[k0:k1, j0:j1] = painting[k0 - y0:k1 - y0, j0 - x0:j1 - x0]
     return fresh
+
+
+def grown(box: tuple[int, int, int, int], margin: int, shape: tuple[int, int]) -> tuple[int, int, int, int]:
+    """The (y0, y1, x0, x1) ``box`` with ``margin`` px on every side, within a frame of ``shape`` (h, w)."""
+    y0, y1, x0, x1 = box
+    return max(y0 - margin, 0), min(y1 + margin, shape[0]), max(x0 - margin, 0), min(x1 + margin, shape[1])
 
 
 def sample_at(image: np.ndarray, points: np.ndarray, interpolation: str = "cubic") -> np.ndarray:
