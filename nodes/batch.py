@@ -207,8 +207,15 @@ def pin_threads(threads: dict) -> None:
 
 
 def fingerprint(graph, input_path: str, options: RenderOptions, images: dict | None = None) -> str:
-    """A digest of everything an output is made from: the photo's bytes, the graph (without its layout), the files and
-    in-memory images its nodes read, the options, and mixmedia's version."""
+    """A digest of everything an output is made from: the photo's bytes and all of :func:`graph_digest`."""
+    digest = graph_digest(graph, vars(options), images)
+    digest.update(file_digest(input_path).encode())
+    return f"{FINGERPRINT_FORMAT} {digest.hexdigest()}\n"
+
+
+def graph_digest(graph, options: dict, images: dict | None = None):
+    """A running XXH3-128 digest of everything but the photo an output is made from: the graph (without its layout),
+    the files and in-memory images its nodes read, the ``options`` (JSON-able), and mixmedia's version."""
     import json
 
     import xxhash
@@ -219,14 +226,14 @@ def fingerprint(graph, input_path: str, options: RenderOptions, images: dict | N
     document = graph.to_dict()
     for node in document["nodes"]:
         node.pop("location", None)
-    text = json.dumps({"graph": document["nodes"], "options": vars(options), "version": mixmedia_version()}, sort_keys=True)
+    text = json.dumps({"graph": document["nodes"], "options": options, "version": mixmedia_version()}, sort_keys=True)
     digest.update(text.encode())
-    for path in [input_path, *(path for _, path in graph_files(graph))]:
+    for path in (path for _, path in graph_files(graph)):
         digest.update(file_digest(path).encode())
     for name in sorted(images or {}):
         digest.update(name.encode())
         digest.update(images[name].tobytes())
-    return f"{FINGERPRINT_FORMAT} {digest.hexdigest()}\n"
+    return digest
 
 
 def file_digest(path: str) -> str:

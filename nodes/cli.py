@@ -88,7 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
                         help="set a parameter of a node of the graph, e.g. color.alpha=0.8; repeatable")
     render.add_argument("--mute", action="append", default=[], metavar="NODE", help="mute a node of the graph (it passes its input on); repeatable")
-    render.add_argument("--stages", metavar="DIR", help="also write every stage as a picture into DIR (a folder per photo in a batch)")
+    render.add_argument("--stages", metavar="DIR", help="also write every stage as a picture into DIR (a folder per photo in a batch, per frame in a sequence)")
     render.add_argument("--max-size", type=int, metavar="PX",
                         help="work on a copy whose long side is at most PX pixels (a JPEG is decoded at reduced size)")
     render.add_argument("--bits", type=int, choices=(8, 16), help="output bit depth (default: the input's; an .exr is always 32-bit float)")
@@ -103,8 +103,9 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--scheduler", metavar="tcp://HOST:8786",
                         help="render a batch on the Dask cluster of this scheduler (default: $MIXMEDIA_SCHEDULER, if set)")
     render.add_argument("--resume", action="store_true",
-                        help="in a batch into a folder, keep a fingerprint of photo, graph and options beside each output, and skip "
-                             "the photos whose output is already there with the same fingerprint")
+                        help="in a batch (or a sequence) into a folder, keep a fingerprint of photo (the frames so far), graph and "
+                             "options beside each output, and skip the photos (the opening frames) whose output is already there "
+                             "with the same fingerprint; a sequence then writes each frame as it is done")
     render.set_defaults(command=cmd_render)
 
     demo = commands.add_parser("demo", help="render the default preset on a photo that ships with scikit-learn",
@@ -278,7 +279,7 @@ def cmd_demo(args) -> int:
         target = files.folder(folder)
         files.write(target / "photo.png", encode(photo, ".png"))
         files.write(target / "render.png", encode(Picture(result.output), ".png"))
-        written = write_stages(files, folder / "stages", stages, graph, result)
+        written = write_stages(files, folder / "stages", stages, graph, result.results)
     print(f"photo:     {folder / 'photo.png'}\nrendering: {folder / 'render.png'}\nstages:    {folder / 'stages'}/ ({len(written)} pictures)")
     start_kernel_library()
     return 0

@@ -90,7 +90,7 @@ def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=
         files.write(output_path, encode_layers(graph, result, output) if layered else
                     imageio.encode(output, Path(output_path).suffix.lower(), bits))
         if stages:
-            write_stages(files, Path(stages), stage_files, graph, result)
+            write_stages(files, Path(stages), stage_files, graph, result.results)
     return Path(output_path)
 
 
@@ -194,8 +194,9 @@ def check_stages(graph: Graph, folder: Path, keep: list) -> list[tuple[str, str,
     return stages
 
 
-def write_stages(files, folder: Path, stages: list[tuple[str, str, str]], graph: Graph, result) -> list[Path]:
-    """Every stage (from :func:`check_stages`) into ``folder`` as part of the set of ``files`` being written."""
+def write_stages(files, folder: Path, stages: list[tuple[str, str, str]], graph: Graph, results: dict) -> list[Path]:
+    """Every stage (from :func:`check_stages`) of a run's ``results`` (node id -> outputs) into ``folder``, as part of the
+    set of ``files`` being written."""
     from ..engine.imageio import Picture, encode
     from .preview import to_picture
     from .node_types import NODE_TYPES
@@ -203,10 +204,10 @@ def write_stages(files, folder: Path, stages: list[tuple[str, str, str]], graph:
     target = files.folder(folder)
     written = []
     for name, node_id, output in stages:
-        if output not in result.results.get(node_id, {}):  # a muted node that passes nothing on to it
+        if output not in results.get(node_id, {}):  # a muted node that passes nothing on to it
             continue
         socket = NODE_TYPES[graph.nodes[node_id].type].output(output)
-        files.write(target / name, encode(Picture(to_picture(socket.type, result.results[node_id][output])), ".png"))
+        files.write(target / name, encode(Picture(to_picture(socket.type, results[node_id][output])), ".png"))
         written.append(folder / name)
     return written
 

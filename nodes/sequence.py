@@ -24,6 +24,7 @@ from __future__ import annotations
 import os
 import sys
 import tempfile
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -65,7 +66,8 @@ NO_COHERENCE = Coherence(levels=False, hysteresis=0.0, carry=False, anchor=False
 class SequenceRenderer:
     """Renders the frames of one sequence in order, carrying state from each frame to the next."""
 
-    def __init__(self, graph: Graph, coherence: Coherence = COHERENT, preview: bool = False, images: dict | None = None):
+    def __init__(self, graph: Graph, coherence: Coherence = COHERENT, preview: bool = False, images: dict | None = None,
+                 stages: bool = False):
         from ..engine.face.track import FaceTrack
 
         self.graph, self.images = graph, images
@@ -77,6 +79,7 @@ class SequenceRenderer:
         self._flow_copy = None  # the last frame's grey copy the flow is computed on (temporal.flow_copy)
         self._breaks: dict[str, np.ndarray] = {}
         self._layers = None  # the level maps and the filters' paintings attached to the scene (temporal.AnchoredLayers)
+        self.stages: dict | None = {} if stages else None  # node id -> outputs on the last frame (what --stages writes)
 
     def render(self, rgb: np.ndarray) -> np.ndarray:
         """The rendering of the next frame (float32 H×W×3). A coherent sequence renders a frame that repeats the last
@@ -100,6 +103,9 @@ class SequenceRenderer:
             if not track.due:
                 given[face_id] = face_outputs(track.levels, track.count)
         around = self._around if self.clusters or self.coherence.anchor or self.faces else None
+        if self.stages is not None:
+            self.stages = dict(given)
+            around = self._recording(around)
         output = Executor().run(self.graph, rgb, preview=self.preview, retain=False, given=given, around=around,
                                 images=self.images).output
         if back_flow is not None and self.coherence.carry:
@@ -107,6 +113,22 @@ class SequenceRenderer:
                                             shared_marks=self.coherence.anchor)
         self._input, self._output = rgb, output
         return output
+
+    def follow(self, rgb: np.ndarray, rendered: np.ndarray) -> None:
+        """Go on from a frame rendered earlier (a resumed sequence): ``rgb`` and its rendering ``rendered`` are carried
+        into the next frame as if just rendered; the levels, the paintings and the face start afresh from there."""
+        from ..engine import temporal
+
+        self._input, self._output = rgb, rendered
+        self._flow_copy = temporal.flow_copy(rgb, FLOW_SIDE)
+
+    def _recording(self, around):
+        """``around`` (or a node's own run) that also keeps each node's outputs in :attr:`stages`."""
+        def recorded(node_id: str, inputs: dict, run) -> dict:
+            self.stages[node_id] = outputs = around(node_id, inputs, run) if around else run(inputs)
+            return outputs
+
+        return recorded
 
     def _motion(self, rgb: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
         """The flow from this frame back to the last and where it is trusted (none on the first frame), from small grey
@@ -333,20 +355,29 @@ class VideoOutput:
 
 def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coherence = COHERENT, extension: str = "png",
                     max_size: int | None = None, preview: bool = False, frame_range: tuple[int, int] | None = None,
-                    images: dict | None = None) -> list[Path]:
+                    images: dict | None = None, stages: str | None = None, resume: bool = False,
+                    skipped: list | None = None) -> list[Path]:
     """Render a video or an image sequence into a video or a folder of frames; the files written.
 
     A video in (one .mp4/.avi input) keeps its frame rate; frames in are read in name order. Output: a
     video file (.mp4, .avi), or a folder (made if missing) of ``<name>.<extension>`` frames — named after
     the input frames, or ``frame_0001`` … for a video (numbered as in the video). ``frame_range`` (first,
     last; from 1, both included) renders only those frames, coherent from the first of them. ``images``
-    binds named images (painted level maps) as for a photo.
+    binds named images (painted level maps) as for a photo. ``stages`` is a folder for every stage of
+    every frame, a folder per frame (``<stages>/<name>/``).
+
+    Nothing is written until the last frame is done, unless ``resume``: then each frame (and its stages) is
+    written as soon as it is rendered, with a fingerprint beside it of the graph, the settings and every
+    frame up to it, and the frames that open the sequence already rendered the same way are not rendered
+    again (their paths go into ``skipped``); the first frame rendered goes on from the last of them
+    (:meth:`SequenceRenderer.follow`).
     """
     from tqdm import tqdm
 
     from ..engine import imageio
     from ..engine.imageio import EXTENSIONS, Picture, same_file
-    from .rendering import downscale
+    from .batch import is_done, write_fingerprint
+    from .rendering import check_stages, downscale, write_stages
 
     output = Path(output)
     video_in = len(inputs) == 1 and is_video(inputs[0])
@@ -373,25 +404,47 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
         for name in names:
             if any(same_file(output / f"{name}.{extension}", p) for p in protected):
                 raise MixmediaError(f"{output / f'{name}.{extension}'}: refusing to overwrite an input frame")
-    renderer = SequenceRenderer(graph, coherence, preview, images)
-    written = []
+    if resume and is_video(output):
+        raise MixmediaError(f"{output}: --resume: a video is written whole, at the end; resume a sequence into a folder")
+    stage_files = check_stages(graph, Path(stages), [*inputs, output]) if stages else []
+    stamps = FrameStamps(graph, {"coherence": vars(coherence), "extension": extension, "max_size": max_size,
+                                 "preview": preview, "first": first}, images) if resume else None
+    renderer = SequenceRenderer(graph, coherence, preview, images, stages=bool(stages))
+    written, opening, last_done = [], resume, None  # the opening frames already rendered, the last of them (frame, path)
     video = VideoOutput(output, frames.fps) if is_video(output) else None
     try:
-        with imageio.FileSet() as files, tqdm(total=frames.count, unit="frame", file=sys.stderr, disable=None, leave=False) as bar:
-            folder = None if video else files.folder(output)
+        with (nullcontext() if resume else imageio.FileSet()) as run_files, \
+                tqdm(total=frames.count, unit="frame", file=sys.stderr, disable=None, leave=False) as bar:
             number = -1
             for number, rgb in enumerate(frames):
                 rgb = downscale(rgb, max_size) if max_size else rgb
+                name = names[number] if number < len(names) else f"frame_{first + number:04d}"
+                target = output / f"{name}.{extension}"
+                stamp = stamps.next(rgb) if stamps else None
+                if opening and is_done(target, stamp):
+                    last_done = (rgb, target)
+                    if skipped is not None:
+                        skipped.append(target)
+                    bar.update(1)
+                    continue
+                opening = False  # every frame after the first one rendered is rendered
+                if last_done:
+                    renderer.follow(last_done[0], imageio.read(last_done[1]).rgb)
+                    last_done = None
                 try:
                     rendered = renderer.render(rgb)
                 except MixmediaError as error:
                     raise MixmediaError(f"{inputs[0] if video_in else frames.paths[number]}: frame {first + number}: {error}") from None
                 if video:
                     video.write(rendered)
-                else:
-                    name = names[number] if number < len(names) else f"frame_{first + number:04d}"
-                    files.write(folder / f"{name}.{extension}", imageio.encode(Picture(rendered), f".{extension}"))
-                    written.append(output / f"{name}.{extension}")
+                with (imageio.FileSet() if resume else nullcontext(run_files)) as files:
+                    if not video:
+                        files.write(files.folder(output) / target.name, imageio.encode(Picture(rendered), f".{extension}"))
+                        written.append(target)
+                    if stages:
+                        write_stages(files, Path(stages) / name, stage_files, graph, renderer.stages)
+                if stamp:
+                    write_fingerprint(target, stamp)
                 bar.update(1)
             if number < 0:
                 raise MixmediaError(f"{inputs[0]}: frame range {first}–{last} holds none of its frames")
@@ -404,14 +457,36 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
     return written
 
 
+class FrameStamps:
+    """The fingerprints of a resumable sequence's frames: frame k's is a digest of the graph, the ``settings`` and the
+    pixels of frames 0 … k (a coherent frame is made from all the frames before it)."""
+
+    def __init__(self, graph: Graph, settings: dict, images: dict | None = None):
+        from .batch import graph_digest
+
+        self._digest = graph_digest(graph, {"sequence": settings}, images)
+
+    def next(self, rgb: np.ndarray) -> str:
+        """The fingerprint of the next frame, whose pixels are ``rgb``."""
+        from .batch import FINGERPRINT_FORMAT
+        from .fingerprints import image_key
+
+        self._digest.update(image_key(rgb).encode())
+        return f"{FINGERPRINT_FORMAT} {self._digest.hexdigest()}\n"
+
+
 def cmd_render_sequence(graph: Graph, args) -> int:
     """`mixmedia render` of a video, or of frames with --sequence: the video written, or how many frames."""
-    if args.stages or args.bits or args.format == "exr" or args.resume or args.workers != 1 or args.scheduler:
-        raise MixmediaError("--stages, --bits, --format exr, --resume, --workers and --scheduler are for photos, not (yet) for "
-                            "a sequence or a video (its frames are rendered in order, each from the last)")
+    if args.bits or args.format == "exr" or args.workers != 1 or args.scheduler:
+        raise MixmediaError("--bits, --format exr, --workers and --scheduler are for photos, not (yet) for a sequence or a "
+                            "video (its frames are rendered in order, each from the last)")
+    skipped = []
     written = render_sequence(graph, args.input, args.output, coherence=NO_COHERENCE if args.no_coherence else COHERENT,
-                              extension=args.format, max_size=args.max_size, preview=args.preview)
-    print(written[0] if len(written) == 1 else f"{args.output}: {len(written)} frames")
+                              extension=args.format, max_size=args.max_size, preview=args.preview, stages=args.stages,
+                              resume=args.resume, skipped=skipped)
+    if skipped:
+        print(f"mixmedia: --resume: the opening {len(skipped)} frame(s) were already rendered: skipped", file=sys.stderr)
+    print(written[0] if is_video(args.output) else f"{args.output}: {len(written)} frames")
     return 0
 
 

@@ -73,6 +73,58 @@ def test_a_video_in_gives_a_video_out_with_its_frame_count_size_and_rate(tmp_pat
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []  # no temporary left
 
 
+def test_stages_of_a_sequence_are_written_a_folder_per_frame(tmp_path, frames_folder):
+    stages = tmp_path / "stages"
+    assert run("render", frames_folder, "-o", tmp_path / "out", "--sequence", "--filters", FILTERS, "--stages", stages) == 0
+    frames = sorted(frames_folder.glob("*.png"))
+    assert sorted(p.name for p in stages.iterdir()) == [p.stem for p in frames]
+    names = sorted(p.name for p in (stages / frames[0].stem).iterdir())
+    assert len(names) > 8 and all(sorted(p.name for p in (stages / f.stem).iterdir()) == names for f in frames)
+    for frame in frames:  # each frame's stages are its own: its photo stage is the frame
+        photo = cv2.imread(str(stages / frame.stem / names[0])).astype(int)
+        assert names[0].endswith("photo-image.png") and np.abs(photo - cv2.imread(str(frame)).astype(int)).max() <= 1
+
+
+def bgr(path):
+    return cv2.imread(str(path))[..., ::-1].astype(np.float32) / 255
+
+
+def test_a_resumed_sequence_renders_only_the_frames_not_yet_done_and_goes_on_from_the_last(tmp_path, frames_folder, capsys):
+    out, whole = tmp_path / "out", tmp_path / "whole"
+    frames = sorted(frames_folder.glob("*.png"))
+    assert run("render", frames_folder, "-o", out, "--sequence", "--filters", FILTERS, "--resume") == 0
+    assert run("render", frames_folder, "-o", whole, "--sequence", "--filters", FILTERS) == 0
+    assert all(np.array_equal(bgr(out / f.name), bgr(whole / f.name)) for f in frames)  # written as it goes, the same frames
+    assert not [p for p in whole.iterdir() if p.name.startswith(".")]  # without --resume: the frames and nothing else
+    kept = {f.name: (out / f.name).stat().st_mtime_ns for f in frames[:3]}
+    for frame in frames[3:]:  # the render was stopped after 3 frames
+        (out / frame.name).unlink()
+    capsys.readouterr()
+    assert run("render", frames_folder, "-o", out, "--sequence", "--filters", FILTERS, "--resume") == 0
+    assert "the opening 3 frame(s) were already rendered" in capsys.readouterr().err
+    assert {name: (out / name).stat().st_mtime_ns for name in kept} == kept  # not rendered again
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == [f.name for f in frames]
+    inputs = [bgr(f) for f in frames]
+    resumed = warping_error([bgr(out / f.name) for f in frames[2:4]], inputs[2:4])  # the pair across the stop
+    per_frame = tmp_path / "per_frame"
+    assert run("render", frames_folder, "-o", per_frame, "--sequence", "--filters", FILTERS, "--no-coherence") == 0
+    independent = warping_error([bgr(per_frame / f.name) for f in frames[2:4]], inputs[2:4])
+    with capsys.disabled():
+        print(f"E_warp across the stop: resumed {resumed:.5f}, frames rendered each on its own {independent:.5f}")
+    assert resumed < 0.5 * independent
+
+    cv2.imwrite(str(frames[1]), cv2.imread(str(frames[1]))[::-1])  # a frame changed: it and every frame after it again
+    assert run("render", frames_folder, "-o", out, "--sequence", "--filters", FILTERS, "--resume") == 0
+    assert "the opening 1 frame(s) were already rendered" in capsys.readouterr().err
+    assert (out / frames[0].name).stat().st_mtime_ns == kept[frames[0].name]
+    assert (out / frames[1].name).stat().st_mtime_ns != kept[frames[1].name]
+
+
+def test_a_video_is_not_resumed(tmp_path, video, capsys):
+    assert run("render", video, "-o", tmp_path / "out.mp4", "--resume") == 2
+    assert "a video is written whole" in capsys.readouterr().err and not list(tmp_path.glob("out*"))
+
+
 def test_no_coherence_differs_from_the_coherent_run(tmp_path, frames_folder):
     coherent, independent = tmp_path / "coherent", tmp_path / "independent"
     assert run("render", frames_folder, "-o", coherent, "--sequence", "--filters", FILTERS) == 0
