@@ -35,14 +35,15 @@ def render_tree(tree, input_path: str, output_path: str) -> Path:
 
 
 def render_tree_sequence(tree, inputs: list[str], output: str, frame_range: tuple[int, int] | None = None,
-                         extension: str = "png") -> list[Path]:
+                         extension: str = "png", resume: bool = False, skipped: list | None = None) -> list[Path]:
     """Render frames ``frame_range`` (first, last; from 1) of ``inputs`` (image files in name order, or a video) with
-    ``tree`` into ``output`` (a folder or a video), coherent as ``mixmedia render --sequence``; the files written.
-    Raises MixmediaError on bad input, with nothing written."""
+    ``tree`` into ``output`` (a folder or a video), coherent as ``mixmedia render --sequence`` (``resume`` and
+    ``skipped`` as there); the files written. Raises MixmediaError on bad input, with nothing written."""
     from .binding import checked_graph
 
     graph, images = checked_graph(tree)
-    return sequence.render_sequence(graph, inputs, output, frame_range=frame_range, extension=extension, images=images)
+    return sequence.render_sequence(graph, inputs, output, frame_range=frame_range, extension=extension, images=images,
+                                    resume=resume, skipped=skipped)
 
 
 def render_chunk(photos, output_dir: str, chunk: str = "1/1", tree: str = "", extension: str = "png") -> batch.BatchResult:
@@ -135,6 +136,8 @@ def main(argv: list[str] | None = None) -> int:
                                                                 "out): rendered in order, coherent in time")
     parser.add_argument("--frame-range", type=int, nargs=2, metavar=("FIRST", "LAST"),
                         help="render only these frames of the sequence (from 1, both included)")
+    parser.add_argument("--resume", action="store_true", help="a sequence into a folder: each frame written as it is done, "
+                                                              "and the opening frames already rendered the same way skipped")
     args = parser.parse_args(argv)
     shot = sequence.wants_sequence(args) or args.frame_range is not None
     one_photo = args.chunk is None and len(args.input) == 1 and not Path(args.output).is_dir() and not shot
@@ -149,9 +152,11 @@ def main(argv: list[str] | None = None) -> int:
             batch.parse_chunk(args.chunk)
         open_blend(args.blend)
         if shot:
+            skipped = []
             written = render_tree_sequence(find_tree(bpy.context, args.tree), args.input, args.output,
-                                           tuple(args.frame_range) if args.frame_range else None, args.format)
-            print(written[0] if len(written) == 1 else f"{args.output}: {len(written)} frames")
+                                           tuple(args.frame_range) if args.frame_range else None, args.format,
+                                           args.resume, skipped)
+            sequence.report(args.output, written, skipped)
         elif one_photo:
             render_tree(find_tree(bpy.context, args.tree), args.input[0], args.output)
         else:

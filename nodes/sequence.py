@@ -484,10 +484,15 @@ def cmd_render_sequence(graph: Graph, args) -> int:
     written = render_sequence(graph, args.input, args.output, coherence=NO_COHERENCE if args.no_coherence else COHERENT,
                               extension=args.format, max_size=args.max_size, preview=args.preview, stages=args.stages,
                               resume=args.resume, skipped=skipped)
+    report(args.output, written, skipped)
+    return 0
+
+
+def report(output, written: list[Path], skipped: list[Path]) -> None:
+    """What a sequence render wrote: the video, or how many frames (on stderr, how many were skipped by --resume)."""
     if skipped:
         print(f"mixmedia: --resume: the opening {len(skipped)} frame(s) were already rendered: skipped", file=sys.stderr)
-    print(written[0] if is_video(args.output) else f"{args.output}: {len(written)} frames")
-    return 0
+    print(written[0] if is_video(output) else f"{output}: {len(written)} frames")
 
 
 def wants_sequence(args) -> bool:

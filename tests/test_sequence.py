@@ -305,6 +305,12 @@ def test_a_frame_range_of_a_shot_renders_from_a_blend_file_as_mixmedia_renders_i
     assert sorted(p.name for p in (tmp_path / "blend").iterdir()) == [p.name for p in paths[1:4]]
     for path in paths[1:4]:
         assert np.array_equal(cv2.imread(str(tmp_path / "blend" / path.name)), cv2.imread(str(tmp_path / "library" / path.name)))
+    resumed = tmp_path / "resumed"
+    assert addon_render("-o", resumed, "--sequence", "--frame-range", 2, 4, "--resume").returncode == 0
+    (resumed / paths[3].name).unlink()  # the farm's task was stopped before its last frame
+    again = addon_render("-o", resumed, "--sequence", "--frame-range", 2, 4, "--resume")
+    assert again.returncode == 0 and "the opening 2 frame(s) were already rendered" in again.stderr
+    assert np.array_equal(cv2.imread(str(resumed / paths[1].name)), cv2.imread(str(tmp_path / "library" / paths[1].name)))
     bad = addon_render("-o", tmp_path / "none", "--sequence", "--frame-range", 9, 12)
     assert bad.returncode == 2 and "frame range 9–12 holds none of its 6 frames" in bad.stderr.strip().splitlines()[-1]
     assert not (tmp_path / "none").exists()
