@@ -57,8 +57,9 @@ def check_image(rgb: np.ndarray, where: str = "image") -> np.ndarray:
     return rgb
 
 
-def from_array(array: np.ndarray) -> Picture:
-    """A decoded image array (grey, RGB or RGBA; uint8, uint16 or float) as a Picture."""
+def from_array(array: np.ndarray, bgr: bool = False) -> Picture:
+    """A decoded image array (grey, RGB or RGBA — BGR or BGRA if ``bgr``, as OpenCV decodes; uint8, uint16 or float) as
+    a Picture. The float image is made a strip of rows at a time: no image-size temporaries beside it."""
     if array.dtype == np.uint8:
         bits, scale = 8, 255.0
     elif array.dtype == np.uint16:
@@ -73,11 +74,23 @@ def from_array(array: np.ndarray) -> Picture:
     if channels not in (1, 2, 3, 4):
         raise MixmediaError(f"unsupported number of channels: {channels}")
     colour = array[..., : 1 if channels <= 2 else 3]
+    if bgr and channels >= 3:
+        colour = colour[..., ::-1]
     alpha = array[..., -1].copy() if channels in (2, 4) else None
-    rgb = np.clip(colour.astype(np.float32) / scale, 0.0, 1.0)
-    if rgb.shape[2] == 1:
-        rgb = np.repeat(rgb, 3, axis=2)
-    return Picture(np.ascontiguousarray(rgb), alpha, channels <= 2, bits)
+    rgb = np.empty((*array.shape[:2], 3), np.float32)
+    for rows in strips(array.shape[0], array.shape[1]):
+        np.clip(colour[rows].astype(np.float32) / scale, 0.0, 1.0, out=rgb[rows])  # a grey strip fills all three channels
+    return Picture(rgb, alpha, channels <= 2, bits)
+
+
+#: Pixels converted at once where an image is converted a strip of rows at a time (about 12 MB of float32 RGB).
+STRIP_PIXELS = 1 << 20
+
+
+def strips(height: int, width: int) -> list[slice]:
+    """Slices of rows of an image of ``height`` × ``width``, each of about :data:`STRIP_PIXELS` pixels."""
+    step = max(1, STRIP_PIXELS // max(width, 1))
+    return [slice(top, min(top + step, height)) for top in range(0, height, step)]
 
 
 #: What a default render holds per pixel of its working image at its peak (float32 layers, masks, solver
@@ -126,11 +139,10 @@ def read(path: str | os.PathLike, max_size: int | None = None, bytes_per_pixel: 
     reduction = jpeg_reduction(header, max_size)
     check_memory(header, reduction, max_size, bytes_per_pixel, path)
     array = decode(data, header, reduction, path)
+    del data
     if header.channels == 2 and array.ndim == 3 and array.shape[2] == 4:  # OpenCV decodes grey+alpha as BGRA
         array = array[..., [0, 3]]
-    if array.ndim == 3 and array.shape[2] >= 3:
-        array = cv2.cvtColor(array, cv2.COLOR_BGRA2RGBA if array.shape[2] == 4 else cv2.COLOR_BGR2RGB)
-    picture = from_array(orient(array, header.orientation))
+    picture = from_array(orient(array, header.orientation), bgr=True)
     check_image(picture.rgb, str(path))
     return picture
 
@@ -305,10 +317,7 @@ def encode(picture: Picture, suffix: str, bits: int | None = None) -> bytes:
         bits = 16
     scale = {8: 255.0, 16: 65535.0, 32: 1.0}[bits]
     dtype = {8: np.uint8, 16: np.uint16, 32: np.float32}[bits]
-    rgb = np.clip(picture.rgb, 0.0, 1.0)
-    colour = rgb @ np.array([0.299, 0.587, 0.114], np.float32) if picture.grey else rgb[..., ::-1]
-    pixels = colour * scale
-    pixels = (np.rint(pixels) if bits != 32 else pixels).astype(dtype)
+    pixels = quantized(picture, scale, dtype)
     if picture.alpha is not None and ext != ".jpg":
         alpha = _convert_alpha(picture.alpha, dtype, scale)
         if pixels.ndim == 2 and ext == ".png":
@@ -320,6 +329,18 @@ def encode(picture: Picture, suffix: str, bits: int | None = None) -> bytes:
     if not ok:
         raise MixmediaError(f"could not encode a {bits}-bit {ext} image")
     return buffer.tobytes()
+
+
+def quantized(picture: Picture, scale: float, dtype) -> np.ndarray:
+    """The picture's colour as OpenCV writes it (BGR, or its luma if grey) in [0, ``scale``], as ``dtype`` (rounded
+    to integers but for float32), made a strip of rows at a time: no image-size float temporaries beside it."""
+    h, w = picture.rgb.shape[:2]
+    pixels = np.empty((h, w) if picture.grey else (h, w, 3), dtype)
+    for rows in strips(h, w):
+        rgb = np.clip(picture.rgb[rows], 0.0, 1.0)
+        colour = (rgb @ np.array([0.299, 0.587, 0.114], np.float32) if picture.grey else rgb[..., ::-1]) * scale
+        pixels[rows] = np.rint(colour) if dtype != np.float32 else colour
+    return pixels
 
 
 def grey_alpha_png(grey: np.ndarray, alpha: np.ndarray) -> bytes:

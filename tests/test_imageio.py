@@ -51,6 +51,28 @@ def test_grey_and_rgba_keep_their_channels_and_alpha_untouched(tmp_path, chelsea
     np.testing.assert_array_equal(cv2.imread(str(tmp_path / "rgba_out.png"), cv2.IMREAD_UNCHANGED)[..., 3], alpha)
 
 
+@pytest.mark.parametrize("grey", [False, True])
+def test_images_are_read_and_encoded_a_strip_at_a_time_as_they_would_be_whole(tmp_path, monkeypatch, chelsea, grey):
+    from mixmedia.engine import imageio
+
+    pixels = np.dstack([chelsea, (np.arange(chelsea.size // 3).reshape(chelsea.shape[:2]) % 256).astype(np.uint8)])
+    path = tmp_path / "in.png"
+    cv2.imwrite(str(path), (cv2.cvtColor(chelsea, cv2.COLOR_RGB2GRAY) if grey else pixels[..., [2, 1, 0, 3]]))
+    whole = engine.read(path)
+    assert imageio.strips(*whole.rgb.shape[:2]) == [slice(0, whole.rgb.shape[0])]  # one strip: the formula at once
+    monkeypatch.setattr(imageio, "STRIP_PIXELS", 7 * whole.rgb.shape[1] + 5)  # strips of 7 rows, the last one short
+    assert len(imageio.strips(*whole.rgb.shape[:2])) > 10
+    striped = engine.read(path)
+    assert np.array_equal(striped.rgb, whole.rgb) and striped.grey == whole.grey == grey
+    expected = np.repeat(cv2.cvtColor(chelsea, cv2.COLOR_RGB2GRAY)[..., None], 3, axis=2) if grey else chelsea
+    assert np.array_equal(np.rint(striped.rgb * 255), expected)
+    picture = Picture(striped.rgb * 1.1 - 0.05, None, grey, 16)  # out of range, clipped strip by strip
+    monkeypatch.setattr(imageio, "STRIP_PIXELS", 1 << 30)
+    at_once = imageio.encode(picture, ".png")
+    monkeypatch.setattr(imageio, "STRIP_PIXELS", 7 * whole.rgb.shape[1] + 5)
+    assert imageio.encode(picture, ".png") == at_once
+
+
 def test_jpeg_reads_and_writes(tmp_path, chelsea):
     cv2.imwrite(str(tmp_path / "in.jpg"), chelsea[..., ::-1])
     picture = engine.read(tmp_path / "in.jpg")
