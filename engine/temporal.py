@@ -250,8 +250,8 @@ class AnchoredLayers:
     share the flow); each layer keeps its own paintings, cropped to the pixels painted. An anchor is
     kept as long as some pixel samples it; past ``max_anchors``, each layer as it stands becomes the
     one anchor of every pixel, so memory stays bounded (the marks are then resampled once more).
-    A layer is painted only around the pixels painted anew (:func:`painted_around`), so a frame costs a
-    fraction of a whole painting. The scene's tone (light, colour) still comes from each frame: what is
+    A layer whose filter allows it is painted only around the pixels painted anew (:func:`painted_around`), so
+    a frame costs a fraction of a whole painting. The scene's tone (light, colour) still comes from each frame: what is
     carried is moved by how the layer's source image has changed where it was painted (the change's
     base, a Gaussian of ``tone_scale`` px), so a light that dims dims the marks it lit
     (``tone_scale=0`` carries everything as painted).
@@ -326,14 +326,14 @@ class AnchoredLayers:
         for anchor, pixels in zip(np.unique(anchors), np.split(others, np.flatnonzero(np.diff(anchors)) + 1)):
             self._groups.append((int(anchor), pixels, coords[pixels] - self._origins[int(anchor)]))
 
-    def carry(self, layer: str, source: np.ndarray, paint: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
-        """This frame's painting of ``layer``, which ``paint`` makes of its ``source`` image (and of a crop of it):
-        painted on this frame where its pixels are painted anew, or where the layer has no painting of their anchor
-        (a layer new to the sequence), its anchors elsewhere."""
+    def carry(self, layer: str, source: np.ndarray, paint: Callable[[np.ndarray], np.ndarray], crops: bool = True) -> np.ndarray:
+        """This frame's painting of ``layer``, which ``paint`` makes of its ``source`` image (with ``crops``, of crops
+        of it too: :func:`painted_around`; else of the whole frame): painted on this frame where its pixels are painted
+        anew, or where the layer has no painting of their anchor (a layer new to the sequence), its anchors elsewhere."""
         own = self._painted[0] if self._painted else None
         missing = [anchor for anchor in self._origins if anchor != own and anchor not in self._paintings.get(layer, {})]
         new = self.repainted | np.isin(self._source, missing) if missing else self.repainted
-        fresh = painted_around(source, new, paint)
+        fresh = painted_around(source, new, paint) if crops else paint(source) if new.any() else np.zeros_like(source)
         self._keep(layer, fresh)
         result = self.carried(layer, fresh)
         if self.tone_scale:
@@ -432,8 +432,9 @@ def add_base(result: np.ndarray, now: np.ndarray, then: np.ndarray, sigma: float
 #: Side of the squares, in pixels, in which the pixels a layer paints anew are gathered (one crop painted per run of
 #: squares: a filter's own cost per call is a few milliseconds).
 REPAINT_TILE = 64
-#: Margin, in pixels of a 1-MP frame (scaled with the frame, as a filter's lengths are), painted around each run of
-#: squares and thrown away: what a filter does at the edge of a crop stays out of the pixels kept.
+#: Margin, in pixels of a 1-MP frame (scaled up with a larger frame, as a filter's lengths are), painted around each
+#: run of squares and thrown away: what a filter does at the edge of a crop (a blur's border, a stroke cut short)
+#: stays out of the pixels kept.
 REPAINT_HALO = 16
 #: Share of the frame past which the crops would cost about what one whole painting does.
 WHOLE_FRAME_SHARE = 0.7
@@ -466,7 +467,7 @@ def painted_around(source: np.ndarray, new: np.ndarray, paint: Callable[[np.ndar
     """``paint``'s painting of ``source`` where ``new`` (H×W bool) is set and :data:`KEPT_RING` px around, zero far from
     it: each of :func:`repaint_boxes` painted on its crop of ``source`` with :data:`REPAINT_HALO` around it. Past
     :data:`WHOLE_FRAME_SHARE` of the frame in crops, or with every pixel new, the whole frame is painted at once."""
-    halo = max(2 * KEPT_RING, round(REPAINT_HALO * length_scale(new.shape)))
+    halo = max(REPAINT_HALO, round(REPAINT_HALO * length_scale(new.shape)))
     boxes = [] if new.all() else repaint_boxes(new)
     crops = [grown(box, halo, new.shape) for box in boxes]
     if not boxes or sum((y1 - y0) * (x1 - x0) for y0, y1, x0, x1 in crops) > WHOLE_FRAME_SHARE * new.size:

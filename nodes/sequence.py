@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..engine import filters
 from ..engine.errors import MixmediaError
 from .catalog import face_outputs
 from .graph import Graph
@@ -153,7 +154,8 @@ class SequenceRenderer:
         if not self.coherence.anchor or not self.graph.nodes[node_id].type.startswith(FILTER_PREFIX):
             return run(inputs)
         paint = lambda image: run({**inputs, "image": image})["image"]
-        return {"image": self._layers.carry(node_id, inputs["image"], paint)}
+        crops = filters.get(self.graph.nodes[node_id].type[len(FILTER_PREFIX):]).crops
+        return {"image": self._layers.carry(node_id, inputs["image"], paint, crops)}
 
     def _levels(self, cluster_id: str, detail: np.ndarray, faces: LevelMap | None) -> LevelMap:
         """The levels of one Cluster node for this frame, as the node makes them (its ``faces``, if any, on top) but with

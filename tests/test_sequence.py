@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from skimage import data
 
+from mixmedia.engine.filters import FILTERS as FILTERS_REGISTERED
 from mixmedia.engine.temporal import camera_move, optical_flow, trusted, warp, warping_error
 from mixmedia.nodes import cli, standard_graph
 from mixmedia.nodes.sequence import COHERENT, NO_COHERENCE, SequenceRenderer
@@ -200,7 +201,7 @@ def test_a_layer_is_painted_on_crops_around_its_new_pixels_alone():
 
     new = np.zeros((300, 400), bool)
     new[:, 392:] = True  # the strip a pan uncovers
-    new[120:126, 50:58] = True  # an occlusion
+    new[120:126, 58:64] = True  # an occlusion, at the edge of its square
     covered = np.zeros_like(new)
     boxes = repaint_boxes(new)
     for y0, y1, x0, x1 in boxes:
@@ -210,7 +211,7 @@ def test_a_layer_is_painted_on_crops_around_its_new_pixels_alone():
     source = cv2.resize(data.astronaut().astype(np.float32) / 255.0, (400, 300))
     crops = []
 
-    def blur(image):  # reaches 6 px, less than the halo: a crop's painting is the whole one's where it is kept
+    def blur(image):  # reaches 6 px, less than the halo beyond the ring kept: a crop's painting is the whole one's there
         crops.append(image.shape[0] * image.shape[1])
         return cv2.GaussianBlur(image, (0, 0), 1.5)
 
@@ -222,6 +223,35 @@ def test_a_layer_is_painted_on_crops_around_its_new_pixels_alone():
     crops.clear()
     assert np.array_equal(painted_around(source, np.ones_like(new), blur), cv2.GaussianBlur(source, (0, 0), 1.5))
     assert crops == [new.size]  # a frame new everywhere is painted at once
+
+
+@pytest.fixture(scope="module")
+def still_and_elsewhere():
+    still = cv2.resize(data.astronaut().astype(np.float32) / 255.0, (480, 360))
+    elsewhere = still.copy()
+    elsewhere[150:200, 200:260] = [0.2, 0.5, 0.9]  # something new in the frame, away from the pixels judged
+    new = np.zeros(still.shape[:2], bool)
+    new[60:90, 100:140] = new[250:280, 330:370] = True
+    return still, elsewhere, new
+
+
+@pytest.mark.parametrize("name", sorted(FILTERS_REGISTERED))
+def test_a_filter_is_painted_on_crops_only_where_that_keeps_the_marks_a_whole_painting_keeps(still_and_elsewhere, name):
+    """A crop must paint the new pixels as the whole frame paints them (within 1/255), or the whole painting must itself
+    change there with the rest of the frame (strokes in one random sequence): then a still camera keeps no marks that a
+    crop would break. ``FilterSpec.crops`` says which, and this holds it to it."""
+    from mixmedia.engine import filters
+    from mixmedia.engine.params import scale_lengths
+    from mixmedia.engine.temporal import painted_around
+
+    still, elsewhere, new = still_and_elsewhere
+    spec = filters.get(name)
+    values = scale_lengths(spec.params, spec.defaults(), still.shape)
+    paint = lambda image: spec.paint(image, values)
+    whole = paint(still)
+    cropped = np.abs(painted_around(still, new, paint) - whole)[new].mean()
+    disturbed = np.abs(paint(elsewhere) - whole)[new].mean()
+    assert spec.crops == (cropped <= 1 / 255 or cropped <= 5 * disturbed), (cropped, disturbed)
 
 
 def test_an_anchored_layer_takes_the_light_of_each_frame_and_keeps_its_marks():

@@ -30,6 +30,7 @@ from .registry import register
     "cartoon",
     label="Cartoon",
     help="Flat broad areas in a few tones with bold clean outlines, like a comic.",
+    crops=True,
     params=[
         Param("smoothing", "float", 30.0, "extent of the colour flattening", min=1.0, max=400.0, length=True, mark=True),
         Param("bands", "int", 4, "number of tones from dark to light", min=2, max=32),

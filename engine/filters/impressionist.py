@@ -20,6 +20,7 @@ from .registry import register
     "impressionist",
     label="Impressionist",
     help="Short dabs of broken colour that follow the forms, broad ones first and small ones where the detail is.",
+    crops=True,
     params=[
         Param("brush", "float", 16.0, "radius of the largest brush", min=1.0, max=100.0, length=True, mark=True),
         Param("layers", "int", 4, "number of brush sizes, each half the one before", min=1, max=6),

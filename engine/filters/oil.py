@@ -18,6 +18,7 @@ from .registry import register
     "oil",
     label="Oil paint",
     help="Thick curved brush strokes that follow the forms, broad ones first and finer ones where the detail is, lit for their relief.",
+    crops=True,
     params=[
         Param("brush", "float", 14.0, "radius of the largest brush", min=1.0, max=100.0, length=True, mark=True),
         Param("layers", "int", 4, "number of brush sizes, each half the one before", min=1, max=6),

@@ -37,6 +37,7 @@ CONTOUR_DEPTH = 0.6
     "pencil",
     label="Coloured pencil",
     help="Coloured-pencil drawing: tapered strokes in the photo's colours that follow the form, cross-hatched where it is darker, on toothed paper.",
+    crops=True,
     params=[
         Param("stroke_width", "float", 2.4, "width of a pencil stroke", min=0.5, max=32.0, length=True, mark=True),
         Param("stroke_length", "float", 34.0, "length of a hatch stroke", min=3.0, max=400.0, length=True, mark=True),

@@ -28,6 +28,7 @@ GRAPHITE = np.array([0.22, 0.22, 0.25], dtype=np.float32)
     "pencil_sketch",
     label="Pencil sketch",
     help="Graphite pencil sketch: contours and hatching that follow the form, as dark as the photo, on toothed paper.",
+    crops=True,
     params=[
         Param("stroke_width", "float", 1.4, "width of a pencil stroke", min=0.5, max=32.0, length=True, mark=True),
         Param("stroke_length", "float", 34.0, "length of a hatch stroke", min=3.0, max=400.0, length=True, mark=True),

@@ -23,6 +23,11 @@ class FilterSpec:
     help: str
     params: tuple[Param, ...]
     function: Callable[..., np.ndarray]
+    #: Whether a sequence may paint the pixels new to a frame on crops around them: the filter paints a crop as it
+    #: paints those pixels of the whole frame, or its whole painting changes with the rest of the frame anyway (strokes
+    #: laid in one random sequence over it). Otherwise (patterns laid from the image's corner, tone set by statistics of
+    #: the whole image) a crop would not match the marks around it that a still camera keeps, and it is painted whole.
+    crops: bool = False
 
     def defaults(self) -> dict[str, Any]:
         return {p.name: p.default for p in self.params}
@@ -43,13 +48,13 @@ class FilterSpec:
 FILTERS: dict[str, FilterSpec] = {}
 
 
-def register(name: str, label: str, help: str, params: Sequence[Param] = ()):
-    """Decorator: declare ``function`` as the filter ``name`` with its parameters."""
+def register(name: str, label: str, help: str, params: Sequence[Param] = (), crops: bool = False):
+    """Decorator: declare ``function`` as the filter ``name`` with its parameters (and :attr:`FilterSpec.crops`)."""
 
     def decorate(function):
         if name in FILTERS:
             raise RuntimeError(f"filter {name!r} registered twice")
-        FILTERS[name] = FilterSpec(name, label, help, tuple(params), function)
+        FILTERS[name] = FilterSpec(name, label, help, tuple(params), function, crops)
         return function
 
     return decorate

@@ -21,6 +21,7 @@ SIGMOID_GAIN = 10.0
     "soft_glow",
     label="Soft glow",
     help="Highlights bloom into a soft halo, as through a diffusion filter.",
+    crops=True,
     params=[
         Param("radius", "float", 20.0, "spread of the glow (Gaussian sigma)", min=0.5, max=200.0, length=True, mark=True),
         Param("brightness", "float", 0.60, "strength of the glow", min=0.0, max=1.0),

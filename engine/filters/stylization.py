@@ -30,6 +30,7 @@ def edge_darkening(rgb: np.ndarray) -> np.ndarray:
     "stylization",
     label="Stylization",
     help="Flat, smoothed colour regions with dark edges, like a watercolour cartoon (OpenCV stylization).",
+    crops=True,
     params=[
         Param("sigma_s", "float", 60.0, "spatial extent of the smoothing", min=1.0, max=1000.0, length=True, mark=True),
         Param("sigma_r", "float", 0.45, "how different colours may be and still be smoothed together", min=0.01, max=1.0),

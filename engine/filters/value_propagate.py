@@ -50,6 +50,7 @@ def _row_best(stack: list[np.ndarray], radius: int) -> list[np.ndarray]:
     "value_propagate",
     label="Value propagate",
     help="Bright (or dark) values spread into their neighbours: blotchy, blocky highlights.",
+    crops=True,
     params=[
         Param("mode", "choice", "white", "which values spread: the brightest or the darkest", choices=("white", "black")),
         Param("radius", "int", 3, "how far a value spreads (1 = GEGL's 3×3 step)", min=1, max=64, length=True, mark=True),
