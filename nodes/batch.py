@@ -35,7 +35,7 @@ WORKER_WAIT_SECONDS = 30
 #: Files a folder given as photos contributes (in name order).
 PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff")
 #: Written into every fingerprint, so that a newer mixmedia renders again rather than trusting an older output.
-FINGERPRINT_FORMAT = "mixmedia-fingerprint 1"
+FINGERPRINT_FORMAT = "mixmedia-fingerprint 2"
 
 
 @dataclass(frozen=True)

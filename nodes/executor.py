@@ -102,7 +102,7 @@ class Executor:
             upstream = {name: (signatures[src], out) for name, (src, out) in node.inputs.items()}
             if node.muted:  # passes its inputs on, runs nothing
                 signatures[node_id] = _signature(node.type, {}, "muted", upstream)
-                results[node_id] = _passed_on(node, node_type, results)
+                results[node_id] = passed_on(node, node_type, results)
                 if not retain:
                     _release(results, node.inputs.values(), readers)
                 continue
@@ -123,7 +123,7 @@ class Executor:
                 inputs = {name: results[src][out] for name, (src, out) in node.inputs.items() if out in results[src]}
                 spare = () if retain or around else self._spare_inputs(node, results, readers, ran, context)
                 arguments = node_type.arguments(params, inputs)
-                run = lambda inputs: node_type.run(inputs, context, **arguments)
+                run = lambda inputs, node_type=node_type, arguments=arguments: node_type.run(inputs, context, **arguments)
                 try:
                     with tiles.spare(spare):
                         outputs = around(node_id, inputs, run) if around else run(inputs)
@@ -231,7 +231,7 @@ def depth_first_order(graph: Graph, roots: Sequence[str]) -> list[str]:
     return order
 
 
-def _passed_on(node, node_type, results: dict) -> dict[str, Any]:
+def passed_on(node, node_type, results: dict) -> dict[str, Any]:
     """A muted node's outputs: each the value on its pass-through input, where that is linked and has one."""
     outputs = {}
     for socket in node_type.outputs:

@@ -3,7 +3,8 @@
 Frames come from image files (in name order) or a video (OpenCV's VideoCapture) and go to image files
 in a folder or a video (VideoWriter: ``mp4v`` in .mp4, ``MJPG`` in .avi; frame rate and size kept).
 Nothing is written until the last frame is done: frames go to temporary files renamed into place at
-the end, a video to a temporary file beside its place.
+the end, a video to a temporary file beside its place; or, resumable, each frame as it is done, with a
+fingerprint beside it (:func:`render_sequence`).
 
 Coherence (:class:`Coherence`, on by default) keeps what a per-frame render recomputes from jumping:
 the thresholds of each Cluster node's mixture are fitted on the first frame and carried forward
@@ -11,8 +12,8 @@ the thresholds of each Cluster node's mixture are fitted on the first frame and 
 clearly crossed a threshold; every filter node's painting — its strokes, hatching, grain, canvas —
 is attached to the scene (:class:`engine.temporal.AnchoredLayers`): a pixel samples the painting of
 the frame it was last painted on, where the flow followed it back to, and is painted anew only where
-the flow is not trusted (the filter runs on crops around those pixels alone), so marks move with what
-they depict and stay put where the camera is still;
+the flow is not trusted (on crops around those pixels alone, where the filter allows it:
+``FilterSpec.crops``), so marks move with what they depict and stay put where the camera is still;
 a portrait's face (each Face Mask node) is detected on the first frame and followed along the flow,
 detected again every few frames and where the flow under it is not trusted
 (:class:`engine.face.track.FaceTrack`); last, the render is carried along the flow where the flow is
@@ -55,7 +56,7 @@ class Coherence:
     carry: bool = True  # the last render carried along the flow where it is trusted
     carry_memory: float = 0.6  # share of the carried render in a trusted pixel
     anchor: bool = True  # each filter's painting attached to the scene by the flow, painted anew where it is not trusted
-    tone_scale: float = 16.0  # px: the base of an anchored painting taken from this frame's own (light and colour)
+    tone_scale: float = 16.0  # px: an anchored painting moved by the base of how its source changed (light and colour)
     faces: bool = True  # a Face Mask node's face levels carried along the flow (engine.face.track), re-detected now and then
     face_every: int = 12  # frames between detections of a carried face (sooner where the flow under it is not trusted)
 
@@ -78,6 +79,7 @@ class SequenceRenderer:
         self.faces = {node_id: FaceTrack(coherence.face_every) for node_id in carried_faces(graph)} if coherence.faces else {}
         self._input = self._output = None
         self._flow_copy = None  # the last frame's grey copy the flow is computed on (temporal.flow_copy)
+        self._followed = False  # the last frame is one rendered earlier (follow): its marks are not this one's
         self._breaks: dict[str, np.ndarray] = {}
         self._layers = None  # the level maps and the filters' paintings attached to the scene (temporal.AnchoredLayers)
         self.stages: dict | None = {} if stages else None  # node id -> outputs on the last frame (what --stages writes)
@@ -92,8 +94,8 @@ class SequenceRenderer:
             raise MixmediaError(f"frame of {rgb.shape[1]}×{rgb.shape[0]} pixels after frames of "
                                 f"{self._input.shape[1]}×{self._input.shape[0]}: a sequence keeps one size")
         coherent = self.clusters or self.faces or self.coherence.carry or self.coherence.anchor
-        if coherent and self._input is not None and np.array_equal(rgb, self._input):
-            return self._output.copy()
+        if coherent and self._input is not None and np.array_equal(rgb, self._input) and self.stages != {}:
+            return self._output.copy()  # (with stages asked for, a frame held from one rendered earlier is rendered)
         back_flow, keep = self._motion(rgb) if coherent else (None, None)
         if self.clusters or self.coherence.anchor:
             self._layers = self._layers or temporal.AnchoredLayers(tone_scale=self.coherence.tone_scale)
@@ -109,19 +111,36 @@ class SequenceRenderer:
             around = self._recording(around)
         output = Executor().run(self.graph, rgb, preview=self.preview, retain=False, given=given, around=around,
                                 images=self.images).output
+        if self.stages is not None:
+            self._add_muted_stages()
         if back_flow is not None and self.coherence.carry:
             output = temporal.carry_forward(self._output, output, back_flow, keep, self.coherence.carry_memory,
-                                            shared_marks=self.coherence.anchor)
-        self._input, self._output = rgb, output
+                                            shared_marks=self.coherence.anchor and not self._followed)
+        self._input, self._output, self._followed = rgb, output, False
         return output
 
     def follow(self, rgb: np.ndarray, rendered: np.ndarray) -> None:
         """Go on from a frame rendered earlier (a resumed sequence): ``rgb`` and its rendering ``rendered`` are carried
-        into the next frame as if just rendered; the levels, the paintings and the face start afresh from there."""
+        into the next frame as if just rendered; the levels, the paintings and the face start afresh from there (so
+        the next frame's marks are not the carried ones: it blends them keeping their contrast)."""
         from ..engine import temporal
+        from ..engine.face.track import FaceTrack
 
-        self._input, self._output = rgb, rendered
+        self._input, self._output, self._followed = rgb, rendered, True
         self._flow_copy = temporal.flow_copy(rgb, FLOW_SIDE)
+        self._layers, self._breaks = None, {}
+        self.faces = {node_id: FaceTrack(self.coherence.face_every) for node_id in self.faces}
+        self.stages = {} if self.stages is not None else None
+
+    def _add_muted_stages(self) -> None:
+        """The outputs of the muted nodes, passed on from their inputs (the executor runs no hook for them)."""
+        from .executor import passed_on
+        from .node_types import NODE_TYPES
+
+        for node_id in self.graph.order():
+            node = self.graph.nodes[node_id]
+            if node.muted and all(source in self.stages for source, _ in node.inputs.values()):
+                self.stages[node_id] = passed_on(node, NODE_TYPES[node.type], self.stages)
 
     def _recording(self, around):
         """``around`` (or a node's own run) that also keeps each node's outputs in :attr:`stages`."""
@@ -378,8 +397,8 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
 
     from ..engine import imageio
     from ..engine.imageio import EXTENSIONS, Picture, same_file
-    from .batch import is_done, write_fingerprint
-    from .rendering import check_stages, downscale, write_stages
+    from .batch import fingerprint_path, is_done, remove_part_files, write_fingerprint
+    from .rendering import downscale, write_stages
 
     output = Path(output)
     video_in = len(inputs) == 1 and is_video(inputs[0])
@@ -408,7 +427,10 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
                 raise MixmediaError(f"{output / f'{name}.{extension}'}: refusing to overwrite an input frame")
     if resume and is_video(output):
         raise MixmediaError(f"{output}: --resume: a video is written whole, at the end; resume a sequence into a folder")
-    stage_files = check_stages(graph, Path(stages), [*inputs, output]) if stages else []
+    frame_files = [*([] if video_in else frames.paths), *(output / f"{name}.{extension}" for name in names)]
+    stage_files = sequence_stages(graph, Path(stages), names, [*map(Path, inputs), output, *frame_files]) if stages else []
+    if resume:
+        remove_part_files([str(output / f"{name}.{extension}") for name in names])  # what a killed run was writing
     stamps = FrameStamps(graph, {"coherence": vars(coherence), "extension": extension, "max_size": max_size,
                                  "preview": preview, "first": first}, images) if resume else None
     renderer = SequenceRenderer(graph, coherence, preview, images, stages=bool(stages))
@@ -430,6 +452,8 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
                     bar.update(1)
                     continue
                 opening = False  # every frame after the first one rendered is rendered
+                if stamp:
+                    fingerprint_path(target).unlink(missing_ok=True)  # a run stopped mid-frame leaves no stale one
                 if last_done:
                     renderer.follow(last_done[0], imageio.read(last_done[1]).rgb)
                     last_done = None
@@ -457,6 +481,20 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
         if video:
             video.discard()
     return written
+
+
+def sequence_stages(graph: Graph, folder: Path, names: list[str], keep: list[Path]) -> list[tuple[str, str, str]]:
+    """The stage files of each frame, ``<folder>/<name>/…`` (from :func:`rendering.check_stages`), refused before any
+    work when one would overwrite a file of ``keep`` (the inputs, the frames in and out) or one the graph reads."""
+    from .rendering import check_stages
+
+    stages = check_stages(graph, folder / names[0], keep) if names else []
+    protected = {path.resolve() for path in keep}
+    for name in names:
+        for file, _, _ in stages:
+            if (folder / name / file).resolve() in protected:
+                raise MixmediaError(f"--stages {folder}: the stage {name}/{file} would overwrite {folder / name / file}")
+    return stages
 
 
 class FrameStamps:

@@ -4,6 +4,8 @@ warping error, and bad input refused in one line with nothing written.
 The clip is a synthetic camera pan and zoom over skimage's astronaut (a real photo), small so the tests stay light.
 """
 
+import shutil
+
 import cv2
 import numpy as np
 import pytest
@@ -86,6 +88,23 @@ def test_stages_of_a_sequence_are_written_a_folder_per_frame(tmp_path, frames_fo
         assert names[0].endswith("photo-image.png") and np.abs(photo - cv2.imread(str(frame)).astype(int)).max() <= 1
 
 
+def test_a_sequences_stages_hold_its_muted_nodes_and_a_held_frame_after_a_resume(tmp_path, frames_folder):
+    from mixmedia.nodes.rendering import stage_names
+
+    frames = sorted(frames_folder.glob("*.png"))
+    cv2.imwrite(str(frames[3]), cv2.imread(str(frames[2])))  # frame 3 holds frame 2
+    out, stages = tmp_path / "out", tmp_path / "stages"
+    args = ("render", frames_folder, "-o", out, "--sequence", "--filters", FILTERS, "--mute", "paint0", "--resume")
+    assert run(*args, "--stages", stages) == 0
+    muted = next(name for name, node_id, _ in stage_names(standard_graph(FILTERS.split(","))) if node_id == "paint0")
+    assert all((stages / f.stem / muted).is_file() for f in frames)  # the muted node's stage: what it passes on
+    for frame in frames[3:]:
+        (out / frame.name).unlink()
+    shutil.rmtree(stages / frames[3].stem)
+    assert run(*args, "--stages", stages) == 0  # resumed on the held frame
+    assert sorted(p.name for p in (stages / frames[3].stem).iterdir()) == sorted(p.name for p in (stages / frames[2].stem).iterdir())
+
+
 def bgr(path):
     return cv2.imread(str(path))[..., ::-1].astype(np.float32) / 255
 
@@ -113,6 +132,8 @@ def test_a_resumed_sequence_renders_only_the_frames_not_yet_done_and_goes_on_fro
     with capsys.disabled():
         print(f"E_warp across the stop: resumed {resumed:.5f}, frames rendered each on its own {independent:.5f}")
     assert resumed < 0.5 * independent
+    first_resumed = bgr(out / frames[3].name)  # its own marks blended with the carried ones, keeping their contrast
+    assert fine_contrast([first_resumed]) > 0.95 * fine_contrast([bgr(whole / frames[3].name)])
 
     cv2.imwrite(str(frames[1]), cv2.imread(str(frames[1]))[::-1])  # a frame changed: it and every frame after it again
     assert run("render", frames_folder, "-o", out, "--sequence", "--filters", FILTERS, "--resume") == 0
