@@ -38,7 +38,8 @@ def render_tree_sequence(tree, inputs: list[str], output: str, frame_range: tupl
                          extension: str = "png", resume: bool = False, skipped: list | None = None) -> list[Path]:
     """Render frames ``frame_range`` (first, last; from 1) of ``inputs`` (image files in name order, or a video) with
     ``tree`` into ``output`` (a folder or a video), coherent as ``mixmedia render --sequence`` (``resume`` and
-    ``skipped`` as there); the files written. Raises MixmediaError on bad input, with nothing written."""
+    ``skipped`` as there); the files written. Raises MixmediaError on bad input, with nothing written (but, with
+    ``resume``, the frames done before the error)."""
     from .binding import checked_graph
 
     graph, images = checked_graph(tree)
@@ -140,6 +141,8 @@ def main(argv: list[str] | None = None) -> int:
                                                               "and the opening frames already rendered the same way skipped")
     args = parser.parse_args(argv)
     shot = sequence.wants_sequence(args) or args.frame_range is not None
+    if args.resume and not shot:
+        parser.error("--resume is for a sequence (--sequence); a batch into a folder always skips what it has rendered")
     one_photo = args.chunk is None and len(args.input) == 1 and not Path(args.output).is_dir() and not shot
     import bpy
 

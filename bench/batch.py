@@ -89,7 +89,7 @@ def main() -> None:
         wall = statistics.median(w for w, _ in runs[name])
         cpu = statistics.median(c for _, c in runs[name])
         print(f"{label:28s} {wall:8.2f} {cpu:8.2f} {wall / args.photos:8.2f} {wall / loop_wall:7.2f}")
-    cores = min(args.workers, os.cpu_count())
+    cores = min(args.workers, len(os.sched_getaffinity(0)))
     bound = statistics.median(c for _, c in runs["loop"]) / cores
     print(f"{f'the loop CPU on {cores} cores':28s} {bound:8.2f} {'':8s} {bound / args.photos:8.2f} {bound / loop_wall:7.2f}"
           "  (the least any split of this work can take)")

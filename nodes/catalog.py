@@ -107,10 +107,15 @@ def cluster(inputs, context, *, count: int, seed: int):
     faces: LevelMap | None = inputs.get("faces")
     if faces is None or not faces.labels.any():
         return {"levels": LevelMap(engine.cluster(inputs["detail"], n, seed=seed), n)}
+    return {"levels": faces_on_top(engine.cluster(inputs["detail"], n, mask=faces.labels == 0, seed=seed), n, faces)}
+
+
+def faces_on_top(labels: np.ndarray, count: int, faces: LevelMap) -> LevelMap:
+    """``count`` detail levels ``labels`` with the face levels of ``faces`` laid on top of them (the Cluster node's
+    levels of a portrait: the faces are never split by detail)."""
     on_face = faces.labels > 0
-    labels = engine.cluster(inputs["detail"], n, mask=~on_face, seed=seed)
-    labels[on_face] = n - 1 + faces.labels[on_face]
-    return {"levels": LevelMap(labels, n + faces.count - 1, face_level=n)}
+    return LevelMap(np.where(on_face, count - 1 + faces.labels, labels).astype(labels.dtype), count + faces.count - 1,
+                    face_level=count)
 
 
 CLOSE_PARAMS = (

@@ -33,7 +33,7 @@ import numpy as np
 
 from ..engine import filters
 from ..engine.errors import MixmediaError
-from .catalog import face_outputs
+from .catalog import face_outputs, faces_on_top
 from .graph import Graph
 from .node_type import FILTER_PREFIX
 from .sockets import LevelMap
@@ -184,16 +184,15 @@ class SequenceRenderer:
         params = self.graph.resolved_params(cluster_id)
         count = params["count"]
         on_face = faces.labels > 0 if faces is not None and faces.labels.any() else None
+        if on_face is not None and on_face.all():  # nothing but face: no detail levels to fit (as the node has none)
+            return faces_on_top(np.zeros(detail.shape, np.uint8), count, faces)
         fitted = temporal.level_breaks(detail if on_face is None else detail[~on_face], count, params["seed"])
         breaks = self._breaks[cluster_id] = temporal.smoothed_breaks(self._breaks.get(cluster_id), fitted,
                                                                      self.coherence.threshold_memory)
         previous = self._layers.carried(cluster_id, np.zeros(detail.shape, np.uint8), "nearest")
         labels = temporal.assign_levels(detail, breaks, previous, ~self._layers.repainted, self.coherence.hysteresis)
         self._layers.paint(cluster_id, labels)
-        if on_face is None:
-            return LevelMap(labels, count)
-        return LevelMap(np.where(on_face, count - 1 + faces.labels, labels).astype(labels.dtype), count + faces.count - 1,
-                        face_level=count)
+        return LevelMap(labels, count) if on_face is None else faces_on_top(labels, count, faces)
 
 
 class FrameFiles:

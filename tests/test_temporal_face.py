@@ -115,12 +115,12 @@ def test_a_portraits_detail_levels_are_carried_with_its_face_laid_on_top():
         levels, around = [], renderer._around
 
         def seen(node_id, inputs, run):  # the Cluster node's levels as the graph downstream gets them
-            outputs = around(node_id, inputs, run) if around else run(inputs)
+            outputs = around(node_id, inputs, run)
             if node_id == "cluster":
                 levels.append(outputs["levels"])
             return outputs
 
-        renderer._around = seen if around else None
+        renderer._around = seen
         for frame in frames:
             renderer.render(frame)
         assert len(levels) == len(frames) and all(
