@@ -97,8 +97,8 @@ def fuse(
     if texture_fade is None:
         texture_fade = scale_lengths((TEXTURE_FADE,), {TEXTURE_FADE.name: TEXTURE_FADE.default}, base.shape)[TEXTURE_FADE.name]
     faded = texture_fade > 0 and mask.any() and not mask.all()
-    if faded:
-        src = faded_source(base, src, mask, texture_fade, distance)
+    if faded:  # a source given up by its owner (tiles.spare) takes its faded self in place: no image-size copy
+        src = faded_source(base, src, mask, texture_fade, distance, out=src if tiles.is_spare(src) else None)
     if mask.all():
         return src.astype(np.float32) + (base - src).mean(axis=(0, 1), dtype=np.float64).astype(np.float32)
     if not mask.any():
@@ -116,7 +116,8 @@ def fuse(
     return out
 
 
-def faded_source(base: np.ndarray, src: np.ndarray, mask: np.ndarray, fade: float, distance: np.ndarray | None = None) -> np.ndarray:
+def faded_source(base: np.ndarray, src: np.ndarray, mask: np.ndarray, fade: float, distance: np.ndarray | None = None,
+                  out: np.ndarray | None = None) -> np.ndarray:
     """The guidance image of a stage whose marks cross-fade over ``fade`` px inside the seam.
 
     With h = base − src and its texture h − G(h) (G a Gaussian of σ = ``fade``/2: what is finer
@@ -128,10 +129,13 @@ def faded_source(base: np.ndarray, src: np.ndarray, mask: np.ndarray, fade: floa
     into Ω; ``fade`` px in (s = 1) it is ``src`` itself. Outside Ω it is ``base − G(h)`` too, so
     the boundary values of the solve, base − guidance = G(h), are smooth: the membrane carries
     the colour difference only, and the colour is fused exactly as without the fade.
+
+    The guidance goes into ``out`` if given (float32, ``base``'s shape), which may be ``src`` itself: each strip of
+    rows is read before it is written, and the colour offset is made from both images before any strip is.
     """
     distance = seam_distance(mask) if distance is None else distance
     colour = _smooth_difference(base, src, 0.5 * fade)
-    out = np.empty(base.shape, np.float32)
+    out = np.empty(base.shape, np.float32) if out is None else out
     for top in range(0, base.shape[0], _STRIP_ROWS):  # a strip at a time: no image-size temporaries
         rows = slice(top, top + _STRIP_ROWS)
         strip = np.subtract(base[rows], src[rows], dtype=np.float32)

@@ -253,3 +253,6 @@ def test_the_faded_guidance_made_in_strips_is_the_whole_image_formula(photo):
         expected = source + (1.0 - t * t * (3.0 - 2.0 * t)) * (base - source - whole)
         assert np.abs(faded_source(base, source, mask, fade) - expected).max() <= 1e-5
         assert np.abs(whole).max() > 1 / 255  # the offset is there: the comparison can fail
+        in_place = source.copy()
+        assert faded_source(base, in_place, mask, fade, out=in_place) is in_place
+        assert np.array_equal(in_place, faded_source(base, source, mask, fade))  # over its own source: the same pixels

@@ -457,10 +457,12 @@ SHEEN, GLOSS_SQUARINGS = 0.1, 5
 
 
 def lit(canvas: np.ndarray, height: np.ndarray, strength: float) -> np.ndarray:
-    """The canvas shaded by its paint relief (heights × ``strength``): diffuse light from the top left, 1 where flat, plus a faint sheen."""
-    out = np.empty_like(canvas)
-    in_bands(lit_rows, 0, canvas.shape[0], canvas, height, np.float32(strength), out)
-    return out
+    """The canvas shaded by its paint relief (heights × ``strength``): diffuse light from the top left, 1 where flat, plus a faint sheen.
+
+    In place: a pixel's light reads its own colour and only the heights around it, so no second canvas is made.
+    """
+    in_bands(lit_rows, 0, canvas.shape[0], canvas, height, np.float32(strength), canvas)
+    return canvas
 
 
 @compiled
