@@ -43,9 +43,11 @@ def watercolor(rgb, *, wash, merge, granulation, grain, turbulence, edge_darkeni
         washes = with_fine_detail(rgb, washes, detail, grain)
     washes = through_paper(washes, transparency)
     rng = np.random.default_rng(seed)
-    excess = granulation * paper(rgb.shape[:2], grain, rng) * grain_showing(washes)  # pigment density d − 1
-    excess += turbulence * flow(rgb.shape[:2], wash, rng)
-    excess += edge_darkening * wash_edges(washes, grain)
+    excess = paper(rgb.shape[:2], grain, rng)  # pigment density d − 1; in place from here: no image-size temporaries
+    excess *= granulation
+    excess *= grain_showing(washes)
+    excess += _scaled(flow(rgb.shape[:2], wash, rng), turbulence)
+    excess += _scaled(wash_edges(washes, grain), edge_darkening)
     np.clip(excess, -1.0, 1.0, out=excess)  # d in [0, 2], where the model holds: C' from 2C − C² to C², never below
     in_bands(_darken, 0, washes.shape[0], washes, excess, washes)
     return washes
@@ -70,8 +72,11 @@ def abstract(rgb: np.ndarray, wash: float, merge: float) -> np.ndarray:
     if min(rgb.shape[:2]) < 5:
         return flat
     # in 8 bits: 4× faster than on floats, and a flat wash loses nothing to the quantisation (the grain goes on after)
-    eight_bit = cv2.medianBlur(cv2.convertScaleAbs(flat, alpha=255.0), 5)
-    return eight_bit.astype(np.float32) * np.float32(1 / 255)
+    eight_bit = cv2.convertScaleAbs(flat, alpha=255.0)
+    del flat  # before the median: the float washes are made again from the 8 bits
+    washes = cv2.medianBlur(eight_bit, 5).astype(np.float32)
+    washes *= np.float32(1 / 255)
+    return washes
 
 
 def with_fine_detail(rgb, washes, detail, grain):
@@ -123,19 +128,40 @@ def grain_showing(washes: np.ndarray) -> np.ndarray:
     this the model's lightening, small in absolute terms, is large relative to a dark and the
     grain shows there as light speckle (a night sky, a dark backdrop), not as pigment.
     """
-    return np.float32(DARK_GRAIN) + np.float32(1.0 - DARK_GRAIN) * np.minimum(luma(washes) * np.float32(1.0 / FULL_DARK), 1.0)
+    showing = luma(washes)  # in place from here
+    showing *= np.float32(1.0 / FULL_DARK)
+    np.minimum(showing, 1.0, out=showing)
+    showing *= np.float32(1.0 - DARK_GRAIN)
+    showing += np.float32(DARK_GRAIN)
+    return showing
+
+
+def _scaled(plane: np.ndarray, factor: float) -> np.ndarray:
+    """``factor`` × ``plane``, in place."""
+    plane *= factor
+    return plane
 
 
 def paper(shape, grain: float, rng) -> np.ndarray:
     """Zero-mean paper relief: two octaves of fine value noise plus a touch of white noise."""
-    fine = value_noise(shape, grain, rng) + 0.5 * value_noise(shape, 2.5 * grain, rng)
-    speckle = gaussian(rng.random(shape, dtype=np.float32), 0.5)
-    return (fine + 0.5 * speckle) / 2.0 - 0.5
+    relief = _octaves(value_noise(shape, grain, rng), value_noise(shape, 2.5 * grain, rng))  # in place from here
+    relief += _scaled(gaussian(rng.random(shape, dtype=np.float32), 0.5), 0.5)  # the speckle
+    relief /= 2.0
+    relief -= 0.5
+    return relief
+
+
+def _octaves(coarse: np.ndarray, fine: np.ndarray) -> np.ndarray:
+    """``coarse`` + 0.5 ``fine``, in place in ``coarse``."""
+    coarse += _scaled(fine, 0.5)
+    return coarse
 
 
 def flow(shape, wash: float, rng) -> np.ndarray:
     """Zero-mean turbulence: low-frequency value noise at the scale of a few washes."""
-    return value_noise(shape, 4 * wash, rng) + 0.5 * value_noise(shape, 1.5 * wash, rng) - 0.75
+    turbulence = _octaves(value_noise(shape, 4 * wash, rng), value_noise(shape, 1.5 * wash, rng))
+    turbulence -= 0.75
+    return turbulence
 
 
 def wash_edges(washes: np.ndarray, grain: float) -> np.ndarray:
@@ -145,8 +171,16 @@ def wash_edges(washes: np.ndarray, grain: float) -> np.ndarray:
     magnitude = at_scale(lambda small: blurred_gradient(small, grain / factor), grey, factor)
     scale = float(np.percentile(magnitude[::4, ::4], 99)) + 1e-4
     # pigment pools on the darker side of a border: where the pixel is darker than its neighbourhood
-    darker = np.clip((wide_gaussian(grey, 2 * grain) - grey) * 40.0 + 0.5, 0.0, 1.0)
-    return np.clip(magnitude / scale, 0.0, 1.0) * darker
+    darker = wide_gaussian(grey, 2 * grain)  # in place from here: clip((blur − grey)·40 + 0.5)
+    darker -= grey
+    del grey
+    darker *= 40.0
+    darker += 0.5
+    np.clip(darker, 0.0, 1.0, out=darker)
+    edges = np.divide(magnitude, scale, out=magnitude if magnitude.dtype == np.float32 else None)
+    np.clip(edges, 0.0, 1.0, out=edges)
+    edges *= darker
+    return edges
 
 
 def blurred_gradient(grey: np.ndarray, sigma: float) -> np.ndarray:
