@@ -256,3 +256,19 @@ def test_the_faded_guidance_made_in_strips_is_the_whole_image_formula(photo):
         in_place = source.copy()
         assert faded_source(base, in_place, mask, fade, out=in_place) is in_place
         assert np.array_equal(in_place, faded_source(base, source, mask, fade))  # over its own source: the same pixels
+
+
+def test_the_oils_reference_read_from_its_small_field_is_cv2s_enlargement(photo):
+    """A brush layer keeps its reference at the resolution it is blurred at and reads it bilinearly where a pixel of
+    it is needed: cv2.resize's INTER_LINEAR enlargement at every pixel (to float rounding), the field itself at scale 1."""
+    from mixmedia.engine.filters.brush import Reference, _reference_colours
+    from mixmedia.engine.filters.common import gaussian, smooth_at_scale, smooth_field_at_scale
+
+    shape = photo.shape[:2]
+    ys, xs = (axis.ravel() for axis in np.indices(shape))
+    for sigma in (2.0, 13.0):  # kept whole, and shrunk three times
+        reference = Reference(smooth_field_at_scale(gaussian, photo, sigma), shape)
+        read = np.empty((ys.size, 3), np.float32)
+        _reference_colours(reference.field, *reference.scales, ys, xs, read)
+        assert np.abs(read.reshape(photo.shape) - smooth_at_scale(gaussian, photo, sigma)).max() <= 1e-5
+    assert reference.field.shape[0] < shape[0] / 2  # the comparison covers an enlargement

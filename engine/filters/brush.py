@@ -33,7 +33,7 @@ import cv2
 import numpy as np
 
 from ..compiled import at_once, compiled, in_bands
-from .common import gaussian, luma, smooth_at_scale, wide_gaussian
+from .common import gaussian, luma, smooth_at_scale, smooth_field_at_scale, wide_gaussian
 
 #: How much of the old paint's relief a new stroke flattens (1: all, 0: it only adds its own). Fine
 #: strokes over thick broad ones would otherwise sink into them, outlined by a rim of light and shade.
@@ -114,10 +114,11 @@ def paint(rgb: np.ndarray, style: Style, rng: np.random.Generator) -> np.ndarray
 def paint_layer(rgb, canvas, height, flow: tuple[np.ndarray, float], bristles, radius: float, style: Style, first: bool, rng) -> None:
     """One layer of strokes of brush ``radius`` onto ``canvas`` and its paint ``height``, following ``flow``.
 
-    The layer's reference (the photo blurred for this brush) lives only while the layer is painted.
+    The layer's reference (the photo blurred for this brush) lives only while the layer is painted, at the
+    resolution it is blurred at (:func:`.common.smooth_field_at_scale`), read bilinearly where a pixel of it is needed.
     """
-    h = rgb.shape[0]
-    reference = smooth_at_scale(gaussian, rgb, max(0.5, style.blur * radius))
+    h, w = rgb.shape[:2]
+    reference = Reference(smooth_field_at_scale(gaussian, rgb, max(0.5, style.blur * radius)), (h, w))
     if first:  # the canvas is only an underpainting: strokes everywhere, one in every cell, in random order
         ys, xs = stroke_centres(rgb.shape[:2], radius * style.spacing * FIRST_SPACING, rng)
         order = rng.permutation(ys.size).astype(np.int64)
@@ -197,20 +198,60 @@ def stroke_centres(shape, spacing: float, rng):
     return np.minimum(ys.astype(np.int64), h - 1).ravel(), np.minimum(xs.astype(np.int64), w - 1).ravel()
 
 
-def stroke_starts(canvas, reference, spacing: float, threshold: float, rng):
+class Reference:
+    """A layer's reference: a smooth field kept at a reduced resolution and the scale factors (field px per image
+    px) the kernels read it at, as cv2.resize's bilinear enlargement would give it (:func:`reference_at`)."""
+
+    def __init__(self, field: np.ndarray, shape: tuple[int, int]):
+        self.field = field
+        self.scales = (np.float64(field.shape[0] / shape[0]), np.float64(field.shape[1] / shape[1]))
+
+
+@compiled
+def reference_at(field, scale_y, scale_x, y, x):
+    """The (r, g, b) at image pixel (y, x) of ``field`` enlarged bilinearly by 1/scale, pixel centres aligned and the
+    edge pixels held beyond the outer centres, as cv2.resize's INTER_LINEAR (the field's own pixel at scale 1)."""
+    fh, fw = field.shape[:2]
+    fy, fx = (y + 0.5) * scale_y - 0.5, (x + 0.5) * scale_x - 0.5
+    iy, ix = int(np.floor(fy)), int(np.floor(fx))
+    ay, ax = fy - iy, fx - ix
+    if iy < 0:
+        iy, ay = 0, 0.0
+    if iy >= fh - 1:
+        iy, ay = fh - 1, 0.0
+    if ix < 0:
+        ix, ax = 0, 0.0
+    if ix >= fw - 1:
+        ix, ax = fw - 1, 0.0
+    iy1, ix1 = min(iy + 1, fh - 1), min(ix + 1, fw - 1)
+    w00, w01, w10, w11 = (1 - ay) * (1 - ax), (1 - ay) * ax, ay * (1 - ax), ay * ax
+    r = w00 * field[iy, ix, 0] + w01 * field[iy, ix1, 0] + w10 * field[iy1, ix, 0] + w11 * field[iy1, ix1, 0]
+    g = w00 * field[iy, ix, 1] + w01 * field[iy, ix1, 1] + w10 * field[iy1, ix, 1] + w11 * field[iy1, ix1, 1]
+    b = w00 * field[iy, ix, 2] + w01 * field[iy, ix1, 2] + w10 * field[iy1, ix, 2] + w11 * field[iy1, ix1, 2]
+    return np.float32(r), np.float32(g), np.float32(b)
+
+
+@compiled
+def _reference_colours(field, scale_y, scale_x, ys, xs, out):
+    for k in range(ys.size):
+        out[k, 0], out[k, 1], out[k, 2] = reference_at(field, scale_y, scale_x, ys[k], xs[k])
+
+
+def stroke_starts(canvas, reference: Reference, spacing: float, threshold: float, rng):
     """Rows, columns and mean errors of the grid cells whose mean error exceeds ``threshold``; a stroke starts at each one's worst pixel.
 
     The grid is offset at random so that layers do not line up.
     """
     cell = max(1, int(round(spacing)))
     oy, ox = (int(v) for v in rng.integers(0, cell, 2))
-    return worst_in_cells(canvas, reference, cell, oy, ox, np.float32(threshold))
+    return worst_in_cells(canvas, reference.field, *reference.scales, cell, oy, ox, np.float32(threshold))
 
 
 @compiled
-def worst_in_cells(canvas, reference, cell, oy, ox, threshold):
+def worst_in_cells(canvas, reference, scale_y, scale_x, cell, oy, ox, threshold):
     """For each cell of a grid of side ``cell`` offset by (−oy, −ox): the pixel where the canvas is
-    farthest (RGB distance) from the reference, if the cell's mean distance exceeds ``threshold``."""
+    farthest (RGB distance) from the reference (a field read by :func:`reference_at`), if the cell's mean distance
+    exceeds ``threshold``."""
     h, w = canvas.shape[:2]
     rows = (h + oy + cell - 1) // cell
     cols = (w + ox + cell - 1) // cell
@@ -229,7 +270,8 @@ def worst_in_cells(canvas, reference, cell, oy, ox, threshold):
             wy, wx = y0, x0
             for y in range(y0, y1):
                 for x in range(x0, x1):
-                    e = np.sqrt((canvas[y, x, 0] - reference[y, x, 0]) ** 2 + (canvas[y, x, 1] - reference[y, x, 1]) ** 2 + (canvas[y, x, 2] - reference[y, x, 2]) ** 2)
+                    r0, r1, r2 = reference_at(reference, scale_y, scale_x, y, x)
+                    e = np.sqrt((canvas[y, x, 0] - r0) ** 2 + (canvas[y, x, 1] - r1) ** 2 + (canvas[y, x, 2] - r2) ** 2)
                     total += e
                     if e > worst:
                         worst, wy, wx = e, y, x
@@ -240,29 +282,31 @@ def worst_in_cells(canvas, reference, cell, oy, ox, threshold):
     return ys[:n], xs[:n], errors[:n]
 
 
-def trace(ys, xs, reference, canvas, flow, flow_scale, radius, style: Style, first: bool):
+def trace(ys, xs, reference: Reference, canvas, flow, flow_scale, radius, style: Style, first: bool):
     """Stroke polylines: points (n × (max_steps+1) × 2, x then y, float32) and each stroke's point count."""
     points = np.zeros((ys.size, style.max_steps + 1, 2), np.float32)
     counts = np.zeros(ys.size, np.int64)
     trace_strokes(
-        ys, xs, reference, canvas, flow, np.float32(flow_scale), np.float32(radius), style.max_steps, style.min_steps,
+        ys, xs, reference.field, *reference.scales, canvas, flow, np.float32(flow_scale), np.float32(radius), style.max_steps, style.min_steps,
         np.float32(style.curvature), np.float32(2.0 * style.threshold), first, points, counts,
     )
     return points, counts
 
 
 @compiled
-def trace_strokes(ys, xs, reference, canvas, flow, flow_scale, radius, max_steps, min_steps, curvature, edge, first, points, counts):
+def trace_strokes(ys, xs, reference, scale_y, scale_x, canvas, flow, flow_scale, radius, max_steps, min_steps, curvature, edge, first,
+                  points, counts):
     """Hertzmann's curved strokes: from each start, steps of ``radius`` along the flow until a stop rule fires.
 
     A stroke stops (after ``min_steps``) where the reference is nearer the canvas than the stroke's
     colour (it would undo the right paint; not on the first layer, whose canvas is only an
-    underpainting), or where the reference is farther than ``edge`` from its colour (an edge).
+    underpainting), or where the reference is farther than ``edge`` from its colour (an edge). The reference is a
+    field read by :func:`reference_at`.
     """
-    h, w = reference.shape[:2]
+    h, w = canvas.shape[:2]
     for k in range(ys.size):
         x, y = np.float32(xs[k]), np.float32(ys[k])
-        c0, c1, c2 = reference[ys[k], xs[k], 0], reference[ys[k], xs[k], 1], reference[ys[k], xs[k], 2]
+        c0, c1, c2 = reference_at(reference, scale_y, scale_x, ys[k], xs[k])
         points[k, 0, 0], points[k, 0, 1] = x, y
         count = 1
         px, py = np.float32(0.0), np.float32(0.0)
@@ -280,7 +324,7 @@ def trace_strokes(ys, xs, reference, canvas, flow, flow_scale, radius, max_steps
             if ahead_x < 0 or ahead_y < 0 or ahead_x > w - 1 or ahead_y > h - 1:
                 break
             qx, qy = int(ahead_x + 0.5), int(ahead_y + 0.5)
-            r0, r1, r2 = reference[qy, qx, 0], reference[qy, qx, 1], reference[qy, qx, 2]
+            r0, r1, r2 = reference_at(reference, scale_y, scale_x, qy, qx)
             to_colour = (r0 - c0) ** 2 + (r1 - c1) ** 2 + (r2 - c2) ** 2
             if step >= min_steps:
                 if to_colour > edge * edge:
@@ -316,9 +360,10 @@ def edge_at(field, field_scale, x, y):
     return nx, ny, anisotropy
 
 
-def stroke_colours(reference, ys, xs, jitter: float, rng) -> np.ndarray:
+def stroke_colours(reference: Reference, ys, xs, jitter: float, rng) -> np.ndarray:
     """n×3 float32: the reference's colour at each start, its value and saturation varied by up to ``jitter``."""
-    colours = reference[ys, xs].astype(np.float32)
+    colours = np.empty((ys.size, 3), np.float32)
+    _reference_colours(reference.field, *reference.scales, ys, xs, colours)
     if jitter > 0:
         value = 1.0 + jitter * rng.uniform(-1.0, 1.0, (ys.size, 1)).astype(np.float32)
         chroma = 1.0 + jitter * rng.uniform(-0.5, 1.5, (ys.size, 1)).astype(np.float32)

@@ -195,7 +195,13 @@ def smooth_at_scale(function, image: np.ndarray, sigma: float) -> np.ndarray:
     For fields as smooth as a Gaussian of ``sigma`` (local colour, tone): the cost no longer grows
     with the image. Up to ``sigma`` 4 the full image is used and ``small_sigma`` is ``sigma``.
     """
+    return enlarge(smooth_field_at_scale(function, image, sigma), image.shape)
+
+
+def smooth_field_at_scale(function, image: np.ndarray, sigma: float) -> np.ndarray:
+    """:func:`smooth_at_scale` before it is enlarged back: the field at the resolution it is made at (the image's own
+    up to ``sigma`` 4), for a caller that reads it bilinearly where it needs it (no image-size array of it)."""
     factor = max(1.0, sigma / 4.0)
     if min(image.shape[:2]) / factor < 4:
         factor = 1.0
-    return at_scale(lambda small: function(small, sigma / factor), image, factor)
+    return function(shrink(image, factor), sigma / factor)
