@@ -1,6 +1,6 @@
 """Peak memory of the default render against the photo's size: the MP-vs-seconds-and-peak-MB curve, and where the peak comes from.
 
-    python bench/memory.py [--sizes 2,4,8] [--max-memory 2GB] [--nodes] [--topological] [--filters]
+    python bench/memory.py [--sizes 2,4,8] [--max-memory 2GB] [--nodes] [--topological] [--filters] [--files]
 
 Each size renders once, in its own process, as ``mixmedia render`` runs it (``retain=False``), on
 sklearn's china.jpg enlarged bicubically. Peak RSS is the kernel's high-water mark (VmHWM); with
@@ -96,6 +96,29 @@ def filter_working_set(name: str, megapixels: float) -> float:
     return (high_water_mb() - start) / (image.nbytes / 2**20)
 
 
+def file_working_set(megapixels: float) -> dict:
+    """Reading and encoding the photo as a PNG (in a process of its own): the peak each adds beside what is resident
+    before it, in MB, with the picture's own size (what ``mixmedia render`` adds around the graph's run)."""
+    import tempfile
+
+    from mixmedia.engine import imageio
+
+    picture = imageio.Picture(photo(megapixels))
+    start = resident_mb()
+    reset_high_water()
+    data = imageio.encode(picture, ".png")
+    encoded = high_water_mb() - start
+    with tempfile.TemporaryDirectory() as folder:
+        path = f"{folder}/photo.png"
+        with open(path, "wb") as handle:
+            handle.write(data)
+        del data, picture
+        start = resident_mb()
+        reset_high_water()
+        read = imageio.read(path, bytes_per_pixel=1)
+        return {"read": high_water_mb() - start, "encode": encoded, "picture": read.rgb.nbytes / 2**20}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", default="2,4,8", help="megapixels, comma-separated")
@@ -103,9 +126,14 @@ def main() -> None:
     parser.add_argument("--nodes", action="store_true", help="also the peak while each node ran")
     parser.add_argument("--topological", action="store_true", help="also each size in the graph's topological order (the old one)")
     parser.add_argument("--filters", action="store_true", help="also each filter of the preset alone (at the first size)")
+    parser.add_argument("--files", action="store_true", help="also reading and encoding the photo as a PNG (at the last size)")
+    parser.add_argument("--child-files", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--child", type=float, help=argparse.SUPPRESS)
     parser.add_argument("--child-filter", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.child_files:
+        print(json.dumps(file_working_set(float(args.sizes.split(",")[-1]))))
+        return
     if args.child_filter:
         print(json.dumps(filter_working_set(args.child_filter, float(args.sizes.split(",")[0]))))
         return
@@ -122,6 +150,12 @@ def main() -> None:
             runs.append(json.loads(done.stdout.strip().splitlines()[-1]))
             print(f"… {runs[-1]['mp']:.1f} MP ({runs[-1]['order']}): {runs[-1]['seconds']:.1f} s, {runs[-1]['peak_mb']:.0f} MB", file=sys.stderr)
     report(runs)
+    if args.files:
+        size = args.sizes.split(",")[-1]
+        done = subprocess.run([sys.executable, __file__, "--child-files", "--sizes", size], capture_output=True, text=True, check=True)
+        added = json.loads(done.stdout.strip().splitlines()[-1])
+        print(f"\nthe photo at {size} MP as a PNG file ({added['picture']:.0f} MB as a picture), MB added at the peak: "
+              f"reading it {added['read']:.0f}, encoding it {added['encode']:.0f}")
     if args.filters:
         size = args.sizes.split(",")[0]
         print(f"\neach filter alone at {size} MP, memory added while it ran (its output included), in photo sizes:")
