@@ -271,6 +271,7 @@ class AnchoredLayers:
         self.repainted: np.ndarray | None = None  # bool H×W: the pixels painted anew on this frame
         self._collapse: int | None = None  # the anchor every layer is being saved as, after too many
         self._next = 0
+        self._sources_then: dict[tuple[str, str], np.ndarray] = {}  # this frame's sources as painted (_source_then)
 
     @property
     def anchor_count(self) -> int:
@@ -292,6 +293,7 @@ class AnchoredLayers:
             self._follow(grid + back_flow)
             repaint = ~keep | self._stretched()
         self.repainted = repaint
+        self._sources_then = {}
         rows, cols = np.flatnonzero(repaint.any(axis=1)), np.flatnonzero(repaint.any(axis=0))
         self._painted = None
         if rows.size:  # the new anchor: this frame, cropped (with a margin to interpolate) to the pixels painted on it
@@ -326,10 +328,12 @@ class AnchoredLayers:
         for anchor, pixels in zip(np.unique(anchors), np.split(others, np.flatnonzero(np.diff(anchors)) + 1)):
             self._groups.append((int(anchor), pixels, coords[pixels] - self._origins[int(anchor)]))
 
-    def carry(self, layer: str, source: np.ndarray, paint: Callable[[np.ndarray], np.ndarray], crops: bool = True) -> np.ndarray:
+    def carry(self, layer: str, source: np.ndarray, paint: Callable[[np.ndarray], np.ndarray], crops: bool = True,
+              source_name: str | None = None) -> np.ndarray:
         """This frame's painting of ``layer``, which ``paint`` makes of its ``source`` image (with ``crops``, of crops
         of it too: :func:`painted_around`; else of the whole frame): painted on this frame where its pixels are painted
-        anew, or where the layer has no painting of their anchor (a layer new to the sequence), its anchors elsewhere."""
+        anew, or where the layer has no painting of their anchor (a layer new to the sequence), its anchors elsewhere.
+        ``source_name`` says which image the source is: layers painted from one image follow its change once a frame."""
         own = self._painted[0] if self._painted else None
         missing = [anchor for anchor in self._origins if anchor != own and anchor not in self._paintings.get(layer, {})]
         new = self.repainted | np.isin(self._source, missing) if missing else self.repainted
@@ -337,14 +341,20 @@ class AnchoredLayers:
         self._keep(layer, fresh)
         result = self.carried(layer, fresh)
         if self.tone_scale:
-            key = ("source", layer)
-            self._keep(key, source)
-            add_base(result, source, self.carried(key, source), self.tone_scale)
-            self._settle(key, source)
+            add_base(result, source, self._source_then(source_name or layer, source), self.tone_scale)
         np.maximum(result, 0, out=result)
         np.minimum(result, 1, out=result)
         self._settle(layer, result)
         return result
+
+    def _source_then(self, name: str, source: np.ndarray) -> np.ndarray:
+        """The source image ``name`` (this frame's: ``source``) as it was where each pixel was painted, made once a frame."""
+        key = ("source", name)
+        if key not in self._sources_then:
+            self._keep(key, source)
+            self._sources_then[key] = self.carried(key, source)
+            self._settle(key, source)
+        return self._sources_then[key]
 
     def carried(self, layer: str, fill: np.ndarray, interpolation: str = "cubic") -> np.ndarray:
         """``layer`` as its anchors hold it on this frame (sampled with one of :data:`INTERPOLATIONS`), ``fill`` where they

@@ -70,19 +70,25 @@ class SequenceRenderer:
 
     def __init__(self, graph: Graph, coherence: Coherence = COHERENT, preview: bool = False, images: dict | None = None,
                  stages: bool = False):
-        from ..engine.face.track import FaceTrack
-
         self.graph, self.images = graph, images
         self.coherence = coherence
         self.preview = preview
         self.clusters = carried_clusters(graph) if coherence.levels else []
-        self.faces = {node_id: FaceTrack(coherence.face_every) for node_id in carried_faces(graph)} if coherence.faces else {}
+        self._face_nodes = carried_faces(graph) if coherence.faces else []
+        self._keeps_stages = stages
+        self._start_afresh()
+
+    def _start_afresh(self) -> None:
+        """No frame carried yet: the state a sequence starts from."""
+        from ..engine.face.track import FaceTrack
+
+        self.faces = {node_id: FaceTrack(self.coherence.face_every) for node_id in self._face_nodes}
         self._input = self._output = None
         self._flow_copy = None  # the last frame's grey copy the flow is computed on (temporal.flow_copy)
         self._followed = False  # the last frame is one rendered earlier (follow): its marks are not this one's
         self._breaks: dict[str, np.ndarray] = {}
         self._layers = None  # the level maps and the filters' paintings attached to the scene (temporal.AnchoredLayers)
-        self.stages: dict | None = {} if stages else None  # node id -> outputs on the last frame (what --stages writes)
+        self.stages: dict | None = {} if self._keeps_stages else None  # node id -> outputs on the last frame (--stages)
 
     def render(self, rgb: np.ndarray) -> np.ndarray:
         """The rendering of the next frame (float32 H×W×3). A coherent sequence renders a frame that repeats the last
@@ -124,13 +130,10 @@ class SequenceRenderer:
         into the next frame as if just rendered; the levels, the paintings and the face start afresh from there (so
         the next frame's marks are not the carried ones: it blends them keeping their contrast)."""
         from ..engine import temporal
-        from ..engine.face.track import FaceTrack
 
+        self._start_afresh()
         self._input, self._output, self._followed = rgb, rendered, True
         self._flow_copy = temporal.flow_copy(rgb, FLOW_SIDE)
-        self._layers, self._breaks = None, {}
-        self.faces = {node_id: FaceTrack(self.coherence.face_every) for node_id in self.faces}
-        self.stages = {} if self.stages is not None else None
 
     def _add_muted_stages(self) -> None:
         """The outputs of the muted nodes, passed on from their inputs (the executor runs no hook for them)."""
@@ -173,8 +176,10 @@ class SequenceRenderer:
         if not self.coherence.anchor or not self.graph.nodes[node_id].type.startswith(FILTER_PREFIX):
             return run(inputs)
         paint = lambda image: run({**inputs, "image": image})["image"]
-        crops = filters.get(self.graph.nodes[node_id].type[len(FILTER_PREFIX):]).crops
-        return {"image": self._layers.carry(node_id, inputs["image"], paint, crops)}
+        node = self.graph.nodes[node_id]
+        crops = filters.get(node.type[len(FILTER_PREFIX):]).crops
+        source = "{}.{}".format(*node.inputs["image"])  # the socket the filter reads: layers of one source share it
+        return {"image": self._layers.carry(node_id, inputs["image"], paint, crops, source)}
 
     def _levels(self, cluster_id: str, detail: np.ndarray, faces: LevelMap | None) -> LevelMap:
         """The levels of one Cluster node for this frame, as the node makes them (its ``faces``, if any, on top) but with
@@ -412,6 +417,7 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
         if not frames.paths:
             raise MixmediaError(f"{inputs[0]}: frame range {first}–{last} holds none of its {len(paths)} frames")
     names = [f"frame_{n:04d}" for n in range(first, first + (frames.count or 0))] if video_in else [p.stem for p in frames.paths]
+    targets = [output / f"{name}.{extension}" for name in names]
     if is_video(output):
         if not output.parent.is_dir():
             raise MixmediaError(f"{output}: the folder {output.parent} does not exist")
@@ -421,15 +427,15 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
         raise MixmediaError(f"{output}: a sequence is written into a folder or a video (.mp4, .avi), not over a file")
     else:
         protected = [] if video_in else frames.paths
-        for name in names:
-            if any(same_file(output / f"{name}.{extension}", p) for p in protected):
-                raise MixmediaError(f"{output / f'{name}.{extension}'}: refusing to overwrite an input frame")
+        for target in targets:
+            if any(same_file(target, p) for p in protected):
+                raise MixmediaError(f"{target}: refusing to overwrite an input frame")
     if resume and is_video(output):
         raise MixmediaError(f"{output}: --resume: a video is written whole, at the end; resume a sequence into a folder")
-    frame_files = [*([] if video_in else frames.paths), *(output / f"{name}.{extension}" for name in names)]
+    frame_files = [*([] if video_in else frames.paths), *targets]
     stage_files = sequence_stages(graph, Path(stages), names, [*map(Path, inputs), output, *frame_files]) if stages else []
     if resume:
-        remove_part_files([str(output / f"{name}.{extension}") for name in names])  # what a killed run was writing
+        remove_part_files(list(map(str, targets)))  # what a killed run was writing
     stamps = FrameStamps(graph, {"coherence": vars(coherence), "extension": extension, "max_size": max_size,
                                  "preview": preview, "first": first}, images) if resume else None
     renderer = SequenceRenderer(graph, coherence, preview, images, stages=bool(stages))
