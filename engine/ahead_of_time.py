@@ -29,6 +29,8 @@ import sysconfig
 import time
 from pathlib import Path
 
+from . import machine
+
 #: The environment variable that turns the library off (``off``) or names its folder (``MIXMEDIA_KERNEL_LIBRARY``).
 SWITCH_VARIABLE = "MIXMEDIA_AHEAD_OF_TIME"
 FOLDER_VARIABLE = "MIXMEDIA_KERNEL_LIBRARY"
@@ -191,10 +193,10 @@ def build(dispatchers, digest: str) -> Path:
     finally:
         numba.pycc.compiler.Flags = original_flags
     built = next(scratch.glob(MODULE_NAME + "*" + importlib.machinery.EXTENSION_SUFFIXES[0]))
-    os.replace(built, extension)
+    machine.replace(built, extension)
     partial = manifest_path.with_name(f".{manifest_path.name}.{os.getpid()}")
     partial.write_text(json.dumps(manifest, indent=1), encoding="utf-8")
-    os.replace(partial, manifest_path)
+    machine.replace(partial, manifest_path)
     shutil.rmtree(scratch, ignore_errors=True)
     prune(keep=digest)
     return extension

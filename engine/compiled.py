@@ -30,7 +30,7 @@ import threading
 import warnings
 from concurrent.futures import ThreadPoolExecutor
 
-from . import ahead_of_time
+from . import ahead_of_time, machine
 
 
 class LazyKernel:
@@ -152,7 +152,7 @@ def _njit(njit, function):
 #: Bands of at least this many rows are split in two halves run at once (:func:`in_bands`).
 TWO_BANDS_ROWS = 128
 #: The second thread (none on a single core).
-_WORKER = ThreadPoolExecutor(1, thread_name_prefix="mixmedia-bands") if (os.cpu_count() or 1) > 1 else None
+_WORKER = ThreadPoolExecutor(1, thread_name_prefix="mixmedia-bands") if machine.usable_cores() > 1 else None
 #: Whether work is split over the two threads: on more than one core, unless the process was given one core's share.
 _split = [_WORKER is not None]
 

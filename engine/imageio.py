@@ -20,6 +20,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from . import machine
 from .errors import MixmediaError
 
 
@@ -227,25 +228,13 @@ def jpeg_reduction(header: Header, max_size: int | None) -> int:
     return max((r for r in (1, 2, 4, 8) if -(-long_side // r) >= max_size), default=1)
 
 
-def available_memory() -> int:
-    """Bytes of memory available to a new allocation (Linux: MemAvailable; else the physical memory)."""
-    try:
-        with open("/proc/meminfo") as meminfo:
-            for line in meminfo:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-
-
 def check_memory(header: Header, reduction: int, max_size: int | None, bytes_per_pixel: float, path: Path) -> None:
     """Refuse, from its header, a photo whose decoding and work would need more memory than is available."""
     long_side = max(header.width, header.height)
     scale = min(1.0, max_size / long_side) if max_size else 1.0
     working = header.width * header.height * scale * scale
     needed = header.decoded_bytes / reduction**2 + working * bytes_per_pixel
-    available = available_memory()
+    available = machine.available_memory()
     if needed <= available:
         return
     decoded = header.decoded_bytes / reduction**2
@@ -387,7 +376,7 @@ def write_bytes_atomically(path: Path, data: bytes) -> None:
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
         os.chmod(temporary, 0o666 & ~_umask())  # mkstemp makes it private; a written image is an ordinary file
-        os.replace(temporary, path)
+        machine.replace(temporary, path)
     except BaseException as error:
         if os.path.exists(temporary):
             os.unlink(temporary)
@@ -458,7 +447,7 @@ class FileSet:
     def _commit(self) -> None:
         for temporary, final in self._files:
             try:
-                os.replace(temporary, final)
+                machine.replace(temporary, final)
             except OSError as error:
                 raise MixmediaError(f"{final}: cannot write the file ({error.strerror or error.__class__.__name__})") from None
         self._files = []

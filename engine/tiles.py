@@ -12,10 +12,10 @@ from __future__ import annotations
 import argparse
 import contextlib
 import contextvars
-import os
 import re
 from typing import TYPE_CHECKING, Callable, Iterator
 
+from . import machine
 from .errors import MixmediaError
 
 if TYPE_CHECKING:  # numpy is imported where bands are cut: a command line's --max-memory option costs no numpy import
@@ -48,7 +48,7 @@ def default_budget() -> int:
     """The process's budget (:func:`limit_memory`), else :data:`DEFAULT_SHARE` of the machine's physical memory."""
     if _process_budget is not None:
         return _process_budget
-    return int(DEFAULT_SHARE * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    return int(DEFAULT_SHARE * machine.total_memory())
 
 
 def limit_memory(limit: int | None) -> None:

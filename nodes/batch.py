@@ -26,6 +26,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..engine import machine
 from ..engine.errors import MixmediaError
 
 #: What the scheduler address is read from when none is given.
@@ -321,7 +322,7 @@ def thread_shares(client) -> dict[str, int]:
         workers = client.scheduler_info(n_workers=-1)["workers"]  # every worker: recent versions list 5 by default
     except TypeError:  # before n_workers existed, all were listed
         workers = client.scheduler_info()["workers"]
-    cores = client.run(os.cpu_count)
+    cores = client.run(machine.usable_cores)
     per_host: dict[str, int] = defaultdict(int)
     for info in workers.values():
         per_host[info["host"]] += info["nthreads"]
@@ -338,7 +339,7 @@ def local_client(workers: int):
 
     import dask
 
-    share = str(max(1, (os.cpu_count() or 1) // workers))
+    share = str(max(1, machine.usable_cores() // workers))
     env = {name: share for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")}
     # Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536, which turns off glibc's adaptive mmap threshold: every large
     # array becomes a fresh mapping, zeroed page by page (240,000 page faults and a third more CPU per 1 MP photo,

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..engine import filters
+from ..engine import filters, machine
 from ..engine.errors import MixmediaError
 from .catalog import face_outputs, faces_on_top
 from .graph import Graph
@@ -369,7 +369,7 @@ class VideoOutput:
     def commit(self) -> None:
         self._writer.release()
         os.chmod(self.temporary, 0o644)
-        os.replace(self.temporary, self.path)
+        machine.replace(self.temporary, self.path)
 
     def discard(self) -> None:
         if self._writer is not None:

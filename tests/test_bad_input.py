@@ -139,7 +139,7 @@ def test_a_bomb_is_refused_from_its_header_before_decoding(tmp_path, capsys, mon
 def test_max_size_decodes_a_large_jpeg_at_reduced_size_and_lets_it_through(tmp_path, capsys, monkeypatch):
     big = cv2.resize(data.astronaut(), (4000, 3000))
     cv2.imwrite(str(tmp_path / "big.jpg"), big[..., ::-1])
-    monkeypatch.setattr(imageio, "available_memory", lambda: 300 * 2**20)
+    monkeypatch.setattr(imageio.machine, "available_memory", lambda: 300 * 2**20)
     err = fails_cleanly(capsys, tmp_path, ["render", tmp_path / "big.jpg", "-o", tmp_path / "o.png"], "4000×3000 pixels would need")
     allowed = int(err.split("--max-size ")[1].split()[0])
     assert 100 <= allowed < 4000

@@ -1,0 +1,174 @@
+"""What mixmedia asks of the machine, asked the same way on Linux, Windows and macOS.
+
+Memory, usable cores, the process tree, termination signals and file replacement are answered here
+and nowhere else (tests/test_portable.py walks the source and fails on a Unix-only name outside this
+module). psutil answers what it can, with wheels for every platform and Python the extension ships
+on; the standard library answers the rest, with a fallback that works everywhere.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import signal
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import psutil
+
+from .errors import MixmediaError
+
+#: On Windows a file another program holds open (an image viewer, Blender showing the image) cannot be replaced; the
+#: holder often lets go within a moment, so a replacement is tried again this many times, this many seconds apart.
+REPLACE_ATTEMPTS = 10
+REPLACE_PAUSE = 0.2
+#: File names Windows keeps for devices, whatever their extension (``CON.png`` is the console).
+WINDOWS_DEVICE_NAMES = frozenset({"CON", "PRN", "AUX", "NUL", *(f"COM{n}" for n in range(1, 10)),
+                                  *(f"LPT{n}" for n in range(1, 10))})
+
+
+def on_windows() -> bool:
+    return sys.platform == "win32"
+
+
+def total_memory() -> int:
+    """Bytes of physical memory."""
+    return psutil.virtual_memory().total
+
+
+def available_memory() -> int:
+    """Bytes a new allocation can take without the machine swapping."""
+    return psutil.virtual_memory().available
+
+
+def usable_cores() -> int:
+    """The cores this process may run on: its CPU affinity where the system has one (Linux, Windows), else all."""
+    try:
+        return max(1, len(psutil.Process().cpu_affinity()))
+    except (AttributeError, NotImplementedError, psutil.Error, OSError):  # macOS has no affinity
+        return os.cpu_count() or 1
+
+
+def peak_memory() -> int:
+    """Bytes of this process's largest resident set so far."""
+    info = psutil.Process().memory_info()
+    if hasattr(info, "peak_wset"):  # Windows
+        return info.peak_wset
+    try:
+        import resource
+    except ImportError:
+        return info.rss
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak if sys.platform == "darwin" else peak * 1024  # macOS counts bytes, Linux KiB
+
+
+def resident_memory(pid: int | None = None) -> int:
+    """Bytes resident now in process ``pid`` (default: this one)."""
+    return psutil.Process(pid).memory_info().rss
+
+
+def descendants(pid: int | None = None) -> list[psutil.Process]:
+    """The processes started by ``pid`` (default: this one) and by those, recursively."""
+    try:
+        return psutil.Process(pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        return []
+
+
+def end_processes(processes: list[psutil.Process], timeout: float = 5.0) -> None:
+    """Ask ``processes`` to stop, and stop outright those still running after ``timeout`` seconds."""
+    for process in processes:
+        try:
+            process.terminate()
+        except psutil.NoSuchProcess:
+            pass
+    _, alive = psutil.wait_procs(processes, timeout=timeout)
+    for process in alive:
+        try:
+            process.kill()
+        except psutil.NoSuchProcess:
+            pass
+
+
+def kill(pid: int) -> None:
+    """Stop process ``pid`` at once, giving it no chance to clean up (SIGKILL; TerminateProcess on Windows)."""
+    psutil.Process(pid).kill()
+
+
+def termination_signals() -> tuple[signal.Signals, ...]:
+    """The signals by which a user or a farm asks a render to stop: SIGTERM everywhere, SIGBREAK (Ctrl-Break) on
+    Windows, SIGHUP (the terminal closed) where it exists."""
+    names = ("SIGTERM", "SIGBREAK", "SIGHUP")
+    return tuple(getattr(signal, name) for name in names if hasattr(signal, name))
+
+
+@contextmanager
+def on_termination(handler):
+    """Call ``handler(signum, frame)`` when the process is asked to stop (:func:`termination_signals`) while inside;
+    outside the main thread (where Python cannot take signals) nothing is installed."""
+    previous = {}
+    try:
+        for number in termination_signals():
+            try:
+                previous[number] = signal.signal(number, handler)
+            except ValueError:  # not the main thread
+                break
+        yield
+    finally:
+        for number, old in previous.items():
+            signal.signal(number, old)
+
+
+def replace(source, target) -> None:
+    """Move file or folder ``source`` onto ``target`` in one step (:func:`os.replace`).
+
+    On Windows, a target another program holds open refuses to be replaced; the move is tried again for a
+    couple of seconds, then refused with an error that says so. Elsewhere a refusal is reported at once.
+    """
+    attempts = REPLACE_ATTEMPTS if on_windows() else 1
+    for attempt in range(attempts):
+        try:
+            os.replace(source, target)
+            return
+        except PermissionError as refused:
+            if attempt + 1 == attempts:
+                held = " (another program may hold it open: close it and try again)" if on_windows() else ""
+                raise MixmediaError(f"{target}: cannot replace it: {refused.strerror or refused}{held}") from refused
+            time.sleep(REPLACE_PAUSE)
+
+
+def name_problem(name: str) -> str | None:
+    """Why ``name`` cannot be a file's name on Windows (a device name, a trailing dot or space), or None."""
+    stem = name.split(".")[0].rstrip(" ").upper()
+    if stem in WINDOWS_DEVICE_NAMES:
+        return f"{stem} is a device name on Windows, not a file"
+    if name.endswith((".", " ")):
+        return "Windows drops a trailing dot or space from a file name"
+    return None
+
+
+def check_output_name(path: Path) -> None:
+    """Refuse, on Windows, an output whose name Windows cannot hold as a file (:func:`name_problem`)."""
+    problem = name_problem(Path(path).name) if on_windows() else None
+    if problem:
+        raise MixmediaError(f"{path}: {problem}; choose another name")
+
+
+def case_collisions(paths) -> list[tuple[Path, Path]]:
+    """Pairs of ``paths`` that differ only in letter case: one file on Windows and macOS, so one would overwrite
+    the other."""
+    seen: dict[str, Path] = {}
+    pairs = []
+    for path in map(Path, paths):
+        key = str(path).casefold()
+        if key in seen and seen[key] != path:
+            pairs.append((seen[key], path))
+        seen.setdefault(key, path)
+    return pairs
+
+
+def is_full_disk(error: OSError) -> bool:
+    """Whether ``error`` says the disk (or the user's quota) is full."""
+    return error.errno in (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC))
