@@ -368,6 +368,7 @@ def write(path: str | os.PathLike, picture: Picture, bits: int | None = None) ->
 def write_bytes_atomically(path: Path, data: bytes) -> None:
     """Write ``data`` to a temporary file beside ``path``, then rename it; an OS failure (no permission,
     a full disk) is a MixmediaError naming the file, and leaves neither a part file nor a changed ``path``."""
+    machine.check_output_name(path)
     try:
         fd, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
     except OSError as error:
@@ -402,6 +403,7 @@ class FileSet:
     def folder(self, path: str | os.PathLike) -> Path:
         """Where to write the files of folder ``path``: itself if it exists, else its place in a temporary folder."""
         path = Path(path).absolute()
+        machine.check_output_name(path)
         for final, temporary in self._folders.items():
             if path == final or final in path.parents:
                 inside = temporary / path.relative_to(final)
@@ -422,6 +424,7 @@ class FileSet:
 
     def write(self, path: str | os.PathLike, data: bytes) -> None:
         path = Path(path)
+        machine.check_output_name(path)
         try:
             fd, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
         except OSError as error:

@@ -52,16 +52,49 @@ def usable_cores() -> int:
 
 
 def peak_memory() -> int:
-    """Bytes of this process's largest resident set so far."""
+    """Bytes of this process's largest resident set so far (since :func:`reset_peak_memory`, where it resets)."""
+    try:
+        with open("/proc/self/status") as status:  # Linux: the high-water mark, which reset_peak_memory resets
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
     info = psutil.Process().memory_info()
     if hasattr(info, "peak_wset"):  # Windows
         return info.peak_wset
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # macOS counts bytes
+
+
+def reset_peak_memory() -> bool:
+    """Start :func:`peak_memory`'s count afresh from now where the system allows it (Linux); False where it cannot."""
     try:
-        import resource
-    except ImportError:
-        return info.rss
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return peak if sys.platform == "darwin" else peak * 1024  # macOS counts bytes, Linux KiB
+        with open("/proc/self/clear_refs", "w") as refs:
+            refs.write("5")
+        return True
+    except OSError:
+        return False
+
+
+def cpu_seconds(children: bool = False) -> float:
+    """CPU seconds (user and system) this process has used, and with ``children`` those of its ended child processes
+    (not counted on Windows)."""
+    times = psutil.Process().cpu_times()
+    total = times.user + times.system
+    if children:
+        total += getattr(times, "children_user", 0.0) + getattr(times, "children_system", 0.0)
+    return total
+
+
+def lower_priority() -> None:
+    """Let every other process of the machine go first (a background build must not slow the user's render)."""
+    process = psutil.Process()
+    try:
+        process.nice(psutil.BELOW_NORMAL_PRIORITY_CLASS if on_windows() else 10)
+    except (psutil.Error, OSError):
+        pass
 
 
 def resident_memory(pid: int | None = None) -> int:
@@ -90,6 +123,7 @@ def end_processes(processes: list[psutil.Process], timeout: float = 5.0) -> None
             process.kill()
         except psutil.NoSuchProcess:
             pass
+    psutil.wait_procs(alive, timeout=timeout)
 
 
 def kill(pid: int) -> None:
@@ -167,6 +201,16 @@ def case_collisions(paths) -> list[tuple[Path, Path]]:
             pairs.append((seen[key], path))
         seen.setdefault(key, path)
     return pairs
+
+
+def foreign_path_problem(path: str) -> str | None:
+    """Why ``path`` cannot name a file here, having been written on Windows (``C:\\photos\\x.png``,
+    ``\\\\server\\share\\x.png``) and read elsewhere, or None."""
+    text = str(path)
+    drive = len(text) > 2 and text[0].isalpha() and text[1] == ":" and text[2] in "\\/"
+    if (drive or text.startswith("\\\\")) and not on_windows():
+        return "is a Windows path, which this machine cannot open"
+    return None
 
 
 def is_full_disk(error: OSError) -> bool:

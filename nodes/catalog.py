@@ -14,7 +14,7 @@ import os
 import numpy as np
 
 from .. import engine
-from ..engine import face, filters, poisson, tiles
+from ..engine import face, filters, machine, poisson, tiles
 from ..engine.blend import BLEND_WIDTH, seam_distance
 from ..engine.color import mix_lab, rgb_to_lab
 from ..engine.errors import MixmediaError
@@ -45,10 +45,20 @@ def _input_fingerprint(params, context) -> str:
          fingerprint=_input_fingerprint)
 def image_input(inputs, context, *, path: str):
     if path:
-        return {"image": engine.read(path).rgb}
+        return {"image": read_file(path)}
     if context.image is None:
         raise MixmediaError("Image node: no path is set and the render was given no image")
     return {"image": context.image}
+
+
+def read_file(path: str) -> np.ndarray:
+    """The image file a node's ``path`` names, refused clearly if it was written for another system (a preset or .blend
+    made on Windows and rendered on a Linux farm)."""
+    problem = machine.foreign_path_problem(path)
+    if problem:
+        raise MixmediaError(f"path {path} {problem}: give a path relative to where the render runs (in Blender, make "
+                            "paths relative to the .blend: File > External Data > Make Paths Relative)")
+    return engine.read(path).rgb
 
 
 def labels_from_colors(rgb: np.ndarray, count: int) -> np.ndarray:
@@ -78,7 +88,7 @@ def painted_levels(inputs, context, *, image: str, path: str, count: int):
             raise MixmediaError(f"no painted image named {image!r} is bound to this run (set a path to read a file instead)")
         rgb = context.images[image]
     elif path:
-        rgb = engine.read(path).rgb
+        rgb = read_file(path)
     else:
         raise MixmediaError("choose the painted image, or set the path of a painted image file")
     rgb = check_image(rgb, "painted image")

@@ -80,10 +80,9 @@ def main(argv: list[str] | None = None) -> int:
 def build_library() -> int:
     """Every kernel through numba (the library is built from numba's dispatchers), then the library; a failure is
     written beside it as ``kernels-<digest>.failed`` so that no later render starts another build."""
-    from ..engine import ahead_of_time
+    from ..engine import ahead_of_time, machine
 
-    if hasattr(os, "nice"):
-        os.nice(10)
+    machine.lower_priority()
     os.environ[ahead_of_time.SWITCH_VARIABLE] = "off"
     digest = ahead_of_time.sources_digest()
     try:

@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..engine import machine
 from ..engine.errors import MixmediaError
 
 if TYPE_CHECKING:  # annotations only: `mixmedia --help` imports no graph code
@@ -57,6 +58,11 @@ def render_jobs(inputs: list[str], output: Path, extension: str) -> list[tuple[s
     twice = sorted({str(t) for t in targets if targets.count(t) > 1})
     if twice:
         raise MixmediaError(f"two photos would be written to {twice[0]} (photos of one name from different folders)")
+    for first, second in machine.case_collisions(targets):
+        raise MixmediaError(f"{first} and {second} differ only in letter case: on Windows and macOS they are one file, "
+                            "so one photo's rendering would overwrite the other's (rename one photo)")
+    for _, target in jobs:
+        machine.check_output_name(target)
     return jobs
 
 

@@ -1,0 +1,134 @@
+"""engine/machine.py: the machine's facts, and the file rules of Windows and macOS that a Linux machine does not enforce."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from skimage import data
+
+from mixmedia.engine import imageio, machine
+from mixmedia.engine.errors import MixmediaError
+from mixmedia.nodes import cli
+
+
+def test_memory_and_cores_are_the_machines():
+    assert 0 < machine.available_memory() <= machine.total_memory()
+    assert 1 <= machine.usable_cores() <= (os.cpu_count() or 1)
+    before = machine.peak_memory()
+    block = np.ones(64 * 2**20, np.uint8)  # 64 MB touched
+    assert machine.peak_memory() >= before and machine.peak_memory() >= machine.resident_memory() - 2**20
+    del block
+
+
+def test_the_cpu_time_of_this_process_and_its_children_is_counted():
+    own, with_children = machine.cpu_seconds(), machine.cpu_seconds(children=True)
+    subprocess.run([sys.executable, "-c", "sum(i * i for i in range(3_000_000))"], check=True)
+    assert machine.cpu_seconds(children=True) - with_children > 0.05
+    assert machine.cpu_seconds() - own < 0.05
+
+
+def test_a_process_tree_is_ended_even_when_it_ignores_being_asked():
+    stubborn = ("import signal, subprocess, sys, time; signal.signal(signal.SIGTERM, signal.SIG_IGN); "
+                "subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)']); time.sleep(60)")
+    parent = subprocess.Popen([sys.executable, "-c", stubborn])
+    deadline = time.monotonic() + 20
+    while len(machine.descendants(parent.pid)) < 1 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    tree = [machine.psutil.Process(parent.pid), *machine.descendants(parent.pid)]
+    assert len(tree) == 2
+    started = time.monotonic()
+    machine.end_processes(tree, timeout=1.0)
+    assert time.monotonic() - started < 8  # psutil reaped the parent: Popen.wait() no longer sees its status
+    assert not any(process.is_running() and process.status() != "zombie" for process in tree)
+
+
+def test_termination_reaches_the_handler_only_inside():
+    received = []
+    with machine.on_termination(lambda number, frame: received.append(number)):
+        os.kill(os.getpid(), signal.SIGTERM)  # noqa: the test's own process: a signal only a POSIX system sends this way
+        time.sleep(0.05)
+    assert received == [signal.SIGTERM]
+    assert signal.getsignal(signal.SIGTERM) is not None and received == [signal.SIGTERM]
+
+
+def test_a_held_file_is_replaced_once_windows_lets_go(tmp_path, monkeypatch):
+    source, target = tmp_path / "new.png", tmp_path / "out.png"
+    source.write_bytes(b"new")
+    target.write_bytes(b"old")
+    real, refusals = os.replace, []
+
+    def held_twice(a, b):
+        if len(refusals) < 2:
+            refusals.append(b)
+            raise PermissionError(13, "The process cannot access the file because it is being used by another process")
+        real(a, b)
+
+    monkeypatch.setattr(machine, "on_windows", lambda: True)
+    monkeypatch.setattr(machine, "REPLACE_PAUSE", 0.01)
+    monkeypatch.setattr(machine.os, "replace", held_twice)
+    machine.replace(source, target)
+    assert target.read_bytes() == b"new" and len(refusals) == 2
+
+
+def test_a_file_held_for_good_is_one_clear_error_and_kept(tmp_path, monkeypatch):
+    source, target = tmp_path / "new.png", tmp_path / "out.png"
+    source.write_bytes(b"new")
+    target.write_bytes(b"old")
+
+    def held(a, b):
+        raise PermissionError(13, "being used by another process")
+
+    monkeypatch.setattr(machine, "on_windows", lambda: True)
+    monkeypatch.setattr(machine, "REPLACE_PAUSE", 0.001)
+    monkeypatch.setattr(machine.os, "replace", held)
+    with pytest.raises(MixmediaError, match="out.png: cannot replace it.*another program may hold it open"):
+        machine.replace(source, target)
+    assert target.read_bytes() == b"old"
+
+
+@pytest.mark.parametrize("name", ["CON", "con.png", "NUL.tif", "COM1.jpg", "lpt9.exr", "render.", "render "])
+def test_names_windows_cannot_hold(name):
+    assert machine.name_problem(name)
+
+
+@pytest.mark.parametrize("name", ["console.png", "CONTENT.png", "nul_map.png", "render.png", "COM10.png"])
+def test_ordinary_names(name):
+    assert machine.name_problem(name) is None
+
+
+def test_a_reserved_output_name_is_refused_on_windows(tmp_path, monkeypatch):
+    photo = tmp_path / "photo.png"
+    imageio.write(photo, imageio.Picture(data.coffee()[::8, ::8].astype(np.float32) / 255))
+    monkeypatch.setattr(machine, "on_windows", lambda: True)
+    assert cli.main(["render", str(photo), "-o", str(tmp_path / "CON.png")]) == 2
+    assert not (tmp_path / "CON.png").exists()
+
+
+def test_a_batch_whose_outputs_differ_only_in_case_is_refused_before_any_render(tmp_path, capsys):
+    (tmp_path / "in").mkdir()
+    (tmp_path / "out").mkdir()
+    for name in ("Photo.png", "photo.png"):
+        imageio.write(tmp_path / "in" / name, imageio.Picture(data.coffee()[::8, ::8].astype(np.float32) / 255))
+    assert cli.main(["render", str(tmp_path / "in" / "Photo.png"), str(tmp_path / "in" / "photo.png"),
+                     "-o", str(tmp_path / "out")]) == 2
+    assert "differ only in letter case" in capsys.readouterr().err
+    assert list((tmp_path / "out").iterdir()) == []
+
+
+@pytest.mark.parametrize("path", ["C:\\photos\\x.png", "D:/shots/x.png", "\\\\farm\\share\\x.png"])
+def test_a_graph_naming_a_windows_photo_is_refused_on_this_system(path):
+    from mixmedia import nodes
+
+    graph = nodes.load_preset("default")
+    photo = next(node_id for node_id, node in graph.nodes.items() if node.type == "image_input")
+    graph.nodes[photo].params["path"] = path
+    with pytest.raises(MixmediaError) as refused:
+        nodes.Executor().run(graph, None)
+    assert path in str(refused.value) and "Windows path" in str(refused.value) and "Make Paths Relative" in str(refused.value)
