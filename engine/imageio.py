@@ -55,7 +55,24 @@ def check_image(rgb: np.ndarray, where: str = "image") -> np.ndarray:
     h, w = rgb.shape[:2]
     if min(h, w) < MIN_SIDE:
         raise MixmediaError(f"{where}: the image is {w}×{h} pixels; mixmedia needs at least {MIN_SIDE}×{MIN_SIDE}")
+    unknown = nonfinite_pixels(rgb)
+    if unknown:
+        raise MixmediaError(f"{where}: {unknown} of its {w * h} pixels are not numbers (NaN or infinite, as a float render "
+                            "leaves where nothing was drawn); fill them in (e.g. with black) and render again")
     return rgb
+
+
+def nonfinite_pixels(rgb: np.ndarray) -> int:
+    """How many pixels of ``rgb`` have a NaN or infinite channel, counted a strip of rows at a time (a strip's sum is
+    finite exactly when all its values are, for the engine's values; only a strip that is not is counted pixel by pixel)."""
+    if not np.issubdtype(rgb.dtype, np.floating):
+        return 0
+    count = 0
+    for rows in strips(rgb.shape[0], rgb.shape[1]):
+        strip = rgb[rows]
+        if not np.isfinite(strip.sum(dtype=np.float64)):
+            count += int((~np.isfinite(strip)).any(axis=-1).sum())
+    return count
 
 
 def from_array(array: np.ndarray, bgr: bool = False) -> Picture:

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..engine import tiles
 from ..engine.errors import MixmediaError
+from ..engine.imageio import check_image
 from .fingerprints import image_key
 from .graph import Graph
 from .node_types import NODE_TYPES, RunContext
@@ -80,6 +81,10 @@ class Executor:
         if around and retain:
             raise ValueError("around is for one-shot runs (retain=False)")
         graph.validate()
+        if image is not None:
+            check_image(image, "the photo")
+        for name, picture in (images or {}).items():
+            check_image(picture, f"image {name!r}")
         context = RunContext(image, image_key(image) if image is not None else "", dict(images or {}), preview=preview,
                              one_shot=not retain)
         source, name = graph.output_node().inputs["image"]

@@ -37,7 +37,10 @@ class FilterSpec:
         :func:`apply` and a filter node, whose node layer resolves and scales them, call)."""
         if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.float32:
             raise MixmediaError(f"filter {self.name!r}: expected a float32 H×W×3 image, got {rgb.dtype} {rgb.shape}")
-        if rgb.size and (rgb.min() < 0.0 or rgb.max() > 1.0):
+        low, high = (rgb.min(), rgb.max()) if rgb.size else (0.0, 0.0)  # NaN or infinity, if any, is one of them
+        if not (np.isfinite(low) and np.isfinite(high)):
+            raise MixmediaError(f"filter {self.name!r}: the image has pixels that are not numbers (NaN or infinite)")
+        if low < 0.0 or high > 1.0:
             rgb = np.clip(rgb, 0.0, 1.0)  # e.g. the overshoot of a bicubic resize; filters assume [0, 1]
         out = self.function(rgb, **values)
         if out.shape != rgb.shape:
