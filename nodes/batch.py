@@ -21,6 +21,8 @@ from __future__ import annotations
 import glob
 import os
 import sys
+import time
+import warnings
 from collections import defaultdict
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -33,6 +35,8 @@ from ..engine.errors import MixmediaError
 SCHEDULER_VARIABLE = "MIXMEDIA_SCHEDULER"
 #: How long a batch waits for a scheduler's first worker.
 WORKER_WAIT_SECONDS = 30
+#: How long a batch waits for a scheduler to answer.
+SCHEDULER_WAIT_SECONDS = 10
 #: Files a folder given as photos contributes (in name order).
 PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff")
 #: Written into every fingerprint, so that a newer mixmedia renders again rather than trusting an older output.
@@ -89,16 +93,17 @@ def render_batch(graph, inputs, output_dir, client=None, *, workers: int = 1, ex
     ``report(result)`` is called for each photo as it finishes. Raises MixmediaError, before any work, for a batch
     that cannot be right (two photos to one output, no such folder, a graph that fixes its own photo).
     """
+    started = time.time()
     jobs = batch_jobs(graph, [str(p) for p in inputs], Path(output_dir), extension, stages)
     graph_json = portable_graph(graph).to_json()
     if client is not None:
         run = run_on_dask(client, graph_json, jobs, options, resume, report)
     elif workers > 1:
-        with local_client(workers) as embedded:
+        with local_client(local_workers(workers)) as embedded:
             run = run_on_dask(embedded, graph_json, jobs, options, resume, report)
     else:
         run = run_here(graph_json, jobs, options, resume, images, report)
-    remove_part_files([job.output for job in jobs])
+    remove_part_files([job.output for job in jobs], made_before=started)
     return BatchResult(run)
 
 
@@ -274,13 +279,20 @@ def write_fingerprint(output: str, stamp: str) -> None:
     write_bytes_atomically(fingerprint_path(output), stamp.encode())
 
 
-def remove_part_files(outputs: list[str]) -> None:
-    """The part files a worker killed while writing left beside the outputs (``.<name>.<random>.part``)."""
+def remove_part_files(outputs: list[str], made_before: float | None = None) -> None:
+    """The part files a worker killed while writing left beside the outputs (``.<name>.<random>.part``), those made
+    before ``made_before`` (the run's start; default now): a part file lives only while its file is written, so a newer
+    one is another run's, writing into the same folder now."""
+    made_before = time.time() if made_before is None else made_before
     for output in outputs:
         target = Path(output)
         for name in (target.name, fingerprint_path(output).name):
             for part in target.parent.glob(f".{glob.escape(name)}.*.part"):
-                part.unlink(missing_ok=True)
+                try:
+                    if part.stat().st_mtime < made_before:
+                        part.unlink()
+                except FileNotFoundError:
+                    pass
 
 
 # --- where the tasks run -------------------------------------------------------------------------------------
@@ -356,9 +368,10 @@ def connected_client(address: str):
     """A client of the scheduler at ``address``; one that cannot be reached is a MixmediaError naming it."""
     from distributed import Client
 
+    check_scheduler(address)
     try:
-        client = Client(address, timeout="10s")
-    except (OSError, TimeoutError, ValueError) as error:
+        client = Client(address, timeout=f"{SCHEDULER_WAIT_SECONDS}s")
+    except (OSError, TimeoutError, ValueError, TypeError) as error:
         raise MixmediaError(f"--scheduler {address}: cannot reach a Dask scheduler there ({error.__class__.__name__})") from None
     with client:
         try:
@@ -366,6 +379,45 @@ def connected_client(address: str):
         except TimeoutError:
             raise MixmediaError(f"--scheduler {address}: the cluster has no workers (start some with `dask worker {address}`)") from None
         yield client
+
+
+def check_scheduler(address: str) -> None:
+    """Refuse, in one line and within :data:`SCHEDULER_WAIT_SECONDS`, an address no Dask client can use: a protocol this
+    installation cannot speak, or a tcp:// port where something listens but never greets as a scheduler does (Dask's
+    client would wait for it for ever)."""
+    import socket
+
+    import dask
+
+    scheme, _, place = address.rpartition("://")
+    scheme = scheme or "tcp"
+    if scheme == "tls" and not dask.config.get("distributed.comm.tls.client.cert", None):
+        raise MixmediaError(f"--scheduler {address}: tls:// needs the cluster's certificates in Dask's configuration "
+                            "(distributed.comm.tls.client); on a trusted network use tcp://")
+    if scheme not in ("tcp", "tls"):
+        raise MixmediaError(f"--scheduler {address}: mixmedia reaches schedulers by tcp:// (or tls://), not {scheme}://")
+    host, _, port = place.rpartition(":")
+    if not port.isdigit():
+        raise MixmediaError(f"--scheduler {address}: give the scheduler's port, as in tcp://HOST:8786")
+    try:
+        with socket.create_connection((host.strip("[]") or "127.0.0.1", int(port)), timeout=SCHEDULER_WAIT_SECONDS) as probe:
+            greeting = probe.recv(1)  # a scheduler sends its handshake as soon as it accepts
+    except TimeoutError:
+        raise MixmediaError(f"--scheduler {address}: something listens there but it is not a Dask scheduler (it said "
+                            f"nothing in {SCHEDULER_WAIT_SECONDS} s)") from None
+    except OSError as error:
+        raise MixmediaError(f"--scheduler {address}: cannot reach a Dask scheduler there "
+                            f"({error.strerror or error.__class__.__name__})") from None
+    if not greeting:
+        raise MixmediaError(f"--scheduler {address}: something there closed the connection: it is not a Dask scheduler")
+
+
+def local_workers(workers: int) -> int:
+    """``workers``, but no more than the cores this process may use (each worker is a process of its own)."""
+    cores = machine.usable_cores()
+    if workers > cores:
+        warnings.warn(f"--workers {workers}: this machine has {cores} usable cores; starting {cores} workers")
+    return min(workers, cores)
 
 
 @contextmanager
@@ -384,7 +436,7 @@ def batch_client(workers: int, scheduler: str | None):
         with connected_client(address) as client:
             yield client
     else:
-        with local_client(workers) as client:
+        with local_client(local_workers(workers)) as client:
             yield client
 
 
