@@ -22,6 +22,7 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
+from mixmedia.engine import machine
 from mixmedia.nodes import batch, cli, rendering, sequence
 from mixmedia.nodes.host_api import MixmediaError
 
@@ -147,33 +148,54 @@ def main(argv: list[str] | None = None) -> int:
     import bpy
 
     from mixmedia import addon
-    from mixmedia.addon.binding import find_tree
 
     addon.register()
     try:
-        if args.chunk:
-            batch.parse_chunk(args.chunk)
-        open_blend(args.blend)
-        if shot:
-            skipped = []
-            written = render_tree_sequence(find_tree(bpy.context, args.tree), args.input, args.output,
-                                           tuple(args.frame_range) if args.frame_range else None, args.format,
-                                           args.resume, skipped)
-            sequence.report(args.output, written, skipped)
-        elif one_photo:
-            render_tree(find_tree(bpy.context, args.tree), args.input[0], args.output)
-        else:
-            failed = render_chunk(args.input, args.output, args.chunk or "1/1", args.tree, args.format).failed
-            if failed:
-                print(f"mixmedia: {len(failed)} photos failed", file=sys.stderr)
-                return 1
+        with machine.on_termination(stop):
+            return render_command(args, shot, one_photo)
     except MixmediaError as error:
         print(f"mixmedia: error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("mixmedia: interrupted; no file was left half-written", file=sys.stderr)
+        return 130
+    except cli.Terminated:
+        print("mixmedia: terminated; no file was left half-written", file=sys.stderr)
+        return 143
     finally:
         # Blender 4.2's bpy module crashes at exit if a tree of an unregistered type is still loaded.
         bpy.ops.wm.read_factory_settings(use_empty=True)
         addon.unregister()
+
+
+def stop(signum, frame) -> None:
+    """A farm's or a user's request to stop (SIGTERM, Ctrl-Break), raised where the render is, so that its temporary
+    files are removed on the way out as for Ctrl-C."""
+    raise cli.Terminated()
+
+
+def render_command(args, shot: bool, one_photo: bool) -> int:
+    """The render ``main`` was asked for, in the open Blender: 0 done, 1 if photos of a batch failed."""
+    import bpy
+
+    from mixmedia.addon.binding import find_tree
+
+    if args.chunk:
+        batch.parse_chunk(args.chunk)
+    open_blend(args.blend)
+    if shot:
+        skipped = []
+        written = render_tree_sequence(find_tree(bpy.context, args.tree), args.input, args.output,
+                                       tuple(args.frame_range) if args.frame_range else None, args.format,
+                                       args.resume, skipped)
+        sequence.report(args.output, written, skipped)
+    elif one_photo:
+        render_tree(find_tree(bpy.context, args.tree), args.input[0], args.output)
+    else:
+        failed = render_chunk(args.input, args.output, args.chunk or "1/1", args.tree, args.format).failed
+        if failed:
+            print(f"mixmedia: {len(failed)} photos failed", file=sys.stderr)
+            return 1
     return 0
 
 

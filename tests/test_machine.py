@@ -132,3 +132,23 @@ def test_a_graph_naming_a_windows_photo_is_refused_on_this_system(path):
     with pytest.raises(MixmediaError) as refused:
         nodes.Executor().run(graph, None)
     assert path in str(refused.value) and "Windows path" in str(refused.value) and "Make Paths Relative" in str(refused.value)
+
+
+@pytest.mark.parametrize("stop, status, says", [(signal.SIGTERM, 143, "terminated"), (signal.SIGINT, 130, "interrupted")])
+def test_the_addon_render_stops_cleanly_when_asked(tmp_path, stop, status, says):
+    """``python -m mixmedia.addon.render`` stopped by a farm (SIGTERM) or Ctrl-C: one line, its status, no part file."""
+    pytest.importorskip("bpy")
+    import cv2
+
+    large = cv2.resize(data.astronaut(), (2048, 2048), interpolation=cv2.INTER_CUBIC)  # a render of several seconds
+    photo = imageio.write(tmp_path / "photo.png", imageio.Picture(large.astype(np.float32) / 255))
+    blend = machine.Path(__file__).parent.parent / "blend_examples" / "landscape.blend"
+    render = subprocess.Popen([sys.executable, "-m", "mixmedia.addon.render", str(blend), "-i", str(photo), "-o",
+                               str(tmp_path / "out.png")], stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and machine.psutil.Process(render.pid).cpu_times().user < 4:
+        time.sleep(0.2)  # until bpy is loaded and the render under way
+    render.send_signal(stop)
+    error = render.communicate(timeout=60)[1]
+    assert render.returncode == status and says in error and "Traceback" not in error, error
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["photo.png"]
