@@ -465,6 +465,7 @@ class FileSet:
             self._remove_temporaries()
 
     def _commit(self) -> None:
+        self._check_places()
         for temporary, final in self._files:
             try:
                 machine.replace(temporary, final)
@@ -477,6 +478,16 @@ class FileSet:
             except OSError as error:
                 raise MixmediaError(f"{final}: cannot make the folder ({error.strerror or error.__class__.__name__})") from None
             del self._folders[final]
+
+    def _check_places(self) -> None:
+        """Refuse, before anything is moved, a place that cannot take its file (a folder of that name), so that an
+        error never comes after some of the set is in place."""
+        for _, final in self._files:
+            if final.is_dir():
+                raise MixmediaError(f"{final}: a folder of that name is in the way; nothing was written")
+        for final in self._folders:
+            if final.exists():
+                raise MixmediaError(f"{final}: something of that name appeared while rendering; nothing was written")
 
     def _remove_temporaries(self) -> None:
         import shutil
