@@ -50,7 +50,7 @@ PLATFORMS = {
 DEPENDENCIES = ("scipy==1.16.3", "opencv-contrib-python-headless==4.11.0.86", "scikit-learn==1.7.2", "joblib==1.6.0",
                 "threadpoolctl==3.8.0", "cloudpickle==3.1.3", "tqdm==4.70.1",  # joblib needs cloudpickle
                 "xxhash==4.1.0",  # the executor's fingerprints of images
-                "psutil==7.2.2",  # the machine's memory, cores and processes on every platform (engine/machine.py)
+                "psutil==7.2.2",  # the machine's memory, cores and processes on every platform (engine/runtime/machine.py)
                 "openexr==3.5.3")  # multilayer EXR: the stages out, the Compositor Filter's render back in
 #: numba and llvmlite compile the Poisson and slider kernels: 0.68.1 takes numpy 1.22 to 2.5; Intel Macs' last wheels are
 #: numba 0.62.1 (numpy 1.22 to 2.3, which covers Blender 5.1+'s numpy 2.3). tqdm needs colorama on Windows (pip evaluates
@@ -160,7 +160,7 @@ def with_precompiled_kernels(own_wheel: Path, platform: str, python: str, folder
         for wheel in (own_wheel, *dependency_wheels(python, platform)):
             with zipfile.ZipFile(wheel) as archive:
                 archive.extractall(site)
-        target_file = site / "mixmedia" / "engine" / "precompiled_kernels.txt"
+        target_file = site / "mixmedia" / "engine" / "runtime" / "precompiled_kernels.txt"
         target_file.write_text(KERNEL_TARGET, encoding="utf-8")
         run_precompile(interpreter, site)
         caches = sorted(p for p in (site / "mixmedia").rglob("__pycache__/*") if p.suffix in (".nbi", ".nbc"))

@@ -22,9 +22,8 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-from mixmedia.engine import machine
 from mixmedia.nodes import batch, cli, rendering, sequence
-from mixmedia.nodes.host_api import MixmediaError
+from mixmedia.nodes.host_api import MixmediaError, machine
 
 
 def render_tree(tree, input_path: str, output_path: str) -> Path:

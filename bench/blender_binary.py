@@ -24,7 +24,7 @@ import numpy as np
 from timing import seconds_of
 
 from mixmedia import engine
-from mixmedia.engine.imageio import Picture
+from mixmedia.engine.io.images import Picture
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "blend_examples" / "still_life.blend"
 

@@ -28,9 +28,9 @@ from sklearn.datasets import load_sample_image
 from timing import time_runs
 
 from mixmedia.engine import poisson
-from mixmedia.engine.blend import blend
-from mixmedia.engine.detail import detail_map
-from mixmedia.engine.fuse import fuse as staged_fuse
+from mixmedia.engine.fusion.blend import blend
+from mixmedia.engine.segment.detail import detail_map
+from mixmedia.engine.fusion.fuse import fuse as staged_fuse
 
 #: The bare Poisson stage (the node's texture fade, a guidance cross-fade before the solve, is left out of these timings).
 fuse = functools.partial(staged_fuse, texture_fade=0.0)

@@ -30,7 +30,7 @@ import numpy as np
 
 from mixmedia import engine, nodes
 from mixmedia.engine.filters import FILTERS
-from mixmedia.engine.imageio import Picture
+from mixmedia.engine.io.images import Picture
 from mixmedia.nodes import gallery
 from mixmedia.nodes.preview import to_picture
 from mixmedia.nodes.sockets import LEVELS

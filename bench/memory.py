@@ -48,7 +48,7 @@ def measure(megapixels: float, per_node: bool, max_memory: str | None, topologic
     import cv2
 
     from mixmedia import nodes
-    from mixmedia.engine import tiles
+    from mixmedia.engine.runtime import tiles
     from mixmedia.nodes import executor
 
     if topological:  # the order one-shot renders ran in before depth_first_order, for comparison
@@ -101,7 +101,7 @@ def file_working_set(megapixels: float) -> dict:
     before it, in MB, with the picture's own size (what ``mixmedia render`` adds around the graph's run)."""
     import tempfile
 
-    from mixmedia.engine import imageio
+    from mixmedia.engine.io import images as imageio
 
     picture = imageio.Picture(photo(megapixels))
     start = resident_mb()

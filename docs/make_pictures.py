@@ -15,7 +15,7 @@ import numpy as np
 from sklearn.datasets import load_sample_image
 
 from mixmedia import engine, nodes
-from mixmedia.engine.imageio import Picture
+from mixmedia.engine.io.images import Picture
 from mixmedia.nodes import gallery
 from mixmedia.nodes.preview import to_picture
 from mixmedia.nodes.node_types import NODE_TYPES

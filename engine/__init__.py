@@ -11,18 +11,16 @@ to import, and a command that lists nodes or reads a photo should not pay for th
 from __future__ import annotations
 
 import importlib
-import sys
-import types
 
 from .errors import MixmediaError
 
 #: name -> the module it is defined in
 _HOMES = {
-    "Picture": "imageio", "read": "imageio", "write": "imageio",
-    "blend": "blend", "close_levels": "morphology", "cluster": "cluster", "color_mix": "color",
-    "detail_map": "detail", "face_mask": "face", "fuse": "fuse", "fuse_all": "fuse",
+    "Picture": "io.images", "read": "io.images", "write": "io.images",
+    "blend": "fusion.blend", "close_levels": "segment.morphology", "cluster": "segment.cluster", "color_mix": "color",
+    "detail_map": "segment.detail", "face_mask": "face", "fuse": "fusion.fuse", "fuse_all": "fusion.fuse",
 }
-_SUBPACKAGES = ("filters", "face", "imageio", "params", "errors", "compiled")
+_SUBPACKAGES = ("filters", "face", "io", "params", "errors", "runtime", "segment", "fusion", "poisson", "marks")
 
 
 def __getattr__(name: str):
@@ -38,19 +36,6 @@ def __getattr__(name: str):
 
 def __dir__() -> list[str]:
     return sorted({*globals(), *_HOMES, *_SUBPACKAGES})
-
-
-class _Engine(types.ModuleType):
-    """Three functions share their module's name (``engine.blend`` is :func:`blend.blend`, as with
-    eager imports); loading such a module must not put the module where the function is looked up."""
-
-    def __setattr__(self, name: str, value) -> None:
-        if isinstance(value, types.ModuleType) and name in _HOMES and _HOMES[name] == name:
-            return
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Engine
 
 
 __all__ = ["MixmediaError", "Picture", "blend", "close_levels", "cluster", "color_mix", "detail_map", "face_mask", "filters", "fuse", "fuse_all", "read", "write"]

@@ -2,16 +2,18 @@
 
 The work splits in two so a colour slider is interactive: :func:`rgb_to_lab` converts each image
 once; :func:`mix_lab` is then one compiled pass, an exponential and another compiled pass per α
-(:mod:`.pixel_kernels`: sRGB curves interpolated in tables, within 2e-5 of the formulas).
+(:mod:`.fusion.pixel_kernels`: sRGB curves interpolated in tables, within 2e-5 of the formulas).
 """
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import cv2
 import numpy as np
 
-from . import pixel_kernels as kernels
-from .compiled import in_bands
+from .fusion import pixel_kernels as kernels
+from .runtime.compiled import in_bands
 from .errors import MixmediaError
 
 _RGB_TO_LMS = np.array([[0.3811, 0.5783, 0.0402], [0.1967, 0.7244, 0.0782], [0.0241, 0.1288, 0.8444]], np.float64)
@@ -23,6 +25,10 @@ _RGB_TO_LMS32 = _RGB_TO_LMS.astype(np.float32)
 _LMS_TO_RGB = np.linalg.inv(_RGB_TO_LMS).astype(np.float32)
 #: Floor on LMS before the logarithm, so black stays finite.
 _EPS = np.float32(1e-4)
+#: The mix step by step, its float32 constants, for a host that builds the same mix of its own nodes (the add-on's
+#: compositor group): linear RGB → LMS, the floor before the logarithm, natural-log LMS → lαβ and back, LMS → linear RGB.
+LAB_MIX = SimpleNamespace(rgb_to_lms=_RGB_TO_LMS32, floor=float(_EPS), ln_lms_to_lab=_LN_LMS_TO_LAB,
+                          lab_to_ln_lms=_LAB_TO_LN_LMS, lms_to_rgb=_LMS_TO_RGB)
 
 
 def srgb_to_linear(rgb: np.ndarray) -> np.ndarray:
@@ -51,7 +57,7 @@ def linear_to_srgb(lin: np.ndarray) -> np.ndarray:
 
 
 def _table(curve, steps: int = 4096) -> np.ndarray:
-    """The 2 × (steps + 1) table of ``curve`` over [0, 1] that :mod:`.pixel_kernels` interpolates."""
+    """The 2 × (steps + 1) table of ``curve`` over [0, 1] that :mod:`.fusion.pixel_kernels` interpolates."""
     values = curve(np.linspace(0.0, 1.0, steps + 1)).astype(np.float64)
     return np.stack([values, np.append(np.diff(values), 0.0)]).astype(np.float32)
 

@@ -16,10 +16,10 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from .cluster import SAMPLE_SIZE, thresholds
-from .compiled import at_once
+from .segment.cluster import SAMPLE_SIZE, thresholds
+from .runtime.compiled import at_once
 from .errors import MixmediaError
-from .mixture import fit_mixture
+from .segment.mixture import fit_mixture
 from .params import length_scale
 
 

@@ -28,7 +28,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..engine import machine
+from ..engine.runtime import machine
 from ..engine.errors import MixmediaError
 
 #: What the scheduler address is read from when none is given.
@@ -205,7 +205,7 @@ def pin_threads(threads: dict) -> None:
     import cv2
     from distributed import get_worker
 
-    from ..engine.compiled import use_threads
+    from ..engine.runtime.compiled import use_threads
 
     count = threads.get(get_worker().address, 1)
     cv2.setNumThreads(count)
@@ -274,7 +274,7 @@ def is_done(output: str, stamp: str) -> bool:
 
 def write_fingerprint(output: str, stamp: str) -> None:
     """Written after the output (both atomically): a batch killed between the two renders that photo again."""
-    from ..engine.imageio import write_bytes_atomically
+    from ..engine.io.images import write_bytes_atomically
 
     write_bytes_atomically(fingerprint_path(output), stamp.encode())
 

@@ -14,13 +14,14 @@ import os
 import numpy as np
 
 from .. import engine
-from ..engine import face, filters, machine, poisson, tiles
-from ..engine.blend import BLEND_WIDTH, seam_distance
+from ..engine import face, filters, poisson
+from ..engine.runtime import machine, tiles
+from ..engine.fusion.blend import BLEND_WIDTH, seam_distance
 from ..engine.color import mix_lab, rgb_to_lab
 from ..engine.errors import MixmediaError
-from ..engine.fuse import FUSE_METHOD, TEXTURE_FADE, fuse_all
-from ..engine.imageio import check_image
-from ..engine.morphology import TOP_LEVEL_GROWTH
+from ..engine.fusion.fuse import FUSE_METHOD, TEXTURE_FADE, fuse_all
+from ..engine.io.images import check_image
+from ..engine.segment.morphology import TOP_LEVEL_GROWTH
 from ..engine.params import Param, seed_param
 from .preview import level_palette
 from .fingerprints import image_key

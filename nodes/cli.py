@@ -16,9 +16,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..engine.errors import MixmediaError
-from ..engine.tiles import MAX_MEMORY_OPTION
-from .rendering import (ProgressBar, check_output, check_size, demo_photo, fixed_photos, render, render_file, render_jobs,
-                        stage_names, write_stages)
+from ..engine.runtime.tiles import MAX_MEMORY_OPTION
+from .rendering import ProgressBar, check_output, check_size, demo_photo, fixed_photos, render, render_file, render_jobs, stage_names, write_stages
 
 if TYPE_CHECKING:  # annotations only: `mixmedia --help` imports no graph code
     from .graph import Graph
@@ -221,7 +220,7 @@ def start_kernel_library() -> None:
     start building one in the background (once), so that later commands start without numba."""
     if "numba" not in sys.modules:
         return
-    from ..engine import ahead_of_time
+    from ..engine.runtime import ahead_of_time
 
     if ahead_of_time.build_in_background():
         print(f"mixmedia: compiling the kernels ahead of time in the background, once, so that later renders start "
@@ -264,8 +263,8 @@ def graph_node(graph: Graph, node_id: str, option: str):
 
 def cmd_demo(args) -> int:
     """The photo, its rendering and every stage, written together: a failure leaves no folder behind."""
-    from ..engine import imageio
-    from ..engine.imageio import Picture, encode
+    from ..engine.io import images as imageio
+    from ..engine.io.images import Picture, encode
     from . import presets
 
     folder = Path(args.output_dir)
@@ -330,7 +329,7 @@ def filter_node(spec):
 def cmd_schema(args) -> int:
     import json
 
-    from ..engine.imageio import write_bytes_atomically
+    from ..engine.io.images import write_bytes_atomically
     from .schema import preset_schema
 
     text = json.dumps(preset_schema(), indent=2, ensure_ascii=False) + "\n"
@@ -345,8 +344,9 @@ def cmd_schema(args) -> int:
 
 
 def cmd_filter(args) -> int:
-    from ..engine import filters, imageio
-    from ..engine.imageio import Picture
+    from ..engine import filters
+    from ..engine.io import images as imageio
+    from ..engine.io.images import Picture
     from ..engine.params import resolve
 
     spec = filters.get(args.name)
@@ -369,7 +369,7 @@ def cmd_face(args) -> int:
     import numpy as np
 
     from .. import engine
-    from ..engine.imageio import Picture
+    from ..engine.io.images import Picture
 
     for path in filter(None, (args.output, args.overlay)):
         check_output(args.input, path)
@@ -399,7 +399,7 @@ def overlay(rgb, mask):
 
 def cmd_gallery(args) -> int:
     from .. import engine
-    from ..engine.imageio import Picture
+    from ..engine.io.images import Picture
     from . import gallery
 
     check_size("--size", args.size)

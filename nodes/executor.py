@@ -19,9 +19,9 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from ..engine import tiles
+from ..engine.runtime import tiles
 from ..engine.errors import MixmediaError
-from ..engine.imageio import check_image
+from ..engine.io.images import check_image
 from .fingerprints import image_key
 from .graph import Graph
 from .node_types import NODE_TYPES, RunContext

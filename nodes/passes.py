@@ -1,4 +1,4 @@
-"""A render's stages as the passes of a multilayer OpenEXR file (see :mod:`mixmedia.engine.exr`).
+"""A render's stages as the passes of a multilayer OpenEXR file (see :mod:`mixmedia.engine.io.exr`).
 
 Every output of every node the result depends on is one pass, named after its node (``paint0``,
 ``fuse1``, ``detail``; ``<node>_<output>`` for a node with several outputs), in evaluation order:
@@ -14,7 +14,7 @@ import numpy as np
 
 from ..engine.color import srgb_to_linear
 from ..engine.errors import MixmediaError
-from ..engine.exr import COMBINED, encode_multilayer
+from ..engine.io.exr import COMBINED, encode_multilayer
 from .executor import RunResult, upstream_of
 from .graph import Graph
 from .node_types import NODE_TYPES

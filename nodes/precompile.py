@@ -8,7 +8,7 @@ Blender's Python on the zip's own wheels and ships those files, so a fresh insta
 instead of compiling them. Prints each kernel with how many signatures it compiled and how many it found cached.
 
 ``--ahead-of-time`` then compiles every signature called into this install's library of kernels compiled ahead of
-time (``mixmedia.engine.ahead_of_time``), at low priority: the command line starts it in the background after a
+time (``mixmedia.engine.runtime.ahead_of_time``), at low priority: the command line starts it in the background after a
 render that found no library. A machine where it cannot be built (no C compiler) is marked so, and not asked again.
 """
 
@@ -52,7 +52,7 @@ def graphs() -> list:
 
 def precompile() -> dict[str, tuple[int, int]]:
     """Run every graph of :func:`graphs` on :func:`photo`, final and preview; each kernel's (cached, compiled) counts."""
-    from ..engine.compiled import cache_report
+    from ..engine.runtime.compiled import cache_report
     from .executor import Executor
 
     rgb = photo()
@@ -80,14 +80,14 @@ def main(argv: list[str] | None = None) -> int:
 def build_library() -> int:
     """Every kernel through numba (the library is built from numba's dispatchers), then the library; a failure is
     written beside it as ``kernels-<digest>.failed`` so that no later render starts another build."""
-    from ..engine import ahead_of_time, machine
+    from ..engine.runtime import ahead_of_time, machine
 
     machine.lower_priority()
     os.environ[ahead_of_time.SWITCH_VARIABLE] = "off"
     digest = ahead_of_time.sources_digest()
     try:
         precompile()
-        from ..engine.compiled import dispatchers
+        from ..engine.runtime.compiled import dispatchers
 
         path = ahead_of_time.build(dispatchers(), digest)
     except Exception as error:  # noqa: BLE001 — whatever stops the build (no compiler, no setuptools) is recorded

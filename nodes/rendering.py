@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..engine import machine
+from ..engine.runtime import machine
 from ..engine.errors import MixmediaError
 
 if TYPE_CHECKING:  # annotations only: `mixmedia --help` imports no graph code
@@ -20,7 +20,7 @@ if TYPE_CHECKING:  # annotations only: `mixmedia --help` imports no graph code
 
 def check_size(option: str, value: int | None) -> None:
     """A size in pixels given on the command line: none, or at least the smallest side mixmedia works on."""
-    from ..engine.imageio import MIN_SIDE
+    from ..engine.io.images import MIN_SIDE
 
     if value is not None and value < MIN_SIDE:
         raise MixmediaError(f"{option} must be at least {MIN_SIDE} pixels, got {value}")
@@ -71,8 +71,8 @@ def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=
     """Render one file into another: never over the input (nor a file the graph reads), atomically, and only once all of
     it has succeeded; the output and the stages are written together or not at all. ``title`` heads the progress bar
     (none with ``progress=False``); ``preview`` fuses in the fast mode."""
-    from ..engine import imageio
-    from ..engine.imageio import Picture, same_file
+    from ..engine.io import images as imageio
+    from ..engine.io.images import Picture, same_file
 
     check_output(input_path, output_path, layers=True)
     layered = is_layered(output_path)
@@ -122,7 +122,7 @@ def is_layered(path) -> bool:
 def check_output(input_path, output_path, layers: bool = False) -> None:
     """Refuse to write over the input; the output's format and folder must be valid before any work starts.
     ``layers``: a multilayer .exr is a valid output too."""
-    from ..engine.imageio import EXTENSIONS, same_file
+    from ..engine.io.images import EXTENSIONS, same_file
 
     if same_file(input_path, output_path):
         raise MixmediaError(f"{output_path}: refusing to overwrite the input image")
@@ -150,7 +150,7 @@ def downscale(rgb, max_size: int):
     """``rgb`` made at most ``max_size`` pixels on its longer side (area-averaged); as it is if it fits."""
     import cv2
 
-    from ..engine.imageio import check_image
+    from ..engine.io.images import check_image
 
     from .preview import fitted_size
 
@@ -184,7 +184,7 @@ def stage_names(graph: Graph) -> list[tuple[str, str, str]]:
 def check_stages(graph: Graph, folder: Path, keep: list) -> list[tuple[str, str, str]]:
     """The stage files of ``graph`` in ``folder``, refused before any work when one would overwrite a file of ``keep``
     (the input, the output) or one the graph reads, or when ``folder`` cannot be a folder."""
-    from ..engine.imageio import same_file
+    from ..engine.io.images import same_file
 
     for parent in (folder, *folder.parents):
         if parent.exists():
@@ -203,7 +203,7 @@ def check_stages(graph: Graph, folder: Path, keep: list) -> list[tuple[str, str,
 def write_stages(files, folder: Path, stages: list[tuple[str, str, str]], graph: Graph, results: dict) -> list[Path]:
     """Every stage (from :func:`check_stages`) of a run's ``results`` (node id -> outputs) into ``folder``, as part of the
     set of ``files`` being written."""
-    from ..engine.imageio import Picture, encode
+    from ..engine.io.images import Picture, encode
     from .preview import to_picture
     from .node_types import NODE_TYPES
 

@@ -31,7 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..engine import filters, machine
+from ..engine import filters
+from ..engine.runtime import machine
 from ..engine.errors import MixmediaError
 from .catalog import face_outputs, faces_on_top
 from .graph import Graph
@@ -213,8 +214,8 @@ class FrameFiles:
 
     def render(self, number: int, source, target) -> Path:
         """Paint frame ``number``, read from the image file ``source``, into the image file ``target`` (its alpha kept)."""
-        from ..engine import imageio
-        from ..engine.imageio import Picture
+        from ..engine.io import images as imageio
+        from ..engine.io.images import Picture
 
         if number != self._next:
             self._renderer = SequenceRenderer(self.graph, self.coherence, images=self.images)
@@ -253,7 +254,7 @@ def is_video(path) -> bool:
 
 def frame_paths(inputs: list[str]) -> list[Path]:
     """The frames of a sequence in name order: the image files given, or those inside one folder given."""
-    from ..engine.imageio import EXTENSIONS
+    from ..engine.io.images import EXTENSIONS
 
     paths = [Path(p) for p in inputs]
     if len(paths) == 1 and paths[0].is_dir():
@@ -340,7 +341,7 @@ class ImageFrames:
         self.fps = FRAMES_PER_SECOND
 
     def __iter__(self):
-        from ..engine import imageio
+        from ..engine.io import images as imageio
 
         for path in self.paths:
             yield imageio.read(path, max_size=self.max_size).rgb
@@ -399,8 +400,8 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
     """
     from tqdm import tqdm
 
-    from ..engine import imageio
-    from ..engine.imageio import EXTENSIONS, Picture, same_file
+    from ..engine.io import images as imageio
+    from ..engine.io.images import EXTENSIONS, Picture, same_file
     from .batch import fingerprint_path, is_done, remove_part_files, write_fingerprint
     from .rendering import downscale, write_stages
 

@@ -15,7 +15,7 @@ import pytest
 
 from mixmedia import engine, nodes
 from mixmedia.engine.errors import MixmediaError
-from mixmedia.engine.imageio import Picture
+from mixmedia.engine.io.images import Picture
 from mixmedia.engine.params import Param
 from mixmedia.nodes.preview import to_picture
 from mixmedia.nodes.sockets import IMAGE, LEVELS

@@ -16,7 +16,7 @@ import pytest
 
 from mixmedia import engine, nodes
 from mixmedia.engine.errors import MixmediaError
-from mixmedia.engine.imageio import Picture
+from mixmedia.engine.io.images import Picture
 from mixmedia.engine.temporal import warping_error
 from tests.test_blender_binary import blender  # noqa: F401  (the fixture: a Blender binary with the extension installed)
 

@@ -22,7 +22,7 @@ import pytest
 
 from mixmedia import engine, nodes
 from mixmedia.addon.build import ADDON_DIR
-from mixmedia.engine.imageio import Picture
+from mixmedia.engine.io.images import Picture
 
 pytest.importorskip("bpy")
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mixmedia.engine import ahead_of_time
+from mixmedia.engine.runtime import ahead_of_time
 
 SCRIPT_REPORT = ("import sys, runpy; sys.argv = ['mixmedia'] + sys.argv[1:]; from mixmedia.nodes import cli; "
                  "status = cli.main(); from mixmedia.engine import compiled; "

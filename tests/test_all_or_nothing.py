@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from skimage import data
 
-from mixmedia.engine import imageio
+from mixmedia.engine.io import images as imageio
 from mixmedia.nodes import cli
 
 

@@ -17,7 +17,7 @@ import pytest
 from skimage import data
 
 from mixmedia import engine, nodes
-from mixmedia.engine import imageio
+from mixmedia.engine.io import images as imageio
 from mixmedia.engine.errors import MixmediaError
 from mixmedia.nodes import cli, rendering
 

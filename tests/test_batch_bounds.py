@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 from skimage import data
 
-from mixmedia.engine import imageio, machine
+from mixmedia.engine.io import images as imageio
+from mixmedia.engine.runtime import machine
 from mixmedia.nodes import batch
 
 pytest.importorskip("distributed")

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from mixmedia import engine
-from mixmedia.engine.imageio import Picture
+from mixmedia.engine.io.images import Picture
 
 EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "blend_examples").glob("*.blend"))
 #: Generous bounds for one Blender call: a first start loads numba, scipy and OpenCV from the extension's wheels.
@@ -108,7 +108,7 @@ def test_a_fresh_install_loads_every_kernel_of_a_render_from_the_shipped_cache(b
     no render of this install (the tests above included) has added a kernel to the cache."""
     shipped = shipped_kernels(extension_zip)
     assert any(n.endswith(".nbc") for n in shipped), "the zip ships no precompiled kernels"
-    report = "from mixmedia.engine.compiled import cache_report; print('KERNELS=' + repr(cache_report()))"
+    report = "from mixmedia.engine.runtime.compiled import cache_report; print('KERNELS=' + repr(cache_report()))"
     done = run_blender(blender, "-b", str(EXAMPLES[0]), "--python-expr",
                        f"import bpy; bpy.ops.mixmedia.render(input={str(photo)!r}, output={str(tmp_path / 'out.png')!r}); {report}")
     kernels = ast.literal_eval(done.stdout.split("KERNELS=")[1].splitlines()[0])

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from mixmedia import engine
-from mixmedia.engine.imageio import Picture
+from mixmedia.engine.io.images import Picture
 
 ROOT = Path(__file__).resolve().parent.parent
 SESSION = Path(__file__).with_name("blender_window_session.py")

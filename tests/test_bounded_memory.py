@@ -8,10 +8,11 @@ import pytest
 from skimage import data
 
 from mixmedia import engine, nodes
-from mixmedia.engine import poisson, tiles
+from mixmedia.engine import poisson
+from mixmedia.engine.runtime import tiles
 from mixmedia.engine.color import color_mix
 from mixmedia.engine.errors import MixmediaError
-from mixmedia.engine.poisson_scratch import SCRATCH
+from mixmedia.engine.poisson.scratch import SCRATCH
 from mixmedia.nodes.executor import depth_first_order
 
 
@@ -141,7 +142,7 @@ def test_the_closing_cascade_in_bands_is_the_whole_image_cascade(photo):
 
 def test_stroke_centres_scattered_in_strips_are_those_of_one_draw_over_the_photo(photo):
     """The pencil draws its random numbers SCATTER_ROWS rows at a time: the same stream, so the same strokes."""
-    from mixmedia.engine.filters.hatching import SCATTER_ROWS, scattered_centres
+    from mixmedia.engine.marks.hatching import SCATTER_ROWS, scattered_centres
 
     tall = cv2.resize(photo, (300, 2 * SCATTER_ROWS + 77), interpolation=cv2.INTER_AREA)  # strips that do not divide it
     share = 1.0 - engine.filters.common.luma(tall)
@@ -240,8 +241,8 @@ def test_the_finest_level_reads_only_the_mask_and_its_ring_and_writes_only_the_m
 def test_the_faded_guidance_made_in_strips_is_the_whole_image_formula(photo):
     """The texture fade's colour offset, blurred small and enlarged a strip at a time, is cv2's whole-image
     enlargement of it; the guidance is src + (1 − smoothstep) · (base − src − offset), at both resolutions."""
-    from mixmedia.engine.blend import seam_distance
-    from mixmedia.engine.fuse import _smooth_difference, faded_source
+    from mixmedia.engine.fusion.blend import seam_distance
+    from mixmedia.engine.fusion.fuse import _smooth_difference, faded_source
 
     base, source = engine.filters.apply("watercolor", photo), engine.filters.apply("pencil", photo)
     mask = engine.close_levels(engine.cluster(engine.detail_map(photo, 4), 3), 3, 5) >= 1
@@ -261,8 +262,8 @@ def test_the_faded_guidance_made_in_strips_is_the_whole_image_formula(photo):
 def test_the_oils_reference_read_from_its_small_field_is_cv2s_enlargement(photo):
     """A brush layer keeps its reference at the resolution it is blurred at and reads it bilinearly where a pixel of
     it is needed: cv2.resize's INTER_LINEAR enlargement at every pixel (to float rounding), the field itself at scale 1."""
-    from mixmedia.engine.filters.brush import Reference, _reference_colours
-    from mixmedia.engine.filters.common import gaussian, smooth_at_scale, smooth_field_at_scale
+    from mixmedia.engine.marks.brush import Reference, _reference_colours
+    from mixmedia.engine.marks.common import gaussian, smooth_at_scale, smooth_field_at_scale
 
     shape = photo.shape[:2]
     ys, xs = (axis.ravel() for axis in np.indices(shape))

@@ -17,7 +17,7 @@ from skimage import data
 from mixmedia import engine, nodes
 from mixmedia.engine.color import linear_to_srgb
 from mixmedia.engine.errors import MixmediaError
-from mixmedia.engine.exr import read_multilayer
+from mixmedia.engine.io.exr import read_multilayer
 from mixmedia.nodes import catalog, cli
 
 OpenEXR = pytest.importorskip("OpenEXR")

@@ -11,7 +11,7 @@ import pytest
 from skimage import data
 
 from mixmedia.engine.color import color_mix, linear_to_srgb, srgb_to_linear
-from mixmedia.engine.exr import read_multilayer
+from mixmedia.engine.io.exr import read_multilayer
 from mixmedia.nodes import cli
 
 pytest.importorskip("OpenEXR")

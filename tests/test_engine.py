@@ -6,11 +6,11 @@ import pytest
 from skimage import data
 
 from mixmedia import engine
-from mixmedia.engine.cluster import thresholds
+from mixmedia.engine.segment.cluster import thresholds
 from mixmedia.engine.color import lab_to_rgb, mix_lab, rgb_to_lab
 from mixmedia.engine.errors import MixmediaError
-from mixmedia.engine.filters.common import luma
-from mixmedia.engine.mixture import fit_mixture
+from mixmedia.engine.marks.common import luma
+from mixmedia.engine.segment.mixture import fit_mixture
 
 
 @pytest.fixture(scope="module")

@@ -12,7 +12,7 @@ from skimage import data
 
 from mixmedia import engine, nodes
 from mixmedia.engine.color import linear_to_srgb, srgb_to_linear
-from mixmedia.engine.exr import read_multilayer
+from mixmedia.engine.io.exr import read_multilayer
 from mixmedia.nodes import cli
 from mixmedia.nodes.sockets import IMAGE
 

@@ -8,7 +8,7 @@ import pytest
 from skimage import data
 
 from mixmedia.engine.filters import FILTERS, apply, get
-from mixmedia.engine.filters.common import luma
+from mixmedia.engine.marks.common import luma
 from mixmedia.engine.params import scale_lengths
 
 NAMES = sorted(FILTERS)

@@ -13,7 +13,7 @@ from skimage import data
 from sklearn.datasets import load_sample_image
 
 from mixmedia.engine.filters import apply
-from mixmedia.engine.filters.common import gaussian, luma
+from mixmedia.engine.marks.common import gaussian, luma
 
 
 def as_float(image: np.ndarray, size: tuple[int, int] | None = None) -> np.ndarray:

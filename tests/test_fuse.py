@@ -14,10 +14,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from skimage import data
 
-from mixmedia.engine import poisson, poisson_multigrid, poisson_scratch
-from mixmedia.engine.blend import blend, seam_distance
+from mixmedia.engine import poisson
+from mixmedia.engine.poisson import multigrid as poisson_multigrid, scratch as poisson_scratch
+from mixmedia.engine.fusion.blend import blend, seam_distance
 from mixmedia.engine.errors import MixmediaError
-from mixmedia.engine.fuse import fuse, fuse_all
+from mixmedia.engine.fusion.fuse import fuse, fuse_all
 
 LEVEL = 1 / 255
 
@@ -340,7 +341,7 @@ def test_texture_fade_leaves_the_colour_fused_and_the_outside_untouched():
 
 
 def test_the_default_texture_fade_is_the_declared_one_scaled_to_the_image():
-    from mixmedia.engine.fuse import TEXTURE_FADE
+    from mixmedia.engine.fusion.fuse import TEXTURE_FADE
     from mixmedia.engine.params import length_scale
 
     base, src, mask = _hatching_over_a_plain_ground()

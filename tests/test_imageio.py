@@ -9,7 +9,7 @@ from skimage import data
 
 from mixmedia import engine
 from mixmedia.engine.errors import MixmediaError
-from mixmedia.engine.imageio import Picture
+from mixmedia.engine.io.images import Picture
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +53,7 @@ def test_grey_and_rgba_keep_their_channels_and_alpha_untouched(tmp_path, chelsea
 
 @pytest.mark.parametrize("grey", [False, True])
 def test_images_are_read_and_encoded_a_strip_at_a_time_as_they_would_be_whole(tmp_path, monkeypatch, chelsea, grey):
-    from mixmedia.engine import imageio
+    from mixmedia.engine.io import images as imageio
 
     pixels = np.dstack([chelsea, (np.arange(chelsea.size // 3).reshape(chelsea.shape[:2]) % 256).astype(np.uint8)])
     path = tmp_path / "in.png"
@@ -128,7 +128,7 @@ def test_write_is_atomic_and_leaves_nothing_on_failure(tmp_path, chelsea):
 def test_a_failed_write_names_the_file_and_leaves_nothing(tmp_path, monkeypatch):
     import errno
 
-    from mixmedia.engine import imageio
+    from mixmedia.engine.io import images as imageio
 
     target = tmp_path / "out.png"
     target.write_bytes(b"old")

@@ -87,8 +87,8 @@ GRAPH = import_graph()
 
 def test_every_layer_is_read():
     """The reading finds the modules and the imports they are known to have (so an empty pass cannot pass)."""
-    assert {"mixmedia.engine.fuse", "mixmedia.nodes.executor", "mixmedia.addon.tree"} <= GRAPH.keys()
-    assert any(m == "mixmedia.engine.poisson" for m, _ in GRAPH["mixmedia.engine.fuse"])
+    assert {"mixmedia.engine.fusion.fuse", "mixmedia.nodes.executor", "mixmedia.addon.tree"} <= GRAPH.keys()
+    assert any(m == "mixmedia.engine.poisson" for m, _ in GRAPH["mixmedia.engine.fusion.fuse"])
     assert any(m == "bpy" for m, _ in GRAPH["mixmedia.addon.tree"])
 
 
@@ -132,3 +132,13 @@ def test_the_reading_sees_a_circle_and_a_deferred_import(tmp_path):
     assert imports_of("mixmedia.pkg.a", package / "a.py", known) == {("mixmedia.pkg.b", 1)}
     assert imports_of("mixmedia.pkg.b", package / "b.py", known) == {("mixmedia.pkg.a", 2), ("bpy", 3)}
     assert imports_of("mixmedia.pkg.c", package / "c.py", known) == {("typing", 1)}
+
+
+#: The most lines a module of the three layers may have: past it, a module is doing more than one job.
+MODULE_LINES = 350
+
+
+def test_no_module_is_over_the_size_of_one_job():
+    long = {name: n for name, path in modules().items() if (n := len(path.read_text().splitlines())) > MODULE_LINES}
+    assert not long, f"modules over {MODULE_LINES} lines (split them by concern): " + ", ".join(
+        f"{name} {n}" for name, n in sorted(long.items(), key=lambda item: -item[1]))

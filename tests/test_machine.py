@@ -1,4 +1,4 @@
-"""engine/machine.py: the machine's facts, and the file rules of Windows and macOS that a Linux machine does not enforce."""
+"""engine/runtime/machine.py: the machine's facts, and the file rules of Windows and macOS that a Linux machine does not enforce."""
 
 from __future__ import annotations
 
@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 from skimage import data
 
-from mixmedia.engine import imageio, machine
+from mixmedia.engine.io import images as imageio
+from mixmedia.engine.runtime import machine
 from mixmedia.engine.errors import MixmediaError
 from mixmedia.nodes import cli
 

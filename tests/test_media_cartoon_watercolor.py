@@ -7,7 +7,7 @@ from skimage import data
 
 from mixmedia.engine.filters import apply
 from mixmedia.engine.filters import cartoon as cartoon_module
-from mixmedia.engine.filters.common import luma
+from mixmedia.engine.marks.common import luma
 
 BANDS = 4
 

@@ -15,8 +15,8 @@ from skimage import data
 from sklearn.datasets import load_sample_image
 
 from mixmedia.engine.filters import apply
-from mixmedia.engine.filters.common import luma
-from mixmedia.engine.filters.flow import edge_tangent_flow, hann_weights, line_integral_convolution
+from mixmedia.engine.marks.common import luma
+from mixmedia.engine.marks.flow import edge_tangent_flow, hann_weights, line_integral_convolution
 
 PENCILS = ["pencil", "pencil_sketch"]
 #: Strokes only: no contours, no rubbed tone, one hatch layer.

@@ -5,7 +5,7 @@ import numpy as np
 from skimage import data
 
 from mixmedia import engine
-from mixmedia.engine.morphology import close_disk, open_disk
+from mixmedia.engine.segment.morphology import close_disk, open_disk
 from mixmedia.engine.params import length_scale
 
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from skimage import data
 
-from mixmedia.engine import exr, imageio
+from mixmedia.engine.io import exr, images as imageio
 
 SOURCE = Path(__file__).resolve().parent.parent
 SHAPE_FOLDER = Path(__file__).resolve().parent / "platform_shape"

@@ -1,4 +1,4 @@
-"""No Unix-only name in mixmedia's code outside engine/machine.py, the one module that asks the machine.
+"""No Unix-only name in mixmedia's code outside engine/runtime/machine.py, the one module that asks the machine.
 
 Windows has no ``os.sysconf``, ``/proc``, ``fcntl``…; macOS has no ``/proc`` or ``sched_getaffinity``. A use of one
 anywhere else crashes a render there (as ``os.sysconf`` once did on every Windows render), so the source is walked here.
@@ -13,7 +13,7 @@ import pytest
 
 SOURCE = Path(__file__).resolve().parent.parent
 LAYERS = ("engine", "nodes", "addon", "bench")
-MACHINE = SOURCE / "engine" / "machine.py"
+MACHINE = SOURCE / "engine" / "runtime" / "machine.py"
 
 UNIX_ONLY_ATTRIBUTES = {
     "os": {"sysconf", "sysconf_names", "confstr", "sched_getaffinity", "sched_setaffinity", "fork", "forkpty", "getuid",
@@ -51,7 +51,7 @@ def unix_only_uses(tree: ast.AST) -> list[tuple[int, str]]:
 def test_no_unix_only_name_outside_the_machine_module(path):
     uses = unix_only_uses(ast.parse(path.read_text(encoding="utf-8"), filename=str(path)))
     assert not uses, f"{path.relative_to(SOURCE)}: " + ", ".join(f"line {line}: {what}" for line, what in uses) + \
-        " (ask engine/machine.py instead)"
+        " (ask engine/runtime/machine.py instead)"
 
 
 def test_the_walk_finds_each_kind_of_unix_only_use():

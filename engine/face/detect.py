@@ -27,7 +27,7 @@ import cv2
 import numpy as np
 
 from ..errors import MixmediaError
-from ..mixture import Mixture, fit_mixture
+from ..segment.mixture import Mixture, fit_mixture
 
 CASCADES = ("haarcascade_frontalface_default", "haarcascade_frontalface_alt", "haarcascade_frontalface_alt2")
 #: The cascades' training window, the smallest face they can see.

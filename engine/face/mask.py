@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..detail import detail_map
+from ..segment.detail import detail_map
 from ..errors import MixmediaError
 from ..params import Param, keywords_of, resolve, scale_lengths
 from .detect import FaceWindow, find_faces

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..detail import detail_map
+from ..segment.detail import detail_map
 
 
 def log_opponent(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -12,7 +12,7 @@ from .registry import FILTERS, FilterSpec, apply, get, register
 # The package's own .py files, not pkgutil.iter_modules: that also lists __pycache__ to see whether it is a package,
 # which costs a render more than importing the filters once the cache holds many Pythons' bytecode.
 for _file in sorted(os.listdir(__path__[0])):
-    if _file.endswith(".py") and _file not in ("__init__.py", "registry.py", "common.py"):
+    if _file.endswith(".py") and _file not in ("__init__.py", "registry.py"):
         importlib.import_module(f"{__name__}.{_file[:-3]}")
 
 __all__ = ["FILTERS", "FilterSpec", "apply", "get", "register"]

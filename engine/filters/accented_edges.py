@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from ..params import Param
-from .common import gaussian, luma, magnitude
+from ..marks.common import gaussian, luma, magnitude
 from .registry import register
 
 #: Brightness that leaves the edges unchanged; 0 and 50 push them fully to black and to white.

@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 
 from ..params import Param, seed_param
-from .common import gaussian, luma
+from ..marks.common import gaussian, luma
 from .registry import register
 
 #: Width of the luma band over which strokes turn from one direction to the other.

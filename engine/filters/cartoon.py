@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from ..params import Param
-from .common import edge_tangent, enlarge, gaussian, line_blur, luma, shrink, wide_gaussian
+from ..marks.common import edge_tangent, enlarge, gaussian, line_blur, luma, shrink, wide_gaussian
 from .registry import register
 
 

@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 
 from ..params import Param, seed_param
-from .common import planes
+from ..marks.common import planes
 from .registry import register
 
 

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from ..params import Param, seed_param
-from .common import gaussian, planes
+from ..marks.common import gaussian, planes
 from .registry import register
 
 ANGLE_BINS = 12

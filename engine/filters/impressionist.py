@@ -1,6 +1,6 @@
 """Impressionist: the photo repainted in short dabs of broken colour that follow the forms, coarse to fine.
 
-Hertzmann's layered painting (see :mod:`.brush`) with his "impressionist" choices: short strokes
+Hertzmann's layered painting (see :mod:`..marks.brush`) with his "impressionist" choices: short strokes
 that turn freely with the edges, each stroke's value and saturation varied a little so that
 neighbouring dabs of one colour do not merge, and a light relief. Finer brushes go only where the
 canvas still misses the photo, so eyes and mouths are repainted in small dabs rather than lost
@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param, seed_param
-from .brush import Style, halving_radii, paint
+from ..marks.brush import Style, halving_radii, paint
 from .registry import register
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param, seed_param
-from .common import dog_ink, line_blur, luma, planes, value_noise
+from ..marks.common import dog_ink, line_blur, luma, planes, value_noise
 from .registry import register
 
 #: The colour of the ink.

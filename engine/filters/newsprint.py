@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param
-from .common import luma
+from ..marks.common import luma
 from .registry import register
 
 #: Screen angle of each CMYK ink relative to the black screen, in degrees.

@@ -1,6 +1,6 @@
 """Oil paint: the photo repainted in curved, thick brush strokes of several sizes, coarse to fine, lit for their relief.
 
-Hertzmann's layered painting (see :mod:`.brush`): broad strokes first, then ever smaller ones
+Hertzmann's layered painting (see :mod:`..marks.brush`): broad strokes first, then ever smaller ones
 only where the canvas still misses the photo's detail; strokes follow the form and end in a
 dry-brush tail; their bristle-ridged paint is lit from the top left.
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param, seed_param
-from .brush import Style, halving_radii, paint
+from ..marks.brush import Style, halving_radii, paint
 from .registry import register
 
 

@@ -1,7 +1,7 @@
 """Paint daubs: the photo redone in flat daubs of paint that follow the forms, with crisp edges between them.
 
 Photoshop's "Paint Daubs" has no published algorithm; this is its nearest open relative, the
-anisotropic Kuwahara filter (:mod:`.kuwahara`: each pixel takes the mean colour of the most
+anisotropic Kuwahara filter (:mod:`..marks.kuwahara`: each pixel takes the mean colour of the most
 uniform sectors of an ellipse laid along the edges, which flattens detail into elongated daubs
 without blurring their borders), then an unsharp mask for Photoshop's "sharpness".
 """
@@ -12,8 +12,8 @@ import cv2
 import numpy as np
 
 from ..params import Param
-from .common import gaussian, smooth_at_scale
-from .kuwahara import anisotropic_kuwahara
+from ..marks.common import gaussian, smooth_at_scale
+from ..marks.kuwahara import anisotropic_kuwahara
 from .registry import register
 
 

@@ -6,7 +6,7 @@ angle to the form, dark areas are covered almost wholly, so a navy jacket stays 
 is tapered, has its own pressure, length and a slight turn, and catches only the paper's tooth; its
 colour is the photo's local colour as a saturated pencil a little darker than the photo, so the
 layers build up the photo's hue and value together. Contours are drawn in a darker pencil of the
-same hue. The method is in :mod:`.hatching`.
+same hue. The method is in :mod:`..marks.hatching`.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param, seed_param
-from .common import gaussian, luma, smooth_at_scale
-from .hatching import LAYER_TURNS, Strokes, draw
+from ..marks.common import gaussian, luma, smooth_at_scale
+from ..marks.hatching import LAYER_TURNS, Strokes, draw
 from .registry import register
 
 #: Slightly warm drawing paper.

@@ -6,7 +6,7 @@ that darkens the paper as much as the photo is dark, here built of tapered graph
 follow the edge tangent flow (Kang et al.), cross-hatched in the darks, with graphite rubbed into
 the paper's tooth where strokes alone stay too light. ``colour`` lays the photo's colour under the
 graphite (Lu et al.'s colour pencil drawing: the sketch as the value, the photo's chroma kept).
-The method is in :mod:`.hatching`.
+The method is in :mod:`..marks.hatching`.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param, seed_param
-from .common import gaussian, luma, smooth_at_scale
-from .hatching import LAYER_TURNS, Strokes, draw
+from ..marks.common import gaussian, luma, smooth_at_scale
+from ..marks.hatching import LAYER_TURNS, Strokes, draw
 from .registry import register
 
 #: Sketching paper, a touch cooler than the coloured pencil's.

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param, seed_param
-from .common import black_ramp, gaussian, luma, relative_darkening, value_noise
+from ..marks.common import black_ramp, gaussian, luma, relative_darkening, value_noise
 from .registry import register
 
 

@@ -12,8 +12,8 @@ import cv2
 import numpy as np
 
 from ..params import Param, seed_param
-from .common import planes
-from .brush import stroke_centres
+from ..marks.common import planes
+from ..marks.brush import stroke_centres
 from .registry import register
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param
-from .common import luma, wide_gaussian
+from ..marks.common import luma, wide_gaussian
 from .registry import register
 
 #: Steepness of the highlight sigmoid at sharpness 1 (GIMP's soft-glow gain).

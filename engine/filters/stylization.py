@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from ..params import Param
-from .common import at_scale, magnitude, planes
+from ..marks.common import at_scale, magnitude, planes
 from .registry import register
 
 

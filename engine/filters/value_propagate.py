@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param
-from .common import planes
+from ..marks.common import planes
 from .registry import register
 
 

@@ -13,9 +13,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ..compiled import compiled, in_bands
+from ..runtime.compiled import compiled, in_bands
 from ..params import Param, seed_param
-from .common import at_scale, edge_preserving, gaussian, luma, magnitude, value_noise, wide_gaussian
+from ..marks.common import at_scale, edge_preserving, gaussian, luma, magnitude, value_noise, wide_gaussian
 from .registry import register
 
 

@@ -3,7 +3,7 @@
 A numba kernel loaded from numba's on-disk cache still costs a session about 0.7 s before its first call: numba's own
 import and its typing and lowering registries, whatever the kernel. An extension module built by ``numba.pycc`` from
 the same kernels imports in milliseconds and needs neither numba nor LLVM at run time, so
-:mod:`mixmedia.engine.compiled` calls a kernel from this library when the library has the kernel's exact signature,
+:mod:`mixmedia.engine.runtime.compiled` calls a kernel from this library when the library has the kernel's exact signature,
 and numba's just-in-time kernel otherwise (a new signature, a library not built yet, or a platform without a C
 compiler).
 
@@ -36,7 +36,7 @@ SWITCH_VARIABLE = "MIXMEDIA_AHEAD_OF_TIME"
 FOLDER_VARIABLE = "MIXMEDIA_KERNEL_LIBRARY"
 #: The extension module's import name (``PyInit_<name>``), whatever its file is called.
 MODULE_NAME = "mixmedia_kernels"
-ENGINE = Path(__file__).resolve().parent
+ENGINE = Path(__file__).resolve().parent.parent
 #: Seconds after which a build that started and left no library is taken for dead and started again.
 ABANDONED_AFTER = 3600
 #: Seconds after which another digest's library that no process has loaded is deleted by the next build.

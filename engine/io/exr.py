@@ -19,7 +19,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from .errors import MixmediaError
+from ..errors import MixmediaError
 
 #: The render layer the passes belong to (the layer a compositor Image node offers).
 LAYER = "mixmedia"

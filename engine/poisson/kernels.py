@@ -1,4 +1,4 @@
-"""Compiled loops (numba) of the multigrid membrane solver in :mod:`.poisson_multigrid`.
+"""Compiled loops (numba) of the multigrid membrane solver in :mod:`.multigrid`.
 
 Every level is a 5-point stencil with per-cell coefficients, stored *padded*: arrays of
 (2⌈H/2⌉ + 2) × (2⌈W/2⌉ + 2) cells whose outer ring (and the extra row/column of an odd side) are
@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .compiled import compiled
+from ..runtime.compiled import compiled
 
 #: Channels per value array (callers pad the channel axis to a multiple of this).
 CHANNELS = 3

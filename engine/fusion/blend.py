@@ -24,9 +24,9 @@ import cv2
 import numpy as np
 
 from . import pixel_kernels as kernels
-from .compiled import in_bands
-from .errors import MixmediaError
-from .params import Param
+from ..runtime.compiled import in_bands
+from ..errors import MixmediaError
+from ..params import Param
 
 #: The slider: declared in px of a 1-MP image (``params.scale_lengths`` converts it).
 BLEND_WIDTH = Param(

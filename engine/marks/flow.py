@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..compiled import at_once, compiled, in_bands
+from ..runtime.compiled import at_once, compiled, in_bands
 from .common import gaussian, wide_gaussian
 
 

@@ -1,6 +1,6 @@
 """The direct membrane solver: SuperLU on the masked 5-point system, the reference the multigrid is checked against.
 
-The discretisation is the one every solver of :mod:`.poisson` shares: the 5-point Laplacian on Ω whose
+The discretisation is the one every solver of :mod:`mixmedia.engine.poisson` shares: the 5-point Laplacian on Ω whose
 neighbours across the image border are left out, the boundary values read from Ω's outer ring.
 """
 

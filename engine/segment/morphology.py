@@ -5,7 +5,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .errors import MixmediaError
+from ..errors import MixmediaError
 
 
 def close_disk(mask: np.ndarray, radius: float) -> np.ndarray:

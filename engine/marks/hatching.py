@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..compiled import compiled, in_bands
+from ..runtime.compiled import compiled, in_bands
 from .common import enlarge, gaussian, luma, magnitude, shrink, value_noise, wide_gaussian
 from .flow import Flow, draw_strokes, edge_tangent_flow, hann_weights, line_integral_convolution
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..compiled import at_once, compiled, in_bands
+from ..runtime.compiled import at_once, compiled, in_bands
 from .common import gaussian, luma, smooth_at_scale, smooth_field_at_scale, wide_gaussian
 
 #: How much of the old paint's relief a new stroke flattens (1: all, 0: it only adds its own). Fine

@@ -20,8 +20,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from . import machine
-from .errors import MixmediaError
+from ..runtime import machine
+from ..errors import MixmediaError
 
 
 def _silence_opencv() -> None:

@@ -19,7 +19,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ..compiled import compiled, in_bands
+from ..runtime.compiled import compiled, in_bands
 from .brush import edge_at, flow_field
 from .common import gaussian, luma, shrink
 

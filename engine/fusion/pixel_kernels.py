@@ -1,7 +1,7 @@
 """Compiled per-pixel loops (numba) behind the two interactive sliders: the lαβ colour
-conversions of :mod:`.color` and the blend ramp of :mod:`.blend`.
+conversions of :mod:`..color` and the blend ramp of :mod:`.blend`.
 
-Images are H×W×3 float32; each kernel does rows first..last−1 (see :mod:`.compiled`) in one pass
+Images are H×W×3 float32; each kernel does rows first..last−1 (see :mod:`..runtime.compiled`) in one pass
 where numpy would make a temporary per step. A transfer curve is a table over [0, 1] of values and
 slopes, interpolated linearly: 4096 steps are within 2e-5 of the sRGB curves and cost two loads
 where the formula costs a pow; unlike the nearest entry, the result is continuous in the input.
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .compiled import compiled
+from ..runtime.compiled import compiled
 
 
 @compiled

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from .errors import MixmediaError
+from ..errors import MixmediaError
 from .mixture import fit_mixture
 
 #: Pixels the mixture is fitted on; the thresholds then assign every pixel exactly.

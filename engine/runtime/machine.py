@@ -18,7 +18,7 @@ from pathlib import Path
 
 import psutil
 
-from .errors import MixmediaError
+from ..errors import MixmediaError
 
 #: On Windows a file another program holds open (an image viewer, Blender showing the image) cannot be replaced; the
 #: holder often lets go within a moment, so a replacement is tried again this many times, this many seconds apart.

@@ -18,7 +18,7 @@ class Scratch:
     lent out, or too small, makes a new one.
 
     A level is anything with ``depth``, ``cells`` (in use) and ``capacity`` (kept) — the
-    multigrid's levels (:class:`~.poisson_multigrid.Grid`).
+    multigrid's levels (:class:`~.multigrid.Grid`).
     """
 
     #: Solves in a row that may leave a kept level three-quarters unused before it is let go.

@@ -5,8 +5,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .errors import MixmediaError
-from .filters.common import luma
+from ..errors import MixmediaError
+from ..marks.common import luma
 
 
 def detail_map(rgb: np.ndarray, levels: int = 4) -> np.ndarray:

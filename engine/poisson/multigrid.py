@@ -1,33 +1,33 @@
 """The multigrid membrane solvers: aggregation multigrid (red–black Gauss–Seidel on Galerkin 2×2-aggregated 5-point
-stencils, compiled loops in :mod:`.poisson_kernels`), by cycles to a tolerance or by one nested iteration (the preview).
+stencils, compiled loops in :mod:`.kernels`), by cycles to a tolerance or by one nested iteration (the preview).
 
 The finest level keeps no image-size arrays but a mask (:class:`FineLevel`): the fused image is relaxed in place in
 the output, which holds the base outside Ω, so a fusion's own memory is about 13 bytes a pixel (the mask, and the
 coarser levels: a quarter of a Level's 36 bytes a cell, and so on down) beside the base, the source and the output.
 The big levels run each pass in two row bands on two threads (bit-identical to one thread), and the work arrays
-of a solve are kept for the next one of the same size (:mod:`.poisson_scratch`).
+of a solve are kept for the next one of the same size (:mod:`.scratch`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from . import poisson_kernels as kernels
-from .compiled import TWO_BANDS_ROWS, at_once, in_bands, two_threads
-from .poisson_scratch import SCRATCH
+from . import kernels as kernels
+from ..runtime.compiled import TWO_BANDS_ROWS, at_once, in_bands, two_threads
+from .scratch import SCRATCH
 
 #: Grids at most this big (on their longer side) are solved directly.
 _COARSEST = 16
 
 
 class Grid:
-    """What every level of the multigrid has: padded arrays (see :mod:`.poisson_kernels`), the runs of its variables,
+    """What every level of the multigrid has: padded arrays (see :mod:`.kernels`), the runs of its variables,
     and the split of its passes over two threads.
 
     The arrays are views of flat buffers, which may be bigger: the kernels write every interior
     cell they use and need zeros only outside the interior (the outer ring and the extra row or
     column of an odd side), so :meth:`fit` can re-cut a level for another solve of any size up to
-    its capacity by zeroing that border: see :class:`.poisson_scratch.Scratch`.
+    its capacity by zeroing that border: see :class:`.scratch.Scratch`.
     """
 
     def __init__(self, depth: int, h: int, w: int, channels: int, arrays: dict[str, tuple[type, int]]):
@@ -65,7 +65,7 @@ class Grid:
 
     def find_runs(self, variables: np.ndarray) -> None:
         """Index the runs of ``variables`` (> 0: the level's inv, or the finest level's mask) in each row, once the
-        stencil is set (see :func:`.poisson_kernels.find_runs`), and on a big level split the passes in two bands
+        stencil is set (see :func:`.kernels.find_runs`), and on a big level split the passes in two bands
         of about equal work for two threads."""
         rows = variables.shape[0]
         counts = np.zeros(rows, np.int64)
@@ -81,7 +81,7 @@ class Grid:
             self.schedule = kernels.band_schedule(self.last, min(max(half // 2 * 2, 4), self.last - 4))
 
     def smooth_and_restrict(self, coarse_rhs: np.ndarray, from_zero: bool) -> None:
-        """:func:`.poisson_kernels.smooth_and_restrict` over the level, in two bands at once if it is big."""
+        """:func:`.kernels.smooth_and_restrict` over the level, in two bands at once if it is big."""
         run = lambda rows: self._smooth_pass(coarse_rhs, from_zero, rows)  # noqa: E731
         if self.schedule is None:
             run(kernels.whole_pass(self.last))
@@ -92,7 +92,7 @@ class Grid:
         run(after)
 
     def correct_and_smooth(self, coarse_values: np.ndarray, gain: np.float32) -> float:
-        """:func:`.poisson_kernels.correct_and_smooth` over the level, in two bands at once if it is big."""
+        """:func:`.kernels.correct_and_smooth` over the level, in two bands at once if it is big."""
         run = lambda rows: self._correct_pass(coarse_values, gain, rows)  # noqa: E731
         if self.schedule is None:
             return run(kernels.whole_pass(self.last))
@@ -148,7 +148,7 @@ class FineLevel(Grid):
     """The full-resolution grid: only a padded mask of its variables (Ω) of its own. It relaxes the fused image f in
     place in an output image whose pixels outside Ω hold the base, with the guidance g (the source) beside it
     (:meth:`bind`): the finest level's values and right-hand side are those two images, its stencil follows from
-    the mask (see the ``fine_*`` kernels of :mod:`.poisson_kernels`)."""
+    the mask (see the ``fine_*`` kernels of :mod:`.kernels`)."""
 
     def __init__(self, depth: int, h: int, w: int, channels: int):
         super().__init__(depth, h, w, channels, {"active": (np.bool_, 1)})
@@ -236,7 +236,7 @@ class Hierarchy:
         self.levels[0].bind(out, guidance, corner)
 
     def release(self) -> None:
-        """Give the levels back to the pool (:mod:`.poisson_scratch`), the images they were bound to let go."""
+        """Give the levels back to the pool (:mod:`.scratch`), the images they were bound to let go."""
         self.levels[0].bind(None, None, (0, 0))
         SCRATCH.give_back(self.levels)
 

@@ -2,7 +2,7 @@
 
 Inside the mask Ω the result f has the gradients of ``src`` and meets ``base`` on Ω's boundary;
 outside Ω it is ``base``. Written as the correction ``d = f − src``: Δd = 0 in Ω with
-d = base − src on the pixels next to Ω, Neumann at the image border (see :mod:`.poisson`). Every
+d = base − src on the pixels next to Ω, Neumann at the image border (see :mod:`..poisson`). Every
 4-connected piece of Ω touches a pixel outside it — unless Ω is the whole image (a piece closed
 under adjacency is the whole grid): then there is no boundary value, and the correction is the
 constant that keeps the mean of ``base``.
@@ -23,10 +23,11 @@ from typing import Sequence
 import cv2
 import numpy as np
 
-from . import poisson, tiles
+from .. import poisson
+from ..runtime import tiles
 from .blend import seam_distance
-from .errors import MixmediaError
-from .params import Param, scale_lengths
+from ..errors import MixmediaError
+from ..params import Param, scale_lengths
 
 #: How a stage is solved: "exact" (multigrid, within 0.5/255 of the direct solve), "fast"
 #: (a preview: one nested iteration, RMS error at most 1/255 — 0.2–0.3/255 on clustering masks,

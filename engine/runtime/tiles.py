@@ -16,7 +16,7 @@ import re
 from typing import TYPE_CHECKING, Callable, Iterator
 
 from . import machine
-from .errors import MixmediaError
+from ..errors import MixmediaError
 
 if TYPE_CHECKING:  # numpy is imported where bands are cut: a command line's --max-memory option costs no numpy import
     import numpy as np
