@@ -15,7 +15,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ..temporal import pixel_grid
+from ..temporal.motion import pixel_grid
 
 
 class FaceTrack:
