@@ -264,6 +264,7 @@ def graph_node(graph: Graph, node_id: str, option: str):
 def cmd_demo(args) -> int:
     """The photo, its rendering and every stage, written together: a failure leaves no folder behind."""
     from ..engine.io import images as imageio
+    from ..engine.io.files import FileSet
     from ..engine.io.images import Picture, encode
     from . import presets
 
@@ -274,7 +275,7 @@ def cmd_demo(args) -> int:
     graph = presets.load_preset(presets.DEFAULT_PRESET)
     result, _ = render(graph, photo)
     stages = stage_names(graph)
-    with imageio.FileSet() as files:
+    with FileSet() as files:
         target = files.folder(folder)
         files.write(target / "photo.png", encode(photo, ".png"))
         files.write(target / "render.png", encode(Picture(result.output), ".png"))
@@ -329,7 +330,7 @@ def filter_node(spec):
 def cmd_schema(args) -> int:
     import json
 
-    from ..engine.io.images import write_bytes_atomically
+    from ..engine.io.files import write_bytes_atomically
     from .schema import preset_schema
 
     text = json.dumps(preset_schema(), indent=2, ensure_ascii=False) + "\n"

@@ -10,7 +10,8 @@ from __future__ import annotations
 from ..engine.color import LAB_MIX, linear_to_srgb, srgb_to_linear
 from ..engine.errors import MixmediaError
 from ..engine.filters import FILTERS
-from ..engine.io.images import check_image, read, write_bytes_atomically
+from ..engine.io.files import write_bytes_atomically
+from ..engine.io.images import check_image, read
 from ..engine.runtime import machine
 from ..engine.params import Param
 

@@ -72,7 +72,8 @@ def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=
     it has succeeded; the output and the stages are written together or not at all. ``title`` heads the progress bar
     (none with ``progress=False``); ``preview`` fuses in the fast mode."""
     from ..engine.io import images as imageio
-    from ..engine.io.images import Picture, same_file
+    from ..engine.io.files import FileSet, same_file
+    from ..engine.io.images import Picture
 
     check_output(input_path, output_path, layers=True)
     layered = is_layered(output_path)
@@ -92,7 +93,7 @@ def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=
     except MixmediaError as error:
         raise MixmediaError(f"{input_path}: {error}") from None
     output = Picture(result.output, resize_alpha(picture.alpha, rgb.shape), picture.grey, picture.bits)
-    with imageio.FileSet() as files:
+    with FileSet() as files:
         files.write(output_path, encode_layers(graph, result, output) if layered else
                     imageio.encode(output, Path(output_path).suffix.lower(), bits))
         if stages:
@@ -122,7 +123,8 @@ def is_layered(path) -> bool:
 def check_output(input_path, output_path, layers: bool = False) -> None:
     """Refuse to write over the input; the output's format and folder must be valid before any work starts.
     ``layers``: a multilayer .exr is a valid output too."""
-    from ..engine.io.images import EXTENSIONS, same_file
+    from ..engine.io.files import same_file
+    from ..engine.io.images import EXTENSIONS
 
     if same_file(input_path, output_path):
         raise MixmediaError(f"{output_path}: refusing to overwrite the input image")
@@ -184,7 +186,7 @@ def stage_names(graph: Graph) -> list[tuple[str, str, str]]:
 def check_stages(graph: Graph, folder: Path, keep: list) -> list[tuple[str, str, str]]:
     """The stage files of ``graph`` in ``folder``, refused before any work when one would overwrite a file of ``keep``
     (the input, the output) or one the graph reads, or when ``folder`` cannot be a folder."""
-    from ..engine.io.images import same_file
+    from ..engine.io.files import same_file
 
     for parent in (folder, *folder.parents):
         if parent.exists():

@@ -401,7 +401,8 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
     from tqdm import tqdm
 
     from ..engine.io import images as imageio
-    from ..engine.io.images import EXTENSIONS, Picture, same_file
+    from ..engine.io.files import FileSet, same_file
+    from ..engine.io.images import EXTENSIONS, Picture
     from .batch import fingerprint_path, is_done, remove_part_files, write_fingerprint
     from .rendering import downscale, write_stages
 
@@ -443,7 +444,7 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
     written, opening, last_done = [], resume, None  # the opening frames already rendered, the last of them (frame, path)
     video = VideoOutput(output, frames.fps) if is_video(output) else None
     try:
-        with (nullcontext() if resume else imageio.FileSet()) as run_files, \
+        with (nullcontext() if resume else FileSet()) as run_files, \
                 tqdm(total=frames.count, unit="frame", file=sys.stderr, disable=None, leave=False) as bar:
             number = -1
             for number, rgb in enumerate(frames):
@@ -469,7 +470,7 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
                     raise MixmediaError(f"{inputs[0] if video_in else frames.paths[number]}: frame {first + number}: {error}") from None
                 if video:
                     video.write(rendered)
-                with (imageio.FileSet() if resume else nullcontext(run_files)) as files:
+                with (FileSet() if resume else nullcontext(run_files)) as files:
                     if not video:
                         files.write(files.folder(output) / target.name, imageio.encode(Picture(rendered), f".{extension}"))
                         written.append(target)

@@ -17,7 +17,8 @@ import pytest
 from skimage import data
 
 from mixmedia import engine, nodes
-from mixmedia.engine.io import images as imageio
+from mixmedia.engine.io import files, images as imageio
+from mixmedia.engine.runtime import machine
 from mixmedia.engine.errors import MixmediaError
 from mixmedia.nodes import cli, rendering
 
@@ -74,14 +75,14 @@ def test_stages_on_a_file_is_refused_before_any_work(tmp_path, photo, capsys):
 
 
 def test_a_full_disk_while_writing_stages_writes_no_output_and_no_stages(tmp_path, photo, capsys, monkeypatch):
-    write = imageio.FileSet.write
+    write = files.FileSet.write
 
     def disk_fills_at_the_third_file(self, path, data):
         if len(self._files) == 2:
             raise MixmediaError(f"{path}: cannot write the file ({os.strerror(errno.ENOSPC)})")
         write(self, path, data)
 
-    monkeypatch.setattr(imageio.FileSet, "write", disk_fills_at_the_third_file)
+    monkeypatch.setattr(files.FileSet, "write", disk_fills_at_the_third_file)
     fails_cleanly(capsys, tmp_path, ["render", photo, "-o", tmp_path / "o.png", "--stages", tmp_path / "stages"], "No space left")
 
 
@@ -139,7 +140,7 @@ def test_a_bomb_is_refused_from_its_header_before_decoding(tmp_path, capsys, mon
 def test_max_size_decodes_a_large_jpeg_at_reduced_size_and_lets_it_through(tmp_path, capsys, monkeypatch):
     big = cv2.resize(data.astronaut(), (4000, 3000))
     cv2.imwrite(str(tmp_path / "big.jpg"), big[..., ::-1])
-    monkeypatch.setattr(imageio.machine, "available_memory", lambda: 300 * 2**20)
+    monkeypatch.setattr(machine, "available_memory", lambda: 300 * 2**20)
     err = fails_cleanly(capsys, tmp_path, ["render", tmp_path / "big.jpg", "-o", tmp_path / "o.png"], "4000×3000 pixels would need")
     allowed = int(err.split("--max-size ")[1].split()[0])
     assert 100 <= allowed < 4000
@@ -324,13 +325,13 @@ def test_nodes_not_connected_to_the_output_are_not_run(tmp_path, photo):
 
 
 def test_sigterm_while_writing_leaves_no_part_file(tmp_path, photo, capsys, monkeypatch):
-    commit = imageio.FileSet._commit
+    commit = files.FileSet._commit
 
     def terminated_while_renaming(self):
         os.kill(os.getpid(), signal.SIGTERM)
         commit(self)
 
-    monkeypatch.setattr(imageio.FileSet, "_commit", terminated_while_renaming)
+    monkeypatch.setattr(files.FileSet, "_commit", terminated_while_renaming)
     names = listing(tmp_path)
     assert cli.main(["render", str(photo), "-o", str(tmp_path / "o.png"), "--stages", str(tmp_path / "stages")]) == 128 + signal.SIGTERM
     assert listing(tmp_path) == names

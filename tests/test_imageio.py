@@ -128,7 +128,7 @@ def test_write_is_atomic_and_leaves_nothing_on_failure(tmp_path, chelsea):
 def test_a_failed_write_names_the_file_and_leaves_nothing(tmp_path, monkeypatch):
     import errno
 
-    from mixmedia.engine.io import images as imageio
+    from mixmedia.engine.io import files
 
     target = tmp_path / "out.png"
     target.write_bytes(b"old")
@@ -136,7 +136,7 @@ def test_a_failed_write_names_the_file_and_leaves_nothing(tmp_path, monkeypatch)
     def disk_full(*args):
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(imageio.os, "replace", disk_full)
+    monkeypatch.setattr(files.os, "replace", disk_full)
     with pytest.raises(MixmediaError, match="out.png: cannot write the file .No space left on device."):
-        imageio.write_bytes_atomically(target, b"new")
+        files.write_bytes_atomically(target, b"new")
     assert target.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == ["out.png"]

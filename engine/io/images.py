@@ -20,8 +20,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..runtime import machine
 from ..errors import MixmediaError
+from .files import write_bytes_atomically
+from .headers import Header, check_memory, jpeg_reduction, read_header
 
 
 def _silence_opencv() -> None:
@@ -118,22 +119,6 @@ def strips(height: int, width: int) -> list[slice]:
 RENDER_BYTES_PER_PIXEL = 160
 
 
-@dataclass(frozen=True)
-class Header:
-    """What an image file's header says, read before anything is decoded."""
-
-    format: str  # "PNG", "JPEG" or "TIFF"
-    width: int
-    height: int
-    channels: int  # as decoded: grey 1, grey+alpha 2, colour 3, colour+alpha 4
-    sample_bytes: int  # bytes per channel as decoded
-    orientation: int = 1  # EXIF orientation, 1 = as stored
-
-    @property
-    def decoded_bytes(self) -> int:
-        return self.width * self.height * self.channels * self.sample_bytes
-
-
 def read(path: str | os.PathLike, max_size: int | None = None, bytes_per_pixel: float = RENDER_BYTES_PER_PIXEL) -> Picture:
     """Read an image file; every failure is a MixmediaError naming the file.
 
@@ -163,103 +148,6 @@ def read(path: str | os.PathLike, max_size: int | None = None, bytes_per_pixel: 
     picture = from_array(orient(array, header.orientation), bgr=True)
     check_image(picture.rgb, str(path))
     return picture
-
-
-_FORMATS_WE_REFUSE = ((b"GIF8", "a GIF"), (b"\x76\x2f\x31\x01", "an OpenEXR"), (b"RIFF", "a RIFF (WebP?)"), (b"BM", "a BMP"),
-                      (b"8BPS", "a Photoshop"), (b"\x00\x00\x00\x0cjP", "a JPEG 2000"))
-
-
-def read_header(data: bytes, path: Path) -> Header:
-    """The header of a PNG, JPEG or TIFF file; anything else, or a header cut short, is a MixmediaError."""
-    try:
-        if data.startswith(b"\x89PNG\r\n\x1a\n"):
-            return _png_header(data)
-        if data.startswith(b"\xff\xd8"):
-            return _jpeg_header(data)
-        if data[:4] in (b"II*\x00", b"MM\x00*"):
-            return _tiff_header(data)
-    except (struct.error, IndexError, KeyError, ValueError):
-        raise MixmediaError(f"{path}: not a readable image (its header is cut short or broken)") from None
-    kind = next((f"{name} file" for magic, name in _FORMATS_WE_REFUSE if data.startswith(magic)), "not a readable image")
-    raise MixmediaError(f"{path}: {kind}; mixmedia reads PNG, JPEG and TIFF")
-
-
-def _png_header(data: bytes) -> Header:
-    if data[12:16] != b"IHDR":
-        raise ValueError("no IHDR")
-    width, height, depth, colour = struct.unpack(">IIBB", data[16:26])
-    channels = {0: 1, 2: 3, 3: 3, 4: 2, 6: 4}[colour]
-    return Header("PNG", width, height, channels, 2 if depth == 16 else 1)
-
-
-def _jpeg_header(data: bytes) -> Header:
-    orientation, at = 1, 2
-    while True:
-        while data[at] != 0xFF or data[at + 1] == 0xFF:  # fill bytes before a marker
-            at += 1
-        marker = data[at + 1]
-        length = struct.unpack(">H", data[at + 2:at + 4])[0]
-        segment = data[at + 4:at + 2 + length]
-        if marker == 0xE1 and segment.startswith(b"Exif\x00\x00"):
-            orientation = _tiff_tags(segment[6:]).get(274, 1)
-        if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):  # a start of frame
-            height, width, components = struct.unpack(">HHB", segment[1:6])
-            return Header("JPEG", width, height, 1 if components == 1 else 3, 1, orientation if 1 <= orientation <= 8 else 1)
-        at += 2 + length
-
-
-def _tiff_header(data: bytes) -> Header:
-    tags = _tiff_tags(data)
-    samples = tags.get(277, 1)
-    bits = tags.get(258, 8)
-    width, height = tags[256], tags[257]
-    orientation = tags.get(274, 1)
-    return Header("TIFF", width, height, samples if samples in (1, 2, 3, 4) else 4, max(1, bits // 8),
-                  orientation if 1 <= orientation <= 8 else 1)
-
-
-def _tiff_tags(block: bytes) -> dict[int, int]:
-    """The first IFD's short/long tags of a TIFF block (a TIFF file, or the EXIF of a JPEG): tag -> first value."""
-    order = {b"II": "<", b"MM": ">"}[block[:2]]
-    (offset,) = struct.unpack(order + "I", block[4:8])
-    (count,) = struct.unpack(order + "H", block[offset:offset + 2])
-    tags = {}
-    for k in range(count):
-        tag, kind, number, value = struct.unpack(order + "HHI4s", block[offset + 2 + 12 * k:offset + 14 + 12 * k])
-        if kind == 3:  # SHORT: the first one is in the value field (when several, BitsPerSample, they are equal here)
-            if number <= 2:
-                tags[tag] = struct.unpack(order + "H", value[:2])[0]
-            else:
-                (at,) = struct.unpack(order + "I", value)
-                tags[tag] = struct.unpack(order + "H", block[at:at + 2])[0]
-        elif kind == 4:  # LONG
-            tags[tag] = struct.unpack(order + "I", value)[0]
-    return tags
-
-
-def jpeg_reduction(header: Header, max_size: int | None) -> int:
-    """The largest of 1, 2, 4, 8 by which libjpeg can shrink the JPEG while decoding and keep its long side ≥ ``max_size``."""
-    if header.format != "JPEG" or not max_size:
-        return 1
-    long_side = max(header.width, header.height)
-    return max((r for r in (1, 2, 4, 8) if -(-long_side // r) >= max_size), default=1)
-
-
-def check_memory(header: Header, reduction: int, max_size: int | None, bytes_per_pixel: float, path: Path) -> None:
-    """Refuse, from its header, a photo whose decoding and work would need more memory than is available."""
-    long_side = max(header.width, header.height)
-    scale = min(1.0, max_size / long_side) if max_size else 1.0
-    working = header.width * header.height * scale * scale
-    needed = header.decoded_bytes / reduction**2 + working * bytes_per_pixel
-    available = machine.available_memory()
-    if needed <= available:
-        return
-    decoded = header.decoded_bytes / reduction**2
-    room = (available - decoded) / bytes_per_pixel / (header.width * header.height)
-    fits = int(long_side * min(1.0, room**0.5)) // 100 * 100 if room > 0 else 0
-    remedy = f"--max-size {fits} works on a copy that fits" if fits >= 100 else "it is too large to decode on this machine"
-    raise MixmediaError(f"{path}: {header.width}×{header.height} pixels would need about {needed / 2**30:.1f} GB of memory, "
-                        f"{available / 2**30:.1f} GB is available; {remedy}")
 
 
 _stderr_lock = threading.Lock()
@@ -382,129 +270,3 @@ def write(path: str | os.PathLike, picture: Picture, bits: int | None = None) ->
     return path
 
 
-def write_bytes_atomically(path: Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``path``, then rename it; an OS failure (no permission,
-    a full disk) is a MixmediaError naming the file, and leaves neither a part file nor a changed ``path``."""
-    machine.check_output_name(path)
-    try:
-        fd, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    except OSError as error:
-        raise MixmediaError(f"{path}: cannot write there ({error.strerror or error.__class__.__name__})") from None
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-        os.chmod(temporary, 0o666 & ~_umask())  # mkstemp makes it private; a written image is an ordinary file
-        machine.replace(temporary, path)
-    except BaseException as error:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        if isinstance(error, OSError):
-            raise MixmediaError(f"{path}: cannot write the file ({error.strerror or error.__class__.__name__})") from None
-        raise
-
-
-class FileSet:
-    """Files written as one: each to a temporary file (a new folder to a temporary folder) beside its place,
-    all renamed into place when the ``with`` block ends without an error; on any error, SIGTERM or Ctrl-C
-    included, every temporary is removed and nothing has changed.
-
-    >>> with FileSet() as files:
-    ...     files.write(output, encode(picture, ".png"))
-    ...     files.write(files.folder(stages) / "01-detail.png", data)
-    """
-
-    def __init__(self) -> None:
-        self._files: list[tuple[Path, Path]] = []  # (temporary, final)
-        self._folders: dict[Path, Path] = {}  # final (absolute) -> temporary, for folders that do not exist yet
-
-    def folder(self, path: str | os.PathLike) -> Path:
-        """Where to write the files of folder ``path``: itself if it exists, else its place in a temporary folder."""
-        path = Path(path).absolute()
-        machine.check_output_name(path)
-        for final, temporary in self._folders.items():
-            if path == final or final in path.parents:
-                inside = temporary / path.relative_to(final)
-                inside.mkdir(parents=True, exist_ok=True)
-                return inside
-        if path.is_dir():
-            return path
-        top = path
-        while not top.parent.exists():
-            top = top.parent
-        try:
-            temporary = Path(tempfile.mkdtemp(prefix=f".{top.name}.", suffix=".part", dir=top.parent))
-        except OSError as error:
-            raise MixmediaError(f"{path}: cannot make the folder ({error.strerror or error.__class__.__name__})") from None
-        os.chmod(temporary, 0o777 & ~_umask())  # mkdtemp makes it private
-        self._folders[top] = temporary
-        return self.folder(path)
-
-    def write(self, path: str | os.PathLike, data: bytes) -> None:
-        path = Path(path)
-        machine.check_output_name(path)
-        try:
-            fd, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-        except OSError as error:
-            raise MixmediaError(f"{path}: cannot write there ({error.strerror or error.__class__.__name__})") from None
-        self._files.append((Path(temporary), path))
-        try:
-            with os.fdopen(fd, "wb") as handle:
-                handle.write(data)
-            os.chmod(temporary, 0o666 & ~_umask())  # mkstemp makes it private; a written image is an ordinary file
-        except OSError as error:
-            raise MixmediaError(f"{path}: cannot write the file ({error.strerror or error.__class__.__name__})") from None
-
-    def __enter__(self) -> FileSet:
-        return self
-
-    def __exit__(self, kind, error, trace) -> None:
-        try:
-            if kind is None:
-                self._commit()
-        finally:
-            self._remove_temporaries()
-
-    def _commit(self) -> None:
-        self._check_places()
-        for temporary, final in self._files:
-            try:
-                machine.replace(temporary, final)
-            except OSError as error:
-                raise MixmediaError(f"{final}: cannot write the file ({error.strerror or error.__class__.__name__})") from None
-        self._files = []
-        for final, temporary in list(self._folders.items()):
-            try:
-                os.rename(temporary, final)
-            except OSError as error:
-                raise MixmediaError(f"{final}: cannot make the folder ({error.strerror or error.__class__.__name__})") from None
-            del self._folders[final]
-
-    def _check_places(self) -> None:
-        """Refuse, before anything is moved, a place that cannot take its file (a folder of that name), so that an
-        error never comes after some of the set is in place."""
-        for _, final in self._files:
-            if final.is_dir():
-                raise MixmediaError(f"{final}: a folder of that name is in the way; nothing was written")
-        for final in self._folders:
-            if final.exists():
-                raise MixmediaError(f"{final}: something of that name appeared while rendering; nothing was written")
-
-    def _remove_temporaries(self) -> None:
-        import shutil
-
-        for temporary, _ in self._files:
-            if os.path.lexists(temporary):
-                os.unlink(temporary)
-        for temporary in self._folders.values():
-            shutil.rmtree(temporary, ignore_errors=True)
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def same_file(a: str | os.PathLike, b: str | os.PathLike) -> bool:
-    a, b = Path(a), Path(b)
-    return a.resolve() == b.resolve() or (a.exists() and b.exists() and os.path.samefile(a, b))
