@@ -145,7 +145,7 @@ def test_stroke_centres_scattered_in_strips_are_those_of_one_draw_over_the_photo
     from mixmedia.engine.marks.hatching import SCATTER_ROWS, scattered_centres
 
     tall = cv2.resize(photo, (300, 2 * SCATTER_ROWS + 77), interpolation=cv2.INTER_AREA)  # strips that do not divide it
-    share = 1.0 - engine.filters.common.luma(tall)
+    share = 1.0 - engine.marks.common.luma(tall)
     area = 20.0
     ys, xs = scattered_centres(share, area, np.random.default_rng(7))
     whole_ys, whole_xs = np.nonzero(np.random.default_rng(7).random(share.shape, dtype=np.float32) < share / area)
@@ -158,8 +158,8 @@ def test_stroke_centres_scattered_in_strips_are_those_of_one_draw_over_the_photo
 def test_the_watercolour_washes_moved_in_place_are_opencvs_weighted_sum(photo):
     from mixmedia.engine.filters.watercolor import towards
 
-    washes = engine.filters.common.gaussian(photo, 4.0)
-    weight = np.clip(engine.filters.common.luma(photo) * 2.0 - 0.5, 0.0, 1.0)
+    washes = engine.marks.common.gaussian(photo, 4.0)
+    weight = np.clip(engine.marks.common.luma(photo) * 2.0 - 0.5, 0.0, 1.0)
     expected = cv2.add(washes, cv2.multiply(cv2.merge([weight] * 3), cv2.subtract(photo, washes)))
     to_white = cv2.add(washes, cv2.multiply(cv2.merge([weight] * 3), 1.0 - washes))
     moved = washes.copy()

@@ -77,11 +77,17 @@ def compiled(function) -> LazyKernel:
     return LazyKernel(function)
 
 
+def homed(kernel, namespace: dict) -> bool:
+    """Whether ``kernel`` is defined in the module of ``namespace``: a kernel imported from another module is compiled
+    with the kernels of its own module (whose globals its compiled code reads), when it is first called."""
+    return kernel.function.__globals__ is namespace
+
+
 def compile_module(namespace: dict) -> dict:
     """Replace every LazyKernel in a module's ``namespace`` by the library's kernel when a library compiled ahead of
     time is installed, else by its numba dispatcher; the namespace."""
     with _lock:
-        pending = {name: value for name, value in namespace.items() if isinstance(value, LazyKernel)}
+        pending = {name: value for name, value in namespace.items() if isinstance(value, LazyKernel) and homed(value, namespace)}
         if not pending:
             return namespace
         library = ahead_of_time.library()
@@ -96,7 +102,8 @@ def compile_with_numba(namespace: dict) -> dict:
     """Replace every kernel of a module's ``namespace`` not yet numba's by its numba dispatcher (numba's compiled code
     calls other kernels through the module's globals, so they must all be numba's); the namespace."""
     with _lock:
-        pending = {name: value for name, value in namespace.items() if isinstance(value, (LazyKernel, AheadOfTimeKernel))}
+        pending = {name: value for name, value in namespace.items()
+                   if isinstance(value, (LazyKernel, AheadOfTimeKernel)) and homed(value, namespace)}
         if pending:
             _use_shipped_target()
             from numba import njit
