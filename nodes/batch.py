@@ -22,25 +22,15 @@ import glob
 import os
 import sys
 import time
-import warnings
-from collections import defaultdict
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..engine.runtime import machine
 from ..engine.errors import MixmediaError
+from .dask_cluster import local_client, local_workers, thread_shares
+from .resume import fingerprint, is_done, remove_part_files, write_fingerprint
 
-#: What the scheduler address is read from when none is given.
-SCHEDULER_VARIABLE = "MIXMEDIA_SCHEDULER"
-#: How long a batch waits for a scheduler's first worker.
-WORKER_WAIT_SECONDS = 30
-#: How long a batch waits for a scheduler to answer.
-SCHEDULER_WAIT_SECONDS = 10
 #: Files a folder given as photos contributes (in name order).
 PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff")
-#: Written into every fingerprint, so that a newer mixmedia renders again rather than trusting an older output.
-FINGERPRINT_FORMAT = "mixmedia-fingerprint 2"
 
 
 @dataclass(frozen=True)
@@ -212,89 +202,6 @@ def pin_threads(threads: dict) -> None:
     use_threads(count)
 
 
-def fingerprint(graph, input_path: str, options: RenderOptions, images: dict | None = None) -> str:
-    """A digest of everything an output is made from: the photo's bytes and all of :func:`graph_digest`."""
-    digest = graph_digest(graph, vars(options), images)
-    digest.update(file_digest(input_path).encode())
-    return f"{FINGERPRINT_FORMAT} {digest.hexdigest()}\n"
-
-
-def graph_digest(graph, options: dict, images: dict | None = None):
-    """A running XXH3-128 digest of everything but the photo an output is made from: the graph (without its layout),
-    the files and in-memory images its nodes read, the ``options`` (JSON-able), and mixmedia's version."""
-    import json
-
-    import xxhash
-
-    from .rendering import graph_files
-
-    digest = xxhash.xxh3_128()
-    document = graph.to_dict()
-    for node in document["nodes"]:
-        node.pop("location", None)
-    text = json.dumps({"graph": document["nodes"], "options": options, "version": mixmedia_version()}, sort_keys=True)
-    digest.update(text.encode())
-    for path in (path for _, path in graph_files(graph)):
-        digest.update(file_digest(path).encode())
-    for name in sorted(images or {}):
-        digest.update(name.encode())
-        digest.update(images[name].tobytes())
-    return digest
-
-
-def file_digest(path: str) -> str:
-    import xxhash
-
-    digest = xxhash.xxh3_128()
-    with open(path, "rb") as handle:
-        while block := handle.read(1 << 20):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-def mixmedia_version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("mixmedia")
-    except PackageNotFoundError:
-        return "unknown"
-
-
-def fingerprint_path(output: str) -> Path:
-    """The fingerprint file kept beside ``output``: ``.<name>.fingerprint``."""
-    target = Path(output)
-    return target.with_name(f".{target.name}.fingerprint")
-
-
-def is_done(output: str, stamp: str) -> bool:
-    marker = fingerprint_path(output)
-    return Path(output).is_file() and marker.is_file() and marker.read_text(encoding="utf-8", errors="replace") == stamp
-
-
-def write_fingerprint(output: str, stamp: str) -> None:
-    """Written after the output (both atomically): a batch killed between the two renders that photo again."""
-    from ..engine.io.files import write_bytes_atomically
-
-    write_bytes_atomically(fingerprint_path(output), stamp.encode())
-
-
-def remove_part_files(outputs: list[str], made_before: float | None = None) -> None:
-    """The part files a worker killed while writing left beside the outputs (``.<name>.<random>.part``), those made
-    before ``made_before`` (the run's start; default now): a part file lives only while its file is written, so a newer
-    one is another run's, writing into the same folder now."""
-    made_before = time.time() if made_before is None else made_before
-    for output in outputs:
-        target = Path(output)
-        for name in (target.name, fingerprint_path(output).name):
-            for part in target.parent.glob(f".{glob.escape(name)}.*.part"):
-                try:
-                    if part.stat().st_mtime < made_before:
-                        part.unlink()
-                except FileNotFoundError:
-                    pass
-
-
 # --- where the tasks run -------------------------------------------------------------------------------------
 
 
@@ -326,118 +233,6 @@ def run_on_dask(client, graph_json: str, jobs: list[PhotoJob], options: RenderOp
                 result = PhotoResult(job.input, job.output, "failed", f"{job.input}: {error.__class__.__name__}: {error}"[:300])
             results.append(finished(result, bar, report))
     return results
-
-
-def thread_shares(client) -> dict[str, int]:
-    """Each worker's share of its machine's cores: the machine's cores over the threads of all its workers."""
-    try:
-        workers = client.scheduler_info(n_workers=-1)["workers"]  # every worker: recent versions list 5 by default
-    except TypeError:  # before n_workers existed, all were listed
-        workers = client.scheduler_info()["workers"]
-    cores = client.run(machine.usable_cores)
-    per_host: dict[str, int] = defaultdict(int)
-    for info in workers.values():
-        per_host[info["host"]] += info["nthreads"]
-    return {address: max(1, (cores.get(address) or 1) // per_host[info["host"]]) for address, info in workers.items()}
-
-
-@contextmanager
-def local_client(workers: int):
-    """An embedded cluster of ``workers`` processes, one thread each, their libraries' thread pools limited to their
-    share of the cores (the environment is set before each worker process starts)."""
-    import logging
-
-    from distributed import Client, LocalCluster
-
-    import dask
-
-    share = str(max(1, machine.usable_cores() // workers))
-    env = {name: share for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")}
-    # Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536, which turns off glibc's adaptive mmap threshold: every large
-    # array becomes a fresh mapping, zeroed page by page (240,000 page faults and a third more CPU per 1 MP photo,
-    # measured); and its workers sample their own stacks every 10 ms (a profiler we do not look at).
-    settings = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None, "distributed.worker.profile.enabled": False}
-    with dask.config.set(settings), LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                    dashboard_address=None, silence_logs=logging.ERROR, env=env) as cluster, \
-            Client(cluster) as client:
-        yield client
-
-
-@contextmanager
-def connected_client(address: str):
-    """A client of the scheduler at ``address``; one that cannot be reached is a MixmediaError naming it."""
-    from distributed import Client
-
-    check_scheduler(address)
-    try:
-        client = Client(address, timeout=f"{SCHEDULER_WAIT_SECONDS}s")
-    except (OSError, TimeoutError, ValueError, TypeError) as error:
-        raise MixmediaError(f"--scheduler {address}: cannot reach a Dask scheduler there ({error.__class__.__name__})") from None
-    with client:
-        try:
-            client.wait_for_workers(1, timeout=WORKER_WAIT_SECONDS)
-        except TimeoutError:
-            raise MixmediaError(f"--scheduler {address}: the cluster has no workers (start some with `dask worker {address}`)") from None
-        yield client
-
-
-def check_scheduler(address: str) -> None:
-    """Refuse, in one line and within :data:`SCHEDULER_WAIT_SECONDS`, an address no Dask client can use: a protocol this
-    installation cannot speak, or a tcp:// port where something listens but never greets as a scheduler does (Dask's
-    client would wait for it for ever)."""
-    import socket
-
-    import dask
-
-    scheme, _, place = address.rpartition("://")
-    scheme = scheme or "tcp"
-    if scheme == "tls" and not dask.config.get("distributed.comm.tls.client.cert", None):
-        raise MixmediaError(f"--scheduler {address}: tls:// needs the cluster's certificates in Dask's configuration "
-                            "(distributed.comm.tls.client); on a trusted network use tcp://")
-    if scheme not in ("tcp", "tls"):
-        raise MixmediaError(f"--scheduler {address}: mixmedia reaches schedulers by tcp:// (or tls://), not {scheme}://")
-    host, _, port = place.rpartition(":")
-    if not port.isdigit():
-        raise MixmediaError(f"--scheduler {address}: give the scheduler's port, as in tcp://HOST:8786")
-    try:
-        with socket.create_connection((host.strip("[]") or "127.0.0.1", int(port)), timeout=SCHEDULER_WAIT_SECONDS) as probe:
-            greeting = probe.recv(1)  # a scheduler sends its handshake as soon as it accepts
-    except TimeoutError:
-        raise MixmediaError(f"--scheduler {address}: something listens there but it is not a Dask scheduler (it said "
-                            f"nothing in {SCHEDULER_WAIT_SECONDS} s)") from None
-    except OSError as error:
-        raise MixmediaError(f"--scheduler {address}: cannot reach a Dask scheduler there "
-                            f"({error.strerror or error.__class__.__name__})") from None
-    if not greeting:
-        raise MixmediaError(f"--scheduler {address}: something there closed the connection: it is not a Dask scheduler")
-
-
-def local_workers(workers: int) -> int:
-    """``workers``, but no more than the cores this process may use (each worker is a process of its own)."""
-    cores = machine.usable_cores()
-    if workers > cores:
-        warnings.warn(f"--workers {workers}: this machine has {cores} usable cores; starting {cores} workers")
-    return min(workers, cores)
-
-
-@contextmanager
-def batch_client(workers: int, scheduler: str | None):
-    """The client a command-line batch runs on: the scheduler's (``--scheduler`` or ``$MIXMEDIA_SCHEDULER``), an embedded
-    cluster for ``workers`` > 1, or None (a loop here)."""
-    address = scheduler or os.environ.get(SCHEDULER_VARIABLE)
-    if not address and workers <= 1:
-        yield None
-        return
-    try:
-        import distributed  # noqa: F401
-    except ImportError:
-        raise MixmediaError("--workers and --scheduler need Dask: pip install 'mixmedia[dask]'") from None
-    if address:
-        with connected_client(address) as client:
-            yield client
-    else:
-        with local_client(local_workers(workers)) as client:
-            yield client
 
 
 def finished(result: PhotoResult, bar: PhotoBar, report) -> PhotoResult:

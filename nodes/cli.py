@@ -201,10 +201,10 @@ def cmd_render(args) -> int:
         print(jobs[0][1])
         start_kernel_library()
         return 0
-    from . import batch
+    from . import batch, dask_cluster
 
     options = batch.RenderOptions(max_size=args.max_size, bits=args.bits, preview=args.preview)
-    with batch.batch_client(args.workers, args.scheduler) as client:
+    with dask_cluster.batch_client(args.workers, args.scheduler) as client:
         done = batch.render_batch(graph, args.input, Path(args.output), client, extension=args.format, resume=args.resume,
                                   options=options, stages=args.stages, report=print_photo)
     if skipped := done.with_status("skipped"):

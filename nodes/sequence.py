@@ -403,7 +403,7 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
     from ..engine.io import images as imageio
     from ..engine.io.files import FileSet, same_file
     from ..engine.io.images import EXTENSIONS, Picture
-    from .batch import fingerprint_path, is_done, remove_part_files, write_fingerprint
+    from .resume import fingerprint_path, is_done, remove_part_files, write_fingerprint
     from .rendering import downscale, write_stages
 
     output = Path(output)
@@ -509,13 +509,13 @@ class FrameStamps:
     pixels of frames 0 … k (a coherent frame is made from all the frames before it)."""
 
     def __init__(self, graph: Graph, settings: dict, images: dict | None = None):
-        from .batch import graph_digest
+        from .resume import graph_digest
 
         self._digest = graph_digest(graph, {"sequence": settings}, images)
 
     def next(self, rgb: np.ndarray) -> str:
         """The fingerprint of the next frame, whose pixels are ``rgb``."""
-        from .batch import FINGERPRINT_FORMAT
+        from .resume import FINGERPRINT_FORMAT
         from .fingerprints import image_key
 
         self._digest.update(image_key(rgb).encode())

@@ -16,7 +16,7 @@ from skimage import data
 
 from mixmedia.engine.io import images as imageio
 from mixmedia.engine.runtime import machine
-from mixmedia.nodes import batch
+from mixmedia.nodes import dask_cluster, resume
 
 pytest.importorskip("distributed")
 
@@ -52,7 +52,7 @@ def silent_listener():
 def test_a_scheduler_that_says_nothing_is_given_up_on_in_bounded_time(photos, silent_listener):
     done, seconds = cli("render", *photos, "-o", photos[0].parent / "out", "--scheduler", silent_listener)
     assert done.returncode == 2 and "is not a Dask scheduler (it said nothing" in done.stderr
-    assert seconds < batch.SCHEDULER_WAIT_SECONDS + 30
+    assert seconds < dask_cluster.SCHEDULER_WAIT_SECONDS + 30
     assert list((photos[0].parent / "out").iterdir()) == []
 
 
@@ -67,8 +67,8 @@ def test_an_address_no_client_can_use_is_one_line(photos, address, says):
 
 def test_local_workers_are_bounded_by_the_cores(recwarn):
     cores = machine.usable_cores()
-    assert batch.local_workers(1000) == cores and "1000" in str(recwarn.pop().message)
-    assert batch.local_workers(1) == 1
+    assert dask_cluster.local_workers(1000) == cores and "1000" in str(recwarn.pop().message)
+    assert dask_cluster.local_workers(1) == 1
 
 
 def test_clean_up_leaves_part_files_of_a_batch_writing_now(tmp_path):
@@ -78,5 +78,5 @@ def test_clean_up_leaves_part_files_of_a_batch_writing_now(tmp_path):
     os.utime(stale, (time.time() - 600, time.time() - 600))
     started = time.time() - 60
     live.write_bytes(b"another batch is writing this")
-    batch.remove_part_files([str(output)], made_before=started)
+    resume.remove_part_files([str(output)], made_before=started)
     assert not stale.exists() and live.exists()
