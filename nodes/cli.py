@@ -108,9 +108,9 @@ def build_parser() -> argparse.ArgumentParser:
                              "with the same fingerprint; a sequence then writes each frame as it is done")
     render.set_defaults(command=cmd_render)
 
-    demo = commands.add_parser("demo", help="render the default preset on a photo that ships with scikit-learn",
-                               description="Render the default preset on scikit-learn's china.jpg: the photo, the rendering and "
-                                           "every stage are written into DIR.")
+    demo = commands.add_parser("demo", help="render the default preset on the photo that ships with mixmedia",
+                               description="Render the default preset on the photo that ships with mixmedia (a NASA portrait "
+                                           "in the public domain): the photo, the rendering and every stage are written into DIR.")
     demo.add_argument("-o", "--output-dir", required=True, metavar="DIR", help="folder for the photo, the rendering and its stages")
     demo.set_defaults(command=cmd_demo)
 

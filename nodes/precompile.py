@@ -28,7 +28,7 @@ LEVELS = 3
 
 
 def photo() -> np.ndarray:
-    """The demo photo (scikit-learn's china.jpg) at PHOTO_SIZE, float32 RGB."""
+    """The demo photo (nodes/astronaut.jpg) at PHOTO_SIZE, float32 RGB."""
     import cv2
 
     from ..engine import read

@@ -250,11 +250,9 @@ def node_labels(graph: Graph) -> dict[str, str]:
 
 
 def demo_photo() -> Path:
-    """scikit-learn's china.jpg, found without importing scikit-learn (whose loader needs Pillow)."""
-    import importlib.util
-
-    spec = importlib.util.find_spec("sklearn")
-    photo = Path(spec.origin).parent / "datasets" / "images" / "china.jpg" if spec and spec.origin else None
-    if photo is None or not photo.is_file():
-        raise MixmediaError("scikit-learn's sample photo china.jpg was not found (is scikit-learn installed?)")
+    """The photo ``mixmedia demo`` renders, shipped beside this module: the astronaut Eileen Collins, a NASA photo in
+    the public domain (the one scikit-image ships as ``skimage.data.astronaut``), 512×512, as a JPEG."""
+    photo = Path(__file__).with_name("astronaut.jpg")
+    if not photo.is_file():
+        raise MixmediaError(f"{photo}: the demo photo is missing from this installation (reinstall mixmedia)")
     return photo

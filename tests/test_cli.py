@@ -144,7 +144,7 @@ def test_demo_renders_a_bundled_photo(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "render.png" in printed
     render, photo = cv2.imread(str(tmp_path / "render.png")), cv2.imread(str(tmp_path / "photo.png"))
-    assert render.shape == photo.shape == (427, 640, 3) and np.abs(render.astype(int) - photo).mean() > 3
+    assert render.shape == photo.shape == (512, 512, 3) and np.abs(render.astype(int) - photo).mean() > 3
 
 
 def _render_under(tmp_path, photo, terminal: bool) -> tuple[bytes, list[str]]:

@@ -30,7 +30,7 @@ def test_pip_install_then_mixmedia_demo_in_a_fresh_venv(tmp_path):
     assert demo.returncode == 0 and demo.stderr == "", demo.stderr
     folder = tmp_path / "demo"
     photo, rendering = cv2.imread(str(folder / "photo.png")), cv2.imread(str(folder / "render.png"))
-    assert photo.shape == rendering.shape == (427, 640, 3) and abs(photo.astype(int) - rendering).mean() > 3
+    assert photo.shape == rendering.shape == (512, 512, 3) and abs(photo.astype(int) - rendering).mean() > 3
     stages = sorted(p.name for p in (folder / "stages").iterdir())
     assert f"({len(stages)} pictures)" in demo.stdout and any("close-levels" in name for name in stages)
     assert not list(tmp_path.rglob("*.part"))
