@@ -15,7 +15,7 @@ import tempfile
 import cv2
 import numpy as np
 from sklearn.datasets import load_sample_image
-from timing import median_seconds
+from timing import markdown_table, median_seconds
 
 
 def china_tree(size: int):
@@ -75,10 +75,10 @@ def main() -> None:
     executor.run(graph, rgb)
     rows.append(("colour slider re-run", median_seconds(slider(headless_slider), args.runs), median_seconds(slider(blender_slider), args.runs)))
     addon.unregister()
-    print(f"{w}×{h} px, filters {', '.join(nodes.DEFAULT_FILTERS)}, median of {args.runs}")
-    print(f"{'case':24s} {'headless s':>10s} {'Blender s':>10s} {'ratio':>6s}")
-    for name, reference, blender in rows:
-        print(f"{name:24s} {reference:10.3f} {blender:10.3f} {blender / reference:6.2f}")
+    print(f"{w}×{h} px, filters {', '.join(nodes.DEFAULT_FILTERS)}, median of {args.runs}\n")
+    print(markdown_table(["case", "headless s", "Blender s", "ratio"],
+                         [[name, f"{reference:.3f}", f"{blender:.3f}", f"{blender / reference:.2f}"]
+                          for name, reference, blender in rows]))
 
 
 if __name__ == "__main__":

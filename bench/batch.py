@@ -22,6 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from timing import markdown_table
+
 
 def write_photos(folder: Path, count: int, megapixels: float) -> list[Path]:
     """``count`` photos of about ``megapixels`` each, from the bundled photos (scikit-image, scikit-learn), flipped and
@@ -83,16 +85,17 @@ def main() -> None:
             if outputs != reference:
                 raise SystemExit("bench: the cluster's outputs differ from the loop's")
     loop_wall = statistics.median(w for w, _ in runs["loop"])
-    print(f"{args.photos} photos of {args.megapixels:g} MP, default preset, {os.cpu_count()} cores, median of {args.repeat}")
-    print(f"{'':28s} {'wall s':>8s} {'CPU s':>8s} {'s/photo':>8s} {'× loop':>7s}")
+    print(f"{args.photos} photos of {args.megapixels:g} MP, default preset, {os.cpu_count()} cores, median of {args.repeat}\n")
+    rows = []
     for name, label in (("loop", "serial loop"), ("cluster", f"Dask, {args.workers} local workers")):
         wall = statistics.median(w for w, _ in runs[name])
         cpu = statistics.median(c for _, c in runs[name])
-        print(f"{label:28s} {wall:8.2f} {cpu:8.2f} {wall / args.photos:8.2f} {wall / loop_wall:7.2f}")
+        rows.append([label, f"{wall:.2f}", f"{cpu:.2f}", f"{wall / args.photos:.2f}", f"{wall / loop_wall:.2f}"])
     cores = min(args.workers, len(os.sched_getaffinity(0)))
     bound = statistics.median(c for _, c in runs["loop"]) / cores
-    print(f"{f'the loop CPU on {cores} cores':28s} {bound:8.2f} {'':8s} {bound / args.photos:8.2f} {bound / loop_wall:7.2f}"
-          "  (the least any split of this work can take)")
+    rows.append([f"the loop's CPU over {cores} cores (the least any split of this work can take)", f"{bound:.2f}", "",
+                 f"{bound / args.photos:.2f}", f"{bound / loop_wall:.2f}"])
+    print(markdown_table(["", "wall s", "CPU s", "s/photo", "× loop"], rows))
     print("every cluster output is byte-identical to the loop's", file=sys.stderr)
 
 

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from timing import seconds_of
+from timing import markdown_table, seconds_of
 
 from mixmedia import engine
 from mixmedia.engine.imageio import Picture
@@ -59,11 +59,11 @@ def main(argv: list[str] | None = None) -> int:
         photo = engine.write(folder / "photo.png", Picture(rgb))
         runs = [one_run(args.blender, args.zip.resolve(), photo, folder) for _ in range(args.runs)]
     install, render, reference = (statistics.median(column) for column in zip(*runs))
-    print(f"{'step (0.31 MP, median of ' + str(args.runs) + ')':44} {'s':>7}")
-    print(f"{'blender --command extension install-file':44} {install:7.1f}")
-    print(f"{'blender -b still_life.blend: first render':44} {render:7.1f}")
-    print(f"{'install + first render':44} {install + render:7.1f}")
-    print(f"{'mixmedia render (whole process, reference)':44} {reference:7.1f}")
+    print(markdown_table([f"step (0.31 MP, median of {args.runs})", "s"],
+                         [["`blender --command extension install-file`", f"{install:.1f}"],
+                          ["`blender -b still_life.blend`: first render", f"{render:.1f}"],
+                          ["install + first render", f"{install + render:.1f}"],
+                          ["`mixmedia render` (whole process, reference)", f"{reference:.1f}"]]))
     print(f"first render / mixmedia render: {render / reference:.2f}x")
     return 0
 

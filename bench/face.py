@@ -14,7 +14,7 @@ import warnings
 import cv2
 import numpy as np
 from skimage import data
-from timing import time_runs
+from timing import markdown_table, time_runs
 
 from mixmedia.engine.face import detect_faces, face_mask
 from mixmedia.engine.face.detect import CASCADES, smallest_face
@@ -49,10 +49,11 @@ def main() -> None:
     reference = time_runs(lambda: cascade.detectMultiScale(grey, 1.1, 3, minSize=(side, side)), args.runs)
     ours = time_runs(lambda: face_mask(image), args.runs)
 
-    print(f"1000×1000 astronaut, {args.runs} runs")
-    print(f"{'what':<44}{'median s':>10}{'floor s':>10}{'× ref':>8}")
-    for name, t in [("reference: 1 cascade detectMultiScale", reference), ("face_mask (3 cascades, MDL, GrabCut)", ours)]:
-        print(f"{name:<44}{t.median:>10.3f}{t.floor:>10.3f}{t.median / reference.median:>8.1f}")
+    print(f"1000×1000 astronaut, {args.runs} runs\n")
+    print(markdown_table(["what", "median s", "fastest s", "× reference"],
+                         [[name, f"{t.median:.3f}", f"{t.floor:.3f}", f"{t.median / reference.median:.1f}"] for name, t in
+                          [("reference: 1 cascade detectMultiScale", reference), ("face_mask (3 cascades, MDL, GrabCut)", ours)]]))
+    print()
     verdict = "ok" if ours.floor <= FLOOR_LIMIT else "TOO SLOW"
     print(f"floor {ours.floor:.3f} s, limit {FLOOR_LIMIT} s: {verdict}")
 

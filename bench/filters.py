@@ -17,7 +17,7 @@ import argparse
 import cv2
 import numpy as np
 from skimage import data
-from timing import median_seconds
+from timing import markdown_table, median_seconds
 
 from mixmedia.engine.filters import FILTERS, apply
 
@@ -55,13 +55,14 @@ def main(argv=None) -> None:
             seconds[name].append(median_seconds(lambda: apply(name, rgb), args.repeat))
 
     columns = [f"{mp:g} MP s" for mp in sizes] + [f"{mp:g} MP s/MP" for mp in sizes] + [f"{mp:g} MP ratio" for mp in sizes]
-    print(f"{'filter':28s}" + "".join(f"{c:>14s}" for c in columns) + f"{'floor':>8s}")
+    rows = []
     for name, times in seconds.items():
         per_mp = [t / mp for t, mp in zip(times, timed_mp)]
         ratios = [t / r for t, r in zip(times, seconds[REFERENCE])]
         cells = [f"{t:.3f}" for t in times] + [f"{s:.3f}" for s in per_mp] + [f"{r:.1f}" for r in ratios]
         verdict = "" if name == REFERENCE else ("pass" if max(per_mp) <= FLOORS.get(name, FLOOR_S_PER_MP) else "FAIL")
-        print(f"{name:28s}" + "".join(f"{c:>14s}" for c in cells) + f"{verdict:>8s}")
+        rows.append([name, *cells, verdict])
+    print(markdown_table(["filter", *columns, "target"], rows))
 
 
 if __name__ == "__main__":

@@ -17,7 +17,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from timing import median_seconds
+from timing import markdown_table, median_seconds
 
 
 def big_graph(stages: int):
@@ -112,12 +112,14 @@ def main() -> None:
         count = len(graph.nodes)
         rows.append((count, median_seconds(imported, args.runs), median_seconds(lambda: bare_import(graph), args.runs)))
     first_import, first_bare = rows[0][1] / rows[0][0], rows[0][2] / rows[0][0]
-    print(f"median of {args.runs} runs; reference: Blender's floor (bare bpy calls for the same nodes, sockets, names, links)")
-    print(f"{'nodes':>6} {'import s':>9} {'ms/node':>8} {'vs first':>9} {'floor s':>8} {'ms/node':>8} {'vs first':>9} {'import/floor':>13}")
+    print(f"median of {args.runs} runs; reference: Blender's floor (bare bpy calls for the same nodes, sockets, names, links)\n")
+    table = []
     for count, seconds, bare in rows:
         per_node, bare_per_node = seconds / count, bare / count
-        print(f"{count:>6} {seconds:>9.2f} {per_node * 1e3:>8.2f} {per_node / first_import:>8.2f}× {bare:>8.2f} "
-              f"{bare_per_node * 1e3:>8.2f} {bare_per_node / first_bare:>8.2f}× {seconds / bare:>12.2f}×")
+        table.append([count, f"{seconds:.2f}", f"{per_node * 1e3:.2f}", f"{per_node / first_import:.2f}×", f"{bare:.2f}",
+                      f"{bare_per_node * 1e3:.2f}", f"{bare_per_node / first_bare:.2f}×", f"{seconds / bare:.2f}×"])
+    print(markdown_table(["nodes", "import s", "ms/node", "vs first", "bare bpy s", "ms/node", "vs first", "import ÷ bare"],
+                         table))
     addon.unregister()
 
 

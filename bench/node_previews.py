@@ -12,7 +12,7 @@ import argparse
 import statistics
 
 from addon_evaluate import china_tree  # the same tree and photo as the evaluation bench
-from timing import time_runs
+from timing import markdown_table, time_runs
 
 
 def main() -> None:
@@ -39,10 +39,10 @@ def main() -> None:
     off = [slider_moves(False), slider_moves(False)]
     on = [slider_moves(True), slider_moves(True)]
     reference = statistics.median(off)
-    print(f"{width}×{height}, median of {args.runs} moves per row; reference: previews off, in this run")
-    print(f"{'previews':>9} {'ms per move':>12} {'ratio':>7}")
-    for label, seconds in (("off", reference), ("on", statistics.median(on))):
-        print(f"{label:>9} {seconds * 1e3:>12.1f} {seconds / reference:>6.2f}×")
+    print(f"{width}×{height}, median of {args.runs} moves per row; reference: previews off, in this run\n")
+    print(markdown_table(["previews", "ms per move", "ratio"],
+                         [[label, f"{seconds * 1e3:.1f}", f"{seconds / reference:.2f}×"]
+                          for label, seconds in (("off", reference), ("on", statistics.median(on)))]))
     addon.unregister()
 
 

@@ -17,6 +17,8 @@ import subprocess
 import sys
 import tempfile
 
+from timing import markdown_table
+
 #: Run in a child process: warm render, then ``repeat`` timed renders; prints the times as JSON.
 CHILD = """
 import json, statistics, sys, time
@@ -58,10 +60,10 @@ def main() -> None:
     args = parser.parse_args()
     rows = {label: measure(env, args.megapixels, args.repeat) for label, env in TARGETS.items()}
     reference = rows["this machine's CPU"]
-    print(f"default render at {args.megapixels:g} MP, median of {args.repeat}")
-    print(f"{'numba CPU target':24s} {'cpu s':>7s} {'wall s':>7s} {'cpu ×':>7s}")
-    for label, row in rows.items():
-        print(f"{label:24s} {row['cpu']:7.2f} {row['wall']:7.2f} {row['cpu'] / reference['cpu']:7.2f}")
+    print(f"default render at {args.megapixels:g} MP, median of {args.repeat}\n")
+    print(markdown_table(["numba CPU target", "CPU s", "wall s", "CPU ×"],
+                         [[label, f"{row['cpu']:.2f}", f"{row['wall']:.2f}", f"{row['cpu'] / reference['cpu']:.2f}"]
+                          for label, row in rows.items()]))
 
 
 if __name__ == "__main__":

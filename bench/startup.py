@@ -28,7 +28,7 @@ import tempfile
 import termios
 from pathlib import Path
 
-from timing import time_runs
+from timing import markdown_table, time_runs
 
 
 def mixmedia_command(script: str | None) -> list[str]:
@@ -123,18 +123,18 @@ def main() -> None:
     subprocess.run(render, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=numba_only)  # warm cache
     build = time_runs(lambda: subprocess.run([sys.executable, "-m", "mixmedia.nodes.precompile", "--ahead-of-time"],
                                              check=True, stdout=subprocess.DEVNULL, env=library), 1).median
-    print(f"building the library of kernels compiled ahead of time took {build:.1f} s (once per install, in the background)")
-    reference = None
-    print(f"{'command':46s} {'median s':>9s} {'× python':>9s} {'cpu s':>7s} {'floor s':>9s}")
+    print(f"building the library of kernels compiled ahead of time took {build:.1f} s (once per install, in the background)\n")
+    reference, table = None, []
     for label, argv, env, before, floor in rows:
         seconds, cpu = median_seconds(argv, args.repeat, env, before, terminal="terminal" in label)
         reference = reference or seconds
         mark = "" if floor is None else f"{floor:.1f} {'ok' if seconds <= floor else 'OVER'}"
-        print(f"{label:46s} {seconds:9.3f} {seconds / reference:9.1f} {cpu:7.2f} {mark:>9s}", flush=True)
+        table.append([label, f"{seconds:.3f}", f"{seconds / reference:.1f}", f"{cpu:.2f}", mark])
     again = statistics.median(float(subprocess.run([sys.executable, "-c", second_render(photo, work)], check=True,
                                                    capture_output=True, text=True, env=library).stdout)
                               for _ in range(args.repeat))
-    print(f"{'a second render in the same process':46s} {again:9.3f} {again / reference:9.1f}   (no start-up at all)")
+    table.append(["a second render in the same process (no start-up at all)", f"{again:.3f}", f"{again / reference:.1f}", "", ""])
+    print(markdown_table(["command", "median s", "× python", "CPU s", "target s"], table))
     shutil.rmtree(work, ignore_errors=True)
 
 

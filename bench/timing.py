@@ -1,6 +1,6 @@
 """The benches' one way of timing: wall-clock seconds of each of a number of runs, with their median and floor.
 
-The benches run as scripts (``python bench/fuse.py``), so they import this as ``timing``.
+The benches run as scripts (``python -m bench fuse``, or ``python bench/fuse.py``), so they import this as ``timing``.
 """
 
 from __future__ import annotations
@@ -49,3 +49,9 @@ def median_seconds(run: Callable[[], Any], runs: int, before: Callable[[], Any] 
 def seconds_of(run: Callable[[], Any]) -> float:
     """The wall-clock seconds of one call of ``run``."""
     return time_runs(run, 1).seconds[0]
+
+
+def markdown_table(header: list[str], rows: list[list[Any]]) -> str:
+    """``rows`` under ``header`` as a Markdown table, every cell as given (format numbers before)."""
+    lines = [header, ["---"] * len(header), *rows]
+    return "\n".join("| " + " | ".join(str(cell) for cell in line) + " |" for line in lines)

@@ -172,3 +172,26 @@ def case_collisions(paths) -> list[tuple[Path, Path]]:
 def is_full_disk(error: OSError) -> bool:
     """Whether ``error`` says the disk (or the user's quota) is full."""
     return error.errno in (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC))
+
+
+def cpu_model() -> str:
+    """The processor's name as its maker gives it, for reports (bench/): Linux says it in /proc/cpuinfo, macOS through
+    sysctl, Windows through the platform module; elsewhere the architecture."""
+    import platform
+    import subprocess
+
+    if sys.platform.startswith("linux"):
+        try:
+            names = [line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                     if line.startswith("model name")]
+        except OSError:
+            names = []
+        if names:
+            return names[0]
+    elif sys.platform == "darwin":
+        try:
+            return subprocess.run(["sysctl", "-n", "machdep.cpu.brand_string"], capture_output=True, text=True,
+                                  check=True).stdout.strip()
+        except (OSError, subprocess.CalledProcessError):
+            pass
+    return platform.processor() or platform.machine()
