@@ -53,8 +53,8 @@ def main() -> None:
         ("reference: GaussianBlur σ5", timed(lambda i: cv2.GaussianBlur(image, (0, 0), 5), args.repeat), None),
     ]
     reference = rows[-1][1]
-    print(f"1 MP ({image.shape[1]}×{image.shape[0]}), first evaluation {first:.2f} s; medians of {args.repeat}")
-    print("| slider | ms | × reference | floor |")
+    print(f"1 MP ({image.shape[1]}×{image.shape[0]}), first evaluation {first:.2f} s; medians of {args.repeat}\n")
+    print("| slider | ms | × reference | target |")
     print("|---|---|---|---|")
     for name, seconds, floor in rows:
         verdict = "" if floor is None else ("ok" if seconds <= floor else "OVER") + f" (≤ {floor * 1000:.0f} ms)"

@@ -18,7 +18,7 @@ import subprocess
 import sys
 
 from pipeline import photo
-from timing import seconds_of, time_runs
+from timing import markdown_table, seconds_of, time_runs
 
 
 def high_water_mb() -> float:
@@ -158,11 +158,13 @@ def main() -> None:
               f"reading it {added['read']:.0f}, encoding it {added['encode']:.0f}")
     if args.filters:
         size = args.sizes.split(",")[0]
-        print(f"\neach filter alone at {size} MP, memory added while it ran (its output included), in photo sizes:")
+        print(f"\neach filter alone at {size} MP, memory added while it ran (its output included), in photo sizes:\n")
+        rows = []
         for name in preset_filters():
             command = [sys.executable, __file__, "--child-filter", name, "--sizes", size]
             done = subprocess.run(command, capture_output=True, text=True, check=True)
-            print(f"  {name:12s} {json.loads(done.stdout.strip().splitlines()[-1]):.1f}")
+            rows.append([name, f"{json.loads(done.stdout.strip().splitlines()[-1]):.1f}"])
+        print(markdown_table(["filter", "added, photo sizes"], rows))
 
 
 def report(runs: list[dict]) -> None:
@@ -178,16 +180,16 @@ def report(runs: list[dict]) -> None:
     if 12 in by_size and 48 in by_size:
         twelve, big = by_size[12], by_size[48]
         ratio = (big["seconds"] / big["reference"]) / (twelve["seconds"] / twelve["reference"])  # the reference grows with the MP
-        print(f"\nfloor 48 MP peak ≤ 2560 MB: {big['peak_mb']:.0f} MB {'ok' if big['peak_mb'] <= 2560 else 'OVER'}; "
-              f"floor time per MP ≤ 1.3× the 12 MP figure (in reference units): {ratio:.2f}× {'ok' if ratio <= 1.3 else 'OVER'} "
+        print(f"\ntarget 48 MP peak ≤ 2560 MB: {big['peak_mb']:.0f} MB {'ok' if big['peak_mb'] <= 2560 else 'OVER'}; "
+              f"target time per MP ≤ 1.3× the 12 MP figure (in reference units): {ratio:.2f}× {'ok' if ratio <= 1.3 else 'OVER'} "
               f"(in seconds: {big['seconds'] / big['mp'] / (twelve['seconds'] / twelve['mp']):.2f}×)")
     for run in runs:
         if run["nodes"]:
             print(f"\nMB resident when each node started, and peak while it ran, {run['mp']:.1f} MP, {run['order']} "
-                  f"(the float32 photo is {run['image_mb']:.0f} MB):")
-            print(f"  {'node':10s} {'start':>7s} {'peak':>7s} {'added':>7s}  added ÷ photo")
-            for node_id, (start, peak) in run["nodes"].items():
-                print(f"  {node_id:10s} {start:7.0f} {peak:7.0f} {peak - start:7.0f}  {(peak - start) / run['image_mb']:.1f}")
+                  f"(the float32 photo is {run['image_mb']:.0f} MB):\n")
+            print(markdown_table(["node", "start MB", "peak MB", "added MB", "added ÷ photo"],
+                                 [[node_id, f"{start:.0f}", f"{peak:.0f}", f"{peak - start:.0f}",
+                                   f"{(peak - start) / run['image_mb']:.1f}"] for node_id, (start, peak) in run["nodes"].items()]))
 
 
 if __name__ == "__main__":

@@ -142,10 +142,29 @@ def seam_fade(photo: np.ndarray, preset: str, centre: tuple[int, int]) -> None:
     save("seams.jpg", gallery.grid(gallery.labelled_all(cells, texts), 2))
 
 
+def media_pages() -> None:
+    """Each medium on the same photo, for docs/guide/media.md: the astronaut at 1 MP, one 1:1 crop per medium."""
+    import cv2
+
+    look = look_tool()
+    label, rgb, centre = look.load_photo("astronaut@0.45,0.25", 1.0)
+    box = look.crop_box(rgb.shape, centre, 400)
+    folder = HERE / "guide" / "media"
+    folder.mkdir(parents=True, exist_ok=True)
+    pictures = {"photo": rgb} | {name: engine.filters.apply(name, rgb) for name in sorted(engine.filters.FILTERS)}
+    for name, picture in pictures.items():
+        crop = (np.clip(picture[box][40:-40], 0, 1) * 255 + 0.5).astype(np.uint8)
+        cv2.imwrite(str(folder / f"{name}.jpg"), crop[..., ::-1], [cv2.IMWRITE_JPEG_QUALITY, 85])  # small files for the page
+        print(folder / f"{name}.jpg")
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--gmic", default="", help="a Python with the gmic package, for the media sheet's reference column")
+    parser.add_argument("--media-pages", action="store_true", help="only the pictures of docs/guide/media.md")
     args = parser.parse_args(argv)
+    if args.media_pages:
+        return media_pages()
     portrait()
     photo = (load_sample_image("china.jpg") / 255.0).astype(np.float32)
     graph = nodes.load_preset("default")
@@ -159,6 +178,7 @@ def main(argv=None) -> None:
     media_paint(args.gmic)
     mixed_media()
     seam_fade(astronaut(), "portrait", (300, 90))
+    media_pages()
 
 
 if __name__ == "__main__":
