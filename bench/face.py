@@ -55,7 +55,7 @@ def main() -> None:
                           [("reference: 1 cascade detectMultiScale", reference), ("face_mask (3 cascades, MDL, GrabCut)", ours)]]))
     print()
     verdict = "ok" if ours.floor <= FLOOR_LIMIT else "TOO SLOW"
-    print(f"floor {ours.floor:.3f} s, limit {FLOOR_LIMIT} s: {verdict}")
+    print(f"fastest {ours.floor:.3f} s, target {FLOOR_LIMIT} s: {verdict}")
 
     rates = time_runs(lfw_rates, 1)
     fn, fp = rates.result

@@ -1,4 +1,4 @@
-"""Regenerate the README's pictures: python docs/make_pictures.py [--gmic PYTHON] (writes docs/*.jpg).
+"""Regenerate the documentation's pictures: python docs/make_pictures.py [--gmic PYTHON] (writes docs/*.jpg, docs/guide/media/*.jpg).
 
 ``--gmic`` names a Python that has ``pip install gmic`` (in its own venv): the media sheet then
 shows G'MIC's nearest filter beside ours. Without it the sheet has no reference column.
@@ -12,12 +12,12 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from sklearn.datasets import load_sample_image
 
 from mixmedia import engine, nodes
 from mixmedia.engine.imageio import Picture
 from mixmedia.nodes import gallery
 from mixmedia.nodes.preview import to_picture
+from mixmedia.nodes.rendering import demo_photo
 from mixmedia.nodes.node_types import NODE_TYPES
 
 HERE = Path(__file__).parent
@@ -166,7 +166,7 @@ def main(argv=None) -> None:
     if args.media_pages:
         return media_pages()
     portrait()
-    photo = (load_sample_image("china.jpg") / 255.0).astype(np.float32)
+    photo = engine.read(demo_photo()).rgb  # what `mixmedia demo` renders
     graph = nodes.load_preset("default")
     result = nodes.Executor().run(graph, photo)
     save("demo.jpg", gallery.grid([photo, result.output], 2))
