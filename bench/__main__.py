@@ -32,12 +32,16 @@ def benches() -> dict[str, str]:
 
 
 def machine_line() -> str:
-    """When and on what: the date, the CPU model, its usable cores, the memory, the system and Python."""
+    """When and on what: the date, the CPU model, its usable cores, the memory, the system, Python and the libraries
+    whose versions move the figures most."""
+    from importlib.metadata import version
+
     from mixmedia.engine import machine
 
+    libraries = ", ".join(f"{name} {version(name)}" for name in ("numpy", "numba", "opencv-contrib-python-headless"))
     return (f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} on {machine.cpu_model()}, "
             f"{machine.usable_cores()} usable cores, {machine.total_memory() / 2**30:.1f} GB of memory; "
-            f"{platform.system()} {platform.release()}, Python {platform.python_version()}.")
+            f"{platform.system()} {platform.release()}, Python {platform.python_version()}, {libraries}.")
 
 
 def main(argv: list[str]) -> int:

@@ -55,11 +55,11 @@ def main() -> None:
                           [("reference: 1 cascade detectMultiScale", reference), ("face_mask (3 cascades, MDL, GrabCut)", ours)]]))
     print()
     verdict = "ok" if ours.floor <= FLOOR_LIMIT else "TOO SLOW"
-    print(f"fastest {ours.floor:.3f} s, target {FLOOR_LIMIT} s: {verdict}")
+    print(f"- fastest {ours.floor:.3f} s, target {FLOOR_LIMIT} s: {verdict}")
 
     rates = time_runs(lfw_rates, 1)
     fn, fp = rates.result
-    print(f"lfw_subset 200 crops (75 px + 12 px pad): false negatives {fn:.1%}, false positives {fp:.1%} "
+    print(f"- lfw_subset 200 crops (75 px + 12 px pad): false negatives {fn:.1%}, false positives {fp:.1%} "
           f"({rates.floor:.1f} s)")
 
 

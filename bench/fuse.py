@@ -161,8 +161,8 @@ def main() -> None:
         for row in bench_size(size, args.runs):
             print(row, flush=True)
     print()
-    print(bench_blend(args.runs))
-    print(bench_first_call())
+    print("- " + bench_blend(args.runs))
+    print("- " + bench_first_call())
 
 
 if __name__ == "__main__":

@@ -80,15 +80,15 @@ def report(runs: dict) -> None:
         print(f"| {name} | " + " | ".join(f"{v:.3f}" for v in values) + " | " + " | ".join(f"{r:.1f}" for r in ratios) + " |")
     print()
     for s in sizes:
-        print(f"peak memory at {runs[s]['mp']:.1f} MP: {runs[s]['peak_mb']:.0f} MB")
+        print(f"- peak memory at {runs[s]['mp']:.1f} MP: {runs[s]['peak_mb']:.0f} MB")
     if 1.0 in runs:
         one = runs[1.0]
         seg = sum(one["stages"].get(k, 0.0) for k in ("detail", "cluster", "close"))
-        print(f"target segment ≤ 0.3 s @1MP: {seg:.3f} s {'ok' if seg <= 0.3 else 'OVER'}; "
+        print(f"- target segment ≤ 0.3 s @1MP: {seg:.3f} s {'ok' if seg <= 0.3 else 'OVER'}; "
               f"target whole ≤ 10 s @1MP: {one['total']:.2f} s {'ok' if one['total'] <= 10 else 'OVER'}")
     if 12.0 in runs:
         peak = runs[12.0]["peak_mb"]
-        print(f"target peak ≤ 2048 MB @12MP: {peak:.0f} MB {'ok' if peak <= 2048 else 'OVER'}")
+        print(f"- target peak ≤ 2048 MB @12MP: {peak:.0f} MB {'ok' if peak <= 2048 else 'OVER'}")
 
 
 if __name__ == "__main__":
