@@ -36,7 +36,7 @@ def machine_line() -> str:
     whose versions move the figures most."""
     from importlib.metadata import version
 
-    from mixmedia.engine import machine
+    from mixmedia.engine.runtime import machine
 
     libraries = ", ".join(f"{name} {version(name)}" for name in ("numpy", "numba", "opencv-contrib-python-headless"))
     return (f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} on {machine.cpu_model()}, "
