@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
 import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+from mixmedia.engine.runtime import machine
 from timing import markdown_table
 
 
@@ -47,8 +47,7 @@ def write_photos(folder: Path, count: int, megapixels: float) -> list[Path]:
 
 
 def cpu_seconds() -> float:
-    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+    return machine.cpu_seconds(children=True)
 
 
 def timed_batch(photos: list[Path], workers: int, root: Path) -> tuple[float, float, dict[str, bytes]]:
@@ -91,7 +90,7 @@ def main() -> None:
         wall = statistics.median(w for w, _ in runs[name])
         cpu = statistics.median(c for _, c in runs[name])
         rows.append([label, f"{wall:.2f}", f"{cpu:.2f}", f"{wall / args.photos:.2f}", f"{wall / loop_wall:.2f}"])
-    cores = min(args.workers, len(os.sched_getaffinity(0)))
+    cores = min(args.workers, machine.usable_cores())
     bound = statistics.median(c for _, c in runs["loop"]) / cores
     rows.append([f"the loop's CPU over {cores} cores (the least any split of this work can take)", f"{bound:.2f}", "",
                  f"{bound / args.photos:.2f}", f"{bound / loop_wall:.2f}"])

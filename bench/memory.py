@@ -18,30 +18,23 @@ import subprocess
 import sys
 
 from pipeline import photo
+from mixmedia.engine.runtime import machine
 from timing import markdown_table, seconds_of, time_runs
 
 
 def high_water_mb() -> float:
     """This process's peak resident memory since the last reset, in MB."""
-    with open("/proc/self/status") as status:
-        for line in status:
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024
-    raise RuntimeError("no VmHWM in /proc/self/status (Linux only)")
+    return machine.peak_memory() / 2**20
 
 
 def resident_mb() -> float:
     """This process's resident memory now, in MB."""
-    with open("/proc/self/status") as status:
-        for line in status:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024
-    raise RuntimeError("no VmRSS in /proc/self/status (Linux only)")
+    return machine.resident_memory() / 2**20
 
 
 def reset_high_water() -> None:
-    with open("/proc/self/clear_refs", "w") as refs:
-        refs.write("5")
+    if not machine.reset_peak_memory():
+        raise SystemExit("bench: this system cannot reset a process's peak memory (Linux can): no per-stage peaks here")
 
 
 def measure(megapixels: float, per_node: bool, max_memory: str | None, topological: bool = False) -> dict:

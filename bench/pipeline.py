@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
 import statistics
 import subprocess
 import sys
 
+from mixmedia.engine.runtime import machine
 from timing import seconds_of, time_runs
 
 
@@ -45,7 +45,7 @@ def measure(megapixels: float, repeat: int) -> dict:
         totals.extend(run.seconds)
         for node_id, seconds in run.result.seconds.items():
             stage_times.setdefault(node_id, []).append(seconds)
-    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    peak_mb = machine.peak_memory() / 2**20
     return {"mp": image.shape[0] * image.shape[1] / 1e6, "stages": {k: statistics.median(v) for k, v in stage_times.items()},
             "total": statistics.median(totals), "reference": statistics.median(references), "peak_mb": peak_mb}
 

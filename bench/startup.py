@@ -15,19 +15,15 @@ last line is a second render inside one process: what a render costs with no sta
 from __future__ import annotations
 
 import argparse
-import fcntl
 import os
-import pty
-import resource
 import shutil
 import statistics
-import struct
 import subprocess
 import sys
 import tempfile
-import termios
 from pathlib import Path
 
+from mixmedia.engine.runtime import machine
 from timing import markdown_table, time_runs
 
 
@@ -36,21 +32,12 @@ def mixmedia_command(script: str | None) -> list[str]:
     return [script] if script else [sys.executable, "-m", "mixmedia.nodes.cli"]
 
 
-def run_on_a_terminal(argv: list[str], env: dict | None) -> None:
+def run_on_a_terminal(argv: list[str], env: dict | None = None) -> None:
     """``argv`` with its standard error on a pseudo-terminal 100 columns wide, as in a user's terminal (where the
-    progress bar is drawn), read and dropped as it comes."""
-    leader, follower = pty.openpty()
-    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
-    with subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=follower, env=env) as process:
-        os.close(follower)
-        try:
-            while os.read(leader, 4096):
-                pass
-        except OSError:  # EIO: the process closed the terminal
-            pass
-    os.close(leader)
-    if process.returncode:
-        raise subprocess.CalledProcessError(process.returncode, argv)
+    progress bar is drawn)."""
+    status = machine.run_on_a_terminal(argv, env)
+    if status:
+        raise subprocess.CalledProcessError(status, argv)
 
 
 def median_seconds(argv: list[str], repeat: int, env: dict | None = None, before=None,
@@ -60,13 +47,12 @@ def median_seconds(argv: list[str], repeat: int, env: dict | None = None, before
     cpu = []
 
     def run() -> None:
-        used = resource.getrusage(resource.RUSAGE_CHILDREN)
+        used = machine.cpu_seconds(children=True) - machine.cpu_seconds()
         if terminal:
             run_on_a_terminal(argv, env)
         else:
             subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
-        now = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpu.append(now.ru_utime - used.ru_utime + now.ru_stime - used.ru_stime)
+        cpu.append(machine.cpu_seconds(children=True) - machine.cpu_seconds() - used)
 
     return time_runs(run, repeat, before).median, statistics.median(cpu)
 

@@ -239,3 +239,29 @@ def cpu_model() -> str:
         except (OSError, subprocess.CalledProcessError):
             pass
     return platform.processor() or platform.machine()
+
+
+def run_on_a_terminal(argv: list[str], env: dict | None = None, columns: int = 100) -> int:
+    """Run ``argv`` with its standard error on a pseudo-terminal ``columns`` wide, as in a user's terminal (where
+    progress bars are drawn), what it writes read and dropped; its exit status. Where the system has no pseudo-terminals
+    (Windows) its standard error goes nowhere, and no bar is drawn."""
+    import subprocess
+
+    try:
+        import fcntl
+        import pty
+        import struct
+        import termios
+    except ImportError:
+        return subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env).returncode
+    leader, follower = pty.openpty()
+    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, columns, 0, 0))
+    with subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=follower, env=env) as process:
+        os.close(follower)
+        try:
+            while os.read(leader, 4096):
+                pass
+        except OSError:  # EIO: the process closed the terminal
+            pass
+    os.close(leader)
+    return process.returncode
