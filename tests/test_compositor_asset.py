@@ -64,7 +64,7 @@ def test_the_appended_asset_is_the_group_the_add_on_makes(blender5):
     def shape(tree):
         return [(s.name, s.in_out, s.socket_type, value(s)) for s in tree.interface.items_tree]
 
-    assert shape(group) == shape(made)  # the bundled file is up to date (python -m mixmedia.addon.compositor rebuilds it)
+    assert shape(group) == shape(made)  # the bundled file is up to date (python -m mixmedia.addon.compositor.assets rebuilds it)
     assert {"Photo", "Painting", "Colour Mix", "Level 0", "Opacity 7"} <= {s.name for s in group.interface.items_tree}
 
 

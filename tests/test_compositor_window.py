@@ -4,7 +4,7 @@ keys): the compositor's Add menu, searched for the group, adds it; the Asset She
 Blender is ``$MIXMEDIA_BLENDER`` or ``blender`` on PATH (5.0 or later: the compositor's asset shelf and node-group
 assets), with ``xvfb-run``, ``xdotool`` and ImageMagick's ``import``; without them the test skips with the reason, or
 fails under ``MIXMEDIA_REQUIRE_BLENDER=1``. The library is registered as the extension registers it
-(:func:`mixmedia.addon.compositor.register_asset_library`), by that call itself: the test needs only Blender, so it runs
+(:func:`mixmedia.addon.compositor.assets.register_asset_library`), by that call itself: the test needs only Blender, so it runs
 on a Blender whose Python the extension's wheels do not fit (Debian's 5.2.2 runs Python 3.14). Screenshots and the
 session's report go to the artefacts folder, printed by the test; the shelf's tile and its tooltip are there to look
 at (a shelf's contents have no Python API).
