@@ -142,3 +142,12 @@ def test_no_module_is_over_the_size_of_one_job():
     long = {name: n for name, path in modules().items() if (n := len(path.read_text().splitlines())) > MODULE_LINES}
     assert not long, f"modules over {MODULE_LINES} lines (split them by concern): " + ", ".join(
         f"{name} {n}" for name, n in sorted(long.items(), key=lambda item: -item[1]))
+
+
+def test_every_package_ships():
+    """pyproject.toml lists every package of the three layers (one missing is left out of the wheel and the zip)."""
+    import tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    packages = {module_name(path) for layer in LAYERS for path in (ROOT / layer).rglob("__init__.py")}
+    assert packages <= listed, f"not in pyproject.toml's packages: {sorted(packages - listed)}"
