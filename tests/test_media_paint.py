@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from mixmedia.engine.filters import apply
-from mixmedia.engine.marks.brush import DRYING, bristle_table
-from mixmedia.engine.marks.strokes import draw_strokes
+from mixmedia.engine.marks.brush import DRYING
+from mixmedia.engine.marks.strokes import bristle_table, draw_strokes
 from mixmedia.engine.marks.common import luma
 
 PAINTED = ["oil", "impressionist", "paint_daubs"]

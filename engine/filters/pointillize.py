@@ -13,7 +13,7 @@ import numpy as np
 
 from ..params import Param, seed_param
 from ..marks.common import planes
-from ..marks.brush import stroke_centres
+from ..marks.strokes import stroke_centres
 from .registry import register
 
 

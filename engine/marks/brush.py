@@ -34,7 +34,7 @@ import numpy as np
 
 from ..runtime.compiled import at_once, compiled
 from .common import gaussian, luma, smooth_at_scale, smooth_field_at_scale, wide_gaussian
-from .strokes import draw_strokes, lit, split_by_halves
+from .strokes import BRISTLE_TABLE, bristle_table, draw_strokes, lit, split_by_halves, stroke_centres
 
 #: How much of its paint a weak bristle has lost by the end of a stroke: the layer beneath shows
 #: through in streaks along the stroke, more towards its end.
@@ -49,9 +49,6 @@ MAX_BRISTLES = 40.0
 #: The relief is the height field less its blur over this many largest brush radii: paint piled up
 #: by many overlapping strokes is no mountain to light, only the marks on it are.
 RELIEF_REACH = 1.0
-#: Samples in the table of bristle strengths; each stroke reads it from a random offset at least
-#: 64 samples from either end (a brush spans a few samples, its anti-aliased rim a few more).
-BRISTLE_TABLE = 4096
 
 
 @dataclass(frozen=True)
@@ -171,22 +168,6 @@ def flow_field(grey: np.ndarray, radius: float) -> tuple[np.ndarray, float]:
     norm = np.sqrt(c2 * c2 + s2 * s2) + 1e-12
     anisotropy = norm / (jxx + jyy + 2 * bias)
     return np.dstack([c2 / norm, s2 / norm, anisotropy]).astype(np.float32), float(grey.shape[1]) / small.shape[1]
-
-
-def bristle_table(rng: np.random.Generator) -> np.ndarray:
-    """Bristle strengths in [0, 1], one per sample, smoothed a little so neighbouring bristles differ but not by noise."""
-    table = rng.random(BRISTLE_TABLE).astype(np.float32)
-    table = 0.5 * table + 0.25 * (np.roll(table, 1) + np.roll(table, -1))
-    return (table - table.min()) / (table.max() - table.min())
-
-
-def stroke_centres(shape, spacing: float, rng):
-    """One random point in every ``spacing``² square: row and column arrays."""
-    h, w = shape
-    rows, cols = int(np.ceil(h / spacing)), int(np.ceil(w / spacing))
-    ys = (np.arange(rows)[:, None] + rng.random((rows, cols))) * spacing
-    xs = (np.arange(cols)[None, :] + rng.random((rows, cols))) * spacing
-    return np.minimum(ys.astype(np.int64), h - 1).ravel(), np.minimum(xs.astype(np.int64), w - 1).ravel()
 
 
 class Reference:

@@ -1,7 +1,7 @@
 """Drawing the brush's strokes (:mod:`.brush` traces them): each stroke the pixels within its radius of its polyline,
 anti-aliased, with a round start and a dry-brush end, its paint ridged by the bristles and laid over the paint there,
 the strokes of the upper and lower half of the canvas drawn on two threads (compiled loops, numba); and the paint's
-relief lit from the top left."""
+relief lit from the top left; the bristles and the grid strokes start from."""
 
 from __future__ import annotations
 
@@ -187,3 +187,24 @@ def lit_rows(canvas, height, strength, out, first, last):
             glow = SHEEN * (sheen - flat_sheen)
             for c in range(3):
                 out[y, x, c] = min(max(canvas[y, x, c] * diffuse + glow, 0.0), 1.0)
+
+
+#: Samples in the table of bristle strengths; each stroke reads it from a random offset at least
+#: 64 samples from either end (a brush spans a few samples, its anti-aliased rim a few more).
+BRISTLE_TABLE = 4096
+
+
+def bristle_table(rng: np.random.Generator) -> np.ndarray:
+    """Bristle strengths in [0, 1], one per sample, smoothed a little so neighbouring bristles differ but not by noise."""
+    table = rng.random(BRISTLE_TABLE).astype(np.float32)
+    table = 0.5 * table + 0.25 * (np.roll(table, 1) + np.roll(table, -1))
+    return (table - table.min()) / (table.max() - table.min())
+
+
+def stroke_centres(shape, spacing: float, rng):
+    """One random point in every ``spacing``² square: row and column arrays."""
+    h, w = shape
+    rows, cols = int(np.ceil(h / spacing)), int(np.ceil(w / spacing))
+    ys = (np.arange(rows)[:, None] + rng.random((rows, cols))) * spacing
+    xs = (np.arange(cols)[None, :] + rng.random((rows, cols))) * spacing
+    return np.minimum(ys.astype(np.int64), h - 1).ravel(), np.minimum(xs.astype(np.int64), w - 1).ravel()

@@ -78,8 +78,7 @@ def compiled(function) -> LazyKernel:
 
 
 def homed(kernel, namespace: dict) -> bool:
-    """Whether ``kernel`` is defined in the module of ``namespace``: a kernel imported from another module is compiled
-    with the kernels of its own module (whose globals its compiled code reads), when it is first called."""
+    """Whether ``kernel`` is defined in the module of ``namespace`` (not imported into it from another)."""
     return kernel.function.__globals__ is namespace
 
 
@@ -88,14 +87,13 @@ def compile_module(namespace: dict) -> dict:
     time is installed, else by its numba dispatcher; the namespace."""
     with _lock:
         pending = {name: value for name, value in namespace.items() if isinstance(value, LazyKernel) and homed(value, namespace)}
-        if not pending:
-            return namespace
-        library = ahead_of_time.library()
+        library = ahead_of_time.library() if pending else None
         if library is not None:
             for name, kernel in pending.items():
                 namespace[name] = AheadOfTimeKernel(kernel.function, library.kernel(kernel.function.__module__, name))
-            return namespace
-    return compile_with_numba(namespace)
+    if pending and library is None:
+        return compile_with_numba(namespace)
+    return take_imported(namespace, compile_module)
 
 
 def compile_with_numba(namespace: dict) -> dict:
@@ -111,6 +109,15 @@ def compile_with_numba(namespace: dict) -> dict:
             for name, kernel in pending.items():
                 namespace[name] = _njit(njit, kernel.function)
                 _dispatchers.append(namespace[name])
+    return take_imported(namespace, compile_with_numba)
+
+
+def take_imported(namespace: dict, compile_home) -> dict:
+    """Bind the kernels ``namespace`` imported from other modules to what ``compile_home`` made of them in their own
+    module (whose globals their compiled code reads: compiled there, they call their neighbours)."""
+    for name, value in list(namespace.items()):
+        if isinstance(value, (LazyKernel, AheadOfTimeKernel)) and not homed(value, namespace):
+            namespace[name] = compile_home(value.function.__globals__)[value.function.__name__]
     return namespace
 
 
