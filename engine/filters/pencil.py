@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..params import Param, seed_param
+from ..params import Param
 from ..marks.common import gaussian, luma, smooth_at_scale
-from ..marks.hatching import LAYER_TURNS, Strokes, draw
+from ..marks.hatching import Strokes, draw, hatching_params
 from .registry import register
 
 #: Slightly warm drawing paper.
@@ -38,21 +38,10 @@ CONTOUR_DEPTH = 0.6
     label="Coloured pencil",
     help="Coloured-pencil drawing: tapered strokes in the photo's colours that follow the form, cross-hatched where it is darker, on toothed paper.",
     crops=True,
-    params=[
-        Param("stroke_width", "float", 2.4, "width of a pencil stroke", min=0.5, max=32.0, length=True, mark=True),
-        Param("stroke_length", "float", 34.0, "length of a hatch stroke", min=3.0, max=400.0, length=True, mark=True),
-        Param("layers", "int", 3, "most hatch layers, each at a new angle to the form, in the darkest tones", min=1, max=len(LAYER_TURNS)),
-        Param("flow_scale", "float", 12.0, "how broadly the hatching direction is averaged over the form", min=1.0, max=200.0, length=True, mark=True),
-        Param("jitter", "float", 12.0, "how far a stroke's direction wanders from the form, degrees", min=0.0, max=45.0),
-        Param("pressure", "float", 0.6, "how much the pressure varies from stroke to stroke (0: all alike)", min=0.0, max=1.0),
-        Param("smudge", "float", 0.3, "how much of the tone is graphite rubbed into the paper instead of strokes", min=0.0, max=1.0),
-        Param("white", "float", 0.9, "the photo's luma left as bare paper; darker values are stretched below it", min=0.3, max=1.0),
-        Param("outline", "float", 0.5, "strength of the contours", min=0.0, max=1.0),
-        Param("outline_width", "float", 1.2, "width of the contours", min=0.5, max=32.0, length=True, mark=True),
-        Param("saturation", "float", 1.15, "colour saturation of the pencils", min=0.0, max=3.0),
-        Param("grain", "float", 0.45, "how much of a stroke the paper's tooth breaks up", min=0.0, max=1.0),
-        seed_param("random seed of the strokes, their pressure and the paper's tooth"),
-    ],
+    params=hatching_params(
+        [Param("saturation", "float", 1.15, "colour saturation of the pencils", min=0.0, max=3.0)],
+        stroke_width=2.4, layers=3, flow_scale=12.0, jitter=12.0, smudge=0.3, white=0.9, outline=0.5, grain=0.45,
+    ),
 )
 def pencil(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pressure, smudge, white, outline, outline_width, saturation, grain, seed):
     """Coloured-pencil hatching along the form in pencils of the photo's own hues, layered as its tone darkens, on toothed paper."""

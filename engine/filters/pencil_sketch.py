@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..params import Param, seed_param
+from ..params import Param
 from ..marks.common import gaussian, luma, smooth_at_scale
-from ..marks.hatching import LAYER_TURNS, Strokes, draw
+from ..marks.hatching import Strokes, draw, hatching_params
 from .registry import register
 
 #: Sketching paper, a touch cooler than the coloured pencil's.
@@ -29,21 +29,10 @@ GRAPHITE = np.array([0.22, 0.22, 0.25], dtype=np.float32)
     label="Pencil sketch",
     help="Graphite pencil sketch: contours and hatching that follow the form, as dark as the photo, on toothed paper.",
     crops=True,
-    params=[
-        Param("stroke_width", "float", 1.4, "width of a pencil stroke", min=0.5, max=32.0, length=True, mark=True),
-        Param("stroke_length", "float", 34.0, "length of a hatch stroke", min=3.0, max=400.0, length=True, mark=True),
-        Param("layers", "int", 2, "most hatch layers, each at a new angle to the form, in the darkest tones", min=1, max=len(LAYER_TURNS)),
-        Param("flow_scale", "float", 10.0, "how broadly the hatching direction is averaged over the form", min=1.0, max=200.0, length=True, mark=True),
-        Param("jitter", "float", 8.0, "how far a stroke's direction wanders from the form, degrees", min=0.0, max=45.0),
-        Param("pressure", "float", 0.6, "how much the pressure varies from stroke to stroke (0: all alike)", min=0.0, max=1.0),
-        Param("smudge", "float", 0.35, "how much of the tone is graphite rubbed into the paper instead of strokes", min=0.0, max=1.0),
-        Param("white", "float", 0.8, "the photo's luma left as bare paper; darker values are stretched below it", min=0.3, max=1.0),
-        Param("outline", "float", 0.65, "strength of the contours", min=0.0, max=1.0),
-        Param("outline_width", "float", 1.2, "width of the contours", min=0.5, max=32.0, length=True, mark=True),
-        Param("colour", "float", 0.0, "how much of the photo's colour shows under the graphite (0: graphite only)", min=0.0, max=1.0),
-        Param("grain", "float", 0.5, "how much of a stroke the paper's tooth breaks up", min=0.0, max=1.0),
-        seed_param("random seed of the strokes, their pressure and the paper's tooth"),
-    ],
+    params=hatching_params(
+        [Param("colour", "float", 0.0, "how much of the photo's colour shows under the graphite (0: graphite only)", min=0.0, max=1.0)],
+        stroke_width=1.4, layers=2, flow_scale=10.0, jitter=8.0, smudge=0.35, white=0.8, outline=0.65, grain=0.5,
+    ),
 )
 def pencil_sketch(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pressure, smudge, white, outline, outline_width, colour, grain, seed):
     """Graphite contours and hatching along the form, as dark as the photo, on toothed paper; ``colour`` lays the photo's chroma under it."""

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ..params import Param, seed_param
 from ..runtime.compiled import compiled, in_bands
 from .common import enlarge, gaussian, luma, magnitude, shrink, value_noise, wide_gaussian
 from .flow import Flow, draw_strokes, edge_tangent_flow, hann_weights, line_integral_convolution
@@ -73,6 +74,33 @@ SOFT_EDGES = 0.8
 RUBBED_TOOTH = 0.4
 #: Most of the paper any mix of pencil marks covers.
 MOST_COVER = 0.97
+
+
+def hatching_params(own: list[Param], *, stroke_width: float, layers: int, flow_scale: float, jitter: float, smudge: float,
+                    white: float, outline: float, grain: float, stroke_length: float = 34.0, pressure: float = 0.6,
+                    outline_width: float = 1.2) -> list[Param]:
+    """The parameters every hatched medium shares, with that medium's defaults, and its ``own`` among them (after the
+    contours, before the grain)."""
+    return [
+        Param("stroke_width", "float", stroke_width, "width of a pencil stroke", min=0.5, max=32.0, length=True, mark=True),
+        Param("stroke_length", "float", stroke_length, "length of a hatch stroke", min=3.0, max=400.0, length=True, mark=True),
+        Param("layers", "int", layers, "most hatch layers, each at a new angle to the form, in the darkest tones", min=1,
+              max=len(LAYER_TURNS)),
+        Param("flow_scale", "float", flow_scale, "how broadly the hatching direction is averaged over the form", min=1.0,
+              max=200.0, length=True, mark=True),
+        Param("jitter", "float", jitter, "how far a stroke's direction wanders from the form, degrees", min=0.0, max=45.0),
+        Param("pressure", "float", pressure, "how much the pressure varies from stroke to stroke (0: all alike)", min=0.0,
+              max=1.0),
+        Param("smudge", "float", smudge, "how much of the tone is graphite rubbed into the paper instead of strokes",
+              min=0.0, max=1.0),
+        Param("white", "float", white, "the photo's luma left as bare paper; darker values are stretched below it", min=0.3,
+              max=1.0),
+        Param("outline", "float", outline, "strength of the contours", min=0.0, max=1.0),
+        Param("outline_width", "float", outline_width, "width of the contours", min=0.5, max=32.0, length=True, mark=True),
+        *own,
+        Param("grain", "float", grain, "how much of a stroke the paper's tooth breaks up", min=0.0, max=1.0),
+        seed_param("random seed of the strokes, their pressure and the paper's tooth"),
+    ]
 
 
 @dataclass(frozen=True)
