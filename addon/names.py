@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import re
 
-from mixmedia.nodes.node_type import IMAGE_INPUT, PAINTED_LEVELS
+from mixmedia.nodes.declaration import IMAGE_INPUT, PAINTED_LEVELS
 
 TREE_ID = "MixmediaNodeTree"
 #: A parameter ``p`` is the node property ``mm_p`` (Node has attributes called name, location, …).

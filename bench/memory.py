@@ -71,7 +71,7 @@ def measure(megapixels: float, per_node: bool, max_memory: str | None, topologic
 
 def preset_filters() -> list[str]:
     from mixmedia import nodes
-    from mixmedia.nodes.node_type import FILTER_PREFIX
+    from mixmedia.nodes.declaration import FILTER_PREFIX
 
     graph = nodes.load_preset("default")
     return [node.type[len(FILTER_PREFIX):] for node in graph.nodes.values() if node.type.startswith(FILTER_PREFIX)]

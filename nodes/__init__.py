@@ -19,11 +19,11 @@ _HOMES = {
     "FORMAT": "graph", "VERSION": "graph", "Graph": "graph", "Node": "graph", "from_dict": "graph", "load": "graph", "loads": "graph",
     "DEFAULT_FILTERS": "presets", "load_preset": "presets", "preset_names": "presets", "standard_graph": "presets",
     "NODE_TYPES": "node_types",
-    "CATEGORIES": "node_type", "NodeType": "node_type", "Socket": "node_type", "declare": "node_type", "register": "node_type",
-    "unregister": "node_type",
+    "CATEGORIES": "declaration", "NodeType": "declaration", "Socket": "declaration", "declare": "declaration", "register": "declaration",
+    "unregister": "declaration",
     "SOCKET_TYPES": "sockets", "LevelMap": "sockets",
 }
-_SUBMODULES = ("batch", "catalog", "cli", "executor", "fingerprints", "gallery", "graph", "host_api", "node_type", "node_types",
+_SUBMODULES = ("batch", "catalog", "cli", "executor", "fingerprints", "gallery", "graph", "host_api", "declaration", "node_types",
                "presets", "preview", "schema", "sockets")
 
 

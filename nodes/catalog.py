@@ -25,7 +25,7 @@ from ..engine.segment.morphology import TOP_LEVEL_GROWTH
 from ..engine.params import Param, seed_param
 from .preview import level_palette
 from .fingerprints import image_key
-from .node_type import FILTER_PREFIX, IMAGE_INPUT, PAINTED_LEVELS, NodeType, Socket, declare, register
+from .declaration import FILTER_PREFIX, IMAGE_INPUT, PAINTED_LEVELS, NodeType, Socket, declare, register
 from .sockets import DETAIL, IMAGE, LEVELS, MASK, LevelMap
 
 

@@ -1,6 +1,6 @@
 """The node types by id: :data:`NODE_TYPES`, from which the JSON preset schema, preset validation,
 ``mixmedia nodes`` and the Blender node classes are all generated, so a node type declared once
-(:mod:`.node_type`) appears everywhere with no further code.
+(:mod:`.declaration`) appears everywhere with no further code.
 
 The built-in ones (:mod:`.catalog`, which imports the engine) are registered the first time
 :data:`NODE_TYPES` is read, so a command that only prints its help never imports them.
@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Iterator, Mapping
 
 from ..engine.errors import MixmediaError
-from .node_type import CATEGORIES, FILTER_PREFIX, REGISTERED, NodeType, RunContext, Socket, declare, register, unregister
+from .declaration import CATEGORIES, FILTER_PREFIX, REGISTERED, NodeType, RunContext, Socket, declare, register, unregister
 
 
 class NodeTypes(Mapping):
@@ -51,6 +51,6 @@ def get(node_type_id: str, where: str = "") -> NodeType:
         raise MixmediaError(f"{prefix}unknown node type {node_type_id!r} (see `mixmedia nodes`)") from None
 
 
-#: The declaration side (:mod:`.node_type`) is part of this module's interface: one import for a host.
+#: The declaration side (:mod:`.declaration`) is part of this module's interface: one import for a host.
 __all__ = ["CATEGORIES", "FILTER_PREFIX", "NODE_TYPES", "NodeType", "NodeTypes", "RunContext", "Socket", "declare", "get",
            "register", "unregister"]

@@ -36,7 +36,7 @@ from ..engine.runtime import machine
 from ..engine.errors import MixmediaError
 from .catalog import face_outputs, faces_on_top
 from .graph import Graph
-from .node_type import FILTER_PREFIX
+from .declaration import FILTER_PREFIX
 from .sockets import LevelMap
 
 #: Suffixes read and written as videos, and the codec each is written with.
