@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..engine.errors import MixmediaError
-from ..engine.runtime.tiles import MAX_MEMORY_OPTION
+from .cli_options import MAX_MEMORY_OPTION
 from .rendering import ProgressBar, check_output, check_size, demo_photo, fixed_photos, render, render_file, render_jobs, stage_names, write_stages
 
 if TYPE_CHECKING:  # annotations only: `mixmedia --help` imports no graph code

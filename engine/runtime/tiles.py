@@ -9,7 +9,6 @@ function's temporaries included — fits in :data:`BAND_SHARE` of it. An image t
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import contextvars
 import re
@@ -87,23 +86,6 @@ def spare(arrays) -> Iterator[None]:
 def is_spare(array) -> bool:
     """Whether ``array`` itself (not a view of it) was given up by its owner (:func:`spare`)."""
     return any(array is given for given in _spare.get())
-
-
-class MaxMemoryAction(argparse.Action):
-    """A command line's ``--max-memory 2GB``: :func:`limit_memory` for the process; a bad size is a usage error."""
-
-    def __call__(self, parser, namespace, value, option_string=None):
-        try:
-            limit_memory(parse_memory(value))
-        except MixmediaError as error:
-            raise argparse.ArgumentError(self, str(error)) from None
-        setattr(namespace, self.dest, value)
-
-
-#: ``parser.add_argument("--max-memory", **MAX_MEMORY_OPTION)``: the option, its help from this module's one declaration.
-MAX_MEMORY_OPTION = dict(action=MaxMemoryAction, metavar="SIZE",
-                         help=f"memory a render may use, e.g. 2GB: sets the height of the bands the banded stages run in "
-                              f"(default: {DEFAULT_SHARE * 100:.0f}%% of the machine's memory)")
 
 
 def band_height(shape: tuple[int, ...], bytes_per_pixel: float, halo: int, share: float = BAND_SHARE) -> int:
