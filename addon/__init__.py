@@ -5,7 +5,7 @@ blender_manifest.toml beside it). Its modules import bpy, so they are imported b
 :func:`register` only: ``python -m mixmedia.addon.build`` needs no Blender.
 """
 
-_PARTS = ("previews", "auto_update", "compositor", "tree", "animation", "operators", "panels")
+_PARTS = ("thumbnails", "auto_update", "compositor", "tree", "animation", "operators", "panels")
 
 
 def _modules():

@@ -9,7 +9,7 @@ import bpy
 
 from mixmedia.nodes.host_api import MixmediaError
 
-from . import previews
+from . import thumbnails
 from . import state as states
 from .evaluate import evaluate
 from .worker import finish_background, report_bug, start_background
@@ -93,7 +93,7 @@ def forget_trees(*_args) -> None:
             tree_state.running.thread.join()
     states.forget()
     _pending.clear()
-    previews.forget()
+    thumbnails.forget()
     for timer in (_on_timer, _on_poll):
         if bpy.app.timers.is_registered(timer):
             bpy.app.timers.unregister(timer)

@@ -17,7 +17,7 @@ import numpy as np
 from mixmedia.nodes import Graph
 from mixmedia.nodes.host_api import MixmediaError, read
 
-from . import bridge, previews
+from . import bridge, thumbnails
 from .convert import tree_to_graph
 from .names import IMAGE_INPUT, PAINTED_LEVELS, TREE_ID
 from .state import node_keys
@@ -71,7 +71,7 @@ def prepare(tree) -> Prepared:
         graph.validate()
         absolute_paths(graph)
         viewed = next((ids[n.name] for n in tree.nodes if getattr(n, "mm_view", False) and n.name in ids), None)
-        unpictured = frozenset(ids[n.name] for n in tree.nodes if n.name in ids and previews.get(n) is None)
+        unpictured = frozenset(ids[n.name] for n in tree.nodes if n.name in ids and thumbnails.get(n) is None)
         return Prepared(graph, ids, keys, bound_photo(tree, graph, ids), painted_images(tree), viewed, tree.show_previews, unpictured)
     except MixmediaError as error:
         raise MixmediaError(blender_names(str(error), {graph_id: name for name, graph_id in ids.items()})) from None

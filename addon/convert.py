@@ -16,7 +16,7 @@ import numpy as np
 from mixmedia.nodes import NODE_TYPES, Graph
 from mixmedia.nodes.host_api import MixmediaError
 
-from . import layout, previews
+from . import layout, thumbnails
 from .names import PARAM_PREFIX, TREE_ID, node_idname
 from .state import building
 
@@ -91,7 +91,7 @@ def graph_to_tree(graph: Graph, tree) -> None:
     for node in tree.nodes:  # removing a node does not drop the users its image pointers hold
         if getattr(node, "blender_image", None) is not None:
             node.blender_image = None
-    previews.forget(tree)
+    thumbnails.forget(tree)
     with building(tree):
         tree.nodes.clear()
         tree.mm_description = graph.description

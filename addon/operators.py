@@ -14,7 +14,7 @@ from bpy_extras.io_utils import ExportHelper, ImportHelper
 from mixmedia import nodes
 from mixmedia.nodes import gallery
 from mixmedia.nodes.host_api import MixmediaError, write_bytes_atomically
-from mixmedia.nodes.preview import to_picture
+from mixmedia.nodes.pictures import to_picture
 from mixmedia.nodes.sockets import LEVELS
 
 from . import bridge

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 
 from mixmedia.nodes import RunResult
-from mixmedia.nodes.preview import to_picture
+from mixmedia.nodes.pictures import to_picture
 from mixmedia.nodes.node_types import NODE_TYPES
 
-from . import bridge, compositor, previews
+from . import bridge, compositor, thumbnails
 from .binding import Prepared
 from .state import state
 
@@ -20,7 +20,7 @@ def node_pictures(prepared: Prepared, result: RunResult) -> dict[str, np.ndarray
     """The previews of the nodes that ran or had none, if the tree shows previews (numpy only: any thread)."""
     if not prepared.show_previews:
         return {}
-    return previews.pictures(prepared.graph, prepared.keys, result, set(result.ran) | prepared.unpictured)
+    return thumbnails.pictures(prepared.graph, prepared.keys, result, set(result.ran) | prepared.unpictured)
 
 
 def write_results(tree, prepared: Prepared, result: RunResult, pictures: dict[str, np.ndarray] | None = None) -> RunResult:
@@ -31,7 +31,7 @@ def write_results(tree, prepared: Prepared, result: RunResult, pictures: dict[st
     if output["layers"]:
         compositor.write_stages_image(f"{output['name']} Layers", graph, result)
     write_preview(prepared, result)
-    previews.show(tree, node_pictures(prepared, result) if pictures is None else pictures)
+    thumbnails.show(tree, node_pictures(prepared, result) if pictures is None else pictures)
     tree_state = state(tree)
     tree_state.error = ""
     tree_state.seconds = {prepared.keys[graph_id]: s for graph_id, s in result.seconds.items()}

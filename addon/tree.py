@@ -20,7 +20,7 @@ from mixmedia.nodes.host_api import FILTERS, Param
 from mixmedia.nodes.sockets import SocketType
 
 from . import layout as node_layout
-from . import compositor, previews, state
+from . import compositor, state, thumbnails
 from .auto_update import request_update
 from .binding import MOVING_SOURCES, moving_picture_frames
 from .names import IMAGE_INPUT, PARAM_PREFIX, TREE_ID, node_idname, socket_idname
@@ -84,7 +84,7 @@ def _tree_changed(self, context):
 def _previews_toggled(self, context):
     """Previews off: forget them; on: the next evaluation makes them."""
     if not self.show_previews:
-        previews.forget(self)
+        thumbnails.forget(self)
 
 
 def tree_properties() -> dict:
@@ -189,7 +189,7 @@ class MixmediaNode:
         self.draw_image(layout)
         self.draw_params(layout)
         if self.id_data.show_previews:
-            icon = previews.icon_id(self)
+            icon = thumbnails.icon_id(self)
             if icon:
                 layout.template_icon(icon_value=icon, scale=node_layout.PREVIEW_SCALE)
 
@@ -224,7 +224,7 @@ class MixmediaNode:
         layout.prop(self, "mm_view", text="View in \"MM Preview\"", icon="HIDE_OFF" if self.mm_view else "HIDE_ON", toggle=True)
         self.draw_image(layout)
         self.draw_params(layout)
-        icon = previews.icon_id(self) if self.id_data.show_previews else 0
+        icon = thumbnails.icon_id(self) if self.id_data.show_previews else 0
         if icon:
             layout.template_icon(icon_value=icon, scale=SIDEBAR_PREVIEW_SCALE)
 

@@ -32,7 +32,7 @@ from mixmedia import engine, nodes
 from mixmedia.engine.filters import FILTERS
 from mixmedia.engine.io.images import Picture
 from mixmedia.nodes import gallery
-from mixmedia.nodes.preview import to_picture
+from mixmedia.nodes.pictures import to_picture
 from mixmedia.nodes.sockets import LEVELS
 
 #: G'MIC commands at their defaults (the GUI filters' defaults written out: ``fx_`` commands need every argument).

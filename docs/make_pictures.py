@@ -16,7 +16,7 @@ import numpy as np
 from mixmedia import engine, nodes
 from mixmedia.engine.io.images import Picture
 from mixmedia.nodes import gallery
-from mixmedia.nodes.preview import to_picture
+from mixmedia.nodes.pictures import to_picture
 from mixmedia.nodes.rendering import demo_photo
 from mixmedia.nodes.node_types import NODE_TYPES
 

@@ -24,7 +24,7 @@ _HOMES = {
     "SOCKET_TYPES": "sockets", "LevelMap": "sockets",
 }
 _SUBMODULES = ("batch", "catalog", "cli", "executor", "fingerprints", "gallery", "graph", "host_api", "declaration", "node_types",
-               "presets", "preview", "schema", "sockets")
+               "pictures", "presets", "schema", "sockets")
 
 
 def __getattr__(name: str):

@@ -23,7 +23,7 @@ from ..engine.fusion.fuse import FUSE_METHOD, TEXTURE_FADE, fuse_all
 from ..engine.io.images import check_image
 from ..engine.segment.morphology import TOP_LEVEL_GROWTH
 from ..engine.params import Param, seed_param
-from .preview import level_palette
+from .pictures import level_palette
 from .fingerprints import image_key
 from .declaration import FILTER_PREFIX, IMAGE_INPUT, PAINTED_LEVELS, NodeType, Socket, declare, register
 from .sockets import DETAIL, IMAGE, LEVELS, MASK, LevelMap

@@ -151,7 +151,7 @@ class Executor:
         return RunResult(results[source][name], results, ran, seconds)
 
     def _spare_inputs(self, node, results: dict, readers: Counter, ran: list, context: RunContext) -> list:
-        """The input arrays of a one-shot run's ``node`` that it may write over (see :func:`..engine.tiles.spare`):
+        """The input arrays of a one-shot run's ``node`` that it may write over (see :func:`..engine.runtime.tiles.spare`):
         those it is the last reader of, made in this run by a node that ran, sharing no memory with anything
         still alive — another result, a bound image, a memo or a cached output of an earlier run."""
         links = list(node.inputs.values())

@@ -16,7 +16,7 @@ from ..engine import filters
 from ..engine.params import PIXEL_LENGTHS, scale_lengths
 from .executor import Executor
 from .presets import NO_FILTER, standard_graph
-from .preview import fitted_size
+from .pictures import fitted_size
 
 #: A varied set of three-level looks, low → high detail.
 COMBOS = (

@@ -154,7 +154,7 @@ def downscale(rgb, max_size: int):
 
     from ..engine.io.images import check_image
 
-    from .preview import fitted_size
+    from .pictures import fitted_size
 
     check_size("--max-size", max_size)
     size = fitted_size(rgb.shape, max_size)
@@ -206,7 +206,7 @@ def write_stages(files, folder: Path, stages: list[tuple[str, str, str]], graph:
     """Every stage (from :func:`check_stages`) of a run's ``results`` (node id -> outputs) into ``folder``, as part of the
     set of ``files`` being written."""
     from ..engine.io.images import Picture, encode
-    from .preview import to_picture
+    from .pictures import to_picture
     from .node_types import NODE_TYPES
 
     target = files.folder(folder)

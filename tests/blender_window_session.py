@@ -154,8 +154,8 @@ class Session:
         REPORT["steps"].append(f"{name}: evaluate")
         with override():
             bpy.ops.mixmedia.evaluate_tree()
-        previews = addon_module("previews")
-        missing = [n.name for n in tree.nodes if hasattr(n, "mm_type") and previews.icon_id(n) == 0]
+        thumbnails = addon_module("thumbnails")
+        missing = [n.name for n in tree.nodes if hasattr(n, "mm_type") and thumbnails.icon_id(n) == 0]
         if missing:
             problem(f"{name}: no preview after Evaluate for {missing}")
         yield 1.0

@@ -17,7 +17,7 @@ from mixmedia import engine, nodes
 from mixmedia.engine.errors import MixmediaError
 from mixmedia.engine.io.images import Picture
 from mixmedia.engine.params import Param
-from mixmedia.nodes.preview import to_picture
+from mixmedia.nodes.pictures import to_picture
 from mixmedia.nodes.sockets import IMAGE, LEVELS
 
 FILTERS = ["oil", "watercolor", "pencil"]
@@ -370,7 +370,7 @@ def test_baked_levels_painted_over_are_read_back_as_levels(blank, photo_path):
 
     assert layout.overlapping(drawn_boxes(tree)) == [] and painted_node.location.y < tree.nodes["close"].location.y
     painting = read_image(baked, "test")
-    painting[10:30, 20:60] = nodes.preview.level_palette(3)[2]  # the user paints a high-detail patch
+    painting[10:30, 20:60] = nodes.pictures.level_palette(3)[2]  # the user paints a high-detail patch
     write_image(baked.name, painting)
     for k in (1, 2):
         tree.links.new(painted_node.outputs["Levels"], tree.nodes[f"mask{k}"].inputs["Levels"])
@@ -669,8 +669,8 @@ def test_the_tree_shows_no_group_interface_settings(blank):
 
 
 def test_each_node_shows_a_preview_of_its_result_without_adding_images(blank, photo_path):
-    from mixmedia.addon import evaluate, previews
-    from mixmedia.nodes.preview import thumbnail
+    from mixmedia.addon import evaluate, thumbnails
+    from mixmedia.nodes.pictures import thumbnail
 
     tree = photo_tree(blank, photo_path)
     images = set(blank.data.images.keys())
@@ -678,18 +678,18 @@ def test_each_node_shows_a_preview_of_its_result_without_adding_images(blank, ph
     assert set(blank.data.images.keys()) - images == {tree.nodes["output"].mm_name}  # only the Output node's image
     photo_height, photo_width = 64, 96
     for node in tree.nodes:
-        preview = previews.get(node)
+        preview = thumbnails.get(node)
         assert preview is not None, node.name
         width, height = preview.image_size
-        assert max(width, height) <= previews.PREVIEW_SIZE and abs(width / height - photo_width / photo_height) < 0.05
-    shown = np.array(previews.get(tree.nodes["paint0"]).image_pixels_float[:], np.float32).reshape(64, 96, 4)[::-1, :, :3]
+        assert max(width, height) <= thumbnails.PREVIEW_SIZE and abs(width / height - photo_width / photo_height) < 0.05
+    shown = np.array(thumbnails.get(tree.nodes["paint0"]).image_pixels_float[:], np.float32).reshape(64, 96, 4)[::-1, :, :3]
     byte = 1 / 255 + 1e-6  # Blender keeps a preview's pixels in 8 bits
-    assert np.abs(shown - thumbnail(IMAGE, result.results["paint0"]["image"], previews.PREVIEW_SIZE)).max() < byte
-    shown = np.array(previews.get(tree.nodes["close"]).image_pixels_float[:], np.float32).reshape(64, 96, 4)[::-1, :, :3]
+    assert np.abs(shown - thumbnail(IMAGE, result.results["paint0"]["image"], thumbnails.PREVIEW_SIZE)).max() < byte
+    shown = np.array(thumbnails.get(tree.nodes["close"]).image_pixels_float[:], np.float32).reshape(64, 96, 4)[::-1, :, :3]
     assert np.abs(shown - to_picture(LEVELS, result.results["close"]["levels"])).max() < byte  # a level map in its colours
 
     def pixels(name):
-        return np.array(previews.get(tree.nodes[name]).image_pixels_float[:], np.float32)
+        return np.array(thumbnails.get(tree.nodes[name]).image_pixels_float[:], np.float32)
 
     before = {name: pixels(name) for name in ("paint0", "color", "output")}
     tree.nodes["color"].mm_alpha = 0.9  # a live slider: only what it changes gets a new picture
@@ -697,26 +697,26 @@ def test_each_node_shows_a_preview_of_its_result_without_adding_images(blank, ph
     assert np.array_equal(pixels("paint0"), before["paint0"])
     assert not np.array_equal(pixels("color"), before["color"]) and not np.array_equal(pixels("output"), before["output"])
     tree.show_previews = False  # the toggle: previews forgotten, and none made while off
-    assert previews.get(tree.nodes["paint0"]) is None
+    assert thumbnails.get(tree.nodes["paint0"]) is None
     tree.nodes["color"].mm_alpha = 0.2
     evaluate.evaluate(tree)
-    assert all(previews.get(node) is None for node in tree.nodes)
+    assert all(thumbnails.get(node) is None for node in tree.nodes)
     tree.show_previews = True  # on again: the next run pictures every node, even those it takes from the cache
     evaluate.evaluate(tree)
-    assert all(previews.get(node) is not None for node in tree.nodes)
+    assert all(thumbnails.get(node) is not None for node in tree.nodes)
 
 
 def test_a_renamed_node_keeps_its_preview_and_timing(blank, photo_path):
     """Previews and timings are keyed by the node's persistent identifier, not its name: two nodes that swap names each
     keep their own, and a copy of a node (which copies its identifier) is given one of its own."""
-    from mixmedia.addon import evaluate, previews, state
+    from mixmedia.addon import evaluate, thumbnails, state
 
     tree = photo_tree(blank, photo_path)
     evaluate.evaluate(tree)
     paint, close = tree.nodes["paint0"], tree.nodes["close"]
 
     def pixels(node):
-        return np.array(previews.get(node).image_pixels_float[:], np.float32)
+        return np.array(thumbnails.get(node).image_pixels_float[:], np.float32)
 
     before = {node.name: (pixels(node), state.node_seconds(node)) for node in (paint, close)}
     assert not np.array_equal(before["paint0"][0], before["close"][0]) and None not in (before["paint0"][1], before["close"][1])

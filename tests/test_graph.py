@@ -153,7 +153,7 @@ def test_the_colour_slider_reuses_both_lab_conversions(photo):
 
 
 def test_painted_levels_read_a_baked_level_map_back_from_a_bound_image(photo):
-    from mixmedia.nodes.preview import to_picture
+    from mixmedia.nodes.pictures import to_picture
     from mixmedia.nodes.sockets import LEVELS
 
     result = nodes.run(nodes.standard_graph(["none", "none", "none"]), photo)

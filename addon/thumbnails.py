@@ -13,7 +13,7 @@ import bpy.utils.previews
 import numpy as np
 
 from mixmedia.nodes import RunResult
-from mixmedia.nodes.preview import thumbnail
+from mixmedia.nodes.pictures import thumbnail
 from mixmedia.nodes.node_types import NODE_TYPES
 
 from . import state
