@@ -20,13 +20,13 @@ from __future__ import annotations
 
 import glob
 import os
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..engine.errors import MixmediaError
 from .dask_cluster import local_client, local_workers, thread_shares
+from .progress import CountBar
 from .resume import fingerprint, is_done, remove_part_files, write_fingerprint
 
 #: Files a folder given as photos contributes (in name order).
@@ -207,7 +207,7 @@ def pin_threads(threads: dict) -> None:
 
 def run_here(graph_json: str, jobs: list[PhotoJob], options: RenderOptions, resume: bool, images, report) -> list[PhotoResult]:
     results = []
-    with PhotoBar(len(jobs)) as bar:
+    with CountBar(len(jobs), "photo") as bar:
         for number, job in enumerate(jobs, 1):
             title = f"[{number}/{len(jobs)}] {Path(job.input).name}" if len(jobs) > 1 else ""
             results.append(finished(render_photo(graph_json, job, options, resume, images, title), bar, report))
@@ -224,7 +224,7 @@ def run_on_dask(client, graph_json: str, jobs: list[PhotoJob], options: RenderOp
                              key=f"mixmedia-{index}-{Path(job.input).name}-{os.getpid()}-{id(jobs):x}"): job
                for index, job in enumerate(jobs)}
     results = []
-    with PhotoBar(len(jobs)) as bar:
+    with CountBar(len(jobs), "photo") as bar:
         for future in as_completed(futures):
             job = futures[future]
             try:
@@ -235,30 +235,8 @@ def run_on_dask(client, graph_json: str, jobs: list[PhotoJob], options: RenderOp
     return results
 
 
-def finished(result: PhotoResult, bar: PhotoBar, report) -> PhotoResult:
-    bar.count(result)
+def finished(result: PhotoResult, bar: CountBar, report) -> PhotoResult:
+    bar.count(failed=result.status == "failed")
     if report is not None:
         report(result)
     return result
-
-
-class PhotoBar:
-    """One terminal bar over the photos of a batch, with the failures counted (tqdm; silent when stderr is no terminal)."""
-
-    def __init__(self, total: int):
-        from tqdm import tqdm
-
-        self._bar = tqdm(total=total, unit="photo", file=sys.stderr, disable=None, desc="photos")
-        self._failed = 0
-
-    def count(self, result: PhotoResult) -> None:
-        self._failed += result.status == "failed"
-        if self._failed:
-            self._bar.set_postfix(failed=self._failed)
-        self._bar.update(1)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self._bar.close()

@@ -17,7 +17,8 @@ from typing import TYPE_CHECKING
 
 from ..engine.errors import MixmediaError
 from .cli_options import MAX_MEMORY_OPTION
-from .rendering import ProgressBar, check_output, check_size, demo_photo, fixed_photos, render, render_file, render_jobs, stage_names, write_stages
+from .progress import ProgressBar
+from .rendering import check_output, check_size, demo_photo, fixed_photos, render, render_file, render_jobs, stage_names, write_stages
 
 if TYPE_CHECKING:  # annotations only: `mixmedia --help` imports no graph code
     from .graph import Graph

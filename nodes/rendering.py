@@ -7,7 +7,6 @@ the stages are written together or not at all; a multilayer OpenEXR output holds
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -107,6 +106,8 @@ def render(graph: Graph, picture, max_size: int | None = None, images: dict | No
     from .executor import Executor
 
     rgb = downscale(picture.rgb, max_size) if max_size else picture.rgb
+    from .progress import ProgressBar
+
     with ProgressBar(node_labels(graph), title, shown=progress) as bar:
         result = Executor().run(graph, rgb, bar.update, images, preview=preview, retain=retain)
     return result, rgb
@@ -218,36 +219,6 @@ def write_stages(files, folder: Path, stages: list[tuple[str, str, str]], graph:
         files.write(target / name, encode(Picture(to_picture(socket.type, results[node_id][output])), ".png"))
         written.append(folder / name)
     return written
-
-
-class ProgressBar:
-    """A ``progress(done, total, label)`` callback as a terminal bar (tqdm; silent when stderr is no terminal, or with
-    ``shown=False``). ``labels`` names what it is called with (:func:`node_labels` for the executor's node ids; a label
-    it does not name shows as "done"); without them a label shows as it is. ``title`` heads the bar."""
-
-    def __init__(self, labels: dict[str, str] | None = None, title: str = "", shown: bool = True):
-        self._bar = None  # tqdm's own rule, a bar on a terminal only, without importing tqdm where it would be silent
-        if shown and sys.stderr.isatty():
-            from tqdm import tqdm
-
-            self._bar = tqdm(total=len(labels) if labels else None, file=sys.stderr, leave=False)
-        self._labels = labels
-        self._title = f"{title} " if title else ""
-
-    def update(self, done: int, total: int, label: str) -> None:
-        if self._bar is None:
-            return
-        self._bar.total = total
-        self._bar.n = done
-        self._bar.set_description(self._title + (label if self._labels is None else self._labels.get(label, "done")))
-        self._bar.refresh()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        if self._bar is not None:
-            self._bar.close()
 
 
 def node_labels(graph: Graph) -> dict[str, str]:
