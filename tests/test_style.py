@@ -10,9 +10,15 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def ruff() -> list[str]:
+    found = shutil.which("ruff")
+    if found:
+        return [found]
+    pytest.importorskip("ruff")
+    return [sys.executable, "-m", "ruff"]
+
+
 def test_ruff_passes():
-    ruff = shutil.which("ruff") or pytest.importorskip("ruff") and [sys.executable, "-m", "ruff"]
-    command = [ruff] if isinstance(ruff, str) else ruff
-    done = subprocess.run([*command, "check", "--no-cache", "--output-format", "concise", str(ROOT)], capture_output=True,
+    done = subprocess.run([*ruff(), "check", "--no-cache", "--output-format", "concise", str(ROOT)], capture_output=True,
                           text=True, cwd=ROOT)
     assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-2000:]
