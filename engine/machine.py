@@ -172,3 +172,18 @@ def case_collisions(paths) -> list[tuple[Path, Path]]:
 def is_full_disk(error: OSError) -> bool:
     """Whether ``error`` says the disk (or the user's quota) is full."""
     return error.errno in (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC))
+
+
+def process_tag(pid: int | None = None) -> str:
+    """A name for process ``pid`` (default: this one) that no later process shares: its id and when it started (ms)."""
+    process = psutil.Process(pid)
+    return f"{process.pid}-{round(process.create_time() * 1000)}"
+
+
+def is_running(tag: str) -> bool:
+    """Whether the process :func:`process_tag` named is still running (not one that took its id after it ended)."""
+    try:
+        pid, started = (int(part) for part in tag.split("-"))
+        return abs(int(process_tag(pid).split("-")[1]) - started) <= 1000
+    except (ValueError, psutil.Error):
+        return False

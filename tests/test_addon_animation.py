@@ -8,6 +8,8 @@ Cycles render of a camera panning over a plane textured with the astronaut.
 from __future__ import annotations
 
 import inspect
+import sys
+from pathlib import Path
 from types import SimpleNamespace
 
 import cv2
@@ -154,14 +156,14 @@ def test_a_missing_frame_of_a_sequence_is_refused_naming_the_node_and_the_file(b
 
 def test_a_movie_node_evaluates_the_frame_of_the_scene_held_at_its_ends(blank, tmp_path):
     from mixmedia.addon.binding import prepare
-    from mixmedia.nodes.sequence import VideoFrames
+    from mixmedia.engine.video import VideoReader
+
+    sys.path.insert(0, str(Path(__file__).parent))  # the tests' own video helpers (pytest imports with importlib)
+    from video_clips import write_clip
 
     movie = tmp_path / "clip.mp4"
-    writer = cv2.VideoWriter(str(movie), cv2.VideoWriter_fourcc(*"mp4v"), 24, (96, 64))
-    for number in range(5):
-        writer.write(np.clip(shifted_coffee(number)[..., ::-1] * 255 + 0.5, 0, 255).astype(np.uint8))
-    writer.release()
-    decoded = list(VideoFrames(movie))  # frame by frame from the first, as `mixmedia render clip.mp4` reads it
+    write_clip(movie, [shifted_coffee(number) for number in range(5)], rate=24)
+    decoded = list(VideoReader(movie))  # frame by frame from the first, as `mixmedia render clip.mp4` reads it
     tree = image_tree(blank, blank.data.images.load(str(movie)))
     assert (tree.nodes["photo"].frame_duration, tree.nodes["photo"].frame_offset) == (5, 0)
     for scene_frame, picture in ((1, 1), (4, 4), (9, 5)):

@@ -5,6 +5,9 @@ The clip is a synthetic camera pan and zoom over skimage's astronaut (a real pho
 """
 
 import shutil
+import sys
+from fractions import Fraction
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -15,6 +18,9 @@ from mixmedia.engine.filters import FILTERS as FILTERS_REGISTERED
 from mixmedia.engine.temporal import camera_move, optical_flow, trusted, warp, warping_error
 from mixmedia.nodes import cli, standard_graph
 from mixmedia.nodes.sequence import COHERENT, NO_COHERENCE, SequenceRenderer
+
+sys.path.insert(0, str(Path(__file__).parent))  # the tests' own video helpers (pytest imports with importlib)
+from video_clips import probe, write_clip  # noqa: E402
 
 FILTERS = "watercolor,oil,cartoon"
 
@@ -43,10 +49,7 @@ def frames_folder(tmp_path):
 @pytest.fixture()
 def video(tmp_path):
     path = tmp_path / "clip.mp4"
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 12.5, (160, 120))
-    for frame in clip(5):
-        writer.write(to_bgr8(frame))
-    writer.release()
+    write_clip(path, clip(5), rate=Fraction(25, 2))
     return path
 
 
@@ -67,12 +70,13 @@ def test_a_sequence_renders_one_output_per_frame_in_name_order(tmp_path, frames_
 def test_a_video_in_gives_a_video_out_with_its_frame_count_size_and_rate(tmp_path, video):
     out = tmp_path / "out.mp4"
     assert run("render", video, "-o", out, "--filters", FILTERS) == 0
-    capture = cv2.VideoCapture(str(out))
-    assert capture.get(cv2.CAP_PROP_FRAME_COUNT) == 5
-    assert capture.get(cv2.CAP_PROP_FPS) == pytest.approx(12.5)
-    ok, frame = capture.read()
-    capture.release()
-    assert ok and frame.shape == (120, 160, 3)
+    written = probe(out)
+    assert (written["codec"], written["pix_fmt"]) == ("h264", "yuv420p")  # what browsers and QuickTime play
+    assert written["rate"] == Fraction(25, 2) and written["size"] == (160, 120) and len(written["frames"]) == 5
+    source = probe(video)["frames"]
+    for number, frame in enumerate(written["frames"]):  # each frame the painting of its own
+        distances = [np.abs(frame.astype(float) - s).mean() for s in source]
+        assert int(np.argmin(distances)) == number and distances[number] > 2
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []  # no temporary left
 
 
