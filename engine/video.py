@@ -43,9 +43,9 @@ def _reason(error: BaseException) -> str:
 def _open_input(path: Path):
     import av
 
-    if not path.is_file():
-        raise MixmediaError(f"{path}: no such video")
     try:
+        if not path.is_file():
+            raise MixmediaError(f"{path}: no such video")
         container = av.open(str(path), metadata_errors="ignore")
     except (av.FFmpegError, OSError, UnicodeDecodeError) as error:
         raise MixmediaError(f"{path}: cannot read this video ({_reason(error)})") from None

@@ -45,10 +45,13 @@ def check_video_output(path: Path) -> None:
     the system cannot hold."""
     if path.suffix.lower() not in VIDEO_CODECS:
         raise MixmediaError(f"{path}: not a video name (use {', '.join(VIDEO_CODECS)})")
-    if path.is_dir():
-        raise MixmediaError(f"{path}: is a folder, not a video file")
-    if not path.parent.is_dir():
-        raise MixmediaError(f"{path}: the folder {path.parent} does not exist")
+    try:
+        if path.is_dir():
+            raise MixmediaError(f"{path}: is a folder, not a video file")
+        if not path.parent.is_dir():
+            raise MixmediaError(f"{path}: the folder {path.parent} does not exist")
+    except OSError as error:  # a name too long for the file system, a folder not searchable
+        raise MixmediaError(f"{path}: cannot write there ({_reason(error)})") from None
     machine.check_output_name(path)
 
 

@@ -65,6 +65,13 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # `mixmedia nodes | head`: the reader has gone, which is fine
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except OSError as error:  # a failure of the system no check foresaw: one line naming the file all the same
+        from ..engine import machine
+
+        where = f"{error.filename}: " if error.filename else ""
+        reason = "the disk is full" if machine.is_full_disk(error) else error.strerror or str(error)
+        print(f"mixmedia: error: {where}{reason}", file=sys.stderr)
+        return 2
     finally:
         signal.signal(signal.SIGTERM, previous)
 
@@ -95,7 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--max-memory", **MAX_MEMORY_OPTION)
     render.add_argument("--preview", action="store_true", help="a quick proof: fuse in the fast approximate mode (RMS error under 1/255)")
     render.add_argument("--sequence", action="store_true",
-                        help="the photos (or the one folder) are the frames of one sequence, in name order; a video (.mp4, .avi) in "
+                        help="the photos (or the one folder) are the frames of one sequence, in name order; a video (.mp4, .mov, .mkv, .avi) in "
                              "or out is one too; --output: a folder of frames or a video")
     render.add_argument("--no-coherence", action="store_true", help="render a sequence's frames independently (to compare)")
     render.add_argument("--workers", type=int, default=1, metavar="N",

@@ -138,7 +138,11 @@ def check_output(output: Path, frames, inputs: list[str], extension: str, resume
             raise MixmediaError(f"{output}: --resume: a video is written whole, at the end; resume a sequence into a "
                                 f"folder")
         return
-    if output.suffix.lower() in PICTURE_SUFFIXES or (output.exists() and not output.is_dir()):
+    try:
+        a_file = output.exists() and not output.is_dir()
+    except OSError as error:  # a name too long for the file system, a folder not searchable
+        raise MixmediaError(f"{output}: cannot write there ({error.strerror or error})") from None
+    if output.suffix.lower() in PICTURE_SUFFIXES or a_file:
         raise MixmediaError(f"{output}: a sequence is written into a folder of frames or a video "
                             f"({', '.join(VIDEO_CODECS)}), not into one {output.suffix or 'file'} file")
     machine.check_output_name(output)
