@@ -15,6 +15,7 @@ gone), read back to check it holds every frame, and only then moved into place.
 
 from __future__ import annotations
 
+import warnings
 from fractions import Fraction
 from pathlib import Path
 
@@ -81,6 +82,9 @@ class VideoReader:
             container.close()
         if not self.held:
             raise MixmediaError(f"{self.path}: this video holds no frames")
+        if self.claimed and self.claimed != self.held:
+            warnings.warn(f"{self.path}: its header gives {self.claimed} frames but it holds {self.held} (a cut or "
+                          f"damaged file?): the {self.held} are read", stacklevel=2)
         self.first, self.last = 1, self.held
 
     def _count_packets(self, container, stream) -> int:
@@ -114,9 +118,10 @@ class VideoReader:
         container = _open_input(self.path)
         stream = container.streams.video[0]
         stream.codec_context.options = {"err_detect": "explode"}  # a damaged frame is an error, not concealed
-        number = 0
+        number = stored = 0  # frames decoded; packets read (the frame being decoded, in the file's order)
         try:
             for packet in container.demux(stream):
+                stored += packet.size > 0
                 for frame in packet.decode():
                     number += 1
                     if frame.is_corrupt:
@@ -126,7 +131,7 @@ class VideoReader:
                     if number >= self.last:
                         return
         except (av.FFmpegError, OSError) as error:
-            raise MixmediaError(f"{self.path}: frame {number + 1} cannot be decoded ({_reason(error)})") from None
+            raise MixmediaError(f"{self.path}: frame {max(stored, number + 1)} cannot be decoded ({_reason(error)})") from None
         finally:
             container.close()
         if number < self.last:

@@ -80,10 +80,15 @@ class VideoWriter:
         self._container = self._stream = self._sound = None
         self.frames = 0
         self.temporary = None
-        with writing(self.path, "write there"):
-            clear_stale_parts(self.path)
-            self.temporary = part_file(self.path)
-            self._container = av.open(str(self.temporary), "w", format=CONTAINERS[self.path.suffix.lower()])
+        try:
+            with writing(self.path, "write there"):
+                clear_stale_parts(self.path)
+                self.temporary = part_file(self.path)
+                open(self.temporary, "xb").close()  # made now, not at FFmpeg's first write: a refusal is said at once
+                self._container = av.open(str(self.temporary), "w", format=CONTAINERS[self.path.suffix.lower()])
+        except BaseException:
+            self.discard()
+            raise
 
     def write(self, rgb: np.ndarray) -> None:
         """Add the next frame (float32 RGB in [0, 1])."""

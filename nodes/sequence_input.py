@@ -36,8 +36,9 @@ def frame_paths(inputs: list[str]) -> list[Path]:
     for path in paths:
         if not path.is_file():
             raise MixmediaError(f"{path}: no such frame")
-    stems = [path.with_name(path.stem) for path in paths]
-    for one, other in [*shared_stems(paths), *machine.case_collisions(stems)]:
+    by_stem = {path.with_name(path.stem): path for path in paths}
+    in_case = [(by_stem[one], by_stem[other]) for one, other in machine.case_collisions(by_stem)]
+    for one, other in [*shared_stems(paths), *in_case]:
         raise MixmediaError(f"{one} and {other}: two frames that would write one output frame ({one.stem}); "
                             f"rename one")
     return sorted(paths, key=lambda p: p.name)
