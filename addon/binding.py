@@ -187,9 +187,9 @@ def moving_picture_frames(image) -> tuple[int, int] | None:
 
 def movie_frame(path: Path, number: int, where: str) -> np.ndarray:
     """Frame ``number`` (from 1) of a movie file, as ``mixmedia render clip.mp4`` decodes it."""
-    from mixmedia.engine.video import frame_at
+    from mixmedia.nodes.sequence import video_frame
 
-    frame = frame_at(path, number)
+    frame = video_frame(path, number)
     if frame is None:
         raise MixmediaError(f"{where}: cannot read frame {number} of {path}")
     return frame

@@ -189,7 +189,8 @@ def main() -> None:
     parser.add_argument("--modes", nargs="+", choices=list(MODES), default=list(MODES),
                         help=f"modes to render ({PER_FRAME!r} always is, as the reference)")
     parser.add_argument("--pictures", metavar="FOLDER", help="also save, for each clip, three consecutive frames of the "
-                                                              "per-frame and the default renders side by side (<clip>.png)")
+                                                              "per-frame and the default renders side by side (<clip>.png), "
+                                                              "and the default render as a video (<clip>.mp4)")
     args = parser.parse_args()
     for clip_name in args.clips:
         graph = CLIP_GRAPHS.get(clip_name, presets.standard_graph)(args.filters)
@@ -208,13 +209,20 @@ def fine_contrast(images) -> float:
 
 
 def save_frames(path: str, per_frame, coherent, first: int | None = None) -> None:
-    """Three consecutive frames (from the middle of the clip), per-frame above and coherent below, at 1:1."""
-    import cv2
+    """Three consecutive frames (from the middle of the clip), per-frame above and coherent below, at 1:1; and the
+    coherent render whole as a video beside them (``<clip>.mp4``, H.264 as mixmedia writes it)."""
+    from mixmedia.engine import imageio
+    from mixmedia.engine.imageio import Picture
+    from mixmedia.engine.video_writer import VideoWriter
 
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     first = len(coherent) // 2 if first is None else first
     rows = [np.hstack([frame for frame in renders[first:first + 3]]) for renders in (per_frame, coherent)]
-    cv2.imwrite(path, np.clip(np.vstack(rows)[..., ::-1] * 255 + 0.5, 0, 255).astype(np.uint8))
+    imageio.write(path, Picture(np.vstack(rows)))
+    with VideoWriter(Path(path).with_suffix(".mp4"), 24) as video:
+        for frame in coherent:
+            video.write(frame)
+        video.commit()
 
 
 def table(graph, frames, modes, motion=None) -> dict:

@@ -17,10 +17,11 @@ from pathlib import Path
 import numpy as np
 
 from ..engine.errors import MixmediaError
+from ..engine.video import frame_at as video_frame  # noqa: F401  (a movie's frame, for the add-on)
 from ..engine.video import is_video
 from .coherent import COHERENT, NO_COHERENCE, Coherence, SequenceRenderer, carried_clusters, carried_faces  # noqa: F401
 from .graph import Graph
-from .sequence_input import check_output, frame_paths, open_frames, sequence_stages  # noqa: F401
+from .sequence_input import check_output, claimed, frame_paths, open_frames, sequence_stages  # noqa: F401
 
 
 class FrameFiles:
@@ -139,13 +140,11 @@ def render_frames(paint: Painter, frames, output: Path, extension: str, stamps, 
     done (the opening ones already done skipped)."""
     from ..engine import imageio
     from ..engine.imageio import Picture
-    from .batch import fingerprint_path, is_done, remove_part_files, write_fingerprint
+    from .batch import fingerprint_path, is_done, write_fingerprint
 
     targets = [output / f"{frames.name(index)}.{extension}" for index in range(frames.count)]
-    if stamps:
-        remove_part_files(list(map(str, targets)))  # what a killed run was writing
     written, opening, last_done = [], bool(stamps), None  # the opening frames already rendered, the last of them
-    with (nullcontext() if stamps else imageio.FileSet()) as run_files, progress(frames) as bar:
+    with claimed(output), (nullcontext() if stamps else imageio.FileSet()) as run_files, progress(frames) as bar:
         for index, picture in enumerate(frames):
             rgb, target = paint.prepared(picture), targets[index]
             stamp = stamps.next(rgb) if stamps else None

@@ -7,7 +7,10 @@ ones it really holds, named as they are reached.
 
 from __future__ import annotations
 
+import glob
 import re
+import shutil
+from contextlib import contextmanager
 from fractions import Fraction
 from pathlib import Path
 
@@ -172,3 +175,39 @@ def sequence_stages(graph, folder: Path, frames, keep: list[Path]) -> list[tuple
         if in_sequence and file in stage_files:
             raise MixmediaError(f"--stages {folder}: the stage {name}/{file} would overwrite {folder / name / file}")
     return stages
+
+
+@contextmanager
+def claimed(output: Path):
+    """This run's claim on the folder ``output`` while it writes there: a hidden marker beside it named after the
+    process. Part files a killed run left in or beside ``output`` are cleared first, unless a process still running
+    claims it too (two runs into one folder do not delete each other's part files); claims of processes gone go."""
+    if not output.parent.is_dir():  # a folder made anew, parents and all: no part file can be beside it yet
+        yield
+        return
+    markers = list(output.parent.glob(f".{glob.escape(output.name)}.*.run"))
+    live = [marker for marker in markers if machine.is_running(marker.name[len(output.name) + 2:-len(".run")])]
+    for marker in set(markers) - set(live):
+        marker.unlink(missing_ok=True)
+    if not live:
+        clear_part_files(output)
+    marker = output.with_name(f".{output.name}.{machine.process_tag()}.run")
+    try:
+        marker.touch(exist_ok=False)
+    except OSError as error:
+        raise MixmediaError(f"{output}: cannot write there ({error.strerror or error})") from None
+    try:
+        yield
+    finally:
+        marker.unlink(missing_ok=True)
+
+
+def clear_part_files(output: Path) -> None:
+    """The part files (and part folders) of writes into ``output``: beside it, and of its frames inside it."""
+    beside = list(output.parent.glob(f".{glob.escape(output.name)}.*.part"))
+    inside = list(output.glob(".*.part")) if output.is_dir() else []
+    for part in [*beside, *inside]:
+        if part.is_dir() and not part.is_symlink():
+            shutil.rmtree(part, ignore_errors=True)
+        else:
+            part.unlink(missing_ok=True)

@@ -225,3 +225,29 @@ def test_a_header_claiming_two_to_the_31_frames_costs_only_the_frames_there(vide
     assert done.returncode == 0 and time.monotonic() - started < 60
     assert "gives 2147483648 frames but it holds 8" in done.stderr
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [f"frame_{n:04d}.png" for n in range(1, 9)]
+
+
+def test_a_killed_sequence_leaves_part_files_a_later_run_clears_once_no_running_one_claims_the_folder(videos, tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()  # an existing folder: its frames are written to part files inside it until the last is done
+    render = running("render", videos / "long.avi", "-o", out, "--filters", "none,oil")
+    deadline = time.monotonic() + 120
+    while len(parts(out)) < 2 and time.monotonic() < deadline and render.poll() is None:
+        time.sleep(0.05)
+    assert render.poll() is None, render.communicate()[1]
+    machine.kill(render.pid)
+    render.wait()
+    left = parts(out)
+    assert left and list(out.glob("*.png")) == []
+    alive = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        claim = tmp_path / f".out.{machine.process_tag(alive.pid)}.run"  # a run into the folder, still going
+        claim.touch()
+        assert mixmedia("render", videos / "clip.mp4", "-o", out, *CHEAP).returncode == 0
+        assert parts(out) == left and claim.exists()  # not this run's to clear: another may be writing them
+    finally:
+        alive.kill()
+        alive.wait()
+    assert mixmedia("render", videos / "clip.mp4", "-o", out, *CHEAP).returncode == 0
+    assert parts(out) == [] and not claim.exists() and len(list(out.glob("*.png"))) == 8
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
