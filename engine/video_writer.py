@@ -21,6 +21,9 @@ from . import machine
 from .errors import MixmediaError
 from .video import CONTAINERS, ENCODER_OPTIONS, PIXEL_FORMATS, VIDEO_CODECS, _reason, encoded_size, even_sided
 
+#: FFmpeg's numbers for the BT.709 matrix, primaries and transfer, and for video (limited) range.
+BT709, VIDEO_RANGE = 1, 1
+
 
 def part_file(path: Path) -> Path:
     """A new hidden part file beside ``path``, named after the process writing it (:func:`clear_stale_parts`)."""
@@ -98,12 +101,22 @@ class VideoWriter:
         with writing(self.path):
             if self._stream is None:
                 self._start((rgb8.shape[1], rgb8.shape[0]))
-            frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(even_sided(rgb8, self._size)), format="rgb24")
+            frame = self._encoded_frame(av.VideoFrame.from_ndarray(np.ascontiguousarray(even_sided(rgb8, self._size)),
+                                                                   format="rgb24"))
             frame.pts, frame.time_base = self.frames, 1 / self.rate
             self._container.mux(self._stream.encode(frame))
             self.frames += 1
             if self._sound:
                 self._sound.mux_until(float(self.frames / self.rate))
+
+    def _encoded_frame(self, frame):
+        """H.264 frames converted to YUV by the BT.709 matrix in video range, as the stream is tagged (a player that
+        guesses the matrix of an untagged video shifts its colours); Motion JPEG's own full-range YUV otherwise."""
+        if self._stream.codec_context.name != "libx264":
+            return frame
+        frame = frame.reformat(format="yuv420p", dst_colorspace="ITU709", dst_color_range="MPEG")
+        frame.colorspace, frame.color_range = BT709, VIDEO_RANGE
+        return frame
 
     def _start(self, size: tuple[int, int]) -> None:
         codec = VIDEO_CODECS[self.path.suffix.lower()]
@@ -113,6 +126,10 @@ class VideoWriter:
         stream.pix_fmt = PIXEL_FORMATS[codec]
         stream.time_base = 1 / self.rate
         stream.codec_context.options = dict(ENCODER_OPTIONS[codec])
+        if codec == "libx264":
+            context = stream.codec_context
+            context.colorspace = context.color_primaries = context.color_trc = BT709
+            context.color_range = VIDEO_RANGE
         self._stream = stream
         if self._audio_source is not None:
             self._sound = Sound(self._audio_source, self._container, self._span)

@@ -130,3 +130,25 @@ def test_a_fade_to_black_and_back_renders_every_frame(tmp_path):
     out = tmp_path / "out.mp4"
     assert run("render", source, "-o", out) == 0  # the standard graph: its Cluster node meets the black frames
     assert len(probe(out)["frames"]) == 7
+
+
+@pytest.mark.parametrize("suffix", [".mp4", ".avi"])
+def test_colours_come_back_as_written_and_an_h264_video_says_its_matrix(tmp_path, suffix):
+    from mixmedia.engine.video_writer import VideoWriter
+
+    colours = np.array([[0.8, 0.2, 0.1], [0.1, 0.6, 0.9], [0.5, 0.5, 0.5], [0.95, 0.9, 0.2]], np.float32)
+    out = tmp_path / f"flat{suffix}"
+    with VideoWriter(out, 24) as video:
+        for colour in colours:
+            video.write(np.broadcast_to(colour, (64, 96, 3)).copy())
+        video.commit()
+    read_back = [frame[8:-8, 8:-8].reshape(-1, 3).mean(axis=0) for frame in VideoReader(out)]
+    assert np.abs(np.array(read_back) - colours).max() < 3 / 255
+    by_ffmpeg = np.array([frame[8:-8, 8:-8].reshape(-1, 3).mean(axis=0) for frame in probe(out)["frames"]]) / 255
+    assert np.abs(by_ffmpeg - colours).max() < 3 / 255
+    if suffix == ".mp4":
+        import av
+
+        with av.open(str(out)) as container:
+            context = container.streams.video[0].codec_context
+            assert (context.colorspace, context.color_primaries, context.color_trc, context.color_range) == (1, 1, 1, 1)
