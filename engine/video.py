@@ -50,9 +50,9 @@ def _open_input(path: Path):
         container = av.open(str(path), metadata_errors="ignore")
     except (av.FFmpegError, OSError, UnicodeDecodeError) as error:
         raise MixmediaError(f"{path}: cannot read this video ({_reason(error)})") from None
-    if not container.streams.video:
+    if container.streams.best("video") is None:
         container.close()
-        raise MixmediaError(f"{path}: no video stream in this file")
+        raise MixmediaError(f"{path}: no video stream in this file (a cover picture is not one)")
     return container
 
 
@@ -72,12 +72,12 @@ class VideoReader:
         self.path = Path(path)
         container = _open_input(self.path)
         try:
-            stream = container.streams.video[0]
+            stream = container.streams.best("video")
             self.rate = stream_rate(stream)
             self.size = (stream.codec_context.width, stream.codec_context.height)
             self.claimed = stream.frames or None
             self.count = self.held = self._count_packets(container, stream)
-            self.has_audio = bool(container.streams.audio)
+            self.has_audio = container.streams.best("audio") is not None
         finally:
             container.close()
         if not self.held:
@@ -116,7 +116,7 @@ class VideoReader:
         import av
 
         container = _open_input(self.path)
-        stream = container.streams.video[0]
+        stream = container.streams.best("video")
         stream.codec_context.options = {"err_detect": "explode"}  # a damaged frame is an error, not concealed
         number = stored = 0  # frames decoded; packets read (the frame being decoded, in the file's order)
         try:
@@ -153,7 +153,7 @@ def frame_at(path, number: int) -> np.ndarray | None:
     import av
 
     container = _open_input(Path(path))
-    stream = container.streams.video[0]
+    stream = container.streams.best("video")
     rate, start = stream_rate(stream), stream.start_time or 0
     try:
         if number > 1 and stream.time_base:

@@ -196,14 +196,14 @@ class VideoWriter:
 
 
 class Sound:
-    """The first audio stream of a video carried into another as it is written: its packets copied where the output
-    container takes the codec, else decoded and encoded again as AAC; only what falls within ``span`` seconds."""
+    """The audio stream of a video (FFmpeg's best) carried into another as it is written: its packets copied where the
+    output container takes the codec, else decoded and encoded again as AAC; only what falls within ``span`` seconds."""
 
     def __init__(self, source, output, span: tuple[float, float] | None):
         import av
 
         self._input = av.open(str(source), metadata_errors="ignore")
-        audio = self._input.streams.audio[0]
+        audio = self._input.streams.best("audio")
         self._start, self._end = span or (0.0, float("inf"))
         self._copy = takes_codec(output.format.name, source)
         if self._copy:
@@ -258,14 +258,14 @@ def _umask() -> int:
 
 
 def takes_codec(container: str, source) -> bool:
-    """Whether a ``container`` (FFmpeg's name) holds the codec of the first audio stream of video file ``source`` as
+    """Whether a ``container`` (FFmpeg's name) holds the codec of the audio stream of video file ``source`` as
     it is: a few of its packets written to one in memory, trailer and all, say (some refuse it only at the trailer)."""
     import av
 
     try:
         with av.open(str(source), metadata_errors="ignore") as video, \
                 av.open(io.BytesIO(), "w", format=container.split(",")[0]) as probe:
-            audio = video.streams.audio[0]
+            audio = video.streams.best("audio")
             stream = probe.add_stream_from_template(audio)
             for number, packet in enumerate(video.demux(audio)):
                 if number == 4:

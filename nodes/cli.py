@@ -32,8 +32,16 @@ class Terminated(BaseException):
     temporary file is removed on the way out, as for Ctrl-C."""
 
 
+#: Control characters (a newline in a file's name) as escapes: a message stays one line whatever the names in it.
+CONTROL_ESCAPES = {code: f"\\x{code:02x}" for code in (*range(32), 127)}
+
+
+def one_line(message) -> str:
+    return str(message).translate(CONTROL_ESCAPES)
+
+
 def show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    print(f"mixmedia: warning: {message}", file=sys.stderr)
+    print(f"mixmedia: warning: {one_line(message)}", file=sys.stderr)
 
 
 def _terminate(signum, frame) -> None:
@@ -51,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.command(args) or 0
     except MixmediaError as error:
-        print(f"mixmedia: error: {error}", file=sys.stderr)
+        print(f"mixmedia: error: {one_line(error)}", file=sys.stderr)
         return 2
     except MemoryError:
         print("mixmedia: error: out of memory (try --max-size to work on a smaller copy)", file=sys.stderr)
@@ -70,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
 
         where = f"{error.filename}: " if error.filename else ""
         reason = "the disk is full" if machine.is_full_disk(error) else error.strerror or str(error)
-        print(f"mixmedia: error: {where}{reason}", file=sys.stderr)
+        print(f"mixmedia: error: {one_line(where + reason)}", file=sys.stderr)
         return 2
     finally:
         signal.signal(signal.SIGTERM, previous)

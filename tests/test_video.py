@@ -152,3 +152,15 @@ def test_colours_come_back_as_written_and_an_h264_video_says_its_matrix(tmp_path
         with av.open(str(out)) as container:
             context = container.streams.video[0].codec_context
             assert (context.colorspace, context.color_primaries, context.color_trc, context.color_range) == (1, 1, 1, 1)
+
+
+def test_a_frame_range_of_a_video_carries_the_sound_of_those_frames(tmp_path):
+    from mixmedia.nodes import standard_graph
+    from mixmedia.nodes.sequence import NO_COHERENCE, render_sequence
+
+    source = tmp_path / "clip.mp4"
+    write_clip(source, clip(24), rate=24, sound_seconds=1.0)
+    out = tmp_path / "part.mp4"
+    render_sequence(standard_graph(["none", "oil"]), [str(source)], out, coherence=NO_COHERENCE, frame_range=(7, 18))
+    written = probe(out)
+    assert len(written["frames"]) == 12 and written["sound"] == pytest.approx(0.5, abs=0.03)

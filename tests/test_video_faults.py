@@ -220,9 +220,13 @@ def test_a_header_claiming_two_to_the_31_frames_costs_only_the_frames_there(vide
     struct.pack_into("<I", payload, stream_header + 8 + 32, 2**31)  # the stream header's length
     lying = tmp_path / "lying.avi"
     lying.write_bytes(payload)
+    measured = ("import sys; from mixmedia.nodes import cli; from mixmedia.engine import machine; "
+                "code = cli.main(sys.argv[1:]); print(machine.peak_memory()); sys.exit(code)")
     started = time.monotonic()
-    done = mixmedia("render", lying, "-o", tmp_path / "out", *CHEAP, timeout=120)
-    assert done.returncode == 0 and time.monotonic() - started < 60
+    done = subprocess.run([sys.executable, "-c", measured, "render", str(lying), "-o", str(tmp_path / "out"), *CHEAP],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and time.monotonic() - started < 60, done.stderr
+    assert int(done.stdout.split()[-1]) < 1 << 30  # bytes at the peak: a render of 8 small frames, not of 2^31
     assert "gives 2147483648 frames but it holds 8" in done.stderr
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [f"frame_{n:04d}.png" for n in range(1, 9)]
 
@@ -251,3 +255,31 @@ def test_a_killed_sequence_leaves_part_files_a_later_run_clears_once_no_running_
     assert mixmedia("render", videos / "clip.mp4", "-o", out, *CHEAP).returncode == 0
     assert parts(out) == [] and not claim.exists() and len(list(out.glob("*.png"))) == 8
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+NAME_CHARACTERS = st.characters(blacklist_categories=("Cs",), blacklist_characters="\x00/")
+
+
+@settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(stem=st.text(NAME_CHARACTERS, min_size=1, max_size=300),
+       suffix=st.sampled_from([".mp4", ".MOV", ".mkv", ".avi", ".exr", ".png", "", ".mp4.", ".part"]))
+def test_any_output_name_gives_the_video_or_one_line_and_leaves_nothing_else(videos, tmp_path_factory, stem, suffix):
+    import contextlib
+    import io
+
+    from mixmedia.nodes import cli
+
+    folder = tmp_path_factory.mktemp("names")
+    output = folder / f"{stem}{suffix}"
+    errors = io.StringIO()
+    with contextlib.redirect_stderr(errors), contextlib.redirect_stdout(io.StringIO()):
+        code = cli.main(["render", str(videos / "clip.avi"), "-o", str(output), *CHEAP])
+    lines = errors.getvalue().strip().splitlines()
+    made = [p for p in folder.rglob("*")]
+    if code == 0:
+        assert all(p == output or output in p.parents for p in made), made  # what was asked for, nothing beside it
+        assert output.is_file() or len(list(output.glob("frame_*.png"))) == 8
+    else:
+        assert code == 2 and len(lines) == 1 and lines[0].startswith("mixmedia: error: "), lines
+        assert made == [], made
+    assert parts(folder) == []
