@@ -151,8 +151,10 @@ def check_output(output: Path, frames, inputs: list[str], extension: str, resume
                             f"({', '.join(VIDEO_CODECS)}), not into one {output.suffix or 'file'} file")
     machine.check_output_name(output)
     for path in frames.paths:
-        if same_file(output / f"{path.stem}.{extension}", path):
-            raise MixmediaError(f"{output / path.name}: refusing to overwrite an input frame")
+        target = output / f"{path.stem}.{extension}"
+        machine.check_output_name(target)
+        if same_file(target, path):
+            raise MixmediaError(f"{target}: refusing to overwrite an input frame")
 
 
 def sequence_stages(graph, folder: Path, frames, keep: list[Path]) -> list[tuple[str, str, str]]:

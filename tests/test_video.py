@@ -164,3 +164,17 @@ def test_a_frame_range_of_a_video_carries_the_sound_of_those_frames(tmp_path):
     render_sequence(standard_graph(["none", "oil"]), [str(source)], out, coherence=NO_COHERENCE, frame_range=(7, 18))
     written = probe(out)
     assert len(written["frames"]) == 12 and written["sound"] == pytest.approx(0.5, abs=0.03)
+
+
+def test_no_video_goes_through_opencv_whose_paths_are_ansi_on_windows():
+    import ast
+
+    package = Path(__file__).parent.parent
+    used = []
+    for layer in ("engine", "nodes", "addon"):
+        for source in (package / layer).rglob("*.py"):
+            for node in ast.walk(ast.parse(source.read_text(encoding="utf-8"))):
+                if isinstance(node, ast.Attribute) and node.attr in ("VideoCapture", "VideoWriter", "VideoWriter_fourcc"):
+                    if isinstance(node.value, ast.Name) and node.value.id == "cv2":
+                        used.append(f"{source.relative_to(package)}:{node.lineno}")
+    assert used == []
