@@ -78,12 +78,13 @@ def render_sequence(graph: Graph, inputs: list[str], output, *, coherence: Coher
     stage_files = sequence_stages(graph, Path(stages), frames, keep) if stages else []
     renderer = SequenceRenderer(graph, coherence, preview, images, stages=bool(stages))
     paint = Painter(renderer, frames, graph, Path(stages) if stages else None, stage_files, max_size)
-    if is_video(output):
-        return [render_video(paint, frames, output)]
-    settings = {"coherence": vars(coherence), "extension": extension, "max_size": max_size, "preview": preview,
-                "first": frame_range[0] if frame_range else 1}
-    stamps = FrameStamps(graph, settings, images) if resume else None
-    return render_frames(paint, frames, output, extension, stamps, skipped)
+    with claimed(Path(stages)) if stages else nullcontext():  # the stages' part files a killed run left go
+        if is_video(output):
+            return [render_video(paint, frames, output)]
+        settings = {"coherence": vars(coherence), "extension": extension, "max_size": max_size, "preview": preview,
+                    "first": frame_range[0] if frame_range else 1}
+        stamps = FrameStamps(graph, settings, images) if resume else None
+        return render_frames(paint, frames, output, extension, stamps, skipped)
 
 
 class Painter:

@@ -283,3 +283,25 @@ def test_any_output_name_gives_the_video_or_one_line_and_leaves_nothing_else(vid
         assert code == 2 and len(lines) == 1 and lines[0].startswith("mixmedia: error: "), lines
         assert made == [], made
     assert parts(folder) == []
+
+
+def test_two_runs_into_one_video_at_once_both_finish_whole(videos, tmp_path):
+    out = tmp_path / "out.mp4"
+    runs = [running("render", videos / "clip.mp4", "-o", out, *CHEAP) for _ in range(2)]
+    assert [run.wait(timeout=300) for run in runs] == [0, 0], [run.communicate()[1] for run in runs]
+    assert parts(tmp_path) == []
+    assert sum(1 for _ in VideoReader(out)) == 8 and sorted(p.name for p in tmp_path.iterdir()) == ["out.mp4"]
+
+
+def test_a_video_render_asked_to_stop_keeps_the_earlier_video_and_no_part_file(videos, tmp_path):
+    out = tmp_path / "out.mp4"
+    shutil.copy(videos / "clip.mp4", out)
+    render = running("render", videos / "long.avi", "-o", out, "--filters", "none,oil")
+    deadline = time.monotonic() + 120
+    while not parts(tmp_path) and time.monotonic() < deadline and render.poll() is None:
+        time.sleep(0.05)
+    time.sleep(1.0)  # into the frames
+    render.terminate()
+    _, stderr = render.communicate(timeout=60)
+    assert render.returncode == 143 and "terminated" in stderr.strip().splitlines()[-1]
+    assert out.read_bytes() == (videos / "clip.mp4").read_bytes() and parts(tmp_path) == []
