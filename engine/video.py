@@ -4,7 +4,8 @@ Written: H.264 (libx264, yuv420p) in .mp4, .mov and .mkv — what browsers, Quic
 and Motion JPEG in .avi. The frame rate is kept as the exact fraction the source gives (30000/1001 stays so); the
 source's sound is carried into the output (its packets copied where the container takes the codec, else encoded
 again as AAC). H.264 in 4:2:0 has even sides only: an odd-sized frame is written with its last row or column
-repeated once (:func:`encoded_size`, said on stderr); Motion JPEG keeps any size.
+repeated once (:func:`encoded_size`, said on stderr); Motion JPEG keeps any size. A video stored on its side with a
+rotation to apply (a phone's portrait video) is read upright, and so painted and written.
 
 Nothing is trusted that a file says about itself: a video's frames are counted by reading its packets before the
 first is decoded (a header claiming 2^31 frames costs nothing), a frame the decoder finds damaged is an error naming
@@ -74,7 +75,6 @@ class VideoReader:
         try:
             stream = container.streams.best("video")
             self.rate = stream_rate(stream)
-            self.size = (stream.codec_context.width, stream.codec_context.height)
             self.claimed = stream.frames or None
             self.count = self.held = self._count_packets(container, stream)
             self.has_audio = container.streams.best("audio") is not None
@@ -140,11 +140,15 @@ class VideoReader:
 
 
 def frame_rgb(frame) -> np.ndarray:
-    """A decoded frame as the engine takes it: float32 RGB in [0, 1], from 16-bit RGB where the source has more
-    than 8 bits."""
+    """A decoded frame as the engine takes it: float32 RGB in [0, 1] (from 16-bit RGB where the source has more
+    than 8 bits), turned upright as a player shows it (a phone's portrait video is stored on its side, with a
+    rotation to apply: the painting is written upright, so it needs none)."""
     if max(component.bits for component in frame.format.components) > 8:
-        return frame.to_ndarray(format="rgb48le").astype(np.float32) / 65535.0
-    return frame.to_ndarray(format="rgb24").astype(np.float32) / 255.0
+        rgb = frame.to_ndarray(format="rgb48le").astype(np.float32) / 65535.0
+    else:
+        rgb = frame.to_ndarray(format="rgb24").astype(np.float32) / 255.0
+    turns = round((frame.rotation or 0) / 90) % 4  # counterclockwise quarter turns
+    return np.ascontiguousarray(np.rot90(rgb, turns)) if turns else rgb
 
 
 def frame_at(path, number: int) -> np.ndarray | None:

@@ -178,3 +178,24 @@ def test_no_video_goes_through_opencv_whose_paths_are_ansi_on_windows():
                     if isinstance(node.value, ast.Name) and node.value.id == "cv2":
                         used.append(f"{source.relative_to(package)}:{node.lineno}")
     assert used == []
+
+
+def test_a_phone_video_stored_on_its_side_is_painted_upright(tmp_path):
+    import av
+
+    source = tmp_path / "portrait.mp4"
+    stored = np.zeros((64, 96, 3), np.float32)
+    stored[:16, :16] = 1.0  # a white corner, top left as stored
+    with av.open(str(source), "w") as container:
+        video = container.add_stream("libx264", rate=24)
+        video.width, video.height, video.pix_fmt = 96, 64, "yuv420p"
+        video.set_display_rotation(-90)  # shown turned a quarter clockwise, as a phone held upright records
+        for _ in range(3):
+            container.mux(video.encode(av.VideoFrame.from_ndarray((stored * 255).astype(np.uint8), format="rgb24")))
+        container.mux(video.encode())
+    upright = next(iter(VideoReader(source)))
+    assert upright.shape == (96, 64, 3) and upright[:16, -16:].mean() > 0.9 and upright[-16:, :16].mean() < 0.1
+    assert run("render", source, "-o", tmp_path / "out.mp4", "--filters", "none") == 0
+    with av.open(str(tmp_path / "out.mp4")) as container:
+        frame = next(container.decode(video=0))
+        assert (frame.width, frame.height) == (64, 96) and not frame.rotation  # upright, nothing left to turn
