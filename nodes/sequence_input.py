@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import glob
 import re
+import secrets
 import shutil
 from contextlib import contextmanager
 from fractions import Fraction
@@ -163,6 +164,9 @@ def sequence_stages(graph, folder: Path, frames, keep: list[Path]) -> list[tuple
     Each protected file is looked up among the stages (not each frame's stages among the files)."""
     from .rendering import check_stages
 
+    for path in keep:
+        if folder.resolve() == path.resolve() and (is_video(path) or path.is_file()):
+            raise MixmediaError(f"--stages {folder}: the stages folder would take the place of {path}")
     stages = check_stages(graph, folder / frames.name(0), keep)
     names = frames.names()
     stage_files = {file for file, _, _ in stages}
@@ -188,12 +192,12 @@ def claimed(output: Path):
         yield
         return
     markers = list(output.parent.glob(f".{glob.escape(output.name)}.*.run"))
-    live = [marker for marker in markers if machine.is_running(marker.name[len(output.name) + 2:-len(".run")])]
+    live = [marker for marker in markers if machine.is_running(marker.name[len(output.name) + 2:].split(".")[0])]
     for marker in set(markers) - set(live):
         marker.unlink(missing_ok=True)
     if not live:
         clear_part_files(output)
-    marker = output.with_name(f".{output.name}.{machine.process_tag()}.run")
+    marker = output.with_name(f".{output.name}.{machine.process_tag()}.{secrets.token_hex(4)}.run")
     try:
         marker.touch(exist_ok=False)
     except OSError as error:

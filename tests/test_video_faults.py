@@ -305,3 +305,14 @@ def test_a_video_render_asked_to_stop_keeps_the_earlier_video_and_no_part_file(v
     _, stderr = render.communicate(timeout=60)
     assert render.returncode == 143 and "terminated" in stderr.strip().splitlines()[-1]
     assert out.read_bytes() == (videos / "clip.mp4").read_bytes() and parts(tmp_path) == []
+
+
+def test_stages_in_place_of_the_video_are_refused_before_it_is_replaced(videos, tmp_path):
+    out = tmp_path / "out.mp4"
+    shutil.copy(videos / "clip.mp4", out)
+    refused(mixmedia("render", videos / "clip.avi", "-o", out, "--stages", out, *CHEAP), "--stages", out)
+    assert out.read_bytes() == (videos / "clip.mp4").read_bytes() and parts(tmp_path) == []
+    both = tmp_path / "both"  # frames and their stages in one folder: two claims of one process
+    assert mixmedia("render", videos / "clip.avi", "-o", both, "--stages", both, *CHEAP).returncode == 0
+    assert len(list(both.glob("frame_*.png"))) == 8 and len([p for p in both.iterdir() if p.is_dir()]) == 8
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
