@@ -123,7 +123,7 @@ def render_video(paint: Painter, frames, output: Path) -> Path:
     from ..engine.video_writer import VideoWriter
 
     dropped = set()  # what the frames hold that a video does not
-    with VideoWriter(output, frames.rate, audio=frames.audio, span=getattr(frames, "span", None)) as video, \
+    with VideoWriter(output, frames.rate, audio=frames.audio, span=frames.span) as video, \
             imageio.FileSet() as files, progress(frames) as bar:
         for index, picture in enumerate(frames):
             dropped |= {"alpha"} if picture.alpha is not None else set()

@@ -67,7 +67,7 @@ class ImageFrames:
         self.paths, self.max_size = paths, max_size
         self.count = len(paths)
         self.rate = FRAMES_PER_SECOND
-        self.audio = None
+        self.audio = self.span = None  # no sound
 
     def name(self, index: int) -> str:
         return self.paths[index].stem
