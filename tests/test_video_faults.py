@@ -5,6 +5,7 @@ Faults are real: a full disk and a read-only folder are small tmpfs mounts in a 
 ``unshare`` needed), a killed run is killed, damaged videos are damaged at offsets hypothesis picks.
 """
 
+import os
 import shutil
 import subprocess
 import sys
@@ -316,3 +317,42 @@ def test_stages_in_place_of_the_video_are_refused_before_it_is_replaced(videos, 
     assert mixmedia("render", videos / "clip.avi", "-o", both, "--stages", both, *CHEAP).returncode == 0
     assert len(list(both.glob("frame_*.png"))) == 8 and len([p for p in both.iterdir() if p.is_dir()]) == 8
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_a_process_tag_names_a_running_process_and_no_other():
+    ended = subprocess.Popen([sys.executable, "-c", "pass"])
+    tag = machine.process_tag(ended.pid)
+    ended.wait()
+    assert machine.is_running(machine.process_tag()) and not machine.is_running(tag)
+    assert not any(machine.is_running(text) for text in ("", "x", "1-2-3", f"{os.getpid()}-1", "-1-0"))
+
+
+@settings(max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(names=st.lists(st.tuples(st.sampled_from(["a", "A", "b", "m1", "M1", "shot"]), st.sampled_from([".png", ".jpg",
+                                                                                                     ".PNG", ".tif"])),
+                      min_size=1, max_size=4, unique=True))
+def test_any_frame_names_give_one_output_each_or_a_refusal_naming_two(tmp_path_factory, names):
+    import contextlib
+    import io
+
+    from mixmedia.engine import imageio
+    from mixmedia.engine.imageio import Picture
+    from mixmedia.nodes import cli
+
+    folder = tmp_path_factory.mktemp("frames")
+    inputs = folder / "in"
+    inputs.mkdir()
+    for (stem, suffix), rgb in zip(names, clip(len(names), (48, 32))):
+        imageio.write(inputs / f"{stem}{suffix}", Picture(rgb))
+    made = sorted(p.name for p in inputs.iterdir())  # what the file system holds (one file where names fold)
+    errors = io.StringIO()
+    with contextlib.redirect_stderr(errors), contextlib.redirect_stdout(io.StringIO()):
+        code = cli.main(["render", str(inputs), "-o", str(folder / "out"), "--sequence", *CHEAP])
+    stems = [Path(name).stem for name in made]
+    if len({stem.casefold() for stem in stems}) == len(stems):
+        assert code == 0 and sorted(p.stem for p in (folder / "out").iterdir()) == sorted(stems)
+    else:
+        line = errors.getvalue().strip()
+        assert code == 2 and "\n" not in line and line.count(str(inputs)) == 2, line
+        assert not (folder / "out").exists()
+    assert parts(folder) == []
