@@ -5,7 +5,6 @@ Faults are real: a full disk and a read-only folder are small tmpfs mounts in a 
 ``unshare`` needed), a killed run is killed, damaged videos are damaged at offsets hypothesis picks.
 """
 
-import os
 import shutil
 import subprocess
 import sys
@@ -16,15 +15,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
-from skimage import data
 
 from mixmedia.engine import machine
 from mixmedia.engine.errors import MixmediaError
-from mixmedia.engine.temporal import camera_move
 from mixmedia.engine.video import VideoReader
 
 sys.path.insert(0, str(Path(__file__).parent))  # the tests' own video helpers (pytest imports with importlib)
-from video_clips import write_clip  # noqa: E402
+from video_clips import clip, parts, write_clip  # noqa: E402
 
 CHEAP = ("--filters", "none,oil", "--no-coherence")
 
@@ -40,14 +37,6 @@ def refused(done: subprocess.CompletedProcess, *names) -> str:
     assert done.returncode == 2 and len(lines) == 1, done.stderr
     assert lines[0].startswith("mixmedia: error: ") and all(str(name) in lines[0] for name in names), lines[0]
     return lines[0]
-
-
-def parts(folder: Path) -> list[str]:
-    return sorted(p.name for p in folder.rglob(".*") if ".part" in p.name)
-
-
-def clip(frames=8, size=(96, 64)):
-    return camera_move(data.astronaut().astype(np.float32) / 255.0, frames, size, pan=(2.5, 1.0))
 
 
 @pytest.fixture(scope="module")
@@ -258,34 +247,6 @@ def test_a_killed_sequence_leaves_part_files_a_later_run_clears_once_no_running_
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
-NAME_CHARACTERS = st.characters(blacklist_categories=("Cs",), blacklist_characters="\x00/")
-
-
-@settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(stem=st.text(NAME_CHARACTERS, min_size=1, max_size=300),
-       suffix=st.sampled_from([".mp4", ".MOV", ".mkv", ".avi", ".exr", ".png", "", ".mp4.", ".part"]))
-def test_any_output_name_gives_the_video_or_one_line_and_leaves_nothing_else(videos, tmp_path_factory, stem, suffix):
-    import contextlib
-    import io
-
-    from mixmedia.nodes import cli
-
-    folder = tmp_path_factory.mktemp("names")
-    output = folder / f"{stem}{suffix}"
-    errors = io.StringIO()
-    with contextlib.redirect_stderr(errors), contextlib.redirect_stdout(io.StringIO()):
-        code = cli.main(["render", str(videos / "clip.avi"), "-o", str(output), *CHEAP])
-    lines = errors.getvalue().strip().splitlines()
-    made = [p for p in folder.rglob("*")]
-    if code == 0:
-        assert all(p == output or output in p.parents for p in made), made  # what was asked for, nothing beside it
-        assert output.is_file() or len(list(output.glob("frame_*.png"))) == 8
-    else:
-        assert code == 2 and len(lines) == 1 and lines[0].startswith("mixmedia: error: "), lines
-        assert made == [], made
-    assert parts(folder) == []
-
-
 def test_two_runs_into_one_video_at_once_both_finish_whole(videos, tmp_path):
     out = tmp_path / "out.mp4"
     runs = [running("render", videos / "clip.mp4", "-o", out, *CHEAP) for _ in range(2)]
@@ -317,42 +278,3 @@ def test_stages_in_place_of_the_video_are_refused_before_it_is_replaced(videos, 
     assert mixmedia("render", videos / "clip.avi", "-o", both, "--stages", both, *CHEAP).returncode == 0
     assert len(list(both.glob("frame_*.png"))) == 8 and len([p for p in both.iterdir() if p.is_dir()]) == 8
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
-
-
-def test_a_process_tag_names_a_running_process_and_no_other():
-    ended = subprocess.Popen([sys.executable, "-c", "pass"])
-    tag = machine.process_tag(ended.pid)
-    ended.wait()
-    assert machine.is_running(machine.process_tag()) and not machine.is_running(tag)
-    assert not any(machine.is_running(text) for text in ("", "x", "1-2-3", f"{os.getpid()}-1", "-1-0"))
-
-
-@settings(max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(names=st.lists(st.tuples(st.sampled_from(["a", "A", "b", "m1", "M1", "shot"]), st.sampled_from([".png", ".jpg",
-                                                                                                     ".PNG", ".tif"])),
-                      min_size=1, max_size=4, unique=True))
-def test_any_frame_names_give_one_output_each_or_a_refusal_naming_two(tmp_path_factory, names):
-    import contextlib
-    import io
-
-    from mixmedia.engine import imageio
-    from mixmedia.engine.imageio import Picture
-    from mixmedia.nodes import cli
-
-    folder = tmp_path_factory.mktemp("frames")
-    inputs = folder / "in"
-    inputs.mkdir()
-    for (stem, suffix), rgb in zip(names, clip(len(names), (48, 32))):
-        imageio.write(inputs / f"{stem}{suffix}", Picture(rgb))
-    made = sorted(p.name for p in inputs.iterdir())  # what the file system holds (one file where names fold)
-    errors = io.StringIO()
-    with contextlib.redirect_stderr(errors), contextlib.redirect_stdout(io.StringIO()):
-        code = cli.main(["render", str(inputs), "-o", str(folder / "out"), "--sequence", *CHEAP])
-    stems = [Path(name).stem for name in made]
-    if len({stem.casefold() for stem in stems}) == len(stems):
-        assert code == 0 and sorted(p.stem for p in (folder / "out").iterdir()) == sorted(stems)
-    else:
-        line = errors.getvalue().strip()
-        assert code == 2 and "\n" not in line and line.count(str(inputs)) == 2, line
-        assert not (folder / "out").exists()
-    assert parts(folder) == []

@@ -1,10 +1,23 @@
 """Videos made and read for the tests with PyAV directly (not through mixmedia), so the tests check mixmedia's
-files against FFmpeg's own reading of them."""
+files against FFmpeg's own reading of them; the clip they show, and the part files a run left."""
 
 from fractions import Fraction
 
 import av
 import numpy as np
+from skimage import data
+
+from mixmedia.engine.temporal import camera_move
+
+
+def clip(frames=8, size=(96, 64)):
+    """A camera pan over skimage's astronaut (a real photo): float32 RGB frames."""
+    return camera_move(data.astronaut().astype(np.float32) / 255.0, frames, size, pan=(2.5, 1.0))
+
+
+def parts(folder) -> list[str]:
+    """The part files (and part folders) anywhere under ``folder``."""
+    return sorted(p.name for p in folder.rglob(".*") if ".part" in p.name)
 
 
 def write_clip(path, frames, rate=Fraction(25, 2), codec="libx264", sound_seconds=None, sound_codec="aac"):
