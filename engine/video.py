@@ -75,6 +75,7 @@ class VideoReader:
         try:
             stream = container.streams.best("video")
             self.rate = stream_rate(stream)
+            self.bits = 16 if stream_bits(stream) > 8 else 8  # as the frames are decoded (:func:`frame_rgb`)
             self.claimed = stream.frames or None
             self.count = self.held = self._count_packets(container, stream)
             self.has_audio = container.streams.best("audio") is not None
@@ -137,6 +138,12 @@ class VideoReader:
         if number < self.last:
             raise MixmediaError(f"{self.path}: the video ends after frame {number} of the {self.held} it holds "
                                 f"(frame {number + 1} cannot be decoded)")
+
+
+def stream_bits(stream) -> int:
+    """The bits of a video stream's deepest colour component (8 for most, 10 or 12 for HDR and camera footage)."""
+    layout = stream.codec_context.format
+    return max(component.bits for component in layout.components) if layout else 8
 
 
 def frame_rgb(frame) -> np.ndarray:

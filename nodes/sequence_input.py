@@ -86,7 +86,8 @@ class ImageFrames:
 
 
 class VideoFrames:
-    """The frames of a video as pictures (8-bit or 16-bit RGB), named ``frame_0001`` … as numbered in the video."""
+    """The frames of a video as pictures (16-bit where the video has more than 8 bits a colour), named ``frame_0001``
+    … as numbered in the video."""
 
     def __init__(self, path, first: int = 1, last: int | None = None):
         self.path = Path(path)
@@ -109,7 +110,7 @@ class VideoFrames:
         from ..engine.imageio import Picture
 
         for rgb in self._reader:
-            yield Picture(rgb)
+            yield Picture(rgb, bits=self._reader.bits)  # a 10-bit video's frames go to 16-bit files
 
 
 def open_frames(inputs: list[str], frame_range: tuple[int, int] | None, max_size: int | None):

@@ -199,3 +199,23 @@ def test_a_phone_video_stored_on_its_side_is_painted_upright(tmp_path):
     with av.open(str(tmp_path / "out.mp4")) as container:
         frame = next(container.decode(video=0))
         assert (frame.width, frame.height) == (64, 96) and not frame.rotation  # upright, nothing left to turn
+
+
+def test_a_ten_bit_video_gives_sixteen_bit_frames_and_its_painted_video_says_the_bits_are_not_kept(tmp_path, capsys):
+    import av
+
+    from mixmedia.engine import imageio
+
+    source = tmp_path / "camera.mkv"
+    with av.open(str(source), "w") as container:
+        video = container.add_stream("libx264", rate=24)
+        video.width, video.height, video.pix_fmt = 96, 64, "yuv420p10le"
+        for rgb in clip(3):
+            frame = av.VideoFrame.from_ndarray((rgb * 65535 + 0.5).astype(np.uint16), format="rgb48le")
+            container.mux(video.encode(frame))
+        container.mux(video.encode())
+    assert run("render", source, "-o", tmp_path / "frames", *CHEAP) == 0
+    painted = imageio.read(tmp_path / "frames" / "frame_0001.png")
+    assert painted.bits == 16  # a frame file as deep as the video
+    assert run("render", source, "-o", tmp_path / "out.mp4", *CHEAP) == 0
+    assert "the frames' 16-bit colour not kept" in capsys.readouterr().err
