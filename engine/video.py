@@ -1,11 +1,12 @@
 """Video files, read and written through PyAV (FFmpeg) by Python paths: frames in and out as float32 RGB in [0, 1].
 
-Written: H.264 (libx264, yuv420p) in .mp4, .mov and .mkv — what browsers, QuickTime and Blender's sequencer play —
-and Motion JPEG in .avi. The frame rate is kept as the exact fraction the source gives (30000/1001 stays so); the
-source's sound is carried into the output (its packets copied where the container takes the codec, else encoded
-again as AAC). H.264 in 4:2:0 has even sides only: an odd-sized frame is written with its last row or column
-repeated once (:func:`encoded_size`, said on stderr); Motion JPEG keeps any size. A video stored on its side with a
-rotation to apply (a phone's portrait video) is read upright, and so painted and written.
+Written: H.264 (libx264, yuv420p, BT.709 and tagged so) in .mp4, .mov and .mkv — what browsers, QuickTime and
+Blender's sequencer play — and Motion JPEG in .avi. The frame rate is kept as the exact fraction the source gives
+(30000/1001 stays so); the source's sound is carried into the output (its packets copied where the container takes
+the codec, else encoded again as AAC). H.264 in 4:2:0 has even sides only: an odd-sized frame is written with its
+last row or column repeated once (:func:`encoded_size`; the writer's ``notes`` say so); Motion JPEG keeps any size.
+A video stored on its side with a rotation to apply (a phone's portrait video) is read upright, and so painted and
+written; a video of more than 8 bits a colour is read as 16-bit.
 
 Nothing is trusted that a file says about itself: a video's frames are counted by reading its packets before the
 first is decoded (a header claiming 2^31 frames costs nothing), a frame the decoder finds damaged is an error naming
