@@ -27,6 +27,8 @@ from .errors import MixmediaError
 
 #: Suffixes read and written as videos, and the video codec each is written with.
 VIDEO_CODECS = {".mp4": "libx264", ".mov": "libx264", ".mkv": "libx264", ".avi": "mjpeg"}
+#: Suffixes of the other videos read (FFmpeg decodes them), not written.
+READ_ONLY_SUFFIXES = frozenset({".webm", ".m4v", ".mpg", ".mpeg", ".ts", ".mts", ".m2ts", ".wmv", ".flv", ".ogv"})
 #: FFmpeg's name of the container each suffix is written as (a part file's own name ends in ``.part``).
 CONTAINERS = {".mp4": "mp4", ".mov": "mov", ".mkv": "matroska", ".avi": "avi"}
 PIXEL_FORMATS = {"libx264": "yuv420p", "mjpeg": "yuvj420p"}
@@ -36,7 +38,13 @@ DEFAULT_RATE = Fraction(24)
 
 
 def is_video(path) -> bool:
+    """Whether ``path`` names a video mixmedia writes (and reads)."""
     return Path(path).suffix.lower() in VIDEO_CODECS
+
+
+def is_video_input(path) -> bool:
+    """Whether ``path`` names a video mixmedia reads: one it writes, or one of the other usual kinds."""
+    return is_video(path) or Path(path).suffix.lower() in READ_ONLY_SUFFIXES
 
 
 def _reason(error: BaseException) -> str:

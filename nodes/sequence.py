@@ -18,7 +18,7 @@ import numpy as np
 
 from ..engine.errors import MixmediaError
 from ..engine.video import frame_at as video_frame  # noqa: F401  (a movie's frame, for the add-on)
-from ..engine.video import is_video
+from ..engine.video import is_video, is_video_input
 from .coherent import COHERENT, NO_COHERENCE, Coherence, SequenceRenderer, carried_clusters, carried_faces  # noqa: F401
 from .graph import Graph
 from .sequence_input import check_output, claimed, frame_paths, open_frames, sequence_stages  # noqa: F401
@@ -215,4 +215,4 @@ def report(output, written: list[Path], skipped: list[Path]) -> None:
 
 def wants_sequence(args) -> bool:
     """Whether a `mixmedia render` is of a sequence: --sequence, or a video in or out."""
-    return args.sequence or is_video(args.output) or (len(args.input) == 1 and is_video(args.input[0]))
+    return args.sequence or is_video(args.output) or (len(args.input) == 1 and is_video_input(args.input[0]))

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from ..engine import machine
 from ..engine.errors import MixmediaError
-from ..engine.video import VIDEO_CODECS, VideoReader, is_video
+from ..engine.video import VIDEO_CODECS, VideoReader, is_video, is_video_input
 
 #: Frame rate of a video made from image files.
 FRAMES_PER_SECOND = Fraction(24)
@@ -119,7 +119,7 @@ def open_frames(inputs: list[str], frame_range: tuple[int, int] | None, max_size
     first, last = frame_range or (1, None)
     if frame_range and not 1 <= first <= last:
         raise MixmediaError(f"frame range {first}–{last}: frames are numbered from 1, the first no later than the last")
-    if len(inputs) == 1 and is_video(inputs[0]):
+    if len(inputs) == 1 and is_video_input(inputs[0]):
         frames = VideoFrames(inputs[0], first, last)
         if not frames.count:
             raise MixmediaError(f"{inputs[0]}: frame range {first}–{last} holds none of its {frames._reader.held} frames")
@@ -148,6 +148,8 @@ def check_output(output: Path, frames, inputs: list[str], extension: str, resume
         a_file = output.exists() and not output.is_dir()
     except OSError as error:  # a name too long for the file system, a folder not searchable
         raise MixmediaError(f"{output}: cannot write there ({error.strerror or error})") from None
+    if is_video_input(output):
+        raise MixmediaError(f"{output}: mixmedia reads {output.suffix} videos but writes {', '.join(VIDEO_CODECS)}")
     if output.suffix.lower() in PICTURE_SUFFIXES or a_file:
         raise MixmediaError(f"{output}: a sequence is written into a folder of frames or a video "
                             f"({', '.join(VIDEO_CODECS)}), not into one {output.suffix or 'file'} file")

@@ -219,3 +219,19 @@ def test_a_ten_bit_video_gives_sixteen_bit_frames_and_its_painted_video_says_the
     assert painted.bits == 16  # a frame file as deep as the video
     assert run("render", source, "-o", tmp_path / "out.mp4", *CHEAP) == 0
     assert "the frames' 16-bit colour not kept" in capsys.readouterr().err
+
+
+def test_a_webm_is_read_though_not_written(tmp_path):
+    import av
+
+    source = tmp_path / "clip.webm"
+    with av.open(str(source), "w") as container:
+        video = container.add_stream("libvpx-vp9", rate=25)
+        video.width, video.height, video.pix_fmt = 96, 64, "yuv420p"
+        for rgb in clip(4):
+            container.mux(video.encode(av.VideoFrame.from_ndarray((rgb * 255).astype(np.uint8), format="rgb24")))
+        container.mux(video.encode())
+    assert run("render", source, "-o", tmp_path / "out.mp4", *CHEAP) == 0
+    assert len(probe(tmp_path / "out.mp4")["frames"]) == 4 and probe(tmp_path / "out.mp4")["rate"] == 25
+    assert run("render", tmp_path / "out.mp4", "-o", tmp_path / "back.webm", *CHEAP) == 2  # not a kind written
+    assert not (tmp_path / "back.webm").exists()

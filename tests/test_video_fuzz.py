@@ -40,7 +40,7 @@ NAME_CHARACTERS = st.characters(blacklist_categories=("Cs",), blacklist_characte
 
 @settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(stem=st.text(NAME_CHARACTERS, min_size=1, max_size=300),
-       suffix=st.sampled_from([".mp4", ".MOV", ".mkv", ".avi", ".exr", ".png", "", ".mp4.", ".part"]))
+       suffix=st.sampled_from([".mp4", ".MOV", ".mkv", ".avi", ".exr", ".png", "", ".mp4.", ".part", ".webm"]))
 def test_any_output_name_gives_the_video_or_one_line_and_leaves_nothing_else(videos, tmp_path_factory, stem, suffix):
     folder = tmp_path_factory.mktemp("names")
     output = folder / f"{stem}{suffix}"
