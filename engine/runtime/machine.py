@@ -265,3 +265,18 @@ def run_on_a_terminal(argv: list[str], env: dict | None = None, columns: int = 1
             pass
     os.close(leader)
     return process.returncode
+
+
+def process_tag(pid: int | None = None) -> str:
+    """A name for process ``pid`` (default: this one) that no later process shares: its id and when it started (ms)."""
+    process = psutil.Process(pid)
+    return f"{process.pid}-{round(process.create_time() * 1000)}"
+
+
+def is_running(tag: str) -> bool:
+    """Whether the process :func:`process_tag` named is still running (not one that took its id after it ended)."""
+    try:
+        pid, started = (int(part) for part in tag.split("-"))
+        return abs(int(process_tag(pid).split("-")[1]) - started) <= 1000
+    except (ValueError, psutil.Error):
+        return False
