@@ -56,6 +56,8 @@ def remove_names(names) -> None:
         raise AttributeError(f"module 'os' has no attribute {name!r}")
 
     os.__getattr__ = lookup
+    if "sched_getaffinity" in removed and hasattr(os, "process_cpu_count"):
+        os.process_cpu_count = os.cpu_count  # Python 3.13+ on a system without affinity (its os module defines it so)
 
 
 def remove_modules(names) -> None:
