@@ -144,33 +144,29 @@ def main(argv: list[str] | None = None) -> int:
     if args.resume and not shot:
         parser.error("--resume is for a sequence (--sequence); a batch into a folder always skips what it has rendered")
     one_photo = args.chunk is None and len(args.input) == 1 and not Path(args.output).is_dir() and not shot
+    try:
+        with machine.on_termination(cli.terminate):
+            return render_in_blender(args, shot, one_photo)
+    except MixmediaError as error:
+        print(f"mixmedia: error: {error}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, cli.Terminated, SystemError) as error:
+        return cli.report_stop(error)
+
+
+def render_in_blender(args, shot: bool, one_photo: bool) -> int:
+    """Blender as a module, loaded with the add-on for the render and left clean after it (a stop included)."""
     import bpy
 
     from mixmedia import addon
 
     addon.register()
     try:
-        with machine.on_termination(stop):
-            return render_command(args, shot, one_photo)
-    except MixmediaError as error:
-        print(f"mixmedia: error: {error}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("mixmedia: interrupted; no file was left half-written", file=sys.stderr)
-        return 130
-    except cli.Terminated:
-        print("mixmedia: terminated; no file was left half-written", file=sys.stderr)
-        return 143
+        return render_command(args, shot, one_photo)
     finally:
         # Blender 4.2's bpy module crashes at exit if a tree of an unregistered type is still loaded.
         bpy.ops.wm.read_factory_settings(use_empty=True)
         addon.unregister()
-
-
-def stop(signum, frame) -> None:
-    """A farm's or a user's request to stop (SIGTERM, Ctrl-Break), raised where the render is, so that its temporary
-    files are removed on the way out as for Ctrl-C."""
-    raise cli.Terminated()
 
 
 def render_command(args, shot: bool, one_photo: bool) -> int:

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import sys
 import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..engine.errors import MixmediaError
+from ..engine.runtime import machine
 from .cli_options import MAX_MEMORY_OPTION
 from .progress import ProgressBar
 from .rendering import check_output, check_size, demo_photo, fixed_photos, render, render_file, render_jobs, stage_names, write_stages
@@ -44,7 +44,8 @@ def show_warning(message, category, filename, lineno, file=None, line=None) -> N
     print(f"mixmedia: warning: {one_line(message)}", file=sys.stderr)
 
 
-def _terminate(signum, frame) -> None:
+def terminate(signum, frame) -> None:
+    """A request to stop (SIGTERM, Ctrl-Break), raised where the program is."""
     raise Terminated()
 
 
@@ -55,33 +56,38 @@ def main(argv: list[str] | None = None) -> int:
     if not hasattr(args, "command"):
         parser.print_help()
         return 2
-    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
-        return args.command(args) or 0
+        with machine.on_termination(terminate):
+            return args.command(args) or 0
     except MixmediaError as error:
         print(f"mixmedia: error: {one_line(error)}", file=sys.stderr)
         return 2
     except MemoryError:
         print("mixmedia: error: out of memory (try --max-size to work on a smaller copy)", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("mixmedia: interrupted; no file was left half-written (what was printed above is complete)", file=sys.stderr)
-        return 130
-    except Terminated:
-        print("mixmedia: terminated; no file was left half-written (what was printed above is complete)", file=sys.stderr)
-        return 128 + signal.SIGTERM
+    except (KeyboardInterrupt, Terminated, SystemError) as error:
+        return report_stop(error, "(what was printed above is complete)")
     except BrokenPipeError:  # `mixmedia nodes | head`: the reader has gone, which is fine
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except OSError as error:  # a failure of the system no check foresaw: one line naming the file all the same
-        from ..engine.runtime import machine
-
         where = f"{error.filename}: " if error.filename else ""
         reason = "the disk is full" if machine.is_full_disk(error) else error.strerror or str(error)
         print(f"mixmedia: error: {one_line(where + reason)}", file=sys.stderr)
         return 2
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+
+
+def report_stop(error: BaseException, also: str = "") -> int:
+    """A render stopped by Ctrl-C or a termination, in one line: its exit status (130, 143). A stop that came while a
+    compiled kernel ran comes back inside the SystemError numba raises; any other SystemError is raised again."""
+    stop = error
+    while stop is not None and not isinstance(stop, (KeyboardInterrupt, Terminated)):
+        stop = stop.__cause__ or stop.__context__
+    if stop is None:
+        raise error
+    how, status = ("interrupted", 130) if isinstance(stop, KeyboardInterrupt) else ("terminated", 143)
+    print(f"mixmedia: {how}; no file was left half-written {also}".rstrip(), file=sys.stderr)
+    return status
 
 
 def build_parser() -> argparse.ArgumentParser:
