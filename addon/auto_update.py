@@ -1,6 +1,7 @@
 """Automatic re-evaluation, coalesced: an edit only marks its tree (:func:`request_update`); a timer evaluates once the
-edits stop, on the worker thread (:mod:`.worker`), and another looks in on the worker until nothing runs. Timers never
-fire headless, so :func:`flush_pending` and :func:`.worker.finish_background` are also plain calls.
+edits stop, with the run on the worker thread (:func:`.evaluate.start_background`), and another looks in on the worker
+until nothing runs. Timers never fire headless, so :func:`flush_pending` and :func:`.evaluate.finish_background` are
+also plain calls.
 """
 
 from __future__ import annotations
@@ -11,8 +12,7 @@ from mixmedia.nodes.host_api import MixmediaError
 
 from . import thumbnails
 from . import state as states
-from .evaluate import evaluate
-from .worker import finish_background, report_bug, start_background
+from .evaluate import evaluate, finish_background, report_bug, start_background
 
 #: Seconds of quiet after an edit before an automatic evaluation.
 UPDATE_DELAY = 0.3

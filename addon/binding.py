@@ -41,17 +41,17 @@ def find_tree(context, name: str = ""):
 
 
 @dataclass
-class Prepared:
+class Binding:
     """What a run needs from Blender, read on Blender's thread: the graph and the images it binds."""
 
     graph: Graph
     ids: dict[str, str]  # Blender node name -> graph id
-    keys: dict[str, str]  # graph id -> the node's key (its previews and timings are kept by it: state.node_keys)
+    keys: dict[str, str]  # graph id -> the node's key (its thumbnails and timings are kept by it: state.node_keys)
     photo: np.ndarray | None
     images: dict[str, np.ndarray]
     viewed: str | None = None  # graph id of the node whose View is on
-    show_previews: bool = True  # the tree's Previews toggle when the run was prepared
-    unpictured: frozenset[str] = frozenset()  # graph ids of the nodes that had no preview then
+    show_previews: bool = True  # the tree's Previews toggle (the nodes' thumbnails) when the tree was bound
+    unpictured: frozenset[str] = frozenset()  # graph ids of the nodes that had no thumbnail then
 
     @property
     def names(self) -> dict[str, str]:
@@ -63,8 +63,9 @@ class Prepared:
         return [self.viewed] if self.viewed else []
 
 
-def prepare(tree) -> Prepared:
-    """The tree's graph, validated, with the photo and painted images it binds (on Blender's thread)."""
+def bind(tree) -> Binding:
+    """The first step of an evaluation (:mod:`.evaluate`), on Blender's thread: the tree's graph, validated, with the
+    photo and painted images it binds; an error names the nodes as Blender shows them."""
     graph, ids = tree_to_graph(tree)
     keys = {ids[name]: node_key for name, node_key in node_keys(tree).items() if name in ids}
     try:
@@ -72,7 +73,7 @@ def prepare(tree) -> Prepared:
         absolute_paths(graph)
         viewed = next((ids[n.name] for n in tree.nodes if getattr(n, "mm_view", False) and n.name in ids), None)
         unpictured = frozenset(ids[n.name] for n in tree.nodes if n.name in ids and thumbnails.get(n) is None)
-        return Prepared(graph, ids, keys, bound_photo(tree, graph, ids), painted_images(tree), viewed, tree.show_previews, unpictured)
+        return Binding(graph, ids, keys, bound_photo(tree, graph, ids), painted_images(tree), viewed, tree.show_previews, unpictured)
     except MixmediaError as error:
         raise MixmediaError(blender_names(str(error), {graph_id: name for name, graph_id in ids.items()})) from None
 

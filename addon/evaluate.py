@@ -1,33 +1,130 @@
-"""Evaluating a tree on Blender's thread: one persistent Executor per tree (:mod:`.state`), the graph and images it
-binds read from Blender (:mod:`.binding`), its results written into ``bpy.data.images`` (:mod:`.results`)."""
+"""One evaluation of a Mixed Media tree in Blender, in three steps, each written once:
+
+1. **bind** (:func:`.binding.bind`, on Blender's thread): the tree and the Blender images its nodes show become a
+   graph, validated (:mod:`.convert`), and the pictures it binds (:mod:`.bridge`);
+2. **run** (:func:`run`, on any thread): the tree's executor (:mod:`.state` keeps it, with its caches, between runs;
+   the same Executor the command line uses) runs the graph, then the nodes that ran get their thumbnails' pixels
+   (numpy only);
+3. **publish** (:func:`.publish.publish`, on Blender's thread): the Output node's image, the stages' multilayer
+   image, the viewed node's image, the nodes' thumbnails and timings go into Blender.
+
+:func:`evaluate` takes the three in a row on Blender's thread (Evaluate, Bake Levels). Auto update (:mod:`.auto_update`)
+takes the same three with the run on a worker thread, so that the editor stays responsive: :func:`start_background`
+binds and starts the run, :func:`finish_background` publishes it. Either way an error names the nodes as Blender shows
+them.
+"""
 
 from __future__ import annotations
 
-from mixmedia.nodes import RunResult
+import threading
+import traceback
+from dataclasses import dataclass
+
+import numpy as np
+
+from mixmedia.nodes import Executor, RunResult
 from mixmedia.nodes.host_api import MixmediaError
 
-from .binding import blender_names, prepare
+from . import state as states
+from . import thumbnails
+from .binding import Binding, bind, blender_names
 from .progress import Progress
-from .results import write_results
-from .state import state
-from .worker import finish_background
+from .publish import publish
+from .state import TreeState
 
 
 def evaluate(tree, context=None, preview: bool = False) -> RunResult:
     """Run ``tree`` and write its result into the Output node's image; raise MixmediaError, touching nothing, on bad input.
 
-    Error messages name nodes as Blender shows them. ``preview`` (auto update) fuses in the fast mode.
-    An automatic evaluation still running on the worker thread is finished first.
+    ``preview`` (auto update) fuses in the fast mode. An automatic evaluation still running on the worker thread is
+    finished first.
     """
     finish_background(tree)
-    tree_state = state(tree)
-    prepared = None
+    tree_state = states.state(tree)
+    binding = None
     try:
-        prepared = prepare(tree)
+        binding = bind(tree)
         with Progress(context) as progress:
-            result = tree_state.executor.run(prepared.graph, prepared.photo, progress.update, prepared.images, preview,
-                                             targets=prepared.targets)
-        return write_results(tree, prepared, result)
+            result, pictures = run(tree_state.executor, binding, progress.update, preview)
+        return publish(tree, binding, result, pictures)
     except MixmediaError as error:
-        tree_state.error = blender_names(str(error), prepared.names if prepared else {})
+        tree_state.error = blender_names(str(error), binding.names if binding else {})
         raise MixmediaError(tree_state.error) from None
+
+
+def run(executor: Executor, binding: Binding, progress, preview: bool) -> tuple[RunResult, dict[str, np.ndarray]]:
+    """The tree's executor on the bound graph, and the thumbnails' pixels (node key -> rows) of the nodes that ran or had
+    none, if the tree shows thumbnails. Reads nothing of Blender's: any thread."""
+    result = executor.run(binding.graph, binding.photo, progress, binding.images, preview, targets=binding.targets)
+    pictured = set(result.ran) | binding.unpictured if binding.show_previews else set()
+    return result, thumbnails.pictures(binding.graph, binding.keys, result, pictured)
+
+
+@dataclass
+class BackgroundRun:
+    """An automatic evaluation running on a worker thread (kept in its tree's state)."""
+
+    binding: Binding
+    thread: threading.Thread | None = None
+    result: RunResult | None = None
+    pictures: dict[str, np.ndarray] | None = None  # the nodes' thumbnails, made on the worker too
+    error: Exception | None = None  # a MixmediaError for the panel, or a bug
+    fraction: float = 0.0  # of the nodes done, shown in the panel
+
+    def progress(self, done: int, total: int, node_id: str) -> None:
+        self.fraction = done / max(total, 1)
+
+
+def start_background(tree) -> None:
+    """Bind ``tree`` and run it (as a preview) on a worker thread; :func:`finish_background` publishes the result."""
+    tree_state = states.state(tree)
+    try:
+        binding = bind(tree)
+    except MixmediaError as error:
+        tree_state.error = str(error)
+        raise
+    background = BackgroundRun(binding)
+
+    def work():
+        try:
+            background.result, background.pictures = run(tree_state.executor, binding, background.progress, preview=True)
+        except Exception as error:  # reported on Blender's thread by finish_background
+            background.error = error
+
+    background.thread = threading.Thread(target=work, name=f"mixmedia-{tree.name}", daemon=True)
+    tree_state.running = background
+    background.thread.start()
+
+
+def finish_background(tree=None, wait: bool = True) -> list[str]:
+    """Publish the worker's finished runs (of ``tree``, or all; ``wait`` for running ones).
+    A failure is kept for the panel, never raised. Returns the names of the trees finished."""
+    finished = []
+    for tree_key, tree_state in list(states.STATES.items()):
+        background = tree_state.running
+        if background is None or (tree is not None and tree_key != states.identifier(tree)):
+            continue
+        if wait:
+            background.thread.join()
+        elif background.thread.is_alive():
+            continue
+        tree_state.running = None
+        target = states.tree_of(tree_key)
+        try:
+            if background.error is not None:
+                raise background.error
+            if target is not None:
+                publish(target, background.binding, background.result, background.pictures)
+        except MixmediaError as error:
+            tree_state.error = blender_names(str(error), background.binding.names)
+        except Exception as error:
+            report_bug(tree_state, error)
+        if target is not None:
+            finished.append(target.name)
+    return finished
+
+
+def report_bug(tree_state: TreeState, error: Exception) -> None:
+    """An error that is not bad input: in the panel, and in full on the console."""
+    tree_state.error = f"internal error: {error.__class__.__name__}: {error} (see the console)"
+    traceback.print_exception(error)

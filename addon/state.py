@@ -7,7 +7,7 @@ unlike the tree's memory address or name. A duplicated tree carries its original
 two asks second is given a new one. Reading (:func:`identifier`, :func:`lookup`) never writes the tree, so panels and
 node drawing may call it.
 
-A node's preview and timing are keyed the same way, by the node's own ``mm_identifier`` (:func:`node_keys`), so a
+A node's thumbnail and timing are keyed the same way, by the node's own ``mm_identifier`` (:func:`node_keys`), so a
 renamed node keeps them and a node given another's old name does not take them over.
 """
 
@@ -31,7 +31,7 @@ class TreeState:
     executor: Executor = field(default_factory=Executor)
     error: str = ""
     seconds: dict[str, float] = field(default_factory=dict)  # node key -> seconds of its last run
-    running: Any = None  # a background.BackgroundRun while an automatic evaluation runs on the worker thread
+    running: Any = None  # an evaluate.BackgroundRun while an automatic evaluation runs on the worker thread
 
 
 #: tree key -> its state

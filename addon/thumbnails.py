@@ -2,8 +2,9 @@
 
 The pictures are ``bpy.utils.previews`` ImagePreviews — icons, not images: nothing is added to
 ``bpy.data`` or saved in the .blend. After a run, only the nodes that ran get a new picture, made by
-:func:`pictures` from a downscale of their result (numpy only, so an automatic evaluation makes them
-on its worker thread); :func:`show` hands them to Blender on Blender's thread.
+:func:`pictures` from a downscale of their result (numpy only, so the run step of an evaluation makes
+them, on the worker thread for an automatic one); :func:`show`, in the publish step, hands them to
+Blender on Blender's thread (see :mod:`.evaluate`).
 """
 
 from __future__ import annotations

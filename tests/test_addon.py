@@ -237,7 +237,7 @@ def test_auto_update_coalesces_changes_and_never_evaluates_inside_update(blank, 
 
 
 def test_auto_update_runs_on_a_worker_thread_and_writes_on_blenders(blank, photo_path):
-    from mixmedia.addon import auto_update, evaluate, state, worker
+    from mixmedia.addon import auto_update, evaluate, state
 
     tree = photo_tree(blank, photo_path, ["none", "oil"])
     tree.auto_update = True
@@ -247,10 +247,10 @@ def test_auto_update_runs_on_a_worker_thread_and_writes_on_blenders(blank, photo
     assert running is not None and running.thread is not threading.main_thread()
     tree.nodes["color"].mm_alpha = 0.4  # edited meanwhile: marked again, not started twice
     assert auto_update.flush_pending(background=True) == [] and auto_update.pending() == {"painting"}
-    assert worker.finish_background() == ["painting"] and state.state(tree).running is None
+    assert evaluate.finish_background() == ["painting"] and state.state(tree).running is None
     assert "Mixed Media" in blank.data.images and state.state(tree).error == ""
     assert auto_update.flush_pending(background=True) == ["painting"]
-    worker.finish_background()
+    evaluate.finish_background()
     background = output_pixels(blank)
     np.testing.assert_allclose(background, evaluate.evaluate(tree, preview=True).output, atol=1e-6)
     # A failure on the worker (a flat photo has no detail to split) reaches the panel, naming the
@@ -259,22 +259,22 @@ def test_auto_update_runs_on_a_worker_thread_and_writes_on_blenders(blank, photo
     flat.pixels.foreach_set(np.full(96 * 64 * 4, 0.5, np.float32))
     tree.nodes["photo"].blender_image = flat
     tree.nodes["cluster"].name = "Level split"
-    worker.start_background(tree)
-    worker.finish_background()
+    evaluate.start_background(tree)
+    evaluate.finish_background()
     error = state.state(tree).error
     assert "'Level split'" in error and "uniform" in error
     assert np.array_equal(output_pixels(blank), background)
     # Renamed during a run, and a View switched on: the result goes to the tree it was run for, and
     # the preview shows what was viewed when the run began.
     tree.nodes["photo"].blender_image = blank.data.images.load(str(photo_path))
-    worker.start_background(tree)
+    evaluate.start_background(tree)
     tree.name = "renamed"
     tree.nodes["paint1"].mm_view = True
-    assert worker.finish_background() == ["renamed"] and state.state(tree).error == ""
+    assert evaluate.finish_background() == ["renamed"] and state.state(tree).error == ""
     assert "MM Preview" not in blank.data.images
     # Another file: the worker is waited for and every tree's state forgotten.
     tree.nodes["photo"].blender_image = blank.data.images.load(str(photo_path))
-    worker.start_background(tree)
+    evaluate.start_background(tree)
     blank.ops.wm.read_factory_settings(use_empty=True)
     assert state.STATES == {} and auto_update.pending() == frozenset()
 
@@ -302,14 +302,14 @@ def test_a_trees_state_is_keyed_by_its_identifier_through_renames_saves_and_copi
 
 
 def test_the_view_toggle_shows_one_node_in_the_preview_image(blank, photo_path):
-    from mixmedia.addon import evaluate, results
+    from mixmedia.addon import evaluate, publish
 
     tree = photo_tree(blank, photo_path)
     tree.nodes["detail"].mm_view = True
     tree.nodes["close"].mm_view = True
     assert not tree.nodes["detail"].mm_view
     result = evaluate.evaluate(tree)
-    shown = output_pixels(blank, results.PREVIEW_IMAGE)
+    shown = output_pixels(blank, publish.PREVIEW_IMAGE)
     assert np.abs(shown - to_picture(LEVELS, result.results["close"]["levels"])).max() < 1e-4
 
 
@@ -758,7 +758,7 @@ def test_building_a_tree_runs_its_update_once_whatever_its_size(blank, monkeypat
 
 
 def test_viewing_a_node_not_connected_to_the_output_runs_it(blank, photo_path):
-    from mixmedia.addon import binding, evaluate, results
+    from mixmedia.addon import binding, evaluate, publish
     from mixmedia.addon.tree import node_idname
 
     tree = photo_tree(blank, photo_path)
@@ -767,18 +767,18 @@ def test_viewing_a_node_not_connected_to_the_output_runs_it(blank, photo_path):
     loose.mm_view = True
     for run in (lambda: evaluate.evaluate(tree), lambda: _background_result(tree)):
         result = run()
-        ids = binding.prepare(tree).ids
+        ids = binding.bind(tree).ids
         detail = result.results[ids[loose.name]]["detail"]
         np.testing.assert_allclose(detail, engine.detail_map(engine.read(photo_path).rgb), atol=1e-5)
-        shown = output_pixels(blank, results.PREVIEW_IMAGE)
+        shown = output_pixels(blank, publish.PREVIEW_IMAGE)
         assert np.abs(shown - to_picture(nodes.NODE_TYPES["detail_map"].outputs[0].type, detail)).max() < 1e-4
 
 
 def _background_result(tree):
     """The result of an automatic evaluation on the worker thread, its images written."""
-    from mixmedia.addon import state, worker
+    from mixmedia.addon import evaluate, state
 
-    worker.start_background(tree)
+    evaluate.start_background(tree)
     run = state.state(tree).running
-    worker.finish_background(tree)
+    evaluate.finish_background(tree)
     return run.result

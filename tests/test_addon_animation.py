@@ -79,7 +79,7 @@ def test_the_image_user_rule_picks_pictures_as_blender_does():
 
 
 def test_an_image_sequence_node_evaluates_the_frame_of_the_scene(blank, sequence_folder):
-    from mixmedia.addon.binding import prepare
+    from mixmedia.addon.binding import bind
     from mixmedia.addon.bridge import read_image
 
     image = blank.data.images.load(str(sequence_folder / "shot_003.png"))
@@ -91,14 +91,14 @@ def test_an_image_sequence_node_evaluates_the_frame_of_the_scene(blank, sequence
     for scene_frame in (1, 3, 5):
         blank.context.scene.frame_set(scene_frame)
         frame = engine.read(sequence_folder / f"shot_{scene_frame + 2:03d}.png").rgb
-        assert np.array_equal(prepare(tree).photo, frame)
+        assert np.array_equal(bind(tree).photo, frame)
         assert blank.ops.mixmedia.evaluate_tree(tree=tree.name) == {"FINISHED"}
         outputs[scene_frame] = read_image(blank.data.images["Mixed Media"], "test")
         np.testing.assert_allclose(outputs[scene_frame], headless(tree, frame), atol=1e-5)
     assert not np.allclose(outputs[1], outputs[3], atol=0.01)  # the evaluation followed the frame
     node.use_cyclic = True
     blank.context.scene.frame_set(6)
-    assert np.array_equal(prepare(tree).photo, engine.read(sequence_folder / "shot_003.png").rgb)
+    assert np.array_equal(bind(tree).photo, engine.read(sequence_folder / "shot_003.png").rgb)
 
 
 def test_the_frame_fields_and_the_scene_panel_draw_only_what_exists(blank, sequence_folder):
@@ -140,7 +140,7 @@ def test_a_frame_change_evaluates_again_a_tree_playing_a_sequence_with_auto_refr
 
 
 def test_a_missing_frame_of_a_sequence_is_refused_naming_the_node_and_the_file(blank, sequence_folder):
-    from mixmedia.addon.binding import prepare
+    from mixmedia.addon.binding import bind
 
     image = blank.data.images.load(str(sequence_folder / "shot_003.png"))
     image.source = "SEQUENCE"
@@ -148,14 +148,14 @@ def test_a_missing_frame_of_a_sequence_is_refused_naming_the_node_and_the_file(b
     tree.nodes["photo"].frame_offset = 4
     blank.context.scene.frame_set(4)
     with pytest.raises(MixmediaError, match=r"node 'photo' \(Image\): sequence 'shot_003.png' has no frame 8 \(no file .*shot_008.png\)"):
-        prepare(tree)
+        bind(tree)
     with pytest.raises(RuntimeError, match="shot_008.png"):
         blank.ops.mixmedia.evaluate_tree(tree=tree.name)
     assert "Mixed Media" not in blank.data.images
 
 
 def test_a_movie_node_evaluates_the_frame_of_the_scene_held_at_its_ends(blank, tmp_path):
-    from mixmedia.addon.binding import prepare
+    from mixmedia.addon.binding import bind
     from mixmedia.engine.io.video import VideoReader
 
     sys.path.insert(0, str(Path(__file__).parent))  # the tests' own video helpers (pytest imports with importlib)
@@ -168,7 +168,7 @@ def test_a_movie_node_evaluates_the_frame_of_the_scene_held_at_its_ends(blank, t
     assert (tree.nodes["photo"].frame_duration, tree.nodes["photo"].frame_offset) == (5, 0)
     for scene_frame, picture in ((1, 1), (4, 4), (9, 5)):
         blank.context.scene.frame_set(scene_frame)
-        assert np.array_equal(prepare(tree).photo, decoded[picture - 1])
+        assert np.array_equal(bind(tree).photo, decoded[picture - 1])
 
 
 @pytest.fixture(scope="module")

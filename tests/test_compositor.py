@@ -270,12 +270,12 @@ def test_settings_out_of_the_groups_range_are_kept_and_named(blender5, photo):
 
 
 def test_auto_update_on_the_worker_thread_says_to_press_evaluate(blender5, photo):
-    from mixmedia.addon import state, worker
+    from mixmedia.addon import evaluate, state
 
     kuwahara_group(blender5)
     tree = kuwahara_tree(blender5, photo)
-    worker.start_background(tree)
-    worker.finish_background(tree)
+    evaluate.start_background(tree)
+    evaluate.finish_background(tree)
     assert "runs only on Blender's own thread: press Evaluate" in state.state(tree).error
     assert blender5.data.images.get("Mixed Media") is None
 

@@ -1,0 +1,46 @@
+"""The last step of an evaluation (:mod:`.evaluate`), on Blender's thread: a run's results handed to Blender — the
+Output node's image, the stages as a multilayer image (:mod:`.compositor`), the viewed node's image, the nodes'
+thumbnails (:mod:`.thumbnails`) and their timings."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mixmedia.nodes import RunResult
+from mixmedia.nodes.node_types import NODE_TYPES
+from mixmedia.nodes.pictures import to_picture
+
+from . import bridge, compositor, thumbnails
+from .binding import Binding
+from .state import state
+
+#: The image that shows the node whose View is on.
+PREVIEW_IMAGE = "MM Preview"
+
+
+def publish(tree, binding: Binding, result: RunResult, pictures: dict[str, np.ndarray]) -> RunResult:
+    """Write a run's images, thumbnails (``pictures``: node key -> rows, from :func:`.evaluate.run`) and timings, and
+    clear the tree's error."""
+    graph = binding.graph
+    output = graph.resolved_params(graph.output_node().id)
+    bridge.write_image(output["name"], result.output)
+    if output["layers"]:
+        compositor.write_stages_image(f"{output['name']} Layers", graph, result)
+    write_viewed(binding, result)
+    thumbnails.show(tree, pictures)
+    tree_state = state(tree)
+    tree_state.error = ""
+    tree_state.seconds = {binding.keys[graph_id]: s for graph_id, s in result.seconds.items()}
+    return result
+
+
+def write_viewed(binding: Binding, result: RunResult) -> None:
+    """The result of the node whose View was on when the tree was bound, into the preview image."""
+    if binding.viewed is None:
+        return
+    outputs = NODE_TYPES[binding.graph.nodes[binding.viewed].type].outputs
+    if outputs:
+        picture = to_picture(outputs[0].type, result.value(binding.viewed, outputs[0].name))
+    else:  # the Output node shows the result itself
+        picture = result.output
+    bridge.write_image(PREVIEW_IMAGE, picture)
