@@ -30,7 +30,6 @@ from . import thumbnails
 from .binding import Binding, bind, blender_names
 from .progress import Progress
 from .publish import publish
-from .state import TreeState
 
 
 def evaluate(tree, context=None, preview: bool = False) -> RunResult:
@@ -124,7 +123,7 @@ def finish_background(tree=None, wait: bool = True) -> list[str]:
     return finished
 
 
-def report_bug(tree_state: TreeState, error: Exception) -> None:
+def report_bug(tree_state: states.TreeState, error: Exception) -> None:
     """An error that is not bad input: in the panel, and in full on the console."""
     tree_state.error = f"internal error: {error.__class__.__name__}: {error} (see the console)"
     traceback.print_exception(error)
