@@ -80,7 +80,7 @@ def test_a_render_builds_the_library_in_the_background_and_the_next_renders_with
     assert "NUMBA False" in second.stdout, second.stdout
     assert time.time() - manifest.stat().st_mtime < 600
     served = second.stdout.split("SERVED ", 1)[1]
-    assert "poisson_kernels" in served and "brush" in served and served.rstrip().endswith("[])"), served
+    assert "poisson.kernels" in served and "brush" in served and served.rstrip().endswith("[])"), served
     assert "compiling the kernels" not in second.stderr
     assert (tmp_path / "first.png").read_bytes() == (tmp_path / "second.png").read_bytes()
 

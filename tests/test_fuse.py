@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from skimage import data
 
 from mixmedia.engine import poisson
-from mixmedia.engine.poisson import multigrid as poisson_multigrid, scratch as poisson_scratch
+from mixmedia.engine.poisson import multigrid, scratch
 from mixmedia.engine.fusion.blend import blend, seam_distance
 from mixmedia.engine.errors import MixmediaError
 from mixmedia.engine.fusion.fuse import fuse, fuse_all
@@ -145,7 +145,7 @@ def test_fast_and_exact_on_a_large_mask_solved_in_two_bands(seed):
     base, src = _photo_pair(300, 260, seed)
     mask = _blob_mask(300, 260, seed, 0.5, 3)
     mask[:, :3] = True  # a strip along the frame, joined to many pieces
-    assert poisson_multigrid.Hierarchy(mask).levels[1].schedule is not None
+    assert multigrid.Hierarchy(mask).levels[1].schedule is not None
     _check_fast(base, src, mask)
     _check_exact(base, src, mask)
 
@@ -153,7 +153,7 @@ def test_fast_and_exact_on_a_large_mask_solved_in_two_bands(seed):
 def test_two_band_passes_equal_the_whole_pass_bit_for_bit():
     _, src = _photo_pair(300, 280, seed=9)
     mask = _blob_mask(300, 280, 9, 0.45, 2)
-    hierarchy = poisson_multigrid.Hierarchy(mask)
+    hierarchy = multigrid.Hierarchy(mask)
     rng = np.random.default_rng(0)
     start = np.where(mask[..., None], rng.random(src.shape, np.float32), src)
     fused = start.copy()
@@ -281,19 +281,19 @@ def test_work_arrays_serve_smaller_stages_and_are_let_go_when_the_photo_shrinks(
         base, src = _photo_pair(h, w, seed=1)
         fuse(base, src, _blob_mask(h, w, 4, 0.4, 1), method="fast")
 
-    finest = lambda: poisson_scratch.SCRATCH._free.get(0)  # noqa: E731
+    finest = lambda: scratch.SCRATCH._free.get(0)  # noqa: E731
     poisson.release_scratch()
     solve(120, 160)
     kept = finest()
     solve(100, 150)
     assert finest() is kept  # a smaller stage: the arrays are cut down, no new memory
-    for _ in range(poisson_scratch.Scratch.MAX_IDLE):
+    for _ in range(scratch.Scratch.MAX_IDLE):
         solve(30, 40)
     assert finest() is kept  # a few small solves keep them
-    deeper = set(poisson_scratch.SCRATCH._free) - {0}
+    deeper = set(scratch.SCRATCH._free) - {0}
     assert deeper  # the big solve's coarse levels, which the small (one-level) solves never reach
     solve(30, 40)
-    assert finest() is None and not deeper & set(poisson_scratch.SCRATCH._free)  # mostly idle for long: let go, every depth
+    assert finest() is None and not deeper & set(scratch.SCRATCH._free)  # mostly idle for long: let go, every depth
     solve(30, 40)
     assert finest().capacity < kept.capacity / 4
     poisson.release_scratch()
