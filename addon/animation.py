@@ -4,7 +4,7 @@ Besides ``python -m mixmedia.addon.render FILE.blend -i frames/ -o out/ --sequen
 (:func:`.render.render_tree_sequence`), two routes. A scene's "Mixed Media" output settings
 (:class:`MixmediaRenderSettings`) paint every frame a render writes (Render Animation, ``blender -b scene.blend -a``)
 as it is written: a ``render_write`` handler reads the frame file and paints it with
-:class:`mixmedia.nodes.sequence.FrameFiles`, which carries the levels and the painting from each frame to the next in
+:class:`mixmedia.nodes.apps.sequence.FrameFiles`, which carries the levels and the painting from each frame to the next in
 this process, as ``render_sequence`` does. And an Image node showing a sequence or a movie evaluates the frame of the
 scene's current frame (:mod:`.binding`), again on frame changes.
 """
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import bpy
 
-from mixmedia.nodes import sequence
+from mixmedia.nodes.apps import sequence
 from mixmedia.nodes.host_api import MixmediaError
 
 from .binding import MOVING_SOURCES, checked_graph
@@ -63,7 +63,7 @@ _jobs: dict[str, FramePainter | None] = {}
 
 class FramePainter:
     """What one render job paints its frames with: the tree's graph and the scene's settings, read once when the job
-    starts, and the sequence's state (:class:`~mixmedia.nodes.sequence.FrameFiles`) carried from frame to frame."""
+    starts, and the sequence's state (:class:`~mixmedia.nodes.apps.sequence.FrameFiles`) carried from frame to frame."""
 
     def __init__(self, scene):
         settings = getattr(scene, SETTINGS)

@@ -188,7 +188,7 @@ def moving_picture_frames(image) -> tuple[int, int] | None:
 
 def movie_frame(path: Path, number: int, where: str) -> np.ndarray:
     """Frame ``number`` (from 1) of a movie file, as ``mixmedia render clip.mp4`` decodes it."""
-    from mixmedia.nodes.sequence import video_frame
+    from mixmedia.nodes.apps.sequence import video_frame
 
     frame = video_frame(path, number)
     if frame is None:

@@ -148,7 +148,7 @@ def target_python(python: str) -> str | None:
 
 def with_precompiled_kernels(own_wheel: Path, platform: str, python: str, folder: Path) -> Path:
     """A copy of ``own_wheel`` in ``folder`` that also holds numba's cache of every kernel, compiled by that Python on the
-    zip's own wheels (``mixmedia.nodes.precompile``), so a fresh install's first render compiles nothing; ``own_wheel``
+    zip's own wheels (``mixmedia.nodes.apps.precompile``), so a fresh install's first render compiles nothing; ``own_wheel``
     itself where this machine cannot run that platform's or that Python's code."""
     interpreter = target_python(python)
     if platform != this_platform() or interpreter is None:
@@ -168,10 +168,10 @@ def with_precompiled_kernels(own_wheel: Path, platform: str, python: str, folder
 
 
 def run_precompile(interpreter: str, site: Path) -> None:
-    """``mixmedia.nodes.precompile`` run by ``interpreter`` on the unpacked wheels in ``site`` (and nothing else of ours)."""
+    """``mixmedia.nodes.apps.precompile`` run by ``interpreter`` on the unpacked wheels in ``site`` (and nothing else of ours)."""
     code = (f"import sys; sys.path.insert(0, {str(site)!r}); import mixmedia.engine as engine; "
             f"assert engine.__file__.startswith({str(site)!r}), engine.__file__; "
-            "from mixmedia.nodes.precompile import main; sys.exit(main())")
+            "from mixmedia.nodes.apps.precompile import main; sys.exit(main())")
     env = {k: v for k, v in os.environ.items() if not k.startswith(("NUMBA_", "PYTHON"))}
     print(f"precompiling the kernels with {interpreter}", flush=True)
     done = subprocess.run([interpreter, "-s", "-c", code], env=env, capture_output=True, text=True)

@@ -12,7 +12,7 @@ import bpy
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from mixmedia import nodes
-from mixmedia.nodes import gallery
+from mixmedia.nodes.apps import gallery
 from mixmedia.nodes.host_api import MixmediaError, write_bytes_atomically
 from mixmedia.nodes.pictures import to_picture
 from mixmedia.nodes.sockets import LEVELS

@@ -22,7 +22,7 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-from mixmedia.nodes import batch, cli, rendering, sequence
+from mixmedia.nodes.apps import batch, cli, rendering, sequence
 from mixmedia.nodes.host_api import MixmediaError, machine
 
 

@@ -15,7 +15,7 @@ import bpy
 import nodeitems_utils
 
 from mixmedia.nodes import CATEGORIES, NODE_TYPES, SOCKET_TYPES, NodeType
-from mixmedia.nodes.gallery import COMBOS
+from mixmedia.nodes.apps.gallery import COMBOS
 from mixmedia.nodes.host_api import FILTERS, Param
 from mixmedia.nodes.sockets import SocketType
 

@@ -31,7 +31,7 @@ import numpy as np
 from mixmedia import engine, nodes
 from mixmedia.engine.filters import FILTERS
 from mixmedia.engine.io.images import Picture
-from mixmedia.nodes import gallery
+from mixmedia.nodes.apps import gallery
 from mixmedia.nodes.pictures import to_picture
 from mixmedia.nodes.sockets import LEVELS
 

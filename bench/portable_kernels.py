@@ -25,7 +25,7 @@ import json, statistics, sys, time
 import cv2, numpy as np
 from mixmedia import nodes
 from mixmedia.engine import read
-from mixmedia.nodes.rendering import demo_photo
+from mixmedia.nodes.apps.rendering import demo_photo
 megapixels, repeat = float(sys.argv[1]), int(sys.argv[2])
 rgb = read(demo_photo()).rgb
 h, w = rgb.shape[:2]

@@ -29,7 +29,7 @@ from timing import markdown_table, time_runs
 
 def mixmedia_command(script: str | None) -> list[str]:
     script = script or shutil.which("mixmedia")
-    return [script] if script else [sys.executable, "-m", "mixmedia.nodes.cli"]
+    return [script] if script else [sys.executable, "-m", "mixmedia.nodes.apps.cli"]
 
 
 def run_on_a_terminal(argv: list[str], env: dict | None = None) -> None:
@@ -60,7 +60,7 @@ def median_seconds(argv: list[str], repeat: int, env: dict | None = None, before
 def second_render(photo: Path, work: Path) -> str:
     """A script that renders twice in one process and times the second: the floor of what a first render could cost."""
     render = f"render_file(load_preset('default'), Path({str(photo)!r}), Path({str(work / 'again.png')!r}))"
-    return ("import time, sys; from pathlib import Path; from mixmedia.nodes.rendering import render_file; "
+    return ("import time, sys; from pathlib import Path; from mixmedia.nodes.apps.rendering import render_file; "
             f"from mixmedia.nodes.presets import load_preset; {render}; start = time.perf_counter(); {render}; "
             "sys.stdout.write(f'{time.perf_counter() - start}')")
 
@@ -107,7 +107,7 @@ def main() -> None:
         ("the same on a terminal (progress bar drawn)", render, library, None, 1.5),
     ]
     subprocess.run(render, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=numba_only)  # warm cache
-    build = time_runs(lambda: subprocess.run([sys.executable, "-m", "mixmedia.nodes.precompile", "--ahead-of-time"],
+    build = time_runs(lambda: subprocess.run([sys.executable, "-m", "mixmedia.nodes.apps.precompile", "--ahead-of-time"],
                                              check=True, stdout=subprocess.DEVNULL, env=library), 1).median
     print(f"building the library of kernels compiled ahead of time took {build:.1f} s (once per install, in the background)\n")
     reference, table = None, []

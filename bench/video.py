@@ -37,7 +37,7 @@ from skimage.metrics import structural_similarity
 from mixmedia.engine.temporal import camera_matrix, camera_move, warping_error
 from mixmedia.nodes import presets
 from mixmedia.nodes.node_types import NODE_TYPES
-from mixmedia.nodes.sequence import COHERENT, NO_COHERENCE, Coherence, SequenceRenderer
+from mixmedia.nodes.apps.sequence import COHERENT, NO_COHERENCE, Coherence, SequenceRenderer
 
 PER_FRAME = "per-frame (today)"
 DEFAULT = "(a)+(b)+(c)+(d) (default)"
@@ -71,7 +71,7 @@ def moving_object(frames: int, width: int, height: int, step: float = 6.0) -> li
     """The coffee cup (an ellipse cut from skimage's coffee) sliding left to right over china.jpg, which stays still."""
     import cv2
 
-    from mixmedia.nodes.rendering import demo_photo
+    from mixmedia.nodes.apps.rendering import demo_photo
 
     background = cv2.imread(str(demo_photo()))[..., ::-1].astype(np.float32) / 255.0
     background = cv2.resize(background, (width, height), interpolation=cv2.INTER_AREA)

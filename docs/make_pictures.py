@@ -15,9 +15,9 @@ import numpy as np
 
 from mixmedia import engine, nodes
 from mixmedia.engine.io.images import Picture
-from mixmedia.nodes import gallery
+from mixmedia.nodes.apps import gallery
 from mixmedia.nodes.pictures import to_picture
-from mixmedia.nodes.rendering import demo_photo
+from mixmedia.nodes.apps.rendering import demo_photo
 from mixmedia.nodes.node_types import NODE_TYPES
 
 HERE = Path(__file__).parent
@@ -56,7 +56,7 @@ def astronaut() -> np.ndarray:
 
 
 def portrait() -> None:
-    from mixmedia.nodes.cli import overlay
+    from mixmedia.nodes.apps.cli import overlay
     from mixmedia.nodes.sockets import LEVELS
 
     photo = astronaut()

@@ -14,7 +14,7 @@ import importlib
 
 #: name -> the module of this package it is defined in
 _HOMES = {
-    "BatchResult": "batch", "RenderOptions": "batch", "render_batch": "batch",
+    "BatchResult": "apps.batch", "RenderOptions": "apps.batch", "render_batch": "apps.batch",
     "Executor": "executor", "RunResult": "executor",
     "FORMAT": "graph", "VERSION": "graph", "Graph": "graph", "Node": "graph", "from_dict": "graph", "load": "graph", "loads": "graph",
     "DEFAULT_FILTERS": "presets", "load_preset": "presets", "preset_names": "presets", "standard_graph": "presets",
@@ -23,8 +23,8 @@ _HOMES = {
     "unregister": "declaration",
     "SOCKET_TYPES": "sockets", "LevelMap": "sockets",
 }
-_SUBMODULES = ("batch", "catalog", "cli", "executor", "fingerprints", "gallery", "graph", "host_api", "declaration", "node_types",
-               "pictures", "presets", "schema", "sockets")
+_SUBMODULES = ("apps", "catalog", "declaration", "executor", "fingerprints", "graph", "host_api", "node_types", "pictures",
+               "presets", "schema", "sockets")
 
 
 def __getattr__(name: str):

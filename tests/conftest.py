@@ -115,7 +115,7 @@ def photos(write_photos, tmp_path_factory) -> list[Path]:
 @pytest.fixture(scope="module")
 def serial(photos, tmp_path_factory) -> Path:
     """The batch rendered by the loop, the reference every cluster's outputs must equal byte for byte."""
-    from mixmedia.nodes import cli
+    from mixmedia.nodes.apps import cli
 
     folder = tmp_path_factory.mktemp("serial")
     assert cli.main(["render", *map(str, photos), "-o", str(folder)]) == 0

@@ -332,7 +332,7 @@ def without_locations(entries: list[dict]) -> list[dict]:
 
 def test_the_design_gallery_renders_every_look_and_builds_the_chosen_one(blank, photo_path):
     from mixmedia.addon import evaluate
-    from mixmedia.nodes.gallery import COMBOS
+    from mixmedia.nodes.apps.gallery import COMBOS
 
     tree = photo_tree(blank, photo_path)
     photo_image = tree.nodes["photo"].blender_image
@@ -475,7 +475,7 @@ def test_render_from_a_blend_file_gives_the_pixels_of_mixmedia_render(blank, pho
     script = subprocess.run([sys.executable, "-m", "mixmedia.addon.render", str(blend), "-i", str(photo_path), "-o", str(tmp_path / "blend.png")],
                             env=env, capture_output=True, text=True, timeout=120)
     assert script.returncode == 0, script.stderr
-    from mixmedia.nodes import cli
+    from mixmedia.nodes.apps import cli
 
     assert cli.main(["render", str(photo_path), "-o", str(tmp_path / "cli.png"), "--preset", str(preset)]) == 0
     assert blank.ops.mixmedia.render(input=str(photo_path), output=str(tmp_path / "operator.png")) == {"FINISHED"}
@@ -613,7 +613,9 @@ def test_imported_and_built_trees_have_no_overlapping_nodes_and_none_selected(bl
         assert layout.overlapping(drawn_boxes(tree)) == [], where
         assert not any(node.select for node in tree.nodes), where
         seen += 1
-    assert seen == len(nodes.preset_names()) + 7 + len(nodes.gallery.COMBOS)
+    from mixmedia.nodes.apps import gallery
+
+    assert seen == len(nodes.preset_names()) + 7 + len(gallery.COMBOS)
 
 
 def test_the_layout_moves_only_nodes_that_overlap(blank):

@@ -180,7 +180,7 @@ def texture(tmp_path_factory):
 
 def test_frame_files_carry_the_sequence_only_from_the_frame_before(tmp_path, sequence_folder):
     """Frames painted one file at a time, in order, are render_sequence's; a frame that does not follow starts afresh."""
-    from mixmedia.nodes.sequence import FrameFiles, render_sequence
+    from mixmedia.nodes.apps.sequence import FrameFiles, render_sequence
 
     graph = nodes.standard_graph(FILTERS)
     sources = [sequence_folder / f"shot_{n:03d}.png" for n in range(3, 8)]
@@ -236,7 +236,7 @@ def read_frames(paths):
 def test_a_rendered_animation_is_painted_frame_by_frame_coherent_as_render_sequence_paints_it(blank, tmp_path, texture):
     from mixmedia.addon.binding import checked_graph
     from mixmedia.addon.convert import new_tree
-    from mixmedia.nodes.sequence import render_sequence
+    from mixmedia.nodes.apps.sequence import render_sequence
 
     tree = new_tree(nodes.standard_graph(FILTERS), "painting")
     scene = panning_scene(blank, tmp_path, tree, texture)

@@ -109,7 +109,7 @@ def test_a_build_is_started_once_and_never_after_it_failed(tmp_path, monkeypatch
     digest = ahead_of_time.sources_digest()
     os.utime(tmp_path / f"kernels-{digest}.started", (0, 0))  # …that died long ago
     assert ahead_of_time.build_in_background()
-    assert started == [[sys.executable, "-m", "mixmedia.nodes.precompile", "--ahead-of-time"]] * 2
+    assert started == [[sys.executable, "-m", "mixmedia.nodes.apps.precompile", "--ahead-of-time"]] * 2
     (tmp_path / f"kernels-{digest}.failed").write_text("no compiler")
     os.utime(tmp_path / f"kernels-{digest}.started", (0, 0))
     assert not ahead_of_time.build_in_background()

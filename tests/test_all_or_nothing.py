@@ -6,7 +6,7 @@ import numpy as np
 from skimage import data
 
 from mixmedia.engine.io import images as imageio
-from mixmedia.nodes import cli
+from mixmedia.nodes.apps import cli
 
 
 def test_a_stage_whose_name_is_taken_by_a_folder_changes_nothing(tmp_path, capsys):

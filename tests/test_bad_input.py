@@ -20,7 +20,7 @@ from mixmedia import engine, nodes
 from mixmedia.engine.io import files, images as imageio
 from mixmedia.engine.runtime import machine
 from mixmedia.engine.errors import MixmediaError
-from mixmedia.nodes import cli, rendering
+from mixmedia.nodes.apps import cli, rendering
 
 
 @pytest.fixture()
@@ -262,7 +262,7 @@ def test_jpeg_truncation_is_the_decoders_word(tmp_path, capfd):
 def test_decoder_chatter_stays_off_stderr(tmp_path):
     ok, png = cv2.imencode(".png", data.chelsea())
     (tmp_path / "cut.png").write_bytes(png.tobytes()[: len(png) * 2 // 3])
-    done = subprocess.run([sys.executable, "-m", "mixmedia.nodes.cli", "render", str(tmp_path / "cut.png"), "-o", str(tmp_path / "o.png")],
+    done = subprocess.run([sys.executable, "-m", "mixmedia.nodes.apps.cli", "render", str(tmp_path / "cut.png"), "-o", str(tmp_path / "o.png")],
                           capture_output=True, text=True)
     assert done.returncode == 2 and done.stderr.count("\n") == 1 and done.stderr.startswith("mixmedia: error: "), done.stderr
 

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from mixmedia import nodes
 from mixmedia.engine.errors import MixmediaError
-from mixmedia.nodes import batch, cli
+from mixmedia.nodes.apps import batch, cli
 
 def outputs(folder: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if not p.name.startswith(".")}

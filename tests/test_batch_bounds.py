@@ -16,7 +16,7 @@ from skimage import data
 
 from mixmedia.engine.io import images as imageio
 from mixmedia.engine.runtime import machine
-from mixmedia.nodes import dask_cluster, resume
+from mixmedia.nodes.apps import dask_cluster, resume
 
 pytest.importorskip("distributed")
 
@@ -32,7 +32,7 @@ def photos(tmp_path):
 
 def cli(*args, timeout=120):
     started = time.monotonic()
-    done = subprocess.run([sys.executable, "-m", "mixmedia.nodes.cli", *map(str, args)], capture_output=True, text=True,
+    done = subprocess.run([sys.executable, "-m", "mixmedia.nodes.apps.cli", *map(str, args)], capture_output=True, text=True,
                           timeout=timeout)
     return done, time.monotonic() - started
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from mixmedia import nodes
-from mixmedia.nodes import batch, cli
+from mixmedia.nodes.apps import batch, cli
 
 distributed = pytest.importorskip("distributed")
 

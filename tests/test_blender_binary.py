@@ -65,7 +65,7 @@ def mixmedia_render(blender, *args: str) -> None:
     binary, env, site = blender
     python = subprocess.run([str(binary), "-b", "--python-expr", "import sys; print('PYTHON=' + sys.executable)"], env=env,
                             capture_output=True, text=True, timeout=TIMEOUT).stdout.split("PYTHON=")[1].split()[0]
-    subprocess.run([python, "-m", "mixmedia.nodes.cli", "render", *args], env={**env, "PYTHONPATH": str(site)}, check=True,
+    subprocess.run([python, "-m", "mixmedia.nodes.apps.cli", "render", *args], env={**env, "PYTHONPATH": str(site)}, check=True,
                    capture_output=True, timeout=TIMEOUT)
 
 

@@ -108,7 +108,7 @@ def test_a_kept_run_keeps_the_solvers_work_arrays_for_the_next_slider_move(photo
 
 
 def test_max_memory_on_the_command_line_sets_the_budget_and_a_bad_size_is_one_line(tmp_path, capsys):
-    from mixmedia.nodes import cli
+    from mixmedia.nodes.apps import cli
 
     photo, out, lean = tmp_path / "photo.png", tmp_path / "out.png", tmp_path / "lean.png"
     cv2.imwrite(str(photo), data.coffee()[::4, ::4, ::-1])

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from skimage import data
 
-from mixmedia.nodes import cli, standard_graph
+from mixmedia.nodes.apps import cli
+from mixmedia.nodes import standard_graph
 
 
 @pytest.fixture()
@@ -133,7 +134,7 @@ def test_errors_are_one_line_exit_2_and_write_nothing(tmp_path, photo, capsys, a
 def test_the_console_script_prints_no_traceback(tmp_path):
     empty = tmp_path / "empty.jpg"
     empty.write_bytes(b"")
-    done = subprocess.run([sys.executable, "-m", "mixmedia.nodes.cli", "render", str(empty), "-o", str(tmp_path / "o.png")],
+    done = subprocess.run([sys.executable, "-m", "mixmedia.nodes.apps.cli", "render", str(empty), "-o", str(tmp_path / "o.png")],
                           capture_output=True, text=True)
     assert done.returncode == 2 and "Traceback" not in done.stderr and "empty (0 bytes)" in done.stderr
     assert not (tmp_path / "o.png").exists()
@@ -158,7 +159,7 @@ def _render_under(tmp_path, photo, terminal: bool) -> tuple[bytes, list[str]]:
     import termios
 
     script = ("import sys, runpy; sys.argv = ['mixmedia', 'render', sys.argv[1], '-o', sys.argv[2]]\n"
-              "try:\n    runpy.run_module('mixmedia.nodes.cli', run_name='__main__')\n"
+              "try:\n    runpy.run_module('mixmedia.nodes.apps.cli', run_name='__main__')\n"
               "finally:\n    print(sorted(m for m in sys.modules if m.startswith('tqdm')), file=sys.stdout, flush=True)\n")
     argv = [sys.executable, "-c", script, str(photo), str(tmp_path / f"o-{terminal}.png")]
     if not terminal:

@@ -18,7 +18,8 @@ from mixmedia import engine, nodes
 from mixmedia.engine.color import linear_to_srgb
 from mixmedia.engine.errors import MixmediaError
 from mixmedia.engine.io.exr import read_multilayer
-from mixmedia.nodes import catalog, cli
+from mixmedia.nodes import catalog
+from mixmedia.nodes.apps import cli
 
 OpenEXR = pytest.importorskip("OpenEXR")
 

@@ -12,7 +12,7 @@ from skimage import data
 
 from mixmedia.engine.color import color_mix, linear_to_srgb, srgb_to_linear
 from mixmedia.engine.io.exr import read_multilayer
-from mixmedia.nodes import cli
+from mixmedia.nodes.apps import cli
 
 pytest.importorskip("OpenEXR")
 #: How close the group's re-mix (the compositor's 32-bit math nodes on exact linear values) comes to the engine's (its

@@ -13,7 +13,7 @@ from skimage import data
 from mixmedia import engine, nodes
 from mixmedia.engine.color import linear_to_srgb, srgb_to_linear
 from mixmedia.engine.io.exr import read_multilayer
-from mixmedia.nodes import cli
+from mixmedia.nodes.apps import cli
 from mixmedia.nodes.sockets import IMAGE
 
 OpenEXR = pytest.importorskip("OpenEXR")

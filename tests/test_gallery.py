@@ -4,7 +4,8 @@ import numpy as np
 from skimage import data
 
 from mixmedia.engine import filters
-from mixmedia.nodes import Executor, gallery, standard_graph
+from mixmedia.nodes import Executor, standard_graph
+from mixmedia.nodes.apps import gallery
 
 
 def photo():

@@ -16,7 +16,7 @@ from skimage import data
 from mixmedia.engine.io import images as imageio
 from mixmedia.engine.runtime import machine
 from mixmedia.engine.errors import MixmediaError
-from mixmedia.nodes import cli
+from mixmedia.nodes.apps import cli
 
 
 def test_memory_and_cores_are_the_machines():

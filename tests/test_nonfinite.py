@@ -30,7 +30,7 @@ def float_photo(path, holes: bool):
 @pytest.mark.parametrize("command", [["render"], ["filter", "oil"], ["filter", "impressionist"]])
 def test_a_float_photo_with_holes_is_refused_in_one_line(tmp_path, command):
     photo = float_photo(tmp_path / "render.tif", holes=True)
-    done = subprocess.run([sys.executable, "-m", "mixmedia.nodes.cli", *command, str(photo), "-o", str(tmp_path / "out.png")],
+    done = subprocess.run([sys.executable, "-m", "mixmedia.nodes.apps.cli", *command, str(photo), "-o", str(tmp_path / "out.png")],
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 2, done.stderr
     assert f"{photo}: 200 of its 9600 pixels are not numbers" in done.stderr and "Traceback" not in done.stderr
@@ -40,7 +40,7 @@ def test_a_float_photo_with_holes_is_refused_in_one_line(tmp_path, command):
 def test_a_batch_goes_on_past_a_photo_with_holes(tmp_path):
     first, second = float_photo(tmp_path / "a.tif", holes=True), float_photo(tmp_path / "b.tif", holes=False)
     (tmp_path / "out").mkdir()
-    done = subprocess.run([sys.executable, "-m", "mixmedia.nodes.cli", "render", str(first), str(second), "-o",
+    done = subprocess.run([sys.executable, "-m", "mixmedia.nodes.apps.cli", "render", str(first), str(second), "-o",
                            str(tmp_path / "out")], capture_output=True, text=True, timeout=300)
     assert done.returncode != 0 and "a.tif: 200 of its 9600 pixels are not numbers" in done.stderr
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["b.png"]

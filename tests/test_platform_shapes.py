@@ -26,7 +26,7 @@ SHAPES = ("windows", "macos")
 FOLDER_NAME = "Zoë фото"
 
 
-def shaped_run(shape: str, args: list, cwd: Path, module: str = "mixmedia.nodes.cli") -> subprocess.CompletedProcess:
+def shaped_run(shape: str, args: list, cwd: Path, module: str = "mixmedia.nodes.apps.cli") -> subprocess.CompletedProcess:
     env = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST")}
     env.update(MIXMEDIA_PLATFORM_SHAPE=shape, MIXMEDIA_PLATFORM_SOURCE=str(SOURCE),
                PYTHONPATH=os.pathsep.join([str(SHAPE_FOLDER), env.get("PYTHONPATH", "")]).rstrip(os.pathsep))

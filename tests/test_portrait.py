@@ -6,7 +6,7 @@ import pytest
 from skimage import data
 
 from mixmedia import engine, nodes
-from mixmedia.nodes import cli
+from mixmedia.nodes.apps import cli
 
 
 @pytest.fixture(scope="module")

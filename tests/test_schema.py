@@ -122,8 +122,8 @@ def test_every_parameter_bound_and_default_follow_the_declaration(node_type):
 
 
 def test_the_cli_prints_the_schema_and_writes_it_atomically(tmp_path):
-    printed = subprocess.run([sys.executable, "-m", "mixmedia.nodes.cli", "schema"], capture_output=True, text=True, check=True)
+    printed = subprocess.run([sys.executable, "-m", "mixmedia.nodes.apps.cli", "schema"], capture_output=True, text=True, check=True)
     assert json.loads(printed.stdout) == preset_schema()
     target = tmp_path / "mixmedia.schema.json"
-    subprocess.run([sys.executable, "-m", "mixmedia.nodes.cli", "schema", "-o", str(target)], check=True, capture_output=True)
+    subprocess.run([sys.executable, "-m", "mixmedia.nodes.apps.cli", "schema", "-o", str(target)], check=True, capture_output=True)
     assert json.loads(target.read_text()) == preset_schema() and not list(tmp_path.glob("*.part"))

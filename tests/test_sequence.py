@@ -16,8 +16,9 @@ from skimage import data
 
 from mixmedia.engine.filters import FILTERS as FILTERS_REGISTERED
 from mixmedia.engine.temporal import camera_move, optical_flow, trusted, warp, warping_error
-from mixmedia.nodes import cli, standard_graph
-from mixmedia.nodes.sequence import COHERENT, NO_COHERENCE, SequenceRenderer
+from mixmedia.nodes.apps import cli
+from mixmedia.nodes import standard_graph
+from mixmedia.nodes.apps.sequence import COHERENT, NO_COHERENCE, SequenceRenderer
 
 sys.path.insert(0, str(Path(__file__).parent))  # the tests' own video helpers (pytest imports with importlib)
 from video_clips import probe, write_clip  # noqa: E402
@@ -93,7 +94,7 @@ def test_stages_of_a_sequence_are_written_a_folder_per_frame(tmp_path, frames_fo
 
 
 def test_a_sequences_stages_hold_its_muted_nodes_and_a_held_frame_after_a_resume(tmp_path, frames_folder):
-    from mixmedia.nodes.rendering import stage_names
+    from mixmedia.nodes.apps.rendering import stage_names
 
     frames = sorted(frames_folder.glob("*.png"))
     cv2.imwrite(str(frames[3]), cv2.imread(str(frames[2])))  # frame 3 holds frame 2
@@ -341,7 +342,7 @@ def test_a_frame_range_of_a_shot_renders_from_a_blend_file_as_mixmedia_renders_i
     import sys
 
     from mixmedia.addon.convert import new_tree, tree_to_graph
-    from mixmedia.nodes.sequence import render_sequence
+    from mixmedia.nodes.apps.sequence import render_sequence
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     tree = new_tree(standard_graph(["watercolor", "oil"]), "painting")

@@ -12,7 +12,7 @@ from mixmedia.engine import face
 from mixmedia.engine.face.track import FaceTrack, overlap
 from mixmedia.engine.temporal import camera_move, optical_flow, trusted, warping_error
 from mixmedia.nodes import presets
-from mixmedia.nodes.sequence import COHERENT, NO_COHERENCE, SequenceRenderer
+from mixmedia.nodes.apps.sequence import COHERENT, NO_COHERENCE, SequenceRenderer
 
 
 def portrait_clip(frames=8, size=(360, 360)):
@@ -104,7 +104,7 @@ def test_a_portrait_sequence_detects_its_face_once_and_the_independent_render_on
 
 def test_a_portraits_detail_levels_are_carried_with_its_face_laid_on_top():
     from mixmedia.engine.temporal import warp
-    from mixmedia.nodes.sequence import Coherence, carried_clusters
+    from mixmedia.nodes.apps.sequence import Coherence, carried_clusters
 
     graph = presets.load_preset("portrait")
     assert carried_clusters(graph) == ["cluster"]

@@ -14,7 +14,7 @@ from skimage import data
 
 from mixmedia.engine.temporal import camera_move
 from mixmedia.engine.io.video import VideoReader, frame_at
-from mixmedia.nodes import cli
+from mixmedia.nodes.apps import cli
 
 sys.path.insert(0, str(Path(__file__).parent))  # the tests' own video helpers (pytest imports with importlib)
 from video_clips import probe, write_clip  # noqa: E402
@@ -156,7 +156,7 @@ def test_colours_come_back_as_written_and_an_h264_video_says_its_matrix(tmp_path
 
 def test_a_frame_range_of_a_video_carries_the_sound_of_those_frames(tmp_path):
     from mixmedia.nodes import standard_graph
-    from mixmedia.nodes.sequence import NO_COHERENCE, render_sequence
+    from mixmedia.nodes.apps.sequence import NO_COHERENCE, render_sequence
 
     source = tmp_path / "clip.mp4"
     write_clip(source, clip(24), rate=24, sound_seconds=1.0)

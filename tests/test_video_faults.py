@@ -27,7 +27,7 @@ CHEAP = ("--filters", "none,oil", "--no-coherence")
 
 
 def mixmedia(*args, timeout=300) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "mixmedia.nodes.cli", *map(str, args)], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "mixmedia.nodes.apps.cli", *map(str, args)], capture_output=True, text=True,
                           timeout=timeout)
 
 
@@ -151,7 +151,7 @@ def unshared(script: str) -> subprocess.CompletedProcess:
 def on_small_disk(folder: Path, size: str, setup: str, command, read_only: bool = False) -> subprocess.CompletedProcess:
     mount = f"mount -t tmpfs -o size={size} tmpfs {folder} && {setup}"
     remount = f" && mount -o remount,ro {folder}" if read_only else ""
-    run = " ".join(f"'{a}'" for a in [sys.executable, "-m", "mixmedia.nodes.cli", *map(str, command)])
+    run = " ".join(f"'{a}'" for a in [sys.executable, "-m", "mixmedia.nodes.apps.cli", *map(str, command)])
     listing = f"; echo; ls -a {folder}; find {folder} -name '*.part*'"
     return unshared(f"{mount}{remount} && {{ {run}; echo \"rc=$?\"; }} {listing}; cmp {folder}/good.avi "
                     f"{folder}/../keep.avi && echo same")
@@ -175,7 +175,7 @@ def test_a_full_disk_or_a_read_only_folder_gives_one_line_and_keeps_the_earlier_
 
 
 def running(*command) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "mixmedia.nodes.cli", *map(str, command)],
+    return subprocess.Popen([sys.executable, "-m", "mixmedia.nodes.apps.cli", *map(str, command)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 

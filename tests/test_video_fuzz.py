@@ -12,7 +12,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from mixmedia.engine.runtime import machine
-from mixmedia.nodes import cli
+from mixmedia.nodes.apps import cli
 
 sys.path.insert(0, str(Path(__file__).parent))  # the tests' own video helpers (pytest imports with importlib)
 from video_clips import clip, parts, write_clip  # noqa: E402

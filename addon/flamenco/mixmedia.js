@@ -33,7 +33,7 @@ const JOB_TYPE = {
         { key: "output_path", type: "string", editable: false, eval: "str(abspath(settings.output_folder))",
           description: "The output folder, as an absolute path" },
         { key: "photo_count", type: "int32", visible: "hidden",
-          eval: "__import__('mixmedia.nodes.batch', fromlist=['count_photos']).count_photos(str(abspath(settings.photos)))",
+          eval: "__import__('mixmedia.nodes.apps.batch', fromlist=['count_photos']).count_photos(str(abspath(settings.photos)))",
           description: "Number of photos the job is split by" },
         { key: "blendfile", type: "string", required: true, visible: "web", description: "Path of the Blend file to render with" },
     ]

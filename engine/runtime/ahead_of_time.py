@@ -7,7 +7,7 @@ the same kernels imports in milliseconds and needs neither numba nor LLVM at run
 and numba's just-in-time kernel otherwise (a new signature, a library not built yet, or a platform without a C
 compiler).
 
-The library is built by ``python -m mixmedia.nodes.precompile --ahead-of-time`` (the command line starts it in the
+The library is built by ``python -m mixmedia.nodes.apps.precompile --ahead-of-time`` (the command line starts it in the
 background, once, after a render that found no library) from every signature the bundled presets and the filters
 call. It lives in the user's cache folder, named by a digest of the engine's sources, of the Python and of numpy's
 version, so an edited or upgraded install never loads a stale one. Its functions release the GIL, as the
@@ -254,7 +254,7 @@ def build_in_background() -> bool:
         log = open(base / f"kernels-{digest}.log", "w", encoding="utf-8")
     except OSError:
         return False
-    command = [sys.executable, "-m", "mixmedia.nodes.precompile", "--ahead-of-time"]
+    command = [sys.executable, "-m", "mixmedia.nodes.apps.precompile", "--ahead-of-time"]
     options = {"stdin": subprocess.DEVNULL, "stdout": log, "stderr": subprocess.STDOUT, "cwd": str(base)}
     if sys.platform == "win32":
         options["creationflags"] = subprocess.DETACHED_PROCESS | subprocess.BELOW_NORMAL_PRIORITY_CLASS

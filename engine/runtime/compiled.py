@@ -15,7 +15,7 @@ editable install, a wheel installed by the user), else into its user-wide folder
 (``~/.cache/numba`` or ``$NUMBA_CACHE_DIR``); either way the next session loads the kernels instead
 of compiling them. The Blender extension ships that cache, compiled for numba's portable CPU target
 (``generic``) and named in :data:`SHIPPED_TARGET_FILE`, so even its first render loads its kernels
-(see ``mixmedia.nodes.precompile``).
+(see ``mixmedia.nodes.apps.precompile``).
 
 Faster still, once built: the library compiled ahead of time (:mod:`.ahead_of_time`) serves the kernels for the
 signatures it holds without importing numba at all; numba serves a module as soon as one of its kernels is called

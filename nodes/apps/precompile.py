@@ -1,6 +1,6 @@
 """Compile every numba kernel that the bundled presets and the filters use, so later sessions load them from the cache.
 
-    python -m mixmedia.nodes.precompile [--ahead-of-time]
+    python -m mixmedia.nodes.apps.precompile [--ahead-of-time]
 
 Runs each bundled preset (a final render and an interactive preview) and every filter once on a small photo. numba
 keeps what it compiles in ``__pycache__`` beside each module; the extension build runs this with the target
@@ -31,7 +31,7 @@ def photo() -> np.ndarray:
     """The demo photo (nodes/astronaut.jpg) at PHOTO_SIZE, float32 RGB."""
     import cv2
 
-    from ..engine import read
+    from ...engine import read
     from .rendering import demo_photo
 
     rgb = read(demo_photo()).rgb
@@ -42,8 +42,8 @@ def photo() -> np.ndarray:
 
 def graphs() -> list:
     """Every bundled preset, then standard graphs that between them run every filter."""
-    from ..engine.filters import FILTERS
-    from .presets import load_preset, preset_names, standard_graph
+    from ...engine.filters import FILTERS
+    from ..presets import load_preset, preset_names, standard_graph
 
     names = sorted(FILTERS)
     chunks = [names[i:i + LEVELS] for i in range(0, len(names), LEVELS)]
@@ -52,8 +52,8 @@ def graphs() -> list:
 
 def precompile() -> dict[str, tuple[int, int]]:
     """Run every graph of :func:`graphs` on :func:`photo`, final and preview; each kernel's (cached, compiled) counts."""
-    from ..engine.runtime.compiled import cache_report
-    from .executor import Executor
+    from ...engine.runtime.compiled import cache_report
+    from ..executor import Executor
 
     rgb = photo()
     for graph in graphs():
@@ -63,7 +63,7 @@ def precompile() -> dict[str, tuple[int, int]]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m mixmedia.nodes.precompile", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m mixmedia.nodes.apps.precompile", description=__doc__.split("\n\n")[0])
     parser.add_argument("--ahead-of-time", action="store_true",
                         help="then build the library of kernels compiled ahead of time, at low priority")
     args = parser.parse_args(argv)
@@ -80,14 +80,14 @@ def main(argv: list[str] | None = None) -> int:
 def build_library() -> int:
     """Every kernel through numba (the library is built from numba's dispatchers), then the library; a failure is
     written beside it as ``kernels-<digest>.failed`` so that no later render starts another build."""
-    from ..engine.runtime import ahead_of_time, machine
+    from ...engine.runtime import ahead_of_time, machine
 
     machine.lower_priority()
     os.environ[ahead_of_time.SWITCH_VARIABLE] = "off"
     digest = ahead_of_time.sources_digest()
     try:
         precompile()
-        from ..engine.runtime.compiled import dispatchers
+        from ...engine.runtime.compiled import dispatchers
 
         path = ahead_of_time.build(dispatchers(), digest)
     except Exception as error:  # noqa: BLE001 — whatever stops the build (no compiler, no setuptools) is recorded

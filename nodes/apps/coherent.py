@@ -20,12 +20,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..engine import filters
-from ..engine.errors import MixmediaError
-from .catalog import face_outputs, faces_on_top
-from .graph import Graph
-from .declaration import FILTER_PREFIX
-from .sockets import LevelMap
+from ...engine import filters
+from ...engine.errors import MixmediaError
+from ..catalog import face_outputs, faces_on_top
+from ..graph import Graph
+from ..declaration import FILTER_PREFIX
+from ..sockets import LevelMap
 
 #: Longest side of the copies of the frames the flow is computed on (the flow is then scaled up to the frame).
 FLOW_SIDE = 800
@@ -65,7 +65,7 @@ class SequenceRenderer:
 
     def _start_afresh(self) -> None:
         """No frame carried yet: the state a sequence starts from."""
-        from ..engine.face.track import FaceTrack
+        from ...engine.face.track import FaceTrack
 
         self.faces = {node_id: FaceTrack(self.coherence.face_every) for node_id in self._face_nodes}
         self._input = self._output = None
@@ -78,8 +78,8 @@ class SequenceRenderer:
     def render(self, rgb: np.ndarray) -> np.ndarray:
         """The rendering of the next frame (float32 H×W×3). A coherent sequence renders a frame that repeats the last
         one exactly (a held frame) as the last one, without running the graph."""
-        from ..engine import temporal
-        from .executor import Executor
+        from ...engine import temporal
+        from ..executor import Executor
 
         if self._input is not None and self._input.shape != rgb.shape:
             raise MixmediaError(f"frame of {rgb.shape[1]}×{rgb.shape[0]} pixels after frames of "
@@ -114,7 +114,7 @@ class SequenceRenderer:
         """Go on from a frame rendered earlier (a resumed sequence): ``rgb`` and its rendering ``rendered`` are carried
         into the next frame as if just rendered; the levels, the paintings and the face start afresh from there (so
         the next frame's marks are not the carried ones: it blends them keeping their contrast)."""
-        from ..engine import temporal
+        from ...engine import temporal
 
         self._start_afresh()
         self._input, self._output, self._followed = rgb, rendered, True
@@ -122,8 +122,8 @@ class SequenceRenderer:
 
     def _add_muted_stages(self) -> None:
         """The outputs of the muted nodes, passed on from their inputs (the executor runs no hook for them)."""
-        from .executor import passed_on
-        from .node_types import NODE_TYPES
+        from ..executor import passed_on
+        from ..node_types import NODE_TYPES
 
         for node_id in self.graph.order():
             node = self.graph.nodes[node_id]
@@ -141,7 +141,7 @@ class SequenceRenderer:
     def _motion(self, rgb: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
         """The flow from this frame back to the last and where it is trusted (none on the first frame), from small grey
         copies of the two (this frame's is kept for the next pair)."""
-        from ..engine import temporal
+        from ...engine import temporal
 
         flow_copy = temporal.flow_copy(rgb, FLOW_SIDE)
         previous, self._flow_copy = self._flow_copy, flow_copy
@@ -169,7 +169,7 @@ class SequenceRenderer:
     def _levels(self, cluster_id: str, detail: np.ndarray, faces: LevelMap | None) -> LevelMap:
         """The levels of one Cluster node for this frame, as the node makes them (its ``faces``, if any, on top) but with
         the thresholds carried forward, and each pixel's detail level held where the flow is trusted."""
-        from ..engine import temporal
+        from ...engine import temporal
 
         params = self.graph.resolved_params(cluster_id)
         count = params["count"]
@@ -186,7 +186,7 @@ class SequenceRenderer:
         """A Cluster node's thresholds on this frame: fitted and smoothed with those carried. A frame too flat to fit
         (one black frame of a fade) keeps the thresholds carried, or — the sequence opens on it — puts every pixel on
         the lowest level, carrying nothing to the next frame."""
-        from ..engine import temporal
+        from ...engine import temporal
 
         carried = self._breaks.get(cluster_id)
         try:

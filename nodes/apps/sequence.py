@@ -16,11 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..engine.errors import MixmediaError
-from ..engine.io.video import frame_at as video_frame  # noqa: F401  (a movie's frame, for the add-on)
-from ..engine.io.video import is_video, is_video_input
+from ...engine.errors import MixmediaError
+from ...engine.io.video import frame_at as video_frame  # noqa: F401  (a movie's frame, for the add-on)
+from ...engine.io.video import is_video, is_video_input
 from .coherent import COHERENT, NO_COHERENCE, Coherence, SequenceRenderer, carried_clusters, carried_faces  # noqa: F401
-from .graph import Graph
+from ..graph import Graph
 from .progress import CountBar
 from .sequence_input import check_output, claimed, frame_paths, open_frames, sequence_stages  # noqa: F401
 
@@ -38,8 +38,8 @@ class FrameFiles:
 
     def render(self, number: int, source, target) -> Path:
         """Paint frame ``number``, read from the image file ``source``, into the image file ``target`` (its alpha kept)."""
-        from ..engine.io import images as imageio
-        from ..engine.io.images import Picture
+        from ...engine.io import images as imageio
+        from ...engine.io.images import Picture
 
         if number != self._next:
             self._renderer = SequenceRenderer(self.graph, self.coherence, images=self.images)
@@ -118,8 +118,8 @@ def progress(frames) -> CountBar:
 
 def render_video(paint: Painter, frames, output: Path) -> Path:
     """The frames painted into the video ``output`` (its stages, if asked for, committed with it)."""
-    from ..engine.io.files import FileSet
-    from ..engine.io.video_writer import VideoWriter
+    from ...engine.io.files import FileSet
+    from ...engine.io.video_writer import VideoWriter
 
     dropped = set()  # what the frames hold that a video does not
     with VideoWriter(output, frames.rate, audio=frames.audio, span=frames.span) as video, \
@@ -138,9 +138,9 @@ def render_video(paint: Painter, frames, output: Path) -> Path:
 def render_frames(paint: Painter, frames, output: Path, extension: str, stamps, skipped: list | None) -> list[Path]:
     """The frames painted into the folder ``output``: all committed at the end, or with ``stamps`` each as it is
     done (the opening ones already done skipped)."""
-    from ..engine.io import images as imageio
-    from ..engine.io.files import FileSet
-    from ..engine.io.images import Picture
+    from ...engine.io import images as imageio
+    from ...engine.io.files import FileSet
+    from ...engine.io.images import Picture
     from .resume import fingerprint_path, is_done, write_fingerprint
 
     targets = [output / f"{frames.name(index)}.{extension}" for index in range(frames.count)]
@@ -187,7 +187,7 @@ class FrameStamps:
     def next(self, rgb: np.ndarray) -> str:
         """The fingerprint of the next frame, whose pixels are ``rgb``."""
         from .resume import FINGERPRINT_FORMAT
-        from .fingerprints import image_key
+        from ..fingerprints import image_key
 
         self._digest.update(image_key(rgb).encode())
         return f"{FINGERPRINT_FORMAT} {self._digest.hexdigest()}\n"

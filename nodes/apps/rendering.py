@@ -10,16 +10,16 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..engine.runtime import machine
-from ..engine.errors import MixmediaError
+from ...engine.runtime import machine
+from ...engine.errors import MixmediaError
 
 if TYPE_CHECKING:  # annotations only: `mixmedia --help` imports no graph code
-    from .graph import Graph
+    from ..graph import Graph
 
 
 def check_size(option: str, value: int | None) -> None:
     """A size in pixels given on the command line: none, or at least the smallest side mixmedia works on."""
-    from ..engine.io.images import MIN_SIDE
+    from ...engine.io.images import MIN_SIDE
 
     if value is not None and value < MIN_SIDE:
         raise MixmediaError(f"{option} must be at least {MIN_SIDE} pixels, got {value}")
@@ -70,9 +70,9 @@ def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=
     """Render one file into another: never over the input (nor a file the graph reads), atomically, and only once all of
     it has succeeded; the output and the stages are written together or not at all. ``title`` heads the progress bar
     (none with ``progress=False``); ``preview`` fuses in the fast mode."""
-    from ..engine.io import images as imageio
-    from ..engine.io.files import FileSet, same_file
-    from ..engine.io.images import Picture
+    from ...engine.io import images as imageio
+    from ...engine.io.files import FileSet, same_file
+    from ...engine.io.images import Picture
 
     check_output(input_path, output_path, layers=True)
     layered = is_layered(output_path)
@@ -103,7 +103,7 @@ def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=
 def render(graph: Graph, picture, max_size: int | None = None, images: dict | None = None, retain: bool = True,
            title: str = "", preview: bool = False, progress: bool = True):
     """Run ``graph`` on the picture with a progress bar (or none); ``retain=False`` keeps only the output (less memory)."""
-    from .executor import Executor
+    from ..executor import Executor
 
     rgb = downscale(picture.rgb, max_size) if max_size else picture.rgb
     from .progress import ProgressBar
@@ -124,8 +124,8 @@ def is_layered(path) -> bool:
 def check_output(input_path, output_path, layers: bool = False) -> None:
     """Refuse to write over the input; the output's format and folder must be valid before any work starts.
     ``layers``: a multilayer .exr is a valid output too."""
-    from ..engine.io.files import same_file
-    from ..engine.io.images import EXTENSIONS
+    from ...engine.io.files import same_file
+    from ...engine.io.images import EXTENSIONS
 
     if same_file(input_path, output_path):
         raise MixmediaError(f"{output_path}: refusing to overwrite the input image")
@@ -141,7 +141,7 @@ def encode_layers(graph: Graph, result, picture) -> bytes:
     """The multilayer OpenEXR of a render: the result (``Combined``, with the photo's alpha) and every stage."""
     import numpy as np
 
-    from .passes import encode_stages
+    from ..passes import encode_stages
 
     alpha = picture.alpha
     if alpha is not None:
@@ -153,9 +153,9 @@ def downscale(rgb, max_size: int):
     """``rgb`` made at most ``max_size`` pixels on its longer side (area-averaged); as it is if it fits."""
     import cv2
 
-    from ..engine.io.images import check_image
+    from ...engine.io.images import check_image
 
-    from .pictures import fitted_size
+    from ..pictures import fitted_size
 
     check_size("--max-size", max_size)
     size = fitted_size(rgb.shape, max_size)
@@ -175,8 +175,8 @@ def resize_alpha(alpha, shape):
 def stage_names(graph: Graph) -> list[tuple[str, str, str]]:
     """(file name, node id, output) of every stage a render of ``graph`` shows: ``NN-node-output.png`` for each output
     of each node the result depends on, in evaluation order."""
-    from .executor import upstream_of
-    from .node_types import NODE_TYPES
+    from ..executor import upstream_of
+    from ..node_types import NODE_TYPES
 
     needed = upstream_of(graph, [graph.output_node().id])
     order = [node_id for node_id in graph.order() if node_id in needed]
@@ -187,7 +187,7 @@ def stage_names(graph: Graph) -> list[tuple[str, str, str]]:
 def check_stages(graph: Graph, folder: Path, keep: list) -> list[tuple[str, str, str]]:
     """The stage files of ``graph`` in ``folder``, refused before any work when one would overwrite a file of ``keep``
     (the input, the output) or one the graph reads, or when ``folder`` cannot be a folder."""
-    from ..engine.io.files import same_file
+    from ...engine.io.files import same_file
 
     for parent in (folder, *folder.parents):
         if parent.exists():
@@ -206,9 +206,9 @@ def check_stages(graph: Graph, folder: Path, keep: list) -> list[tuple[str, str,
 def write_stages(files, folder: Path, stages: list[tuple[str, str, str]], graph: Graph, results: dict) -> list[Path]:
     """Every stage (from :func:`check_stages`) of a run's ``results`` (node id -> outputs) into ``folder``, as part of the
     set of ``files`` being written."""
-    from ..engine.io.images import Picture, encode
-    from .pictures import to_picture
-    from .node_types import NODE_TYPES
+    from ...engine.io.images import Picture, encode
+    from ..pictures import to_picture
+    from ..node_types import NODE_TYPES
 
     target = files.folder(folder)
     written = []
@@ -223,15 +223,15 @@ def write_stages(files, folder: Path, stages: list[tuple[str, str, str]], graph:
 
 def node_labels(graph: Graph) -> dict[str, str]:
     """Each node id of ``graph`` with its type's label, as a progress bar shows it."""
-    from .node_types import NODE_TYPES
+    from ..node_types import NODE_TYPES
 
     return {n.id: NODE_TYPES[n.type].label for n in graph.nodes.values()}
 
 
 def demo_photo() -> Path:
-    """The photo ``mixmedia demo`` renders, shipped beside this module: the astronaut Eileen Collins, a NASA photo in
+    """The photo ``mixmedia demo`` renders, shipped with the node layer (``mixmedia/nodes/astronaut.jpg``): the astronaut Eileen Collins, a NASA photo in
     the public domain (the one scikit-image ships as ``skimage.data.astronaut``), 512×512, as a JPEG."""
-    photo = Path(__file__).with_name("astronaut.jpg")
+    photo = Path(__file__).resolve().parent.parent / "astronaut.jpg"
     if not photo.is_file():
         raise MixmediaError(f"{photo}: the demo photo is missing from this installation (reinstall mixmedia)")
     return photo

@@ -15,9 +15,9 @@ from contextlib import contextmanager
 from fractions import Fraction
 from pathlib import Path
 
-from ..engine.runtime import machine
-from ..engine.errors import MixmediaError
-from ..engine.io.video import VIDEO_CODECS, VideoReader, is_video, is_video_input
+from ...engine.runtime import machine
+from ...engine.errors import MixmediaError
+from ...engine.io.video import VIDEO_CODECS, VideoReader, is_video, is_video_input
 
 #: Frame rate of a video made from image files.
 FRAMES_PER_SECOND = Fraction(24)
@@ -30,7 +30,7 @@ _VIDEO_FRAME_NAME = re.compile(r"frame_(\d{4,})")
 def frame_paths(inputs: list[str]) -> list[Path]:
     """The frames of a sequence in name order: the image files given, or those inside one folder given; refused when
     two would write one output frame (their names share a stem, or differ only in case)."""
-    from ..engine.io.images import EXTENSIONS
+    from ...engine.io.images import EXTENSIONS
 
     paths = [Path(p) for p in inputs]
     if len(paths) == 1 and paths[0].is_dir():
@@ -79,7 +79,7 @@ class ImageFrames:
         return [path.stem for path in self.paths]
 
     def __iter__(self):
-        from ..engine.io import images as imageio
+        from ...engine.io import images as imageio
 
         for path in self.paths:
             yield imageio.read(path, max_size=self.max_size)
@@ -107,7 +107,7 @@ class VideoFrames:
         return None  # named as they are reached: see :func:`sequence_stages`
 
     def __iter__(self):
-        from ..engine.io.images import Picture
+        from ...engine.io.images import Picture
 
         for rgb in self._reader:
             yield Picture(rgb, bits=self._reader.bits)  # a 10-bit video's frames go to 16-bit files
@@ -133,8 +133,8 @@ def open_frames(inputs: list[str], frame_range: tuple[int, int] | None, max_size
 
 def check_output(output: Path, frames, inputs: list[str], extension: str, resume: bool) -> None:
     """Refuse an output a sequence cannot be written to, before any work."""
-    from ..engine.io.files import same_file
-    from ..engine.io.video_writer import check_video_output
+    from ...engine.io.files import same_file
+    from ...engine.io.video_writer import check_video_output
 
     if is_video(output):
         check_video_output(output)

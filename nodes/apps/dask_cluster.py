@@ -9,8 +9,8 @@ import warnings
 from collections import defaultdict
 from contextlib import contextmanager
 
-from ..engine.errors import MixmediaError
-from ..engine.runtime import machine
+from ...engine.errors import MixmediaError
+from ...engine.runtime import machine
 
 
 #: What the scheduler address is read from when none is given.

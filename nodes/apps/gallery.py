@@ -12,11 +12,11 @@ from typing import Callable, Sequence
 import cv2
 import numpy as np
 
-from ..engine import filters
-from ..engine.params import PIXEL_LENGTHS, scale_lengths
-from .executor import Executor
-from .presets import NO_FILTER, standard_graph
-from .pictures import fitted_size
+from ...engine import filters
+from ...engine.params import PIXEL_LENGTHS, scale_lengths
+from ..executor import Executor
+from ..presets import NO_FILTER, standard_graph
+from ..pictures import fitted_size
 
 #: A varied set of three-level looks, low → high detail.
 COMBOS = (

@@ -6,7 +6,7 @@
 >>> nodes.render_batch(graph, photos, "renders/", client=Client("tcp://host:8786"))        # an existing cluster
 
 A task takes paths and returns paths: the worker reads the photo, renders it and writes the output
-itself (atomically, through the same :func:`~mixmedia.nodes.rendering.render_file` as ``mixmedia render``),
+itself (atomically, through the same :func:`~mixmedia.nodes.apps.rendering.render_file` as ``mixmedia render``),
 so no image goes through the scheduler. With ``resume=True`` a small fingerprint file beside each
 output records the photo, the graph and the options it was made from, and a photo whose output has
 the same fingerprint is skipped, so an interrupted batch goes on where it stopped (without it, a
@@ -24,7 +24,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..engine.errors import MixmediaError
+from ...engine.errors import MixmediaError
 from .dask_cluster import local_client, local_workers, thread_shares
 from .progress import CountBar
 from .resume import fingerprint, is_done, remove_part_files, write_fingerprint
@@ -114,7 +114,7 @@ def batch_jobs(graph, inputs: list[str], output_dir: Path, extension: str, stage
 def portable_graph(graph):
     """A copy of ``graph`` whose file paths are absolute: a worker's current folder is not ours."""
     from .rendering import graph_files
-    from .graph import from_dict
+    from ..graph import from_dict
 
     copy = from_dict(graph.to_dict())
     for node_id, path in graph_files(copy):
@@ -169,7 +169,7 @@ def render_photo(graph_json: str, job: PhotoJob, options: RenderOptions, resume:
                  title: str = "", threads: dict | None = None) -> PhotoResult:
     """Render one photo of a batch (a Dask task, or one turn of the loop); never raises for the photo's own failure."""
     from .rendering import batch_error, render_file
-    from .graph import loads
+    from ..graph import loads
 
     if threads is not None:
         pin_threads(threads)
@@ -195,7 +195,7 @@ def pin_threads(threads: dict) -> None:
     import cv2
     from distributed import get_worker
 
-    from ..engine.runtime.compiled import use_threads
+    from ...engine.runtime.compiled import use_threads
 
     count = threads.get(get_worker().address, 1)
     cv2.setNumThreads(count)

@@ -78,7 +78,7 @@ def is_done(output: str, stamp: str) -> bool:
 
 def write_fingerprint(output: str, stamp: str) -> None:
     """Written after the output (both atomically): a batch killed between the two renders that photo again."""
-    from ..engine.io.files import write_bytes_atomically
+    from ...engine.io.files import write_bytes_atomically
 
     write_bytes_atomically(fingerprint_path(output), stamp.encode())
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import argparse
 
-from ..engine.errors import MixmediaError
-from ..engine.runtime.tiles import DEFAULT_SHARE, limit_memory, parse_memory
+from ...engine.errors import MixmediaError
+from ...engine.runtime.tiles import DEFAULT_SHARE, limit_memory, parse_memory
 
 
 class MaxMemoryAction(argparse.Action):
