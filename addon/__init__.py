@@ -3,9 +3,15 @@
 This package is both ``mixmedia.addon`` and the root of the Blender extension (see
 blender_manifest.toml beside it). Its modules import bpy, so they are imported by
 :func:`register` only: ``python -m mixmedia.addon.build`` needs no Blender.
+
+Every Blender from blender.org ships numpy; a distribution's Blender may not (Debian's ``blender``
+does not depend on ``python3-numpy``). Without it, :func:`register` prints one message naming what
+to install, and the add-on's preferences show it, instead of a traceback.
 """
 
 _PARTS = ("previews", "auto_update", "compositor", "tree", "animation", "operators", "panels")
+#: What register() registered: the parts, or the preferences that say what is missing.
+_registered: list = []
 
 
 def _modules():
@@ -14,11 +20,55 @@ def _modules():
     return [importlib.import_module(f".{name}", __name__) for name in _PARTS]
 
 
+def missing_numpy_lines() -> list[str]:
+    """What to install when this Python has no numpy (a few short lines), else nothing."""
+    import importlib.util
+    import sys
+
+    if importlib.util.find_spec("numpy") is not None:
+        return []
+    distribution = " (Debian, Ubuntu: sudo apt install python3-numpy)" if sys.platform.startswith("linux") else ""
+    return [f"Mixed Media needs numpy, which this Blender's Python {sys.version_info.major}.{sys.version_info.minor} lacks:",
+            f"install your distribution's python3-numpy package{distribution},",
+            f'or run "{sys.executable}" -m pip install numpy; then restart Blender.']
+
+
+def _missing_numpy_preferences(lines: list[str]):
+    """Add-on preferences whose panel shows ``lines`` (where a user looks when an add-on does nothing)."""
+    import bpy
+
+    class MissingNumpyPreferences(bpy.types.AddonPreferences):
+        bl_idname = __package__
+
+        def draw(self, context):
+            column = self.layout.column(align=True)
+            for index, line in enumerate(lines):
+                column.label(text=line, icon="ERROR" if index == 0 else "BLANK1")
+
+    return MissingNumpyPreferences
+
+
 def register() -> None:
+    lines = missing_numpy_lines()
+    if lines:
+        import bpy
+
+        print(" ".join(lines))
+        preferences = _missing_numpy_preferences(lines)
+        bpy.utils.register_class(preferences)
+        _registered.append(preferences)
+        return
     for module in _modules():
         module.register()
+        _registered.append(module)
 
 
 def unregister() -> None:
-    for module in reversed(_modules()):
-        module.unregister()
+    import bpy
+
+    for part in reversed(_registered):
+        if isinstance(part, type):
+            bpy.utils.unregister_class(part)
+        else:
+            part.unregister()
+    _registered.clear()

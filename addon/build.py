@@ -1,4 +1,4 @@
-"""Build the Blender extension: a zip per platform and Python (3.11, 3.13) with mixmedia and its dependencies as wheels.
+"""Build the Blender extension: a zip per platform and Python (3.11, 3.13, 3.14) with mixmedia and its dependencies as wheels.
 
     python -m mixmedia.addon.build --output-dir dist [--platform linux-x64 ...] [--python 3.13 ...]
 
@@ -8,6 +8,10 @@ a wheel of mixmedia itself plus that platform's dependency wheels for that Pytho
 out: Blender ships it. Downloaded wheels are cached per Python and platform in
 ``~/.cache/mixmedia-wheels/<python>-<platform>/`` (or under ``$MIXMEDIA_WHEEL_CACHE``). Blender's
 own extension tool (inside the bpy wheel) builds and validates each zip.
+
+The output folder is also a remote extension repository: the build writes Blender's ``index.json`` there (``blender_ext.py
+server-generate``), so serving the folder over HTTP(S) lets users add its URL once in Blender and get every later build
+as an update.
 
 Why not one zip per platform with both Pythons' wheels: Blender 4.2 picks an extension's wheels by
 platform only, and of two wheels of one version it keeps the one whose file name sorts last, the
@@ -30,27 +34,34 @@ import tomllib
 import zipfile
 from pathlib import Path
 
+from mixmedia.engine import machine
+
 ADDON_DIR = Path(__file__).resolve().parent
 PROJECT_DIR = ADDON_DIR.parent
 #: The Pythons of the supported Blenders, each with the Blender range its zips declare (the maximum is the first release not
 #: supported): 3.11 for Blender 4.2 LTS to 5.0 (numpy 1.26); 3.13 for 5.1 and later and for distributions' builds on Python
 #: 3.13 such as Debian 13's 4.3 (numpy 2.x). Blender 4.3+ refuses a zip whose wheels are for another Python with a clear
 #: message; 4.2 does not look, so the 3.13 zips start at 4.3.
-PYTHONS = {"3.11": ("4.2.0", "5.1.0"), "3.13": ("4.3.0", None)}
+#: 3.14 for distributions' builds on Python 3.14, such as Debian unstable's 5.2.
+PYTHONS = {"3.11": ("4.2.0", "5.1.0"), "3.13": ("4.3.0", None), "3.14": ("4.3.0", None)}
 #: Blender's platform names and the wheel platform tags pip downloads for each. Linux: glibc 2.28, as Blender 4.2+ needs;
-#: macOS 13 or later, which OpenCV 4.11's wheels need.
+#: macOS 13 or later, which OpenCV 4.11's wheels need, and 14 on Apple silicon, which PyAV 18's need (every Apple silicon
+#: Mac runs macOS 14).
 PLATFORMS = {
     "linux-x64": ("manylinux2014_x86_64", "manylinux_2_28_x86_64"),
     "windows-x64": ("win_amd64",),
-    "macos-arm64": ("macosx_13_0_arm64",),
+    "macos-arm64": ("macosx_14_0_arm64",),
     "macos-x64": ("macosx_13_0_x86_64",),
 }
-#: The same versions for both Pythons: each has wheels for cp311 and cp313 on every platform and runs on numpy 1.26 and 2.x
-#: (OpenCV 4.12+ needs numpy 2; OpenCV 4.11 is one abi3 wheel for both Pythons).
-DEPENDENCIES = ("scipy==1.16.3", "opencv-contrib-python-headless==4.11.0.86", "scikit-learn==1.7.2", "joblib==1.6.0",
-                "threadpoolctl==3.8.0", "cloudpickle==3.1.3", "tqdm==4.70.1",  # joblib needs cloudpickle
+#: The (platform, Python) pairs that get no zip, and why.
+UNBUILT = {("macos-x64", "3.14"): "numba publishes no Intel Mac wheel for Python 3.14 but a beta (0.63.0b1), and no "
+                                  "Blender for Intel Macs runs Python 3.14"}
+#: The same versions for every Python: each has wheels for cp311, cp313 and cp314 on every platform and runs on numpy 1.26
+#: and 2.x (OpenCV 4.12+ needs numpy 2; OpenCV 4.11, psutil and PyAV are one abi3 wheel for every Python).
+DEPENDENCIES = ("scipy==1.16.3", "opencv-contrib-python-headless==4.11.0.86", "tqdm==4.70.1",
                 "xxhash==4.1.0",  # the executor's fingerprints of images
                 "psutil==7.2.2",  # the machine's memory, cores and processes on every platform (engine/machine.py)
+                "av==18.1.1",  # video: any container read, H.264 written, by Python paths, with FFmpeg inside the wheel
                 "openexr==3.5.3")  # multilayer EXR: the stages out, the Compositor Filter's render back in
 #: numba and llvmlite compile the Poisson and slider kernels: 0.68.1 takes numpy 1.22 to 2.5; Intel Macs' last wheels are
 #: numba 0.62.1 (numpy 1.22 to 2.3, which covers Blender 5.1+'s numpy 2.3). tqdm needs colorama on Windows (pip evaluates
@@ -82,14 +93,28 @@ def this_platform() -> str:
     return f"{system}-{machine}"
 
 
+#: Where blender_ext.py lies inside a Blender's scripts folder.
+BUILDER_PATH = "scripts/addons_core/bl_pkg/cli/blender_ext.py"
+
+
 def extension_builder() -> Path:
-    """blender_ext.py, Blender's extension command line, from the installed bpy wheel."""
+    """blender_ext.py, Blender's extension command line: from the installed bpy wheel, else from the Blender binary
+    (``$MIXMEDIA_BLENDER`` or ``blender`` on PATH; its scripts lie in a version folder beside it, or in ``share/blender/``
+    as distributions install them), which is how a Python that no bpy wheel supports builds its zip."""
     spec = importlib.util.find_spec("bpy")
-    if spec is None or not spec.submodule_search_locations:
-        raise SystemExit("build: the bpy module is not installed (pip install -e '.[test]'); its extension builder is needed")
-    found = sorted(Path(spec.submodule_search_locations[0]).glob("*/scripts/addons_core/bl_pkg/cli/blender_ext.py"))
+    if spec is not None and spec.submodule_search_locations:
+        found = sorted(Path(spec.submodule_search_locations[0]).glob(f"*/{BUILDER_PATH}"))
+        if not found:
+            raise SystemExit(f"build: bpy has no {BUILDER_PATH}")
+        return found[-1]
+    binary = os.environ.get("MIXMEDIA_BLENDER") or shutil.which("blender")
+    if binary is None:
+        raise SystemExit("build: Blender's extension builder is needed: install the bpy module (pip install -e '.[test]') "
+                         "or put a Blender binary on PATH")
+    home, shared = Path(binary).resolve().parent, Path(binary).resolve().parent.parent / "share" / "blender"
+    found = sorted([*home.glob(f"*/{BUILDER_PATH}"), *shared.glob(f"*/{BUILDER_PATH}"), *shared.glob(BUILDER_PATH)])
     if not found:
-        raise SystemExit("build: bpy has no scripts/addons_core/bl_pkg/cli/blender_ext.py")
+        raise SystemExit(f"build: the Blender binary {binary} has no {BUILDER_PATH} beside it or in ../share/blender/")
     return found[-1]
 
 
@@ -234,10 +259,16 @@ def with_blender_range(toml: str, version_min: str, version_max: str | None, key
     return toml[:at] + keys + "\n" + toml[at:]
 
 
+#: The extension's id (blender_manifest.toml), which starts each zip's name.
+REPOSITORY_ID = "mixmedia"
+
+
 def zip_name(platform: str, python: str) -> str:
     """Blender's name for a platform's zip (as ``build --split-platforms`` gives it) and the Python:
     ``mixmedia-0.1.0-linux_x64-python3.11.zip``."""
     manifest = tomllib.loads((ADDON_DIR / "blender_manifest.toml").read_text(encoding="utf-8"))
+    if manifest["id"] != REPOSITORY_ID:
+        raise SystemExit(f"build: addon/blender_manifest.toml's id is {manifest['id']!r}, not {REPOSITORY_ID!r}")
     return f"{manifest['id']}-{manifest['version']}-{platform.replace('-', '_')}-python{python}.zip"
 
 
@@ -253,21 +284,41 @@ def build(output_dir: Path, platforms: tuple[str, ...] = tuple(PLATFORMS),
     zips = {}
     with tempfile.TemporaryDirectory(prefix="mixmedia-extension-") as folder:
         own_wheel = mixmedia_wheel(Path(folder))
-        for platform in platforms:
-            for python in pythons:
-                staging = Path(folder) / f"{platform}-{python}" / "mixmedia"
-                wheel = with_precompiled_kernels(own_wheel, platform, python, Path(folder) / f"{platform}-{python}-wheel")
-                stage(staging, platform, python, wheel)
-                path = zips[platform, python] = output_dir / zip_name(platform, python)
-                unchecked = path.with_name(f".unchecked-{path.name}")
-                try:
-                    run_builder(builder, "build", "--source-dir", str(staging), "--output-filepath", str(unchecked))
-                    run_builder(builder, "validate", str(unchecked))
-                    os.replace(unchecked, path)
-                finally:
-                    unchecked.unlink(missing_ok=True)
-                shutil.rmtree(staging)
+        for platform, python in ((p, v) for p in platforms for v in pythons):
+            if (platform, python) in UNBUILT:
+                print(f"{platform}, Python {python}: no zip ({UNBUILT[platform, python]})", flush=True)
+                continue
+            zips[platform, python] = build_zip(builder, own_wheel, platform, python, Path(folder), output_dir)
+    write_repository_index(builder, output_dir, zips)
     return zips
+
+
+def write_repository_index(builder: Path, output_dir: Path, zips: dict[tuple[str, str], Path]) -> None:
+    """Make ``output_dir`` a remote extension repository: Blender's ``index.json`` (and an ``index.html`` to browse), after
+    removing the zips of other versions for the platforms and Pythons just built (a repository offers one version of each,
+    and Blender offers the newest as an update)."""
+    for (platform, python), path in zips.items():
+        for older in output_dir.glob(f"{REPOSITORY_ID}-*-{platform.replace('-', '_')}-python{python}.zip"):
+            if older != path:
+                older.unlink()
+    run_builder(builder, "server-generate", "--repo-dir", str(output_dir), "--html")
+
+
+def build_zip(builder: Path, own_wheel: Path, platform: str, python: str, work: Path, output_dir: Path) -> Path:
+    """One platform's zip for one Python, staged in ``work``, put into ``output_dir`` once Blender's validator accepts it."""
+    staging = work / f"{platform}-{python}" / "mixmedia"
+    wheel = with_precompiled_kernels(own_wheel, platform, python, work / f"{platform}-{python}-wheel")
+    stage(staging, platform, python, wheel)
+    path = output_dir / zip_name(platform, python)
+    unchecked = path.with_name(f".unchecked-{path.name}")
+    try:
+        run_builder(builder, "build", "--source-dir", str(staging), "--output-filepath", str(unchecked))
+        run_builder(builder, "validate", str(unchecked))
+        machine.replace(unchecked, path)
+    finally:
+        unchecked.unlink(missing_ok=True)
+    shutil.rmtree(staging)
+    return path
 
 
 def run_builder(builder: Path, *args: str) -> None:
@@ -282,7 +333,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--platform", action="append", choices=list(PLATFORMS), dest="platforms",
                         help="build only this platform's zips (repeatable; default: all four)")
     parser.add_argument("--python", action="append", choices=list(PYTHONS), dest="pythons",
-                        help="build only the zips for this Python (repeatable; default: both)")
+                        help="build only the zips for this Python (repeatable; default: all three)")
     args = parser.parse_args(argv)
     for path in build(args.output_dir, tuple(args.platforms or PLATFORMS), tuple(args.pythons or PYTHONS)).values():
         print(f"{path}  ({path.stat().st_size / 1e6:.1f} MB)")

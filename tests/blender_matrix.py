@@ -2,7 +2,8 @@
 
     python tests/blender_matrix.py            # build every cell that is missing, then print where each lives
     python tests/blender_matrix.py --run CELL # build CELL and run its tests (what tests/test_blender_matrix.py does)
-    python tests/blender_matrix.py --exec "blender --version"   # a shell command in the Debian root, in /src (this checkout)
+    python tests/blender_matrix.py --build CELL   # build CELL only (CI builds the Debian unstable root beside the others)
+    python tests/blender_matrix.py --exec "blender --version" [--cell debian-sid]   # a shell command in a Debian root, in /src
 
 | cell        | Blender                      | Python | numpy | how                                                        |
 |-------------|------------------------------|--------|-------|------------------------------------------------------------|
@@ -11,9 +12,11 @@
 | bpy-4.5.3   | 4.5 LTS (bpy module)         | 3.11   | 1.26  | a venv beside this Python                                  |
 | debian-13   | 5.3 (bpy 5.3.1) and Debian's | 3.13   | 2.x   | a Debian 13 root (debootstrap), entered with unshare+chroot |
 |             | own `blender` 4.3.2 binary   |        |       | the binary headless and in a real window under Xvfb        |
+| debian-sid  | Debian unstable's `blender`  | 3.14   | 2.4   | a Debian unstable root: the binary headless (SID_TESTS)     |
+|             | 5.2 binary                   |        |       |                                                            |
 
 Everything is kept in ``$MIXMEDIA_MATRIX_CACHE`` (default ``~/.cache/mixmedia``) and rebuilt only when
-its recipe changes; the Debian root is entered in a private mount namespace, so no mount outlives a run.
+its recipe changes; a Debian root is entered in a private mount namespace, so no mount outlives a run.
 A cell that cannot be built here (not root, no network) raises :class:`Unavailable` with the reason.
 """
 
@@ -65,7 +68,25 @@ VENV_CELLS = {
 }
 DEBIAN = Cell("debian-13", "5.3 (bpy 5.3.1) + Debian's blender 4.3.2", "3.13", "2.x",
               ("trixie", *ROOT_PACKAGES, "bpy==5.3.1", "-e", "/src[test]"))
-CELLS = {cell.name: cell for cell in (*VENV_CELLS.values(), DEBIAN)}
+#: Debian unstable: its blender 5.2 on the system's Python 3.14. No bpy runs Python 3.14, so the tests' own Python is a venv
+#: of the root's python3 without Blender, and the zip is built there with the binary's extension tool (addon/build.py).
+#: scikit-learn: the photo the build's kernel precompilation renders (its china.jpg). Debian's blender 5.2.2 does not pull
+#: python3-cattr and python3-requests either, without which its Extensions add-on fails to register (a traceback at start).
+SID_PACKAGES = ("blender", "python3-numpy", "python3-cattr", "python3-requests", "python3-venv", "python3-pip", "mount")
+SID = Cell("debian-sid", "Debian's blender 5.2", "3.14", "2.4",
+           ("sid", *SID_PACKAGES, "-e", "/src[test-engine]", "scikit-learn"))
+#: What the Debian unstable cell runs: the tests of the real binary with the cp314 zip (the add-on's bpy-module tests need
+#: a bpy, which Python 3.14 has none of).
+SID_TESTS = ("tests/test_blender_binary.py", "tests/test_addon_without_numpy.py", "tests/test_farm.py",
+             "tests/test_extension_repository.py")
+ROOTS = {DEBIAN.name: DEBIAN, SID.name: SID}
+#: What each root's pytest runs. The Debian 13 cell: the whole suite but the compositor's Asset Shelf window test, which
+#: needs a Blender 5 binary (Debian 13's is 4.3.2), and the real binary's farm and repository tests, which the Debian
+#: unstable cell runs.
+ROOT_TESTS = {DEBIAN.name: ("--ignore=tests/test_blender_matrix.py", "--ignore=tests/test_compositor_window.py",
+                            "--ignore=tests/test_farm.py", "--ignore=tests/test_extension_repository.py", "tests"),
+              SID.name: SID_TESTS}
+CELLS = {cell.name: cell for cell in (*VENV_CELLS.values(), DEBIAN, SID)}
 
 
 def cache() -> Path:
@@ -131,42 +152,49 @@ def venv(cell: Cell) -> Path:
     return folder / "bin" / "python"
 
 
-def debian_root() -> Path:
-    """The Debian 13 root with Blender, Xvfb and a Python 3.13 venv (/v313) holding bpy 5.3.1 and mixmedia."""
+def debian_root(cell: Cell = DEBIAN) -> Path:
+    """A Debian root (``cell`` is debian-13 or debian-sid) with Blender and the tests' Python venv."""
     if os.geteuid() != 0:
-        raise Unavailable("the Debian 13 cell needs root (debootstrap, chroot, mount namespaces)")
+        raise Unavailable(f"the {cell.name} cell needs root (debootstrap, chroot, mount namespaces)")
     if shutil.which("unshare") is None:
-        raise Unavailable("the Debian 13 cell needs unshare (util-linux)")
-    root = cache() / DEBIAN.name
+        raise Unavailable(f"the {cell.name} cell needs unshare (util-linux)")
+    root = cache() / cell.name
     with locked(root):
-        if not built(root, DEBIAN):
-            build_debian_root(root)
+        if not built(root, cell):
+            build_debian_root(root, cell)
         elif not dependencies_current(root):
-            in_root(root, V313_INSTALL, root.parent / f"{DEBIAN.name}-build.log")
-            stamp(root, DEBIAN)
+            in_root(root, VENV_INSTALL[cell.name], root.parent / f"{cell.name}-build.log")
+            stamp(root, cell)
     return root
 
 
-def build_debian_root(root: Path) -> None:
+#: Each root's test environment: for Debian 13, bpy 5.3.1 and mixmedia with its test extras in a Python 3.13 venv; for
+#: Debian unstable, mixmedia with the engine's test extras in a Python 3.14 venv.
+VENV_INSTALL = {DEBIAN.name: "/v313/bin/pip install --quiet bpy==5.3.1 -e '/src[test]'",
+                SID.name: "/v314/bin/pip install --quiet -e '/src[test-engine]' scikit-learn"}
+VENV_PYTHON = {DEBIAN.name: "/v313/bin/python", SID.name: "/v314/bin/python"}
+#: Debian unstable's mirror serves a Release file past its Valid-Until date.
+APT_UPDATE = {DEBIAN.name: "apt-get update -q", SID.name: "apt-get -o Acquire::Check-Valid-Until=false update -q"}
+
+
+def build_debian_root(root: Path, cell: Cell) -> None:
     shutil.rmtree(root, ignore_errors=True)
     root.parent.mkdir(parents=True, exist_ok=True)
-    log = root.parent / f"{DEBIAN.name}-build.log"
+    log = root.parent / f"{cell.name}-build.log"
     log.write_text("")
     if shutil.which("debootstrap") is None:
         if shutil.which("apt-get") is None:
-            raise Unavailable("the Debian 13 cell needs debootstrap, and this machine has no apt-get to install it")
+            raise Unavailable(f"the {cell.name} cell needs debootstrap, and this machine has no apt-get to install it")
         run(["apt-get", "install", "-y", "-q", "debootstrap"], log, env={**os.environ, "DEBIAN_FRONTEND": "noninteractive"})
-    run(["debootstrap", "--variant=minbase", "--include=python3,python3-venv,python3-pip,ca-certificates", "trixie", str(root)], log)
+    suite, packages = cell.recipe[0], ROOT_PACKAGES if cell is DEBIAN else SID_PACKAGES
+    run(["debootstrap", "--variant=minbase", "--include=python3,python3-venv,python3-pip,ca-certificates", suite, str(root)], log)
     for name in ("etc/resolv.conf", "etc/ssl/certs/ca-certificates.crt", "etc/pip.conf"):
         if (Path("/") / name).is_file():
             shutil.copy2(Path("/") / name, root / name)
-    in_root(root, "apt-get update -q && apt-get install -y -q --no-install-recommends " + " ".join(ROOT_PACKAGES), log)
-    in_root(root, "python3 -m venv /v313 && " + V313_INSTALL, log)
-    stamp(root, DEBIAN)
-
-
-#: The Debian cell's Python 3.13 environment: bpy 5.3.1 and mixmedia with its test extras.
-V313_INSTALL = "/v313/bin/pip install --quiet bpy==5.3.1 -e '/src[test]'"
+    in_root(root, f"{APT_UPDATE[cell.name]} && apt-get install -y -q --no-install-recommends " + " ".join(packages), log)
+    venv_folder = VENV_PYTHON[cell.name].rsplit("/bin/", 1)[0]
+    in_root(root, f"python3 -m venv {venv_folder} && " + VENV_INSTALL[cell.name], log)
+    stamp(root, cell)
 
 
 def root_command(root: Path, script: str, env: dict[str, str] | None = None, binds: dict[str, Path] | None = None) -> list[str]:
@@ -214,13 +242,11 @@ def run_cell(name: str, artefacts: Path) -> Outcome:
     artefacts.mkdir(parents=True, exist_ok=True)
     cell = CELLS[name]
     variables = {"MIXMEDIA_MATRIX_CELL": name, "MIXMEDIA_REQUIRE_BLENDER": "1", "CI": os.environ.get("CI", "")}
-    if name == DEBIAN.name:
-        root = debian_root()
+    if name in ROOTS:
+        root = debian_root(cell)
         variables.update(MIXMEDIA_ARTEFACTS="/artefacts", MIXMEDIA_WHEEL_CACHE="/wheel-cache")
-        # The compositor's Asset Shelf window test needs a Blender 5 binary; Debian 13's is 4.3.2.
-        pytest_args = ("-p no:cacheprovider -q -ra --junitxml=/artefacts/junit.xml --ignore=tests/test_blender_matrix.py "
-                       "--ignore=tests/test_compositor_window.py tests")
-        command = root_command(root, f"cd /src && /v313/bin/python -m pytest {pytest_args}", variables,
+        pytest_args = "-p no:cacheprovider -q -ra --junitxml=/artefacts/junit.xml " + " ".join(ROOT_TESTS[name])
+        command = root_command(root, f"cd /src && {VENV_PYTHON[name]} -m pytest {pytest_args}", variables,
                                {"/artefacts": artefacts, "/wheel-cache": wheel_cache()})
         env = None
     else:
@@ -248,25 +274,31 @@ def outcome(junit: Path, log: str, returncode: int) -> Outcome:
     return Outcome(tests - failures - errors - skipped, failures + errors, skipped, returncode, log)
 
 
+def where(cell: Cell) -> Path:
+    """Build ``cell`` if it is missing; the folder it lives in."""
+    return debian_root(cell) if cell.name in ROOTS else venv(cell).parent.parent
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--run", choices=sorted(CELLS), help="build this cell and run its tests")
+    parser.add_argument("--build", choices=sorted(CELLS), action="append", help="build only this cell (repeatable)")
     parser.add_argument("--artefacts", type=Path, default=cache() / "artefacts")
-    parser.add_argument("--exec", dest="script", help="run this shell command inside the Debian 13 root, in /src")
+    parser.add_argument("--exec", dest="script", help="run this shell command inside a Debian root (--cell), in /src")
+    parser.add_argument("--cell", choices=sorted(ROOTS), default=DEBIAN.name, help="the root of --exec (default: debian-13)")
     args = parser.parse_args(argv)
     if args.script:
-        return subprocess.run(root_command(debian_root(), "cd /src && " + args.script)).returncode
+        return subprocess.run(root_command(debian_root(ROOTS[args.cell]), "cd /src && " + args.script)).returncode
     if args.run:
         result = run_cell(args.run, args.artefacts / args.run)
         print(result.log[-4000:])
         print(f"{args.run}: {result.passed} passed, {result.failed} failed, {result.skipped} skipped, pytest exit {result.returncode}")
         return 0 if result.ok else 1
-    for cell in CELLS.values():
+    for cell in (CELLS[name] for name in args.build) if args.build else CELLS.values():
         try:
-            where = debian_root() if cell is DEBIAN else venv(cell).parent.parent
-            print(f"{cell.name:10} Blender {cell.blender}, Python {cell.python}: {where}")
+            print(f"{cell.name:10} Blender {cell.blender}, Python {cell.python}: {where(cell)}", flush=True)
         except Unavailable as reason:
-            print(f"{cell.name:10} unavailable: {reason}")
+            print(f"{cell.name:10} unavailable: {reason}", flush=True)
     return 0
 
 

@@ -79,9 +79,10 @@ def test_the_zip_holds_the_addon_and_wheels_for_this_python(zip_path):
         names = archive.namelist()
     assert sorted(p.name for p in ADDON_DIR.glob("*.py")) == sorted(n for n in names if "/" not in n and n.endswith(".py"))
     this_python = f"-cp{sys.version_info.major}{sys.version_info.minor}-"
-    for package in ("scipy-", "scikit_learn-", "numba-", "llvmlite-", "xxhash-"):
+    for package in ("scipy-", "numba-", "llvmlite-", "xxhash-", "openexr-"):
         assert any(n.startswith("wheels/" + package) and this_python in n for n in names), package
-    assert any(n.startswith("wheels/opencv_contrib_python_headless-") and "-abi3-" in n for n in names)
+    for package in ("opencv_contrib_python_headless-", "psutil-", "av-"):  # one wheel for every Python
+        assert any(n.startswith("wheels/" + package) and "-abi3-" in n for n in names), package
     assert not any(n.startswith("wheels/numpy") for n in names)  # Blender ships numpy
 
 

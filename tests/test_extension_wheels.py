@@ -10,11 +10,11 @@ the third-party modules that the source of engine/, nodes/ and addon/ imports.
 from __future__ import annotations
 
 import ast
+import hashlib
 import importlib.metadata
 import importlib.util
 import io
 import json
-import subprocess
 import sys
 import tomllib
 import zipfile
@@ -32,20 +32,22 @@ from packaging.version import Version  # noqa: E402
 
 from mixmedia.addon import build  # noqa: E402
 
-#: The support matrix: the Blenders that run each Python (3.13: 5.1 and later, and Debian 13's 4.3.2 on its system Python).
-SUPPORTED_BLENDERS = {"3.11": ("4.2.0", "4.2.16", "4.5.3", "5.0.1"), "3.13": ("4.3.2", "5.1.0", "5.3.1")}
+#: The support matrix: the Blenders that run each Python (3.13: 5.1 and later, and Debian 13's 4.3.2 on its system Python;
+#: 3.14: Debian unstable's 5.2.2 on its system Python).
+SUPPORTED_BLENDERS = {"3.11": ("4.2.0", "4.2.16", "4.5.3", "5.0.1"), "3.13": ("4.3.2", "5.1.0", "5.3.1"), "3.14": ("5.2.2",)}
 #: Blender 4.2.0 installs an extension's wheels for any Python (it picks them by platform only; 4.3.2 and 4.5.3 pick by
 #: Python too), so no 3.13 zip may claim a 4.2 release; later 4.2 LTS releases are taken to be alike.
 PYTHON_BLIND_BLENDERS = ("4.2.0", "4.2.16")
 #: The numpy those Blenders bring: 1.26 (4.2 LTS to 5.0); 2.2 (Debian 13's python3-numpy, for its 4.3.2) and 2.3 (5.1 and
-#: later, which follow VFX Platform 2026).
-BLENDER_NUMPY = {"3.11": ("1.26.4",), "3.13": ("2.2.4", "2.3.5")}
-#: The platform tags of the machines each zip is for: Linux with glibc 2.28 (what Blender 4.2+ needs), Windows, macOS 13+.
+#: later, which follow VFX Platform 2026); 2.4 (Debian unstable's python3-numpy).
+BLENDER_NUMPY = {"3.11": ("1.26.4",), "3.13": ("2.2.4", "2.3.5"), "3.14": ("2.4.6",)}
+#: The platform tags of the machines each zip is for: Linux with glibc 2.28 (what Blender 4.2+ needs), Windows, macOS 13+
+#: (14+ on Apple silicon).
 MACHINE_TAGS = {
     "linux-x64": [f"manylinux_2_{minor}_x86_64" for minor in range(28, 4, -1)]
                  + ["manylinux2014_x86_64", "manylinux2010_x86_64", "manylinux1_x86_64"],
     "windows-x64": ["win_amd64"],
-    "macos-arm64": list(mac_platforms((13, 0), "arm64")),
+    "macos-arm64": list(mac_platforms((14, 0), "arm64")),
     "macos-x64": list(mac_platforms((13, 0), "x86_64")),
 }
 MARKER_PLATFORM = {
@@ -124,7 +126,9 @@ def marker_environment(python: str, platform: str) -> dict[str, str]:
 
 
 def test_every_platform_and_python_has_a_zip_that_blenders_validator_accepts(extensions):
-    assert sorted(extensions) == sorted((platform, python) for platform in MACHINE_TAGS for python in SUPPORTED_BLENDERS)
+    every = {(platform, python) for platform in MACHINE_TAGS for python in SUPPORTED_BLENDERS}
+    assert set(build.UNBUILT) == {("macos-x64", "3.14")}  # no stable numba wheel: the one pair left out, said so by the build
+    assert sorted(extensions) == sorted(every - set(build.UNBUILT))
     builder = build.extension_builder()
     for (platform, python), extension in extensions.items():
         assert extension.path.name.endswith(f"-{platform.replace('-', '_')}-python{python}.zip")
@@ -142,18 +146,22 @@ def test_each_manifest_names_its_platform_its_blenders_and_exactly_the_wheels_in
         assert all(blender_range_holds(extension.manifest, b) == (python == "3.11") for b in PYTHON_BLIND_BLENDERS), python
 
 
-def test_blenders_repository_index_reads_each_zip_as_its_platform_and_python_with_no_two_colliding(extensions):
+def test_the_build_writes_a_repository_index_that_reads_each_zip_as_its_platform_and_python(extensions):
+    """The output folder is a remote repository: Blender's index.json lists every zip with its size and hash, each as its
+    platform and Python, so no two collide."""
     folder = next(iter(extensions.values())).path.parent
-    done = subprocess.run([sys.executable, str(build.extension_builder()), "server-generate", "--repo-dir", str(folder)],
-                          capture_output=True, text=True)
+    assert (folder / "index.html").is_file()
     index = {entry["archive_url"].removeprefix("./"): entry for entry in json.loads((folder / "index.json").read_text())["data"]}
+    assert sorted(index) == sorted(extension.path.name for extension in extensions.values())
     if not any("python_versions" in entry for entry in index.values()):
         pytest.skip("this bpy's repository tools (Blender 4.2's) know no Python versions, so they take a platform's 3.11 and "
                     "3.13 zips for duplicates; Blender 4.5's and later tell them apart")
-    assert done.returncode == 0 and "duplicate" not in done.stdout + done.stderr, done.stdout + done.stderr
     for (platform, python), extension in extensions.items():
-        assert index[extension.path.name]["platforms"] == [platform]
-        assert index[extension.path.name]["python_versions"] == [python]
+        entry = index[extension.path.name]
+        assert entry["platforms"] == [platform] and entry["python_versions"] == [python]
+        assert entry["archive_size"] == extension.path.stat().st_size
+        assert entry["archive_hash"] == "sha256:" + hashlib.sha256(extension.path.read_bytes()).hexdigest()
+        assert entry["version"] == extension.manifest["version"]
 
 
 def test_every_wheel_fits_its_zips_platform_and_python(extensions):
