@@ -12,10 +12,11 @@ threading layer to be missing or to abort on concurrent calls (Blender runs its 
 
 The cache: numba writes it into ``__pycache__`` beside the module when that folder is writable (an
 editable install, a wheel installed by the user), else into its user-wide folder
-(``~/.cache/numba`` or ``$NUMBA_CACHE_DIR``); either way the next session loads the kernels instead
-of compiling them. The Blender extension ships that cache, compiled for numba's portable CPU target
-(``generic``) and named in :data:`SHIPPED_TARGET_FILE`, so even its first render loads its kernels
-(see ``mixmedia.nodes.precompile``).
+(``~/.cache/numba``); ``$NUMBA_CACHE_DIR``, where set, is used instead of both. Either way the next session
+loads the kernels instead of compiling them. The Blender extension ships that cache, compiled for numba's portable
+CPU target (``generic``) and named in :data:`SHIPPED_TARGET_FILE`, so even its first render loads its kernels
+(see ``mixmedia.nodes.precompile``), also where ``$NUMBA_CACHE_DIR`` is set (the shipped files are copied there).
+Blender unpacks the extension's wheels into the user's own extensions folder, never into a system repository's.
 
 Faster still, once built: the library compiled ahead of time (:mod:`.ahead_of_time`) serves the kernels for the
 signatures it holds without importing numba at all; numba serves a module as soon as one of its kernels is called
@@ -139,6 +140,30 @@ def _use_shipped_target() -> None:
     if os.path.isfile(SHIPPED_TARGET_FILE) and "numba" not in sys.modules:
         with open(SHIPPED_TARGET_FILE, encoding="utf-8") as file:
             os.environ.setdefault("NUMBA_CPU_NAME", file.read().strip())
+        _seed_numba_cache_dir()
+
+
+def _seed_numba_cache_dir() -> None:
+    """Where ``$NUMBA_CACHE_DIR`` is set (farms and containers set it to a writable cache), numba looks for kernels there
+    only, never in the shipped cache beside the modules, so a fresh node would compile every kernel: copy the shipped
+    files there first, each to the folder numba's user-provided locator gives its module's folder, where it then also
+    keeps what it compiles. Files already there are left alone."""
+    import hashlib
+    import shutil
+    from pathlib import Path
+
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    if not root:
+        return
+    for cache in Path(os.path.abspath(os.path.dirname(__file__))).rglob("__pycache__"):
+        source_folder = str(cache.parent)
+        target = Path(root) / f"{cache.parent.name}_{hashlib.sha1(source_folder.encode()).hexdigest()}"
+        for shipped in cache.glob("*.nb[ic]"):
+            if not (target / shipped.name).exists():
+                target.mkdir(parents=True, exist_ok=True)
+                partial = target / f".{shipped.name}.{os.getpid()}"
+                shutil.copyfile(shipped, partial)
+                machine.replace(partial, target / shipped.name)
 
 
 def _njit(njit, function):
