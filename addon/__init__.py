@@ -21,12 +21,17 @@ def _modules():
 
 
 def missing_numpy_lines() -> list[str]:
-    """What to install when this Python has no numpy (a few short lines), else nothing."""
-    import importlib.util
+    """What to install when this Python cannot import numpy (a few short lines), else nothing."""
     import sys
 
-    if importlib.util.find_spec("numpy") is not None:
-        return []
+    try:
+        import numpy
+    except ImportError:
+        pass
+    else:
+        if hasattr(numpy, "ndarray"):
+            return []
+        del sys.modules["numpy"]  # a folder named numpy with no numpy in it (a namespace package): not numpy
     distribution = " (Debian, Ubuntu: sudo apt install python3-numpy)" if sys.platform.startswith("linux") else ""
     return [f"Mixed Media needs numpy, which this Blender's Python {sys.version_info.major}.{sys.version_info.minor} lacks:",
             f"install your distribution's python3-numpy package{distribution},",

@@ -55,7 +55,12 @@ def extension_zip(tmp_path_factory) -> Path:
     given = os.environ.get("MIXMEDIA_EXTENSION_ZIP")
     if given:
         return Path(given)
-    pytest.importorskip("bpy", reason="building the extension needs Blender's extension builder, inside the bpy module")
+    from mixmedia.addon import build
+
+    try:
+        build.extension_builder()  # inside the bpy module, or beside a Blender binary
+    except SystemExit as reason:
+        pytest.skip(str(reason))
     dist = tmp_path_factory.mktemp("dist")
     python = f"{sys.version_info.major}.{sys.version_info.minor}"
     subprocess.run([sys.executable, "-m", "mixmedia.addon.build", "--output-dir", str(dist), "--platform", "linux-x64",

@@ -2,7 +2,7 @@
 extension prints one message naming what to install, not a traceback, at the install and at every later start.
 
 numpy is hidden from the real Blender binary by an empty folder bind-mounted over it in a mount namespace of the run's
-own (tests/farm_node.py makes such runs). Runs in the Debian unstable cell of tests/blender_matrix.py; elsewhere it skips,
+own (Python then finds an empty namespace package of that name, which the add-on tells from numpy). Runs in the Debian unstable cell of tests/blender_matrix.py; elsewhere it skips,
 or fails under ``MIXMEDIA_REQUIRE_BLENDER=1``.
 """
 
@@ -23,7 +23,7 @@ _spec.loader.exec_module(farm)
 
 TIMEOUT = 300
 MESSAGE = "Mixed Media needs numpy"
-STATE = ("import importlib.util, bpy; print('NUMPY_FOUND=' + str(importlib.util.find_spec('numpy') is not None)); "
+STATE = ("import bpy, importlib; print('NUMPY_FOUND=' + str(hasattr(importlib.import_module('numpy'), 'ndarray'))); "
          "print('ENABLED=' + str('bl_ext.user_default.mixmedia' in bpy.context.preferences.addons))")
 
 

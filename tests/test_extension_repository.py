@@ -64,9 +64,12 @@ def newer_build(folder: Path, work: Path) -> str:
     """The build run on a copy of the sources whose manifest's version is one patch release later, into ``folder``; that
     version."""
     source = work / "source"
+    source.mkdir()
     for name in build.WHEEL_SOURCES:
-        copy = shutil.copytree if (build.PROJECT_DIR / name).is_dir() else shutil.copy2
-        copy(build.PROJECT_DIR / name, source / name, **({"ignore": shutil.ignore_patterns("__pycache__")} if copy is shutil.copytree else {}))
+        if (build.PROJECT_DIR / name).is_dir():
+            shutil.copytree(build.PROJECT_DIR / name, source / name, ignore=shutil.ignore_patterns("__pycache__"))
+        else:
+            shutil.copy2(build.PROJECT_DIR / name, source / name)
     manifest = source / "addon" / "blender_manifest.toml"
     text = manifest.read_text(encoding="utf-8")
     major, minor, patch = tomllib.loads(text)["version"].split(".")
@@ -99,7 +102,7 @@ def test_blender_installs_from_the_served_repository_then_updates_to_a_newer_bui
     env = farm.node_environment(home, tmp_path / "no-system-extensions")
 
     blender_run(blender_binary, env, "--command", "extension", "repo-add", "--name", "Mixed Media", "--url", url, REPOSITORY)
-    assert f'Installed "mixmedia"' in blender_run(blender_binary, env, "--command", "extension", "install", "-s", "-e", "mixmedia")
+    assert 'Installed "mixmedia"' in blender_run(blender_binary, env, "--command", "extension", "install", "-s", "-e", "mixmedia")
     assert installed_version(home) == old_version
     assert f"/{first.name}" in QuietHandler.requests
 
