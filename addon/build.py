@@ -7,7 +7,8 @@ manifest with ``platforms``, ``wheels`` and the Blender range of that Python fil
 a wheel of mixmedia itself plus that platform's dependency wheels for that Python. numpy is left
 out: Blender ships it. Downloaded wheels are cached per Python and platform in
 ``~/.cache/mixmedia-wheels/<python>-<platform>/`` (or under ``$MIXMEDIA_WHEEL_CACHE``). Blender's
-own extension tool (inside the bpy wheel) builds and validates each zip.
+own extension tool (inside the bpy wheel, or beside a Blender binary where no bpy runs, as on Python
+3.14) builds and validates each zip.
 
 The output folder is also a remote extension repository: the build writes Blender's ``index.json`` there (``blender_ext.py
 server-generate``), so serving the folder over HTTP(S) lets users add its URL once in Blender and get every later build
