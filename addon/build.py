@@ -22,8 +22,6 @@ cp313 one, which cannot load on its Python 3.11 (Blender 4.3 and later pick by P
 from __future__ import annotations
 
 import argparse
-import base64
-import hashlib
 import importlib.util
 import os
 import re
@@ -32,10 +30,11 @@ import subprocess
 import sys
 import tempfile
 import tomllib
-import zipfile
 from pathlib import Path
 
 from mixmedia.engine import machine
+
+from mixmedia.addon import build_kernels as kernels
 
 ADDON_DIR = Path(__file__).resolve().parent
 PROJECT_DIR = ADDON_DIR.parent
@@ -72,9 +71,6 @@ PLATFORM_DEPENDENCIES = {"linux-x64": NUMBA, "windows-x64": NUMBA + ("colorama==
                          "macos-x64": ("numba==0.62.1", "llvmlite==0.45.1")}
 #: Distributions that every Blender bundles, so they get no wheel.
 SHIPPED_BY_BLENDER = ("numpy",)
-#: The numba CPU target of the kernels a zip ships precompiled. numba finds a cached kernel only for the target it was
-#: compiled for, so not this machine's CPU but numba's portable target (bench/portable_kernels.py compares the two).
-KERNEL_TARGET = "generic"
 
 
 def wheel_cache() -> Path:
@@ -158,70 +154,6 @@ def mixmedia_wheel(folder: Path) -> Path:
         subprocess.run([sys.executable, "-m", "pip", "wheel", str(source), "--no-deps", "--wheel-dir", str(out), "--quiet"], check=True)
         (built,) = out.glob("mixmedia-*.whl")
         return Path(shutil.copy2(built, folder / built.name))
-
-
-def target_python(python: str) -> str | None:
-    """An interpreter of that Python version on this machine with numpy (which the zips leave to Blender): this one,
-    else a working ``pythonX.Y`` on PATH (a pyenv shim of a version not installed is not one)."""
-    if f"{sys.version_info.major}.{sys.version_info.minor}" == python:
-        return sys.executable
-    found = shutil.which(f"python{python}")
-    if found is None:
-        return None
-    check = subprocess.run([found, "-c", "import numpy"], capture_output=True)
-    return found if check.returncode == 0 else None
-
-
-def with_precompiled_kernels(own_wheel: Path, platform: str, python: str, folder: Path) -> Path:
-    """A copy of ``own_wheel`` in ``folder`` that also holds numba's cache of every kernel, compiled by that Python on the
-    zip's own wheels (``mixmedia.nodes.precompile``), so a fresh install's first render compiles nothing; ``own_wheel``
-    itself where this machine cannot run that platform's or that Python's code."""
-    interpreter = target_python(python)
-    if platform != this_platform() or interpreter is None:
-        print(f"{platform}, Python {python}: kernels not precompiled (only this machine's platform and its Pythons with "
-              "numpy can); a fresh install compiles them on its first render", flush=True)
-        return own_wheel
-    with tempfile.TemporaryDirectory(prefix="mixmedia-kernels-") as work:
-        site = Path(work)
-        for wheel in (own_wheel, *dependency_wheels(python, platform)):
-            with zipfile.ZipFile(wheel) as archive:
-                archive.extractall(site)
-        target_file = site / "mixmedia" / "engine" / "precompiled_kernels.txt"
-        target_file.write_text(KERNEL_TARGET, encoding="utf-8")
-        run_precompile(interpreter, site)
-        caches = sorted(p for p in (site / "mixmedia").rglob("__pycache__/*") if p.suffix in (".nbi", ".nbc"))
-        return wheel_with(own_wheel, site, [target_file, *caches], folder)
-
-
-def run_precompile(interpreter: str, site: Path) -> None:
-    """``mixmedia.nodes.precompile`` run by ``interpreter`` on the unpacked wheels in ``site`` (and nothing else of ours)."""
-    code = (f"import sys; sys.path.insert(0, {str(site)!r}); import mixmedia.engine as engine; "
-            f"assert engine.__file__.startswith({str(site)!r}), engine.__file__; "
-            "from mixmedia.nodes.precompile import main; sys.exit(main())")
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("NUMBA_", "PYTHON"))}
-    print(f"precompiling the kernels with {interpreter}", flush=True)
-    done = subprocess.run([interpreter, "-s", "-c", code], env=env, capture_output=True, text=True)
-    if done.returncode:
-        raise SystemExit(f"build: precompiling the kernels with {interpreter} failed:\n{done.stdout}{done.stderr}")
-
-
-def wheel_with(wheel: Path, root: Path, files: list[Path], folder: Path) -> Path:
-    """A copy of ``wheel`` in ``folder`` with ``files`` (paths under ``root``) added and listed in its RECORD."""
-    folder.mkdir(parents=True, exist_ok=True)
-    target = folder / wheel.name
-    with zipfile.ZipFile(wheel) as source, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as out:
-        record = next(name for name in source.namelist() if name.endswith(".dist-info/RECORD"))
-        for info in source.infolist():
-            if info.filename != record:
-                out.writestr(info, source.read(info))
-        lines = [line for line in source.read(record).decode().splitlines() if line and not line.startswith(record + ",")]
-        for path in files:
-            data, name = path.read_bytes(), path.relative_to(root).as_posix()
-            out.writestr(name, data)
-            digest = base64.urlsafe_b64encode(hashlib.sha256(data).digest()).rstrip(b"=").decode()
-            lines.append(f"{name},sha256={digest},{len(data)}")
-        out.writestr(record, "\n".join([*lines, f"{record},,"]) + "\n")
-    return target
 
 
 def link_or_copy(source: Path, folder: Path) -> str:
@@ -308,7 +240,13 @@ def write_repository_index(builder: Path, output_dir: Path, zips: dict[tuple[str
 def build_zip(builder: Path, own_wheel: Path, platform: str, python: str, work: Path, output_dir: Path) -> Path:
     """One platform's zip for one Python, staged in ``work``, put into ``output_dir`` once Blender's validator accepts it."""
     staging = work / f"{platform}-{python}" / "mixmedia"
-    wheel = with_precompiled_kernels(own_wheel, platform, python, work / f"{platform}-{python}-wheel")
+    wheel = own_wheel
+    if platform == this_platform():
+        wheel = kernels.with_precompiled_kernels(own_wheel, dependency_wheels(python, platform), python,
+                                                 work / f"{platform}-{python}-wheel", wheel_cache() / "kernels")
+    else:
+        print(f"{platform}, Python {python}: kernels not precompiled (only this machine's platform can); a fresh install "
+              "compiles them on its first render", flush=True)
     stage(staging, platform, python, wheel)
     path = output_dir / zip_name(platform, python)
     unchecked = path.with_name(f".unchecked-{path.name}")
