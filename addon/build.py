@@ -32,8 +32,6 @@ import tempfile
 import tomllib
 from pathlib import Path
 
-from mixmedia.engine import machine
-
 from mixmedia.addon import build_kernels as kernels
 
 ADDON_DIR = Path(__file__).resolve().parent
@@ -253,7 +251,7 @@ def build_zip(builder: Path, own_wheel: Path, platform: str, python: str, work: 
     try:
         run_builder(builder, "build", "--source-dir", str(staging), "--output-filepath", str(unchecked))
         run_builder(builder, "validate", str(unchecked))
-        machine.replace(unchecked, path)
+        os.replace(unchecked, path)
     finally:
         unchecked.unlink(missing_ok=True)
     shutil.rmtree(staging)

@@ -18,8 +18,6 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from mixmedia.engine import machine
-
 #: The numba CPU target of the kernels a zip ships precompiled. numba finds a cached kernel only for the target it was
 #: compiled for, so not this machine's CPU but numba's portable target (bench/portable_kernels.py compares the two).
 KERNEL_TARGET = "generic"
@@ -94,7 +92,7 @@ def keep(files: list[Path], site: Path, kept: Path) -> None:
     with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
         for path in files:
             archive.write(path, path.relative_to(site).as_posix())
-    machine.replace(partial, kept)
+    os.replace(partial, kept)
 
 
 def run_precompile(interpreter: str, site: Path) -> None:
