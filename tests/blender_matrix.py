@@ -185,7 +185,9 @@ def build_debian_root(root: Path, cell: Cell) -> None:
     if shutil.which("debootstrap") is None:
         if shutil.which("apt-get") is None:
             raise Unavailable(f"the {cell.name} cell needs debootstrap, and this machine has no apt-get to install it")
-        run(["apt-get", "install", "-y", "-q", "debootstrap"], log, env={**os.environ, "DEBIAN_FRONTEND": "noninteractive"})
+        # Two roots may be built at once (CI builds Debian unstable's beside the others): wait for the other's install.
+        run(["apt-get", "-o", "DPkg::Lock::Timeout=600", "install", "-y", "-q", "debootstrap"], log,
+            env={**os.environ, "DEBIAN_FRONTEND": "noninteractive"})
     suite, packages = cell.recipe[0], ROOT_PACKAGES if cell is DEBIAN else SID_PACKAGES
     run(["debootstrap", "--variant=minbase", "--include=python3,python3-venv,python3-pip,ca-certificates", suite, str(root)], log)
     for name in ("etc/resolv.conf", "etc/ssl/certs/ca-certificates.crt", "etc/pip.conf"):
