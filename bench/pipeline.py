@@ -61,7 +61,8 @@ def main() -> None:
         return
     runs = {}
     for size in (float(s) for s in args.sizes.split(",")):
-        done = subprocess.run([sys.executable, __file__, "--child", str(size), "--repeat", str(args.repeat)], capture_output=True, text=True, check=True)
+        done = subprocess.run([sys.executable, __file__, "--child", str(size), "--repeat", str(args.repeat)], capture_output=True,
+                              text=True, check=True)
         runs[size] = json.loads(done.stdout.strip().splitlines()[-1])
     report(runs)
 

@@ -48,6 +48,6 @@ def run(graph, rgb, progress=None):
     return Executor().run(graph, rgb, progress)
 
 
-__all__ = ["BatchResult", "CATEGORIES", "DEFAULT_FILTERS", "Executor", "FORMAT", "Graph", "LevelMap", "NODE_TYPES", "Node", "NodeType", "RenderOptions", "RunResult",
-           "SOCKET_TYPES", "Socket", "VERSION", "declare", "from_dict", "load", "load_preset", "preset_names", "register",
-           "render_batch", "run", "standard_graph", "unregister"]
+__all__ = ["BatchResult", "CATEGORIES", "DEFAULT_FILTERS", "Executor", "FORMAT", "Graph", "LevelMap", "NODE_TYPES", "Node", "NodeType",
+           "RenderOptions", "RunResult", "SOCKET_TYPES", "Socket", "VERSION", "declare", "from_dict", "load", "load_preset",
+           "preset_names", "register", "render_batch", "standard_graph", "unregister"]

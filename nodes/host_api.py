@@ -15,4 +15,5 @@ from ..engine.io.images import check_image, read
 from ..engine.runtime import machine
 from ..engine.params import Param
 
-__all__ = ["LAB_MIX", "FILTERS", "MixmediaError", "Param", "check_image", "linear_to_srgb", "machine", "read", "srgb_to_linear", "write_bytes_atomically"]
+__all__ = ["LAB_MIX", "FILTERS", "MixmediaError", "Param", "check_image", "linear_to_srgb", "machine", "read", "srgb_to_linear",
+           "write_bytes_atomically"]

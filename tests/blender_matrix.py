@@ -80,11 +80,14 @@ SID = Cell("debian-sid", "Debian's blender 5.2", "3.14", "2.4",
 SID_TESTS = ("tests/test_blender_binary.py", "tests/test_addon_without_numpy.py", "tests/test_farm.py",
              "tests/test_extension_repository.py")
 ROOTS = {DEBIAN.name: DEBIAN, SID.name: SID}
-#: What each root's pytest runs. The Debian 13 cell: the whole suite but the compositor's Asset Shelf window test, which
-#: needs a Blender 5 binary (Debian 13's is 4.3.2), and the real binary's farm and repository tests, which the Debian
-#: unstable cell runs.
+#: What each root's pytest runs. The Debian 13 cell: every test that needs a Blender, the main jobs in Pythons shaped like
+#: Windows' and macOS', and the rest of the suite but its slow tests of things no Blender or numpy version changes (zips
+#: for every platform, fresh venvs, clusters): all on numpy 2 and Python 3.13. Not the compositor's Asset Shelf window
+#: test, which needs a Blender 5 binary (Debian 13's is 4.3.2), nor the real binary's farm and repository tests, which the
+#: Debian unstable cell runs.
 ROOT_TESTS = {DEBIAN.name: ("--ignore=tests/test_blender_matrix.py", "--ignore=tests/test_compositor_window.py",
-                            "--ignore=tests/test_farm.py", "--ignore=tests/test_extension_repository.py", "tests"),
+                            "--ignore=tests/test_farm.py", "--ignore=tests/test_extension_repository.py",
+                            "-m", "'blender or platforms or not slow'", "tests"),
               SID.name: SID_TESTS}
 CELLS = {cell.name: cell for cell in (*VENV_CELLS.values(), DEBIAN, SID)}
 

@@ -77,6 +77,30 @@ def artefacts(tmp_path_factory) -> Path:
     return folder
 
 
+#: Test modules that take a minute or more between them (zips built, fresh venvs, Blender binaries, clusters, the matrix):
+#: ``pytest -m "not slow"`` leaves them out for a quick answer; the README's command runs everything.
+SLOW_MODULES = {"test_blender_matrix", "test_fresh_install", "test_extension_wheels", "test_addon_install", "test_blender_binary",
+                "test_ahead_of_time", "test_batch_dask", "test_platform_shapes", "test_video_fuzz", "test_farm",
+                "test_extension_repository", "test_blender_window", "test_compositor_window", "test_addon_without_numpy"}
+#: Test modules that need a Blender (the bpy module or a binary); a test that asks for one by fixture is marked too.
+BLENDER_MODULES = {"test_addon", "test_addon_animation", "test_addon_install", "test_addon_without_numpy", "test_blend_examples",
+                   "test_blender_binary", "test_blender_matrix", "test_blender_window", "test_compositor", "test_compositor_asset",
+                   "test_compositor_window", "test_extension_repository", "test_farm"}
+BLENDER_FIXTURES = {"bpy", "blender5", "blender_binary", "extension_zip"}
+
+
+def pytest_collection_modifyitems(config, items):
+    """The ``slow``, ``blender`` and ``platforms`` markers, given by module (and by fixture for ``blender``)."""
+    for item in items:
+        module = item.path.stem
+        if module in SLOW_MODULES:
+            item.add_marker(pytest.mark.slow)
+        if module in BLENDER_MODULES or BLENDER_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.blender)
+        if module == "test_platform_shapes":
+            item.add_marker(pytest.mark.platforms)
+
+
 def pytest_sessionfinish(session, exitstatus):
     session.config.stash[EXIT_STATUS] = int(exitstatus)
 

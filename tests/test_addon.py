@@ -417,7 +417,7 @@ def test_bad_input_cancels_with_an_error_naming_the_node_and_touches_no_other_im
 def test_presets_round_trip_through_a_tree(blank, tmp_path, name):
     preset = nodes.presets.PRESET_DIR / f"{name}.json"
     assert blank.ops.mixmedia.import_preset(filepath=str(preset)) == {"FINISHED"}
-    tree = blank.data.node_groups[name]
+    assert name in blank.data.node_groups
     exported = tmp_path / "again.json"
     assert blank.ops.mixmedia.export_preset(tree=name, filepath=str(exported)) == {"FINISHED"}
     original, again = json.loads(preset.read_text()), json.loads(exported.read_text())

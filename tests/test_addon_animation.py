@@ -307,7 +307,7 @@ def test_painting_settings_that_cannot_paint_are_refused_in_one_line_with_no_fra
         assert [p.stem for p in (tmp_path / f"refused{number}").iterdir()] == ["shot_0001"]  # the plain render alone
 
 
-def test_blender_b_a_paints_the_animation_as_mixmedia_render_sequence_does(blender, texture, tmp_path):
+def test_blender_b_a_paints_the_animation_as_mixmedia_render_sequence_does(blender, texture, tmp_path):  # noqa: F811 (the fixture imported above)
     """A real Blender binary: the scene built and saved by the binary itself (a .blend of the bpy module may be newer
     than it), ``blender -b scene.blend -a``, and the painted frames against ``mixmedia render --sequence`` of its plain
     frames with the libraries Blender runs."""

@@ -2,8 +2,8 @@
 extension prints one message naming what to install, not a traceback, at the install and at every later start.
 
 numpy is hidden from the real Blender binary by an empty folder bind-mounted over it in a mount namespace of the run's
-own (Python then finds an empty namespace package of that name, which the add-on tells from numpy). Runs in the Debian unstable cell of tests/blender_matrix.py; elsewhere it skips,
-or fails under ``MIXMEDIA_REQUIRE_BLENDER=1``.
+own (Python then finds an empty namespace package of that name, which the add-on tells from numpy). Runs in the Debian
+unstable cell of tests/blender_matrix.py; elsewhere it skips, or fails under ``MIXMEDIA_REQUIRE_BLENDER=1``.
 """
 
 from __future__ import annotations

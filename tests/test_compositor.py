@@ -191,7 +191,8 @@ def test_the_node_has_the_groups_inputs_as_its_own_sockets(blender5, photo):
     entry = json.loads(tree_to_graph(tree)[0].to_json())["nodes"]
     assert next(n for n in entry if n["id"] == "paint1")["params"]["settings"] == node.mm_settings
     again = evaluate.evaluate(tree)
-    assert "paint1" in again.ran and "paint0" not in again.ran and np.abs(again.results["paint1"]["image"] - first.results["paint1"]["image"]).mean() > 1e-3
+    assert "paint1" in again.ran and "paint0" not in again.ran
+    assert np.abs(again.results["paint1"]["image"] - first.results["paint1"]["image"]).mean() > 1e-3
     other = kuwahara_group(blender5, "Soft")
     other.interface.remove(other.interface.items_tree["Uniformity"])
     node.mm_group = "Soft"  # the sockets follow the group; same-named ones keep this node's values

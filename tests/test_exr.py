@@ -122,7 +122,8 @@ def test_blender_reads_the_exr_as_one_image_output_per_stage(bpy, rendered, stag
     assert {socket.name for socket in node.outputs} == DEFAULT_PASSES | {"Alpha"}
     assert node.outputs["Combined"].type == "RGBA" and node.outputs["detail"].type == "VALUE"
     if bpy.app.version < compositor.FIRST_BLENDER:
-        pytest.skip(f"rendering the compositor headless needs Blender 5.0 (the compositor as a node group of the scene); this is {bpy.app.version_string}")
+        pytest.skip("rendering the compositor headless needs Blender 5.0 (the compositor as a node group of the scene); "
+                    f"this is {bpy.app.version_string}")
     graph, result = stages
     for name in ("Combined", "paint1", "fuse2", "detail", "close_level1"):
         expected = expected_pass(graph, result, name)

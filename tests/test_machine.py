@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
@@ -53,7 +52,7 @@ def test_a_process_tree_is_ended_even_when_it_ignores_being_asked():
 def test_termination_reaches_the_handler_only_inside():
     received = []
     with machine.on_termination(lambda number, frame: received.append(number)):
-        os.kill(os.getpid(), signal.SIGTERM)  # noqa: the test's own process: a signal only a POSIX system sends this way
+        os.kill(os.getpid(), signal.SIGTERM)  # the test's own process: sent to itself
         time.sleep(0.05)
     assert received == [signal.SIGTERM]
     assert signal.getsignal(signal.SIGTERM) is not None and received == [signal.SIGTERM]

@@ -55,7 +55,8 @@ def pencil(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pres
 
 
 def pencil_colours(rgb: np.ndarray, stroke_width: float, saturation: float) -> np.ndarray:
-    """The photo's local colour over a stroke's width (a window's colour is kept, not the wall's around it), its saturation scaled by ``saturation``."""
+    """The photo's local colour over a stroke's width (a window's colour is kept, not the wall's around it), its
+    saturation scaled by ``saturation``."""
 
     def saturated(image, sigma):
         local = gaussian(image, sigma)

@@ -34,7 +34,8 @@ GRAPHITE = np.array([0.22, 0.22, 0.25], dtype=np.float32)
         stroke_width=1.4, layers=2, flow_scale=10.0, jitter=8.0, smudge=0.35, white=0.8, outline=0.65, grain=0.5,
     ),
 )
-def pencil_sketch(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pressure, smudge, white, outline, outline_width, colour, grain, seed):
+def pencil_sketch(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pressure, smudge, white, outline, outline_width,
+                  colour, grain, seed):
     """Graphite contours and hatching along the form, as dark as the photo, on toothed paper; ``colour`` lays the photo's chroma under it."""
     strokes = Strokes(stroke_width, stroke_length, pressure, jitter, flow_scale, layers, smudge)
     sketch = draw(

@@ -71,7 +71,8 @@ def blend(
     float32 H×W×3: ``base`` outside ``mask``; ``src`` at weight 0, ``fused`` at weight 1.
     """
     if not (base.shape == src.shape == fused.shape) or mask.shape != base.shape[:2] or mask.dtype != bool or base.shape[2:] != (3,):
-        raise MixmediaError(f"blend: base, source and fused must be H×W×3 and the mask bool H×W: {base.shape}, {src.shape}, {fused.shape}, {mask.shape}")
+        raise MixmediaError(f"blend: base, source and fused must be H×W×3 and the mask bool H×W: {base.shape}, {src.shape}, "
+                            f"{fused.shape}, {mask.shape}")
     width = np.asarray(width, np.float32)
     if width.shape not in ((), mask.shape) or not (width >= 0).all():
         raise MixmediaError(f"blend: width must be ≥ 0, one number or one per pixel {mask.shape}")

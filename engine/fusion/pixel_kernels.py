@@ -56,9 +56,9 @@ def lms_to_srgb(lms, matrix, curve, out, first, last):
     """out = curve(clip(matrix · lms, 0, 1)) per pixel: LMS to linear light to sRGB (out may be lms)."""
     for y in range(first, last):
         for x in range(lms.shape[1]):
-            l, m, s = lms[y, x, 0], lms[y, x, 1], lms[y, x, 2]
+            long, medium, short = lms[y, x, 0], lms[y, x, 1], lms[y, x, 2]
             for k in range(3):
-                out[y, x, k] = _table(curve, matrix[k, 0] * l + matrix[k, 1] * m + matrix[k, 2] * s)
+                out[y, x, k] = _table(curve, matrix[k, 0] * long + matrix[k, 1] * medium + matrix[k, 2] * short)
 
 
 @compiled

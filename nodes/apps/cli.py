@@ -94,7 +94,8 @@ def report_stop(error: BaseException, also: str = "") -> int:
 def build_parser() -> argparse.ArgumentParser:
     from ..presets import DEFAULT_PRESET
 
-    parser = argparse.ArgumentParser(prog="mixmedia", description="Mixed-media painting: one artistic filter per detail level, fused in the gradient domain.")
+    parser = argparse.ArgumentParser(prog="mixmedia",
+                                     description="Mixed-media painting: one artistic filter per detail level, fused in the gradient domain.")
     commands = parser.add_subparsers(metavar="COMMAND")
 
     render = commands.add_parser("render", help="render photos with a preset",
@@ -110,7 +111,8 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
                         help="set a parameter of a node of the graph, e.g. color.alpha=0.8; repeatable")
     render.add_argument("--mute", action="append", default=[], metavar="NODE", help="mute a node of the graph (it passes its input on); repeatable")
-    render.add_argument("--stages", metavar="DIR", help="also write every stage as a picture into DIR (a folder per photo in a batch, per frame in a sequence)")
+    render.add_argument("--stages", metavar="DIR",
+                        help="also write every stage as a picture into DIR (a folder per photo in a batch, per frame in a sequence)")
     render.add_argument("--max-size", type=int, metavar="PX",
                         help="work on a copy whose long side is at most PX pixels (a JPEG is decoded at reduced size)")
     render.add_argument("--bits", type=int, choices=(8, 16), help="output bit depth (default: the input's; an .exr is always 32-bit float)")

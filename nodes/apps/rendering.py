@@ -229,7 +229,8 @@ def node_labels(graph: Graph) -> dict[str, str]:
 
 
 def demo_photo() -> Path:
-    """The photo ``mixmedia demo`` renders, shipped with the node layer (``mixmedia/nodes/astronaut.jpg``): the astronaut Eileen Collins, a NASA photo in
+    """The photo ``mixmedia demo`` renders, shipped with the node layer (``mixmedia/nodes/astronaut.jpg``): the astronaut
+    Eileen Collins, a NASA photo in
     the public domain (the one scikit-image ships as ``skimage.data.astronaut``), 512×512, as a JPEG."""
     photo = Path(__file__).resolve().parent.parent / "astronaut.jpg"
     if not photo.is_file():
