@@ -25,7 +25,7 @@ from ..engine.segment.morphology import TOP_LEVEL_GROWTH
 from ..engine.params import Param, seed_param
 from .pictures import level_palette
 from .fingerprints import image_key
-from .declaration import FILTER_PREFIX, IMAGE_INPUT, PAINTED_LEVELS, NodeType, Socket, declare, register
+from .declaration import DETAIL_MAP, FILTER_PREFIX, IMAGE_INPUT, PAINTED_LEVELS, NodeType, Socket, declare, register
 from .sockets import DETAIL, IMAGE, LEVELS, MASK, LevelMap
 
 
@@ -100,7 +100,7 @@ def painted_levels(inputs, context, *, image: str, path: str, count: int):
     return {"levels": LevelMap(labels_from_colors(rgb, count), count)}
 
 
-@declare("detail_map", "Detail Map", "Segment", "How much local detail each pixel has: Σ |Laplacian pyramid levels|.",
+@declare(DETAIL_MAP, "Detail Map", "Segment", "How much local detail each pixel has: Σ |Laplacian pyramid levels|.",
          inputs=[Socket("image", IMAGE)], outputs=[Socket("detail", DETAIL)],
          params=[Param("levels", "int", 4, "Laplacian pyramid levels summed", min=1, max=10)])
 def detail_map(inputs, context, *, levels: int):
@@ -112,7 +112,8 @@ def detail_map(inputs, context, *, levels: int):
          inputs=[Socket("detail", DETAIL), Socket("faces", LEVELS, "face levels from a Face Mask node: never split by detail", required=False)],
          outputs=[Socket("levels", LEVELS)],
          params=[Param("count", "int", 3, "number of detail levels", min=1, max=8),
-                 seed_param("seed of the subsample the mixture is fitted on")])
+                 seed_param("seed of the subsample the mixture is fitted on")],
+         across_frames="levels")
 def cluster(inputs, context, *, count: int, seed: int):
     n = count
     faces: LevelMap | None = inputs.get("faces")
@@ -172,7 +173,8 @@ FACE_NODE_PARAMS = face.FACE_PARAMS + (
          "The facial area (skin from forehead to chin, cheek to cheek) of every face found; none found: no face level.",
          inputs=[Socket("image", IMAGE)],
          outputs=[Socket("mask", MASK, "union of the faces"), Socket("faces", LEVELS, "0 = no face, 1 … = the face levels")],
-         params=FACE_NODE_PARAMS, scales_lengths=False)  # engine.face takes its lengths at 1 MP and scales them
+         params=FACE_NODE_PARAMS, scales_lengths=False,  # engine.face takes its lengths at 1 MP and scales them
+         across_frames="faces")
 def face_mask(inputs, context, *, separate: bool, **detection):
     """``detection``: the keywords of :data:`engine.face.FACE_PARAMS`, passed on as they are."""
     masks = face.face_masks(inputs["image"], **detection)
@@ -307,7 +309,8 @@ def _filter_node(spec: filters.FilterSpec) -> NodeType:
         return {"image": spec.paint(inputs["image"], values)}
 
     return NodeType(FILTER_PREFIX + spec.name, spec.label, "Filter", spec.help, run,
-                    (Socket("image", IMAGE),), (Socket("image", IMAGE),), spec.params, tags=frozenset({"filter"}))
+                    (Socket("image", IMAGE),), (Socket("image", IMAGE),), spec.params, tags=frozenset({"filter"}),
+                    across_frames="painting")
 
 
 for _spec in filters.FILTERS.values():

@@ -71,8 +71,11 @@ class NodeType:
     fingerprint: Callable[[Mapping[str, Any], RunContext], str] | None = None
     tags: frozenset[str] = field(default_factory=frozenset)
     scales_lengths: bool = True
+    across_frames: str = ""  # how a sequence carries the node from frame to frame: one of ACROSS_FRAMES
 
     def __post_init__(self):
+        if self.across_frames not in ACROSS_FRAMES:
+            raise TypeError(f"node type {self.id!r}: across_frames must be one of {ACROSS_FRAMES}, not {self.across_frames!r}")
         if self.has_lengths and not self.inputs:
             raise TypeError(f"node type {self.id!r}: its lengths are scaled to its first input's image, and it has no input")
         if self.has_lengths and PIXEL_LENGTHS not in self.params:
@@ -115,6 +118,12 @@ CATEGORIES = ("Input", "Segment", "Portrait", "Filter", "Fuse", "Color", "Output
 #: The built-in node types a host treats apart: the photo's node, and the node that reads a painted level map.
 IMAGE_INPUT = "image_input"
 PAINTED_LEVELS = "painted_levels"
+DETAIL_MAP = "detail_map"
+#: How a node behaves across the frames of a coherent sequence (``nodes/apps/coherent.py``): run afresh on every frame
+#: (""); its painting attached to the scene and painted anew only where the frame is new ("painting"); its levels'
+#: thresholds fitted once and carried, each pixel's level held along the flow ("levels", on the photo's detail map); its
+#: faces followed along the flow and detected again now and then ("faces").
+ACROSS_FRAMES = ("", "painting", "levels", "faces")
 #: node type id -> NodeType, every one registered so far (the built-in ones once :mod:`.catalog` is imported)
 REGISTERED: dict[str, NodeType] = {}
 
@@ -133,12 +142,13 @@ def unregister(node_type_id: str) -> None:
 
 
 def declare(id: str, label: str, category: str, help: str, *, inputs: Sequence[Socket] = (), outputs: Sequence[Socket] = (),
-            params: Sequence[Param] = (), fingerprint=None, tags: Sequence[str] = (), scales_lengths: bool = True):
+            params: Sequence[Param] = (), fingerprint=None, tags: Sequence[str] = (), scales_lengths: bool = True,
+            across_frames: str = ""):
     """Decorator form of :func:`register` for a run function."""
 
     def decorate(run):
         register(NodeType(id, label, category, help, run, tuple(inputs), tuple(outputs), tuple(params), fingerprint, frozenset(tags),
-                          scales_lengths))
+                          scales_lengths, across_frames))
         return run
 
     return decorate

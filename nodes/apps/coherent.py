@@ -23,8 +23,9 @@ import numpy as np
 from ...engine import filters
 from ...engine.errors import MixmediaError
 from ..catalog import face_outputs, faces_on_top
+from ..declaration import DETAIL_MAP, FILTER_PREFIX, IMAGE_INPUT
 from ..graph import Graph
-from ..declaration import FILTER_PREFIX
+from ..node_types import NODE_TYPES
 from ..sockets import LevelMap
 
 #: Longest side of the copies of the frames the flow is computed on (the flow is then scaled up to the frame).
@@ -158,7 +159,7 @@ class SequenceRenderer:
         if node_id in self.faces:
             faces = run(inputs)["faces"]
             return face_outputs(self.faces[node_id].detected(faces.labels, faces.count), self.faces[node_id].count)
-        if not self.coherence.anchor or not self.graph.nodes[node_id].type.startswith(FILTER_PREFIX):
+        if not self.coherence.anchor or NODE_TYPES[self.graph.nodes[node_id].type].across_frames != "painting":
             return run(inputs)
         paint = lambda image: run({**inputs, "image": image})["image"]
         node = self.graph.nodes[node_id]
@@ -202,15 +203,15 @@ def carried_clusters(graph: Graph) -> list[str]:
     portrait's among them: its face, carried on its own by :func:`carried_faces`, is laid over the carried levels)."""
     carried = []
     for node in graph.nodes.values():
-        if node.type != "cluster" or node.muted or "detail" not in node.inputs:
+        if NODE_TYPES[node.type].across_frames != "levels" or node.muted or "detail" not in node.inputs:
             continue
         detail = graph.nodes[node.inputs["detail"][0]]
-        if detail.type == "detail_map" and not detail.muted and graph.nodes[detail.inputs["image"][0]].type == "image_input":
+        if detail.type == DETAIL_MAP and not detail.muted and graph.nodes[detail.inputs["image"][0]].type == IMAGE_INPUT:
             carried.append(node.id)
     return carried
 
 
 def carried_faces(graph: Graph) -> list[str]:
     """The Face Mask nodes of the photo (not muted): those whose face a sequence follows along the flow."""
-    return [node.id for node in graph.nodes.values() if node.type == "face_mask" and not node.muted
-            and graph.nodes[node.inputs["image"][0]].type == "image_input"]
+    return [node.id for node in graph.nodes.values() if NODE_TYPES[node.type].across_frames == "faces" and not node.muted
+            and graph.nodes[node.inputs["image"][0]].type == IMAGE_INPUT]

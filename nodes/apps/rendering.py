@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 from ...engine.runtime import machine
 from ...engine.errors import MixmediaError
+from ..declaration import IMAGE_INPUT
 
 if TYPE_CHECKING:  # annotations only: `mixmedia --help` imports no graph code
     from ..graph import Graph
@@ -43,7 +44,7 @@ def graph_files(graph: Graph) -> list[tuple[str, str]]:
 
 def fixed_photos(graph: Graph) -> list[str]:
     """``node.path = file`` for every Image node that reads its photo from a file instead of the one it is given."""
-    return [f"{node_id}.path = {path}" for node_id, path in graph_files(graph) if graph.nodes[node_id].type == "image_input"]
+    return [f"{node_id}.path = {path}" for node_id, path in graph_files(graph) if graph.nodes[node_id].type == IMAGE_INPUT]
 
 
 def render_jobs(inputs: list[str], output: Path, extension: str) -> list[tuple[str, Path]]:
