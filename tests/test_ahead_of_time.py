@@ -97,26 +97,34 @@ def test_a_library_for_other_sources_is_not_loaded(tmp_path, monkeypatch):
     assert ahead_of_time._load() is None  # a damaged library is passed over, not an error
 
 
-def test_a_build_is_started_once_and_never_after_it_failed(tmp_path, monkeypatch):
+#: What the command line starts to build the library.
+BUILD = [sys.executable, "-m", "mixmedia.nodes.apps.precompile", "--ahead-of-time"]
+
+
+def test_a_build_is_started_once_and_again_only_a_while_after_it_failed(tmp_path, monkeypatch):
     monkeypatch.setenv(ahead_of_time.SWITCH_VARIABLE, "auto")
     monkeypatch.setenv(ahead_of_time.FOLDER_VARIABLE, str(tmp_path))
     monkeypatch.setattr(ahead_of_time, "_loaded", [None])
     monkeypatch.setattr(ahead_of_time, "can_build", lambda: True)
     started = []
     monkeypatch.setattr(subprocess, "Popen", lambda command, **options: started.append(command))
-    assert ahead_of_time.build_in_background()
-    assert not ahead_of_time.build_in_background()  # one is under way
+    assert ahead_of_time.build_in_background(BUILD)
+    assert not ahead_of_time.build_in_background(BUILD)  # one is under way
     digest = ahead_of_time.sources_digest()
     os.utime(tmp_path / f"kernels-{digest}.started", (0, 0))  # …that died long ago
-    assert ahead_of_time.build_in_background()
-    assert started == [[sys.executable, "-m", "mixmedia.nodes.apps.precompile", "--ahead-of-time"]] * 2
+    assert ahead_of_time.build_in_background(BUILD)
+    assert started == [BUILD] * 2
     (tmp_path / f"kernels-{digest}.failed").write_text("no compiler")
     os.utime(tmp_path / f"kernels-{digest}.started", (0, 0))
-    assert not ahead_of_time.build_in_background()
-    (tmp_path / f"kernels-{digest}.failed").unlink()
+    assert not ahead_of_time.build_in_background(BUILD)  # failed lately: not again yet
+    week_ago = time.time() - ahead_of_time.RETRY_FAILED_AFTER - 60
+    os.utime(tmp_path / f"kernels-{digest}.failed", (week_ago, week_ago))
+    os.utime(tmp_path / f"kernels-{digest}.started", (0, 0))
+    assert ahead_of_time.build_in_background(BUILD)  # long ago: the machine may have what was missing now
+    assert not (tmp_path / f"kernels-{digest}.failed").exists() and len(started) == 3
     monkeypatch.setenv(ahead_of_time.SWITCH_VARIABLE, "off")
-    assert not ahead_of_time.build_in_background()
-    assert len(started) == 2
+    assert not ahead_of_time.build_in_background(BUILD)
+    assert len(started) == 3
 
 
 def test_a_build_deletes_other_libraries_no_process_has_loaded_for_a_month(tmp_path, monkeypatch):

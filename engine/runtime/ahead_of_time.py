@@ -7,8 +7,8 @@ the same kernels imports in milliseconds and needs neither numba nor LLVM at run
 and numba's just-in-time kernel otherwise (a new signature, a library not built yet, or a platform without a C
 compiler).
 
-The library is built by ``python -m mixmedia.nodes.apps.precompile --ahead-of-time`` (the command line starts it in the
-background, once, after a render that found no library) from every signature the bundled presets and the filters
+The library is built by the node layer's precompile command (``python -m mixmedia.nodes.apps.precompile
+--ahead-of-time``, which the command line starts through :func:`build_in_background` after a render that found no library) from every signature the bundled presets and the filters
 call. It lives in the user's cache folder, named by a digest of the engine's sources, of the Python and of numpy's
 version, so an edited or upgraded install never loads a stale one. Its functions release the GIL, as the
 just-in-time kernels do, so two row bands still run at once.
@@ -39,6 +39,8 @@ MODULE_NAME = "mixmedia_kernels"
 ENGINE = Path(__file__).resolve().parent.parent
 #: Seconds after which a build that started and left no library is taken for dead and started again.
 ABANDONED_AFTER = 3600
+#: Seconds after which a build that failed is tried again (a compiler or setuptools may have been installed since).
+RETRY_FAILED_AFTER = 7 * 24 * 3600
 #: Seconds after which another digest's library that no process has loaded is deleted by the next build.
 UNUSED_FOR = 30 * 24 * 3600
 
@@ -233,9 +235,10 @@ def can_build() -> bool:
     return any(shutil.which(name) for name in (os.environ.get("CC", "cc"), "gcc", "clang"))
 
 
-def build_in_background() -> bool:
-    """Start building this install's library in a detached, low-priority process unless it exists, is being built,
-    failed to build here before, or cannot be built here; whether one was started."""
+def build_in_background(command: list[str]) -> bool:
+    """Start ``command`` (the node layer's precompile, which runs every kernel and then :func:`build`) in a detached,
+    low-priority process to build this install's library, unless it exists, is being built, failed to build here
+    within :data:`RETRY_FAILED_AFTER`, or cannot be built here; whether one was started."""
     import subprocess
 
     if not enabled() or library() is not None or not can_build():
@@ -243,7 +246,8 @@ def build_in_background() -> bool:
     digest = sources_digest()
     base = folder()
     marker = base / f"kernels-{digest}.started"
-    if (base / f"kernels-{digest}.failed").exists():
+    failed = base / f"kernels-{digest}.failed"
+    if failed.is_file() and time.time() - failed.stat().st_mtime < RETRY_FAILED_AFTER:
         return False
     try:
         base.mkdir(parents=True, exist_ok=True)
@@ -254,7 +258,7 @@ def build_in_background() -> bool:
         log = open(base / f"kernels-{digest}.log", "w", encoding="utf-8")
     except OSError:
         return False
-    command = [sys.executable, "-m", "mixmedia.nodes.apps.precompile", "--ahead-of-time"]
+    failed.unlink(missing_ok=True)  # what failed may have been fixed since (a compiler or setuptools installed)
     options = {"stdin": subprocess.DEVNULL, "stdout": log, "stderr": subprocess.STDOUT, "cwd": str(base)}
     if sys.platform == "win32":
         options["creationflags"] = subprocess.DETACHED_PROCESS | subprocess.BELOW_NORMAL_PRIORITY_CLASS

@@ -18,7 +18,7 @@ def start_kernel_library() -> None:
         return
     from ...engine.runtime import ahead_of_time
 
-    if ahead_of_time.build_in_background():
+    if ahead_of_time.build_in_background([sys.executable, "-m", "mixmedia.nodes.apps.precompile", "--ahead-of-time"]):
         print(f"mixmedia: compiling the kernels ahead of time in the background, once, so that later renders start "
               f"faster (log: {ahead_of_time.folder()}; {ahead_of_time.SWITCH_VARIABLE}=off to skip)", file=sys.stderr)
 
