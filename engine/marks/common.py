@@ -175,20 +175,6 @@ def wide_gaussian(plane: np.ndarray, sigma: float) -> np.ndarray:
     return cv2.resize(gaussian(small, 4.0), (w, h), interpolation=cv2.INTER_LINEAR)
 
 
-#: Pixels per strip in :func:`row_strips`: a strip's few float32 temporaries then stay in cache.
-STRIP_PIXELS = 1 << 16
-
-
-def row_strips(height: int, width: int) -> list[slice]:
-    """Slices of consecutive rows that cover ``height`` rows, each about :data:`STRIP_PIXELS` pixels.
-
-    Pointwise work with many temporaries is several times faster strip by strip on large images,
-    because each temporary is then reused from cache instead of from memory.
-    """
-    rows = max(1, STRIP_PIXELS // max(1, width))
-    return [slice(top, min(height, top + rows)) for top in range(0, height, rows)]
-
-
 def smooth_at_scale(function, image: np.ndarray, sigma: float) -> np.ndarray:
     """``function(small, small_sigma)`` on ``image`` shrunk so a blur of ``sigma`` px is 4 px there, enlarged back.
 
