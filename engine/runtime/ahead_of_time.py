@@ -9,8 +9,9 @@ compiler).
 
 The library is built by the node layer's precompile command (``python -m mixmedia.nodes.apps.precompile
 --ahead-of-time``, which the command line starts through :func:`build_in_background` after a render that found no
-library) from every signature the bundled presets and the filters call. It lives in the user's cache folder, named by a digest of the engine's sources, of the Python and of numpy's
-version, so an edited or upgraded install never loads a stale one. Its functions release the GIL, as the
+library) from every signature the bundled presets and the filters call. It lives in the user's cache folder, named by
+a digest of the engine's sources, of the Python and of numpy's version, so an edited or upgraded install never loads a
+stale one. Its functions release the GIL, as the
 just-in-time kernels do, so two row bands still run at once.
 
 ``MIXMEDIA_AHEAD_OF_TIME=off`` turns it off: kernels are numba's, and no library is built.
