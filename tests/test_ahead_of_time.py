@@ -15,7 +15,7 @@ import pytest
 
 from mixmedia.engine.runtime import ahead_of_time
 
-SCRIPT_REPORT = ("import sys, runpy; sys.argv = ['mixmedia'] + sys.argv[1:]; from mixmedia.nodes import cli; "
+SCRIPT_REPORT = ("import sys, runpy; sys.argv = ['mixmedia'] + sys.argv[1:]; from mixmedia.nodes.apps import cli; "
                  "status = cli.main(); from mixmedia.engine.runtime import compiled; "
                  "print('NUMBA', 'numba' in sys.modules); print('SERVED', compiled.ahead_of_time_report()); "
                  "sys.exit(status)")

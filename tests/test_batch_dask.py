@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from mixmedia import nodes
-from mixmedia.nodes.apps import batch, cli
+from mixmedia.nodes.apps import cli, dask_cluster
 
 distributed = pytest.importorskip("distributed")
 
@@ -45,7 +45,7 @@ def test_a_scheduler_without_workers_is_one_clear_error(tmp_path, photos, monkey
     try:
         wait_for(scheduler_file.exists, "the scheduler file")
         address = json.loads(scheduler_file.read_text())["address"]
-        monkeypatch.setattr(batch, "WORKER_WAIT_SECONDS", 1)
+        monkeypatch.setattr(dask_cluster, "WORKER_WAIT_SECONDS", 1)
         assert run("render", *photos[:2], "-o", tmp_path, "--scheduler", address) == 2
         assert capsys.readouterr().err.strip().splitlines() == [
             f"mixmedia: error: --scheduler {address}: the cluster has no workers (start some with `dask worker {address}`)"]

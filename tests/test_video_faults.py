@@ -210,7 +210,7 @@ def test_a_header_claiming_two_to_the_31_frames_costs_only_the_frames_there(vide
     struct.pack_into("<I", payload, stream_header + 8 + 32, 2**31)  # the stream header's length
     lying = tmp_path / "lying.avi"
     lying.write_bytes(payload)
-    measured = ("import sys; from mixmedia.nodes import cli; from mixmedia.engine.runtime import machine; "
+    measured = ("import sys; from mixmedia.nodes.apps import cli; from mixmedia.engine.runtime import machine; "
                 "code = cli.main(sys.argv[1:]); print(machine.peak_memory()); sys.exit(code)")
     started = time.monotonic()
     done = subprocess.run([sys.executable, "-c", measured, "render", str(lying), "-o", str(tmp_path / "out"), *CHEAP],

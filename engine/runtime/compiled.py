@@ -169,7 +169,8 @@ def _seed_numba_cache_dir() -> None:
     root = os.environ.get("NUMBA_CACHE_DIR")
     if not root:
         return
-    for cache in Path(os.path.abspath(os.path.dirname(__file__))).rglob("__pycache__"):
+    engine = Path(os.path.abspath(os.path.dirname(__file__))).parent  # the kernels live all over the engine's folders
+    for cache in engine.rglob("__pycache__"):
         source_folder = str(cache.parent)
         target = Path(root) / f"{cache.parent.name}_{hashlib.sha1(source_folder.encode()).hexdigest()}"
         for shipped in cache.glob("*.nb[ic]"):
