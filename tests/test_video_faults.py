@@ -143,6 +143,10 @@ def unshared(script: str) -> subprocess.CompletedProcess:
     if shutil.which("unshare") is None:
         pytest.skip("needs unshare (and root) for a private tmpfs")
     done = subprocess.run(["unshare", "--mount", "sh", "-c", script], capture_output=True, text=True, timeout=600)
+    if "cannot change root filesystem propagation" in done.stderr:  # in a chroot (the matrix's Debian cells), whose own
+        # mount namespace is private already: leave the propagation as it is there
+        done = subprocess.run(["unshare", "--mount", "--propagation", "unchanged", "sh", "-c", script], capture_output=True,
+                              text=True, timeout=600)
     if "unshare:" in done.stderr or "mount:" in done.stderr:
         pytest.skip(f"no private mount namespace here: {done.stderr.strip()}")
     return done
