@@ -12,13 +12,13 @@ own E_warp is the floor. Each mode is rendered once; printed: its E_warp, its ra
 per-frame render's, its mean SSIM to the per-frame renders (coherence must not come from blurring the painting
 away), its fine contrast (the standard deviation of the picture minus a 1.5 px Gaussian of it, mean over frames)
 against the per-frame renders', and its median seconds per frame (and, for the default mode, timed frame by frame
-in turn with a single-photo render, against which the issue's floor is set, in wall and in CPU seconds). The
+in turn with a single-photo render, against which the target is set, in wall and in CPU seconds). The
 per-frame modes: today's (the graph's fixed seeds on every frame) and one drawing new seeds on every frame; the
 latter's SSIM is what a painting of the same frame with marks in other places gets, which is what marks that move
 with the scene become to the per-frame render (whose marks stay put on the screen). On the camera clips, a last
 row moves frame 0's per-frame render by the exact camera motion (bicubic): marks perfectly attached to the scene
 and never repainted, what such marks score — their E_warp (the measure warps bilinearly, and a painting has more
-fine detail than the photo) and their SSIM to the per-frame renders. Last, the issue's floors for the default
+fine detail than the photo) and their SSIM to the per-frame renders. Last, the targets for the default
 mode, met or not.
 """
 
@@ -48,7 +48,7 @@ MODES = {
     "(a)+(b)+(d) painted layers anchored": Coherence(carry=False),
     DEFAULT: COHERENT,
 }
-#: The issue's floors for the default mode: E_warp at most these times the input's and the per-frame render's, SSIM.
+#: The targets for the default mode: E_warp at most these times the input's and the per-frame render's, SSIM.
 FLOORS = {"x input": 2.0, "x per-frame": 0.4, "SSIM": 0.75, "x single render": 1.2}
 
 

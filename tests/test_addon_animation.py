@@ -23,7 +23,7 @@ from mixmedia.engine.temporal import warping_error
 from tests.test_blender_binary import blender  # noqa: F401  (the fixture: a Blender binary with the extension installed)
 
 FILTERS = ["watercolor", "oil"]
-#: A shot of the scene's render: frames and size (the issue's tiny scene).
+#: A shot of the scene's render: frames and size (a tiny scene).
 FRAMES, SIZE = 3, (64, 48)
 
 

@@ -1,4 +1,4 @@
-"""Bad input on purpose, as issue 11 lists it: each gets one line naming the culprit, exit status 2, nothing
+"""Bad input on purpose: each gets one line naming the culprit, exit status 2, nothing
 written, nothing left behind, the input never touched; and what a batch, a signal or an odd file must not break."""
 
 import errno
