@@ -2,13 +2,14 @@
 
     python bench/startup.py [--repeat 5] [--mixmedia PATH]
 
-Each row is the median of ``--repeat`` runs of a fresh process; the ratio is against ``python -c pass``
-measured in the same run (the machine is shared, so absolute times wander; the ratios less), and the CPU time
-(user + system) of the process, which a busy machine disturbs least. The targets: ``--help`` 0.3 s, ``nodes``
-0.5 s, a 0.3 MP default render 1.5 s. Three render rows tell the kernels' sources apart: numba with an empty
-cache folder (the first render after an install), numba with its cache warm, and the library of kernels compiled ahead of time (built here first, into a scratch folder, and timed), the
-last also with its standard error on a terminal, where the progress bar is drawn (elsewhere tqdm is not imported). The
-last line is a second render inside one process: what a render costs with no start-up at all.
+Each row is the median of ``--repeat`` runs of a fresh process; the ratio is against ``python -c pass`` measured in
+the same run (the machine is shared, so absolute times wander; the ratios less), and the CPU time (user + system) of
+the process, which a busy machine disturbs least. The targets: ``--help`` 0.3 s, ``nodes`` 0.5 s, a 0.3 MP default
+render 1.5 s. Three render rows tell the kernels' sources apart: numba with an empty cache folder (the first render
+after an install), numba with its cache warm, and the library of kernels compiled ahead of time (built here first,
+into a scratch folder, and timed), the last also with its standard error on a terminal, where the progress bar is
+drawn (elsewhere tqdm is not imported). The last line is a second render inside one process: what a render costs with
+no start-up at all.
 """
 
 from __future__ import annotations
