@@ -82,6 +82,13 @@ def artefacts(tmp_path_factory) -> Path:
 SLOW_MODULES = {"test_blender_matrix", "test_fresh_install", "test_extension_wheels", "test_addon_install", "test_blender_binary",
                 "test_ahead_of_time", "test_batch_dask", "test_platform_shapes", "test_video_fuzz", "test_farm",
                 "test_extension_repository", "test_blender_window", "test_compositor_window", "test_addon_without_numpy"}
+#: Single tests of other modules that take several seconds each (whole renders in fresh processes, waits bounded on
+#: purpose), measured with ``--durations``: slow too.
+SLOW_TESTS = {"test_max_size_decodes_a_large_jpeg_at_reduced_size_and_lets_it_through", "test_a_garbage_or_empty_blend_is_one_line",
+              "test_a_scheduler_that_says_nothing_is_given_up_on_in_bounded_time",
+              "test_render_from_a_blend_file_gives_the_pixels_of_mixmedia_render", "test_the_tasks_command_lines_render_their_chunks",
+              "test_a_frame_range_of_a_shot_renders_from_a_blend_file_as_mixmedia_renders_it",
+              "test_the_addon_render_stops_cleanly_when_asked", "test_the_progress_bar_shows_on_a_terminal_and_costs_nothing_elsewhere"}
 #: Test modules that need a Blender (the bpy module or a binary); a test that asks for one by fixture is marked too.
 BLENDER_MODULES = {"test_addon", "test_addon_animation", "test_addon_install", "test_addon_without_numpy", "test_blend_examples",
                    "test_blender_binary", "test_blender_matrix", "test_blender_window", "test_compositor", "test_compositor_asset",
@@ -93,7 +100,7 @@ def pytest_collection_modifyitems(config, items):
     """The ``slow``, ``blender`` and ``platforms`` markers, given by module (and by fixture for ``blender``)."""
     for item in items:
         module = item.path.stem
-        if module in SLOW_MODULES:
+        if module in SLOW_MODULES or item.originalname in SLOW_TESTS:
             item.add_marker(pytest.mark.slow)
         if module in BLENDER_MODULES or BLENDER_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.blender)
