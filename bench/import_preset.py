@@ -4,9 +4,9 @@
 
 Each preset is the standard pipeline with many Poisson stages (a filter, a level mask and a fuse
 per stage), imported with the Import Preset operator. Reference, measured in the same run at the
-same size: Blender's own floor, the same nodes, sockets, names and links created through bpy in a
+same size: Blender's own cost, the same nodes, sockets, names and links created through bpy in a
 tree type with no Python of its own. Blender updates the whole tree after every node, socket, name
-and link it creates, so even its floor grows with the tree; ``per node`` ratios against the
+and link it creates, so even that cost grows with the tree; ``per node`` ratios against the
 smallest size show the growth, the last column what mixmedia adds on top of Blender.
 """
 
@@ -112,7 +112,7 @@ def main() -> None:
         count = len(graph.nodes)
         rows.append((count, median_seconds(imported, args.runs), median_seconds(lambda: bare_import(graph), args.runs)))
     first_import, first_bare = rows[0][1] / rows[0][0], rows[0][2] / rows[0][0]
-    print(f"median of {args.runs} runs; reference: Blender's floor (bare bpy calls for the same nodes, sockets, names, links)\n")
+    print(f"median of {args.runs} runs; reference: Blender's own cost (bare bpy calls for the same nodes, sockets, names, links)\n")
     table = []
     for count, seconds, bare in rows:
         per_node, bare_per_node = seconds / count, bare / count

@@ -26,6 +26,18 @@ def can_mount() -> str | None:
     return None if done.returncode == 0 else f"unshare --mount is refused here: {done.stderr.strip()}"
 
 
+def require_private_mounts(needed_for: str) -> None:
+    """Skip (fail, where a Blender is promised: ``MIXMEDIA_REQUIRE_BLENDER=1``) unless private mounts can be made."""
+    import pytest
+
+    reason = can_mount()
+    if reason is None:
+        return
+    if os.environ.get("MIXMEDIA_REQUIRE_BLENDER") == "1":
+        pytest.fail(f"required but missing: private mounts ({reason})")
+    pytest.skip(f"{needed_for} needs private mounts: {reason}")
+
+
 def install_system_extension(zip_path: Path, system: Path) -> Path:
     """The zip unpacked into ``system/system/mixmedia`` (``system`` is what BLENDER_SYSTEM_EXTENSIONS names); that folder."""
     folder = system / "system" / "mixmedia"

@@ -15,7 +15,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
 
 _spec = importlib.util.spec_from_file_location("farm_node", Path(__file__).with_name("farm_node.py"))
 farm = sys.modules["farm_node"] = importlib.util.module_from_spec(_spec)
@@ -33,11 +32,7 @@ def without_numpy(blender: Path, numpy_folder: Path, empty: Path, *args: str) ->
 
 
 def test_without_numpy_the_extension_says_what_to_install_instead_of_a_traceback(blender_binary, extension_zip, tmp_path):
-    reason = farm.can_mount()
-    if reason:
-        if os.environ.get("MIXMEDIA_REQUIRE_BLENDER") == "1":
-            pytest.fail(f"required but missing: private mounts ({reason})")
-        pytest.skip(f"hiding numpy from Blender needs private mounts: {reason}")
+    farm.require_private_mounts("hiding numpy from Blender")
     env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "LANG": "C.UTF-8", "HOME": str(tmp_path / "home")}
     found = subprocess.run([str(blender_binary), "-b", "--python-expr", "import numpy; print('NUMPY=' + numpy.__path__[0])"],
                            env=env, capture_output=True, text=True, timeout=TIMEOUT)

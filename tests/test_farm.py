@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import ast
 import importlib.util
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -35,11 +34,7 @@ WRITE_FAILURES = ("Read-only file system", "Permission denied", "cannot cache", 
 @pytest.fixture(scope="module")
 def system_repository(blender_binary, extension_zip, tmp_path_factory):
     """The zip unpacked into a system repository, as an administrator does once for every node."""
-    reason = farm.can_mount()
-    if reason:
-        if os.environ.get("MIXMEDIA_REQUIRE_BLENDER") == "1":
-            pytest.fail(f"required but missing: private mounts ({reason})")
-        pytest.skip(f"a read-only system repository needs private mounts: {reason}")
+    farm.require_private_mounts("a read-only system repository")
     system = tmp_path_factory.mktemp("system-extensions")
     return system, farm.install_system_extension(extension_zip, system)
 
