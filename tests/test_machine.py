@@ -34,21 +34,6 @@ def test_the_cpu_time_of_this_process_and_its_children_is_counted():
     assert machine.cpu_seconds() - own < 0.05
 
 
-def test_a_process_tree_is_ended_even_when_it_ignores_being_asked():
-    stubborn = ("import signal, subprocess, sys, time; signal.signal(signal.SIGTERM, signal.SIG_IGN); "
-                "subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)']); time.sleep(60)")
-    parent = subprocess.Popen([sys.executable, "-c", stubborn])
-    deadline = time.monotonic() + 20
-    while len(machine.descendants(parent.pid)) < 1 and time.monotonic() < deadline:
-        time.sleep(0.05)
-    tree = [machine.psutil.Process(parent.pid), *machine.descendants(parent.pid)]
-    assert len(tree) == 2
-    started = time.monotonic()
-    machine.end_processes(tree, timeout=1.0)
-    assert time.monotonic() - started < 8  # psutil reaped the parent: Popen.wait() no longer sees its status
-    assert not any(process.is_running() and process.status() != "zombie" for process in tree)
-
-
 def test_termination_reaches_the_handler_only_inside():
     received = []
     with machine.on_termination(lambda number, frame: received.append(number)):

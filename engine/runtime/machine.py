@@ -1,6 +1,6 @@
 """What mixmedia asks of the machine, asked the same way on Linux, Windows and macOS.
 
-Memory, usable cores, the process tree, termination signals and file replacement are answered here
+Memory, usable cores, processes, termination signals and file replacement are answered here
 and nowhere else (tests/test_portable.py walks the source and fails on a Unix-only name outside this
 module). psutil answers what it can, with wheels for every platform and Python the extension ships
 on; the standard library answers the rest, with a fallback that works everywhere.
@@ -100,30 +100,6 @@ def lower_priority() -> None:
 def resident_memory(pid: int | None = None) -> int:
     """Bytes resident now in process ``pid`` (default: this one)."""
     return psutil.Process(pid).memory_info().rss
-
-
-def descendants(pid: int | None = None) -> list[psutil.Process]:
-    """The processes started by ``pid`` (default: this one) and by those, recursively."""
-    try:
-        return psutil.Process(pid).children(recursive=True)
-    except psutil.NoSuchProcess:
-        return []
-
-
-def end_processes(processes: list[psutil.Process], timeout: float = 5.0) -> None:
-    """Ask ``processes`` to stop, and stop outright those still running after ``timeout`` seconds."""
-    for process in processes:
-        try:
-            process.terminate()
-        except psutil.NoSuchProcess:
-            pass
-    _, alive = psutil.wait_procs(processes, timeout=timeout)
-    for process in alive:
-        try:
-            process.kill()
-        except psutil.NoSuchProcess:
-            pass
-    psutil.wait_procs(alive, timeout=timeout)
 
 
 def kill(pid: int) -> None:
