@@ -5,6 +5,10 @@
     python tests/blender_matrix.py --build CELL   # build CELL only (CI builds the Debian unstable root beside the others)
     python tests/blender_matrix.py --exec "blender --version" [--cell debian-sid]   # a shell command in a Debian root, in /src
 
+A test run starts every cell it collected in the background as soon as collection is done (:class:`CellRuns`, from
+tests/conftest.py), as many at once as the machine has cores, beside the rest of the suite; the cells' tests, run last,
+wait for their outcomes.
+
 | cell        | Blender                      | Python | numpy | how                                                        |
 |-------------|------------------------------|--------|-------|------------------------------------------------------------|
 | bpy-5.0.1   | 5.0 (bpy module)             | 3.11   | 1.26  | the README's own test run (this interpreter)               |
@@ -23,6 +27,7 @@ A cell that cannot be built here (not root, no network) raises :class:`Unavailab
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import fcntl
 import hashlib
 import json
@@ -242,8 +247,57 @@ class Outcome:
         return self.failed == 0 and self.passed > 0 and self.returncode == 0
 
 
-def run_cell(name: str, artefacts: Path) -> Outcome:
-    """Build cell ``name`` if needed and run its tests; ``artefacts`` receives the JUnit report, log and screenshots."""
+def enabled() -> bool:
+    """Whether the matrix runs: always in CI; locally only when asked (``MIXMEDIA_MATRIX=1``: it builds ~3 GB)."""
+    return os.environ.get("CI", "").lower() == "true" or os.environ.get("MIXMEDIA_MATRIX") == "1"
+
+
+def artefacts_folder() -> Path:
+    return Path(os.environ.get("MIXMEDIA_ARTEFACTS") or cache() / "artefacts")
+
+
+class CellRuns:
+    """Cells run in the background, ``workers`` at a time (longest first), while the rest of the suite runs."""
+
+    def __init__(self, names: list[str], artefacts: Path, workers: int):
+        order = sorted(names, key=lambda name: (name not in ROOTS, name))
+        self._processes: list[subprocess.Popen] = []
+        self._pool = concurrent.futures.ThreadPoolExecutor(max_workers=max(1, workers), thread_name_prefix="matrix")
+        self._runs = {name: self._pool.submit(run_cell, name, artefacts / name, self._processes) for name in order}
+
+    def outcome(self, name: str) -> Outcome:
+        """The outcome of cell ``name`` (waits for it); raises :class:`Unavailable` if the cell cannot be built here."""
+        return self._runs[name].result()
+
+    def stop(self) -> None:
+        """End the cells still running or waiting (an interrupted test run), their processes' children first."""
+        for run in self._runs.values():
+            run.cancel()
+        for process in self._processes:
+            end_process_tree(process)
+        self._pool.shutdown(wait=True)
+
+
+def end_process_tree(process: subprocess.Popen) -> None:
+    import psutil
+
+    if process.poll() is not None:
+        return
+    try:
+        family = psutil.Process(process.pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        family = []
+    for member in (*family, process):
+        try:
+            member.kill()
+        except (psutil.NoSuchProcess, ProcessLookupError):
+            pass
+    process.wait()
+
+
+def run_cell(name: str, artefacts: Path, processes: list[subprocess.Popen] | None = None) -> Outcome:
+    """Build cell ``name`` if needed and run its tests; ``artefacts`` receives the JUnit report, log and screenshots.
+    The test process is added to ``processes`` while it runs (so that a stopped test run can end it)."""
     artefacts.mkdir(parents=True, exist_ok=True)
     cell = CELLS[name]
     variables = {"MIXMEDIA_MATRIX_CELL": name, "MIXMEDIA_REQUIRE_BLENDER": "1", "CI": os.environ.get("CI", "")}
@@ -260,10 +314,12 @@ def run_cell(name: str, artefacts: Path) -> Outcome:
                    *ADDON_TESTS]
         env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "PYTEST"))} | variables
         env["MIXMEDIA_ARTEFACTS"] = str(artefacts)
-    done = subprocess.run(command, cwd=SOURCE, env=env, capture_output=True, text=True)
-    log = done.stdout + done.stderr
-    (artefacts / "pytest.log").write_text(log)
-    return outcome(artefacts / "junit.xml", log, done.returncode)
+    with (artefacts / "pytest.log").open("w") as log_file:
+        process = subprocess.Popen(command, cwd=SOURCE, env=env, stdout=log_file, stderr=subprocess.STDOUT, text=True)
+        if processes is not None:
+            processes.append(process)
+        returncode = process.wait()
+    return outcome(artefacts / "junit.xml", (artefacts / "pytest.log").read_text(errors="replace"), returncode)
 
 
 def wheel_cache() -> Path:

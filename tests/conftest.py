@@ -3,6 +3,7 @@ a window under Xvfb)."""
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import shutil
 import subprocess
@@ -12,6 +13,12 @@ from pathlib import Path
 import pytest
 
 EXIT_STATUS = pytest.StashKey[int]()
+
+_spec = importlib.util.spec_from_file_location("blender_matrix", Path(__file__).with_name("blender_matrix.py"))
+matrix = sys.modules["blender_matrix"] = importlib.util.module_from_spec(_spec)  # dataclasses look their module up
+_spec.loader.exec_module(matrix)
+#: The matrix cells running in the background (tests/test_blender_matrix.py waits for them).
+CELL_RUNS = pytest.StashKey["matrix.CellRuns"]()
 
 # The kernels are numba's in the tests, and no render starts a background build of the library compiled ahead of time
 # (tests/test_ahead_of_time.py turns it on where it is tested).
@@ -97,7 +104,9 @@ BLENDER_FIXTURES = {"bpy", "blender5", "blender_binary", "extension_zip"}
 
 
 def pytest_collection_modifyitems(config, items):
-    """The ``slow``, ``blender`` and ``platforms`` markers, given by module (and by fixture for ``blender``)."""
+    """The ``slow``, ``blender`` and ``platforms`` markers, given by module (and by fixture for ``blender``); the matrix's
+    tests last, since they wait for the cells that run in the background."""
+    items.sort(key=lambda item: item.path.stem == "test_blender_matrix")
     for item in items:
         module = item.path.stem
         if module in SLOW_MODULES or item.originalname in SLOW_TESTS:
@@ -108,8 +117,27 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.platforms)
 
 
+def pytest_collection_finish(session):
+    """Start the matrix cells that were collected, beside the rest of the suite, as many at once as there are cores."""
+    cells = [item.callspec.params["cell"] for item in session.items if item.path.stem == "test_blender_matrix"]
+    if cells and matrix.enabled() and not session.config.option.collectonly:
+        import psutil
+
+        cores = len(psutil.Process().cpu_affinity()) if hasattr(psutil.Process, "cpu_affinity") else os.cpu_count()
+        session.config.stash[CELL_RUNS] = matrix.CellRuns(cells, matrix.artefacts_folder(), cores or 1)
+
+
+@pytest.fixture
+def cell_runs(request):
+    """The matrix cells running in the background, or None where the matrix does not run."""
+    return request.config.stash.get(CELL_RUNS, None)
+
+
 def pytest_sessionfinish(session, exitstatus):
     session.config.stash[EXIT_STATUS] = int(exitstatus)
+    runs = session.config.stash.get(CELL_RUNS, None)
+    if runs is not None:
+        runs.stop()
 
 
 def pytest_unconfigure(config):
