@@ -267,10 +267,11 @@ def test_decoder_chatter_stays_off_stderr(tmp_path):
     assert done.returncode == 2 and done.stderr.count("\n") == 1 and done.stderr.startswith("mixmedia: error: "), done.stderr
 
 
-@pytest.mark.parametrize("magic,kind", [(b"\x76\x2f\x31\x01", "an OpenEXR file"), (b"GIF89a", "a GIF file"), (b"BM", "a BMP file")])
+@pytest.mark.parametrize("magic,kind", [(b"GIF89a", "a GIF file"), (b"BM", "a BMP file"), (b"8BPS", "a Photoshop file")])
 def test_formats_we_do_not_read_are_named(tmp_path, capsys, magic, kind):
     (tmp_path / "in.img").write_bytes(magic + bytes(200))
-    fails_cleanly(capsys, tmp_path, ["render", tmp_path / "in.img", "-o", tmp_path / "o.png"], f"in.img: {kind}; mixmedia reads PNG, JPEG and TIFF")
+    fails_cleanly(capsys, tmp_path, ["render", tmp_path / "in.img", "-o", tmp_path / "o.png"],
+                  f"in.img: {kind}; mixmedia reads PNG, JPEG, TIFF and OpenEXR")
 
 
 def test_grey_with_alpha_stays_grey_with_alpha(tmp_path):
@@ -381,7 +382,7 @@ document = nodes.load_preset("default").to_dict()
 next(n for n in document["nodes"] if n["id"] == "cluster")["params"]["count"] = float("nan")
 open(f"{folder}/nan.json", "w").write(json.dumps(document))
 open(f"{folder}/deep.json", "w").write("[" * 100000 + "]" * 100000)
-open(f"{folder}/in.exr", "wb").write(bytes([0x76, 0x2f, 0x31, 0x01]) + bytes(100))
+open(f"{folder}/in.exr", "wb").write(bytes([0x76, 0x2f, 0x31, 0x01]) + bytes(100))  # an OpenEXR header cut short
 bpy.ops.mixmedia.import_preset(filepath=str(nodes.presets.PRESET_DIR / "default.json"))
 tree = bpy.data.node_groups[0].name
 calls = [lambda: bpy.ops.mixmedia.import_preset(filepath=f"{folder}/nan.json"),
@@ -402,6 +403,6 @@ def test_blender_operators_report_bad_input_in_one_line(tmp_path):
     done = subprocess.run([sys.executable, str(tmp_path / "operators.py"), str(tmp_path)], capture_output=True, text=True, timeout=300)
     reports = [json.loads(line[len("REPORT "):]) for line in done.stdout.splitlines() if line.startswith('REPORT "')]
     assert len(reports) == 3, done.stdout + done.stderr
-    for report, expected in zip(reports, ["must be a finite number, got nan", "nested too deeply", "an OpenEXR file"]):
+    for report, expected in zip(reports, ["must be a finite number, got nan", "nested too deeply", "its header is cut short or broken"]):
         assert report.startswith("Error: ") and expected in report and "Traceback" not in report and report.count("\n") <= 1, report
     assert not (tmp_path / "o.png").exists()

@@ -22,7 +22,7 @@ def float_photo(path, holes: bool):
     rgb = data.coffee()[::5, ::5].astype(np.float32) / 255
     if holes:
         rgb[10:20, 30:50] = np.nan
-        rgb[0, 0] = np.inf  # reads as white: a file's values are clipped to [0, 1]
+        rgb[0, 0] = np.inf  # counted before the values are clipped to [0, 1]
     tifffile.imwrite(path, rgb)
     return path
 
@@ -33,7 +33,7 @@ def test_a_float_photo_with_holes_is_refused_in_one_line(tmp_path, command):
     done = subprocess.run([sys.executable, "-m", "mixmedia.nodes.apps.cli", *command, str(photo), "-o", str(tmp_path / "out.png")],
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 2, done.stderr
-    assert f"{photo}: 200 of its 9600 pixels are not numbers" in done.stderr and "Traceback" not in done.stderr
+    assert f"{photo}: 201 of its 9600 pixels are not numbers" in done.stderr and "Traceback" not in done.stderr
     assert not (tmp_path / "out.png").exists()
 
 
@@ -42,7 +42,7 @@ def test_a_batch_goes_on_past_a_photo_with_holes(tmp_path):
     (tmp_path / "out").mkdir()
     done = subprocess.run([sys.executable, "-m", "mixmedia.nodes.apps.cli", "render", str(first), str(second), "-o",
                            str(tmp_path / "out")], capture_output=True, text=True, timeout=300)
-    assert done.returncode != 0 and "a.tif: 200 of its 9600 pixels are not numbers" in done.stderr
+    assert done.returncode != 0 and "a.tif: 201 of its 9600 pixels are not numbers" in done.stderr
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["b.png"]
 
 

@@ -1,4 +1,5 @@
-"""Multilayer OpenEXR files: named passes of 32-bit float pixels, as Blender writes and reads them.
+"""OpenEXR files: multilayer files of named passes of 32-bit float pixels, as Blender writes and reads them, and a
+render read as a photo (:func:`read_photo`).
 
 A pass is an H×W array (one channel, ``V``) or H×W×3 / H×W×4 (``R G B`` / ``R G B A``). Its channels
 are named ``<layer>.<pass>.<channel>``, Blender's own scheme for a render layer's passes: Blender
@@ -86,3 +87,38 @@ def read_multilayer(path: str | os.PathLike, layer: str = LAYER) -> dict[str, np
         order = next((names for names in reversed(_CHANNELS.values()) if set(names) == set(found)), sorted(found))
         passes[name] = found[order[0]] if len(order) == 1 else np.dstack([found[c] for c in order])
     return passes
+
+
+def read_photo(path: str | os.PathLike) -> np.ndarray:
+    """The picture of an OpenEXR file as H×W×C float32 (C: 1 grey, 2 grey+alpha, 3 RGB, 4 RGBA), its values as stored
+    (scene-linear, as a render writes them). The picture is the file's ``R G B`` (or ``Y``) channels, else a layer's
+    ``Combined`` pass (Blender's multilayer render), else the only layer with ``R G B``; its ``A`` comes with it."""
+    OpenEXR = _openexr()
+    try:
+        parts = OpenEXR.File(str(path), separate_channels=True).parts
+        channels = {name: channel.pixels for part in parts for name, channel in part.channels.items()}
+    except Exception as error:  # noqa: BLE001  the binding raises plain RuntimeErrors for unreadable files
+        raise MixmediaError(f"{path}: not a readable OpenEXR file ({str(error).splitlines()[0][:120] if str(error) else 'corrupt'})") from None
+    if not channels or any(plane is None for plane in channels.values()):
+        raise MixmediaError(f"{path}: the OpenEXR file is truncated or corrupt (its pixels could not be decoded)")
+    prefix = _picture_prefix(channels, path)
+    names = [prefix + c for c in ("R", "G", "B", "A") if prefix + c in channels] if prefix + "R" in channels else \
+        [prefix + c for c in ("Y", "A") if prefix + c in channels]
+    planes = [channels[name] for name in names]
+    if any(plane.ndim != 2 or plane.shape != planes[0].shape for plane in planes):
+        raise MixmediaError(f"{path}: the channels {', '.join(names)} are not full-resolution pixel planes of one size")
+    return np.dstack([np.asarray(plane, np.float32) for plane in planes])
+
+
+def _picture_prefix(channels: Mapping[str, np.ndarray], path) -> str:
+    """The channel-name prefix of the file's picture ('' for plain ``R G B``; ``<layer>.Combined.`` for Blender's)."""
+    if {"R", "G", "B"} <= channels.keys() or "Y" in channels:
+        return ""
+    owners = sorted({name.rpartition(".")[0] for name in channels if name.endswith(".R")
+                     and {name[:-1] + "G", name[:-1] + "B"} <= channels.keys()})
+    combined = [owner for owner in owners if owner.rpartition(".")[2] == COMBINED]
+    if combined or len(owners) == 1:
+        return (combined or owners)[0] + "."
+    found = ", ".join(sorted(channels)[:8]) + (" …" if len(channels) > 8 else "")
+    raise MixmediaError(f"{path}: no picture to paint among its channels ({found}): mixmedia reads R G B (or Y), or a "
+                        f"layer's {COMBINED} pass")

@@ -15,7 +15,7 @@ from ..runtime import machine
 class Header:
     """What an image file's header says, read before anything is decoded."""
 
-    format: str  # "PNG", "JPEG" or "TIFF"
+    format: str  # "PNG", "JPEG", "TIFF" or "OpenEXR"
     width: int
     height: int
     channels: int  # as decoded: grey 1, grey+alpha 2, colour 3, colour+alpha 4
@@ -27,12 +27,12 @@ class Header:
         return self.width * self.height * self.channels * self.sample_bytes
 
 
-_FORMATS_WE_REFUSE = ((b"GIF8", "a GIF"), (b"\x76\x2f\x31\x01", "an OpenEXR"), (b"RIFF", "a RIFF (WebP?)"), (b"BM", "a BMP"),
+_FORMATS_WE_REFUSE = ((b"GIF8", "a GIF"), (b"RIFF", "a RIFF (WebP?)"), (b"BM", "a BMP"),
                       (b"8BPS", "a Photoshop"), (b"\x00\x00\x00\x0cjP", "a JPEG 2000"))
 
 
 def read_header(data: bytes, path: Path) -> Header:
-    """The header of a PNG, JPEG or TIFF file; anything else, or a header cut short, is a MixmediaError."""
+    """The header of a PNG, JPEG, TIFF or OpenEXR file; anything else, or a header cut short, is a MixmediaError."""
     try:
         if data.startswith(b"\x89PNG\r\n\x1a\n"):
             return _png_header(data)
@@ -40,10 +40,12 @@ def read_header(data: bytes, path: Path) -> Header:
             return _jpeg_header(data)
         if data[:4] in (b"II*\x00", b"MM\x00*"):
             return _tiff_header(data)
+        if data.startswith(EXR_MAGIC):
+            return _exr_header(data)
     except (struct.error, IndexError, KeyError, ValueError):
         raise MixmediaError(f"{path}: not a readable image (its header is cut short or broken)") from None
     kind = next((f"{name} file" for magic, name in _FORMATS_WE_REFUSE if data.startswith(magic)), "not a readable image")
-    raise MixmediaError(f"{path}: {kind}; mixmedia reads PNG, JPEG and TIFF")
+    raise MixmediaError(f"{path}: {kind}; mixmedia reads PNG, JPEG, TIFF and OpenEXR")
 
 
 def _png_header(data: bytes) -> Header:
@@ -78,6 +80,39 @@ def _tiff_header(data: bytes) -> Header:
     orientation = tags.get(274, 1)
     return Header("TIFF", width, height, samples if samples in (1, 2, 3, 4) else 4, max(1, bits // 8),
                   orientation if 1 <= orientation <= 8 else 1)
+
+
+EXR_MAGIC = b"\x76\x2f\x31\x01"
+
+
+def _exr_header(data: bytes) -> Header:
+    """An OpenEXR file's first header: its data window gives the size, its channel list the channels (decoded as
+    32-bit float: grey, colour, with or without alpha). The attributes are ``name\\0 type\\0 size value``, to a ``\\0``."""
+    attributes, at = {}, 8
+    while data[at] != 0:
+        name_end = data.index(b"\0", at)
+        type_end = data.index(b"\0", name_end + 1)
+        (size,) = struct.unpack("<i", data[type_end + 1:type_end + 5])
+        if size < 0 or type_end + 5 + size > len(data):
+            raise ValueError("an attribute runs past the end")
+        attributes[data[at:name_end]] = data[type_end + 5:type_end + 5 + size]
+        at = type_end + 5 + size
+    x_min, y_min, x_max, y_max = struct.unpack("<4i", attributes[b"dataWindow"][:16])
+    if x_max < x_min or y_max < y_min:
+        raise ValueError("an empty data window")
+    names = {name.rpartition(b".")[2] for name in _exr_channel_names(attributes[b"channels"])}
+    colour = 3 if {b"R", b"G", b"B"} <= names or len(names) > 2 else 1
+    return Header("OpenEXR", x_max - x_min + 1, y_max - y_min + 1, colour + (b"A" in names), 4)
+
+
+def _exr_channel_names(block: bytes) -> list[bytes]:
+    """The names in an OpenEXR channel list: each ``name\\0`` then 16 bytes (type, linearity, sampling), to a ``\\0``."""
+    names, at = [], 0
+    while block[at] != 0:
+        end = block.index(b"\0", at)
+        names.append(block[at:end])
+        at = end + 17
+    return names
 
 
 def _tiff_tags(block: bytes) -> dict[int, int]:

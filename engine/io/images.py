@@ -1,4 +1,5 @@
-"""Image files in and out: PNG, JPEG, TIFF; 8 and 16 bit; grey, RGB, RGBA.
+"""Image files in and out: PNG, JPEG, TIFF; 8 and 16 bit; grey, RGB, RGBA. OpenEXR files are read too (a render's
+scene-linear values shown as Blender's Standard view does, sRGB clipped to [0, 1]).
 
 The working space is float32 sRGB in [0, 1], H×W×3. A :class:`Picture` keeps what the working
 space drops — the alpha channel (passed through untouched), whether the file was grey, and its
@@ -7,20 +8,23 @@ bit depth — so the output can be written back the way the input came.
 
 from __future__ import annotations
 
+import io
 import os
 import struct
 import sys
 import tempfile
 import threading
 import zlib
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager, redirect_stderr, redirect_stdout
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from ..color import linear_to_srgb
 from ..errors import MixmediaError
+from . import exr
 from .files import write_bytes_atomically
 from .headers import Header, check_memory, jpeg_reduction, read_header
 
@@ -39,6 +43,8 @@ _silence_opencv()
 #: Smallest side mixmedia works on: below this the pyramids and filters have nothing to work with.
 MIN_SIDE = 8
 EXTENSIONS = {".png": ".png", ".jpg": ".jpg", ".jpeg": ".jpg", ".tif": ".tif", ".tiff": ".tif"}
+#: The suffixes of the image files mixmedia reads (it writes :data:`EXTENSIONS`, and multilayer OpenEXR elsewhere).
+READABLE = frozenset({*EXTENSIONS, ".exr"})
 
 
 @dataclass
@@ -56,11 +62,17 @@ def check_image(rgb: np.ndarray, where: str = "image") -> np.ndarray:
     h, w = rgb.shape[:2]
     if min(h, w) < MIN_SIDE:
         raise MixmediaError(f"{where}: the image is {w}×{h} pixels; mixmedia needs at least {MIN_SIDE}×{MIN_SIDE}")
-    unknown = nonfinite_pixels(rgb)
-    if unknown:
-        raise MixmediaError(f"{where}: {unknown} of its {w * h} pixels are not numbers (NaN or infinite, as a float render "
-                            "leaves where nothing was drawn); fill them in (e.g. with black) and render again")
+    refuse_nonfinite(rgb, where)
     return rgb
+
+
+def refuse_nonfinite(pixels: np.ndarray, where: str) -> None:
+    """Raise a MixmediaError naming ``where`` if any pixel of ``pixels`` (H×W×C) has a NaN or infinite value."""
+    unknown = nonfinite_pixels(pixels)
+    if unknown:
+        raise MixmediaError(f"{where}: {unknown} of its {pixels.shape[0] * pixels.shape[1]} pixels are not numbers (NaN or "
+                            "infinite, as a float render leaves where nothing was drawn); fill them in (e.g. with black) and "
+                            "render again")
 
 
 def nonfinite_pixels(rgb: np.ndarray) -> int:
@@ -141,11 +153,29 @@ def read(path: str | os.PathLike, max_size: int | None = None, bytes_per_pixel: 
     header = read_header(data, path)
     reduction = jpeg_reduction(header, max_size)
     check_memory(header, reduction, max_size, bytes_per_pixel, path)
+    if header.format == "OpenEXR":
+        del data
+        with decoder_messages((1, 2)):
+            array = exr.read_photo(path)
+        return _exr_picture(array, path)
     array = decode(data, header, reduction, path)
     del data
     if header.channels == 2 and array.ndim == 3 and array.shape[2] == 4:  # OpenCV decodes grey+alpha as BGRA
         array = array[..., [0, 3]]
+    if np.issubdtype(array.dtype, np.floating):
+        refuse_nonfinite(array if array.ndim == 3 else array[..., None], str(path))  # before the clip to [0, 1] hides an inf
     picture = from_array(orient(array, header.orientation), bgr=True)
+    check_image(picture.rgb, str(path))
+    return picture
+
+
+def _exr_picture(array: np.ndarray, path: Path) -> Picture:
+    """An OpenEXR file's scene-linear pixels as a Picture: the colour in sRGB clipped to [0, 1], the alpha as stored."""
+    refuse_nonfinite(array, str(path))
+    colour = 1 if array.shape[2] <= 2 else 3
+    for rows in strips(*array.shape[:2]):
+        array[rows, :, :colour] = linear_to_srgb(array[rows, :, :colour])
+    picture = from_array(array)
     check_image(picture.rgb, str(path))
     return picture
 
@@ -154,19 +184,28 @@ _stderr_lock = threading.Lock()
 
 
 @contextmanager
-def decoder_messages():
-    """Collect what the C decoders (libjpeg, libpng) print on standard error instead of letting it reach the
-    terminal; the context value is a list that holds the text once the block has run."""
+def decoder_messages(streams: tuple[int, ...] = (2,)):
+    """Collect what the C decoders print on ``streams`` (libjpeg and libpng on standard error; OpenEXR's binding on
+    standard output too) instead of letting it reach the terminal; the context value is a list that holds the text once
+    the block has run."""
     collected: list[str] = []
+    sys.stdout.flush()
     sys.stderr.flush()  # what Python already buffered is ours, not the decoder's
-    with _stderr_lock, tempfile.TemporaryFile() as capture:
-        saved = os.dup(2)
-        os.dup2(capture.fileno(), 2)
+    python_level = ExitStack()  # a binding may print through Python's own streams, wherever they point
+    if 1 in streams:
+        python_level.enter_context(redirect_stdout(io.StringIO()))
+    if 2 in streams:
+        python_level.enter_context(redirect_stderr(io.StringIO()))
+    with _stderr_lock, tempfile.TemporaryFile() as capture, python_level:
+        saved = [os.dup(stream) for stream in streams]
+        for stream in streams:
+            os.dup2(capture.fileno(), stream)
         try:
             yield collected
         finally:
-            os.dup2(saved, 2)
-            os.close(saved)
+            for stream, copy in zip(streams, saved):
+                os.dup2(copy, stream)
+                os.close(copy)
             capture.seek(0)
             collected.append(capture.read().decode("utf-8", "replace"))
 

@@ -102,7 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
                                  description="Render photos as mixed-media paintings. With several photos (or an existing folder as "
                                              "--output) each is written into that folder as <name>.<format>; one that fails is "
                                              "reported and the others go on (exit status 1).")
-    render.add_argument("input", nargs="+", help="photo (PNG, JPEG or TIFF; 8 or 16 bit; grey, RGB or RGBA)")
+    render.add_argument("input", nargs="+", help="photo (PNG, JPEG, TIFF or an OpenEXR render; 8 or 16 bit; grey, RGB or RGBA)")
     render.add_argument("-o", "--output", required=True,
                         help="output image (.png, .jpg, .tif; .exr: a multilayer OpenEXR with every stage as a layer), or a folder; "
                              "never an input")

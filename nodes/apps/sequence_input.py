@@ -30,13 +30,13 @@ _VIDEO_FRAME_NAME = re.compile(r"frame_(\d{4,})")
 def frame_paths(inputs: list[str]) -> list[Path]:
     """The frames of a sequence in name order: the image files given, or those inside one folder given; refused when
     two would write one output frame (their names share a stem, or differ only in case)."""
-    from ...engine.io.images import EXTENSIONS
+    from ...engine.io.images import READABLE
 
     paths = [Path(p) for p in inputs]
     if len(paths) == 1 and paths[0].is_dir():
-        paths = [p for p in paths[0].iterdir() if p.suffix.lower() in EXTENSIONS and not p.name.startswith(".")]
+        paths = [p for p in paths[0].iterdir() if p.suffix.lower() in READABLE and not p.name.startswith(".")]
         if not paths:
-            raise MixmediaError(f"{inputs[0]}: the sequence is empty (no .png, .jpg or .tif frames in this folder)")
+            raise MixmediaError(f"{inputs[0]}: the sequence is empty (no .png, .jpg, .tif or .exr frames in this folder)")
     for path in paths:
         if not path.is_file():
             raise MixmediaError(f"{path}: no such frame")
