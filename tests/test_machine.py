@@ -125,13 +125,13 @@ def test_the_addon_render_stops_cleanly_when_asked(tmp_path, stop, status, says)
     pytest.importorskip("bpy")
     import cv2
 
-    large = cv2.resize(data.astronaut(), (2048, 2048), interpolation=cv2.INTER_CUBIC)  # a render of several seconds
+    large = cv2.resize(data.astronaut(), (3072, 3072), interpolation=cv2.INTER_CUBIC)  # a render of many CPU-seconds
     photo = imageio.write(tmp_path / "photo.png", imageio.Picture(large.astype(np.float32) / 255))
     blend = machine.Path(__file__).parent.parent / "blend_examples" / "landscape.blend"
     render = subprocess.Popen([sys.executable, "-m", "mixmedia.addon.render", str(blend), "-i", str(photo), "-o",
                                str(tmp_path / "out.png")], stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and machine.psutil.Process(render.pid).cpu_times().user < 4:
+    while time.monotonic() < deadline and machine.psutil.Process(render.pid).cpu_times().user < 3:
         time.sleep(0.2)  # until bpy is loaded and the render under way
     render.send_signal(stop)
     error = render.communicate(timeout=60)[1]
