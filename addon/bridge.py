@@ -22,8 +22,11 @@ def read_image(image: bpy.types.Image, where: str) -> np.ndarray:
     image.pixels.foreach_get(flat)
     rgba = flat.reshape(height, width, channels)[::-1]
     rgb = rgba[..., :3] if channels >= 3 else np.repeat(rgba[..., :1], 3, axis=2)
-    rgb = linear_to_srgb(rgb) if image.is_float else byte_values(rgb)
-    return check_image(np.ascontiguousarray(rgb, np.float32), f"{where}: image {image.name!r}")
+    where = f"{where}: image {image.name!r}"
+    if image.is_float:
+        check_image(rgb, where)  # before the conversion's clip to [0, 1] hides an infinite value
+        return linear_to_srgb(rgb)
+    return check_image(np.ascontiguousarray(byte_values(rgb), np.float32), where)
 
 
 def byte_values(rgb: np.ndarray) -> np.ndarray:

@@ -26,7 +26,8 @@ from .progress import Progress
 
 
 class ReportingOperator:
-    """``execute`` runs ``self.run(context)``; a MixmediaError becomes an error report and CANCELLED."""
+    """``execute`` runs ``self.run(context)``; a MixmediaError (or a file system's refusal) becomes an error report and
+    CANCELLED."""
 
     tree: bpy.props.StringProperty(name="Tree", description="Node tree to use; empty = the one in the node editor")
 
@@ -35,6 +36,9 @@ class ReportingOperator:
             message = self.run(context)
         except MixmediaError as error:
             self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        except OSError as error:  # what the file system refused that no check foresaw: one line, as the CLI says it
+            self.report({"ERROR"}, f"{error.filename}: {error.strerror}" if error.filename else str(error))
             return {"CANCELLED"}
         if message:
             self.report({"INFO"}, message)

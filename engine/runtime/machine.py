@@ -159,9 +159,19 @@ def name_problem(name: str) -> str | None:
     return None
 
 
+#: The longest file name the file systems users write to hold (ext4, APFS, NTFS: 255 bytes or UTF-16 units).
+NAME_MAX = 255
+
+
 def check_output_name(path: Path) -> None:
-    """Refuse, on Windows, an output whose name Windows cannot hold as a file (:func:`name_problem`)."""
-    problem = name_problem(Path(path).name) if on_windows() else None
+    """Refuse an output whose name no file system holds (longer than :data:`NAME_MAX`), or, on Windows, a name Windows
+    cannot hold as a file (:func:`name_problem`)."""
+    name = Path(path).name
+    length = len(name.encode("utf-16-le")) // 2 if on_windows() else len(os.fsencode(name))
+    if length > NAME_MAX:
+        raise MixmediaError(f"{path}: the file name is too long ({length} {'characters' if on_windows() else 'bytes'}; "
+                            f"at most {NAME_MAX}); choose a shorter name")
+    problem = name_problem(name) if on_windows() else None
     if problem:
         raise MixmediaError(f"{path}: {problem}; choose another name")
 

@@ -128,9 +128,12 @@ def check_output(input_path, output_path, layers: bool = False) -> None:
     from ...engine.io.files import same_file
     from ...engine.io.images import EXTENSIONS
 
+    target = Path(output_path)
+    machine.check_output_name(target)
     if same_file(input_path, output_path):
         raise MixmediaError(f"{output_path}: refusing to overwrite the input image")
-    target = Path(output_path)
+    if target.is_dir():
+        raise MixmediaError(f"{output_path}: is a folder; the output is an image file (.png, .jpg, .tif{' or .exr' if layers else ''})")
     if target.suffix.lower() not in EXTENSIONS and not (layers and is_layered(target)):
         known = ".png, .jpg, .tif or .exr" if layers else ".png, .jpg or .tif"
         raise MixmediaError(f"{output_path}: unknown output format {target.suffix!r} (use {known})")
