@@ -1,11 +1,18 @@
-"""Watercolour: soft flat washes whose pigment pools at their edges and settles into the paper grain.
+"""Watercolour: flat transparent washes, pigment pooled at their wet edges, granulation in the paper's tooth, bare paper in the lights.
 
 After Bousseau et al. 2006 ("Interactive watercolor rendering with temporal coherence and
-abstraction"), written from the paper: the photo is abstracted into washes (an edge-preserving
-smoothing and a median), lightened towards the paper because a wash is transparent, then its
-pigment density ``d`` is varied by three textures and applied with the paper's darkening model
-``C' = C − (C − C²)(d − 1)``: paper grain (granulation), low-frequency turbulence (uneven flow)
-and edge darkening (pigment carried to the border of a wet region as it dries).
+abstraction") and Curtis et al. 1997 ("Computer-generated watercolor"), written from the papers:
+
+* abstraction: the photo is flattened into washes (an edge-preserving smoothing and a median),
+  and its value is laid down as a few glazes (a soft quantisation of the luma, the hue kept), so
+  the photo's fine modelling does not survive: a cheek is two or three washes, not a gradient;
+* the lights are left as bare paper, as a painter reserves them (the value above ``paper_white``),
+  and the other washes are lightened by the paper showing through (a wash is transparent);
+* the pigment density ``d`` of each wash is varied by three textures and applied with Bousseau's
+  darkening model ``C' = C − (C − C²)(d − 1)``: granulation (pigment settling into the paper's
+  tooth, at the paper's scale, never pixel speckle), low-frequency turbulence (uneven flow) and
+  the wet edge (pigment carried to the border of a wet region as it dries: a thin dark rim on the
+  inside of each wash, Curtis et al.'s edge darkening).
 """
 
 from __future__ import annotations
@@ -15,39 +22,51 @@ import numpy as np
 
 from ..runtime.compiled import compiled, in_bands
 from ..params import Param, seed_param
-from ..marks.common import at_scale, edge_preserving, gaussian, luma, magnitude, value_noise, wide_gaussian
+from ..marks.common import edge_preserving, gaussian, luma, wide_gaussian
 from .registry import register
+from .watercolor_paper import flow, granulation_showing, paper_relief, wet_edges
+
+#: The paper the washes are laid on: a slightly warm white.
+PAPER = np.array([0.985, 0.975, 0.95], dtype=np.float32)
 
 
 @register(
     "watercolor",
     label="Watercolour",
-    help="Transparent flat washes with darkened edges, pigment granulation and paper grain.",
+    help="Transparent flat washes with darkened wet edges, pigment granulation in the paper and bare paper in the lights.",
     params=[
         Param("wash", "float", 32.0, "size of the flat washes (smoothing extent)", min=1.0, max=400.0, length=True, mark=True),
         Param("merge", "float", 0.25, "colour difference merged into one wash", min=0.01, max=1.0),
-        Param("granulation", "float", 1.2, "pigment settling into the paper grain", min=0.0, max=2.0),
+        Param("glazes", "int", 6, "values the washes are laid in, light to dark (0: the smoothed value as it is)", min=0,
+              max=16),
+        Param("granulation", "float", 0.7, "pigment settling into the paper grain", min=0.0, max=2.0),
         Param("grain", "float", 2.0, "size of the paper grain", min=0.5, max=32.0, length=True, mark=True),
         Param("turbulence", "float", 0.5, "uneven pigment flow inside a wash", min=0.0, max=2.0),
-        Param("edge_darkening", "float", 2.5, "pigment pooled along the edges of washes", min=0.0, max=4.0),
+        Param("edge_darkening", "float", 1.0, "pigment pooled along the wet edges of washes", min=0.0, max=4.0),
         Param("transparency", "float", 0.25, "how much the white paper lightens the light and middle washes", min=0.0, max=0.8),
+        Param("paper_white", "float", 0.82, "wash value left as bare paper (1: none)", min=0.3, max=1.0),
         Param("detail", "float", 0.2, "fine detail painted with a small brush where the photo has it (0: broad washes only)",
               min=0.0, max=1.0),
         seed_param("random seed of the paper and flow textures"),
     ],
 )
-def watercolor(rgb, *, wash, merge, granulation, grain, turbulence, edge_darkening, transparency, detail, seed):
-    """Bousseau's watercolour: abstracted washes lightened towards the paper, their pigment density varied by grain, flow and pooled edges."""
+def watercolor(rgb, *, wash, merge, glazes, granulation, grain, turbulence, edge_darkening, transparency, paper_white,
+               detail, seed):
+    """Washes laid in glazes, lights left as paper, their pigment density varied by grain, flow and wet edges."""
     washes = abstract(rgb, wash, merge)
+    edges = wet_edges(washes, grain)  # at the washes' own borders, not at the glazes' soft steps across a graded sky
+    if glazes > 0:
+        washes = in_glazes(washes, glazes, wash)
     if detail > 0:
         washes = with_fine_detail(rgb, washes, detail, grain)
-    washes = through_paper(washes, transparency)
+    washes = through_paper(washes, transparency, paper_white)
     rng = np.random.default_rng(seed)
-    excess = paper(rgb.shape[:2], grain, rng)  # pigment density d − 1; in place from here: no image-size temporaries
+    excess = paper_relief(rgb.shape[:2], grain, rng)  # pigment density d − 1; in place from here
     excess *= granulation
-    excess *= grain_showing(washes)
     excess += _scaled(flow(rgb.shape[:2], wash, rng), turbulence)
-    excess += _scaled(wash_edges(washes, grain), edge_darkening)
+    excess *= granulation_showing(washes)  # a dark, many glazes deep, shows less of either
+    excess += _scaled(edges, edge_darkening)
+    del edges
     np.clip(excess, -1.0, 1.0, out=excess)  # d in [0, 2], where the model holds: C' from 2C − C² to C², never below
     in_bands(_darken, 0, washes.shape[0], washes, excess, washes)
     return washes
@@ -79,6 +98,32 @@ def abstract(rgb: np.ndarray, wash: float, merge: float) -> np.ndarray:
     return washes
 
 
+#: How much of a glaze's step in value is a soft ramp (the rest of the band is flat): 0 hard steps, 1 the value as it is.
+GLAZE_SOFTNESS = 0.5
+
+
+def in_glazes(washes: np.ndarray, glazes: int, wash: float) -> np.ndarray:
+    """The washes' value laid in ``glazes`` flat steps, the hue kept (in place).
+
+    A painter builds value from a few transparent layers, each flat, so the photo's fine modelling
+    becomes a few steps with edges between them (which the wet edges then mark). The value is
+    first smoothed a little further over a wash's width, so the steps' borders are smooth curves,
+    not the tracing of every speck; each step ends in a short ramp (:data:`GLAZE_SOFTNESS`) so a
+    sky's gradient is a few graded washes without aliasing.
+    """
+    grey = luma(washes)
+    value = gaussian(grey, max(1.0, wash / 32.0)) * glazes  # in place from here: the soft staircase of the value
+    base = np.floor(value)
+    value -= base
+    ramp = np.clip((value - (1.0 - GLAZE_SOFTNESS)) / GLAZE_SOFTNESS, 0.0, 1.0)
+    ramp = ramp * ramp * (3.0 - 2.0 * ramp)
+    ramp += base + 0.5 * (1.0 - GLAZE_SOFTNESS)  # each step at its band's mean value: no lighter or darker overall
+    stepped = np.where(base < 1, value, ramp) / glazes  # the darkest glaze as it is: a dark keeps its depth and hue
+    gain = stepped / np.maximum(grey, 1e-3)
+    washes *= gain[..., None]
+    return np.clip(washes, 0.0, 1.0, out=washes)
+
+
 def with_fine_detail(rgb, washes, detail, grain):
     """Where the broad washes lose what the photo holds (eyes, whiskers, lettering), a small brush's paint instead.
 
@@ -91,17 +136,23 @@ def with_fine_detail(rgb, washes, detail, grain):
 
 #: Washes darker than this luminance are not lightened by the paper: a dark is many glazes of pigment.
 FULL_DARK = 0.5
+#: Over how much value below ``paper_white`` a wash fades into bare paper.
+PAPER_RAMP = 0.12
 
 
-def through_paper(washes: np.ndarray, transparency: float) -> np.ndarray:
-    """The washes lightened by the white paper showing through, in the lights and middle tones only."""
-    weight = np.minimum(luma(washes) * np.float32(transparency / FULL_DARK), np.float32(transparency))
-    return towards(washes, weight, np.ones((1, 1, 3), np.float32))
+def through_paper(washes: np.ndarray, transparency: float, paper_white: float) -> np.ndarray:
+    """The washes lightened by the paper showing through in the lights and middle tones, and bare paper where they are
+    lighter than ``paper_white`` (the lights a painter leaves unpainted)."""
+    grey = luma(washes)
+    weight = np.minimum(grey * np.float32(transparency / FULL_DARK), np.float32(transparency))
+    reserved = np.clip((grey - (paper_white - PAPER_RAMP)) / PAPER_RAMP, 0.0, 1.0)
+    np.maximum(weight, reserved, out=weight)
+    return towards(washes, weight, PAPER.reshape(1, 1, 3))
 
 
 def towards(washes: np.ndarray, weight: np.ndarray, target: np.ndarray) -> np.ndarray:
     """``washes`` moved by ``weight`` (H×W) of the way to ``target`` (H×W×3, or a 1×1×3 colour), in place."""
-    in_bands(_towards, 0, washes.shape[0], washes, weight, target, washes)
+    in_bands(_towards, 0, washes.shape[0], washes, np.ascontiguousarray(weight, dtype=np.float32), target, washes)
     return washes
 
 
@@ -117,73 +168,7 @@ def _towards(washes, weight, target, out, first, last):
                 out[y, x, c] = colour + weight[y, x] * (target[ty, tx, c] - colour)
 
 
-#: How much of the paper's grain still shows in the darkest wash (the lights show all of it).
-DARK_GRAIN = 0.35
-
-
-def grain_showing(washes: np.ndarray) -> np.ndarray:
-    """How much the paper's grain shows through each wash, in [DARK_GRAIN, 1].
-
-    A dark is many glazes of pigment that fill the paper's tooth, so it granulates less; without
-    this the model's lightening, small in absolute terms, is large relative to a dark and the
-    grain shows there as light speckle (a night sky, a dark backdrop), not as pigment.
-    """
-    showing = luma(washes)  # in place from here
-    showing *= np.float32(1.0 / FULL_DARK)
-    np.minimum(showing, 1.0, out=showing)
-    showing *= np.float32(1.0 - DARK_GRAIN)
-    showing += np.float32(DARK_GRAIN)
-    return showing
-
-
 def _scaled(plane: np.ndarray, factor: float) -> np.ndarray:
     """``factor`` × ``plane``, in place."""
     plane *= factor
     return plane
-
-
-def paper(shape, grain: float, rng) -> np.ndarray:
-    """Zero-mean paper relief: two octaves of fine value noise plus a touch of white noise."""
-    relief = _octaves(value_noise(shape, grain, rng), value_noise(shape, 2.5 * grain, rng))  # in place from here
-    relief += _scaled(gaussian(rng.random(shape, dtype=np.float32), 0.5), 0.5)  # the speckle
-    relief /= 2.0
-    relief -= 0.5
-    return relief
-
-
-def _octaves(coarse: np.ndarray, fine: np.ndarray) -> np.ndarray:
-    """``coarse`` + 0.5 ``fine``, in place in ``coarse``."""
-    coarse += _scaled(fine, 0.5)
-    return coarse
-
-
-def flow(shape, wash: float, rng) -> np.ndarray:
-    """Zero-mean turbulence: low-frequency value noise at the scale of a few washes."""
-    turbulence = _octaves(value_noise(shape, 4 * wash, rng), value_noise(shape, 1.5 * wash, rng))
-    turbulence -= 0.75
-    return turbulence
-
-
-def wash_edges(washes: np.ndarray, grain: float) -> np.ndarray:
-    """Edge darkening in [0, 1]: the gradient of the washes, normalised by its high percentile, on the dark side."""
-    grey = luma(washes)
-    factor = max(1.0, grain / 2.0)
-    magnitude = at_scale(lambda small: blurred_gradient(small, grain / factor), grey, factor)
-    scale = float(np.percentile(magnitude[::4, ::4], 99)) + 1e-4
-    # pigment pools on the darker side of a border: where the pixel is darker than its neighbourhood
-    darker = wide_gaussian(grey, 2 * grain)  # in place from here: clip((blur − grey)·40 + 0.5)
-    darker -= grey
-    del grey
-    darker *= 40.0
-    darker += 0.5
-    np.clip(darker, 0.0, 1.0, out=darker)
-    edges = np.divide(magnitude, scale, out=magnitude if magnitude.dtype == np.float32 else None)
-    np.clip(edges, 0.0, 1.0, out=edges)
-    edges *= darker
-    return edges
-
-
-def blurred_gradient(grey: np.ndarray, sigma: float) -> np.ndarray:
-    """|∇| of ``grey`` blurred by ``sigma`` (a field that smooth is computed where ``sigma`` is 2 px)."""
-    smooth = gaussian(grey, sigma)
-    return magnitude(cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3))
