@@ -22,11 +22,11 @@ from .registry import register
 PAPER = np.array([0.98, 0.97, 0.94], dtype=np.float32)
 #: Most of the paper a pencil of the photo's own hue should have to cover to reach its value (the
 #: rest of the paper shows between strokes); darker values take a darker pencil.
-USUAL_COVER = 0.85
+USUAL_COVER = 0.7
 #: A pencil is between these fractions of the photo's local colour: in light tones a little lighter
 #: than the photo (a light touch: they are drawn lighter than the photo, see ``white``), in dark
 #: tones darker (pigment pressed in, not a wash).
-LEAST_DEPTH, MOST_DEPTH = 0.75, 1.15
+LEAST_DEPTH, MOST_DEPTH = 0.65, 1.15
 #: Strokes are drawn as if they covered at least this much of the paper (their chroma boost's limit).
 LEAST_COVER = 0.5
 #: The contour pencil's colour is the hatching pencil's times this.
@@ -40,7 +40,7 @@ CONTOUR_DEPTH = 0.6
     crops=True,
     params=hatching_params(
         [Param("saturation", "float", 1.15, "colour saturation of the pencils", min=0.0, max=3.0)],
-        stroke_width=2.4, layers=3, flow_scale=12.0, jitter=12.0, smudge=0.3, white=0.9, outline=0.5, grain=0.45,
+        stroke_width=2.4, layers=3, flow_scale=12.0, jitter=12.0, smudge=0.3, white=0.96, outline=0.5, grain=0.45,
     ),
 )
 def pencil(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pressure, smudge, white, outline, outline_width, saturation, grain, seed):
@@ -50,7 +50,7 @@ def pencil(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pres
     return draw(
         rgb, pencil_colour, pencil_colour, strokes,
         white=white, outline=outline, outline_width=outline_width, grain=grain, paper=PAPER,
-        rng=np.random.default_rng(seed), outline_depth=CONTOUR_DEPTH, out=pencil_colour,
+        rng=np.random.default_rng(seed), outline_depth=CONTOUR_DEPTH, blended_layers=layers - 1, out=pencil_colour,
     )
 
 

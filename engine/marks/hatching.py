@@ -14,11 +14,12 @@ of separate strokes, as an illustrator hatches:
   and draws each along its streamline of the edge tangent flow (Kang et al.), turned by the
   layer's angle: a stroke follows the form (a little stiffer than the streamline, as a hand
   is), tapers and fades towards both ends, and is as dark as its pressure;
-* a stroke fades, pixel by pixel, where the photo itself (unblurred) is lighter than its layer's
-  tone, so hatching stops at the edges of shadows and a window's frame, a bracket, a light
-  lattice on dark wood stays visible through the cross-hatching; what the strokes still leave too light (a small dark pupil, the darkest
-  shadow) is filled with graphite rubbed into the paper's tooth (Lu et al.'s tone layer);
-* the pencil only catches the paper's tooth: every mark is modulated by a fine paper grain.
+* a stroke fades, pixel by pixel, where the photo itself is lighter than its layer's tone, so
+  hatching stops at the edges of shadows and light detail stays visible through it; what the
+  strokes leave too light is filled with graphite rubbed into the paper's tooth (Lu et al.'s tone
+  layer), and every mark is modulated by a fine paper grain;
+* the direction is the flow where the form gives one and the hand's slant where it does not, and
+  flat mid-tones are one layer of even, parallel strokes (:mod:`.hatching_flow`).
 
 Strokes are drawn at full resolution as anti-aliased tapered stamps along their streamline; the
 fields they follow (the flow, the contours' edge strength) are found at a reduced resolution, so
@@ -37,6 +38,8 @@ from ..params import Param, seed_param
 from ..runtime.compiled import compiled, in_bands
 from .common import enlarge, gaussian, luma, magnitude, shrink, value_noise, wide_gaussian
 from .flow import Flow, draw_strokes, edge_tangent_flow, hann_weights, line_integral_convolution
+from .hatching_flow import hatching_flow
+from .pencil_paper import paper_tooth
 
 #: The hatching's flow is found on the photo shrunk until a stroke is this many px wide (the
 #: strokes themselves are drawn at full resolution).
@@ -59,8 +62,6 @@ STROKE_FILL = 0.76
 LENGTH_SPREAD = 0.4
 #: How much of its direction a stroke keeps from step to step (0: a streamline of the flow).
 STIFFNESS = 0.6
-#: How strongly hatching keeps to the hand's natural 45° where the form gives no direction (see edge_tangent_flow).
-FLOW_PRIOR = 0.1
 #: Width, in px of its working resolution, of a contour drawn there (an edge strength this soft
 #: loses nothing at half the resolution of a 1-MP drawing).
 CONTOUR_WORK_WIDTH = 0.6
@@ -132,6 +133,7 @@ def draw(
     paper: np.ndarray,
     rng: np.random.Generator,
     outline_depth: float = 1.0,
+    blended_layers: int = 0,
     out: np.ndarray | None = None,
 ) -> np.ndarray:
     """The drawing of ``rgb`` on ``paper`` with pencils of colour ``pencil`` (H×W×3, or a colour).
@@ -140,7 +142,8 @@ def draw(
     below it, so the photo's darks stay dark. The paper is covered until the drawing's luma is the
     photo's (subtractive: a mark of pencil colour C and strength m keeps 1 − m(1 − C) of the light).
     The contours are drawn in ``outline_depth`` × ``outline_colour`` (a darker pencil of the same
-    image without another copy of it). The drawing goes into ``out`` if given (an H×W×3 float32
+    image without another copy of it); the first ``blended_layers`` hatch layers blend where they
+    cross (see _lay_down). The drawing goes into ``out`` if given (an H×W×3 float32
     array, which may be ``pencil``: each pixel's pencil is read before the drawing overwrites it).
     Each full-size field is let go as soon as it is used: the drawing's peak memory is its marks,
     the pencils and the output.
@@ -156,18 +159,20 @@ def draw(
     layer_share = hatch_shares(darkness, cover, tones, strokes.smudge)
 
     factor = max(1.0, strokes.width / WORK_WIDTH)  # the flow is found where a stroke is WORK_WIDTH px wide
-    flow = edge_tangent_flow(shrink(grey, factor), max(1.0, strokes.flow_scale / factor), prior=FLOW_PRIOR)
+    flow, form = hatching_flow(shrink(grey, factor), max(1.0, strokes.flow_scale / factor))
+    flat_share = enlarge(1.0 - form, shape)  # where the form is flat, the cross-hatching's share goes to the first layer
+    del form
     del grey  # made again for the contours: not alive beside the strokes
     tooth_stream = copy.deepcopy(rng)  # the paper's tooth comes here in the random stream, but is made after the strokes
     paper_tooth(shape, strokes.width, grain, rng)
     marks = np.empty((strokes.layers + 1, *shape), dtype=np.float32)  # the hatch layers, then the contours
-    for i, tone in enumerate(tones):  # the contours' plane is the strokes' second canvas until they are drawn
-        density = tone_weight(darkness, tone)
+    for i in range(len(tones)):  # the contours' plane is the strokes' second canvas until they are drawn
+        density = layer_density(darkness, tones, i, flat_share)
         density *= layer_share
         centres = scattered_centres(density, stroke_area(strokes), rng)
         del density  # before the strokes are drawn
         hatch_layer(centres, flow, i, strokes, rng, out=marks[i], spare=marks[-1])
-    del darkness, layer_share
+    del darkness, layer_share, flat_share
     tooth = paper_tooth(shape, strokes.width, grain, tooth_stream)
     grey = luma(rgb)
     contour_factor = max(1.0, outline_width / CONTOUR_WORK_WIDTH)  # the contours are found where they are this thin
@@ -186,7 +191,7 @@ def draw(
     out = np.empty_like(rgb) if out is None else out
     in_bands(
         _lay_down, 0, shape[0], marks, seen, np.ascontiguousarray(cover, dtype=np.float32), tooth, pencil, outline_colour,
-        np.float32(outline_depth), np.ascontiguousarray(paper, dtype=np.float32), out,
+        np.float32(outline_depth), np.ascontiguousarray(paper, dtype=np.float32), np.int64(blended_layers), out,
     )
     return out
 
@@ -196,6 +201,17 @@ def tone_weight(darkness: np.ndarray, tone: float) -> np.ndarray:
     weight = darkness - tone  # in place from here: one temporary
     weight /= TONE_RAMP
     return np.clip(weight, 0.0, 1.0, out=weight)
+
+
+def layer_density(darkness: np.ndarray, tones: np.ndarray, index: int, flat: np.ndarray) -> np.ndarray:
+    """Hatch layer ``index``'s weight (:func:`tone_weight`), the mid-tones' cross-hatching moved to the first layer where
+    the form is ``flat`` (an even tone of parallel strokes on a plain wall, not crossed strokes that read as texture);
+    the darkest tones' layer stays crossed."""
+    flat = flat * np.clip((tones[-1] - darkness) / TONE_RAMP, 0.0, 1.0)  # nearing the darkest tones, crossed again
+    if index > 0:
+        return tone_weight(darkness, tones[index]) * (1.0 if index == len(tones) - 1 else 1.0 - flat)
+    crossing = sum(tone_weight(darkness, tone) for tone in tones[1:-1])
+    return tone_weight(darkness, tones[0]) + crossing * flat
 
 
 def hatch_shares(darkness: np.ndarray, cover: np.ndarray, tones: np.ndarray, smudge: float) -> np.ndarray:
@@ -234,10 +250,13 @@ def _fade_layers(marks, grey, white, tooth, tones, ramp, bare, first, last):
 
 
 @compiled
-def _lay_down(marks, seen, cover, tooth, pencil, contour, depth, paper, out, first, last):
+def _lay_down(marks, seen, cover, tooth, pencil, contour, depth, paper, blended, out, first, last):
     """The paper, with the hatch layers, Lu et al.'s tone layer (graphite rubbed in where the hatching,
     seen from a step back, leaves the paper lighter than the photo; see :data:`RUBBED_TOOTH`) and the contours on top
-    (in ``depth`` × ``contour``), each mark of strength m and colour C keeping 1 − m(1 − C) of the light."""
+    (in ``depth`` × ``contour``). The rubbed tone and the first ``blended`` layers are one pencil: where its strokes
+    cross, the paper they cover together (1 − Π(1 − m)) takes its colour C, keeping 1 − m(1 − C) of the light, so
+    crossings are as dark as the pencil, not near black (a wax pencil); each later layer glazes over them (graphite
+    burnishes darker where it crosses)."""
     layers = marks.shape[0] - 1
     w = out.shape[1]
     for y in range(first, last):
@@ -249,10 +268,13 @@ def _lay_down(marks, seen, cover, tooth, pencil, contour, depth, paper, out, fir
             rubbed = min(1.0, max(0.0, (cover[y, x] - seen[y, x]) / max(1.0 - seen[y, x], 0.05)))
             rubbed *= 1.0 - RUBBED_TOOTH * (1.0 - tooth[y, x])
             line = min(1.0, max(0.0, marks[layers, y, x])) * tooth[y, x]
+            bare = 1.0 - rubbed
+            for i in range(blended):
+                bare *= 1.0 - marks[i, y, x]
             for c in range(3):
                 absorbed = 1.0 - pencil[py, px, c]
-                light = paper[c] * (1.0 - rubbed * absorbed) * (1.0 - line * (1.0 - depth * contour[cy, cx, c]))
-                for i in range(layers):
+                light = paper[c] * (1.0 - (1.0 - bare) * absorbed) * (1.0 - line * (1.0 - depth * contour[cy, cx, c]))
+                for i in range(blended, layers):
                     light *= 1.0 - marks[i, y, x] * absorbed
                 out[y, x, c] = light
 
@@ -325,19 +347,3 @@ def edge_strength(grey: np.ndarray, sigma: float) -> np.ndarray:
     gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=1)  # central differences, twice: any size, even 1 px
     gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=1)
     return magnitude(gx, gy) * np.float32(0.5 * sigma)
-
-
-def paper_tooth(shape: tuple[int, int], width: float, grain: float, rng) -> np.ndarray:
-    """How much graphite the paper takes at each pixel, in [1 − grain, 1]: its tooth at two scales around a stroke's width."""
-    tooth = value_noise(shape, max(1.0, 0.5 * width), rng)  # in place from here: 1 − grain·clip(1.4·(0.6·fine + 0.4·coarse) − 0.2)
-    tooth *= 0.6
-    coarse = value_noise(shape, max(1.0, 2.0 * width), rng)
-    coarse *= 0.4
-    tooth += coarse
-    del coarse
-    tooth *= 1.4
-    tooth -= 0.2
-    np.clip(tooth, 0.0, 1.0, out=tooth)
-    tooth *= grain
-    return np.subtract(1.0, tooth, out=tooth, dtype=np.float32)
-

@@ -1,0 +1,58 @@
+"""The direction hatching follows: the edge tangent flow where the form gives one, even parallel strokes where it does not.
+
+An illustrator hatches along the form where it is clear (a cheek's curve, a sleeve's folds) and
+lays even, parallel strokes at the hand's natural slant where the form is flat or only noise (a
+plain wall, the sky, a blurred background). The flow is the minor eigenvector of the structure
+tensor at the scale of the strokes (Kang et al.'s coherent lines; Kyprianidis and Döllner's
+one-pass form of it); the tensor of a plain edge at the hand's slant is added in proportion to
+the tensor's own isotropic part (its minor eigenvalue), so the slant wins exactly where the
+direction is not coherent (noise, texture with no orientation, flat paper) and a clear edge
+keeps its direction. A weak share of the photo's mean strength is added too, so a flat area
+with no gradient at all has a direction.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from .common import gaussian, wide_gaussian
+from .flow import Flow
+
+#: The hand's natural slant, degrees anticlockwise on screen.
+HAND_SLANT = 45.0
+#: The slant's tensor, in units of the local tensor's isotropic part: at 2 it outweighs a tensor with no
+#: preferred direction and bends one whose directions differ by less than about 3:1.
+INCOHERENT_SLANT = 0.8
+#: The slant's tensor, in units of the photo's mean tensor strength (where the photo is flat).
+FLAT_SLANT = 0.1
+
+
+#: The structure tensor's trace (mean squared 3×3 Sobel gradient, 8× the slope per px) of a flat area (a blurred
+#: background, a plain wall: a slope of under 0.8 % of the value range per px) and of a form worth cross-hatching
+#: (fur, folds, features: 2 % per px).
+FLAT_ENERGY, FORM_ENERGY = (8 * 0.008) ** 2, (8 * 0.02) ** 2
+
+
+def hatching_flow(grey: np.ndarray, sigma: float) -> tuple[Flow, np.ndarray]:
+    """The flow of ``grey`` at the scale ``sigma`` px, turned to the hand's slant where it is not coherent, and how much
+    form each place has, in [0, 1] (0 flat: a plain wall, a blurred background; 1 a form worth cross-hatching)."""
+    smooth = gaussian(grey, 1.0)
+    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3)
+    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3)
+    jxx, jyy, jxy = (wide_gaussian(g, sigma) for g in (gx * gx, gy * gy, gx * gy))
+    trace = jxx + jyy
+    strength = float(np.mean(trace[::2, ::2])) + 1e-6
+    form = np.clip((trace - FLAT_ENERGY) * np.float32(1.0 / (FORM_ENERGY - FLAT_ENERGY)), 0.0, 1.0)
+    isotropic = 0.5 * (jxx + jyy) - np.sqrt(0.25 * (jxx - jyy) ** 2 + jxy * jxy)  # the minor eigenvalue
+    slant = INCOHERENT_SLANT * np.maximum(isotropic, 0.0) + FLAT_SLANT * strength
+    theta = np.deg2rad(HAND_SLANT)
+    nx, ny = np.sin(theta), np.cos(theta)  # the slanted edge's normal, (x right, y down)
+    jxx += slant * (nx * nx)
+    jyy += slant * (ny * ny)
+    jxy += slant * (nx * ny)
+    half_gap = np.sqrt(0.25 * (jxx - jyy) ** 2 + jxy * jxy)
+    coherence = (half_gap / (0.5 * (jxx + jyy) + 1e-12)) ** 2
+    normal = 0.5 * np.arctan2(2 * jxy, jxx - jyy)  # the gradient's direction, (x right, y down)
+    flow = Flow(-np.sin(normal).astype(np.float32), np.cos(normal).astype(np.float32), coherence.astype(np.float32))
+    return flow, form
