@@ -15,7 +15,7 @@ import numpy as np
 
 from ..params import Param
 from ..marks.common import gaussian, luma, smooth_at_scale
-from ..marks.hatching import Strokes, draw, hatching_params
+from ..marks.hatching import Strokes, draw, drawn_value, hatching_params
 from .registry import register
 
 #: Slightly warm drawing paper.
@@ -27,6 +27,9 @@ USUAL_COVER = 0.7
 #: than the photo (a light touch: they are drawn lighter than the photo, see ``white``), in dark
 #: tones darker (pigment pressed in, not a wash).
 LEAST_DEPTH, MOST_DEPTH = 0.65, 1.15
+#: The lights over this much luma below ``white`` are stretched to bare paper; darker tones are drawn as they are
+#: (the whole range stretched lightens every middle tone, and the drawing reads as a faded photo).
+LIGHT_STRETCH = 0.2
 #: Strokes are drawn as if they covered at least this much of the paper (their chroma boost's limit).
 LEAST_COVER = 0.5
 #: The contour pencil's colour is the hatching pencil's times this.
@@ -40,7 +43,7 @@ CONTOUR_DEPTH = 0.6
     crops=True,
     params=hatching_params(
         [Param("saturation", "float", 1.15, "colour saturation of the pencils", min=0.0, max=3.0)],
-        stroke_width=2.4, layers=3, flow_scale=12.0, jitter=12.0, smudge=0.3, white=0.96, outline=0.5, grain=0.45,
+        stroke_width=2.4, layers=3, flow_scale=12.0, jitter=12.0, smudge=0.3, white=0.88, outline=0.5, grain=0.45,
     ),
 )
 def pencil(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pressure, smudge, white, outline, outline_width, saturation, grain, seed):
@@ -49,7 +52,7 @@ def pencil(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pres
     pencil_colour = pencils(pencil_colours(rgb, stroke_width, saturation), white)
     return draw(
         rgb, pencil_colour, pencil_colour, strokes,
-        white=white, outline=outline, outline_width=outline_width, grain=grain, paper=PAPER,
+        white=white, knee=white - LIGHT_STRETCH, outline=outline, outline_width=outline_width, grain=grain, paper=PAPER,
         rng=np.random.default_rng(seed), outline_depth=CONTOUR_DEPTH, blended_layers=layers - 1, out=pencil_colour,
     )
 
@@ -77,7 +80,7 @@ def pencils(colour: np.ndarray, white: float) -> np.ndarray:
     ``colour`` (a temporary of the caller's) becomes the pencils, in place.
     """
     grey = luma(colour)
-    value = np.clip(grey / max(white, 1e-3), 1e-3, 1.0)
+    value = np.maximum(drawn_value(grey, white, white - LIGHT_STRETCH), 1e-3)
     wanted = 1.0 - (1.0 - value) / USUAL_COVER  # the pencil's luma that gives the value at that cover
     depth = np.clip(wanted / np.maximum(grey, 1e-3), LEAST_DEPTH, MOST_DEPTH)
     cover = np.clip((1.0 - value) / np.maximum(1.0 - depth * grey, 0.05), LEAST_COVER, 1.0)

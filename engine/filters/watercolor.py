@@ -43,7 +43,7 @@ PAPER = np.array([0.985, 0.975, 0.95], dtype=np.float32)
         Param("grain", "float", 2.0, "size of the paper grain", min=0.5, max=32.0, length=True, mark=True),
         Param("turbulence", "float", 0.5, "uneven pigment flow inside a wash", min=0.0, max=2.0),
         Param("edge_darkening", "float", 1.0, "pigment pooled along the wet edges of washes", min=0.0, max=4.0),
-        Param("transparency", "float", 0.25, "how much the white paper lightens the light and middle washes", min=0.0, max=0.8),
+        Param("transparency", "float", 0.1, "how much the white paper lightens the light and middle washes", min=0.0, max=0.8),
         Param("paper_white", "float", 0.82, "wash value left as bare paper (1: none)", min=0.3, max=1.0),
         Param("detail", "float", 0.2, "fine detail painted with a small brush where the photo has it (0: broad washes only)",
               min=0.0, max=1.0),

@@ -39,6 +39,7 @@ from ..runtime.compiled import compiled, in_bands
 from .common import enlarge, gaussian, luma, magnitude, shrink, value_noise, wide_gaussian
 from .flow import Flow, draw_strokes, edge_tangent_flow, hann_weights, line_integral_convolution
 from .hatching_flow import hatching_flow
+from .hatching_tone import LAYER_TONES, TONE_RAMP, drawn_value, hatch_shares, layer_density
 from .pencil_paper import paper_tooth
 
 #: The hatching's flow is found on the photo shrunk until a stroke is this many px wide (the
@@ -46,16 +47,6 @@ from .pencil_paper import paper_tooth
 WORK_WIDTH = 2.0
 #: Each hatch layer's direction relative to the flow, degrees (the first along the form).
 LAYER_TURNS = (0.0, 90.0, 45.0)
-#: The darkness (1 − the drawing's value) at which each hatch layer begins: light tones are one
-#: light layer along the form, only mid and dark tones are cross-hatched.
-LAYER_TONES = (0.0, 0.4, 0.65)
-#: Over how much darkness a hatch layer fades in past its tone.
-TONE_RAMP = 0.12
-#: In the darkest tones (from the first to the second darkness) up to this much more of the tone is
-#: graphite rubbed into the paper instead of strokes: dense hatching over bare paper would bury the
-#: photo's own detail (a window's lattice in dark wood) under stroke-and-gap noise, the rubbed
-#: tone follows the photo pixel by pixel and the strokes on it read at a lower contrast.
-DARK_RUB = (0.4, 0.85, 0.65)
 #: The share of a ``width`` × ``length`` box a stroke darkens, weighted by its darkness (its taper and fade).
 STROKE_FILL = 0.76
 #: Strokes are between 1 − this and 1 times the declared length, at random.
@@ -127,6 +118,7 @@ def draw(
     strokes: Strokes,
     *,
     white: float,
+    knee: float = 0.0,
     outline: float,
     outline_width: float,
     grain: float,
@@ -138,8 +130,8 @@ def draw(
 ) -> np.ndarray:
     """The drawing of ``rgb`` on ``paper`` with pencils of colour ``pencil`` (H×W×3, or a colour).
 
-    ``white`` is the photo's luma drawn as bare paper; the rest of the value range is stretched
-    below it, so the photo's darks stay dark. The paper is covered until the drawing's luma is the
+    ``white`` is the photo's luma drawn as bare paper; the values between ``knee`` and it are
+    stretched to reach it, darker ones kept (:func:`.hatching_tone.drawn_value`). The paper is covered until the drawing's luma is the
     photo's (subtractive: a mark of pencil colour C and strength m keeps 1 − m(1 − C) of the light).
     The contours are drawn in ``outline_depth`` × ``outline_colour`` (a darker pencil of the same
     image without another copy of it); the first ``blended_layers`` hatch layers blend where they
@@ -151,7 +143,7 @@ def draw(
     shape = rgb.shape[:2]
     grey = luma(rgb)
     pencil, outline_colour = colour_plane(pencil), colour_plane(outline_colour)
-    value = np.clip(gaussian(grey, 0.5 * strokes.width) / max(white, 1e-3), 0.0, 1.0)
+    value = drawn_value(gaussian(grey, 0.5 * strokes.width), white, knee)
     cover = np.clip((1.0 - value) / np.maximum(1.0 - luma(pencil), 0.05), 0.0, MOST_COVER)
     darkness = 1.0 - value
     del value
@@ -178,7 +170,8 @@ def draw(
     contour_factor = max(1.0, outline_width / CONTOUR_WORK_WIDTH)  # the contours are found where they are this thin
     contour_grey = shrink(grey, contour_factor)
     bare = np.empty(shape, dtype=np.float32)  # light the hatching alone keeps, to find what it leaves too light
-    in_bands(_fade_layers, 0, shape[0], marks, grey, np.float32(max(white, 1e-3)), tooth, tones, np.float32(TONE_RAMP), bare)
+    in_bands(_fade_layers, 0, shape[0], marks, grey, np.float32(max(white, 1e-3)), np.float32(min(knee, white - 1e-3)), tooth,
+             tones, np.float32(TONE_RAMP), bare)
     del grey
     seen = wide_gaussian(bare, strokes.length / 4)
     del bare
@@ -196,50 +189,22 @@ def draw(
     return out
 
 
-def tone_weight(darkness: np.ndarray, tone: float) -> np.ndarray:
-    """How much of a hatch layer that begins at ``tone`` each pixel of ``darkness`` has, in [0, 1]."""
-    weight = darkness - tone  # in place from here: one temporary
-    weight /= TONE_RAMP
-    return np.clip(weight, 0.0, 1.0, out=weight)
-
-
-def layer_density(darkness: np.ndarray, tones: np.ndarray, index: int, flat: np.ndarray) -> np.ndarray:
-    """Hatch layer ``index``'s weight (:func:`tone_weight`), the mid-tones' cross-hatching moved to the first layer where
-    the form is ``flat`` (an even tone of parallel strokes on a plain wall, not crossed strokes that read as texture);
-    the darkest tones' layer stays crossed."""
-    flat = flat * np.clip((tones[-1] - darkness) / TONE_RAMP, 0.0, 1.0)  # nearing the darkest tones, crossed again
-    if index > 0:
-        return tone_weight(darkness, tones[index]) * (1.0 if index == len(tones) - 1 else 1.0 - flat)
-    crossing = sum(tone_weight(darkness, tone) for tone in tones[1:-1])
-    return tone_weight(darkness, tones[0]) + crossing * flat
-
-
-def hatch_shares(darkness: np.ndarray, cover: np.ndarray, tones: np.ndarray, smudge: float) -> np.ndarray:
-    """The optical density each hatch layer at full weight takes on: the marks' density (what ``cover``
-    needs), less what is rubbed in (see :data:`DARK_RUB`), shared among the layers the tone has."""
-    start, end, most = DARK_RUB
-    rubbed = smudge + (1.0 - smudge) * most * np.clip((darkness - start) / (end - start), 0.0, 1.0)
-    weights = 0
-    for tone in tones:
-        weights = weights + tone_weight(darkness, tone)
-    density = -np.log1p(-cover)  # the optical density the marks must reach
-    return (1.0 - rubbed) * density / np.maximum(weights, 1e-3)
-
-
 def colour_plane(colour: np.ndarray) -> np.ndarray:
     """An H×W×3 colour image as it is, a single colour as a 1×1×3 image (the kernels read either)."""
     return np.ascontiguousarray(colour if colour.ndim == 3 else colour.reshape(1, 1, 3), dtype=np.float32)
 
 
 @compiled
-def _fade_layers(marks, grey, white, tooth, tones, ramp, bare, first, last):
+def _fade_layers(marks, grey, white, knee, tooth, tones, ramp, bare, first, last):
     """Each hatch layer's marks caught by the paper's tooth and faded where the photo's own
     darkness (1 − its luma ``grey`` over ``white``, unblurred) is below the layer's tone (hatching
     stops at a shadow's edge, light detail shows through); ``bare`` the light they keep together."""
     w = bare.shape[1]
     for y in range(first, last):
         for x in range(w):
-            darkness = np.float32(1.0) - min(max(grey[y, x] / white, np.float32(0.0)), np.float32(1.0))
+            g = grey[y, x]
+            value = g if g <= knee else knee + (g - knee) * (np.float32(1.0) - knee) / (white - knee)
+            darkness = np.float32(1.0) - min(max(value, np.float32(0.0)), np.float32(1.0))
             kept = 1.0
             for i in range(tones.shape[0]):
                 fade = min(1.0, max(0.0, (darkness - tones[i]) / ramp))

@@ -7,7 +7,8 @@ tensor at the scale of the strokes (Kang et al.'s coherent lines; Kyprianidis an
 one-pass form of it); the tensor of a plain edge at the hand's slant is added in proportion to
 the tensor's own isotropic part (its minor eigenvalue), so the slant wins exactly where the
 direction is not coherent (noise, texture with no orientation, flat paper) and a clear edge
-keeps its direction. A weak share of the photo's mean strength is added too, so a flat area
+keeps its direction; where the form is flat (a sky's noise, however it happens to be
+oriented) the slant wins outright. A weak share of the photo's mean strength is added too, so a flat area
 with no gradient at all has a direction.
 """
 
@@ -26,6 +27,9 @@ HAND_SLANT = 45.0
 INCOHERENT_SLANT = 0.8
 #: The slant's tensor, in units of the photo's mean tensor strength (where the photo is flat).
 FLAT_SLANT = 0.1
+#: The slant's tensor where the form is flat (see :data:`FORM_ENERGY`), in units of the local tensor's trace: the
+#: noise of a sky or a wall, however oriented by chance, does not steer the strokes.
+FLAT_OVERRIDE = 4.0
 
 
 #: The structure tensor's trace (mean squared 3×3 Sobel gradient, 8× the slope per px) of a flat area (a blurred
@@ -45,7 +49,7 @@ def hatching_flow(grey: np.ndarray, sigma: float) -> tuple[Flow, np.ndarray]:
     strength = float(np.mean(trace[::2, ::2])) + 1e-6
     form = np.clip((trace - FLAT_ENERGY) * np.float32(1.0 / (FORM_ENERGY - FLAT_ENERGY)), 0.0, 1.0)
     isotropic = 0.5 * (jxx + jyy) - np.sqrt(0.25 * (jxx - jyy) ** 2 + jxy * jxy)  # the minor eigenvalue
-    slant = INCOHERENT_SLANT * np.maximum(isotropic, 0.0) + FLAT_SLANT * strength
+    slant = INCOHERENT_SLANT * np.maximum(isotropic, 0.0) + FLAT_SLANT * strength + FLAT_OVERRIDE * (1.0 - form) * trace
     theta = np.deg2rad(HAND_SLANT)
     nx, ny = np.sin(theta), np.cos(theta)  # the slanted edge's normal, (x right, y down)
     jxx += slant * (nx * nx)

@@ -1,0 +1,58 @@
+"""How the drawing's tone is shared among the hatch layers and the graphite rubbed into the paper.
+
+The photo's luma becomes the drawing's value (:func:`drawn_value`), its darkness (1 − the value)
+decides which hatch layers a place has (:data:`LAYER_TONES`) and how much of the paper each must
+cover (:func:`hatch_shares`); where the form is flat the mid-tones' crossing layer gives its share
+to the first, so a plain wall is one layer of even strokes (:func:`layer_density`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: The darkness (1 − the drawing's value) at which each hatch layer begins: light tones are one
+#: light layer along the form, only mid and dark tones are cross-hatched.
+LAYER_TONES = (0.0, 0.4, 0.65)
+#: Over how much darkness a hatch layer fades in past its tone.
+TONE_RAMP = 0.12
+#: In the darkest tones (from the first to the second darkness) up to this much more of the tone is
+#: graphite rubbed into the paper instead of strokes: dense hatching over bare paper would bury the
+#: photo's own detail (a window's lattice in dark wood) under stroke-and-gap noise, the rubbed
+#: tone follows the photo pixel by pixel and the strokes on it read at a lower contrast.
+DARK_RUB = (0.4, 0.85, 0.65)
+
+
+def drawn_value(grey: np.ndarray, white: float, knee: float) -> np.ndarray:
+    """The value the drawing gives a luma ``grey``: as it is up to ``knee``, stretched above it to bare paper at ``white``."""
+    knee = min(knee, white - 1e-3)
+    return np.clip(np.where(grey <= knee, grey, knee + (grey - knee) * ((1.0 - knee) / (white - knee))), 0.0, 1.0)
+
+
+def tone_weight(darkness: np.ndarray, tone: float) -> np.ndarray:
+    """How much of a hatch layer that begins at ``tone`` each pixel of ``darkness`` has, in [0, 1]."""
+    weight = darkness - tone  # in place from here: one temporary
+    weight /= TONE_RAMP
+    return np.clip(weight, 0.0, 1.0, out=weight)
+
+
+def layer_density(darkness: np.ndarray, tones: np.ndarray, index: int, flat: np.ndarray) -> np.ndarray:
+    """Hatch layer ``index``'s weight (:func:`tone_weight`), the mid-tones' cross-hatching moved to the first layer where
+    the form is ``flat`` (an even tone of parallel strokes on a plain wall, not crossed strokes that read as texture);
+    the darkest tones' layer stays crossed."""
+    flat = flat * np.clip((tones[-1] - darkness) / TONE_RAMP, 0.0, 1.0)  # nearing the darkest tones, crossed again
+    if index > 0:
+        return tone_weight(darkness, tones[index]) * (1.0 if index == len(tones) - 1 else 1.0 - flat)
+    crossing = sum(tone_weight(darkness, tone) for tone in tones[1:-1])
+    return tone_weight(darkness, tones[0]) + crossing * flat
+
+
+def hatch_shares(darkness: np.ndarray, cover: np.ndarray, tones: np.ndarray, smudge: float) -> np.ndarray:
+    """The optical density each hatch layer at full weight takes on: the marks' density (what ``cover``
+    needs), less what is rubbed in (see :data:`DARK_RUB`), shared among the layers the tone has."""
+    start, end, most = DARK_RUB
+    rubbed = smudge + (1.0 - smudge) * most * np.clip((darkness - start) / (end - start), 0.0, 1.0)
+    weights = 0
+    for tone in tones:
+        weights = weights + tone_weight(darkness, tone)
+    density = -np.log1p(-cover)  # the optical density the marks must reach
+    return (1.0 - rubbed) * density / np.maximum(weights, 1e-3)
