@@ -39,11 +39,11 @@ PAPER = np.array([0.985, 0.975, 0.95], dtype=np.float32)
         Param("merge", "float", 0.25, "colour difference merged into one wash", min=0.01, max=1.0),
         Param("glazes", "int", 6, "values the washes are laid in, light to dark (0: the smoothed value as it is)", min=0,
               max=16),
-        Param("granulation", "float", 0.7, "pigment settling into the paper grain", min=0.0, max=2.0),
+        Param("granulation", "float", 1.2, "pigment settling into the paper grain", min=0.0, max=2.0),
         Param("grain", "float", 2.0, "size of the paper grain", min=0.5, max=32.0, length=True, mark=True),
         Param("turbulence", "float", 0.5, "uneven pigment flow inside a wash", min=0.0, max=2.0),
         Param("edge_darkening", "float", 1.0, "pigment pooled along the wet edges of washes", min=0.0, max=4.0),
-        Param("transparency", "float", 0.1, "how much the white paper lightens the light and middle washes", min=0.0, max=0.8),
+        Param("transparency", "float", 0.25, "how much the white paper lightens the light and middle washes", min=0.0, max=0.8),
         Param("paper_white", "float", 0.82, "wash value left as bare paper (1: none)", min=0.3, max=1.0),
         Param("detail", "float", 0.2, "fine detail painted with a small brush where the photo has it (0: broad washes only)",
               min=0.0, max=1.0),
@@ -134,8 +134,9 @@ def with_fine_detail(rgb, washes, detail, grain):
     return towards(washes, np.clip(loss * (10.0 * detail) ** 2 - 0.2, 0.0, 1.0), rgb)  # the small brush paints the photo itself
 
 
-#: Washes darker than this luminance are not lightened by the paper: a dark is many glazes of pigment.
-FULL_DARK = 0.5
+#: Washes darker than the first luminance are not lightened by the paper (a dark is many glazes of pigment), washes
+#: lighter than the second are lightened fully.
+UNLIT, FULLY_LIT = 0.3, 0.6
 #: Over how much value below ``paper_white`` a wash fades into bare paper.
 PAPER_RAMP = 0.12
 
@@ -144,7 +145,7 @@ def through_paper(washes: np.ndarray, transparency: float, paper_white: float) -
     """The washes lightened by the paper showing through in the lights and middle tones, and bare paper where they are
     lighter than ``paper_white`` (the lights a painter leaves unpainted)."""
     grey = luma(washes)
-    weight = np.minimum(grey * np.float32(transparency / FULL_DARK), np.float32(transparency))
+    weight = np.clip((grey - UNLIT) * np.float32(1.0 / (FULLY_LIT - UNLIT)), 0.0, 1.0) * np.float32(transparency)
     reserved = np.clip((grey - (paper_white - PAPER_RAMP)) / PAPER_RAMP, 0.0, 1.0)
     np.maximum(weight, reserved, out=weight)
     return towards(washes, weight, PAPER.reshape(1, 1, 3))

@@ -27,8 +27,9 @@ HAND_SLANT = 45.0
 INCOHERENT_SLANT = 0.8
 #: The slant's tensor, in units of the photo's mean tensor strength (where the photo is flat).
 FLAT_SLANT = 0.1
-#: The slant's tensor where the form is flat (see :data:`FORM_ENERGY`), in units of the local tensor's trace: the
-#: noise of a sky or a wall, however oriented by chance, does not steer the strokes.
+#: The slant's tensor where the form is flat (see :data:`FORM_ENERGY`), in units of the local tensor's isotropic part
+#: as well: the noise of a sky or a wall, however oriented by chance, does not steer the strokes (a smooth ramp, all
+#: of one direction, still does).
 FLAT_OVERRIDE = 4.0
 
 
@@ -49,7 +50,7 @@ def hatching_flow(grey: np.ndarray, sigma: float) -> tuple[Flow, np.ndarray]:
     strength = float(np.mean(trace[::2, ::2])) + 1e-6
     form = np.clip((trace - FLAT_ENERGY) * np.float32(1.0 / (FORM_ENERGY - FLAT_ENERGY)), 0.0, 1.0)
     isotropic = 0.5 * (jxx + jyy) - np.sqrt(0.25 * (jxx - jyy) ** 2 + jxy * jxy)  # the minor eigenvalue
-    slant = INCOHERENT_SLANT * np.maximum(isotropic, 0.0) + FLAT_SLANT * strength + FLAT_OVERRIDE * (1.0 - form) * trace
+    slant = (INCOHERENT_SLANT + FLAT_OVERRIDE * (1.0 - form)) * np.maximum(isotropic, 0.0) + FLAT_SLANT * strength
     theta = np.deg2rad(HAND_SLANT)
     nx, ny = np.sin(theta), np.cos(theta)  # the slanted edge's normal, (x right, y down)
     jxx += slant * (nx * nx)
