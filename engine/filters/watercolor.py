@@ -39,7 +39,7 @@ PAPER = np.array([0.985, 0.975, 0.95], dtype=np.float32)
         Param("merge", "float", 0.25, "colour difference merged into one wash", min=0.01, max=1.0),
         Param("glazes", "int", 6, "values the washes are laid in, light to dark (0: the smoothed value as it is)", min=0,
               max=16),
-        Param("granulation", "float", 1.2, "pigment settling into the paper grain", min=0.0, max=2.0),
+        Param("granulation", "float", 1.1, "pigment settling into the paper grain", min=0.0, max=2.0),
         Param("grain", "float", 2.0, "size of the paper grain", min=0.5, max=32.0, length=True, mark=True),
         Param("turbulence", "float", 0.5, "uneven pigment flow inside a wash", min=0.0, max=2.0),
         Param("edge_darkening", "float", 1.0, "pigment pooled along the wet edges of washes", min=0.0, max=4.0),

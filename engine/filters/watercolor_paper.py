@@ -9,47 +9,63 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ..marks.common import gaussian, luma, shrink, enlarge, value_noise
+from ..marks.common import enlarge, gaussian, luma, shrink, value_noise
 
 #: How much of the paper's grain still shows in the darkest wash (the lights show all of it).
 DARK_GRAIN = 0.35
-#: Washes darker than this luminance show the least grain (:data:`DARK_GRAIN`).
+#: Washes darker than this luminance show the least grain (:data:`DARK_GRAIN`), lighter ones less towards white.
 FULL_DARK = 0.5
+#: How much of the grain a wash as light as the paper would show.
+PALE_GRAIN = 0.3
 
 
 def granulation_showing(washes: np.ndarray) -> np.ndarray:
-    """How much the paper's grain and the flow show through each wash, in [DARK_GRAIN, 1].
+    """How much the paper's grain and the flow show through each wash, in [DARK_GRAIN, 1], most in the middle tones.
 
     A dark is many glazes of pigment that fill the paper's tooth, so it granulates less; without
     this the model's lightening, small in absolute terms, is large relative to a dark and the
-    grain shows there as light speckle (a night sky, a dark backdrop), not as pigment.
+    grain shows there as light speckle (a night sky, a dark backdrop), not as pigment. A pale wash
+    has little pigment to settle (:data:`PALE_GRAIN` at white): the paper stays clean, not mottled.
     """
-    showing = luma(washes)  # in place from here
-    showing *= np.float32(1.0 / FULL_DARK)
-    np.minimum(showing, 1.0, out=showing)
+    grey = luma(washes)
+    showing = np.minimum(grey * np.float32(1.0 / FULL_DARK), 1.0)  # in place from here
     showing *= np.float32(1.0 - DARK_GRAIN)
     showing += np.float32(DARK_GRAIN)
+    pale = np.clip((grey - FULL_DARK) * np.float32(1.0 / (1.0 - FULL_DARK)), 0.0, 1.0)
+    pale *= np.float32(1.0 - PALE_GRAIN)
+    showing *= 1.0 - pale
     return showing
 
 
-#: The paper's tooth is this many grain sizes across (cold-pressed paper: about a millimetre, about 6 px at 1 MP).
-TOOTH = 3.0
+#: The paper's tooth: the grains' size, in grain sizes (cold-pressed paper: about half a millimetre, 2.5 px at 1 MP).
+TOOTH = 1.25
+#: How strongly pigment settles into the tooth, and a coarser, fainter mottle of the paper's felt.
+TOOTH_DEPTH, MOTTLE_DEPTH = 0.2, 0.08
 
 
 def paper_relief(shape, grain: float, rng) -> np.ndarray:
-    """Zero-mean paper relief in about [−0.5, 0.5]: the tooth (value noise ``TOOTH`` × ``grain`` px across) and a
-    coarser mottle; nothing finer than the tooth, so pigment settles in grains, not pixel speckle."""
-    tooth = value_noise(shape, TOOTH * grain, rng)  # in place from here
-    mottle = value_noise(shape, 3.0 * TOOTH * grain, rng)
-    tooth *= 0.65
-    mottle *= 0.35
-    tooth += mottle
+    """Zero-mean paper relief in [−0.5, 0.5]: blurred white noise at the tooth's size and a mottle three times coarser.
+
+    Isotropic noise, not value noise on a grid (whose cells read as a regular pattern of blotches), and
+    nothing finer than the tooth, so pigment settles in grains, not pixel speckle.
+    """
+    relief = _unit_noise(shape, TOOTH * grain, rng)  # in place from here
+    relief *= np.float32(TOOTH_DEPTH)
+    mottle = _unit_noise(shape, 3.0 * TOOTH * grain, rng)
+    mottle *= np.float32(MOTTLE_DEPTH)
+    relief += mottle
     del mottle
-    # pigment settles in the valleys: a skewed relief, most of the paper a little light, the valleys dark
-    tooth -= 0.5
-    tooth *= 1.2
-    np.clip(tooth, -0.5, 0.5, out=tooth)
-    return tooth
+    return np.clip(relief, -0.5, 0.5, out=relief)
+
+
+def _unit_noise(shape, sigma: float, rng) -> np.ndarray:
+    """White noise blurred by ``sigma`` px (at a reduced resolution beyond 4 px), scaled to a standard deviation of 1."""
+    factor = max(1.0, sigma / 4.0)
+    small = (max(1, round(shape[0] / factor)), max(1, round(shape[1] / factor)))
+    noise = gaussian(rng.standard_normal(small, dtype=np.float32), sigma / factor)
+    noise = enlarge(noise, shape)
+    noise *= np.float32(1.0 / (float(noise[::3, ::3].std()) + 1e-6))
+    return noise
 
 
 def flow(shape, wash: float, rng) -> np.ndarray:
