@@ -37,10 +37,10 @@ def granulation_showing(washes: np.ndarray) -> np.ndarray:
     return showing
 
 
-#: The paper's tooth: the grains' size, in grain sizes (cold-pressed paper: about half a millimetre, 2.5 px at 1 MP).
-TOOTH = 1.25
+#: The paper's tooth: the grains' size, in grain sizes (cold-pressed paper: about half a millimetre: blobs of about 4 px at 1 MP).
+TOOTH = 1.0
 #: How strongly pigment settles into the tooth, and a coarser, fainter mottle of the paper's felt.
-TOOTH_DEPTH, MOTTLE_DEPTH = 0.2, 0.08
+TOOTH_DEPTH, MOTTLE_DEPTH = 0.2, 0.04
 
 
 def paper_relief(shape, grain: float, rng) -> np.ndarray:
