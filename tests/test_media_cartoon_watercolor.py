@@ -139,3 +139,49 @@ def test_watercolor_grain_does_not_speckle_the_darks():
         return float(grey.std() / grey.mean())
 
     assert relative_grain(0.08) < 2.0 * relative_grain(0.6)
+
+
+def plain(grey: np.ndarray) -> np.ndarray:
+    """Where a photo is plain: its value varies by less than 0.02 within about 6 px."""
+    mean = cv2.GaussianBlur(grey, (0, 0), 6.0)
+    return np.sqrt(np.maximum(cv2.GaussianBlur(grey * grey, (0, 0), 6.0) - mean * mean, 0.0)) < 0.02
+
+
+def fine_texture(grey: np.ndarray) -> np.ndarray:
+    """Energy finer than about 3 px: pixel speckle, not the paper's grain or the washes."""
+    return (grey - cv2.GaussianBlur(grey, (0, 0), 1.5)) ** 2
+
+
+def test_watercolor_granulation_on_a_plain_background_is_not_pixel_speckle():
+    """Chelsea's blurred backdrop: the paper's grain adds texture there, but not many times the photo's own
+    fine texture (29 times it was, a photo plus noise)."""
+    rgb = photo("chelsea", 451)
+    grey = luma(rgb)
+    backdrop = plain(grey)
+    assert backdrop.mean() > 0.03
+    ratio = fine_texture(luma(crop_of_1mp("watercolor", rgb)))[backdrop].mean() / fine_texture(grey)[backdrop].mean()
+    assert ratio < 8.0
+
+
+def test_watercolor_lays_smooth_shading_as_a_few_flat_washes():
+    """A ball's smooth shading: the washes gather its values into a few flat glazes (the photo's own modelling does
+    not survive), so a few values hold much more of it than in the photo."""
+    yy, xx = np.mgrid[:200, :200]
+    radius = np.hypot(yy - 100, xx - 100) / 90
+    shade = (np.clip(1 - radius, 0, 1) * 0.6 + 0.2).astype(np.float32)
+    ball = np.stack([shade, 0.8 * shade, 0.6 * shade], axis=-1)
+    inside = radius < 0.8
+
+    def held_by_six_values(grey):
+        counts = np.histogram(grey[inside], bins=50, range=(0.0, 1.0))[0]
+        return np.sort(counts)[-6:].sum() / inside.sum()
+
+    painted = luma(crop_of_1mp("watercolor", ball, {"granulation": 0.0, "turbulence": 0.0}))
+    assert held_by_six_values(painted) > held_by_six_values(luma(ball)) + 0.12  # 0.49 in the photo, 0.49 before
+
+
+def test_watercolor_leaves_the_highlights_as_bare_paper():
+    """A light wall is left unpainted: near paper white, not a grey wash speckled with grain."""
+    light = np.full((160, 160, 3), (0.93, 0.92, 0.9), np.float32)
+    out = luma(crop_of_1mp("watercolor", light))
+    assert (out > 0.95).mean() > 0.9

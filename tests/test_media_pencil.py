@@ -227,3 +227,37 @@ def test_draws_images_a_pixel_wide(name, shape):
     photo = np.random.default_rng(0).random((*shape, 3), dtype=np.float32)
     out = draw(name, photo, {"stroke_width": 20.0, "outline_width": 20.0})
     assert out.shape == photo.shape and np.isfinite(out).all()
+
+
+def orientation_coherence(grey: np.ndarray, sigma: float = 6.0) -> np.ndarray:
+    return gradient_orientation(grey, sigma)[1]
+
+
+def test_a_blurred_backdrop_is_hatched_in_even_parallel_strokes_not_tangles():
+    """Chelsea's out-of-focus backdrop has no form: the hatching there runs one way (it followed the blur's noise in
+    tangled, crossing swirls: a coherence of 0.57)."""
+    photo = (data.chelsea() / 255.0).astype(np.float32)
+    grey = luma(photo)
+    mean = cv2.GaussianBlur(grey, (0, 0), 6.0)
+    backdrop = np.sqrt(np.maximum(cv2.GaussianBlur(grey * grey, (0, 0), 6.0) - mean * mean, 0.0)) < 0.02  # plain
+    assert backdrop.mean() > 0.03
+    out = luma(draw("pencil", photo))
+    assert np.median(orientation_coherence(out)[backdrop]) > 0.66
+
+
+def test_hatching_on_a_noisy_plain_wall_runs_one_way():
+    rng = np.random.default_rng(0)
+    wall = flat((0.62, 0.55, 0.5), (200, 200)) + cv2.GaussianBlur(rng.normal(0, 0.02, (200, 200)).astype(np.float32), (0, 0), 1.5)[..., None]
+    out = luma(draw("pencil", wall, {"outline": 0.0}))
+    assert np.median(orientation_coherence(out)[30:-30, 30:-30]) > 0.7  # 0.64 when the noise steered it
+
+
+def test_coloured_pencil_darks_are_coloured_not_near_black():
+    """The darkest marks on a brick red keep its chroma (crossed strokes multiplied to a near-black ballpoint)."""
+    red = flat((0.55, 0.18, 0.12))
+    out = draw("pencil", red, {"outline": 0.0})
+    grey = luma(out)
+    darkest = grey < np.quantile(grey, 0.1)
+    chroma = out.max(axis=-1) - out.min(axis=-1)
+    assert chroma[darkest].mean() > 0.9 * (0.55 - 0.12)  # was 0.78 of it
+    assert grey[darkest].mean() > 0.5 * luma(red).mean()  # as dark as the pencil, not black
