@@ -261,3 +261,15 @@ def test_coloured_pencil_darks_are_coloured_not_near_black():
     chroma = out.max(axis=-1) - out.min(axis=-1)
     assert chroma[darkest].mean() > 0.9 * (0.55 - 0.12)  # was 0.78 of it
     assert grey[darkest].mean() > 0.5 * luma(red).mean()  # as dark as the pencil, not black
+
+
+def test_no_dark_halo_past_a_dark_figures_edge_on_a_light_backdrop():
+    """The strokes of a dark figure stop at its edge: the paper just past it is as light as the backdrop farther off
+    (the figure's crossing strokes ran on past it by half their length, a dark rim)."""
+    rng = np.random.default_rng(0)
+    noise = cv2.GaussianBlur(rng.normal(0, 0.03, (240, 300)).astype(np.float32), (0, 0), 4.0)
+    photo = flat((0.7, 0.7, 0.7), (240, 300)) + noise[..., None]
+    photo[40:200, 40:140] = (0.15, 0.12, 0.1)
+    out = luma(draw("pencil", photo, {"outline": 0.0}))
+    rim, backdrop = out[50:190, 140:146].mean(), out[50:190, 220:290].mean()
+    assert rim > backdrop - 0.015

@@ -39,7 +39,7 @@ from ..runtime.compiled import compiled, in_bands
 from .common import enlarge, gaussian, luma, magnitude, shrink, value_noise, wide_gaussian
 from .flow import Flow, draw_strokes, edge_tangent_flow, hann_weights, line_integral_convolution
 from .hatching_flow import hatching_flow
-from .hatching_tone import LAYER_TONES, TONE_RAMP, drawn_value, hatch_shares, layer_density
+from .hatching_tone import LAYER_TONES, TONE_RAMP, drawn_value, hatch_shares, layer_density, spill_limit
 from .pencil_paper import paper_tooth
 
 #: The hatching's flow is found on the photo shrunk until a stroke is this many px wide (the
@@ -169,10 +169,11 @@ def draw(
     grey = luma(rgb)
     contour_factor = max(1.0, outline_width / CONTOUR_WORK_WIDTH)  # the contours are found where they are this thin
     contour_grey = shrink(grey, contour_factor)
+    spill = spill_limit(grey, white, knee, strokes.width, strokes.length)
     bare = np.empty(shape, dtype=np.float32)  # light the hatching alone keeps, to find what it leaves too light
     in_bands(_fade_layers, 0, shape[0], marks, grey, np.float32(max(white, 1e-3)), np.float32(min(knee, white - 1e-3)), tooth,
-             tones, np.float32(TONE_RAMP), bare)
-    del grey
+             spill, tones, np.float32(TONE_RAMP), bare)
+    del grey, spill
     seen = wide_gaussian(bare, strokes.length / 4)
     del bare
     seen = np.subtract(1.0, seen, out=seen)  # the hatching's cover, seen from a step back
@@ -195,10 +196,11 @@ def colour_plane(colour: np.ndarray) -> np.ndarray:
 
 
 @compiled
-def _fade_layers(marks, grey, white, knee, tooth, tones, ramp, bare, first, last):
-    """Each hatch layer's marks caught by the paper's tooth and faded where the photo's own
-    darkness (1 − its luma ``grey`` over ``white``, unblurred) is below the layer's tone (hatching
-    stops at a shadow's edge, light detail shows through); ``bare`` the light they keep together."""
+def _fade_layers(marks, grey, white, knee, tooth, spill, tones, ramp, bare, first, last):
+    """Each hatch layer's marks caught by the paper's tooth, thinned where they spill past their region (``spill``,
+    see :func:`.hatching_tone.spill_limit`) and faded where the photo's own darkness (its drawn value, unblurred) is
+    below the layer's tone (hatching stops at a shadow's edge, light detail shows through); ``bare`` the light they
+    keep together."""
     w = bare.shape[1]
     for y in range(first, last):
         for x in range(w):
@@ -208,7 +210,7 @@ def _fade_layers(marks, grey, white, knee, tooth, tones, ramp, bare, first, last
             kept = 1.0
             for i in range(tones.shape[0]):
                 fade = min(1.0, max(0.0, (darkness - tones[i]) / ramp))
-                mark = marks[i, y, x] * tooth[y, x] * fade
+                mark = marks[i, y, x] * tooth[y, x] * spill[y, x] * fade
                 marks[i, y, x] = mark
                 kept *= 1.0 - mark
             bare[y, x] = kept

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .common import gaussian, wide_gaussian
+
 #: The darkness (1 − the drawing's value) at which each hatch layer begins: light tones are one
 #: light layer along the form, only mid and dark tones are cross-hatched.
 LAYER_TONES = (0.0, 0.4, 0.65)
@@ -56,3 +58,19 @@ def hatch_shares(darkness: np.ndarray, cover: np.ndarray, tones: np.ndarray, smu
         weights = weights + tone_weight(darkness, tone)
     density = -np.log1p(-cover)  # the optical density the marks must reach
     return (1.0 - rubbed) * density / np.maximum(weights, 1e-3)
+
+
+def spill_limit(grey: np.ndarray, white: float, knee: float, width: float, length: float) -> np.ndarray:
+    """How much of the strokes each place keeps, in [0, 1], so that they stay in the region they describe.
+
+    Strokes scattered on the dark side of an edge run on past it by up to half their length: the
+    paper just beyond a figure's edge gets the figure's density of strokes on top of its own, a dark
+    halo on a light or blurred backdrop. The strokes a place receives come from about a stroke's
+    length around it, so where its own darkness is below that neighbourhood's they are thinned by
+    the ratio (the rubbed tone then makes up anything they leave too light).
+    """
+    darkness = np.subtract(1.0, drawn_value(gaussian(grey, 0.5 * width), white, knee), dtype=np.float32)
+    around = wide_gaussian(darkness, length / 4)
+    np.maximum(around, 0.02, out=around)
+    darkness /= around
+    return np.clip(darkness, 0.0, 1.0, out=darkness)
