@@ -21,7 +21,7 @@ from ..engine.color import mix_lab, rgb_to_lab
 from ..engine.errors import MixmediaError
 from ..engine.fusion.fuse import FUSE_METHOD, TEXTURE_FADE, fuse_all
 from ..engine.io.images import check_image
-from ..engine.segment.morphology import TOP_LEVEL_GROWTH
+from ..engine.segment.morphology import TOP_LEVEL_GROWTH, merge_islands
 from ..engine.params import Param, seed_param
 from .pictures import level_palette
 from .fingerprints import image_key
@@ -132,20 +132,25 @@ def faces_on_top(labels: np.ndarray, count: int, faces: LevelMap) -> LevelMap:
 
 CLOSE_PARAMS = (
     Param("radius", "int", 12, "disk radius of the closing (the paper: 5 px on a 0.17 MP image)", min=0, max=200, length=True),
+    Param("min_area", "float", 0.004, "pieces of a level smaller than this fraction of the picture take the level around "
+          "them, too few marks to read as a medium (faces excepted; 0 keeps every piece)", min=0.0, max=0.05),
 )
 
 
-@declare("close", "Close", "Segment", "Morphological closing of each level, recursively, so regions are paintable shapes.",
+@declare("close", "Close", "Segment",
+         "Morphological closing of each level, recursively, so regions are paintable shapes; pieces too small to paint are merged.",
          inputs=[Socket("levels", LEVELS)], outputs=[Socket("levels", LEVELS)], params=CLOSE_PARAMS)
-def close(inputs, context, *, radius: int):
+def close(inputs, context, *, radius: int, min_area: float):
     levels = inputs["levels"]
+    min_pixels = min_area * levels.labels.size
     if levels.face_level is None:
-        return {"levels": LevelMap(close_in_bands(levels.labels, levels.count, radius), levels.count)}
-    # Only the detail levels are closed; face levels stay exactly as detected.
+        closed = merge_islands(close_in_bands(levels.labels, levels.count, radius), min_pixels)
+        return {"levels": LevelMap(closed, levels.count)}
+    # Only the detail levels are closed and merged; face levels stay exactly as detected.
     closed = close_in_bands(levels.labels, levels.face_level, radius)
     on_face = levels.labels >= levels.face_level
     closed[on_face] = levels.labels[on_face]
-    return {"levels": LevelMap(closed, levels.count, levels.face_level)}
+    return {"levels": LevelMap(merge_islands(closed, min_pixels, keep=on_face), levels.count, levels.face_level)}
 
 
 #: The closing cascade's working set: the level maps in and out, and per level a mask, two distance maps and their thresholds.

@@ -43,7 +43,7 @@ def open_disk(mask: np.ndarray, radius: float) -> np.ndarray:
     return (cv2.distanceTransform(1 - core.astype(np.uint8), cv2.DIST_L2, 5) <= radius) & mask
 
 
-def close_levels(labels: np.ndarray, n: int, radius: float = 5) -> np.ndarray:
+def close_levels(labels: np.ndarray, n: int, radius: float = 5, min_area: float = 0.0) -> np.ndarray:
     """The recursive closing cascade, each closed region then opened.
 
     For k = 1 … n−1, the binary image of (S_k ∪ … ∪ S_{n−1}) is closed with a disk of ``radius``
@@ -52,7 +52,8 @@ def close_levels(labels: np.ndarray, n: int, radius: float = 5) -> np.ndarray:
     pixel carries the highest k whose M_k covers it. The opening is not in the paper: it drops the
     slivers along edges that are narrower than the disk, which would be all seam — a medium's marks
     fade in over about that width (the fuse's texture fade), so in a sliver they only ever show as
-    stripes.
+    stripes. With ``min_area`` > 0 the pieces smaller than that fraction of the map are then merged
+    into the levels around them (:func:`merge_islands`).
     """
     if labels.dtype != np.uint8 or labels.ndim != 2:
         raise MixmediaError(f"close: expected a uint8 H×W level map, got {labels.dtype} {labels.shape}")
@@ -62,4 +63,71 @@ def close_levels(labels: np.ndarray, n: int, radius: float = 5) -> np.ndarray:
     for k in range(1, n):
         closing = radius * (TOP_LEVEL_GROWTH if k == n - 1 else 1.0)
         out[open_disk(close_disk(labels >= k, closing), radius)] = k
+    return merge_islands(out, min_area * out.size) if min_area > 0 else out
+
+
+#: Passes of :func:`merge_islands` at most: a piece merged into a piece that is itself merged away needs another.
+MERGE_PASSES = 6
+
+
+def merge_islands(labels: np.ndarray, min_pixels: float, keep: np.ndarray | None = None) -> np.ndarray:
+    """The level map with every piece smaller than ``min_pixels`` given the level around it, as a new array.
+
+    A piece is a 4-connected set of pixels of one level; it takes the level most of the pixels just
+    outside it carry. A region smaller than a mark's footprint cannot read as a medium: its few marks
+    are a spot of one medium inside another (a mould spot) or a crumb along an edge. Pixels of ``keep``
+    (bool H×W, a face) are never changed nor merged, and give their level only to a piece they alone surround.
+    Pieces are merged smallest first; another pass runs only if one joined nothing but other small pieces.
+    """
+    if labels.dtype != np.uint8 or labels.ndim != 2:
+        raise MixmediaError(f"close: expected a uint8 H×W level map, got {labels.dtype} {labels.shape}")
+    if min_pixels < 0:
+        raise MixmediaError(f"close: the smallest piece must be ≥ 0 pixels, got {min_pixels}")
+    out = labels.copy()
+    for _ in range(MERGE_PASSES):
+        islands, small = _islands(out, min_pixels, keep)
+        joined_small = [_merge(out, box, piece, small, keep) for _, box, piece in sorted(islands, key=lambda i: i[0])]
+        if not any(joined_small):
+            break
     return out
+
+
+def _islands(labels: np.ndarray, min_pixels: float, keep: np.ndarray | None):
+    """(area, bounding box, mask in the box) of every piece smaller than ``min_pixels`` outside ``keep``, and all
+    their pixels as one mask."""
+    found, small = [], np.zeros(labels.shape, bool)
+    for level in range(int(labels.max()) + 1):
+        region = labels == level
+        if keep is not None:
+            region &= ~keep
+        _, pieces, stats, _ = cv2.connectedComponentsWithStats(region.view(np.uint8), connectivity=4)
+        for index in np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] < min_pixels) + 1:
+            x, y, w, h, area = stats[index]
+            box = (slice(y, y + h), slice(x, x + w))
+            piece = pieces[box] == index
+            small[box] |= piece
+            found.append((area, box, piece))
+    return found, small
+
+
+def _merge(labels: np.ndarray, box, piece: np.ndarray, small: np.ndarray, keep: np.ndarray | None) -> bool:
+    """Give ``piece`` (a mask in ``box``) the level most common just outside it, in place; whether every pixel of
+    that level beside it was in another small piece (so the merged piece may still be small)."""
+    (rows, cols), (height, width) = box, labels.shape
+    grown = (slice(max(0, rows.start - 1), min(height, rows.stop + 1)), slice(max(0, cols.start - 1), min(width, cols.stop + 1)))
+    inner = (slice(rows.start - grown[0].start, rows.stop - grown[0].start),
+             slice(cols.start - grown[1].start, cols.stop - grown[1].start))
+    inside = np.zeros((grown[0].stop - grown[0].start, grown[1].stop - grown[1].start), np.uint8)
+    inside[inner] = piece
+    ring = cv2.dilate(inside, _CROSS).astype(bool) & ~inside.astype(bool)
+    if keep is not None and not keep[grown][ring].all():
+        ring &= ~keep[grown]
+    around = labels[grown][ring]
+    if not around.size:
+        return False
+    level = np.bincount(around).argmax()
+    labels[box][piece] = level
+    return bool(small[grown][ring][around == level].all())
+
+
+_CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
