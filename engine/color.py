@@ -23,11 +23,16 @@ _LN_LMS_TO_LAB = (_LMS_TO_LAB / np.log(10)).astype(np.float32)
 _LAB_TO_LN_LMS = (np.linalg.inv(_LMS_TO_LAB) * np.log(10)).astype(np.float32)
 _RGB_TO_LMS32 = _RGB_TO_LMS.astype(np.float32)
 _LMS_TO_RGB = np.linalg.inv(_RGB_TO_LMS).astype(np.float32)
-#: Floor on LMS before the logarithm, so black stays finite.
-_EPS = np.float32(1e-4)
+#: Added to LMS before the logarithm (and taken off after the exponential, so a conversion and its inverse are exact):
+#: black stays finite, and near black, where a pixel's cone ratios are its noise (a JPEG's dark red and green
+#: blotches), its chromatic channels go to grey. So the mix cannot carry a near-black photo's noise, as chroma,
+#: onto a lighter painting: chroma moves onto another luminance as the ratio of the luminances raised by this
+#: much, not as the bare ratio. Linear light (L* 3.6).
+_OFFSET = np.float32(0.004)
 #: The mix step by step, its float32 constants, for a host that builds the same mix of its own nodes (the add-on's
-#: compositor group): linear RGB → LMS, the floor before the logarithm, natural-log LMS → lαβ and back, LMS → linear RGB.
-LAB_MIX = SimpleNamespace(rgb_to_lms=_RGB_TO_LMS32, floor=float(_EPS), ln_lms_to_lab=_LN_LMS_TO_LAB,
+#: compositor group): linear RGB → LMS, the offset added before the logarithm, natural-log LMS → lαβ and back, the
+#: offset taken off after the exponential, LMS → linear RGB.
+LAB_MIX = SimpleNamespace(rgb_to_lms=_RGB_TO_LMS32, offset=float(_OFFSET), ln_lms_to_lab=_LN_LMS_TO_LAB,
                           lab_to_ln_lms=_LAB_TO_LN_LMS, lms_to_rgb=_LMS_TO_RGB)
 
 
@@ -74,10 +79,10 @@ def _pixels(image: np.ndarray, what: str) -> np.ndarray:
 
 
 def rgb_to_lab(rgb: np.ndarray) -> np.ndarray:
-    """sRGB in [0, 1] → Ruderman lαβ (from linear RGB through log10 LMS), as a new array."""
+    """sRGB in [0, 1] → Ruderman lαβ (from linear RGB through log10 of LMS raised by :data:`_OFFSET`), as a new array."""
     rgb = _pixels(rgb, "the image")
     lms = np.empty(rgb.shape, np.float32)
-    in_bands(kernels.srgb_to_lms, 0, rgb.shape[0], rgb, _SRGB_TO_LINEAR, _RGB_TO_LMS32, _EPS, lms)
+    in_bands(kernels.srgb_to_lms, 0, rgb.shape[0], rgb, _SRGB_TO_LINEAR, _RGB_TO_LMS32, _OFFSET, lms)
     cv2.log(lms, dst=lms)
     return cv2.transform(lms, _LN_LMS_TO_LAB)
 
@@ -85,7 +90,7 @@ def rgb_to_lab(rgb: np.ndarray) -> np.ndarray:
 def _log_lms_to_rgb(lms: np.ndarray) -> np.ndarray:
     """Natural-log LMS (a temporary of ours, overwritten) → sRGB in [0, 1]."""
     cv2.exp(lms, dst=lms)
-    in_bands(kernels.lms_to_srgb, 0, lms.shape[0], lms, _LMS_TO_RGB, _LINEAR_TO_SRGB, lms)
+    in_bands(kernels.lms_to_srgb, 0, lms.shape[0], lms, _OFFSET, _LMS_TO_RGB, _LINEAR_TO_SRGB, lms)
     return lms
 
 

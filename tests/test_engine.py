@@ -171,7 +171,7 @@ def _lab_reference(rgb):
     """Ruderman lαβ of sRGB by the formulas, in float64 (the test's own copy of the definition)."""
     rgb = np.clip(rgb.astype(np.float64), 0, 1)
     linear = np.where(rgb <= 0.04045, rgb / 12.92, ((rgb + 0.055) / 1.055) ** 2.4)
-    lms = np.maximum(linear @ np.array([[0.3811, 0.5783, 0.0402], [0.1967, 0.7244, 0.0782], [0.0241, 0.1288, 0.8444]]).T, 1e-4)
+    lms = linear @ np.array([[0.3811, 0.5783, 0.0402], [0.1967, 0.7244, 0.0782], [0.0241, 0.1288, 0.8444]]).T + 0.004
     to_lab = np.diag([1 / np.sqrt(3), 1 / np.sqrt(6), 1 / np.sqrt(2)]) @ np.array([[1, 1, 1], [1, 1, -2], [1, -1, 0]])
     return np.log10(lms) @ to_lab.T
 
@@ -189,6 +189,30 @@ def test_lab_conversions_follow_the_formulas_and_are_continuous(coffee):
     lab = rgb_to_lab(coffee)
     with pytest.raises(MixmediaError, match="differ in size"):
         mix_lab(lab, lab[:3], 0.5)
+
+
+def chroma_rises_in_the_darks(painting: np.ndarray, photo: np.ndarray, alpha: float, by: float = 4.0) -> float:
+    """Fraction of the mix's dark pixels (CIELAB L* < 15) whose chroma C* exceeds both the painting's and the photo's
+    by more than ``by``: colour the mix made up."""
+    from skimage.color import rgb2lab
+
+    mixed, painted, original = (rgb2lab(image) for image in (engine.color_mix(painting, photo, alpha), painting, photo))
+    chroma = [np.hypot(lab[..., 1], lab[..., 2]) for lab in (mixed, painted, original)]
+    dark = mixed[..., 0] < 15
+    assert dark.mean() > 0.001, "the photo has no darks to judge"
+    return float(np.mean((chroma[0] - np.maximum(chroma[1], chroma[2]))[dark] > by))
+
+
+@pytest.mark.parametrize("name", ["coffee", "astronaut", "hubble_deep_field", "retina"])
+def test_the_colour_mix_does_not_amplify_chroma_near_black(name):
+    """A painting lighter than the photo in its shadows (paper, washes) takes the photo's colour there: as bare cone
+    ratios of near-black noise, that came out as red and green specks in 0.6–12 % of the darks of these photos at
+    alpha 0.3–0.5."""
+    photo = (getattr(data, name)()[:800, :800] / 255.0).astype(np.float32)
+    lifted = np.ascontiguousarray(cv2.GaussianBlur(photo, (0, 0), 2) ** 0.7)
+    for alpha in (0.3, 0.5, 0.7):
+        assert chroma_rises_in_the_darks(lifted, photo, alpha) < 0.002
+    assert np.abs(engine.color_mix(photo, photo, 0.5) - photo).max() < 1e-3  # a painting that is the photo comes back
 
 
 def test_fuse_keeps_the_outside_and_follows_the_source_gradients():

@@ -26,15 +26,15 @@ def _table(curve, value):
 
 
 @compiled
-def srgb_to_lms(rgb, curve, matrix, floor, out, first, last):
-    """out = max(matrix · curve(rgb), floor) per pixel: sRGB through linear light to LMS cone space."""
+def srgb_to_lms(rgb, curve, matrix, offset, out, first, last):
+    """out = matrix · curve(rgb) + offset per pixel: sRGB through linear light to LMS cone space, raised by ``offset``."""
     for y in range(first, last):
         for x in range(rgb.shape[1]):
             r = _table(curve, rgb[y, x, 0])
             g = _table(curve, rgb[y, x, 1])
             b = _table(curve, rgb[y, x, 2])
             for k in range(3):
-                out[y, x, k] = max(matrix[k, 0] * r + matrix[k, 1] * g + matrix[k, 2] * b, floor)
+                out[y, x, k] = matrix[k, 0] * r + matrix[k, 1] * g + matrix[k, 2] * b + offset
 
 
 @compiled
@@ -52,11 +52,11 @@ def mix_to_log_lms(lab_kept, lab_other, alpha, matrix, out, first, last):
 
 
 @compiled
-def lms_to_srgb(lms, matrix, curve, out, first, last):
-    """out = curve(clip(matrix · lms, 0, 1)) per pixel: LMS to linear light to sRGB (out may be lms)."""
+def lms_to_srgb(lms, offset, matrix, curve, out, first, last):
+    """out = curve(clip(matrix · (lms − offset), 0, 1)) per pixel: raised LMS to linear light to sRGB (out may be lms)."""
     for y in range(first, last):
         for x in range(lms.shape[1]):
-            long, medium, short = lms[y, x, 0], lms[y, x, 1], lms[y, x, 2]
+            long, medium, short = lms[y, x, 0] - offset, lms[y, x, 1] - offset, lms[y, x, 2] - offset
             for k in range(3):
                 out[y, x, k] = _table(curve, matrix[k, 0] * long + matrix[k, 1] * medium + matrix[k, 2] * short)
 
