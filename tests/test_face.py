@@ -14,7 +14,7 @@ from sklearn.datasets import load_sample_image
 
 from mixmedia.engine.errors import MixmediaError
 from mixmedia.engine.face import FACE_PARAMS, detect_faces, face_mask, face_masks, skin_mask
-from mixmedia.engine.face.detect import cluster_points
+from mixmedia.engine.face.detect import EYE_BAND, cluster_points, eye_windows, face_points, vote_faces
 
 POLYGON = np.array(json.loads((Path(__file__).parent / "data" / "astronaut_face.json").read_text())["polygon"], float)
 
@@ -108,6 +108,17 @@ def test_pasted_face_is_found_with_its_exact_outline(name, scale, centre, gain, 
     assert iou(mask, truth) >= 0.8
 
 
+@pytest.mark.parametrize("name", ["coffee", "china", "rocket"])
+@pytest.mark.parametrize("tall", [40, 50, 60])
+def test_a_small_face_in_a_small_frame_is_found(name, tall):
+    """The astronaut's head shrunk until her face is ``tall`` px high, in a 780×520 frame (0.4 MP)."""
+    background = cv2.resize(BACKGROUNDS[name](), (780, 520), interpolation=cv2.INTER_AREA)
+    (_, top), (_, bottom) = POLYGON.min(0), POLYGON.max(0)
+    image, truth = composite(background, tall / (bottom - top), (560, 330), 1.0, True)
+    mask = face_mask(image)
+    assert mask is not None and iou(mask, truth) >= 0.75
+
+
 def test_each_face_gets_its_own_mask():
     first, truth_a = composite(BACKGROUNDS["china"](), 0.9, (160, 200), 1.0, True)
     both, truth_b = composite(first, 0.9, (470, 220), 1.0, True)
@@ -127,12 +138,30 @@ def test_no_face_is_declared_on_photos_without_one(image):
 
 
 def test_a_weak_face_needs_eyes():
-    # The grey coins: their embossed heads give the face cascades 10 windows each, well over the
-    # bar of 7, but no eyes; the astronaut, 30 and more.
-    coins = np.repeat(as_float(data.coins())[..., None], 3, axis=2)
-    with pytest.warns(UserWarning):  # a grey image: no skin colour to search at
-        assert detect_faces(coins, min_eyes=0) and not detect_faces(coins)
+    """A face only just over the bar (8 windows of each cascade, from the astronaut's own scan) is declared where the
+    eye cascade finds eyes in its top, and not once they are blurred away; a strong face needs no eye check."""
+    grey = cv2.cvtColor(data.astronaut(), cv2.COLOR_RGB2GRAY)
+    windows, voters = face_points(grey, None, 48, 1.1)
+    (face,) = vote_faces(windows, voters, 7, 2)
+    on_face = np.array([face.contains(tuple(centre)) for centre in windows[:, :2] + windows[:, 2:] / 2])
+    weak = np.concatenate([np.flatnonzero((voters == k) & on_face)[:8] for k in range(3)])
+    eyeless = grey.copy()
+    top = (slice(face.y, face.y + round(EYE_BAND * face.h)), slice(face.x, face.x + face.w))
+    eyeless[top] = cv2.GaussianBlur(grey, (0, 0), 6)[top]
+    assert vote_faces(windows[weak], voters[weak], 7, 2, lambda f: eye_windows(grey, f), 4)
+    assert not vote_faces(windows[weak], voters[weak], 7, 2, lambda f: eye_windows(eyeless, f), 4)
+    assert vote_faces(windows[weak], voters[weak], 7, 2, lambda f: eye_windows(eyeless, f), 0)  # no eye check
     assert detect_faces(as_float(data.astronaut()), min_eyes=100)  # strong: no eye check at all
+
+
+def test_scattered_windows_are_no_face():
+    """The grey coins' embossed heads and a page of text give the cascades windows all over the picture: clusters
+    too loose to be a face, even with no eye check (the coins gave one before the votes were counted on the window)."""
+    with pytest.warns(UserWarning):  # a grey image: no skin colour to search at
+        coins, page = (np.repeat(as_float(picture)[..., None], 3, axis=2) for picture in (data.coins(), data.page()))
+        large_page = cv2.resize(page, None, fx=2.0, fy=2.0, interpolation=cv2.INTER_CUBIC)
+        assert not detect_faces(coins, min_eyes=0) and not detect_faces(page, min_eyes=0)
+        assert not detect_faces(large_page, min_eyes=0)
 
 
 def lfw_image(crop: np.ndarray) -> np.ndarray:

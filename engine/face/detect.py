@@ -36,7 +36,7 @@ WINDOW = 24
 MAX_POINTS = 1500
 MAX_COMPONENTS = 8
 #: The scan runs where the smallest face searched for is this many pixels across.
-SCAN_SIDE = 48
+SCAN_SIDE = 64
 EYE_CASCADE = "haarcascade_eye"
 #: A face with this many times ``min_hits`` from its ``min_votes`` cascades needs no eye check.
 STRONG = 3
@@ -99,15 +99,19 @@ def smallest_face(shape: tuple[int, ...], min_face_area: float) -> int:
     return max(WINDOW, int(math.sqrt(min_face_area * shape[0] * shape[1])))
 
 
-def face_points(grey: np.ndarray, locations: np.ndarray | None, min_side: int, scale_step: float):
-    """Every window each cascade accepts whose centre lies on ``locations`` (None: anywhere).
+def face_points(grey: np.ndarray, locations: np.ndarray | None, min_side: int, scale_step: float,
+                max_side: int | None = None):
+    """Every window each cascade accepts, ``min_side`` to ``max_side`` px (None: no limit), whose centre lies on
+    ``locations`` (None: anywhere).
 
     Returns (windows N×4 as x, y, w, h; cascade index per window).
     """
     windows, voters = [], []
+    largest = (0, 0) if max_side is None else (max_side, max_side)
     for index, cascade in enumerate(_cascades()):
         with _SCAN_LOCK:
-            found = cascade.detectMultiScale(grey, scaleFactor=scale_step, minNeighbors=0, minSize=(min_side, min_side))
+            found = cascade.detectMultiScale(grey, scaleFactor=scale_step, minNeighbors=0, minSize=(min_side, min_side),
+                                             maxSize=largest)
         found = np.asarray(found, dtype=np.int64).reshape(-1, 4)
         if locations is not None and len(found):
             cx = np.clip(found[:, 0] + found[:, 2] // 2, 0, grey.shape[1] - 1)
@@ -148,7 +152,8 @@ def _subsample(count: int) -> np.ndarray:
 
 def vote_faces(windows: np.ndarray, voters: np.ndarray, min_hits: int, min_votes: int,
                eyes=lambda face: 0, min_eyes: int = 0) -> list[FaceWindow]:
-    """Cluster the face points; one window per supported cluster, heaviest first, no two on one face.
+    """Cluster the face points; one window per supported cluster, heaviest first, no two on one face. A cluster's
+    votes count only its points that lie on its window (the few points of a page of text make one loose cluster).
     ``eyes(face)`` counts the eye windows of a weakly supported cluster, which needs ``min_eyes``."""
     keep = _subsample(len(windows))
     windows, voters = windows[keep], voters[keep]
@@ -160,10 +165,11 @@ def vote_faces(windows: np.ndarray, voters: np.ndarray, min_hits: int, min_votes
         members = labels == label
         if not members.any():
             continue
-        hits = sorted((np.count_nonzero(voters[members] == c) for c in range(len(CASCADES))), reverse=True)
-        votes = sum(h >= min_hits for h in hits)
         cx, cy = centres[members].mean(axis=0)
         side = float(np.median(windows[members, 2]))
+        on_face = members & np.all(np.abs(centres - (cx, cy)) <= side / 2, axis=1)  # a loose cluster's mean is no face
+        hits = sorted((np.count_nonzero(voters[on_face] == c) for c in range(len(CASCADES))), reverse=True)
+        votes = sum(h >= min_hits for h in hits)
         face = FaceWindow(round(cx - side / 2), round(cy - side / 2), round(side), round(side), votes)
         if votes < min_votes or any(f.contains(face.centre) or face.contains(f.centre) for f in faces):
             continue
@@ -176,27 +182,44 @@ def find_faces(grey: np.ndarray, locations: np.ndarray | None, *, min_face_area:
                min_hits: int, min_votes: int, min_eyes: int = 0) -> list[FaceWindow]:
     """Faces in a uint8 grey image, searched only at ``locations`` (bool H×W, or None for everywhere).
 
-    The scan runs on a copy reduced so the smallest face searched for is ``SCAN_SIDE`` px across:
-    the cascades need no more, and a smaller image is scanned at fewer positions and scales.
+    Face sizes are scanned in tiers an octave apart (:func:`scan_tiers`), each on a copy reduced so its smallest
+    face is ``SCAN_SIDE`` px across: the cascades need no more, a smaller image is scanned at fewer positions and
+    scales, and a face is seen at about the same size whatever its size in the image, so it gets about as many
+    windows — ``min_hits`` means the same for a small face as for a large one.
     """
     min_side = smallest_face(grey.shape, min_face_area)
     if min(grey.shape) < min_side:
         return []
-    factor = min(1.0, SCAN_SIDE / min_side)
+    found = [_scan(grey, locations, factor, low, high, scale_step) for factor, low, high in scan_tiers(grey.shape, min_side)]
+    windows = np.concatenate([w for w, _ in found])
+    voters = np.concatenate([v for _, v in found])
+    if len(windows) < max(min_hits, 2):
+        return []
+    return vote_faces(windows, voters, min_hits, min_votes, lambda face: eye_windows(grey, face), min_eyes)
+
+
+#: Ratio of the largest to the smallest face of one tier of the scan.
+TIER = 2.0
+
+
+def scan_tiers(shape: tuple[int, ...], min_side: int) -> list[tuple[float, int, int | None]]:
+    """(reduction, smallest and largest face side in the reduced copy, None: no limit) of each tier of the scan."""
+    tiers, side = [], float(min_side)
+    while True:
+        factor = min(1.0, SCAN_SIDE / side)
+        low = max(WINDOW, round(side * factor))
+        if side * TIER >= min(shape[:2]):
+            return tiers + [(factor, low, None)]
+        tiers.append((factor, low, round(side * TIER * factor)))
+        side *= TIER
+
+
+def _scan(grey: np.ndarray, locations: np.ndarray | None, factor: float, low: int, high: int | None, scale_step: float):
+    """One tier's face points in the coordinates of ``grey``."""
     if factor < 1.0:
         size = (max(1, round(grey.shape[1] * factor)), max(1, round(grey.shape[0] * factor)))
         grey = cv2.resize(grey, size, interpolation=cv2.INTER_AREA)
         if locations is not None:
             locations = cv2.resize(locations.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST).astype(bool)
-    windows, voters = face_points(grey, locations, max(WINDOW, round(min_side * factor)), scale_step)
-    if len(windows) < max(min_hits, 2):
-        return []
-    faces = vote_faces(windows, voters, min_hits, min_votes, lambda face: eye_windows(grey, face), min_eyes)
-    return [_rescaled(face, 1.0 / factor) for face in faces]
-
-
-def _rescaled(face: FaceWindow, factor: float) -> FaceWindow:
-    if factor == 1.0:
-        return face
-    x, y, w, h = (round(v * factor) for v in (face.x, face.y, face.w, face.h))
-    return FaceWindow(x, y, w, h, face.votes)
+    windows, voters = face_points(grey, locations, low, scale_step, high)
+    return np.round(windows / factor).astype(np.int64), voters
