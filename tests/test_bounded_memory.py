@@ -238,21 +238,24 @@ def test_the_finest_level_reads_only_the_mask_and_its_ring_and_writes_only_the_m
     assert np.array_equal(plain[~mask], base[~mask]) and np.abs(plain[mask] - src[mask]).max() > 1 / 255
 
 
-def test_the_faded_guidance_made_in_strips_is_the_whole_image_formula(photo):
-    """The texture fade's colour offset, blurred small and enlarged a strip at a time, is cv2's whole-image
-    enlargement of it; the guidance is src + (1 − smoothstep) · (base − src − offset), at both resolutions."""
+def test_the_faded_guidance_made_in_one_pass_is_the_whole_image_formula(photo):
+    """The texture fade's colour offset, blurred small and read bilinearly pixel by pixel, is cv2's whole-image
+    enlargement of it; the guidance is src + (1 − smoothstep) · (base − src − offset), at both resolutions, and the
+    same in the compiled pass and in numpy's (any other channel count)."""
     from mixmedia.engine.fusion.blend import seam_distance
-    from mixmedia.engine.fusion.fuse import _smooth_difference, faded_source
+    from mixmedia.engine.fusion.fade import faded_source, smooth_difference
 
     base, source = engine.filters.apply("watercolor", photo), engine.filters.apply("pencil", photo)
     mask = engine.close_levels(engine.cluster(engine.detail_map(photo, 4), 3), 3, 5) >= 1
     for fade in (6.0, 40.0):  # blurred at full size, and shrunk five times
-        offset = _smooth_difference(base, source, 0.5 * fade)
-        whole = offset(slice(0, photo.shape[0]))
-        assert np.abs(np.concatenate([offset(slice(top, top + 50)) for top in range(0, photo.shape[0], 50)]) - whole).max() <= 1e-6
+        offset = smooth_difference(base, source, 0.5 * fade)
+        assert (offset.shape == base.shape) == (fade == 6.0)
+        whole = cv2.resize(offset, photo.shape[1::-1], interpolation=cv2.INTER_LINEAR)
         t = np.minimum(seam_distance(mask) / fade, 1.0)[..., None]
         expected = source + (1.0 - t * t * (3.0 - 2.0 * t)) * (base - source - whole)
         assert np.abs(faded_source(base, source, mask, fade) - expected).max() <= 1e-5
+        four = [np.dstack([image, image[..., :1]]) for image in (base, source)]
+        assert np.abs(faded_source(*four, mask, fade)[..., :3] - expected).max() <= 1e-5
         assert np.abs(whole).max() > 1 / 255  # the offset is there: the comparison can fail
         in_place = source.copy()
         assert faded_source(base, in_place, mask, fade, out=in_place) is in_place

@@ -17,15 +17,13 @@ that of ``src`` fades in (see :func:`faded_source`); the colour is still left to
 
 from __future__ import annotations
 
-import math
 from typing import Sequence
 
-import cv2
 import numpy as np
 
 from .. import poisson
 from ..runtime import tiles
-from .blend import seam_distance
+from .fade import faded_source
 from ..errors import MixmediaError
 from ..params import Param, scale_lengths
 
@@ -115,87 +113,6 @@ def fuse(
     d = solve(base[rows, cols].astype(np.float32) - s, crop)
     np.add(s, d.reshape(s.shape), out=out[rows, cols], where=crop[..., None])
     return out
-
-
-def faded_source(base: np.ndarray, src: np.ndarray, mask: np.ndarray, fade: float, distance: np.ndarray | None = None,
-                  out: np.ndarray | None = None) -> np.ndarray:
-    """The guidance image of a stage whose marks cross-fade over ``fade`` px inside the seam.
-
-    With h = base − src and its texture h − G(h) (G a Gaussian of σ = ``fade``/2: what is finer
-    than the band is texture, the rest is colour), the guidance is
-
-        src + (1 − s) · (h − G(h)),    s = smoothstep(distance from the seam / fade)
-
-    At the seam (s = 0) that is ``base`` less its colour offset G(h), so ``base``'s marks run on
-    into Ω; ``fade`` px in (s = 1) it is ``src`` itself. Outside Ω it is ``base − G(h)`` too, so
-    the boundary values of the solve, base − guidance = G(h), are smooth: the membrane carries
-    the colour difference only, and the colour is fused exactly as without the fade.
-
-    The guidance goes into ``out`` if given (float32, ``base``'s shape), which may be ``src`` itself: each strip of
-    rows is read before it is written, and the colour offset is made from both images before any strip is.
-    """
-    distance = seam_distance(mask) if distance is None else distance
-    colour = _smooth_difference(base, src, 0.5 * fade)
-    out = np.empty(base.shape, np.float32) if out is None else out
-    for top in range(0, base.shape[0], _STRIP_ROWS):  # a strip at a time: no image-size temporaries
-        rows = slice(top, top + _STRIP_ROWS)
-        strip = np.subtract(base[rows], src[rows], dtype=np.float32)
-        strip -= colour(rows)
-        t = np.minimum(distance[rows] * np.float32(1.0 / fade), np.float32(1.0))
-        keep_base = 1.0 - t * t * (3.0 - 2.0 * t)
-        if strip.shape[2] in (3, 4):  # OpenCV's per-channel weighting: a third of numpy's broadcasting time
-            cv2.multiply(strip, cv2.merge([keep_base] * strip.shape[2]), dst=strip)
-        else:
-            strip *= keep_base[..., None]
-        np.add(src[rows], strip, out=out[rows], dtype=np.float32)
-    return out
-
-
-#: Rows of an image weighted at once by :func:`faded_source`.
-_STRIP_ROWS = 256
-
-
-def _smooth_difference(base: np.ndarray, src: np.ndarray, sigma: float):
-    """G(base − src), G a Gaussian of ``sigma`` px approximated by two box filters of the same variance (O(1) per
-    pixel at any sigma), as a function of a slice of rows that gives those rows.
-
-    Past sigma 4 the difference is blurred at a resolution where sigma is 2 px and enlarged bilinearly a strip at a
-    time: a field that smooth loses nothing, the work falls by the square of the factor, and no image-size array is
-    made (the two images are shrunk apart: an area average is linear).
-    """
-    h, w = base.shape[:2]
-    factor = sigma / 2.0 if sigma > 4.0 and min(h, w) / (sigma / 2.0) >= 8 else 1.0
-    if factor == 1.0:
-        small = np.subtract(base, src, dtype=np.float32)
-    else:
-        size = (max(1, round(w / factor)), max(1, round(h / factor)))
-        small = np.subtract(*(cv2.resize(image, size, interpolation=cv2.INTER_AREA) for image in (base, src)), dtype=np.float32)
-    box = max(1, int(round(math.sqrt(6.0 * (sigma / factor) ** 2 + 1.0)))) | 1
-    blurred = cv2.blur(cv2.blur(small, (box, box), borderType=cv2.BORDER_REFLECT), (box, box), borderType=cv2.BORDER_REFLECT)
-    blurred = blurred.reshape(blurred.shape[:2] + base.shape[2:])  # OpenCV drops a single channel's axis
-    if factor == 1.0:
-        return lambda rows: blurred[rows]
-    columns = _linear_taps(0, w, w, blurred.shape[1])
-    return lambda rows: _enlarge(blurred, _linear_taps(*rows.indices(h)[:2], h, blurred.shape[0]), columns)
-
-
-def _linear_taps(start: int, stop: int, size: int, small_size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """For pixels start..stop−1 of a side of ``size`` px enlarged bilinearly from ``small_size`` (pixel centres
-    aligned, the edge pixels held beyond the outer centres, as cv2.resize does): the lower and upper source
-    pixels and the upper one's weight."""
-    position = (np.arange(start, stop) + 0.5) * (small_size / size) - 0.5
-    lower = np.floor(position)
-    weight = np.where(position < 0, 0.0, position - lower).astype(np.float32)
-    lower = np.clip(lower.astype(np.intp), 0, small_size - 1)
-    return lower, np.minimum(lower + 1, small_size - 1), weight
-
-
-def _enlarge(small: np.ndarray, rows: tuple, columns: tuple) -> np.ndarray:
-    """The pixels of ``small`` enlarged bilinearly at the taps ``rows`` × ``columns`` (:func:`_linear_taps`)."""
-    (top, bottom, down), (left, right, across) = rows, columns
-    down, across = down.reshape((-1,) + (1,) * (small.ndim - 1)), across.reshape((-1,) + (1,) * (small.ndim - 2))
-    strip = small[top] * (1 - down) + small[bottom] * down
-    return strip[:, left] * (1 - across) + strip[:, right] * across
 
 
 def _in_place_ok(base: np.ndarray, src: np.ndarray) -> bool:

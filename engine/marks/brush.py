@@ -212,29 +212,32 @@ def _reference_colours(field, scale_y, scale_x, ys, xs, out):
 def stroke_starts(canvas, reference: Reference, spacing: float, threshold: float, rng):
     """Rows, columns and mean errors of the grid cells whose mean error exceeds ``threshold``; a stroke starts at each one's worst pixel.
 
-    The grid is offset at random so that layers do not line up.
+    The grid is offset at random so that layers do not line up. Its rows of cells are independent: two threads
+    share them.
     """
     cell = max(1, int(round(spacing)))
     oy, ox = (int(v) for v in rng.integers(0, cell, 2))
-    return worst_in_cells(canvas, reference.field, *reference.scales, cell, oy, ox, np.float32(threshold))
+    h, w = canvas.shape[:2]
+    rows, cols = (h + oy + cell - 1) // cell, (w + ox + cell - 1) // cell
+    ys, xs = np.empty((rows, cols), np.int64), np.empty((rows, cols), np.int64)
+    errors = np.empty((rows, cols), np.float32)
+    grid = (canvas, reference.field, *reference.scales, cell, oy, ox, np.float32(threshold), ys, xs, errors)
+    at_once(lambda: worst_in_cells(*grid, 0, rows // 2), lambda: worst_in_cells(*grid, rows // 2, rows))
+    chosen = errors >= 0
+    return ys[chosen], xs[chosen], errors[chosen]
 
 
 @compiled
-def worst_in_cells(canvas, reference, scale_y, scale_x, cell, oy, ox, threshold):
-    """For each cell of a grid of side ``cell`` offset by (−oy, −ox): the pixel where the canvas is
-    farthest (RGB distance) from the reference (a field read by :func:`reference_at`), if the cell's mean distance
-    exceeds ``threshold``."""
+def worst_in_cells(canvas, reference, scale_y, scale_x, cell, oy, ox, threshold, ys, xs, errors, first, last):
+    """For the rows of cells first..last−1 of a grid of side ``cell`` offset by (−oy, −ox): the pixel where the
+    canvas is farthest (RGB distance) from the reference (a field read by :func:`reference_at`) into ``ys``, ``xs``,
+    and the cell's mean distance into ``errors`` if it exceeds ``threshold`` (else −1)."""
     h, w = canvas.shape[:2]
-    rows = (h + oy + cell - 1) // cell
-    cols = (w + ox + cell - 1) // cell
-    ys = np.empty(rows * cols, np.int64)
-    xs = np.empty(rows * cols, np.int64)
-    errors = np.empty(rows * cols, np.float32)
-    n = 0
-    for r in range(rows):
+    for r in range(first, last):
         y0, y1 = max(0, r * cell - oy), min(h, (r + 1) * cell - oy)
-        for c in range(cols):
+        for c in range(ys.shape[1]):
             x0, x1 = max(0, c * cell - ox), min(w, (c + 1) * cell - ox)
+            errors[r, c] = -1.0
             if y1 <= y0 or x1 <= x0:
                 continue
             total = 0.0
@@ -249,9 +252,7 @@ def worst_in_cells(canvas, reference, scale_y, scale_x, cell, oy, ox, threshold)
                         worst, wy, wx = e, y, x
             mean = total / ((y1 - y0) * (x1 - x0))
             if mean > threshold:
-                ys[n], xs[n], errors[n] = wy, wx, mean
-                n += 1
-    return ys[:n], xs[:n], errors[:n]
+                ys[r, c], xs[r, c], errors[r, c] = wy, wx, mean
 
 
 def trace(ys, xs, reference: Reference, canvas, flow, flow_scale, radius, style: Style, first: bool):

@@ -1,6 +1,6 @@
 """Drawing the brush's strokes (:mod:`.brush` traces them): each stroke the pixels within its radius of its polyline,
 anti-aliased, with a round start and a dry-brush end, its paint ridged by the bristles and laid over the paint there,
-the strokes of the upper and lower half of the canvas drawn on two threads (compiled loops, numba); and the paint's
+the strokes above and below a line that halves the work drawn on two threads (compiled loops, numba); and the paint's
 relief lit from the top left; the bristles and the grid strokes start from."""
 
 from __future__ import annotations
@@ -25,16 +25,29 @@ SHEEN, GLOSS_SQUARINGS = 0.1, 5
 
 
 def split_by_halves(order, points, counts, radius: float, height: int):
-    """``order`` split into the strokes that stay in the upper half of the image, those in the lower
-    half, and those that cross the middle: the first two can be drawn at once on two threads
-    (they touch no pixel in common), the third after them."""
+    """``order`` split into the strokes that stay above a line across the image, those below it, and those that
+    cross it: the first two can be drawn at once on two threads (they touch no pixel in common), the third after them.
+
+    The line halves the work, not the image: the median of the strokes' middles weighted by their points (a layer's
+    strokes share one brush), so a photo whose detail lies in its lower half keeps both threads busy.
+    """
     ys = points[..., 1]
     valid = np.arange(points.shape[1])[None, :] < counts[:, None]
     top = np.where(valid, ys, np.inf).min(axis=1)[order] - radius - 2
     bottom = np.where(valid, ys, -np.inf).max(axis=1)[order] + radius + 2
-    middle = height // 2
+    middle = _work_median(0.5 * (top + bottom), counts[order], height)
     upper, lower = bottom < middle, top > middle
     return order[upper], order[lower], order[~(upper | lower)]
+
+
+def _work_median(centres: np.ndarray, work: np.ndarray, height: int) -> float:
+    """The row that has half the ``work`` of the strokes centred at ``centres`` above it (the image's middle row
+    when there are none)."""
+    if centres.size == 0:
+        return float(height // 2)
+    by_row = np.argsort(centres, kind="stable")
+    done = np.cumsum(work[by_row])
+    return float(centres[by_row[np.searchsorted(done, 0.5 * done[-1])]])
 
 
 @compiled

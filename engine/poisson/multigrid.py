@@ -48,9 +48,14 @@ class Hierarchy:
         self.levels[0].bind(None, None, (0, 0))
         SCRATCH.give_back(self.levels)
 
-    def cycle_until(self, tolerance: float, max_cycles: int) -> None:
-        """Cycles from zero until one's largest coarse correction is below ``tolerance``, or ``max_cycles``."""
-        self.levels[0].start()
+    def cycle_until(self, tolerance: float, max_cycles: int, nested: bool = True) -> None:
+        """Cycles until one's largest coarse correction is below ``tolerance``, or ``max_cycles``: from a nested
+        iteration (:meth:`nested_iteration`: the error of about three cycles for the work of one and a half, so the
+        cycle that meets the tolerance comes sooner), or from zero (not ``nested``)."""
+        if nested and len(self.levels) > 1:
+            self.nested_iteration()
+        else:
+            self.levels[0].start()
         for _ in range(max_cycles):
             if not self.cycle() > tolerance:
                 break
