@@ -14,7 +14,7 @@ import hashlib
 import json
 import time
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
@@ -22,6 +22,7 @@ import numpy as np
 from ..engine.runtime import tiles
 from ..engine.errors import MixmediaError
 from ..engine.io.images import check_image
+from . import overlap
 from .fingerprints import image_key
 from .graph import Graph
 from .node_types import NODE_TYPES, RunContext
@@ -91,60 +92,18 @@ class Executor:
         roots = [graph.output_node().id, *targets]
         needed = upstream_of(graph, roots)
         order = [node_id for node_id in graph.order() if node_id in needed] if retain else depth_first_order(graph, roots)
-        signatures: dict[str, str] = {}
-        results: dict[str, dict[str, Any]] = {}
-        cache: dict[str, dict[str, Any]] = {}
-        memos: dict[str, Any] = {}
-        memo_keys: dict[str, list[str]] = {}
-        ran, seconds = [], {}
-        readers = Counter(src for node_id in order for src, _ in graph.nodes[node_id].inputs.values())
-        readers[source] += 1  # the output itself is always kept
-        for done, node_id in enumerate(order):
-            if progress:
-                progress(done, len(order), node_id)
-            node = graph.nodes[node_id]
-            node_type = NODE_TYPES[node.type]
-            upstream = {name: (signatures[src], out) for name, (src, out) in node.inputs.items()}
-            if node.muted:  # passes its inputs on, runs nothing
-                signatures[node_id] = _signature(node.type, {}, "muted", upstream)
-                results[node_id] = passed_on(node, node_type, results)
-                if not retain:
-                    _release(results, node.inputs.values(), readers)
-                continue
-            if given and node_id in given:
-                signatures[node_id] = _signature(node.type, {}, _given_key(given[node_id]), upstream)
-                results[node_id] = given[node_id]
-                if not retain:
-                    _release(results, node.inputs.values(), readers)
-                continue
-            params = graph.resolved_params(node_id)
-            fingerprint = node_type.fingerprint(params, context) if node_type.fingerprint else ""
-            signatures[node_id] = signature = _signature(node.type, params, fingerprint, upstream)
-            outputs = None if around else self._cache.get(signature)
-            if outputs is None:
-                keys = memo_keys[signature] = []
-                context.memo = self._memoiser(node_id, node.type, upstream, memos if retain else {}, keys)
-                start = time.perf_counter()
-                inputs = {name: results[src][out] for name, (src, out) in node.inputs.items() if out in results[src]}
-                spare = () if retain or around else self._spare_inputs(node, results, readers, ran, context)
-                arguments = node_type.arguments(params, inputs)
-                run = lambda inputs, node_type=node_type, arguments=arguments: node_type.run(inputs, context, **arguments)
-                try:
-                    with tiles.spare(spare):
-                        outputs = around(node_id, inputs, run) if around else run(inputs)
-                except MixmediaError as error:
-                    raise MixmediaError(f"node {node_id!r} ({node_type.label}): {error}") from None
-                seconds[node_id] = time.perf_counter() - start
-                self.evaluations[node_id] += 1
-                ran.append(node_id)
-            else:  # keep what the cached run memoised, for the next slider move
-                memo_keys[signature] = self._memo_keys.get(signature, [])
-                memos.update((key, self._memos[key]) for key in memo_keys[signature] if key in self._memos)
-            results[node_id] = outputs
-            if retain:
-                cache[signature] = outputs
-            else:
-                _release(results, node.inputs.values(), readers)
+        run = _Run(self, graph, context, order, retain, given, around)
+        run.readers[source] += 1  # the output itself is always kept
+        if not retain and not around and overlap.allowed(context.image):
+            overlap.run_overlapped(order, graph, run.begin, run.end, progress)
+        else:
+            for done, node_id in enumerate(order):
+                if progress:
+                    progress(done, len(order), node_id)
+                job = run.begin(node_id)
+                if job is not None:
+                    run.end(node_id, *job())
+        results, cache, memos, memo_keys, ran, seconds = run.results, run.cache, run.memos, run.memo_keys, run.ran, run.seconds
         self._cache, self._memos, self._memo_keys = (cache, memos, memo_keys) if retain else ({}, {}, {})
         if progress:
             progress(len(order), len(order), "")
@@ -181,6 +140,81 @@ class Executor:
             return memos[key]
 
         return memo
+
+
+class _Run:
+    """One run's bookkeeping: :meth:`begin` a node (its signature, and its outputs at once where it runs nothing, else the
+    job that evaluates it), :meth:`end` it with the job's outputs. Both are called on the thread of
+    :meth:`Executor.run`; only a job may run on another (:mod:`.overlap`)."""
+
+    def __init__(self, executor: "Executor", graph: Graph, context: RunContext, order: list, retain: bool, given, around):
+        self.executor, self.graph, self.context, self.retain, self.given, self.around = executor, graph, context, retain, given, around
+        self.signatures: dict[str, str] = {}
+        self.results: dict[str, dict[str, Any]] = {}
+        self.cache: dict[str, dict[str, Any]] = {}
+        self.memos: dict[str, Any] = {}
+        self.memo_keys: dict[str, list[str]] = {}
+        self.ran: list[str] = []
+        self.seconds: dict[str, float] = {}
+        self.readers = Counter(src for node_id in order for src, _ in graph.nodes[node_id].inputs.values())
+
+    def begin(self, node_id: str) -> Callable[[], tuple[dict[str, Any], float]] | None:
+        """The job that evaluates ``node_id`` (it returns the outputs and the seconds they took), or None when the
+        node's outputs are known without one (muted, given, cached: then they are in place already)."""
+        executor, graph, context, results = self.executor, self.graph, self.context, self.results
+        node = graph.nodes[node_id]
+        node_type = NODE_TYPES[node.type]
+        upstream = {name: (self.signatures[src], out) for name, (src, out) in node.inputs.items()}
+        if node.muted:  # passes its inputs on, runs nothing
+            self.signatures[node_id] = _signature(node.type, {}, "muted", upstream)
+            self._keep(node_id, passed_on(node, node_type, results))
+            return None
+        if self.given and node_id in self.given:
+            self.signatures[node_id] = _signature(node.type, {}, _given_key(self.given[node_id]), upstream)
+            self._keep(node_id, self.given[node_id])
+            return None
+        params = graph.resolved_params(node_id)
+        fingerprint = node_type.fingerprint(params, context) if node_type.fingerprint else ""
+        self.signatures[node_id] = signature = _signature(node.type, params, fingerprint, upstream)
+        outputs = None if self.around else executor._cache.get(signature)
+        if outputs is not None:  # keep what the cached run memoised, for the next slider move
+            self.memo_keys[signature] = executor._memo_keys.get(signature, [])
+            self.memos.update((key, executor._memos[key]) for key in self.memo_keys[signature] if key in executor._memos)
+            self._keep(node_id, outputs)
+            return None
+        keys = self.memo_keys[signature] = []
+        own = replace(context, memo=executor._memoiser(node_id, node.type, upstream, self.memos if self.retain else {}, keys))
+        inputs = {name: results[src][out] for name, (src, out) in node.inputs.items() if out in results[src]}
+        spare = () if self.retain or self.around else executor._spare_inputs(node, results, self.readers, self.ran, context)
+        arguments = node_type.arguments(params, inputs)
+        run = lambda inputs: node_type.run(inputs, own, **arguments)
+        around = self.around
+
+        def job() -> tuple[dict[str, Any], float]:
+            start = time.perf_counter()
+            try:
+                with tiles.spare(spare):
+                    outputs = around(node_id, inputs, run) if around else run(inputs)
+            except MixmediaError as error:
+                raise MixmediaError(f"node {node_id!r} ({node_type.label}): {error}") from None
+            return outputs, time.perf_counter() - start
+
+        return job
+
+    def end(self, node_id: str, outputs: dict[str, Any], seconds: float) -> None:
+        self.seconds[node_id] = seconds
+        self.executor.evaluations[node_id] += 1
+        self.ran.append(node_id)
+        self._keep(node_id, outputs)
+
+    def _keep(self, node_id: str, outputs: dict[str, Any]) -> None:
+        """The node's outputs among the run's results (and cached, when the run retains them); its inputs let go once
+        nothing else will read them (when it does not)."""
+        self.results[node_id] = outputs
+        if self.retain:
+            self.cache[self.signatures[node_id]] = outputs
+        else:
+            _release(self.results, self.graph.nodes[node_id].inputs.values(), self.readers)
 
 
 def upstream_of(graph: Graph, node_ids: Sequence[str]) -> set[str]:
