@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..runtime.compiled import at_once, compiled
+from ..runtime.compiled import at_once, compiled, in_bands
 from .common import gaussian, luma, smooth_at_scale, smooth_field_at_scale, wide_gaussian
 from .strokes import BRISTLE_TABLE, bristle_table, draw_strokes, lit, split_by_halves, stroke_centres
 
@@ -256,20 +256,21 @@ def worst_in_cells(canvas, reference, scale_y, scale_x, cell, oy, ox, threshold,
 
 
 def trace(ys, xs, reference: Reference, canvas, flow, flow_scale, radius, style: Style, first: bool):
-    """Stroke polylines: points (n × (max_steps+1) × 2, x then y, float32) and each stroke's point count."""
+    """Stroke polylines: points (n × (max_steps+1) × 2, x then y, float32) and each stroke's point count (the strokes
+    are independent: two threads trace them)."""
     points = np.zeros((ys.size, style.max_steps + 1, 2), np.float32)
     counts = np.zeros(ys.size, np.int64)
-    trace_strokes(
-        ys, xs, reference.field, *reference.scales, canvas, flow, np.float32(flow_scale), np.float32(radius), style.max_steps, style.min_steps,
-        np.float32(style.curvature), np.float32(2.0 * style.threshold), first, points, counts,
+    in_bands(
+        trace_strokes, 0, ys.size, ys, xs, reference.field, *reference.scales, canvas, flow, np.float32(flow_scale), np.float32(radius),
+        style.max_steps, style.min_steps, np.float32(style.curvature), np.float32(2.0 * style.threshold), first, points, counts,
     )
     return points, counts
 
 
 @compiled
 def trace_strokes(ys, xs, reference, scale_y, scale_x, canvas, flow, flow_scale, radius, max_steps, min_steps, curvature, edge, first,
-                  points, counts):
-    """Hertzmann's curved strokes: from each start, steps of ``radius`` along the flow until a stop rule fires.
+                  points, counts, first_stroke, last_stroke):
+    """Hertzmann's curved strokes first_stroke..last_stroke−1: from each start, steps of ``radius`` along the flow until a stop rule fires.
 
     A stroke stops (after ``min_steps``) where the reference is nearer the canvas than the stroke's
     colour (it would undo the right paint; not on the first layer, whose canvas is only an
@@ -277,7 +278,7 @@ def trace_strokes(ys, xs, reference, scale_y, scale_x, canvas, flow, flow_scale,
     field read by :func:`reference_at`.
     """
     h, w = canvas.shape[:2]
-    for k in range(ys.size):
+    for k in range(first_stroke, last_stroke):
         x, y = np.float32(xs[k]), np.float32(ys[k])
         c0, c1, c2 = reference_at(reference, scale_y, scale_x, ys[k], xs[k])
         points[k, 0, 0], points[k, 0, 1] = x, y
