@@ -1,10 +1,13 @@
 """Per-stage and whole-render times of the default preset at 1 MP and 12 MP, and peak memory.
 
-    python bench/pipeline.py [--sizes 1,12] [--repeat 3]
+    python bench/pipeline.py [--sizes 1,12] [--repeat 3] [--presets default,portrait]
 
 Each size runs in its own process so its peak RSS is its own. The reference row is one
 cv2.GaussianBlur (sigma 5) of the same image, measured in the same process: ratios against it
-are steadier than seconds on a shared machine.
+are steadier than seconds on a shared machine. The whole render is also timed with its nodes
+one at a time (no filter painting beside another node, :mod:`mixmedia.nodes.overlap`), in the
+same runs, with the CPU seconds of both; stages overlap, so their times add up to more than the
+whole. Further presets (``--presets``) are timed whole, against the default in the same run.
 """
 
 from __future__ import annotations
@@ -30,39 +33,58 @@ def photo(megapixels: float):
     return np.clip(cv2.resize(image, (round(w * scale), round(h * scale)), interpolation=cv2.INTER_CUBIC), 0, 1)
 
 
-def measure(megapixels: float, repeat: int) -> dict:
+def measure(megapixels: float, repeat: int, presets: list[str]) -> dict:
     import cv2
 
     from mixmedia import nodes
+    from mixmedia.nodes import overlap
 
     image = photo(megapixels)
-    graph = nodes.load_preset("default")
+    graphs = {name: nodes.load_preset(name) for name in presets}
     stage_times: dict[str, list[float]] = {}
-    totals, references = [], []
+    times: dict[str, list[float]] = {}
+    references = []
+    overlapped = overlap.allowed
+
+    def render(name: str, together: bool):
+        overlap.allowed = overlapped if together else (lambda image: False)
+        cpu = machine.cpu_seconds()
+        run = time_runs(lambda: nodes.Executor().run(graphs[name], image, retain=False), 1)  # as `mixmedia render` runs it
+        key = name if together else f"{name}, one node at a time"
+        times.setdefault(key, []).extend(run.seconds)
+        times.setdefault(f"{key} (CPU s)", []).append(machine.cpu_seconds() - cpu)
+        return run
+
+    for name in presets:
+        render(name, True)  # its kernels loaded before any run is timed
     for _ in range(repeat):
         references.append(seconds_of(lambda: cv2.GaussianBlur(image, (0, 0), 5)))
-        run = time_runs(lambda: nodes.Executor().run(graph, image, retain=False), 1)  # as `mixmedia render` runs it
-        totals.extend(run.seconds)
-        for node_id, seconds in run.result.seconds.items():
+        for node_id, seconds in render(presets[0], True).result.seconds.items():
             stage_times.setdefault(node_id, []).append(seconds)
+        render(presets[0], False)
+        for name in presets[1:]:
+            render(name, True)
+    overlap.allowed = overlapped
     peak_mb = machine.peak_memory() / 2**20
     return {"mp": image.shape[0] * image.shape[1] / 1e6, "stages": {k: statistics.median(v) for k, v in stage_times.items()},
-            "total": statistics.median(totals), "reference": statistics.median(references), "peak_mb": peak_mb}
+            "total": statistics.median(times[presets[0]]), "renders": {k: statistics.median(v) for k, v in times.items()},
+            "reference": statistics.median(references), "peak_mb": peak_mb, "presets": presets}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", default="1,12", help="megapixels, comma-separated")
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--presets", default="default", help="the first is timed by stage, the others whole, comma-separated")
     parser.add_argument("--child", type=float, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        print(json.dumps(measure(args.child, args.repeat)))
+        print(json.dumps(measure(args.child, args.repeat, args.presets.split(","))))
         return
     runs = {}
     for size in (float(s) for s in args.sizes.split(",")):
-        done = subprocess.run([sys.executable, __file__, "--child", str(size), "--repeat", str(args.repeat)], capture_output=True,
-                              text=True, check=True)
+        done = subprocess.run([sys.executable, __file__, "--child", str(size), "--repeat", str(args.repeat), "--presets", args.presets],
+                              capture_output=True, text=True, check=True)
         runs[size] = json.loads(done.stdout.strip().splitlines()[-1])
     report(runs)
 
@@ -74,8 +96,9 @@ def report(runs: dict) -> None:
     stages = list(runs[sizes[0]]["stages"])
     rows = [(k, [runs[s]["stages"].get(k, 0.0) for s in sizes]) for k in stages]
     segment = [sum(runs[s]["stages"].get(k, 0.0) for k in ("detail", "cluster", "close")) for s in sizes]
-    rows += [("segment (detail+cluster+close)", segment), ("whole render", [runs[s]["total"] for s in sizes]),
-             ("reference: GaussianBlur σ5", [runs[s]["reference"] for s in sizes])]
+    rows += [("segment (detail+cluster+close)", segment)]
+    rows += [(f"whole render: {key}", [runs[s]["renders"][key] for s in sizes]) for key in runs[sizes[0]]["renders"]]
+    rows += [("reference: GaussianBlur σ5", [runs[s]["reference"] for s in sizes])]
     for name, values in rows:
         ratios = [v / runs[s]["reference"] for v, s in zip(values, sizes)]
         print(f"| {name} | " + " | ".join(f"{v:.3f}" for v in values) + " | " + " | ".join(f"{r:.1f}" for r in ratios) + " |")
@@ -85,8 +108,13 @@ def report(runs: dict) -> None:
     if 1.0 in runs:
         one = runs[1.0]
         seg = sum(one["stages"].get(k, 0.0) for k in ("detail", "cluster", "close"))
+        ratio = one["total"] / one["reference"]
         print(f"- target segment ≤ 0.3 s @1MP: {seg:.3f} s {'ok' if seg <= 0.3 else 'OVER'}; "
-              f"target whole ≤ 10 s @1MP: {one['total']:.2f} s {'ok' if one['total'] <= 10 else 'OVER'}")
+              f"target whole ≤ 0.5 s and ≤ 10× the reference @1MP: {one['total']:.3f} s, {ratio:.1f}× "
+              f"{'ok' if one['total'] <= 0.5 and ratio <= 10 else 'OVER'}")
+        for name in one["presets"][1:]:
+            times = one["renders"][name] / one["total"]
+            print(f"- target {name} ≤ 1.5× {one['presets'][0]} @1MP: {times:.2f}× {'ok' if times <= 1.5 else 'OVER'}")
     if 12.0 in runs:
         peak = runs[12.0]["peak_mb"]
         print(f"- target peak ≤ 2048 MB @12MP: {peak:.0f} MB {'ok' if peak <= 2048 else 'OVER'}")
