@@ -183,6 +183,8 @@ class Reference:
 def reference_at(field, scale_y, scale_x, y, x):
     """The (r, g, b) at image pixel (y, x) of ``field`` enlarged bilinearly by 1/scale, pixel centres aligned and the
     edge pixels held beyond the outer centres, as cv2.resize's INTER_LINEAR (the field's own pixel at scale 1)."""
+    if scale_y == 1.0 and scale_x == 1.0:  # the field's own pixel: what the weights below would give, bit for bit
+        return field[y, x, 0], field[y, x, 1], field[y, x, 2]
     fh, fw = field.shape[:2]
     fy, fx = (y + 0.5) * scale_y - 0.5, (x + 0.5) * scale_x - 0.5
     iy, ix = int(np.floor(fy)), int(np.floor(fx))
