@@ -9,7 +9,9 @@ render 1.5 s. Three render rows tell the kernels' sources apart: numba with an e
 after an install), numba with its cache warm, and the library of kernels compiled ahead of time (built here first,
 into a scratch folder, and timed), the last also with its standard error on a terminal, where the progress bar is
 drawn (elsewhere tqdm is not imported). The last line is a second render inside one process: what a render costs with
-no start-up at all.
+no start-up at all. numba's own load (its import and one kernel from its cache) is timed too: the first render after
+an install, numba's cache warm and no library being built beside it, is held to 2 s and to the render with the library
+plus that load.
 """
 
 from __future__ import annotations
@@ -65,6 +67,18 @@ def second_render(photo: Path, work: Path) -> str:
             "sys.stdout.write(f'{time.perf_counter() - start}')")
 
 
+#: A kernel numba caches beside it: what loading numba and one cached kernel costs, a process's floor with numba.
+NUMBA_LOAD = """
+import numba
+
+@numba.njit(cache=True, nogil=True)
+def add(a, b):
+    return a + b
+
+add(1.0, 2.0)
+"""
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeat", type=int, default=5, help="runs per row (the median is shown)")
@@ -95,8 +109,12 @@ def main() -> None:
     render = [*mixmedia, "render", str(photo), "-o", str(work / "out.png")]
     numba_only = {**os.environ, "MIXMEDIA_AHEAD_OF_TIME": "off"}
     library = {**os.environ, "MIXMEDIA_KERNEL_LIBRARY": str(work / "kernels")}
+    (work / "numba_load.py").write_text(NUMBA_LOAD, encoding="utf-8")
+    numba_load = [sys.executable, str(work / "numba_load.py")]
+    subprocess.run(numba_load, check=True)  # its kernel cached
     rows = [
         ("python -c pass (reference)", [sys.executable, "-c", "pass"], None, None, None),
+        ("numba's load: import numba, one kernel from its cache", numba_load, None, None, None),
         ("python -c 'import numpy, cv2'", [sys.executable, "-c", "import numpy, cv2"], None, None, None),
         ("mixmedia --help", [*mixmedia, "--help"], None, None, 0.3),
         ("mixmedia presets", [*mixmedia, "presets"], None, None, None),
@@ -110,12 +128,16 @@ def main() -> None:
     build = time_runs(lambda: subprocess.run([sys.executable, "-m", "mixmedia.nodes.apps.precompile", "--ahead-of-time"],
                                              check=True, stdout=subprocess.DEVNULL, env=library), 1).median
     print(f"building the library of kernels compiled ahead of time took {build:.1f} s (once per install, in the background)\n")
-    reference, table = None, []
+    reference, table, measured = None, [], {}
     for label, argv, env, before, floor in rows:
-        seconds, cpu = median_seconds(argv, args.repeat, env, before, terminal="terminal" in label)
+        seconds, cpu = measured[label] = median_seconds(argv, args.repeat, env, before, terminal="terminal" in label)
         reference = reference or seconds
         mark = "" if floor is None else f"{floor:.1f} {'ok' if seconds <= floor else 'OVER'}"
         table.append([label, f"{seconds:.3f}", f"{seconds / reference:.1f}", f"{cpu:.2f}", mark])
+    warm, library_row, load = "render 0.3 MP, numba cache warm", "render 0.3 MP, kernels compiled ahead of time", rows[1][0]
+    first, floor = measured[warm][0], measured[library_row][0] + measured[load][0]
+    table[[row[0] for row in table].index(warm)][4] = (f"2.0 and ≤ {floor:.2f} (library + numba's load) "
+                                                       f"{'ok' if first <= min(2.0, floor) else 'OVER'}")
     again = statistics.median(float(subprocess.run([sys.executable, "-c", second_render(photo, work)], check=True,
                                                    capture_output=True, text=True, env=library).stdout)
                               for _ in range(args.repeat))
