@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..runtime.compiled import at_once, compiled
+from ..runtime.compiled import at_once, compiled, in_bands
 from .common import gaussian, luma, smooth_at_scale, smooth_field_at_scale, wide_gaussian
 from .strokes import BRISTLE_TABLE, bristle_table, draw_strokes, lit, split_by_halves, stroke_centres
 
@@ -183,6 +183,8 @@ class Reference:
 def reference_at(field, scale_y, scale_x, y, x):
     """The (r, g, b) at image pixel (y, x) of ``field`` enlarged bilinearly by 1/scale, pixel centres aligned and the
     edge pixels held beyond the outer centres, as cv2.resize's INTER_LINEAR (the field's own pixel at scale 1)."""
+    if scale_y == 1.0 and scale_x == 1.0:  # the field's own pixel: what the weights below would give, bit for bit
+        return field[y, x, 0], field[y, x, 1], field[y, x, 2]
     fh, fw = field.shape[:2]
     fy, fx = (y + 0.5) * scale_y - 0.5, (x + 0.5) * scale_x - 0.5
     iy, ix = int(np.floor(fy)), int(np.floor(fx))
@@ -212,29 +214,32 @@ def _reference_colours(field, scale_y, scale_x, ys, xs, out):
 def stroke_starts(canvas, reference: Reference, spacing: float, threshold: float, rng):
     """Rows, columns and mean errors of the grid cells whose mean error exceeds ``threshold``; a stroke starts at each one's worst pixel.
 
-    The grid is offset at random so that layers do not line up.
+    The grid is offset at random so that layers do not line up. Its rows of cells are independent: two threads
+    share them.
     """
     cell = max(1, int(round(spacing)))
     oy, ox = (int(v) for v in rng.integers(0, cell, 2))
-    return worst_in_cells(canvas, reference.field, *reference.scales, cell, oy, ox, np.float32(threshold))
+    h, w = canvas.shape[:2]
+    rows, cols = (h + oy + cell - 1) // cell, (w + ox + cell - 1) // cell
+    ys, xs = np.empty((rows, cols), np.int64), np.empty((rows, cols), np.int64)
+    errors = np.empty((rows, cols), np.float32)
+    grid = (canvas, reference.field, *reference.scales, cell, oy, ox, np.float32(threshold), ys, xs, errors)
+    at_once(lambda: worst_in_cells(*grid, 0, rows // 2), lambda: worst_in_cells(*grid, rows // 2, rows))
+    chosen = errors >= 0
+    return ys[chosen], xs[chosen], errors[chosen]
 
 
 @compiled
-def worst_in_cells(canvas, reference, scale_y, scale_x, cell, oy, ox, threshold):
-    """For each cell of a grid of side ``cell`` offset by (−oy, −ox): the pixel where the canvas is
-    farthest (RGB distance) from the reference (a field read by :func:`reference_at`), if the cell's mean distance
-    exceeds ``threshold``."""
+def worst_in_cells(canvas, reference, scale_y, scale_x, cell, oy, ox, threshold, ys, xs, errors, first, last):
+    """For the rows of cells first..last−1 of a grid of side ``cell`` offset by (−oy, −ox): the pixel where the
+    canvas is farthest (RGB distance) from the reference (a field read by :func:`reference_at`) into ``ys``, ``xs``,
+    and the cell's mean distance into ``errors`` if it exceeds ``threshold`` (else −1)."""
     h, w = canvas.shape[:2]
-    rows = (h + oy + cell - 1) // cell
-    cols = (w + ox + cell - 1) // cell
-    ys = np.empty(rows * cols, np.int64)
-    xs = np.empty(rows * cols, np.int64)
-    errors = np.empty(rows * cols, np.float32)
-    n = 0
-    for r in range(rows):
+    for r in range(first, last):
         y0, y1 = max(0, r * cell - oy), min(h, (r + 1) * cell - oy)
-        for c in range(cols):
+        for c in range(ys.shape[1]):
             x0, x1 = max(0, c * cell - ox), min(w, (c + 1) * cell - ox)
+            errors[r, c] = -1.0
             if y1 <= y0 or x1 <= x0:
                 continue
             total = 0.0
@@ -249,26 +254,25 @@ def worst_in_cells(canvas, reference, scale_y, scale_x, cell, oy, ox, threshold)
                         worst, wy, wx = e, y, x
             mean = total / ((y1 - y0) * (x1 - x0))
             if mean > threshold:
-                ys[n], xs[n], errors[n] = wy, wx, mean
-                n += 1
-    return ys[:n], xs[:n], errors[:n]
+                ys[r, c], xs[r, c], errors[r, c] = wy, wx, mean
 
 
 def trace(ys, xs, reference: Reference, canvas, flow, flow_scale, radius, style: Style, first: bool):
-    """Stroke polylines: points (n × (max_steps+1) × 2, x then y, float32) and each stroke's point count."""
+    """Stroke polylines: points (n × (max_steps+1) × 2, x then y, float32) and each stroke's point count (the strokes
+    are independent: two threads trace them)."""
     points = np.zeros((ys.size, style.max_steps + 1, 2), np.float32)
     counts = np.zeros(ys.size, np.int64)
-    trace_strokes(
-        ys, xs, reference.field, *reference.scales, canvas, flow, np.float32(flow_scale), np.float32(radius), style.max_steps, style.min_steps,
-        np.float32(style.curvature), np.float32(2.0 * style.threshold), first, points, counts,
+    in_bands(
+        trace_strokes, 0, ys.size, ys, xs, reference.field, *reference.scales, canvas, flow, np.float32(flow_scale), np.float32(radius),
+        style.max_steps, style.min_steps, np.float32(style.curvature), np.float32(2.0 * style.threshold), first, points, counts,
     )
     return points, counts
 
 
 @compiled
 def trace_strokes(ys, xs, reference, scale_y, scale_x, canvas, flow, flow_scale, radius, max_steps, min_steps, curvature, edge, first,
-                  points, counts):
-    """Hertzmann's curved strokes: from each start, steps of ``radius`` along the flow until a stop rule fires.
+                  points, counts, first_stroke, last_stroke):
+    """Hertzmann's curved strokes first_stroke..last_stroke−1: from each start, steps of ``radius`` along the flow until a stop rule fires.
 
     A stroke stops (after ``min_steps``) where the reference is nearer the canvas than the stroke's
     colour (it would undo the right paint; not on the first layer, whose canvas is only an
@@ -276,7 +280,7 @@ def trace_strokes(ys, xs, reference, scale_y, scale_x, canvas, flow, flow_scale,
     field read by :func:`reference_at`.
     """
     h, w = canvas.shape[:2]
-    for k in range(ys.size):
+    for k in range(first_stroke, last_stroke):
         x, y = np.float32(xs[k]), np.float32(ys[k])
         c0, c1, c2 = reference_at(reference, scale_y, scale_x, ys[k], xs[k])
         points[k, 0, 0], points[k, 0, 1] = x, y
