@@ -66,11 +66,9 @@ class MIXMEDIA_OT_build(ReportingOperator, bpy.types.Operator):
 
 
 def build_levels(tree, names: list[str]) -> str:
-    """Set the simple interface to one filter per level (low detail first) and rebuild the tree with them."""
-    tree.levels = len(names)
-    for k, name in enumerate(names):
-        setattr(tree, f"filter_{k}", name)
+    """Rebuild the tree with one filter per level (low detail first); the simple interface then shows them."""
     rebuild(tree, nodes.standard_graph(names))
+    tree.mm_chosen_levels = 0
     return f"{tree.name}: built {len(names)} levels: {', '.join(names)}"
 
 

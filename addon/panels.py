@@ -7,7 +7,7 @@ import bpy
 from mixmedia.nodes import NODE_TYPES
 from mixmedia.nodes.sockets import LEVELS
 
-from . import state
+from . import levels, state
 from .animation import SETTINGS, MixmediaRenderSettings
 from .names import TREE_ID
 
@@ -52,9 +52,18 @@ class MIXMEDIA_PT_simple(MixmediaPanel, bpy.types.Panel):
         tree = context.space_data.edit_tree
         layout = self.layout
         layout.prop(tree, "levels")
+        found = levels.tree_levels(tree)
+        if not found:
+            layout.label(text="No detail levels fused in this tree", icon="INFO")
+        elif len(found) != tree.levels:
+            layout.label(text=f"The tree has {len(found)} levels: Build makes {tree.levels}", icon="INFO")
         column = layout.column(align=True)
         for k in range(tree.levels):
-            column.prop(tree, f"filter_{k}", text="Low" if k == 0 else "High" if k == tree.levels - 1 else f"Level {k + 1}")
+            title = "Low" if k == 0 else "High" if k == tree.levels - 1 else f"Level {k + 1}"
+            if k < len(found) and found[k].medium is None:  # painted by a node that is not one of the filters
+                column.label(text=f"{title}: {found[k].node.name}", icon="NODE")
+            else:
+                column.prop(tree, f"filter_{k}", text=title)
         layout.operator("mixmedia.build", icon="NODETREE")
         box = layout.box()
         box.label(text="Design Gallery", icon="IMAGE_DATA")

@@ -20,7 +20,7 @@ from mixmedia.nodes.host_api import FILTERS, Param
 from mixmedia.nodes.sockets import SocketType
 
 from . import layout as node_layout
-from . import compositor, state, thumbnails
+from . import compositor, levels, state, thumbnails
 from .auto_update import request_update
 from .binding import MOVING_SOURCES, moving_picture_frames
 from .names import IMAGE_INPUT, PARAM_PREFIX, TREE_ID, node_idname, socket_idname
@@ -98,16 +98,13 @@ def tree_properties() -> dict:
                                                  description="Show a picture of each node's result in the node (after an evaluation)"),
         state.IDENTIFIER: bpy.props.StringProperty(name="Identifier", options={"HIDDEN"},
                                                    description="The tree's key to its volatile state (kept across renames)"),
-        "levels": bpy.props.IntProperty(name="Levels", default=3, min=2, max=8, description="Number of detail levels, low to high"),
     }
     descriptions = {spec.name: spec.help for spec in FILTERS.values()}
     looks = [",".join(combo) for combo in COMBOS]
     props["look"] = bpy.props.EnumProperty(
         name="Look", description="A look of the design gallery, numbered as its cells read (left to right, top to bottom)",
         items=[(look, f"{k + 1}: {look.replace(',', ' / ')}", "", number) for k, (look, _, _, number) in enumerate(enum_items(looks))])
-    for k in range(8):
-        props[f"filter_{k}"] = bpy.props.EnumProperty(name=f"Level {k + 1}", items=enum_items(names, descriptions),
-                                                     description=f"Filter painting detail level {k + 1} (1 = lowest detail)")
+    props.update(levels.interface_properties(enum_items(names, descriptions)))
     return props
 
 
