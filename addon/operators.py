@@ -14,10 +14,10 @@ from bpy_extras.io_utils import ExportHelper, ImportHelper
 from mixmedia import nodes
 from mixmedia.nodes.apps import gallery
 from mixmedia.nodes.host_api import MixmediaError, write_bytes_atomically
-from mixmedia.nodes.pictures import to_picture
+from mixmedia.nodes.pictures import level_palette, to_picture
 from mixmedia.nodes.sockets import LEVELS
 
-from . import bridge
+from . import bridge, painting
 from .binding import find_tree, tree_photo
 from .convert import graph_ids, graph_to_tree, new_tree, place_below, tree_to_graph
 from .evaluate import evaluate
@@ -113,8 +113,8 @@ class MIXMEDIA_OT_use_look(ReportingOperator, bpy.types.Operator):
 
 
 class MIXMEDIA_OT_bake_levels(ReportingOperator, bpy.types.Operator):
-    """Evaluate, then write the node's level map into an image with one colour per level, to paint on.
-Adds a Painted Levels node that reads the painted image back"""
+    """Evaluate, then write the node's level map into an image with one colour per level, to paint on (with the
+"Mixed Media Levels" brush and palette); adds a Painted Levels node that reads the painted image back"""
 
     bl_idname = "mixmedia.bake_levels"
     bl_label = "Bake Levels"
@@ -133,7 +133,10 @@ Adds a Painted Levels node that reads the painted image back"""
         image = bridge.write_image(f"{node.name} Levels", to_picture(LEVELS, levels), float_buffer=False)
         painted_node = painted_levels_node(tree, image.name, levels.count)
         place_below(tree, node, painted_node)
-        return f"baked {levels.count} levels into image {image.name!r}; paint it, then use node {painted_node.name!r}"
+        painting.level_palette(level_palette(max(levels.count, int(levels.labels.max()) + 1), levels.face_level))
+        painting.level_brush()
+        return (f"baked {levels.count} levels into image {image.name!r}; paint it (brush and palette {painting.BRUSH!r}), "
+                f"then use node {painted_node.name!r}")
 
 
 def painted_levels_node(tree, image_name: str, count: int):

@@ -133,3 +133,19 @@ def test_more_levels_are_chosen_then_built(blank, photo_path):
 def test_an_empty_tree_offers_the_default_look_to_build(blank):
     tree = blank.data.node_groups.new("empty", "MixmediaNodeTree")
     assert tree.levels == 3 and menus(tree) == list(nodes.DEFAULT_FILTERS)
+
+
+def test_bake_levels_gives_the_levels_colours_as_a_palette_and_a_hard_edged_brush(blank, photo_path):
+    from mixmedia.addon import painting
+    from mixmedia.nodes.pictures import level_palette
+
+    tree = photo_tree(blank, photo_path, PAPER)
+    assert blank.ops.mixmedia.bake_levels(tree=tree.name, node="close") == {"FINISHED"}
+    palette = blank.context.scene.tool_settings.image_paint.palette
+    assert palette.name == painting.PALETTE
+    assert np.allclose([swatch.color[:] for swatch in palette.colors], level_palette(3), atol=1e-6)
+    brush = blank.data.brushes[painting.BRUSH]
+    falloff = next(name for name in painting.FALLOFF_PRESETS if hasattr(brush, name))
+    assert getattr(brush, falloff) == "CONSTANT" and brush.strength == 1.0 and brush.asset_data is not None
+    assert blank.ops.mixmedia.bake_levels(tree=tree.name, node="close") == {"FINISHED"}  # again: the same palette and brush
+    assert len(palette.colors) == 3 and list(blank.data.brushes).count(brush) == 1 and len(blank.data.palettes) == 1

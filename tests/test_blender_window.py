@@ -25,6 +25,7 @@ from mixmedia.engine.io.images import Picture
 
 ROOT = Path(__file__).resolve().parent.parent
 SESSION = Path(__file__).with_name("blender_window_session.py")
+PAINTING_SESSION = Path(__file__).with_name("painting_window_session.py")
 EXAMPLES = sorted((ROOT / "blend_examples").glob("*.blend"))
 #: Whole session: three examples, every node type, evaluations, auto update and the gallery (about 90 s measured).
 TIMEOUT = 300
@@ -139,3 +140,108 @@ def test_every_step_left_a_screenshot(session, artefacts):
 
         picture = read(str(shot)).rgb
         assert picture.shape[:2] == (1000, 1600) and picture.std() > 0.02, shot  # not a black or blank capture
+
+
+# --- painting over the levels (tests/painting_window_session.py) ------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def painting(blender, installed, artefacts, photo) -> dict:
+    """The painting session's report, with its screenshots read and the tracebacks in Blender's output counted."""
+    command = ["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", blender, "--python", str(PAINTING_SESSION), "--", str(artefacts),
+               str(photo)]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=TIMEOUT, env=blender_env(installed))
+    log = done.stdout + done.stderr
+    (artefacts / "painting.log").write_text(log)
+    report_path = artefacts / "painting.json"
+    assert report_path.is_file(), f"the painting session wrote no report (exit status {done.returncode}):\n{log[-3000:]}"
+    report = json.loads(report_path.read_text())
+    report["log"], report["tracebacks"] = log, log.count("Traceback (most recent call last)")
+    from mixmedia.engine import read
+
+    report["pixels"] = {name: read(str(artefacts / shot["file"])).rgb for name, shot in report["screenshots"].items()}
+    return report
+
+
+def box(shot: dict, name: str) -> tuple[slice, slice]:
+    """Rows and columns of a screenshot that a box of the report covers (an image's is cut to its editor's region)."""
+    left, top, right, bottom = shot[name]
+    if "region_box" in shot and name != "region_box":
+        region = shot["region_box"]
+        left, top, right, bottom = max(left, region[0]), max(top, region[1]), min(right, region[2]), min(bottom, region[3])
+    return slice(int(top), int(bottom)), slice(int(left), int(right))
+
+
+def near(picture: np.ndarray, color, tolerance: float = 0.04) -> np.ndarray:
+    return np.abs(picture - np.asarray(color, np.float32)).max(axis=2) < tolerance
+
+
+def test_the_painting_session_ran_every_step_with_no_traceback(painting):
+    assert painting["problems"] == [] and painting["steps"][-1] == "done", painting["problems"] or painting["steps"]
+    assert painting["evaluate"] == painting["bake"] == painting["brush"] == painting["evaluate_painted"] == ["FINISHED"]
+    assert painting["strokes"] == [["FINISHED"]] * 3
+    assert painting["tracebacks"] == 0, painting["log"][-5000:]
+
+
+def test_the_sidebar_shows_the_tree_and_a_menu_changes_its_node_in_a_window(painting):
+    assert painting["menus_before"] == ["watercolor", "oil", "pencil"]
+    assert painting["menus_after"] == ["watercolor", "cartoon", "pencil"]
+    assert painting["paint1_after"] == "filter.cartoon" and painting["paint1_links_kept"]
+    shot = painting["screenshots"]["level_changed"]
+    rows, columns = box(shot, "sidebar_box")
+    before, after = painting["pixels"]["levels_shown"][rows, columns], painting["pixels"]["level_changed"][rows, columns]
+    changed_rows = np.flatnonzero((np.abs(after - before).max(axis=2) > 0.1).any(axis=1))
+    assert changed_rows.size > 0, "the sidebar did not change"
+    assert changed_rows.max() - changed_rows.min() < 30  # one row of the panel: the Level 2 menu's
+
+
+def test_the_baked_level_map_is_shown_in_the_paint_mode(painting):
+    from mixmedia.nodes.pictures import level_palette
+
+    shot = painting["screenshots"]["baked"]
+    assert shot["editor"] == "IMAGE_EDITOR" and shot["image"] == "close Levels"
+    shown = painting["pixels"]["baked"][box(shot, "image_box")]
+    shares = [near(shown, color).mean() for color in level_palette(3)]
+    assert min(shares) > 0.05 and sum(shares) > 0.9, shares  # the three levels' colours, and little else
+
+
+def image_pixels(picture: np.ndarray, shot: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The screenshot sampled at the centre of each pixel of the image it shows (rows top-down), and which of them lie in the
+    editor's region (the header may cover the image's top)."""
+    width, height = shot["image_size"]
+    left, top, right, bottom = shot["image_box"]
+    xs = np.floor(left + (np.arange(width) + 0.5) / width * (right - left)).astype(int)
+    ys = np.floor(top + (np.arange(height) + 0.5) / height * (bottom - top)).astype(int)
+    def inside(box):
+        return ((ys >= box[1]) & (ys < box[3]))[:, None] & ((xs >= box[0]) & (xs < box[2]))[None, :]
+
+    seen = inside(shot["region_box"])
+    for covered in shot["covered_boxes"]:
+        seen &= ~inside(covered)
+    return picture[np.clip(ys, 0, picture.shape[0] - 1)][:, np.clip(xs, 0, picture.shape[1] - 1)], seen
+
+
+def test_strokes_paint_the_high_level_where_they_went(painting):
+    baked, seen = image_pixels(painting["pixels"]["baked"], painting["screenshots"]["baked"])
+    painted, seen_too = image_pixels(painting["pixels"]["painted"], painting["screenshots"]["painted"])
+    seen &= seen_too
+    high = near(painted, painting["high_color"]) & ~near(baked, painting["high_color"]) & seen
+    assert high.sum() > 0.8 * painting["became_high"] * seen.mean()  # what the image says was painted high, seen painted
+    rows = np.flatnonzero(high.mean(axis=1) > 0.02) / high.shape[0]  # not the odd pixel on a level's edge, drawn a screen pixel off
+    first, last = painting["became_high_rows"]
+    assert abs((first + last) / 2 - 0.5) < 0.03 and last - first > 0.1  # around the strokes' rows, 0.45 to 0.55
+    assert abs(rows.min() - first) < 0.01 and abs(rows.max() - last) < 0.01  # the window shows what the image holds
+    assert painting["painted_pixels"] > 5000 and painting["became_high"] > 5000
+
+
+def test_evaluate_paints_the_painted_region_with_the_high_levels_medium(painting):
+    assert painting["mask_before_covered_painted"] < 0.05 and painting["mask_covers_painted"] == 1.0
+    assert painting["pencil_gap_after"] < painting["pencil_gap_before"] / 4  # the fused painting carries the pencil's strokes there
+    assert painting["result_change_inside"] > 4 * painting["result_change_outside"]
+    shot = painting["screenshots"]["result_after"]
+    rows, columns = box(shot, "image_box")
+    difference = np.abs(painting["pixels"]["result_after"] - painting["pixels"]["result_before"])[rows, columns].mean(axis=2)
+    height = rows.stop - rows.start
+    band = slice(int(0.45 * height) - 10, int(0.55 * height) + 10)  # rows 0.45 to 0.55 from the bottom: the same from the top
+    outside = np.concatenate([difference[: int(0.3 * height)], difference[int(0.7 * height):]])
+    assert difference[band].mean() > 3 * outside.mean(), (difference[band].mean(), outside.mean())
