@@ -9,7 +9,7 @@ does not depend on ``python3-numpy``). Without it, :func:`register` prints one m
 to install, and the add-on's preferences show it, instead of a traceback.
 """
 
-_PARTS = ("thumbnails", "auto_update", "compositor", "tree", "animation", "operators", "panels")
+_PARTS = ("preferences", "thumbnails", "auto_update", "compositor", "tree", "animation", "operators", "menus", "panels")
 #: What register() registered: the parts, or the preferences that say what is missing.
 _registered: list = []
 

@@ -172,10 +172,12 @@ class MixmediaNode:
         self.use_custom_color = True
         self.color = category_color(self.node_type.category)
         for socket in self.node_type.inputs:
-            self.inputs.new(socket_idname(socket.type), socket.name.capitalize() + ("" if socket.required else " (optional)"),
-                            identifier=socket.name)
+            made = self.inputs.new(socket_idname(socket.type), socket.name.capitalize() + ("" if socket.required else " (optional)"),
+                                   identifier=socket.name)
+            made.description = socket.help or socket.type.help  # the socket's tooltip
         for socket in self.node_type.outputs:
-            self.outputs.new(socket_idname(socket.type), socket.name.capitalize(), identifier=socket.name)
+            made = self.outputs.new(socket_idname(socket.type), socket.name.capitalize(), identifier=socket.name)
+            made.description = socket.help or socket.type.help
 
     def draw_buttons(self, context, layout):
         row = layout.row(align=True)

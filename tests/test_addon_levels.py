@@ -3,6 +3,8 @@ changes that level's node in place."""
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -149,3 +151,68 @@ def test_bake_levels_gives_the_levels_colours_as_a_palette_and_a_hard_edged_brus
     assert getattr(brush, falloff) == "CONSTANT" and brush.strength == 1.0 and brush.asset_data is not None
     assert blank.ops.mixmedia.bake_levels(tree=tree.name, node="close") == {"FINISHED"}  # again: the same palette and brush
     assert len(palette.colors) == 3 and list(blank.data.brushes).count(brush) == 1 and len(blank.data.palettes) == 1
+
+
+# --- the habits of Blender's editors: tooltips, menus, Ctrl G, preferences --------------------------------------------
+
+
+def test_tooltips_come_from_the_declarations(blank):
+    from mixmedia.addon import tree as addon_tree
+    from mixmedia.addon.names import PARAM_PREFIX
+
+    tree = blank.data.node_groups.new("tips", "MixmediaNodeTree")
+    for node_type in nodes.NODE_TYPES.values():
+        cls = addon_tree.node_class(node_type.id)
+        assert cls.bl_rna.description == node_type.help, node_type.id  # the Add menu's tooltip
+        for param in node_type.params:
+            assert cls.bl_rna.properties[PARAM_PREFIX + param.name].description == param.help, (node_type.id, param.name)
+        node = tree.nodes.new(cls.bl_idname)
+        for declared, socket in zip((*node_type.inputs, *node_type.outputs), (*node.inputs, *node.outputs)):
+            assert socket.description == (declared.help or declared.type.help) != "", (node_type.id, declared.name)
+
+
+def test_every_operator_is_in_the_mixed_media_menu_so_menu_search_finds_it(blank):
+    import bpy
+
+    from mixmedia.addon import menus, operators
+
+    listed = {idname for idname, _ in menus.MENU_OPERATORS if idname}
+    registered = {cls.bl_idname for cls in operators.CLASSES} | {menus.MIXMEDIA_OT_make_group.bl_idname}
+    assert registered <= listed
+    assert all(getattr(bpy.ops.mixmedia, idname.split(".")[1]).get_rna_type().name for idname in listed)  # each one exists
+    assert menus.draw_header_menu in bpy.types.NODE_MT_editor_menus._dyn_ui_initialize()
+
+
+def test_ctrl_g_in_a_mixed_media_tree_is_refused_with_a_message(blank):
+    from mixmedia.addon import menus
+
+    space = SimpleNamespace(tree_type="MixmediaNodeTree", edit_tree=blank.data.node_groups.new("t", "MixmediaNodeTree"))
+    operator = SimpleNamespace(reported=[], report=lambda kind, text: operator.reported.append((kind, text)))
+    assert menus.MIXMEDIA_OT_make_group.poll(SimpleNamespace(space_data=space))
+    assert not menus.MIXMEDIA_OT_make_group.poll(SimpleNamespace(space_data=SimpleNamespace(tree_type="ShaderNodeTree", edit_tree=None)))
+    assert menus.MIXMEDIA_OT_make_group.execute(operator, None) == {"CANCELLED"}
+    assert operator.reported == [({"ERROR"}, menus.GROUP_REFUSED)] and "frame (Ctrl J)" in menus.GROUP_REFUSED
+
+
+def test_the_preferences_set_the_kernels_threads_and_cache_folder(blank, tmp_path, monkeypatch):
+    import sys
+
+    from mixmedia.addon import preferences
+    from mixmedia.nodes.host_api import two_threads
+
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    cls = preferences.MixmediaPreferences
+    assert cls.bl_rna.properties["threads"].description and cls.bl_rna.properties["cache_folder"].subtype == "DIR_PATH"
+    wanted = SimpleNamespace(threads=1, cache_folder=str(tmp_path))
+    try:
+        monkeypatch.setitem(sys.modules, "numba", sys.modules.get("numba", object()))  # a kernel has loaded: too late
+        preferences.apply(wanted)
+        assert not two_threads() and "NUMBA_CACHE_DIR" not in preferences.os.environ
+        monkeypatch.delitem(sys.modules, "numba")  # none has: numba will look there
+        preferences.apply(wanted)
+        assert preferences.os.environ["NUMBA_CACHE_DIR"] == str(tmp_path)
+    finally:
+        preferences.apply(SimpleNamespace(threads=0, cache_folder=""))
+    from mixmedia.nodes.host_api import machine
+
+    assert two_threads() == (machine.usable_cores() > 1)
