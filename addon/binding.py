@@ -69,13 +69,38 @@ def bind(tree) -> Binding:
     graph, ids = tree_to_graph(tree)
     keys = {ids[name]: node_key for name, node_key in node_keys(tree).items() if name in ids}
     try:
+        viewed = next((ids[n.name] for n in tree.nodes if getattr(n, "mm_view", False) and n.name in ids), None)
+        leave_out_unused(graph, viewed)
         graph.validate()
         absolute_paths(graph)
-        viewed = next((ids[n.name] for n in tree.nodes if getattr(n, "mm_view", False) and n.name in ids), None)
-        unpictured = frozenset(ids[n.name] for n in tree.nodes if n.name in ids and thumbnails.get(n) is None)
+        unpictured = frozenset(ids[n.name] for n in tree.nodes if ids.get(n.name) in graph.nodes and thumbnails.get(n) is None)
         return Binding(graph, ids, keys, bound_photo(tree, graph, ids), painted_images(tree), viewed, tree.show_previews, unpictured)
     except MixmediaError as error:
         raise MixmediaError(blender_names(str(error), {graph_id: name for name, graph_id in ids.items()})) from None
+
+
+def leave_out_unused(graph, viewed: str | None) -> None:
+    """Leave out of the run the nodes that feed neither an Output node nor the viewed node: a node just added or pasted,
+    not linked yet, does not stop Evaluate (as in Blender's own node editors). Nodes of unknown types stay, to be named."""
+    from mixmedia.nodes import NODE_TYPES
+
+    ends = {n.id for n in graph.nodes.values() if n.type not in NODE_TYPES or "output" in NODE_TYPES[n.type].tags}
+    used = ends | ({viewed} if viewed is not None else set())
+    for node_id in list(used):
+        used |= upstream_ids(graph, node_id)
+    for node_id in [n for n in graph.nodes if n not in used]:
+        del graph.nodes[node_id]
+
+
+def upstream_ids(graph, node_id: str) -> set[str]:
+    """The ids of the nodes feeding ``node_id``, directly or not."""
+    found, wanted = set(), [source for source, _ in graph.nodes[node_id].inputs.values()]
+    while wanted:
+        source = wanted.pop()
+        if source not in found and source in graph.nodes:
+            found.add(source)
+            wanted.extend(s for s, _ in graph.nodes[source].inputs.values())
+    return found
 
 
 def checked_graph(tree):

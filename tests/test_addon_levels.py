@@ -216,3 +216,18 @@ def test_the_preferences_set_the_kernels_threads_and_cache_folder(blank, tmp_pat
     from mixmedia.nodes.host_api import machine
 
     assert two_threads() == (machine.usable_cores() > 1)
+
+
+def test_a_pasted_node_not_linked_yet_does_not_stop_evaluate(blank, photo_path):
+    from mixmedia.addon import evaluate
+    from mixmedia.addon.names import node_idname
+
+    tree = photo_tree(blank, photo_path, PAPER)
+    before = evaluate.evaluate(tree).output.copy()
+    stray = tree.nodes.new(node_idname("filter.oil"))  # its image input unlinked
+    assert np.array_equal(evaluate.evaluate(tree).output, before)
+    stray.mm_view = True  # viewed, it runs, and says what it lacks
+    from mixmedia.engine.errors import MixmediaError
+
+    with pytest.raises(MixmediaError, match="required input 'image' is not linked"):
+        evaluate.evaluate(tree)
