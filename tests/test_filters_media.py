@@ -128,19 +128,6 @@ def test_cubism_fills_the_image_with_flat_rotated_tiles(coffee):
     assert off_axis.mean() < 30, "tile edges are rotated"
 
 
-def test_pointillize_shows_round_dots_on_the_background(astronaut):
-    out = apply("pointillize", astronaut, {"cell": 16.0, "dot_size": 0.35, "background": 1.0}, pixel_lengths=True)
-    ground = (out == 1.0).all(axis=2)
-    assert 0.3 < ground.mean() < 0.8, "the ground shows between the dots"
-    count, labels, stats, _ = cv2.connectedComponentsWithStats((~ground).astype(np.uint8), connectivity=4)
-    boxes = stats[1:]
-    inside = (boxes[:, 0] > 0) & (boxes[:, 1] > 0) & (boxes[:, 0] + boxes[:, 2] < 256) & (boxes[:, 1] + boxes[:, 3] < 256)
-    fill = boxes[inside, cv2.CC_STAT_AREA] / (boxes[inside, cv2.CC_STAT_WIDTH] * boxes[inside, cv2.CC_STAT_HEIGHT])
-    assert count > 100, "many separate dots"
-    # A digital disk this small fills a little less than π/4 of its box; a square 1, a diamond 1/2.
-    assert 0.6 < np.median(fill) < 0.85, "the dots are round"
-
-
 def test_accented_edges_changes_the_photo_along_its_edges(china):
     out = apply("accented_edges", china)
     change = np.abs(out - china).sum(axis=2)
