@@ -113,21 +113,6 @@ def test_newsprint_is_binary_ink_that_keeps_the_tones(china, model):
     assert np.corrcoef(tone(out).ravel(), tone(china).ravel())[0, 1] > 0.9
 
 
-def test_cubism_fills_the_image_with_flat_rotated_tiles(coffee):
-    lifted = 0.3 + 0.6 * coffee  # no pixel of the photo is darker than 0.3
-    out = apply("cubism", lifted, {"tile": 16.0}, pixel_lengths=True)
-    grey = luma(out)
-    local_range = cv2.dilate(grey, np.ones((3, 3))) - cv2.erode(grey, np.ones((3, 3)))
-    assert (local_range < 1e-6).mean() > 0.65, "most pixels lie inside a flat tile"
-    sparse = apply("cubism", lifted, {"tile": 10.0, "saturation": 1.0}, pixel_lengths=True)
-    assert sparse.min() >= 0.3 - 1e-3, "no holes of (black) background, even with tiles barely overlapping"
-    # Tile borders: their gradient directions spread over all angles, not just the axes.
-    gx, gy = cv2.Sobel(grey, cv2.CV_32F, 1, 0), cv2.Sobel(grey, cv2.CV_32F, 0, 1)
-    border = np.hypot(gx, gy) > 0.05
-    off_axis = np.abs(np.degrees(np.arctan2(gy[border], gx[border])) % 90 - 45)
-    assert off_axis.mean() < 30, "tile edges are rotated"
-
-
 def test_accented_edges_changes_the_photo_along_its_edges(china):
     out = apply("accented_edges", china)
     change = np.abs(out - china).sum(axis=2)

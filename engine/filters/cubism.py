@@ -1,11 +1,17 @@
-"""Cubism (after GEGL ``cubism``: tile size 10, tile saturation 2.5).
+"""Cubism: the photo rebuilt from flat-sided planes cut along its edges, each shaded by its own tonal slope.
 
-One square tile per ``tile``-sized grid cell, centred at a random point of the cell, rotated by a
-random angle, ``saturation`` times the cell size, flat in the colour under its centre, laid in a
-random order. Drawn without a loop over tiles: each tile gets a unique priority; per angle bin
-(12 over 90°, a square repeats every 90°) the priorities at the tile centres are dilated by a
-line along the bin's direction and then by the perpendicular line, which sweeps the rotated
-square; the maximum over the bins is the tile on top at every pixel.
+GEGL's cubism scatters rotated squares at random, blind to the subject. A cubist painter builds the picture from
+planes: facets whose sides run along the contours of the forms and across them, each modelled by a graded tone
+(Braque's and Picasso's "passage"). Here the planes are the cells of a Voronoi diagram whose seeds are placed for it:
+
+* along the strong edges (the gradient of the luma smoothed at the facet scale, its crest in every half-``tile``
+  square), a *pair* of seeds mirrored across the edge: the two cells of a pair meet on the edge's tangent, so
+  consecutive pairs cut the contour as a chain of straight facet sides;
+* in the rest, one seed per cell of a jittered grid a little coarser than ``tile``, away from the edge seeds.
+
+Each facet gets the mean colour of the pixels it covers plus the least-squares plane of its lightness
+(``shading`` of the slope), so a facet reads as a tilted plane lit from one side, not a flat tile. A thin darker
+seam on each facet side (``seams``) marks the planes where they meet, as a drawn line would.
 """
 
 from __future__ import annotations
@@ -14,87 +20,126 @@ import cv2
 import numpy as np
 
 from ..params import Param, seed_param
-from ..marks.common import gaussian, planes
+from ..marks.common import gaussian, luma, magnitude, planes
 from .registry import register
 
-ANGLE_BINS = 12
+#: Offset of a mirrored pair from its edge point, and their spacing along the edge, in tiles.
+PAIR_OFFSET = 0.25
+PAIR_SPACING = 0.6
 
-#: Longest line drawn as one kernel; longer ones are a short line swept along a comb of its copies.
-SHORT_LINE = 24
+#: Spacing of the seeds away from the edges, in tiles: planes there are broader than along the contours.
+OPEN_SPACING = 1.3
 
-
-def _line_kernel(length: int, step: int, theta: float) -> np.ndarray:
-    """uint8 kernel: 4-connected line of ``length`` px at ``theta`` (y up), sampled every ``step`` px."""
-    size = length | 1
-    kernel = np.zeros((size, size), np.uint8)
-    centre = size // 2
-    direction = np.array([np.cos(theta), -np.sin(theta)])
-    if step == 1:
-        a, b = (np.round(centre + s * direction * (length - 1) / 2).astype(int) for s in (-1, 1))
-        cv2.line(kernel, tuple(a), tuple(b), 1, 1, lineType=4)
-        return kernel
-    for t in np.arange(-(length - 1) / 2, (length - 1) / 2 + step, step):
-        x, y = np.round(centre + np.clip(t, -(length - 1) / 2, (length - 1) / 2) * direction).astype(int)
-        kernel[y, x] = 1
-    return kernel
-
-
-def dilate_line(plane: np.ndarray, length: int, theta: float) -> np.ndarray:
-    """Grey dilation by a centred line of ``length`` px at angle ``theta``; cost ~ 2·sqrt(length) for long lines."""
-    if length <= SHORT_LINE:
-        return cv2.dilate(plane, _line_kernel(length, 1, theta))
-    piece = int(np.ceil(np.sqrt(length)))
-    short = cv2.dilate(plane, _line_kernel(piece + 1, 1, theta))  # +1: neighbouring pieces overlap
-    return cv2.dilate(short, _line_kernel(length - piece, piece, theta))
-
-
-def top_tiles(shape: tuple[int, int], ys: np.ndarray, xs: np.ndarray, angles: np.ndarray, side: int, rng) -> np.ndarray:
-    """Int H×W: index of the tile on top at each pixel, −1 where no tile reaches."""
-    # Unique priorities; uint16 dilates about twice as fast as float32 (exact below 2**24).
-    dtype = np.uint16 if ys.size < 2**16 - 1 else np.float32
-    priority = (rng.permutation(ys.size) + 1).astype(dtype)
-    bins = np.minimum((angles / (np.pi / 2) * ANGLE_BINS).astype(np.int64), ANGLE_BINS - 1)
-    top = np.zeros(shape, dtype)
-    for b in range(ANGLE_BINS):
-        chosen = bins == b
-        if not chosen.any():
-            continue
-        seeds = np.zeros(shape, dtype)
-        seeds[ys[chosen], xs[chosen]] = priority[chosen]
-        theta = (b + 0.5) * (np.pi / 2) / ANGLE_BINS
-        swept = dilate_line(dilate_line(seeds, side, theta), side, theta + np.pi / 2)
-        np.maximum(top, swept, out=top)
-    tile_of_priority = np.full(ys.size + 1, -1, np.int64)
-    tile_of_priority[priority.astype(np.int64)] = np.arange(ys.size)
-    return tile_of_priority[top.astype(np.int64)]
+#: Gradient (per px, luma smoothed at the facet scale) below which an edge gets no facet side, at a tile of 1 px.
+EDGE_FLOOR = 0.25
 
 
 @register(
     "cubism",
     label="Cubism",
-    help="The photo rebuilt from overlapping flat square tiles at random angles.",
+    help="The photo rebuilt from flat-sided planes cut along its edges, each shaded by its own tonal slope.",
     params=[
-        Param("tile", "float", 10.0, "spacing of the tiles", min=2.0, max=256.0, length=True, mark=True),
-        Param("saturation", "float", 2.5, "tile side as a multiple of the spacing", min=1.0, max=10.0),
-        seed_param("random seed of the tile layout, angles and order"),
+        Param("tile", "float", 40.0, "size of the planes", min=3.0, max=256.0, length=True, mark=True),
+        Param("edges", "float", 0.25, "share of the photo's strongest edges the planes are cut along", min=0.0, max=1.0),
+        Param("shading", "float", 1.3, "tonal slope each plane keeps: 0 flat, 1 the photo's, 2 twice", min=0.0, max=3.0),
+        Param("seams", "float", 0.12, "darkness of the seams where planes meet", min=0.0, max=1.0),
+        seed_param("random seed of the planes away from the edges"),
     ],
 )
-def cubism(rgb: np.ndarray, *, tile: float, saturation: float, seed: int) -> np.ndarray:
-    """The photo rebuilt from rotated flat square tiles in random order, each the (lightly blurred) colour under its centre."""
-    rng = np.random.default_rng(seed)
-    h, w = rgb.shape[:2]
-    side = max(2, int(round(tile * saturation)))
-    margin = side  # tiles centred off the image still cover its border
-    rows, cols = int(np.ceil((h + 2 * margin) / tile)), int(np.ceil((w + 2 * margin) / tile))
-    ys = np.minimum(((np.arange(rows)[:, None] + rng.random((rows, cols))) * tile).astype(np.int64), h + 2 * margin - 1).ravel()
-    xs = np.minimum(((np.arange(cols)[None, :] + rng.random((rows, cols))) * tile).astype(np.int64), w + 2 * margin - 1).ravel()
-    angles = rng.random(ys.size) * (np.pi / 2)
-    top = top_tiles((h + 2 * margin, w + 2 * margin), ys, xs, angles, side, rng)[margin:-margin, margin:-margin]
-    # Tiles with saturation near 1 can leave gaps: those pixels take the tile of their own grid cell.
-    gaps = top < 0
-    if gaps.any():
-        gy, gx = np.nonzero(gaps)
-        top[gaps] = ((gy + margin) // tile).astype(np.int64) * cols + ((gx + margin) // tile).astype(np.int64)
-    cy, cx = np.clip(ys - margin, 0, h - 1), np.clip(xs - margin, 0, w - 1)
-    colours = [p[cy, cx] for p in planes(gaussian(rgb, tile / 4))]
-    return np.dstack([c[top] for c in colours])
+def cubism(rgb: np.ndarray, *, tile: float, edges: float, shading: float, seams: float, seed: int) -> np.ndarray:
+    """Voronoi facets from seeds mirrored across the strong edges and a jittered grid elsewhere, each the mean colour of
+    its pixels plus its fitted lightness slope, with darker seams between them."""
+    shape = rgb.shape[:2]
+    ys, xs = facet_seeds(luma(rgb), tile, edges, np.random.default_rng(seed))
+    labels = nearest_seed(shape, ys, xs)
+    out = shaded_facets(rgb, labels, ys.size, shading)
+    if seams > 0:
+        out *= 1.0 - np.float32(seams) * facet_sides(labels)[..., None]
+    return out
+
+
+def facet_seeds(grey: np.ndarray, tile: float, edges: float, rng) -> tuple[np.ndarray, np.ndarray]:
+    """Int rows and columns of the seeds: pairs mirrored across the strong edges, then a jittered grid away from them."""
+    h, w = grey.shape
+    smooth = gaussian(grey, max(1.0, tile / 10.0))
+    gx, gy = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3)
+    strength = magnitude(gx, gy)
+    py, px = edge_crests(strength, max(2.0, PAIR_SPACING * tile), edges, EDGE_FLOOR / tile)
+    norm = strength[py, px] + 1e-6
+    ny, nx = gy[py, px] / norm, gx[py, px] / norm
+    offset = PAIR_OFFSET * tile
+    pair_y = np.concatenate([py + offset * ny, py - offset * ny])
+    pair_x = np.concatenate([px + offset * nx, px - offset * nx])
+    spacing = OPEN_SPACING * tile
+    rows, cols = int(np.ceil(h / spacing)), int(np.ceil(w / spacing))
+    grid_y = ((np.arange(rows)[:, None] + rng.random((rows, cols))) * spacing).ravel()
+    grid_x = ((np.arange(cols)[None, :] + rng.random((rows, cols))) * spacing).ravel()
+    ys, xs = (np.clip(np.round(v), 0, n - 1).astype(np.int64) for v, n in ((pair_y, h), (pair_x, w)))
+    gys, gxs = (np.minimum(v.astype(np.int64), n - 1) for v, n in ((grid_y, h), (grid_x, w)))
+    if ys.size:
+        free = np.ones((h, w), np.uint8)
+        free[ys, xs] = 0
+        distance = cv2.distanceTransform(free, cv2.DIST_L2, 3)
+        far = distance[gys, gxs] > 0.6 * tile
+        gys, gxs = gys[far], gxs[far]
+    return np.concatenate([ys, gys]), np.concatenate([xs, gxs])
+
+
+def edge_crests(strength: np.ndarray, spacing: float, share: float, floor: float) -> tuple[np.ndarray, np.ndarray]:
+    """The strongest pixel of every ``spacing``² square whose strength is in the top ``share`` of the squares' and above
+    ``floor``: points on the crests of the edges, about ``spacing`` apart along them."""
+    h, w = strength.shape
+    step = max(1, int(round(spacing)))
+    rows, cols = -(-h // step), -(-w // step)
+    padded = np.zeros((rows * step, cols * step), np.float32)
+    padded[:h, :w] = strength
+    blocks = padded.reshape(rows, step, cols, step).transpose(0, 2, 1, 3).reshape(rows, cols, step * step)
+    best = blocks.argmax(axis=2)
+    peak = np.take_along_axis(blocks, best[..., None], axis=2)[..., 0]
+    if share <= 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    threshold = max(float(np.quantile(peak, 1.0 - share)), floor)
+    r, c = np.nonzero(peak > threshold)
+    ys = np.minimum(r * step + best[r, c] // step, h - 1)
+    xs = np.minimum(c * step + best[r, c] % step, w - 1)
+    return ys, xs
+
+
+def nearest_seed(shape: tuple[int, int], ys: np.ndarray, xs: np.ndarray) -> np.ndarray:
+    """Int H×W index of the nearest seed (Euclidean), from OpenCV's distance transform."""
+    free = np.ones(shape, np.uint8)
+    free[ys, xs] = 0
+    _, pixel_labels = cv2.distanceTransformWithLabels(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE, labelType=cv2.DIST_LABEL_PIXEL)
+    seed_of_label = np.zeros(int(pixel_labels.max()) + 1, np.int64)
+    seed_of_label[pixel_labels[ys, xs]] = np.arange(ys.size)  # seeds on one pixel share a label: the last one wins
+    return seed_of_label[pixel_labels]
+
+
+def shaded_facets(rgb: np.ndarray, labels: np.ndarray, count: int, shading: float) -> np.ndarray:
+    """Each facet's mean colour plus ``shading`` × the least-squares plane of its luma about its centre."""
+    h, w = labels.shape
+    flat = labels.ravel()
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
+    sums = lambda v: np.bincount(flat, weights=v.ravel(), minlength=count)  # noqa: E731
+    n = np.maximum(sums(np.ones((h, w))), 1.0)
+    my, mx = sums(yy) / n, sums(xx) / n
+    dy, dx = yy - my[labels], xx - mx[labels]
+    grey = luma(rgb).astype(np.float64)
+    syy, sxx, sxy = sums(dy * dy), sums(dx * dx), sums(dx * dy)
+    sgy, sgx = sums(dy * grey), sums(dx * grey)
+    det = syy * sxx - sxy * sxy
+    ok = det > 1e-6 * np.maximum(n, 1.0) ** 2
+    safe = np.where(ok, det, 1.0)
+    slope_y = np.where(ok, (sgy * sxx - sgx * sxy) / safe, 0.0)
+    slope_x = np.where(ok, (sgx * syy - sgy * sxy) / safe, 0.0)
+    ramp = (shading * (slope_y[labels] * dy + slope_x[labels] * dx)).astype(np.float32)
+    means = [(sums(p) / n).astype(np.float32)[labels] for p in planes(rgb)]
+    return np.dstack([m + ramp for m in means])
+
+
+def facet_sides(labels: np.ndarray) -> np.ndarray:
+    """Float H×W: 1 on the pixels whose right or lower neighbour lies in another facet, softened over a pixel."""
+    side = np.zeros(labels.shape, np.float32)
+    side[:, :-1] = np.maximum(side[:, :-1], labels[:, :-1] != labels[:, 1:])
+    side[:-1, :] = np.maximum(side[:-1, :], labels[:-1, :] != labels[1:, :])
+    return gaussian(side, 0.6) * np.float32(1.6)
