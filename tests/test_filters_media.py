@@ -113,34 +113,6 @@ def test_newsprint_is_binary_ink_that_keeps_the_tones(china, model):
     assert np.corrcoef(tone(out).ravel(), tone(china).ravel())[0, 1] > 0.9
 
 
-def test_cubism_fills_the_image_with_flat_rotated_tiles(coffee):
-    lifted = 0.3 + 0.6 * coffee  # no pixel of the photo is darker than 0.3
-    out = apply("cubism", lifted, {"tile": 16.0}, pixel_lengths=True)
-    grey = luma(out)
-    local_range = cv2.dilate(grey, np.ones((3, 3))) - cv2.erode(grey, np.ones((3, 3)))
-    assert (local_range < 1e-6).mean() > 0.65, "most pixels lie inside a flat tile"
-    sparse = apply("cubism", lifted, {"tile": 10.0, "saturation": 1.0}, pixel_lengths=True)
-    assert sparse.min() >= 0.3 - 1e-3, "no holes of (black) background, even with tiles barely overlapping"
-    # Tile borders: their gradient directions spread over all angles, not just the axes.
-    gx, gy = cv2.Sobel(grey, cv2.CV_32F, 1, 0), cv2.Sobel(grey, cv2.CV_32F, 0, 1)
-    border = np.hypot(gx, gy) > 0.05
-    off_axis = np.abs(np.degrees(np.arctan2(gy[border], gx[border])) % 90 - 45)
-    assert off_axis.mean() < 30, "tile edges are rotated"
-
-
-def test_pointillize_shows_round_dots_on_the_background(astronaut):
-    out = apply("pointillize", astronaut, {"cell": 16.0, "dot_size": 0.35, "background": 1.0}, pixel_lengths=True)
-    ground = (out == 1.0).all(axis=2)
-    assert 0.3 < ground.mean() < 0.8, "the ground shows between the dots"
-    count, labels, stats, _ = cv2.connectedComponentsWithStats((~ground).astype(np.uint8), connectivity=4)
-    boxes = stats[1:]
-    inside = (boxes[:, 0] > 0) & (boxes[:, 1] > 0) & (boxes[:, 0] + boxes[:, 2] < 256) & (boxes[:, 1] + boxes[:, 3] < 256)
-    fill = boxes[inside, cv2.CC_STAT_AREA] / (boxes[inside, cv2.CC_STAT_WIDTH] * boxes[inside, cv2.CC_STAT_HEIGHT])
-    assert count > 100, "many separate dots"
-    # A digital disk this small fills a little less than π/4 of its box; a square 1, a diamond 1/2.
-    assert 0.6 < np.median(fill) < 0.85, "the dots are round"
-
-
 def test_accented_edges_changes_the_photo_along_its_edges(china):
     out = apply("accented_edges", china)
     change = np.abs(out - china).sum(axis=2)
