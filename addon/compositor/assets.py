@@ -143,18 +143,18 @@ class GroupBuilder:
 
     def lab(self, colour, channels=(0, 1, 2)) -> dict:
         """Channel -> output of the lαβ of a scene-linear colour (an output, or a Separate Color node of it): clipped to
-        [0, 1], to LMS, floored, natural log, to lαβ (the engine's :func:`~mixmedia.engine.color.rgb_to_lab`)."""
+        [0, 1], to LMS, raised by the offset, natural log, to lαβ (the engine's :func:`~mixmedia.engine.color.rgb_to_lab`)."""
         split = colour if hasattr(colour, "outputs") else self.node("CompositorNodeSeparateColor", mode="RGB")
         if split is not colour:
             self.link(colour, split.inputs[0])
         rgb = [self.math("MAXIMUM", split.outputs[c], 0.0, clamp=True) for c in range(3)]
-        lms = [self.math("MAXIMUM", value, LAB_MIX.floor) for value in self.transform(LAB_MIX.rgb_to_lms, rgb)]
+        lms = [self.math("ADD", value, LAB_MIX.offset) for value in self.transform(LAB_MIX.rgb_to_lms, rgb)]
         logs = [self.math("LOGARITHM", value, np.e) for value in lms]
         return dict(zip(channels, self.transform(LAB_MIX.ln_lms_to_lab, logs, rows=channels)))
 
     def linear_rgb(self, lab: list) -> list:
         """The scene-linear RGB of lαβ values, clipped to [0, 1] (the engine's :func:`~mixmedia.engine.color.lab_to_rgb`)."""
-        lms = [self.math("EXPONENT", value) for value in self.transform(LAB_MIX.lab_to_ln_lms, lab)]
+        lms = [self.math("SUBTRACT", self.math("EXPONENT", value), LAB_MIX.offset) for value in self.transform(LAB_MIX.lab_to_ln_lms, lab)]
         return [self.math("MAXIMUM", value, 0.0, clamp=True) for value in self.transform(LAB_MIX.lms_to_rgb, lms)]
 
 
