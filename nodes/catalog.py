@@ -299,7 +299,7 @@ def _compositor_fingerprint(params, context) -> str:
                  Param("settings", "string", "", "the group's inputs for this node, as Name=value, … (e.g. Size=8, Uniformity=2), "
                                                 "checked against their types and ranges in the group; the others take the "
                                                 "group's defaults (in Blender: the node's sockets)")],
-         fingerprint=_compositor_fingerprint, tags=["filter"])
+         fingerprint=_compositor_fingerprint, tags=["filter", "host_thread"])  # Blender's compositor: its own thread only
 def compositor_filter(inputs, context, *, group: str, settings: str):
     if not group:
         raise MixmediaError("choose the compositor node group that paints this level")

@@ -94,7 +94,7 @@ class Executor:
         order = [node_id for node_id in graph.order() if node_id in needed] if retain else depth_first_order(graph, roots)
         run = _Run(self, graph, context, order, retain, given, around)
         run.readers[source] += 1  # the output itself is always kept
-        if not retain and not around and overlap.allowed(context.image):
+        if not retain and not around and overlap.allowed(context.image, graph):
             overlap.run_overlapped(order, graph, run.begin, run.end, progress)
         else:
             for done, node_id in enumerate(order):

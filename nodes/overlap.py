@@ -27,10 +27,18 @@ PAINTING_BYTES_PER_PIXEL = 200
 Job = Callable[[], tuple[dict[str, Any], float]]
 
 
-def allowed(image) -> bool:
-    """Whether a run on ``image`` (the photo bound to it; None: not known) may overlap its nodes: two threads' worth
-    of cores, and two paintings of it well within the memory budget."""
+#: The tag of a node type that runs only on the host's own thread (Blender's compositor): a graph with one runs a node
+#: at a time, on the caller's thread.
+HOST_THREAD = "host_thread"
+
+
+def allowed(image, graph: Graph) -> bool:
+    """Whether a run of ``graph`` on ``image`` (the photo bound to it; None: not known) may overlap its nodes: two
+    threads' worth of cores, two paintings of it well within the memory budget, and no node that needs the host's
+    thread."""
     if image is None or not two_threads():
+        return False
+    if any(HOST_THREAD in NODE_TYPES[node.type].tags for node in graph.nodes.values()):
         return False
     return 2 * PAINTING_BYTES_PER_PIXEL * image.shape[0] * image.shape[1] <= tiles.current_budget() / 4
 

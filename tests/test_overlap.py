@@ -22,9 +22,9 @@ def photo():
 
 def test_an_overlapped_render_is_the_one_node_at_a_time_render_bit_for_bit(photo, monkeypatch):
     graph = nodes.load_preset("default")
-    assert overlap.allowed(photo)
+    assert overlap.allowed(photo, graph)
     together = nodes.Executor().run(graph, photo, retain=False)
-    monkeypatch.setattr(overlap, "allowed", lambda image: False)
+    monkeypatch.setattr(overlap, "allowed", lambda image, graph: False)
     alone = nodes.Executor().run(graph, photo, retain=False)
     assert np.array_equal(together.output, alone.output)
     assert sorted(together.ran) == sorted(alone.ran) and set(together.seconds) == set(alone.seconds)
@@ -84,9 +84,16 @@ def test_a_job_s_error_is_raised_once_the_other_running_job_has_finished():
 
 
 def test_a_large_photo_or_a_small_budget_runs_one_node_at_a_time():
+    graph = nodes.load_preset("default")
     large = np.broadcast_to(np.zeros((1, 1, 3), np.float32), (6000, 8000, 3))  # 48 MP, no memory of its own
-    assert not overlap.allowed(large) and not overlap.allowed(None)
+    assert not overlap.allowed(large, graph) and not overlap.allowed(None, graph)
     small = np.zeros((800, 1200, 3), np.float32)
-    assert overlap.allowed(small)
+    assert overlap.allowed(small, graph)
     with tiles.memory_budget(2 * overlap.PAINTING_BYTES_PER_PIXEL * small.shape[0] * small.shape[1]):
-        assert not overlap.allowed(small)
+        assert not overlap.allowed(small, graph)
+
+
+def test_a_graph_with_a_node_of_the_hosts_thread_runs_one_node_at_a_time():
+    graph = nodes.load_preset("default")
+    graph.nodes["paint1"].type = "compositor_filter"  # Blender's compositor runs on Blender's own thread only
+    assert not overlap.allowed(np.zeros((800, 1200, 3), np.float32), graph)
