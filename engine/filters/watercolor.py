@@ -142,11 +142,11 @@ PAPER_RAMP = 0.12
 
 
 def through_paper(washes: np.ndarray, transparency: float, paper_white: float) -> np.ndarray:
-    """The washes lightened by the paper showing through in the lights and middle tones, and bare paper where they are
-    lighter than ``paper_white`` (the lights a painter leaves unpainted)."""
+    """The washes lightened by the paper showing through in the lights and middle tones, and bare paper where every
+    channel is lighter than ``paper_white`` (the whites a painter leaves unpainted; a light orange is still a wash)."""
     grey = luma(washes)
     weight = np.clip((grey - UNLIT) * np.float32(1.0 / (FULLY_LIT - UNLIT)), 0.0, 1.0) * np.float32(transparency)
-    reserved = np.clip((grey - (paper_white - PAPER_RAMP)) / PAPER_RAMP, 0.0, 1.0)
+    reserved = np.clip((washes.min(axis=2) - (paper_white - PAPER_RAMP)) / PAPER_RAMP, 0.0, 1.0)
     np.maximum(weight, reserved, out=weight)
     return towards(washes, weight, PAPER.reshape(1, 1, 3))
 
