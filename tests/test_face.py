@@ -108,6 +108,19 @@ def test_pasted_face_is_found_with_its_exact_outline(name, scale, centre, gain, 
     assert iou(mask, truth) >= 0.8
 
 
+@pytest.mark.parametrize("side", [slice(0, 228), slice(228, None)], ids=["her right", "her left"])
+def test_a_cheek_in_the_hairs_shadow_stays_in_the_facial_area(side):
+    """The hair's shadow on one cheek and temple (the skin within 18 px of the face's edge, eyes to mouth, at 40 %):
+    colour model and GrabCut both lose it, and the marks of the other levels then reach the eye corner."""
+    inside = cv2.distanceTransform(ASTRONAUT_TRUTH.astype(np.uint8), cv2.DIST_L2, 5)
+    shadowed = np.zeros_like(ASTRONAUT_TRUTH)
+    shadowed[85:175, side] = ((inside > 0) & (inside < 18))[85:175, side]
+    shade = 1.0 - 0.6 * cv2.GaussianBlur(shadowed.astype(np.float32), (0, 0), 4)
+    mask = face_mask(np.ascontiguousarray(ASTRONAUT * shade[..., None]))
+    assert mask[shadowed].mean() >= 0.9 and iou(mask, ASTRONAUT_TRUTH) >= 0.8
+    assert mask[:70].sum() == 0 and mask[190:].sum() == 0  # still not the hair above nor the neck
+
+
 @pytest.mark.parametrize("name", ["coffee", "china", "rocket"])
 @pytest.mark.parametrize("tall", [40, 50, 60])
 def test_a_small_face_in_a_small_frame_is_found(name, tall):

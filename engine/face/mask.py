@@ -4,7 +4,8 @@ Per face window: a skin colour model is fitted to the window's centre (the fixed
 pale faces and passes orange suits, so the rule only says where to look); skin of that colour ∪ its
 20×20 median, inside an elliptical face region tied to the window, modestly dilated, is the initial
 guess that GrabCut refines on a crop around the window, with hard background outside the region so
-the mask cannot grow down the neck or into the hair.
+the mask cannot grow down the neck or into the hair; the facial area is the convex hull of what it keeps
+(within the region), so the shadowed skin at its edges is not left to the other levels' marks.
 """
 
 from __future__ import annotations
@@ -174,8 +175,19 @@ def _facial_area(planes: _Planes, face: FaceWindow, p) -> np.ndarray:
     guess = _component_touching(guess, sample)
     guess = cv2.dilate(guess.astype(np.uint8), _disk(p["dilation"])).astype(bool) & region
     refined = _grabcut_reduced(planes.rgb8[crop], guess, sample & guess, region, p["grabcut_iterations"], face.w)
-    out[crop] = _component_touching(refined & region, sample)
+    out[crop] = _convex_hull(_component_touching(refined & region, sample)) & region
     return out
+
+
+def _convex_hull(mask: np.ndarray) -> np.ndarray:
+    """The convex hull of ``mask``: a face is convex, and the skin the colour model and GrabCut miss lies in its
+    notches (the forehead in the fringe's shadow, a temple beside the hair, under the chin)."""
+    points = cv2.findNonZero(mask.view(np.uint8))
+    if points is None:
+        return mask
+    hull = np.zeros(mask.shape, np.uint8)
+    cv2.fillConvexPoly(hull, cv2.convexHull(points), 1)
+    return hull.view(bool)
 
 
 def _planes(rgb: np.ndarray, grey: bool, p) -> _Planes:
