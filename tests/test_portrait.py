@@ -36,6 +36,28 @@ def test_the_portrait_preset_paints_the_face_as_one_whole_level(astronaut, portr
     np.testing.assert_array_equal(result.output.shape, astronaut.shape)
 
 
+def luma(rgb: np.ndarray) -> np.ndarray:
+    return cv2.cvtColor(rgb.astype(np.float32), cv2.COLOR_RGB2GRAY)
+
+
+def fine_texture(rgb: np.ndarray) -> np.ndarray:
+    """Luma less its 1-px Gaussian blur: what a pixel-scale speckle adds."""
+    return luma(rgb) - cv2.GaussianBlur(luma(rgb), (0, 0), 1.0)
+
+
+def test_the_face_is_painted_in_smooth_washes_that_keep_the_likeness(astronaut, portrait_run):
+    """On the face's flat skin (where the photo's own fine texture is in its lower half) the painting adds no speckle:
+    its fine texture stays under the photo's (the granulated watercolour had 1.15 times it); the face's forms, at 2 px,
+    stay those of the photo."""
+    _, result = portrait_run
+    face = cv2.erode(result.results["face"]["mask"].astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)
+    own = cv2.GaussianBlur(np.abs(fine_texture(astronaut)), (0, 0), 3)
+    flat = face & (own <= np.median(own[face]))
+    assert fine_texture(result.output)[flat].std() < fine_texture(astronaut)[flat].std()
+    forms = [cv2.GaussianBlur(luma(image), (0, 0), 2)[face] for image in (result.output, astronaut)]
+    assert np.corrcoef(*forms)[0, 1] > 0.95
+
+
 def test_detail_levels_are_fitted_on_the_remainder_only(portrait_run):
     graph, result = portrait_run
     face = result.results["face"]["mask"]
