@@ -73,46 +73,70 @@ MERGE_PASSES = 6
 def merge_islands(labels: np.ndarray, min_pixels: float, keep: np.ndarray | None = None) -> np.ndarray:
     """The level map with every piece smaller than ``min_pixels`` given the level around it, as a new array.
 
-    A piece is a 4-connected set of pixels of one level; it takes the level most of the pixels just
-    outside it carry. A region smaller than a mark's footprint cannot read as a medium: its few marks
+    A piece is an 8-connected set of pixels of one level; it takes the level most of the pixels just
+    outside it (its 4-neighbours) carry. A region smaller than a mark's footprint cannot read as a medium: its few marks
     are a spot of one medium inside another (a mould spot) or a crumb along an edge. Pixels of ``keep``
     (bool H×W, a face) are never changed nor merged, and give their level only to a piece they alone surround.
-    Pieces are merged smallest first; another pass runs only if one joined nothing but other small pieces.
+
+    Pieces are merged smallest first. A piece that joined nothing but other small pieces may still be small:
+    another pass then looks again, only around those pieces (what reaches beyond them joins a region that
+    never was small).
     """
     if labels.dtype != np.uint8 or labels.ndim != 2:
         raise MixmediaError(f"close: expected a uint8 H×W level map, got {labels.dtype} {labels.shape}")
     if min_pixels < 0:
         raise MixmediaError(f"close: the smallest piece must be ≥ 0 pixels, got {min_pixels}")
     out = labels.copy()
-    for _ in range(MERGE_PASSES):
-        islands, small = _islands(out, min_pixels, keep)
-        joined_small = [_merge(out, box, piece, small, keep) for _, box, piece in sorted(islands, key=lambda i: i[0])]
-        if not any(joined_small):
+    window = (slice(0, out.shape[0]), slice(0, out.shape[1]))
+    for _ in range(MERGE_PASSES if min_pixels > 0 else 0):
+        islands, owners = _islands(out, min_pixels, keep, window)
+        again = []
+        for _, box, piece in sorted(islands, key=lambda island: island[0]):
+            joined = _merge(out, box, piece, owners, keep)
+            again += [box] + [islands[number - 1][1] for number in joined] if joined else []
+        if not again:
             break
+        window = _around(again, out.shape)
     return out
 
 
-def _islands(labels: np.ndarray, min_pixels: float, keep: np.ndarray | None):
-    """(area, bounding box, mask in the box) of every piece smaller than ``min_pixels`` outside ``keep``, and all
-    their pixels as one mask."""
-    found, small = [], np.zeros(labels.shape, bool)
-    for level in range(int(labels.max()) + 1):
-        region = labels == level
+def _around(boxes: list, shape: tuple[int, int]) -> tuple[slice, slice]:
+    """The box holding ``boxes`` and a pixel more on each side, within ``shape``."""
+    top, left = min(b[0].start for b in boxes), min(b[1].start for b in boxes)
+    bottom, right = max(b[0].stop for b in boxes), max(b[1].stop for b in boxes)
+    return slice(max(0, top - 1), min(shape[0], bottom + 1)), slice(max(0, left - 1), min(shape[1], right + 1))
+
+
+def _islands(labels: np.ndarray, min_pixels: float, keep: np.ndarray | None, window: tuple[slice, slice]):
+    """(area, bounding box, mask in the box) of every piece in ``window`` smaller than ``min_pixels`` outside ``keep``,
+    and a map of their numbers (from 1, 0 elsewhere). A piece that touches an edge of ``window`` inside the frame is
+    not counted: it reaches beyond the window."""
+    rows, cols = window
+    owners = np.zeros(labels.shape, np.int32)
+    found, view = [], labels[window]
+    inside_frame = (cols.start > 0, rows.start > 0, cols.stop < labels.shape[1], rows.stop < labels.shape[0])
+    for level in range(int(view.max()) + 1):
+        region = view == level
         if keep is not None:
-            region &= ~keep
-        _, pieces, stats, _ = cv2.connectedComponentsWithStats(region.view(np.uint8), connectivity=4)
+            region &= ~keep[window]
+        _, pieces, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(region.view(np.uint8), 8, cv2.CV_32S,
+                                                                              cv2.CCL_SPAGHETTI)
         for index in np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] < min_pixels) + 1:
             x, y, w, h, area = stats[index]
-            box = (slice(y, y + h), slice(x, x + w))
-            piece = pieces[box] == index
-            small[box] |= piece
+            edges = (x == 0, y == 0, x + w == region.shape[1], y + h == region.shape[0])
+            if any(edge and inside for edge, inside in zip(edges, inside_frame)):
+                continue
+            piece = pieces[y:y + h, x:x + w] == index
+            box = (slice(rows.start + y, rows.start + y + h), slice(cols.start + x, cols.start + x + w))
             found.append((area, box, piece))
-    return found, small
+            owners[box][piece] = len(found)
+    return found, owners
 
 
-def _merge(labels: np.ndarray, box, piece: np.ndarray, small: np.ndarray, keep: np.ndarray | None) -> bool:
-    """Give ``piece`` (a mask in ``box``) the level most common just outside it, in place; whether every pixel of
-    that level beside it was in another small piece (so the merged piece may still be small)."""
+def _merge(labels: np.ndarray, box, piece: np.ndarray, owners: np.ndarray, keep: np.ndarray | None) -> set:
+    """Give ``piece`` (a mask in ``box``) the level most common just outside it, in place. If every pixel of that
+    level beside it belongs to other small pieces (so the merged piece may still be small), their numbers in
+    ``owners``; else nothing."""
     (rows, cols), (height, width) = box, labels.shape
     grown = (slice(max(0, rows.start - 1), min(height, rows.stop + 1)), slice(max(0, cols.start - 1), min(width, cols.stop + 1)))
     inner = (slice(rows.start - grown[0].start, rows.stop - grown[0].start),
@@ -124,10 +148,11 @@ def _merge(labels: np.ndarray, box, piece: np.ndarray, small: np.ndarray, keep: 
         ring &= ~keep[grown]
     around = labels[grown][ring]
     if not around.size:
-        return False
+        return set()
     level = np.bincount(around).argmax()
     labels[box][piece] = level
-    return bool(small[grown][ring][around == level].all())
+    beside = owners[grown][ring][around == level]
+    return set(beside.tolist()) if beside.all() else set()
 
 
 _CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
