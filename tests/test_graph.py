@@ -103,7 +103,8 @@ def test_results_match_the_engine_called_directly(photo):
     detail = engine.detail_map(photo)
     np.testing.assert_array_equal(result.results["detail"]["detail"], detail)
     radius = max(1, round(12 * length_scale(photo.shape)))  # the Close node's default: 12 px at 1 MP
-    labels = engine.close_levels(engine.cluster(detail, 2), 2, radius=radius)
+    min_area = next(p.default for p in nodes.NODE_TYPES["close"].params if p.name == "min_area")
+    labels = engine.close_levels(engine.cluster(detail, 2), 2, radius=radius, min_area=min_area)
     np.testing.assert_array_equal(result.results["close"]["levels"].labels, labels)
     fused = engine.fuse(photo, engine.filters.apply("pencil", photo), labels >= 1)
     np.testing.assert_allclose(result.output, engine.color_mix(fused, photo, 1.0), atol=1e-6)
