@@ -35,7 +35,7 @@ WINDOW = 24
 #: Most face points given to the mixture fit; more only cost time.
 MAX_POINTS = 1500
 MAX_COMPONENTS = 8
-#: The scan runs where the smallest face searched for is this many pixels across.
+#: Each tier of the scan runs on a copy where its smallest face is this many pixels across.
 SCAN_SIDE = 64
 EYE_CASCADE = "haarcascade_eye"
 #: A face with this many times ``min_hits`` from its ``min_votes`` cascades needs no eye check.
