@@ -70,7 +70,7 @@ def steps():
     yield from copy_and_paste()
     yield from mute_reroute_and_frame(first)
     yield from make_group()
-    yield from menu_and_preferences()
+    yield from preferences_and_menu()
     REPORT.step("done")
     REPORT.save()
     bpy.ops.wm.quit_blender()
@@ -146,6 +146,8 @@ def mute_reroute_and_frame(first: np.ndarray):
     REPORT.screenshot("muted")
     with override():
         bpy.ops.node.mute_toggle()
+    evaluate()
+    unmuted = pixels(bpy.data.images["Mixed Media"])
     reroute = tree().nodes.new("NodeReroute")
     reroute.location = tree().nodes["paint0"].location.x + 220, tree().nodes["paint0"].location.y + 40
     tree().links.new(tree().nodes["paint0"].outputs["image"], reroute.inputs[0])
@@ -155,7 +157,7 @@ def mute_reroute_and_frame(first: np.ndarray):
         REPORT["join"] = sorted(bpy.ops.node.join())
     REPORT["framed"] = sorted(n.name for n in tree().nodes if n.parent is not None and n.parent.bl_idname == "NodeFrame")
     REPORT["evaluate_framed"] = evaluate()
-    REPORT["framed_result_difference"] = float(np.abs(pixels(bpy.data.images["Mixed Media"]) - first).max())
+    REPORT["framed_result_difference"] = float(np.abs(pixels(bpy.data.images["Mixed Media"]) - unmuted).max())
     select([])
     yield 0.5
     REPORT.screenshot("reroute_and_frame")
@@ -166,7 +168,10 @@ def make_group():
     select(["paint0", "paint1"])
     with override():
         REPORT["blender_group_make_poll"] = bpy.ops.node.group_make.poll()
-        REPORT["make_group"] = sorted(bpy.ops.mixmedia.make_group())
+        try:  # what Ctrl G calls here; called from Python, its error report is raised
+            REPORT["make_group"] = sorted(bpy.ops.mixmedia.make_group())
+        except RuntimeError as error:
+            REPORT["make_group"] = str(error)
     addon_keymap = bpy.context.window_manager.keyconfigs.addon.keymaps["Node Editor"]
     REPORT["ctrl_g"] = [item.idname for item in addon_keymap.keymap_items if item.type == "G" and item.ctrl]
     REPORT["nodes_after_ctrl_g"] = len(tree().nodes)
@@ -174,13 +179,8 @@ def make_group():
     REPORT.screenshot("group_refused")
 
 
-def menu_and_preferences():
-    REPORT.step("menu and preferences")
-    select([])
-    with override():
-        bpy.ops.wm.call_menu(name="MIXMEDIA_MT_editor")
-    yield 0.8
-    REPORT.screenshot("menu")
+def preferences_and_menu():
+    REPORT.step("preferences and menu")
     preferences = addon_module("preferences")
     settings = bpy.context.preferences.addons[preferences.PACKAGE].preferences
     settings.threads = 1
@@ -188,6 +188,7 @@ def menu_and_preferences():
 
     REPORT["one_thread"] = not two_threads()
     settings.threads = 0
+    REPORT["preferences"] = {"threads": settings.threads, "cache_folder": settings.cache_folder}
     _, area, _ = editor()
     area.ui_type = "PREFERENCES"
     bpy.context.preferences.active_section = "ADDONS"
@@ -195,10 +196,22 @@ def menu_and_preferences():
     yield 0.5
     REPORT.screenshot("preferences_closed")
     with override():
-        bpy.ops.preferences.addon_expand(module=preferences.PACKAGE)
+        REPORT["expand"] = sorted(bpy.ops.preferences.addon_expand(module=preferences.PACKAGE))
+    import addon_utils
+
+    fake = addon_utils.addons_fake_modules.get(preferences.PACKAGE)
+    REPORT["expanded"] = fake is not None and bool(addon_utils.module_bl_info(fake).get("show_expanded"))
+    area.tag_redraw()  # the operator changes no data: nothing else redraws the list
     yield 0.8
     REPORT.screenshot("preferences")
-    REPORT["preferences"] = {"threads": settings.threads, "cache_folder": settings.cache_folder}
+    yield from show_tree(tree(), REPORT)
+    select([])
+    yield 0.5
+    REPORT.screenshot("before_menu")
+    with override():
+        bpy.ops.wm.call_menu(name="MIXMEDIA_MT_editor")  # open until Blender quits
+    yield 0.8
+    REPORT.screenshot("menu")
 
 
 run(steps(), REPORT)

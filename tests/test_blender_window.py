@@ -26,6 +26,7 @@ from mixmedia.engine.io.images import Picture
 ROOT = Path(__file__).resolve().parent.parent
 SESSION = Path(__file__).with_name("blender_window_session.py")
 PAINTING_SESSION = Path(__file__).with_name("painting_window_session.py")
+HABITS_SESSION = Path(__file__).with_name("habits_window_session.py")
 EXAMPLES = sorted((ROOT / "blend_examples").glob("*.blend"))
 #: Whole session: three examples, every node type, evaluations, auto update and the gallery (about 90 s measured).
 TIMEOUT = 300
@@ -145,28 +146,36 @@ def test_every_step_left_a_screenshot(session, artefacts):
 # --- painting over the levels (tests/painting_window_session.py) ------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def painting(blender, installed, artefacts, photo) -> dict:
-    """The painting session's report, with its screenshots read and the tracebacks in Blender's output counted."""
-    command = ["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", blender, "--python", str(PAINTING_SESSION), "--", str(artefacts),
-               str(photo)]
-    done = subprocess.run(command, capture_output=True, text=True, timeout=TIMEOUT, env=blender_env(installed))
+def window_session(script: Path, name: str, blender: str, home: Path, artefacts: Path, photo: Path) -> dict:
+    """Run a window session; its report, with its screenshots read and the tracebacks in Blender's output counted."""
+    command = ["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", blender, "--python", str(script), "--", str(artefacts), str(photo)]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=TIMEOUT, env=blender_env(home))
     log = done.stdout + done.stderr
-    (artefacts / "painting.log").write_text(log)
-    report_path = artefacts / "painting.json"
-    assert report_path.is_file(), f"the painting session wrote no report (exit status {done.returncode}):\n{log[-3000:]}"
+    (artefacts / f"{name}.log").write_text(log)
+    report_path = artefacts / f"{name}.json"
+    assert report_path.is_file(), f"the {name} session wrote no report (exit status {done.returncode}):\n{log[-3000:]}"
     report = json.loads(report_path.read_text())
     report["log"], report["tracebacks"] = log, log.count("Traceback (most recent call last)")
     from mixmedia.engine import read
 
-    report["pixels"] = {name: read(str(artefacts / shot["file"])).rgb for name, shot in report["screenshots"].items()}
+    report["pixels"] = {shot: read(str(artefacts / about["file"])).rgb for shot, about in report["screenshots"].items()}
     return report
+
+
+@pytest.fixture(scope="module")
+def painting(blender, installed, artefacts, photo) -> dict:
+    return window_session(PAINTING_SESSION, "painting", blender, installed, artefacts, photo)
+
+
+@pytest.fixture(scope="module")
+def habits(blender, installed, artefacts, photo) -> dict:
+    return window_session(HABITS_SESSION, "habits", blender, installed, artefacts, photo)
 
 
 def box(shot: dict, name: str) -> tuple[slice, slice]:
     """Rows and columns of a screenshot that a box of the report covers (an image's is cut to its editor's region)."""
     left, top, right, bottom = shot[name]
-    if "region_box" in shot and name != "region_box":
+    if name == "image_box":
         region = shot["region_box"]
         left, top, right, bottom = max(left, region[0]), max(top, region[1]), min(right, region[2]), min(bottom, region[3])
     return slice(int(top), int(bottom)), slice(int(left), int(right))
@@ -245,3 +254,64 @@ def test_evaluate_paints_the_painted_region_with_the_high_levels_medium(painting
     band = slice(int(0.45 * height) - 10, int(0.55 * height) + 10)  # rows 0.45 to 0.55 from the bottom: the same from the top
     outside = np.concatenate([difference[: int(0.3 * height)], difference[int(0.7 * height):]])
     assert difference[band].mean() > 3 * outside.mean(), (difference[band].mean(), outside.mean())
+
+
+# --- the editor's habits (tests/habits_window_session.py) -------------------------------------------------------------
+
+
+def changed(report: dict, first: str, second: str, name: str = "region_box", threshold: float = 0.1) -> np.ndarray:
+    """Where two screenshots differ inside a box of the second's (a mask of the box)."""
+    rows, columns = box(report["screenshots"][second], name)
+    return np.abs(report["pixels"][second] - report["pixels"][first])[rows, columns].max(axis=2) > threshold
+
+
+def test_the_habits_session_ran_every_step_with_no_traceback(habits):
+    assert habits["problems"] == [] and habits["steps"][-1] == "done", habits["problems"] or habits["steps"]
+    assert habits["tracebacks"] == 0, habits["log"][-5000:]
+
+
+def test_undo_and_redo_go_over_parameter_edits_media_and_deleted_nodes(habits):
+    assert habits["undo_medium"] == ["filter.oil", 9, "oil"]  # the medium back, the edit before it kept
+    assert habits["undo_param"] == ["filter.oil", False]
+    assert habits["redo"] == ["filter.cartoon", "cartoon"]
+    assert habits["undo_delete"] and habits["evaluate_after_undo"] == ["FINISHED"]
+    assert changed(habits, "start", "medium_changed", "sidebar_box").sum() > 50  # Level 2 reads Cartoon
+    assert changed(habits, "start", "medium_undone", "sidebar_box").mean() < 0.3 * changed(habits, "start", "medium_changed",
+                                                                                           "sidebar_box").mean()
+    assert changed(habits, "medium_changed", "medium_redone", "sidebar_box").mean() < 0.3 * changed(
+        habits, "medium_undone", "medium_redone", "sidebar_box").mean()
+
+
+def test_nodes_are_copied_and_pasted_within_a_file_and_into_another(habits):
+    assert habits["copy"] == habits["paste"] == habits["paste_other_file"] == ["FINISHED"]
+    assert habits["pasted"] == [["paint0.001", "filter.watercolor"], ["paint2.001", "filter.pencil"]]
+    assert habits["pasted_settings"] == [12.5] and habits["keys_distinct"]
+    assert habits["evaluate_with_pasted"] == ["FINISHED"]  # pasted, not linked yet: Evaluate still runs
+    assert habits["pasted_other_file"] == ["filter.pencil", "filter.watercolor"]
+    shown = habits["pixels"]["pasted_other_file"][box(habits["screenshots"]["pasted_other_file"], "region_box")]
+    background = np.median(shown.reshape(-1, 3), axis=0)
+    assert (np.abs(shown - background).max(axis=2) > 0.1).mean() > 0.005  # the two nodes drawn in the other file's tree
+
+
+def test_mute_reroutes_and_frames_work_as_in_blenders_editors(habits):
+    assert habits["mute"] == ["FINISHED"] and habits["muted"] and habits["muted_changes_result"] > 0.01
+    assert habits["join"] == ["FINISHED"] and habits["framed"] == ["paint0", "paint1", "paint2"]
+    assert habits["evaluate_framed"] == ["FINISHED"] and habits["framed_result_difference"] == 0.0
+    assert changed(habits, "pasted", "muted").sum() > 100 and changed(habits, "muted", "reroute_and_frame").sum() > 100
+
+
+def test_ctrl_g_is_refused_with_a_message_saying_what_to_do(habits):
+    assert habits["blender_group_make_poll"] is False  # Blender's Make Group cannot group a Python tree type
+    assert habits["ctrl_g"] == ["mixmedia.make_group"] and "frame (Ctrl J)" in habits["make_group"]
+    assert habits["nodes_after_ctrl_g"] == 15  # nothing made: 13 nodes, a reroute and a frame
+
+
+def test_the_menu_holds_every_operator_and_the_preferences_show(habits):
+    menu = changed(habits, "before_menu", "menu")
+    rows, columns = np.flatnonzero(menu.any(axis=1)), np.flatnonzero(menu.any(axis=0))
+    assert 150 < columns.max() - columns.min() < 450 and 200 < rows.max() - rows.min() < 450  # a popup of eleven rows
+    assert habits["one_thread"] and habits["preferences"] == {"threads": 0, "cache_folder": ""}
+    assert habits["expand"] == ["FINISHED"] and habits["expanded"]
+    opened = changed(habits, "preferences_closed", "preferences")
+    rows = np.flatnonzero(opened.any(axis=1))
+    assert rows.size and rows.max() - rows.min() > 150  # the add-on's box opened with its settings
