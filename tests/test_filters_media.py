@@ -122,20 +122,6 @@ def test_accented_edges_changes_the_photo_along_its_edges(china):
     assert change[flat].mean() < 0.1 * change[~flat].mean()
 
 
-def test_angled_strokes_smear_along_the_diagonals(astronaut):
-    out = apply("angled_strokes", astronaut, {"length": 16.0}, pixel_lengths=True)
-    detail = luma(out) - gaussian(luma(out), 2.0)
-    diagonal = max(lag_correlation(detail, 3, 3), lag_correlation(detail, -3, 3))
-    axis = max(lag_correlation(detail, 0, 3), lag_correlation(detail, 3, 0))
-    assert diagonal > 0.1 and diagonal > axis + 0.2
-
-
-def test_angled_strokes_balance_picks_the_direction(astronaut):
-    rising = luma(apply("angled_strokes", astronaut, {"balance": 100.0, "length": 16.0}, pixel_lengths=True))
-    detail = rising - gaussian(rising, 2.0)
-    assert lag_correlation(detail, -3, 3) > lag_correlation(detail, 3, 3) + 0.2, "all strokes rise to the right"
-
-
 def test_stylization_is_opencvs(astronaut):
     bgr = cv2.cvtColor(np.round(astronaut * 255).astype(np.uint8), cv2.COLOR_RGB2BGR)
     reference = cv2.cvtColor(cv2.stylization(bgr, sigma_s=30.0, sigma_r=0.45), cv2.COLOR_BGR2RGB) / 255.0

@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 
 from ..params import Param, seed_param
-from ..marks.common import gaussian, planes
+from ..marks.common import gaussian, planes, smooth_at_scale
 from ..marks.dots import lay_dots
 from .registry import register
 
@@ -59,7 +59,7 @@ def pointillize(rgb: np.ndarray, *, cell: float, dot_size: float, division: floa
     local = gaussian(rgb, 0.5 * radius)
     colours = divided_colours(local[np.minimum(ys.astype(np.int64), shape[0] - 1), np.minimum(xs.astype(np.int64), shape[1] - 1)],
                               division, rng)
-    base = gaussian(rgb, 2.0 * cell)
+    base = smooth_at_scale(gaussian, rgb, 2.0 * cell)  # a smooth field: blurred on a shrunk copy
     canvas = planes(base + np.float32(ground) * (1.0 - base))
     radii = radius * (1.0 + RADIUS_JITTER * rng.uniform(-1.0, 1.0, ys.size))
     lay_dots(canvas, ys, xs, radii, colours)
