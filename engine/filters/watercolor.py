@@ -39,7 +39,7 @@ PAPER = np.array([0.985, 0.975, 0.95], dtype=np.float32)
         Param("merge", "float", 0.25, "colour difference merged into one wash", min=0.01, max=1.0),
         Param("glazes", "int", 6, "values the washes are laid in, light to dark (0: the smoothed value as it is)", min=0,
               max=16),
-        Param("granulation", "float", 0.9, "pigment settling into the paper grain", min=0.0, max=2.0),
+        Param("granulation", "float", 1.1, "pigment settling into the paper grain", min=0.0, max=2.0),
         Param("grain", "float", 2.0, "size of the paper grain", min=0.5, max=32.0, length=True, mark=True),
         Param("turbulence", "float", 0.5, "uneven pigment flow inside a wash", min=0.0, max=2.0),
         Param("edge_darkening", "float", 1.0, "pigment pooled along the wet edges of washes", min=0.0, max=4.0),
@@ -108,8 +108,8 @@ def in_glazes(washes: np.ndarray, glazes: int, wash: float) -> np.ndarray:
     A painter builds value from a few transparent layers, each flat, so the photo's fine modelling
     becomes a few steps with edges between them (which the wet edges then mark). The value is
     first smoothed a little further over a wash's width, so the steps' borders are smooth curves,
-    not the tracing of every speck; each step ends in a short ramp (:data:`GLAZE_SOFTNESS`) so a
-    sky's gradient is a few graded washes without aliasing.
+    not the tracing of every speck; each step ends in a short ramp (:data:`GLAZE_SOFTNESS`). Only
+    modelling is stepped (:func:`modelled`): a sky's slow gradient is one graded wash, not rings.
     """
     grey = luma(washes)
     value = gaussian(grey, max(1.0, wash / 32.0)) * glazes  # in place from here: the soft staircase of the value
@@ -119,9 +119,28 @@ def in_glazes(washes: np.ndarray, glazes: int, wash: float) -> np.ndarray:
     ramp = ramp * ramp * (3.0 - 2.0 * ramp)
     ramp += base + 0.5 * (1.0 - GLAZE_SOFTNESS)  # each step at its band's mean value: no lighter or darker overall
     stepped = np.where(base < 1, value, ramp) / glazes  # the darkest glaze as it is: a dark keeps its depth and hue
+    stepped -= grey
+    stepped *= modelled(grey, wash)  # a graded sky stays one graded wash
+    stepped += grey
     gain = stepped / np.maximum(grey, 1e-3)
     washes *= gain[..., None]
     return np.clip(washes, 0.0, 1.0, out=washes)
+
+
+#: The change of value across a wash's width below which a gradient is a graded wash (a sky), not modelling to lay
+#: in glazes (a cheek, a ball: several times more); the glazes fade in over as much again.
+GRADED_CHANGE = 0.03
+
+
+def modelled(grey: np.ndarray, wash: float) -> np.ndarray:
+    """How much of each place is modelling to lay in glazes, in [0, 1], from the value's change across a wash's width."""
+    smooth = wide_gaussian(grey, wash / 4.0)
+    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=1)  # central differences: twice the slope per px
+    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=1)
+    change = np.sqrt(gx * gx + gy * gy)
+    change *= np.float32(0.5 * wash / GRADED_CHANGE)
+    change -= 1.0
+    return np.clip(change, 0.0, 1.0, out=change)
 
 
 def with_fine_detail(rgb, washes, detail, grain):
