@@ -185,3 +185,13 @@ def test_watercolor_leaves_the_highlights_as_bare_paper():
     light = np.full((160, 160, 3), (0.93, 0.92, 0.9), np.float32)
     out = luma(crop_of_1mp("watercolor", light))
     assert (out > 0.95).mean() > 0.9
+
+
+def test_watercolor_lays_a_graded_sky_as_one_wash_without_rings():
+    """A sky's slow gradient is one graded wash: no glaze steps (rings across the sky) in it."""
+    ramp = np.linspace(0.2, 0.45, 320, dtype=np.float32)
+    sky = np.stack([0.6 * ramp, 0.8 * ramp, 1.3 * ramp], axis=-1)[:, None, :].repeat(160, axis=1)
+    profile = luma(crop_of_1mp("watercolor", sky, {"granulation": 0.0, "turbulence": 0.0}))[20:-20].mean(axis=1)
+    steps = np.abs(np.diff(cv2.GaussianBlur(profile[:, None], (1, 0), 2.0)[:, 0]))
+    assert steps.max() < 4 * (ramp[1] - ramp[0])
+    assert profile[-1] - profile[0] > 0.15  # and the sky still grades from dark to light
