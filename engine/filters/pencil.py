@@ -53,7 +53,7 @@ def pencil(rgb, *, stroke_width, stroke_length, layers, flow_scale, jitter, pres
     return draw(
         rgb, pencil_colour, pencil_colour, strokes,
         white=white, knee=white - LIGHT_STRETCH, outline=outline, outline_width=outline_width, grain=grain, paper=PAPER,
-        rng=np.random.default_rng(seed), outline_depth=CONTOUR_DEPTH, blended_layers=layers - 1, out=pencil_colour,
+        rng=np.random.default_rng(seed), outline_depth=CONTOUR_DEPTH, blended_layers=layers, out=pencil_colour,
     )
 
 
