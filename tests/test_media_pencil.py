@@ -252,15 +252,17 @@ def test_hatching_on_a_noisy_plain_wall_runs_one_way():
     assert np.median(orientation_coherence(out)[30:-30, 30:-30]) > 0.7  # 0.64 when the noise steered it
 
 
-def test_coloured_pencil_darks_are_coloured_not_near_black():
-    """The darkest marks on a brick red keep its chroma (crossed strokes multiplied to a near-black ballpoint)."""
-    red = flat((0.55, 0.18, 0.12))
-    out = draw("pencil", red, {"outline": 0.0})
+@pytest.mark.parametrize("colour", [(0.55, 0.18, 0.12), (0.35, 0.08, 0.06), (0.1, 0.12, 0.3)])
+def test_coloured_pencil_darks_are_coloured_not_near_black(colour):
+    """The darkest marks on a brick red, a dark red, a navy keep its chroma and are as dark as the pencil, no darker
+    (crossed strokes multiplied to a near-black ballpoint: a dark red's darkest marks at 0.54 of its value)."""
+    photo = flat(colour)
+    out = draw("pencil", photo, {"outline": 0.0})
     grey = luma(out)
     darkest = grey < np.quantile(grey, 0.1)
     chroma = out.max(axis=-1) - out.min(axis=-1)
-    assert chroma[darkest].mean() > 0.9 * (0.55 - 0.12)  # was 0.78 of it
-    assert grey[darkest].mean() > 0.5 * luma(red).mean()  # as dark as the pencil, not black
+    assert chroma[darkest].mean() > 0.9 * (max(colour) - min(colour))  # a brick red's was 0.78 of it
+    assert grey[darkest].mean() > 0.65 * luma(photo).mean()
 
 
 def test_no_dark_halo_past_a_dark_figures_edge_on_a_light_backdrop():
