@@ -83,9 +83,10 @@ def carry_forward(previous: np.ndarray, current: np.ndarray, back_flow: np.ndarr
 
     A plain blend of two unrelated textures (strokes drawn anew each frame) has less contrast than
     either, and blended frame after frame the strokes fade to a wash. So only the base (a Gaussian of
-    ``texture_scale`` px) is blended plainly; the detail above it is blended, then scaled back up to
-    the local contrast of this frame's own detail (at most by 1/√(w² + (1 − w)²), what two unrelated
-    textures lose; as in Neyret's and Bénard et al.'s contrast-preserving texture blending). Detail the
+    ``texture_scale`` px) is blended plainly; the detail above it is blended (in two bands, finer and
+    coarser than half that scale), then each band scaled back up to the local contrast of this frame's
+    own detail in that band (at most by 1/√(w² + (1 − w)²), what two unrelated textures lose; as in
+    Neyret's and Bénard et al.'s contrast-preserving texture blending). Detail the
     two frames share (the photo's edges) loses nothing in the blend, so it is not amplified. With
     ``shared_marks`` (the layers were attached to the scene, so both frames hold the same marks) the
     blend is plain.
@@ -99,9 +100,17 @@ def carry_forward(previous: np.ndarray, current: np.ndarray, back_flow: np.ndarr
         np.maximum(carried, 0, out=carried)
         return np.minimum(carried, 1, out=carried)
     base = lambda image: cv2.GaussianBlur(image, (0, 0), texture_scale)
-    carried_base, current_base = base(carried), base(current)
-    own = current - current_base
-    detail = weight * (carried - carried_base) + (1 - weight) * own
     contrast = lambda image: np.sqrt(base((image ** 2).sum(axis=2)) + 1e-8)[..., None]
-    gain = np.clip(contrast(own) / contrast(detail), 1.0, 1 / np.sqrt(weight ** 2 + (1 - weight) ** 2))
-    return np.clip(weight * carried_base + (1 - weight) * current_base + gain * detail, 0, 1).astype(np.float32)
+    most = 1 / np.sqrt(weight ** 2 + (1 - weight) ** 2)
+    blended = weight * base(carried) + (1 - weight) * base(current)
+    for carried_band, own in zip(_detail_bands(carried, texture_scale), _detail_bands(current, texture_scale)):
+        detail = weight * carried_band + (1 - weight) * own
+        blended += np.clip(contrast(own) / contrast(detail), 1.0, most) * detail
+    return np.clip(blended, 0, 1).astype(np.float32)
+
+
+def _detail_bands(image: np.ndarray, texture_scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """The detail of ``image`` above a Gaussian of ``texture_scale`` px, in two bands split at half that scale: the
+    finest marks (a pencil's grain) lose more in a blend than the strokes around them, so each keeps its own contrast."""
+    finer = cv2.GaussianBlur(image, (0, 0), texture_scale / 2)
+    return image - finer, finer - cv2.GaussianBlur(image, (0, 0), texture_scale)
