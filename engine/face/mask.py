@@ -26,7 +26,7 @@ FACE_PARAMS = (
     Param("min_votes", "int", 2, "cascades (of 3) that must agree before a face is declared", min=1, max=3),
     Param("min_hits", "int", 7, "windows a cascade must accept on a face for its vote to count", min=1, max=100),
     Param("min_eyes", "int", 4, "eye windows a face only just over min_hits must show (0: no eye check)", min=0, max=100),
-    Param("min_face_area", "float", 0.003, "smallest face searched for, as a fraction of the image area",
+    Param("min_face_area", "float", 0.004, "smallest face searched for, as a fraction of the image area",
           min=0.001, max=0.5),
     Param("scale_step", "float", 1.1, "ratio between successive scales of the face scan", min=1.02, max=1.5),
     Param("skin_hue_min", "float", 110.0, "lowest log-opponent hue (degrees) of the skin prior", min=-180.0, max=180.0),
