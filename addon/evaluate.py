@@ -69,13 +69,22 @@ class BackgroundRun:
     pictures: dict[str, np.ndarray] | None = None  # the nodes' thumbnails, made on the worker too
     error: Exception | None = None  # a MixmediaError for the panel, or a bug
     fraction: float = 0.0  # of the nodes done, shown in the panel
+    node: str = ""  # the graph id of the node running
+    cancelled: bool = False  # asked to stop (Esc): the run stops before its next node
 
     def progress(self, done: int, total: int, node_id: str) -> None:
-        self.fraction = done / max(total, 1)
+        if self.cancelled:
+            raise MixmediaError(CANCELLED)
+        self.fraction, self.node = done / max(total, 1), node_id
 
 
-def start_background(tree) -> None:
-    """Bind ``tree`` and run it (as a preview) on a worker thread; :func:`finish_background` publishes the result."""
+#: The error a cancelled run ends with (the tree keeps the result it had).
+CANCELLED = "Evaluate cancelled: the previous result is kept"
+
+
+def start_background(tree, preview: bool = True) -> BackgroundRun:
+    """Bind ``tree`` and run it (as a preview, for auto update) on a worker thread; :func:`finish_background` publishes
+    the result."""
     tree_state = states.state(tree)
     try:
         binding = bind(tree)
@@ -86,13 +95,14 @@ def start_background(tree) -> None:
 
     def work():
         try:
-            background.result, background.pictures = run(tree_state.executor, binding, background.progress, preview=True)
+            background.result, background.pictures = run(tree_state.executor, binding, background.progress, preview)
         except Exception as error:  # reported on Blender's thread by finish_background
             background.error = error
 
     background.thread = threading.Thread(target=work, name=f"mixmedia-{tree.name}", daemon=True)
     tree_state.running = background
     background.thread.start()
+    return background
 
 
 def finish_background(tree=None, wait: bool = True) -> list[str]:
@@ -115,7 +125,7 @@ def finish_background(tree=None, wait: bool = True) -> list[str]:
             if target is not None:
                 publish(target, background.binding, background.result, background.pictures)
         except MixmediaError as error:
-            tree_state.error = blender_names(str(error), background.binding.names)
+            tree_state.error = "" if str(error) == CANCELLED else blender_names(str(error), background.binding.names)
         except Exception as error:
             report_bug(tree_state, error)
         if target is not None:

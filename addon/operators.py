@@ -20,7 +20,8 @@ from mixmedia.nodes.sockets import LEVELS
 from . import bridge, painting
 from .binding import find_tree, tree_photo
 from .convert import graph_ids, graph_to_tree, new_tree, place_below, tree_to_graph
-from .evaluate import evaluate
+from . import state as states
+from .evaluate import CANCELLED, evaluate, finish_background, start_background
 from .names import IMAGE_INPUT, PAINTED_LEVELS, PARAM_PREFIX, node_idname
 from .progress import Progress
 
@@ -42,7 +43,8 @@ class ReportingOperator:
 
 
 class MIXMEDIA_OT_evaluate_tree(ReportingOperator, bpy.types.Operator):
-    """Evaluate the Mixed Media tree; only what changed since the last run is computed again"""
+    """Evaluate the Mixed Media tree; only what changed since the last run is computed again. In a window it runs
+while the editor stays responsive, its progress in the status bar; Esc cancels"""
 
     bl_idname = "mixmedia.evaluate_tree"
     bl_label = "Evaluate"
@@ -50,7 +52,61 @@ class MIXMEDIA_OT_evaluate_tree(ReportingOperator, bpy.types.Operator):
     def run(self, context):
         tree = find_tree(context, self.tree)
         result = evaluate(tree, context)
-        return f"{tree.name}: {len(result.ran)} of {len(result.results)} nodes ran"
+        return ran_message(tree, result)
+
+    def invoke(self, context, event):
+        """From the interface: the run on the worker thread, looked in on by a timer (:meth:`modal`)."""
+        if context.window is None:
+            return self.execute(context)
+        try:
+            tree = find_tree(context, self.tree)
+            finish_background(tree)
+            self._run, self._tree_key = start_background(tree, preview=False), states.key(tree)
+        except MixmediaError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        self._timer = context.window_manager.event_timer_add(STATUS_INTERVAL, window=context.window)
+        context.window_manager.modal_handler_add(self)
+        show_status(context, self._run)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        if event.type == "ESC" and event.value == "PRESS":
+            self._run.cancelled = True
+            return {"RUNNING_MODAL"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        if self._run.thread.is_alive():
+            show_status(context, self._run)
+            return {"PASS_THROUGH"}
+        context.window_manager.event_timer_remove(self._timer)
+        context.workspace.status_text_set(None)
+        tree = states.tree_of(self._tree_key)
+        finish_background(tree)
+        if self._run.cancelled:
+            self.report({"WARNING"}, CANCELLED)
+            return {"CANCELLED"}
+        error = states.state(tree).error if tree is not None else "the tree was deleted"
+        if error or self._run.result is None:
+            self.report({"ERROR"}, error or "Evaluate failed (see the console)")
+            return {"CANCELLED"}
+        self.report({"INFO"}, ran_message(tree, self._run.result))
+        return {"FINISHED"}
+
+
+#: Seconds between two looks at the running evaluation.
+STATUS_INTERVAL = 0.1
+
+
+def show_status(context, background) -> None:
+    """The running evaluation in the status bar: how far it is, the node running, and how to stop it."""
+    node = background.binding.names.get(background.node, background.node)
+    doing = "stopping" if background.cancelled else f"{background.fraction:.0%}" + (f", {node}" if node else "")
+    context.workspace.status_text_set(f"Mixed Media: evaluating {background.binding.graph.name}: {doing} (Esc cancels)")
+
+
+def ran_message(tree, result) -> str:
+    return f"{tree.name}: {len(result.ran)} of {len(result.results)} nodes ran"
 
 
 class MIXMEDIA_OT_build(ReportingOperator, bpy.types.Operator):

@@ -27,6 +27,9 @@ ROOT = Path(__file__).resolve().parent.parent
 SESSION = Path(__file__).with_name("blender_window_session.py")
 PAINTING_SESSION = Path(__file__).with_name("painting_window_session.py")
 HABITS_SESSION = Path(__file__).with_name("habits_window_session.py")
+EVALUATE_SESSION = Path(__file__).with_name("evaluate_window_session.py")
+#: Rows of the screen that Blender's status bar takes, at the bottom (UI scale 1).
+STATUS_BAR_ROWS = 24
 EXAMPLES = sorted((ROOT / "blend_examples").glob("*.blend"))
 #: Whole session: three examples, every node type, evaluations, auto update and the gallery (about 90 s measured).
 TIMEOUT = 300
@@ -146,9 +149,10 @@ def test_every_step_left_a_screenshot(session, artefacts):
 # --- painting over the levels (tests/painting_window_session.py) ------------------------------------------------------
 
 
-def window_session(script: Path, name: str, blender: str, home: Path, artefacts: Path, photo: Path) -> dict:
+def window_session(script: Path, name: str, blender: str, home: Path, artefacts: Path, photo: Path, *flags: str) -> dict:
     """Run a window session; its report, with its screenshots read and the tracebacks in Blender's output counted."""
-    command = ["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", blender, "--python", str(script), "--", str(artefacts), str(photo)]
+    command = ["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", blender, *flags, "--python", str(script), "--", str(artefacts),
+               str(photo)]
     done = subprocess.run(command, capture_output=True, text=True, timeout=TIMEOUT, env=blender_env(home))
     log = done.stdout + done.stderr
     (artefacts / f"{name}.log").write_text(log)
@@ -165,6 +169,12 @@ def window_session(script: Path, name: str, blender: str, home: Path, artefacts:
 @pytest.fixture(scope="module")
 def painting(blender, installed, artefacts, photo) -> dict:
     return window_session(PAINTING_SESSION, "painting", blender, installed, artefacts, photo)
+
+
+@pytest.fixture(scope="module")
+def evaluating(blender, installed, artefacts, photo) -> dict:
+    """The Evaluate session, in a Blender that takes simulated events (and no real ones): its Esc is pressed by the session."""
+    return window_session(EVALUATE_SESSION, "evaluate", blender, installed, artefacts, photo, "--enable-event-simulate")
 
 
 @pytest.fixture(scope="module")
@@ -315,3 +325,28 @@ def test_the_menu_holds_every_operator_and_the_preferences_show(habits):
     opened = changed(habits, "preferences_closed", "preferences")
     rows = np.flatnonzero(opened.any(axis=1))
     assert rows.size and rows.max() - rows.min() > 150  # the add-on's box opened with its settings
+
+
+# --- Evaluate from the interface (tests/evaluate_window_session.py) ---------------------------------------------------
+
+
+def status_bar(report: dict, shot: str) -> np.ndarray:
+    return report["pixels"][shot][-STATUS_BAR_ROWS:, : report["pixels"][shot].shape[1] // 2]
+
+
+def test_evaluate_runs_with_the_window_responsive_and_its_progress_in_the_status_bar(evaluating):
+    assert evaluating["problems"] == [] and evaluating["steps"][-1] == "done" and evaluating["tracebacks"] == 0, evaluating["log"][-3000:]
+    assert evaluating["click"] == ["RUNNING_MODAL"]
+    assert evaluating["result_written"] and evaluating["error"] == ""
+    assert evaluating["nodes_ran"] > evaluating["cancelled_nodes_ran"]
+    assert evaluating["cancelled_ticks"] > 5  # the session's timer went on while the run did: the window was not blocked
+    text = np.abs(status_bar(evaluating, "cancelled_running") - status_bar(evaluating, "idle")).max(axis=2) > 0.2
+    assert text.sum() > 200, "no progress in the status bar"
+
+
+def test_escape_cancels_a_running_evaluate_and_keeps_the_tree_as_it_was(evaluating):
+    assert evaluating["cancelled_click"] == ["RUNNING_MODAL"] and "cancelled_escape_at" in evaluating
+    assert evaluating["cancelled_nodes_ran"] < evaluating["nodes"]  # it stopped before the end
+    assert not evaluating["cancelled_result_written"] and evaluating["cancelled_error"] == ""
+    message = np.abs(status_bar(evaluating, "cancelled_done") - status_bar(evaluating, "idle")).max(axis=2) > 0.2
+    assert message.sum() > 200, "no message in the status bar after Esc"

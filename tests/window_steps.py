@@ -54,10 +54,7 @@ class Report:
                                        if r.type != "WINDOW" and r.width > 1 and r.height > 1])
         elif area.type == "NODE_EDITOR":
             shot["sidebar_box"] = screen_box(window, next(r for r in area.regions if r.type == "UI"))
-        status = next((a for a in window.screen.areas if a.type == "STATUSBAR"), None)
         shot["window_size"] = [window.width, window.height]
-        if status is not None:
-            shot["status_box"] = screen_box(window, status)
         self.data["screenshots"][name] = shot
         return shot
 
