@@ -4,7 +4,8 @@ as the sidebar's button runs it, its progress in the status bar, and Esc pressed
     blender --enable-event-simulate --python tests/evaluate_window_session.py -- ARTEFACTS_DIR PHOTO
 
 Evaluate is invoked as a click invokes it; the session's own timer keeps ticking while the run goes on (the window is
-not blocked) and takes screenshots of the status bar; a simulated Esc cancels a second run before its end.
+not blocked) and takes screenshots of the status bar; a simulated Esc cancels a run before its end. Then Ctrl G, pressed
+over the editor as a person presses it.
 ``evaluate.json`` in ARTEFACTS_DIR records what was measured.
 """
 
@@ -17,7 +18,7 @@ from pathlib import Path
 import bpy
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from window_steps import Report, addon_module, fresh_window, override, run, show_tree  # noqa: E402
+from window_steps import Report, addon_module, editor, fresh_window, override, run, show_tree  # noqa: E402
 
 ARGS = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
 ARTEFACTS, PHOTO = Path(ARGS[0]), ARGS[1]
@@ -59,6 +60,29 @@ def watch(tree, name: str, press_escape_after: float | None = None):
     REPORT.screenshot(f"{name}_done")
 
 
+def press(window, key: str, x: int, y: int, **modifiers) -> None:
+    """A key pressed and released over the point (x, y) of the window, as a person's keyboard gives it."""
+    for value in ("PRESS", "RELEASE"):
+        window.event_simulate(type=key, value=value, unicode=key.lower() if len(key) == 1 and value == "PRESS" else None,
+                              x=x, y=y, **modifiers)
+
+
+def keys(tree):
+    """Steps: Ctrl G pressed over the editor: refused, with the message in the status bar."""
+    REPORT.step("Ctrl G by keys")
+    window, _, region = editor()
+    x, y = region.x + region.width // 2, region.y + region.height // 2
+    window.event_simulate(type="MOUSEMOVE", value="NOTHING", x=x, y=y)
+    yield 0.5
+    REPORT.screenshot("before_keys")
+    before = len(tree.nodes)
+    press(window, "G", x, y, ctrl=True)
+    yield 0.5
+    REPORT.screenshot("ctrl_g")
+    REPORT["ctrl_g_nodes"] = [before, len(tree.nodes)]
+    REPORT["ctrl_g_groups"] = sum(1 for n in tree.nodes if n.bl_idname.endswith("Group"))
+
+
 def steps():
     yield from fresh_window()
     from mixmedia import nodes
@@ -83,6 +107,7 @@ def steps():
     REPORT["result_written"] = "Mixed Media" in bpy.data.images
     REPORT["error"] = addon_module("state").state(tree).error
     REPORT["nodes"] = sum(1 for n in tree.nodes if hasattr(n, "mm_type"))
+    yield from keys(tree)
     REPORT.step("done")
     REPORT.save()
     bpy.ops.wm.quit_blender()

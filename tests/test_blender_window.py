@@ -331,7 +331,7 @@ def test_the_menu_holds_every_operator_and_the_preferences_show(habits):
 
 
 def status_bar(report: dict, shot: str) -> np.ndarray:
-    return report["pixels"][shot][-STATUS_BAR_ROWS:, : report["pixels"][shot].shape[1] // 2]
+    return report["pixels"][shot][-STATUS_BAR_ROWS:, :-200]  # not its right end, where Blender's version stands
 
 
 def test_evaluate_runs_with_the_window_responsive_and_its_progress_in_the_status_bar(evaluating):
@@ -350,3 +350,9 @@ def test_escape_cancels_a_running_evaluate_and_keeps_the_tree_as_it_was(evaluati
     assert not evaluating["cancelled_result_written"] and evaluating["cancelled_error"] == ""
     message = np.abs(status_bar(evaluating, "cancelled_done") - status_bar(evaluating, "idle")).max(axis=2) > 0.2
     assert message.sum() > 200, "no message in the status bar after Esc"
+
+
+def test_ctrl_g_pressed_over_the_editor_says_why_there_are_no_groups(evaluating):
+    assert evaluating["ctrl_g_nodes"] == [13, 13] and evaluating["ctrl_g_groups"] == 0
+    message = np.abs(status_bar(evaluating, "ctrl_g") - status_bar(evaluating, "before_keys")).max(axis=2) > 0.2
+    assert message.sum() > 200, "no message in the status bar after Ctrl G"
