@@ -8,9 +8,10 @@
 3. **publish** (:func:`.publish.publish`, on Blender's thread): the Output node's image, the stages' multilayer
    image, the viewed node's image, the nodes' thumbnails and timings go into Blender.
 
-:func:`evaluate` takes the three in a row on Blender's thread (Evaluate, Bake Levels). Auto update (:mod:`.auto_update`)
-takes the same three with the run on a worker thread, so that the editor stays responsive: :func:`start_background`
-binds and starts the run, :func:`finish_background` publishes it. Either way an error names the nodes as Blender shows
+:func:`evaluate` takes the three in a row on Blender's thread (Evaluate called from Python, Bake Levels). Evaluate
+pressed in the interface and auto update (:mod:`.auto_update`) take the same three with the run on a worker thread, so
+that the editor stays responsive: :func:`start_background` binds and starts the run, :func:`finish_background` publishes
+it; a run asked to stop (``cancelled``) stops before its next node. Either way an error names the nodes as Blender shows
 them.
 """
 
