@@ -5,7 +5,8 @@
 Each habit through Blender's own operators in the Mixed Media editor, with the undo steps the interface pushes after
 an edit: undo and redo of a parameter edit, of a level's medium and of a node deleted; copy and paste of nodes within
 the file and into another file's tree; mute (M); a reroute and a frame (Ctrl J), the result unchanged; Ctrl G (make
-group), refused with a message in the status bar; the Mixed Media menu; the add-on's preferences. A screenshot after
+group), refused with a message; a preset imported, its nodes drawn without overlaps; the Mixed Media menu; the add-on's
+preferences. A screenshot after
 each (ImageMagick's ``import``); ``habits.json`` in ARTEFACTS_DIR records what was measured.
 """
 
@@ -70,6 +71,7 @@ def steps():
     yield from copy_and_paste()
     yield from mute_reroute_and_frame(first)
     yield from make_group()
+    yield from import_preset()
     yield from preferences_and_menu()
     REPORT.step("done")
     REPORT.save()
@@ -177,6 +179,25 @@ def make_group():
     REPORT["nodes_after_ctrl_g"] = len(tree().nodes)
     yield 0.3
     REPORT.screenshot("group_refused")
+
+
+def import_preset():
+    """Import Preset (the bundled portrait preset) in the editor: where Blender draws its nodes, none overlaps another."""
+    REPORT.step("import a preset")
+    from mixmedia.nodes.presets import PRESET_DIR
+
+    with override():
+        REPORT["import"] = sorted(bpy.ops.mixmedia.import_preset(filepath=str(PRESET_DIR / "portrait.json")))
+    _, area, _ = editor()
+    imported = area.spaces.active.node_tree
+    yield 0.5
+    with override():
+        bpy.ops.node.view_all()
+    yield 0.5
+    boxes = [(n.name, n.location.x, n.location.y, n.dimensions.x, n.dimensions.y) for n in imported.nodes]
+    REPORT["imported"] = {"tree": imported.name, "nodes": len(boxes), "drawn": sum(1 for box in boxes if box[4] > 0),
+                          "overlaps": addon_module("layout").overlapping(boxes), "selected": sum(n.select for n in imported.nodes)}
+    REPORT.screenshot("preset_imported")
 
 
 def preferences_and_menu():

@@ -316,6 +316,15 @@ def test_ctrl_g_is_refused_with_a_message_saying_what_to_do(habits):
     assert habits["nodes_after_ctrl_g"] == 15  # nothing made: 13 nodes, a reroute and a frame
 
 
+def test_an_imported_preset_is_drawn_with_no_two_nodes_overlapping(habits):
+    imported = habits["imported"]
+    assert habits["import"] == ["FINISHED"] and imported["tree"] == "portrait"
+    assert imported["nodes"] == 14 and imported["drawn"] == 14  # every node drawn, so measured
+    assert imported["overlaps"] == [] and imported["selected"] == 0
+    shown = changed(habits, "reroute_and_frame", "preset_imported")
+    assert shown.mean() > 0.01  # the editor shows the other tree
+
+
 def test_the_menu_holds_every_operator_and_the_preferences_show(habits):
     menu = changed(habits, "before_menu", "menu")
     rows, columns = np.flatnonzero(menu.any(axis=1)), np.flatnonzero(menu.any(axis=0))
