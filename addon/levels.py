@@ -89,6 +89,15 @@ def tree_levels(tree) -> list[Level]:
     return [Level(socket, upstream(socket)) for socket in sockets]
 
 
+def level_titles(tree, count: int) -> list[str]:
+    """What the sidebar calls each of ``count`` levels: Low, Level 2, …, High, and Face for the levels a Cluster node
+    fed faces gives the faces (after its detail levels)."""
+    cluster = next((n for n in tree.nodes if getattr(n, "mm_type", "") == "cluster"), None)
+    detail = cluster.mm_count if cluster is not None and cluster.inputs["faces"].is_linked else count
+    detail = min(detail, count)
+    return ["Low" if k == 0 else "High" if k == detail - 1 else "Face" if k >= detail else f"Level {k + 1}" for k in range(count)]
+
+
 def set_medium(tree, level: Level, medium: str) -> None:
     """Paint ``level`` with ``medium`` (a filter's name or "none"), changing its node in place."""
     node = level.node

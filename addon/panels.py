@@ -58,8 +58,7 @@ class MIXMEDIA_PT_simple(MixmediaPanel, bpy.types.Panel):
         elif len(found) != tree.levels:
             layout.label(text=f"The tree has {len(found)} levels: Build makes {tree.levels}", icon="INFO")
         column = layout.column(align=True)
-        for k in range(tree.levels):
-            title = "Low" if k == 0 else "High" if k == tree.levels - 1 else f"Level {k + 1}"
+        for k, title in enumerate(levels.level_titles(tree, tree.levels)):
             if k < len(found) and found[k].medium is None:  # painted by a node that is not one of the filters
                 column.label(text=f"{title}: {found[k].node.name}", icon="NODE")
             else:

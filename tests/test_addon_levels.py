@@ -51,11 +51,15 @@ def test_the_menus_show_the_filters_of_the_tree_they_look_at(blank, photo_path):
     assert menus(tree) == ["watercolor", "oil", "none"]
 
 
-def test_a_preset_with_a_face_level_shows_it(blank):
+def test_a_preset_with_a_face_level_shows_it(blank, photo_path):
     from mixmedia.addon.convert import new_tree
+
+    from mixmedia.addon.levels import level_titles
 
     tree = new_tree(nodes.load_preset("portrait"), "portrait")
     assert tree.levels == 3 and menus(tree) == ["oil", "pencil", "watercolor"]
+    assert level_titles(tree, 3) == ["Low", "High", "Face"]  # two detail levels, then the face's
+    assert level_titles(photo_tree(blank, photo_path, PAPER + ["oil"]), 4) == ["Low", "Level 2", "Level 3", "High"]
 
 
 def test_a_menu_changes_its_node_in_place_keeping_its_links_and_shared_settings(blank, photo_path):
