@@ -1,4 +1,7 @@
-"""The Mixed Media editor in a real Blender window under Xvfb, used as a user does (tests/blender_window_session.py).
+"""The Mixed Media editor in a real Blender window under Xvfb, used as a user does: the examples, every node type and the
+gallery (tests/blender_window_session.py); painting over the levels (tests/painting_window_session.py); Evaluate with its
+status bar and Esc (tests/evaluate_window_session.py); the editor's habits (tests/habits_window_session.py). Each
+screenshot a test looks at is checked by the pixels of a region the session's report names (tests/window_pictures.py).
 
 Blender is ``$MIXMEDIA_BLENDER`` or ``blender`` on PATH, the X server ``xvfb-run``; without either the
 test skips with the reason, unless ``MIXMEDIA_REQUIRE_BLENDER=1`` (then it fails). The extension is
@@ -22,14 +25,13 @@ import pytest
 
 from mixmedia import engine
 from mixmedia.engine.io.images import Picture
+from tests.window_pictures import box, changed, image_pixels, near, status_bar, window_session
 
 ROOT = Path(__file__).resolve().parent.parent
 SESSION = Path(__file__).with_name("blender_window_session.py")
 PAINTING_SESSION = Path(__file__).with_name("painting_window_session.py")
 HABITS_SESSION = Path(__file__).with_name("habits_window_session.py")
 EVALUATE_SESSION = Path(__file__).with_name("evaluate_window_session.py")
-#: Rows of the screen that Blender's status bar takes, at the bottom (UI scale 1).
-STATUS_BAR_ROWS = 24
 EXAMPLES = sorted((ROOT / "blend_examples").glob("*.blend"))
 #: Whole session: three examples, every node type, evaluations, auto update and the gallery (about 90 s measured).
 TIMEOUT = 300
@@ -146,53 +148,27 @@ def test_every_step_left_a_screenshot(session, artefacts):
         assert picture.shape[:2] == (1000, 1600) and picture.std() > 0.02, shot  # not a black or blank capture
 
 
-# --- painting over the levels (tests/painting_window_session.py) ------------------------------------------------------
-
-
-def window_session(script: Path, name: str, blender: str, home: Path, artefacts: Path, photo: Path, *flags: str) -> dict:
-    """Run a window session; its report, with its screenshots read and the tracebacks in Blender's output counted."""
-    command = ["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", blender, *flags, "--python", str(script), "--", str(artefacts),
-               str(photo)]
-    done = subprocess.run(command, capture_output=True, text=True, timeout=TIMEOUT, env=blender_env(home))
-    log = done.stdout + done.stderr
-    (artefacts / f"{name}.log").write_text(log)
-    report_path = artefacts / f"{name}.json"
-    assert report_path.is_file(), f"the {name} session wrote no report (exit status {done.returncode}):\n{log[-3000:]}"
-    report = json.loads(report_path.read_text())
-    report["log"], report["tracebacks"] = log, log.count("Traceback (most recent call last)")
-    from mixmedia.engine import read
-
-    report["pixels"] = {shot: read(str(artefacts / about["file"])).rgb for shot, about in report["screenshots"].items()}
-    return report
+# --- the sessions of the workflows: painting over the levels, Evaluate from the interface, the editor's habits ---------
 
 
 @pytest.fixture(scope="module")
 def painting(blender, installed, artefacts, photo) -> dict:
-    return window_session(PAINTING_SESSION, "painting", blender, installed, artefacts, photo)
+    return window_session(PAINTING_SESSION, "painting", blender, blender_env(installed), artefacts, photo)
 
 
 @pytest.fixture(scope="module")
 def evaluating(blender, installed, artefacts, photo) -> dict:
     """The Evaluate session, in a Blender that takes simulated events (and no real ones): its Esc is pressed by the session."""
-    return window_session(EVALUATE_SESSION, "evaluate", blender, installed, artefacts, photo, "--enable-event-simulate")
+    return window_session(EVALUATE_SESSION, "evaluate", blender, blender_env(installed), artefacts, photo,
+                          "--enable-event-simulate")
 
 
 @pytest.fixture(scope="module")
 def habits(blender, installed, artefacts, photo) -> dict:
-    return window_session(HABITS_SESSION, "habits", blender, installed, artefacts, photo)
+    return window_session(HABITS_SESSION, "habits", blender, blender_env(installed), artefacts, photo)
 
 
-def box(shot: dict, name: str) -> tuple[slice, slice]:
-    """Rows and columns of a screenshot that a box of the report covers (an image's is cut to its editor's region)."""
-    left, top, right, bottom = shot[name]
-    if name == "image_box":
-        region = shot["region_box"]
-        left, top, right, bottom = max(left, region[0]), max(top, region[1]), min(right, region[2]), min(bottom, region[3])
-    return slice(int(top), int(bottom)), slice(int(left), int(right))
-
-
-def near(picture: np.ndarray, color, tolerance: float = 0.04) -> np.ndarray:
-    return np.abs(picture - np.asarray(color, np.float32)).max(axis=2) < tolerance
+# --- painting over the levels (tests/painting_window_session.py) ------------------------------------------------------
 
 
 def test_the_painting_session_ran_every_step_with_no_traceback(painting):
@@ -224,22 +200,6 @@ def test_the_baked_level_map_is_shown_in_the_paint_mode(painting):
     assert min(shares) > 0.05 and sum(shares) > 0.9, shares  # the three levels' colours, and little else
 
 
-def image_pixels(picture: np.ndarray, shot: dict) -> tuple[np.ndarray, np.ndarray]:
-    """The screenshot sampled at the centre of each pixel of the image it shows (rows top-down), and which of them lie in the
-    editor's region (the header may cover the image's top)."""
-    width, height = shot["image_size"]
-    left, top, right, bottom = shot["image_box"]
-    xs = np.floor(left + (np.arange(width) + 0.5) / width * (right - left)).astype(int)
-    ys = np.floor(top + (np.arange(height) + 0.5) / height * (bottom - top)).astype(int)
-    def inside(box):
-        return ((ys >= box[1]) & (ys < box[3]))[:, None] & ((xs >= box[0]) & (xs < box[2]))[None, :]
-
-    seen = inside(shot["region_box"])
-    for covered in shot["covered_boxes"]:
-        seen &= ~inside(covered)
-    return picture[np.clip(ys, 0, picture.shape[0] - 1)][:, np.clip(xs, 0, picture.shape[1] - 1)], seen
-
-
 def test_strokes_paint_the_high_level_where_they_went(painting):
     baked, seen = image_pixels(painting["pixels"]["baked"], painting["screenshots"]["baked"])
     painted, seen_too = image_pixels(painting["pixels"]["painted"], painting["screenshots"]["painted"])
@@ -267,12 +227,6 @@ def test_evaluate_paints_the_painted_region_with_the_high_levels_medium(painting
 
 
 # --- the editor's habits (tests/habits_window_session.py) -------------------------------------------------------------
-
-
-def changed(report: dict, first: str, second: str, name: str = "region_box", threshold: float = 0.1) -> np.ndarray:
-    """Where two screenshots differ inside a box of the second's (a mask of the box)."""
-    rows, columns = box(report["screenshots"][second], name)
-    return np.abs(report["pixels"][second] - report["pixels"][first])[rows, columns].max(axis=2) > threshold
 
 
 def test_the_habits_session_ran_every_step_with_no_traceback(habits):
@@ -337,10 +291,6 @@ def test_the_menu_holds_every_operator_and_the_preferences_show(habits):
 
 
 # --- Evaluate from the interface (tests/evaluate_window_session.py) ---------------------------------------------------
-
-
-def status_bar(report: dict, shot: str) -> np.ndarray:
-    return report["pixels"][shot][-STATUS_BAR_ROWS:, :-200]  # not its right end, where Blender's version stands
 
 
 def test_evaluate_runs_with_the_window_responsive_and_its_progress_in_the_status_bar(evaluating):
