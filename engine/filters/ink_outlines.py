@@ -1,10 +1,16 @@
 """Ink outlines: the photo redrawn with dark pen lines over a darkened, smeared, high-contrast copy.
 
-After Photoshop's "Ink Outlines" (stroke length, dark and light intensity): the base is the photo
-smeared along short diagonal strokes and pushed to higher contrast (shadows deepened by ``dark``,
-lights lifted by ``light``); contours are extended-difference-of-Gaussians lines with a tanh
-threshold; and the shadows carry diagonal pen strokes (noise smeared along the diagonal,
-thresholded by the darkness), so dark areas read as inked, not merely dark.
+After Photoshop's "Ink Outlines" (stroke length, dark and light intensity), with every mark laid along the form:
+
+* the direction of the marks is the edge tangent flow (the structure tensor's minor eigenvector at the stroke's
+  scale, found on a half-size copy), which falls back to the 45° diagonal where the photo has no edge;
+* the base is the photo smeared along that flow over ``stroke_length`` and pushed to higher contrast (shadows
+  deepened by ``dark``, lights lifted by ``light``);
+* the contours are coherent lines: an extended difference of Gaussians averaged along the flow (over the stroke
+  length, in the same pass as the colour) before its tanh threshold (Kang, Lee and Chui's flow-based DoG, with
+  straight segments for streamlines), so an edge gives one continuous pen line and not a row of specks;
+* the shadows carry pen hatching, fine noise smeared along the flow and thresholded by the darkness, so dark
+  areas read as inked, not merely dark, with strokes that follow their form.
 """
 
 from __future__ import annotations
@@ -12,19 +18,28 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param, seed_param
-from ..marks.common import dog_ink, line_blur, luma, planes, value_noise
+from ..marks.along_flow import smear_along
+from ..marks.common import gaussian, luma, planes, shrink, value_noise
+from ..marks.flow import edge_tangent_flow
 from .registry import register
 
 #: The colour of the ink.
 INK = np.array([0.06, 0.05, 0.08], dtype=np.float32)
 
+#: Blur (px) of the pen hatching's streak field before its threshold.
+PEN_BLUR = 0.8
+
+#: Weight of the flow's 45° prior: a plain area's faint noise does not steer the hatching into swirls.
+FLOW_PRIOR = 0.2
+
 
 @register(
     "ink_outlines",
     label="Ink outlines",
-    help="Dark pen contours and diagonal pen strokes in the shadows over a smeared, high-contrast copy.",
+    help="Dark pen contours along the edges and pen hatching that follows the forms in the shadows, over a smeared, "
+         "high-contrast copy.",
     params=[
-        Param("stroke_length", "float", 8.0, "length of the diagonal smear and pen strokes", min=1.0, max=128.0, length=True, mark=True),
+        Param("stroke_length", "float", 8.0, "length of the smear and of the pen strokes", min=1.0, max=128.0, length=True, mark=True),
         Param("line_width", "float", 1.2, "scale of the contour lines", min=0.5, max=16.0, length=True, mark=True),
         Param("dark", "float", 0.4, "how much the shadows are deepened", min=0.0, max=1.0),
         Param("light", "float", 0.2, "how much the lights are lifted", min=0.0, max=1.0),
@@ -32,18 +47,34 @@ INK = np.array([0.06, 0.05, 0.08], dtype=np.float32)
     ],
 )
 def ink_outlines(rgb, *, stroke_length, line_width, dark, light, seed):
-    """A smeared, higher-contrast copy of the photo under dark XDoG contours and diagonal pen strokes in the shadows."""
-    length = max(1, int(round(stroke_length)))
-    smeared = np.dstack([line_blur(plane, length, 3) for plane in planes(rgb)])
-    grey = luma(smeared)[..., None]
-    base = smeared * (1.0 - dark * (1.0 - grey) ** 2) + light * grey**2 * (1.0 - smeared)
-    ink = np.maximum(dog_ink(luma(rgb), line_width, sharpness=80.0), pen_strokes(luma(smeared), length, seed))
-    return base + ink[..., None] * (INK - base)
+    """A copy smeared along the edge flow and pushed to higher contrast, under coherent contours and hatching along the flow."""
+    h, w = rgb.shape[:2]
+    grey = luma(rgb)
+    factor = 2.0 if min(h, w) >= 32 else 1.0
+    flow = edge_tangent_flow(shrink(grey, factor), max(1.0, 0.5 * stroke_length / factor), prior_angle=45.0, prior=FLOW_PRIOR)
+    # One pass smears the colour and the contours' band alike (the band: Kang's flow-based DoG).
+    band = gaussian(grey, line_width) - gaussian(grey, 1.6 * line_width)
+    smeared = smear_along(np.dstack([rgb, band]), flow, (stroke_length - 1) / 2)
+    colour, band = planes(smeared), np.ascontiguousarray(smeared[..., 3])
+    shade = luma(smeared[..., :3])
+    # The contrast curve: base = c·(1 − dark·(1 − shade)²) + light·shade²·(1 − c), per plane (numpy is fastest on planes).
+    lift = np.float32(light) * shade * shade
+    keep = 1.0 - np.float32(dark) * (1.0 - shade) ** 2 - lift
+    contours = np.clip(np.tanh(80.0 * (-band - 0.01)), 0.0, 1.0)
+    ink = np.maximum(contours, pen_strokes(shade, flow, stroke_length, seed))
+    out = []
+    for c, plane in enumerate(colour):
+        base = plane * keep + lift
+        out.append(base + ink * (INK[c] - base))
+    return np.dstack(out)
 
 
-def pen_strokes(grey: np.ndarray, length: int, seed: int) -> np.ndarray:
-    """Ink in [0, 1]: fine noise smeared along the diagonal, kept where it is above the local brightness."""
+def pen_strokes(grey: np.ndarray, flow, length: float, seed: int) -> np.ndarray:
+    """Ink in [0, 1]: fine noise smeared ``length`` px each way along the flow, kept where it is above the local
+    brightness."""
     noise = value_noise(grey.shape, 1.0, np.random.default_rng(seed))
-    streaks = line_blur(noise, 2 * length + 1, 3)
+    # Lightly blurred: neighbouring pixels' segments run in slightly different directions, and their nearest-pixel
+    # taps would break a stroke into dashes.
+    streaks = gaussian(smear_along(noise[..., None], flow, length)[..., 0], PEN_BLUR)
     streaks = (streaks - streaks.mean()) / (streaks.std() + 1e-6)  # unit-variance streak field
     return np.clip((0.55 - grey) * 4.0 + streaks * 0.6 - 0.8, 0.0, 1.0)
