@@ -68,6 +68,9 @@ def accented_edges(rgb: np.ndarray, *, width: float, brightness: float, smoothne
     """A lightly flattened copy with continuous lines on its contours pulled towards white or black."""
     amount = np.float32(np.clip(1.5 * (brightness - NEUTRAL_BRIGHTNESS) / NEUTRAL_BRIGHTNESS, -1.0, 1.0))
     base = edge_preserving(rgb, 4.0 * smoothness, BASE_TOLERANCE)
-    edges = (edge_strength(rgb, width, smoothness) * amount)[..., None]
+    # Found on a copy shrunk until the line is 2 px wide: the same line, at a cost that does not grow with the image.
+    factor = max(1.0, width / 2.0)
+    lines = enlarge(edge_strength(shrink(rgb, factor), width / factor, smoothness / factor), rgb.shape)
+    edges = (lines * amount)[..., None]
     target = 1.0 - base if amount > 0 else base
     return base + edges * target

@@ -19,14 +19,18 @@ import numpy as np
 
 from ..params import Param, seed_param
 from ..marks.along_flow import smear_along
-from ..marks.common import gaussian, luma, planes, shrink, value_noise
+from ..marks.common import enlarge, gaussian, luma, planes, shrink, value_noise
 from ..marks.flow import edge_tangent_flow
 from .registry import register
 
 #: The colour of the ink.
 INK = np.array([0.06, 0.05, 0.08], dtype=np.float32)
 
-#: Blur (px) of the pen hatching's streak field before its threshold.
+#: Samples along the smear of the base; pen strokes as long as this many noise cells (one cell: 1 px at 1 MP).
+TAPS = 8.0
+PEN_CELLS = 8.0
+
+#: Blur (in noise cells) of the pen hatching's streak field before its threshold.
 PEN_BLUR = 0.8
 
 #: Weight of the flow's 45° prior: a plain area's faint noise does not steer the hatching into swirls.
@@ -54,7 +58,7 @@ def ink_outlines(rgb, *, stroke_length, line_width, dark, light, seed):
     flow = edge_tangent_flow(shrink(grey, factor), max(1.0, 0.5 * stroke_length / factor), prior_angle=45.0, prior=FLOW_PRIOR)
     # One pass smears the colour and the contours' band alike (the band: Kang's flow-based DoG).
     band = gaussian(grey, line_width) - gaussian(grey, 1.6 * line_width)
-    smeared = smear_along(np.dstack([rgb, band]), flow, (stroke_length - 1) / 2)
+    smeared = smear_along(np.dstack([rgb, band]), flow, (stroke_length - 1) / 2, step=max(1.0, stroke_length / TAPS))
     colour, band = planes(smeared), np.ascontiguousarray(smeared[..., 3])
     shade = luma(smeared[..., :3])
     # The contrast curve: base = c·(1 − dark·(1 − shade)²) + light·shade²·(1 − c), per plane (numpy is fastest on planes).
@@ -71,10 +75,14 @@ def ink_outlines(rgb, *, stroke_length, line_width, dark, light, seed):
 
 def pen_strokes(grey: np.ndarray, flow, length: float, seed: int) -> np.ndarray:
     """Ink in [0, 1]: fine noise smeared ``length`` px each way along the flow, kept where it is above the local
-    brightness."""
-    noise = value_noise(grey.shape, 1.0, np.random.default_rng(seed))
+    brightness. The pen is a noise cell wide (1 px at 1 MP, wider on large images, as the strokes are longer), so the
+    streaks are made on a copy where a cell is a pixel and enlarged back."""
+    cell = max(1.0, length / PEN_CELLS)
+    h, w = grey.shape
+    small = (max(1, round(h / cell)), max(1, round(w / cell)))
+    noise = value_noise(small, 1.0, np.random.default_rng(seed))
     # Lightly blurred: neighbouring pixels' segments run in slightly different directions, and their nearest-pixel
     # taps would break a stroke into dashes.
-    streaks = gaussian(smear_along(noise[..., None], flow, length)[..., 0], PEN_BLUR)
+    streaks = enlarge(gaussian(smear_along(noise[..., None], flow, length / cell)[..., 0], PEN_BLUR), grey.shape)
     streaks = (streaks - streaks.mean()) / (streaks.std() + 1e-6)  # unit-variance streak field
     return np.clip((0.55 - grey) * 4.0 + streaks * 0.6 - 0.8, 0.0, 1.0)
