@@ -39,8 +39,8 @@ EDGE_FLOOR = 0.25
     label="Cubism",
     help="The photo rebuilt from flat-sided planes cut along its edges, each shaded by its own tonal slope.",
     params=[
-        Param("tile", "float", 40.0, "size of the planes", min=3.0, max=256.0, length=True, mark=True),
-        Param("edges", "float", 0.25, "share of the photo's strongest edges the planes are cut along", min=0.0, max=1.0),
+        Param("tile", "float", 28.0, "size of the planes", min=3.0, max=256.0, length=True, mark=True),
+        Param("edges", "float", 0.35, "share of the photo's strongest edges the planes are cut along", min=0.0, max=1.0),
         Param("shading", "float", 1.3, "tonal slope each plane keeps: 0 flat, 1 the photo's, 2 twice", min=0.0, max=3.0),
         Param("seams", "float", 0.12, "darkness of the seams where planes meet", min=0.0, max=1.0),
         seed_param("random seed of the planes away from the edges"),
