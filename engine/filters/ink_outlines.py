@@ -10,7 +10,8 @@ After Photoshop's "Ink Outlines" (stroke length, dark and light intensity), with
   length, in the same pass as the colour) before its tanh threshold (Kang, Lee and Chui's flow-based DoG, with
   straight segments for streamlines), so an edge gives one continuous pen line and not a row of specks;
 * the shadows carry pen hatching, fine noise smeared along the flow and thresholded by the darkness, so dark
-  areas read as inked, not merely dark, with strokes that follow their form.
+  areas read as inked, not merely dark, with strokes that follow their form, and even parallel lines where there
+  is none.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param, seed_param
-from ..marks.along_flow import smear_along
+from ..marks.along_flow import form_strength, smear_along
 from ..marks.common import enlarge, gaussian, luma, planes, shrink, value_noise
 from ..marks.flow import edge_tangent_flow
 from .registry import register
@@ -29,6 +30,12 @@ INK = np.array([0.06, 0.05, 0.08], dtype=np.float32)
 #: Samples along the smear of the base; pen strokes as long as this many noise cells (one cell: 1 px at 1 MP).
 TAPS = 8.0
 PEN_CELLS = 8.0
+
+#: Spacing (in noise cells) of the even hatching laid where the photo has no form.
+EVEN_PERIOD = 4.0
+
+#: Below this form strength an area counts as plain (it gets the even hatching, fully at 0).
+PLAIN_FORM = 0.3
 
 #: Blur (in noise cells) of the pen hatching's streak field before its threshold.
 PEN_BLUR = 0.8
@@ -55,7 +62,8 @@ def ink_outlines(rgb, *, stroke_length, line_width, dark, light, seed):
     h, w = rgb.shape[:2]
     grey = luma(rgb)
     factor = 2.0 if min(h, w) >= 32 else 1.0
-    flow = edge_tangent_flow(shrink(grey, factor), max(1.0, 0.5 * stroke_length / factor), prior_angle=45.0, prior=FLOW_PRIOR)
+    small, sigma = shrink(grey, factor), max(1.0, 0.5 * stroke_length / factor)
+    flow = edge_tangent_flow(small, sigma, prior_angle=45.0, prior=FLOW_PRIOR)
     # One pass smears the colour and the contours' band alike (the band: Kang's flow-based DoG).
     band = gaussian(grey, line_width) - gaussian(grey, 1.6 * line_width)
     smeared = smear_along(np.dstack([rgb, band]), flow, (stroke_length - 1) / 2, step=max(1.0, stroke_length / TAPS))
@@ -65,7 +73,8 @@ def ink_outlines(rgb, *, stroke_length, line_width, dark, light, seed):
     lift = np.float32(light) * shade * shade
     keep = 1.0 - np.float32(dark) * (1.0 - shade) ** 2 - lift
     contours = np.clip(np.tanh(80.0 * (-band - 0.01)), 0.0, 1.0)
-    ink = np.maximum(contours, pen_strokes(shade, flow, stroke_length, seed))
+    form = enlarge(form_strength(small, sigma), grey.shape)
+    ink = np.maximum(contours, pen_strokes(shade, form, flow, stroke_length, seed))
     out = []
     for c, plane in enumerate(colour):
         base = plane * keep + lift
@@ -73,10 +82,12 @@ def ink_outlines(rgb, *, stroke_length, line_width, dark, light, seed):
     return np.dstack(out)
 
 
-def pen_strokes(grey: np.ndarray, flow, length: float, seed: int) -> np.ndarray:
-    """Ink in [0, 1]: fine noise smeared ``length`` px each way along the flow, kept where it is above the local
-    brightness. The pen is a noise cell wide (1 px at 1 MP, wider on large images, as the strokes are longer), so the
-    streaks are made on a copy where a cell is a pixel and enlarged back."""
+def pen_strokes(grey: np.ndarray, form: np.ndarray, flow, length: float, seed: int) -> np.ndarray:
+    """Ink in [0, 1]: pen hatching kept where it is above the local brightness. Where the photo has a form, the
+    strokes are fine noise smeared ``length`` px each way along the flow; where it has hardly any (``form`` below
+    :data:`PLAIN_FORM`: a plain dark sky), they become even, parallel lines at 45°, as a pen lays a flat tone. The
+    pen is a noise cell wide (1 px at 1 MP, wider on large images, as the strokes are longer), so the streaks are
+    made on a copy where a cell is a pixel and enlarged back."""
     cell = max(1.0, length / PEN_CELLS)
     h, w = grey.shape
     small = (max(1, round(h / cell)), max(1, round(w / cell)))
@@ -85,4 +96,10 @@ def pen_strokes(grey: np.ndarray, flow, length: float, seed: int) -> np.ndarray:
     # taps would break a stroke into dashes.
     streaks = enlarge(gaussian(smear_along(noise[..., None], flow, length / cell)[..., 0], PEN_BLUR), grey.shape)
     streaks = (streaks - streaks.mean()) / (streaks.std() + 1e-6)  # unit-variance streak field
-    return np.clip((0.55 - grey) * 4.0 + streaks * 0.6 - 0.8, 0.0, 1.0)
+    yy, xx = np.ogrid[0:h, 0:w]
+    phase = (2.0 * np.pi / (EVEN_PERIOD * cell * np.sqrt(2.0))) * (xx + yy).astype(np.float32)
+    even = np.float32(np.sqrt(2.0)) * np.cos(phase)  # unit variance too: lines rising to the right
+    plain = np.clip(1.0 - form / PLAIN_FORM, 0.0, 1.0)  # only where there is hardly any form
+    field = streaks + plain * (even - streaks)
+    tone = gaussian(grey, cell)  # the tone a stroke is laid for, not the grain under it (which would break it)
+    return np.clip((0.55 - tone) * 4.0 + field * 0.6 - 0.8, 0.0, 1.0)
