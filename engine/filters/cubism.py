@@ -28,7 +28,7 @@ PAIR_OFFSET = 0.25
 PAIR_SPACING = 0.6
 
 #: Spacing of the seeds away from the edges, in tiles: planes there are broader than along the contours.
-OPEN_SPACING = 1.3
+OPEN_SPACING = 1.7
 
 #: Gradient (per px, luma smoothed at the facet scale) below which an edge gets no facet side, at a tile of 1 px.
 EDGE_FLOOR = 0.25
@@ -41,8 +41,8 @@ EDGE_FLOOR = 0.25
     params=[
         Param("tile", "float", 28.0, "size of the planes", min=3.0, max=256.0, length=True, mark=True),
         Param("edges", "float", 0.35, "share of the photo's strongest edges the planes are cut along", min=0.0, max=1.0),
-        Param("shading", "float", 1.3, "tonal slope each plane keeps: 0 flat, 1 the photo's, 2 twice", min=0.0, max=3.0),
-        Param("seams", "float", 0.12, "darkness of the seams where planes meet", min=0.0, max=1.0),
+        Param("shading", "float", 1.0, "tonal slope each plane keeps: 0 flat, 1 the photo's, 2 twice", min=0.0, max=3.0),
+        Param("seams", "float", 0.06, "darkness of the seams where planes meet", min=0.0, max=1.0),
         seed_param("random seed of the planes away from the edges"),
     ],
 )
