@@ -55,8 +55,8 @@ def _row_best(stack: list[np.ndarray], radius: int) -> list[np.ndarray]:
 @register(
     "value_propagate",
     label="Value propagate",
-    help="Bright (or dark) values spread into their neighbours: blotchy, blocky highlights.",
-    crops=True,
+    help="Bright (or dark) values spread into their neighbours: round, irregular blotches of light.",
+    crops=False,  # the blotches' noise is laid over the whole frame: a crop would draw other blotches
     params=[
         Param("mode", "choice", "white", "which values spread: the brightest or the darkest", choices=("white", "black")),
         Param("radius", "int", 3, "how far a value spreads (1 = GEGL's 3×3 step)", min=1, max=64, length=True, mark=True),
