@@ -134,6 +134,7 @@ def swap_type(tree, old, type_id: str):
     for attribute in ("location", "width", "label", "hide", "select", "mute"):
         setattr(new, attribute, getattr(old, attribute))
     copy_shared_params(old, new)
+    new.mm_view = old.mm_view
     for old_sockets, new_sockets in ((old.inputs, new.inputs), (old.outputs, new.outputs)):
         for socket in old_sockets:
             counterpart = next((s for s in new_sockets if s.identifier == socket.identifier), None)

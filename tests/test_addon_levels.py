@@ -68,12 +68,14 @@ def test_a_menu_changes_its_node_in_place_keeping_its_links_and_shared_settings(
     tree = photo_tree(blank, photo_path, PAPER)
     node = tree.nodes["paint1"]
     node.mm_stroke_length, node.mm_seed, node.location, node.label = 7, 11, (123.0, -456.0), "middle"
+    node.mm_view = True
     links, count = links_of(node), len(tree.nodes)
     tree.filter_1 = "impressionist"
     swapped = tree.nodes["paint1"]
     assert swapped.mm_type == "filter.impressionist" and len(tree.nodes) == count
     assert (swapped.mm_stroke_length, swapped.mm_seed, tuple(swapped.location), swapped.label) == (7, 11, (123.0, -456.0), "middle")
     assert not swapped.is_property_set("mm_brush")  # not set on the oil node: the impressionist's default
+    assert swapped.mm_view and [n.name for n in tree.nodes if getattr(n, "mm_view", False)] == ["paint1"]
     assert links_of(swapped) == links
     assert menus(tree) == ["watercolor", "impressionist", "pencil"]
     assert tree.nodes["photo"].blender_image is not None  # nothing else rebuilt
