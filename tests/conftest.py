@@ -97,7 +97,8 @@ SLOW_TESTS = {"test_max_size_decodes_a_large_jpeg_at_reduced_size_and_lets_it_th
               "test_a_frame_range_of_a_shot_renders_from_a_blend_file_as_mixmedia_renders_it",
               "test_the_addon_render_stops_cleanly_when_asked", "test_the_progress_bar_shows_on_a_terminal_and_costs_nothing_elsewhere"}
 #: Test modules that need a Blender (the bpy module or a binary); a test that asks for one by fixture is marked too.
-BLENDER_MODULES = {"test_addon", "test_addon_animation", "test_addon_faults", "test_addon_install", "test_addon_without_numpy", "test_blend_examples",
+BLENDER_MODULES = {"test_addon", "test_addon_animation", "test_addon_faults", "test_addon_install", "test_addon_levels",
+                   "test_addon_without_numpy", "test_blend_examples",
                    "test_blender_binary", "test_blender_matrix", "test_blender_window", "test_compositor", "test_compositor_asset",
                    "test_compositor_window", "test_extension_repository", "test_farm"}
 BLENDER_FIXTURES = {"bpy", "blender5", "blender_binary", "extension_zip"}

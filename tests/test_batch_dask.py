@@ -3,7 +3,6 @@
 
 import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -84,9 +83,9 @@ def cluster(tmp_path):
 
 
 def dask_command(what: str) -> list[str]:
-    """The `dask` console script of this environment (`dask scheduler`, `dask worker`)."""
-    found = Path(sys.executable).with_name("dask")
-    return [str(found if found.exists() else shutil.which("dask")), what]
+    """`dask scheduler`, `dask worker` of this environment (``python -m dask``: a `dask` on PATH may be another
+    environment's, with another mixmedia)."""
+    return [sys.executable, "-m", "dask", what]
 
 
 def wait_for(condition, what: str, timeout: float = 60) -> None:
