@@ -47,7 +47,7 @@ def measure(megapixels: float, repeat: int, presets: list[str]) -> dict:
     overlapped = overlap.allowed
 
     def render(name: str, together: bool):
-        overlap.allowed = overlapped if together else (lambda image: False)
+        overlap.allowed = overlapped if together else (lambda image, graph: False)
         cpu = machine.cpu_seconds()
         run = time_runs(lambda: nodes.Executor().run(graphs[name], image, retain=False), 1)  # as `mixmedia render` runs it
         key = name if together else f"{name}, one node at a time"
