@@ -156,12 +156,30 @@ def media_pages() -> None:
         crop = (np.clip(picture[box][40:-40], 0, 1) * 255 + 0.5).astype(np.uint8)
         cv2.imwrite(str(folder / f"{name}.jpg"), crop[..., ::-1], [cv2.IMWRITE_JPEG_QUALITY, 85])  # small files for the page
         print(folder / f"{name}.jpg")
+    write_media_table(HERE / "guide" / "media.md")
+
+
+def write_media_table(page: Path, columns: int = 3) -> None:
+    """The page's table of the media: each one's picture, label, name and help, from the filters' declarations."""
+    cells = [("![photo](media/photo.jpg)", "**the photo** (skimage's astronaut at 1 MP, 1:1)")]
+    for name in sorted(engine.filters.FILTERS):
+        spec = engine.filters.get(name)
+        cells.append((f"![{name}](media/{name}.jpg)", f"**{spec.label}** `{name}`: {spec.help}"))
+    rows = ["|" + " |" * columns, "|" + "---|" * columns]
+    for first in range(0, len(cells), columns):
+        group = cells[first:first + columns]
+        rows += ["| " + " | ".join(picture for picture, _ in group) + " |", "| " + " | ".join(text for _, text in group) + " |"]
+    text = page.read_text(encoding="utf-8")
+    start = text.index("| | | |")
+    end = text.index("\n\n", start)
+    page.write_text(text[:start] + "\n".join(rows) + text[end:], encoding="utf-8")
+    print(page)
 
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--gmic", default="", help="a Python with the gmic package, for the media sheet's reference column")
-    parser.add_argument("--media-pages", action="store_true", help="only the pictures of docs/guide/media.md")
+    parser.add_argument("--media-pages", action="store_true", help="only the pictures (and the table) of docs/guide/media.md")
     args = parser.parse_args(argv)
     if args.media_pages:
         return media_pages()
