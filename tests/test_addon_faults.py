@@ -81,7 +81,7 @@ def test_a_render_output_that_cannot_be_a_file_is_one_line_and_writes_nothing(bp
 
 
 FAULTS_IN_BLENDER = """
-import json, sys
+import json, os, sys
 import bpy
 from mixmedia import addon
 addon.register()
@@ -96,6 +96,8 @@ for name, call in calls.items():
         print("REPORT " + json.dumps([name, "no error"]))
     except RuntimeError as error:
         print("REPORT " + json.dumps([name, str(error).strip()]))
+sys.stdout.flush()
+os._exit(0)  # bpy 4.5's module can deadlock at exit (see tests/conftest.py's pytest_unconfigure)
 """
 
 
@@ -130,10 +132,10 @@ def unshared(script: str) -> subprocess.CompletedProcess:
     """``script`` run by sh in a private mount namespace (its mounts vanish with it)."""
     if shutil.which("unshare") is None:
         pytest.skip("needs unshare (and root) for a private tmpfs")
-    done = subprocess.run(["unshare", "--mount", "sh", "-c", script], capture_output=True, text=True, timeout=600)
+    done = subprocess.run(["unshare", "--mount", "sh", "-c", script], capture_output=True, text=True, timeout=300)
     if "cannot change root filesystem propagation" in done.stderr:  # inside the matrix's Debian roots
         done = subprocess.run(["unshare", "--mount", "--propagation", "unchanged", "sh", "-c", script], capture_output=True,
-                              text=True, timeout=600)
+                              text=True, timeout=300)
     if "unshare:" in done.stderr or "mount:" in done.stderr:
         pytest.skip(f"no private mount namespace here: {done.stderr.strip()}")
     return done

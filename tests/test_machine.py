@@ -129,7 +129,9 @@ def test_the_addon_render_stops_cleanly_when_asked(tmp_path, stop, status, says)
     photo = imageio.write(tmp_path / "photo.png", imageio.Picture(large.astype(np.float32) / 255))
     blend = machine.Path(__file__).parent.parent / "blend_examples" / "landscape.blend"
     render = subprocess.Popen([sys.executable, "-m", "mixmedia.addon.render", str(blend), "-i", str(photo), "-o",
-                               str(tmp_path / "out.png")], stderr=subprocess.PIPE, text=True)
+                               str(tmp_path / "out.png")], stderr=subprocess.PIPE, text=True,
+                              preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # a suite run in the
+    # background starts with Ctrl-C ignored, and a child keeps an ignored signal ignored (as nohup relies on)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and machine.psutil.Process(render.pid).cpu_times().user < 3:
         time.sleep(0.2)  # until bpy is loaded and the render under way
