@@ -56,7 +56,7 @@ def astronaut() -> np.ndarray:
 
 
 def portrait() -> None:
-    from mixmedia.nodes.apps.cli import overlay
+    from mixmedia.nodes.apps.commands import overlay
     from mixmedia.nodes.sockets import LEVELS
 
     photo = astronaut()
