@@ -97,12 +97,19 @@ class Executor:
         if not retain and not around and overlap.allowed(context.image, graph):
             overlap.run_overlapped(order, graph, run.begin, run.end, progress)
         else:
-            for done, node_id in enumerate(order):
-                if progress:
-                    progress(done, len(order), node_id)
-                job = run.begin(node_id)
-                if job is not None:
-                    run.end(node_id, *job())
+            try:
+                for done, node_id in enumerate(order):
+                    if progress:
+                        progress(done, len(order), node_id)
+                    job = run.begin(node_id)
+                    if job is not None:
+                        run.end(node_id, *job())
+            except BaseException:
+                if retain:  # stopped (Esc) or failed: what it finished is kept beside the last run's, for the next run
+                    self._cache = {**self._cache, **run.cache}
+                    self._memos.update(run.memos)
+                    self._memo_keys.update(run.memo_keys)
+                raise
         results, cache, memos, memo_keys, ran, seconds = run.results, run.cache, run.memos, run.memo_keys, run.ran, run.seconds
         self._cache, self._memos, self._memo_keys = (cache, memos, memo_keys) if retain else ({}, {}, {})
         if progress:

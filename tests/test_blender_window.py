@@ -306,6 +306,7 @@ def test_evaluate_runs_with_the_window_responsive_and_its_progress_in_the_status
 def test_escape_cancels_a_running_evaluate_and_keeps_the_tree_as_it_was(evaluating):
     assert evaluating["cancelled_click"] == ["RUNNING_MODAL"] and "cancelled_escape_at" in evaluating
     assert evaluating["cancelled_nodes_ran"] < evaluating["nodes"]  # it stopped before the end
+    assert evaluating["nodes_ran"] == evaluating["nodes"]  # and the next Evaluate ran only the nodes it had not finished
     assert not evaluating["cancelled_result_written"] and evaluating["cancelled_error"] == ""
     message = np.abs(status_bar(evaluating, "cancelled_done") - status_bar(evaluating, "idle")).max(axis=2) > 0.2
     assert message.sum() > 200, "no message in the status bar after Esc"

@@ -118,6 +118,28 @@ def test_progress_is_reported_for_every_node(photo):
     assert {c[2] for c in calls[:-1]} == set(graph.nodes) and calls[-1] == (len(graph.nodes), len(graph.nodes), "")
 
 
+def test_a_stopped_run_keeps_what_it_finished_and_the_next_run_does_only_the_rest(photo):
+    """Esc in Blender stops a run before its next node: the nodes it finished are not run again."""
+    graph = nodes.standard_graph(["watercolor", "pencil"])
+    executor = nodes.Executor()
+    started = []
+
+    class Stopped(Exception):
+        pass
+
+    def stop_before_the_fifth(done, total, node_id):
+        if done == 4:
+            raise Stopped
+        started.append(node_id)
+
+    with pytest.raises(Stopped):
+        executor.run(graph, photo, progress=stop_before_the_fifth)
+    again = executor.run(graph, photo)
+    assert len(started) == 4 and not set(started) & set(again.ran)
+    assert sorted(again.ran) == sorted(set(graph.nodes) - set(started))
+    np.testing.assert_array_equal(again.output, nodes.Executor().run(graph, photo).output)
+
+
 def test_errors_inside_a_node_name_the_node():
     flat = np.full((32, 32, 3), 0.5, np.float32)
     with pytest.raises(MixmediaError, match="node 'cluster' \\(Cluster\\): cluster: the image has uniform detail"):
