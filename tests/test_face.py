@@ -151,13 +151,16 @@ def test_no_face_is_declared_on_photos_without_one(image):
 
 
 def test_a_weak_face_needs_eyes():
-    """A face only just over the bar (8 windows of each cascade, from the astronaut's own scan) is declared where the
-    eye cascade finds eyes in its top, and not once they are blurred away; a strong face needs no eye check."""
+    """A face only just over the bar (the 8 windows of each cascade nearest the face's centre, from the astronaut's own
+    scan) is declared where the eye cascade finds eyes in its top, and not once they are blurred away; a strong face
+    needs no eye check."""
     grey = cv2.cvtColor(data.astronaut(), cv2.COLOR_RGB2GRAY)
     windows, voters = face_points(grey, None, 48, 1.1)
     (face,) = vote_faces(windows, voters, 7, 2)
-    on_face = np.array([face.contains(tuple(centre)) for centre in windows[:, :2] + windows[:, 2:] / 2])
-    weak = np.concatenate([np.flatnonzero((voters == k) & on_face)[:8] for k in range(3)])
+    centres = windows[:, :2] + windows[:, 2:] / 2
+    on_face = np.array([face.contains(tuple(centre)) for centre in centres])
+    off_centre = np.hypot(*(centres - (face.x + face.w / 2, face.y + face.h / 2)).T)
+    weak = np.concatenate([sorted(np.flatnonzero((voters == k) & on_face), key=lambda i: off_centre[i])[:8] for k in range(3)])
     eyeless = grey.copy()
     top = (slice(face.y, face.y + round(EYE_BAND * face.h)), slice(face.x, face.x + face.w))
     eyeless[top] = cv2.GaussianBlur(grey, (0, 0), 6)[top]

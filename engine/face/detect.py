@@ -104,7 +104,7 @@ def face_points(grey: np.ndarray, locations: np.ndarray | None, min_side: int, s
     """Every window each cascade accepts, ``min_side`` to ``max_side`` px (None: no limit), whose centre lies on
     ``locations`` (None: anywhere).
 
-    Returns (windows N×4 as x, y, w, h; cascade index per window).
+    Returns (windows N×4 as x, y, w, h, each cascade's sorted; cascade index per window), the same on every run.
     """
     windows, voters = [], []
     largest = (0, 0) if max_side is None else (max_side, max_side)
@@ -113,6 +113,7 @@ def face_points(grey: np.ndarray, locations: np.ndarray | None, min_side: int, s
             found = cascade.detectMultiScale(grey, scaleFactor=scale_step, minNeighbors=0, minSize=(min_side, min_side),
                                              maxSize=largest)
         found = np.asarray(found, dtype=np.int64).reshape(-1, 4)
+        found = found[np.lexsort(found.T[::-1])]  # OpenCV's threads return the windows in any order: one order, by x, y, w, h
         if locations is not None and len(found):
             cx = np.clip(found[:, 0] + found[:, 2] // 2, 0, grey.shape[1] - 1)
             cy = np.clip(found[:, 1] + found[:, 3] // 2, 0, grey.shape[0] - 1)
