@@ -151,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mixmedia: error: {error}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, cli.Terminated, SystemError) as error:
-        return cli.report_stop(error)
+        end_after_a_stop(cli.report_stop(error))
 
 
 def render_in_blender(args, shot: bool, one_photo: bool) -> int:
@@ -192,6 +192,14 @@ def render_command(args, shot: bool, one_photo: bool) -> int:
             print(f"mixmedia: {len(failed)} photos failed", file=sys.stderr)
             return 1
     return 0
+
+
+def end_after_a_stop(status: int) -> None:
+    """End the process now with ``status``: a stopped render has cleaned up after itself, and Python's exit would join
+    the threads of the Blender module, which can hang once a stop has landed in it (a farm's job would never end)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
 
 
 if __name__ == "__main__":
