@@ -39,6 +39,27 @@ def bpy(tmp_path_factory):
         addon.unregister()
 
 
+@pytest.fixture
+def blank(bpy):
+    """An empty Blender file for each test (the add-on's tests)."""
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    return bpy
+
+
+@pytest.fixture(scope="module")
+def photo_path(tmp_path_factory):
+    """A small photo file (scikit-image's coffee, 96×64) for the add-on's trees."""
+    import cv2
+    import numpy as np
+    from skimage import data
+
+    from mixmedia import engine
+    from mixmedia.engine.io.images import Picture
+
+    rgb = cv2.resize(data.coffee(), (96, 64), interpolation=cv2.INTER_AREA).astype(np.float32) / 255
+    return engine.write(tmp_path_factory.mktemp("photo") / "coffee.png", Picture(rgb))
+
+
 def missing(reason: str):
     """Skip for ``reason`` — or fail, where the environment promises a Blender (``MIXMEDIA_REQUIRE_BLENDER=1``, a matrix cell)."""
     if os.environ.get("MIXMEDIA_REQUIRE_BLENDER") == "1":

@@ -15,27 +15,11 @@ import pytest
 
 from mixmedia import engine, nodes
 from mixmedia.engine.errors import MixmediaError
-from mixmedia.engine.io.images import Picture
 from mixmedia.engine.params import Param
 from mixmedia.nodes.pictures import to_picture
 from mixmedia.nodes.sockets import IMAGE, LEVELS
 
 FILTERS = ["oil", "watercolor", "pencil"]
-
-
-@pytest.fixture
-def blank(bpy):
-    """An empty file for each test."""
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    return bpy
-
-
-@pytest.fixture(scope="module")
-def photo_path(tmp_path_factory):
-    from skimage import data
-
-    rgb = cv2.resize(data.coffee(), (96, 64), interpolation=cv2.INTER_AREA).astype(np.float32) / 255
-    return engine.write(tmp_path_factory.mktemp("photo") / "coffee.png", Picture(rgb))
 
 
 def photo_tree(bpy, photo_path, filters=FILTERS, name="painting"):

@@ -15,24 +15,6 @@ from tests.test_addon import drawn_boxes, photo_tree
 PAPER = ["watercolor", "oil", "pencil"]
 
 
-@pytest.fixture
-def blank(bpy):
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    return bpy
-
-
-@pytest.fixture(scope="module")
-def photo_path(tmp_path_factory):
-    import cv2
-    from skimage import data
-
-    from mixmedia import engine
-    from mixmedia.engine.io.images import Picture
-
-    rgb = cv2.resize(data.coffee(), (96, 64), interpolation=cv2.INTER_AREA).astype(np.float32) / 255
-    return engine.write(tmp_path_factory.mktemp("photo") / "coffee.png", Picture(rgb))
-
-
 def menus(tree) -> list[str]:
     return [getattr(tree, f"filter_{k}") for k in range(tree.levels)]
 
