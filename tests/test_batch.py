@@ -92,4 +92,19 @@ def test_photo_paths_expand_folders_and_patterns_in_name_order(tmp_path, photos)
     assert batch.photo_paths(str(folder / "c*.png")) == [str(folder / "chelsea.png"), str(folder / "coffee.png")]
     assert batch.photo_paths([str(folder / "rocket.png"), str(folder)]) == [str(folder / "rocket.png")] + \
         [p for p in by_name if not p.endswith("rocket.png")]
-    assert batch.count_photos(str(folder / "*.jpg")) == 0
+    with pytest.raises(MixmediaError, match=r"\*\.jpg: names no photo"):
+        batch.count_photos(str(folder / "*.jpg"))
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(MixmediaError, match="empty: names no photo"):
+        batch.photo_paths(empty)
+
+
+def test_a_folder_or_a_pattern_on_the_command_line_renders_as_a_batch(tmp_path, photos, capsys):
+    folder = photos[0].parent
+    into = tmp_path / "out"
+    into.mkdir()
+    assert run("render", folder / "c*.png", "-o", into, "--max-size", 64) == 0
+    assert sorted(p.name for p in into.iterdir()) == ["chelsea.png", "coffee.png"]
+    assert run("render", folder, "-o", tmp_path / "none", "--max-size", 64) == 2
+    assert "there is no folder" in capsys.readouterr().err and not (tmp_path / "none").exists()

@@ -30,7 +30,6 @@ from .progress import CountBar
 from .resume import fingerprint, is_done, remove_part_files, write_fingerprint
 
 #: Files a folder given as photos contributes (in name order).
-PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff")
 
 
 @dataclass(frozen=True)
@@ -126,15 +125,20 @@ def photo_paths(patterns) -> list[str]:
     """The photos that ``patterns`` name, in order and each once: a folder stands for its photos (by name), a pattern
     with ``*``, ``?`` or ``[`` for the files it matches (sorted), anything else for itself. This is how a farm's tasks,
     which get no shell, find their photos; the same list on every machine gives every chunk the same photos."""
+    from ...engine.io.images import READABLE
+
     found: list[str] = []
     for pattern in [patterns] if isinstance(patterns, (str, os.PathLike)) else patterns:
         pattern = str(pattern)
         if os.path.isdir(pattern):
-            found += sorted(str(p) for p in Path(pattern).iterdir() if p.suffix.lower() in PHOTO_SUFFIXES and p.is_file())
+            named = sorted(str(p) for p in Path(pattern).iterdir() if p.suffix.lower() in READABLE and p.is_file())
         elif glob.has_magic(pattern):
-            found += sorted(p for p in glob.glob(pattern) if os.path.isfile(p))
+            named = sorted(p for p in glob.glob(pattern) if os.path.isfile(p))
         else:
-            found.append(pattern)
+            named = [pattern]
+        if not named:
+            raise MixmediaError(f"{pattern}: names no photo (.png, .jpg, .tif or .exr)")
+        found += named
     return list(dict.fromkeys(found))
 
 

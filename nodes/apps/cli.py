@@ -212,6 +212,9 @@ def cmd_render(args) -> int:
 
     if sequence.wants_sequence(args):
         return sequence.cmd_render_sequence(graph, args)
+    from . import batch
+
+    args.input = batch_photos(args.input, Path(args.output))
     jobs = render_jobs(args.input, Path(args.output), args.format)
     fixed = fixed_photos(graph)
     if len(jobs) > 1 and fixed:
@@ -226,7 +229,7 @@ def cmd_render(args) -> int:
         print(jobs[0][1])
         start_kernel_library()
         return 0
-    from . import batch, dask_cluster
+    from . import dask_cluster
 
     options = batch.RenderOptions(max_size=args.max_size, bits=args.bits, preview=args.preview)
     with dask_cluster.batch_client(args.workers, args.scheduler) as client:
@@ -238,6 +241,18 @@ def cmd_render(args) -> int:
         print(f"mixmedia: {len(done.failed)} of {len(jobs)} photos failed", file=sys.stderr)
     start_kernel_library()
     return 1 if done.failed else 0
+
+
+def batch_photos(inputs: list[str], output: Path) -> list[str]:
+    """The photos a render's inputs name: a folder stands for its photos and a pattern for its matches (a Windows
+    shell leaves ``*.jpg`` to the program), so either renders as a batch, into a folder."""
+    from .batch import photo_paths
+
+    named_folder = next((name for name in inputs if Path(name).is_dir()), None)
+    if named_folder and not output.is_dir():
+        raise MixmediaError(f"{output}: the photos of the folder {named_folder} render into a folder, and there is no "
+                            f"folder {output} (make it first), or add --sequence to paint them as the frames of one sequence")
+    return photo_paths(inputs)
 
 
 def print_photo(result) -> None:
