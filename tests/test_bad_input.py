@@ -154,7 +154,7 @@ def test_max_size_decodes_a_large_jpeg_at_reduced_size_and_lets_it_through(tmp_p
     (["render", "{photo}", "-o", "{out}", "--max-size", "-5"], "--max-size must be at least 8 pixels, got -5"),
     (["gallery", "{photo}", "-o", "{out}", "--size", "0"], "--size must be at least 8 pixels, got 0"),
     (["gallery", "{photo}", "-o", "{out}", "--size", "-10"], "--size must be at least 8 pixels, got -10"),
-    (["render", "{tmp}", "-o", "{out}"], "is a folder, not an image file"),
+    (["render", "{tmp}", "-o", "{out}"], "render into a folder, and there is no folder"),
     (["render", "{photo}", "-o", "{out}", "--filters", ""], "leaves a level without a filter"),
     (["render", "{photo}", "-o", "{out}", "--filters", "oil,,pencil"], "leaves a level without a filter"),
     (["render", "{photo}", "-o", "{out}", "--set", "cluster.count=nan"], "must be a finite number, got nan"),
