@@ -320,3 +320,5 @@ def _filter_node(spec: filters.FilterSpec) -> NodeType:
 
 for _spec in filters.FILTERS.values():
     register(_filter_node(_spec))
+
+from . import catalog_regions  # noqa: E402,F401  (the Region Kinds node, declared in its own module)

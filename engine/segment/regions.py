@@ -1,0 +1,128 @@
+"""Each region's kind, for choosing its medium: sky and plain walls, skin, foliage and fur, built things, the rest.
+
+The kinds (:data:`KINDS`, in label order) and what decides them, from the cues of :mod:`.cues`:
+
+- ``flat``: little fine texture (a plain wall, a blurred backdrop, still water): washes.
+- ``sky``: flat, blue or pale-and-grey, and reaching the top of the frame: a graded wash.
+- ``skin``: the faces given (a Face Mask node's), and the flat skin-coloured areas that touch them (neck,
+  arms): soft washes that keep the likeness. With no face given, no skin: a warm wall is no one's cheek.
+- ``form``: everything with moderate texture that is neither of the next two (objects, drapery): paint.
+- ``texture``: strong fine texture whose orientations are spread (foliage, fur, gravel): broken strokes.
+- ``structure``: textured and covered by long straight segments (buildings, masts, furniture): line.
+
+A kind is a property of an area, so the rules run on the windowed cues at the working size; each kind's
+share is then smoothed over the window (a majority vote), the winner taken at full size from the
+enlarged shares (so region edges are smooth, not the working size's blocks) and the pieces too small to
+carry a medium's marks are merged into what surrounds them.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from ..errors import MixmediaError
+from .cues import Cues, region_cues, smooth, window_radius
+from .morphology import merge_islands
+
+KINDS = ("flat", "sky", "skin", "form", "texture", "structure")
+FLAT, SKY, SKIN, FORM, TEXTURE, STRUCTURE = range(len(KINDS))
+
+#: Sky is blue when CIELAB b* is below this, pale and grey when L* is above SKY_LIGHTNESS with chroma below SKY_CHROMA.
+SKY_BLUE = -6.0
+SKY_LIGHTNESS = 70.0
+SKY_CHROMA = 12.0
+#: A pale sky is grey or bluish (b* below this), never warm: a cream wall reaching the top of the frame is a wall.
+SKY_PALE_BLUE = 1.0
+#: The rows (fraction of the height) a sky region must reach into.
+SKY_TOP = 0.04
+#: The coherence above which a textured area is one pattern of parallel marks, not foliage or fur.
+SPREAD_COHERENCE = 0.55
+
+
+def kinds_at_work_size(cues: Cues, faces: np.ndarray | None, *, flat_texture: float, rough_texture: float,
+                       line_cover: float) -> np.ndarray:
+    """uint8 labels (:data:`KINDS`) at the cues' size, by the rules in the module's docstring; ``faces`` bool at that size."""
+    flat = cues.texture < flat_texture
+    labels = np.full(cues.shape, FORM, np.uint8)
+    labels[flat] = FLAT
+    built = ~flat & (cues.lines >= line_cover)
+    labels[built] = STRUCTURE
+    rough = (cues.texture >= rough_texture) & ~built & (cues.coherence < SPREAD_COHERENCE)
+    labels[rough] = TEXTURE
+    pale = (cues.lightness > SKY_LIGHTNESS) & (cues.chroma < SKY_CHROMA) & (cues.blue < SKY_PALE_BLUE)
+    sky_colour = (cues.blue < SKY_BLUE) | pale
+    labels[_touching(flat & sky_colour & (cues.lines < line_cover), top_rows(cues.shape))] = SKY
+    if faces is not None and faces.any():
+        skin_like = (cues.skin >= 0.5) & (cues.texture < rough_texture) & ~built
+        labels[_touching(skin_like | faces, faces)] = SKIN
+    return labels
+
+
+def top_rows(shape: tuple[int, int]) -> np.ndarray:
+    """bool mask of the rows of the frame's top :data:`SKY_TOP`."""
+    seed = np.zeros(shape, bool)
+    seed[: max(1, round(SKY_TOP * shape[0]))] = True
+    return seed
+
+
+def _touching(mask: np.ndarray, seed: np.ndarray) -> np.ndarray:
+    """The 8-connected components of ``mask`` that overlap ``seed``."""
+    count, components = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
+    hit = np.zeros(count, bool)
+    hit[np.unique(components[mask & seed])] = True
+    hit[0] = False
+    return hit[components]
+
+
+def majority(labels: np.ndarray, shape: tuple[int, int], radius: int) -> np.ndarray:
+    """uint8 labels at ``shape``: each pixel takes the kind with the largest share of the window around it (shares
+    smoothed at the working size, enlarged bilinearly, compared at full size)."""
+    best = np.zeros(shape, np.uint8)
+    top = np.full(shape, -1.0, np.float32)
+    for kind in np.unique(labels):
+        share = smooth((labels == kind).astype(np.float32), radius)
+        if share.shape != shape:
+            share = cv2.resize(share, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR)
+        wins = share > top
+        best[wins] = kind
+        np.maximum(top, share, out=top)
+    return best
+
+
+def region_kinds(rgb: np.ndarray, faces: np.ndarray | None = None, *, flat_texture: float = 0.02,
+                 rough_texture: float = 0.038, line_cover: float = 0.2, min_area: float = 0.004,
+                 smoothing: float = 0.5) -> np.ndarray:
+    """The kind of every pixel of ``rgb``: uint8 H×W labels indexing :data:`KINDS`.
+
+    Parameters
+    ----------
+    rgb : float32 H×W×3 sRGB in [0, 1]
+    faces : bool H×W facial areas (a face detector's), or None: they and the skin touching them are ``skin``
+    flat_texture : fine texture (luma units) below which an area is flat
+    rough_texture : fine texture above which an area with spread orientations is foliage or fur
+    line_cover : share of a window on long straight segments from which a textured area is built
+    min_area : pieces smaller than this fraction of the picture join the kind around them (faces excepted)
+    smoothing : the majority vote's window, in cue windows (0: none)
+    """
+    if faces is not None and faces.shape != rgb.shape[:2]:
+        raise MixmediaError(f"region kinds: the faces are {faces.shape[1]}×{faces.shape[0]} but the photo is "
+                            f"{rgb.shape[1]}×{rgb.shape[0]}")
+    if not 0 <= flat_texture <= rough_texture:
+        raise MixmediaError(f"region kinds: flat_texture ({flat_texture}) must lie between 0 and rough_texture ({rough_texture})")
+    cues = region_cues(rgb)
+    small_faces = None
+    if faces is not None:
+        small_faces = cv2.resize(faces.astype(np.uint8), (cues.shape[1], cues.shape[0]), interpolation=cv2.INTER_AREA) > 0
+    labels = kinds_at_work_size(cues, small_faces, flat_texture=flat_texture, rough_texture=rough_texture, line_cover=line_cover)
+    radius = max(1, round(smoothing * window_radius(cues.shape)))
+    full = majority(labels, rgb.shape[:2], radius) if smoothing > 0 else _enlarge(labels, rgb.shape[:2])
+    keep = None
+    if faces is not None and faces.any():
+        full[faces] = SKIN
+        keep = faces
+    return merge_islands(full, min_area * full.size, keep=keep)
+
+
+def _enlarge(labels: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    return cv2.resize(labels, (shape[1], shape[0]), interpolation=cv2.INTER_NEAREST)

@@ -1,0 +1,139 @@
+"""The Region Kinds node and the ``auto`` preset: each region's kind read from the photo, on real photos.
+
+Every check on a photo compares two places (a kind present where it is, absent where it is not), so a
+classifier that gives one kind everywhere, or the kinds at random, fails it.
+"""
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from skimage import data
+from sklearn.datasets import load_sample_image
+
+from mixmedia import engine, nodes
+from mixmedia.engine.errors import MixmediaError
+from mixmedia.engine.segment.regions import KINDS, region_kinds
+
+FACE_POLYGON = np.array(json.loads((Path(__file__).parent / "data" / "astronaut_face.json").read_text())["polygon"], np.int32)
+
+
+def photo(array) -> np.ndarray:
+    return (np.asarray(array)[..., :3] / 255.0).astype(np.float32)
+
+
+@pytest.fixture(scope="module")
+def china():
+    return photo(load_sample_image("china.jpg"))
+
+
+@pytest.fixture(scope="module")
+def china_kinds(china):
+    return region_kinds(china)
+
+
+@pytest.fixture(scope="module")
+def astronaut():
+    return photo(data.astronaut())
+
+
+def share(labels: np.ndarray, kind: str, rows=(0.0, 1.0), columns=(0.0, 1.0)) -> float:
+    """The share of a box (fractions of the height and width) that is of ``kind``."""
+    h, w = labels.shape
+    box = labels[round(rows[0] * h):round(rows[1] * h), round(columns[0] * w):round(columns[1] * w)]
+    return float((box == KINDS.index(kind)).mean())
+
+
+def test_the_sky_is_where_the_sky_is(china_kinds):
+    rocket = region_kinds(photo(data.rocket()))
+    assert share(china_kinds, "sky", rows=(0, 0.15)) > 0.85
+    assert share(rocket, "sky", rows=(0, 0.2), columns=(0.2, 0.8)) > 0.85
+    assert share(china_kinds, "sky", rows=(0.85, 1)) < 0.05  # the trees along the bottom
+    assert share(rocket, "sky", rows=(0.9, 1)) < 0.3  # the launch pad and its lights
+
+
+def test_foliage_is_broken_strokes_and_the_pagoda_is_built(china_kinds):
+    trees = {"rows": (0.75, 1.0), "columns": (0.6, 1.0)}
+    pagoda = {"rows": (0.25, 0.65), "columns": (0.2, 0.5)}
+    assert share(china_kinds, "texture", **trees) > 0.7
+    assert share(china_kinds, "texture", rows=(0, 0.15), columns=(0.5, 0.85)) == 0  # not in the open sky
+    assert share(china_kinds, "structure", **pagoda) > 0.25
+    assert share(china_kinds, "structure", **trees) < 0.05
+
+
+def test_skin_is_the_face_linked_and_nowhere_without_one(astronaut):
+    faces = np.any(engine.face.face_masks(astronaut), axis=0)
+    labels = region_kinds(astronaut, faces)
+    on_face = np.zeros(astronaut.shape[:2], np.uint8)
+    cv2.fillPoly(on_face, [FACE_POLYGON], 1)
+    assert (labels[on_face > 0] == KINDS.index("skin")).mean() > 0.9
+    assert share(labels, "skin") < 0.1  # the face and what touches it, not the orange suit
+    cat = region_kinds(photo(data.chelsea()))  # a warm, fur-coloured picture, no face linked
+    assert share(cat, "skin") == 0
+    assert share(region_kinds(astronaut), "skin") == 0
+
+
+def test_a_blurred_backdrop_is_flat_and_the_subject_is_not():
+    cat = region_kinds(photo(data.chelsea()))
+    assert share(cat, "flat", rows=(0, 0.6), columns=(0, 0.08)) > 0.9
+    assert share(cat, "flat", rows=(0.1, 0.5), columns=(0.3, 0.7)) < 0.2
+
+
+def test_small_pieces_join_their_surroundings(china):
+    kept = region_kinds(china, min_area=0.0, smoothing=0.0)
+    merged = region_kinds(china, min_area=0.004)
+    smallest = 0.004 * merged.size
+    for labels, expect_small in ((kept, True), (merged, False)):
+        sizes = [stats[cv2.CC_STAT_AREA] for kind in np.unique(labels)
+                 for stats in cv2.connectedComponentsWithStats((labels == kind).astype(np.uint8), connectivity=8)[2][1:]]
+        assert (min(sizes) < smallest) == expect_small
+
+
+def test_bad_input_is_refused_by_name(china):
+    with pytest.raises(MixmediaError, match="faces"):
+        region_kinds(china, np.zeros((10, 10), bool))
+    with pytest.raises(MixmediaError, match="flat_texture"):
+        region_kinds(china, flat_texture=0.1, rough_texture=0.05)
+    with pytest.raises(MixmediaError, match="region cues"):
+        region_kinds(china[:4, :4])
+
+
+def high_pass(image: np.ndarray) -> np.ndarray:
+    grey = image.mean(axis=2)
+    return grey - cv2.GaussianBlur(grey, (0, 0), 2.0)
+
+
+def likeness(a: np.ndarray, b: np.ndarray, where: np.ndarray) -> float:
+    """Correlation of two images' fine detail over ``where``."""
+    return float(np.corrcoef(high_pass(a)[where], high_pass(b)[where])[0, 1])
+
+
+@pytest.fixture(scope="module")
+def auto_run(china):
+    small = cv2.resize(china, (400, 267), interpolation=cv2.INTER_AREA)
+    graph = nodes.load_preset("auto")
+    graph.validate()
+    return small, nodes.Executor().run(graph, small)
+
+
+def test_the_node_gives_one_mask_per_kind_that_tile_the_picture(auto_run):
+    _, run = auto_run
+    levels = run.value("kinds", "levels")
+    assert levels.count == len(KINDS)
+    stacked = np.stack([run.value("kinds", name) for name in KINDS])
+    assert (stacked.sum(axis=0) == 1).all()
+    np.testing.assert_array_equal(stacked.argmax(axis=0), levels.labels)
+
+
+def test_the_auto_preset_paints_each_kind_in_its_medium(auto_run):
+    """In the trees the painting's marks are the broken strokes', in the sky the washes'."""
+    small, run = auto_run
+    assert run.output.shape == small.shape and np.isfinite(run.output).all()
+    fused = run.value("fuse4", "image")  # the last stage, before the colour mix
+    washes, strokes = run.value("washes", "image"), run.value("strokes", "image")
+    trees, sky = run.value("kinds", "texture"), run.value("kinds", "sky")
+    assert trees.mean() > 0.2 and sky.mean() > 0.2
+    assert likeness(fused, strokes, trees) > likeness(fused, washes, trees) + 0.2
+    assert likeness(fused, washes, sky) > likeness(fused, strokes, sky) + 0.2
