@@ -11,7 +11,8 @@ region's kind is a property of areas, not of pixels) and smoothed over a window 
   foliage, fur, gravel) … 1 (parallel edges, a façade's courses, a striped shirt).
 - ``lines``: how much of the window lies on long straight segments (OpenCV's line segment detector),
   the mark of built things.
-- ``blue``, ``chroma``, ``lightness``: CIELAB b* (negative is blue), chroma and L*, windowed.
+- ``blue``, ``green``, ``chroma``, ``lightness``: CIELAB b* (negative is blue), a* (negative is green), chroma and L*,
+  windowed.
 - ``skin``: the share of skin-coloured pixels (log-opponent hue and saturation, :mod:`..face.skin`).
 - ``height``: 0 at the top row, 1 at the bottom.
 """
@@ -47,6 +48,7 @@ class Cues:
     coherence: np.ndarray
     lines: np.ndarray
     blue: np.ndarray
+    green: np.ndarray
     chroma: np.ndarray
     lightness: np.ndarray
     skin: np.ndarray
@@ -132,6 +134,7 @@ def region_cues(rgb: np.ndarray) -> Cues:
         coherence=orientation_coherence(grey, radius),
         lines=line_cover(grey, radius),
         blue=smooth(lab[..., 2], radius),
+        green=smooth(lab[..., 1], radius),
         chroma=smooth(np.hypot(lab[..., 1], lab[..., 2]), radius),
         lightness=smooth(lab[..., 0], radius),
         skin=smooth(skin_colour(small), radius),

@@ -28,8 +28,10 @@ from .morphology import merge_islands
 KINDS = ("flat", "sky", "skin", "form", "texture", "structure")
 FLAT, SKY, SKIN, FORM, TEXTURE, STRUCTURE = range(len(KINDS))
 
-#: Sky is blue when CIELAB b* is below this, pale and grey when L* is above SKY_LIGHTNESS with chroma below SKY_CHROMA.
+#: Sky is blue when CIELAB b* is below SKY_BLUE and more blue than green (−b* over SKY_BLUE_OVER_GREEN times −a*: a teal
+#: backdrop of leaves is not sky), pale and grey when L* is above SKY_LIGHTNESS with chroma below SKY_CHROMA.
 SKY_BLUE = -6.0
+SKY_BLUE_OVER_GREEN = 1.5
 SKY_LIGHTNESS = 70.0
 SKY_CHROMA = 12.0
 #: A pale sky is grey or bluish (b* below this), never warm: a cream wall reaching the top of the frame is a wall.
@@ -51,7 +53,8 @@ def kinds_at_work_size(cues: Cues, faces: np.ndarray | None, *, flat_texture: fl
     rough = (cues.texture >= rough_texture) & ~built & (cues.coherence < SPREAD_COHERENCE)
     labels[rough] = TEXTURE
     pale = (cues.lightness > SKY_LIGHTNESS) & (cues.chroma < SKY_CHROMA) & (cues.blue < SKY_PALE_BLUE)
-    sky_colour = (cues.blue < SKY_BLUE) | pale
+    blue = (cues.blue < SKY_BLUE) & (-cues.blue > SKY_BLUE_OVER_GREEN * np.maximum(-cues.green, 0.0))
+    sky_colour = blue | pale
     labels[_touching(flat & sky_colour & (cues.lines < line_cover), top_rows(cues.shape))] = SKY
     if faces is not None and faces.any():
         skin_like = (cues.skin >= 0.5) & (cues.texture < rough_texture) & ~built
