@@ -25,7 +25,7 @@ REGION_PARAMS = (
     Param("flat_texture", "float", 0.02, "fine texture (luma units, windowed) below which an area is flat", min=0.0, max=0.5),
     Param("rough_texture", "float", 0.038, "fine texture above which an area with spread orientations is foliage or fur",
           min=0.0, max=0.5),
-    Param("line_cover", "float", 0.2, "share of an area on long straight segments from which a textured area is built",
+    Param("line_cover", "float", 0.15, "share of an area on long straight segments from which a textured area is built",
           min=0.0, max=1.0),
     Param("min_area", "float", 0.004, "pieces smaller than this fraction of the picture join the kind around them "
           "(faces excepted; 0 keeps every piece)", min=0.0, max=0.05),

@@ -63,6 +63,15 @@ def test_foliage_is_broken_strokes_and_the_pagoda_is_built(china_kinds):
     assert share(china_kinds, "structure", **trees) < 0.05
 
 
+def test_straight_lines_at_right_angles_are_built_and_the_folds_of_cloth_are_not(astronaut):
+    labels = region_kinds(astronaut)
+    suit = {"rows": (0.65, 0.95), "columns": (0.05, 0.35)}  # long straight folds and seams, in every direction
+    shuttle = {"rows": (0.05, 0.5), "columns": (0.72, 0.85)}
+    assert share(labels, "structure", **shuttle) > 0.4
+    assert share(labels, "structure", **suit) < 0.3
+    assert share(labels, "form", **suit) > 0.5
+
+
 def test_skin_is_the_face_linked_and_nowhere_without_one(astronaut):
     faces = np.any(engine.face.face_masks(astronaut), axis=0)
     labels = region_kinds(astronaut, faces)

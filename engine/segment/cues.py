@@ -10,7 +10,7 @@ region's kind is a property of areas, not of pixels) and smoothed over a window 
 - ``coherence``: how much the gradients in the window share one orientation, 0 (every direction,
   foliage, fur, gravel) … 1 (parallel edges, a façade's courses, a striped shirt).
 - ``lines``: how much of the window lies on long straight segments (OpenCV's line segment detector),
-  the mark of built things.
+  the mark of built things; ``squareness``: how far those keep to directions at right angles.
 - ``blue``, ``green``, ``chroma``, ``lightness``: CIELAB b* (negative is blue), a* (negative is green), chroma and L*,
   windowed.
 - ``skin``: the share of skin-coloured pixels (log-opponent hue and saturation, :mod:`..face.skin`).
@@ -47,6 +47,7 @@ class Cues:
     texture: np.ndarray
     coherence: np.ndarray
     lines: np.ndarray
+    squareness: np.ndarray
     blue: np.ndarray
     green: np.ndarray
     chroma: np.ndarray
@@ -100,17 +101,25 @@ def orientation_coherence(grey: np.ndarray, radius: int) -> np.ndarray:
     return np.sqrt((xx - yy) ** 2 + 4.0 * xy * xy) / (energy + 1e-4 + 0.02 * float(energy.mean()))
 
 
-def line_cover(grey: np.ndarray, radius: int) -> np.ndarray:
-    """The share of each window covered by long straight segments, drawn 3 px wide."""
+def straight_lines(grey: np.ndarray, radius: int) -> tuple[np.ndarray, np.ndarray]:
+    """(cover, squareness): the share of each window on long straight segments (drawn 3 px wide), and how far those
+    segments keep to one set of directions at right angles, |mean of e^{4iθ}| over twice the window (a façade's
+    verticals and horizontals, a shelf: near 1; the folds of cloth, a cup's outline in short chords: lower)."""
     detector = cv2.createLineSegmentDetector(cv2.LSD_REFINE_NONE)
     segments = detector.detect(np.clip(grey * 255.0, 0, 255).astype(np.uint8))[0]
-    drawn = np.zeros(grey.shape, np.uint8)
+    drawn = np.zeros((3, *grey.shape), np.float32)
     if segments is not None:
         segments = segments.reshape(-1, 4)
-        long = np.hypot(segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1]) >= LINE_LENGTH * math.hypot(*grey.shape)
-        for x0, y0, x1, y1 in segments[long]:
-            cv2.line(drawn, (round(x0), round(y0)), (round(x1), round(y1)), 1, 3)
-    return smooth(drawn.astype(np.float32), radius)
+        dx, dy = segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1]
+        long = np.hypot(dx, dy) >= LINE_LENGTH * math.hypot(*grey.shape)
+        angles = 4.0 * np.arctan2(dy, dx)
+        for (x0, y0, x1, y1), cosine, sine in zip(segments[long], np.cos(angles[long]), np.sin(angles[long])):
+            ends = (round(x0), round(y0)), (round(x1), round(y1))
+            for plane, value in zip(drawn, (1.0, cosine, sine)):
+                cv2.line(plane, *ends, float(value), 3)
+    cover = smooth(drawn[0], radius)
+    wide = [smooth(plane, 2 * radius) for plane in drawn]
+    return cover, np.hypot(wide[1], wide[2]) / (wide[0] + 1e-3)
 
 
 def skin_colour(rgb: np.ndarray) -> np.ndarray:
@@ -129,10 +138,12 @@ def region_cues(rgb: np.ndarray) -> Cues:
     lab = cv2.cvtColor(small, cv2.COLOR_RGB2Lab)
     h = small.shape[0]
     height = np.broadcast_to(np.linspace(0.0, 1.0, h, dtype=np.float32)[:, None], grey.shape)
+    lines, squareness = straight_lines(grey, radius)
     return Cues(
         texture=smooth(fine_texture(grey), radius),
         coherence=orientation_coherence(grey, radius),
-        lines=line_cover(grey, radius),
+        lines=lines,
+        squareness=squareness,
         blue=smooth(lab[..., 2], radius),
         green=smooth(lab[..., 1], radius),
         chroma=smooth(np.hypot(lab[..., 1], lab[..., 2]), radius),

@@ -8,7 +8,7 @@ The kinds (:data:`KINDS`, in label order) and what decides them, from the cues o
   arms): soft washes that keep the likeness. With no face given, no skin: a warm wall is no one's cheek.
 - ``form``: everything with moderate texture that is neither of the next two (objects, drapery): paint.
 - ``texture``: strong fine texture whose orientations are spread (foliage, fur, gravel): broken strokes.
-- ``structure``: textured and covered by long straight segments (buildings, masts, furniture): line.
+- ``structure``: textured and covered by long straight segments at right angles (buildings, masts, shelves): line.
 
 A kind is a property of an area, so the rules run on the windowed cues at the working size; each kind's
 share is then smoothed over the window (a majority vote), the winner taken at full size from the
@@ -38,6 +38,9 @@ SKY_CHROMA = 12.0
 SKY_PALE_BLUE = 1.0
 #: The rows (fraction of the height) a sky region must reach into.
 SKY_TOP = 0.04
+#: The squareness (:func:`.cues.straight_lines`) from which straight lines are built: cloth and crockery have long
+#: straight edges too, but in every direction.
+SQUARENESS = 0.8
 #: The coherence above which a textured area is one pattern of parallel marks, not foliage or fur.
 SPREAD_COHERENCE = 0.55
 
@@ -48,7 +51,7 @@ def kinds_at_work_size(cues: Cues, faces: np.ndarray | None, *, flat_texture: fl
     flat = cues.texture < flat_texture
     labels = np.full(cues.shape, FORM, np.uint8)
     labels[flat] = FLAT
-    built = ~flat & (cues.lines >= line_cover)
+    built = ~flat & (cues.lines >= line_cover) & (cues.squareness >= SQUARENESS)
     labels[built] = STRUCTURE
     rough = (cues.texture >= rough_texture) & ~built & (cues.coherence < SPREAD_COHERENCE)
     labels[rough] = TEXTURE
@@ -94,7 +97,7 @@ def majority(labels: np.ndarray, shape: tuple[int, int], radius: int) -> np.ndar
 
 
 def region_kinds(rgb: np.ndarray, faces: np.ndarray | None = None, *, flat_texture: float = 0.02,
-                 rough_texture: float = 0.038, line_cover: float = 0.2, min_area: float = 0.004,
+                 rough_texture: float = 0.038, line_cover: float = 0.15, min_area: float = 0.004,
                  smoothing: float = 0.5) -> np.ndarray:
     """The kind of every pixel of ``rgb``: uint8 H×W labels indexing :data:`KINDS`.
 
