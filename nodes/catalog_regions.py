@@ -11,14 +11,14 @@ from ..engine.segment.regions import KINDS, region_kinds
 from .declaration import Socket, declare
 from .sockets import IMAGE, LEVELS, MASK, LevelMap
 
-#: What each kind's mask holds, and the medium the ``auto`` preset gives it.
+#: What each kind's mask holds, and the medium the ``auto`` preset gives it (a socket's tooltip: Blender keeps 63 characters).
 KIND_HELP = {
-    "flat": "plain walls, blurred backdrops, still water: little fine texture (washes)",
-    "sky": "flat, blue or pale grey, reaching the top of the frame (a graded wash)",
-    "skin": "the faces linked and the skin that touches them (soft washes)",
-    "form": "moderate texture that is neither foliage nor built (paint)",
-    "texture": "strong fine texture in every direction: foliage, fur, gravel (broken strokes)",
-    "structure": "texture on long straight lines: buildings, masts, furniture (line)",
+    "flat": "plain walls, blurred backdrops, still water (washes)",
+    "sky": "flat, blue or pale grey, up to the frame's top (washes)",
+    "skin": "the faces linked and skin touching them (soft washes)",
+    "form": "moderate texture, not foliage nor built (paint)",
+    "texture": "fine texture every way: foliage, fur (broken strokes)",
+    "structure": "straight lines at right angles: buildings (line)",
 }
 
 REGION_PARAMS = (
@@ -37,7 +37,7 @@ REGION_PARAMS = (
 @declare("region_kinds", "Region Kinds", "Segment",
          "What each region is, from its colour, texture and straight lines: one mask per kind, and the kinds as levels.",
          inputs=[Socket("image", IMAGE), Socket("faces", LEVELS, "face levels from a Face Mask node: skin", required=False)],
-         outputs=[Socket("levels", LEVELS, "the kinds as levels: " + ", ".join(f"{k} {name}" for k, name in enumerate(KINDS)))]
+         outputs=[Socket("levels", LEVELS, ", ".join(f"{k} {name}" for k, name in enumerate(KINDS)))]
          + [Socket(name, MASK, KIND_HELP[name]) for name in KINDS],
          params=REGION_PARAMS)
 def region_kinds_node(inputs, context, **params):
