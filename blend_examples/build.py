@@ -4,7 +4,7 @@
 
 Run it with the oldest supported Blender's bpy (4.2 LTS: ``pip install bpy==4.2.0 numpy==1.26.4``, or the bpy-4.2.0 cell
 of tests/blender_matrix.py): a .blend opens in the Blender that wrote it and every later one, never in an earlier one.
-portrait.blend holds the bundled "portrait" preset. Then, e.g.,
+portrait.blend and auto.blend hold the bundled presets of those names. Then, e.g.,
 ``python -m mixmedia.addon.render blend_examples/landscape.blend -i photo.jpg -o out.png``.
 """
 
@@ -27,11 +27,14 @@ EXAMPLES = {
                   "Landscape in four levels: a watercolour sky, impressionist dabs, oil paint, inked detail."),
 }
 
+#: The bundled presets that are examples as they are.
+PRESETS = ("portrait", "auto")
+
 
 def build(folder: Path) -> list[Path]:
     graphs = {name: nodes.standard_graph(filters, alpha=alpha, name=name, description=text)
               for name, (filters, alpha, text) in EXAMPLES.items()}
-    graphs["portrait"] = nodes.load_preset("portrait")
+    graphs.update({name: nodes.load_preset(name) for name in PRESETS})
     written = []
     for name, graph in graphs.items():
         bpy.ops.wm.read_factory_settings(use_empty=True)
