@@ -6,7 +6,7 @@ each cue is a measurement of the image, at a working size of about :data:`WORK_P
 region's kind is a property of areas, not of pixels) and smoothed over a window of
 :data:`WINDOW` of the picture's diagonal.
 
-- ``texture``: fine detail energy (the Laplacian pyramid's first levels), in luma units.
+- ``texture``: fine detail energy (the two finest octaves), in luma units.
 - ``coherence``: how much the gradients in the window share one orientation, 0 (every direction,
   foliage, fur, gravel) … 1 (parallel edges, a façade's courses, a striped shirt).
 - ``lines``: how much of the window lies on long straight segments (OpenCV's line segment detector),
@@ -14,7 +14,6 @@ region's kind is a property of areas, not of pixels) and smoothed over a window 
 - ``blue``, ``green``, ``chroma``, ``lightness``: CIELAB b* (negative is blue), a* (negative is green), chroma and L*,
   windowed.
 - ``skin``: the share of skin-coloured pixels (log-opponent hue and saturation, :mod:`..face.skin`).
-- ``height``: 0 at the top row, 1 at the bottom.
 """
 
 from __future__ import annotations
@@ -25,8 +24,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..errors import MixmediaError
 from ..face.skin import hue_saturation, log_opponent
+from ..io.images import check_image
 from ..marks.common import luma
 
 #: Cues are measured on the photo shrunk to about this many pixels (never enlarged).
@@ -53,7 +52,6 @@ class Cues:
     chroma: np.ndarray
     lightness: np.ndarray
     skin: np.ndarray
-    height: np.ndarray
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -62,8 +60,7 @@ class Cues:
 
 def work_image(rgb: np.ndarray) -> np.ndarray:
     """``rgb`` shrunk (area average) to about :data:`WORK_PIXELS` pixels; a smaller photo as it is."""
-    if rgb.ndim != 3 or rgb.shape[2] != 3 or min(rgb.shape[:2]) < 8:
-        raise MixmediaError(f"region cues: expected an H×W×3 image at least 8 px on a side, got shape {rgb.shape}")
+    check_image(rgb, "region cues")
     h, w = rgb.shape[:2]
     factor = math.sqrt(WORK_PIXELS / (h * w))
     if factor >= 1.0:
@@ -97,7 +94,7 @@ def orientation_coherence(grey: np.ndarray, radius: int) -> np.ndarray:
     gx = cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3)
     xx, yy, xy = smooth(gx * gx, radius), smooth(gy * gy, radius), smooth(gx * gy, radius)
-    energy = xx + yy
+    energy = xx + yy  # a floor of 2 % of the mean energy: a flat area's few noisy gradients give no orientation
     return np.sqrt((xx - yy) ** 2 + 4.0 * xy * xy) / (energy + 1e-4 + 0.02 * float(energy.mean()))
 
 
@@ -136,8 +133,6 @@ def region_cues(rgb: np.ndarray) -> Cues:
     radius = window_radius(small.shape[:2])
     grey = luma(small)
     lab = cv2.cvtColor(small, cv2.COLOR_RGB2Lab)
-    h = small.shape[0]
-    height = np.broadcast_to(np.linspace(0.0, 1.0, h, dtype=np.float32)[:, None], grey.shape)
     lines, squareness = straight_lines(grey, radius)
     return Cues(
         texture=smooth(fine_texture(grey), radius),
@@ -149,5 +144,4 @@ def region_cues(rgb: np.ndarray) -> Cues:
         chroma=smooth(np.hypot(lab[..., 1], lab[..., 2]), radius),
         lightness=smooth(lab[..., 0], radius),
         skin=smooth(skin_colour(small), radius),
-        height=np.ascontiguousarray(height),
     )
