@@ -90,6 +90,13 @@ def test_a_blurred_backdrop_is_flat_and_the_subject_is_not():
     assert share(cat, "flat", rows=(0.1, 0.5), columns=(0.3, 0.7)) < 0.2
 
 
+def test_a_photo_has_the_same_kinds_at_every_size_the_cues_shrink_it_to(china_kinds, china):
+    """From the working size up (china is 0.27 MP) the cues are measured on the same picture."""
+    h, w = china.shape[:2]
+    large = region_kinds(np.clip(cv2.resize(china, (2 * w, 2 * h), interpolation=cv2.INTER_CUBIC), 0, 1))
+    assert (cv2.resize(large, (w, h), interpolation=cv2.INTER_NEAREST) == china_kinds).mean() > 0.9
+
+
 def test_small_pieces_join_their_surroundings(china):
     kept = region_kinds(china, min_area=0.0, smoothing=0.0)
     merged = region_kinds(china, min_area=0.004)
