@@ -99,3 +99,17 @@ def test_the_face_command_writes_mask_and_overlay(tmp_path, capsys):
     cv2.imwrite(str(cat), data.chelsea()[..., ::-1])
     assert cli.main(["face", str(cat), "-o", str(tmp_path / "none.png")]) == 1
     assert "no face found" in capsys.readouterr().err and not (tmp_path / "none.png").exists()
+
+
+def test_the_face_repaints_the_photos_fine_modelling_rather_than_copying_it(astronaut, portrait_run):
+    """The face's modelling between 1 and 4 px (wrinkles, pores, the photo's soft shading) is laid in washes: it
+    follows the photo's by a correlation under 0.95 (0.977 it was: the small brush copied the photo, and at full view
+    the face read as a photo pasted into a painting); the likeness at 2 px is held by the test above."""
+    _, result = portrait_run
+    face = cv2.erode(result.results["face"]["mask"].astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)
+
+    def modelling(rgb):
+        grey = luma(rgb)
+        return (cv2.GaussianBlur(grey, (0, 0), 1.0) - cv2.GaussianBlur(grey, (0, 0), 4.0))[face]
+
+    assert np.corrcoef(modelling(result.output), modelling(astronaut))[0, 1] < 0.95
