@@ -16,6 +16,14 @@ PRESET_DIR = Path(__file__).with_name("presets")
 #: coloured-pencil cross-hatching where the detail is.
 DEFAULT_FILTERS = ("watercolor", "oil", "pencil")
 NO_FILTER = "none"
+#: What a medium paints a level of a mixed graph with, where it differs from the medium's own defaults (tuned alone,
+#: at 1:1). Mixed, a medium is judged at full view beside the others: the oil lays broader dabs and repaints less of
+#: the photo's fine modelling (alone it retraces it, and the picture's centre reads as a photo); the pencil draws
+#: broader strokes, rubs in less graphite and leaves more of the lights as paper.
+MIXED_LOOK = {
+    "oil": {"brush": 18.0, "detail": 0.2},
+    "pencil": {"smudge": 0.1, "stroke_width": 3.0, "white": 0.8},
+}
 DEFAULT_PRESET = "default"
 
 
@@ -58,7 +66,8 @@ def standard_graph(filter_names: Sequence[str] = DEFAULT_FILTERS, *, face_filter
         if filter_name == NO_FILTER:
             painted.append("photo.image")
         else:
-            g.add(f"paint{k}", FILTER_PREFIX + filter_name, location=(400, -200 * k - 100), image="photo.image")
+            g.add(f"paint{k}", FILTER_PREFIX + filter_name, dict(MIXED_LOOK.get(filter_name, {})),
+                  location=(400, -200 * k - 100), image="photo.image")
             painted.append(f"paint{k}.image")
     result = painted[0]
     for k in range(1, len(filter_names)):

@@ -106,7 +106,8 @@ def test_results_match_the_engine_called_directly(photo):
     min_area = next(p.default for p in nodes.NODE_TYPES["close"].params if p.name == "min_area")
     labels = engine.close_levels(engine.cluster(detail, 2), 2, radius=radius, min_area=min_area)
     np.testing.assert_array_equal(result.results["close"]["levels"].labels, labels)
-    fused = engine.fuse(photo, engine.filters.apply("pencil", photo), labels >= 1)
+    pencil = engine.filters.apply("pencil", photo, graph.nodes["paint1"].params)  # the mixed graph's pencil
+    fused = engine.fuse(photo, pencil, labels >= 1)
     np.testing.assert_allclose(result.output, engine.color_mix(fused, photo, 1.0), atol=1e-6)
 
 

@@ -1,0 +1,31 @@
+"""The presets read as paint, not as a processed photo: where a medium paints, the photo's fine modelling is repainted."""
+
+import cv2
+import numpy as np
+import pytest
+from skimage import data
+
+from mixmedia import nodes
+
+
+def luma(rgb: np.ndarray) -> np.ndarray:
+    return cv2.cvtColor(rgb.astype(np.float32), cv2.COLOR_RGB2GRAY)
+
+
+def modelling(rgb: np.ndarray) -> np.ndarray:
+    """The value's detail between 1 and 4 px: pores, fur, the photo's soft shading, where a brush's dabs show."""
+    grey = luma(rgb)
+    return cv2.GaussianBlur(grey, (0, 0), 1.0) - cv2.GaussianBlur(grey, (0, 0), 4.0)
+
+
+@pytest.mark.parametrize("name", ["astronaut", "coffee"])
+def test_the_default_presets_oil_paints_brushwork_not_the_photo(name):
+    """The middle level (oil paint) lays the form in brush dabs: its 1-4 px modelling follows the photo's by a
+    correlation under 0.8 (0.906 on the astronaut and 0.861 on the coffee it was: the finest brush retraced the photo,
+    and at full view the picture's centre read as a photo)."""
+    rgb = (getattr(data, name)() / 255.0).astype(np.float32)
+    result = nodes.run(nodes.load_preset("default"), rgb)
+    levels = result.results["close"]["levels"].labels
+    oil = cv2.erode((levels == 1).astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)
+    assert oil.mean() > 0.1
+    assert np.corrcoef(modelling(result.output)[oil], modelling(rgb)[oil])[0, 1] < 0.8
