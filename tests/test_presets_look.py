@@ -29,3 +29,15 @@ def test_the_default_presets_oil_paints_brushwork_not_the_photo(name):
     oil = cv2.erode((levels == 1).astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)
     assert oil.mean() > 0.1
     assert np.corrcoef(modelling(result.output)[oil], modelling(rgb)[oil])[0, 1] < 0.8
+
+
+def test_the_portraits_ground_is_loosely_painted_around_the_sitter():
+    """The portrait's lowest level (the backdrop and the clothes, in oil) is painted in broad dabs, as a painter keeps
+    the ground loose around a likeness: its 1-4 px modelling follows the photo's by a correlation under 0.7 on the
+    astronaut (0.818 it was: the backdrop retraced the photo, and at full view the picture read as one)."""
+    rgb = (data.astronaut() / 255.0).astype(np.float32)
+    result = nodes.run(nodes.load_preset("portrait"), rgb)
+    ground = cv2.erode((result.results["close"]["levels"].labels == 0).astype(np.uint8), np.ones((9, 9), np.uint8))
+    ground = ground.astype(bool)
+    assert ground.mean() > 0.1
+    assert np.corrcoef(modelling(result.output)[ground], modelling(rgb)[ground])[0, 1] < 0.7
