@@ -2,12 +2,18 @@
 
 ``--gmic`` names a Python that has ``pip install gmic`` (in its own venv): the media sheet then
 shows G'MIC's nearest filter beside ours. Without it the sheet has no reference column.
+
+``--unseen PHOTO...`` (files, each optionally ``FILE@X,Y`` for its crop's centre) writes only the
+presets' look sheets, docs/look_full.jpg and docs/look_crops.jpg: photos the presets were not tuned
+on, the presets' renders beside G'MIC's (with ``--gmic``) and OpenCV's NPR filters; ``--before
+PYTHON`` (a Python whose mixmedia is an earlier version) adds that version's renders beside them.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
+import subprocess
 import tempfile
 from pathlib import Path
 
@@ -176,13 +182,76 @@ def write_media_table(page: Path, columns: int = 3) -> None:
     print(page)
 
 
+#: The references beside the presets in the look sheets: (label, G'MIC's or OpenCV's counterpart of this medium).
+LOOK_REFERENCES = (("G'MIC watercolour", "gmic", "watercolor"), ("G'MIC brushify", "gmic", "oil"),
+                   ("OpenCV stylization", "opencv", "watercolor"), ("OpenCV oilPainting", "opencv", "oil"),
+                   ("OpenCV pencilSketch", "opencv", "pencil"))
+#: Renders an earlier mixmedia's preset: PHOTO PRESET OUT.
+BEFORE_SCRIPT = ("import sys; from mixmedia import engine, nodes; from mixmedia.engine.io.images import Picture; "
+                 "rgb = engine.read(sys.argv[1]).rgb; "
+                 "engine.write(sys.argv[3], Picture(nodes.Executor().run(nodes.load_preset(sys.argv[2]), rgb).output))")
+
+
+def render_before(python: str, label: str, rgb: np.ndarray, preset: str) -> np.ndarray:
+    """``preset`` on ``rgb`` by the mixmedia of ``python`` (an earlier version), cached like G'MIC's results."""
+    CACHE.mkdir(parents=True, exist_ok=True)
+    source, result = CACHE / f"{label}_{rgb.shape[1]}x{rgb.shape[0]}.png", CACHE / f"{label}_before_{preset}.png"
+    if not result.exists():
+        engine.write(source, Picture(rgb))
+        subprocess.run([python, "-c", BEFORE_SCRIPT, str(source), preset, str(result)], check=True)
+    return engine.read(result).rgb
+
+
+def look_columns(spec: str, gmic: str, before: str) -> tuple[list[np.ndarray], list[str], tuple[slice, slice]]:
+    """One unseen photo: the photo, each preset (before and now), the references; the labels; its crop's box."""
+    look = look_tool()
+    label, rgb, centre = look.load_photo(spec, None)
+    pictures, texts = [rgb], [label]
+    for preset in ("default", "portrait"):
+        if before:
+            pictures.append(render_before(before, label, rgb, preset))
+            texts.append(f"{preset}, before")
+        pictures.append(nodes.Executor().run(nodes.load_preset(preset), rgb, retain=False).output)
+        texts.append(preset + (", now" if before else ""))
+    for text, source, medium in LOOK_REFERENCES:
+        reference = look.opencv_reference(medium, rgb) if source == "opencv" else (
+            look.gmic_reference(gmic, medium, label, rgb, CACHE) if gmic else None)
+        if reference is not None:
+            pictures.append(reference)
+            texts.append(text)
+    return pictures, texts, look.crop_box(rgb.shape, centre, 130)
+
+
+def look_sheets(specs: list[str], gmic: str, before: str, height: int = 110) -> None:
+    """The presets on photos they were not tuned on, beside the references: whole (``height`` px high) and 1:1."""
+    import cv2
+
+    look = look_tool()
+    whole, crops = [], []
+    for spec in specs:
+        pictures, texts, box = look_columns(spec, gmic, before)
+        small = [cv2.resize(p, (round(p.shape[1] * height / p.shape[0]), height), interpolation=cv2.INTER_AREA)
+                 for p in pictures]
+        whole.append(gallery.labelled_all(small, texts))
+        crops.append(gallery.labelled_all([p[box] for p in pictures], [f"{t}, 1:1" for t in texts]))
+    for name, rows in (("look_full.jpg", whole), ("look_crops.jpg", crops)):
+        picture = (np.clip(look.sheet(rows), 0, 1) * 255 + 0.5).astype(np.uint8)
+        cv2.imwrite(str(HERE / name), picture[..., ::-1], [cv2.IMWRITE_JPEG_QUALITY, 50])  # a small file for the page
+        print(HERE / name)
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--gmic", default="", help="a Python with the gmic package, for the media sheet's reference column")
     parser.add_argument("--media-pages", action="store_true", help="only the pictures (and the table) of docs/guide/media.md")
+    parser.add_argument("--unseen", nargs="+", default=[], metavar="PHOTO",
+                        help="only the presets' look sheets, on these photos (FILE or FILE@X,Y)")
+    parser.add_argument("--before", default="", help="a Python with an earlier mixmedia, for the look sheets' before")
     args = parser.parse_args(argv)
     if args.media_pages:
         return media_pages()
+    if args.unseen:
+        return look_sheets(args.unseen, args.gmic, args.before)
     portrait()
     photo = engine.read(demo_photo()).rgb  # what `mixmedia demo` renders
     graph = nodes.load_preset("default")
