@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Sequence
+from typing import Mapping, Sequence
 
 from ..engine.errors import MixmediaError
 from . import graph as graphs
@@ -16,11 +16,11 @@ PRESET_DIR = Path(__file__).with_name("presets")
 #: coloured-pencil cross-hatching where the detail is.
 DEFAULT_FILTERS = ("watercolor", "oil", "pencil")
 NO_FILTER = "none"
-#: What a medium paints a level of a mixed graph with, where it differs from the medium's own defaults (tuned alone,
-#: at 1:1). Mixed, a medium is judged at full view beside the others: the oil lays broader dabs and repaints less of
-#: the photo's fine modelling (alone it retraces it, and the picture's centre reads as a photo); the pencil draws
-#: broader strokes, rubs in less graphite and leaves more of the lights as paper.
-MIXED_LOOK = {
+#: The default look's settings of its media, where they differ from the media's own defaults (each tuned alone, at
+#: 1:1). Mixed, a medium is judged at full view beside the others: the oil lays broader dabs and repaints less of the
+#: photo's fine modelling (with its own defaults it retraces it, and the picture's centre reads as a photo); the pencil
+#: draws broader strokes, rubs in less graphite and leaves more of the lights as paper.
+DEFAULT_LOOK = {
     "oil": {"brush": 18.0, "detail": 0.2},
     "pencil": {"smudge": 0.1, "stroke_width": 3.0, "white": 0.8},
 }
@@ -36,10 +36,11 @@ def default_filters(levels: int) -> list[str]:
 
 
 def standard_graph(filter_names: Sequence[str] = DEFAULT_FILTERS, *, face_filter: str | None = None, alpha: float = 0.5,
-                   name: str = "", description: str = "") -> Graph:
+                   name: str = "", description: str = "", look: Mapping[str, Mapping] | None = None) -> Graph:
     """Photo → detail map → cluster → close; one filter per level; staged Poisson fusion; colour mix.
 
     ``filter_names[k]`` paints level k (0 = lowest detail); ``"none"`` leaves the photo there.
+    ``look`` gives a filter's parameters by its name (:data:`DEFAULT_LOOK`; by default each filter's own defaults).
     With ``face_filter`` the facial area is found first, kept out of the detail levels, painted
     with that filter and fused last.
     """
@@ -66,7 +67,7 @@ def standard_graph(filter_names: Sequence[str] = DEFAULT_FILTERS, *, face_filter
         if filter_name == NO_FILTER:
             painted.append("photo.image")
         else:
-            g.add(f"paint{k}", FILTER_PREFIX + filter_name, dict(MIXED_LOOK.get(filter_name, {})),
+            g.add(f"paint{k}", FILTER_PREFIX + filter_name, dict((look or {}).get(filter_name, {})),
                   location=(400, -200 * k - 100), image="photo.image")
             painted.append(f"paint{k}.image")
     result = painted[0]

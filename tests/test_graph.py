@@ -24,7 +24,8 @@ def test_bundled_presets_load_and_the_default_is_the_standard_graph():
     for name in nodes.preset_names():
         nodes.load_preset(name).validate()
     default = nodes.load_preset("default")
-    assert default.to_dict()["nodes"] == nodes.standard_graph(nodes.DEFAULT_FILTERS).to_dict()["nodes"]
+    standard = nodes.standard_graph(nodes.DEFAULT_FILTERS, look=nodes.presets.DEFAULT_LOOK)
+    assert default.to_dict()["nodes"] == standard.to_dict()["nodes"]
 
 
 def test_json_round_trip_is_lossless():
@@ -106,8 +107,7 @@ def test_results_match_the_engine_called_directly(photo):
     min_area = next(p.default for p in nodes.NODE_TYPES["close"].params if p.name == "min_area")
     labels = engine.close_levels(engine.cluster(detail, 2), 2, radius=radius, min_area=min_area)
     np.testing.assert_array_equal(result.results["close"]["levels"].labels, labels)
-    pencil = engine.filters.apply("pencil", photo, graph.nodes["paint1"].params)  # the mixed graph's pencil
-    fused = engine.fuse(photo, pencil, labels >= 1)
+    fused = engine.fuse(photo, engine.filters.apply("pencil", photo), labels >= 1)
     np.testing.assert_allclose(result.output, engine.color_mix(fused, photo, 1.0), atol=1e-6)
 
 

@@ -202,7 +202,9 @@ def graph_from_args(args) -> Graph:
         raise MixmediaError(f"--levels must be between 1 and 8, got {args.levels}")
     if names is not None and args.levels is not None and len(names) != args.levels:
         raise MixmediaError(f"--filters names {len(names)} filters but --levels is {args.levels}")
-    return presets.standard_graph(names or presets.default_filters(args.levels))
+    if names is None:  # the default look spread over --levels
+        return presets.standard_graph(presets.default_filters(args.levels), look=presets.DEFAULT_LOOK)
+    return presets.standard_graph(names)
 
 
 def cmd_render(args) -> int:
