@@ -17,10 +17,12 @@ PRESET_DIR = Path(__file__).with_name("presets")
 DEFAULT_FILTERS = ("watercolor", "oil", "pencil")
 NO_FILTER = "none"
 #: The default look's settings of its media, where they differ from the media's own defaults (each tuned alone, at
-#: 1:1). Mixed, a medium is judged at full view beside the others: the oil lays broader dabs and repaints less of the
-#: photo's fine modelling (with its own defaults it retraces it, and the picture's centre reads as a photo); the pencil
-#: draws broader strokes, rubs in less graphite and leaves more of the lights as paper.
+#: 1:1). Mixed, a medium is judged at full view beside the others: the watercolour ground granulates faintly (its own
+#: deep tooth reads, seen whole, as grit on a clear sky or a blurred backdrop); the oil lays broader dabs and repaints
+#: less of the photo's fine modelling (with its own defaults it retraces it, and the picture's centre reads as a
+#: photo); the pencil draws broader strokes, rubs in less graphite and leaves more of the lights as paper.
 DEFAULT_LOOK = {
+    "watercolor": {"granulation": 0.45},
     "oil": {"brush": 18.0, "detail": 0.2},
     "pencil": {"smudge": 0.1, "stroke_width": 3.0, "white": 0.8},
 }

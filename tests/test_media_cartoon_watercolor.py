@@ -195,13 +195,3 @@ def test_watercolor_lays_a_graded_sky_as_one_wash_without_rings():
     steps = np.abs(np.diff(cv2.GaussianBlur(profile[:, None], (1, 0), 2.0)[:, 0]))
     assert steps.max() < 4 * (ramp[1] - ramp[0])
     assert profile[-1] - profile[0] > 0.15  # and the sky still grades from dark to light
-
-
-def test_watercolor_grain_on_a_flat_wash_is_no_grit():
-    """A flat wash (a clear sky, a plain wall) granulates faintly at the paper's tooth: its texture finer than 3 px
-    stays under 0.012 of luma in light, middle and sky-blue washes (0.018 to 0.021 it was: grit at full view), and the
-    grain still shows at 1:1."""
-    for colour in ((0.15, 0.35, 0.7), (0.55, 0.65, 0.4), (0.8, 0.6, 0.3)):
-        wash = luma(crop_of_1mp("watercolor", np.full((384, 384, 3), colour, np.float32)))[32:-32, 32:-32]
-        grain = float((wash - cv2.GaussianBlur(wash, (0, 0), 3.0)).std())
-        assert 0.004 < grain < 0.012, colour

@@ -41,3 +41,30 @@ def test_the_portraits_ground_is_loosely_painted_around_the_sitter():
     ground = ground.astype(bool)
     assert ground.mean() > 0.1
     assert np.corrcoef(modelling(result.output)[ground], modelling(rgb)[ground])[0, 1] < 0.7
+
+
+
+def plain(grey: np.ndarray) -> np.ndarray:
+    """Where a photo is plain (a clear sky, a blurred backdrop): its value varies by less than 0.02 within about 6 px."""
+    mean = cv2.GaussianBlur(grey, (0, 0), 6.0)
+    return np.sqrt(np.maximum(cv2.GaussianBlur(grey * grey, (0, 0), 6.0) - mean * mean, 0.0)) < 0.02
+
+
+def fine_texture(grey: np.ndarray) -> np.ndarray:
+    """The value's texture finer than about 3 px: the paper's grain, or grit."""
+    return grey - cv2.GaussianBlur(grey, (0, 0), 3.0)
+
+
+@pytest.mark.parametrize("name", ["rocket", "chelsea"])
+def test_the_default_presets_ground_on_a_plain_sky_is_a_wash_not_grit(name):
+    """The rocket's clear sky and the cat's blurred backdrop, in the watercolour ground: the paper's grain shows
+    (more fine texture than the photo's), but under 3.5 times the photo's (7.2 and 5.0 times it was: seen whole, the
+    sky and the backdrop read as grit)."""
+    rgb = (getattr(data, name)() / 255.0).astype(np.float32)
+    result = nodes.run(nodes.load_preset("default"), rgb)
+    ground = cv2.erode((result.results["close"]["levels"].labels == 0).astype(np.uint8), np.ones((15, 15), np.uint8))
+    grey = luma(rgb)
+    where = plain(grey) & ground.astype(bool)
+    assert where.mean() > 0.03
+    ratio = fine_texture(luma(result.output))[where].std() / fine_texture(grey)[where].std()
+    assert 1.2 < ratio < 3.5

@@ -39,10 +39,8 @@ def granulation_showing(washes: np.ndarray) -> np.ndarray:
 
 #: The paper's tooth: the grains' size, in grain sizes (cold-pressed paper: about half a millimetre: blobs of about 4 px at 1 MP).
 TOOTH = 1.0
-#: How strongly pigment settles into the tooth, and a coarser mottle of the paper's felt. The tooth is faint: seen whole,
-#: a picture averages a few grains into each point it shows, and a deep tooth reads there as grit on a plain sky or a
-#: blurred backdrop; the mottle, three times coarser, is what granulation looks like from a step back.
-TOOTH_DEPTH, MOTTLE_DEPTH = 0.08, 0.06
+#: How strongly pigment settles into the tooth, and a coarser, fainter mottle of the paper's felt.
+TOOTH_DEPTH, MOTTLE_DEPTH = 0.2, 0.04
 
 
 def paper_relief(shape, grain: float, rng) -> np.ndarray:
