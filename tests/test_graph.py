@@ -24,7 +24,8 @@ def test_bundled_presets_load_and_the_default_is_the_standard_graph():
     for name in nodes.preset_names():
         nodes.load_preset(name).validate()
     default = nodes.load_preset("default")
-    assert default.to_dict()["nodes"] == nodes.standard_graph(nodes.DEFAULT_FILTERS).to_dict()["nodes"]
+    standard = nodes.standard_graph(nodes.DEFAULT_FILTERS, look=nodes.presets.DEFAULT_LOOK)
+    assert default.to_dict()["nodes"] == standard.to_dict()["nodes"]
 
 
 def test_json_round_trip_is_lossless():
