@@ -94,6 +94,9 @@ def test_photo_paths_expand_folders_and_patterns_in_name_order(tmp_path, photos)
         [p for p in by_name if not p.endswith("rocket.png")]
     with pytest.raises(MixmediaError, match=r"\*\.jpg: names no photo"):
         batch.count_photos(str(folder / "*.jpg"))
+    bracketed = tmp_path / "shot[1].png"
+    bracketed.write_bytes(photos[0].read_bytes())
+    assert batch.photo_paths(str(bracketed)) == [str(bracketed)]
     empty = tmp_path / "empty"
     empty.mkdir()
     with pytest.raises(MixmediaError, match="empty: names no photo"):

@@ -132,7 +132,7 @@ def photo_paths(patterns) -> list[str]:
         pattern = str(pattern)
         if os.path.isdir(pattern):
             named = sorted(str(p) for p in Path(pattern).iterdir() if p.suffix.lower() in READABLE and p.is_file())
-        elif glob.has_magic(pattern):
+        elif glob.has_magic(pattern) and not os.path.isfile(pattern):
             named = sorted(p for p in glob.glob(pattern) if os.path.isfile(p))
         else:
             named = [pattern]

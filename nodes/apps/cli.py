@@ -8,6 +8,7 @@ left behind (outputs are written atomically, and only once the whole render has 
 from __future__ import annotations
 
 import argparse
+import glob
 import os
 import sys
 import warnings
@@ -254,7 +255,9 @@ def batch_photos(inputs: list[str], output: Path) -> list[str]:
     if named_folder and not output.is_dir():
         raise MixmediaError(f"{output}: the photos of the folder {named_folder} render into a folder, and there is no "
                             f"folder {output} (make it first), or add --sequence to paint them as the frames of one sequence")
-    return photo_paths(inputs)
+    if named_folder or any(glob.has_magic(name) and not Path(name).is_file() for name in inputs):
+        return photo_paths(inputs)
+    return inputs
 
 
 def print_photo(result) -> None:
