@@ -52,6 +52,7 @@ class Binding:
     viewed: str | None = None  # graph id of the node whose View is on
     show_previews: bool = True  # the tree's Previews toggle (the nodes' thumbnails) when the tree was bound
     unpictured: frozenset[str] = frozenset()  # graph ids of the nodes that had no thumbnail then
+    output_kind: tuple[bool, int] = (True, 4)  # (is_float, channels) of the Output node's image (bridge.image_kind)
 
     @property
     def names(self) -> dict[str, str]:
@@ -74,7 +75,9 @@ def bind(tree) -> Binding:
         graph.validate()
         absolute_paths(graph)
         unpictured = frozenset(ids[n.name] for n in tree.nodes if ids.get(n.name) in graph.nodes and thumbnails.get(n) is None)
-        return Binding(graph, ids, keys, bound_photo(tree, graph, ids), painted_images(tree), viewed, tree.show_previews, unpictured)
+        kind = bridge.image_kind(graph.resolved_params(graph.output_node().id)["name"])
+        return Binding(graph, ids, keys, bound_photo(tree, graph, ids), painted_images(tree), viewed, tree.show_previews, unpictured,
+                       kind)
     except MixmediaError as error:
         raise MixmediaError(blender_names(str(error), {graph_id: name for name, graph_id in ids.items()})) from None
 

@@ -13,6 +13,11 @@ pressed in the interface and auto update (:mod:`.auto_update`) take the same thr
 that the editor stays responsive: :func:`start_background` binds and starts the run, :func:`finish_background` publishes
 it; a run asked to stop (``cancelled``) stops before its next node. Either way an error names the nodes as Blender shows
 them.
+
+Auto update may start a *quick* run first (:class:`mixmedia.nodes.proxy.Proxy`): only what the edit changed, at a
+reduced size, on the last full-size run's outputs. Its result is published into the Output node's image, grown to full
+size, with the thumbnails of the nodes it ran; the tree then owes the full-size run of the same binding
+(``TreeState.owed``), which auto update starts once no newer edit waits.
 """
 
 from __future__ import annotations
@@ -25,12 +30,14 @@ import numpy as np
 
 from mixmedia.nodes import Executor, RunResult
 from mixmedia.nodes.host_api import MixmediaError
+from mixmedia.nodes.proxy import Proxy
 
 from . import state as states
 from . import thumbnails
 from .binding import Binding, bind, blender_names
 from .progress import Progress
-from .publish import publish
+from .bridge import Pixels
+from .publish import output_pixels, publish, publish_quick
 
 
 def evaluate(tree, context=None, preview: bool = False) -> RunResult:
@@ -41,11 +48,13 @@ def evaluate(tree, context=None, preview: bool = False) -> RunResult:
     """
     finish_background(tree)
     tree_state = states.state(tree)
+    tree_state.owed = None
     binding = None
     try:
         binding = bind(tree)
         with Progress(context) as progress:
             result, pictures = run(tree_state.executor, binding, progress.update, preview)
+        tree_state.proxy.record(binding.graph, binding.photo, binding.images, result)
         return publish(tree, binding, result, pictures)
     except MixmediaError as error:
         tree_state.error = blender_names(str(error), binding.names if binding else {})
@@ -56,8 +65,18 @@ def run(executor: Executor, binding: Binding, progress, preview: bool) -> tuple[
     """The tree's executor on the bound graph, and the thumbnails' pixels (node key -> rows) of the nodes that ran or had
     none, if the tree shows thumbnails. Reads nothing of Blender's: any thread."""
     result = executor.run(binding.graph, binding.photo, progress, binding.images, preview, targets=binding.targets)
+    return result, pictures_of(binding, result)
+
+
+def run_quick(proxy: Proxy, binding: Binding, progress) -> tuple[RunResult, dict[str, np.ndarray]]:
+    """The quick look at the bound graph's edit (:meth:`Proxy.run`), and the thumbnails of the nodes it ran. Any thread."""
+    result = proxy.run(binding.graph, binding.photo, binding.images, progress, targets=binding.targets)
+    return result, pictures_of(binding, result)
+
+
+def pictures_of(binding: Binding, result: RunResult) -> dict[str, np.ndarray]:
     pictured = set(result.ran) | binding.unpictured if binding.show_previews else set()
-    return result, thumbnails.pictures(binding.graph, binding.keys, result, pictured)
+    return thumbnails.pictures(binding.graph, binding.keys, result, pictured)
 
 
 @dataclass
@@ -68,10 +87,12 @@ class BackgroundRun:
     thread: threading.Thread | None = None
     result: RunResult | None = None
     pictures: dict[str, np.ndarray] | None = None  # the nodes' thumbnails, made on the worker too
+    ready: Pixels | None = None  # the Output node's pixels as Blender stores them, made on the worker too
     error: Exception | None = None  # a MixmediaError for the panel, or a bug
     fraction: float = 0.0  # of the nodes done, shown in the panel
     node: str = ""  # the graph id of the node running
     cancelled: bool = False  # asked to stop (Esc): the run stops before its next node
+    quick: bool = False  # a quick look at an edit (reduced size), its full-size run to follow
 
     def progress(self, done: int, total: int, node_id: str) -> None:
         if self.cancelled:
@@ -83,20 +104,26 @@ class BackgroundRun:
 CANCELLED = "Evaluate cancelled: the previous result is kept"
 
 
-def start_background(tree, preview: bool = True) -> BackgroundRun:
-    """Bind ``tree`` and run it (as a preview, for auto update) on a worker thread; :func:`finish_background` publishes
-    the result."""
+def start_background(tree, preview: bool = True, quick: bool = False, binding: Binding | None = None) -> BackgroundRun:
+    """Bind ``tree`` (unless given its ``binding``) and run it (as a preview, for auto update; ``quick``: its quick look)
+    on a worker thread; :func:`finish_background` publishes the result."""
     tree_state = states.state(tree)
     try:
-        binding = bind(tree)
+        binding = binding or bind(tree)
     except MixmediaError as error:
         tree_state.error = str(error)
         raise
-    background = BackgroundRun(binding)
+    background = BackgroundRun(binding, quick=quick)
+    tree_state.owed = None
 
     def work():
         try:
-            background.result, background.pictures = run(tree_state.executor, binding, background.progress, preview)
+            if quick:
+                background.result, background.pictures = run_quick(tree_state.proxy, binding, background.progress)
+            else:
+                background.result, background.pictures = run(tree_state.executor, binding, background.progress, preview)
+                tree_state.proxy.record(binding.graph, binding.photo, binding.images, background.result)
+            background.ready = output_pixels(binding, background.result, quick)
         except Exception as error:  # reported on Blender's thread by finish_background
             background.error = error
 
@@ -123,8 +150,11 @@ def finish_background(tree=None, wait: bool = True) -> list[str]:
         try:
             if background.error is not None:
                 raise background.error
-            if target is not None:
-                publish(target, background.binding, background.result, background.pictures)
+            if target is not None and background.quick:
+                publish_quick(target, background.binding, background.pictures, background.ready)
+                tree_state.owed = background.binding
+            elif target is not None:
+                publish(target, background.binding, background.result, background.pictures, background.ready)
         except MixmediaError as error:
             tree_state.error = "" if str(error) == CANCELLED else blender_names(str(error), background.binding.names)
         except Exception as error:

@@ -18,12 +18,13 @@ from .state import state
 PREVIEW_IMAGE = "MM Preview"
 
 
-def publish(tree, binding: Binding, result: RunResult, pictures: dict[str, np.ndarray]) -> RunResult:
+def publish(tree, binding: Binding, result: RunResult, pictures: dict[str, np.ndarray], ready: bridge.Pixels | None = None
+            ) -> RunResult:
     """Write a run's images, thumbnails (``pictures``: node key -> rows, from :func:`.evaluate.run`) and timings, and
-    clear the tree's error."""
+    clear the tree's error. ``ready``: the output's pixels made ready on the worker (:func:`output_pixels`)."""
     graph = binding.graph
     output = graph.resolved_params(graph.output_node().id)
-    bridge.write_image(output["name"], result.output)
+    bridge.write_image(output["name"], result.output, ready=ready)
     if output["layers"]:
         compositor.write_stages_image(f"{output['name']} Layers", graph, result)
     write_viewed(binding, result)
@@ -32,6 +33,22 @@ def publish(tree, binding: Binding, result: RunResult, pictures: dict[str, np.nd
     tree_state.error = ""
     tree_state.seconds = {binding.keys[graph_id]: s for graph_id, s in result.seconds.items()}
     return result
+
+
+def publish_quick(tree, binding: Binding, pictures: dict[str, np.ndarray], ready: bridge.Pixels) -> None:
+    """Write a quick look at an edit (:func:`.evaluate.run_quick`): the Output node's image (``ready``: its pixels,
+    grown to the photo's size) and the thumbnails of the nodes it ran. The stages, the viewed node's image and the
+    timings wait for the full-size run."""
+    graph = binding.graph
+    bridge.write_pixels(graph.resolved_params(graph.output_node().id)["name"], ready)
+    thumbnails.show(tree, pictures)
+
+
+def output_pixels(binding: Binding, result: RunResult, quick: bool = False) -> bridge.Pixels:
+    """The Output node's image as Blender will store it, made on the worker thread: Blender's only copies it. A
+    ``quick`` look's, made at its reduced size, then grown to the photo's."""
+    pixels = bridge.blender_pixels(result.output, *binding.output_kind)
+    return bridge.grown(pixels, binding.photo.shape[1], binding.photo.shape[0]) if quick else pixels
 
 
 def write_viewed(binding: Binding, result: RunResult) -> None:

@@ -1,5 +1,5 @@
 """The volatile state of each Mixed Media tree: its executor (with the caches), last error, node timings, the run on
-the worker thread, and whether it is being built. None of it goes into the .blend.
+the worker thread, the quick looks at its edits (:mod:`mixmedia.nodes.proxy`), and whether it is being built. None of it goes into the .blend.
 
 A tree is known by one key, the persistent identifier property ``mm_identifier`` (Animation Nodes keys its trees
 the same way): given the first time the tree is evaluated or built, saved with the file and unchanged by a rename,
@@ -21,6 +21,7 @@ from typing import Any
 import bpy
 
 from mixmedia.nodes import Executor
+from mixmedia.nodes.proxy import Proxy
 
 #: The tree's and each node's property that holds its key (declared with their other properties).
 IDENTIFIER = "mm_identifier"
@@ -32,6 +33,8 @@ class TreeState:
     error: str = ""
     seconds: dict[str, float] = field(default_factory=dict)  # node key -> seconds of its last run
     running: Any = None  # an evaluate.BackgroundRun while an automatic evaluation runs on the worker thread
+    proxy: Proxy = field(default_factory=Proxy)  # quick looks at the edits, at a reduced size (auto update)
+    owed: Any = None  # the binding.Binding a quick look was shown for, whose full-size run is still to come
 
 
 #: tree key -> its state

@@ -33,19 +33,19 @@ def key(tree, node_key: str) -> str:
 def pictures(graph, keys: dict[str, str], result: RunResult, graph_ids) -> dict[str, np.ndarray]:
     """Node key (``keys``: graph id -> node key) -> the RGBA float rows (bottom-up, as Blender stores pixels) of the
     preview of each of ``graph_ids`` (graph ids); the Output node shows the final result."""
-    made = {}
+    made, by_value = {}, {}  # by_value: id of a value -> its preview (the Output node shows the last node's result)
     for graph_id in sorted(graph_ids):
         values = result.results.get(graph_id)
         outputs = NODE_TYPES[graph.nodes[graph_id].type].outputs
         if values is None or (outputs and outputs[0].name not in values):  # not run, or muted with nothing to pass on
             continue
-        if outputs:
-            rgb = thumbnail(outputs[0].type, values[outputs[0].name], PREVIEW_SIZE)
-        else:
-            rgb = thumbnail(None, result.output, PREVIEW_SIZE)
-        rgba = np.ones((*rgb.shape[:2], 4), np.float32)
-        rgba[..., :3] = rgb[::-1]
-        made[keys[graph_id]] = rgba
+        socket_type, value = (outputs[0].type, values[outputs[0].name]) if outputs else (None, result.output)
+        if id(value) not in by_value:
+            rgb = thumbnail(socket_type, value, PREVIEW_SIZE)
+            rgba = np.ones((*rgb.shape[:2], 4), np.float32)
+            rgba[..., :3] = rgb[::-1]
+            by_value[id(value)] = rgba
+        made[keys[graph_id]] = by_value[id(value)]
     return made
 
 

@@ -38,6 +38,7 @@ class RunContext:
     preview: bool = False  # an interactive preview: nodes may trade exactness for speed (the fuse's fast mode)
     memo: Callable[..., Any] = None  # set by the executor for each node: see Executor.memo
     one_shot: bool = False  # a render that keeps nothing for the next run: nodes let go of their work memory
+    proxy_of: tuple[int, ...] | None = None  # a reduced-size run standing for one on an image of this shape (.proxy)
 
 
 @dataclass(frozen=True)
@@ -86,14 +87,17 @@ class NodeType:
         """Whether the node layer scales lengths for this node type (and it has the :data:`PIXEL_LENGTHS` switch)."""
         return self.scales_lengths and any(p.length for p in self.params)
 
-    def arguments(self, values: Mapping[str, Any], inputs: Mapping[str, Any]) -> dict[str, Any]:
+    def arguments(self, values: Mapping[str, Any], inputs: Mapping[str, Any], proxy_of: Sequence[int] | None = None
+                  ) -> dict[str, Any]:
         """The keyword arguments of ``run``: the resolved ``values`` with every length in pixels of the image the node
-        works on, its first input (unless :data:`PIXEL_LENGTHS` pins them); the switch itself is not passed on."""
+        works on, its first input (unless :data:`PIXEL_LENGTHS` pins them); the switch itself is not passed on.
+        ``proxy_of``: that image stands for one of this shape, so its lengths are the full image's, shrunk."""
         if not self.has_lengths:
             return dict(values)
         arguments = dict(values)
         pinned = arguments.pop(PIXEL_LENGTHS.name)
-        return scale_lengths(self.params, arguments, image_shape(inputs[self.inputs[0].name]), pinned=pinned)
+        return scale_lengths(self.params, arguments, image_shape(inputs[self.inputs[0].name]), pinned=pinned,
+                             preview_of=proxy_of)
 
     def input(self, name: str) -> Socket | None:
         return next((s for s in self.inputs if s.name == name), None)

@@ -60,8 +60,8 @@ class Executor:
     def run(self, graph: Graph, image: np.ndarray | None = None, progress: Progress | None = None,
             images: dict[str, np.ndarray] | None = None, preview: bool = False, retain: bool = True,
             targets: Sequence[str] = (), given: Mapping[str, dict[str, Any]] | None = None,
-            around: Callable[[str, dict[str, Any], Callable[[dict[str, Any]], dict[str, Any]]], dict[str, Any]] | None = None
-            ) -> RunResult:
+            around: Callable[[str, dict[str, Any], Callable[[dict[str, Any]], dict[str, Any]]], dict[str, Any]] | None = None,
+            proxy_of: Sequence[int] | None = None) -> RunResult:
         """Evaluate ``graph`` with ``image`` bound to its Image nodes that have no path.
 
         Only the nodes the Output node (and the nodes named in ``targets``, e.g. one being viewed) depend
@@ -69,6 +69,8 @@ class Executor:
 
         ``images`` binds named images (e.g. painted level maps) for the nodes that ask for one by name;
         ``preview`` lets nodes trade exactness for speed (interactive work; a final render leaves it off).
+        ``proxy_of`` (the shape of a photo ``image`` is a reduced copy of) gives every node the lengths of that photo,
+        shrunk, so the run shows that photo's render in small (:mod:`.proxy`).
         ``given`` fixes the outputs of some nodes (node id -> {output name: value}): they are not run, and what lies
         downstream sees those values (a sequence carries a level map fitted on earlier frames forward this way).
         ``around(node_id, inputs, run)`` gives what a node passes downstream in place of ``run(inputs)``, its own run
@@ -87,7 +89,7 @@ class Executor:
         for name, picture in (images or {}).items():
             check_image(picture, f"image {name!r}")
         context = RunContext(image, image_key(image) if image is not None else "", dict(images or {}), preview=preview,
-                             one_shot=not retain)
+                             one_shot=not retain, proxy_of=tuple(proxy_of) if proxy_of else None)
         source, name = graph.output_node().inputs["image"]
         roots = [graph.output_node().id, *targets]
         needed = upstream_of(graph, roots)
@@ -182,6 +184,7 @@ class _Run:
             return None
         params = graph.resolved_params(node_id)
         fingerprint = node_type.fingerprint(params, context) if node_type.fingerprint else ""
+        fingerprint += f"@{context.proxy_of}" if context.proxy_of else ""
         self.signatures[node_id] = signature = _signature(node.type, params, fingerprint, upstream)
         outputs = None if self.around else executor._cache.get(signature)
         if outputs is not None:  # keep what the cached run memoised, for the next slider move
@@ -193,7 +196,7 @@ class _Run:
         own = replace(context, memo=executor._memoiser(node_id, node.type, upstream, self.memos if self.retain else {}, keys))
         inputs = {name: results[src][out] for name, (src, out) in node.inputs.items() if out in results[src]}
         spare = () if self.retain or self.around else executor._spare_inputs(node, results, self.readers, self.ran, context)
-        arguments = node_type.arguments(params, inputs)
+        arguments = node_type.arguments(params, inputs, context.proxy_of)
         run = lambda inputs: node_type.run(inputs, own, **arguments)
         around = self.around
 

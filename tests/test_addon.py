@@ -263,6 +263,82 @@ def test_auto_update_runs_on_a_worker_thread_and_writes_on_blenders(blank, photo
     assert state.STATES == {} and auto_update.pending() == frozenset()
 
 
+@pytest.fixture(scope="module")
+def larger_photo_path(tmp_path_factory):
+    """scikit-image's coffee at 384×256: large enough for a quarter-size quick look to show its strokes."""
+    from skimage import data
+
+    from mixmedia.engine.io.images import Picture
+
+    rgb = cv2.resize(data.coffee(), (384, 256), interpolation=cv2.INTER_AREA).astype(np.float32) / 255
+    return engine.write(tmp_path_factory.mktemp("larger") / "coffee.png", Picture(rgb))
+
+
+def test_auto_update_shows_a_quick_look_at_a_slow_edit_then_the_full_size(blank, larger_photo_path, monkeypatch):
+    """A medium's edit is first run at a reduced size on the last run's segmentation and other media, grown to the
+    photo's size; the full-size run of the same edit follows and gives what an evaluation gives."""
+    from mixmedia.addon import auto_update, evaluate, state
+    from mixmedia.nodes import proxy
+
+    monkeypatch.setattr(proxy, "PROXY_PIXELS", 192 * 128)  # the photo's quick look: 192×128
+    monkeypatch.setattr(proxy, "WORTH_A_PROXY", 0.0)  # a photo this small may paint faster than the floor
+    tree = photo_tree(blank, larger_photo_path, ["watercolor", "oil", "pencil"])
+    first = evaluate.evaluate(tree, preview=True).output
+    tree.auto_update = True
+    tree.nodes["paint1"].mm_brush = 40.0
+    assert auto_update.flush_pending(background=True) == ["painting"] and state.state(tree).running.quick
+    assert evaluate.finish_background() == ["painting"]
+    quick = output_pixels(blank)
+    assert quick.shape == first.shape and np.abs(quick - first).mean() > 1e-3
+    tree_state = state.state(tree)
+    assert set(tree_state.proxy.executor.evaluations) == {"paint1", "fuse1", "fuse2", "color", "output"}
+    assert tree_state.owed is not None and tree_state.executor.evaluations["paint1"] == 1
+    assert auto_update.flush_pending(background=True) == ["painting"] and not tree_state.running.quick
+    assert evaluate.finish_background() == ["painting"] and tree_state.owed is None
+    full = output_pixels(blank)
+    np.testing.assert_allclose(full, evaluate.evaluate(tree, preview=True).output, atol=1e-6)
+    # Where the edit changed the picture (seen in small), the quick look shows the new result, not the last.
+    small = [proxy.grow(proxy.shrink(image, (128, 192)), full.shape) for image in (first, full)]
+    changed = np.abs(small[1] - small[0]).sum(axis=2) > 0.1
+    to_last, to_new = (np.abs(quick - picture)[changed].mean() for picture in small)
+    assert changed.mean() > 0.05 and to_new < 0.85 * to_last  # 0.040 against 0.055 (its own strokes differ from those)
+    # An edit the last run found cheap (the colour slider) runs at full size at once.
+    monkeypatch.setattr(proxy, "WORTH_A_PROXY", 1.0)
+    tree.nodes["color"].mm_alpha = 0.2
+    assert auto_update.flush_pending(background=True) == ["painting"] and not tree_state.running.quick
+    evaluate.finish_background()
+
+
+def test_a_drag_runs_only_its_latest_edit_and_stops_a_full_size_run_for_it(blank, photo_path, monkeypatch):
+    from mixmedia.addon import auto_update, evaluate, state
+    from mixmedia.nodes import proxy
+
+    monkeypatch.setattr(proxy, "PROXY_PIXELS", 48 * 32)
+    monkeypatch.setattr(proxy, "WORTH_A_PROXY", 0.0)
+    tree = photo_tree(blank, photo_path, ["watercolor", "oil", "pencil"])
+    evaluate.evaluate(tree, preview=True)
+    tree.auto_update = True
+    tree.nodes["paint1"].mm_brush = 10.0
+    auto_update.flush_pending(background=True)
+    quick = state.state(tree).running
+    for brush in (12.0, 16.0, 20.0):  # the slider moves on while the quick look runs: it is not stopped
+        tree.nodes["paint1"].mm_brush = brush
+    assert not quick.cancelled and auto_update.pending() == {"painting"}
+    evaluate.finish_background()
+    assert auto_update.flush_pending(background=True) == ["painting"]  # the latest edit, not the full size of the first
+    latest = state.state(tree).running
+    assert latest.quick and latest.binding.graph.nodes["paint1"].params["brush"] == 20.0
+    evaluate.finish_background()
+    assert auto_update.flush_pending(background=True) == ["painting"]
+    full = state.state(tree).running
+    assert not full.quick
+    tree.nodes["paint1"].mm_brush = 22.0  # moved again during the full-size run: told to stop before its next node
+    assert full.cancelled
+    evaluate.finish_background()
+    assert auto_update.flush_pending(background=True) == ["painting"] and state.state(tree).running.quick
+    evaluate.finish_background()
+
+
 def test_a_trees_state_is_keyed_by_its_identifier_through_renames_saves_and_copies(blank, photo_path, tmp_path):
     """One key per tree, the persistent ``mm_identifier``: a rename keeps the tree's executor, a saved and reopened
     file keeps the key, and a copy of the tree (which carries its original's identifier) gets a state of its own."""
