@@ -1,6 +1,7 @@
 """What an edit costs with Auto update on, in Blender (the bpy module), at 1 MP: one edit per node type.
 
     python bench/interactive.py [--repeat 3] [--only oil,color_mix]
+    python bench/interactive.py --window BLENDER [--seconds 4]
 
 For every medium, a default tree with that medium on the middle level; for the other node types, the default tree.
 Each tree is evaluated once; then one parameter of one node is moved ``--repeat`` times, each time as the interface
@@ -14,18 +15,26 @@ driven as its timers drive it in a window (``auto_update.flush_pending`` and ``e
 
 Floors: first shown ≤ 0.1 s, full size ≤ 0.5 s; the blend and colour sliders ≤ 30 ms. The reference row is one
 cv2.GaussianBlur (sigma 5) of the same image, in the same run.
+
+``--window BLENDER``: the frames a real Blender window draws while a slider is dragged (floor: 30 a second). The
+extension is built and installed into a scratch home, and tests/drag_window_session.py runs under Xvfb on this photo:
+the Oil node's Brush moved at every frame for ``--seconds``, with the result in an Image Editor beside the node editor.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
 import statistics
 import tempfile
 import time
 
 import cv2
 import numpy as np
+from pathlib import Path
+
 from sklearn.datasets import load_sample_image
 from timing import markdown_table, time_runs
 
@@ -105,7 +114,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--only", default="", help="comma-separated node types (rows) to run; default: all")
+    parser.add_argument("--window", metavar="BLENDER", help="a Blender binary: measure the frames its window draws during a drag")
+    parser.add_argument("--seconds", type=float, default=4.0, help="with --window: how long the slider is dragged")
     args = parser.parse_args()
+    if args.window:
+        return window(args.window, args.seconds)
     os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="mixmedia-bench-"))
     import bpy
 
@@ -137,9 +150,47 @@ def main() -> None:
     addon.unregister()
     print(f"\n1 MP ({rgb.shape[1]}×{rgb.shape[0]}), bpy {bpy.app.version_string}; medians of {args.repeat} edits; "
           f"reference GaussianBlur σ5 {reference * 1000:.1f} ms\n")
-    print(markdown_table(["node type", "edit", "first shown s", "full size s", "longest step ms", "× reference (full)", "target"],
-                         [[row, what, f"{first:.3f}", f"{full:.3f}", f"{longest * 1000:.1f}", f"{full / reference:.1f}",
-                           verdict(row, first, full)] for row, what, first, full, longest in rows]))
+    print(markdown_table(["node type", "edit", "first shown s", "full size s", "longest step ms", "× reference (first, full)",
+                          "target"],
+                         [[row, what, f"{first:.3f}", f"{full:.3f}", f"{longest * 1000:.1f}",
+                           f"{first / reference:.1f}, {full / reference:.1f}", verdict(row, first, full)]
+                          for row, what, first, full, longest in rows]))
+
+
+#: The window session that drags a slider.
+DRAG_SESSION = Path(__file__).resolve().parents[1] / "tests" / "drag_window_session.py"
+
+
+def window(blender: str, seconds: float) -> None:
+    """The drag session in ``blender``'s window under Xvfb, the extension installed in a scratch home; its figures."""
+    from mixmedia.addon import build
+
+    home = Path(tempfile.mkdtemp(prefix="mixmedia-drag-"))
+    env = {**os.environ, "HOME": str(home), "BLENDER_USER_RESOURCES": str(home / "blender")}
+    version = subprocess.run([blender, "-b", "--factory-startup", "--python-expr", "import sys; print('PYTHON', *sys.version_info[:2])"],
+                             capture_output=True, text=True, timeout=120, env=env).stdout
+    python = ".".join(next(line for line in version.splitlines() if line.startswith("PYTHON ")).split()[1:])
+    zip_path = build.build(home / "zip", ("linux-x64",), (python,))["linux-x64", python]
+    subprocess.run([blender, "--command", "extension", "install-file", "-r", "user_default", "-e", str(zip_path)],
+                   capture_output=True, check=True, timeout=300, env=env)
+    photo_path = home / "china.png"
+    cv2.imwrite(str(photo_path), cv2.cvtColor(np.round(photo() * 255).astype(np.uint8), cv2.COLOR_RGB2BGR))
+    artefacts = home / "artefacts"
+    done = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", blender, "--python", str(DRAG_SESSION), "--",
+                           str(artefacts), str(photo_path), str(seconds)], capture_output=True, text=True, timeout=600, env=env)
+    report = json.loads((artefacts / "drag.json").read_text())
+    if report["problems"] or "node_editor_fps" not in report:
+        raise SystemExit(f"the drag session failed: {report['problems']}\n{(done.stdout + done.stderr)[-3000:]}")
+    runs = report["runs"]
+    print(f"Blender window ({blender}, Xvfb), 1 MP photo, the Oil node's Brush moved every 1/60 s for {report['drag_seconds']:.1f} s "
+          f"({report['moves']} moves); screenshots in {artefacts}\n")
+    print(markdown_table(["while", "node editor frames/s", "longest wait between frames s", "target"], [
+        ["nothing runs", f"{report['idle_fps']:.1f}", f"{report['idle_longest_gap']:.3f}", ""],
+        ["the slider is dragged", f"{report['node_editor_fps']:.1f}", f"{report['node_editor_longest_gap']:.3f}",
+         ("ok" if report["node_editor_fps"] >= 30 else "OVER") + " (≥ 30 frames/s)"]]))
+    print(f"\nruns during the drag: {report['runs_during_drag'].count('quick')} quick looks, {report['runs_during_drag'].count('full')} "
+          f"full size; after letting go, {runs.count('full') - report['runs_during_drag'].count('full')} full-size run, "
+          f"settled in {report['settle_seconds']:.2f} s; the image editor drew {report['image_editor_fps']:.1f} frames/s")
 
 
 def verdict(row: str, first: float, full: float) -> str:

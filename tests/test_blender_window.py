@@ -1,6 +1,7 @@
 """The Mixed Media editor in a real Blender window under Xvfb, used as a user does: the examples, every node type and the
 gallery (tests/blender_window_session.py); painting over the levels (tests/painting_window_session.py); Evaluate with its
-status bar and Esc (tests/evaluate_window_session.py); the editor's habits (tests/habits_window_session.py). Each
+status bar and Esc (tests/evaluate_window_session.py); the editor's habits (tests/habits_window_session.py); a slider
+dragged with Auto update on (tests/drag_window_session.py). Each
 screenshot a test looks at is checked by the pixels of a region the session's report names (tests/window_pictures.py).
 
 Blender is ``$MIXMEDIA_BLENDER`` or ``blender`` on PATH, the X server ``xvfb-run``; without either the
@@ -20,6 +21,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 
@@ -32,6 +34,7 @@ SESSION = Path(__file__).with_name("blender_window_session.py")
 PAINTING_SESSION = Path(__file__).with_name("painting_window_session.py")
 HABITS_SESSION = Path(__file__).with_name("habits_window_session.py")
 EVALUATE_SESSION = Path(__file__).with_name("evaluate_window_session.py")
+DRAG_SESSION = Path(__file__).with_name("drag_window_session.py")
 EXAMPLES = sorted((ROOT / "blend_examples").glob("*.blend"))
 #: Whole session: three examples, every node type, evaluations, auto update and the gallery (about 90 s measured).
 TIMEOUT = 300
@@ -166,6 +169,16 @@ def evaluating(blender, installed, artefacts, photo) -> dict:
 @pytest.fixture(scope="module")
 def habits(blender, installed, artefacts, photo) -> dict:
     return window_session(HABITS_SESSION, "habits", blender, blender_env(installed), artefacts, photo)
+
+
+@pytest.fixture(scope="module")
+def dragging(blender, installed, artefacts) -> dict:
+    """The drag session on a 1 MP photo (scikit-image's coffee, 1224×816)."""
+    from skimage import data
+
+    rgb = cv2.resize(data.coffee(), (1224, 816), interpolation=cv2.INTER_CUBIC).astype(np.float32) / 255
+    photo = engine.write(artefacts / "photo_1mp.png", Picture(np.clip(rgb, 0, 1)))
+    return window_session(DRAG_SESSION, "drag", blender, blender_env(installed), artefacts, photo)
 
 
 # --- painting over the levels (tests/painting_window_session.py) ------------------------------------------------------
@@ -316,3 +329,28 @@ def test_ctrl_g_pressed_over_the_editor_says_why_there_are_no_groups(evaluating)
     assert evaluating["ctrl_g_nodes"] == [13, 13] and evaluating["ctrl_g_groups"] == 0
     message = np.abs(status_bar(evaluating, "ctrl_g") - status_bar(evaluating, "before_keys")).max(axis=2) > 0.2
     assert message.sum() > 200, "no message in the status bar after Ctrl G"
+
+
+# --- a slider dragged with Auto update on (tests/drag_window_session.py) ----------------------------------------------
+
+
+def test_a_dragged_slider_shows_quick_looks_and_lands_on_the_full_size_result(dragging, artefacts):
+    assert dragging["problems"] == [] and dragging["steps"][-1] == "done" and dragging["tracebacks"] == 0, dragging["log"][-3000:]
+    assert dragging["error"] == "" and "quick" in dragging["runs_during_drag"]  # a quick look while the slider moved
+    assert len(dragging["runs"]) <= dragging["moves"] + 1  # edits coalesced: never a run per move queued up
+    assert dragging["runs"][-1] == "full" and dragging["settled_against_evaluate"] < 1e-5  # the value let go at, in full
+    # What the Image Editor shows: a new picture as the drag ends, and once let go the result the image holds.
+    idle, dragged, settled = (image_pixels(dragging["pixels"][shot], dragging["screenshots"][shot]) for shot in
+                              ("idle", "dragging", "settled"))
+    seen = idle[1] & dragged[1] & settled[1]
+    assert seen.mean() > 0.5
+    assert (np.abs(dragged[0] - idle[0]).max(axis=2) > 0.1)[seen].mean() > 0.02
+    # Where the last value's result differs from the first (seen at the screen's scale), the screen shows the last.
+    first, result = (cv2.blur(engine.read(str(artefacts / name)).rgb, (5, 5)) for name in ("drag_first.png", "drag_result.png"))
+    shown = cv2.blur(settled[0], (5, 5))
+    differ = seen & (np.abs(result - first).sum(axis=2) > 0.1)
+    to_first, to_result = (np.abs(shown - picture)[differ].mean() for picture in (first, result))
+    print(f"{differ.mean():.1%} differ; the settled screen to the first result {to_first:.4f}, to the last {to_result:.4f}")
+    assert differ.mean() > 0.01 and to_result < 0.7 * to_first
+    # The window kept drawing while the worker ran (the frame rate itself: python bench/interactive.py --window).
+    assert dragging["node_editor_fps"] > 0 and dragging["moves"] > 1
