@@ -1,12 +1,13 @@
 """A quick look at an edit: the nodes it changed, and what follows them, run at a reduced size.
 
 After a full-size run has been :meth:`Proxy.record`-ed, :meth:`Proxy.run` runs an edited graph on a copy of the photo
-about :data:`PROXY_PIXELS` in size. The nodes the edit left as they were (the same type, parameters, links and outside
-fingerprint, and all the same upstream) are not run: their last full-size outputs are given to the run made small
-(images area-averaged, masks and level maps by their nearest pixels), so the proxy stands on the same segmentation and
-paintings as the full render. The nodes that run are given the full photo's lengths, shrunk (``proxy_of``): a stroke
-is as wide, against the picture, as it will be at full size. The result is the full render's look in small, to be grown
-back to the photo's size (:func:`grow`); the full-size run follows it.
+at most :data:`PROXY_PIXELS` in size, smaller where the edit's nodes were slow (:meth:`Proxy.pixels`). The nodes the
+edit left as they were (the same type, parameters, links and outside fingerprint, and all the same upstream) are not
+run: their last full-size outputs are given to the run made small (images area-averaged, masks and level maps by their
+nearest pixels), so the proxy stands on the same segmentation and paintings as the full render. The nodes that run are
+given the full photo's lengths, shrunk (``proxy_of``): a stroke is as wide, against the picture, as it will be at full
+size. The result is the full render's look in small, to be grown back to the photo's size (:func:`grow`); the
+full-size run follows it.
 """
 
 from __future__ import annotations
@@ -24,8 +25,12 @@ from .graph import Graph
 from .node_types import NODE_TYPES, RunContext
 from .sockets import LevelMap
 
-#: The proxy's size in pixels: about what an editor shows of a picture beside the node editor.
+#: The proxy's size in pixels at most (about what an editor shows of a picture beside the node editor), and at least.
 PROXY_PIXELS = 80_000
+SMALLEST_PROXY = 30_000
+#: Seconds an edit's nodes should take at the proxy's size: it is the photo's size scaled by this over their last
+#: full-size seconds (between the two sizes above), so a slow medium, or a slow machine, gets a smaller proxy.
+PROXY_SECONDS = 0.05
 #: An edit whose nodes took less than this many seconds at full size is not worth a proxy: it runs at full size at once.
 WORTH_A_PROXY = 0.06
 
@@ -102,17 +107,28 @@ class Proxy:
         never timed counts as slow), and something is left to give the proxy."""
         if photo is None or self.recorded is None or any("host_thread" in NODE_TYPES[n.type].tags for n in graph.nodes.values()):
             return False
+        same, seconds = self._estimate(graph, photo, images, targets)
+        return bool(same) and seconds > WORTH_A_PROXY
+
+    def pixels(self, seconds: float, photo: np.ndarray) -> int:
+        """The proxy's size for an edit whose nodes took ``seconds`` at full size on ``photo``."""
+        wanted = photo.shape[0] * photo.shape[1] * PROXY_SECONDS / seconds if seconds > 0 else math.inf
+        return int(min(PROXY_PIXELS, max(SMALLEST_PROXY, wanted)))
+
+    def _estimate(self, graph: Graph, photo, images: dict, targets) -> tuple[set[str], float]:
+        """The unchanged nodes, and the last full-size seconds of the others (a node never timed: infinite)."""
         same = self.unchanged(graph, photo, images)
         redo = upstream_of(graph, [graph.output_node().id, *targets]) - same
-        return bool(same) and sum(self.seconds.get(node_id, math.inf) for node_id in redo) > WORTH_A_PROXY
+        return same, sum(self.seconds.get(node_id, math.inf) for node_id in redo)
 
     def run(self, graph: Graph, photo: np.ndarray, images: dict, progress: Progress | None = None,
             targets=()) -> RunResult:
         """The edited ``graph`` at the proxy's size on the recorded run's unchanged outputs (every result at that size:
         :func:`grow` makes the output the photo's size)."""
-        shape = proxy_shape(photo.shape)
+        same, seconds = self._estimate(graph, photo, images, targets)
+        shape = proxy_shape(photo.shape, self.pixels(seconds, photo))
         needed = upstream_of(graph, [graph.output_node().id, *targets])
-        given = {node_id: self._shrunk(node_id, shape) for node_id in needed & self.unchanged(graph, photo, images)}
+        given = {node_id: self._shrunk(node_id, shape) for node_id in needed & same}
         return self.executor.run(graph, shrink(photo, shape), progress, {k: shrink(v, shape) for k, v in images.items()},
                                  preview=True, targets=targets, given=given, proxy_of=photo.shape)
 
