@@ -181,16 +181,17 @@ def window(blender: str, seconds: float) -> None:
     report = json.loads((artefacts / "drag.json").read_text())
     if report["problems"] or "node_editor_fps" not in report:
         raise SystemExit(f"the drag session failed: {report['problems']}\n{(done.stdout + done.stderr)[-3000:]}")
-    runs = report["runs"]
+    (full_before, quick_before), (full_dragged, quick_dragged), (full_settled, _) = (
+        report[f"paintings_{when}"] for when in ("before", "dragged", "settled"))
     print(f"Blender window ({blender}, Xvfb), 1 MP photo, the Oil node's Brush moved every 1/60 s for {report['drag_seconds']:.1f} s "
           f"({report['moves']} moves); screenshots in {artefacts}\n")
     print(markdown_table(["while", "node editor frames/s", "longest wait between frames s", "target"], [
         ["nothing runs", f"{report['idle_fps']:.1f}", f"{report['idle_longest_gap']:.3f}", ""],
         ["the slider is dragged", f"{report['node_editor_fps']:.1f}", f"{report['node_editor_longest_gap']:.3f}",
          ("ok" if report["node_editor_fps"] >= 30 else "OVER") + " (≥ 30 frames/s)"]]))
-    print(f"\nruns during the drag: {report['runs_during_drag'].count('quick')} quick looks, {report['runs_during_drag'].count('full')} "
-          f"full size; after letting go, {runs.count('full') - report['runs_during_drag'].count('full')} full-size run, "
-          f"settled in {report['settle_seconds']:.2f} s; the image editor drew {report['image_editor_fps']:.1f} frames/s")
+    print(f"\nthe Oil node painted {quick_dragged - quick_before} quick looks and {full_dragged - full_before} times at full size "
+          f"during the drag, {full_settled - full_dragged} at full size after letting go (settled in {report['settle_seconds']:.2f} s); "
+          f"the image editor drew {report['image_editor_fps']:.1f} frames/s")
 
 
 def verdict(row: str, first: float, full: float) -> str:

@@ -66,9 +66,10 @@ def frames(kind: str, start: float, end: float) -> tuple[float, float]:
 
 
 def watch_runs(tree_state, seen: dict) -> None:
+    """Note the run going on, if new: ``seen`` maps its id to (the run, kept so that its id is not reused; its kind)."""
     running = tree_state.running
     if running is not None and id(running) not in seen:
-        seen[id(running)] = "quick" if getattr(running, "quick", False) else "full"
+        seen[id(running)] = running, "quick" if getattr(running, "quick", False) else "full"
 
 
 def idle(nodes_area, seconds: float):
@@ -80,9 +81,16 @@ def idle(nodes_area, seconds: float):
     REPORT["idle_fps"], REPORT["idle_longest_gap"] = frames("NODE_EDITOR", start, time.monotonic())
 
 
+def paintings(tree_state) -> tuple[int, int]:
+    """How many times the Oil node has painted: at full size, and in quick looks."""
+    proxy = getattr(tree_state, "proxy", None)
+    return tree_state.executor.evaluations["paint1"], proxy.executor.evaluations["paint1"] if proxy else 0
+
+
 def drag(tree, nodes_area, tree_state):
     """Steps: the Oil node's Brush moved at every frame for DRAG_SECONDS, its editor redrawn as a dragged field is."""
     node, seen, moves = tree.nodes["paint1"], {}, 0
+    REPORT["paintings_before"] = paintings(tree_state)
     start = time.monotonic()
     while (now := time.monotonic()) - start < DRAG_SECONDS:
         phase = (now - start) / DRAG_SECONDS
@@ -97,7 +105,8 @@ def drag(tree, nodes_area, tree_state):
     REPORT["drag_seconds"], REPORT["moves"] = end - start, moves
     REPORT["node_editor_fps"], REPORT["node_editor_longest_gap"] = frames("NODE_EDITOR", start, end)
     REPORT["image_editor_fps"], REPORT["image_editor_longest_gap"] = frames("IMAGE_EDITOR", start, end)
-    REPORT["runs_during_drag"] = list(seen.values())
+    REPORT["runs_during_drag"] = [kind for _, kind in seen.values()]
+    REPORT["paintings_dragged"] = paintings(tree_state)
     return seen
 
 
@@ -110,7 +119,8 @@ def settle(tree_state, seen: dict):
         yield FRAME
     yield 0.3  # the poll's last publish and redraw
     REPORT["settle_seconds"] = time.monotonic() - start
-    REPORT["runs"] = list(seen.values())
+    REPORT["runs"] = [kind for _, kind in seen.values()]
+    REPORT["paintings_settled"] = paintings(tree_state)
 
 
 def save(name: str, rgb) -> None:

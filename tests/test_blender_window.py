@@ -336,9 +336,12 @@ def test_ctrl_g_pressed_over_the_editor_says_why_there_are_no_groups(evaluating)
 
 def test_a_dragged_slider_shows_quick_looks_and_lands_on_the_full_size_result(dragging, artefacts):
     assert dragging["problems"] == [] and dragging["steps"][-1] == "done" and dragging["tracebacks"] == 0, dragging["log"][-3000:]
-    assert dragging["error"] == "" and "quick" in dragging["runs_during_drag"]  # a quick look while the slider moved
-    assert len(dragging["runs"]) <= dragging["moves"] + 1  # edits coalesced: never a run per move queued up
-    assert dragging["runs"][-1] == "full" and dragging["settled_against_evaluate"] < 1e-5  # the value let go at, in full
+    (full_before, quick_before), (full_dragged, quick_dragged), (full_settled, quick_settled) = (
+        dragging[f"paintings_{when}"] for when in ("before", "dragged", "settled"))
+    assert dragging["error"] == "" and quick_dragged - quick_before >= 2  # quick looks in turn while the slider moved
+    assert quick_settled - quick_before <= dragging["moves"] + 1  # edits coalesced: never a run per move queued up
+    assert full_settled > full_dragged  # once let go, the full size
+    assert dragging["settled_against_evaluate"] < 1e-5  # of the value let go at, as Evaluate gives it
     # What the Image Editor shows: a new picture as the drag ends, and once let go the result the image holds.
     idle, dragged, settled = (image_pixels(dragging["pixels"][shot], dragging["screenshots"][shot]) for shot in
                               ("idle", "dragging", "settled"))
