@@ -80,18 +80,23 @@ def library_paths(digest: str) -> tuple[Path, Path]:
     return stem.with_name(stem.name + importlib.machinery.EXTENSION_SUFFIXES[0]), stem.with_suffix(".json")
 
 
+#: numba's names of the arrays seen so far, by dtype, dimensions and flags: a kernel is called with few kinds of array, and
+#: naming one anew (numpy's ``dtype.name`` is slow Python) costs a small kernel's call more than its work.
+_ARRAY_NAMES: dict[tuple, str | None] = {}
+#: The same for numpy's scalars, by type.
+_SCALAR_NAMES: dict[type, str] = {}
+
+
 def type_name(value) -> str | None:
     """numba's name for the type of a kernel argument (``array(float32, 2d, C)``, ``int64``…), without numba; None for
     a value this library cannot tell (the call then goes to numba)."""
     import numpy as np
 
     if isinstance(value, np.ndarray):
-        flags = value.flags
-        layout = "C" if flags.c_contiguous else "F" if flags.f_contiguous else "A"
-        name = f"array({value.dtype.name}, {value.ndim}d, {layout})"
-        if not flags.aligned:
-            return None
-        return name if flags.writeable else "readonly " + name
+        kind = (value.dtype, value.ndim, value.flags.num)  # the flags' bits: contiguity, alignment, writeability…
+        if kind not in _ARRAY_NAMES:
+            _ARRAY_NAMES[kind] = _array_name(value)
+        return _ARRAY_NAMES[kind]
     if isinstance(value, (bool, np.bool_)):
         return "bool"
     if isinstance(value, int):
@@ -99,10 +104,21 @@ def type_name(value) -> str | None:
     if isinstance(value, float):
         return "float64"
     if isinstance(value, np.generic):
-        return value.dtype.name
+        if type(value) not in _SCALAR_NAMES:
+            _SCALAR_NAMES[type(value)] = value.dtype.name
+        return _SCALAR_NAMES[type(value)]
     if isinstance(value, tuple) and value and all(type(item) is int for item in value):
         return f"UniTuple(int64 x {len(value)})"
     return None
+
+
+def _array_name(value) -> str | None:
+    flags = value.flags
+    if not flags.aligned:
+        return None
+    layout = "C" if flags.c_contiguous else "F" if flags.f_contiguous else "A"
+    name = f"array({value.dtype.name}, {value.ndim}d, {layout})"
+    return name if flags.writeable else "readonly " + name
 
 
 def signature_key(args) -> tuple | None:
