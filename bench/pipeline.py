@@ -1,6 +1,6 @@
 """Per-stage and whole-render times of the default preset at 1 MP and 12 MP, and peak memory.
 
-    python bench/pipeline.py [--sizes 1,12] [--repeat 3] [--presets default,portrait]
+    python bench/pipeline.py [--sizes 1,12] [--repeat 3] [--presets default,portrait] [--regions]
 
 Each size runs in its own process so its peak RSS is its own. The reference row is one
 cv2.GaussianBlur (sigma 5) of the same image, measured in the same process: ratios against it
@@ -8,6 +8,11 @@ are steadier than seconds on a shared machine. The whole render is also timed wi
 one at a time (no filter painting beside another node, :mod:`mixmedia.nodes.overlap`), in the
 same runs, with the CPU seconds of both; stages overlap, so their times add up to more than the
 whole. Further presets (``--presets``) are timed whole, against the default in the same run.
+
+``--regions`` also prints, for each fusion stage of the first preset, how much of the frame its source medium would
+have to paint were it painted only where the stage reads it: the stage's mask grown by what the fuse reads around it
+(a pixel, and three sigmas of its texture fade's blur), and that grown further by a medium's own reach (a stroke
+that starts outside the region and ends in it).
 """
 
 from __future__ import annotations
@@ -71,13 +76,55 @@ def measure(megapixels: float, repeat: int, presets: list[str]) -> dict:
             "reference": statistics.median(references), "peak_mb": peak_mb, "presets": presets}
 
 
+#: A medium's own reach, px at 1 MP, for the ``--regions`` table: about a pencil stroke, a fine and a broad oil stroke.
+REACHES = (32, 64, 128)
+
+
+def regions(megapixels: float, preset: str) -> list[dict]:
+    """For each Poisson fuse of ``preset`` on the photo: the share of the frame in its mask, in the region the fuse
+    reads of its source, and in that grown by each of :data:`REACHES` (scaled to the photo), in that order."""
+    import cv2
+    import numpy as np
+
+    from mixmedia import nodes
+    from mixmedia.engine.fusion.fuse import TEXTURE_FADE
+    from mixmedia.engine.params import length_scale, scale_lengths
+
+    image = photo(megapixels)
+    graph = nodes.load_preset(preset)
+    run = nodes.Executor().run(graph, image)
+
+    def grown(mask, px):
+        radius = max(1, round(px))
+        return cv2.dilate(mask.view(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1,) * 2)) > 0
+
+    rows = []
+    for node_id, node in graph.nodes.items():
+        if node.type != "poisson_fuse":
+            continue
+        source, (mask_node, mask_output) = node.inputs["source"][0], node.inputs["mask"]
+        mask = np.ascontiguousarray(run.value(mask_node, mask_output))
+        fade = scale_lengths((TEXTURE_FADE,), {TEXTURE_FADE.name: graph.resolved_params(node_id)[TEXTURE_FADE.name]},
+                             image.shape)[TEXTURE_FADE.name]
+        read = grown(mask, 1 + 3 * 0.5 * fade) if fade > 0 else grown(mask, 1)
+        reached = [float(grown(read, px * length_scale(image.shape)).mean()) for px in REACHES]
+        rows.append({"stage": node_id, "source": source, "mask": float(mask.mean()), "read": float(read.mean()),
+                     "reached": reached})
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", default="1,12", help="megapixels, comma-separated")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--presets", default="default", help="the first is timed by stage, the others whole, comma-separated")
+    parser.add_argument("--regions", action="store_true", help="also the share of the frame each fused medium is read over")
     parser.add_argument("--child", type=float, help=argparse.SUPPRESS)
+    parser.add_argument("--child-regions", type=float, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.child_regions:
+        print(json.dumps(regions(args.child_regions, args.presets.split(",")[0])))
+        return
     if args.child:
         print(json.dumps(measure(args.child, args.repeat, args.presets.split(","))))
         return
@@ -87,6 +134,21 @@ def main() -> None:
                               capture_output=True, text=True, check=True)
         runs[size] = json.loads(done.stdout.strip().splitlines()[-1])
     report(runs)
+    if args.regions:
+        for size in runs:
+            done = subprocess.run([sys.executable, __file__, "--child-regions", str(size), "--presets", args.presets],
+                                  capture_output=True, text=True, check=True)
+            report_regions(size, json.loads(done.stdout.strip().splitlines()[-1]))
+
+
+def report_regions(size: float, rows: list[dict]) -> None:
+    print(f"\nshare of the frame a fused medium is read over at {size:g} MP (its stage's mask; grown by what the fuse reads "
+          "around it; and by a medium's own reach, px at 1 MP):\n")
+    print("| stage | source | mask | read | " + " | ".join(f"+{px} px" for px in REACHES) + " |")
+    print("|---" * (4 + len(REACHES)) + "|")
+    for row in rows:
+        print(f"| {row['stage']} | {row['source']} | {row['mask']:.0%} | {row['read']:.0%} | "
+              + " | ".join(f"{share:.0%}" for share in row["reached"]) + " |")
 
 
 def report(runs: dict) -> None:
