@@ -41,23 +41,65 @@ FLAT_ENERGY, FORM_ENERGY = (8 * 0.008) ** 2, (8 * 0.02) ** 2
 
 def hatching_flow(grey: np.ndarray, sigma: float) -> tuple[Flow, np.ndarray]:
     """The flow of ``grey`` at the scale ``sigma`` px, turned to the hand's slant where it is not coherent, and how much
-    form each place has, in [0, 1] (0 flat: a plain wall, a blurred background; 1 a form worth cross-hatching)."""
+    form each place has, in [0, 1] (0 flat: a plain wall, a blurred background; 1 a form worth cross-hatching).
+
+    The planes are worked on in place (the same operations, in the same order, as the formulas in the comments): a
+    drawing's peak memory is reached here, beside the photo's pencils and tone planes.
+    """
     smooth = gaussian(grey, 1.0)
     gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3)
+    del smooth
     jxx, jyy, jxy = (wide_gaussian(g, sigma) for g in (gx * gx, gy * gy, gx * gy))
-    trace = jxx + jyy
-    strength = float(np.mean(trace[::2, ::2])) + 1e-6
-    form = np.clip((trace - FLAT_ENERGY) * np.float32(1.0 / (FORM_ENERGY - FLAT_ENERGY)), 0.0, 1.0)
-    isotropic = 0.5 * (jxx + jyy) - np.sqrt(0.25 * (jxx - jyy) ** 2 + jxy * jxy)  # the minor eigenvalue
-    slant = (INCOHERENT_SLANT + FLAT_OVERRIDE * (1.0 - form)) * np.maximum(isotropic, 0.0) + FLAT_SLANT * strength
+    del gx, gy
+    form = jxx + jyy  # the trace, then the form: clip((trace − FLAT_ENERGY) / (FORM_ENERGY − FLAT_ENERGY), 0, 1)
+    strength = float(np.mean(form[::2, ::2])) + 1e-6
+    form -= FLAT_ENERGY
+    form *= np.float32(1.0 / (FORM_ENERGY - FLAT_ENERGY))
+    np.clip(form, 0.0, 1.0, out=form)
+    isotropic = _half_trace(jxx, jyy)
+    isotropic -= _half_gap(jxx, jyy, jxy)  # the minor eigenvalue
+    # slant = (INCOHERENT_SLANT + FLAT_OVERRIDE · (1 − form)) · max(isotropic, 0) + FLAT_SLANT · strength
+    slant = np.subtract(1.0, form, dtype=np.float32)
+    slant *= FLAT_OVERRIDE
+    slant += INCOHERENT_SLANT
+    slant *= np.maximum(isotropic, 0.0, out=isotropic)
+    del isotropic
+    slant += FLAT_SLANT * strength
     theta = np.deg2rad(HAND_SLANT)
     nx, ny = np.sin(theta), np.cos(theta)  # the slanted edge's normal, (x right, y down)
     jxx += slant * (nx * nx)
     jyy += slant * (ny * ny)
     jxy += slant * (nx * ny)
-    half_gap = np.sqrt(0.25 * (jxx - jyy) ** 2 + jxy * jxy)
-    coherence = (half_gap / (0.5 * (jxx + jyy) + 1e-12)) ** 2
-    normal = 0.5 * np.arctan2(2 * jxy, jxx - jyy)  # the gradient's direction, (x right, y down)
-    flow = Flow(-np.sin(normal).astype(np.float32), np.cos(normal).astype(np.float32), coherence.astype(np.float32))
+    del slant
+    coherence = _half_gap(jxx, jyy, jxy)  # (half gap / (trace / 2 + 1e-12))²
+    mean = _half_trace(jxx, jyy)
+    mean += 1e-12
+    coherence /= mean
+    np.square(coherence, out=coherence)
+    del mean
+    normal = np.multiply(2, jxy, dtype=np.float32)  # 0.5 · atan2(2 jxy, jxx − jyy): the gradient's direction
+    del jxy
+    np.arctan2(normal, np.subtract(jxx, jyy, out=jxx), out=normal)
+    normal *= 0.5
+    del jxx, jyy
+    tangent_x = np.sin(normal)
+    np.negative(tangent_x, out=tangent_x)
+    flow = Flow(tangent_x, np.cos(normal, out=normal), coherence)
     return flow, form
+
+
+def _half_trace(jxx: np.ndarray, jyy: np.ndarray) -> np.ndarray:
+    """0.5 · (jxx + jyy), a new plane."""
+    half = jxx + jyy
+    half *= 0.5
+    return half
+
+
+def _half_gap(jxx: np.ndarray, jyy: np.ndarray, jxy: np.ndarray) -> np.ndarray:
+    """√(0.25 · (jxx − jyy)² + jxy²), half the gap between the tensor's eigenvalues, a new plane."""
+    gap = jxx - jyy
+    np.square(gap, out=gap)
+    gap *= 0.25
+    gap += jxy * jxy
+    return np.sqrt(gap, out=gap)

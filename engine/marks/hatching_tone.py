@@ -41,11 +41,24 @@ def layer_density(darkness: np.ndarray, tones: np.ndarray, index: int, flat: np.
     """Hatch layer ``index``'s weight (:func:`tone_weight`), the mid-tones' cross-hatching moved to the first layer where
     the form is ``flat`` (an even tone of parallel strokes on a plain wall, not crossed strokes that read as texture);
     the darkest tones' layer stays crossed."""
-    flat = flat * np.clip((tones[-1] - darkness) / TONE_RAMP, 0.0, 1.0)  # nearing the darkest tones, crossed again
+    # in place from here, each plane let go once used: this runs beside the drawing's largest planes
+    flat_here = np.subtract(tones[-1], darkness)
+    flat_here /= TONE_RAMP
+    np.clip(flat_here, 0.0, 1.0, out=flat_here)
+    flat_here *= flat  # nearing the darkest tones, crossed again
     if index > 0:
-        return tone_weight(darkness, tones[index]) * (1.0 if index == len(tones) - 1 else 1.0 - flat)
-    crossing = sum(tone_weight(darkness, tone) for tone in tones[1:-1])
-    return tone_weight(darkness, tones[0]) + crossing * flat
+        weight = tone_weight(darkness, tones[index])
+        if index < len(tones) - 1:
+            weight *= np.subtract(1.0, flat_here, out=flat_here)
+        return weight
+    weight = tone_weight(darkness, tones[0])
+    if len(tones) > 2:
+        crossing = tone_weight(darkness, tones[1])
+        for tone in tones[2:-1]:
+            crossing += tone_weight(darkness, tone)
+        crossing *= flat_here
+        weight += crossing
+    return weight
 
 
 def hatch_shares(darkness: np.ndarray, cover: np.ndarray, tones: np.ndarray, smudge: float) -> np.ndarray:
