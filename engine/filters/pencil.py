@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param
+from ..runtime.compiled import compiled, in_bands
 from ..marks.common import gaussian, luma, smooth_at_scale
 from ..marks.hatching import Strokes, draw, drawn_value, hatching_params
 from .registry import register
@@ -63,8 +64,8 @@ def pencil_colours(rgb: np.ndarray, stroke_width: float, saturation: float) -> n
 
     def saturated(image, sigma):
         local = gaussian(image, sigma)
-        grey = luma(local)[..., None]
-        return np.clip(grey + saturation * (local - grey), 0.0, 1.0)
+        in_bands(_saturate_rows, 0, local.shape[0], local, luma(local), np.float32(saturation))
+        return local
 
     return smooth_at_scale(saturated, rgb, stroke_width)
 
@@ -77,14 +78,33 @@ def pencils(colour: np.ndarray, white: float) -> np.ndarray:
     sparsely in a brick red; only dark values take a darker pencil (and then cover more). Its
     chroma is the photo's divided by the share of paper its strokes cover, so that from a step
     back (strokes and the paper between them averaged) the drawing has the photo's colour.
-    ``colour`` (a temporary of the caller's) becomes the pencils, in place.
+    ``colour`` (a temporary of the caller's) becomes the pencils, in place, in one compiled pass.
     """
     grey = luma(colour)
     value = np.maximum(drawn_value(grey, white, white - LIGHT_STRETCH), 1e-3)
     wanted = 1.0 - (1.0 - value) / USUAL_COVER  # the pencil's luma that gives the value at that cover
     depth = np.clip(wanted / np.maximum(grey, 1e-3), LEAST_DEPTH, MOST_DEPTH)
     cover = np.clip((1.0 - value) / np.maximum(1.0 - depth * grey, 0.05), LEAST_COVER, 1.0)
-    chroma = np.subtract(colour, grey[..., None], out=colour)
-    chroma *= (1.0 / cover)[..., None]  # boosted
-    chroma += (depth * grey)[..., None]
-    return np.clip(chroma, 0.0, 1.0, out=chroma)
+    in_bands(_boost_rows, 0, colour.shape[0], colour, grey, 1.0 / cover, depth * grey)
+    return colour
+
+
+@compiled
+def _saturate_rows(local, grey, saturation, first, last):
+    """Rows first..last−1 of ``local`` (H×W×3) in place: clip(grey + saturation · (local − grey), 0, 1)."""
+    for y in range(first, last):
+        for x in range(local.shape[1]):
+            g = grey[y, x]
+            for c in range(3):
+                local[y, x, c] = min(max(g + saturation * (local[y, x, c] - g), np.float32(0.0)), np.float32(1.0))
+
+
+@compiled
+def _boost_rows(colour, grey, boost, base, first, last):
+    """Rows first..last−1 of ``colour`` (H×W×3) in place: clip((colour − grey) · boost + base, 0, 1), the chroma boosted
+    about the pencil's own luma ``base``."""
+    for y in range(first, last):
+        for x in range(colour.shape[1]):
+            g, b, offset = grey[y, x], boost[y, x], base[y, x]
+            for c in range(3):
+                colour[y, x, c] = min(max((colour[y, x, c] - g) * b + offset, np.float32(0.0)), np.float32(1.0))
