@@ -67,17 +67,49 @@ def edge_tangent_flow(grey: np.ndarray, sigma: float, *, prior_angle: float = 45
     smooth = gaussian(grey, 1.0)
     gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3)
+    del smooth
     jxx, jyy, jxy = (wide_gaussian(g, sigma) for g in (gx * gx, gy * gy, gx * gy))
+    del gx, gy
     strength = float(np.mean(jxx[::2, ::2] + jyy[::2, ::2])) + 1e-6
     theta = np.deg2rad(prior_angle)
     nx, ny = np.sin(theta), np.cos(theta)  # the prior edge's normal, (x right, y down)
     jxx += prior * strength * nx * nx
     jyy += prior * strength * ny * ny
     jxy += prior * strength * nx * ny
-    half_gap = np.sqrt(0.25 * (jxx - jyy) ** 2 + jxy * jxy)
-    coherence = (half_gap / (0.5 * (jxx + jyy) + 1e-12)) ** 2
-    normal = 0.5 * np.arctan2(2 * jxy, jxx - jyy)  # the gradient's direction, (x right, y down)
-    return Flow(-np.sin(normal).astype(np.float32), np.cos(normal).astype(np.float32), coherence.astype(np.float32))
+    return tensor_flow(jxx, jyy, jxy)
+
+
+def tensor_flow(jxx: np.ndarray, jyy: np.ndarray, jxy: np.ndarray) -> Flow:
+    """The flow of a structure tensor (float32 planes, used up: the flow is worked out in them, in place): its minor
+    eigenvector, and its coherence (half gap / (trace / 2 + 1e-12))²."""
+    coherence = half_gap(jxx, jyy, jxy)
+    mean = half_trace(jxx, jyy)
+    mean += 1e-12
+    coherence /= mean
+    np.square(coherence, out=coherence)
+    del mean
+    normal = np.multiply(2, jxy, dtype=np.float32)  # 0.5 · atan2(2 jxy, jxx − jyy): the gradient's direction
+    np.arctan2(normal, np.subtract(jxx, jyy, out=jxx), out=normal)
+    normal *= 0.5
+    tangent_x = np.sin(normal)
+    np.negative(tangent_x, out=tangent_x)
+    return Flow(tangent_x, np.cos(normal, out=normal), coherence)
+
+
+def half_trace(jxx: np.ndarray, jyy: np.ndarray) -> np.ndarray:
+    """0.5 · (jxx + jyy), a new plane."""
+    half = jxx + jyy
+    half *= 0.5
+    return half
+
+
+def half_gap(jxx: np.ndarray, jyy: np.ndarray, jxy: np.ndarray) -> np.ndarray:
+    """√(0.25 · (jxx − jyy)² + jxy²), half the gap between a structure tensor's eigenvalues, a new plane."""
+    gap = jxx - jyy
+    np.square(gap, out=gap)
+    gap *= 0.25
+    gap += jxy * jxy
+    return np.sqrt(gap, out=gap)
 
 
 def hann_weights(length: float, step: float = 1.0) -> np.ndarray:

@@ -29,6 +29,7 @@ the cost per pixel stays about that of a 1-MP drawing at any size.
 from __future__ import annotations
 
 import copy
+import functools
 from dataclasses import dataclass
 
 import cv2
@@ -159,12 +160,11 @@ def draw(
     paper_tooth(shape, strokes.width, grain, rng)
     marks = np.empty((strokes.layers + 1, *shape), dtype=np.float32)  # the hatch layers, then the contours
     for i in range(len(tones)):  # the contours' plane is the strokes' second canvas until they are drawn
-        density = layer_density(darkness, tones, i, flat_share)
-        density *= layer_share
-        centres = scattered_centres(density, stroke_area(strokes), rng)
-        del density  # before the strokes are drawn
+        density = functools.partial(_density_rows, darkness=darkness, tones=tones, layer=i, flat=flat_share, share=layer_share)
+        centres = scattered_centres(density, stroke_area(strokes), rng, shape[0])  # the density made a strip at a time
+        del density
         hatch_layer(centres, flow, i, strokes, rng, out=marks[i], spare=marks[-1])
-    del darkness, layer_share, flat_share
+    del darkness, layer_share, flat_share, flow
     tooth = paper_tooth(shape, strokes.width, grain, tooth_stream)
     grey = luma(rgb)
     contour_factor = max(1.0, outline_width / CONTOUR_WORK_WIDTH)  # the contours are found where they are this thin
@@ -188,6 +188,13 @@ def draw(
         np.float32(outline_depth), np.ascontiguousarray(paper, dtype=np.float32), np.int64(blended_layers), out,
     )
     return out
+
+
+def _density_rows(rows: slice, *, darkness, tones, layer: int, flat, share) -> np.ndarray:
+    """The optical density of hatch ``layer`` (:func:`.hatching_tone.layer_density` times its ``share``) in ``rows``."""
+    strip = layer_density(darkness[rows], tones, layer, flat[rows])
+    strip *= share[rows]
+    return strip
 
 
 def colour_plane(colour: np.ndarray) -> np.ndarray:
@@ -279,11 +286,16 @@ def hatch_layer(centres: tuple[np.ndarray, np.ndarray], flow: Flow, index: int, 
 SCATTER_ROWS = 256
 
 
-def scattered_centres(share: np.ndarray, area: float, rng) -> tuple[np.ndarray, np.ndarray]:
-    """Rows and columns of the pixels that start a stroke: each with probability ``share`` / ``area``."""
+def scattered_centres(share, area: float, rng, height: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and columns of the pixels that start a stroke: each with probability ``share`` / ``area``.
+
+    ``share`` is an H×W plane, or a function giving the plane's rows of a slice, ``height`` rows in all: the share is
+    then only ever made :data:`SCATTER_ROWS` rows at a time.
+    """
+    share_of = share if callable(share) else share.__getitem__
     rows, cols = [], []
-    for top in range(0, share.shape[0], SCATTER_ROWS):
-        band = share[top:top + SCATTER_ROWS]
+    for top in range(0, share.shape[0] if height is None else height, SCATTER_ROWS):
+        band = share_of(slice(top, top + SCATTER_ROWS))
         ys, xs = np.nonzero(rng.random(band.shape, dtype=np.float32) < band / area)
         rows.append(ys + top)
         cols.append(xs)

@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from .common import gaussian, wide_gaussian
-from .flow import Flow
+from .flow import Flow, half_gap, half_trace, tensor_flow
 
 #: The hand's natural slant, degrees anticlockwise on screen.
 HAND_SLANT = 45.0
@@ -57,8 +57,8 @@ def hatching_flow(grey: np.ndarray, sigma: float) -> tuple[Flow, np.ndarray]:
     form -= FLAT_ENERGY
     form *= np.float32(1.0 / (FORM_ENERGY - FLAT_ENERGY))
     np.clip(form, 0.0, 1.0, out=form)
-    isotropic = _half_trace(jxx, jyy)
-    isotropic -= _half_gap(jxx, jyy, jxy)  # the minor eigenvalue
+    isotropic = half_trace(jxx, jyy)
+    isotropic -= half_gap(jxx, jyy, jxy)  # the minor eigenvalue
     # slant = (INCOHERENT_SLANT + FLAT_OVERRIDE · (1 − form)) · max(isotropic, 0) + FLAT_SLANT · strength
     slant = np.subtract(1.0, form, dtype=np.float32)
     slant *= FLAT_OVERRIDE
@@ -72,34 +72,5 @@ def hatching_flow(grey: np.ndarray, sigma: float) -> tuple[Flow, np.ndarray]:
     jyy += slant * (ny * ny)
     jxy += slant * (nx * ny)
     del slant
-    coherence = _half_gap(jxx, jyy, jxy)  # (half gap / (trace / 2 + 1e-12))²
-    mean = _half_trace(jxx, jyy)
-    mean += 1e-12
-    coherence /= mean
-    np.square(coherence, out=coherence)
-    del mean
-    normal = np.multiply(2, jxy, dtype=np.float32)  # 0.5 · atan2(2 jxy, jxx − jyy): the gradient's direction
-    del jxy
-    np.arctan2(normal, np.subtract(jxx, jyy, out=jxx), out=normal)
-    normal *= 0.5
-    del jxx, jyy
-    tangent_x = np.sin(normal)
-    np.negative(tangent_x, out=tangent_x)
-    flow = Flow(tangent_x, np.cos(normal, out=normal), coherence)
-    return flow, form
+    return tensor_flow(jxx, jyy, jxy), form
 
-
-def _half_trace(jxx: np.ndarray, jyy: np.ndarray) -> np.ndarray:
-    """0.5 · (jxx + jyy), a new plane."""
-    half = jxx + jyy
-    half *= 0.5
-    return half
-
-
-def _half_gap(jxx: np.ndarray, jyy: np.ndarray, jxy: np.ndarray) -> np.ndarray:
-    """√(0.25 · (jxx − jyy)² + jxy²), half the gap between the tensor's eigenvalues, a new plane."""
-    gap = jxx - jyy
-    np.square(gap, out=gap)
-    gap *= 0.25
-    gap += jxy * jxy
-    return np.sqrt(gap, out=gap)
