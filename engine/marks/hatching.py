@@ -178,7 +178,12 @@ def draw(
     del bare
     seen = np.subtract(1.0, seen, out=seen)  # the hatching's cover, seen from a step back
     if outline > 0:
-        marks[-1] = enlarge(outline * contour_strength(contour_grey, outline_width / contour_factor, rng), shape)
+        contours = outline * contour_strength(contour_grey, outline_width / contour_factor, rng)
+        if contours.shape == shape:
+            marks[-1] = contours
+        else:  # enlarged into their plane: no image-size copy beside it
+            cv2.resize(contours, shape[::-1], dst=marks[-1], interpolation=cv2.INTER_LINEAR)
+        del contours
     else:
         marks[-1] = 0.0
     del contour_grey

@@ -24,10 +24,20 @@ TONE_RAMP = 0.12
 DARK_RUB = (0.4, 0.85, 0.65)
 
 
-def drawn_value(grey: np.ndarray, white: float, knee: float) -> np.ndarray:
-    """The value the drawing gives a luma ``grey``: as it is up to ``knee``, stretched above it to bare paper at ``white``."""
+def drawn_value(grey: np.ndarray, white: float, knee: float, out: np.ndarray | None = None) -> np.ndarray:
+    """The value the drawing gives a luma ``grey``: as it is up to ``knee``, stretched above it to bare paper at ``white``.
+
+    Into ``out`` if given (which may be ``grey`` itself, a temporary of the caller's), else a new plane.
+    """
     knee = min(knee, white - 1e-3)
-    return np.clip(np.where(grey <= knee, grey, knee + (grey - knee) * ((1.0 - knee) / (white - knee))), 0.0, 1.0)
+    above = grey > knee  # clip(where(grey ≤ knee, grey, knee + (grey − knee) · stretch), 0, 1), worked out in place
+    value = grey.copy() if out is None else out
+    if out is not None and out is not grey:
+        np.copyto(value, grey)
+    np.subtract(value, knee, out=value, where=above)
+    np.multiply(value, (1.0 - knee) / (white - knee), out=value, where=above)
+    np.add(value, knee, out=value, where=above)
+    return np.clip(value, 0.0, 1.0, out=value)
 
 
 def tone_weight(darkness: np.ndarray, tone: float) -> np.ndarray:
@@ -82,7 +92,8 @@ def spill_limit(grey: np.ndarray, white: float, knee: float, width: float, lengt
     length around it, so where its own darkness is below that neighbourhood's they are thinned by
     the ratio (the rubbed tone then makes up anything they leave too light).
     """
-    darkness = np.subtract(1.0, drawn_value(gaussian(grey, 0.5 * width), white, knee), dtype=np.float32)
+    darkness = gaussian(grey, 0.5 * width).astype(np.float32, copy=False)
+    darkness = np.subtract(1.0, drawn_value(darkness, white, knee, out=darkness), out=darkness)
     around = wide_gaussian(darkness, length / 4)
     np.maximum(around, 0.02, out=around)
     darkness /= around
