@@ -92,15 +92,16 @@ def test_photo_paths_expand_folders_and_patterns_in_name_order(tmp_path, photos)
     assert batch.photo_paths(str(folder / "c*.png")) == [str(folder / "chelsea.png"), str(folder / "coffee.png")]
     assert batch.photo_paths([str(folder / "rocket.png"), str(folder)]) == [str(folder / "rocket.png")] + \
         [p for p in by_name if not p.endswith("rocket.png")]
+    assert batch.count_photos(str(folder / "*.jpg")) == 0
     with pytest.raises(MixmediaError, match=r"\*\.jpg: names no photo"):
-        batch.count_photos(str(folder / "*.jpg"))
+        batch.photo_paths([str(folder), str(folder / "*.jpg")], every_one_names_a_photo=True)
     bracketed = tmp_path / "shot[1].png"
     bracketed.write_bytes(photos[0].read_bytes())
     assert batch.photo_paths(str(bracketed)) == [str(bracketed)]
     empty = tmp_path / "empty"
     empty.mkdir()
     with pytest.raises(MixmediaError, match="empty: names no photo"):
-        batch.photo_paths(empty)
+        batch.photo_paths(empty, every_one_names_a_photo=True)
 
 
 def test_a_folder_or_a_pattern_on_the_command_line_renders_as_a_batch(tmp_path, photos, capsys):

@@ -121,25 +121,28 @@ def portable_graph(graph):
     return copy
 
 
-def photo_paths(patterns) -> list[str]:
+def photo_paths(patterns, every_one_names_a_photo: bool = False) -> list[str]:
     """The photos that ``patterns`` name, in order and each once: a folder stands for its photos (by name), a pattern
     with ``*``, ``?`` or ``[`` for the files it matches (sorted), anything else for itself. This is how a farm's tasks,
-    which get no shell, find their photos; the same list on every machine gives every chunk the same photos."""
-    from ...engine.io.images import READABLE
-
+    which get no shell, find their photos; the same list on every machine gives every chunk the same photos.
+    ``every_one_names_a_photo``: a folder or pattern that names none is an error (a farm's job counts them instead)."""
     found: list[str] = []
     for pattern in [patterns] if isinstance(patterns, (str, os.PathLike)) else patterns:
-        pattern = str(pattern)
-        if os.path.isdir(pattern):
-            named = sorted(str(p) for p in Path(pattern).iterdir() if p.suffix.lower() in READABLE and p.is_file())
-        elif glob.has_magic(pattern) and not os.path.isfile(pattern):
-            named = sorted(p for p in glob.glob(pattern) if os.path.isfile(p))
-        else:
-            named = [pattern]
-        if not named:
+        named = photos_named(str(pattern))
+        if not named and every_one_names_a_photo:
             raise MixmediaError(f"{pattern}: names no photo (.png, .jpg, .tif or .exr)")
         found += named
     return list(dict.fromkeys(found))
+
+
+def photos_named(pattern: str) -> list[str]:
+    from ...engine.io.images import READABLE
+
+    if os.path.isdir(pattern):
+        return sorted(str(p) for p in Path(pattern).iterdir() if p.suffix.lower() in READABLE and p.is_file())
+    if glob.has_magic(pattern) and not os.path.isfile(pattern):
+        return sorted(p for p in glob.glob(pattern) if os.path.isfile(p))
+    return [pattern]
 
 
 def count_photos(patterns) -> int:

@@ -256,7 +256,7 @@ def batch_photos(inputs: list[str], output: Path) -> list[str]:
         raise MixmediaError(f"{output}: the photos of the folder {named_folder} render into a folder, and there is no "
                             f"folder {output} (make it first), or add --sequence to paint them as the frames of one sequence")
     if named_folder or any(glob.has_magic(name) and not Path(name).is_file() for name in inputs):
-        return photo_paths(inputs)
+        return photo_paths(inputs, every_one_names_a_photo=True)
     return inputs
 
 
