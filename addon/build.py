@@ -136,7 +136,7 @@ def dependency_wheels(python: str, platform: str) -> list[Path]:
 
 
 #: What a wheel of mixmedia is built from (copied first: an in-tree build/ folder could hold stale modules).
-WHEEL_SOURCES = ("pyproject.toml", "README.md", "engine", "nodes", "addon")
+WHEEL_SOURCES = ("pyproject.toml", "setup.py", "build_backend.py", "README.md", "engine", "nodes", "addon")
 
 
 def mixmedia_wheel(folder: Path) -> Path:
@@ -147,10 +147,12 @@ def mixmedia_wheel(folder: Path) -> Path:
         source.mkdir()
         for name in WHEEL_SOURCES:
             if (PROJECT_DIR / name).is_dir():
-                shutil.copytree(PROJECT_DIR / name, source / name, ignore=shutil.ignore_patterns("__pycache__"))
+                shutil.copytree(PROJECT_DIR / name, source / name, ignore=shutil.ignore_patterns("__pycache__", "kernels"))
             else:
                 shutil.copy2(PROJECT_DIR / name, source / name)
-        subprocess.run([sys.executable, "-m", "pip", "wheel", str(source), "--no-deps", "--wheel-dir", str(out), "--quiet"], check=True)
+        # Pure Python: each zip's library of kernels is compiled by that zip's Python (build_kernels.py), not by this one.
+        subprocess.run([sys.executable, "-m", "pip", "wheel", str(source), "--no-deps", "--wheel-dir", str(out), "--quiet"], check=True,
+                       env={**os.environ, "MIXMEDIA_AHEAD_OF_TIME": "off"})
         (built,) = out.glob("mixmedia-*.whl")
         return Path(shutil.copy2(built, folder / built.name))
 

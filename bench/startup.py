@@ -1,6 +1,7 @@
 """How long a command takes as a user meets it: whole processes, start-up included.
 
     python bench/startup.py [--repeat 5] [--mixmedia PATH]
+    python bench/startup.py --fresh-install CHECKOUT [--fresh-install CHECKOUT2] [--system-site-packages]
 
 Each row is the median of ``--repeat`` runs of a fresh process; the ratio is against ``python -c pass`` measured in
 the same run (the machine is shared, so absolute times wander; the ratios less), and the CPU time (user + system) of
@@ -12,6 +13,13 @@ drawn (elsewhere tqdm is not imported). The last line is a second render inside 
 no start-up at all. numba's own load (its import and one kernel from its cache) is timed too: the first render after
 an install, numba's cache warm and no library being built beside it, is held to 2 s and to the render with the library
 plus that load.
+
+``--fresh-install CHECKOUT`` times instead what a new user meets, for each checkout given (say the main branch's and
+this one): a new venv, ``pip install -e CHECKOUT`` (the README's command; with pip's cache warm, the downloads do not
+count), then the first three renders at 0.3 MP, each a whole process, with empty numba and user cache folders (so
+nothing an earlier install compiled is found) and whatever the install or the first render started in the background
+left running beside them. ``--system-site-packages`` lets the venvs see this Python's packages (pip then installs
+nothing else), which the project's CI machine does not.
 """
 
 from __future__ import annotations
@@ -79,11 +87,50 @@ add(1.0, 2.0)
 """
 
 
+def fresh_install(checkout: Path, photo: Path, work: Path, system_site: bool) -> list[str]:
+    """The seconds of ``pip install -e checkout`` in a new venv and of its first three renders (a table's row)."""
+    venv = work / f"venv-{checkout.name}"
+    subprocess.run([sys.executable, "-m", "venv", *(["--system-site-packages"] if system_site else []), str(venv)], check=True)
+    caches = work / f"caches-{checkout.name}"
+    env = {key: value for key, value in os.environ.items() if not key.startswith(("MIXMEDIA_", "NUMBA_"))}
+    env.update(PIP_CACHE_DIR=os.environ.get("PIP_CACHE_DIR") or str(Path.home() / ".cache" / "pip"),  # pip's own, warm
+               XDG_CACHE_HOME=str(caches / "user"), NUMBA_CACHE_DIR=str(caches / "numba"))
+    shutil.rmtree(checkout / "engine" / "runtime" / "kernels", ignore_errors=True)  # an earlier install's library
+    pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet", "-e", str(checkout)]
+    install = time_runs(lambda: subprocess.run(pip, check=True, env=env, stdout=subprocess.DEVNULL), 1).median
+    render = [str(venv / "bin" / "mixmedia"), "render", str(photo), "-o", str(work / "fresh.png")]
+    renders = time_runs(lambda: subprocess.run(render, check=True, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
+                        3).seconds
+    built = sorted(path.name for path in checkout.glob("engine/runtime/kernels/*.json")) + sorted(
+        path.name for path in (caches / "user" / "mixmedia" / "kernels").glob("*.json"))
+    return [str(checkout), f"{install:.1f}", *(f"{seconds:.2f}" for seconds in renders),
+            f"2.0 {'ok' if renders[0] <= 2.0 else 'OVER'}", ", ".join(built) or "none"]
+
+
+def fresh_installs(checkouts: list[Path], system_site: bool) -> None:
+    import cv2
+    from skimage import data
+
+    work = Path(tempfile.mkdtemp(prefix="mixmedia-fresh-"))
+    photo = work / "photo.png"
+    cv2.imwrite(str(photo), cv2.resize(data.astronaut(), (640, 480))[..., ::-1])  # 0.3 MP
+    rows = [fresh_install(checkout.resolve(), photo, work, system_site) for checkout in checkouts]
+    print(f"fresh venvs{' on the system site' if system_site else ''}: pip install -e, then three renders of 0.3 MP\n")
+    print(markdown_table(["checkout", "pip install s", "1st render s", "2nd s", "3rd s", "target (1st) s", "libraries afterwards"],
+                         rows))
+    shutil.rmtree(work, ignore_errors=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeat", type=int, default=5, help="runs per row (the median is shown)")
     parser.add_argument("--mixmedia", metavar="PATH", help="the mixmedia script to time, e.g. a fresh venv's (default: the one on PATH)")
+    parser.add_argument("--fresh-install", metavar="CHECKOUT", type=Path, action="append",
+                        help="time pip install -e CHECKOUT in a new venv and its first three renders (repeatable)")
+    parser.add_argument("--system-site-packages", action="store_true", help="the fresh venvs see this Python's packages")
     args = parser.parse_args()
+    if args.fresh_install:
+        return fresh_installs(args.fresh_install, args.system_site_packages)
 
     import cv2
     from skimage import data

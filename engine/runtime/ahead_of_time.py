@@ -7,11 +7,12 @@ the same kernels imports in milliseconds and needs neither numba nor LLVM at run
 and numba's just-in-time kernel otherwise (a new signature, a library not built yet, or a platform without a C
 compiler).
 
-The library is built by the node layer's precompile command (``python -m mixmedia.nodes.apps.precompile
---ahead-of-time``, which the command line starts through :func:`build_in_background` after a render that found no
-library) from every signature the bundled presets and the filters call. It lives in the user's cache folder, named by
-a digest of the engine's sources, of the Python and of numpy's version, so an edited or upgraded install never loads a
-stale one. Its functions release the GIL, as the
+The library is built by the node layer's precompile command from every signature the bundled presets and the filters
+call: by the install (setup.py runs ``precompile --into``), into the package's own folder :data:`SHIPPED_FOLDER`, which
+the Blender extension's zips also fill; else, where the install could not build it, by ``precompile --ahead-of-time``,
+which the command line starts through :func:`build_in_background` after a render that found no library, into the
+user's cache folder. Either is named by a digest of the engine's sources, of the Python and of numpy's major version, so
+an edited or upgraded install never loads a stale one. Its functions release the GIL, as the
 just-in-time kernels do, so two row bands still run at once.
 
 ``MIXMEDIA_AHEAD_OF_TIME=off`` turns it off: kernels are numba's, and no library is built.
@@ -38,6 +39,8 @@ FOLDER_VARIABLE = "MIXMEDIA_KERNEL_LIBRARY"
 #: The extension module's import name (``PyInit_<name>``), whatever its file is called.
 MODULE_NAME = "mixmedia_kernels"
 ENGINE = Path(__file__).resolve().parent.parent
+#: The library an install or a zip ships, inside the package.
+SHIPPED_FOLDER = Path(__file__).resolve().parent / "kernels"
 #: Seconds after which a build that started and left no library is taken for dead and started again.
 ABANDONED_AFTER = 3600
 #: Seconds after which a build that failed is tried again (a compiler or setuptools may have been installed since).
@@ -64,19 +67,26 @@ def folder() -> Path:
 
 
 def sources_digest() -> str:
-    """A digest of everything a library's code depends on: the engine's sources, the Python, numpy's version."""
+    """A digest of everything a library's code depends on: the engine's sources, the Python, numpy's major version.
+
+    Not numpy's full version: the install builds the library on the numpy pip picks for its build, and a Blender
+    extension's on the build machine's, while the library then runs on the numpy of the user's environment (Blender
+    brings its own). Its code calls numpy's C interface only through what numba's own compiled code uses, which numba
+    keeps working across a major version's releases (its on-disk cache is not keyed by numpy's version at all)."""
     import numpy
 
-    digest = hashlib.sha256(f"{sys.implementation.cache_tag} {sysconfig.get_platform()} {numpy.__version__}".encode())
+    numpy_major = numpy.__version__.split(".")[0]
+    digest = hashlib.sha256(f"{sys.implementation.cache_tag} {sysconfig.get_platform()} numpy {numpy_major}".encode())
     for path in sorted(ENGINE.rglob("*.py")):
         digest.update(path.relative_to(ENGINE).as_posix().encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:20]
 
 
-def library_paths(digest: str) -> tuple[Path, Path]:
-    """The extension module and its manifest (which kernel each exported function is) for ``digest``."""
-    stem = folder() / f"kernels-{digest}"
+def library_paths(digest: str, where: Path | None = None) -> tuple[Path, Path]:
+    """The extension module and its manifest (which kernel each exported function is) for ``digest``, in ``where``
+    (default: :func:`folder`)."""
+    stem = (where or folder()) / f"kernels-{digest}"
     return stem.with_name(stem.name + importlib.machinery.EXTENSION_SUFFIXES[0]), stem.with_suffix(".json")
 
 
@@ -133,20 +143,32 @@ def library() -> Library | None:
     return _loaded[0]
 
 
+def search_folders() -> list[Path]:
+    """Where a library is looked for: ``$MIXMEDIA_KERNEL_LIBRARY`` alone where set, else the package's own folder, then
+    the user's cache folder."""
+    return [folder()] if os.environ.get(FOLDER_VARIABLE) else [SHIPPED_FOLDER, folder()]
+
+
 def _load() -> Library | None:
-    extension, manifest = library_paths(sources_digest())
-    if not (extension.is_file() and manifest.is_file()):
+    digest = sources_digest()
+    found = [paths for paths in (library_paths(digest, where) for where in search_folders()) if all(p.is_file() for p in paths)]
+    if not found:
         return None
+    extension, manifest = found[0]
     try:
         entries = json.loads(manifest.read_text(encoding="utf-8"))
         spec = importlib.util.spec_from_file_location(MODULE_NAME, extension)
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
-        if time.time() - manifest.stat().st_mtime > UNUSED_FOR / 30:
-            os.utime(manifest)  # in use: see prune()
-        return Library(module, entries)
+        library = Library(module, entries)
     except (OSError, ImportError, ValueError, KeyError, AttributeError):
         return None  # a damaged or foreign library: numba's kernels serve, as without one
+    if time.time() - manifest.stat().st_mtime > UNUSED_FOR / 30:
+        try:
+            os.utime(manifest)  # in use: see prune()
+        except OSError:
+            pass  # a library shipped in a read-only install: no build prunes it
+    return library
 
 
 def export_name(module: str, name: str, index: int) -> str:

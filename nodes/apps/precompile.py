@@ -1,6 +1,6 @@
 """Compile every numba kernel that the bundled presets and the filters use, so later sessions load them from the cache.
 
-    python -m mixmedia.nodes.apps.precompile [--ahead-of-time]
+    python -m mixmedia.nodes.apps.precompile [--ahead-of-time | --into FOLDER]
 
 Runs each bundled preset (a final render and an interactive preview) and every filter once on a small photo. numba
 keeps what it compiles in ``__pycache__`` beside each module; the extension build runs this with the target
@@ -10,6 +10,8 @@ instead of compiling them. Prints each kernel with how many signatures it compil
 ``--ahead-of-time`` then compiles every signature called into this install's library of kernels compiled ahead of
 time (``mixmedia.engine.runtime.ahead_of_time``), at low priority: the command line starts it in the background after a
 render that found no library. A machine where it cannot be built (no C compiler) is marked so, and not asked again.
+``--into FOLDER`` builds the library into that folder at normal priority and marks nothing: the install runs it (setup.py)
+to put the library into the package, and the extension build into each zip.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -66,7 +69,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m mixmedia.nodes.apps.precompile", description=__doc__.split("\n\n")[0])
     parser.add_argument("--ahead-of-time", action="store_true",
                         help="then build the library of kernels compiled ahead of time, at low priority")
+    parser.add_argument("--into", metavar="FOLDER", type=Path,
+                        help="build the library of kernels compiled ahead of time into FOLDER, now (an install's build)")
     args = parser.parse_args(argv)
+    if args.into:
+        return build_library_into(args.into)
     if args.ahead_of_time:
         return build_library()
     report = precompile()
@@ -97,6 +104,25 @@ def build_library() -> int:
         return 1
     (ahead_of_time.folder() / f"kernels-{digest}.started").unlink(missing_ok=True)
     print(path)
+    return 0
+
+
+def build_library_into(folder: Path) -> int:
+    """Every kernel through numba, then the library into ``folder``; a failure is reported on one line, not recorded."""
+    from ...engine.runtime import ahead_of_time
+
+    os.environ[ahead_of_time.SWITCH_VARIABLE] = "off"
+    os.environ[ahead_of_time.FOLDER_VARIABLE] = str(folder)
+    try:
+        if not ahead_of_time.can_build():
+            raise RuntimeError("no C compiler, or no setuptools")
+        precompile()
+        from ...engine.runtime.compiled import dispatchers
+
+        print(ahead_of_time.build(dispatchers(), ahead_of_time.sources_digest()))
+    except Exception as error:  # noqa: BLE001 — whatever stops the build leaves numba's kernels serving
+        print(f"mixmedia: the kernels could not be compiled ahead of time ({type(error).__name__}: {error})", file=sys.stderr)
+        return 1
     return 0
 
 
