@@ -8,6 +8,8 @@ import sys
 import tomllib
 from pathlib import Path
 
+import numpy
+
 
 from mixmedia.engine.runtime import ahead_of_time
 
@@ -26,7 +28,9 @@ def test_the_build_asks_for_the_engines_dependencies_only_when_the_kernels_are_c
     declared = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]["dependencies"]
     monkeypatch.delenv(ahead_of_time.SWITCH_VARIABLE, raising=False)
     asked = backend.kernel_build_requirements()
-    assert set(asked) < set(declared) and any(r.startswith("numba") for r in asked) and any(r.startswith("opencv") for r in asked)
+    assert f"numpy=={numpy.__version__}" in asked  # this environment's numpy, which the library must be built on
+    assert set(asked) - {f"numpy=={numpy.__version__}"} < set(declared)
+    assert any(r.startswith("numba") for r in asked) and any(r.startswith("opencv") for r in asked)
     assert not [r for r in asked if r.lower().startswith(("av", "openexr"))]
     monkeypatch.setenv(ahead_of_time.SWITCH_VARIABLE, "off")
     assert backend.kernel_build_requirements() == []
