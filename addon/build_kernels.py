@@ -23,6 +23,8 @@ from mixmedia.nodes.host_api import machine
 #: The numba CPU target of the kernels a zip ships precompiled. numba finds a cached kernel only for the target it was
 #: compiled for, so not this machine's CPU but numba's portable target (bench/portable_kernels.py compares the two).
 KERNEL_TARGET = "generic"
+#: Where the library of kernels compiled ahead of time goes in the wheel (``ahead_of_time.SHIPPED_FOLDER``).
+LIBRARY_FOLDER = Path("mixmedia", "engine", "runtime", "kernels")
 
 
 def target_python(python: str) -> str | None:
@@ -61,6 +63,7 @@ def with_precompiled_kernels(own_wheel: Path, dependencies: list[Path], python: 
         else:
             run_precompile(interpreter, site)
         caches = sorted(p for p in (site / "mixmedia").rglob("__pycache__/*") if p.suffix in (".nbi", ".nbc"))
+        caches += sorted((site / LIBRARY_FOLDER).glob("kernels-*"))
         if not kept.is_file():
             keep(caches, site, kept)
         return wheel_with(own_wheel, site, [target_file, *caches], folder)
@@ -74,7 +77,7 @@ def interpreter_environment() -> dict[str, str]:
 def inputs_digest(own_wheel: Path, dependencies: list[Path], interpreter: str) -> str:
     """A digest of what the kernels are compiled from: mixmedia's engine and nodes, the dependency wheels, the interpreter's Python
     and numpy, the target."""
-    digest = hashlib.sha256(KERNEL_TARGET.encode())
+    digest = hashlib.sha256(f"{KERNEL_TARGET} and the library".encode())
     with zipfile.ZipFile(own_wheel) as archive:
         for info in sorted(archive.infolist(), key=lambda entry: entry.filename):
             if info.filename.startswith(("mixmedia/engine/", "mixmedia/nodes/")):  # what the precompilation runs
@@ -98,14 +101,24 @@ def keep(files: list[Path], site: Path, kept: Path) -> None:
 
 
 def run_precompile(interpreter: str, site: Path) -> None:
-    """``mixmedia.nodes.apps.precompile`` run by ``interpreter`` on the unpacked wheels in ``site`` (and nothing else of ours)."""
-    code = (f"import sys; sys.path.insert(0, {str(site)!r}); import mixmedia.engine as engine; "
-            f"assert engine.__file__.startswith({str(site)!r}), engine.__file__; "
-            "from mixmedia.nodes.apps.precompile import main; sys.exit(main())")
+    """``mixmedia.nodes.apps.precompile`` run by ``interpreter`` on the unpacked wheels in ``site`` (and nothing else of ours):
+    numba's cache of every kernel, then, where that interpreter can build it (a C compiler and setuptools), the library of
+    kernels compiled ahead of time (portable: pycc compiles for the platform's generic CPU), which serves the zip's first
+    render without numba."""
     print(f"precompiling the kernels with {interpreter}", flush=True)
-    done = subprocess.run([interpreter, "-s", "-c", code], env=interpreter_environment(), capture_output=True, text=True)
+    done = precompile_in_site(interpreter, site, [])
     if done.returncode:
         raise SystemExit(f"build: precompiling the kernels with {interpreter} failed:\n{done.stdout}{done.stderr}")
+    library = precompile_in_site(interpreter, site, ["--into", str(site / LIBRARY_FOLDER)])
+    if library.returncode:
+        print(f"the kernels not compiled ahead of time with {interpreter}: {library.stderr.strip()}", flush=True)
+
+
+def precompile_in_site(interpreter: str, site: Path, args: list[str]) -> subprocess.CompletedProcess:
+    code = (f"import sys; sys.path.insert(0, {str(site)!r}); import mixmedia.engine as engine; "
+            f"assert engine.__file__.startswith({str(site)!r}), engine.__file__; "
+            f"from mixmedia.nodes.apps.precompile import main; sys.exit(main({args!r}))")
+    return subprocess.run([interpreter, "-s", "-c", code], env=interpreter_environment(), capture_output=True, text=True)
 
 
 def wheel_with(wheel: Path, root: Path, files: list[Path], folder: Path) -> Path:
