@@ -60,26 +60,33 @@ tree.nodes["photo"].blender_image = image
 start = time.perf_counter()
 assert bpy.ops.mixmedia.evaluate_tree(tree=tree.name) == {"FINISHED"}
 print(f"FIRST_EVALUATE {time.perf_counter() - start:.3f} NUMBA {'numba' in sys.modules}", flush=True)
+from mixmedia.addon import state
+state.STATES.clear()  # the same tree evaluated again from scratch: the first Evaluate less what only a first one costs
+start = time.perf_counter()
+assert bpy.ops.mixmedia.evaluate_tree(tree=tree.name) == {"FINISHED"}
+print(f"AGAIN {time.perf_counter() - start:.3f}", flush=True)
 """
 
 
-def first_evaluate(blender: str, env: dict[str, str], photo_array: Path, folder: Path) -> tuple[float, bool]:
-    """The first Evaluate's seconds in a new Blender process and whether numba was imported for it."""
+def first_evaluate(blender: str, env: dict[str, str], photo_array: Path, folder: Path) -> tuple[float, float, bool]:
+    """The first Evaluate's seconds in a new Blender process, a second one's from scratch, and whether numba was
+    imported for the first."""
     script = folder / "first_evaluate.py"
     script.write_text(FIRST_EVALUATE, encoding="utf-8")
     done = subprocess.run([blender, "-b", "--python", str(script), "--", str(photo_array)], env=env,
                           check=True, capture_output=True, text=True)
     found = re.search(r"^FIRST_EVALUATE ([\d.]+) NUMBA (\w+)$", done.stdout, re.M)
-    if found is None:
+    again = re.search(r"^AGAIN ([\d.]+)$", done.stdout, re.M)
+    if found is None or again is None:
         raise SystemExit(f"the first Evaluate did not run:\n{done.stdout[-2000:]}{done.stderr[-2000:]}")
-    return float(found.group(1)), found.group(2) == "True"
+    return float(found.group(1)), float(again.group(1)), found.group(2) == "True"
 
 
 def timed(command: list[str], env: dict[str, str]) -> float:
     return seconds_of(lambda: subprocess.run(command, env=env, check=True, capture_output=True))
 
 
-def one_run(blender: str, zip_path: Path, photo: Path, folder: Path) -> tuple[float, float, float, float, bool]:
+def one_run(blender: str, zip_path: Path, photo: Path, folder: Path) -> tuple[float, float, float, float, float, bool]:
     user = folder / "user"
     shutil.rmtree(user, ignore_errors=True)
     env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")} | {"BLENDER_USER_RESOURCES": str(user), "HOME": str(user)}
@@ -90,8 +97,8 @@ def one_run(blender: str, zip_path: Path, photo: Path, folder: Path) -> tuple[fl
     reference = timed([mixmedia, "render", str(photo), "-o", str(folder / "mixmedia.png")], env)
     shutil.rmtree(user, ignore_errors=True)  # a fresh Blender again: installed, nothing run yet
     timed([blender, "--command", "extension", "install-file", "-r", "user_default", "-e", str(zip_path)], env)
-    evaluate, numba = first_evaluate(blender, env, folder / "photo_1mp.npy", folder)
-    return install, render, reference, evaluate, numba
+    evaluate, again, numba = first_evaluate(blender, env, folder / "photo_1mp.npy", folder)
+    return install, render, reference, evaluate, again, numba
 
 
 def bpy_first_evaluates(pythons: list[str], runs: int) -> None:
@@ -116,12 +123,14 @@ def bpy_first_evaluates(pythons: list[str], runs: int) -> None:
                                       capture_output=True, text=True)
                 whole = time.perf_counter() - start
                 found = re.search(r"^FIRST_EVALUATE ([\d.]+) NUMBA (\w+)$", done.stdout, re.M)
-                seconds.append((float(found.group(1)), whole))
+                again = re.search(r"^AGAIN ([\d.]+)$", done.stdout, re.M)
+                seconds.append((float(found.group(1)), float(again.group(1)), whole))
                 numba.add(found.group(2))
-            evaluate, whole = (statistics.median(column) for column in zip(*seconds))
-            rows.append([python, f"{evaluate:.2f}", f"{whole:.2f}", ", ".join(sorted(numba)), f"3.0 {'ok' if evaluate <= 3 else 'OVER'}"])
-    print(markdown_table([f"bpy module's Python (median of {runs})", "first Evaluate, 1 MP s", "whole process s", "numba imported",
-                          "target s"], rows))
+            evaluate, again, whole = (statistics.median(column) for column in zip(*seconds))
+            rows.append([python, f"{evaluate:.2f}", f"{again:.2f}", f"{whole:.2f}", ", ".join(sorted(numba)),
+                         f"3.0 {'ok' if evaluate <= 3 else 'OVER'}"])
+    print(markdown_table([f"bpy module's Python (median of {runs})", "first Evaluate, 1 MP s", "again, same process s",
+                          "whole process s", "numba imported", "target s"], rows))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -144,14 +153,15 @@ def main(argv: list[str] | None = None) -> int:
         photo = engine.write(folder / "photo.png", Picture(rgb))
         np.save(folder / "photo_1mp.npy", cv2.resize(data.astronaut(), (1224, 817), interpolation=cv2.INTER_AREA).astype(np.float32) / 255)
         runs = [one_run(args.blender, args.zip.resolve(), photo, folder) for _ in range(args.runs)]
-    install, render, reference, evaluate = (statistics.median(column) for column in list(zip(*runs))[:4])
-    numba = sorted({run[4] for run in runs})
+    install, render, reference, evaluate, again = (statistics.median(column) for column in list(zip(*runs))[:5])
+    numba = sorted({run[5] for run in runs})
     print(markdown_table([f"step (0.31 MP, median of {args.runs})", "s"],
                          [["`blender --command extension install-file`", f"{install:.1f}"],
                           ["`blender -b still_life.blend`: first render", f"{render:.1f}"],
                           ["install + first render", f"{install + render:.1f}"],
                           ["`mixmedia render` (whole process, reference)", f"{reference:.1f}"],
-                          [f"first Evaluate of the default tree at 1 MP (numba imported: {numba})", f"{evaluate:.2f}"]]))
+                          [f"first Evaluate of the default tree at 1 MP (numba imported: {numba})", f"{evaluate:.2f}"],
+                          ["the same Evaluate again from scratch, same process", f"{again:.2f}"]]))
     print(f"first render / mixmedia render: {render / reference:.2f}x")
     return 0
 

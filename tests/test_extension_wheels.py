@@ -238,3 +238,21 @@ def test_every_module_the_extension_imports_comes_from_a_wheel_in_each_zip_or_fr
     for (platform, python), extension in extensions.items():
         provided = set().union(*(w.top_level for found in installable(extension, python, platform).values() for w in found))
         assert needed <= provided, (platform, python, sorted(needed - provided))
+
+
+def test_this_platforms_zip_for_this_python_carries_the_library_of_kernels_compiled_ahead_of_time(extensions):
+    """The first Evaluate after installing it then imports no numba; a zip for another platform carries none (it
+    cannot be compiled here), and neither does a zip where this machine cannot build one."""
+    from mixmedia.engine.runtime import ahead_of_time
+
+    python = f"{sys.version_info.major}.{sys.version_info.minor}"
+    for (platform, zip_python), extension in extensions.items():
+        with zipfile.ZipFile(extension.path) as archive:
+            own = next(e for e in extension.wheel_entries if e.startswith("wheels/mixmedia-"))
+            with zipfile.ZipFile(io.BytesIO(archive.read(own))) as wheel:
+                library = [n for n in wheel.namelist() if n.startswith("mixmedia/engine/runtime/kernels/kernels-")]
+        if (platform, zip_python) == (build.this_platform(), python) and ahead_of_time.can_build():
+            assert sorted(n.rsplit(".", 1)[-1] for n in library) == ["json", "so"], library
+            assert sys.implementation.cache_tag in next(n for n in library if n.endswith(".so"))
+        elif platform != build.this_platform():
+            assert library == [], (platform, zip_python, library)
