@@ -1,6 +1,6 @@
 """A batch of photos: the serial loop against an embedded Dask cluster of 2 workers (the floor: ≤ 0.6× the loop's time).
 
-    python bench/batch.py [--photos 16] [--megapixels 1] [--workers 2] [--repeat 3]
+    python bench/batch.py [--photos 16] [--megapixels 1] [--workers 2] [--repeat 3] [--scheduler tcp://HOST:PORT]
 
 Both run the default preset through ``nodes.render_batch`` into a fresh folder, the cluster's time
 including its start and its stop (what ``mixmedia render … --workers 2`` costs). Wall and CPU
@@ -9,6 +9,10 @@ cluster so that a neighbour's load falls on both; the ratio is against the loop 
 the loop's CPU seconds spread over the workers' cores: the least time any split of the same work can take (the
 loop's own kernels already keep more than one core busy, so the cluster's bound is above 1/N of the loop).
 Every cluster output is checked to be the loop's bytes.
+
+``--scheduler`` runs the cluster's rows on a running cluster instead (``dask scheduler`` and ``dask worker ADDRESS
+--nthreads 1 --nworkers N``, started beforehand, on machines that see the same files): its workers are up already, so
+the time is the batch's alone, and the CPU seconds are this process's and its workers' (each asked before and after).
 """
 
 from __future__ import annotations
@@ -50,14 +54,21 @@ def cpu_seconds() -> float:
     return machine.cpu_seconds(children=True)
 
 
-def timed_batch(photos: list[Path], workers: int, root: Path) -> tuple[float, float, dict[str, bytes]]:
+def cluster_cpu_seconds(client) -> float:
+    """The CPU seconds of this process, its children and the workers of ``client`` (if any) so far."""
+    if client is None:
+        return cpu_seconds()
+    return cpu_seconds() + sum(client.run(machine.cpu_seconds).values())
+
+
+def timed_batch(photos: list[Path], workers: int, root: Path, client=None) -> tuple[float, float, dict[str, bytes]]:
     from mixmedia import nodes
 
     folder = Path(tempfile.mkdtemp(dir=root))
     graph = nodes.load_preset("default")
-    cpu, start = cpu_seconds(), time.perf_counter()
-    result = nodes.render_batch(graph, photos, folder, workers=workers)
-    wall, cpu = time.perf_counter() - start, cpu_seconds() - cpu
+    cpu, start = cluster_cpu_seconds(client), time.perf_counter()
+    result = nodes.render_batch(graph, photos, folder, client, workers=workers)
+    wall, cpu = time.perf_counter() - start, cluster_cpu_seconds(client) - cpu
     if result.failed:
         raise SystemExit(f"bench: {result.failed[0].error}")
     return wall, cpu, {p.name: p.read_bytes() for p in folder.iterdir()}
@@ -69,24 +80,34 @@ def main() -> None:
     parser.add_argument("--megapixels", type=float, default=1.0)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--scheduler", help="a running cluster's scheduler to time instead of an embedded one")
     args = parser.parse_args()
+    client = None
+    if args.scheduler:
+        from distributed import Client
+
+        client = Client(args.scheduler)
+        args.workers = len(client.scheduler_info(n_workers=-1)["workers"])
     with tempfile.TemporaryDirectory(prefix="mixmedia-bench-batch-") as work:
         root = Path(work)
         (root / "photos").mkdir()
         photos = write_photos(root / "photos", args.photos, args.megapixels)
         timed_batch(photos[:1], 1, root)  # numba's compilations, once, before any timing
+        if client is not None:
+            timed_batch(photos[:args.workers], args.workers, root, client)  # each worker's first imports and kernels
         runs: dict[str, list[tuple[float, float]]] = {"loop": [], "cluster": []}
         for _ in range(args.repeat):
             wall, cpu, reference = timed_batch(photos, 1, root)
             runs["loop"].append((wall, cpu))
-            wall, cpu, outputs = timed_batch(photos, args.workers, root)
+            wall, cpu, outputs = timed_batch(photos, args.workers, root, client)
             runs["cluster"].append((wall, cpu))
             if outputs != reference:
                 raise SystemExit("bench: the cluster's outputs differ from the loop's")
     loop_wall = statistics.median(w for w, _ in runs["loop"])
     print(f"{args.photos} photos of {args.megapixels:g} MP, default preset, {os.cpu_count()} cores, median of {args.repeat}\n")
     rows = []
-    for name, label in (("loop", "serial loop"), ("cluster", f"Dask, {args.workers} local workers")):
+    cluster = f"Dask at {args.scheduler}, {args.workers} workers (running)" if client else f"Dask, {args.workers} local workers"
+    for name, label in (("loop", "serial loop"), ("cluster", cluster)):
         wall = statistics.median(w for w, _ in runs[name])
         cpu = statistics.median(c for _, c in runs[name])
         rows.append([label, f"{wall:.2f}", f"{cpu:.2f}", f"{wall / args.photos:.2f}", f"{wall / loop_wall:.2f}"])

@@ -97,6 +97,27 @@ def lower_priority() -> None:
         pass
 
 
+#: glibc's mallopt parameters, and the largest block its adaptive threshold would serve from the heap (64-bit).
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD, ADAPTIVE_MMAP_MAX = -1, -3, 32 * 1024 * 1024
+
+
+def reuse_freed_memory() -> bool:
+    """Undo ``MALLOC_TRIM_THRESHOLD_`` in this process, as a ``dask worker``'s nanny sets it for its workers: it turns
+    off glibc's adaptive mmap threshold, so that every block above 128 KiB is mapped afresh and unmapped when freed, and
+    each image-sized array is then zeroed page by page again (a third more CPU per 1 MP photo). Blocks up to 32 MiB
+    come from the heap again, as under glibc's defaults. Only on Linux with glibc, and only where that variable is set;
+    whether anything was changed."""
+    if not sys.platform.startswith("linux") or "MALLOC_TRIM_THRESHOLD_" not in os.environ:
+        return False
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+    except OSError:
+        return False  # not glibc (musl): the variable means nothing there
+    return bool(libc.mallopt(M_MMAP_THRESHOLD, ADAPTIVE_MMAP_MAX) and libc.mallopt(M_TRIM_THRESHOLD, 2 * ADAPTIVE_MMAP_MAX))
+
+
 def resident_memory(pid: int | None = None) -> int:
     """Bytes resident now in process ``pid`` (default: this one)."""
     return psutil.Process(pid).memory_info().rss

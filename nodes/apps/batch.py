@@ -195,11 +195,13 @@ def pin_threads(threads: dict) -> None:
     import cv2
     from distributed import get_worker
 
+    from ...engine.runtime import machine
     from ...engine.runtime.compiled import use_threads
 
     count = threads.get(get_worker().address, 1)
     cv2.setNumThreads(count)
     use_threads(count)
+    machine.reuse_freed_memory()  # a `dask worker` started by hand has its nanny's MALLOC_TRIM_THRESHOLD_
 
 
 # --- where the tasks run -------------------------------------------------------------------------------------
