@@ -60,7 +60,7 @@ class BuildWithKernels(build_py):
         if not wanted():
             return
         into = HERE / "engine" / "runtime" / "kernels" if self.editable_mode else Path(self.build_lib) / LIBRARY_FOLDER
-        print("mixmedia: compiling the kernels ahead of time (a minute; MIXMEDIA_AHEAD_OF_TIME=off skips it)", flush=True)
+        print("mixmedia: compiling the kernels ahead of time (minutes; MIXMEDIA_AHEAD_OF_TIME=off skips it)", flush=True)
         why_not = build_library(into)
         if why_not:
             print(f"mixmedia: the kernels were not compiled ahead of time ({why_not}); numba compiles them on the first "
