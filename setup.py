@@ -59,7 +59,7 @@ class BuildWithKernels(build_py):
         super().run()
         if not wanted():
             return
-        into = HERE / "engine" / "runtime" / "kernels" if self.editable_mode else Path(self.build_lib) / LIBRARY_FOLDER
+        into = HERE / "engine" / "runtime" / "kernels" if self.editable_mode else Path(self.build_lib).resolve() / LIBRARY_FOLDER
         print("mixmedia: compiling the kernels ahead of time (minutes; MIXMEDIA_AHEAD_OF_TIME=off skips it)", flush=True)
         why_not = build_library(into)
         if why_not:

@@ -60,8 +60,9 @@ tree.nodes["photo"].blender_image = image
 start = time.perf_counter()
 assert bpy.ops.mixmedia.evaluate_tree(tree=tree.name) == {"FINISHED"}
 print(f"FIRST_EVALUATE {time.perf_counter() - start:.3f} NUMBA {'numba' in sys.modules}", flush=True)
-from mixmedia.addon import state
-state.STATES.clear()  # the same tree evaluated again from scratch: the first Evaluate less what only a first one costs
+for name, module in list(sys.modules.items()):  # the add-on's state, whichever package Blender loaded it as
+    if name.endswith(".state") and isinstance(getattr(module, "STATES", None), dict):
+        module.STATES.clear()  # the same tree evaluated again from scratch: the first Evaluate less what only a first one costs
 start = time.perf_counter()
 assert bpy.ops.mixmedia.evaluate_tree(tree=tree.name) == {"FINISHED"}
 print(f"AGAIN {time.perf_counter() - start:.3f}", flush=True)
