@@ -66,6 +66,22 @@ def register() -> None:
     for module in _modules():
         module.register()
         _registered.append(module)
+    start_kernel_library()
+
+
+def start_kernel_library() -> bool:
+    """Where the zip carries no library of kernels compiled ahead of time that this Blender can load (the Windows and
+    macOS zips, which cannot be compiled where the zips are built), start building one in a low-priority background
+    process, once per install, where this machine has a C compiler: the Evaluates after it import no numba. Whether
+    one was started."""
+    import os
+    import sys
+
+    from ..nodes.apps.precompile import start_background_build
+
+    if "python" not in os.path.basename(sys.executable).lower():
+        return False  # a Blender whose sys.executable is Blender itself: no Python to run the build with
+    return start_background_build(sys.executable, [entry for entry in sys.path if entry])
 
 
 def unregister() -> None:

@@ -55,3 +55,21 @@ def test_the_packages_own_library_is_looked_for_before_the_users_and_an_explicit
     monkeypatch.setenv(ahead_of_time.FOLDER_VARIABLE, str(tmp_path / "mine"))
     assert ahead_of_time.search_folders() == [tmp_path / "mine"]
 
+
+
+def test_enabling_the_add_on_without_a_library_starts_its_build_once_with_blenders_own_path(tmp_path, monkeypatch):
+    import subprocess
+
+    from mixmedia import addon
+
+    monkeypatch.setenv(ahead_of_time.SWITCH_VARIABLE, "auto")
+    monkeypatch.setenv(ahead_of_time.FOLDER_VARIABLE, str(tmp_path))  # no library there
+    monkeypatch.setattr(ahead_of_time, "_loaded", [])
+    monkeypatch.setattr(ahead_of_time, "can_build", lambda: True)
+    started = []
+    monkeypatch.setattr(subprocess, "Popen", lambda command, **options: started.append(command))
+    assert addon.start_kernel_library()
+    assert not addon.start_kernel_library()  # under way: not twice
+    ((python, flag, code),) = started
+    assert python == sys.executable and flag == "-c" and "main(['--ahead-of-time'])" in code
+    assert repr([entry for entry in sys.path if entry]) in code  # the wheels' folder Blender put on its path

@@ -107,6 +107,18 @@ def build_library() -> int:
     return 0
 
 
+def start_background_build(python: str, path: list[str]) -> bool:
+    """For a host whose Python finds mixmedia only through its own ``sys.path`` (Blender, which installs an extension's
+    wheels into a folder of its own): start building this install's library in a background process with ``python``
+    on ``path``, unless it exists, is being built or cannot be built here (see ``ahead_of_time.build_in_background``);
+    whether one was started."""
+    from ...engine.runtime import ahead_of_time
+
+    code = (f"import sys; sys.path[:0] = {path!r}; from mixmedia.nodes.apps.precompile import main; "
+            "sys.exit(main(['--ahead-of-time']))")
+    return ahead_of_time.build_in_background([python, "-c", code])
+
+
 def build_library_into(folder: Path) -> int:
     """Every kernel through numba, then the library into ``folder``; a failure is reported on one line, not recorded."""
     from ...engine.runtime import ahead_of_time
