@@ -142,6 +142,11 @@ def dependencies_current(folder: Path) -> bool:
     return stamp.is_file() and stamp.read_text() == dependencies_key()
 
 
+#: A cell's editable install builds no kernel library: the tests run with it off (tests/conftest.py), and the zips a
+#: cell installs carry their own.
+INSTALL_ENV = {**os.environ, "MIXMEDIA_AHEAD_OF_TIME": "off"}
+
+
 def venv(cell: Cell) -> Path:
     """The cell's venv, built beside this Python 3.11 if missing; returns its python."""
     if sys.version_info[:2] != (3, 11):
@@ -153,10 +158,11 @@ def venv(cell: Cell) -> Path:
             folder.mkdir(parents=True)
             log = folder / "build.log"
             run([sys.executable, "-m", "venv", str(folder)], log)
-            run([str(folder / "bin" / "python"), "-m", "pip", "install", "--quiet", *cell.recipe], log)
+            run([str(folder / "bin" / "python"), "-m", "pip", "install", "--quiet", *cell.recipe], log, env=INSTALL_ENV)
             stamp(folder, cell)
         elif not dependencies_current(folder):
-            run([str(folder / "bin" / "python"), "-m", "pip", "install", "--quiet", *cell.recipe], folder / "build.log")
+            run([str(folder / "bin" / "python"), "-m", "pip", "install", "--quiet", *cell.recipe], folder / "build.log",
+                env=INSTALL_ENV)
             stamp(folder, cell)
     return folder / "bin" / "python"
 
@@ -179,8 +185,8 @@ def debian_root(cell: Cell = DEBIAN) -> Path:
 
 #: Each root's test environment: for Debian 13, bpy 5.3.1 and mixmedia with its test extras in a Python 3.13 venv; for
 #: Debian unstable, mixmedia with the engine's test extras in a Python 3.14 venv.
-VENV_INSTALL = {DEBIAN.name: "/v313/bin/pip install --quiet bpy==5.3.1 -e '/src[test]'",
-                SID.name: "/v314/bin/pip install --quiet -e '/src[test-engine]'"}
+VENV_INSTALL = {DEBIAN.name: "MIXMEDIA_AHEAD_OF_TIME=off /v313/bin/pip install --quiet bpy==5.3.1 -e '/src[test]'",
+                SID.name: "MIXMEDIA_AHEAD_OF_TIME=off /v314/bin/pip install --quiet -e '/src[test-engine]'"}
 VENV_PYTHON = {DEBIAN.name: "/v313/bin/python", SID.name: "/v314/bin/python"}
 #: Debian unstable's mirror serves a Release file past its Valid-Until date.
 APT_UPDATE = {DEBIAN.name: "apt-get update -q", SID.name: "apt-get -o Acquire::Check-Valid-Until=false update -q"}
