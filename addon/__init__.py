@@ -77,7 +77,7 @@ def start_kernel_library() -> bool:
     import os
     import sys
 
-    from ..nodes.apps.precompile import start_background_build
+    from mixmedia.nodes.apps.precompile import start_background_build
 
     if "python" not in os.path.basename(sys.executable).lower():
         return False  # a Blender whose sys.executable is Blender itself: no Python to run the build with
