@@ -9,7 +9,6 @@ import tomllib
 from pathlib import Path
 
 import numpy
-import pytest
 
 from mixmedia.engine.runtime import ahead_of_time
 
@@ -17,8 +16,6 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def load_root_module(name: str):
-    """setup.py or build_backend.py, which import setuptools: pip gives a build its own (a Python 3.12+ venv has none)."""
-    pytest.importorskip("setuptools", reason="the build's own environment has setuptools; this one does not")
     spec = importlib.util.spec_from_file_location(f"mixmedia_root_{name}", ROOT / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
