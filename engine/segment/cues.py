@@ -27,6 +27,7 @@ import numpy as np
 from ..face.skin import hue_saturation, log_opponent
 from ..io.images import check_image
 from ..marks.common import luma
+from ..marks.flow import half_gap
 
 #: Cues are measured on the photo shrunk to about this many pixels (never enlarged).
 WORK_PIXELS = 160_000
@@ -95,7 +96,7 @@ def orientation_coherence(grey: np.ndarray, radius: int) -> np.ndarray:
     gy = cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3)
     xx, yy, xy = smooth(gx * gx, radius), smooth(gy * gy, radius), smooth(gx * gy, radius)
     energy = xx + yy  # a floor of 2 % of the mean energy: a flat area's few noisy gradients give no orientation
-    return np.sqrt((xx - yy) ** 2 + 4.0 * xy * xy) / (energy + 1e-4 + 0.02 * float(energy.mean()))
+    return 2.0 * half_gap(xx, yy, xy) / (energy + 1e-4 + 0.02 * float(energy.mean()))
 
 
 def straight_lines(grey: np.ndarray, radius: int) -> tuple[np.ndarray, np.ndarray]:
