@@ -37,6 +37,27 @@ def test_two_embedded_workers_give_the_loops_bytes_and_go_on_past_a_bad_photo(tm
     assert f"mixmedia: error: {empty}: " in err and "1 of 5 photos failed" in err
 
 
+def test_a_stopped_embedded_batch_stops_the_photos_in_hand_and_gives_back_the_threads(tmp_path, photos):
+    """Ctrl-C while an embedded cluster's workers paint: the photos not yet written stay unwritten (none half-written),
+    and this process's OpenCV threads and kernel band splitting, which the workers pinned, are as before."""
+    import cv2
+
+    from mixmedia.engine.runtime.compiled import two_threads
+
+    before = cv2.getNumThreads(), two_threads()
+    folder = tmp_path / "out"
+    folder.mkdir()
+
+    def stop(result):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        nodes.render_batch(nodes.load_preset("default"), photos, folder, workers=2, report=stop)
+    written = sorted(p.name for p in folder.iterdir())
+    assert 1 <= len(written) <= 2 and all(name.endswith(".png") for name in written), written  # the other two never began
+    assert (cv2.getNumThreads(), two_threads()) == before
+
+
 def test_a_scheduler_without_workers_is_one_clear_error(tmp_path, photos, monkeypatch, capsys):
     scheduler_file = tmp_path / "scheduler.json"
     scheduler = subprocess.Popen([*dask_command("scheduler"), "--scheduler-file", scheduler_file, "--port", "0",

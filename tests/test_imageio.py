@@ -140,3 +140,27 @@ def test_a_failed_write_names_the_file_and_leaves_nothing(tmp_path, monkeypatch)
     with pytest.raises(MixmediaError, match="out.png: cannot write the file .No space left on device."):
         files.write_bytes_atomically(target, b"new")
     assert target.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == ["out.png"]
+
+
+def test_photos_read_on_two_threads_at_once_leave_the_process_streams_as_they_were(tmp_path, chelsea):
+    """The decoders' messages are collected by taking the process's streams for the decode: two threads at once (an
+    embedded cluster's workers) must not leave one capture in place of the real streams."""
+    import sys
+    import threading
+
+    path = tmp_path / "photo.jpg"
+    cv2.imwrite(str(path), chelsea[..., ::-1])
+    streams = (sys.stdout, sys.stderr)
+    start = threading.Barrier(2)
+
+    def read_many():
+        start.wait()
+        for _ in range(40):
+            engine.read(path)
+
+    readers = [threading.Thread(target=read_many) for _ in range(2)]
+    for reader in readers:
+        reader.start()
+    for reader in readers:
+        reader.join()
+    assert (sys.stdout, sys.stderr) == streams

@@ -187,16 +187,16 @@ _stderr_lock = threading.Lock()
 def decoder_messages(streams: tuple[int, ...] = (2,)):
     """Collect what the C decoders print on ``streams`` (libjpeg and libpng on standard error; OpenEXR's binding on
     standard output too) instead of letting it reach the terminal; the context value is a list that holds the text once
-    the block has run."""
+    the block has run. One thread at a time: the streams are the process's, and a second thread that took them while
+    the first held them would put the first one's capture back as the streams when it ends."""
     collected: list[str] = []
-    sys.stdout.flush()
-    sys.stderr.flush()  # what Python already buffered is ours, not the decoder's
-    python_level = ExitStack()  # a binding may print through Python's own streams, wherever they point
-    if 1 in streams:
-        python_level.enter_context(redirect_stdout(io.StringIO()))
-    if 2 in streams:
-        python_level.enter_context(redirect_stderr(io.StringIO()))
-    with _stderr_lock, tempfile.TemporaryFile() as capture, python_level:
+    with _stderr_lock, ExitStack() as python_level, tempfile.TemporaryFile() as capture:
+        sys.stdout.flush()
+        sys.stderr.flush()  # what Python already buffered is ours, not the decoder's
+        if 1 in streams:  # a binding may print through Python's own streams, wherever they point
+            python_level.enter_context(redirect_stdout(io.StringIO()))
+        if 2 in streams:
+            python_level.enter_context(redirect_stderr(io.StringIO()))
         saved = [os.dup(stream) for stream in streams]
         for stream in streams:
             os.dup2(capture.fileno(), stream)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import glob
 import os
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -172,12 +173,21 @@ def chunk_of(items: list, chunk: str) -> list:
 # --- the task ------------------------------------------------------------------------------------------------
 
 
+#: The stop of each batch running on Dask, by its key: the worker threads of an embedded cluster, which live in this
+#: process, see it between nodes, so that a stopped batch ends at its photos' next node and not at their end (a worker
+#: process elsewhere finds no stop here; its tasks are cancelled by the scheduler).
+_STOPS: dict[str, threading.Event] = {}
+
+
 def render_photo(graph_json: str, job: PhotoJob, options: RenderOptions, resume: bool, images: dict | None = None,
-                 title: str = "", threads: dict | None = None) -> PhotoResult:
+                 title: str = "", threads: dict | None = None, batch: str = "") -> PhotoResult:
     """Render one photo of a batch (a Dask task, or one turn of the loop); never raises for the photo's own failure."""
     from .rendering import batch_error, render_file
     from ..graph import loads
 
+    stop = _STOPS.get(batch)
+    if stop is not None and stop.is_set():
+        return PhotoResult(job.input, job.output, "failed", f"{job.input}: the batch was stopped")
     if threads is not None:
         pin_threads(threads)
     try:
@@ -187,7 +197,7 @@ def render_photo(graph_json: str, job: PhotoJob, options: RenderOptions, resume:
         if stamp and is_done(job.output, stamp):
             return PhotoResult(job.input, job.output, "skipped")
         render_file(graph, job.input, job.output, stages=job.stages, max_size=options.max_size, bits=options.bits,
-                    images=images, title=title, preview=options.preview, progress=threads is None)  # a worker: no bar
+                    images=images, title=title, preview=options.preview, progress=threads is None, stop=stop)  # a worker: no bar
         if stamp:
             write_fingerprint(job.output, stamp)
     except Exception as error:  # noqa: BLE001  a batch goes on past any photo's failure, ours or not
@@ -229,18 +239,27 @@ def run_on_dask(client, graph_json: str, jobs: list[PhotoJob], options: RenderOp
     from distributed import as_completed
 
     threads = thread_shares(client)
-    futures = {client.submit(render_photo, graph_json, job, options, resume, threads=threads, pure=False,
-                             key=f"mixmedia-{index}-{Path(job.input).name}-{os.getpid()}-{id(jobs):x}"): job
+    batch = f"{os.getpid()}-{id(jobs):x}"
+    _STOPS[batch] = threading.Event()
+    futures = {client.submit(render_photo, graph_json, job, options, resume, threads=threads, batch=batch, pure=False,
+                             key=f"mixmedia-{index}-{Path(job.input).name}-{batch}"): job
                for index, job in enumerate(jobs)}
     results = []
-    with CountBar(len(jobs), "photo") as bar:
-        for future in as_completed(futures):
-            job = futures[future]
-            try:
-                result = future.result()
-            except Exception as error:  # noqa: BLE001  KilledWorker, or the cluster could not run the task at all
-                result = PhotoResult(job.input, job.output, "failed", f"{job.input}: {error.__class__.__name__}: {error}"[:300])
-            results.append(finished(result, bar, report))
+    try:
+        with CountBar(len(jobs), "photo") as bar:
+            for future in as_completed(futures):
+                job = futures[future]
+                try:
+                    result = future.result()
+                except Exception as error:  # noqa: BLE001  KilledWorker, or the cluster could not run the task at all
+                    result = PhotoResult(job.input, job.output, "failed", f"{job.input}: {error.__class__.__name__}: {error}"[:300])
+                results.append(finished(result, bar, report))
+    except BaseException:  # Ctrl-C or a termination: the photos being rendered stop at their next node
+        _STOPS[batch].set()
+        client.cancel(list(futures))
+        raise
+    finally:
+        _STOPS.pop(batch)
     return results
 
 

@@ -1,5 +1,5 @@
 """The Dask cluster a batch runs on: a scheduler's (``--scheduler``, checked first so that a wrong address is one line
-in bounded time), or one embedded here of as many worker processes as asked and the cores allow, each worker's
+in bounded time), or one embedded here of as many worker threads as asked and the cores allow, each worker's
 libraries held to its share of its machine's cores."""
 
 from __future__ import annotations
@@ -40,24 +40,40 @@ def thread_shares(client) -> dict[str, int]:
 
 @contextmanager
 def local_client(workers: int):
-    """An embedded cluster of ``workers`` processes, one thread each, their libraries' thread pools limited to their
-    share of the cores (the environment is set before each worker process starts)."""
+    """An embedded cluster of ``workers`` threads of this process, one photo each at a time.
+
+    Threads, not processes: the kernels, OpenCV and numpy release the GIL, so two photos run on two cores all the same,
+    and the cluster costs no start-up of its own. Worker processes (each with its nanny) spent about a third more CPU than
+    the loop on a batch of 1 MP photos, importing the libraries and loading the kernels again in every process; threads
+    spend what the loop does. Each worker pins the process's thread pools to its share of the cores while the batch runs
+    (``batch.pin_threads``); they are given back when the cluster stops."""
     import logging
 
     from distributed import Client, LocalCluster
 
     import dask
 
-    share = str(max(1, machine.usable_cores() // workers))
-    env = {name: share for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")}
-    # Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536, which turns off glibc's adaptive mmap threshold: every large
-    # array becomes a fresh mapping, zeroed page by page (240,000 page faults and a third more CPU per 1 MP photo,
-    # measured); and its workers sample their own stacks every 10 ms (a profiler we do not look at).
-    settings = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None, "distributed.worker.profile.enabled": False}
-    with dask.config.set(settings), LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                    dashboard_address=None, silence_logs=logging.ERROR, env=env) as cluster, \
-            Client(cluster) as client:
+    # Workers sample their own stacks every 10 ms (a profiler we do not look at).
+    settings = {"distributed.worker.profile.enabled": False}
+    with kept_thread_settings(), dask.config.set(settings), \
+            LocalCluster(n_workers=workers, threads_per_worker=1, processes=False, dashboard_address=None,
+                         silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         yield client
+
+
+@contextmanager
+def kept_thread_settings():
+    """This process's OpenCV threads and the kernels' band splitting, as they were, once the block ends."""
+    import cv2
+
+    from ...engine.runtime.compiled import two_threads, use_threads
+
+    opencv_threads, split = cv2.getNumThreads(), two_threads()
+    try:
+        yield
+    finally:
+        cv2.setNumThreads(opencv_threads)
+        use_threads(2 if split else 1)
 
 
 @contextmanager
@@ -110,7 +126,7 @@ def check_scheduler(address: str) -> None:
 
 
 def local_workers(workers: int) -> int:
-    """``workers``, but no more than the cores this process may use (each worker is a process of its own)."""
+    """``workers``, but no more than the cores this process may use (each worker renders one photo at a time)."""
     cores = machine.usable_cores()
     if workers > cores:
         warnings.warn(f"--workers {workers}: this machine has {cores} usable cores; starting {cores} workers")

@@ -15,6 +15,8 @@ from ...engine.errors import MixmediaError
 from ..declaration import IMAGE_INPUT
 
 if TYPE_CHECKING:  # annotations only: `mixmedia --help` imports no graph code
+    import threading
+
     from ..graph import Graph
 
 
@@ -67,10 +69,11 @@ def render_jobs(inputs: list[str], output: Path, extension: str) -> list[tuple[s
 
 
 def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=None, bits=None, images=None, title="",
-                preview=False, progress=True) -> Path:
+                preview=False, progress=True, stop: threading.Event | None = None) -> Path:
     """Render one file into another: never over the input (nor a file the graph reads), atomically, and only once all of
     it has succeeded; the output and the stages are written together or not at all. ``title`` heads the progress bar
-    (none with ``progress=False``); ``preview`` fuses in the fast mode."""
+    (none with ``progress=False``); ``preview`` fuses in the fast mode; once ``stop`` is set, the render raises
+    :class:`Stopped` before its next node."""
     from ...engine.io import images as imageio
     from ...engine.io.files import FileSet, same_file
     from ...engine.io.images import Picture
@@ -89,7 +92,7 @@ def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=
     picture = imageio.read(input_path, max_size=max_size)
     try:
         result, rgb = render(graph, picture, max_size, images, retain=bool(stages) or layered, title=title, preview=preview,
-                             progress=progress)
+                             progress=progress, stop=stop)
     except MixmediaError as error:
         raise MixmediaError(f"{input_path}: {error}") from None
     output = Picture(result.output, resize_alpha(picture.alpha, rgb.shape), picture.grey, picture.bits)
@@ -102,16 +105,26 @@ def render_file(graph: Graph, input_path, output_path, *, stages=None, max_size=
 
 
 def render(graph: Graph, picture, max_size: int | None = None, images: dict | None = None, retain: bool = True,
-           title: str = "", preview: bool = False, progress: bool = True):
-    """Run ``graph`` on the picture with a progress bar (or none); ``retain=False`` keeps only the output (less memory)."""
+           title: str = "", preview: bool = False, progress: bool = True, stop: threading.Event | None = None):
+    """Run ``graph`` on the picture with a progress bar (or none); ``retain=False`` keeps only the output (less memory);
+    once ``stop`` is set, :class:`Stopped` is raised before the next node."""
     from ..executor import Executor
 
     rgb = downscale(picture.rgb, max_size) if max_size else picture.rgb
     from .progress import ProgressBar
 
     with ProgressBar(node_labels(graph), title, shown=progress) as bar:
-        result = Executor().run(graph, rgb, bar.update, images, preview=preview, retain=retain)
+        def update(done: int, total: int, node_id: str) -> None:
+            if stop is not None and stop.is_set():
+                raise Stopped("the batch was stopped")
+            bar.update(done, total, node_id)
+
+        result = Executor().run(graph, rgb, update, images, preview=preview, retain=retain)
     return result, rgb
+
+
+class Stopped(MixmediaError):
+    """A render its batch stopped (Ctrl-C or a termination of the batch, seen by a worker thread between nodes)."""
 
 
 #: The output suffix of a multilayer OpenEXR: the result and every stage as its layers.
