@@ -20,11 +20,13 @@ NO_FILTER = "none"
 #: 1:1). Mixed, a medium is judged at full view beside the others: the watercolour ground granulates faintly (its own
 #: deep tooth reads, seen whole, as grit on a clear sky or a blurred backdrop); the oil lays broader dabs and repaints
 #: less of the photo's fine modelling (with its own defaults it retraces it, and the picture's centre reads as a
-#: photo); the pencil draws broader strokes, rubs in less graphite and leaves more of the lights as paper.
+#: photo); the pencil draws broad, long strokes that read as drawn seen whole (with its own, the top level's strokes
+#: are finer than a full view shows and it reads as the photo's own fine detail), rubs in less graphite and leaves more
+#: of the lights as paper.
 DEFAULT_LOOK = {
     "watercolor": {"granulation": 0.45},
     "oil": {"brush": 18.0, "detail": 0.2},
-    "pencil": {"smudge": 0.1, "stroke_width": 3.0, "white": 0.8},
+    "pencil": {"smudge": 0.1, "stroke_length": 60.0, "stroke_width": 5.0, "white": 0.8},
 }
 DEFAULT_PRESET = "default"
 

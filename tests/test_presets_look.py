@@ -68,3 +68,17 @@ def test_the_default_presets_ground_on_a_plain_sky_is_a_wash_not_grit(name):
     assert where.mean() > 0.03
     ratio = fine_texture(luma(result.output))[where].std() / fine_texture(grey)[where].std()
     assert 1.2 < ratio < 3.5
+
+
+@pytest.mark.parametrize("name, most", [("astronaut", 0.9), ("coffee", 0.83)])
+def test_the_default_presets_pencil_draws_its_own_strokes_not_the_photos_detail(name, most):
+    """The top level (coloured pencil: features, edges, fur) is drawn in strokes broad and long enough to read as drawn
+    seen whole: its 1-4 px modelling follows the photo's by a correlation under 0.9 on the astronaut and 0.83 on the
+    coffee (0.930 and 0.871 it was with strokes 3 px wide: finer than a full view shows, the hatching read as the
+    photo's own fine detail)."""
+    rgb = (getattr(data, name)() / 255.0).astype(np.float32)
+    result = nodes.run(nodes.load_preset("default"), rgb)
+    pencil = cv2.erode((result.results["close"]["levels"].labels == 2).astype(np.uint8), np.ones((9, 9), np.uint8))
+    pencil = pencil.astype(bool)
+    assert pencil.mean() > 0.1
+    assert np.corrcoef(modelling(result.output)[pencil], modelling(rgb)[pencil])[0, 1] < most
