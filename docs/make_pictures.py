@@ -222,7 +222,7 @@ def look_columns(spec: str, gmic: str, before: str) -> tuple[list[np.ndarray], l
     return pictures, texts, look.crop_box(rgb.shape, centre, 130)
 
 
-def look_sheets(specs: list[str], gmic: str, before: str, height: int = 110) -> None:
+def look_sheets(specs: list[str], gmic: str, before: str, height: int = 150) -> None:
     """The presets on photos they were not tuned on, beside the references: whole (``height`` px high) and 1:1."""
     import cv2
 
