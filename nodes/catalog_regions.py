@@ -39,8 +39,17 @@ REGION_PARAMS = (
          inputs=[Socket("image", IMAGE), Socket("faces", LEVELS, "face levels from a Face Mask node: skin", required=False)],
          outputs=[Socket("levels", LEVELS, ", ".join(f"{k} {name}" for k, name in enumerate(KINDS)))]
          + [Socket(name, MASK, KIND_HELP[name]) for name in KINDS],
-         params=REGION_PARAMS)
+         params=REGION_PARAMS, across_frames="kinds")
 def region_kinds_node(inputs, context, **params):
+    return kind_outputs(region_kinds(inputs["image"], facial_areas(inputs), **params))
+
+
+def facial_areas(inputs: dict):
+    """bool H×W: the facial areas of the Face Mask levels linked to the node, or None."""
     faces = inputs.get("faces")
-    labels = region_kinds(inputs["image"], None if faces is None else faces.labels > 0, **params)
+    return None if faces is None else faces.labels > 0
+
+
+def kind_outputs(labels) -> dict:
+    """The node's outputs from its kinds (uint8 H×W labels indexing KINDS): the levels and one mask per kind."""
     return {"levels": LevelMap(labels, len(KINDS)), **{name: labels == k for k, name in enumerate(KINDS)}}

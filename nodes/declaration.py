@@ -126,8 +126,9 @@ DETAIL_MAP = "detail_map"
 #: How a node behaves across the frames of a coherent sequence (``nodes/apps/coherent.py``): run afresh on every frame
 #: (""); its painting attached to the scene and painted anew only where the frame is new ("painting"); its levels'
 #: thresholds fitted once and carried, each pixel's level held along the flow ("levels", on the photo's detail map); its
-#: faces followed along the flow and detected again now and then ("faces").
-ACROSS_FRAMES = ("", "painting", "levels", "faces")
+#: faces followed along the flow and detected again now and then ("faces"); its region kinds' shares carried and each
+#: pixel's kind held along the flow ("kinds", on the photo).
+ACROSS_FRAMES = ("", "painting", "levels", "faces", "kinds")
 #: node type id -> NodeType, every one registered so far (the built-in ones once :mod:`.catalog` is imported)
 REGISTERED: dict[str, NodeType] = {}
 

@@ -116,6 +116,51 @@ def test_bad_input_is_refused_by_name(china):
         region_kinds(china[:4, :4])
 
 
+def kinds_over_frames(frames, coherence):
+    """The Region Kinds node's kinds on each frame of a sequence rendered with ``coherence``."""
+    from mixmedia.nodes.apps.coherent import SequenceRenderer
+
+    graph = nodes.Graph()
+    graph.add("photo", "image_input")
+    graph.add("kinds", "region_kinds", image="photo.image")
+    graph.add("fuse", "poisson_fuse", base="photo.image", source="photo.image", mask="kinds.texture")
+    graph.add("output", "output", image="fuse.image")
+    renderer = SequenceRenderer(graph, coherence, stages=True)
+    kinds = []
+    for frame in frames:
+        renderer.render(frame)
+        kinds.append(renderer.stages["kinds"]["levels"].labels)
+    return kinds
+
+
+def changed_kinds(frames, kinds) -> float:
+    """The median share of pixels whose kind is not the one they had on the last frame (followed along the flow, where
+    it is trusted)."""
+    from mixmedia.engine import temporal
+    from mixmedia.engine.temporal.motion import pixel_grid
+
+    changes = []
+    for before, after, last, now in zip(frames, frames[1:], kinds, kinds[1:]):
+        back, keep = temporal.motion(temporal.flow_copy(before), temporal.flow_copy(after), after.shape[:2])
+        followed = cv2.remap(last, pixel_grid(*now.shape) + back, None, cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
+        changes.append((followed != now)[keep].mean())
+    return float(np.median(changes))
+
+
+def test_kinds_hold_still_over_a_sequence_and_follow_its_motion():
+    """On a camera move over a real photo, each frame's own kinds flicker (cues at a rule's threshold flip whole
+    regions); carried along the flow they change on few pixels, and still are what the frame shows."""
+    from mixmedia.nodes.apps.coherent import COHERENT, NO_COHERENCE
+
+    from mixmedia.engine.temporal import camera_move
+
+    frames = camera_move(photo(data.coffee()), 8, (320, 240), pan=(3.0, 1.2), zoom=0.004)
+    own, carried = kinds_over_frames(frames, NO_COHERENCE), kinds_over_frames(frames, COHERENT)
+    assert changed_kinds(frames, carried) < 0.2 * changed_kinds(frames, own)  # measured 0.73 % against 7.4 %
+    assert min((a == b).mean() for a, b in zip(own, carried)) > 0.85  # measured 0.89 at least
+    np.testing.assert_array_equal(own[0], carried[0])  # nothing carried into the first frame
+
+
 def high_pass(image: np.ndarray) -> np.ndarray:
     grey = image.mean(axis=2)
     return grey - cv2.GaussianBlur(grey, (0, 0), 2.0)

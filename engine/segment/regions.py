@@ -14,6 +14,10 @@ A kind is a property of an area, so the rules run on the windowed cues at the wo
 share is then smoothed over the window (a majority vote), the winner taken at full size from the
 enlarged shares (so region edges are smooth, not the working size's blocks) and the pieces too small to
 carry a medium's marks are merged into what surrounds them.
+
+The shares (:func:`kind_shares`) and the choice made from them (:func:`kinds_from_shares`) are apart so that a
+sequence can carry both along the flow (:mod:`..temporal.kinds`): cues hovering at a rule's threshold then do
+not make a still region flicker, and a region that moves keeps its kind along its motion.
 """
 
 from __future__ import annotations
@@ -27,6 +31,10 @@ from .morphology import merge_islands
 
 KINDS = ("flat", "sky", "skin", "form", "texture", "structure")
 FLAT, SKY, SKIN, FORM, TEXTURE, STRUCTURE = range(len(KINDS))
+#: The label of a pixel with no kind carried from the last frame of a sequence (new to the frame, the flow not trusted).
+NOT_CARRIED = 255
+#: A share of the majority vote's window, as :func:`kind_shares` holds it (uint8).
+WHOLE_SHARE = 255
 
 #: Sky is blue when CIELAB b* is below SKY_BLUE and more blue than green (−b* over SKY_BLUE_OVER_GREEN times −a*: a teal
 #: backdrop of leaves is not sky), pale and grey when L* is above SKY_LIGHTNESS with chroma below SKY_CHROMA.
@@ -81,19 +89,56 @@ def _touching(mask: np.ndarray, seed: np.ndarray) -> np.ndarray:
     return hit[components]
 
 
-def majority(labels: np.ndarray, shape: tuple[int, int], radius: int) -> np.ndarray:
-    """uint8 labels at ``shape``: each pixel takes the kind with the largest share of the window around it (shares
-    smoothed at the working size, enlarged bilinearly, compared at full size)."""
-    best = np.zeros(shape, np.uint8)
-    top = np.full(shape, -1.0, np.float32)
+def majority_shares(labels: np.ndarray, shape: tuple[int, int], radius: int) -> np.ndarray:
+    """uint8 H×W×len(KINDS) at ``shape``: each kind's share of the window around each pixel (0 … :data:`WHOLE_SHARE`),
+    smoothed at the working size and enlarged bilinearly; with ``radius`` 0, the pixel's own kind (enlarged nearest)."""
+    shares = np.zeros((*shape, len(KINDS)), np.uint8)
     for kind in np.unique(labels):
-        share = smooth((labels == kind).astype(np.float32), radius)
+        share = (labels == kind).astype(np.float32)
+        if radius:
+            share = smooth(share, radius)
         if share.shape != shape:
-            share = cv2.resize(share, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR)
-        wins = share > top
-        best[wins] = kind
-        np.maximum(top, share, out=top)
-    return best
+            share = cv2.resize(share, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR if radius else cv2.INTER_NEAREST)
+        shares[..., kind] = share * WHOLE_SHARE + 0.5
+    return shares
+
+
+def kind_shares(rgb: np.ndarray, faces: np.ndarray | None = None, *, flat_texture: float = 0.02,
+                rough_texture: float = 0.038, line_cover: float = 0.15, smoothing: float = 0.5) -> np.ndarray:
+    """uint8 H×W×len(KINDS): each kind's share of the majority vote's window around each pixel of ``rgb``, the kinds
+    read by :func:`kinds_at_work_size` (the parameters are :func:`region_kinds`'s)."""
+    if faces is not None and faces.shape != rgb.shape[:2]:
+        raise MixmediaError(f"region kinds: the faces are {faces.shape[1]}×{faces.shape[0]} but the photo is "
+                            f"{rgb.shape[1]}×{rgb.shape[0]}")
+    if not 0 <= flat_texture <= rough_texture:
+        raise MixmediaError(f"region kinds: flat_texture ({flat_texture}) must lie between 0 and rough_texture ({rough_texture})")
+    cues = region_cues(rgb)
+    small_faces = None
+    if faces is not None:
+        small_faces = cv2.resize(faces.astype(np.uint8), (cues.shape[1], cues.shape[0]), interpolation=cv2.INTER_AREA) > 0
+    labels = kinds_at_work_size(cues, small_faces, flat_texture=flat_texture, rough_texture=rough_texture, line_cover=line_cover)
+    radius = max(1, round(smoothing * window_radius(cues.shape))) if smoothing > 0 else 0
+    return majority_shares(labels, rgb.shape[:2], radius)
+
+
+def kinds_from_shares(shares: np.ndarray, faces: np.ndarray | None = None, min_area: float = 0.004,
+                      previous: np.ndarray | None = None, hold: float = 0.0) -> np.ndarray:
+    """uint8 H×W kinds: each pixel's largest share (the first kind of a tie), the ``faces`` skin, and the pieces
+    smaller than ``min_area`` of the picture merged into what surrounds them (faces excepted). With ``previous`` (the
+    last frame's kinds followed to this one, :data:`NOT_CARRIED` where none), a pixel keeps its kind while that kind's
+    share is within ``hold`` (a fraction of the window) of the largest."""
+    labels = np.argmax(shares, axis=2).astype(np.uint8)
+    if previous is not None:
+        carried = previous != NOT_CARRIED
+        kept = np.take_along_axis(shares, np.where(carried, previous, 0)[..., None], axis=2)[..., 0]
+        top = np.take_along_axis(shares, labels[..., None], axis=2)[..., 0]
+        stays = carried & (kept.astype(np.int16) + round(hold * WHOLE_SHARE) >= top)
+        labels[stays] = previous[stays]
+    keep = None
+    if faces is not None and faces.any():
+        labels[faces] = SKIN
+        keep = faces
+    return merge_islands(labels, min_area * labels.size, keep=keep)
 
 
 def region_kinds(rgb: np.ndarray, faces: np.ndarray | None = None, *, flat_texture: float = 0.02,
@@ -111,24 +156,6 @@ def region_kinds(rgb: np.ndarray, faces: np.ndarray | None = None, *, flat_textu
     min_area : pieces smaller than this fraction of the picture join the kind around them (faces excepted)
     smoothing : the majority vote's window, in cue windows (0: none)
     """
-    if faces is not None and faces.shape != rgb.shape[:2]:
-        raise MixmediaError(f"region kinds: the faces are {faces.shape[1]}×{faces.shape[0]} but the photo is "
-                            f"{rgb.shape[1]}×{rgb.shape[0]}")
-    if not 0 <= flat_texture <= rough_texture:
-        raise MixmediaError(f"region kinds: flat_texture ({flat_texture}) must lie between 0 and rough_texture ({rough_texture})")
-    cues = region_cues(rgb)
-    small_faces = None
-    if faces is not None:
-        small_faces = cv2.resize(faces.astype(np.uint8), (cues.shape[1], cues.shape[0]), interpolation=cv2.INTER_AREA) > 0
-    labels = kinds_at_work_size(cues, small_faces, flat_texture=flat_texture, rough_texture=rough_texture, line_cover=line_cover)
-    radius = max(1, round(smoothing * window_radius(cues.shape)))
-    full = majority(labels, rgb.shape[:2], radius) if smoothing > 0 else _enlarge(labels, rgb.shape[:2])
-    keep = None
-    if faces is not None and faces.any():
-        full[faces] = SKIN
-        keep = faces
-    return merge_islands(full, min_area * full.size, keep=keep)
-
-
-def _enlarge(labels: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
-    return cv2.resize(labels, (shape[1], shape[0]), interpolation=cv2.INTER_NEAREST)
+    shares = kind_shares(rgb, faces, flat_texture=flat_texture, rough_texture=rough_texture, line_cover=line_cover,
+                         smoothing=smoothing)
+    return kinds_from_shares(shares, faces, min_area)

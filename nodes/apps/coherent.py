@@ -10,8 +10,8 @@ the flow is not trusted (on crops around those pixels alone, where the filter al
 ``FilterSpec.crops``), so marks move with what they depict and stay put where the camera is still;
 a portrait's face (each Face Mask node) is detected on the first frame and followed along the flow,
 detected again every few frames and where the flow under it is not trusted
-(:class:`engine.face.track.FaceTrack`); last, the render is carried along the flow where the flow is
-trusted.
+(:class:`engine.face.track.FaceTrack`); each Region Kinds node's kinds are carried along the flow and held
+(:mod:`engine.temporal.kinds`); last, the render is carried along the flow where the flow is trusted.
 """
 
 from __future__ import annotations
@@ -45,10 +45,13 @@ class Coherence:
     tone_scale: float = 16.0  # px: an anchored painting moved by the base of how its source changed (light and colour)
     faces: bool = True  # a Face Mask node's face levels carried along the flow (engine.face.track), re-detected now and then
     face_every: int = 12  # frames between detections of a carried face (sooner where the flow under it is not trusted)
+    kinds: bool = True  # a Region Kinds node's shares carried along the flow and each pixel's kind held
+    kind_memory: float = 0.8  # share of the carried shares of the kinds' vote in a trusted pixel
+    kind_hold: float = 0.2  # a pixel changes kind only when another's share passes its own by this (where the flow holds)
 
 
 COHERENT = Coherence()
-NO_COHERENCE = Coherence(levels=False, hysteresis=0.0, carry=False, anchor=False, faces=False)
+NO_COHERENCE = Coherence(levels=False, hysteresis=0.0, carry=False, anchor=False, faces=False, kinds=False)
 
 
 class SequenceRenderer:
@@ -61,6 +64,7 @@ class SequenceRenderer:
         self.preview = preview
         self.clusters = carried_clusters(graph) if coherence.levels else []
         self._face_nodes = carried_faces(graph) if coherence.faces else []
+        self.kind_nodes = carried_of_photo(graph, "kinds") if coherence.kinds else []
         self._keeps_stages = stages
         self._start_afresh()
 
@@ -85,11 +89,12 @@ class SequenceRenderer:
         if self._input is not None and self._input.shape != rgb.shape:
             raise MixmediaError(f"frame of {rgb.shape[1]}×{rgb.shape[0]} pixels after frames of "
                                 f"{self._input.shape[1]}×{self._input.shape[0]}: a sequence keeps one size")
-        coherent = self.clusters or self.faces or self.coherence.carry or self.coherence.anchor
+        layered = self.clusters or self.kind_nodes or self.coherence.anchor
+        coherent = layered or self.faces or self.coherence.carry
         if coherent and self._input is not None and np.array_equal(rgb, self._input) and self.stages != {}:
             return self._output.copy()  # (with stages asked for, a frame held from one rendered earlier is rendered)
         back_flow, keep = self._motion(rgb) if coherent else (None, None)
-        if self.clusters or self.coherence.anchor:
+        if layered:
             self._layers = self._layers or temporal.AnchoredLayers(tone_scale=self.coherence.tone_scale)
             self._layers.advance(rgb.shape[:2], back_flow, keep)
         given = {}
@@ -97,7 +102,7 @@ class SequenceRenderer:
             track.advance(rgb.shape[:2], back_flow, keep)
             if not track.due:
                 given[face_id] = face_outputs(track.levels, track.count)
-        around = self._around if self.clusters or self.coherence.anchor or self.faces else None
+        around = self._around if layered or self.faces else None
         if self.stages is not None:
             self.stages = dict(given)
             around = self._recording(around)
@@ -156,6 +161,8 @@ class SequenceRenderer:
         with its track (:class:`engine.face.track.FaceTrack`); other nodes run as they are."""
         if node_id in self.clusters:
             return {"levels": self._levels(node_id, inputs["detail"], inputs.get("faces"))}
+        if node_id in self.kind_nodes:
+            return self._kinds(node_id, inputs)
         if node_id in self.faces:
             faces = run(inputs)["faces"]
             return face_outputs(self.faces[node_id].detected(faces.labels, faces.count), self.faces[node_id].count)
@@ -182,6 +189,19 @@ class SequenceRenderer:
         labels = temporal.assign_levels(detail, breaks, previous, ~self._layers.repainted, self.coherence.hysteresis)
         self._layers.paint(cluster_id, labels)
         return LevelMap(labels, count) if on_face is None else faces_on_top(labels, count, faces)
+
+    def _kinds(self, kinds_id: str, inputs: dict) -> dict:
+        """A Region Kinds node's outputs for this frame: its vote's shares carried along the flow, its kinds held."""
+        from ...engine.segment.regions import kind_shares
+        from ...engine.temporal.kinds import carried_kinds
+        from ..catalog_regions import facial_areas, kind_outputs
+
+        params = dict(self.graph.resolved_params(kinds_id))
+        min_area = params.pop("min_area")
+        faces = facial_areas(inputs)
+        shares = kind_shares(inputs["image"], faces, **params)
+        return kind_outputs(carried_kinds(self._layers, kinds_id, shares, faces, min_area, self.coherence.kind_memory,
+                                          self.coherence.kind_hold))
 
     def _carried_breaks(self, cluster_id: str, detail: np.ndarray, count: int, seed: int) -> np.ndarray:
         """A Cluster node's thresholds on this frame: fitted and smoothed with those carried. A frame too flat to fit
@@ -213,5 +233,10 @@ def carried_clusters(graph: Graph) -> list[str]:
 
 def carried_faces(graph: Graph) -> list[str]:
     """The Face Mask nodes of the photo (not muted): those whose face a sequence follows along the flow."""
-    return [node.id for node in graph.nodes.values() if NODE_TYPES[node.type].across_frames == "faces" and not node.muted
-            and graph.nodes[node.inputs["image"][0]].type == IMAGE_INPUT]
+    return carried_of_photo(graph, "faces")
+
+
+def carried_of_photo(graph: Graph, across_frames: str) -> list[str]:
+    """The nodes (not muted) reading the photo whose type carries them across frames as ``across_frames`` says."""
+    return [node.id for node in graph.nodes.values() if NODE_TYPES[node.type].across_frames == across_frames
+            and not node.muted and "image" in node.inputs and graph.nodes[node.inputs["image"][0]].type == IMAGE_INPUT]
