@@ -17,13 +17,13 @@ KIND_HELP = {
     "sky": "flat, blue or pale grey, up to the frame's top (washes)",
     "skin": "the faces linked and skin touching them (soft washes)",
     "form": "moderate texture, not foliage nor built (paint)",
-    "texture": "fine texture every way: foliage, fur (broken strokes)",
+    "texture": "dense fine marks every way: foliage, fur (broken strokes)",
     "structure": "straight lines at right angles: buildings (line)",
 }
 
 REGION_PARAMS = (
     Param("flat_texture", "float", 0.02, "fine texture (luma units, windowed) below which an area is flat", min=0.0, max=0.5),
-    Param("rough_texture", "float", 0.038, "fine texture above which an area with spread orientations is foliage or fur",
+    Param("rough_texture", "float", 0.022, "fine texture above which dense marks in every direction are foliage or fur",
           min=0.0, max=0.5),
     Param("line_cover", "float", 0.15, "share of an area on long straight segments from which a textured area is built",
           min=0.0, max=1.0),

@@ -7,6 +7,9 @@ region's kind is a property of areas, not of pixels) and smoothed over a window 
 :data:`WINDOW` of the picture's diagonal.
 
 - ``texture``: fine detail energy (the two finest octaves), in luma units.
+- ``density``: how evenly the finest octave's detail is spread over the window, mean |d| / rms d: about 0.8 (√(2/π),
+  Gaussian detail) where many small marks carry it (fur, leaves, gravel), lower where a few strong edges do
+  (a spoon's or a chrome part's highlights, the folds of cloth, a cup's outline).
 - ``coherence``: how much the gradients in the window share one orientation, 0 (every direction,
   foliage, fur, gravel) … 1 (parallel edges, a façade's courses, a striped shirt).
 - ``lines``: how much of the window lies on long straight segments (OpenCV's line segment detector),
@@ -45,6 +48,7 @@ class Cues:
     """The cue maps, float32 at the working size ``shape``, each already smoothed over the window."""
 
     texture: np.ndarray
+    density: np.ndarray
     coherence: np.ndarray
     lines: np.ndarray
     squareness: np.ndarray
@@ -82,11 +86,16 @@ def smooth(plane: np.ndarray, radius: int) -> np.ndarray:
     return cv2.blur(once, size, borderType=cv2.BORDER_REFLECT)
 
 
-def fine_texture(grey: np.ndarray) -> np.ndarray:
-    """|grey − blur| over the two finest octaves: the energy of marks a medium would have to render."""
+def fine_texture(grey: np.ndarray, radius: int) -> tuple[np.ndarray, np.ndarray]:
+    """(texture, density), windowed: |grey − blur| over the two finest octaves, the energy of marks a medium would
+    have to render; and mean |d| / rms d of the finest octave's detail d, how evenly the marks spread."""
     blurred = cv2.GaussianBlur(grey, (0, 0), 1.0, borderType=cv2.BORDER_REFLECT)
     coarser = cv2.GaussianBlur(blurred, (0, 0), 2.0, borderType=cv2.BORDER_REFLECT)
-    return np.abs(grey - blurred) + np.abs(blurred - coarser)
+    finest = grey - blurred
+    spread = smooth(np.abs(finest), radius)
+    rms = np.sqrt(np.maximum(smooth(finest * finest, radius), 0.0))
+    texture = spread + smooth(np.abs(blurred - coarser), radius)
+    return texture, spread / (rms + 1e-4)
 
 
 def orientation_coherence(grey: np.ndarray, radius: int) -> np.ndarray:
@@ -135,8 +144,10 @@ def region_cues(rgb: np.ndarray) -> Cues:
     grey = luma(small)
     lab = cv2.cvtColor(small, cv2.COLOR_RGB2Lab)
     lines, squareness = straight_lines(grey, radius)
+    texture, density = fine_texture(grey, radius)
     return Cues(
-        texture=smooth(fine_texture(grey), radius),
+        texture=texture,
+        density=density,
         coherence=orientation_coherence(grey, radius),
         lines=lines,
         squareness=squareness,

@@ -7,7 +7,9 @@ The kinds (:data:`KINDS`, in label order) and what decides them, from the cues o
 - ``skin``: the faces given (a Face Mask node's), and the flat skin-coloured areas that touch them (neck,
   arms): soft washes that keep the likeness. With no face given, no skin: a warm wall is no one's cheek.
 - ``form``: everything with moderate texture that is neither of the next two (objects, drapery): paint.
-- ``texture``: strong fine texture whose orientations are spread (foliage, fur, gravel): broken strokes.
+- ``texture``: fine texture made of many small marks (dense, :class:`.cues.Cues`), not of a few strong edges, whose
+  orientations are spread (foliage, fur, gravel): broken strokes. A spoon's or chrome's highlights and the folds of
+  cloth are as strong but sparse: they are ``form``.
 - ``structure``: textured and covered by long straight segments at right angles (buildings, masts, shelves): line.
 
 A kind is a property of an area, so the rules run on the windowed cues at the working size; each kind's
@@ -49,8 +51,18 @@ SKY_TOP = 0.04
 #: The squareness (:func:`.cues.straight_lines`) from which straight lines are built: cloth and crockery have long
 #: straight edges too, but in every direction.
 SQUARENESS = 0.8
-#: The coherence above which a textured area is one pattern of parallel marks, not foliage or fur.
-SPREAD_COHERENCE = 0.55
+#: Skin-coloured areas touching a face are skin below this fine texture (a neck, an arm; not a knitted collar).
+SKIN_TEXTURE = 0.038
+#: The coherence above which a textured area is one pattern of parallel marks, not foliage or fur (fur lies in locks
+#: that share a direction: it reaches 0.65).
+SPREAD_COHERENCE = 0.7
+#: The density (:class:`.cues.Cues`) from which fine detail is many small marks (fur, leaves: 0.73–0.8), not a few
+#: strong edges (a spoon's highlights 0.58, a saucer's rim 0.36, the folds of a suit 0.65).
+DENSE = 0.7
+#: Texture this strong is foliage or fur at a lower density too (sunlit leaves beside deep shadow), but not below
+#: STRONG_DENSE (a spoon's highlights are as strong).
+STRONG_TEXTURE = 0.04
+STRONG_DENSE = 0.62
 
 
 def kinds_at_work_size(cues: Cues, faces: np.ndarray | None, *, flat_texture: float, rough_texture: float,
@@ -61,14 +73,16 @@ def kinds_at_work_size(cues: Cues, faces: np.ndarray | None, *, flat_texture: fl
     labels[flat] = FLAT
     built = ~flat & (cues.lines >= line_cover) & (cues.squareness >= SQUARENESS)
     labels[built] = STRUCTURE
-    rough = (cues.texture >= rough_texture) & ~built & (cues.coherence < SPREAD_COHERENCE)
+    dense = (cues.texture >= rough_texture) & (cues.density >= DENSE)
+    marks = dense | ((cues.texture >= STRONG_TEXTURE) & (cues.density >= STRONG_DENSE))
+    rough = marks & ~built & (cues.coherence < SPREAD_COHERENCE)
     labels[rough] = TEXTURE
     pale = (cues.lightness > SKY_LIGHTNESS) & (cues.chroma < SKY_CHROMA) & (cues.blue < SKY_PALE_BLUE)
     blue = (cues.blue < SKY_BLUE) & (-cues.blue > SKY_BLUE_OVER_GREEN * np.maximum(-cues.green, 0.0))
     sky_colour = blue | pale
     labels[_touching(flat & sky_colour & (cues.lines < line_cover), top_rows(cues.shape))] = SKY
     if faces is not None and faces.any():
-        skin_like = (cues.skin >= 0.5) & (cues.texture < rough_texture) & ~built
+        skin_like = (cues.skin >= 0.5) & (cues.texture < SKIN_TEXTURE) & ~built
         labels[_touching(skin_like | faces, faces)] = SKIN
     return labels
 
@@ -104,7 +118,7 @@ def majority_shares(labels: np.ndarray, shape: tuple[int, int], radius: int) -> 
 
 
 def kind_shares(rgb: np.ndarray, faces: np.ndarray | None = None, *, flat_texture: float = 0.02,
-                rough_texture: float = 0.038, line_cover: float = 0.15, smoothing: float = 0.5) -> np.ndarray:
+                rough_texture: float = 0.022, line_cover: float = 0.15, smoothing: float = 0.5) -> np.ndarray:
     """uint8 H×W×len(KINDS): each kind's share of the majority vote's window around each pixel of ``rgb``, the kinds
     read by :func:`kinds_at_work_size` (the parameters are :func:`region_kinds`'s)."""
     if faces is not None and faces.shape != rgb.shape[:2]:
@@ -142,7 +156,7 @@ def kinds_from_shares(shares: np.ndarray, faces: np.ndarray | None = None, min_a
 
 
 def region_kinds(rgb: np.ndarray, faces: np.ndarray | None = None, *, flat_texture: float = 0.02,
-                 rough_texture: float = 0.038, line_cover: float = 0.15, min_area: float = 0.004,
+                 rough_texture: float = 0.022, line_cover: float = 0.15, min_area: float = 0.004,
                  smoothing: float = 0.5) -> np.ndarray:
     """The kind of every pixel of ``rgb``: uint8 H×W labels indexing :data:`KINDS`.
 
@@ -151,7 +165,7 @@ def region_kinds(rgb: np.ndarray, faces: np.ndarray | None = None, *, flat_textu
     rgb : float32 H×W×3 sRGB in [0, 1]
     faces : bool H×W facial areas (a face detector's), or None: they and the skin touching them are ``skin``
     flat_texture : fine texture (luma units) below which an area is flat
-    rough_texture : fine texture above which an area with spread orientations is foliage or fur
+    rough_texture : fine texture above which an area of dense marks with spread orientations is foliage or fur
     line_cover : share of a window on long straight segments from which a textured area is built
     min_area : pieces smaller than this fraction of the picture join the kind around them (faces excepted)
     smoothing : the majority vote's window, in cue windows (0: none)
