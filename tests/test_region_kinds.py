@@ -73,12 +73,13 @@ def test_straight_lines_at_right_angles_are_built_and_the_folds_of_cloth_are_not
 
 
 def test_fur_is_broken_strokes_and_a_spoons_highlights_and_a_suits_folds_are_not(astronaut):
-    """Fur and a spoon both have strong fine texture; fur's is many small marks, the spoon's a few strong edges."""
+    """Fur and a spoon both have strong fine texture: fur's is many small marks, the spoon's a few strong edges and
+    its highlights."""
     cat = region_kinds(photo(data.chelsea()))
     coffee = region_kinds(photo(data.coffee()))
     assert share(cat, "texture", rows=(0.0, 0.25), columns=(0.3, 0.65)) > 0.7  # the forehead's fur (measured 0.95, 0.45 before the density cue)
-    assert share(coffee, "texture", rows=(0.6, 0.82), columns=(0.53, 0.67)) < 0.4  # the spoon, all highlights (0.23)
-    assert share(region_kinds(astronaut), "texture", rows=(0.65, 0.95), columns=(0.05, 0.35)) < 0.25  # the suit (0.18)
+    assert share(coffee, "texture", rows=(0.6, 0.82), columns=(0.53, 0.67)) < 0.1  # the spoon (0, 0.82 before)
+    assert share(region_kinds(astronaut), "texture", rows=(0.65, 0.95), columns=(0.05, 0.35)) < 0.1  # the suit's folds (0.02, 0.21 before)
     assert share(cat, "texture", rows=(0, 0.6), columns=(0, 0.08)) == 0  # the plain backdrop beside the fur
 
 

@@ -10,6 +10,8 @@ region's kind is a property of areas, not of pixels) and smoothed over a window 
 - ``density``: how evenly the finest octave's detail is spread over the window, mean |d| / rms d: about 0.8 (√(2/π),
   Gaussian detail) where many small marks carry it (fur, leaves, gravel), lower where a few strong edges do
   (a spoon's or a chrome part's highlights, the folds of cloth, a cup's outline).
+- ``highlights``: the share of the window on small highlights, pixels near white and far brighter than around them:
+  a spoon's, chrome's or a glossy surface's (specular) reflections; fur and leaves have almost none.
 - ``coherence``: how much the gradients in the window share one orientation, 0 (every direction,
   foliage, fur, gravel) … 1 (parallel edges, a façade's courses, a striped shirt).
 - ``lines``: how much of the window lies on long straight segments (OpenCV's line segment detector),
@@ -41,6 +43,11 @@ LINE_LENGTH = 0.06
 #: Skin's log-opponent hue range (degrees) and saturation range: :func:`..face.skin.skin_mask`'s prior.
 SKIN_HUE = (110.0, 170.0)
 SKIN_SATURATION = (8.0, 80.0)
+#: A highlight is brighter than HIGHLIGHT (luma) and than its surroundings (a Gaussian of HIGHLIGHT_SIGMA working
+#: pixels) by HIGHLIGHT_RISE.
+HIGHLIGHT = 0.8
+HIGHLIGHT_RISE = 0.12
+HIGHLIGHT_SIGMA = 3.0
 
 
 @dataclass(frozen=True)
@@ -49,6 +56,7 @@ class Cues:
 
     texture: np.ndarray
     density: np.ndarray
+    highlights: np.ndarray
     coherence: np.ndarray
     lines: np.ndarray
     squareness: np.ndarray
@@ -96,6 +104,12 @@ def fine_texture(grey: np.ndarray, radius: int) -> tuple[np.ndarray, np.ndarray]
     rms = np.sqrt(np.maximum(smooth(finest * finest, radius), 0.0))
     texture = spread + smooth(np.abs(blurred - coarser), radius)
     return texture, spread / (rms + 1e-4)
+
+
+def highlights(grey: np.ndarray, radius: int) -> np.ndarray:
+    """The share of each window on small highlights (see :data:`HIGHLIGHT`)."""
+    around = cv2.GaussianBlur(grey, (0, 0), HIGHLIGHT_SIGMA, borderType=cv2.BORDER_REFLECT)
+    return smooth(((grey > HIGHLIGHT) & (grey - around > HIGHLIGHT_RISE)).astype(np.float32), radius)
 
 
 def orientation_coherence(grey: np.ndarray, radius: int) -> np.ndarray:
@@ -148,6 +162,7 @@ def region_cues(rgb: np.ndarray) -> Cues:
     return Cues(
         texture=texture,
         density=density,
+        highlights=highlights(grey, radius),
         coherence=orientation_coherence(grey, radius),
         lines=lines,
         squareness=squareness,

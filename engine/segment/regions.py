@@ -8,8 +8,8 @@ The kinds (:data:`KINDS`, in label order) and what decides them, from the cues o
   arms): soft washes that keep the likeness. With no face given, no skin: a warm wall is no one's cheek.
 - ``form``: everything with moderate texture that is neither of the next two (objects, drapery): paint.
 - ``texture``: fine texture made of many small marks (dense, :class:`.cues.Cues`), not of a few strong edges, whose
-  orientations are spread (foliage, fur, gravel): broken strokes. A spoon's or chrome's highlights and the folds of
-  cloth are as strong but sparse: they are ``form``.
+  orientations are spread (foliage, fur, gravel): broken strokes. The folds of cloth are as strong but sparse, a
+  spoon's or chrome's detail is its highlights: they are ``form``.
 - ``structure``: textured and covered by long straight segments at right angles (buildings, masts, shelves): line.
 
 A kind is a property of an area, so the rules run on the windowed cues at the working size; each kind's
@@ -63,6 +63,9 @@ DENSE = 0.7
 #: STRONG_DENSE (a spoon's highlights are as strong).
 STRONG_TEXTURE = 0.04
 STRONG_DENSE = 0.62
+#: From this share of a window on small highlights (:class:`.cues.Cues`), strong fine detail is a specular surface
+#: (a spoon, chrome: 2–4 %), not foliage or fur (under 0.1 %).
+SPECULAR = 0.008
 
 
 def kinds_at_work_size(cues: Cues, faces: np.ndarray | None, *, flat_texture: float, rough_texture: float,
@@ -75,7 +78,7 @@ def kinds_at_work_size(cues: Cues, faces: np.ndarray | None, *, flat_texture: fl
     labels[built] = STRUCTURE
     dense = (cues.texture >= rough_texture) & (cues.density >= DENSE)
     marks = dense | ((cues.texture >= STRONG_TEXTURE) & (cues.density >= STRONG_DENSE))
-    rough = marks & ~built & (cues.coherence < SPREAD_COHERENCE)
+    rough = marks & ~built & (cues.coherence < SPREAD_COHERENCE) & (cues.highlights < SPECULAR)
     labels[rough] = TEXTURE
     pale = (cues.lightness > SKY_LIGHTNESS) & (cues.chroma < SKY_CHROMA) & (cues.blue < SKY_PALE_BLUE)
     blue = (cues.blue < SKY_BLUE) & (-cues.blue > SKY_BLUE_OVER_GREEN * np.maximum(-cues.green, 0.0))
