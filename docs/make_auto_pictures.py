@@ -21,8 +21,9 @@ HERE = Path(__file__).parent / "guide" / "auto"
 #: The legend's colour of each kind, in the order of KINDS.
 KIND_COLOURS = np.array([[0.86, 0.84, 0.76], [0.45, 0.68, 1.0], [1.0, 0.62, 0.52], [0.62, 0.45, 0.28], [0.2, 0.66, 0.22],
                          [0.78, 0.15, 0.75]], np.float32)
-#: (photo, crop centre as fractions): photos of every kind, none of them tuned on but china's sky and trees.
-PHOTOS = (("china", (0.62, 0.72)), ("astronaut", (0.47, 0.22)), ("motorcycle_left", (0.72, 0.22)), ("coffee", (0.6, 0.62)))
+#: (photo, crop centre as fractions): photos of every kind (the rules were set on these: see docs/guide/auto.md).
+PHOTOS = (("china", (0.62, 0.72)), ("astronaut", (0.47, 0.22)), ("chelsea", (0.45, 0.2)), ("motorcycle_left", (0.72, 0.22)),
+          ("coffee", (0.6, 0.62)))
 WIDTH = 420
 CROP = 300
 
