@@ -17,13 +17,13 @@ KIND_HELP = {
     "sky": "flat, blue or pale grey, up to the frame's top (washes)",
     "skin": "the faces linked and skin touching them (soft washes)",
     "form": "moderate texture, not foliage nor built (paint)",
-    "texture": "fine texture every way: foliage, fur (broken strokes)",
+    "texture": "dense fine marks every way: foliage, fur (broken strokes)",
     "structure": "straight lines at right angles: buildings (line)",
 }
 
 REGION_PARAMS = (
     Param("flat_texture", "float", 0.02, "fine texture (luma units, windowed) below which an area is flat", min=0.0, max=0.5),
-    Param("rough_texture", "float", 0.038, "fine texture above which an area with spread orientations is foliage or fur",
+    Param("rough_texture", "float", 0.022, "fine texture above which dense marks in every direction are foliage or fur",
           min=0.0, max=0.5),
     Param("line_cover", "float", 0.15, "share of an area on long straight segments from which a textured area is built",
           min=0.0, max=1.0),
@@ -39,8 +39,17 @@ REGION_PARAMS = (
          inputs=[Socket("image", IMAGE), Socket("faces", LEVELS, "face levels from a Face Mask node: skin", required=False)],
          outputs=[Socket("levels", LEVELS, ", ".join(f"{k} {name}" for k, name in enumerate(KINDS)))]
          + [Socket(name, MASK, KIND_HELP[name]) for name in KINDS],
-         params=REGION_PARAMS)
+         params=REGION_PARAMS, across_frames="kinds")
 def region_kinds_node(inputs, context, **params):
+    return kind_outputs(region_kinds(inputs["image"], facial_areas(inputs), **params))
+
+
+def facial_areas(inputs: dict):
+    """bool H×W: the facial areas of the Face Mask levels linked to the node, or None."""
     faces = inputs.get("faces")
-    labels = region_kinds(inputs["image"], None if faces is None else faces.labels > 0, **params)
+    return None if faces is None else faces.labels > 0
+
+
+def kind_outputs(labels) -> dict:
+    """The node's outputs from its kinds (uint8 H×W labels indexing KINDS): the levels and one mask per kind."""
     return {"levels": LevelMap(labels, len(KINDS)), **{name: labels == k for k, name in enumerate(KINDS)}}

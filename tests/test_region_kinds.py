@@ -72,6 +72,17 @@ def test_straight_lines_at_right_angles_are_built_and_the_folds_of_cloth_are_not
     assert share(labels, "form", **suit) > 0.5
 
 
+def test_fur_is_broken_strokes_and_a_spoons_highlights_and_a_suits_folds_are_not(astronaut):
+    """Fur and a spoon both have strong fine texture: fur's is many small marks, the spoon's a few strong edges and
+    its highlights."""
+    cat = region_kinds(photo(data.chelsea()))
+    coffee = region_kinds(photo(data.coffee()))
+    assert share(cat, "texture", rows=(0.0, 0.25), columns=(0.3, 0.65)) > 0.7  # the forehead's fur (measured 0.95, 0.45 before the density cue)
+    assert share(coffee, "texture", rows=(0.6, 0.82), columns=(0.53, 0.67)) < 0.1  # the spoon (0, 0.82 before)
+    assert share(region_kinds(astronaut), "texture", rows=(0.65, 0.95), columns=(0.05, 0.35)) < 0.1  # the suit's folds (0.02, 0.21 before)
+    assert share(cat, "texture", rows=(0, 0.6), columns=(0, 0.08)) == 0  # the plain backdrop beside the fur
+
+
 def test_skin_is_the_face_linked_and_nowhere_without_one(astronaut):
     faces = np.any(engine.face.face_masks(astronaut), axis=0)
     labels = region_kinds(astronaut, faces)
@@ -114,6 +125,65 @@ def test_bad_input_is_refused_by_name(china):
         region_kinds(china, flat_texture=0.1, rough_texture=0.05)
     with pytest.raises(MixmediaError, match="region cues"):
         region_kinds(china[:4, :4])
+
+
+def kinds_over_frames(frames, coherence):
+    """The Region Kinds node's kinds on each frame of a sequence rendered with ``coherence``."""
+    from mixmedia.nodes.apps.coherent import SequenceRenderer
+
+    graph = nodes.Graph()
+    graph.add("photo", "image_input")
+    graph.add("kinds", "region_kinds", image="photo.image")
+    graph.add("fuse", "poisson_fuse", base="photo.image", source="photo.image", mask="kinds.texture")
+    graph.add("output", "output", image="fuse.image")
+    renderer = SequenceRenderer(graph, coherence, stages=True)
+    kinds = []
+    for frame in frames:
+        renderer.render(frame)
+        kinds.append(renderer.stages["kinds"]["levels"].labels)
+    return kinds
+
+
+def changed_kinds(frames, kinds) -> float:
+    """The median share of pixels whose kind is not the one they had on the last frame (followed along the flow, where
+    it is trusted)."""
+    from mixmedia.engine import temporal
+    from mixmedia.engine.temporal.motion import pixel_grid
+
+    changes = []
+    for before, after, last, now in zip(frames, frames[1:], kinds, kinds[1:]):
+        back, keep = temporal.motion(temporal.flow_copy(before), temporal.flow_copy(after), after.shape[:2])
+        followed = cv2.remap(last, pixel_grid(*now.shape) + back, None, cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
+        changes.append((followed != now)[keep].mean())
+    return float(np.median(changes))
+
+
+def test_kinds_hold_still_over_a_sequence_and_follow_its_motion():
+    """On a camera move over a real photo, each frame's own kinds flicker (cues at a rule's threshold flip whole
+    regions); carried along the flow they change on few pixels, and still are what the frame shows."""
+    from mixmedia.nodes.apps.coherent import COHERENT, NO_COHERENCE
+
+    from mixmedia.engine.temporal import camera_move
+
+    frames = camera_move(photo(data.coffee()), 8, (320, 240), pan=(3.0, 1.2), zoom=0.004)
+    own, carried = kinds_over_frames(frames, NO_COHERENCE), kinds_over_frames(frames, COHERENT)
+    assert changed_kinds(frames, carried) < 0.2 * changed_kinds(frames, own)  # measured 0.73 % against 7.4 %
+    assert min((a == b).mean() for a, b in zip(own, carried)) > 0.85  # measured 0.89 at least
+    np.testing.assert_array_equal(own[0], carried[0])  # nothing carried into the first frame
+
+
+def test_the_kinds_of_a_still_scene_stay_put_through_its_noise():
+    """A still camera: every frame the same photo with its own sensor noise. Read on each frame alone, 4 % of the pixels
+    change kind from frame to frame; carried, almost none do."""
+    from mixmedia.nodes.apps.coherent import COHERENT, NO_COHERENCE
+
+    rng = np.random.default_rng(1)
+    still = cv2.resize(photo(data.astronaut()), (320, 240), interpolation=cv2.INTER_AREA)
+    frames = [np.clip(still + rng.normal(0, 0.015, still.shape).astype(np.float32), 0, 1) for _ in range(6)]
+    own, carried = kinds_over_frames(frames, NO_COHERENCE), kinds_over_frames(frames, COHERENT)
+    assert changed_kinds(frames, own) > 0.02  # measured 5.5 %: the noise alone flips kinds
+    assert changed_kinds(frames, carried) < 0.005  # measured 0.07 %
+    assert min((a == b).mean() for a, b in zip(own, carried)) > 0.9  # measured 0.93 at least
 
 
 def high_pass(image: np.ndarray) -> np.ndarray:
