@@ -112,19 +112,38 @@ def in_glazes(washes: np.ndarray, glazes: int, wash: float) -> np.ndarray:
     modelling is stepped (:func:`modelled`): a sky's slow gradient is one graded wash, not rings.
     """
     grey = luma(washes)
-    value = gaussian(grey, max(1.0, wash / 32.0)) * glazes  # in place from here: the soft staircase of the value
+    model = modelled(grey, wash)  # first: fewer planes are alive beside its own
+    value = gaussian(grey, max(1.0, wash / 32.0))
+    for top in range(0, washes.shape[0], GLAZE_ROWS):
+        rows = slice(top, top + GLAZE_ROWS)
+        _glaze_rows(washes[rows], grey[rows], value[rows], model[rows], glazes)
+    return np.clip(washes, 0.0, 1.0, out=washes)
+
+
+#: Rows of :func:`in_glazes`' staircase worked out at once: its temporaries stay a strip's size, not the image's.
+GLAZE_ROWS = 256
+
+
+def _glaze_rows(washes, grey, value, model, glazes: int) -> None:
+    """A strip of :func:`in_glazes`: the soft staircase of the smoothed ``value`` (overwritten), towards the photo's
+    ``grey`` where it is not ``model``-led, as a gain on ``washes`` (in place)."""
+    value *= glazes
     base = np.floor(value)
     value -= base
-    ramp = np.clip((value - (1.0 - GLAZE_SOFTNESS)) / GLAZE_SOFTNESS, 0.0, 1.0)
-    ramp = ramp * ramp * (3.0 - 2.0 * ramp)
-    ramp += base + 0.5 * (1.0 - GLAZE_SOFTNESS)  # each step at its band's mean value: no lighter or darker overall
-    stepped = np.where(base < 1, value, ramp) / glazes  # the darkest glaze as it is: a dark keeps its depth and hue
+    ramp = value - (1.0 - GLAZE_SOFTNESS)
+    ramp /= GLAZE_SOFTNESS
+    np.clip(ramp, 0.0, 1.0, out=ramp)
+    stepped = ramp * ramp
+    ramp *= 2.0
+    stepped *= np.subtract(3.0, ramp, out=ramp)
+    stepped += base + 0.5 * (1.0 - GLAZE_SOFTNESS)  # each step at its band's mean value: no lighter or darker overall
+    np.copyto(stepped, value, where=base < 1)  # the darkest glaze as it is: a dark keeps its depth and hue
+    stepped /= glazes
     stepped -= grey
-    stepped *= modelled(grey, wash)  # a graded sky stays one graded wash
+    stepped *= model  # a graded sky stays one graded wash
     stepped += grey
-    gain = stepped / np.maximum(grey, 1e-3)
-    washes *= gain[..., None]
-    return np.clip(washes, 0.0, 1.0, out=washes)
+    stepped /= np.maximum(grey, 1e-3)
+    washes *= stepped[..., None]
 
 
 #: The change of value across a wash's width below which a gradient is a graded wash (a sky), not modelling to lay
@@ -137,7 +156,10 @@ def modelled(grey: np.ndarray, wash: float) -> np.ndarray:
     smooth = wide_gaussian(grey, wash / 4.0)
     gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=1)  # central differences: twice the slope per px
     gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=1)
-    change = np.sqrt(gx * gx + gy * gy)
+    del smooth
+    np.multiply(gx, gx, out=gx)  # in place from here
+    gx += np.multiply(gy, gy, out=gy)
+    change = np.sqrt(gx, out=gx)
     change *= np.float32(0.5 * wash / GRADED_CHANGE)
     change -= 1.0
     return np.clip(change, 0.0, 1.0, out=change)
@@ -149,8 +171,12 @@ def with_fine_detail(rgb, washes, detail, grain):
     The loss is the broad washes' local difference from the photo; ``detail`` sets how much loss
     calls for the small brush (at 1 a tenth of the range does, at 0.1 only the strongest).
     """
-    loss = wide_gaussian(np.abs(luma(rgb) - luma(washes)), 2 * grain)
-    return towards(washes, np.clip(loss * (10.0 * detail) ** 2 - 0.2, 0.0, 1.0), rgb)  # the small brush paints the photo itself
+    loss = luma(rgb)  # in place from here
+    loss -= luma(washes)
+    loss = wide_gaussian(np.abs(loss, out=loss), 2 * grain)
+    loss *= (10.0 * detail) ** 2
+    loss -= 0.2
+    return towards(washes, np.clip(loss, 0.0, 1.0, out=loss), rgb)  # the small brush paints the photo itself
 
 
 #: Washes darker than the first luminance are not lightened by the paper (a dark is many glazes of pigment), washes
@@ -163,9 +189,15 @@ PAPER_RAMP = 0.12
 def through_paper(washes: np.ndarray, transparency: float, paper_white: float) -> np.ndarray:
     """The washes lightened by the paper showing through in the lights and middle tones, and bare paper where every
     channel is lighter than ``paper_white`` (the whites a painter leaves unpainted; a light orange is still a wash)."""
-    grey = luma(washes)
-    weight = np.clip((grey - UNLIT) * np.float32(1.0 / (FULLY_LIT - UNLIT)), 0.0, 1.0) * np.float32(transparency)
-    reserved = np.clip((washes.min(axis=2) - (paper_white - PAPER_RAMP)) / PAPER_RAMP, 0.0, 1.0)
+    weight = luma(washes)  # in place from here
+    weight -= UNLIT
+    weight *= np.float32(1.0 / (FULLY_LIT - UNLIT))
+    np.clip(weight, 0.0, 1.0, out=weight)
+    weight *= np.float32(transparency)
+    reserved = washes.min(axis=2)
+    reserved -= paper_white - PAPER_RAMP
+    reserved /= PAPER_RAMP
+    np.clip(reserved, 0.0, 1.0, out=reserved)
     np.maximum(weight, reserved, out=weight)
     return towards(washes, weight, PAPER.reshape(1, 1, 3))
 

@@ -28,12 +28,15 @@ def granulation_showing(washes: np.ndarray) -> np.ndarray:
     has little pigment to settle (:data:`PALE_GRAIN` at white): the paper stays clean, not mottled.
     """
     grey = luma(washes)
-    showing = np.minimum(grey * np.float32(1.0 / FULL_DARK), 1.0)  # in place from here
+    pale = grey - np.float32(FULL_DARK)  # in place from here, the grey last
+    pale *= np.float32(1.0 / (1.0 - FULL_DARK))
+    np.clip(pale, 0.0, 1.0, out=pale)
+    pale *= np.float32(1.0 - PALE_GRAIN)
+    showing = np.multiply(grey, np.float32(1.0 / FULL_DARK), out=grey)
+    np.minimum(showing, 1.0, out=showing)
     showing *= np.float32(1.0 - DARK_GRAIN)
     showing += np.float32(DARK_GRAIN)
-    pale = np.clip((grey - FULL_DARK) * np.float32(1.0 / (1.0 - FULL_DARK)), 0.0, 1.0)
-    pale *= np.float32(1.0 - PALE_GRAIN)
-    showing *= 1.0 - pale
+    showing *= np.subtract(1.0, pale, out=pale)
     return showing
 
 
@@ -71,7 +74,9 @@ def _unit_noise(shape, sigma: float, rng) -> np.ndarray:
 def flow(shape, wash: float, rng) -> np.ndarray:
     """Zero-mean turbulence: low-frequency value noise at the scale of a few washes."""
     turbulence = value_noise(shape, 4 * wash, rng)
-    turbulence += 0.5 * value_noise(shape, 1.5 * wash, rng)
+    finer = value_noise(shape, 1.5 * wash, rng)
+    finer *= 0.5
+    turbulence += finer
     turbulence -= 0.75
     return turbulence
 
