@@ -22,7 +22,7 @@ import numpy as np
 from ..engine.runtime import tiles
 from ..engine.errors import MixmediaError
 from ..engine.io.images import check_image
-from . import overlap
+from . import overlap, spill
 from .fingerprints import image_key
 from .graph import Graph
 from .node_types import NODE_TYPES, RunContext
@@ -99,6 +99,7 @@ class Executor:
         if not retain and not around and overlap.allowed(context.image, graph):
             overlap.run_overlapped(order, graph, run.begin, run.end, progress)
         else:
+            run.spilling = not retain and not around and spill.worth_it(context.image)
             try:
                 for done, node_id in enumerate(order):
                     if progress:
@@ -113,6 +114,7 @@ class Executor:
                     self._memo_keys.update(run.memo_keys)
                 raise
         results, cache, memos, memo_keys, ran, seconds = run.results, run.cache, run.memos, run.memo_keys, run.ran, run.seconds
+        spill.restore(results, [(node_id, name) for node_id, outputs in results.items() for name in outputs])
         self._cache, self._memos, self._memo_keys = (cache, memos, memo_keys) if retain else ({}, {}, {})
         if progress:
             progress(len(order), len(order), "")
@@ -123,8 +125,7 @@ class Executor:
         those it is the last reader of, made in this run by a node that ran, sharing no memory with anything
         still alive — another result, a bound image, a memo or a cached output of an earlier run."""
         links = list(node.inputs.values())
-        kept = [context.image, *context.images.values(), *self._memos.values(),
-                *(value for outputs in self._cache.values() for value in outputs.values())]
+        kept = self._kept(context)
         spare = []
         for src, out in set(links):
             value = results[src].get(out)
@@ -134,6 +135,11 @@ class Executor:
             if not any(isinstance(other, np.ndarray) and np.may_share_memory(value, other) for other in others):
                 spare.append(value)
         return spare
+
+    def _kept(self, context: RunContext) -> list:
+        """What stays alive beyond a run's results: the bound images, the memos and the cached outputs of earlier runs."""
+        return [context.image, *context.images.values(), *self._memos.values(),
+                *(value for outputs in self._cache.values() for value in outputs.values())]
 
     def _memoiser(self, node_id: str, node_type: str, upstream: dict, memos: dict, keys: list):
         def memo(label: str, compute: Callable[[], Any], inputs: Sequence[str] = (), params: Mapping | None = None) -> Any:
@@ -166,6 +172,7 @@ class _Run:
         self.ran: list[str] = []
         self.seconds: dict[str, float] = {}
         self.readers = Counter(src for node_id in order for src, _ in graph.nodes[node_id].inputs.values())
+        self.spilling = False  # whether images waiting for later nodes are kept on disk meanwhile (:mod:`.spill`)
 
     def begin(self, node_id: str) -> Callable[[], tuple[dict[str, Any], float]] | None:
         """The job that evaluates ``node_id`` (it returns the outputs and the seconds they took), or None when the
@@ -173,6 +180,8 @@ class _Run:
         executor, graph, context, results = self.executor, self.graph, self.context, self.results
         node = graph.nodes[node_id]
         node_type = NODE_TYPES[node.type]
+        if self.spilling:
+            spill.restore(results, node.inputs.values())
         upstream = {name: (self.signatures[src], out) for name, (src, out) in node.inputs.items()}
         if node.muted:  # passes its inputs on, runs nothing
             self.signatures[node_id] = _signature(node.type, {}, "muted", upstream)
@@ -193,6 +202,8 @@ class _Run:
             self._keep(node_id, outputs)
             return None
         keys = self.memo_keys[signature] = []
+        if self.spilling:  # before the node's own working set is made: what only later nodes read goes to disk
+            spill.spill_idle(results, set(node.inputs.values()), self.ran, executor._kept(context))
         own = replace(context, memo=executor._memoiser(node_id, node.type, upstream, self.memos if self.retain else {}, keys))
         inputs = {name: results[src][out] for name, (src, out) in node.inputs.items() if out in results[src]}
         spare = () if self.retain or self.around else executor._spare_inputs(node, results, self.readers, self.ran, context)

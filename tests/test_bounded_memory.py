@@ -13,6 +13,7 @@ from mixmedia.engine.runtime import tiles
 from mixmedia.engine.color import color_mix
 from mixmedia.engine.errors import MixmediaError
 from mixmedia.engine.poisson.scratch import SCRATCH
+from mixmedia.nodes import overlap
 from mixmedia.nodes.executor import depth_first_order
 
 
@@ -276,3 +277,55 @@ def test_the_oils_reference_read_from_its_small_field_is_cv2s_enlargement(photo)
         _reference_colours(reference.field, *reference.scales, ys, xs, read)
         assert np.abs(read.reshape(photo.shape) - smooth_at_scale(gaussian, photo, sigma)).max() <= 1e-5
     assert reference.field.shape[0] < shape[0] / 2  # the comparison covers an enlargement
+
+
+def test_a_large_photos_waiting_images_wait_on_disk_and_come_back_the_same(photo, monkeypatch):
+    """Where two paintings do not fit the budget, an image waiting for a later node is kept on disk while others run:
+    the watercolour while the oil paints, the first fusion while the pencil does; the render is pixel for pixel the
+    same, and nothing is left on disk in the run's results."""
+    from mixmedia.nodes import spill
+
+    graph = nodes.load_preset("default")
+    written = []
+    of = spill.Spilled.of
+    monkeypatch.setattr(spill.Spilled, "of", lambda array: written.append(array) or of(array))
+    monkeypatch.setattr(spill, "LEAST_BYTES", photo.nbytes)  # the photo-size images only, at this small size
+    assert not spill.worth_it(photo)
+    with tiles.memory_budget(8 * overlap.PAINTING_BYTES_PER_PIXEL * photo.shape[0] * photo.shape[1] - 1):
+        assert spill.worth_it(photo) and not overlap.allowed(photo, graph)
+        waited = nodes.Executor().run(graph, photo, retain=False)
+        worth_it = spill.worth_it
+        monkeypatch.setattr(spill, "worth_it", lambda image: False)
+        in_memory = nodes.Executor().run(graph, photo, retain=False).output
+        monkeypatch.setattr(spill, "worth_it", worth_it)
+    assert np.array_equal(waited.output, in_memory)
+    assert len(written) >= 2 and all(array.shape == photo.shape for array in written)
+    assert not any(np.may_share_memory(array, photo) for array in written)  # the caller's photo is never written out
+    assert all(isinstance(value, np.ndarray) for outputs in waited.results.values() for value in outputs.values())
+
+
+def test_the_first_fusion_is_not_in_memory_while_the_pencil_paints(photo, monkeypatch):
+    """The memory allocated when the pencil starts (numpy's arrays, as tracemalloc counts them), beside what was before
+    the run: the level map and the masks, not the first fusion's image too (it waits on disk) — though it is when
+    images are not written out."""
+    import tracemalloc
+
+    from mixmedia.nodes import spill
+
+    graph = nodes.load_preset("default")
+    monkeypatch.setattr(spill, "LEAST_BYTES", photo.nbytes)
+    monkeypatch.setattr(overlap, "allowed", lambda image, graph: False)
+    nodes.Executor().run(graph, photo, retain=False)  # the kernels loaded first
+    added = {}
+    for written in (True, False):
+        monkeypatch.setattr(spill, "worth_it", lambda image: written)
+        live = {}
+        tracemalloc.start()
+        try:
+            before = tracemalloc.get_traced_memory()[0]
+            nodes.Executor().run(graph, photo, retain=False, progress=lambda done, total, node_id: live.setdefault(
+                node_id, tracemalloc.get_traced_memory()[0]))
+        finally:
+            tracemalloc.stop()
+        added[written] = (live["paint2"] - before) / photo.nbytes
+    assert added[True] < 0.5 <= 1.0 < added[False], added
