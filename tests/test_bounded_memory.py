@@ -329,3 +329,26 @@ def test_the_first_fusion_is_not_in_memory_while_the_pencil_paints(photo, monkey
             tracemalloc.stop()
         added[written] = (live["paint2"] - before) / photo.nbytes
     assert added[True] < 0.5 <= 1.0 < added[False], added
+
+
+def test_an_image_that_cannot_be_written_out_stays_in_memory(photo, monkeypatch):
+    """No room on disk (or no temporary folder): the images wait in memory, and the render is the same."""
+    import tempfile
+
+    from mixmedia.nodes import spill
+
+    graph = nodes.load_preset("default")
+    monkeypatch.setattr(spill, "LEAST_BYTES", photo.nbytes)
+    monkeypatch.setattr(overlap, "allowed", lambda image, graph: False)
+    expected = nodes.Executor().run(graph, photo, retain=False).output
+    monkeypatch.setattr(spill, "worth_it", lambda image: True)
+    tries = []
+
+    def full_disk(*args, **kwargs):
+        tries.append(args)
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(tempfile, "TemporaryFile", full_disk)
+    assert spill.Spilled.of(photo.copy()) is None
+    assert np.array_equal(nodes.Executor().run(graph, photo, retain=False).output, expected)
+    assert len(tries) >= 3  # the run did try to write its waiting images out
