@@ -19,21 +19,22 @@ from mixmedia.nodes.host_api import MixmediaError, read
 
 from . import bridge, thumbnails
 from .convert import tree_to_graph
+from .groups import is_group_tree
 from .names import IMAGE_INPUT, PAINTED_LEVELS, TREE_ID
 from .state import node_keys
 
 
 def find_tree(context, name: str = ""):
-    """The tree called ``name``, else the one in the node editor, else the file's only Mixed Media tree."""
+    """The tree called ``name``, else the one in the node editor, else the file's only Mixed Media tree (groups aside)."""
     if name:
         tree = bpy.data.node_groups.get(name)
         if tree is None or tree.bl_idname != TREE_ID:
             raise MixmediaError(f"no Mixed Media node tree named {name!r}")
         return tree
-    edited = getattr(context.space_data, "edit_tree", None)
+    edited = getattr(context.space_data, "node_tree", None)  # inside a group, the tree the editor entered it from
     if edited is not None and edited.bl_idname == TREE_ID:
         return edited
-    trees = [t for t in bpy.data.node_groups if t.bl_idname == TREE_ID]
+    trees = [t for t in bpy.data.node_groups if t.bl_idname == TREE_ID and not is_group_tree(t)]
     if len(trees) != 1:
         names = ", ".join(t.name for t in trees) or "none"
         raise MixmediaError(f"name the Mixed Media tree to use (the file has: {names})")

@@ -3,7 +3,9 @@
 A node's graph id is its Blender name (made a valid id: other characters become ``_``); a
 parameter goes into the graph only if it was set on the node (``is_property_set``), so a preset
 read into a tree and written back is the same document. Frames are ignored and reroutes followed;
-a muted node stays in the graph, muted (the graph passes its inputs on as Blender draws it).
+a muted node stays in the graph, muted (the graph passes its inputs on as Blender draws it). Node groups are
+flattened: the graph holds the nodes inside them, linked through the group's sockets, so the node layer and the
+engine see an ordinary graph.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from mixmedia.nodes import NODE_TYPES, Graph
 from mixmedia.nodes.host_api import MixmediaError
 
 from . import layout, thumbnails
+from .groups import GROUP_INPUT, GROUP_OUTPUT, absolute_location, by_identifier, group_output, is_group_node
 from .names import PARAM_PREFIX, TREE_ID, node_idname
 from .state import building
 
@@ -25,36 +28,55 @@ _LAYOUT_NODES = {"NodeFrame", "NodeReroute"}
 
 
 def graph_ids(tree) -> dict[str, str]:
-    """Blender node name → graph id, for every mixmedia node of ``tree``."""
+    """Blender node name → graph id, for every mixmedia node of ``tree`` and of its groups (a node inside a group is
+    named by the group nodes leading to it: ``group/node``)."""
     ids: dict[str, str] = {}
-    for node in tree.nodes:
-        if node.bl_idname in _LAYOUT_NODES:
-            continue
-        base = _NOT_ID.sub("_", node.name)
+    for path, node in flat_nodes(tree):
+        name = path_name(path, node)
+        base = _NOT_ID.sub("_", name.replace("/", "__"))
         base = base if re.match(r"[A-Za-z_]", base) else "n" + base
         candidate, k = base, 1
         while candidate in ids.values():
             candidate, k = f"{base}_{k}", k + 1
-        ids[node.name] = candidate
+        ids[name] = candidate
     return ids
 
 
+def path_name(path: tuple, node) -> str:
+    return "/".join([group.name for group in path] + [node.name])
+
+
+def flat_nodes(tree, path: tuple = (), trees: tuple = ()):
+    """(path, node) for every node of ``tree`` that computes, with those inside its groups in their place: an evaluation
+    sees no groups. ``path`` is the group nodes leading to the node."""
+    trees = trees + (tree,)
+    for node in tree.nodes:
+        if node.bl_idname in _LAYOUT_NODES or node.bl_idname in (GROUP_INPUT, GROUP_OUTPUT):
+            continue
+        if not is_group_node(node):
+            yield path, node
+        elif node.node_tree is not None:
+            if node.node_tree in trees:
+                raise MixmediaError(f"node {node.name!r}: node group {node.node_tree.name!r} contains itself")
+            yield from flat_nodes(node.node_tree, path + (node,), trees)
+
+
 def tree_to_graph(tree) -> tuple[Graph, dict[str, str]]:
-    """The graph of ``tree`` and its Blender node name → graph id map; the graph is not validated here."""
+    """The graph of ``tree``, its groups flattened, and its Blender node name → graph id map; not validated here."""
     ids = graph_ids(tree)
     graph = Graph(name=tree.name, description=tree.mm_description)
-    for node in tree.nodes:
-        if node.name not in ids:
-            continue
+    for path, node in flat_nodes(tree):
         node_type = getattr(node, "mm_type", "")
+        name = path_name(path, node)
         if node_type not in NODE_TYPES:
-            raise MixmediaError(f"node {node.name!r}: not a Mixed Media node ({node.bl_idname}); is its add-on or node type missing?")
-        entry = graph.add(ids[node.name], node_type, node_params(node), location=(float(node.location.x), float(node.location.y)))
+            raise MixmediaError(f"node {name!r}: not a Mixed Media node ({node.bl_idname}); is its add-on or node type missing?")
+        where = absolute_location(path[0]) + node.location if path else node.location
+        entry = graph.add(ids[name], node_type, node_params(node), location=(float(where.x), float(where.y)))
         entry.muted = bool(node.mute)
         for socket in node.inputs:
-            source = upstream(socket)
+            source, source_path = flat_upstream(socket, path)
             if source is not None:
-                entry.inputs[socket.identifier] = (ids[source.node.name], source.identifier)
+                entry.inputs[socket.identifier] = (ids[path_name(source_path, source.node)], source.identifier)
     return graph, ids
 
 
@@ -68,6 +90,29 @@ def upstream(socket):
             return link.from_socket
         socket = link.from_node.inputs[0]
     return None
+
+
+def flat_upstream(socket, path: tuple):
+    """The mixmedia output feeding ``socket`` (of a node reached through the group nodes ``path``) and that output's
+    path, through reroutes, group nodes and Group Input nodes; (None, path) if nothing feeds it. A muted group node
+    passes on its first input of the output's type, as Blender draws it."""
+    while (source := upstream(socket)) is not None:
+        node = source.node
+        if node.bl_idname == GROUP_INPUT:
+            if not path:
+                return None, path
+            socket, path = by_identifier(path[-1].inputs, source.identifier), path[:-1]
+        elif is_group_node(node) and node.mute:
+            socket = next((s for s in node.inputs if s.bl_idname == source.bl_idname), None)
+        elif is_group_node(node):
+            output = group_output(node.node_tree) if node.node_tree is not None else None
+            socket = by_identifier(output.inputs, source.identifier) if output is not None else None
+            path = path + (node,)
+        else:
+            return source, path
+        if socket is None:
+            return None, path
+    return None, path
 
 
 def node_params(node) -> dict:

@@ -31,7 +31,8 @@ def publish(tree, binding: Binding, result: RunResult, pictures: dict[str, np.nd
     thumbnails.show(tree, pictures)
     tree_state = state(tree)
     tree_state.error = ""
-    tree_state.seconds = {binding.keys[graph_id]: s for graph_id, s in result.seconds.items()}
+    tree_state.seconds = {binding.keys[graph_id]: s for graph_id, s in result.seconds.items()
+                          if graph_id in binding.keys}  # a node inside a group is not drawn in this tree
     return result
 
 

@@ -39,6 +39,8 @@ def pictures(graph, keys: dict[str, str], result: RunResult, graph_ids) -> dict[
         outputs = NODE_TYPES[graph.nodes[graph_id].type].outputs
         if values is None or (outputs and outputs[0].name not in values):  # not run, or muted with nothing to pass on
             continue
+        if graph_id not in keys:  # a node inside a node group: the tree shows the group node, which has no preview
+            continue
         socket_type, value = (outputs[0].type, values[outputs[0].name]) if outputs else (None, result.output)
         if id(value) not in by_value:
             rgb = thumbnail(socket_type, value, PREVIEW_SIZE)

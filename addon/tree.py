@@ -20,9 +20,10 @@ from mixmedia.nodes.host_api import FILTERS, Param
 from mixmedia.nodes.sockets import SocketType
 
 from . import layout as node_layout
-from . import compositor, levels, state, thumbnails
+from . import compositor, groups, levels, state, thumbnails
 from .auto_update import request_update
 from .binding import MOVING_SOURCES, moving_picture_frames
+from .groups_operators import group_items
 from .names import IMAGE_INPUT, PARAM_PREFIX, TREE_ID, node_idname, socket_idname
 
 _INT_LIMIT = 2**31 - 1
@@ -63,6 +64,8 @@ class MixmediaTree(bpy.types.NodeTree):
         """Blender calls this many times per edit: only mark links and ask for a (coalesced) re-run."""
         if not _ready or state.is_building(self):  # registering the tree class updates the file's trees before
             return  # their sockets are defined; a tree being built is updated once, when it is complete
+        for user in groups.sync_users(self):  # a group's sockets changed: so may the results of the trees using it
+            tree_changed(user)
         tree_changed(self)
 
 
@@ -283,6 +286,7 @@ def node_categories() -> list[MixmediaCategory]:
         items = [nodeitems_utils.NodeItem(node_idname(t.id)) for t in NODE_TYPES.values() if t.category == name]
         if items:
             categories.append(MixmediaCategory("MIXMEDIA_" + name.upper(), name, items=items))
+    categories.append(MixmediaCategory("MIXMEDIA_GROUP", "Group", items=group_items))
     return categories
 
 
@@ -294,7 +298,8 @@ CATEGORY_KEY = "MIXMEDIA_NODES"
 def register() -> None:
     global _ready
     MixmediaTree.__annotations__ = tree_properties()
-    classes = [make_socket_class(t) for t in SOCKET_TYPES.values()] + [make_node_class(t) for t in NODE_TYPES.values()] + [MixmediaTree]
+    classes = [make_socket_class(t) for t in SOCKET_TYPES.values()] + [make_node_class(t) for t in NODE_TYPES.values()] + [
+        groups.MixmediaGroupNode, MixmediaTree]
     for cls in classes:
         bpy.utils.register_class(cls)
         _registered.append(cls)

@@ -45,8 +45,8 @@ SOURCE = Path(__file__).resolve().parent.parent
 ROOT_PACKAGES = ("blender", "python3-numpy", "xvfb", "xauth", "libgl1-mesa-dri", "libglx-mesa0", "libegl-mesa0", "imagemagick",
                  "nodejs")  # Node.js runs the Flamenco job script (tests/test_flamenco.py)
 #: The add-on's tests: what every Blender cell runs (the Debian cell runs the whole suite).
-ADDON_TESTS = ("tests/test_addon.py", "tests/test_addon_faults.py", "tests/test_addon_levels.py", "tests/test_addon_install.py",
-               "tests/test_blend_examples.py")
+ADDON_TESTS = ("tests/test_addon.py", "tests/test_addon_faults.py", "tests/test_addon_levels.py", "tests/test_addon_groups.py",
+               "tests/test_addon_install.py", "tests/test_blend_examples.py")
 
 
 class Unavailable(Exception):

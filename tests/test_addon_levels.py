@@ -162,24 +162,13 @@ def test_tooltips_come_from_the_declarations(blank):
 def test_every_operator_is_in_the_mixed_media_menu_so_menu_search_finds_it(blank):
     import bpy
 
-    from mixmedia.addon import menus, operators
+    from mixmedia.addon import groups_operators, menus, operators
 
     listed = {idname for idname, _ in menus.MENU_OPERATORS if idname}
-    registered = {cls.bl_idname for cls in operators.CLASSES} | {menus.MIXMEDIA_OT_make_group.bl_idname}
+    registered = {cls.bl_idname for cls in (*operators.CLASSES, *groups_operators.CLASSES)}
     assert registered <= listed
     assert all(getattr(bpy.ops.mixmedia, idname.split(".")[1]).get_rna_type().name for idname in listed)  # each one exists
     assert menus.draw_header_menu in bpy.types.NODE_MT_editor_menus._dyn_ui_initialize()
-
-
-def test_ctrl_g_in_a_mixed_media_tree_is_refused_with_a_message(blank):
-    from mixmedia.addon import menus
-
-    space = SimpleNamespace(tree_type="MixmediaNodeTree", edit_tree=blank.data.node_groups.new("t", "MixmediaNodeTree"))
-    operator = SimpleNamespace(reported=[], report=lambda kind, text: operator.reported.append((kind, text)))
-    assert menus.MIXMEDIA_OT_make_group.poll(SimpleNamespace(space_data=space))
-    assert not menus.MIXMEDIA_OT_make_group.poll(SimpleNamespace(space_data=SimpleNamespace(tree_type="ShaderNodeTree", edit_tree=None)))
-    assert menus.MIXMEDIA_OT_make_group.execute(operator, None) == {"CANCELLED"}
-    assert operator.reported == [({"ERROR"}, menus.GROUP_REFUSED)] and "frame (Ctrl J)" in menus.GROUP_REFUSED
 
 
 def test_the_preferences_set_the_kernels_threads_and_cache_folder(blank, tmp_path, monkeypatch):
