@@ -30,6 +30,7 @@ def make_group(tree, nodes, name: str = "Mixed Media Group"):
         left = min(copy.location.x for copy in copies.values()) - MARGIN - inputs.width
         inputs.location, outputs.location = (left, 0.0), (max(c.location.x + c.width for c in copies.values()) + MARGIN, 0.0)
         crossing = link_inside(tree, group, chosen, copies, inputs, outputs)
+        group.nodes.foreach_set("select", [False] * len(group.nodes))
     with building(tree):
         node = tree.nodes.new(GROUP_NODE_ID)
         node.node_tree = group

@@ -20,7 +20,7 @@ from mixmedia.nodes.host_api import FILTERS, Param
 from mixmedia.nodes.sockets import SocketType
 
 from . import layout as node_layout
-from . import compositor, groups, levels, state, thumbnails
+from . import compositor, convert, groups, levels, state, thumbnails
 from .auto_update import request_update
 from .binding import MOVING_SOURCES, moving_picture_frames
 from .groups_operators import group_items
@@ -75,9 +75,17 @@ def tree_changed(tree) -> None:
     if not tree.use_fake_user:  # nothing else uses a Mixed Media tree
         tree.use_fake_user = True
     for link in tree.links:
-        link.is_valid = link.from_socket.bl_idname == link.to_socket.bl_idname
+        link.is_valid = link_joins_one_type(link)
     if tree.auto_update:
         request_update(tree)
+
+
+def link_joins_one_type(link) -> bool:
+    """Whether a link joins sockets of one type; a reroute carries the type of the socket that feeds it."""
+    if link.to_node.bl_idname == "NodeReroute":
+        return True
+    source = convert.upstream(link.to_socket) if link.from_node.bl_idname == "NodeReroute" else link.from_socket
+    return source is None or source.bl_idname == link.to_socket.bl_idname
 
 
 def _tree_changed(self, context):

@@ -164,3 +164,13 @@ def test_an_evaluate_inside_a_group_evaluates_the_tree_it_was_entered_from(group
     space = SimpleNamespace(node_tree=grouped.tree, edit_tree=grouped.node.node_tree)
     assert find_tree(SimpleNamespace(space_data=space)) == grouped.tree
 
+
+
+def test_links_through_reroutes_are_valid_where_the_types_meet(grouped):
+    tree = grouped.tree
+    reroute = tree.nodes.new("NodeReroute")
+    tree.links.new(grouped.node.outputs[0], reroute.inputs[0])
+    right = tree.links.new(reroute.outputs[0], tree.nodes["fuse2"].inputs["base"])
+    wrong = tree.links.new(reroute.outputs[0], tree.nodes["mask2"].inputs["levels"])
+    tree.update()
+    assert right.is_valid and not wrong.is_valid
