@@ -4,10 +4,10 @@
 
 Each habit through Blender's own operators in the Mixed Media editor, with the undo steps the interface pushes after
 an edit: undo and redo of a parameter edit, of a level's medium and of a node deleted; copy and paste of nodes within
-the file and into another file's tree; mute (M); a reroute and a frame (Ctrl J), the result unchanged; Ctrl G (make
-group), refused with a message; a preset imported, its nodes drawn without overlaps; the Mixed Media menu; the add-on's
-preferences. A screenshot after
-each (ImageMagick's ``import``); ``habits.json`` in ARTEFACTS_DIR records what was measured.
+the file and into another file's tree; mute (M); a reroute and a frame (Ctrl J), the result unchanged; node groups
+(Ctrl G, Tab in and out, the Add menu, Ctrl Alt G), the result unchanged; a preset imported, its nodes drawn without
+overlaps; the Mixed Media menu; the add-on's preferences. A screenshot after each (ImageMagick's ``import``);
+``habits.json`` in ARTEFACTS_DIR records what was measured.
 """
 
 from __future__ import annotations
@@ -166,19 +166,71 @@ def mute_reroute_and_frame(first: np.ndarray):
 
 
 def make_group():
-    REPORT.step("Ctrl G")
+    """Ctrl G (Make Group) on two framed filters, one of them feeding a reroute; the group node drawn with its sockets; Tab in
+    and out; the group added again from the Add menu; Evaluate, the same result; Ctrl Alt G (Ungroup), linked as before."""
+    REPORT.step("node groups")
+    before = pixels(bpy.data.images["Mixed Media"])
     select(["paint0", "paint1"])
     with override():
         REPORT["blender_group_make_poll"] = bpy.ops.node.group_make.poll()
-        try:  # what Ctrl G calls here; called from Python, its error report is raised
-            REPORT["make_group"] = sorted(bpy.ops.mixmedia.make_group())
-        except RuntimeError as error:
-            REPORT["make_group"] = str(error)
-    addon_keymap = bpy.context.window_manager.keyconfigs.addon.keymaps["Node Editor"]
-    REPORT["ctrl_g"] = [item.idname for item in addon_keymap.keymap_items if item.type == "G" and item.ctrl]
-    REPORT["nodes_after_ctrl_g"] = len(tree().nodes)
+        REPORT["make_group"] = sorted(bpy.ops.mixmedia.make_group())  # what Ctrl G calls in a Mixed Media editor
+    group = tree().nodes.active
+    REPORT["group"] = {"node": group.name, "tree": group.node_tree.name, "inputs": [s.name for s in group.inputs],
+                       "outputs": [s.name for s in group.outputs], "inner": sorted(n.name for n in group.node_tree.nodes),
+                       "nodes": len(tree().nodes)}
+    keymap = bpy.context.window_manager.keyconfigs.addon.keymaps["Node Editor"]
+    REPORT["group_keys"] = sorted(f"{'ctrl+' * item.ctrl}{'alt+' * item.alt}{item.type}:{item.idname}" for item in keymap.keymap_items
+                                  if item.idname.startswith("mixmedia.") and "group" in item.idname)
+    REPORT["evaluate_grouped"] = evaluate()
+    REPORT["grouped_result_difference"] = float(np.abs(pixels(bpy.data.images["Mixed Media"]) - before).max())
+    yield 0.5
+    select([group.name, "Reroute"])  # Frame Selected pans to a single node without zooming: the reroute beside it too
+    with override():
+        REPORT["view_selected"] = sorted(bpy.ops.node.view_selected())
+    yield 0.8
+    REPORT.screenshot("grouped")["group_box"] = node_box(group)
+    window, area, _ = editor()
+    with override():
+        REPORT["tab_in"] = sorted(bpy.ops.mixmedia.edit_group())  # Tab
+    REPORT["path_in"] = [step.node_tree.name for step in area.spaces.active.path]
+    yield 0.5
+    with override():
+        bpy.ops.node.view_all()
+    yield 0.5
+    REPORT.screenshot("inside_group")
+    with override():
+        REPORT["tab_out"] = sorted(bpy.ops.mixmedia.edit_group())  # Tab again
+    REPORT["path_out"] = [step.node_tree.name for step in area.spaces.active.path]
+    yield from add_group_again(group.node_tree.name)
+    select([group.name])
+    with override():
+        REPORT["ungroup"] = sorted(bpy.ops.mixmedia.ungroup())  # Ctrl Alt G
+    REPORT["ungrouped"] = sorted(n.name for n in tree().nodes if n.name.startswith("paint"))
+    evaluate()
+    REPORT["ungrouped_result_difference"] = float(np.abs(pixels(bpy.data.images["Mixed Media"]) - before).max())
+    select([])
+    yield 0.5
+    REPORT.screenshot("ungrouped")
+
+
+def add_group_again(name: str):
+    """The group from the Add menu's Group items, as a click on its item adds it; then deleted."""
+    with override():
+        REPORT["add_menu_groups"] = [item.label for item in addon_module("groups_operators").group_items(bpy.context)]
+        REPORT["add_group"] = sorted(bpy.ops.node.add_node(type="MixmediaNodeGroup", use_transform=False, settings=[
+            {"name": "node_tree", "value": f"bpy.data.node_groups[{name!r}]"}]))
+    added = tree().nodes.active
     yield 0.3
-    REPORT.screenshot("group_refused")
+    REPORT["added_group"] = {"tree": added.node_tree.name, "inputs": len(added.inputs), "outputs": len(added.outputs)}
+    tree().nodes.remove(added)
+
+
+def node_box(node) -> list[int]:
+    """(left, top, right, bottom) of a node as drawn, in screen pixels from the window's top left."""
+    window, _, region = editor()
+    (left, top), (right, bottom) = (region.view2d.view_to_region(x, y, clip=False) for x, y in (
+        (node.location.x, node.location.y), (node.location.x + node.dimensions.x, node.location.y - node.dimensions.y)))
+    return [region.x + left, window.height - region.y - top, region.x + right, window.height - region.y - bottom]
 
 
 def import_preset():

@@ -117,3 +117,37 @@ def test_a_fresh_install_loads_every_kernel_of_a_render_from_the_shipped_cache(b
     site = blender[2]
     installed = {p.relative_to(site).as_posix() for p in (site / "mixmedia").rglob("__pycache__/*.nb[ic]")}
     assert installed == shipped
+
+
+#: Run by the Blender binary: the standard tree saved as it is and with node groups (two filters grouped, that group
+#: nested in a second one with a fusion).
+GROUPED_BLENDS = """
+import importlib, sys
+import bpy
+from mixmedia import nodes
+package = bpy.types.NodeTree.bl_rna_get_subclass_py("MixmediaNodeTree").__module__.rsplit(".", 1)[0]
+convert, groups_edit = (importlib.import_module(f"{package}.{name}") for name in ("convert", "groups_edit"))
+flat, grouped = sys.argv[-2:]
+tree = convert.new_tree(nodes.standard_graph(["oil", "watercolor", "pencil"]), "painting")
+bpy.ops.wm.save_as_mainfile(filepath=flat)
+inner = groups_edit.make_group(tree, [tree.nodes["paint0"], tree.nodes["paint1"]])
+groups_edit.make_group(tree, [inner, tree.nodes["fuse1"], tree.nodes["mask1"]])
+bpy.ops.wm.save_as_mainfile(filepath=grouped)
+"""
+
+
+def test_a_blend_file_with_node_groups_renders_as_the_same_tree_without_them(blender, photo, tmp_path):
+    flat, grouped = tmp_path / "flat.blend", tmp_path / "grouped.blend"
+    run_blender(blender, "-b", "--python-expr", GROUPED_BLENDS, "--", str(flat), str(grouped))
+    rendered = {}
+    for blend in (flat, grouped):
+        rendered[blend.stem] = tmp_path / f"{blend.stem}.png"
+        run_blender(blender, "-b", str(blend), "--python-expr",
+                    f"import bpy; bpy.ops.mixmedia.render(input={str(photo)!r}, output={str(rendered[blend.stem])!r})")
+    assert np.array_equal(engine.read(rendered["grouped"]).rgb, engine.read(rendered["flat"]).rgb)
+    preset = tmp_path / "preset.json"
+    run_blender(blender, "-b", str(grouped), "--python-expr", f"import bpy; bpy.ops.mixmedia.export_preset(filepath={str(preset)!r})")
+    assert "Group__paint1" in preset.read_text()  # flat: the nodes of the groups, named by the group nodes leading to them
+    reference = tmp_path / "mixmedia.png"
+    mixmedia_render(blender, str(photo), "-o", str(reference), "--preset", str(preset))
+    assert np.abs(engine.read(reference).rgb - engine.read(rendered["grouped"]).rgb).max() <= 1 / 255 + 1e-6

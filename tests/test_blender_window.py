@@ -27,6 +27,7 @@ import pytest
 
 from mixmedia import engine
 from mixmedia.engine.io.images import Picture
+from mixmedia.nodes.sockets import IMAGE
 from tests.window_pictures import box, changed, image_pixels, near, status_bar, window_session
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -277,10 +278,24 @@ def test_mute_reroutes_and_frames_work_as_in_blenders_editors(habits):
     assert changed(habits, "pasted", "muted").sum() > 100 and changed(habits, "muted", "reroute_and_frame").sum() > 100
 
 
-def test_ctrl_g_is_refused_with_a_message_saying_what_to_do(habits):
-    assert habits["blender_group_make_poll"] is False  # Blender's Make Group cannot group a Python tree type
-    assert habits["ctrl_g"] == ["mixmedia.make_group"] and "frame (Ctrl J)" in habits["make_group"]
-    assert habits["nodes_after_ctrl_g"] == 15  # nothing made: 13 nodes, a reroute and a frame
+def test_node_groups_are_made_entered_reused_and_undone_with_the_result_unchanged(habits):
+    assert habits["blender_group_make_poll"] is False  # Blender's own Make Group acts on its built-in tree types only
+    assert habits["make_group"] == ["FINISHED"] and habits["evaluate_grouped"] == ["FINISHED"]
+    group = habits["group"]
+    assert group["inputs"] == ["Image"] and group["outputs"] == ["Image", "Image"]  # the links across the cut, by name
+    assert group["inner"] == ["Group Input", "Group Output", "paint0", "paint1"] and group["nodes"] == 14  # 15 - 2 + 1
+    assert {"ctrl+G:mixmedia.make_group", "ctrl+alt+G:mixmedia.ungroup", "alt+G:mixmedia.ungroup", "TAB:mixmedia.edit_group",
+            "ctrl+TAB:mixmedia.edit_group"} <= set(habits["group_keys"])
+    assert habits["grouped_result_difference"] == 0.0 == habits["ungrouped_result_difference"]
+    assert habits["tab_in"] == habits["tab_out"] == ["FINISHED"]
+    assert habits["path_in"] == ["habits", group["tree"]] and habits["path_out"] == ["habits"]
+    assert group["tree"] in habits["add_menu_groups"] and habits["add_group"] == ["FINISHED"]
+    assert habits["added_group"] == {"tree": group["tree"], "inputs": 1, "outputs": 2}
+    assert habits["ungroup"] == ["FINISHED"] and habits["ungrouped"] == ["paint0", "paint1", "paint2"]
+    left, right = socket_dots(habits["pixels"]["grouped"], habits["screenshots"]["grouped"]["group_box"], IMAGE.color[:3])
+    assert len(left) == 1 and len(right) == 2  # the group node drawn with its input and its two outputs
+    assert min(x for x, _ in right) - max(x for x, _ in left) > 150 and abs(right[0][1] - right[1][1]) > 15
+    assert changed(habits, "grouped", "inside_group").mean() > 0.01  # Tab showed the group's own tree
 
 
 def test_an_imported_preset_is_drawn_with_no_two_nodes_overlapping(habits):
@@ -301,6 +316,19 @@ def test_the_menu_holds_every_operator_and_the_preferences_show(habits):
     opened = changed(habits, "preferences_closed", "preferences")
     rows = np.flatnonzero(opened.any(axis=1))
     assert rows.size and rows.max() - rows.min() > 150  # the add-on's box opened with its settings
+
+
+def socket_dots(picture: np.ndarray, node_box, color, margin: int = 40) -> tuple[list, list]:
+    """The centres (x, y) of the sockets of ``color`` drawn around a node's estimated box (Blender draws each as a dot
+    of 5 to 16 pixels across), those left of the box's middle and those right of it."""
+    from scipy import ndimage
+
+    left, top, right, bottom = (int(v) for v in node_box)
+    window = near(picture[top - margin:bottom + margin, left - margin:right + margin], color, 0.03)
+    dots = [((x.start + x.stop) / 2 + left - margin, (y.start + y.stop) / 2 + top - margin)
+            for y, x in ndimage.find_objects(ndimage.label(window)[0]) if 5 <= y.stop - y.start <= 16 and 5 <= x.stop - x.start <= 16]
+    middle = (left + right) / 2
+    return sorted(d for d in dots if d[0] < middle), sorted(d for d in dots if d[0] >= middle)
 
 
 # --- Evaluate from the interface (tests/evaluate_window_session.py) ---------------------------------------------------
