@@ -13,8 +13,6 @@ from __future__ import annotations
 import bpy
 from mathutils import Vector
 
-from mixmedia.nodes.host_api import MixmediaError
-
 from .names import TREE_ID
 
 GROUP_NODE_ID = "MixmediaNodeGroup"
@@ -44,12 +42,6 @@ def contains(tree, other) -> bool:
     if tree == other:
         return True
     return any(is_group_node(node) and node.node_tree is not None and contains(node.node_tree, other) for node in tree.nodes)
-
-
-def check_not_recursive(tree, group) -> None:
-    """A group node for ``group`` may go into ``tree`` only if ``group`` does not hold ``tree``."""
-    if contains(group, tree):
-        raise MixmediaError(f"node group {group.name!r} cannot go into {tree.name!r}: it would contain itself")
 
 
 class MixmediaGroupNode(bpy.types.NodeCustomGroup):

@@ -93,14 +93,11 @@ def test_a_group_is_reused_nested_and_evaluates_the_same(grouped):
     assert np.abs(evaluate.evaluate(tree).output - grouped.ungrouped).max() > 0.01  # the second copy's watercolour took the first fusion's place
 
 
-def test_a_group_that_would_contain_itself_is_refused_by_name(grouped, blank):
+def test_a_group_that_would_contain_itself_is_not_offered_and_not_taken(grouped, blank):
     from mixmedia.addon import groups, groups_operators
 
     inner = grouped.node.node_tree
-    with pytest.raises(MixmediaError, match=r"node group 'Mixed Media Group' cannot go into 'Mixed Media Group'"):
-        groups.check_not_recursive(inner, inner)
-    with pytest.raises(MixmediaError, match=r"'painting'.*contain itself"):
-        groups.check_not_recursive(inner, grouped.tree)
+    assert groups.contains(grouped.tree, inner) and not groups.contains(inner, grouped.tree)
     listed = lambda edited: [item.label for item in groups_operators.group_items(SimpleNamespace(space_data=SimpleNamespace(edit_tree=edited)))]  # noqa: E731
     assert listed(grouped.tree) == ["Mixed Media Group"] and listed(inner) == []  # the Add menu offers no group holding the tree
     loop = inner.nodes.new("MixmediaNodeGroup")
