@@ -4,8 +4,8 @@ as the sidebar's button runs it, its progress in the status bar, and Esc pressed
     blender --enable-event-simulate --python tests/evaluate_window_session.py -- ARTEFACTS_DIR PHOTO
 
 Evaluate is invoked as a click invokes it; the session's own timer keeps ticking while the run goes on (the window is
-not blocked) and takes screenshots of the status bar; a simulated Esc cancels a run before its end. Then Ctrl G, pressed
-over the editor as a person presses it.
+not blocked) and takes screenshots of the status bar; a simulated Esc cancels a run before its end. Then Ctrl G and Tab, pressed
+over the editor as a person presses them: refused with nothing selected, a group of two filters, into it and out.
 ``evaluate.json`` in ARTEFACTS_DIR records what was measured.
 """
 
@@ -68,11 +68,16 @@ def press(window, key: str, x: int, y: int, **modifiers) -> None:
 
 
 def keys(tree):
-    """Steps: Ctrl G pressed over the editor: refused, with the message in the status bar."""
+    """Steps, pressed over the editor as a person presses them: Ctrl G with nothing selected (refused, with the reason
+    in the status bar); two filters selected and Ctrl G (one group node in their place); Tab (into the group) and Tab
+    again (back out)."""
     REPORT.step("Ctrl G by keys")
-    window, _, region = editor()
+    window, area, region = editor()
+    space = area.spaces.active
     x, y = region.x + region.width // 2, region.y + region.height // 2
     window.event_simulate(type="MOUSEMOVE", value="NOTHING", x=x, y=y)
+    for node in tree.nodes:
+        node.select = False
     yield 0.5
     REPORT.screenshot("before_keys")
     before = len(tree.nodes)
@@ -80,7 +85,23 @@ def keys(tree):
     yield 0.5
     REPORT.screenshot("ctrl_g")
     REPORT["ctrl_g_nodes"] = [before, len(tree.nodes)]
+    REPORT.step("Ctrl G on two selected filters, Tab in and out")
+    x, y = x + region.width // 4, y - region.height // 4  # the mouse moved away: the refusal's popup closes
+    for _ in range(3):
+        window.event_simulate(type="MOUSEMOVE", value="NOTHING", x=x, y=y)
+        yield 0.2
+    for node in tree.nodes:
+        node.select = node.name in ("paint0", "paint1")
+    press(window, "G", x, y, ctrl=True)
+    yield 0.5
+    REPORT["grouped_nodes"] = len(tree.nodes)
     REPORT["ctrl_g_groups"] = sum(1 for n in tree.nodes if n.bl_idname.endswith("Group"))
+    press(window, "TAB", x, y)
+    yield 0.5
+    REPORT["tab_in_path"] = [entry.node_tree.name for entry in space.path]
+    press(window, "TAB", x, y)
+    yield 0.5
+    REPORT["tab_out_path"] = [entry.node_tree.name for entry in space.path]
 
 
 def steps():

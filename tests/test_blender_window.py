@@ -353,10 +353,13 @@ def test_escape_cancels_a_running_evaluate_and_keeps_the_tree_as_it_was(evaluati
     assert message.sum() > 200, "no message in the status bar after Esc"
 
 
-def test_ctrl_g_pressed_over_the_editor_says_why_there_are_no_groups(evaluating):
-    assert evaluating["ctrl_g_nodes"] == [13, 13] and evaluating["ctrl_g_groups"] == 0
+def test_ctrl_g_and_tab_pressed_over_the_editor_group_two_filters_and_go_into_the_group(evaluating):
+    assert evaluating["ctrl_g_nodes"] == [13, 13]  # nothing selected: nothing grouped, and the status bar says why
     message = np.abs(status_bar(evaluating, "ctrl_g") - status_bar(evaluating, "before_keys")).max(axis=2) > 0.2
     assert message.sum() > 200, "no message in the status bar after Ctrl G"
+    assert evaluating["grouped_nodes"] == 12 and evaluating["ctrl_g_groups"] == 1  # two filters -> one group node
+    inside = evaluating["tab_in_path"]
+    assert len(inside) == 2 and inside[0] == "evaluate" and evaluating["tab_out_path"] == ["evaluate"]
 
 
 # --- a slider dragged with Auto update on (tests/drag_window_session.py) ----------------------------------------------
