@@ -37,25 +37,55 @@ def test_two_embedded_workers_give_the_loops_bytes_and_go_on_past_a_bad_photo(tm
     assert f"mixmedia: error: {empty}: " in err and "1 of 5 photos failed" in err
 
 
-def test_a_stopped_embedded_batch_stops_the_photos_in_hand_and_gives_back_the_threads(tmp_path, photos):
-    """Ctrl-C while an embedded cluster's workers paint: the photos not yet written stay unwritten (none half-written),
-    and this process's OpenCV threads and kernel band splitting, which the workers pinned, are as before."""
+#: What the stand-in render of the stop test saw (module-level: Dask pickles a task's function, even for its threads).
+SECOND_IN_HAND, TOLD_TO_STOP = threading.Event(), []
+
+
+def render_photo_in_hand(graph_json, job, options, resume, images=None, title="", threads=None, batch=""):
+    """In place of a photo's render: the second photo waits to be told to stop; the first waits until the second is in
+    hand, so that the batch is stopped while a worker holds a photo."""
+    from mixmedia.nodes.apps import batch as batch_module
+
+    stop = batch_module._STOPS.get(batch)
+    if job.input.endswith("photo1.png"):
+        SECOND_IN_HAND.set()
+        TOLD_TO_STOP.append(stop is not None and stop.wait(60))
+    elif job.input.endswith("photo0.png"):
+        SECOND_IN_HAND.wait(60)
+    return batch_module.PhotoResult(job.input, job.output, "failed", "not painted")
+
+
+def test_a_stopped_embedded_batch_tells_the_photo_in_hand_to_stop_and_gives_back_the_threads(tmp_path, monkeypatch):
+    """Ctrl-C while an embedded cluster's workers paint: a worker still painting a photo is told to stop (the stop it
+    sees between nodes is set), and this process's OpenCV threads and kernel band splitting, which the workers pinned,
+    are as before."""
     import cv2
 
     from mixmedia.engine.runtime.compiled import two_threads
+    from mixmedia.nodes.apps import batch
 
     before = cv2.getNumThreads(), two_threads()
-    folder = tmp_path / "out"
-    folder.mkdir()
+    monkeypatch.setattr(batch, "render_photo", render_photo_in_hand)
 
-    def stop(result):
+    def interrupt(result):
         raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        nodes.render_batch(nodes.load_preset("default"), photos, folder, workers=2, report=stop)
-    written = sorted(p.name for p in folder.iterdir())
-    assert 1 <= len(written) <= 2 and all(name.endswith(".png") for name in written), written  # the other two never began
+        nodes.render_batch(nodes.load_preset("default"), [f"photo{n}.png" for n in range(4)], tmp_path, workers=2,
+                           report=interrupt)
+    assert TOLD_TO_STOP == [True]
     assert (cv2.getNumThreads(), two_threads()) == before
+
+
+def test_a_render_told_to_stop_raises_before_its_next_node_and_writes_nothing(tmp_path, photos):
+    from mixmedia.engine.errors import MixmediaError
+    from mixmedia.nodes.apps import rendering
+
+    stop = threading.Event()
+    stop.set()
+    with pytest.raises(MixmediaError, match="the batch was stopped"):
+        rendering.render_file(nodes.load_preset("default"), photos[0], tmp_path / "out.png", progress=False, stop=stop)
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_a_scheduler_without_workers_is_one_clear_error(tmp_path, photos, monkeypatch, capsys):
