@@ -9,10 +9,10 @@
    image, the viewed node's image, the nodes' thumbnails and timings go into Blender.
 
 :func:`evaluate` takes the three in a row on Blender's thread (Evaluate called from Python, Bake Levels). Evaluate
-pressed in the interface and auto update (:mod:`.auto_update`) take the same three with the run on a worker thread, so
-that the editor stays responsive: :func:`start_background` binds and starts the run, :func:`finish_background` publishes
-it; a run asked to stop (``cancelled``) stops before its next node. Either way an error names the nodes as Blender shows
-them.
+pressed in the interface and auto update (:mod:`.auto_update`) take the same three with the run on a worker thread, at a
+lower priority than Blender's own, so that the editor stays responsive: :func:`start_background` binds and starts the
+run, :func:`finish_background` publishes it; a run asked to stop (``cancelled``) stops before its next node. Either way
+an error names the nodes as Blender shows them.
 
 Auto update may start a *quick* run first (:class:`mixmedia.nodes.proxy.Proxy`): only what the edit changed, at a
 reduced size, on the last full-size run's outputs. Its result is published into the Output node's image, grown to full
@@ -22,6 +22,7 @@ size, with the thumbnails of the nodes it ran; the tree then owes the full-size 
 
 from __future__ import annotations
 
+import sys
 import threading
 import traceback
 from dataclasses import dataclass
@@ -29,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mixmedia.nodes import Executor, RunResult
-from mixmedia.nodes.host_api import MixmediaError
+from mixmedia.nodes.host_api import MixmediaError, machine
 from mixmedia.nodes.proxy import Proxy
 
 from . import state as states
@@ -100,6 +101,24 @@ class BackgroundRun:
         self.fraction, self.node = done / max(total, 1), node_id
 
 
+#: The interpreter's switch interval while a run goes on the worker thread. Blender's thread calls into Python many times
+#: a frame (panels, nodes, polls, timers), each time waiting for the worker to let go of the interpreter: up to 5 ms
+#: with Python's usual interval, so a few calls take a frame's time.
+SWITCH_INTERVAL = 0.0005
+#: the interval to restore once no run goes on (None: none changed)
+_usual_interval: list[float | None] = [None]
+
+
+def hand_over_sooner(running: bool) -> None:
+    """The short switch interval while a run goes on the worker (``running``), the usual one once none does."""
+    if running and _usual_interval[0] is None:
+        _usual_interval[0] = sys.getswitchinterval()
+        sys.setswitchinterval(SWITCH_INTERVAL)
+    elif not running and _usual_interval[0] is not None:
+        sys.setswitchinterval(_usual_interval[0])
+        _usual_interval[0] = None
+
+
 #: The error a cancelled run ends with (the tree keeps the result it had).
 CANCELLED = "Evaluate cancelled: the previous result is kept"
 
@@ -117,6 +136,7 @@ def start_background(tree, preview: bool = True, quick: bool = False, binding: B
     tree_state.owed = None
 
     def work():
+        machine.lower_thread_priority()  # Blender's drawing goes first; the threads the run starts inherit it
         try:
             if quick:
                 background.result, background.pictures = run_quick(tree_state.proxy, binding, background.progress)
@@ -129,6 +149,7 @@ def start_background(tree, preview: bool = True, quick: bool = False, binding: B
 
     background.thread = threading.Thread(target=work, name=f"mixmedia-{tree.name}", daemon=True)
     tree_state.running = background
+    hand_over_sooner(True)
     background.thread.start()
     return background
 
@@ -161,6 +182,7 @@ def finish_background(tree=None, wait: bool = True) -> list[str]:
             report_bug(tree_state, error)
         if target is not None:
             finished.append(target.name)
+    hand_over_sooner(any(s.running is not None for s in states.STATES.values()))
     return finished
 
 
