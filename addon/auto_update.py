@@ -21,8 +21,9 @@ from . import state as states
 from .binding import bind
 from .evaluate import evaluate, finish_background, report_bug, start_background
 
-#: Seconds after an edit before its automatic evaluation starts: the updates of one edit arrive together.
-UPDATE_DELAY = 0.01
+#: Seconds after an edit before its automatic evaluation starts: at the next turn of the event loop, once the updates of
+#: one edit (which arrive together) are in.
+UPDATE_DELAY = 0.0
 #: Seconds between looks at the worker thread while it runs: a frame of a 60 Hz display.
 POLL_INTERVAL = 1 / 60
 

@@ -19,6 +19,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from ..engine.runtime.compiled import on_one_thread
 from .executor import Executor, Progress, RunResult, upstream_of
 from .fingerprints import image_key
 from .graph import Graph
@@ -32,7 +33,7 @@ SMALLEST_PROXY = 30_000
 #: full-size seconds (between the two sizes above), so a slow medium, or a slow machine, gets a smaller proxy.
 PROXY_SECONDS = 0.05
 #: An edit whose nodes took less than this many seconds at full size is not worth a proxy: it runs at full size at once.
-WORTH_A_PROXY = 0.06
+WORTH_A_PROXY = 0.02
 
 
 def proxy_shape(shape, pixels: int | None = None) -> tuple[int, int]:
@@ -78,7 +79,8 @@ class Proxy:
     executor: Executor = field(default_factory=Executor)
     seconds: dict[str, float] = field(default_factory=dict)  # node id -> seconds of its last full-size run
     recorded: _Recorded | None = None
-    _small: dict[tuple[str, str], tuple] = field(default_factory=dict)  # (node, output) -> (full value, shape, small value)
+    #: (node, output), and ("", "photo") and ("", "image NAME") for what it binds -> (full value, shape, small value)
+    _small: dict[tuple[str, str], tuple] = field(default_factory=dict)
 
     def record(self, graph: Graph, photo: np.ndarray | None, images: dict, result: RunResult) -> None:
         """Keep what a full-size run of ``graph`` ran on and gave, for the proxies of the next edits."""
@@ -86,6 +88,7 @@ class Proxy:
         self.recorded = _Recorded({node_id: _described(node) for node_id, node in graph.nodes.items()},
                                   fingerprints(graph, photo, images), result.results)
         outputs = {(node_id, name): value for node_id, out in result.results.items() for name, value in out.items()}
+        outputs.update({("", "photo"): photo, **{("", f"image {name}"): image for name, image in images.items()}})
         self._small = {slot: kept for slot, kept in self._small.items() if outputs.get(slot) is kept[0]}
 
     def unchanged(self, graph: Graph, photo: np.ndarray | None, images: dict) -> set[str]:
@@ -124,22 +127,25 @@ class Proxy:
     def run(self, graph: Graph, photo: np.ndarray, images: dict, progress: Progress | None = None,
             targets=()) -> RunResult:
         """The edited ``graph`` at the proxy's size on the recorded run's unchanged outputs (every result at that size:
-        :func:`grow` makes the output the photo's size)."""
+        :func:`grow` makes the output the photo's size), on this thread alone (:func:`on_one_thread`)."""
         same, seconds = self._estimate(graph, photo, images, targets)
         shape = proxy_shape(photo.shape, self.pixels(seconds, photo))
         needed = upstream_of(graph, [graph.output_node().id, *targets])
         given = {node_id: self._shrunk(node_id, shape) for node_id in needed & same}
-        return self.executor.run(graph, shrink(photo, shape), progress, {k: shrink(v, shape) for k, v in images.items()},
-                                 preview=True, targets=targets, given=given, proxy_of=photo.shape)
+        small_images = {name: self._kept(("", f"image {name}"), image, shape) for name, image in images.items()}
+        with on_one_thread():
+            return self.executor.run(graph, self._kept(("", "photo"), photo, shape), progress, small_images, preview=True,
+                                     targets=targets, given=given, proxy_of=photo.shape)
 
     def _shrunk(self, node_id: str, shape) -> dict[str, Any]:
-        outputs = {}
-        for name, value in self.recorded.results[node_id].items():
-            kept = self._small.get((node_id, name))
-            if kept is None or kept[0] is not value or kept[1] != shape:
-                kept = self._small[(node_id, name)] = (value, shape, shrink(value, shape))
-            outputs[name] = kept[2]
-        return outputs
+        return {name: self._kept((node_id, name), value, shape) for name, value in self.recorded.results[node_id].items()}
+
+    def _kept(self, slot: tuple[str, str], value: Any, shape) -> Any:
+        """``value`` shrunk to ``shape``, made once while the same value comes at the same shape (a slider's moves)."""
+        kept = self._small.get(slot)
+        if kept is None or kept[0] is not value or kept[1] != shape:
+            kept = self._small[slot] = (value, shape, shrink(value, shape))
+        return kept[2]
 
 
 def _described(node) -> tuple:

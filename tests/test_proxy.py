@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from skimage import data
 
 from mixmedia import nodes
+from mixmedia.engine.runtime import compiled
 from mixmedia.nodes import proxy
 from mixmedia.nodes.sockets import LevelMap
 
@@ -39,3 +41,21 @@ def test_an_edit_runs_only_what_it_changed_at_the_proxy_size(monkeypatch):
     assert quick.worth_it(graph, photo, {}) == (sum(quick.seconds[n] for n in result.ran) > proxy.WORTH_A_PROXY)
     # Another photo (same size): nothing is unchanged, as the Image node's fingerprint tells.
     assert quick.unchanged(graph, photo[::-1].copy(), {}) == set()
+
+
+def test_a_quick_look_splits_no_work_over_threads(monkeypatch):
+    if not compiled.two_threads():
+        pytest.skip("one usable core: no work is split anyway")
+    handed = []
+    submit = compiled._WORKER.submit
+    monkeypatch.setattr(compiled._WORKER, "submit", lambda *args: handed.append(args) or submit(*args))
+    monkeypatch.setattr(proxy, "PROXY_PIXELS", 300 * 200)  # the photo's size: bands tall enough to split
+    photo = data.coffee()[::2, ::2].astype(np.float32) / 255  # 300×200
+    graph = nodes.load_preset("default")
+    quick = proxy.Proxy()
+    quick.record(graph, photo, {}, nodes.Executor().run(graph, photo, preview=True))
+    assert handed  # a full-size run splits its bands over the two threads
+    handed.clear()
+    graph.nodes["paint1"].params["brush"] = 30.0
+    assert quick.run(graph, photo, {}).ran and handed == []
+    assert compiled.two_threads()  # this thread's work is split again afterwards

@@ -30,6 +30,7 @@ import sys
 import threading
 import warnings
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 
 from . import ahead_of_time, machine
 
@@ -204,12 +205,29 @@ def use_threads(count: int) -> None:
 
 
 def two_threads() -> bool:
-    return _split[0]
+    """Whether the work asked for on this thread is split over two threads."""
+    return _split[0] and not getattr(_alone, "on", False)
+
+
+#: ``on`` for the threads within :func:`on_one_thread`
+_alone = threading.local()
+
+
+@contextmanager
+def on_one_thread():
+    """Within it, the work asked for on this thread is not split: a small picture gains less from a second thread than
+    it costs in hand-overs, and a thread that computes behind an interface leaves the other core to its drawing."""
+    before = getattr(_alone, "on", False)
+    _alone.on = True
+    try:
+        yield
+    finally:
+        _alone.on = before
 
 
 def at_once(first, second) -> tuple:
     """first() here and second() on the worker thread, at the same time; both results."""
-    if not _split[0]:
+    if not two_threads():
         return first(), second()
     pending = _WORKER.submit(second)
     return first(), pending.result()
@@ -218,7 +236,7 @@ def at_once(first, second) -> tuple:
 def in_bands(kernel, first: int, last: int, *args) -> None:
     """kernel(*args, first, last) for a kernel whose rows first..last−1 are independent: in two
     halves at once if they are many."""
-    if not _split[0] or last - first < TWO_BANDS_ROWS:
+    if not two_threads() or last - first < TWO_BANDS_ROWS:
         kernel(*args, first, last)
     else:
         middle = (first + last) // 2
