@@ -29,12 +29,15 @@ REPORT = Report(ARTEFACTS, "drag")
 FRAME, BRUSHES = 1 / 60, (8.0, 30.0)
 #: the times each editor drew, by editor type
 DRAWN: dict[str, list[float]] = {"NODE_EDITOR": [], "IMAGE_EDITOR": []}
+BEGUN: dict[str, list[float]] = {"NODE_EDITOR": [], "IMAGE_EDITOR": []}
 
 
 def count_draws() -> list:
-    """Draw handlers that note when each editor draws; returns them, to be removed."""
+    """Draw handlers that note when each editor draws (and when its drawing began); returns them, to be removed."""
     handlers = []
     for space, kind in ((bpy.types.SpaceNodeEditor, "NODE_EDITOR"), (bpy.types.SpaceImageEditor, "IMAGE_EDITOR")):
+        handlers.append((space, space.draw_handler_add(lambda kind=kind: BEGUN[kind].append(time.monotonic()), (), "WINDOW",
+                                                       "PRE_VIEW")))
         handlers.append((space, space.draw_handler_add(lambda kind=kind: DRAWN[kind].append(time.monotonic()), (), "WINDOW",
                                                        "POST_PIXEL")))
     return handlers
@@ -65,6 +68,35 @@ def frames(kind: str, start: float, end: float) -> tuple[float, float]:
     return len(times) / (end - start), max(gaps)
 
 
+def drawing(start: float, end: float) -> dict[str, float]:
+    """Each editor's median seconds of drawing its picture (from before its view to after its last pixel)."""
+    spans = {}
+    for kind, begun in BEGUN.items():
+        drawn = [t for t in DRAWN[kind] if start <= t <= end]
+        each = [min((b for b in drawn if b >= a), default=a) - a for a in begun if start <= a <= end]
+        spans[kind] = float(np.median(each)) if each else 0.0
+    return spans
+
+
+def time_timers() -> list[tuple[float, float]]:
+    """Note when each of auto update's timers ran on Blender's thread (start, end): the add-on's own share of that thread.
+    The timers are registered by the module's names, which are replaced here by timed ones."""
+    auto_update, calls = addon_module("auto_update"), []
+
+    def timed(timer):
+        def call():
+            start = time.monotonic()
+            try:
+                return timer()
+            finally:
+                calls.append((start, time.monotonic()))
+        return call
+
+    for name in ("_on_timer", "_on_poll"):
+        setattr(auto_update, name, timed(getattr(auto_update, name)))
+    return calls
+
+
 def watch_runs(tree_state, seen: dict) -> None:
     """Note the run going on, if new: ``seen`` maps its id to (the run, kept so that its id is not reused; its kind)."""
     running = tree_state.running
@@ -79,6 +111,7 @@ def idle(nodes_area, seconds: float):
         nodes_area.tag_redraw()
         yield FRAME
     REPORT["idle_fps"], REPORT["idle_longest_gap"] = frames("NODE_EDITOR", start, time.monotonic())
+    REPORT["idle_drawing"] = drawing(start, time.monotonic())
 
 
 def paintings(tree_state) -> tuple[int, int]:
@@ -91,6 +124,7 @@ def drag(tree, nodes_area, tree_state):
     """Steps: the Oil node's Brush moved at every frame for DRAG_SECONDS, its editor redrawn as a dragged field is."""
     node, seen, moves = tree.nodes["paint1"], {}, 0
     REPORT["paintings_before"] = paintings(tree_state)
+    timers = time_timers()
     start = time.monotonic()
     while (now := time.monotonic()) - start < DRAG_SECONDS:
         phase = (now - start) / DRAG_SECONDS
@@ -105,6 +139,9 @@ def drag(tree, nodes_area, tree_state):
     REPORT["drag_seconds"], REPORT["moves"] = end - start, moves
     REPORT["node_editor_fps"], REPORT["node_editor_longest_gap"] = frames("NODE_EDITOR", start, end)
     REPORT["image_editor_fps"], REPORT["image_editor_longest_gap"] = frames("IMAGE_EDITOR", start, end)
+    REPORT["dragged_drawing"] = drawing(start, end)
+    spans = [b - a for a, b in timers if start <= a <= end] or [0.0]
+    REPORT["timers_share"], REPORT["timers_longest"] = sum(spans) / (end - start), max(spans)
     REPORT["runs_during_drag"] = [kind for _, kind in seen.values()]
     REPORT["paintings_dragged"] = paintings(tree_state)
     return seen
