@@ -9,10 +9,10 @@
    image, the viewed node's image, the nodes' thumbnails and timings go into Blender.
 
 :func:`evaluate` takes the three in a row on Blender's thread (Evaluate called from Python, Bake Levels). Evaluate
-pressed in the interface and auto update (:mod:`.auto_update`) take the same three with the run on a worker thread, at a
-lower priority than Blender's own, so that the editor stays responsive: :func:`start_background` binds and starts the
-run, :func:`finish_background` publishes it; a run asked to stop (``cancelled``) stops before its next node. Either way
-an error names the nodes as Blender shows them.
+pressed in the interface and auto update (:mod:`.auto_update`) take the same three with the run on a worker thread, so
+that the editor stays responsive: :func:`start_background` binds and starts the run, :func:`finish_background` publishes
+it; a run asked to stop (``cancelled``) stops before its next node. Either way an error names the nodes as Blender shows
+them.
 
 Auto update may start a *quick* run first (:class:`mixmedia.nodes.proxy.Proxy`): only what the edit changed, at a
 reduced size, on the last full-size run's outputs. Its result is published into the Output node's image, grown to full
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mixmedia.nodes import Executor, RunResult
-from mixmedia.nodes.host_api import MixmediaError, machine
+from mixmedia.nodes.host_api import MixmediaError
 from mixmedia.nodes.proxy import Proxy
 
 from . import state as states
@@ -136,7 +136,6 @@ def start_background(tree, preview: bool = True, quick: bool = False, binding: B
     tree_state.owed = None
 
     def work():
-        machine.lower_thread_priority()  # Blender's drawing goes first; the threads the run starts inherit it
         try:
             if quick:
                 background.result, background.pictures = run_quick(tree_state.proxy, binding, background.progress)

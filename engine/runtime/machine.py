@@ -97,24 +97,6 @@ def lower_priority() -> None:
         pass
 
 
-def lower_thread_priority() -> None:
-    """Let the process's other threads, and other processes, go first while this thread works (a preview computed
-    behind an interface that must keep drawing). Threads this one starts inherit it on Linux. Linux gives each thread
-    its own nice value, Windows its own priority; elsewhere nothing changes."""
-    import threading
-
-    try:
-        if on_windows():
-            import ctypes
-
-            kernel32 = ctypes.windll.kernel32
-            kernel32.SetThreadPriority(kernel32.GetCurrentThread(), -1)  # THREAD_PRIORITY_BELOW_NORMAL
-        elif sys.platform.startswith("linux"):
-            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 10)
-    except (OSError, AttributeError):
-        pass
-
-
 #: glibc's mallopt parameters, and the largest block its adaptive threshold would serve from the heap (64-bit).
 M_TRIM_THRESHOLD, M_MMAP_THRESHOLD, ADAPTIVE_MMAP_MAX = -1, -3, 32 * 1024 * 1024
 
