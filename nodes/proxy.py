@@ -33,7 +33,7 @@ SMALLEST_PROXY = 30_000
 #: full-size seconds (between the two sizes above), so a slow medium, or a slow machine, gets a smaller proxy.
 PROXY_SECONDS = 0.05
 #: An edit whose nodes took less than this many seconds at full size is not worth a proxy: it runs at full size at once.
-WORTH_A_PROXY = 0.02
+WORTH_A_PROXY = 0.005
 
 
 def proxy_shape(shape, pixels: int | None = None) -> tuple[int, int]:
