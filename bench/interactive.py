@@ -21,6 +21,9 @@ cv2.GaussianBlur (sigma 5) of the same image, in the same run.
 ``--window BLENDER``: the frames a real Blender window draws while a slider is dragged (floor: 30 a second). The
 extension is built and installed into a scratch home, and tests/drag_window_session.py runs under Xvfb on this photo:
 the Oil node's Brush moved at every frame for ``--seconds``, with the result in an Image Editor beside the node editor.
+``--before`` builds and installs another checkout's extension too (its own addon/build.py) and runs the two in turns,
+``--rounds`` times each: the table gives the medians of each and their ratio. Besides the frames: how much of Blender's
+thread auto update's timers took, and how long the Image Editor took to draw a frame while a new result came in.
 """
 
 from __future__ import annotations

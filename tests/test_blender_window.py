@@ -355,5 +355,7 @@ def test_a_dragged_slider_shows_quick_looks_and_lands_on_the_full_size_result(dr
     to_first, to_result = (np.abs(shown - picture)[differ].mean() for picture in (first, result))
     print(f"{differ.mean():.1%} differ; the settled screen to the first result {to_first:.4f}, to the last {to_result:.4f}")
     assert differ.mean() > 0.01 and to_result < 0.7 * to_first
-    # The window kept drawing while the worker ran (the frame rate itself: python bench/interactive.py --window).
+    # The window kept drawing while the worker ran (the frame rate itself: python bench/interactive.py --window), and
+    # auto update's own calls on Blender's thread (binding, publishing) took a small share of it: the runs are elsewhere.
     assert dragging["node_editor_fps"] > 0 and dragging["moves"] > 1
+    assert 0 < dragging["timers_share"] < 0.2 and dragging["timers_longest"] < 0.25
