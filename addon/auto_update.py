@@ -19,7 +19,7 @@ from mixmedia.nodes.host_api import MixmediaError
 from . import thumbnails
 from . import state as states
 from .binding import bind
-from .evaluate import evaluate, finish_background, report_bug, start_background
+from .evaluate import evaluate, finish_background, hand_over_sooner, report_bug, start_background
 
 #: Seconds after an edit before its automatic evaluation starts: at the next turn of the event loop, once the updates of
 #: one edit (which arrive together) are in.
@@ -156,6 +156,7 @@ def forget_trees(*_args) -> None:
     for tree_state in states.STATES.values():
         if tree_state.running is not None:
             tree_state.running.thread.join()
+    hand_over_sooner(False)
     states.forget()
     _pending.clear()
     thumbnails.forget()

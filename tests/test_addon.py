@@ -226,12 +226,15 @@ def test_auto_update_runs_on_a_worker_thread_and_writes_on_blenders(blank, photo
     tree = photo_tree(blank, photo_path, ["none", "oil"])
     tree.auto_update = True
     tree.nodes["color"].mm_alpha = 0.3
+    usual_interval = sys.getswitchinterval()
     assert auto_update.flush_pending(background=True) == ["painting"]
     running = state.state(tree).running
     assert running is not None and running.thread is not threading.main_thread()
+    assert sys.getswitchinterval() == evaluate.SWITCH_INTERVAL < usual_interval  # Blender's thread gets Python sooner
     tree.nodes["color"].mm_alpha = 0.4  # edited meanwhile: marked again, not started twice
     assert auto_update.flush_pending(background=True) == [] and auto_update.pending() == {"painting"}
     assert evaluate.finish_background() == ["painting"] and state.state(tree).running is None
+    assert sys.getswitchinterval() == usual_interval  # nothing runs: as it was
     assert "Mixed Media" in blank.data.images and state.state(tree).error == ""
     assert auto_update.flush_pending(background=True) == ["painting"]
     evaluate.finish_background()
