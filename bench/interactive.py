@@ -184,6 +184,8 @@ WINDOW_ROWS = [
     ("full-size runs during the drag", lambda r: r["paintings_dragged"][0] - r["paintings_before"][0], "{:.0f}"),
     ("auto update's timers, share of Blender's thread", lambda r: r.get("timers_share", float("nan")), "{:.2f}"),
     ("auto update's longest timer call s", lambda r: r.get("timers_longest", float("nan")), "{:.3f}"),
+    ("the slider's moves (property set, updates), share of Blender's thread", lambda r: r.get("moves_share", float("nan")),
+     "{:.3f}"),
     ("image editor drawing one frame, dragged s", lambda r: r["dragged_drawing"]["IMAGE_EDITOR"], "{:.3f}"),
     ("settled after letting go s", lambda r: r["settle_seconds"], "{:.2f}"),
 ]

@@ -122,13 +122,15 @@ def paintings(tree_state) -> tuple[int, int]:
 
 def drag(tree, nodes_area, tree_state):
     """Steps: the Oil node's Brush moved at every frame for DRAG_SECONDS, its editor redrawn as a dragged field is."""
-    node, seen, moves = tree.nodes["paint1"], {}, 0
+    node, seen, moves, moving = tree.nodes["paint1"], {}, 0, []
     REPORT["paintings_before"] = paintings(tree_state)
     timers = time_timers()
     start = time.monotonic()
     while (now := time.monotonic()) - start < DRAG_SECONDS:
         phase = (now - start) / DRAG_SECONDS
+        moved = time.monotonic()
         node.mm_brush = BRUSHES[0] + (BRUSHES[1] - BRUSHES[0]) * (1 - abs(2 * phase - 1))  # up and back, ending near 8
+        moving.append(time.monotonic() - moved)
         moves += 1
         nodes_area.tag_redraw()
         watch_runs(tree_state, seen)
@@ -142,6 +144,7 @@ def drag(tree, nodes_area, tree_state):
     REPORT["dragged_drawing"] = drawing(start, end)
     spans = [b - a for a, b in timers if start <= a <= end] or [0.0]
     REPORT["timers_share"], REPORT["timers_longest"] = sum(spans) / (end - start), max(spans)
+    REPORT["moves_share"] = sum(moving) / (end - start)  # the property set and the updates it calls
     REPORT["runs_during_drag"] = [kind for _, kind in seen.values()]
     REPORT["paintings_dragged"] = paintings(tree_state)
     return seen
