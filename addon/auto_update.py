@@ -19,10 +19,11 @@ from mixmedia.nodes.host_api import MixmediaError
 from . import thumbnails
 from . import state as states
 from .binding import bind
-from .evaluate import evaluate, finish_background, report_bug, start_background
+from .evaluate import evaluate, finish_background, hand_over_sooner, report_bug, start_background
 
-#: Seconds after an edit before its automatic evaluation starts: the updates of one edit arrive together.
-UPDATE_DELAY = 0.01
+#: Seconds after an edit before its automatic evaluation starts: at the next turn of the event loop, once the updates of
+#: one edit (which arrive together) are in.
+UPDATE_DELAY = 0.0
 #: Seconds between looks at the worker thread while it runs: a frame of a 60 Hz display.
 POLL_INTERVAL = 1 / 60
 
@@ -155,6 +156,7 @@ def forget_trees(*_args) -> None:
     for tree_state in states.STATES.values():
         if tree_state.running is not None:
             tree_state.running.thread.join()
+    hand_over_sooner(False)
     states.forget()
     _pending.clear()
     thumbnails.forget()

@@ -22,6 +22,7 @@ size, with the thumbnails of the nodes it ran; the tree then owes the full-size 
 
 from __future__ import annotations
 
+import sys
 import threading
 import traceback
 from dataclasses import dataclass
@@ -100,6 +101,24 @@ class BackgroundRun:
         self.fraction, self.node = done / max(total, 1), node_id
 
 
+#: The interpreter's switch interval while a run goes on the worker thread. Blender's thread calls into Python many times
+#: a frame (panels, nodes, polls, timers), each time waiting for the worker to let go of the interpreter: up to 5 ms
+#: with Python's usual interval, so a few calls take a frame's time.
+SWITCH_INTERVAL = 0.0005
+#: the interval to restore once no run goes on (None: none changed)
+_usual_interval: list[float | None] = [None]
+
+
+def hand_over_sooner(running: bool) -> None:
+    """The short switch interval while a run goes on the worker (``running``), the usual one once none does."""
+    if running and _usual_interval[0] is None:
+        _usual_interval[0] = sys.getswitchinterval()
+        sys.setswitchinterval(SWITCH_INTERVAL)
+    elif not running and _usual_interval[0] is not None:
+        sys.setswitchinterval(_usual_interval[0])
+        _usual_interval[0] = None
+
+
 #: The error a cancelled run ends with (the tree keeps the result it had).
 CANCELLED = "Evaluate cancelled: the previous result is kept"
 
@@ -129,6 +148,7 @@ def start_background(tree, preview: bool = True, quick: bool = False, binding: B
 
     background.thread = threading.Thread(target=work, name=f"mixmedia-{tree.name}", daemon=True)
     tree_state.running = background
+    hand_over_sooner(True)
     background.thread.start()
     return background
 
@@ -161,6 +181,7 @@ def finish_background(tree=None, wait: bool = True) -> list[str]:
             report_bug(tree_state, error)
         if target is not None:
             finished.append(target.name)
+    hand_over_sooner(any(s.running is not None for s in states.STATES.values()))
     return finished
 
 
