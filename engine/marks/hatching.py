@@ -144,12 +144,10 @@ def draw(
     shape = rgb.shape[:2]
     grey = luma(rgb)
     pencil, outline_colour = colour_plane(pencil), colour_plane(outline_colour)
-    value = drawn_value(gaussian(grey, 0.5 * strokes.width), white, knee)
-    cover = np.clip((1.0 - value) / np.maximum(1.0 - luma(pencil), 0.05), 0.0, MOST_COVER)
-    darkness = 1.0 - value
-    del value
+    darkness = drawn_value(gaussian(grey, 0.5 * strokes.width), white, knee)
+    darkness = np.subtract(1.0, darkness, out=darkness)
     tones = np.asarray(LAYER_TONES[: strokes.layers], dtype=np.float32)
-    layer_share = hatch_shares(darkness, cover, tones, strokes.smudge)
+    layer_share = hatch_shares(darkness, cover_of(darkness, pencil), tones, strokes.smudge)
 
     factor = max(1.0, strokes.width / WORK_WIDTH)  # the flow is found where a stroke is WORK_WIDTH px wide
     flow, form = hatching_flow(shrink(grey, factor), max(1.0, strokes.flow_scale / factor))
@@ -163,17 +161,23 @@ def draw(
         density = functools.partial(_density_rows, darkness=darkness, tones=tones, layer=i, flat=flat_share, share=layer_share)
         centres = scattered_centres(density, stroke_area(strokes), rng, shape[0])  # the density made a strip at a time
         del density
+        if i == len(tones) - 1:  # the tone planes are let go before the last layer is drawn; the cover is the darkness'
+            del layer_share, flat_share
+            cover = cover_of(darkness, pencil, out=darkness)
+            del darkness
         hatch_layer(centres, flow, i, strokes, rng, out=marks[i], spare=marks[-1])
-    del darkness, layer_share, flat_share, flow
-    tooth = paper_tooth(shape, strokes.width, grain, tooth_stream)
+    del flow
     grey = luma(rgb)
     contour_factor = max(1.0, outline_width / CONTOUR_WORK_WIDTH)  # the contours are found where they are this thin
     contour_grey = shrink(grey, contour_factor)
-    spill = spill_limit(grey, white, knee, strokes.width, strokes.length)
-    bare = np.empty(shape, dtype=np.float32)  # light the hatching alone keeps, to find what it leaves too light
+    del grey
+    bare = marks[-1]  # the contours' plane holds the spill limit, then the light the hatching alone keeps
+    spill_limit(luma(rgb), white, knee, strokes.width, strokes.length, out=bare)
+    tooth = paper_tooth(shape, strokes.width, grain, tooth_stream)
+    grey = luma(rgb)
     in_bands(_fade_layers, 0, shape[0], marks, grey, np.float32(max(white, 1e-3)), np.float32(min(knee, white - 1e-3)), tooth,
-             spill, tones, np.float32(TONE_RAMP), bare)
-    del grey, spill
+             bare, tones, np.float32(TONE_RAMP), bare)
+    del grey
     seen = wide_gaussian(bare, strokes.length / 4)
     del bare
     seen = np.subtract(1.0, seen, out=seen)  # the hatching's cover, seen from a step back
@@ -193,6 +197,14 @@ def draw(
         np.float32(outline_depth), np.ascontiguousarray(paper, dtype=np.float32), np.int64(blended_layers), out,
     )
     return out
+
+
+def cover_of(darkness: np.ndarray, pencil: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """How much of the paper pencils of colour ``pencil`` must cover to reach ``darkness``, into ``out`` if given."""
+    room = np.subtract(1.0, luma(pencil))  # a single colour's 1×1 luma broadcasts
+    room = np.maximum(room, 0.05, out=room)
+    cover = np.divide(darkness, room, out=out)
+    return np.clip(cover, 0.0, MOST_COVER, out=cover)
 
 
 def _density_rows(rows: slice, *, darkness, tones, layer: int, flat, share) -> np.ndarray:
