@@ -144,10 +144,8 @@ def draw(
     shape = rgb.shape[:2]
     grey = luma(rgb)
     pencil, outline_colour = colour_plane(pencil), colour_plane(outline_colour)
-    darkness = drawn_value(gaussian(grey, 0.5 * strokes.width), white, knee)
-    darkness = np.subtract(1.0, darkness, out=darkness)
+    darkness = tone_darkness(grey, strokes.width, white, knee)
     tones = np.asarray(LAYER_TONES[: strokes.layers], dtype=np.float32)
-    layer_share = hatch_shares(darkness, cover_of(darkness, pencil), tones, strokes.smudge)
 
     factor = max(1.0, strokes.width / WORK_WIDTH)  # the flow is found where a stroke is WORK_WIDTH px wide
     flow, form = hatching_flow(shrink(grey, factor), max(1.0, strokes.flow_scale / factor))
@@ -158,15 +156,17 @@ def draw(
     paper_tooth(shape, strokes.width, grain, rng)
     marks = np.empty((strokes.layers + 1, *shape), dtype=np.float32)  # the hatch layers, then the contours
     for i in range(len(tones)):  # the contours' plane is the strokes' second canvas until they are drawn
-        density = functools.partial(_density_rows, darkness=darkness, tones=tones, layer=i, flat=flat_share, share=layer_share)
+        density = functools.partial(_density_rows, darkness=darkness, tones=tones, layer=i, flat=flat_share, pencil=pencil,
+                                    smudge=strokes.smudge)
         centres = scattered_centres(density, stroke_area(strokes), rng, shape[0])  # the density made a strip at a time
         del density
-        if i == len(tones) - 1:  # the tone planes are let go before the last layer is drawn; the cover is the darkness'
-            del layer_share, flat_share
-            cover = cover_of(darkness, pencil, out=darkness)
-            del darkness
+        if i == len(tones) - 1:  # the tone planes are let go before the last layer is drawn (the darkness made again)
+            del flat_share, darkness
         hatch_layer(centres, flow, i, strokes, rng, out=marks[i], spare=marks[-1])
     del flow
+    darkness = tone_darkness(luma(rgb), strokes.width, white, knee)
+    cover = cover_of(darkness, pencil, out=darkness)
+    del darkness
     grey = luma(rgb)
     contour_factor = max(1.0, outline_width / CONTOUR_WORK_WIDTH)  # the contours are found where they are this thin
     contour_grey = shrink(grey, contour_factor)
@@ -199,6 +199,12 @@ def draw(
     return out
 
 
+def tone_darkness(grey: np.ndarray, width: float, white: float, knee: float) -> np.ndarray:
+    """1 − the drawn value of ``grey`` blurred over half a stroke's ``width``: the darkness the drawing must reach."""
+    darkness = drawn_value(gaussian(grey, 0.5 * width), white, knee)
+    return np.subtract(1.0, darkness, out=darkness)
+
+
 def cover_of(darkness: np.ndarray, pencil: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """How much of the paper pencils of colour ``pencil`` must cover to reach ``darkness``, into ``out`` if given."""
     room = np.subtract(1.0, luma(pencil))  # a single colour's 1×1 luma broadcasts
@@ -207,10 +213,12 @@ def cover_of(darkness: np.ndarray, pencil: np.ndarray, out: np.ndarray | None = 
     return np.clip(cover, 0.0, MOST_COVER, out=cover)
 
 
-def _density_rows(rows: slice, *, darkness, tones, layer: int, flat, share) -> np.ndarray:
-    """The optical density of hatch ``layer`` (:func:`.hatching_tone.layer_density` times its ``share``) in ``rows``."""
-    strip = layer_density(darkness[rows], tones, layer, flat[rows])
-    strip *= share[rows]
+def _density_rows(rows: slice, *, darkness, tones, layer: int, flat, pencil, smudge: float) -> np.ndarray:
+    """The optical density of hatch ``layer`` (:func:`.hatching_tone.layer_density` times its share of the tone,
+    :func:`.hatching_tone.hatch_shares`) in ``rows``: no image-size plane of the shares."""
+    dark = darkness[rows]
+    strip = layer_density(dark, tones, layer, flat[rows])
+    strip *= hatch_shares(dark, cover_of(dark, pencil[rows] if pencil.shape[0] > 1 else pencil), tones, smudge)
     return strip
 
 

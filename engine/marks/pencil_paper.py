@@ -2,16 +2,16 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
-from .common import value_noise
 
 
 def paper_tooth(shape: tuple[int, int], width: float, grain: float, rng) -> np.ndarray:
     """How much graphite the paper takes at each pixel, in [1 − grain, 1]: its tooth at two scales around a stroke's width."""
-    tooth = value_noise(shape, max(1.0, 0.5 * width), rng)  # in place from here: 1 − grain·clip(1.4·(0.6·fine + 0.4·coarse) − 0.2)
+    tooth = _noise(shape, max(1.0, 0.5 * width), rng)  # in place from here: 1 − grain·clip(1.4·(0.6·fine + 0.4·coarse) − 0.2)
     tooth *= 0.6
-    coarse = value_noise(shape, max(1.0, 2.0 * width), rng)
+    coarse = _noise(shape, max(1.0, 2.0 * width), rng)
     coarse *= 0.4
     tooth += coarse
     del coarse
@@ -19,5 +19,14 @@ def paper_tooth(shape: tuple[int, int], width: float, grain: float, rng) -> np.n
     tooth -= 0.2
     np.clip(tooth, 0.0, 1.0, out=tooth)
     tooth *= grain
-    return np.subtract(1.0, tooth, out=tooth, dtype=np.float32)
+    return np.subtract(1.0, tooth, dtype=np.float32)
 
+
+def _noise(shape: tuple[int, int], cell: float, rng) -> np.ndarray:
+    """:func:`.common.value_noise`, the same numbers from the same stream, as a view of the enlarged grid clipped in
+    place (no second image-size plane)."""
+    h, w = shape
+    gh, gw = max(2, int(np.ceil(h / cell)) + 2), max(2, int(np.ceil(w / cell)) + 2)
+    grid = rng.random((gh, gw), dtype=np.float32)
+    big = cv2.resize(grid, (int(gw * cell), int(gh * cell)), interpolation=cv2.INTER_CUBIC)[:h, :w]
+    return np.clip(big, 0.0, 1.0, out=big)
