@@ -352,3 +352,21 @@ def test_an_image_that_cannot_be_written_out_stays_in_memory(photo, monkeypatch)
     assert spill.Spilled.of(photo.copy()) is None
     assert np.array_equal(nodes.Executor().run(graph, photo, retain=False).output, expected)
     assert len(tries) >= 3  # the run did try to write its waiting images out
+
+
+def test_the_pencil_holds_under_twelve_image_planes_at_its_peak(photo):
+    """tracemalloc's peak while the pencil draws a 0.6-MP photo, in planes of H×W float32 (its output is three): the
+    tone planes go before the last hatch layer, the spill limit shares the contours' plane (twelve and more before)."""
+    import tracemalloc
+
+    big = cv2.resize(photo, (768, 768), interpolation=cv2.INTER_CUBIC).clip(0, 1)
+    engine.filters.apply("pencil", big[:64, :64])  # kernels compiled outside the measure
+    tracemalloc.start()
+    try:
+        start = tracemalloc.get_traced_memory()[0]
+        drawing = engine.filters.apply("pencil", big)
+        peak = tracemalloc.get_traced_memory()[1] - start
+    finally:
+        tracemalloc.stop()
+    assert drawing.shape == big.shape and drawing.std() > 0.05
+    assert peak / (768 * 768 * 4) <= 11.8

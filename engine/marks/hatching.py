@@ -149,6 +149,7 @@ def draw(
 
     factor = max(1.0, strokes.width / WORK_WIDTH)  # the flow is found where a stroke is WORK_WIDTH px wide
     flow, form = hatching_flow(shrink(grey, factor), max(1.0, strokes.flow_scale / factor))
+    flow = Flow(flow.tx, flow.ty, coherence=None)  # the strokes read only its direction
     flat_share = enlarge(1.0 - form, shape)  # where the form is flat, the cross-hatching's share goes to the first layer
     del form
     del grey  # made again for the contours: not alive beside the strokes
@@ -164,13 +165,10 @@ def draw(
             del flat_share, darkness
         hatch_layer(centres, flow, i, strokes, rng, out=marks[i], spare=marks[-1])
     del flow
+    contours = drawn_contours(luma(rgb), outline, outline_width, rng)  # at their own resolution, the strokes' planes free
     darkness = tone_darkness(luma(rgb), strokes.width, white, knee)
     cover = cover_of(darkness, pencil, out=darkness)
     del darkness
-    grey = luma(rgb)
-    contour_factor = max(1.0, outline_width / CONTOUR_WORK_WIDTH)  # the contours are found where they are this thin
-    contour_grey = shrink(grey, contour_factor)
-    del grey
     bare = marks[-1]  # the contours' plane holds the spill limit, then the light the hatching alone keeps
     spill_limit(luma(rgb), white, knee, strokes.width, strokes.length, out=bare)
     tooth = paper_tooth(shape, strokes.width, grain, tooth_stream)
@@ -181,22 +179,30 @@ def draw(
     seen = wide_gaussian(bare, strokes.length / 4)
     del bare
     seen = np.subtract(1.0, seen, out=seen)  # the hatching's cover, seen from a step back
-    if outline > 0:
-        contours = outline * contour_strength(contour_grey, outline_width / contour_factor, rng)
-        if contours.shape == shape:
-            marks[-1] = contours
-        else:  # enlarged into their plane: no image-size copy beside it
-            cv2.resize(contours, shape[::-1], dst=marks[-1], interpolation=cv2.INTER_LINEAR)
-        del contours
-    else:
+    if contours is None:
         marks[-1] = 0.0
-    del contour_grey
+    elif contours.shape == shape:
+        marks[-1] = contours
+    else:  # enlarged into their plane: no image-size copy beside it
+        cv2.resize(contours, shape[::-1], dst=marks[-1], interpolation=cv2.INTER_LINEAR)
+    del contours
     out = np.empty_like(rgb) if out is None else out
     in_bands(
         _lay_down, 0, shape[0], marks, seen, np.ascontiguousarray(cover, dtype=np.float32), tooth, pencil, outline_colour,
         np.float32(outline_depth), np.ascontiguousarray(paper, dtype=np.float32), np.int64(blended_layers), out,
     )
     return out
+
+
+def drawn_contours(grey: np.ndarray, outline: float, outline_width: float, rng) -> np.ndarray | None:
+    """The contours' strength (:func:`contour_strength` times ``outline``) where they are
+    :data:`CONTOUR_WORK_WIDTH` px thin, or None when ``outline`` is 0."""
+    if outline <= 0:
+        return None
+    factor = max(1.0, outline_width / CONTOUR_WORK_WIDTH)
+    small = shrink(grey, factor)
+    del grey
+    return outline * contour_strength(small, outline_width / factor, rng)
 
 
 def tone_darkness(grey: np.ndarray, width: float, white: float, knee: float) -> np.ndarray:
