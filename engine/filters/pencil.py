@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Param
-from ..runtime.compiled import compiled, in_bands
+from ..runtime.compiled import at_once, compiled, in_bands
 from ..marks.common import gaussian, luma, smooth_at_scale
 from ..marks.hatching import Strokes, draw, drawn_value, hatching_params
 from .registry import register
@@ -70,6 +70,10 @@ def pencil_colours(rgb: np.ndarray, stroke_width: float, saturation: float) -> n
     return smooth_at_scale(saturated, rgb, stroke_width)
 
 
+#: Rows of the pencils made at once (their tone planes are a strip's, not the image's).
+PENCIL_ROWS = 256
+
+
 def pencils(colour: np.ndarray, white: float) -> np.ndarray:
     """The pencil that draws each place: the photo's hue, as dark and as vivid as its strokes must be.
 
@@ -78,15 +82,24 @@ def pencils(colour: np.ndarray, white: float) -> np.ndarray:
     sparsely in a brick red; only dark values take a darker pencil (and then cover more). Its
     chroma is the photo's divided by the share of paper its strokes cover, so that from a step
     back (strokes and the paper between them averaged) the drawing has the photo's colour.
-    ``colour`` (a temporary of the caller's) becomes the pencils, in place, in one compiled pass.
+    ``colour`` (a temporary of the caller's) becomes the pencils, in place, :data:`PENCIL_ROWS` rows at a time (two
+    strips at once).
     """
+    tops = range(0, colour.shape[0], PENCIL_ROWS)
+    for pair in range(0, len(tops), 2):
+        first, *second = (colour[top:top + PENCIL_ROWS] for top in tops[pair:pair + 2])
+        at_once(lambda: _pencils_in(first, white), lambda: second and _pencils_in(second[0], white))
+    return colour
+
+
+def _pencils_in(colour: np.ndarray, white: float) -> None:
+    """:func:`pencils` of the rows ``colour`` holds, in place."""
     grey = luma(colour)
     value = np.maximum(drawn_value(grey, white, white - LIGHT_STRETCH), 1e-3)
     wanted = 1.0 - (1.0 - value) / USUAL_COVER  # the pencil's luma that gives the value at that cover
     depth = np.clip(wanted / np.maximum(grey, 1e-3), LEAST_DEPTH, MOST_DEPTH)
     cover = np.clip((1.0 - value) / np.maximum(1.0 - depth * grey, 0.05), LEAST_COVER, 1.0)
-    in_bands(_boost_rows, 0, colour.shape[0], colour, grey, 1.0 / cover, depth * grey)
-    return colour
+    _boost_rows(colour, grey, 1.0 / cover, depth * grey, 0, colour.shape[0])
 
 
 @compiled

@@ -164,13 +164,14 @@ def draw(
         if i == len(tones) - 1:  # the tone planes are let go before the last layer is drawn (the darkness made again)
             del flat_share, darkness
         hatch_layer(centres, flow, i, strokes, rng, out=marks[i], spare=marks[-1])
+        del centres
     del flow
     contours = drawn_contours(luma(rgb), outline, outline_width, rng)  # at their own resolution, the strokes' planes free
     darkness = tone_darkness(luma(rgb), strokes.width, white, knee)
+    bare = marks[-1]  # the contours' plane holds the spill limit, then the light the hatching alone keeps
+    spill_limit(darkness, strokes.length, out=bare)
     cover = cover_of(darkness, pencil, out=darkness)
     del darkness
-    bare = marks[-1]  # the contours' plane holds the spill limit, then the light the hatching alone keeps
-    spill_limit(luma(rgb), white, knee, strokes.width, strokes.length, out=bare)
     tooth = paper_tooth(shape, strokes.width, grain, tooth_stream)
     grey = luma(rgb)
     in_bands(_fade_layers, 0, shape[0], marks, grey, np.float32(max(white, 1e-3)), np.float32(min(knee, white - 1e-3)), tooth,
@@ -206,14 +207,19 @@ def drawn_contours(grey: np.ndarray, outline: float, outline_width: float, rng) 
 
 
 def tone_darkness(grey: np.ndarray, width: float, white: float, knee: float) -> np.ndarray:
-    """1 − the drawn value of ``grey`` blurred over half a stroke's ``width``: the darkness the drawing must reach."""
-    darkness = drawn_value(gaussian(grey, 0.5 * width), white, knee)
+    """1 − the drawn value of ``grey`` blurred over half a stroke's ``width``: the darkness the drawing must reach.
+
+    ``grey`` is the caller's to let go of (it is not alive beside the darkness' own planes)."""
+    darkness = gaussian(grey, 0.5 * width)
+    del grey
+    darkness = drawn_value(darkness, white, knee, out=darkness)
     return np.subtract(1.0, darkness, out=darkness)
 
 
 def cover_of(darkness: np.ndarray, pencil: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """How much of the paper pencils of colour ``pencil`` must cover to reach ``darkness``, into ``out`` if given."""
-    room = np.subtract(1.0, luma(pencil))  # a single colour's 1×1 luma broadcasts
+    room = luma(pencil)  # a single colour's 1×1 luma broadcasts
+    room = np.subtract(1.0, room, out=room)
     room = np.maximum(room, 0.05, out=room)
     cover = np.divide(darkness, room, out=out)
     return np.clip(cover, 0.0, MOST_COVER, out=cover)

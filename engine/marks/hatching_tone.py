@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import gaussian, wide_gaussian
+from .common import wide_gaussian
 
 #: The darkness (1 − the drawing's value) at which each hatch layer begins: light tones are one
 #: light layer along the form, only mid and dark tones are cross-hatched.
@@ -83,21 +83,16 @@ def hatch_shares(darkness: np.ndarray, cover: np.ndarray, tones: np.ndarray, smu
     return (1.0 - rubbed) * density / np.maximum(weights, 1e-3)
 
 
-def spill_limit(grey: np.ndarray, white: float, knee: float, width: float, length: float,
-                out: np.ndarray | None = None) -> np.ndarray:
-    """How much of the strokes each place keeps, in [0, 1], so that they stay in the region they describe.
+def spill_limit(darkness: np.ndarray, length: float, out: np.ndarray) -> np.ndarray:
+    """How much of the strokes each place keeps, in [0, 1], so that they stay in the region they describe; into ``out``.
 
     Strokes scattered on the dark side of an edge run on past it by up to half their length: the
     paper just beyond a figure's edge gets the figure's density of strokes on top of its own, a dark
     halo on a light or blurred backdrop. The strokes a place receives come from about a stroke's
-    length around it, so where its own darkness is below that neighbourhood's they are thinned by
-    the ratio (the rubbed tone then makes up anything they leave too light). Into ``out`` if given; ``grey`` is the
-    caller's to let go of (it is not alive beside the limit's own planes).
+    length around it, so where its own ``darkness`` (the tone's, :func:`.hatching.tone_darkness`) is below that
+    neighbourhood's they are thinned by the ratio (the rubbed tone then makes up anything they leave too light).
     """
-    darkness = gaussian(grey, 0.5 * width).astype(np.float32, copy=False)
-    del grey
-    darkness = np.subtract(1.0, drawn_value(darkness, white, knee, out=darkness), out=darkness)
     around = wide_gaussian(darkness, length / 4)
     np.maximum(around, 0.02, out=around)
-    limit = np.divide(darkness, around, out=darkness if out is None else out)
+    limit = np.divide(darkness, around, out=out)
     return np.clip(limit, 0.0, 1.0, out=limit)
