@@ -16,7 +16,8 @@ import numpy as np
 from ..params import Param
 from ..runtime.compiled import at_once, compiled, in_bands
 from ..marks.common import gaussian, luma, smooth_at_scale
-from ..marks.hatching import Strokes, draw, drawn_value, hatching_params
+from ..marks.hatching import Strokes, draw, hatching_params
+from ..marks.hatching_tone import drawn_value
 from .registry import register
 
 #: Slightly warm drawing paper.

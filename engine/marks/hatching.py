@@ -37,10 +37,11 @@ import numpy as np
 
 from ..params import Param, seed_param
 from ..runtime.compiled import compiled, in_bands
-from .common import enlarge, gaussian, luma, magnitude, shrink, value_noise, wide_gaussian
+from .common import LUMA, enlarge, gaussian, luma, magnitude, shrink, value_noise, wide_gaussian
 from .flow import Flow, draw_strokes, edge_tangent_flow, hann_weights, line_integral_convolution
 from .hatching_flow import hatching_flow
-from .hatching_tone import LAYER_TONES, TONE_RAMP, drawn_value, hatch_shares, layer_density, spill_limit
+from .hatching_tone import (LAYER_TONES, STRIP_ROWS, TONE_RAMP, cover_of, hatch_shares, layer_density, spill_limit,
+                            tone_darkness)
 from .pencil_paper import paper_tooth
 
 #: The hatching's flow is found on the photo shrunk until a stroke is this many px wide (the
@@ -65,8 +66,6 @@ SOFT_EDGES = 0.8
 #: How much of the paper's tooth rubbed graphite skips, relative to a stroke (a stump pushes it
 #: into the valleys a stroke rides over).
 RUBBED_TOOTH = 0.4
-#: Most of the paper any mix of pencil marks covers.
-MOST_COVER = 0.97
 
 
 def hatching_params(own: list[Param], *, stroke_width: float, layers: int, flow_scale: float, jitter: float, smudge: float,
@@ -167,16 +166,17 @@ def draw(
         del centres
     del flow
     contours = drawn_contours(luma(rgb), outline, outline_width, rng)  # at their own resolution, the strokes' planes free
-    darkness = tone_darkness(luma(rgb), strokes.width, white, knee)
-    bare = marks[-1]  # the contours' plane holds the spill limit, then the light the hatching alone keeps
+    tooth = paper_tooth(shape, strokes.width, grain, tooth_stream)
+    bare = marks[-1]  # the contours' plane holds the photo's luma, the spill limit, then the light the hatching keeps
+    cv2.transform(rgb, LUMA[None, :], dst=bare[..., None])
+    darkness = tone_darkness(bare, strokes.width, white, knee)
     spill_limit(darkness, strokes.length, out=bare)
     cover = cover_of(darkness, pencil, out=darkness)
     del darkness
-    tooth = paper_tooth(shape, strokes.width, grain, tooth_stream)
-    grey = luma(rgb)
-    in_bands(_fade_layers, 0, shape[0], marks, grey, np.float32(max(white, 1e-3)), np.float32(min(knee, white - 1e-3)), tooth,
-             bare, tones, np.float32(TONE_RAMP), bare)
-    del grey
+    for top in range(0, shape[0], STRIP_ROWS):  # the photo's luma made again a strip at a time
+        last = min(top + STRIP_ROWS, shape[0])
+        in_bands(_fade_layers, top, last, marks, luma(rgb[top:last]), np.int64(top), np.float32(max(white, 1e-3)),
+                 np.float32(min(knee, white - 1e-3)), tooth, bare, tones, np.float32(TONE_RAMP), bare)
     seen = wide_gaussian(bare, strokes.length / 4)
     del bare
     seen = np.subtract(1.0, seen, out=seen)  # the hatching's cover, seen from a step back
@@ -206,25 +206,6 @@ def drawn_contours(grey: np.ndarray, outline: float, outline_width: float, rng) 
     return outline * contour_strength(small, outline_width / factor, rng)
 
 
-def tone_darkness(grey: np.ndarray, width: float, white: float, knee: float) -> np.ndarray:
-    """1 − the drawn value of ``grey`` blurred over half a stroke's ``width``: the darkness the drawing must reach.
-
-    ``grey`` is the caller's to let go of (it is not alive beside the darkness' own planes)."""
-    darkness = gaussian(grey, 0.5 * width)
-    del grey
-    darkness = drawn_value(darkness, white, knee, out=darkness)
-    return np.subtract(1.0, darkness, out=darkness)
-
-
-def cover_of(darkness: np.ndarray, pencil: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """How much of the paper pencils of colour ``pencil`` must cover to reach ``darkness``, into ``out`` if given."""
-    room = luma(pencil)  # a single colour's 1×1 luma broadcasts
-    room = np.subtract(1.0, room, out=room)
-    room = np.maximum(room, 0.05, out=room)
-    cover = np.divide(darkness, room, out=out)
-    return np.clip(cover, 0.0, MOST_COVER, out=cover)
-
-
 def _density_rows(rows: slice, *, darkness, tones, layer: int, flat, pencil, smudge: float) -> np.ndarray:
     """The optical density of hatch ``layer`` (:func:`.hatching_tone.layer_density` times its share of the tone,
     :func:`.hatching_tone.hatch_shares`) in ``rows``: no image-size plane of the shares."""
@@ -240,15 +221,15 @@ def colour_plane(colour: np.ndarray) -> np.ndarray:
 
 
 @compiled
-def _fade_layers(marks, grey, white, knee, tooth, spill, tones, ramp, bare, first, last):
+def _fade_layers(marks, grey, top, white, knee, tooth, spill, tones, ramp, bare, first, last):
     """Each hatch layer's marks caught by the paper's tooth, thinned where they spill past their region (``spill``,
     see :func:`.hatching_tone.spill_limit`) and faded where the photo's own darkness (its drawn value, unblurred) is
     below the layer's tone (hatching stops at a shadow's edge, light detail shows through); ``bare`` the light they
-    keep together."""
+    keep together. ``grey`` holds the photo's luma from row ``top`` on."""
     w = bare.shape[1]
     for y in range(first, last):
         for x in range(w):
-            g = grey[y, x]
+            g = grey[y - top, x]
             value = g if g <= knee else knee + (g - knee) * (np.float32(1.0) - knee) / (white - knee)
             darkness = np.float32(1.0) - min(max(value, np.float32(0.0)), np.float32(1.0))
             kept = 1.0

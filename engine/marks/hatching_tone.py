@@ -8,9 +8,10 @@ to the first, so a plain wall is one layer of even strokes (:func:`layer_density
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
-from .common import wide_gaussian
+from .common import gaussian, luma
 
 #: The darkness (1 − the drawing's value) at which each hatch layer begins: light tones are one
 #: light layer along the form, only mid and dark tones are cross-hatched.
@@ -22,6 +23,10 @@ TONE_RAMP = 0.12
 #: photo's own detail (a window's lattice in dark wood) under stroke-and-gap noise, the rubbed
 #: tone follows the photo pixel by pixel and the strokes on it read at a lower contrast.
 DARK_RUB = (0.4, 0.85, 0.65)
+#: Most of the paper any mix of pencil marks covers.
+MOST_COVER = 0.97
+#: Rows of a plane made at once where it is read a strip at a time (no image-size temporaries).
+STRIP_ROWS = 256
 
 
 def drawn_value(grey: np.ndarray, white: float, knee: float, out: np.ndarray | None = None) -> np.ndarray:
@@ -83,6 +88,42 @@ def hatch_shares(darkness: np.ndarray, cover: np.ndarray, tones: np.ndarray, smu
     return (1.0 - rubbed) * density / np.maximum(weights, 1e-3)
 
 
+def tone_darkness(grey: np.ndarray, width: float, white: float, knee: float) -> np.ndarray:
+    """1 − the drawn value of ``grey`` blurred over half a stroke's ``width``: the darkness the drawing must reach.
+
+    ``grey`` is the caller's to let go of (it is not alive beside the darkness' own planes)."""
+    darkness = gaussian(grey, 0.5 * width)
+    del grey
+    darkness = drawn_value(darkness, white, knee, out=darkness)
+    return np.subtract(1.0, darkness, out=darkness)
+
+
+def cover_of(darkness: np.ndarray, pencil: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """How much of the paper pencils of colour ``pencil`` (H×W×3 or 1×1×3) must cover to reach ``darkness``, into ``out``
+    if given (which may be ``darkness``); :data:`STRIP_ROWS` rows at a time, no image-size plane of the pencils' luma."""
+    out = np.empty_like(darkness) if out is None else out
+    for top in range(0, darkness.shape[0], STRIP_ROWS):
+        rows = slice(top, top + STRIP_ROWS)
+        room = luma(pencil[rows] if pencil.shape[0] > 1 else pencil)  # a single colour's 1×1 luma broadcasts
+        room = np.subtract(1.0, room, out=room)
+        room = np.maximum(room, 0.05, out=room)
+        strip = np.divide(darkness[rows], room, out=out[rows])
+        np.clip(strip, 0.0, MOST_COVER, out=strip)
+    return out
+
+
+def wide_gaussian_into(plane: np.ndarray, sigma: float, out: np.ndarray) -> np.ndarray:
+    """:func:`.common.wide_gaussian` of ``plane`` written into ``out`` (the same calls, so the same values); ``out``
+    may be ``plane``, which is read before it is written."""
+    factor = sigma / 4.0
+    h, w = plane.shape[:2]
+    if factor <= 1.0 or min(h, w) / factor < 4:
+        out[...] = gaussian(plane, sigma)
+        return out
+    small = cv2.resize(plane, (max(1, round(w / factor)), max(1, round(h / factor))), interpolation=cv2.INTER_AREA)
+    return cv2.resize(gaussian(small, 4.0), (w, h), dst=out, interpolation=cv2.INTER_LINEAR)
+
+
 def spill_limit(darkness: np.ndarray, length: float, out: np.ndarray) -> np.ndarray:
     """How much of the strokes each place keeps, in [0, 1], so that they stay in the region they describe; into ``out``.
 
@@ -92,7 +133,7 @@ def spill_limit(darkness: np.ndarray, length: float, out: np.ndarray) -> np.ndar
     length around it, so where its own ``darkness`` (the tone's, :func:`.hatching.tone_darkness`) is below that
     neighbourhood's they are thinned by the ratio (the rubbed tone then makes up anything they leave too light).
     """
-    around = wide_gaussian(darkness, length / 4)
+    around = wide_gaussian_into(darkness, length / 4, out)
     np.maximum(around, 0.02, out=around)
-    limit = np.divide(darkness, around, out=out)
+    limit = np.divide(darkness, around, out=around)
     return np.clip(limit, 0.0, 1.0, out=limit)
