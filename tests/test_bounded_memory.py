@@ -354,12 +354,14 @@ def test_an_image_that_cannot_be_written_out_stays_in_memory(photo, monkeypatch)
     assert len(tries) >= 3  # the run did try to write its waiting images out
 
 
-def test_the_pencil_holds_under_twelve_image_planes_at_its_peak(photo):
-    """tracemalloc's peak while the pencil draws a 0.6-MP photo, in planes of H×W float32 (its output is three): the
-    tone planes go before the last hatch layer, the spill limit shares the contours' plane (twelve and more before)."""
+def test_the_pencil_draws_within_eleven_planes_of_the_image(photo):
+    """tracemalloc's peak while the pencil draws a 4-MP photo, in planes of H×W float32 (its output is three of them):
+    the tone planes go before the last hatch layer, the per-pixel planes read once are made a strip at a time, the
+    contours' plane is the scratch plane of the passes after the strokes."""
     import tracemalloc
 
-    big = cv2.resize(photo, (768, 768), interpolation=cv2.INTER_CUBIC).clip(0, 1)
+    side = 2048
+    big = cv2.resize(photo, (side, side), interpolation=cv2.INTER_CUBIC).clip(0, 1)
     engine.filters.apply("pencil", big[:64, :64])  # kernels compiled outside the measure
     tracemalloc.start()
     try:
@@ -369,4 +371,4 @@ def test_the_pencil_holds_under_twelve_image_planes_at_its_peak(photo):
     finally:
         tracemalloc.stop()
     assert drawing.shape == big.shape and drawing.std() > 0.05
-    assert peak / (768 * 768 * 4) <= 11.8
+    assert peak / (side * side * 4) <= 11.0

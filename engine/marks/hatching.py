@@ -37,11 +37,12 @@ import numpy as np
 
 from ..params import Param, seed_param
 from ..runtime.compiled import compiled, in_bands
-from .common import LUMA, enlarge, gaussian, luma, magnitude, shrink, value_noise, wide_gaussian
-from .flow import Flow, draw_strokes, edge_tangent_flow, hann_weights, line_integral_convolution
+from .common import LUMA, enlarge, luma, shrink
+from .flow import Flow, draw_strokes
+from .hatching_contours import drawn_contours
 from .hatching_flow import hatching_flow
 from .hatching_tone import (LAYER_TONES, STRIP_ROWS, TONE_RAMP, cover_of, hatch_shares, layer_density, spill_limit,
-                            tone_darkness)
+                            tone_darkness, wide_gaussian_into)
 from .pencil_paper import paper_tooth
 
 #: The hatching's flow is found on the photo shrunk until a stroke is this many px wide (the
@@ -55,14 +56,6 @@ STROKE_FILL = 0.76
 LENGTH_SPREAD = 0.4
 #: How much of its direction a stroke keeps from step to step (0: a streamline of the flow).
 STIFFNESS = 0.6
-#: Width, in px of its working resolution, of a contour drawn there (an edge strength this soft
-#: loses nothing at half the resolution of a 1-MP drawing).
-CONTOUR_WORK_WIDTH = 0.6
-#: A contour's smoothing window along the edge, in contour widths.
-CONTOUR_LENGTH = 8.0
-#: How much of a contour's edge strength at four times its scale is taken off its own: a soft
-#: shading gradient (a cheek) is as strong at both and draws little, a crisp edge draws fully.
-SOFT_EDGES = 0.8
 #: How much of the paper's tooth rubbed graphite skips, relative to a stroke (a stump pushes it
 #: into the valleys a stroke rides over).
 RUBBED_TOOTH = 0.4
@@ -137,8 +130,11 @@ def draw(
     image without another copy of it); the first ``blended_layers`` hatch layers blend where they
     cross (see _lay_down). The drawing goes into ``out`` if given (an H×W×3 float32
     array, which may be ``pencil``: each pixel's pencil is read before the drawing overwrites it).
-    Each full-size field is let go as soon as it is used: the drawing's peak memory is its marks,
-    the pencils and the output.
+    Each full-size field is let go as soon as it is used, and the per-pixel planes read once are made a strip at a time:
+    the tone planes go before the last hatch layer is drawn, the contours' plane holds the photo's luma, the spill
+    limit, the light the hatching keeps and the rubbed tone in turn, and the cover and the paper's tooth are folded
+    into the rubbed tone and the contours before the last pass, so at its peak the drawing holds about nine planes of
+    the image's size: its marks, the pencils (the output) and two more.
     """
     shape = rgb.shape[:2]
     grey = luma(rgb)
@@ -177,33 +173,24 @@ def draw(
         last = min(top + STRIP_ROWS, shape[0])
         in_bands(_fade_layers, top, last, marks, luma(rgb[top:last]), np.int64(top), np.float32(max(white, 1e-3)),
                  np.float32(min(knee, white - 1e-3)), tooth, bare, tones, np.float32(TONE_RAMP), bare)
-    seen = wide_gaussian(bare, strokes.length / 4)
+    rubbed = wide_gaussian_into(bare, strokes.length / 4, out=bare)  # then the hatching's cover, seen from a step back
     del bare
-    seen = np.subtract(1.0, seen, out=seen)  # the hatching's cover, seen from a step back
-    if contours is None:
-        marks[-1] = 0.0
-    elif contours.shape == shape:
-        marks[-1] = contours
-    else:  # enlarged into their plane: no image-size copy beside it
-        cv2.resize(contours, shape[::-1], dst=marks[-1], interpolation=cv2.INTER_LINEAR)
+    rubbed = np.subtract(1.0, rubbed, out=rubbed)
+    in_bands(_rub, 0, shape[0], cover, tooth, rubbed)  # then the graphite rubbed in
+    del cover
+    lines = np.zeros(shape, dtype=np.float32)
+    if contours is not None:  # enlarged into their plane: no image-size copy beside it
+        cv2.resize(contours, shape[::-1], dst=lines, interpolation=cv2.INTER_LINEAR)
     del contours
+    np.clip(lines, 0.0, 1.0, out=lines)
+    lines *= tooth  # the contours as the paper's tooth catches them
+    del tooth
     out = np.empty_like(rgb) if out is None else out
     in_bands(
-        _lay_down, 0, shape[0], marks, seen, np.ascontiguousarray(cover, dtype=np.float32), tooth, pencil, outline_colour,
-        np.float32(outline_depth), np.ascontiguousarray(paper, dtype=np.float32), np.int64(blended_layers), out,
+        _lay_down, 0, shape[0], marks[:-1], rubbed, lines, pencil, outline_colour, np.float32(outline_depth),
+        np.ascontiguousarray(paper, dtype=np.float32), np.int64(blended_layers), out,
     )
     return out
-
-
-def drawn_contours(grey: np.ndarray, outline: float, outline_width: float, rng) -> np.ndarray | None:
-    """The contours' strength (:func:`contour_strength` times ``outline``) where they are
-    :data:`CONTOUR_WORK_WIDTH` px thin, or None when ``outline`` is 0."""
-    if outline <= 0:
-        return None
-    factor = max(1.0, outline_width / CONTOUR_WORK_WIDTH)
-    small = shrink(grey, factor)
-    del grey
-    return outline * contour_strength(small, outline_width / factor, rng)
 
 
 def _density_rows(rows: slice, *, darkness, tones, layer: int, flat, pencil, smudge: float) -> np.ndarray:
@@ -242,14 +229,24 @@ def _fade_layers(marks, grey, top, white, knee, tooth, spill, tones, ramp, bare,
 
 
 @compiled
-def _lay_down(marks, seen, cover, tooth, pencil, contour, depth, paper, blended, out, first, last):
-    """The paper, with the hatch layers, Lu et al.'s tone layer (graphite rubbed in where the hatching,
-    seen from a step back, leaves the paper lighter than the photo; see :data:`RUBBED_TOOTH`) and the contours on top
-    (in ``depth`` × ``contour``). The rubbed tone and the first ``blended`` layers are one pencil: where its strokes
-    cross, the paper they cover together (1 − Π(1 − m)) takes its colour C, keeping 1 − m(1 − C) of the light, so
+def _rub(cover, tooth, seen, first, last):
+    """Lu et al.'s tone layer in place of ``seen`` (the hatching's cover seen from a step back): graphite rubbed in
+    where the hatching leaves the paper lighter than the photo's ``cover`` wants, less where the paper's tooth skips
+    it (see :data:`RUBBED_TOOTH`)."""
+    for y in range(first, last):
+        for x in range(seen.shape[1]):
+            rubbed = min(1.0, max(0.0, (cover[y, x] - seen[y, x]) / max(1.0 - seen[y, x], 0.05)))
+            seen[y, x] = rubbed * (1.0 - RUBBED_TOOTH * (1.0 - tooth[y, x]))
+
+
+@compiled
+def _lay_down(marks, rubbed, lines, pencil, contour, depth, paper, blended, out, first, last):
+    """The paper, with the hatch layers ``marks``, the ``rubbed`` tone (:func:`_rub`) and the ``lines`` of the contours
+    on top (in ``depth`` × ``contour``). The rubbed tone and the first ``blended`` layers are one pencil: where its
+    strokes cross, the paper they cover together (1 − Π(1 − m)) takes its colour C, keeping 1 − m(1 − C) of the light, so
     crossings are as dark as the pencil, not near black (a wax pencil); each later layer glazes over them (graphite
     burnishes darker where it crosses)."""
-    layers = marks.shape[0] - 1
+    layers = marks.shape[0]
     w = out.shape[1]
     for y in range(first, last):
         py = y if pencil.shape[0] > 1 else 0
@@ -257,10 +254,8 @@ def _lay_down(marks, seen, cover, tooth, pencil, contour, depth, paper, blended,
         for x in range(w):
             px = x if pencil.shape[1] > 1 else 0
             cx = x if contour.shape[1] > 1 else 0
-            rubbed = min(1.0, max(0.0, (cover[y, x] - seen[y, x]) / max(1.0 - seen[y, x], 0.05)))
-            rubbed *= 1.0 - RUBBED_TOOTH * (1.0 - tooth[y, x])
-            line = min(1.0, max(0.0, marks[layers, y, x])) * tooth[y, x]
-            bare = 1.0 - rubbed
+            line = lines[y, x]
+            bare = 1.0 - rubbed[y, x]
             for i in range(blended):
                 bare *= 1.0 - marks[i, y, x]
             for c in range(3):
@@ -318,29 +313,3 @@ def scattered_centres(share, area: float, rng, height: int | None = None) -> tup
         rows.append(ys + top)
         cols.append(xs)
     return np.concatenate(rows), np.concatenate(cols)
-
-
-def contour_strength(grey: np.ndarray, width: float, rng) -> np.ndarray:
-    """Lu et al.'s stroke layer: the edge strength drawn along the edges' own fine flow, a little past their ends.
-
-    The gradient magnitude at the scale of ``width``, less that of soft gradients
-    (:data:`SOFT_EDGES`), is smeared along a flow of the same scale
-    with a Hann window :data:`CONTOUR_LENGTH` widths long (which carries lines across small gaps
-    and past their ends), relative to the strong edges of the photo (its 98th percentile, never below
-    a faint edge so a flat photo draws nothing), and modulated by slow pressure noise.
-    """
-    magnitude = np.maximum(edge_strength(grey, 0.6 * width) - SOFT_EDGES * edge_strength(grey, 2.4 * width), 0.0)
-    step = 0.6 * width + 0.5  # the edge strength has no detail finer than about its width
-    along_edges = edge_tangent_flow(grey, 2.0 * width, prior=0.01)
-    lines = line_integral_convolution(magnitude, along_edges, hann_weights(CONTOUR_LENGTH * width, step), step)
-    strong = max(float(np.percentile(lines[::2, ::2], 98)), 0.05)
-    pressure = 0.6 + 0.4 * value_noise(grey.shape, 4 * CONTOUR_LENGTH * width, rng)
-    return np.clip(lines / strong, 0.0, 1.0) ** 2.5 * pressure
-
-
-def edge_strength(grey: np.ndarray, sigma: float) -> np.ndarray:
-    """Gradient magnitude of ``grey`` blurred by ``sigma``, times sigma: a step edge gives the same at any sigma."""
-    smooth = gaussian(grey, sigma)
-    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=1)  # central differences, twice: any size, even 1 px
-    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=1)
-    return magnitude(gx, gy) * np.float32(0.5 * sigma)
