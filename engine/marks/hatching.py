@@ -43,7 +43,7 @@ from .hatching_contours import drawn_contours
 from .hatching_flow import hatching_flow
 from .hatching_tone import (LAYER_TONES, STRIP_ROWS, TONE_RAMP, cover_of, hatch_shares, layer_density, spill_limit,
                             tone_darkness, wide_gaussian_into)
-from .pencil_paper import paper_tooth
+from .pencil_paper import paper_tooth, skip_paper_tooth
 
 #: The hatching's flow is found on the photo shrunk until a stroke is this many px wide (the
 #: strokes themselves are drawn at full resolution).
@@ -149,7 +149,7 @@ def draw(
     del form
     del grey  # made again for the contours: not alive beside the strokes
     tooth_stream = copy.deepcopy(rng)  # the paper's tooth comes here in the random stream, but is made after the strokes
-    paper_tooth(shape, strokes.width, grain, rng)
+    skip_paper_tooth(shape, strokes.width, rng)
     marks = np.empty((strokes.layers + 1, *shape), dtype=np.float32)  # the hatch layers, then the contours
     for i in range(len(tones)):  # the contours' plane is the strokes' second canvas until they are drawn
         density = functools.partial(_density_rows, darkness=darkness, tones=tones, layer=i, flat=flat_share, pencil=pencil,

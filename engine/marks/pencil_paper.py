@@ -22,11 +22,23 @@ def paper_tooth(shape: tuple[int, int], width: float, grain: float, rng) -> np.n
     return np.subtract(1.0, tooth, dtype=np.float32)
 
 
+def skip_paper_tooth(shape: tuple[int, int], width: float, rng) -> None:
+    """Move ``rng`` on as :func:`paper_tooth` does, drawing only its random numbers."""
+    for cell in (max(1.0, 0.5 * width), max(1.0, 2.0 * width)):
+        rng.random(_grid_shape(shape, cell), dtype=np.float32)
+
+
+def _grid_shape(shape: tuple[int, int], cell: float) -> tuple[int, int]:
+    """The random grid of :func:`.common.value_noise` with cells of ``cell`` px over ``shape``."""
+    h, w = shape
+    return max(2, int(np.ceil(h / cell)) + 2), max(2, int(np.ceil(w / cell)) + 2)
+
+
 def _noise(shape: tuple[int, int], cell: float, rng) -> np.ndarray:
     """:func:`.common.value_noise`, the same numbers from the same stream, as a view of the enlarged grid clipped in
     place (no second image-size plane)."""
     h, w = shape
-    gh, gw = max(2, int(np.ceil(h / cell)) + 2), max(2, int(np.ceil(w / cell)) + 2)
+    gh, gw = _grid_shape(shape, cell)
     grid = rng.random((gh, gw), dtype=np.float32)
     big = cv2.resize(grid, (int(gw * cell), int(gh * cell)), interpolation=cv2.INTER_CUBIC)[:h, :w]
     return np.clip(big, 0.0, 1.0, out=big)
