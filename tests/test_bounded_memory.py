@@ -357,7 +357,7 @@ def test_an_image_that_cannot_be_written_out_stays_in_memory(photo, monkeypatch)
 def test_the_pencil_draws_within_eleven_planes_of_the_image(photo):
     """tracemalloc's peak while the pencil draws a 4-MP photo, in planes of H×W float32 (its output is three of them):
     the tone planes go before the last hatch layer, the per-pixel planes read once are made a strip at a time, the
-    contours' plane is the scratch plane of the passes after the strokes."""
+    strokes' second canvas is the scratch plane of the passes after them."""
     import tracemalloc
 
     side = 2048

@@ -86,10 +86,10 @@ def pencils(colour: np.ndarray, white: float) -> np.ndarray:
     ``colour`` (a temporary of the caller's) becomes the pencils, in place, :data:`PENCIL_ROWS` rows at a time (two
     strips at once).
     """
-    tops = range(0, colour.shape[0], PENCIL_ROWS)
-    for pair in range(0, len(tops), 2):
-        first, *second = (colour[top:top + PENCIL_ROWS] for top in tops[pair:pair + 2])
-        at_once(lambda: _pencils_in(first, white), lambda: second and _pencils_in(second[0], white))
+    strips = [colour[top:top + PENCIL_ROWS] for top in range(0, colour.shape[0], PENCIL_ROWS)]
+    for pair in range(0, len(strips), 2):
+        first, second = strips[pair], strips[pair + 1:pair + 2]
+        at_once(lambda: _pencils_in(first, white), lambda: [_pencils_in(strip, white) for strip in second])
     return colour
 
 

@@ -131,9 +131,9 @@ def draw(
     cross (see _lay_down). The drawing goes into ``out`` if given (an H×W×3 float32
     array, which may be ``pencil``: each pixel's pencil is read before the drawing overwrites it).
     Each full-size field is let go as soon as it is used, and the per-pixel planes read once are made a strip at a time:
-    the tone planes go before the last hatch layer is drawn, the contours' plane holds the photo's luma, the spill
-    limit, the light the hatching keeps and the rubbed tone in turn, and the cover and the paper's tooth are folded
-    into the rubbed tone and the contours before the last pass, so at its peak the drawing holds about nine planes of
+    the tone planes go before the last hatch layer is drawn, the strokes' second canvas holds the photo's luma, the
+    spill limit, the light the hatching keeps and the rubbed tone in turn, and the cover and the paper's tooth are
+    folded into the rubbed tone and the contours before the last pass, so at its peak the drawing holds about nine planes of
     the image's size: its marks, the pencils (the output) and two more.
     """
     shape = rgb.shape[:2]
@@ -150,8 +150,8 @@ def draw(
     del grey  # made again for the contours: not alive beside the strokes
     tooth_stream = copy.deepcopy(rng)  # the paper's tooth comes here in the random stream, but is made after the strokes
     skip_paper_tooth(shape, strokes.width, rng)
-    marks = np.empty((strokes.layers + 1, *shape), dtype=np.float32)  # the hatch layers, then the contours
-    for i in range(len(tones)):  # the contours' plane is the strokes' second canvas until they are drawn
+    marks = np.empty((strokes.layers + 1, *shape), dtype=np.float32)  # the hatch layers, then the strokes' second canvas
+    for i in range(len(tones)):
         density = functools.partial(_density_rows, darkness=darkness, tones=tones, layer=i, flat=flat_share, pencil=pencil,
                                     smudge=strokes.smudge)
         centres = scattered_centres(density, stroke_area(strokes), rng, shape[0])  # the density made a strip at a time
@@ -163,7 +163,7 @@ def draw(
     del flow
     contours = drawn_contours(luma(rgb), outline, outline_width, rng)  # at their own resolution, the strokes' planes free
     tooth = paper_tooth(shape, strokes.width, grain, tooth_stream)
-    bare = marks[-1]  # the contours' plane holds the photo's luma, the spill limit, then the light the hatching keeps
+    bare = marks[-1]  # the strokes' second canvas holds the photo's luma, the spill limit, then the light they keep
     cv2.transform(rgb, LUMA[None, :], dst=bare[..., None])
     darkness = tone_darkness(bare, strokes.width, white, knee)
     spill_limit(darkness, strokes.length, out=bare)
