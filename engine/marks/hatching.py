@@ -37,11 +37,13 @@ import numpy as np
 
 from ..params import Param, seed_param
 from ..runtime.compiled import compiled, in_bands
-from .common import enlarge, gaussian, luma, magnitude, shrink, value_noise, wide_gaussian
-from .flow import Flow, draw_strokes, edge_tangent_flow, hann_weights, line_integral_convolution
+from .common import LUMA, enlarge, luma, shrink
+from .flow import Flow, draw_strokes
+from .hatching_contours import drawn_contours
 from .hatching_flow import hatching_flow
-from .hatching_tone import LAYER_TONES, TONE_RAMP, drawn_value, hatch_shares, layer_density, spill_limit
-from .pencil_paper import paper_tooth
+from .hatching_tone import (LAYER_TONES, STRIP_ROWS, TONE_RAMP, cover_of, hatch_shares, layer_density, spill_limit,
+                            tone_darkness, wide_gaussian_into)
+from .pencil_paper import paper_tooth, skip_paper_tooth
 
 #: The hatching's flow is found on the photo shrunk until a stroke is this many px wide (the
 #: strokes themselves are drawn at full resolution).
@@ -54,19 +56,9 @@ STROKE_FILL = 0.76
 LENGTH_SPREAD = 0.4
 #: How much of its direction a stroke keeps from step to step (0: a streamline of the flow).
 STIFFNESS = 0.6
-#: Width, in px of its working resolution, of a contour drawn there (an edge strength this soft
-#: loses nothing at half the resolution of a 1-MP drawing).
-CONTOUR_WORK_WIDTH = 0.6
-#: A contour's smoothing window along the edge, in contour widths.
-CONTOUR_LENGTH = 8.0
-#: How much of a contour's edge strength at four times its scale is taken off its own: a soft
-#: shading gradient (a cheek) is as strong at both and draws little, a crisp edge draws fully.
-SOFT_EDGES = 0.8
 #: How much of the paper's tooth rubbed graphite skips, relative to a stroke (a stump pushes it
 #: into the valleys a stroke rides over).
 RUBBED_TOOTH = 0.4
-#: Most of the paper any mix of pencil marks covers.
-MOST_COVER = 0.97
 
 
 def hatching_params(own: list[Param], *, stroke_width: float, layers: int, flow_scale: float, jitter: float, smudge: float,
@@ -138,67 +130,75 @@ def draw(
     image without another copy of it); the first ``blended_layers`` hatch layers blend where they
     cross (see _lay_down). The drawing goes into ``out`` if given (an H×W×3 float32
     array, which may be ``pencil``: each pixel's pencil is read before the drawing overwrites it).
-    Each full-size field is let go as soon as it is used: the drawing's peak memory is its marks,
-    the pencils and the output.
+    Each full-size field is let go as soon as it is used, and the per-pixel planes read once are made a strip at a time:
+    the tone planes go before the last hatch layer is drawn, the strokes' second canvas holds the photo's luma, the
+    spill limit, the light the hatching keeps and the rubbed tone in turn, and the cover and the paper's tooth are
+    folded into the rubbed tone and the contours before the last pass, so at its peak the drawing holds about nine planes of
+    the image's size: its marks, the pencils (the output) and two more.
     """
     shape = rgb.shape[:2]
     grey = luma(rgb)
     pencil, outline_colour = colour_plane(pencil), colour_plane(outline_colour)
-    value = drawn_value(gaussian(grey, 0.5 * strokes.width), white, knee)
-    cover = np.clip((1.0 - value) / np.maximum(1.0 - luma(pencil), 0.05), 0.0, MOST_COVER)
-    darkness = 1.0 - value
-    del value
+    darkness = tone_darkness(grey, strokes.width, white, knee)
     tones = np.asarray(LAYER_TONES[: strokes.layers], dtype=np.float32)
-    layer_share = hatch_shares(darkness, cover, tones, strokes.smudge)
 
     factor = max(1.0, strokes.width / WORK_WIDTH)  # the flow is found where a stroke is WORK_WIDTH px wide
     flow, form = hatching_flow(shrink(grey, factor), max(1.0, strokes.flow_scale / factor))
+    flow = Flow(flow.tx, flow.ty, coherence=None)  # the strokes read only its direction
     flat_share = enlarge(1.0 - form, shape)  # where the form is flat, the cross-hatching's share goes to the first layer
     del form
     del grey  # made again for the contours: not alive beside the strokes
     tooth_stream = copy.deepcopy(rng)  # the paper's tooth comes here in the random stream, but is made after the strokes
-    paper_tooth(shape, strokes.width, grain, rng)
-    marks = np.empty((strokes.layers + 1, *shape), dtype=np.float32)  # the hatch layers, then the contours
-    for i in range(len(tones)):  # the contours' plane is the strokes' second canvas until they are drawn
-        density = functools.partial(_density_rows, darkness=darkness, tones=tones, layer=i, flat=flat_share, share=layer_share)
+    skip_paper_tooth(shape, strokes.width, rng)
+    marks = np.empty((strokes.layers + 1, *shape), dtype=np.float32)  # the hatch layers, then the strokes' second canvas
+    for i in range(len(tones)):
+        density = functools.partial(_density_rows, darkness=darkness, tones=tones, layer=i, flat=flat_share, pencil=pencil,
+                                    smudge=strokes.smudge)
         centres = scattered_centres(density, stroke_area(strokes), rng, shape[0])  # the density made a strip at a time
         del density
+        if i == len(tones) - 1:  # the tone planes are let go before the last layer is drawn (the darkness made again)
+            del flat_share, darkness
         hatch_layer(centres, flow, i, strokes, rng, out=marks[i], spare=marks[-1])
-    del darkness, layer_share, flat_share, flow
+        del centres
+    del flow
+    contours = drawn_contours(luma(rgb), outline, outline_width, rng)  # at their own resolution, the strokes' planes free
     tooth = paper_tooth(shape, strokes.width, grain, tooth_stream)
-    grey = luma(rgb)
-    contour_factor = max(1.0, outline_width / CONTOUR_WORK_WIDTH)  # the contours are found where they are this thin
-    contour_grey = shrink(grey, contour_factor)
-    spill = spill_limit(grey, white, knee, strokes.width, strokes.length)
-    bare = np.empty(shape, dtype=np.float32)  # light the hatching alone keeps, to find what it leaves too light
-    in_bands(_fade_layers, 0, shape[0], marks, grey, np.float32(max(white, 1e-3)), np.float32(min(knee, white - 1e-3)), tooth,
-             spill, tones, np.float32(TONE_RAMP), bare)
-    del grey, spill
-    seen = wide_gaussian(bare, strokes.length / 4)
+    bare = marks[-1]  # the strokes' second canvas holds the photo's luma, the spill limit, then the light they keep
+    cv2.transform(rgb, LUMA[None, :], dst=bare[..., None])
+    darkness = tone_darkness(bare, strokes.width, white, knee)
+    spill_limit(darkness, strokes.length, out=bare)
+    cover = cover_of(darkness, pencil, out=darkness)
+    del darkness
+    for top in range(0, shape[0], STRIP_ROWS):  # the photo's luma made again a strip at a time
+        last = min(top + STRIP_ROWS, shape[0])
+        in_bands(_fade_layers, top, last, marks, luma(rgb[top:last]), np.int64(top), np.float32(max(white, 1e-3)),
+                 np.float32(min(knee, white - 1e-3)), tooth, bare, tones, np.float32(TONE_RAMP), bare)
+    rubbed = wide_gaussian_into(bare, strokes.length / 4, out=bare)  # then the hatching's cover, seen from a step back
     del bare
-    seen = np.subtract(1.0, seen, out=seen)  # the hatching's cover, seen from a step back
-    if outline > 0:
-        contours = outline * contour_strength(contour_grey, outline_width / contour_factor, rng)
-        if contours.shape == shape:
-            marks[-1] = contours
-        else:  # enlarged into their plane: no image-size copy beside it
-            cv2.resize(contours, shape[::-1], dst=marks[-1], interpolation=cv2.INTER_LINEAR)
-        del contours
-    else:
-        marks[-1] = 0.0
-    del contour_grey
+    rubbed = np.subtract(1.0, rubbed, out=rubbed)
+    in_bands(_rub, 0, shape[0], cover, tooth, rubbed)  # then the graphite rubbed in
+    del cover
+    lines = np.zeros(shape, dtype=np.float32)
+    if contours is not None:  # enlarged into their plane: no image-size copy beside it
+        cv2.resize(contours, shape[::-1], dst=lines, interpolation=cv2.INTER_LINEAR)
+    del contours
+    np.clip(lines, 0.0, 1.0, out=lines)
+    lines *= tooth  # the contours as the paper's tooth catches them
+    del tooth
     out = np.empty_like(rgb) if out is None else out
     in_bands(
-        _lay_down, 0, shape[0], marks, seen, np.ascontiguousarray(cover, dtype=np.float32), tooth, pencil, outline_colour,
-        np.float32(outline_depth), np.ascontiguousarray(paper, dtype=np.float32), np.int64(blended_layers), out,
+        _lay_down, 0, shape[0], marks[:-1], rubbed, lines, pencil, outline_colour, np.float32(outline_depth),
+        np.ascontiguousarray(paper, dtype=np.float32), np.int64(blended_layers), out,
     )
     return out
 
 
-def _density_rows(rows: slice, *, darkness, tones, layer: int, flat, share) -> np.ndarray:
-    """The optical density of hatch ``layer`` (:func:`.hatching_tone.layer_density` times its ``share``) in ``rows``."""
-    strip = layer_density(darkness[rows], tones, layer, flat[rows])
-    strip *= share[rows]
+def _density_rows(rows: slice, *, darkness, tones, layer: int, flat, pencil, smudge: float) -> np.ndarray:
+    """The optical density of hatch ``layer`` (:func:`.hatching_tone.layer_density` times its share of the tone,
+    :func:`.hatching_tone.hatch_shares`) in ``rows``: no image-size plane of the shares."""
+    dark = darkness[rows]
+    strip = layer_density(dark, tones, layer, flat[rows])
+    strip *= hatch_shares(dark, cover_of(dark, pencil[rows] if pencil.shape[0] > 1 else pencil), tones, smudge)
     return strip
 
 
@@ -208,15 +208,15 @@ def colour_plane(colour: np.ndarray) -> np.ndarray:
 
 
 @compiled
-def _fade_layers(marks, grey, white, knee, tooth, spill, tones, ramp, bare, first, last):
+def _fade_layers(marks, grey, top, white, knee, tooth, spill, tones, ramp, bare, first, last):
     """Each hatch layer's marks caught by the paper's tooth, thinned where they spill past their region (``spill``,
     see :func:`.hatching_tone.spill_limit`) and faded where the photo's own darkness (its drawn value, unblurred) is
     below the layer's tone (hatching stops at a shadow's edge, light detail shows through); ``bare`` the light they
-    keep together."""
+    keep together. ``grey`` holds the photo's luma from row ``top`` on."""
     w = bare.shape[1]
     for y in range(first, last):
         for x in range(w):
-            g = grey[y, x]
+            g = grey[y - top, x]
             value = g if g <= knee else knee + (g - knee) * (np.float32(1.0) - knee) / (white - knee)
             darkness = np.float32(1.0) - min(max(value, np.float32(0.0)), np.float32(1.0))
             kept = 1.0
@@ -229,14 +229,24 @@ def _fade_layers(marks, grey, white, knee, tooth, spill, tones, ramp, bare, firs
 
 
 @compiled
-def _lay_down(marks, seen, cover, tooth, pencil, contour, depth, paper, blended, out, first, last):
-    """The paper, with the hatch layers, Lu et al.'s tone layer (graphite rubbed in where the hatching,
-    seen from a step back, leaves the paper lighter than the photo; see :data:`RUBBED_TOOTH`) and the contours on top
-    (in ``depth`` × ``contour``). The rubbed tone and the first ``blended`` layers are one pencil: where its strokes
-    cross, the paper they cover together (1 − Π(1 − m)) takes its colour C, keeping 1 − m(1 − C) of the light, so
+def _rub(cover, tooth, seen, first, last):
+    """Lu et al.'s tone layer in place of ``seen`` (the hatching's cover seen from a step back): graphite rubbed in
+    where the hatching leaves the paper lighter than the photo's ``cover`` wants, less where the paper's tooth skips
+    it (see :data:`RUBBED_TOOTH`)."""
+    for y in range(first, last):
+        for x in range(seen.shape[1]):
+            rubbed = min(1.0, max(0.0, (cover[y, x] - seen[y, x]) / max(1.0 - seen[y, x], 0.05)))
+            seen[y, x] = rubbed * (1.0 - RUBBED_TOOTH * (1.0 - tooth[y, x]))
+
+
+@compiled
+def _lay_down(marks, rubbed, lines, pencil, contour, depth, paper, blended, out, first, last):
+    """The paper, with the hatch layers ``marks``, the ``rubbed`` tone (:func:`_rub`) and the ``lines`` of the contours
+    on top (in ``depth`` × ``contour``). The rubbed tone and the first ``blended`` layers are one pencil: where its
+    strokes cross, the paper they cover together (1 − Π(1 − m)) takes its colour C, keeping 1 − m(1 − C) of the light, so
     crossings are as dark as the pencil, not near black (a wax pencil); each later layer glazes over them (graphite
     burnishes darker where it crosses)."""
-    layers = marks.shape[0] - 1
+    layers = marks.shape[0]
     w = out.shape[1]
     for y in range(first, last):
         py = y if pencil.shape[0] > 1 else 0
@@ -244,10 +254,8 @@ def _lay_down(marks, seen, cover, tooth, pencil, contour, depth, paper, blended,
         for x in range(w):
             px = x if pencil.shape[1] > 1 else 0
             cx = x if contour.shape[1] > 1 else 0
-            rubbed = min(1.0, max(0.0, (cover[y, x] - seen[y, x]) / max(1.0 - seen[y, x], 0.05)))
-            rubbed *= 1.0 - RUBBED_TOOTH * (1.0 - tooth[y, x])
-            line = min(1.0, max(0.0, marks[layers, y, x])) * tooth[y, x]
-            bare = 1.0 - rubbed
+            line = lines[y, x]
+            bare = 1.0 - rubbed[y, x]
             for i in range(blended):
                 bare *= 1.0 - marks[i, y, x]
             for c in range(3):
@@ -305,29 +313,3 @@ def scattered_centres(share, area: float, rng, height: int | None = None) -> tup
         rows.append(ys + top)
         cols.append(xs)
     return np.concatenate(rows), np.concatenate(cols)
-
-
-def contour_strength(grey: np.ndarray, width: float, rng) -> np.ndarray:
-    """Lu et al.'s stroke layer: the edge strength drawn along the edges' own fine flow, a little past their ends.
-
-    The gradient magnitude at the scale of ``width``, less that of soft gradients
-    (:data:`SOFT_EDGES`), is smeared along a flow of the same scale
-    with a Hann window :data:`CONTOUR_LENGTH` widths long (which carries lines across small gaps
-    and past their ends), relative to the strong edges of the photo (its 98th percentile, never below
-    a faint edge so a flat photo draws nothing), and modulated by slow pressure noise.
-    """
-    magnitude = np.maximum(edge_strength(grey, 0.6 * width) - SOFT_EDGES * edge_strength(grey, 2.4 * width), 0.0)
-    step = 0.6 * width + 0.5  # the edge strength has no detail finer than about its width
-    along_edges = edge_tangent_flow(grey, 2.0 * width, prior=0.01)
-    lines = line_integral_convolution(magnitude, along_edges, hann_weights(CONTOUR_LENGTH * width, step), step)
-    strong = max(float(np.percentile(lines[::2, ::2], 98)), 0.05)
-    pressure = 0.6 + 0.4 * value_noise(grey.shape, 4 * CONTOUR_LENGTH * width, rng)
-    return np.clip(lines / strong, 0.0, 1.0) ** 2.5 * pressure
-
-
-def edge_strength(grey: np.ndarray, sigma: float) -> np.ndarray:
-    """Gradient magnitude of ``grey`` blurred by ``sigma``, times sigma: a step edge gives the same at any sigma."""
-    smooth = gaussian(grey, sigma)
-    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=1)  # central differences, twice: any size, even 1 px
-    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=1)
-    return magnitude(gx, gy) * np.float32(0.5 * sigma)
