@@ -93,7 +93,7 @@ def test_a_scheduler_without_workers_is_one_clear_error(tmp_path, photos, monkey
     scheduler = subprocess.Popen([*dask_command("scheduler"), "--scheduler-file", scheduler_file, "--port", "0",
                                   "--dashboard-address", ":0", "--no-show"], stderr=subprocess.DEVNULL)
     try:
-        wait_for(scheduler_file.exists, "the scheduler file")
+        wait_for(lambda: written(scheduler_file), "the scheduler file")
         address = json.loads(scheduler_file.read_text())["address"]
         monkeypatch.setattr(dask_cluster, "WORKER_WAIT_SECONDS", 1)
         assert run("render", *photos[:2], "-o", tmp_path, "--scheduler", address) == 2
@@ -113,7 +113,7 @@ def cluster(tmp_path):
     started = [subprocess.Popen([*dask_command("scheduler"), "--scheduler-file", scheduler_file, "--port", "0",
                                  "--dashboard-address", ":0", "--no-show"], stderr=subprocess.DEVNULL)]
     try:
-        wait_for(scheduler_file.exists, "the scheduler file")
+        wait_for(lambda: written(scheduler_file), "the scheduler file")
         for _ in range(2):
             started.append(subprocess.Popen([*dask_command("worker"), "--scheduler-file", scheduler_file, "--nthreads", "1",
                                              "--no-nanny", "--no-dashboard"], stderr=subprocess.DEVNULL))
@@ -137,6 +137,14 @@ def dask_command(what: str) -> list[str]:
     """`dask scheduler`, `dask worker` of this environment (``python -m dask``: a `dask` on PATH may be another
     environment's, with another mixmedia)."""
     return [sys.executable, "-m", "dask", what]
+
+
+def written(scheduler_file: Path) -> bool:
+    """Whether the scheduler has written its file whole: it appears empty first, and is filled in a moment later."""
+    try:
+        return "address" in json.loads(scheduler_file.read_text())
+    except (OSError, ValueError):
+        return False
 
 
 def wait_for(condition, what: str, timeout: float = 60) -> None:
