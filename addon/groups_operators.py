@@ -18,16 +18,24 @@ def in_mixmedia_tree(context) -> bool:
     return getattr(context.space_data, "tree_type", "") == TREE_ID and context.space_data.edit_tree is not None
 
 
-class MIXMEDIA_OT_make_group(bpy.types.Operator):
+def is_selected_group(node) -> bool:
+    return node.select and is_group_node(node) and node.node_tree is not None
+
+
+class InMixmediaTree:
+    """The group operators' poll: a Mixed Media tree is being edited."""
+
+    @classmethod
+    def poll(cls, context):
+        return in_mixmedia_tree(context)
+
+
+class MIXMEDIA_OT_make_group(InMixmediaTree, bpy.types.Operator):
     """Make a group of the selected nodes: the links that cross the cut become the group's sockets"""
 
     bl_idname = "mixmedia.make_group"
     bl_label = "Make Group"
     bl_options = {"REGISTER", "UNDO"}
-
-    @classmethod
-    def poll(cls, context):
-        return in_mixmedia_tree(context)
 
     def execute(self, context):
         tree = context.space_data.edit_tree
@@ -40,20 +48,16 @@ class MIXMEDIA_OT_make_group(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class MIXMEDIA_OT_ungroup(bpy.types.Operator):
+class MIXMEDIA_OT_ungroup(InMixmediaTree, bpy.types.Operator):
     """Put the nodes of the selected groups back in their place"""
 
     bl_idname = "mixmedia.ungroup"
     bl_label = "Ungroup"
     bl_options = {"REGISTER", "UNDO"}
 
-    @classmethod
-    def poll(cls, context):
-        return in_mixmedia_tree(context)
-
     def execute(self, context):
         tree = context.space_data.edit_tree
-        chosen = [node for node in tree.nodes if node.select and is_group_node(node) and node.node_tree is not None]
+        chosen = [node for node in tree.nodes if is_selected_group(node)]
         if not chosen:
             self.report({"ERROR"}, "select a group node to ungroup")
             return {"CANCELLED"}
@@ -62,7 +66,7 @@ class MIXMEDIA_OT_ungroup(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class MIXMEDIA_OT_edit_group(bpy.types.Operator):
+class MIXMEDIA_OT_edit_group(InMixmediaTree, bpy.types.Operator):
     """Go into the selected group to edit it, or back out of the group being edited"""
 
     bl_idname = "mixmedia.edit_group"
@@ -70,14 +74,10 @@ class MIXMEDIA_OT_edit_group(bpy.types.Operator):
 
     exit: bpy.props.BoolProperty(name="Exit", description="Only go back out of the group being edited")
 
-    @classmethod
-    def poll(cls, context):
-        return in_mixmedia_tree(context)
-
     def execute(self, context):
         space = context.space_data
         node = space.edit_tree.nodes.active
-        if not self.exit and node is not None and node.select and is_group_node(node) and node.node_tree is not None:
+        if not self.exit and node is not None and is_selected_group(node):
             space.path.append(node.node_tree, node=node)
             return {"FINISHED"}
         if len(space.path) > 1:
